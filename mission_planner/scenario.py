@@ -1,0 +1,320 @@
+"""Scenario files (`missions/*.yaml`): schema, validation and loading.
+
+Positions (start, goal, threats, terrain) are written in map units, as the paper prints
+them; `frame.metres_per_unit` turns them into metres. Vehicle limits are in SI units and
+degrees, with the unit in each name. The scenario is the only stage that reads a file:
+everything downstream gets the validated, frozen `Scenario`.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+from .errors import ScenarioError
+from .geo import GeoFrame
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+Point2 = tuple[float, float]
+Point3 = tuple[float, float, float]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class HomeSpec(_Model):
+    latitude_deg: Annotated[float, Field(ge=-90, le=90)]
+    longitude_deg: Annotated[float, Field(ge=-180, le=180)]
+    altitude_m: float = Field(0.0, description="home (take-off) altitude above mean sea level")
+
+
+class FrameSpec(_Model):
+    home: HomeSpec
+    metres_per_unit: Positive = 1.0
+
+    @property
+    def geo(self) -> GeoFrame:
+        return GeoFrame(
+            latitude_deg=self.home.latitude_deg,
+            longitude_deg=self.home.longitude_deg,
+            altitude_m=self.home.altitude_m,
+        )
+
+
+class BaseTerrainSpec(_Model):
+    """Zheng et al. (2005) base terrain, in map units:
+
+    z = offset + amplitude * [sin(v + a) + b sin(u) + c cos(d r) + e cos(v) + f sin(f r)
+    + g cos(v)], with u = x / wavelength, v = y / wavelength, r = sqrt(u^2 + v^2).
+    """
+
+    a: float = 1.0
+    b: float = 1.0
+    c: float = 1.0
+    d: float = 1.0
+    e: float = 1.0
+    f: float = 1.0
+    g: float = 1.0
+    amplitude: NonNegative = 1.0
+    offset: float = 0.0
+    wavelength: Positive = 1.0
+
+
+class PeakSpec(_Model):
+    """A Gaussian peak: height * exp(-((x - cx) / sx)^2 - ((y - cy) / sy)^2), map units."""
+
+    center: Point2
+    height: float
+    spread: tuple[Positive, Positive]
+
+
+class GridSpec(_Model):
+    """A height grid (rows go north, columns east), bilinearly interpolated, map units.
+
+    Heights are given inline (`heights`) or in a CSV file (`file`, relative to the
+    scenario file); outside the grid the edge value holds.
+    """
+
+    origin: Point2 = (0.0, 0.0)
+    spacing: Positive
+    heights: tuple[tuple[float, ...], ...] | None = None
+    file: str | None = None
+
+    @model_validator(mode="after")
+    def _one_source(self) -> GridSpec:
+        if (self.heights is None) == (self.file is None):
+            raise ValueError("give exactly one of 'heights' or 'file'")
+        if self.heights is not None:
+            widths = {len(row) for row in self.heights}
+            if len(self.heights) < 2 or len(widths) != 1 or widths.pop() < 2:
+                raise ValueError("'heights' must be a rectangular table of at least 2 x 2")
+            if not all(math.isfinite(h) for row in self.heights for h in row):
+                raise ValueError("'heights' must be finite numbers")
+        return self
+
+
+class TerrainSpec(_Model):
+    """Terrain height is the maximum of the components present (Zheng's composition)."""
+
+    base: BaseTerrainSpec | None = None
+    peaks: tuple[PeakSpec, ...] = ()
+    grid: GridSpec | None = None
+
+
+class ThreatSpec(_Model):
+    center: Point2
+    radius: Positive
+    level: Positive
+
+
+class VehicleSpec(_Model):
+    cruise_speed_m_s: Annotated[float, Field(gt=0, le=150)]
+    max_bank_deg: Annotated[float, Field(gt=0, lt=80)]
+    max_turn_deg: Annotated[float, Field(gt=0, le=180)]
+    max_climb_deg: Annotated[float, Field(gt=0, lt=60)]
+    max_dive_deg: Annotated[float, Field(gt=0, lt=60)]
+    min_agl_m: NonNegative
+    max_altitude_m: float
+    threat_margin_m: NonNegative = 0.0
+
+    @property
+    def turn_radius_min_m(self) -> float:
+        """R_min = V^2 / (g tan(phi_max)) for a coordinated level turn."""
+        return self.cruise_speed_m_s**2 / (9.80665 * math.tan(math.radians(self.max_bank_deg)))
+
+
+class WeightsSpec(_Model):
+    length: NonNegative
+    height: NonNegative
+    threat: NonNegative
+
+    @model_validator(mode="after")
+    def _sum_to_one(self) -> WeightsSpec:
+        total = self.length + self.height + self.threat
+        if abs(total - 1.0) > 1e-9:
+            raise ValueError(f"length + height + threat must be 1 (got {total:g})")
+        return self
+
+
+class ChaoticSpec(_Model):
+    """Settings of the three chaotic mechanisms; each can be switched off for ablation."""
+
+    search: bool = True
+    search_points: Annotated[int, Field(ge=1, le=1000)] = 10
+    search_radius: Annotated[float, Field(gt=0, le=1)] = 0.1
+    mutate_losers: bool = True
+    loser_rate: Annotated[float, Field(ge=0, le=1)] = 0.2
+    loser_radius: Annotated[float, Field(gt=0, le=1)] = 0.2
+    disturbance: bool = True
+    variance_threshold: Annotated[float, Field(gt=0)] = 1e-3
+    disturbance_scale: Annotated[float, Field(gt=0, le=1)] = 0.05
+
+
+class PlannerSpec(_Model):
+    algorithm: Literal["de", "cde"] = "cde"
+    waypoints: Annotated[int, Field(ge=1, le=100)] = 10
+    population: Annotated[int, Field(ge=5, le=10000)] = 60
+    generations: Annotated[int, Field(ge=1, le=100000)] = 200
+    max_evaluations: Annotated[int, Field(ge=1)] | None = None
+    F: Annotated[float, Field(gt=0, le=2)] = 0.5
+    CR: Annotated[float, Field(ge=0, le=1)] = 0.9
+    seed: Annotated[int, Field(ge=0)] = 1
+    lateral_range: Positive = Field(
+        ..., description="largest offset of a waypoint from the start-goal axis, map units"
+    )
+    min_altitude: float | None = Field(
+        None, description="lowest waypoint altitude searched, map units (default: lowest terrain)"
+    )
+    chaotic: ChaoticSpec = ChaoticSpec()
+
+
+class Scenario(_Model):
+    """A whole planning problem, as read from a scenario file."""
+
+    name: Annotated[str, Field(min_length=1)]
+    description: str = ""
+    frame: FrameSpec
+    start: Point3
+    goal: Point3
+    terrain: TerrainSpec = TerrainSpec()
+    threats: tuple[ThreatSpec, ...] = ()
+    vehicle: VehicleSpec
+    weights: WeightsSpec
+    planner: PlannerSpec
+    # Sections read by later stages (mission export, simulation): kept as plain mappings
+    # here and validated by the stage that owns them.
+    mission: dict[str, Any] = Field(default_factory=dict)
+    simulation: dict[str, Any] = Field(default_factory=dict)
+    source: str = Field("", exclude=True, description="the file it was read from")
+
+    @field_validator("start", "goal")
+    @classmethod
+    def _finite(cls, value: Point3) -> Point3:
+        if not all(math.isfinite(v) for v in value):
+            raise ValueError("coordinates must be finite numbers")
+        return value
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Scenario:
+        s = self.frame.metres_per_unit
+        if math.hypot(self.goal[0] - self.start[0], self.goal[1] - self.start[1]) == 0:
+            raise ValueError("start and goal must differ horizontally")
+        for label, point in (("start", self.start), ("goal", self.goal)):
+            if point[2] * s > self.vehicle.max_altitude_m:
+                raise ValueError(
+                    f"{label} altitude {point[2] * s:g} m is above vehicle.max_altitude_m "
+                    f"({self.vehicle.max_altitude_m:g} m)"
+                )
+        return self
+
+    @property
+    def scale(self) -> float:
+        return self.frame.metres_per_unit
+
+    def with_planner(self, **changes: Any) -> Scenario:
+        """A copy with some planner settings replaced (validated again)."""
+        planner = PlannerSpec.model_validate({**self.planner.model_dump(), **changes})
+        return self.model_copy(update={"planner": planner})
+
+
+def _field_path(loc: tuple[int | str, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += f".{part}" if out else str(part)
+    return out or "(top level)"
+
+
+def _describe(error: dict[str, Any]) -> str:
+    message = str(error["msg"])
+    message = message.removeprefix("Value error, ")
+    if error["type"] == "extra_forbidden":
+        return "unknown field (check its spelling)"
+    if error["type"] == "missing":
+        return "required field is missing"
+    got = error.get("input")
+    if error["type"] not in {"model_type"} and not isinstance(got, dict | list):
+        message += f" (got {got!r})"
+    return message
+
+
+def parse_scenario(data: Any, *, source: str = "<scenario>") -> Scenario:
+    """Validate already-parsed YAML; raise one ScenarioError naming the first bad field."""
+    if not isinstance(data, dict):
+        raise ScenarioError("expected a mapping of scenario fields at the top level", path=source)
+    try:
+        scenario = Scenario.model_validate(data)
+    except ValidationError as exc:
+        errors = exc.errors()
+        first = errors[0]
+        more = f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""
+        raise ScenarioError(
+            _describe(dict(first)) + more, path=source, field=_field_path(first["loc"])
+        ) from None
+    return scenario.model_copy(update={"source": source})
+
+
+def _read_grid_file(grid: GridSpec, base_dir: Path, source: str) -> GridSpec:
+    assert grid.file is not None
+    path = base_dir / grid.file
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError(
+            f"cannot read height grid {path}: {exc.strerror}", path=source, field="terrain.grid.file"
+        ) from None
+    rows: list[tuple[float, ...]] = []
+    for number, row in enumerate(csv.reader(text.splitlines()), start=1):
+        if not row or all(not cell.strip() for cell in row):
+            continue
+        try:
+            rows.append(tuple(float(cell) for cell in row))
+        except ValueError:
+            raise ScenarioError(
+                f"line {number}: expected comma-separated numbers", path=str(path)
+            ) from None
+    try:
+        return GridSpec(origin=grid.origin, spacing=grid.spacing, heights=tuple(rows))
+    except ValidationError as exc:
+        raise ScenarioError(_describe(dict(exc.errors()[0])), path=str(path)) from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file; a height grid file is read relative to it."""
+    file = Path(path)
+    source = str(path)
+    try:
+        text = file.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError(f"cannot read scenario: {exc.strerror}", path=source) from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise ScenarioError(f"{where}invalid YAML: {problem}", path=source) from None
+    scenario = parse_scenario(data, source=source)
+    grid = scenario.terrain.grid
+    if grid is not None and grid.file is not None:
+        terrain = scenario.terrain.model_copy(
+            update={"grid": _read_grid_file(grid, file.parent, source)}
+        )
+        scenario = scenario.model_copy(update={"terrain": terrain})
+    return scenario
