@@ -37,7 +37,9 @@ class MissionItem:
     def params(self) -> tuple[float, float, float, float]:
         return (self.param1, self.param2, self.param3, self.param4)
 
-    def same_as(self, other: MissionItem, *, deg_tol: float = 1e-7, alt_tol_m: float = 0.01) -> bool:
+    def same_as(
+        self, other: MissionItem, *, deg_tol: float = 1e-7, alt_tol_m: float = 0.01
+    ) -> bool:
         """Equal within the tolerances of a MAVLink round trip (1e-7 deg, 1 cm)."""
 
         def close(a: float, b: float, tol: float) -> bool:

@@ -277,7 +277,9 @@ def _read_grid_file(grid: GridSpec, base_dir: Path, source: str) -> GridSpec:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ScenarioError(
-            f"cannot read height grid {path}: {exc.strerror}", path=source, field="terrain.grid.file"
+            f"cannot read height grid {path}: {exc.strerror}",
+            path=source,
+            field="terrain.grid.file",
         ) from None
     rows: list[tuple[float, ...]] = []
     for number, row in enumerate(csv.reader(text.splitlines()), start=1):

@@ -6,7 +6,7 @@ Gaussian peaks, height grid), each written in map units and scaled to metres her
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -20,6 +20,7 @@ class Terrain:
 
     spec: TerrainSpec
     metres_per_unit: float
+    _grid: NDArray[np.float64] | None = field(init=False, repr=False, default=None)
 
     def __post_init__(self) -> None:
         grid = self.spec.grid
@@ -76,8 +77,8 @@ class Terrain:
                 dy = (y - p.center[1]) / p.spread[1]
                 peaks = peaks + p.height * np.exp(-(dx * dx) - dy * dy)
             combine(peaks)
-        if self.spec.grid is not None:
-            combine(_bilinear(self.spec.grid, getattr(self, "_grid"), x, y))
+        if self.spec.grid is not None and self._grid is not None:
+            combine(_bilinear(self.spec.grid, self._grid, x, y))
         if height is None:
             return np.zeros(np.broadcast_shapes(x.shape, y.shape))
         return height * s
