@@ -176,6 +176,11 @@ class PlannerSpec(_Model):
     lateral_range: Positive = Field(
         ..., description="largest offset of a waypoint from the start-goal axis, map units"
     )
+    detour_factor: Annotated[float, Field(ge=1, le=10)] = Field(
+        1.5,
+        description="altitudes searched on each plane are those the climb and dive limits "
+        "reach over this many times the straight distance from start and to goal",
+    )
     min_altitude: float | None = Field(
         None, description="lowest waypoint altitude searched, map units (default: lowest terrain)"
     )

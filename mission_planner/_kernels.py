@@ -1,0 +1,186 @@
+"""Compiled inner loop of the cost: one pass over a population of waypoint paths.
+
+numba keeps the paper's per-segment arithmetic readable as loops while evaluating a
+population of 60 paths in a fraction of a millisecond (see bench/planner.py). `cost.py`
+owns the meaning of every number; this module only computes them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# Output columns of `evaluate_population`.
+TERM_LENGTH, TERM_HEIGHT, TERM_THREAT = 0, 1, 2
+V_THREAT, V_TERRAIN, V_ALTITUDE, V_TURN, V_CLIMB, V_TURN_ROOM = 0, 1, 2, 3, 4, 5
+N_TERMS, N_VIOLATIONS = 3, 6
+
+_THREAT_FRACTIONS = (0.1, 0.3, 0.5, 0.7, 0.9)
+
+
+@njit(cache=True, inline="always")
+def _segment_distance(px, py, ax, ay, bx, by):  # type: ignore[no-untyped-def]
+    """Horizontal distance from point p to segment a-b."""
+    abx, aby = bx - ax, by - ay
+    denom = abx * abx + aby * aby
+    t = 0.0
+    if denom > 1e-12:
+        t = ((px - ax) * abx + (py - ay) * aby) / denom
+        t = min(max(t, 0.0), 1.0)
+    dx, dy = px - (ax + t * abx), py - (ay + t * aby)
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@njit(cache=True, inline="always")
+def _ground(x, y, r_x0, r_y0, r_step, raster):  # type: ignore[no-untyped-def]
+    """Bilinear interpolation of the terrain raster (edge value held outside);
+    `r_step` is the inverse of the raster spacing."""
+    rows, cols = raster.shape
+    gx = min(max((x - r_x0) * r_step, 0.0), cols - 1.0)
+    gy = min(max((y - r_y0) * r_step, 0.0), rows - 1.0)
+    i = min(int(gx), cols - 2)
+    j = min(int(gy), rows - 2)
+    fx, fy = gx - i, gy - j
+    return (raster[j, i] * (1 - fx) + raster[j, i + 1] * fx) * (1 - fy) + (
+        raster[j + 1, i] * (1 - fx) + raster[j + 1, i + 1] * fx
+    ) * fy
+
+
+@njit(cache=True, inline="always")
+def _keep_out_shortfall(ax, ay, bx, by, centers, keep_out):  # type: ignore[no-untyped-def]
+    total = 0.0
+    for k in range(centers.shape[0]):
+        d = _segment_distance(centers[k, 0], centers[k, 1], ax, ay, bx, by)
+        if d < keep_out[k]:
+            total += keep_out[k] - d
+    return total
+
+
+@njit(cache=True, inline="always")
+def _terrain_shortfall(a, b, spacing, min_agl, r_x0, r_y0, r_step, raster, flat):  # type: ignore[no-untyped-def]
+    """Worst shortfall below min AGL along a-b, sampled no farther apart than `spacing`."""
+    length = math.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2)
+    samples = max(math.ceil(length / spacing) + 1, 2)
+    worst = 0.0
+    for m in range(samples):
+        t = m / (samples - 1)
+        x = a[0] + t * (b[0] - a[0])
+        y = a[1] + t * (b[1] - a[1])
+        z = a[2] + t * (b[2] - a[2])
+        ground = 0.0 if flat else _ground(x, y, r_x0, r_y0, r_step, raster)
+        short = ground + min_agl - z
+        if short > worst:
+            worst = short
+    return worst
+
+
+@njit(cache=True)
+def evaluate_population(  # type: ignore[no-untyped-def]
+    points,  # (NP, N, 3) metres
+    scale,  # metres per map unit
+    centers,  # (K, 2) metres
+    radii,  # (K,) metres
+    levels,  # (K,)
+    margin,  # threat clearance margin, metres
+    turn_radius,  # R_min, metres
+    max_turn,  # radians
+    max_climb,  # radians
+    max_dive,  # radians
+    max_altitude,  # metres
+    min_agl,  # metres
+    spacing,  # largest horizontal distance between terrain samples, metres
+    r_x0,
+    r_y0,
+    r_step,  # 1 / raster spacing, 1/metres
+    raster,  # (rows, cols) terrain heights, metres (already padded for its error)
+    flat,  # True when there is no terrain
+):
+    n_pop, n_pts = points.shape[0], points.shape[1]
+    n_seg = n_pts - 1
+    n_thr = centers.shape[0]
+    terms = np.zeros((n_pop, N_TERMS))
+    viol = np.zeros((n_pop, N_VIOLATIONS))
+    keep_out = radii + margin
+    seg = np.empty((n_seg, 3))
+    horiz = np.empty(n_seg)
+    tangent = np.zeros(n_pts)  # fillet tangent length at each vertex (0 at start, goal)
+    before = np.empty(3)
+    after = np.empty(3)
+    inv_s = 1.0 / scale
+    for i in range(n_pop):
+        p = points[i]
+        f_len = 0.0
+        f_height = 0.0
+        f_threat = 0.0
+        v_climb = 0.0
+        for s in range(n_seg):
+            for c in range(3):
+                seg[s, c] = p[s + 1, c] - p[s, c]
+            horiz[s] = math.sqrt(seg[s, 0] ** 2 + seg[s, 1] ** 2)
+            length_u = math.sqrt(seg[s, 0] ** 2 + seg[s, 1] ** 2 + seg[s, 2] ** 2) * inv_s
+            f_len += length_u * length_u
+            f_height += 0.5 * (p[s, 2] + p[s + 1, 2]) * inv_s
+            # Eq. (4): charged when the segment comes within the threat radius.
+            seg_threat = 0.0
+            for k in range(n_thr):
+                reach = _segment_distance(
+                    centers[k, 0], centers[k, 1], p[s, 0], p[s, 1], p[s + 1, 0], p[s + 1, 1]
+                )
+                if reach <= radii[k]:
+                    acc = 0.0
+                    for f in _THREAT_FRACTIONS:
+                        dx = (p[s, 0] + f * seg[s, 0] - centers[k, 0]) * inv_s
+                        dy = (p[s, 1] + f * seg[s, 1] - centers[k, 1]) * inv_s
+                        d2 = max(dx * dx + dy * dy, 1e-12)
+                        acc += 1.0 / (d2 * d2)
+                    seg_threat += levels[k] * acc
+            f_threat += length_u / 5.0 * seg_threat
+            gamma = math.atan2(seg[s, 2], max(horiz[s], 1e-9))
+            v_climb += max(gamma - max_climb, 0.0) + max(-gamma - max_dive, 0.0)
+        terms[i, TERM_LENGTH] = f_len
+        terms[i, TERM_HEIGHT] = f_height
+        terms[i, TERM_THREAT] = f_threat
+
+        v_turn = 0.0
+        v_threat = 0.0
+        v_terrain = 0.0
+        for w in range(1, n_pts - 1):
+            h_in = math.atan2(seg[w - 1, 1], seg[w - 1, 0])
+            h_out = math.atan2(seg[w, 1], seg[w, 0])
+            change = abs((h_out - h_in + math.pi) % (2 * math.pi) - math.pi)
+            v_turn += max(change - max_turn, 0.0)
+            tangent[w] = turn_radius * math.tan(min(change, math.radians(179.0)) / 2.0)
+            # Chord between the fillet's tangent points: with the two half-legs it bounds
+            # the arc, so keeping it clear keeps the smoothed path clear.
+            lb = min(tangent[w], horiz[w - 1])
+            la = min(tangent[w], horiz[w])
+            for c in range(3):
+                before[c] = p[w, c] - lb * seg[w - 1, c] / max(horiz[w - 1], 1e-9)
+                after[c] = p[w, c] + la * seg[w, c] / max(horiz[w], 1e-9)
+            v_threat += _keep_out_shortfall(
+                before[0], before[1], after[0], after[1], centers, keep_out
+            )
+            v_terrain += _terrain_shortfall(
+                before, after, spacing, min_agl, r_x0, r_y0, r_step, raster, flat
+            )
+        v_room = 0.0
+        v_alt = 0.0
+        for s in range(n_seg):
+            v_room += max(tangent[s] + tangent[s + 1] - horiz[s], 0.0)
+            v_threat += _keep_out_shortfall(
+                p[s, 0], p[s, 1], p[s + 1, 0], p[s + 1, 1], centers, keep_out
+            )
+            v_terrain += _terrain_shortfall(
+                p[s], p[s + 1], spacing, min_agl, r_x0, r_y0, r_step, raster, flat
+            )
+        for w in range(n_pts):
+            v_alt += max(p[w, 2] - max_altitude, 0.0)
+        viol[i, V_THREAT] = v_threat * inv_s
+        viol[i, V_TERRAIN] = v_terrain * inv_s
+        viol[i, V_ALTITUDE] = v_alt * inv_s
+        viol[i, V_TURN] = v_turn
+        viol[i, V_CLIMB] = v_climb
+        viol[i, V_TURN_ROOM] = v_room * inv_s
+    return terms, viol

@@ -1,0 +1,292 @@
+"""The planning problem: the paper's cost (eqs. 1-4) and the hard constraints, vectorised.
+
+Everything is evaluated for a whole population of waypoint paths at once, shaped
+(NP, N, 3) in local metres. The cost terms are computed in map units, as the paper prints
+them, so its weights mean what they meant there:
+
+- length  f(l) = sum_i l_i^2, l_i the 3-D length of segment i (eq. 2);
+- height  f(h) = sum_i h_i, h_i the mean altitude above sea level of segment i (eq. 3);
+- threat  f(c) (eq. 4): segment i is charged for threat k when it comes within the threat's
+  radius (R_ik <= R_k, R_ik read as the least horizontal distance between the segment and
+  the threat centre), with L_i / 5 * t_k * sum over the points at 0.1, 0.3, 0.5, 0.7, 0.9 of
+  the segment of 1 / d^4, d the horizontal distance of that point to the centre.
+
+Hard constraints, each a non-negative shortfall (0 when met), in map units for distances
+and radians for angles; their sum is the violation used by Deb's feasibility rules.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._kernels import (
+    N_TERMS,
+    N_VIOLATIONS,
+    TERM_HEIGHT,
+    TERM_LENGTH,
+    TERM_THREAT,
+    evaluate_population,
+)
+from .encoding import AxisEncoding
+from .scenario import Scenario
+from .terrain import Terrain
+
+CONSTRAINTS = ("threat", "terrain", "altitude", "turn", "climb", "turn_room")
+# Terrain is sampled along every segment and chord no farther apart than a quarter of the
+# terrain's shortest feature, and never farther than this.
+MAX_TERRAIN_SPACING_M = 100.0
+FEASIBLE_TOL = 1e-9
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Evaluation:
+    cost: Array  # (NP,) weighted cost F
+    violation: Array  # (NP,) summed constraint shortfall
+
+    @property
+    def feasible(self) -> NDArray[np.bool_]:
+        return self.violation <= FEASIBLE_TOL
+
+
+def turn_angles(points: Array) -> Array:
+    """Horizontal heading change (radians, in [0, pi]) at each interior vertex: (..., N-2)."""
+    seg = np.diff(points[..., :2], axis=-2)
+    heading = np.arctan2(seg[..., 1], seg[..., 0])
+    change = np.diff(heading, axis=-1)
+    return np.abs((change + np.pi) % (2 * np.pi) - np.pi)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class TerrainRaster:
+    """The terrain sampled on a fine grid over the searched corridor, for the planner's
+    inner loop. `heights_m` already include `pad_m`, the largest amount by which bilinear
+    interpolation was found to under-read the exact terrain, so the planner never sees
+    the ground lower than it is."""
+
+    x0_m: float
+    y0_m: float
+    step_m: float
+    heights_m: Array
+    pad_m: float
+
+    @classmethod
+    def build(cls, terrain: Terrain, corners: Array, *, step_m: float) -> TerrainRaster:
+        lo = corners.min(axis=0) - 2 * step_m
+        hi = corners.max(axis=0) + 2 * step_m
+        xs = np.arange(lo[0], hi[0] + step_m, step_m)
+        ys = np.arange(lo[1], hi[1] + step_m, step_m)
+        gx, gy = np.meshgrid(xs, ys)
+        nodes = terrain(gx, gy)
+        # Bilinear interpolation errs most at cell centres and edge midpoints.
+        probes = [
+            (gx[:-1, :-1] + step_m / 2, gy[:-1, :-1] + step_m / 2),
+            (gx[:-1, :-1] + step_m / 2, gy[:-1, :-1]),
+            (gx[:-1, :-1], gy[:-1, :-1] + step_m / 2),
+        ]
+        raster = cls(x0_m=float(xs[0]), y0_m=float(ys[0]), step_m=step_m, heights_m=nodes, pad_m=0)
+        pad = 0.0
+        for px, py in probes:
+            pad = max(pad, float(np.max(terrain(px, py) - raster.interpolate(px, py))))
+        pad = 1.1 * max(pad, 0.0) + 0.01
+        return cls(
+            x0_m=float(xs[0]), y0_m=float(ys[0]), step_m=step_m, heights_m=nodes + pad, pad_m=pad
+        )
+
+    def interpolate(self, x_m: Array, y_m: Array) -> Array:
+        rows, cols = self.heights_m.shape
+        gx = np.clip((x_m - self.x0_m) / self.step_m, 0.0, cols - 1.0)
+        gy = np.clip((y_m - self.y0_m) / self.step_m, 0.0, rows - 1.0)
+        i = np.minimum(gx.astype(np.intp), cols - 2)
+        j = np.minimum(gy.astype(np.intp), rows - 2)
+        fx, fy = gx - i, gy - j
+        h = self.heights_m
+        return (h[j, i] * (1 - fx) + h[j, i + 1] * fx) * (1 - fy) + (
+            h[j + 1, i] * (1 - fx) + h[j + 1, i + 1] * fx
+        ) * fy
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A scenario turned into arrays: encoding, cost weights, threats and limits in metres."""
+
+    scenario: Scenario
+    encoding: AxisEncoding
+    terrain: Terrain
+    raster: TerrainRaster
+    threat_centers_m: Array  # (K, 2)
+    threat_radii_m: Array  # (K,)
+    threat_levels: Array  # (K,)
+    terrain_spacing_m: float
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario) -> Problem:
+        s = scenario.scale
+        p = scenario.planner
+        v = scenario.vehicle
+        terrain = Terrain.of(scenario)
+        start = np.asarray(scenario.start, dtype=float) * s
+        goal = np.asarray(scenario.goal, dtype=float) * s
+        lateral = p.lateral_range * s
+        corridor = _corridor_corners(start, goal, lateral)
+        if p.min_altitude is not None:
+            floor = p.min_altitude * s
+        elif terrain.flat:
+            floor = v.min_agl_m
+        else:
+            floor = _lowest_terrain(terrain, start, goal, lateral) + v.min_agl_m
+        alt_min, alt_max = _reachable_altitudes(scenario, start, goal, floor)
+        encoding = AxisEncoding(
+            start_m=start,
+            goal_m=goal,
+            n_waypoints=p.waypoints,
+            lateral_range_m=lateral,
+            altitude_min_m=alt_min,
+            altitude_max_m=alt_max,
+        )
+        spacing = MAX_TERRAIN_SPACING_M
+        if terrain.flat:
+            raster = TerrainRaster(x0_m=0, y0_m=0, step_m=1, heights_m=np.zeros((2, 2)), pad_m=0)
+        else:
+            feature = terrain.feature_size_m()
+            spacing = min(spacing, feature / 4)
+            step = float(np.clip(feature / 12, 2.0, 50.0))
+            # Keep the raster to a few million nodes whatever the corridor's size.
+            area = np.prod(corridor.max(axis=0) - corridor.min(axis=0))
+            step = max(step, float(np.sqrt(area / 4e6)))
+            raster = TerrainRaster.build(terrain, corridor, step_m=step)
+        threats = scenario.threats
+        return cls(
+            scenario=scenario,
+            encoding=encoding,
+            terrain=terrain,
+            raster=raster,
+            threat_centers_m=np.array([t.center for t in threats], dtype=float).reshape(-1, 2) * s,
+            threat_radii_m=np.array([t.radius for t in threats], dtype=float) * s,
+            threat_levels=np.array([t.level for t in threats], dtype=float),
+            terrain_spacing_m=spacing,
+        )
+
+    @property
+    def dimension(self) -> int:
+        return self.encoding.dimension
+
+    def _run(self, points: Array) -> tuple[Array, Array]:
+        p = np.ascontiguousarray(points, dtype=float)
+        batch = p.shape[:-2]
+        p = p.reshape(-1, p.shape[-2], 3)
+        v = self.scenario.vehicle
+        r = self.raster
+        terms, viol = evaluate_population(
+            p,
+            self.scenario.scale,
+            self.threat_centers_m,
+            self.threat_radii_m,
+            self.threat_levels,
+            v.threat_margin_m,
+            v.turn_radius_min_m,
+            np.radians(v.max_turn_deg),
+            np.radians(v.max_climb_deg),
+            np.radians(v.max_dive_deg),
+            v.max_altitude_m,
+            v.min_agl_m,
+            self.terrain_spacing_m,
+            r.x0_m,
+            r.y0_m,
+            1.0 / r.step_m,
+            r.heights_m,
+            self.terrain.flat,
+        )
+        return terms.reshape(*batch, N_TERMS), viol.reshape(*batch, N_VIOLATIONS)
+
+    def cost_terms(self, points: Array) -> dict[str, Array]:
+        """Unweighted f(l), f(h), f(c) (map units) of paths (..., N, 3) in metres."""
+        terms, _ = self._run(points)
+        return {
+            "length": terms[..., TERM_LENGTH],
+            "height": terms[..., TERM_HEIGHT],
+            "threat": terms[..., TERM_THREAT],
+        }
+
+    def constraint_violations(self, points: Array) -> dict[str, Array]:
+        """Each constraint's shortfall for paths (..., N, 3), keyed by name (CONSTRAINTS).
+
+        threat: metres inside (radius + margin), summed over segments, corner chords and
+        threats; terrain: the worst shortfall below min AGL of each segment and chord,
+        summed; altitude: metres above the ceiling at the waypoints; turn, climb: radians
+        beyond the limits; turn_room: metres of leg missing for the fillets at its ends.
+        Distances are then divided by metres_per_unit.
+        """
+        _, viol = self._run(points)
+        return {name: viol[..., col] for col, name in enumerate(CONSTRAINTS)}
+
+    def weighted(self, terms: dict[str, Array]) -> Array:
+        w = self.scenario.weights
+        return w.length * terms["length"] + w.height * terms["height"] + w.threat * terms["threat"]
+
+    def evaluate_points(self, points: Array) -> Evaluation:
+        terms, viol = self._run(points)
+        w = self.scenario.weights
+        cost = (
+            w.length * terms[..., TERM_LENGTH]
+            + w.height * terms[..., TERM_HEIGHT]
+            + w.threat * terms[..., TERM_THREAT]
+        )
+        return Evaluation(cost=cost, violation=viol.sum(axis=-1))
+
+    def evaluate(self, genes: Array) -> Evaluation:
+        """Cost and violation of a population of gene vectors (NP, D) in [0, 1]."""
+        return self.evaluate_points(self.encoding.decode(genes))
+
+
+def _reachable_altitudes(
+    scenario: Scenario, start: Array, goal: Array, floor_m: float
+) -> tuple[Array, Array]:
+    """Altitude bounds of each plane: what the climb and dive limits can reach from the
+    start and still leave reachable at the goal, over a horizontal distance of
+    `detour_factor` times the straight one; never below `floor_m` or above the ceiling."""
+    p, v = scenario.planner, scenario.vehicle
+    length = float(np.hypot(*(goal[:2] - start[:2])))
+    a = np.arange(1, p.waypoints + 1) / (p.waypoints + 1) * length * p.detour_factor
+    b = length * p.detour_factor - a
+    up, down = np.tan(np.radians(v.max_climb_deg)), np.tan(np.radians(v.max_dive_deg))
+    hi = np.minimum(start[2] + up * a, goal[2] + down * b)
+    lo = np.maximum(start[2] - down * a, goal[2] - up * b)
+    hi = np.minimum(hi, v.max_altitude_m)
+    lo = np.maximum(lo, min(floor_m, start[2], goal[2]))
+    # Keep a band to search even where the cone closes (start and goal far apart in height).
+    hi = np.maximum(hi, lo + 1.0)
+    return lo, hi
+
+
+def _corridor_corners(start: Array, goal: Array, lateral_m: float) -> Array:
+    axis = goal[:2] - start[:2]
+    normal = np.array([-axis[1], axis[0]]) / float(np.hypot(*axis))
+    return np.array(
+        [
+            start[:2] + lateral_m * normal,
+            start[:2] - lateral_m * normal,
+            goal[:2] + lateral_m * normal,
+            goal[:2] - lateral_m * normal,
+        ]
+    )
+
+
+def _lowest_terrain(terrain: Terrain, start: Array, goal: Array, lateral_m: float) -> float:
+    """Lowest ground over the searched corridor (sampled on a grid finer than its features)."""
+    if terrain.flat:
+        return 0.0
+    axis = goal[:2] - start[:2]
+    length = float(np.hypot(*axis))
+    along, normal = axis / length, np.array([-axis[1], axis[0]]) / length
+    step = terrain.feature_size_m() / 4
+    u = np.linspace(0.0, length, max(int(length / step), 2) + 1)
+    w = np.linspace(-lateral_m, lateral_m, max(int(2 * lateral_m / step), 2) + 1)
+    uu, ww = np.meshgrid(u, w)
+    x = start[0] + uu * along[0] + ww * normal[0]
+    y = start[1] + uu * along[1] + ww * normal[1]
+    return float(terrain(x, y).min())

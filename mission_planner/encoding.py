@@ -1,0 +1,77 @@
+"""Genes <-> waypoints: n interior waypoints on planes perpendicular to the start-goal axis.
+
+The rotated frame of the Duan-group planners: the horizontal start-goal axis is cut by n
+equally spaced planes; waypoint k lies on plane k, at a signed lateral offset from the axis
+(positive to the left, looking from start to goal) and an altitude. A solution is the
+vector [offset_1, altitude_1, offset_2, altitude_2, ...] (D = 2n), held normalised to
+[0, 1]^D: gene 0 is the lower bound, 1 the upper. Start and goal are fixed. Each plane
+has its own altitude bounds (the planner narrows them to what the climb and dive limits
+can reach from the start and the goal).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class AxisEncoding:
+    start_m: NDArray[np.float64]  # (3,) local metres
+    goal_m: NDArray[np.float64]  # (3,)
+    n_waypoints: int
+    lateral_range_m: float  # offsets lie in [-range, +range]
+    altitude_min_m: NDArray[np.float64]  # (n,) lowest altitude searched on each plane
+    altitude_max_m: NDArray[np.float64]  # (n,)
+
+    def __post_init__(self) -> None:
+        lo = np.broadcast_to(np.asarray(self.altitude_min_m, dtype=float), (self.n_waypoints,))
+        hi = np.broadcast_to(np.asarray(self.altitude_max_m, dtype=float), (self.n_waypoints,))
+        if np.any(hi <= lo):
+            raise ValueError("altitude_max_m must be above altitude_min_m on every plane")
+        object.__setattr__(self, "altitude_min_m", lo.copy())
+        object.__setattr__(self, "altitude_max_m", hi.copy())
+        axis = self.goal_m[:2] - self.start_m[:2]
+        length = float(np.hypot(*axis))
+        along = axis / length
+        normal = np.array([-along[1], along[0]])
+        stations = np.arange(1, self.n_waypoints + 1) / (self.n_waypoints + 1) * length
+        # (n, 2) foot points of the planes on the axis.
+        feet = self.start_m[:2] + stations[:, None] * along
+        object.__setattr__(self, "_normal", normal)
+        object.__setattr__(self, "_feet", feet)
+        object.__setattr__(self, "axis_length_m", length)
+        object.__setattr__(self, "stations_m", stations)
+
+    @property
+    def dimension(self) -> int:
+        return 2 * self.n_waypoints
+
+    def decode(self, genes: ArrayLike) -> NDArray[np.float64]:
+        """(..., D) genes in [0, 1] -> (..., n + 2, 3) metres, start and goal included."""
+        g = np.asarray(genes, dtype=float)
+        offsets = (2.0 * g[..., 0::2] - 1.0) * self.lateral_range_m
+        altitudes = self.altitude_min_m + g[..., 1::2] * (self.altitude_max_m - self.altitude_min_m)
+        feet: NDArray[np.float64] = self._feet  # type: ignore[attr-defined]
+        normal: NDArray[np.float64] = self._normal  # type: ignore[attr-defined]
+        xy = feet + offsets[..., None] * normal
+        interior = np.concatenate([xy, altitudes[..., None]], axis=-1)
+        batch = g.shape[:-1]
+        start = np.broadcast_to(self.start_m, (*batch, 1, 3))
+        goal = np.broadcast_to(self.goal_m, (*batch, 1, 3))
+        return np.concatenate([start, interior, goal], axis=-2)
+
+    def encode(self, waypoints_m: ArrayLike) -> NDArray[np.float64]:
+        """Inverse of `decode` for waypoints that lie on the planes: (..., n + 2, 3) -> (..., D)."""
+        w = np.asarray(waypoints_m, dtype=float)[..., 1:-1, :]
+        feet: NDArray[np.float64] = self._feet  # type: ignore[attr-defined]
+        normal: NDArray[np.float64] = self._normal  # type: ignore[attr-defined]
+        offsets = np.sum((w[..., :2] - feet) * normal, axis=-1)
+        genes = np.empty((*w.shape[:-2], self.dimension))
+        genes[..., 0::2] = (offsets / self.lateral_range_m + 1.0) / 2.0
+        genes[..., 1::2] = (w[..., 2] - self.altitude_min_m) / (
+            self.altitude_max_m - self.altitude_min_m
+        )
+        return genes

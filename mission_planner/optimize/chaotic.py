@@ -1,0 +1,161 @@
+"""Chaotic DE: classic DE plus the paper's three chaotic mechanisms, each switchable.
+
+1. Chaotic local search (Section V, step 6): after each generation, a series of points
+   driven by the logistic map (eq. 8) is spread around the best solution, in the
+   normalised space, over a radius that shrinks as the run goes on; the best of them
+   replaces the best individual when it is better.
+2. Chaotic mutation of the non-winners (abstract): a target whose trial lost selection is,
+   with probability `loser_rate`, moved by its own logistic-map sequence within
+   `loser_radius`, and kept moved only if that is better.
+3. Disturbance of the best (abstract): when the population's fitness variance ratio
+   (the squared coefficient of variation of the costs of an all-feasible population) falls
+   below `variance_threshold`, the population has converged; the best individual is then
+   displaced by a small chaotic step (`disturbance_scale`) so the search can leave the
+   basin. The best point ever found is kept by the solver regardless.
+All chaotic evaluations of a generation go out in one vectorised call and are counted.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .de import Array, DifferentialEvolution, deb_better_one
+
+# The logistic map x -> 4x(1 - x) has fixed points 0 and 3/4 and reaches them from 1/4,
+# 1/2 and 1; in floating point an orbit can also collapse onto them. Values that come
+# within this distance of any of them are redrawn.
+_TRAPS = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
+_GUARD = 1e-9
+
+
+class LogisticMap:
+    """Independent logistic-map sequences (eq. 8) of a given shape, guarded against traps."""
+
+    def __init__(self, rng: np.random.Generator, shape: tuple[int, ...]) -> None:
+        self.rng = rng
+        self.state = self._draw(shape)
+        self._repair()
+
+    def _draw(self, shape: tuple[int, ...] | int) -> Array:
+        return self.rng.uniform(0.01, 0.99, size=shape)
+
+    def _repair(self) -> None:
+        near = np.min(np.abs(self.state[..., None] - _TRAPS), axis=-1) < _GUARD
+        bad = near | ~np.isfinite(self.state)
+        if np.any(bad):
+            self.state[bad] = self._draw(int(np.count_nonzero(bad)))
+
+    def next(self) -> Array:
+        """Advance every sequence one step and return the new values, in (0, 1)."""
+        self.state = 4.0 * self.state * (1.0 - self.state)
+        self._repair()
+        return self.state.copy()
+
+    def series(self, count: int) -> Array:
+        """`count` successive iterates of the map, stacked: (count, *shape)."""
+        return np.stack([self.next() for _ in range(count)])
+
+
+class ChaoticDE(DifferentialEvolution):
+    name = "cde"
+
+    def __init__(
+        self,
+        problem: Any,
+        *,
+        search: bool = True,
+        search_points: int = 10,
+        search_radius: float = 0.1,
+        mutate_losers: bool = True,
+        loser_rate: float = 0.2,
+        loser_radius: float = 0.2,
+        disturbance: bool = True,
+        variance_threshold: float = 1e-6,
+        disturbance_scale: float = 0.05,
+        **kwargs: Any,
+    ) -> None:
+        self.search = search
+        self.search_points = search_points
+        self.search_radius = search_radius
+        self.mutate_losers = mutate_losers
+        self.loser_rate = loser_rate
+        self.loser_radius = loser_radius
+        self.disturbance = disturbance
+        self.variance_threshold = variance_threshold
+        self.disturbance_scale = disturbance_scale
+        self.disturbances = 0
+        self._lost: NDArray[np.bool_] | None = None
+        super().__init__(problem, **kwargs)
+        d = self.dimension
+        self.search_map = LogisticMap(self.rng, (d,))
+        self.loser_map = LogisticMap(self.rng, (self.size, d))
+        self.disturb_map = LogisticMap(self.rng, (d,))
+
+    def after_selection(self, won: NDArray[np.bool_]) -> None:
+        self._lost = ~won
+
+    def variance_ratio(self) -> float:
+        """sigma^2 / mean^2 of the costs; infinite while any individual is infeasible."""
+        if np.any(self.violation > 0):
+            return float("inf")
+        mean = float(np.mean(self.cost))
+        return float(np.var(self.cost)) / max(mean * mean, 1e-300)
+
+    def after_generation(self) -> None:
+        candidates: list[Array] = []
+        slots: list[NDArray[np.intp]] = []  # which individual each candidate competes with
+        best = self.best_index()
+        if self.search:
+            progress = self.generation / max(self.max_generations, 1)
+            radius = self.search_radius * (1.0 - 0.9 * progress)
+            waves = self.search_map.series(self.search_points)
+            candidates.append(np.clip(self.population[best] + radius * (2 * waves - 1), 0, 1))
+            slots.append(np.full(self.search_points, best))
+        if self.mutate_losers and self._lost is not None:
+            chaos = self.loser_map.next()
+            chosen = np.flatnonzero(self._lost & (self.rng.random(self.size) < self.loser_rate))
+            chosen = chosen[chosen != best]
+            moved = self.population[chosen] + self.loser_radius * (2 * chaos[chosen] - 1)
+            candidates.append(np.clip(moved, 0, 1))
+            slots.append(chosen)
+        if candidates:
+            genes = np.concatenate(candidates)
+            slot = np.concatenate(slots)
+            left = self.remaining_evaluations()
+            if left is not None:
+                genes, slot = genes[: max(left, 0)], slot[: max(left, 0)]
+            if len(genes):
+                self._replace_if_better(genes, slot, self.evaluate(genes))
+        if self.disturbance and self.variance_ratio() < self.variance_threshold:
+            self._disturb_best()
+
+    def _replace_if_better(self, genes: Array, slot: NDArray[np.intp], ev: Any) -> None:
+        # Several search points compete for the best's slot: take them in order so each
+        # slot ends up with the best candidate that beat it.
+        for k in range(len(genes)):
+            i = slot[k]
+            if deb_better_one(
+                float(ev.cost[k]),
+                float(ev.violation[k]),
+                float(self.cost[i]),
+                float(self.violation[i]),
+            ):
+                self.population[i] = genes[k]
+                self.cost[i] = ev.cost[k]
+                self.violation[i] = ev.violation[k]
+
+    def _disturb_best(self) -> None:
+        left = self.remaining_evaluations()
+        if left is not None and left < 1:
+            return
+        best = self.best_index()
+        step = self.disturbance_scale * (2 * self.disturb_map.next() - 1)
+        moved = np.clip(self.population[best] + step, 0, 1)[None, :]
+        ev = self.evaluate(moved)
+        self.population[best] = moved[0]
+        self.cost[best] = ev.cost[0]
+        self.violation[best] = ev.violation[0]
+        self.disturbances += 1
