@@ -31,6 +31,7 @@ class PlanResult:
     evaluations: int
     generations: int
     history: tuple[float, ...]
+    history_violation: tuple[float, ...]
     history_evaluations: tuple[int, ...]
     waypoints_enu_m: NDArray[np.float64]  # (n + 2, 3): start, interior, goal
     waypoints_geo: NDArray[np.float64]  # (n + 2, 3): lat_deg, lon_deg, alt_amsl_m
@@ -57,7 +58,7 @@ def make_solver(
     }
     if settings.algorithm == "de":
         return DifferentialEvolution(problem, **common)
-    return ChaoticDE(problem, **settings.chaotic.model_dump(), **common)
+    return ChaoticDE(problem, chaotic=settings.chaotic, **common)
 
 
 def plan(
@@ -105,6 +106,7 @@ def _plan_result(
         evaluations=result.nfev,
         generations=result.nit,
         history=result.history_cost,
+        history_violation=result.history_violation,
         history_evaluations=result.history_nfev,
         waypoints_enu_m=points,
         waypoints_geo=scenario.frame.geo.to_geodetic(points),

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from ..errors import UserError
 
 # Modules under mission_planner.cli, one per command (or family of commands).
-COMMAND_MODULES: tuple[str, ...] = ("plan",)
+COMMAND_MODULES: tuple[str, ...] = ("plan", "export", "inspect")
 
 
 def build_parser() -> argparse.ArgumentParser:

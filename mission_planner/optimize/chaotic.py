@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..scenario import ChaoticSpec
 from .de import Array, DifferentialEvolution, deb_better_one
 
 # The logistic map x -> 4x(1 - x) has fixed points 0 and 3/4 and reaches them from 1/4,
@@ -62,30 +63,18 @@ class LogisticMap:
 class ChaoticDE(DifferentialEvolution):
     name = "cde"
 
-    def __init__(
-        self,
-        problem: Any,
-        *,
-        search: bool = True,
-        search_points: int = 10,
-        search_radius: float = 0.1,
-        mutate_losers: bool = True,
-        loser_rate: float = 0.2,
-        loser_radius: float = 0.2,
-        disturbance: bool = True,
-        variance_threshold: float = 1e-6,
-        disturbance_scale: float = 0.05,
-        **kwargs: Any,
-    ) -> None:
-        self.search = search
-        self.search_points = search_points
-        self.search_radius = search_radius
-        self.mutate_losers = mutate_losers
-        self.loser_rate = loser_rate
-        self.loser_radius = loser_radius
-        self.disturbance = disturbance
-        self.variance_threshold = variance_threshold
-        self.disturbance_scale = disturbance_scale
+    def __init__(self, problem: Any, *, chaotic: ChaoticSpec | None = None, **kwargs: Any) -> None:
+        c = chaotic if chaotic is not None else ChaoticSpec()
+        self.settings = c
+        self.search = c.search
+        self.search_points = c.search_points
+        self.search_radius = c.search_radius
+        self.mutate_losers = c.mutate_losers
+        self.loser_rate = c.loser_rate
+        self.loser_radius = c.loser_radius
+        self.disturbance = c.disturbance
+        self.variance_threshold = c.variance_threshold
+        self.disturbance_scale = c.disturbance_scale
         self.disturbances = 0
         self._lost: NDArray[np.bool_] | None = None
         super().__init__(problem, **kwargs)

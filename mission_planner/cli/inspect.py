@@ -1,0 +1,105 @@
+"""`uavplan inspect FILE`: the items of a .plan or .waypoints file, as a table."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from typing import Any
+
+from ..formats import inspect_mission_file
+from ..mission import Firmware, Mission, command_name, frame_name
+
+
+def register(subparsers: Any) -> None:
+    parser: argparse.ArgumentParser = subparsers.add_parser(
+        "inspect",
+        help="print the items of a .plan or .waypoints file",
+        description="Read a QGroundControl .plan or a QGC WPL 110 .waypoints file (ours or "
+        "any ground station's) and print its items. Exit 1 when the file holds items "
+        "uavplan cannot represent (they are named), 2 when it is malformed.",
+    )
+    parser.add_argument("file", metavar="FILE")
+    parser.add_argument(
+        "--firmware",
+        choices=[f.value for f in Firmware],
+        help="numbering to read with (a .plan says; a .waypoints file reads as ardupilot)",
+    )
+    parser.set_defaults(func=run)
+
+
+def _num(value: float, decimals: int) -> str:
+    if math.isnan(value):
+        return "NaN"
+    text = f"{value:.{decimals}f}"
+    return text.rstrip("0").rstrip(".") if "." in text else text
+
+
+def format_table(mission: Mission) -> str:
+    """One row per item: seq, command, frame, params, position, autocontinue."""
+    header = (
+        "seq",
+        "command",
+        "frame",
+        "p1",
+        "p2",
+        "p3",
+        "p4",
+        "lat_deg",
+        "lon_deg",
+        "alt_m",
+        "cont",
+    )
+    rows = [header]
+    for item in mission.items:
+        rows.append(
+            (
+                f"{item.seq}{'*' if item.current else ''}",
+                command_name(item.command),
+                frame_name(item.frame),
+                *(_num(p, 4) for p in item.params),
+                _num(item.latitude_deg, 7),
+                _num(item.longitude_deg, 7),
+                _num(item.altitude_m, 2),
+                "yes" if item.autocontinue else "no",
+            )
+        )
+    widths = [max(len(row[i]) for row in rows) for i in range(len(header))]
+    lines = [
+        "  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip()
+        for row in rows
+    ]
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    firmware = Firmware(args.firmware) if args.firmware else None
+    found = inspect_mission_file(args.file, firmware=firmware)
+    mission = found.mission
+    home = mission.planned_home
+    print(
+        f"{args.file}: {found.format.value} file, {mission.firmware.value} numbering, "
+        f"vehicle type {mission.vehicle_type}"
+    )
+    print(
+        f"planned home: {home.latitude_deg:.7f}, {home.longitude_deg:.7f}, "
+        f"{home.altitude_m:.2f} m AMSL"
+    )
+    print(format_table(mission))
+    print(f"{len(mission.items)} items (* = current)")
+    for fence in mission.fence_circles:
+        kind = "inclusion" if fence.inclusion else "exclusion"
+        print(
+            f"fence: {kind} circle at {fence.latitude_deg:.7f}, {fence.longitude_deg:.7f}, "
+            f"radius {fence.radius_m:g} m"
+        )
+    for point in mission.rally_points:
+        print(
+            f"rally point: {point.latitude_deg:.7f}, {point.longitude_deg:.7f}, "
+            f"{point.altitude_m:g} m"
+        )
+    for note in found.notes:
+        print(f"note: {note}")
+    for problem in found.unsupported:
+        print(f"uavplan inspect: not shown: {problem}", file=sys.stderr)
+    return 1 if found.unsupported else 0

@@ -1,0 +1,88 @@
+"""`uavplan plan`: plan a trajectory for a scenario and write plan.json (and its mission)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..errors import ScenarioError
+from ..optimize import GenerationInfo
+from ..plan_file import plan_to_json, write_plan_json
+from ..planner import ALGORITHMS, PlanResult, plan
+from ..scenario import Scenario, load_scenario
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser("plan", help="plan a trajectory for a scenario file")
+    p.add_argument("scenario", help="scenario file (missions/*.yaml)")
+    add_planner_options(p)
+    p.add_argument("--out", default="out", help="output directory (default: out)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
+    p.set_defaults(func=run)
+
+
+def add_planner_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--algorithm", choices=ALGORITHMS, help="de or cde (chaotic DE)")
+    p.add_argument("--seed", type=int, help="random seed (same seed, same result)")
+    p.add_argument("--generations", type=int, help="number of generations (Tmax)")
+    p.add_argument("--population", type=int, help="population size (NP)")
+    p.add_argument("--max-evaluations", type=int, help="stop at this evaluation budget")
+
+
+def overrides_from(args: argparse.Namespace) -> dict[str, Any]:
+    names = ("algorithm", "seed", "generations", "population", "max_evaluations")
+    return {n: getattr(args, n) for n in names if getattr(args, n, None) is not None}
+
+
+def scenario_with_overrides(args: argparse.Namespace) -> Scenario:
+    scenario = load_scenario(args.scenario)
+    changes = overrides_from(args)
+    if not changes:
+        return scenario
+    try:
+        return scenario.with_planner(**changes)
+    except ValueError as exc:
+        errors = getattr(exc, "errors", lambda: [])()
+        field = errors[0]["loc"][0] if errors else "planner"
+        message = errors[0]["msg"] if errors else str(exc)
+        raise ScenarioError(
+            message, path="command line", field=f"--{field}".replace("_", "-")
+        ) from None
+
+
+def run_planner(scenario: Scenario, *, quiet: bool) -> PlanResult:
+    show_bar = not quiet and sys.stderr.isatty()
+    if not show_bar:
+        return plan(scenario)
+    from tqdm import tqdm
+
+    with tqdm(total=scenario.planner.generations, desc="planning", unit="gen", leave=False) as bar:
+
+        def progress(info: GenerationInfo) -> None:
+            bar.update(1)
+            bar.set_postfix(best=f"{info.best_cost:.1f}", evals=info.evaluations)
+
+        return plan(scenario, callback=progress)
+
+
+def summary(result: PlanResult) -> str:
+    terms = result.cost_terms
+    return (
+        f"{result.scenario.name}: {result.algorithm} seed {result.seed}: cost {result.cost:.3f} "
+        f"(length {terms['length']:.1f}, height {terms['height']:.1f}, "
+        f"threat {terms['threat']:.3g}); {result.message}; {result.evaluations} evaluations "
+        f"in {result.generations} generations, {result.wall_time_s:.2f} s"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    scenario = scenario_with_overrides(args)
+    result = run_planner(scenario, quiet=args.quiet)
+    document = plan_to_json(result)
+    path = write_plan_json(document, Path(args.out))
+    if not args.quiet:
+        print(summary(result))
+        print(f"wrote {path}")
+    return 0 if result.feasible else 1

@@ -1,0 +1,109 @@
+"""The planning stage and `uavplan plan`, end to end on the bundled scenarios."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mission_planner.cli import main
+from mission_planner.cost import Problem
+from mission_planner.planner import plan
+from mission_planner.scenario import load_scenario
+
+from helpers import BUNDLED, MISSIONS
+
+PAPER = load_scenario(MISSIONS / "paper.yaml")
+
+PLAN_KEYS = {
+    "scenario", "algorithm", "seed", "settings", "cost", "cost_terms", "feasible", "violation",
+    "evaluations", "generations", "history", "waypoints_enu_m", "waypoints_geo",
+    "threats_enu_m", "vehicle", "wall_time_s",
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("algorithm", ["de", "cde"])
+def test_same_seed_same_result_bit_for_bit(algorithm: str) -> None:
+    a = plan(PAPER, algorithm=algorithm, seed=7, generations=40)
+    b = plan(PAPER, algorithm=algorithm, seed=7, generations=40)
+    assert a.cost == b.cost and a.history == b.history and a.evaluations == b.evaluations
+    np.testing.assert_array_equal(a.waypoints_enu_m, b.waypoints_enu_m)
+
+
+def test_different_seeds_differ() -> None:
+    a = plan(PAPER, seed=1, generations=40)
+    b = plan(PAPER, seed=2, generations=40)
+    assert not np.array_equal(a.waypoints_enu_m, b.waypoints_enu_m)
+
+
+def test_chaotic_de_is_feasible_for_30_of_30_seeds() -> None:
+    infeasible = [seed for seed in range(30) if not plan(PAPER, seed=seed).feasible]
+    assert infeasible == []
+
+
+def test_result_is_consistent_with_the_problem() -> None:
+    result = plan(PAPER, seed=3)
+    problem = Problem.from_scenario(PAPER)
+    ev = problem.evaluate_points(result.waypoints_enu_m[None])
+    assert ev.cost[0] == pytest.approx(result.cost)
+    assert result.feasible and ev.feasible[0]
+    # The history is the best cost after each generation: never rising once feasible.
+    assert len(result.history) == result.generations == 200
+    feasible_from = result.history_violation.index(0.0)
+    tail = list(result.history[feasible_from:])
+    assert tail == sorted(tail, reverse=True)
+    assert list(result.history_violation) == sorted(result.history_violation, reverse=True)
+    # Chaotic search costs evaluations beyond NP per generation, and they are counted.
+    assert result.evaluations > 60 * 201
+    # Start and goal are the scenario's, in metres.
+    np.testing.assert_allclose(result.waypoints_enu_m[0], np.array(PAPER.start) * 50)
+    np.testing.assert_allclose(result.waypoints_enu_m[-1], np.array(PAPER.goal) * 50)
+
+
+def test_evaluation_budget() -> None:
+    result = plan(PAPER, seed=1, generations=10_000, max_evaluations=3000)
+    assert 3000 - 60 <= result.evaluations <= 3000
+
+
+@pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
+def test_cli_plan_end_to_end(
+    path: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    code = main(["plan", str(path), "--out", str(out), "--seed", "3"])
+    assert code == 0
+    assert "feasible path found" in capsys.readouterr().out
+    data = json.loads((out / "plan.json").read_text())
+    assert set(data) >= PLAN_KEYS
+    assert data["feasible"] is True and data["seed"] == 3 and data["algorithm"] == "cde"
+    assert set(data["cost_terms"]) == {"length", "height", "threat"}
+    n = load_scenario(path).planner.waypoints + 2
+    assert len(data["waypoints_enu_m"]) == len(data["waypoints_geo"]) == n
+    assert [p.name for p in out.iterdir() if p.name.endswith(".tmp")] == []
+
+
+def test_cli_overrides_and_quiet(tmp_path: Path) -> None:
+    proc = subprocess.run(
+        [
+            sys.executable, "-m", "mission_planner", "plan", str(MISSIONS / "paper.yaml"),
+            "--algorithm", "de", "--generations", "5", "--population", "20", "--seed", "9",
+            "--out", str(tmp_path), "--quiet",
+        ],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert proc.stdout == "" and proc.stderr == ""
+    data = json.loads((tmp_path / "plan.json").read_text())
+    assert (data["algorithm"], data["generations"], data["settings"]["population"]) == ("de", 5, 20)
+    assert data["evaluations"] == 20 * 6
+    assert proc.returncode == (0 if data["feasible"] else 1)
+
+
+def test_cli_bad_override_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["plan", str(MISSIONS / "paper.yaml"), "--population", "2", "--out", str(tmp_path)])
+    assert code == 2
+    assert "--population" in capsys.readouterr().err
+    assert not (tmp_path / "plan.json").exists()

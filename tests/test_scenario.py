@@ -1,0 +1,160 @@
+"""Scenario files: the bundled ones load; every kind of bad file gets one clear message."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+
+from mission_planner.errors import ScenarioError
+from mission_planner.scenario import load_scenario
+from mission_planner.terrain import Terrain
+
+from helpers import BUNDLED, MISSIONS, paper_data
+
+
+@pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
+def test_bundled_scenarios_load(path: Path) -> None:
+    scenario = load_scenario(path)
+    assert scenario.name == path.stem
+    assert len(scenario.threats) >= 1
+    w = scenario.weights
+    assert w.length + w.height + w.threat == pytest.approx(1.0)
+
+
+def test_paper_scenario_is_the_papers_experiment() -> None:
+    s = load_scenario(MISSIONS / "paper.yaml")
+    assert s.start == (0, 0, 30) and s.goal == (65, 100, 30)
+    p = s.planner
+    assert (p.population, p.generations, p.F, p.CR, 2 * p.waypoints) == (60, 200, 0.5, 0.9, 20)
+    assert len(s.threats) >= 5
+    assert len({t.level for t in s.threats}) > 1 and len({t.radius for t in s.threats}) > 1
+
+
+def test_paper_threats_block_the_straight_line() -> None:
+    """The reconstruction must make the problem non-trivial: the straight line is unsafe."""
+    import numpy as np
+
+    from mission_planner.cost import Problem
+
+    s = load_scenario(MISSIONS / "paper.yaml")
+    problem = Problem.from_scenario(s)
+    straight = np.linspace(np.array(s.start) * s.scale, np.array(s.goal) * s.scale, 12)
+    assert problem.constraint_violations(straight[None])["threat"][0] > 0
+
+
+def _set(data: dict[str, Any], path: str, value: Any) -> None:
+    keys = path.split(".")
+    node = data
+    for key in keys[:-1]:
+        node = node[int(key)] if isinstance(node, list) else node[key]
+    last = keys[-1]
+    if value is _DELETE:
+        del node[last]
+    elif isinstance(node, list):
+        node[int(last)] = value
+    else:
+        node[last] = value
+
+
+_DELETE = object()
+
+BAD_FIELDS = [
+    # (field path to change, new value, field named in the message, words in the message)
+    ("name", _DELETE, "name", "required field is missing"),
+    ("weights.threat", 0.5, "weights", "must be 1"),
+    ("planner.population", 3, "planner.population", "greater than or equal to 5"),
+    ("planner.algorithm", "pso", "planner.algorithm", "'de' or 'cde'"),
+    ("planner.CR", 1.5, "planner.CR", "less than or equal to 1"),
+    ("vehicle.max_bank_deg", -10, "vehicle.max_bank_deg", "greater than 0"),
+    ("vehicle.cruise_speed_m_s", "fast", "vehicle.cruise_speed_m_s", "valid number"),
+    ("threats.1.radius", 0, "threats[1].radius", "greater than 0"),
+    ("threats.0.centre", [1, 2], "threats[0].centre", "unknown field"),
+    ("start", [0, 0], "start[2]", "missing"),
+    ("frame.home.latitude_deg", 95, "frame.home.latitude_deg", "less than or equal to 90"),
+    ("frame.metres_per_unit", 0, "frame.metres_per_unit", "greater than 0"),
+    ("goal", [65, 100, 60], "(top level)", "above vehicle.max_altitude_m"),
+    ("terrain.peaks.0.spread", [9, -1], "terrain.peaks[0].spread[1]", "greater than 0"),
+]
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "field", "words"), BAD_FIELDS, ids=[b[0] for b in BAD_FIELDS]
+)
+def test_bad_field_is_named(tmp_path: Path, path: str, value: Any, field: str, words: str) -> None:
+    data = paper_data()
+    _set(data, path, value)
+    file = tmp_path / "bad.yaml"
+    file.write_text(yaml.safe_dump(data))
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(file)
+    message = str(info.value)
+    assert message.startswith(f"{file}: {field}: "), message
+    assert words in message
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ("name: [unclosed\n", "line 2, column 1: invalid YAML"),
+        ("- just\n- a list\n", "expected a mapping"),
+        ("", "expected a mapping"),
+    ],
+)
+def test_malformed_yaml(tmp_path: Path, text: str, words: str) -> None:
+    file = tmp_path / "bad.yaml"
+    file.write_text(text)
+    with pytest.raises(ScenarioError, match=words):
+        load_scenario(file)
+
+
+def test_missing_file() -> None:
+    with pytest.raises(ScenarioError, match=r"nope\.yaml: cannot read scenario"):
+        load_scenario("nope.yaml")
+
+
+def test_height_grid_file_is_read_relative_to_the_scenario(tmp_path: Path) -> None:
+    data = paper_data()
+    data["terrain"] = {"grid": {"origin": [0, 0], "spacing": 10, "file": "dem.csv"}}
+    (tmp_path / "dem.csv").write_text("1,2,3\n4,5,6\n")
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(data))
+    s = load_scenario(tmp_path / "s.yaml")
+    terrain = Terrain.of(s)
+    # Bilinear between the four corners of the first cell, in metres (50 m per unit).
+    assert terrain(5 * 50, 5 * 50) == pytest.approx((1 + 2 + 4 + 5) / 4 * 50)
+    assert terrain(-100, -100) == pytest.approx(1 * 50)  # edge value held outside
+
+
+@pytest.mark.parametrize(
+    ("csv", "words"),
+    [("1,2\nx,4\n", "line 2: expected comma-separated numbers"), ("1,2,3\n4,5\n", "rectangular")],
+)
+def test_bad_height_grid_file(tmp_path: Path, csv: str, words: str) -> None:
+    data = paper_data()
+    data["terrain"] = {"grid": {"spacing": 10, "file": "dem.csv"}}
+    (tmp_path / "dem.csv").write_text(csv)
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(data))
+    with pytest.raises(ScenarioError, match=words):
+        load_scenario(tmp_path / "s.yaml")
+
+
+def test_cli_reports_bad_scenario_without_traceback(tmp_path: Path) -> None:
+    data = paper_data()
+    data["planner"]["generations"] = 0
+    file = tmp_path / "bad.yaml"
+    file.write_text(yaml.safe_dump(data))
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [sys.executable, "-m", "mission_planner", "plan", str(file), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 2
+    assert f"{file}: planner.generations: " in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not out.exists()
