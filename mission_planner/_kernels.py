@@ -20,7 +20,7 @@ N_TERMS, N_VIOLATIONS = 3, 6
 _THREAT_FRACTIONS = (0.1, 0.3, 0.5, 0.7, 0.9)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=True)
 def _segment_distance(px, py, ax, ay, bx, by):  # type: ignore[no-untyped-def]
     """Horizontal distance from point p to segment a-b."""
     abx, aby = bx - ax, by - ay
@@ -33,7 +33,7 @@ def _segment_distance(px, py, ax, ay, bx, by):  # type: ignore[no-untyped-def]
     return math.sqrt(dx * dx + dy * dy)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=True)
 def _ground(x, y, r_x0, r_y0, r_step, raster):  # type: ignore[no-untyped-def]
     """Bilinear interpolation of the terrain raster (edge value held outside);
     `r_step` is the inverse of the raster spacing."""
@@ -48,7 +48,7 @@ def _ground(x, y, r_x0, r_y0, r_step, raster):  # type: ignore[no-untyped-def]
     ) * fy
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=True)
 def _keep_out_shortfall(ax, ay, bx, by, centers, keep_out):  # type: ignore[no-untyped-def]
     total = 0.0
     for k in range(centers.shape[0]):
@@ -58,7 +58,7 @@ def _keep_out_shortfall(ax, ay, bx, by, centers, keep_out):  # type: ignore[no-u
     return total
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=True)
 def _terrain_shortfall(a, b, spacing, min_agl, r_x0, r_y0, r_step, raster, flat):  # type: ignore[no-untyped-def]
     """Worst shortfall below min AGL along a-b, sampled no farther apart than `spacing`."""
     length = math.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2)
@@ -76,7 +76,7 @@ def _terrain_shortfall(a, b, spacing, min_agl, r_x0, r_y0, r_step, raster, flat)
     return worst
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def evaluate_population(  # type: ignore[no-untyped-def]
     points,  # (NP, N, 3) metres
     scale,  # metres per map unit
@@ -115,6 +115,7 @@ def evaluate_population(  # type: ignore[no-untyped-def]
         f_height = 0.0
         f_threat = 0.0
         v_climb = 0.0
+        v_threat = 0.0
         for s in range(n_seg):
             for c in range(3):
                 seg[s, c] = p[s + 1, c] - p[s, c]
@@ -122,12 +123,15 @@ def evaluate_population(  # type: ignore[no-untyped-def]
             length_u = math.sqrt(seg[s, 0] ** 2 + seg[s, 1] ** 2 + seg[s, 2] ** 2) * inv_s
             f_len += length_u * length_u
             f_height += 0.5 * (p[s, 2] + p[s + 1, 2]) * inv_s
-            # Eq. (4): charged when the segment comes within the threat radius.
+            # Eq. (4): charged when the segment comes within the threat radius; the same
+            # distance tells how far the segment cuts into the keep-out circle.
             seg_threat = 0.0
             for k in range(n_thr):
                 reach = _segment_distance(
                     centers[k, 0], centers[k, 1], p[s, 0], p[s, 1], p[s + 1, 0], p[s + 1, 1]
                 )
+                if reach < keep_out[k]:
+                    v_threat += keep_out[k] - reach
                 if reach <= radii[k]:
                     acc = 0.0
                     for f in _THREAT_FRACTIONS:
@@ -144,12 +148,13 @@ def evaluate_population(  # type: ignore[no-untyped-def]
         terms[i, TERM_THREAT] = f_threat
 
         v_turn = 0.0
-        v_threat = 0.0
         v_terrain = 0.0
         for w in range(1, n_pts - 1):
             h_in = math.atan2(seg[w - 1, 1], seg[w - 1, 0])
             h_out = math.atan2(seg[w, 1], seg[w, 0])
-            change = abs((h_out - h_in + math.pi) % (2 * math.pi) - math.pi)
+            change = abs(h_out - h_in)
+            if change > math.pi:
+                change = 2 * math.pi - change
             v_turn += max(change - max_turn, 0.0)
             tangent[w] = turn_radius * math.tan(min(change, math.radians(179.0)) / 2.0)
             # Chord between the fillet's tangent points: with the two half-legs it bounds
@@ -169,9 +174,6 @@ def evaluate_population(  # type: ignore[no-untyped-def]
         v_alt = 0.0
         for s in range(n_seg):
             v_room += max(tangent[s] + tangent[s + 1] - horiz[s], 0.0)
-            v_threat += _keep_out_shortfall(
-                p[s, 0], p[s, 1], p[s + 1, 0], p[s + 1, 1], centers, keep_out
-            )
             v_terrain += _terrain_shortfall(
                 p[s], p[s + 1], spacing, min_agl, r_x0, r_y0, r_step, raster, flat
             )
@@ -184,3 +186,28 @@ def evaluate_population(  # type: ignore[no-untyped-def]
         viol[i, V_CLIMB] = v_climb
         viol[i, V_TURN_ROOM] = v_room * inv_s
     return terms, viol
+
+
+@njit(cache=True, fastmath=True)
+def decode_population(  # type: ignore[no-untyped-def]
+    genes,  # (NP, 2n) in [0, 1]
+    start,  # (3,)
+    goal,  # (3,)
+    feet,  # (n, 2) foot points of the planes on the axis
+    normal,  # (2,) unit normal of the axis, to the left
+    lateral,  # metres either side of the axis
+    alt_lo,  # (n,) metres
+    alt_hi,  # (n,)
+):
+    n_pop, n = genes.shape[0], feet.shape[0]
+    points = np.empty((n_pop, n + 2, 3))
+    for i in range(n_pop):
+        for c in range(3):
+            points[i, 0, c] = start[c]
+            points[i, n + 1, c] = goal[c]
+        for k in range(n):
+            offset = (2.0 * genes[i, 2 * k] - 1.0) * lateral
+            points[i, k + 1, 0] = feet[k, 0] + offset * normal[0]
+            points[i, k + 1, 1] = feet[k, 1] + offset * normal[1]
+            points[i, k + 1, 2] = alt_lo[k] + genes[i, 2 * k + 1] * (alt_hi[k] - alt_lo[k])
+    return points

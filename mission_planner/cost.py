@@ -18,6 +18,8 @@ and radians for angles; their sum is the violation used by Deb's feasibility rul
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -82,17 +84,16 @@ class TerrainRaster:
         ys = np.arange(lo[1], hi[1] + step_m, step_m)
         gx, gy = np.meshgrid(xs, ys)
         nodes = terrain(gx, gy)
-        # Bilinear interpolation errs most at cell centres and edge midpoints.
-        probes = [
-            (gx[:-1, :-1] + step_m / 2, gy[:-1, :-1] + step_m / 2),
-            (gx[:-1, :-1] + step_m / 2, gy[:-1, :-1]),
-            (gx[:-1, :-1], gy[:-1, :-1] + step_m / 2),
-        ]
-        raster = cls(x0_m=float(xs[0]), y0_m=float(ys[0]), step_m=step_m, heights_m=nodes, pad_m=0)
-        pad = 0.0
-        for px, py in probes:
-            pad = max(pad, float(np.max(terrain(px, py) - raster.interpolate(px, py))))
-        pad = 1.1 * max(pad, 0.0) + 0.01
+        # Bilinear interpolation reproduces the xy term exactly, so on a cell of side h it
+        # reads the ground low by at most h^2/8 (max(-f_xx, 0) + max(-f_yy, 0)): only
+        # where the ground is concave (a convex kink, as where Zheng's max() joins a peak to
+        # the base, is read high, which is safe). The second differences of the nodes
+        # measure h^2 f_xx and h^2 f_yy; half as much again covers curvature peaking
+        # between nodes.
+        dxx = np.maximum(-np.diff(nodes, n=2, axis=1), 0.0)
+        dyy = np.maximum(-np.diff(nodes, n=2, axis=0), 0.0)
+        curvature = np.max(dxx) + np.max(dyy) if min(nodes.shape) > 2 else 0.0
+        pad = 1.5 * float(curvature) / 8.0 + 0.01
         return cls(
             x0_m=float(xs[0]), y0_m=float(ys[0]), step_m=step_m, heights_m=nodes + pad, pad_m=pad
         )
@@ -175,32 +176,35 @@ class Problem:
     def dimension(self) -> int:
         return self.encoding.dimension
 
-    def _run(self, points: Array) -> tuple[Array, Array]:
-        p = np.ascontiguousarray(points, dtype=float)
-        batch = p.shape[:-2]
-        p = p.reshape(-1, p.shape[-2], 3)
+    @cached_property
+    def _kernel_args(self) -> tuple[Any, ...]:
         v = self.scenario.vehicle
         r = self.raster
-        terms, viol = evaluate_population(
-            p,
-            self.scenario.scale,
+        return (
+            float(self.scenario.scale),
             self.threat_centers_m,
             self.threat_radii_m,
             self.threat_levels,
-            v.threat_margin_m,
-            v.turn_radius_min_m,
-            np.radians(v.max_turn_deg),
-            np.radians(v.max_climb_deg),
-            np.radians(v.max_dive_deg),
-            v.max_altitude_m,
-            v.min_agl_m,
-            self.terrain_spacing_m,
+            float(v.threat_margin_m),
+            float(v.turn_radius_min_m),
+            float(np.radians(v.max_turn_deg)),
+            float(np.radians(v.max_climb_deg)),
+            float(np.radians(v.max_dive_deg)),
+            float(v.max_altitude_m),
+            float(v.min_agl_m),
+            float(self.terrain_spacing_m),
             r.x0_m,
             r.y0_m,
             1.0 / r.step_m,
             r.heights_m,
             self.terrain.flat,
         )
+
+    def _run(self, points: Array) -> tuple[Array, Array]:
+        p = np.asarray(points, dtype=float)
+        batch = p.shape[:-2]
+        p = np.ascontiguousarray(p.reshape(-1, p.shape[-2], 3))
+        terms, viol = evaluate_population(p, *self._kernel_args)
         return terms.reshape(*batch, N_TERMS), viol.reshape(*batch, N_VIOLATIONS)
 
     def cost_terms(self, points: Array) -> dict[str, Array]:

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._kernels import decode_population
+
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class AxisEncoding:
@@ -31,6 +33,8 @@ class AxisEncoding:
         hi = np.broadcast_to(np.asarray(self.altitude_max_m, dtype=float), (self.n_waypoints,))
         if np.any(hi <= lo):
             raise ValueError("altitude_max_m must be above altitude_min_m on every plane")
+        object.__setattr__(self, "start_m", np.asarray(self.start_m, dtype=float))
+        object.__setattr__(self, "goal_m", np.asarray(self.goal_m, dtype=float))
         object.__setattr__(self, "altitude_min_m", lo.copy())
         object.__setattr__(self, "altitude_max_m", hi.copy())
         axis = self.goal_m[:2] - self.start_m[:2]
@@ -52,16 +56,18 @@ class AxisEncoding:
     def decode(self, genes: ArrayLike) -> NDArray[np.float64]:
         """(..., D) genes in [0, 1] -> (..., n + 2, 3) metres, start and goal included."""
         g = np.asarray(genes, dtype=float)
-        offsets = (2.0 * g[..., 0::2] - 1.0) * self.lateral_range_m
-        altitudes = self.altitude_min_m + g[..., 1::2] * (self.altitude_max_m - self.altitude_min_m)
-        feet: NDArray[np.float64] = self._feet  # type: ignore[attr-defined]
-        normal: NDArray[np.float64] = self._normal  # type: ignore[attr-defined]
-        xy = feet + offsets[..., None] * normal
-        interior = np.concatenate([xy, altitudes[..., None]], axis=-1)
-        batch = g.shape[:-1]
-        start = np.broadcast_to(self.start_m, (*batch, 1, 3))
-        goal = np.broadcast_to(self.goal_m, (*batch, 1, 3))
-        return np.concatenate([start, interior, goal], axis=-2)
+        flat = np.ascontiguousarray(g.reshape(-1, g.shape[-1]))
+        points = decode_population(
+            flat,
+            self.start_m,
+            self.goal_m,
+            self._feet,  # type: ignore[attr-defined]
+            self._normal,  # type: ignore[attr-defined]
+            float(self.lateral_range_m),
+            self.altitude_min_m,
+            self.altitude_max_m,
+        )
+        return points.reshape(*g.shape[:-1], self.n_waypoints + 2, 3)
 
     def encode(self, waypoints_m: ArrayLike) -> NDArray[np.float64]:
         """Inverse of `decode` for waypoints that lie on the planes: (..., n + 2, 3) -> (..., D)."""

@@ -26,9 +26,8 @@ from ..scenario import ChaoticSpec
 from .de import Array, DifferentialEvolution, deb_better_one
 
 # The logistic map x -> 4x(1 - x) has fixed points 0 and 3/4 and reaches them from 1/4,
-# 1/2 and 1; in floating point an orbit can also collapse onto them. Values that come
-# within this distance of any of them are redrawn.
-_TRAPS = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
+# 1/2 and 1; in floating point an orbit can also collapse onto them. All five traps are
+# multiples of 1/4: values that come within this distance of one are redrawn.
 _GUARD = 1e-9
 
 
@@ -44,9 +43,9 @@ class LogisticMap:
         return self.rng.uniform(0.01, 0.99, size=shape)
 
     def _repair(self) -> None:
-        near = np.min(np.abs(self.state[..., None] - _TRAPS), axis=-1) < _GUARD
-        bad = near | ~np.isfinite(self.state)
-        if np.any(bad):
+        quarters = 4.0 * self.state
+        bad = ~(np.abs(quarters - np.rint(quarters)) >= 4.0 * _GUARD)  # NaN is bad too
+        if bad.any():
             self.state[bad] = self._draw(int(np.count_nonzero(bad)))
 
     def next(self) -> Array:

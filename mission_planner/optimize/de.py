@@ -259,7 +259,8 @@ class DifferentialEvolution(Iterator[GenerationInfo]):
 
 
 def _deb_argmin(cost: Array, violation: Array) -> int:
+    """Index of the best point under Deb's rules (the first of equals)."""
     feasible = violation <= FEASIBLE_TOL
-    if np.any(feasible):
-        return int(np.flatnonzero(feasible)[np.argmin(cost[feasible])])
+    if feasible.any():
+        return int(np.argmin(np.where(feasible, cost, np.inf)))
     return int(np.argmin(violation))
