@@ -18,6 +18,21 @@ V_THREAT, V_TERRAIN, V_ALTITUDE, V_TURN, V_CLIMB, V_TURN_ROOM = 0, 1, 2, 3, 4, 5
 N_TERMS, N_VIOLATIONS = 3, 6
 
 _THREAT_FRACTIONS = (0.1, 0.3, 0.5, 0.7, 0.9)
+# Raster cells per side of the tiles whose maxima let a segment skip the terrain sampling.
+BLOCK = 8
+
+
+def tile_maxima(raster: np.ndarray) -> np.ndarray:
+    """Highest node of each BLOCK x BLOCK tile of cells (tiles share their edge nodes)."""
+    rows, cols = raster.shape
+    tr, tc = -(-(rows - 1) // BLOCK), -(-(cols - 1) // BLOCK)
+    out = np.empty((tr, tc))
+    for j in range(tr):
+        for i in range(tc):
+            out[j, i] = raster[
+                j * BLOCK : (j + 1) * BLOCK + 1, i * BLOCK : (i + 1) * BLOCK + 1
+            ].max()
+    return out
 
 
 @njit(cache=True, inline="always", fastmath=True)
@@ -59,8 +74,25 @@ def _keep_out_shortfall(ax, ay, bx, by, centers, keep_out):  # type: ignore[no-u
 
 
 @njit(cache=True, inline="always", fastmath=True)
-def _terrain_shortfall(a, b, spacing, min_agl, r_x0, r_y0, r_step, raster, flat):  # type: ignore[no-untyped-def]
-    """Worst shortfall below min AGL along a-b, sampled no farther apart than `spacing`."""
+def _terrain_shortfall(a, b, spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks):  # type: ignore[no-untyped-def]
+    """Worst shortfall below min AGL along a-b, sampled no farther apart than `spacing`.
+
+    `blocks` holds the highest raster node of each BLOCK x BLOCK tile: a segment that
+    stays above the highest tile under its bounding box cannot be short anywhere on it.
+    """
+    if flat:
+        return max(min_agl - min(a[2], b[2]), 0.0)
+    rows, cols = blocks.shape
+    i0 = int(min(max((min(a[0], b[0]) - r_x0) * r_step, 0.0), BLOCK * cols - 1.0)) // BLOCK
+    i1 = int(min(max((max(a[0], b[0]) - r_x0) * r_step + 1.0, 0.0), BLOCK * cols - 1.0)) // BLOCK
+    j0 = int(min(max((min(a[1], b[1]) - r_y0) * r_step, 0.0), BLOCK * rows - 1.0)) // BLOCK
+    j1 = int(min(max((max(a[1], b[1]) - r_y0) * r_step + 1.0, 0.0), BLOCK * rows - 1.0)) // BLOCK
+    highest = -1e300
+    for j in range(j0, j1 + 1):
+        for i in range(i0, i1 + 1):
+            highest = max(highest, blocks[j, i])
+    if min(a[2], b[2]) - min_agl >= highest:
+        return 0.0
     length = math.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2)
     samples = max(math.ceil(length / spacing) + 1, 2)
     worst = 0.0
@@ -69,7 +101,7 @@ def _terrain_shortfall(a, b, spacing, min_agl, r_x0, r_y0, r_step, raster, flat)
         x = a[0] + t * (b[0] - a[0])
         y = a[1] + t * (b[1] - a[1])
         z = a[2] + t * (b[2] - a[2])
-        ground = 0.0 if flat else _ground(x, y, r_x0, r_y0, r_step, raster)
+        ground = _ground(x, y, r_x0, r_y0, r_step, raster)
         short = ground + min_agl - z
         if short > worst:
             worst = short
@@ -96,6 +128,7 @@ def evaluate_population(  # type: ignore[no-untyped-def]
     r_step,  # 1 / raster spacing, 1/metres
     raster,  # (rows, cols) terrain heights, metres (already padded for its error)
     flat,  # True when there is no terrain
+    blocks,  # highest raster node of each BLOCK x BLOCK tile (see tile_maxima)
 ):
     n_pop, n_pts = points.shape[0], points.shape[1]
     n_seg = n_pts - 1
@@ -167,15 +200,20 @@ def evaluate_population(  # type: ignore[no-untyped-def]
             v_threat += _keep_out_shortfall(
                 before[0], before[1], after[0], after[1], centers, keep_out
             )
+            # The fillet's arc (R dpsi long) climbs what the two cut half-legs climbed,
+            # so it is steeper than they are: keep its slope within the limits too.
+            if change > 1e-9:
+                arc_gamma = math.atan2(after[2] - before[2], turn_radius * change)
+                v_climb += max(arc_gamma - max_climb, 0.0) + max(-arc_gamma - max_dive, 0.0)
             v_terrain += _terrain_shortfall(
-                before, after, spacing, min_agl, r_x0, r_y0, r_step, raster, flat
+                before, after, spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks
             )
         v_room = 0.0
         v_alt = 0.0
         for s in range(n_seg):
             v_room += max(tangent[s] + tangent[s + 1] - horiz[s], 0.0)
             v_terrain += _terrain_shortfall(
-                p[s], p[s + 1], spacing, min_agl, r_x0, r_y0, r_step, raster, flat
+                p[s], p[s + 1], spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks
             )
         for w in range(n_pts):
             v_alt += max(p[w, 2] - max_altitude, 0.0)

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.ndimage import maximum_filter
 
 from ._kernels import (
     N_TERMS,
@@ -31,15 +32,16 @@ from ._kernels import (
     TERM_LENGTH,
     TERM_THREAT,
     evaluate_population,
+    tile_maxima,
 )
 from .encoding import AxisEncoding
 from .scenario import Scenario
 from .terrain import Terrain
 
 CONSTRAINTS = ("threat", "terrain", "altitude", "turn", "climb", "turn_room")
-# Terrain is sampled along every segment and chord no farther apart than a quarter of the
-# terrain's shortest feature, and never farther than this.
-MAX_TERRAIN_SPACING_M = 100.0
+# Terrain is read from a raster at a twelfth of its shortest feature, and sampled along
+# every segment and chord at that spacing, never farther apart than this.
+MAX_TERRAIN_SPACING_M = 50.0
 FEASIBLE_TOL = 1e-9
 
 Array = NDArray[np.float64]
@@ -66,9 +68,15 @@ def turn_angles(points: Array) -> Array:
 @dataclass(frozen=True, kw_only=True, eq=False)
 class TerrainRaster:
     """The terrain sampled on a fine grid over the searched corridor, for the planner's
-    inner loop. `heights_m` already include `pad_m`, the largest amount by which bilinear
-    interpolation was found to under-read the exact terrain, so the planner never sees
-    the ground lower than it is."""
+    inner loop, which reads it bilinearly at samples `step_m` apart along each segment.
+
+    `heights_m` are raised by `pad_m`, a bound on how much those two approximations can
+    read the ground low: bilinear interpolation errs by at most h^2/8 of the concave
+    curvature across a cell of side h (it reproduces the xy term exactly), and samples h
+    apart along a segment miss at most h^2/8 of the concave curvature along it (bounded by
+    the larger axis curvature plus the cross term). The curvatures are the grid's second
+    differences, and half as much again covers curvature peaking between nodes. So the
+    planner never sees the ground lower than it is; the checks use the exact terrain."""
 
     x0_m: float
     y0_m: float
@@ -84,18 +92,13 @@ class TerrainRaster:
         ys = np.arange(lo[1], hi[1] + step_m, step_m)
         gx, gy = np.meshgrid(xs, ys)
         nodes = terrain(gx, gy)
-        # Bilinear interpolation reproduces the xy term exactly, so on a cell of side h it
-        # reads the ground low by at most h^2/8 (max(-f_xx, 0) + max(-f_yy, 0)): only
-        # where the ground is concave (a convex kink, as where Zheng's max() joins a peak to
-        # the base, is read high, which is safe). The second differences of the nodes
-        # measure h^2 f_xx and h^2 f_yy; half as much again covers curvature peaking
-        # between nodes.
-        dxx = np.maximum(-np.diff(nodes, n=2, axis=1), 0.0)
-        dyy = np.maximum(-np.diff(nodes, n=2, axis=0), 0.0)
-        curvature = np.max(dxx) + np.max(dyy) if min(nodes.shape) > 2 else 0.0
-        pad = 1.5 * float(curvature) / 8.0 + 0.01
+        pad = _interpolation_pad(nodes)
         return cls(
-            x0_m=float(xs[0]), y0_m=float(ys[0]), step_m=step_m, heights_m=nodes + pad, pad_m=pad
+            x0_m=float(xs[0]),
+            y0_m=float(ys[0]),
+            step_m=step_m,
+            heights_m=nodes + pad,
+            pad_m=float(pad.max()),
         )
 
     def interpolate(self, x_m: Array, y_m: Array) -> Array:
@@ -154,12 +157,12 @@ class Problem:
             raster = TerrainRaster(x0_m=0, y0_m=0, step_m=1, heights_m=np.zeros((2, 2)), pad_m=0)
         else:
             feature = terrain.feature_size_m()
-            spacing = min(spacing, feature / 4)
-            step = float(np.clip(feature / 12, 2.0, 50.0))
+            step = float(np.clip(feature / 12, 2.0, MAX_TERRAIN_SPACING_M))
             # Keep the raster to a few million nodes whatever the corridor's size.
             area = np.prod(corridor.max(axis=0) - corridor.min(axis=0))
             step = max(step, float(np.sqrt(area / 4e6)))
             raster = TerrainRaster.build(terrain, corridor, step_m=step)
+            spacing = step
         threats = scenario.threats
         return cls(
             scenario=scenario,
@@ -198,6 +201,7 @@ class Problem:
             1.0 / r.step_m,
             r.heights_m,
             self.terrain.flat,
+            tile_maxima(r.heights_m),
         )
 
     def _run(self, points: Array) -> tuple[Array, Array]:
@@ -245,6 +249,25 @@ class Problem:
     def evaluate(self, genes: Array) -> Evaluation:
         """Cost and violation of a population of gene vectors (NP, D) in [0, 1]."""
         return self.evaluate_points(self.encoding.decode(genes))
+
+
+def _interpolation_pad(nodes: Array) -> Array:
+    """Per-node bound on how much bilinear reading and sampling at the node spacing can
+    under-read the ground nearby (see TerrainRaster), from the grid's second differences
+    (h^2 times the curvatures); only concavity reads the ground low (a convex kink, as where
+    Zheng's max() joins a peak to the base, reads high). Taken over a 5 x 5 neighbourhood,
+    so a sample between two nodes is covered by the curvature of every cell it can touch."""
+    rows, cols = nodes.shape
+    cxx = np.zeros((rows, cols))
+    cyy = np.zeros((rows, cols))
+    cxy = np.zeros((rows, cols))
+    cxx[:, 1:-1] = np.maximum(-np.diff(nodes, n=2, axis=1), 0.0)
+    cyy[1:-1, :] = np.maximum(-np.diff(nodes, n=2, axis=0), 0.0)
+    cxy[:-1, :-1] = np.abs(np.diff(np.diff(nodes, axis=0), axis=1))
+    interpolation = (cxx + cyy) / 8.0
+    sampling = (np.maximum(cxx, cyy) + cxy) / 8.0
+    local = maximum_filter(interpolation + sampling, size=5, mode="nearest")
+    return 1.5 * local + 0.01
 
 
 def _reachable_altitudes(

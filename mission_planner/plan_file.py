@@ -9,19 +9,23 @@ from typing import Any
 
 from .errors import MissionFileError
 from .fileio import write_json_atomic
+from .flyable import CheckReport, SmoothPath
 from .planner import PlanResult
 
 # Keys the stages after planning rely on (the rest is for people and scripts).
 REQUIRED_KEYS = ("waypoints_enu_m", "scenario_spec")
 
 
-def plan_to_json(result: PlanResult) -> dict[str, Any]:
-    """The plan as plain JSON data (metres, degrees, SI units throughout)."""
+def plan_to_json(
+    result: PlanResult, smooth: SmoothPath | None = None, checks: CheckReport | None = None
+) -> dict[str, Any]:
+    """The plan as plain JSON data (metres, degrees, SI units throughout), with the smoothed
+    path and the constraint checks when given."""
     scenario = result.scenario
     s = scenario.scale
     vehicle = scenario.vehicle.model_dump()
     vehicle["turn_radius_min_m"] = scenario.vehicle.turn_radius_min_m
-    return {
+    document: dict[str, Any] = {
         "scenario": scenario.name,
         "scenario_file": scenario.source,
         "algorithm": result.algorithm,
@@ -58,6 +62,15 @@ def plan_to_json(result: PlanResult) -> dict[str, Any]:
         "wall_time_s": result.wall_time_s,
         "scenario_spec": scenario.model_dump(mode="json"),
     }
+    if smooth is not None:
+        document["turn_radius_min_m"] = smooth.turn_radius_min_m
+        document["path_enu_m"] = smooth.points_enu_m.tolist()
+        document["path_curvature_1_m"] = smooth.curvature_1_m.tolist()
+        document["path_altitude_profile"] = smooth.altitude_profile
+    if checks is not None:
+        document["checks_passed"] = checks.passed
+        document["checks"] = checks.to_json()
+    return document
 
 
 def write_plan_json(plan: dict[str, Any], out_dir: str | Path) -> Path:

@@ -11,7 +11,7 @@ start: [0, 0, 8]
 goal: [70, 45, 8]
 terrain:
   base: {a: 0.5, b: 0.8, c: 0.6, d: 0.7, e: 0.4, f: 0.5, g: 0.3,
-         amplitude: 0.4, offset: 5.6, wavelength: 7}
+         amplitude: 0.4, offset: 5.0, wavelength: 7}
 threats:
   - {center: [9, 9], radius: 3.5, level: 4}
   - {center: [15, 2], radius: 3, level: 3}
@@ -41,7 +41,7 @@ planner:
   algorithm: cde
   waypoints: 10
   population: 60
-  generations: 200
+  generations: 400              # a harder field than the paper's: 30 of 30 seeds feasible at 400
   F: 0.5
   CR: 0.9
   seed: 1

@@ -45,3 +45,10 @@ planner:
   CR: 0.9
   seed: 1
   lateral_range: 45
+simulation:                    # flightsim (validate); CLI options override these
+  aircraft: c172p              # measured at 45 m/s, 1500 m: 7.6 deg full-throttle climb,
+  wind_speed_m_s: 0            # 6.8 deg idle glide, so 4 / 6 deg are within reach
+  wind_from_deg: 0
+  turbulence: none             # none | light | moderate | severe (MIL-F-8785C)
+  turbulence_model: milspec    # milspec | tustin (JSBSim's Dryden forms)
+  seed: 1

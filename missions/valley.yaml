@@ -28,6 +28,9 @@ terrain:
     - {center: [202, 600], height: 260, spread: [40, 60]}
     - {center: [155, 750], height: 260, spread: [40, 60]}
     - {center: [90, 900], height: 260, spread: [40, 60]}
+    # massifs beyond the ridges close the way around them
+    - {center: [-200, 450], height: 260, spread: [60, 600]}
+    - {center: [330, 450], height: 260, spread: [60, 600]}
 threats:
   - {center: [155, 380], radius: 25, level: 6}
 vehicle:
@@ -44,7 +47,7 @@ planner:
   algorithm: cde
   waypoints: 10
   population: 60
-  generations: 200
+  generations: 400              # a harder field than the paper's: 30 of 30 seeds feasible at 400
   F: 0.5
   CR: 0.9
   seed: 1

@@ -80,8 +80,11 @@ def test_constraints_of_the_hand_path() -> None:
     v = tiny().constraint_violations(PATH)
     # 90 deg turn against a 60 deg limit.
     assert v["turn"][0] == pytest.approx(math.radians(30))
-    # Leg 2 climbs 40 m over 30 m: atan(4/3) against 30 deg.
-    assert v["climb"][0] == pytest.approx(math.atan2(40, 30) - math.radians(30))
+    # Leg 2 climbs 40 m over 30 m: atan(4/3) against 30 deg. The fillet at the corner
+    # (R tan 45 deg = R before and after it) climbs R * 4/3 along an arc R pi/2 long.
+    leg = math.atan2(40, 30) - math.radians(30)
+    arc = math.atan2(4 / 3, math.pi / 2) - math.radians(30)
+    assert v["climb"][0] == pytest.approx(leg + arc)
     # Flat ground, min AGL 20 m: everything is above 30 m; altitude below the 100 m ceiling.
     assert v["terrain"][0] == 0.0 and v["altitude"][0] == 0.0
     # Leg 1 passes 10 m from the threat centre, 5 m inside its 15 m radius.
@@ -142,4 +145,4 @@ def test_raster_never_reads_the_ground_low() -> None:
     x = r.x0_m + rng.random(20000) * (cols - 1) * r.step_m
     y = r.y0_m + rng.random(20000) * (rows - 1) * r.step_m
     assert np.all(r.interpolate(x, y) >= problem.terrain(x, y))
-    assert r.pad_m < 10.0
+    assert r.pad_m < 20.0  # conservative, but not so much that it distorts the plans

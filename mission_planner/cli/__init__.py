@@ -14,7 +14,15 @@ from collections.abc import Sequence
 from ..errors import UserError
 
 # Modules under mission_planner.cli, one per command (or family of commands).
-COMMAND_MODULES: tuple[str, ...] = ("plan", "export", "inspect")
+COMMAND_MODULES: tuple[str, ...] = (
+    "run",
+    "plan",
+    "check",
+    "export",
+    "inspect",
+    "validate",
+    "transfer",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -8,6 +8,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ScenarioError
+from ..flyable import check_path, check_smoothed, smooth_path
+from ..mission_builder import write_plan_outputs
 from ..optimize import GenerationInfo
 from ..plan_file import plan_to_json, write_plan_json
 from ..planner import ALGORITHMS, PlanResult, plan
@@ -77,12 +79,25 @@ def summary(result: PlanResult) -> str:
     )
 
 
-def run(args: argparse.Namespace) -> int:
+def plan_and_write(args: argparse.Namespace) -> tuple[PlanResult, dict[str, Any], list[Path]]:
+    """Plan, check, smooth, and write plan.json with the mission files beside it."""
     scenario = scenario_with_overrides(args)
     result = run_planner(scenario, quiet=args.quiet)
-    document = plan_to_json(result)
-    path = write_plan_json(document, Path(args.out))
+    smooth = smooth_path(result.waypoints_enu_m, scenario)
+    checks = check_path(result.waypoints_enu_m, scenario) + check_smoothed(smooth, scenario)
+    document = plan_to_json(result, smooth, checks)
+    out = Path(args.out)
+    # The mission files first: plan.json appears only once everything it names is there.
+    missions = write_plan_outputs(document, out, source=str(out / "plan.json"))
+    path = write_plan_json(document, out)
     if not args.quiet:
         print(summary(result))
-        print(f"wrote {path}")
-    return 0 if result.feasible else 1
+        if not checks.passed:
+            print(checks.table(failures_only=True))
+        print(f"wrote {path}, {missions[0]} and {missions[1]}")
+    return result, document, [path, *missions]
+
+
+def run(args: argparse.Namespace) -> int:
+    result, document, _ = plan_and_write(args)
+    return 0 if result.feasible and document["checks_passed"] else 1

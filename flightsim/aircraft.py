@@ -1,0 +1,223 @@
+"""The JSBSim aircraft: load, trim airborne in the wind, step, read state, take commands.
+
+Property nodes are looked up once and read through their bound getters, since string
+lookups would dominate a step. JSBSim writes to the C stdout; loading and trimming run
+with file descriptors 1 and 2 pointed at /dev/null so a validation prints only our output.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import sys
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import jsbsim
+
+from mission_planner.errors import UserError
+
+FT = 0.3048
+KT = 0.514444
+
+# MIL-F-8785C intensities as JSBSim documents them (FGWinds.h): wind at 20 ft in ft/s and
+# the probability-of-exceedance index.
+TURBULENCE_LEVELS = {"light": (25.0, 3), "moderate": (50.0, 4), "severe": (75.0, 6)}
+TURBULENCE_TYPES = {"none": 0, "milspec": 3, "tustin": 4}  # FGWinds::tType
+
+STATE_PROPERTIES = (
+    "position/lat-geod-deg",
+    "position/long-gc-deg",
+    "position/h-sl-ft",
+    "velocities/v-north-fps",
+    "velocities/v-east-fps",
+    "velocities/v-down-fps",
+    "attitude/phi-rad",
+    "attitude/theta-rad",
+    "attitude/psi-rad",
+    "velocities/p-rad_sec",
+    "velocities/q-rad_sec",
+    "velocities/r-rad_sec",
+    "velocities/vt-fps",
+    "aero/alpha-rad",
+)
+COMMAND_PROPERTIES = (
+    "fcs/aileron-cmd-norm",
+    "fcs/elevator-cmd-norm",
+    "fcs/rudder-cmd-norm",
+    "fcs/throttle-cmd-norm",
+)
+
+
+class TrimError(UserError):
+    """JSBSim could not trim the aircraft for the requested start."""
+
+
+@contextlib.contextmanager
+def _quiet() -> Iterator[None]:
+    """Silence JSBSim's C++ output (it bypasses sys.stdout)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, devnull):
+            os.close(fd)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Trim:
+    throttle: float
+    elevator: float
+    aileron: float
+    rudder: float
+    alpha_rad: float
+    pitch_rad: float
+
+
+class JSBSimAircraft:
+    def __init__(self, *, model: str = "c172p", fdm_rate_hz: float = 120.0) -> None:
+        jsbsim.FGJSBBase().debug_lvl = 0
+        with _quiet():
+            fdm = jsbsim.FGFDMExec(None)
+            fdm.set_debug_level(0)
+            if not fdm.load_model(model):
+                raise UserError(f"JSBSim cannot load aircraft model {model!r}")
+        fdm.set_dt(1.0 / fdm_rate_hz)
+        self.fdm = fdm
+        self.model = model
+        self.dt_s = 1.0 / fdm_rate_hz
+        manager = fdm.get_property_manager()
+
+        def node(name: str) -> Any:
+            found = manager.get_node(name)
+            if found is None:
+                raise UserError(f"JSBSim model {model!r} has no property {name!r}")
+            return found
+
+        self._getters = [node(p).get_double_value for p in STATE_PROPERTIES]
+        self._setters = [node(p).set_double_value for p in COMMAND_PROPERTIES]
+        self._throttle_pos = node("fcs/throttle-pos-norm").get_double_value
+        self._run = fdm.run
+
+    def start(
+        self,
+        *,
+        latitude_deg: float,
+        longitude_deg: float,
+        altitude_m: float,
+        course_deg: float,
+        airspeed_m_s: float,
+        wind_speed_m_s: float = 0.0,
+        wind_from_deg: float = 0.0,
+        turbulence: str = "none",
+        turbulence_model: str = "milspec",
+        seed: int = 1,
+    ) -> Trim:
+        """Trimmed straight and level on `course_deg` over the ground, engine running."""
+        fdm = self.fdm
+        # Wind vector (where the air goes), north and east.
+        to = math.radians(wind_from_deg + 180.0)
+        wind_n, wind_e = wind_speed_m_s * math.cos(to), wind_speed_m_s * math.sin(to)
+        course = math.radians(course_deg)
+        cross = -wind_n * math.sin(course) + wind_e * math.cos(course)
+        if abs(cross) >= 0.9 * airspeed_m_s:
+            raise TrimError(
+                f"a {wind_speed_m_s:g} m/s wind is too strong for {airspeed_m_s:g} m/s airspeed"
+            )
+        heading = course - math.asin(cross / airspeed_m_s)  # crab into the wind
+        fdm["simulation/randomseed"] = seed
+        fdm["ic/lat-geod-deg"] = latitude_deg
+        fdm["ic/long-gc-deg"] = longitude_deg
+        fdm["ic/h-sl-ft"] = altitude_m / FT
+        fdm["ic/psi-true-deg"] = math.degrees(heading) % 360.0
+        fdm["ic/vt-fps"] = airspeed_m_s / FT
+        fdm["ic/gamma-deg"] = 0.0
+        with _quiet():
+            fdm.run_ic()
+            fdm["propulsion/set-running"] = -1
+            fdm["fcs/mixture-cmd-norm"] = 1.0
+            try:
+                fdm.do_trim(1)  # tFull: all six axes, airborne
+            except jsbsim.TrimFailureError:
+                raise TrimError(
+                    f"JSBSim cannot trim the {self.model} at {airspeed_m_s:g} m/s and "
+                    f"{altitude_m:.0f} m AMSL (check vehicle.cruise_speed_m_s and the start "
+                    "altitude)"
+                ) from None
+        trim = Trim(
+            throttle=fdm["fcs/throttle-cmd-norm"],
+            elevator=fdm["fcs/elevator-cmd-norm"],
+            aileron=fdm["fcs/aileron-cmd-norm"],
+            rudder=fdm["fcs/rudder-cmd-norm"],
+            alpha_rad=fdm["aero/alpha-rad"],
+            pitch_rad=fdm["attitude/theta-rad"],
+        )
+        if wind_speed_m_s > 0.0:
+            # Trimmed in still air at the crab heading; restart with the wind added to the
+            # ground velocity so the air sees exactly the trimmed state. (JSBSim's own IC
+            # wind leaves a sideslip for the trim to fight.)
+            state = {
+                p: fdm[p]
+                for p in (
+                    "attitude/phi-deg",
+                    "attitude/theta-deg",
+                    "velocities/v-north-fps",
+                    "velocities/v-east-fps",
+                    "velocities/v-down-fps",
+                )
+            }
+            controls = {p: fdm[p] for p in (*COMMAND_PROPERTIES, "fcs/pitch-trim-cmd-norm")}
+            fdm["ic/phi-deg"] = state["attitude/phi-deg"]
+            fdm["ic/theta-deg"] = state["attitude/theta-deg"]
+            fdm["ic/psi-true-deg"] = math.degrees(heading) % 360.0
+            fdm["ic/vn-fps"] = state["velocities/v-north-fps"] + wind_n / FT
+            fdm["ic/ve-fps"] = state["velocities/v-east-fps"] + wind_e / FT
+            fdm["ic/vd-fps"] = state["velocities/v-down-fps"]
+            with _quiet():
+                fdm.run_ic()
+            # JSBSim quirk: the magnitude first, or the direction is lost on a zero vector.
+            fdm["atmosphere/wind-mag-fps"] = wind_speed_m_s / FT
+            fdm["atmosphere/psiw-rad"] = to % (2 * math.pi)
+            for name, value in controls.items():
+                fdm[name] = value
+        if turbulence != "none":
+            speed_20ft, severity = TURBULENCE_LEVELS[turbulence]
+            fdm["atmosphere/turb-type"] = TURBULENCE_TYPES[turbulence_model]
+            fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = speed_20ft
+            fdm["atmosphere/turbulence/milspec/severity"] = severity
+        # One step so derived values (airspeed, alpha) reflect the wind just set.
+        fdm.run()
+        return trim
+
+    def state(self) -> list[float]:
+        """STATE_PROPERTIES in order, JSBSim units."""
+        return [get() for get in self._getters]
+
+    def command(self, aileron: float, elevator: float, rudder: float, throttle: float) -> None:
+        s = self._setters
+        s[0](aileron)
+        s[1](elevator)
+        s[2](rudder)
+        s[3](throttle)
+
+    def run(self, steps: int) -> None:
+        run = self._run
+        for _ in range(steps):
+            run()
+
+    @property
+    def sim_time_s(self) -> float:
+        return float(self.fdm.get_sim_time())
+
+    @property
+    def throttle_position(self) -> float:
+        return float(self._throttle_pos())

@@ -1,0 +1,336 @@
+"""The flight: a mission flown in JSBSim by L1 guidance and TECS, one control period a step.
+
+`Flight` is steppable (`step()` advances one control period and returns the waypoints
+reached in it), so a MAVLink vehicle can drive the same loop; `fly()` runs it to the end
+and returns the `FlightLog`. The local frame is the scenario's (mission_planner.geo);
+a polynomial fitted to it over the route's area turns JSBSim's latitude and longitude
+into metres each step without a geodesic solve.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mission_planner.geo import GeoFrame
+from mission_planner.mission import Mission
+from mission_planner.scenario import Scenario
+
+from .aircraft import FT, JSBSimAircraft, Trim
+from .control import AttitudeController, AttitudeGains, Tecs, TecsGains
+from .guidance import L1Gains, L1Guidance
+from .path import FilletPath
+from .route import Route, route_from_mission
+from .settings import SimulationSpec
+
+Array = NDArray[np.float64]
+# Within this of the end of the path (or past its finish line) the goal counts as reached.
+GOAL_ACCEPTANCE_M = 30.0
+
+
+class LocalProjection:
+    """lat/lon -> local metres by a cubic polynomial fitted to GeoFrame.to_local."""
+
+    def __init__(self, frame: GeoFrame, lo_m: Array, hi_m: Array) -> None:
+        xs = np.linspace(lo_m[0], hi_m[0], 17)
+        ys = np.linspace(lo_m[1], hi_m[1], 17)
+        gx, gy = np.meshgrid(xs, ys)
+        local = np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], axis=-1)
+        geo = frame.to_geodetic(local)
+        self.lat0, self.lon0 = frame.latitude_deg, frame.longitude_deg
+        basis = self._basis(geo[:, 0] - self.lat0, geo[:, 1] - self.lon0)
+        coef, *_ = np.linalg.lstsq(basis, local[:, :2], rcond=None)
+        residual = float(np.max(np.abs(basis @ coef - local[:, :2])))
+        if residual > 0.05:
+            raise ValueError(f"local projection fit is off by {residual:.3f} m")
+        self._cx = [float(c) for c in coef[:, 0]]
+        self._cy = [float(c) for c in coef[:, 1]]
+
+    @staticmethod
+    def _basis(a: Array, b: Array) -> Array:
+        return np.stack([a, b, a * a, a * b, b * b, a**3, a * a * b, a * b * b, b**3], axis=-1)
+
+    def __call__(self, lat_deg: float, lon_deg: float) -> tuple[float, float]:
+        a, b = lat_deg - self.lat0, lon_deg - self.lon0
+        aa, ab, bb = a * a, a * b, b * b
+        c, d = self._cx, self._cy
+        x = c[0] * a + c[1] * b + c[2] * aa + c[3] * ab + c[4] * bb
+        x += a * (c[5] * aa + c[6] * ab + c[7] * bb) + c[8] * bb * b
+        y = d[0] * a + d[1] * b + d[2] * aa + d[3] * ab + d[4] * bb
+        y += a * (d[5] * aa + d[6] * ab + d[7] * bb) + d[8] * bb * b
+        return x, y
+
+
+@dataclass(frozen=True, kw_only=True)
+class WaypointEvent:
+    index: int  # index in the route (0 is the start)
+    seqs: tuple[int, ...]  # mission items at that point
+    time_s: float
+    position_m: tuple[float, float, float]
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class FlightLog:
+    """What the aircraft did, sampled at the log rate; angles in degrees, local metres."""
+
+    time_s: Array
+    latitude_deg: Array
+    longitude_deg: Array
+    altitude_m: Array
+    position_m: Array  # (N, 3) x east, y north, z AMSL
+    roll_deg: Array
+    pitch_deg: Array
+    yaw_deg: Array
+    airspeed_m_s: Array
+    throttle: Array
+    events: tuple[WaypointEvent, ...]
+    route: Route
+    path: FilletPath
+    completed: bool
+    sim_time_s: float
+    wall_time_s: float
+    spec: SimulationSpec
+    aircraft: str
+    trim: Trim
+
+    @property
+    def realtime_factor(self) -> float:
+        return self.sim_time_s / max(self.wall_time_s, 1e-9)
+
+
+class Flight:
+    """A mission being flown. `step()` advances one control period."""
+
+    def __init__(
+        self,
+        route: Route,
+        scenario: Scenario,
+        spec: SimulationSpec,
+        *,
+        turn_radius_m: float | None = None,
+        l1_gains: L1Gains | None = None,
+        tecs_gains: TecsGains | None = None,
+        attitude_gains: AttitudeGains | None = None,
+    ) -> None:
+        vehicle = scenario.vehicle
+        self.route = route
+        self.spec = spec
+        radius = turn_radius_m if turn_radius_m is not None else vehicle.turn_radius_min_m
+        self.path = FilletPath.build(route.points_m, radius)
+        pts = route.points_m
+        margin = 5000.0
+        self._project = LocalProjection(
+            scenario.frame.geo, pts[:, :2].min(axis=0) - margin, pts[:, :2].max(axis=0) + margin
+        )
+        self.aircraft = JSBSimAircraft(model=spec.aircraft, fdm_rate_hz=spec.fdm_rate_hz)
+        self.steps_per_control = max(round(spec.fdm_rate_hz / spec.control_rate_hz), 1)
+        self.dt_s = self.steps_per_control * self.aircraft.dt_s
+        self._log_every = max(round(spec.control_rate_hz / spec.log_rate_hz), 1)
+        start = pts[0]
+        first_leg = pts[1, :2] - start[:2]
+        course = math.degrees(math.atan2(first_leg[0], first_leg[1]))
+        geo = scenario.frame.geo.to_geodetic(start)
+        self.trim = self.aircraft.start(
+            latitude_deg=float(geo[0]),
+            longitude_deg=float(geo[1]),
+            altitude_m=float(start[2]),
+            course_deg=course,
+            airspeed_m_s=route.speeds_m_s[1],
+            wind_speed_m_s=spec.wind_speed_m_s,
+            wind_from_deg=spec.wind_from_deg,
+            turbulence=spec.turbulence,
+            turbulence_model=spec.turbulence_model,
+            seed=spec.seed,
+        )
+        self.guidance = L1Guidance(
+            self.path, gains=l1_gains or L1Gains(), max_bank_rad=math.radians(spec.max_bank_deg)
+        )
+        self.tecs = Tecs(
+            gains=tecs_gains or TecsGains(),
+            throttle_trim=self.trim.throttle,
+            alpha_trim_rad=self.trim.alpha_rad,
+            max_climb_rad=math.radians(vehicle.max_climb_deg),
+            max_dive_rad=math.radians(vehicle.max_dive_deg),
+            speed_m_s=route.speeds_m_s[1],
+        )
+        self.attitude = AttitudeController(
+            gains=attitude_gains or AttitudeGains(),
+            aileron_trim=self.trim.aileron,
+            elevator_trim=self.trim.elevator,
+            rudder_trim=self.trim.rudder,
+        )
+        cruise = vehicle.cruise_speed_m_s
+        self.time_limit_s = spec.time_limit_s or 3.0 * self.path.length_m / cruise + 60.0
+        self.next_waypoint = 1  # route index of the waypoint being flown to
+        self.events: list[WaypointEvent] = []
+        self.completed = False
+        self.timed_out = False
+        self._steps = 0
+        self._rows: list[tuple[float, ...]] = []
+        state = self.aircraft.state()
+        self._velocity = (state[3] * FT, state[4] * FT, state[5] * FT)
+        if route.seqs[0]:  # the mission's first waypoint is the start
+            x0, y0, z0 = (float(v) for v in start)
+            self.events.append(
+                WaypointEvent(index=0, seqs=route.seqs[0], time_s=0.0, position_m=(x0, y0, z0))
+            )
+
+    @property
+    def done(self) -> bool:
+        return self.completed or self.timed_out
+
+    @property
+    def time_s(self) -> float:
+        return self.aircraft.sim_time_s
+
+    def _log(self, s: list[float], x: float, y: float) -> None:
+        self._rows.append(
+            (
+                self.aircraft.sim_time_s,
+                s[0],
+                s[1],
+                s[2] * FT,
+                x,
+                y,
+                s[6],
+                s[7],
+                s[8],
+                s[12] * FT,
+                self.aircraft.throttle_position,
+            )
+        )
+
+    def step(self) -> list[WaypointEvent]:
+        """Fly one control period; the waypoints reached in it."""
+        if self.done:
+            return []
+        s = self.aircraft.state()
+        x, y = self._project(s[0], s[1])
+        h = s[2] * FT
+        v_n, v_e, v_d = s[3] * FT, s[4] * FT, s[5] * FT
+        speed = s[12] * FT
+        lateral = self.guidance.update(x, y, v_e, v_n)
+        tracker = self.guidance.tracker
+        events = self._reached(tracker.station_m, tracker.beyond_end_m, x, y, h)
+        if self._steps % self._log_every == 0 or self.completed:
+            self._log(s, x, y)
+        if self.completed:
+            self.events.extend(events)
+            return events
+        station = tracker.station_m
+        height_dem, slope = self.path.altitude_at(station)
+        ground_speed = math.hypot(v_n, v_e)
+        # Inertial acceleration along the heading and flight path: with the yaw damper
+        # holding sideslip near zero, that is how fast the airspeed changes, gusts aside.
+        a_n, a_e, a_d = (
+            (a - b) / self.dt_s for a, b in zip((v_n, v_e, v_d), self._velocity, strict=True)
+        )
+        self._velocity = (v_n, v_e, v_d)
+        cos_pitch = math.cos(s[7])
+        accel_along = cos_pitch * (a_n * math.cos(s[8]) + a_e * math.sin(s[8])) - a_d * math.sin(
+            s[7]
+        )
+        leg = min(self.next_waypoint, len(self.route.speeds_m_s) - 1)
+        throttle, pitch_dem = self.tecs.update(
+            dt=self.dt_s,
+            height_m=h,
+            climb_m_s=-v_d,
+            speed_m_s=speed,
+            accel_along_m_s2=accel_along,
+            height_demand_m=height_dem,
+            climb_feedforward_m_s=slope * ground_speed,
+            speed_demand_m_s=self.route.speeds_m_s[leg],
+            bank_rad=s[6],
+        )
+        aileron, elevator, rudder = self.attitude.update(
+            dt=self.dt_s,
+            bank_demand_rad=lateral.bank_rad,
+            pitch_demand_rad=pitch_dem,
+            roll_rad=s[6],
+            pitch_rad=s[7],
+            p=s[9],
+            q=s[10],
+            r=s[11],
+            speed_m_s=speed,
+        )
+        self.aircraft.command(aileron, elevator, rudder, throttle)
+        self.aircraft.run(self.steps_per_control)
+        self._steps += 1
+        if self.time_s >= self.time_limit_s:
+            self.timed_out = True
+        self.events.extend(events)
+        return events
+
+    def _reached(
+        self, station: float, beyond_end: float, x: float, y: float, h: float
+    ) -> list[WaypointEvent]:
+        """ArduPlane-style: a waypoint is passed once the aircraft crosses its finish line
+        (here: the station of the fillet's midpoint); the goal also within the acceptance
+        radius of its end."""
+        out: list[WaypointEvent] = []
+        last = len(self.route.points_m) - 1
+        stations = self.path.stations_m
+        while self.next_waypoint <= last:
+            i = self.next_waypoint
+            if i < last:
+                passed = station >= stations[i]
+            else:
+                gx, gy = self.route.points_m[i, :2]
+                passed = beyond_end > 0.0 or math.hypot(x - gx, y - gy) < GOAL_ACCEPTANCE_M
+            if not passed:
+                break
+            out.append(
+                WaypointEvent(
+                    index=i, seqs=self.route.seqs[i], time_s=self.time_s, position_m=(x, y, h)
+                )
+            )
+            self.next_waypoint += 1
+            if i == last:
+                self.completed = True
+        return out
+
+    def log(self, *, wall_time_s: float = 0.0) -> FlightLog:
+        rows = np.array(self._rows, dtype=float)
+        return FlightLog(
+            time_s=rows[:, 0],
+            latitude_deg=rows[:, 1],
+            longitude_deg=rows[:, 2],
+            altitude_m=rows[:, 3],
+            position_m=np.stack([rows[:, 4], rows[:, 5], rows[:, 3]], axis=-1),
+            roll_deg=np.degrees(rows[:, 6]),
+            pitch_deg=np.degrees(rows[:, 7]),
+            yaw_deg=np.degrees(rows[:, 8]) % 360.0,
+            airspeed_m_s=rows[:, 9],
+            throttle=rows[:, 10],
+            events=tuple(self.events),
+            route=self.route,
+            path=self.path,
+            completed=self.completed,
+            sim_time_s=self.time_s,
+            wall_time_s=wall_time_s,
+            spec=self.spec,
+            aircraft=self.spec.aircraft,
+            trim=self.trim,
+        )
+
+
+def fly(
+    mission: Mission,
+    scenario: Scenario,
+    spec: SimulationSpec | None = None,
+    *,
+    turn_radius_m: float | None = None,
+) -> FlightLog:
+    """Fly `mission` (as uploaded) over `scenario` until the goal is passed or time runs out."""
+    started = time.perf_counter()
+    route = route_from_mission(mission, scenario)
+    flight = Flight(
+        route, scenario, spec or SimulationSpec.model_validate({}), turn_radius_m=turn_radius_m
+    )
+    while not flight.done:
+        flight.step()
+    return flight.log(wall_time_s=time.perf_counter() - started)

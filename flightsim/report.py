@@ -1,0 +1,86 @@
+"""Validation outputs: DIR/validation.json and DIR/flight.csv, each written atomically;
+and the reference path a flight is scored against (plan.json's, or the mission smoothed)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mission_planner.errors import MissionFileError
+from mission_planner.fileio import write_json_atomic, write_text_atomic
+from mission_planner.flyable import smooth_path
+from mission_planner.scenario import Scenario
+
+from .fly import FlightLog
+from .score import ValidationReport
+
+FLIGHT_CSV_COLUMNS = (
+    "time_s",
+    "latitude_deg",
+    "longitude_deg",
+    "altitude_m",
+    "x_m",
+    "y_m",
+    "z_m",
+    "roll_deg",
+    "pitch_deg",
+    "yaw_deg",
+    "airspeed_m_s",
+    "throttle",
+    "cross_track_error_m",
+)
+
+
+def reference_path(
+    scenario: Scenario, waypoints_m: NDArray[np.float64], plan: dict[str, Any] | None = None
+) -> NDArray[np.float64]:
+    """plan.json's smoothed `path_enu_m` when it has one, else `waypoints_m` smoothed by
+    the project's own smoothing (R_min fillets, mission_planner.flyable)."""
+    if plan is not None and "path_enu_m" in plan:
+        path = np.asarray(plan["path_enu_m"], dtype=float)
+        if path.ndim != 2 or path.shape[1] != 3 or len(path) < 2 or not np.isfinite(path).all():
+            raise MissionFileError("expected a list of [x, y, z] points", field="path_enu_m")
+        return path
+    return smooth_path(waypoints_m, scenario).points_enu_m
+
+
+def flight_csv(log: FlightLog, report: ValidationReport) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(FLIGHT_CSV_COLUMNS)
+    columns = (
+        log.time_s,
+        log.latitude_deg,
+        log.longitude_deg,
+        log.altitude_m,
+        log.position_m[:, 0],
+        log.position_m[:, 1],
+        log.position_m[:, 2],
+        log.roll_deg,
+        log.pitch_deg,
+        log.yaw_deg,
+        log.airspeed_m_s,
+        log.throttle,
+        report.cross_track_m,
+    )
+    formats = ("%.3f", "%.8f", "%.8f", "%.2f", "%.2f", "%.2f", "%.2f",
+               "%.2f", "%.2f", "%.2f", "%.2f", "%.3f", "%.2f")  # fmt: skip
+    for row in zip(*columns, strict=True):
+        writer.writerow([f % v for f, v in zip(formats, row, strict=True)])
+    return buffer.getvalue()
+
+
+def write_validation(
+    out_dir: str | os.PathLike[str], log: FlightLog, report: ValidationReport, **extra: Any
+) -> tuple[Path, Path]:
+    """DIR/validation.json (the report, plus `extra` keys) and DIR/flight.csv."""
+    out = Path(out_dir)
+    csv_path = write_text_atomic(out / "flight.csv", flight_csv(log, report))
+    json_path = write_json_atomic(out / "validation.json", {**report.as_dict(), **extra})
+    return json_path, csv_path

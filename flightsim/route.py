@@ -1,0 +1,132 @@
+"""The route a mission commands: its navigation waypoints in local metres, with speeds.
+
+Reads only what an autopilot would fly: NAV_WAYPOINT-like items in order, their frames
+resolved to altitude above mean sea level (relative: + home; terrain: + scenario terrain),
+DO_CHANGE_SPEED for the legs after it. ArduPilot's home (seq 0) is not a waypoint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mission_planner.errors import MissionFileError
+from mission_planner.mission import Firmware, Mission
+from mission_planner.scenario import Scenario
+from mission_planner.terrain import Terrain
+
+NAV_WAYPOINT = 16
+NAV_LOITER_UNLIM = 17
+NAV_LOITER_TURNS = 18
+NAV_LOITER_TIME = 19
+NAV_RETURN_TO_LAUNCH = 20
+NAV_LAND = 21
+NAV_TAKEOFF = 22
+NAV_LOITER_TO_ALT = 31
+NAV_SPLINE_WAYPOINT = 82
+DO_LAND_START = 189
+DO_CHANGE_SPEED = 178
+
+FRAME_GLOBAL = 0
+FRAME_GLOBAL_RELATIVE_ALT = 3
+FRAME_GLOBAL_INT = 5
+FRAME_GLOBAL_RELATIVE_ALT_INT = 6
+FRAME_GLOBAL_TERRAIN_ALT = 10
+FRAME_GLOBAL_TERRAIN_ALT_INT = 11
+
+# Items with a position that the flight passes through (a loiter or a landing ends it).
+_THROUGH = {NAV_WAYPOINT, NAV_SPLINE_WAYPOINT}
+_FINAL = {NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LOITER_TO_ALT, NAV_LAND}
+# Start airborne: a take-off item is already done. RTL, or the landing sequence after the
+# goal (DO_LAND_START onwards), ends the validated route.
+_DONE_OR_END = {NAV_TAKEOFF, NAV_RETURN_TO_LAUNCH, DO_LAND_START}
+# Closer than this to the start, the first waypoint is the start itself.
+SAME_POINT_M = 5.0
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Route:
+    """start, then each waypoint of the mission: (N, 3) [x east, y north, z AMSL] metres."""
+
+    points_m: NDArray[np.float64]
+    # Mission seqs of the items at each point: () for a start that is no mission item,
+    # several where items share a position (a goal waypoint and the loiter on it).
+    seqs: tuple[tuple[int, ...], ...]
+    speeds_m_s: tuple[float, ...]  # commanded airspeed on the leg ending at each point
+
+    @property
+    def waypoint_count(self) -> int:
+        return sum(len(s) for s in self.seqs)
+
+
+def route_from_mission(mission: Mission, scenario: Scenario) -> Route:
+    """The scenario's start followed by the mission's navigation waypoints."""
+    frame = scenario.frame.geo
+    terrain = Terrain.of(scenario)
+    home_alt = mission.planned_home.altitude_m
+    items = list(mission.items)
+    if mission.firmware is Firmware.ARDUPILOT and items and items[0].seq == 0:
+        items = items[1:]  # ArduPilot keeps home at seq 0
+    speed = scenario.vehicle.cruise_speed_m_s
+    geo: list[tuple[float, float, float, int]] = []  # lat, lon, alt, frame
+    seqs: list[int] = []
+    speeds: list[float] = []
+    for item in items:
+        if item.command == DO_CHANGE_SPEED:
+            if item.param1 in (0.0, 1.0) and item.param2 > 0:  # airspeed (or ground speed)
+                speed = item.param2
+            continue
+        if item.command in _DONE_OR_END:
+            if item.command != NAV_TAKEOFF:
+                break
+            continue
+        if item.command >= 80 and item.command not in _THROUGH:
+            continue  # DO_* and CONDITION_* items do not move the aircraft
+        if item.command not in _THROUGH | _FINAL:
+            raise MissionFileError(
+                f"item seq {item.seq}: command {item.command} is not one the flight can fly "
+                "(expected waypoints, loiter or land)",
+                field=f"items[{item.seq}]",
+            )
+        geo.append((item.latitude_deg, item.longitude_deg, item.altitude_m, item.frame))
+        seqs.append(item.seq)
+        speeds.append(speed)
+        if item.command in _FINAL:
+            break
+    if not geo:
+        raise MissionFileError("the mission has no waypoint to fly", field="items")
+    latlon = np.array([[g[0], g[1], 0.0] for g in geo])
+    local = frame.to_local(latlon)
+    for i, (_, _, alt, item_frame) in enumerate(geo):
+        if item_frame in (FRAME_GLOBAL, FRAME_GLOBAL_INT):
+            local[i, 2] = alt
+        elif item_frame in (FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_RELATIVE_ALT_INT):
+            local[i, 2] = home_alt + alt
+        elif item_frame in (FRAME_GLOBAL_TERRAIN_ALT, FRAME_GLOBAL_TERRAIN_ALT_INT):
+            local[i, 2] = float(terrain(local[i, 0], local[i, 1])) + alt
+        else:
+            raise MissionFileError(
+                f"item seq {seqs[i]}: frame {item_frame} is not a global frame the flight "
+                "understands (expected 0, 3 or 10)",
+                field=f"items[{seqs[i]}].frame",
+            )
+    start = np.asarray(scenario.start, dtype=float) * scenario.scale
+    points: list[NDArray[np.float64]] = [start]
+    groups: list[list[int]] = [[]]
+    leg_speeds: list[float] = [speeds[0]]
+    for point, seq, leg_speed in zip(local, seqs, speeds, strict=True):
+        if np.hypot(*(point[:2] - points[-1][:2])) < SAME_POINT_M:
+            groups[-1].append(seq)  # reached together with the point before
+            continue
+        points.append(point)
+        groups.append([seq])
+        leg_speeds.append(leg_speed)
+    if len(points) < 2:
+        raise MissionFileError("the mission has no waypoint away from the start", field="items")
+    return Route(
+        points_m=np.array(points),
+        seqs=tuple(tuple(g) for g in groups),
+        speeds_m_s=tuple(leg_speeds),
+    )

@@ -1,0 +1,292 @@
+"""Score a flight against the reference path: tracking, threat exposure, terrain, timing.
+
+The reference is a plain (N, 3) array (the smoothed planned path, x east, y north, z AMSL
+metres); cross-track error is the horizontal distance of each flown sample to that curve,
+split into straight legs and turns by the reference's own curvature. Threat cost is the
+planner's equation (4) in map units (see mission_planner/cost.py for its reading).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from mission_planner.scenario import Scenario
+from mission_planner.terrain import Terrain
+
+from .fly import FlightLog
+
+Array = NDArray[np.float64]
+_FRACTIONS = (0.1, 0.3, 0.5, 0.7, 0.9)
+# The reference is resampled this finely before the nearest-point search.
+REFERENCE_STEP_M = 2.0
+# A reference point is in a turn when the heading changes faster than 1 / (3 R_min) on
+# average over +-25 m: inside an R_min fillet it reads 1 / R_min.
+TURN_WINDOW_M = 25.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class ErrorStats:
+    mean: float
+    p95: float
+    max: float
+    samples: int
+
+    @classmethod
+    def of(cls, values: Array) -> ErrorStats:
+        if values.size == 0:
+            return cls(mean=0.0, p95=0.0, max=0.0, samples=0)
+        return cls(
+            mean=float(values.mean()),
+            p95=float(np.percentile(values, 95)),
+            max=float(values.max()),
+            samples=int(values.size),
+        )
+
+    def as_dict(self) -> dict[str, float | int]:
+        return {"mean": self.mean, "p95": self.p95, "max": self.max, "samples": self.samples}
+
+
+@dataclass(frozen=True, kw_only=True)
+class WaypointResult:
+    index: int
+    seq: int
+    reached: bool
+    time_s: float | None
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class ValidationReport:
+    cross_track: ErrorStats
+    cross_track_straight: ErrorStats
+    cross_track_turns: ErrorStats
+    altitude_error_mean_m: float
+    altitude_error_max_m: float
+    planned_threat_cost: float
+    flown_threat_cost: float
+    seconds_inside_threats: float
+    max_penetration_m: float
+    min_threat_clearance_m: float | None  # None without threats
+    min_agl_m: float
+    required_min_agl_m: float
+    waypoints: tuple[WaypointResult, ...]
+    completed: bool
+    sim_time_s: float
+    wall_time_s: float
+    cross_track_m: Array  # per flown sample, for flight.csv
+    settings: dict[str, Any]
+
+    @property
+    def waypoints_reached(self) -> int:
+        return sum(1 for w in self.waypoints if w.reached)
+
+    @property
+    def failures(self) -> list[str]:
+        out = []
+        if self.seconds_inside_threats > 0:
+            out.append(
+                f"entered a threat: {self.seconds_inside_threats:.1f} s inside, "
+                f"{self.max_penetration_m:.1f} m deep"
+            )
+        if self.min_agl_m < self.required_min_agl_m:
+            out.append(
+                f"{self.min_agl_m:.1f} m above terrain, below the minimum "
+                f"{self.required_min_agl_m:g} m"
+            )
+        if not self.completed:
+            out.append(
+                f"did not complete: {self.waypoints_reached} of {len(self.waypoints)} "
+                "waypoints reached"
+            )
+        return out
+
+    @property
+    def passed(self) -> bool:
+        return not self.failures
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "passed": self.passed,
+            "failures": self.failures,
+            "cross_track_error_m": {
+                **self.cross_track.as_dict(),
+                "straight": self.cross_track_straight.as_dict(),
+                "turns": self.cross_track_turns.as_dict(),
+            },
+            "altitude_error_m": {
+                "mean": self.altitude_error_mean_m,
+                "max": self.altitude_error_max_m,
+            },
+            "threat_exposure": {
+                "planned_cost": self.planned_threat_cost,
+                "flown_cost": self.flown_threat_cost,
+                "seconds_inside": self.seconds_inside_threats,
+                "max_penetration_m": self.max_penetration_m,
+                "min_clearance_m": self.min_threat_clearance_m,
+            },
+            "min_agl_m": self.min_agl_m,
+            "required_min_agl_m": self.required_min_agl_m,
+            "waypoints_reached": self.waypoints_reached,
+            "waypoints_total": len(self.waypoints),
+            "waypoints": [
+                {"index": w.index, "seq": w.seq, "reached": w.reached, "time_s": w.time_s}
+                for w in self.waypoints
+            ],
+            "completed": self.completed,
+            "sim_time_s": self.sim_time_s,
+            "wall_time_s": self.wall_time_s,
+            "realtime_factor": self.sim_time_s / max(self.wall_time_s, 1e-9),
+            "simulation": self.settings,
+        }
+
+
+def resample(points_m: Array, step_m: float) -> Array:
+    """A polyline with extra vertices so that none are more than `step_m` apart."""
+    p = np.asarray(points_m, dtype=float)
+    out = [p[:1]]
+    for a, b in itertools.pairwise(p):
+        n = max(math.ceil(float(np.hypot(*(b[:2] - a[:2]))) / step_m), 1)
+        t = np.linspace(0.0, 1.0, n + 1)[1:, None]
+        out.append(a + t * (b - a))
+    return np.vstack(out)
+
+
+def nearest_on_polyline(
+    reference_m: Array, points_m: Array
+) -> tuple[Array, NDArray[np.intp], Array]:
+    """Horizontal distance of each point to the polyline, the segment index and the
+    parameter (0..1) of its nearest point on that segment."""
+    ref = np.asarray(reference_m, dtype=float)
+    pts = np.asarray(points_m, dtype=float)
+    _, vertex = cKDTree(ref[:, :2]).query(pts[:, :2])
+    best_d = np.full(len(pts), np.inf)
+    best_seg = np.zeros(len(pts), dtype=np.intp)
+    best_t = np.zeros(len(pts))
+    last = len(ref) - 2
+    # The nearest point of the curve lies on a segment touching the nearest vertex.
+    for seg in (np.clip(vertex - 1, 0, last), np.clip(vertex, 0, last)):
+        a, b = ref[seg, :2], ref[seg + 1, :2]
+        ab = b - a
+        denom = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12)
+        t = np.clip(np.einsum("ij,ij->i", pts[:, :2] - a, ab) / denom, 0.0, 1.0)
+        d = np.hypot(*(pts[:, :2] - (a + t[:, None] * ab)).T)
+        better = d < best_d
+        best_d = np.where(better, d, best_d)
+        best_seg = np.where(better, seg, best_seg)
+        best_t = np.where(better, t, best_t)
+    return best_d, best_seg, best_t
+
+
+def turn_mask(reference_m: Array, turn_radius_m: float) -> NDArray[np.bool_]:
+    """Per reference segment: True where the reference turns tighter than 3 R_min."""
+    ref = np.asarray(reference_m, dtype=float)
+    seg = np.diff(ref[:, :2], axis=0)
+    length = np.hypot(seg[:, 0], seg[:, 1])
+    heading = np.unwrap(np.arctan2(seg[:, 1], seg[:, 0]))
+    mid = np.concatenate([[0.0], np.cumsum(length)])[:-1] + 0.5 * length
+    before = np.interp(mid - TURN_WINDOW_M, mid, heading)
+    after = np.interp(mid + TURN_WINDOW_M, mid, heading)
+    rate = np.abs(after - before) / (2 * TURN_WINDOW_M)
+    return rate > 1.0 / (3.0 * turn_radius_m)
+
+
+def threat_cost(segments: list[Array], scenario: Scenario) -> float:
+    """Eq. (4) summed over `segments`, each a polyline (K, 3) in metres (a straight segment
+    is two points): charged for threat k when the segment comes within its radius, with
+    L / 5 * t_k * sum of 1 / d^4 at 0.1, 0.3, ..., 0.9 of its length, in map units."""
+    s = scenario.scale
+    total = 0.0
+    for seg in segments:
+        q = np.asarray(seg, dtype=float) / s
+        if len(q) < 2:
+            continue
+        steps = np.diff(q, axis=0)
+        length_3d = float(np.sum(np.linalg.norm(steps, axis=1)))
+        horiz = np.hypot(steps[:, 0], steps[:, 1])
+        stations = np.concatenate([[0.0], np.cumsum(horiz)])
+        if stations[-1] <= 0:
+            continue
+        at = np.array(_FRACTIONS) * stations[-1]
+        fx = np.interp(at, stations, q[:, 0])
+        fy = np.interp(at, stations, q[:, 1])
+        for threat in scenario.threats:
+            c = np.asarray(threat.center, dtype=float)
+            reach = float(nearest_on_polyline(q, c[None, :])[0][0])
+            if reach <= threat.radius:
+                d2 = np.maximum((fx - c[0]) ** 2 + (fy - c[1]) ** 2, 1e-12)
+                total += length_3d / 5.0 * threat.level * float(np.sum(1.0 / (d2 * d2)))
+    return total
+
+
+def score(
+    log: FlightLog,
+    reference_path_m: Array,
+    scenario: Scenario,
+    *,
+    planned_waypoints_m: Array | None = None,
+) -> ValidationReport:
+    """Measure the flight `log` against `reference_path_m` (N, 3) over `scenario`.
+
+    `planned_waypoints_m` (default: the mission's route) gives the planned threat cost.
+    """
+    ref = resample(np.asarray(reference_path_m, dtype=float), REFERENCE_STEP_M)
+    pos = log.position_m
+    xte, seg, t = nearest_on_polyline(ref, pos)
+    z_ref = ref[seg, 2] + t * (ref[seg + 1, 2] - ref[seg, 2])
+    alt_err = np.abs(pos[:, 2] - z_ref)
+    turning = turn_mask(ref, scenario.vehicle.turn_radius_min_m)[seg]
+
+    s = scenario.scale
+    dt = np.diff(log.time_s, append=log.time_s[-1])
+    inside_any = np.zeros(len(pos), dtype=bool)
+    penetration = 0.0
+    clearance = math.inf
+    for threat in scenario.threats:
+        d = np.hypot(pos[:, 0] - threat.center[0] * s, pos[:, 1] - threat.center[1] * s)
+        depth = threat.radius * s - d
+        inside_any |= depth > 0
+        penetration = max(penetration, float(depth.max()))
+        clearance = min(clearance, -float(depth.max()))
+
+    # The flown legs: the track cut where each waypoint was reached.
+    cuts = [0, *(int(np.searchsorted(log.time_s, e.time_s)) for e in log.events if e.index > 0)]
+    legs = [pos[a : b + 1] for a, b in itertools.pairwise(cuts) if b > a]
+    if cuts[-1] < len(pos) - 1:
+        legs.append(pos[cuts[-1] :])
+    planned = log.route.points_m if planned_waypoints_m is None else planned_waypoints_m
+    planned_segments = [planned[i : i + 2] for i in range(len(planned) - 1)]
+
+    reached = {e.index: e.time_s for e in log.events}
+    waypoints = tuple(
+        WaypointResult(index=i, seq=seq, reached=i in reached, time_s=reached.get(i))
+        for i, seqs in enumerate(log.route.seqs)
+        for seq in seqs
+    )
+    terrain = Terrain.of(scenario)
+    agl = pos[:, 2] - terrain(pos[:, 0], pos[:, 1])
+    return ValidationReport(
+        cross_track=ErrorStats.of(xte),
+        cross_track_straight=ErrorStats.of(xte[~turning]),
+        cross_track_turns=ErrorStats.of(xte[turning]),
+        altitude_error_mean_m=float(alt_err.mean()),
+        altitude_error_max_m=float(alt_err.max()),
+        planned_threat_cost=threat_cost(planned_segments, scenario),
+        flown_threat_cost=threat_cost(legs, scenario),
+        seconds_inside_threats=float(dt[inside_any].sum()),
+        max_penetration_m=max(penetration, 0.0),
+        min_threat_clearance_m=clearance if math.isfinite(clearance) else None,
+        min_agl_m=float(agl.min()),
+        required_min_agl_m=scenario.vehicle.min_agl_m,
+        waypoints=waypoints,
+        completed=log.completed,
+        sim_time_s=log.sim_time_s,
+        wall_time_s=log.wall_time_s,
+        cross_track_m=xte,
+        settings={"aircraft": log.aircraft, **log.spec.model_dump()},
+    )

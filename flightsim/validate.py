@@ -1,0 +1,65 @@
+"""Mission + Scenario -> fly -> score: the validation stage as one function."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mission_planner.mission import Mission
+from mission_planner.scenario import Scenario
+
+from .fly import FlightLog, fly
+from .report import reference_path
+from .route import route_from_mission
+from .score import ValidationReport, score
+from .settings import SimulationSpec
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Validation:
+    log: FlightLog
+    report: ValidationReport
+    reference_m: NDArray[np.float64]
+    reference_source: str  # what the flown path was scored against, for people
+
+
+def validate(
+    mission: Mission,
+    scenario: Scenario,
+    spec: SimulationSpec,
+    *,
+    plan: dict[str, Any] | None = None,
+) -> Validation:
+    """Fly `mission` (the items as they will be uploaded) and score the flown trajectory
+    against the plan's smoothed path (`plan["path_enu_m"]`), or, without a plan, against
+    the mission's own waypoints smoothed to the turn radius."""
+    route = route_from_mission(mission, scenario)
+    planned = (
+        np.asarray(plan["waypoints_enu_m"], dtype=float)
+        if plan is not None and "waypoints_enu_m" in plan
+        else route.points_m
+    )
+    reference = reference_path(scenario, planned, plan)
+    source = (
+        "plan.json path_enu_m"
+        if plan is not None and "path_enu_m" in plan
+        else "planned waypoints smoothed to R_min"
+    )
+    log = fly(mission, scenario, spec)
+    report = score(log, reference, scenario, planned_waypoints_m=planned)
+    return Validation(log=log, report=report, reference_m=reference, reference_source=source)
+
+
+def summary(v: Validation) -> str:
+    log, report = v.log, v.report
+    xte = report.cross_track
+    return (
+        f"flew {log.sim_time_s:.0f} s ({log.realtime_factor:.0f}x real time); cross-track "
+        f"mean {xte.mean:.1f} m, p95 {xte.p95:.1f} m, max {xte.max:.1f} m; altitude error "
+        f"mean {report.altitude_error_mean_m:.1f} m; {report.waypoints_reached}/"
+        f"{len(report.waypoints)} waypoints; min AGL {report.min_agl_m:.0f} m; "
+        f"{report.seconds_inside_threats:.1f} s inside threats"
+    )

@@ -1,0 +1,92 @@
+"""`uavplan check PLAN_JSON`: is the plan's path flyable? A table per waypoint and segment,
+then the smoothed path's worst values; exit 0 when all pass, 1 when any fails, 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..flyable import check_path, check_smoothed, smooth_path
+from ..plan_file import read_plan_json
+from ..scenario import Scenario, load_scenario, parse_scenario
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "check",
+        help="check a plan's path against the vehicle's limits",
+        description=(
+            "Check plan.json's waypoints against the scenario's vehicle limits (turn, "
+            "climb/dive, height above terrain, altitude, threat clearance, leg length for "
+            "the turns), then smooth the path to the turn radius and check it again. "
+            "Exit code 0 when every check passes, 1 when any fails, 2 for bad input."
+        ),
+    )
+    parser.add_argument("plan_json", metavar="PLAN_JSON", help="a plan.json written by `plan`")
+    parser.add_argument(
+        "--scenario",
+        metavar="SCENARIO_YAML",
+        help="check against this scenario instead of the one stored in plan.json",
+    )
+    parser.add_argument(
+        "--failures-only", action="store_true", help="list only the checks that fail"
+    )
+    parser.add_argument(
+        "--json", action="store_true", help="print the check entries as JSON instead of tables"
+    )
+    parser.set_defaults(func=run)
+
+
+def _scenario(plan: dict[str, Any], path: Path, override: str | None) -> Scenario:
+    if override is not None:
+        return load_scenario(override)
+    # plan.json carries the whole scenario it was planned for, terrain grid included.
+    return parse_scenario(plan["scenario_spec"], source=f"{path}: scenario_spec")
+
+
+def run(args: argparse.Namespace) -> int:
+    plan_path = Path(args.plan_json)
+    plan = read_plan_json(plan_path)
+    waypoints = np.asarray(plan["waypoints_enu_m"], dtype=float)
+    scenario = _scenario(plan, plan_path, args.scenario)
+
+    report = check_path(waypoints, scenario)
+    try:
+        smooth = smooth_path(waypoints, scenario)
+    except ValueError as exc:  # a vertical leg: nothing to smooth, and nothing flyable
+        smoothed = None
+        why = str(exc)
+    else:
+        smoothed = check_smoothed(smooth, scenario)
+    passed = report.passed and smoothed is not None and smoothed.passed
+
+    if args.json:
+        entries = report.to_json() + (smoothed.to_json() if smoothed is not None else [])
+        print(json.dumps({"passed": passed, "checks": entries}, indent=2))
+        return 0 if passed else 1
+
+    print(f"waypoints ({len(waypoints)}) and segments ({len(waypoints) - 1}):")
+    print(report.table(failures_only=args.failures_only))
+    print()
+    if smoothed is None:
+        print(f"smoothed path: cannot be built: {why}")
+    else:
+        r = smooth.turn_radius_min_m
+        print(
+            f"smoothed path ({len(smooth.points_enu_m)} samples, turn radius >= {r:.1f} m), "
+            "worst values:"
+        )
+        print(smoothed.table(failures_only=args.failures_only))
+    total = report + smoothed if smoothed is not None else report
+    failed = len(total.failures) + (smoothed is None)
+    print()
+    if passed:
+        print(f"all {len(total.entries)} checks pass")
+    else:
+        print(f"{failed} of {len(total.entries) + (smoothed is None)} checks FAIL")
+    return 0 if passed else 1

@@ -1,0 +1,37 @@
+"""`uavplan run SCENARIO --out DIR`: plan, check, export and validate in one go."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from .plan import add_planner_options, plan_and_write
+from .validate import add_simulation_options, simulation_spec_from, validate_and_write
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "run",
+        help="plan, check, export and validate a scenario in one go",
+        description="Plan SCENARIO, check and smooth the path, write plan.json, "
+        "mission.plan and mission.waypoints, fly mission.plan in JSBSim and score it "
+        "(validation.json, flight.csv), and write report.html, all in DIR. Exit 0 when the "
+        "plan is feasible, passes its checks and its flight passed; 1 otherwise; 2 for bad "
+        "input.",
+    )
+    p.add_argument("scenario", help="scenario file (missions/*.yaml)")
+    add_planner_options(p)
+    add_simulation_options(p, seed_flag="--turbulence-seed")
+    p.add_argument("--out", default="out", help="output directory (default: out)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    result, document, _ = plan_and_write(args)
+    out = Path(args.out)
+    spec = simulation_spec_from(args, result.scenario)
+    flown = validate_and_write(out / "mission.plan", result.scenario, spec, document, out)
+    planned_ok = result.feasible and bool(document["checks_passed"])
+    return 0 if planned_ok and flown == 0 else 1

@@ -1,0 +1,226 @@
+"""`uavplan upload`, `download` and `clear`: a mission file to or from a vehicle over MAVLink.
+
+Exit 0 only when the vehicle acknowledged (and, with verify, the read-back matched);
+1 when a transfer was refused or failed; 2 for bad input (file, URL, options).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+from ..errors import UserError
+from ..mavlink_link import MavlinkLink, signing_key
+from ..mission import Firmware
+from ..transfer import Progress, Timing, clear_all, download_mission, upload_mission
+
+
+def register(subparsers: Any) -> None:
+    upload = subparsers.add_parser(
+        "upload",
+        help="upload a .plan or .waypoints mission (and its geofence) to a vehicle",
+        description="Upload FILE's mission over MAVLink, then its threat circles as a "
+        "geofence where the vehicle takes one, and read both back to compare (--verify, "
+        "the default). Exit 0 only when the vehicle acknowledged and the read-back "
+        "matched; 1 when the vehicle refused or stopped answering; 2 for bad input.",
+    )
+    upload.add_argument("file", metavar="FILE", help=".plan or .waypoints file")
+    _link_options(upload)
+    upload.add_argument(
+        "--firmware",
+        choices=[f.value for f in Firmware],
+        help="numbering to upload in (ardupilot: home at seq 0; px4: no home item); default: "
+        "the vehicle's, from its heartbeat, else the file's. The file is renumbered to it",
+    )
+    upload.add_argument(
+        "--verify",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="read the mission back and compare it item by item (default: on)",
+    )
+    upload.set_defaults(func=run_upload)
+
+    download = subparsers.add_parser(
+        "download",
+        help="download the vehicle's mission into a .plan or .waypoints file",
+        description="Download the vehicle's mission (and geofence circles, where it keeps "
+        "them) and write it atomically to FILE.",
+    )
+    _link_options(download)
+    download.add_argument("--out", required=True, metavar="FILE", help=".plan or .waypoints")
+    download.add_argument(
+        "--firmware",
+        choices=[f.value for f in Firmware],
+        help="numbering to write (default: from the vehicle's heartbeat, else ardupilot)",
+    )
+    download.set_defaults(func=run_download)
+
+    wipe = subparsers.add_parser(
+        "clear",
+        help="remove the vehicle's mission, geofence and rally points",
+        description="Send MISSION_CLEAR_ALL for the mission (which must be acknowledged), "
+        "then for the geofence and rally points (where the vehicle keeps them).",
+    )
+    _link_options(wipe)
+    wipe.set_defaults(func=run_clear)
+
+
+def _link_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--connect",
+        required=True,
+        metavar="URL",
+        help="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT, or a serial "
+        "device such as /dev/ttyUSB0,57600",
+    )
+    parser.add_argument(
+        "--timeout",
+        type=_positive,
+        default=1.5,
+        metavar="S",
+        help="seconds to wait for the vehicle per message (default 1.5, as QGroundControl; "
+        "items we request wait a sixth of it)",
+    )
+    parser.add_argument(
+        "--retries",
+        type=_count,
+        default=5,
+        metavar="N",
+        help="resends per message before a transfer attempt fails (default 5)",
+    )
+    parser.add_argument(
+        "--attempts",
+        type=_count,
+        default=3,
+        metavar="N",
+        help="whole-transfer restarts after a timeout or a verify mismatch (default 3)",
+    )
+    parser.add_argument("--target-system", type=_count, metavar="N", help="vehicle system id")
+    parser.add_argument("--target-component", type=_count, metavar="N", help="its component id")
+    parser.add_argument(
+        "--signing-key",
+        metavar="KEY",
+        help="sign with MAVLink 2 and reject unsigned messages: 64 hex digits, or a "
+        "passphrase hashed with SHA-256 as MAVProxy does",
+    )
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds, found {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number, found {text!r}")
+    return value
+
+
+def _count(text: str) -> int:
+    if not text.isdigit():
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, found {text!r}")
+    return int(text)
+
+
+def _timing(args: argparse.Namespace) -> Timing:
+    if args.attempts < 1:
+        raise UserError("expected at least 1, found 0", field="--attempts")
+    return Timing.from_timeout(args.timeout, retries=args.retries, attempts=args.attempts)
+
+
+@contextmanager
+def _connected(args: argparse.Namespace, timing: Timing) -> Iterator[MavlinkLink]:
+    key = signing_key(args.signing_key) if args.signing_key is not None else None
+    with MavlinkLink(args.connect, signing_key=key) as link:
+        link.wait_heartbeat(
+            timing.heartbeat_wait_s,
+            system_id=args.target_system,
+            component_id=args.target_component,
+        )
+        yield link
+
+
+@contextmanager
+def _progress_bar(description: str) -> Iterator[Progress]:
+    from tqdm import tqdm
+
+    bar: Any = None
+
+    def update(done: int, total: int) -> None:
+        nonlocal bar
+        if bar is None or bar.total != total:
+            if bar is not None:
+                bar.close()
+            # disable=None: a bar on a terminal, nothing in logs and pipes.
+            bar = tqdm(
+                total=total,
+                desc=description,
+                unit="item",
+                leave=False,
+                file=sys.stderr,
+                disable=None,
+            )
+        bar.n = done
+        bar.refresh()
+
+    try:
+        yield update
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def run_upload(args: argparse.Namespace) -> int:
+    from ..formats import read_mission  # the mission-file stage, only when a command needs it
+
+    mission = read_mission(args.file)
+    timing = _timing(args)
+    with _connected(args, timing) as link:
+        hint = link.peer.firmware_hint if link.peer is not None else None
+        if args.firmware and hint and args.firmware != hint:
+            raise UserError(
+                f"expected the vehicle's firmware, found {args.firmware} but the vehicle "
+                f"reports {hint}",
+                field="--firmware",
+            )
+        # Sending one firmware's numbering to the other eats or invents a home item, so
+        # the mission is renumbered for the vehicle (home added or dropped) first.
+        target = Firmware(args.firmware or hint or mission.firmware.value)
+        converted = target is not mission.firmware
+        mission = mission.with_firmware(target)
+        with _progress_bar("upload") as progress:
+            report = upload_mission(
+                link, mission, timing=timing, verify=args.verify, progress=progress
+            )
+    renumbered = f" (renumbered for {target.value})" if converted else ""
+    print(f"uavplan upload: {args.file}{renumbered}: {report.summary()}")
+    return 0
+
+
+def run_download(args: argparse.Namespace) -> int:
+    from ..formats import MissionFormat, format_of, write_mission
+
+    kind = format_of(args.out)  # refuse a bad extension before talking to the vehicle
+    timing = _timing(args)
+    with _connected(args, timing) as link:
+        hint = link.peer.firmware_hint if link.peer is not None else None
+        firmware = Firmware(args.firmware or hint or Firmware.ARDUPILOT.value)
+        with _progress_bar("download") as progress:
+            mission = download_mission(link, firmware=firmware, timing=timing, progress=progress)
+    write_mission(mission, args.out)
+    fence = ""
+    if mission.fence_circles:
+        kept = "" if kind is MissionFormat.PLAN else " (not kept: .waypoints has no geofence)"
+        fence = f" and {len(mission.fence_circles)} geofence circles{kept}"
+    print(f"uavplan download: wrote {len(mission.items)} mission items{fence} to {args.out}")
+    return 0
+
+
+def run_clear(args: argparse.Namespace) -> int:
+    timing = _timing(args)
+    with _connected(args, timing) as link:
+        cleared = clear_all(link, timing=timing)
+    print(f"uavplan clear: the vehicle acknowledged clearing its {', '.join(cleared)}")
+    return 0

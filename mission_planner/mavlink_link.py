@@ -1,0 +1,597 @@
+"""The project's one pymavlink adapter: connections, heartbeats, signing, and mission messages.
+
+Everything else speaks `MissionItem` and the small message types below through `Link`;
+pymavlink's process-global dialect, string-parsed connection factory and loose
+`recv_match` timeouts stay in this module.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import re
+import select
+import struct
+import time
+from dataclasses import dataclass, field
+from enum import IntEnum
+from pathlib import Path
+from typing import Any, Protocol
+
+# pymavlink picks its wire protocol from this variable when a dialect is loaded, and
+# loads one at import: set it first, then load the dialect again below in case another
+# module imported mavutil before us without it.
+os.environ["MAVLINK20"] = "1"
+
+from pymavlink import mavutil
+
+from .errors import UserError
+from .mission import MissionItem
+
+DIALECT = "ardupilotmega"  # only if none is loaded; every standard one includes common.xml
+GCS_SYSTEM_ID = 255
+GCS_COMPONENT_ID = 190  # MAV_COMP_ID_MISSIONPLANNER
+HEARTBEAT_PERIOD_S = 1.0
+MAV_FRAME_MISSION = 2  # x/y are plain integers (param5/param6), not degrees * 1e7
+MAV_TYPE_GCS = 6
+MAV_AUTOPILOT_INVALID = 8
+MAV_AUTOPILOT_ARDUPILOTMEGA = 3
+MAV_AUTOPILOT_PX4 = 12
+MAV_TYPE_FIXED_WING = 1
+_INT32 = (-(2**31), 2**31 - 1)
+
+
+class MissionType(IntEnum):
+    """MAV_MISSION_TYPE: the three lists a vehicle keeps (and ALL, for clearing)."""
+
+    MISSION = 0
+    FENCE = 1
+    RALLY = 2
+    ALL = 255
+
+
+class LinkError(UserError):
+    """The connection cannot be opened or used (bad URL, missing device, refused port)."""
+
+
+class NoHeartbeat(UserError):
+    """No vehicle answered on the link: a failed operation, not bad input."""
+
+    exit_code = 1
+
+
+# ---------------------------------------------------------------------------------------
+# The mission messages, in the project's own terms. A Link carries only these.
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionCount:
+    count: int
+    mission_type: int = MissionType.MISSION
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionRequest:
+    """MISSION_REQUEST_INT, or the deprecated float MISSION_REQUEST when `legacy`."""
+
+    seq: int
+    mission_type: int = MissionType.MISSION
+    legacy: bool = False
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionItemMessage:
+    """MISSION_ITEM_INT: one item and the list it belongs to."""
+
+    item: MissionItem
+    mission_type: int = MissionType.MISSION
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionAck:
+    result: int  # MAV_MISSION_RESULT
+    mission_type: int = MissionType.MISSION
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionRequestList:
+    mission_type: int = MissionType.MISSION
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionClearAll:
+    mission_type: int = MissionType.MISSION
+
+
+MissionMessage = (
+    MissionCount
+    | MissionRequest
+    | MissionItemMessage
+    | MissionAck
+    | MissionRequestList
+    | MissionClearAll
+)
+
+
+class Link(Protocol):
+    """What the mission protocol needs from a link; tests wrap it (lossy, logging, ...)."""
+
+    def send(self, message: MissionMessage) -> None: ...
+
+    def receive(self, deadline: float) -> MissionMessage | None:
+        """The next mission message from the peer, or None once `time.monotonic()`
+        reaches `deadline`."""
+        ...
+
+
+@dataclass(frozen=True, kw_only=True)
+class Peer:
+    """Who answered the heartbeat wait."""
+
+    system_id: int
+    component_id: int
+    mav_type: int = 0
+    autopilot: int = 0
+
+    @property
+    def firmware_hint(self) -> str | None:
+        """'ardupilot' or 'px4' when the heartbeat says so, None for anything else."""
+        return {MAV_AUTOPILOT_ARDUPILOTMEGA: "ardupilot", MAV_AUTOPILOT_PX4: "px4"}.get(
+            self.autopilot
+        )
+
+
+@dataclass(kw_only=True)
+class LinkStats:
+    """Counters a user can read when a link misbehaves."""
+
+    sent: int = 0
+    received: int = 0
+    duplicates_dropped: int = 0
+    bad_signature: int = 0
+    bad_data: int = 0
+
+
+# ---------------------------------------------------------------------------------------
+# Item encoding: the one place the MISSION_ITEM_INT integer fields are defined.
+
+
+def _scaled(value_deg: float, frame: int, what: str) -> int:
+    # QGroundControl's convention: MAV_FRAME_MISSION carries plain integers, every other
+    # frame degrees * 1e7. NaN (an unused position) travels as 0.
+    if math.isnan(value_deg):
+        return 0
+    raw = round(value_deg) if frame == MAV_FRAME_MISSION else round(value_deg * 1e7)
+    if not _INT32[0] <= raw <= _INT32[1]:
+        raise ValueError(f"{what} {value_deg!r} does not fit MISSION_ITEM_INT in frame {frame}")
+    return raw
+
+
+def _unscaled(raw: int, frame: int) -> float:
+    return float(raw) if frame == MAV_FRAME_MISSION else raw / 1e7
+
+
+def _f32(value: float) -> float:
+    return struct.unpack("<f", struct.pack("<f", value))[0]
+
+
+def item_fields(item: MissionItem) -> dict[str, Any]:
+    """The MISSION_ITEM_INT fields of `item` (without targets and mission_type).
+
+    Raises ValueError for an item the message cannot carry.
+    """
+    for name in ("seq", "frame", "command"):
+        value = getattr(item, name)
+        limit = 255 if name == "frame" else 65535
+        if not 0 <= value <= limit:
+            raise ValueError(f"{name} {value} is outside 0..{limit}")
+    return {
+        "seq": item.seq,
+        "frame": item.frame,
+        "command": item.command,
+        "current": int(item.current),
+        "autocontinue": int(item.autocontinue),
+        "param1": item.param1,
+        "param2": item.param2,
+        "param3": item.param3,
+        "param4": item.param4,
+        "x": _scaled(item.latitude_deg, item.frame, "latitude_deg"),
+        "y": _scaled(item.longitude_deg, item.frame, "longitude_deg"),
+        "z": item.altitude_m,
+    }
+
+
+def item_from_fields(fields: Any) -> MissionItem:
+    """A MissionItem from anything with MISSION_ITEM_INT's attribute names."""
+    return MissionItem(
+        seq=int(fields.seq),
+        frame=int(fields.frame),
+        command=int(fields.command),
+        param1=float(fields.param1),
+        param2=float(fields.param2),
+        param3=float(fields.param3),
+        param4=float(fields.param4),
+        latitude_deg=_unscaled(int(fields.x), int(fields.frame)),
+        longitude_deg=_unscaled(int(fields.y), int(fields.frame)),
+        altitude_m=float(fields.z),
+        autocontinue=bool(fields.autocontinue),
+        current=bool(fields.current),
+    )
+
+
+@dataclass(frozen=True)
+class _Fields:
+    seq: int
+    frame: int
+    command: int
+    current: int
+    autocontinue: int
+    param1: float
+    param2: float
+    param3: float
+    param4: float
+    x: int
+    y: int
+    z: float
+
+
+def over_the_wire(item: MissionItem) -> MissionItem:
+    """`item` as a vehicle stores it after MISSION_ITEM_INT: float32 params and z,
+    positions rounded to 1e-7 degrees. What verify compares a download against."""
+    f = item_fields(item)
+    for name in ("param1", "param2", "param3", "param4", "z"):
+        f[name] = _f32(f[name])
+    return item_from_fields(_Fields(**f))
+
+
+def mission_result_name(code: int) -> str:
+    """MAV_MISSION_RESULT by name, e.g. 4 -> 'MAV_MISSION_NO_SPACE'."""
+    entry = mavutil.mavlink.enums["MAV_MISSION_RESULT"].get(code)
+    return entry.name if entry is not None and entry.name else f"MAV_MISSION_RESULT({code})"
+
+
+def mission_result_description(code: int) -> str:
+    entry = mavutil.mavlink.enums["MAV_MISSION_RESULT"].get(code)
+    return (entry.description or "").strip().rstrip(".") if entry is not None else ""
+
+
+# ---------------------------------------------------------------------------------------
+# Connection URLs: parsed here so that pymavlink's factory never guesses (it opens an
+# existing file path as a log to replay, and anything with a colon as UDP).
+
+_SCHEMES = ("udpin", "udpout", "udp", "tcp", "tcpin")
+_HOSTPORT = re.compile(r"^(?P<host>[^:\s]*):(?P<port>\d{1,5})$")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Endpoint:
+    scheme: str  # udpin, udpout, tcp, tcpin, serial
+    address: str  # host:port, or the serial device
+    baud: int = 57600
+
+    def __str__(self) -> str:
+        if self.scheme == "serial":
+            return f"{self.address},{self.baud}"
+        return f"{self.scheme}:{self.address}"
+
+
+def parse_url(url: str) -> Endpoint:
+    """`udpin:HOST:PORT`, `udpout:HOST:PORT`, `udp:` (= udpin), `tcp:HOST:PORT`,
+    `tcpin:HOST:PORT`, or a serial device with an optional baud rate (`/dev/ttyUSB0,57600`)."""
+    scheme, sep, rest = url.partition(":")
+    if sep and scheme in _SCHEMES:
+        match = _HOSTPORT.match(rest)
+        if not match or not 0 < int(match["port"]) < 65536:
+            raise LinkError(f"expected {scheme}:HOST:PORT, found {url!r}", field="--connect")
+        host = match["host"] or ("0.0.0.0" if scheme in ("udpin", "udp", "tcpin") else "")
+        if not host:
+            raise LinkError(f"{scheme}: needs a host, found {url!r}", field="--connect")
+        return Endpoint(
+            scheme="udpin" if scheme == "udp" else scheme, address=f"{host}:{match['port']}"
+        )
+    device, _, baud = url.partition(",")
+    if device.startswith(("/dev/", "COM")) and (not baud or baud.isdigit()):
+        return Endpoint(scheme="serial", address=device, baud=int(baud) if baud else 57600)
+    raise LinkError(
+        "expected udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT or a "
+        f"serial device such as /dev/ttyUSB0,57600; found {url!r}",
+        field="--connect",
+    )
+
+
+def signing_key(text: str) -> bytes:
+    """A 32-byte MAVLink 2 signing key: 64 hex digits as they are, anything else hashed
+    with SHA-256 as MAVProxy's `signing setup PASSPHRASE` and Mission Planner do."""
+    if re.fullmatch(r"[0-9a-fA-F]{64}", text):
+        return bytes.fromhex(text)
+    if not text:
+        raise LinkError("the signing key is empty", field="--signing-key")
+    return hashlib.sha256(text.encode("utf-8")).digest()
+
+
+def _mavlink2() -> Any:
+    """The process-wide dialect module, switched to MAVLink 2 only if someone loaded
+    MAVLink 1; any standard dialect (all, common, ardupilotmega) has the mission messages.
+    Each connection keeps the module it was made with, so a later switch cannot reach it."""
+    module = mavutil.mavlink
+    if getattr(module, "WIRE_PROTOCOL_VERSION", "") != "2.0":
+        os.environ["MAVLINK20"] = "1"
+        mavutil.set_dialect(mavutil.current_dialect or DIALECT)
+        module = mavutil.mavlink
+    return module
+
+
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass(kw_only=True)
+class _PeerFilter:
+    system_id: int | None = None
+    component_id: int | None = None
+
+
+class MavlinkLink:
+    """A `Link` over a pymavlink connection.
+
+    Sends our heartbeat once a second while in use (vehicles drop silent GCSs), drops
+    duplicated datagrams and messages meant for other systems, and receives only from
+    the peer once one is known: `wait_heartbeat` (GCS side) or the first mission message
+    (`learn_peer`, vehicle side).
+    """
+
+    def __init__(
+        self,
+        url: str,
+        *,
+        system_id: int = GCS_SYSTEM_ID,
+        component_id: int = GCS_COMPONENT_ID,
+        mav_type: int = MAV_TYPE_GCS,
+        autopilot: int = MAV_AUTOPILOT_INVALID,
+        signing_key: bytes | None = None,
+        learn_peer: bool = False,
+    ) -> None:
+        self.endpoint = parse_url(url)
+        self.system_id = system_id
+        self.component_id = component_id
+        self._mav_type = mav_type
+        self._autopilot = autopilot
+        self._learn_peer = learn_peer
+        self._peer = _PeerFilter()
+        self.peer: Peer | None = None
+        self.stats = LinkStats()
+        self._last_packet: dict[tuple[int, int], bytes] = {}
+        self._next_heartbeat = 0.0
+        self._dialect = _mavlink2()
+        self._conn = self._open()
+        if signing_key is not None:
+            if len(signing_key) != 32:
+                raise LinkError("a signing key is 32 bytes", field="--signing-key")
+            # No allow_unsigned_callback: with a key, unsigned or wrongly signed messages
+            # are rejected, which is the point of asking for signing.
+            self._conn.setup_signing(signing_key, sign_outgoing=True)
+        self.signing = signing_key is not None
+
+    def _open(self) -> Any:
+        ep = self.endpoint
+        kwargs = {"source_system": self.system_id, "source_component": self.component_id}
+        try:
+            if ep.scheme == "serial":
+                if not Path(ep.address).exists() and not ep.address.startswith("COM"):
+                    raise LinkError(f"no serial device {ep.address}", field="--connect")
+                return mavutil.mavserial(ep.address, baud=ep.baud, **kwargs)
+            if ep.scheme in ("udpin", "udpout"):
+                return mavutil.mavudp(ep.address, input=ep.scheme == "udpin", **kwargs)
+            if ep.scheme == "tcp":
+                return mavutil.mavtcp(ep.address, retries=1, **kwargs)
+            return mavutil.mavtcpin(ep.address, **kwargs)
+        except LinkError:
+            raise
+        except Exception as exc:  # pymavlink raises bare Exceptions and OSErrors alike
+            raise LinkError(f"cannot open {ep}: {exc}", field="--connect") from exc
+
+    def close(self) -> None:
+        self._conn.close()
+
+    def __enter__(self) -> MavlinkLink:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()
+
+    # -- sending ---------------------------------------------------------------------
+
+    def _targets(self) -> tuple[int, int]:
+        return (self._peer.system_id or 0, self._peer.component_id or 0)
+
+    def _write(self, msg: Any) -> None:
+        try:
+            self._conn.mav.send(msg)
+        except OSError as exc:
+            raise LinkError(f"cannot send on {self.endpoint}: {exc}", field="--connect") from exc
+        self.stats.sent += 1
+
+    def heartbeat(self) -> None:
+        self._write(self._conn.mav.heartbeat_encode(self._mav_type, self._autopilot, 0, 0, 4))
+        self._next_heartbeat = time.monotonic() + HEARTBEAT_PERIOD_S
+
+    def _keep_alive(self) -> None:
+        if time.monotonic() >= self._next_heartbeat:
+            self.heartbeat()
+
+    def send(self, message: MissionMessage) -> None:
+        self._keep_alive()
+        self._write(self._encode(message))
+
+    def _encode(self, message: MissionMessage) -> Any:
+        mav = self._conn.mav
+        ts, tc = self._targets()
+        match message:
+            case MissionCount(count=count, mission_type=mt):
+                return mav.mission_count_encode(ts, tc, count, mission_type=mt)
+            case MissionRequest(seq=seq, mission_type=mt, legacy=False):
+                return mav.mission_request_int_encode(ts, tc, seq, mission_type=mt)
+            case MissionRequest(seq=seq, mission_type=mt, legacy=True):
+                return mav.mission_request_encode(ts, tc, seq, mission_type=mt)
+            case MissionItemMessage(item=item, mission_type=mt):
+                return mav.mission_item_int_encode(ts, tc, mission_type=mt, **item_fields(item))
+            case MissionAck(result=result, mission_type=mt):
+                return mav.mission_ack_encode(ts, tc, result, mission_type=mt)
+            case MissionRequestList(mission_type=mt):
+                return mav.mission_request_list_encode(ts, tc, mission_type=mt)
+            case MissionClearAll(mission_type=mt):
+                return mav.mission_clear_all_encode(ts, tc, mission_type=mt)
+        raise TypeError(f"not a mission message: {message!r}")
+
+    # -- receiving -------------------------------------------------------------------
+
+    def _raw(self, deadline: float) -> Any | None:
+        """The next well-formed pymavlink message, or None at the deadline.
+
+        Our own loop rather than `recv_match(timeout=)`, whose timeout restarts and
+        whose blocking select ignores the caller's deadline.
+        """
+        while True:
+            self._keep_alive()
+            msg = self._conn.recv_msg()
+            if msg is None:
+                now = time.monotonic()
+                if now >= deadline:
+                    return None
+                wait = min(deadline, self._next_heartbeat) - now
+                self._select(max(wait, 0.0))
+                continue
+            self.stats.received += 1
+            if msg.get_type() == "BAD_DATA":
+                reason = str(getattr(msg, "reason", ""))
+                if "signature" in reason.lower():
+                    self.stats.bad_signature += 1
+                else:
+                    self.stats.bad_data += 1
+                continue
+            key = (msg.get_srcSystem(), msg.get_srcComponent())
+            buf = bytes(msg.get_msgbuf())
+            # A radio or relay may deliver one datagram twice; MAVLink's sequence byte
+            # (inside the buffer) tells a repeat from a new message with equal content.
+            if self._last_packet.get(key) == buf:
+                self.stats.duplicates_dropped += 1
+                continue
+            self._last_packet[key] = buf
+            return msg
+
+    def _select(self, timeout_s: float) -> None:
+        fd = getattr(self._conn, "fd", None)
+        if fd is None:
+            port = getattr(self._conn, "port", None)
+            fd = port.fileno() if port is not None and hasattr(port, "fileno") else None
+        if fd is None:
+            time.sleep(min(timeout_s, 0.01))
+            return
+        try:
+            select.select([fd], [], [], timeout_s)
+        except (OSError, ValueError):
+            time.sleep(min(timeout_s, 0.01))
+
+    def wait_heartbeat(
+        self,
+        timeout_s: float,
+        *,
+        system_id: int | None = None,
+        component_id: int | None = None,
+    ) -> Peer:
+        """Wait for a vehicle's heartbeat (from `system_id`/`component_id` when given) and
+        address everything after it to that vehicle."""
+        deadline = time.monotonic() + timeout_s
+        self.heartbeat()
+        while True:
+            msg = self._raw(deadline)
+            if msg is None:
+                hint = ""
+                if self.stats.bad_signature:
+                    hint = (
+                        f"; {self.stats.bad_signature} messages had a missing or wrong "
+                        "signature: check --signing-key"
+                    )
+                elif self.stats.bad_data:
+                    hint = f"; {self.stats.bad_data} unreadable packets: check the baud rate"
+                who = "a vehicle" if system_id is None else f"system {system_id}"
+                raise NoHeartbeat(
+                    f"no heartbeat from {who} on {self.endpoint} within {timeout_s:g} s{hint}"
+                )
+            if msg.get_type() != "HEARTBEAT" or msg.type == MAV_TYPE_GCS:
+                continue
+            if msg.autopilot == MAV_AUTOPILOT_INVALID:
+                continue  # a camera, gimbal or other non-autopilot component
+            if system_id is not None and msg.get_srcSystem() != system_id:
+                continue
+            if component_id is not None and msg.get_srcComponent() != component_id:
+                continue
+            self.peer = Peer(
+                system_id=msg.get_srcSystem(),
+                component_id=msg.get_srcComponent(),
+                mav_type=msg.type,
+                autopilot=msg.autopilot,
+            )
+            self._peer = _PeerFilter(
+                system_id=self.peer.system_id, component_id=self.peer.component_id
+            )
+            return self.peer
+
+    def receive(self, deadline: float) -> MissionMessage | None:
+        while True:
+            msg = self._raw(deadline)
+            if msg is None:
+                return None
+            decoded = self._decode(msg)
+            if decoded is None:
+                continue
+            src = (msg.get_srcSystem(), msg.get_srcComponent())
+            target = getattr(msg, "target_system", 0)
+            if target not in (0, self.system_id):
+                continue
+            if self._peer.system_id is None:
+                if not self._learn_peer:
+                    continue
+                self._peer = _PeerFilter(system_id=src[0], component_id=src[1])
+            elif self._learn_peer and src != (self._peer.system_id, self._peer.component_id):
+                # A vehicle serves whoever starts a transaction; answer the latest sender.
+                self._peer = _PeerFilter(system_id=src[0], component_id=src[1])
+            elif src != (self._peer.system_id, self._peer.component_id):
+                continue
+            return decoded
+
+    def _decode(self, msg: Any) -> MissionMessage | None:
+        kind = msg.get_type()
+        mt = int(getattr(msg, "mission_type", 0))
+        if kind == "MISSION_COUNT":
+            return MissionCount(count=msg.count, mission_type=mt)
+        if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            return MissionRequest(seq=msg.seq, mission_type=mt, legacy=kind == "MISSION_REQUEST")
+        if kind == "MISSION_ITEM_INT":
+            return MissionItemMessage(item=item_from_fields(msg), mission_type=mt)
+        if kind == "MISSION_ACK":
+            return MissionAck(result=msg.type, mission_type=mt)
+        if kind == "MISSION_REQUEST_LIST":
+            return MissionRequestList(mission_type=mt)
+        if kind == "MISSION_CLEAR_ALL":
+            return MissionClearAll(mission_type=mt)
+        return None
+
+
+@dataclass(kw_only=True)
+class RecordingLink:
+    """A `Link` wrapper that keeps what went each way (for tests and debugging)."""
+
+    inner: Link
+    sent: list[MissionMessage] = field(default_factory=list)
+    received: list[MissionMessage] = field(default_factory=list)
+
+    def send(self, message: MissionMessage) -> None:
+        self.sent.append(message)
+        self.inner.send(message)
+
+    def receive(self, deadline: float) -> MissionMessage | None:
+        message = self.inner.receive(deadline)
+        if message is not None:
+            self.received.append(message)
+        return message

@@ -1,0 +1,148 @@
+"""Flights in real JSBSim: the paper mission in calm air and in a gusty crosswind."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import numpy as np
+import pytest
+
+from flightsim._testing import paper_zigzag_m
+from flightsim.aircraft import JSBSimAircraft, TrimError
+from flightsim.fly import Flight, fly
+from flightsim.report import FLIGHT_CSV_COLUMNS, reference_path
+from flightsim.route import route_from_mission
+from flightsim.score import score
+from flightsim.settings import SimulationSpec
+from mission_planner.cli import validate
+from mission_planner.formats import read_mission, write_mission
+from mission_planner.mission_builder import build_mission_from
+from mission_planner.scenario import load_scenario
+
+pytestmark = pytest.mark.slow
+KNOT = 0.514444
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_scenario("missions/paper.yaml")
+
+
+@pytest.fixture(scope="module")
+def mission_file(paper, tmp_path_factory):
+    """The hand-made paper zig-zag exported as the exporter writes it, then read back."""
+    path = tmp_path_factory.mktemp("mission") / "mission.plan"
+    write_mission(build_mission_from(paper, paper_zigzag_m(paper)), path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(paper):
+    return reference_path(paper, paper_zigzag_m(paper))
+
+
+def test_calm_air_paper_mission_meets_the_tracking_bounds(paper, mission_file, reference):
+    log = fly(read_mission(mission_file), paper, SimulationSpec())
+    report = score(log, reference, paper)
+    assert report.completed
+    assert report.waypoints_reached == len(report.waypoints) == 8  # 7 waypoints + loiter
+    assert report.cross_track.mean <= 5.0
+    assert report.cross_track.p95 <= 15.0
+    assert report.cross_track.max <= 30.0
+    assert report.altitude_error_mean_m <= 10.0
+    assert report.seconds_inside_threats == 0.0
+    assert report.min_agl_m >= paper.vehicle.min_agl_m
+    assert report.cross_track_turns.samples > 0 and report.cross_track_straight.samples > 0
+    assert report.passed
+    # The flight took about as long as the path at cruise speed.
+    assert log.sim_time_s == pytest.approx(log.path.length_m / 45.0, rel=0.05)
+
+
+def test_crosswind_with_moderate_turbulence_stays_on_track(paper, mission_file, reference):
+    # The mission's overall course is ~33 deg: a wind from 303 deg is a crosswind.
+    spec = SimulationSpec(
+        wind_speed_m_s=15 * KNOT, wind_from_deg=303, turbulence="moderate", seed=7
+    )
+    log = fly(read_mission(mission_file), paper, spec)
+    report = score(log, reference, paper)
+    assert report.completed
+    assert report.cross_track.mean <= 10.0
+    assert report.seconds_inside_threats == 0.0
+    assert report.min_agl_m >= paper.vehicle.min_agl_m
+
+
+def test_turbulence_is_seeded(paper, mission_file):
+    mission = read_mission(mission_file)
+    route = route_from_mission(mission, paper)
+
+    def first_seconds(seed: int) -> np.ndarray:
+        spec = SimulationSpec(turbulence="moderate", wind_speed_m_s=5, seed=seed)
+        flight = Flight(route, paper, spec)
+        for _ in range(200):
+            flight.step()
+        return flight.log().position_m
+
+    a, b, c = first_seconds(3), first_seconds(3), first_seconds(4)
+    assert np.array_equal(a, b)
+    assert not np.allclose(a, c)
+
+
+def test_wind_blows_from_the_given_direction():
+    aircraft = JSBSimAircraft()
+    aircraft.start(latitude_deg=47.4, longitude_deg=8.5, altitude_m=1300, course_deg=0,
+                   airspeed_m_s=45, wind_speed_m_s=10, wind_from_deg=270)  # fmt: skip
+    fdm = aircraft.fdm
+    assert fdm["atmosphere/wind-east-fps"] * 0.3048 == pytest.approx(10.0, abs=1e-6)
+    assert fdm["atmosphere/wind-north-fps"] == pytest.approx(0.0, abs=1e-6)
+    # Crabbed into the wind, the ground track is the course and the airspeed the trim's.
+    track = math.degrees(math.atan2(fdm["velocities/v-east-fps"], fdm["velocities/v-north-fps"]))
+    assert track == pytest.approx(0.0, abs=0.5)
+    assert fdm["velocities/vt-fps"] * 0.3048 == pytest.approx(45.0, abs=0.2)
+
+
+def test_trim_failure_is_a_clear_error():
+    with pytest.raises(TrimError, match="cannot trim"):
+        JSBSimAircraft().start(
+            latitude_deg=47.4, longitude_deg=8.5, altitude_m=1300, course_deg=0, airspeed_m_s=120
+        )
+
+
+def _cli(*argv: str) -> int:
+    parser = argparse.ArgumentParser()
+    validate.register(parser.add_subparsers())
+    args = parser.parse_args(list(argv))
+    return args.func(args)
+
+
+def test_validate_command_writes_the_report_and_csv(mission_file, tmp_path):
+    out = tmp_path / "out"
+    code = _cli("validate", str(mission_file), "--scenario", "missions/paper.yaml",
+                "--out", str(out))  # fmt: skip
+    assert code == 0
+    data = json.loads((out / "validation.json").read_text())
+    for key in ("mean", "p95", "max"):
+        assert key in data["cross_track_error_m"]
+        assert key in data["cross_track_error_m"]["straight"]
+        assert key in data["cross_track_error_m"]["turns"]
+    assert set(data["altitude_error_m"]) == {"mean", "max"}
+    assert {"planned_cost", "flown_cost", "seconds_inside", "max_penetration_m"} <= set(
+        data["threat_exposure"]
+    )
+    for key in ("min_agl_m", "waypoints_reached", "waypoints_total", "completed",
+                "sim_time_s", "wall_time_s", "realtime_factor"):  # fmt: skip
+        assert key in data
+    assert data["completed"] is True
+    lines = (out / "flight.csv").read_text().splitlines()
+    assert lines[0].split(",") == list(FLIGHT_CSV_COLUMNS)
+    assert len(lines) > 1000
+
+
+def test_validate_refuses_a_bad_setting(mission_file, tmp_path):
+    from mission_planner.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"simulation\.wind_speed_m_s"):
+        _cli("validate", str(mission_file), "--scenario", "missions/paper.yaml",
+             "--wind-speed", "99", "--out", str(tmp_path))  # fmt: skip
+    assert not (tmp_path / "validation.json").exists()

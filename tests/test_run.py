@@ -1,0 +1,54 @@
+"""`uavplan run`: every bundled scenario planned, exported and flown in real JSBSim.
+
+The headless validation CI relies on: the mission flown is the exported mission.plan, and
+the flown trajectory must complete, stay out of threats and above the minimum height
+above terrain, and track the smoothed path within the calm-air bounds.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from mission_planner.cli import main
+from mission_planner.scenario import load_scenario
+
+from helpers import BUNDLED, MISSIONS
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
+def test_run_calm_air_meets_the_bounds(path: Path, tmp_path: Path) -> None:
+    assert main(["run", str(path), "--out", str(tmp_path), "--quiet"]) == 0
+    for name in ("plan.json", "mission.plan", "mission.waypoints", "validation.json", "flight.csv"):
+        assert (tmp_path / name).exists(), name
+    plan = json.loads((tmp_path / "plan.json").read_text())
+    assert plan["feasible"] and plan["checks_passed"]
+    v = json.loads((tmp_path / "validation.json").read_text())
+    assert v["completed"] and v["waypoints_reached"] == v["waypoints_total"]
+    xte = v["cross_track_error_m"]
+    assert xte["mean"] <= 5.0 and xte["p95"] <= 15.0 and xte["max"] <= 30.0
+    assert v["altitude_error_m"]["mean"] <= 10.0
+    assert v["threat_exposure"]["seconds_inside"] == 0.0
+    assert v["min_agl_m"] >= load_scenario(path).vehicle.min_agl_m
+    # The planned exposure is the planner's own eq. (4) figure: 0 for a feasible plan.
+    assert v["threat_exposure"]["planned_cost"] == pytest.approx(plan["cost_terms"]["threat"])
+
+
+def test_run_in_a_gusty_crosswind(tmp_path: Path) -> None:
+    """15 kt across the paper route's mean course (about 033 deg) with moderate turbulence."""
+    code = main(
+        [
+            "run", str(MISSIONS / "paper.yaml"), "--out", str(tmp_path), "--quiet",
+            "--wind-kt", "15", "--wind-from", "303", "--turbulence", "moderate",
+            "--turbulence-seed", "4",
+        ]
+    )  # fmt: skip
+    v = json.loads((tmp_path / "validation.json").read_text())
+    assert v["cross_track_error_m"]["mean"] <= 10.0
+    assert v["threat_exposure"]["seconds_inside"] == 0.0
+    assert v["completed"]
+    assert code == 0
