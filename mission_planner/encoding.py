@@ -11,7 +11,7 @@ can reach from the start and the goal).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -27,6 +27,11 @@ class AxisEncoding:
     lateral_range_m: float  # offsets lie in [-range, +range]
     altitude_min_m: NDArray[np.float64]  # (n,) lowest altitude searched on each plane
     altitude_max_m: NDArray[np.float64]  # (n,)
+    # Derived in __post_init__:
+    axis_length_m: float = field(init=False)
+    stations_m: NDArray[np.float64] = field(init=False, repr=False)  # (n,) plane positions
+    _feet: NDArray[np.float64] = field(init=False, repr=False)  # (n, 2) planes on the axis
+    _normal: NDArray[np.float64] = field(init=False, repr=False)  # (2,) unit, to the left
 
     def __post_init__(self) -> None:
         lo = np.broadcast_to(np.asarray(self.altitude_min_m, dtype=float), (self.n_waypoints,))
@@ -61,8 +66,8 @@ class AxisEncoding:
             flat,
             self.start_m,
             self.goal_m,
-            self._feet,  # type: ignore[attr-defined]
-            self._normal,  # type: ignore[attr-defined]
+            self._feet,
+            self._normal,
             float(self.lateral_range_m),
             self.altitude_min_m,
             self.altitude_max_m,
@@ -72,9 +77,7 @@ class AxisEncoding:
     def encode(self, waypoints_m: ArrayLike) -> NDArray[np.float64]:
         """Inverse of `decode` for waypoints that lie on the planes: (..., n + 2, 3) -> (..., D)."""
         w = np.asarray(waypoints_m, dtype=float)[..., 1:-1, :]
-        feet: NDArray[np.float64] = self._feet  # type: ignore[attr-defined]
-        normal: NDArray[np.float64] = self._normal  # type: ignore[attr-defined]
-        offsets = np.sum((w[..., :2] - feet) * normal, axis=-1)
+        offsets = np.sum((w[..., :2] - self._feet) * self._normal, axis=-1)
         genes = np.empty((*w.shape[:-2], self.dimension))
         genes[..., 0::2] = (offsets / self.lateral_range_m + 1.0) / 2.0
         genes[..., 1::2] = (w[..., 2] - self.altitude_min_m) / (

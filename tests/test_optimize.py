@@ -177,3 +177,21 @@ def test_disturbance_fires_on_a_converged_population() -> None:
     assert cde.disturbances == 1
     # The best ever found is kept even though the population's best was displaced.
     assert cde.best_cost <= float(ev.cost[0])
+
+
+def test_variance_ratio_looks_at_the_feasible_individuals() -> None:
+    problem = FunctionProblem(sphere, np.full(4, -5.0), np.full(4, 5.0))
+    cde = solver(ChaoticDE, problem, 0, population=10, max_generations=5)
+    cde.cost = np.array([2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 9.0, 9.0, 9.0, 9.0])
+    cde.violation = np.array([0, 0, 0, 0, 0, 0, 1, 1, 1, 1], dtype=float)
+    assert cde.variance_ratio() == 0.0  # six feasible, all at the same cost: converged
+    cde.violation[:5] = 1.0  # one feasible individual is no population to judge
+    assert cde.variance_ratio() == float("inf")
+
+
+def test_search_radius_schedule_follows_the_budget() -> None:
+    problem = FunctionProblem(sphere, np.full(4, -5.0), np.full(4, 5.0))
+    cde = solver(ChaoticDE, problem, 0, population=10, max_generations=10_000, max_evaluations=500)
+    assert cde.progress() == pytest.approx(10 / 500)
+    cde.solve()
+    assert cde.progress() > 0.95

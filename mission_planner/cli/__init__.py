@@ -22,6 +22,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "inspect",
     "validate",
     "transfer",
+    "compare",
+    "report",
 )
 
 

@@ -50,7 +50,7 @@ def format_table(mission: Mission) -> str:
         "alt_m",
         "cont",
     )
-    rows = [header]
+    rows: list[tuple[str, ...]] = [header]
     for item in mission.items:
         rows.append(
             (

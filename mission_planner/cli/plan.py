@@ -7,6 +7,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from pydantic import ValidationError
+
 from ..errors import ScenarioError
 from ..flyable import check_path, check_smoothed, smooth_path
 from ..mission_builder import write_plan_outputs
@@ -45,13 +47,10 @@ def scenario_with_overrides(args: argparse.Namespace) -> Scenario:
         return scenario
     try:
         return scenario.with_planner(**changes)
-    except ValueError as exc:
-        errors = getattr(exc, "errors", lambda: [])()
-        field = errors[0]["loc"][0] if errors else "planner"
-        message = errors[0]["msg"] if errors else str(exc)
-        raise ScenarioError(
-            message, path="command line", field=f"--{field}".replace("_", "-")
-        ) from None
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        flag = f"--{first['loc'][0]}".replace("_", "-") if first["loc"] else "command line"
+        raise ScenarioError(str(first["msg"]), path="command line", field=flag) from None
 
 
 def run_planner(scenario: Scenario, *, quiet: bool) -> PlanResult:

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from ..report import write_report
 from .plan import add_planner_options, plan_and_write
 from .validate import add_simulation_options, simulation_spec_from, validate_and_write
 
@@ -33,5 +34,6 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     spec = simulation_spec_from(args, result.scenario)
     flown = validate_and_write(out / "mission.plan", result.scenario, spec, document, out)
+    print(f"wrote {write_report(out)}")
     planned_ok = result.feasible and bool(document["checks_passed"])
     return 0 if planned_ok and flown == 0 else 1

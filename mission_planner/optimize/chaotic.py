@@ -2,13 +2,15 @@
 
 1. Chaotic local search (Section V, step 6): after each generation, a series of points
    driven by the logistic map (eq. 8) is spread around the best solution, in the
-   normalised space, over a radius that shrinks as the run goes on; the best of them
+   normalised space, over a radius that shrinks as the run goes on (by generations, or by
+   evaluations under a budget); the best of them
    replaces the best individual when it is better.
 2. Chaotic mutation of the non-winners (abstract): a target whose trial lost selection is,
    with probability `loser_rate`, moved by its own logistic-map sequence within
    `loser_radius`, and kept moved only if that is better.
 3. Disturbance of the best (abstract): when the population's fitness variance ratio
-   (the squared coefficient of variation of the costs of an all-feasible population) falls
+   (the squared coefficient of variation of the costs of its feasible individuals, once
+   they are at least half of it) falls
    below `variance_threshold`, the population has converged; the best individual is then
    displaced by a small chaotic step (`disturbance_scale`) so the search can leave the
    basin. The best point ever found is kept by the solver regardless.
@@ -22,6 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..cost import FEASIBLE_TOL
 from ..scenario import ChaoticSpec
 from .de import Array, DifferentialEvolution, deb_better_one
 
@@ -86,19 +89,28 @@ class ChaoticDE(DifferentialEvolution):
         self._lost = ~won
 
     def variance_ratio(self) -> float:
-        """sigma^2 / mean^2 of the costs; infinite while any individual is infeasible."""
-        if np.any(self.violation > 0):
+        """sigma^2 / mean^2 of the costs of the feasible individuals, once they are at least
+        half the population (before that the population has not converged); else inf."""
+        feasible = self.violation <= FEASIBLE_TOL
+        if np.count_nonzero(feasible) < max(2, self.size // 2):
             return float("inf")
-        mean = float(np.mean(self.cost))
-        return float(np.var(self.cost)) / max(mean * mean, 1e-300)
+        costs = self.cost[feasible]
+        mean = float(np.mean(costs))
+        return float(np.var(costs)) / max(mean * mean, 1e-300)
+
+    def progress(self) -> float:
+        """How far the run is, in [0, 1]: by generations, or by evaluations under a budget."""
+        done = self.generation / max(self.max_generations, 1)
+        if self.max_evaluations is not None:
+            done = max(done, self.nfev / self.max_evaluations)
+        return min(done, 1.0)
 
     def after_generation(self) -> None:
         candidates: list[Array] = []
         slots: list[NDArray[np.intp]] = []  # which individual each candidate competes with
         best = self.best_index()
         if self.search:
-            progress = self.generation / max(self.max_generations, 1)
-            radius = self.search_radius * (1.0 - 0.9 * progress)
+            radius = self.search_radius * (1.0 - 0.9 * self.progress())
             waves = self.search_map.series(self.search_points)
             candidates.append(np.clip(self.population[best] + radius * (2 * waves - 1), 0, 1))
             slots.append(np.full(self.search_points, best))

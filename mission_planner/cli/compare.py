@@ -1,0 +1,123 @@
+"""`uavplan compare`: every algorithm on every seed of a scenario; the table and figures."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..errors import UserError
+from ..experiments import (
+    ALGORITHMS,
+    Budget,
+    RunResult,
+    compare,
+    comparison_table,
+    comparison_to_json,
+    default_workers,
+)
+from ..fileio import write_json_atomic, write_text_atomic
+from ..scenario import load_scenario
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "compare", help="compare DE, chaotic DE and baselines over many seeds of a scenario"
+    )
+    p.add_argument("scenario", help="scenario file (missions/*.yaml)")
+    p.add_argument(
+        "--algorithms",
+        default=",".join(ALGORITHMS),
+        help=f"comma-separated, from {', '.join(ALGORITHMS)} (default: all)",
+    )
+    p.add_argument("--seeds", type=int, default=30, help="number of seeds (default: 30)")
+    p.add_argument("--first-seed", type=int, default=1, help="seeds run from this one (default 1)")
+    p.add_argument("--generations", type=int, help="generations per run (default: the scenario's)")
+    p.add_argument(
+        "--budget-evaluations",
+        type=int,
+        help="stop each run at this many evaluations instead (the fair comparison)",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="parallel processes (default: the CPUs available, at most 8)",
+    )
+    p.add_argument("--out", default="out/compare", help="output directory (default: out/compare)")
+    p.add_argument("--no-figures", action="store_true", help="write only compare.json and .md")
+    p.add_argument("--quiet", action="store_true", help="no progress bar and no table")
+    p.set_defaults(func=run)
+
+
+def _algorithms(text: str) -> list[str]:
+    names = [a.strip() for a in text.split(",") if a.strip()]
+    unknown = [a for a in names if a not in ALGORITHMS]
+    if not names or unknown:
+        raise UserError(
+            f"expected a comma-separated list from {', '.join(ALGORITHMS)}, got {text!r}",
+            path="command line",
+            field="--algorithms",
+        )
+    return list(dict.fromkeys(names))
+
+
+def _positive(value: int | None, flag: str, minimum: int = 1) -> None:
+    if value is not None and value < minimum:
+        raise UserError(
+            f"expected an integer >= {minimum}, got {value}", path="command line", field=flag
+        )
+
+
+def run(args: argparse.Namespace) -> int:
+    algorithms = _algorithms(args.algorithms)
+    _positive(args.seeds, "--seeds")
+    _positive(args.first_seed, "--first-seed", 0)
+    _positive(args.generations, "--generations")
+    _positive(args.workers, "--workers")
+    scenario = load_scenario(args.scenario)
+    population = scenario.planner.population
+    _positive(args.budget_evaluations, "--budget-evaluations", 2 * population)
+    budget = Budget(
+        generations=args.generations or scenario.planner.generations,
+        evaluations=args.budget_evaluations,
+    )
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    workers = args.workers or default_workers()
+    total = len(algorithms) * len(seeds)
+
+    bar: Any = None
+    if not args.quiet and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, desc="comparing", unit="run")
+
+    def progress(result: RunResult) -> None:
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(f"{result.algorithm} seed {result.seed}")
+
+    try:
+        comparison = compare(
+            scenario, algorithms, seeds, budget, workers=workers, progress=progress
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+    out = Path(args.out)
+    table = comparison_table(comparison)
+    written = [
+        write_json_atomic(out / "compare.json", comparison_to_json(comparison)),
+        write_text_atomic(out / "compare.md", table),
+    ]
+    if not args.no_figures:
+        from ..figures import write_figures
+
+        written += write_figures(comparison, out)
+    if not args.quiet:
+        print(table, end="")
+        print(f"{total} runs in {comparison.wall_time_s:.1f} s on {workers} worker(s)")
+        for path in written:
+            print(f"wrote {path}")
+    return 0
