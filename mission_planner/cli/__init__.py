@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
@@ -36,6 +37,30 @@ def build_parser() -> argparse.ArgumentParser:
     for name in COMMAND_MODULES:
         importlib.import_module(f"{__name__}.{name}").register(sub)
     return parser
+
+
+def command_reference() -> str:
+    """Every command's --help, as docs/commands.md holds it (a test keeps them equal)."""
+    previous = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = "100"  # argparse wraps to the terminal: make it fixed
+    try:
+        parser = build_parser()
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        parts = [
+            "# Command reference\n\n"
+            "Generated from the commands' own `--help` by\n"
+            "`python -m mission_planner.cli.reference > docs/commands.md`;\n"
+            "`tests/test_docs.py` fails when it is out of date.\n",
+            "```\n" + parser.format_help() + "```\n",
+        ]
+        for name, command in sub.choices.items():
+            parts.append(f"## uavplan {name}\n\n```\n{command.format_help()}```\n")
+        return "\n".join(parts)
+    finally:
+        if previous is None:
+            del os.environ["COLUMNS"]
+        else:
+            os.environ["COLUMNS"] = previous
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,7 @@
+"""`python -m mission_planner.cli.reference`: print the command reference (docs/commands.md)."""
+
+import sys
+
+from . import command_reference
+
+sys.stdout.write(command_reference())
