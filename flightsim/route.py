@@ -13,21 +13,21 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mission_planner.errors import MissionFileError
-from mission_planner.mission import Firmware, Mission
+from mission_planner.mission import Firmware, MavCmd, Mission
 from mission_planner.scenario import Scenario
 from mission_planner.terrain import Terrain
 
-NAV_WAYPOINT = 16
-NAV_LOITER_UNLIM = 17
-NAV_LOITER_TURNS = 18
-NAV_LOITER_TIME = 19
-NAV_RETURN_TO_LAUNCH = 20
-NAV_LAND = 21
-NAV_TAKEOFF = 22
-NAV_LOITER_TO_ALT = 31
-NAV_SPLINE_WAYPOINT = 82
-DO_LAND_START = 189
-DO_CHANGE_SPEED = 178
+NAV_WAYPOINT = MavCmd.NAV_WAYPOINT
+NAV_LOITER_UNLIM = MavCmd.NAV_LOITER_UNLIM
+NAV_LOITER_TURNS = MavCmd.NAV_LOITER_TURNS
+NAV_LOITER_TIME = MavCmd.NAV_LOITER_TIME
+NAV_RETURN_TO_LAUNCH = MavCmd.NAV_RETURN_TO_LAUNCH
+NAV_LAND = MavCmd.NAV_LAND
+NAV_TAKEOFF = MavCmd.NAV_TAKEOFF
+NAV_LOITER_TO_ALT = MavCmd.NAV_LOITER_TO_ALT
+NAV_SPLINE_WAYPOINT = MavCmd.NAV_SPLINE_WAYPOINT
+DO_LAND_START = MavCmd.DO_LAND_START
+DO_CHANGE_SPEED = MavCmd.DO_CHANGE_SPEED
 
 FRAME_GLOBAL = 0
 FRAME_GLOBAL_RELATIVE_ALT = 3

@@ -10,8 +10,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from mission_planner.errors import ScenarioError
-from mission_planner.scenario import Scenario
+from mission_planner.scenario import Scenario, section_error
 
 Turbulence = Literal["none", "light", "moderate", "severe"]
 
@@ -40,23 +39,10 @@ class SimulationSpec(BaseModel):
     log_rate_hz: Annotated[float, Field(gt=0, le=100)] = 10.0
 
 
-def _field(loc: tuple[int | str, ...]) -> str:
-    return ".".join(["simulation", *(str(p) for p in loc)])
-
-
-def _message(error: dict[str, Any]) -> str:
-    if error["type"] == "extra_forbidden":
-        return "unknown field (check its spelling)"
-    return f"{str(error['msg']).removeprefix('Value error, ')} (got {error.get('input')!r})"
-
-
 def simulation_spec(scenario: Scenario, **overrides: Any) -> SimulationSpec:
     """The scenario's simulation section with CLI overrides (None means 'not given')."""
     data = {**scenario.simulation, **{k: v for k, v in overrides.items() if v is not None}}
     try:
         return SimulationSpec.model_validate(data)
     except ValidationError as exc:
-        first = exc.errors()[0]
-        raise ScenarioError(
-            _message(dict(first)), path=scenario.source or None, field=_field(first["loc"])
-        ) from None
+        raise section_error(exc, source=scenario.source, section="simulation") from None

@@ -30,7 +30,7 @@ from .mission import (
     MissionItem,
     home_item,
 )
-from .scenario import Scenario, _describe, _field_path, parse_scenario
+from .scenario import Scenario, parse_scenario, section_error
 from .terrain import Terrain
 
 AltitudeFrame = Literal["relative", "amsl", "terrain"]
@@ -110,11 +110,7 @@ def mission_spec(scenario: Scenario) -> MissionSpec:
             for i, part in enumerate(first["loc"])
             if not (i == 1 and first["loc"][0] == "end" and part in ("loiter", "rtl", "land"))
         )
-        raise ScenarioError(
-            _describe(dict(first)),
-            path=scenario.source or "<scenario>",
-            field="mission." + _field_path(loc) if loc else "mission",
-        ) from None
+        raise section_error(exc, source=scenario.source, section="mission", loc=loc) from None
 
 
 def fillet_acceptance_radii_m(

@@ -236,6 +236,22 @@ class Scenario(_Model):
         return self.model_copy(update={"planner": planner})
 
 
+def section_error(
+    exc: ValidationError,
+    *,
+    source: str,
+    section: str,
+    loc: tuple[int | str, ...] | None = None,
+) -> ScenarioError:
+    """One ScenarioError for the first problem pydantic found in a scenario's `section`
+    (the `mission:` or `simulation:` a later stage validates): `file: section.field: ...`.
+    `loc` replaces the error's own field path when the caller has tidied it."""
+    first = exc.errors()[0]
+    path = tuple(first["loc"]) if loc is None else loc
+    field = f"{section}.{_field_path(path)}" if path else section
+    return ScenarioError(_describe(dict(first)), path=source or "<scenario>", field=field)
+
+
 def _field_path(loc: tuple[int | str, ...]) -> str:
     out = ""
     for part in loc:
