@@ -514,17 +514,24 @@ def _altitude_profile(
         # Where nothing moved but rounding in the sums, keep the reference to the bit.
         return np.where(np.abs(out - z) <= 1e-12 * np.maximum(1.0, np.abs(z)), z, out)
 
-    slope = np.diff(z) / np.diff(s)
     slack = _REL_TOL * max(climb, dive)
-    if slope.max() <= climb + slack and -slope.min() <= dive + slack:
+
+    def within(profile: FloatArray) -> bool:
+        slope = np.diff(profile) / np.diff(s)
+        return bool(slope.max() <= climb + slack and -slope.min() <= dive + slack)
+
+    if within(z):
         return z, "polyline"
     fits: tuple[tuple[float, AltitudeProfile], ...] = ((1.0, "raised"), (-1.0, "lowered"))
     for sign, name in fits:
         candidate = envelope(sign)
         ends = max(abs(candidate[0] - z[0]), abs(candidate[-1] - z[-1]))
         if ends <= 1e-6:
+            # Put the ends back to the bit; a move that small may still have been what
+            # kept the limits, so check again.
             candidate[0], candidate[-1] = z[0], z[-1]
-            return candidate, name
+            if within(candidate):
+                return candidate, name
     return z, "unresolved"
 
 

@@ -148,6 +148,10 @@ def upload_items(
     what = _list_name(mission_type)
     link.send(MissionCount(count=count, mission_type=mission_type))
     requested: set[int] = set()
+    # An ACCEPTED ack before every item was requested: a partial mission, or, on a link that
+    # reorders or duplicates, the late ack of an earlier attempt. Which one shows if the
+    # vehicle goes on requesting items; if it falls silent instead, it is the former.
+    early_ack: int | None = None
     silent_periods = 0
     deadline = time.monotonic() + timing.timeout_s
     while True:
@@ -157,6 +161,11 @@ def upload_items(
             # As QGC: once every item went out, one silent period means the ACK was lost
             # (vehicles do not resend it); before that the vehicle may still re-request.
             all_sent = count > 0 and len(requested) == count
+            if early_ack is not None and (silent_periods > 1 or all_sent):
+                raise ProtocolViolation(
+                    f"the vehicle acknowledged the {what} after requesting only "
+                    f"{early_ack} of {count} items; it may hold a partial {what}"
+                )
             if silent_periods > timing.retries or all_sent:
                 if not requested:
                     raise TransferTimeout(
@@ -196,10 +205,8 @@ def upload_items(
                 if result != MAV_MISSION_ACCEPTED:
                     raise MissionRefused(result, mission_type, during="upload")
                 if len(requested) < count:
-                    raise ProtocolViolation(
-                        f"the vehicle acknowledged the {what} after requesting only "
-                        f"{len(requested)} of {count} items; it may hold a partial {what}"
-                    )
+                    early_ack = len(requested)
+                    continue
                 return
             case _:
                 continue

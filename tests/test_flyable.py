@@ -19,6 +19,7 @@ from hypothesis import strategies as st
 from mission_planner.cli import check as check_cli
 from mission_planner.errors import UserError
 from mission_planner.flyable import (
+    _REL_TOL,
     CheckReport,
     _altitude_profile,
     check_path,
@@ -331,8 +332,9 @@ def test_altitude_profile_properties(
     if name == "unresolved":
         assert np.array_equal(out, z)
         return
-    assert slope.max() <= climb * (1 + 1e-9) + 1e-12
-    assert -slope.min() <= dive * (1 + 1e-9) + 1e-12
+    slack = _REL_TOL * max(climb, dive)  # the tolerance every limit is compared with
+    assert slope.max() <= climb + slack
+    assert -slope.min() <= dive + slack
     if name == "raised":
         assert np.all(out >= z - 1e-9)
     elif name == "lowered":
