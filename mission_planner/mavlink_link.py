@@ -114,6 +114,146 @@ MissionMessage = (
 )
 
 
+# ---------------------------------------------------------------------------------------
+# What a vehicle receives besides the mission protocol, and what it sends back. Units in
+# names; the adapter does the MAVLink scaling (degrees * 1e7, millimetres, centidegrees).
+
+
+@dataclass(frozen=True, kw_only=True)
+class Command:
+    """COMMAND_LONG, or COMMAND_INT (`frame` set; params 5 and 6 then in degrees)."""
+
+    command: int
+    params: tuple[float, float, float, float, float, float, float]
+    confirmation: int = 0
+    frame: int | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class SetMode:
+    """The SET_MODE message (what MAVProxy's `mode` sends)."""
+
+    base_mode: int
+    custom_mode: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionSetCurrent:
+    """The MISSION_SET_CURRENT message (MAVProxy's `wp set`)."""
+
+    seq: int
+
+
+VehicleRequest = Command | SetMode | MissionSetCurrent
+
+
+@dataclass(frozen=True, kw_only=True)
+class CommandAck:
+    command: int
+    result: int  # MAV_RESULT
+
+
+@dataclass(frozen=True, kw_only=True)
+class GlobalPosition:
+    time_boot_ms: int
+    latitude_deg: float
+    longitude_deg: float
+    altitude_m: float  # above mean sea level
+    relative_altitude_m: float  # above home
+    velocity_north_m_s: float
+    velocity_east_m_s: float
+    velocity_down_m_s: float
+    heading_deg: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class Attitude:
+    time_boot_ms: int
+    roll_rad: float
+    pitch_rad: float
+    yaw_rad: float
+    roll_rate_rad_s: float
+    pitch_rate_rad_s: float
+    yaw_rate_rad_s: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class VfrHud:
+    airspeed_m_s: float
+    groundspeed_m_s: float
+    heading_deg: float
+    throttle_percent: float
+    altitude_m: float
+    climb_m_s: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class SysStatus:
+    sensors: int  # MAV_SYS_STATUS_SENSOR bits, present, enabled and healthy alike
+    load_percent: float
+    battery_voltage_v: float
+    battery_remaining_percent: int
+    drop_rate_percent: float = 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class HomePositionReport:
+    latitude_deg: float
+    longitude_deg: float
+    altitude_m: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionCurrent:
+    seq: int
+    total: int  # items in the mission
+    mission_state: int  # MISSION_STATE
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionItemReached:
+    seq: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class AutopilotVersion:
+    capabilities: int  # MAV_PROTOCOL_CAPABILITY bits
+    flight_sw_version: int = 0
+
+
+@dataclass(frozen=True, kw_only=True)
+class StatusText:
+    severity: int  # MAV_SEVERITY
+    text: str
+
+
+VehicleReport = (
+    CommandAck
+    | GlobalPosition
+    | Attitude
+    | VfrHud
+    | SysStatus
+    | HomePositionReport
+    | MissionCurrent
+    | MissionItemReached
+    | AutopilotVersion
+    | StatusText
+)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Received:
+    """A message and who sent it (the vehicle side serves several ground stations)."""
+
+    message: MissionMessage | VehicleRequest
+    system_id: int
+    component_id: int
+
+    @property
+    def sender(self) -> tuple[int, int]:
+        return (self.system_id, self.component_id)
+
+
 class Link(Protocol):
     """What the mission protocol needs from a link; tests wrap it (lossy, logging, ...)."""
 
@@ -170,6 +310,28 @@ def _scaled(value_deg: float, frame: int, what: str) -> int:
 
 def _unscaled(raw: int, frame: int) -> float:
     return float(raw) if frame == MAV_FRAME_MISSION else raw / 1e7
+
+
+def _clip16(value: float) -> int:
+    return max(-32768, min(32767, round(value)))
+
+
+def _item_from_float(msg: Any) -> MissionItem:
+    """MISSION_ITEM: x/y are degrees as float32 (or plain numbers in MAV_FRAME_MISSION)."""
+    return MissionItem(
+        seq=int(msg.seq),
+        frame=int(msg.frame),
+        command=int(msg.command),
+        param1=float(msg.param1),
+        param2=float(msg.param2),
+        param3=float(msg.param3),
+        param4=float(msg.param4),
+        latitude_deg=float(msg.x),
+        longitude_deg=float(msg.y),
+        altitude_m=float(msg.z),
+        autocontinue=bool(msg.autocontinue),
+        current=bool(msg.current),
+    )
 
 
 def _f32(value: float) -> float:
@@ -358,10 +520,14 @@ class MavlinkLink:
         self._autopilot = autopilot
         self._learn_peer = learn_peer
         self._peer = _PeerFilter()
+        self._to: tuple[int, int] | None = None  # the target of the message being sent
         self.peer: Peer | None = None
         self.stats = LinkStats()
         self._last_packet: dict[tuple[int, int], bytes] = {}
         self._next_heartbeat = 0.0
+        # base_mode, custom_mode, system_status of our heartbeat; a vehicle updates them.
+        self.heartbeat_state = (0, 0, 4)
+        self._boot = time.monotonic()
         self._dialect = _mavlink2()
         self._conn = self._open()
         if signing_key is not None:
@@ -402,6 +568,8 @@ class MavlinkLink:
     # -- sending ---------------------------------------------------------------------
 
     def _targets(self) -> tuple[int, int]:
+        if self._to is not None:
+            return self._to
         return (self._peer.system_id or 0, self._peer.component_id or 0)
 
     def _write(self, msg: Any) -> None:
@@ -412,7 +580,12 @@ class MavlinkLink:
         self.stats.sent += 1
 
     def heartbeat(self) -> None:
-        self._write(self._conn.mav.heartbeat_encode(self._mav_type, self._autopilot, 0, 0, 4))
+        base_mode, custom_mode, status = self.heartbeat_state
+        self._write(
+            self._conn.mav.heartbeat_encode(
+                self._mav_type, self._autopilot, base_mode, custom_mode, status
+            )
+        )
         self._next_heartbeat = time.monotonic() + HEARTBEAT_PERIOD_S
 
     def _keep_alive(self) -> None:
@@ -422,6 +595,91 @@ class MavlinkLink:
     def send(self, message: MissionMessage) -> None:
         self._keep_alive()
         self._write(self._encode(message))
+
+    def send_to(
+        self, message: MissionMessage | VehicleReport, target: tuple[int, int] = (0, 0)
+    ) -> None:
+        """Send `message` addressed to `target` (system, component); (0, 0) broadcasts."""
+        self._keep_alive()
+        self._to = target
+        try:
+            encoded = (
+                self._encode(message)
+                if isinstance(message, MissionMessage)
+                else self._encode_report(message)
+            )
+        finally:
+            self._to = None
+        self._write(encoded)
+
+    def _encode_report(self, message: VehicleReport) -> Any:
+        mav = self._conn.mav
+        ts, tc = self._targets()
+        match message:
+            case CommandAck(command=command, result=result):
+                return mav.command_ack_encode(
+                    command, result, target_system=ts, target_component=tc
+                )
+            case GlobalPosition() as p:
+                return mav.global_position_int_encode(
+                    p.time_boot_ms,
+                    round(p.latitude_deg * 1e7),
+                    round(p.longitude_deg * 1e7),
+                    round(p.altitude_m * 1000),
+                    round(p.relative_altitude_m * 1000),
+                    _clip16(p.velocity_north_m_s * 100),
+                    _clip16(p.velocity_east_m_s * 100),
+                    _clip16(p.velocity_down_m_s * 100),
+                    round(p.heading_deg % 360.0 * 100) % 36000,
+                )
+            case Attitude() as a:
+                return mav.attitude_encode(
+                    a.time_boot_ms,
+                    a.roll_rad,
+                    a.pitch_rad,
+                    a.yaw_rad,
+                    a.roll_rate_rad_s,
+                    a.pitch_rate_rad_s,
+                    a.yaw_rate_rad_s,
+                )
+            case VfrHud() as h:
+                return mav.vfr_hud_encode(
+                    h.airspeed_m_s,
+                    h.groundspeed_m_s,
+                    round(h.heading_deg) % 360,
+                    max(0, min(100, round(h.throttle_percent))),
+                    h.altitude_m,
+                    h.climb_m_s,
+                )
+            case SysStatus() as st:
+                bits = st.sensors
+                return mav.sys_status_encode(
+                    bits, bits, bits,
+                    max(0, min(1000, round(st.load_percent * 10))),
+                    round(st.battery_voltage_v * 1000),
+                    -1,
+                    st.battery_remaining_percent,
+                    max(0, min(10000, round(st.drop_rate_percent * 100))),
+                    0, 0, 0, 0, 0,
+                )  # fmt: skip
+            case HomePositionReport() as home:
+                return mav.home_position_encode(
+                    round(home.latitude_deg * 1e7),
+                    round(home.longitude_deg * 1e7),
+                    round(home.altitude_m * 1000),
+                    0.0, 0.0, 0.0, (1.0, 0.0, 0.0, 0.0), 0.0, 0.0, 0.0,
+                )  # fmt: skip
+            case MissionCurrent(seq=seq, total=total, mission_state=state):
+                return mav.mission_current_encode(seq, total=total, mission_state=state)
+            case MissionItemReached(seq=seq):
+                return mav.mission_item_reached_encode(seq)
+            case AutopilotVersion(capabilities=caps, flight_sw_version=version):
+                return mav.autopilot_version_encode(
+                    caps, version, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0
+                )
+            case StatusText(severity=severity, text=text):
+                return mav.statustext_encode(severity, text.encode("utf-8")[:50])
+        raise TypeError(f"not a vehicle report: {message!r}")
 
     def _encode(self, message: MissionMessage) -> Any:
         mav = self._conn.mav
@@ -453,7 +711,11 @@ class MavlinkLink:
         """
         while True:
             self._keep_alive()
-            msg = self._conn.recv_msg()
+            try:
+                msg = self._conn.recv_msg()
+            except Exception:  # pymavlink raises on some malformed packets; skip them
+                self.stats.bad_data += 1
+                continue
             if msg is None:
                 now = time.monotonic()
                 if now >= deadline:
@@ -560,6 +822,48 @@ class MavlinkLink:
                 continue
             return decoded
 
+    def receive_from(self, deadline: float) -> Received | None:
+        """The next mission message or vehicle request addressed to us (or broadcast),
+        with its sender; None once `time.monotonic()` reaches `deadline`. For the vehicle
+        side, which answers every ground station and tells them apart."""
+        while True:
+            msg = self._raw(deadline)
+            if msg is None:
+                return None
+            src = (msg.get_srcSystem(), msg.get_srcComponent())
+            if src == (self.system_id, self.component_id):
+                continue  # our own message, echoed by a relay
+            target = getattr(msg, "target_system", 0)
+            if target not in (0, self.system_id):
+                continue
+            target_component = getattr(msg, "target_component", 0)
+            if target_component not in (0, self.component_id):
+                continue
+            decoded = self._decode(msg) or self._decode_request(msg)
+            if decoded is not None:
+                return Received(message=decoded, system_id=src[0], component_id=src[1])
+
+    @staticmethod
+    def _decode_request(msg: Any) -> VehicleRequest | None:
+        kind = msg.get_type()
+        if kind == "COMMAND_LONG":
+            params = (
+                float(msg.param1), float(msg.param2), float(msg.param3), float(msg.param4),
+                float(msg.param5), float(msg.param6), float(msg.param7),
+            )  # fmt: skip
+            return Command(command=msg.command, params=params, confirmation=msg.confirmation)
+        if kind == "COMMAND_INT":
+            params = (
+                float(msg.param1), float(msg.param2), float(msg.param3), float(msg.param4),
+                msg.x / 1e7, msg.y / 1e7, float(msg.z),
+            )  # fmt: skip
+            return Command(command=msg.command, params=params, frame=msg.frame)
+        if kind == "SET_MODE":
+            return SetMode(base_mode=msg.base_mode, custom_mode=msg.custom_mode)
+        if kind == "MISSION_SET_CURRENT":
+            return MissionSetCurrent(seq=msg.seq)
+        return None
+
     def _decode(self, msg: Any) -> MissionMessage | None:
         kind = msg.get_type()
         mt = int(getattr(msg, "mission_type", 0))
@@ -569,6 +873,8 @@ class MavlinkLink:
             return MissionRequest(seq=msg.seq, mission_type=mt, legacy=kind == "MISSION_REQUEST")
         if kind == "MISSION_ITEM_INT":
             return MissionItemMessage(item=item_from_fields(msg), mission_type=mt)
+        if kind == "MISSION_ITEM":  # deprecated float form (old ground stations)
+            return MissionItemMessage(item=_item_from_float(msg), mission_type=mt)
         if kind == "MISSION_ACK":
             return MissionAck(result=msg.type, mission_type=mt)
         if kind == "MISSION_REQUEST_LIST":

@@ -23,6 +23,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "inspect",
     "validate",
     "transfer",
+    "sitl",
     "compare",
     "report",
 )

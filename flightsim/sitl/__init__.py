@@ -1,0 +1,14 @@
+"""The SITL vehicle: a JSBSim aircraft behind an ArduPlane-like MAVLink autopilot."""
+
+from .missions import VehicleMissions, check_item
+from .vehicle import PlaneMode, SitlOptions, SitlVehicle, run_sitl, stop_on_signals
+
+__all__ = [
+    "PlaneMode",
+    "SitlOptions",
+    "SitlVehicle",
+    "VehicleMissions",
+    "check_item",
+    "run_sitl",
+    "stop_on_signals",
+]

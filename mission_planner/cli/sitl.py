@@ -1,0 +1,75 @@
+"""`uavplan sitl --scenario S --connect URL`: a simulated ArduPlane-like vehicle that flies
+uploaded missions in JSBSim; Ctrl-C or SIGTERM stops it, keeping what it logged."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..scenario import load_scenario
+from .validate import add_simulation_options, simulation_spec_from
+
+
+def register(subparsers: Any) -> None:
+    parser: argparse.ArgumentParser = subparsers.add_parser(
+        "sitl",
+        help="run a simulated MAVLink vehicle that flies uploaded missions in JSBSim",
+        description="A MAVLink 2 autopilot (system 1, component 1, fixed wing, ArduPlane "
+        "modes) on URL: upload a mission with any ground station, arm, switch to AUTO "
+        "(or send MISSION_START) and it flies the mission in JSBSim with the validation "
+        "flight's guidance, --speedup times faster than real time. When the mission's goal "
+        "is reached it writes DIR/flight.csv and DIR/validation.json. Stop it with Ctrl-C "
+        "or SIGTERM.",
+    )
+    parser.add_argument("--scenario", required=True, metavar="SCENARIO_YAML")
+    parser.add_argument(
+        "--connect",
+        required=True,
+        metavar="URL",
+        help="where the vehicle listens or sends: udpin:127.0.0.1:14550 (ground stations "
+        "send to it), udpout:HOST:PORT, tcpin:HOST:PORT, tcp:HOST:PORT, or a serial device",
+    )
+    parser.add_argument(
+        "--speedup",
+        type=_factor,
+        default=1.0,
+        metavar="K",
+        help="simulate K seconds per wall-clock second (default 1: real time)",
+    )
+    add_simulation_options(parser)
+    parser.add_argument("--out", metavar="DIR", help="where flight.csv and validation.json go")
+    parser.set_defaults(func=run)
+
+
+def _factor(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, found {text!r}") from None
+    if not 0 < value <= 10000:
+        raise argparse.ArgumentTypeError(f"expected a factor in (0, 10000], found {text!r}")
+    return value
+
+
+def run(args: argparse.Namespace) -> int:
+    from flightsim.sitl import SitlOptions, run_sitl, stop_on_signals
+
+    scenario = load_scenario(args.scenario)
+    spec = simulation_spec_from(args, scenario)
+    options = SitlOptions(speedup=args.speedup, out_dir=Path(args.out) if args.out else None)
+
+    def say(text: str) -> None:
+        print(f"uavplan sitl: {text}", flush=True)
+
+    with stop_on_signals() as stop:
+        vehicle = run_sitl(scenario, spec, args.connect, options, stop=stop, say=say)
+    if vehicle.lag_restarts:
+        print(
+            f"uavplan sitl: the machine could not keep {args.speedup:g}x real time "
+            f"({vehicle.lag_restarts} times the simulation fell behind)",
+            file=sys.stderr,
+        )
+    say("stopped")
+    return 0
