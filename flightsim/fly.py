@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -204,6 +205,25 @@ class Flight:
             )
         )
 
+    def actuate(
+        self, bank_rad: float, pitch_rad: float, throttle: float, s: Any, speed_m_s: float
+    ) -> None:
+        """Inner loops: attitude demands to surfaces, then one control period of JSBSim.
+        `s` is the aircraft state vector of this control period."""
+        aileron, elevator, rudder = self.attitude.update(
+            dt=self.dt_s,
+            bank_demand_rad=bank_rad,
+            pitch_demand_rad=pitch_rad,
+            roll_rad=s[6],
+            pitch_rad=s[7],
+            p=s[9],
+            q=s[10],
+            r=s[11],
+            speed_m_s=speed_m_s,
+        )
+        self.aircraft.command(aileron, elevator, rudder, throttle)
+        self.aircraft.run(self.steps_per_control)
+
     def step(self) -> list[WaypointEvent]:
         """Fly one control period; the waypoints reached in it."""
         if self.done:
@@ -246,19 +266,7 @@ class Flight:
             speed_demand_m_s=self.route.speeds_m_s[leg],
             bank_rad=s[6],
         )
-        aileron, elevator, rudder = self.attitude.update(
-            dt=self.dt_s,
-            bank_demand_rad=lateral.bank_rad,
-            pitch_demand_rad=pitch_dem,
-            roll_rad=s[6],
-            pitch_rad=s[7],
-            p=s[9],
-            q=s[10],
-            r=s[11],
-            speed_m_s=speed,
-        )
-        self.aircraft.command(aileron, elevator, rudder, throttle)
-        self.aircraft.run(self.steps_per_control)
+        self.actuate(lateral.bank_rad, pitch_dem, throttle, s, speed)
         self._steps += 1
         if self.time_s >= self.time_limit_s:
             self.timed_out = True

@@ -80,16 +80,4 @@ class OrbitFlight:
             speed_demand_m_s=orbit.speed_m_s,
             bank_rad=s[6],
         )
-        aileron, elevator, rudder = flight.attitude.update(
-            dt=dt,
-            bank_demand_rad=bank,
-            pitch_demand_rad=pitch_dem,
-            roll_rad=s[6],
-            pitch_rad=s[7],
-            p=s[9],
-            q=s[10],
-            r=s[11],
-            speed_m_s=speed,
-        )
-        flight.aircraft.command(aileron, elevator, rudder, throttle)
-        flight.aircraft.run(flight.steps_per_control)
+        flight.actuate(bank, pitch_dem, throttle, s, speed)
