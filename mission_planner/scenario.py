@@ -154,13 +154,13 @@ class ChaoticSpec(_Model):
     """Settings of the three chaotic mechanisms; each can be switched off for ablation."""
 
     search: bool = True
-    search_points: Annotated[int, Field(ge=1, le=1000)] = 10
-    search_radius: Annotated[float, Field(gt=0, le=1)] = 0.1
+    search_points: Annotated[int, Field(ge=1, le=1000)] = 15
+    search_radius: Annotated[float, Field(gt=0, le=1)] = 0.05
     mutate_losers: bool = True
-    loser_rate: Annotated[float, Field(ge=0, le=1)] = 0.2
-    loser_radius: Annotated[float, Field(gt=0, le=1)] = 0.2
+    loser_rate: Annotated[float, Field(ge=0, le=1)] = 0.05
+    loser_radius: Annotated[float, Field(gt=0, le=1)] = 0.02
     disturbance: bool = True
-    variance_threshold: Annotated[float, Field(gt=0)] = 1e-3
+    variance_threshold: Annotated[float, Field(gt=0)] = 1e-5
     disturbance_scale: Annotated[float, Field(gt=0, le=1)] = 0.05
 
 

@@ -45,11 +45,6 @@ planner:
   CR: 0.9
   seed: 1
   lateral_range: 45
-  chaotic:                     # tuned at an equal evaluation budget on seeds 1001-1030
-    search_points: 5           # (docs/paper-reproduction.md): fewer, closer chaotic
-    search_radius: 0.02        # search points and mutated losers than the defaults
-    loser_rate: 0.1
-    loser_radius: 0.02
 simulation:                    # flightsim (validate); CLI options override these
   aircraft: c172p              # measured at 45 m/s, 1500 m: 7.6 deg full-throttle climb,
   wind_speed_m_s: 0            # 6.8 deg idle glide, so 4 / 6 deg are within reach
