@@ -1,5 +1,6 @@
 """The MAVLink mission protocol over a `Link`: upload, download, clear and verify (GCS side),
-and `MissionServer`, the vehicle side that test peers and the SITL vehicle serve.
+and `MissionServer`, a minimal vehicle side that the test peers serve (the SITL vehicle
+has its own, per-station and item-checking one: flightsim/sitl/missions.py).
 
 Timing follows QGroundControl's PlanManager: 1500 ms while waiting for the vehicle,
 250 ms while we request an item, 5 retries; on top of that a whole transfer is restarted
