@@ -9,12 +9,10 @@ import numpy as np
 import pytest
 from test_flyable import run_check
 
+from mission_planner import plan_file, planner
 from mission_planner.flyable import check_path, check_smoothed, smooth_path
 from mission_planner.scenario import Scenario, load_scenario
 from mission_planner.terrain import Terrain
-
-planner = pytest.importorskip("mission_planner.planner")
-plan_file = pytest.importorskip("mission_planner.plan_file")
 
 MISSIONS = sorted((Path(__file__).parent.parent / "missions").glob("*.yaml"))
 MISSIONS_BY_NAME = {p.stem: p for p in MISSIONS}

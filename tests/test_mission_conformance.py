@@ -111,7 +111,7 @@ def _free_udp_port() -> int:
 @pytest.fixture(scope="module")
 def mavsdk_mission_raw() -> Iterator[Any]:
     """MissionRaw of a ground-side MAVSDK connected to a MAVSDK 'autopilot' over UDP."""
-    mavsdk = pytest.importorskip("mavsdk.mavsdk")
+    from mavsdk import mavsdk
     from mavsdk.component_type import ComponentType
     from mavsdk.connection_result import ConnectionResult
     from mavsdk.plugins.mission_raw.mission_raw import MissionRaw
