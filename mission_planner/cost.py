@@ -57,14 +57,6 @@ class Evaluation:
         return self.violation <= FEASIBLE_TOL
 
 
-def turn_angles(points: Array) -> Array:
-    """Horizontal heading change (radians, in [0, pi]) at each interior vertex: (..., N-2)."""
-    seg = np.diff(points[..., :2], axis=-2)
-    heading = np.arctan2(seg[..., 1], seg[..., 0])
-    change = np.diff(heading, axis=-1)
-    return np.abs((change + np.pi) % (2 * np.pi) - np.pi)
-
-
 @dataclass(frozen=True, kw_only=True, eq=False)
 class TerrainRaster:
     """The terrain sampled on a fine grid over the searched corridor, for the planner's
@@ -213,7 +205,10 @@ class Problem:
 
     def cost_terms(self, points: Array) -> dict[str, Array]:
         """Unweighted f(l), f(h), f(c) (map units) of paths (..., N, 3) in metres."""
-        terms, _ = self._run(points)
+        return self._terms(self._run(points)[0])
+
+    @staticmethod
+    def _terms(terms: Array) -> dict[str, Array]:
         return {
             "length": terms[..., TERM_LENGTH],
             "height": terms[..., TERM_HEIGHT],
@@ -238,13 +233,7 @@ class Problem:
 
     def evaluate_points(self, points: Array) -> Evaluation:
         terms, viol = self._run(points)
-        w = self.scenario.weights
-        cost = (
-            w.length * terms[..., TERM_LENGTH]
-            + w.height * terms[..., TERM_HEIGHT]
-            + w.threat * terms[..., TERM_THREAT]
-        )
-        return Evaluation(cost=cost, violation=viol.sum(axis=-1))
+        return Evaluation(cost=self.weighted(self._terms(terms)), violation=viol.sum(axis=-1))
 
     def evaluate(self, genes: Array) -> Evaluation:
         """Cost and violation of a population of gene vectors (NP, D) in [0, 1]."""
