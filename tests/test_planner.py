@@ -107,3 +107,19 @@ def test_cli_bad_override_is_named(tmp_path: Path, capsys: pytest.CaptureFixture
     assert code == 2
     assert "--population" in capsys.readouterr().err
     assert not (tmp_path / "plan.json").exists()
+
+
+def test_a_plan_that_is_not_flyable_gets_no_mission_files(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    paper = str(MISSIONS / "paper.yaml")
+    assert main(["plan", paper, "--out", str(tmp_path), "--quiet"]) == 0
+    assert (tmp_path / "mission.plan").exists() and (tmp_path / "mission.waypoints").exists()
+    # Three generations are far too few: the plan is infeasible, and the mission files of
+    # the earlier run must not stay beside a plan.json they no longer match.
+    assert main(["plan", paper, "--out", str(tmp_path), "--generations", "3"]) == 1
+    data = json.loads((tmp_path / "plan.json").read_text())
+    assert data["feasible"] is False and data["checks_passed"] is False
+    assert not (tmp_path / "mission.plan").exists()
+    assert not (tmp_path / "mission.waypoints").exists()
+    assert "no mission files written" in capsys.readouterr().out

@@ -19,7 +19,14 @@ from ..scenario import Scenario, load_scenario
 
 
 def register(sub: Any) -> None:
-    p = sub.add_parser("plan", help="plan a trajectory for a scenario file")
+    p = sub.add_parser(
+        "plan",
+        help="plan a trajectory for a scenario file",
+        description="Plan a trajectory for SCENARIO with DE or chaotic DE, check and smooth "
+        "it, and write DIR/plan.json; when the plan is flyable (feasible, every check "
+        "passed) also DIR/mission.plan and DIR/mission.waypoints. Exit 0 for a flyable "
+        "plan, 1 otherwise, 2 for bad input.",
+    )
     p.add_argument("scenario", help="scenario file (missions/*.yaml)")
     add_planner_options(p)
     p.add_argument("--out", default="out", help="output directory (default: out)")
@@ -79,22 +86,36 @@ def summary(result: PlanResult) -> str:
 
 
 def plan_and_write(args: argparse.Namespace) -> tuple[PlanResult, dict[str, Any], list[Path]]:
-    """Plan, check, smooth, and write plan.json with the mission files beside it."""
+    """Plan, check and smooth; write plan.json, and the mission files beside it when the
+    plan is flyable (feasible and every check passed)."""
     scenario = scenario_with_overrides(args)
     result = run_planner(scenario, quiet=args.quiet)
     smooth = smooth_path(result.waypoints_enu_m, scenario)
     checks = check_path(result.waypoints_enu_m, scenario) + check_smoothed(smooth, scenario)
     document = plan_to_json(result, smooth, checks)
     out = Path(args.out)
-    # The mission files first: plan.json appears only once everything it names is there.
-    missions = write_plan_outputs(document, out, source=str(out / "plan.json"))
+    flyable = result.feasible and checks.passed
+    written: list[Path] = []
+    if flyable:
+        # The mission files first: plan.json appears only once everything it names is there.
+        written.extend(write_plan_outputs(document, out, source=str(out / "plan.json")))
+    else:
+        # A mission file is what gets uploaded: none for a plan that is not flyable, and
+        # none left from an earlier run beside a plan.json that no longer matches it.
+        for stale in (out / "mission.plan", out / "mission.waypoints"):
+            stale.unlink(missing_ok=True)
     path = write_plan_json(document, out)
     if not args.quiet:
         print(summary(result))
         if not checks.passed:
             print(checks.table(failures_only=True))
-        print(f"wrote {path}, {missions[0]} and {missions[1]}")
-    return result, document, [path, *missions]
+        print(f"wrote {', '.join(str(p) for p in [path, *written])}")
+        if not flyable:
+            print(
+                "no mission files written: the plan is not flyable "
+                "(uavplan export writes one anyway)"
+            )
+    return result, document, [path, *written]
 
 
 def run(args: argparse.Namespace) -> int:

@@ -17,9 +17,10 @@ def register(sub: Any) -> None:
         help="plan, check, export and validate a scenario in one go",
         description="Plan SCENARIO, check and smooth the path, write plan.json, "
         "mission.plan and mission.waypoints, fly mission.plan in JSBSim and score it "
-        "(validation.json, flight.csv), and write report.html, all in DIR. Exit 0 when the "
-        "plan is feasible, passes its checks and its flight passed; 1 otherwise; 2 for bad "
-        "input.",
+        "(validation.json, flight.csv), and write report.html, all in DIR. A plan that is "
+        "not flyable (infeasible, or failing a check) gets no mission files and is not "
+        "flown. Exit 0 when the plan is flyable and its flight passed; 1 otherwise; 2 for "
+        "bad input.",
     )
     p.add_argument("scenario", help="scenario file (missions/*.yaml)")
     add_planner_options(p)
@@ -32,8 +33,10 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     result, document, _ = plan_and_write(args)
     out = Path(args.out)
+    if not (result.feasible and document["checks_passed"]):
+        print(f"not flown: the plan is not flyable; wrote {write_report(out)}")
+        return 1
     spec = simulation_spec_from(args, result.scenario)
     flown = validate_and_write(out / "mission.plan", result.scenario, spec, document, out)
     print(f"wrote {write_report(out)}")
-    planned_ok = result.feasible and bool(document["checks_passed"])
-    return 0 if planned_ok and flown == 0 else 1
+    return flown
