@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from mission_planner.mission import Firmware, HomePosition, Mission, MissionItem
+from mission_planner.mission import Firmware, HomePosition, Mission, MissionItem, home_item
 from mission_planner.scenario import Scenario
 
 # Map units of the paper scenario (x 50 m): start, five waypoints, goal.
@@ -39,14 +39,7 @@ def ardupilot_mission(points_m: NDArray[np.float64], scenario: Scenario) -> Miss
     )
     geo = frame.to_geodetic(points_m)
     items = [
-        MissionItem(
-            seq=0,
-            frame=0,
-            command=16,
-            latitude_deg=home.latitude_deg,
-            longitude_deg=home.longitude_deg,
-            altitude_m=home.altitude_m,
-        ),
+        home_item(home),
         MissionItem(
             seq=1,
             frame=3,

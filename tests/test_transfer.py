@@ -30,7 +30,14 @@ from mission_planner.mavlink_link import (
     parse_url,
     signing_key,
 )
-from mission_planner.mission import FenceCircle, Firmware, HomePosition, Mission, MissionItem
+from mission_planner.mission import (
+    FenceCircle,
+    Firmware,
+    HomePosition,
+    Mission,
+    MissionItem,
+    home_item,
+)
 from mission_planner.transfer import (
     MAV_MISSION_NO_SPACE,
     MissionRefused,
@@ -69,17 +76,7 @@ def _latlon(x_units: float, y_units: float) -> tuple[float, float]:
 def paper_mission(*, firmware: Firmware = Firmware.ARDUPILOT) -> Mission:
     """Like the paper run: home, takeoff, cruise speed, start, 14 waypoints, goal, RTL
     (20 items), with the paper's six threats as exclusion circles."""
-    items: list[MissionItem] = [
-        MissionItem(
-            seq=0,
-            frame=0,
-            command=16,
-            latitude_deg=HOME.latitude_deg,
-            longitude_deg=HOME.longitude_deg,
-            altitude_m=HOME.altitude_m,
-            current=True,
-        )
-    ]
+    items: list[MissionItem] = [home_item(HOME)]
     lat0, lon0 = _latlon(0, 0)
     items.append(
         MissionItem(seq=1, frame=3, command=22, param1=12.0, latitude_deg=lat0,
