@@ -14,11 +14,11 @@ import time
 from flightsim.aircraft import JSBSimAircraft
 from flightsim.settings import SimulationSpec
 from flightsim.validate import validate
-from mission_planner.flyable import smooth_path
-from mission_planner.mission_builder import build_mission
-from mission_planner.plan_file import plan_to_json
-from mission_planner.planner import plan
-from mission_planner.scenario import load_scenario
+from mission_planner.mission.builder import build_mission
+from mission_planner.mission.plan_file import plan_to_json
+from mission_planner.path.flyable import smooth_path
+from mission_planner.planning.planner import plan
+from mission_planner.planning.scenario import load_scenario
 
 
 def main() -> None:

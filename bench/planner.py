@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import differential_evolution
 
-from mission_planner.cost import FEASIBLE_TOL, Problem
-from mission_planner.planner import plan
-from mission_planner.scenario import load_scenario
+from mission_planner.planning.cost import FEASIBLE_TOL, Problem
+from mission_planner.planning.planner import plan
+from mission_planner.planning.scenario import load_scenario
 
 PAPER = Path(__file__).resolve().parents[1] / "missions" / "paper.yaml"
 

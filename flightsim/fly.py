@@ -17,16 +17,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from flightsim.aircraft import FT, JSBSimAircraft, Trim
+from flightsim.control import AttitudeController, AttitudeGains, Tecs, TecsGains
+from flightsim.guidance import L1Gains, L1Guidance
+from flightsim.path import FilletPath
+from flightsim.route import Route, route_from_mission
+from flightsim.settings import SimulationSpec
 from mission_planner.geo import GeoFrame
-from mission_planner.mission import Mission
-from mission_planner.scenario import Scenario
-
-from .aircraft import FT, JSBSimAircraft, Trim
-from .control import AttitudeController, AttitudeGains, Tecs, TecsGains
-from .guidance import L1Gains, L1Guidance
-from .path import FilletPath
-from .route import Route, route_from_mission
-from .settings import SimulationSpec
+from mission_planner.mission.model import Mission
+from mission_planner.planning.scenario import Scenario
 
 Array = NDArray[np.float64]
 # Within this of the end of the path (or past its finish line) the goal counts as reached.

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .path import FilletPath, PathTracker
+from flightsim.path import FilletPath, PathTracker
 
 G = 9.80665
 

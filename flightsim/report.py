@@ -12,13 +12,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from flightsim.fly import FlightLog
+from flightsim.score import ValidationReport
 from mission_planner.errors import MissionFileError
 from mission_planner.fileio import write_json_atomic, write_text_atomic
-from mission_planner.flyable import smooth_path
-from mission_planner.scenario import Scenario
-
-from .fly import FlightLog
-from .score import ValidationReport
+from mission_planner.path.flyable import smooth_path
+from mission_planner.planning.scenario import Scenario
 
 FLIGHT_CSV_COLUMNS = (
     "time_s",
@@ -41,7 +40,7 @@ def reference_path(
     scenario: Scenario, waypoints_m: NDArray[np.float64], plan: dict[str, Any] | None = None
 ) -> NDArray[np.float64]:
     """plan.json's smoothed `path_enu_m` when it has one, else `waypoints_m` smoothed by
-    the project's own smoothing (R_min fillets, mission_planner.flyable)."""
+    the project's own smoothing (R_min fillets, mission_planner.path.flyable)."""
     if plan is not None and "path_enu_m" in plan:
         path = np.asarray(plan["path_enu_m"], dtype=float)
         if path.ndim != 2 or path.shape[1] != 3 or len(path) < 2 or not np.isfinite(path).all():

@@ -13,9 +13,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mission_planner.errors import MissionFileError
-from mission_planner.mission import Firmware, MavCmd, Mission
-from mission_planner.scenario import Scenario
-from mission_planner.terrain import Terrain
+from mission_planner.mission.model import Firmware, MavCmd, Mission
+from mission_planner.planning.scenario import Scenario
+from mission_planner.planning.terrain import Terrain
 
 NAV_WAYPOINT = MavCmd.NAV_WAYPOINT
 NAV_LOITER_UNLIM = MavCmd.NAV_LOITER_UNLIM

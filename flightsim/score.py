@@ -3,7 +3,7 @@
 The reference is a plain (N, 3) array (the smoothed planned path, x east, y north, z AMSL
 metres); cross-track error is the horizontal distance of each flown sample to that curve,
 split into straight legs and turns by the reference's own curvature. Threat cost is the
-planner's equation (4) in map units (see mission_planner/cost.py for its reading).
+planner's equation (4) in map units (see mission_planner/planning/cost.py for its reading).
 """
 
 from __future__ import annotations
@@ -17,10 +17,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from mission_planner.scenario import Scenario
-from mission_planner.terrain import Terrain
-
-from .fly import FlightLog
+from flightsim.fly import FlightLog
+from mission_planner.planning.scenario import Scenario
+from mission_planner.planning.terrain import Terrain
 
 Array = NDArray[np.float64]
 _FRACTIONS = (0.1, 0.3, 0.5, 0.7, 0.9)

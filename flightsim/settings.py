@@ -10,7 +10,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from mission_planner.scenario import Scenario, section_error
+from mission_planner.planning.scenario import Scenario, section_error
 
 Turbulence = Literal["none", "light", "moderate", "severe"]
 

@@ -8,14 +8,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mission_planner.mission import Mission
-from mission_planner.scenario import Scenario
-
-from .fly import FlightLog, fly
-from .report import reference_path
-from .route import route_from_mission
-from .score import ValidationReport, score
-from .settings import SimulationSpec
+from flightsim.fly import FlightLog, fly
+from flightsim.report import reference_path
+from flightsim.route import route_from_mission
+from flightsim.score import ValidationReport, score
+from flightsim.settings import SimulationSpec
+from mission_planner.mission.model import Mission
+from mission_planner.planning.scenario import Scenario
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

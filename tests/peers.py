@@ -13,13 +13,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from mission_planner.mavlink_link import (
+from mission_planner.link.mavlink import (
     MAV_AUTOPILOT_ARDUPILOTMEGA,
     MAV_TYPE_FIXED_WING,
     MavlinkLink,
 )
-from mission_planner.mission import MissionItem
-from mission_planner.transfer import MissionServer, Timing
+from mission_planner.link.transfer import MissionServer, Timing
+from mission_planner.mission.model import MissionItem
 
 LOCALHOST = "127.0.0.1"
 

@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from mission_planner.encoding import AxisEncoding
+from mission_planner.planning.encoding import AxisEncoding
 
 ENC = AxisEncoding(
     start_m=np.array([0.0, 0.0, 1500.0]),

@@ -14,12 +14,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.stats import mannwhitneyu
 
-from mission_planner import experiments as ex
 from mission_planner.cli import compare as compare_cli
-from mission_planner.cost import FEASIBLE_TOL, Problem
 from mission_planner.errors import UserError
-from mission_planner.optimize.de import deb_better
-from mission_planner.scenario import load_scenario
+from mission_planner.planning.cost import FEASIBLE_TOL, Problem
+from mission_planner.planning.optimize.de import deb_better
+from mission_planner.planning.scenario import load_scenario
+from mission_planner.study import experiments as ex
 
 from helpers import MISSIONS
 

@@ -17,9 +17,9 @@ from flightsim.route import route_from_mission
 from flightsim.score import score
 from flightsim.settings import SimulationSpec
 from mission_planner.cli import validate
-from mission_planner.formats import read_mission, write_mission
-from mission_planner.mission_builder import build_mission_from
-from mission_planner.scenario import load_scenario
+from mission_planner.mission.builder import build_mission_from
+from mission_planner.mission.formats import read_mission, write_mission
+from mission_planner.planning.scenario import load_scenario
 
 pytestmark = pytest.mark.slow
 KNOT = 0.514444

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from mission_planner.cli import check as check_cli
 from mission_planner.errors import UserError
-from mission_planner.flyable import (
+from mission_planner.path.flyable import (
     _REL_TOL,
     CheckReport,
     _altitude_profile,
@@ -27,8 +27,8 @@ from mission_planner.flyable import (
     smooth_path,
     terrain_sample_spacing_m,
 )
-from mission_planner.scenario import Scenario, load_scenario, parse_scenario
-from mission_planner.terrain import Terrain
+from mission_planner.planning.scenario import Scenario, load_scenario, parse_scenario
+from mission_planner.planning.terrain import Terrain
 
 G = 9.80665
 PEAK = {"center": [1500, 600], "height": 450, "spread": [150, 150]}

@@ -15,16 +15,16 @@ import yaml
 
 from mission_planner.cli import export as export_cli
 from mission_planner.errors import MissionFileError, ScenarioError, UserError
-from mission_planner.formats import read_mission
-from mission_planner.mission import Firmware, MavCmd, MavFrame
-from mission_planner.mission_builder import (
+from mission_planner.mission.builder import (
     build_mission,
     build_mission_from,
     fillet_acceptance_radii_m,
     write_plan_outputs,
 )
-from mission_planner.scenario import parse_scenario
-from mission_planner.terrain import Terrain
+from mission_planner.mission.formats import read_mission
+from mission_planner.mission.model import Firmware, MavCmd, MavFrame
+from mission_planner.planning.scenario import parse_scenario
+from mission_planner.planning.terrain import Terrain
 
 PAPER = Path(__file__).parents[1] / "missions" / "paper.yaml"
 HOME_ALT_M = 497.5

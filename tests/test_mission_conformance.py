@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 import yaml
 
-from mission_planner.formats import read_mission, write_mission
-from mission_planner.mission import Firmware, Mission, MissionItem
-from mission_planner.mission_builder import build_mission
+from mission_planner.mission.builder import build_mission
+from mission_planner.mission.formats import read_mission, write_mission
+from mission_planner.mission.model import Firmware, Mission, MissionItem
 
 PAPER = Path(__file__).parents[1] / "missions" / "paper.yaml"
 WAYPOINTS_M = [

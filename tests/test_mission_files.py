@@ -19,15 +19,15 @@ from hypothesis import strategies as st
 
 from mission_planner.cli import inspect as inspect_cli
 from mission_planner.errors import MissionFileError, UserError
-from mission_planner.formats import (
+from mission_planner.mission.formats import (
     MissionFormat,
     inspect_mission_file,
     read_mission,
     write_mission,
 )
-from mission_planner.formats.qgc_plan import format_plan, parse_plan
-from mission_planner.formats.wpl import format_waypoints, parse_waypoints
-from mission_planner.mission import (
+from mission_planner.mission.formats.qgc_plan import format_plan, parse_plan
+from mission_planner.mission.formats.wpl import format_waypoints, parse_waypoints
+from mission_planner.mission.model import (
     FenceCircle,
     Firmware,
     HomePosition,

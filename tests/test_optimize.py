@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mission_planner.optimize import (
+from mission_planner.planning.optimize import (
     ChaoticDE,
     DifferentialEvolution,
     FunctionProblem,
     LogisticMap,
     deb_better,
 )
-from mission_planner.scenario import ChaoticSpec
+from mission_planner.planning.scenario import ChaoticSpec
 
 
 def sphere(x: np.ndarray) -> np.ndarray:

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from mission_planner.cli import main
-from mission_planner.cost import Problem
-from mission_planner.planner import plan
-from mission_planner.scenario import load_scenario
+from mission_planner.planning.cost import Problem
+from mission_planner.planning.planner import plan
+from mission_planner.planning.scenario import load_scenario
 
 from helpers import BUNDLED, MISSIONS
 

@@ -18,10 +18,10 @@ import pytest
 
 from mission_planner.cli import report as report_cli
 from mission_planner.errors import MissionFileError
-from mission_planner.plan_file import plan_to_json, write_plan_json
-from mission_planner.planner import plan
-from mission_planner.report import read_flight_csv, write_report
-from mission_planner.scenario import load_scenario
+from mission_planner.mission.plan_file import plan_to_json, write_plan_json
+from mission_planner.planning.planner import plan
+from mission_planner.planning.scenario import load_scenario
+from mission_planner.study.report import read_flight_csv, write_report
 
 from helpers import MISSIONS
 

@@ -11,8 +11,8 @@ import pytest
 import yaml
 
 from mission_planner.errors import ScenarioError
-from mission_planner.scenario import load_scenario
-from mission_planner.terrain import Terrain
+from mission_planner.planning.scenario import load_scenario
+from mission_planner.planning.terrain import Terrain
 
 from helpers import BUNDLED, MISSIONS, paper_data
 
@@ -39,7 +39,7 @@ def test_paper_threats_block_the_straight_line() -> None:
     """The reconstruction must make the problem non-trivial: the straight line is unsafe."""
     import numpy as np
 
-    from mission_planner.cost import Problem
+    from mission_planner.planning.cost import Problem
 
     s = load_scenario(MISSIONS / "paper.yaml")
     problem = Problem.from_scenario(s)

@@ -14,11 +14,11 @@ from flightsim.path import FilletPath, PathTracker
 from flightsim.route import route_from_mission
 from flightsim.score import nearest_on_polyline, resample, threat_cost, turn_mask
 from flightsim.settings import simulation_spec
-from mission_planner.cost import Problem
 from mission_planner.errors import MissionFileError, ScenarioError
-from mission_planner.mission import Mission, MissionItem
-from mission_planner.scenario import load_scenario
-from mission_planner.terrain import Terrain
+from mission_planner.mission.model import Mission, MissionItem
+from mission_planner.planning.cost import Problem
+from mission_planner.planning.scenario import load_scenario
+from mission_planner.planning.terrain import Terrain
 
 
 @pytest.fixture(scope="module")

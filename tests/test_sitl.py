@@ -35,8 +35,7 @@ from flightsim.sitl.missions import (
     VehicleMissions,
 )
 from mission_planner import cli
-from mission_planner.formats import read_mission, write_mission
-from mission_planner.mavlink_link import (
+from mission_planner.link.mavlink import (
     MissionAck,
     MissionClearAll,
     MissionCount,
@@ -44,10 +43,11 @@ from mission_planner.mavlink_link import (
     MissionRequest,
     MissionRequestList,
 )
-from mission_planner.mission import MissionItem, home_item
-from mission_planner.mission_builder import build_mission_from
-from mission_planner.scenario import load_scenario
-from mission_planner.transfer import Timing
+from mission_planner.link.transfer import Timing
+from mission_planner.mission.builder import build_mission_from
+from mission_planner.mission.formats import read_mission, write_mission
+from mission_planner.mission.model import MissionItem, home_item
+from mission_planner.planning.scenario import load_scenario
 
 from peers import LOCALHOST, free_udp_port
 
@@ -658,7 +658,7 @@ def test_loiter_and_rtl_circle_and_auto_then_finishes_the_mission(tmp_path: Path
     both at the altitude held; AUTO resumes and the mission completes."""
     from flightsim.settings import SimulationSpec
     from flightsim.sitl import PlaneMode, SitlOptions, SitlVehicle
-    from mission_planner.mavlink_link import Command, Received
+    from mission_planner.link.mavlink import Command, Received
 
     scenario = load_scenario(SCENARIO)
     mission = build_mission_from(scenario, paper_zigzag_m(scenario))

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from mission_planner import cli
 from mission_planner.errors import UserError
-from mission_planner.mavlink_link import (
+from mission_planner.link.mavlink import (
     LinkError,
     MavlinkLink,
     MissionAck,
@@ -30,15 +30,7 @@ from mission_planner.mavlink_link import (
     parse_url,
     signing_key,
 )
-from mission_planner.mission import (
-    FenceCircle,
-    Firmware,
-    HomePosition,
-    Mission,
-    MissionItem,
-    home_item,
-)
-from mission_planner.transfer import (
+from mission_planner.link.transfer import (
     MAV_MISSION_NO_SPACE,
     MissionRefused,
     MissionServer,
@@ -53,6 +45,14 @@ from mission_planner.transfer import (
     fence_circles,
     fence_items,
     upload_mission,
+)
+from mission_planner.mission.model import (
+    FenceCircle,
+    Firmware,
+    HomePosition,
+    Mission,
+    MissionItem,
+    home_item,
 )
 
 from peers import LossyRelay, MavsdkAutopilot, PymavlinkVehicle
@@ -256,7 +256,7 @@ def test_mavsdk_receives_exactly_the_paper_mission(autopilot: MavsdkAutopilot) -
 def test_download_writes_a_file_that_reads_back_identically(
     autopilot: MavsdkAutopilot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
 ) -> None:
-    from mission_planner.formats import read_mission, write_mission
+    from mission_planner.mission.formats import read_mission, write_mission
 
     mission = paper_mission()
     source = write_mission(mission, tmp_path / "paper.plan")
@@ -363,7 +363,7 @@ def test_fifty_uploads_through_twenty_percent_loss_each_way_all_verify() -> None
 def test_total_loss_before_the_heartbeat_fails_with_exit_1(
     autopilot: MavsdkAutopilot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
 ) -> None:
-    from mission_planner.formats import write_mission
+    from mission_planner.mission.formats import write_mission
 
     source = write_mission(paper_mission(), tmp_path / "paper.plan")
     with LossyRelay(autopilot.port, seed=1, drop=1.0) as relay:
@@ -407,7 +407,7 @@ def test_total_loss_mid_session_gives_up_after_the_documented_budget(
 def test_an_error_ack_is_named_and_exits_1(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
 ) -> None:
-    from mission_planner.formats import write_mission
+    from mission_planner.mission.formats import write_mission
 
     source = write_mission(paper_mission(), tmp_path / "paper.waypoints")
     with PymavlinkVehicle(refuse={MissionType.MISSION: MAV_MISSION_NO_SPACE}) as vehicle:
@@ -467,7 +467,7 @@ def test_the_deprecated_mission_request_is_answered() -> None:
 def test_signed_upload_to_a_vehicle_that_checks_signatures(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
 ) -> None:
-    from mission_planner.formats import write_mission
+    from mission_planner.mission.formats import write_mission
 
     source = write_mission(paper_mission(), tmp_path / "paper.plan")
     with PymavlinkVehicle(signing_key=signing_key("uavplan test key")) as vehicle:

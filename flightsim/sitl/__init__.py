@@ -1,7 +1,7 @@
 """The SITL vehicle: a JSBSim aircraft behind an ArduPlane-like MAVLink autopilot."""
 
-from .missions import VehicleMissions, check_item
-from .vehicle import PlaneMode, SitlOptions, SitlVehicle, run_sitl, stop_on_signals
+from flightsim.sitl.missions import VehicleMissions, check_item
+from flightsim.sitl.vehicle import PlaneMode, SitlOptions, SitlVehicle, run_sitl, stop_on_signals
 
 __all__ = [
     "PlaneMode",

@@ -1,7 +1,7 @@
 """The vehicle side of the mission protocol as ArduPilot serves it: several ground stations,
 one upload at a time, every item checked as it arrives, home kept at seq 0.
 
-Unlike `mission_planner.transfer.MissionServer` (a single-peer test server), this one knows
+Unlike `mission_planner.link.transfer.MissionServer` (a single-peer test server), this one knows
 who sent each message: an upload belongs to the station that started it, and another
 station's MISSION_COUNT (or CLEAR_ALL) is refused with MAV_MISSION_DENIED while it runs.
 """
@@ -12,7 +12,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
-from mission_planner.mavlink_link import (
+from mission_planner.link.mavlink import (
     MissionAck,
     MissionClearAll,
     MissionCount,
@@ -22,8 +22,8 @@ from mission_planner.mavlink_link import (
     MissionRequestList,
     MissionType,
 )
-from mission_planner.mission import GLOBAL_FRAMES, MavCmd, MavFrame, MissionItem
-from mission_planner.transfer import Timing
+from mission_planner.link.transfer import Timing
+from mission_planner.mission.model import GLOBAL_FRAMES, MavCmd, MavFrame, MissionItem
 
 Sender = tuple[int, int]  # (system id, component id)
 Reply = tuple[MissionMessage, Sender]

@@ -25,8 +25,18 @@ from typing import Any
 
 import numpy as np
 
+from flightsim.aircraft import FT
+from flightsim.fly import Flight, LocalProjection, WaypointEvent
+from flightsim.guidance import L1Guidance
+from flightsim.path import FilletPath
+from flightsim.report import reference_path, write_validation
+from flightsim.route import Route, route_from_mission
+from flightsim.score import score
+from flightsim.settings import SimulationSpec
+from flightsim.sitl.loiter import Orbit, OrbitFlight
+from flightsim.sitl.missions import Sender, VehicleMissions
 from mission_planner.errors import UserError
-from mission_planner.mavlink_link import (
+from mission_planner.link.mavlink import (
     Attitude,
     AutopilotVersion,
     Command,
@@ -45,20 +55,9 @@ from mission_planner.mavlink_link import (
     VehicleReport,
     VfrHud,
 )
-from mission_planner.mission import Firmware, HomePosition, MavCmd, Mission, home_item
-from mission_planner.scenario import Scenario
-from mission_planner.transfer import Timing
-
-from ..aircraft import FT
-from ..fly import Flight, LocalProjection, WaypointEvent
-from ..guidance import L1Guidance
-from ..path import FilletPath
-from ..report import reference_path, write_validation
-from ..route import Route, route_from_mission
-from ..score import score
-from ..settings import SimulationSpec
-from .loiter import Orbit, OrbitFlight
-from .missions import Sender, VehicleMissions
+from mission_planner.link.transfer import Timing
+from mission_planner.mission.model import Firmware, HomePosition, MavCmd, Mission, home_item
+from mission_planner.planning.scenario import Scenario
 
 Outgoing = tuple[MissionMessage | VehicleReport, Sender]
 BROADCAST: Sender = (0, 0)
@@ -742,7 +741,7 @@ def run_sitl(
     say: Callable[[str], None] = print,
 ) -> SitlVehicle:
     """Open `url` as system 1, component 1 (a fixed-wing ArduPilot) and serve until `stop`."""
-    from mission_planner.mavlink_link import MAV_AUTOPILOT_ARDUPILOTMEGA, MAV_TYPE_FIXED_WING
+    from mission_planner.link.mavlink import MAV_AUTOPILOT_ARDUPILOTMEGA, MAV_TYPE_FIXED_WING
 
     vehicle = SitlVehicle(scenario, spec, options, say=say)
     with MavlinkLink(

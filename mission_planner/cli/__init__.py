@@ -12,7 +12,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from ..errors import UserError
+from mission_planner.errors import UserError
 
 # Modules under mission_planner.cli, one per command (or family of commands).
 COMMAND_MODULES: tuple[str, ...] = (

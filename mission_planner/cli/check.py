@@ -11,9 +11,9 @@ from typing import Any
 
 import numpy as np
 
-from ..flyable import check_path, check_smoothed, smooth_path
-from ..plan_file import read_plan_json
-from ..scenario import Scenario, load_scenario, parse_scenario
+from mission_planner.mission.plan_file import read_plan_json
+from mission_planner.path.flyable import check_path, check_smoothed, smooth_path
+from mission_planner.planning.scenario import Scenario, load_scenario, parse_scenario
 
 
 def register(subparsers: Any) -> None:

@@ -7,8 +7,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..errors import UserError
-from ..experiments import (
+from mission_planner.errors import UserError
+from mission_planner.fileio import write_json_atomic, write_text_atomic
+from mission_planner.planning.scenario import load_scenario
+from mission_planner.study.experiments import (
     ALGORITHMS,
     Budget,
     RunResult,
@@ -17,8 +19,6 @@ from ..experiments import (
     comparison_to_json,
     default_workers,
 )
-from ..fileio import write_json_atomic, write_text_atomic
-from ..scenario import load_scenario
 
 
 def register(sub: Any) -> None:
@@ -112,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
         write_text_atomic(out / "compare.md", table),
     ]
     if not args.no_figures:
-        from ..figures import write_figures
+        from mission_planner.study.figures import write_figures
 
         written += write_figures(comparison, out)
     if not args.quiet:

@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..formats import MissionFormat, format_of, write_mission
-from ..mission import Firmware
-from ..mission_builder import build_mission
-from ..plan_file import read_plan_json
+from mission_planner.mission.builder import build_mission
+from mission_planner.mission.formats import MissionFormat, format_of, write_mission
+from mission_planner.mission.model import Firmware
+from mission_planner.mission.plan_file import read_plan_json
 
 
 def register(subparsers: Any) -> None:

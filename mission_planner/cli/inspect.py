@@ -7,8 +7,8 @@ import math
 import sys
 from typing import Any
 
-from ..formats import inspect_mission_file
-from ..mission import Firmware, Mission, command_name, frame_name
+from mission_planner.mission.formats import inspect_mission_file
+from mission_planner.mission.model import Firmware, Mission, command_name, frame_name
 
 
 def register(subparsers: Any) -> None:

@@ -9,13 +9,13 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from ..errors import ScenarioError
-from ..flyable import check_path, check_smoothed, smooth_path
-from ..mission_builder import write_plan_outputs
-from ..optimize import GenerationInfo
-from ..plan_file import plan_to_json, write_plan_json
-from ..planner import ALGORITHMS, PlanResult, plan
-from ..scenario import Scenario, load_scenario
+from mission_planner.errors import ScenarioError
+from mission_planner.mission.builder import write_plan_outputs
+from mission_planner.mission.plan_file import plan_to_json, write_plan_json
+from mission_planner.path.flyable import check_path, check_smoothed, smooth_path
+from mission_planner.planning.optimize import GenerationInfo
+from mission_planner.planning.planner import ALGORITHMS, PlanResult, plan
+from mission_planner.planning.scenario import Scenario, load_scenario
 
 
 def register(sub: Any) -> None:

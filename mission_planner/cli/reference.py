@@ -2,6 +2,6 @@
 
 import sys
 
-from . import command_reference
+from mission_planner.cli import command_reference
 
 sys.stdout.write(command_reference())

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..report import write_report
+from mission_planner.study.report import write_report
 
 
 def register(sub: Any) -> None:

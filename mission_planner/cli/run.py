@@ -6,9 +6,13 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ..report import write_report
-from .plan import add_planner_options, plan_and_write
-from .validate import add_simulation_options, simulation_spec_from, validate_and_write
+from mission_planner.cli.plan import add_planner_options, plan_and_write
+from mission_planner.cli.validate import (
+    add_simulation_options,
+    simulation_spec_from,
+    validate_and_write,
+)
+from mission_planner.study.report import write_report
 
 
 def register(sub: Any) -> None:

@@ -8,8 +8,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..scenario import load_scenario
-from .validate import add_simulation_options, simulation_spec_from
+from mission_planner.cli.validate import add_simulation_options, simulation_spec_from
+from mission_planner.planning.scenario import load_scenario
 
 
 def register(subparsers: Any) -> None:

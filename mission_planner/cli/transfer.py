@@ -12,10 +12,16 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
-from ..errors import UserError
-from ..mavlink_link import MavlinkLink, signing_key
-from ..mission import Firmware
-from ..transfer import Progress, Timing, clear_all, download_mission, upload_mission
+from mission_planner.errors import UserError
+from mission_planner.link.mavlink import MavlinkLink, signing_key
+from mission_planner.link.transfer import (
+    Progress,
+    Timing,
+    clear_all,
+    download_mission,
+    upload_mission,
+)
+from mission_planner.mission.model import Firmware
 
 
 def register(subparsers: Any) -> None:
@@ -173,7 +179,9 @@ def _progress_bar(description: str) -> Iterator[Progress]:
 
 
 def run_upload(args: argparse.Namespace) -> int:
-    from ..formats import read_mission  # the mission-file stage, only when a command needs it
+    from mission_planner.mission.formats import (
+        read_mission,  # the mission-file stage, only when a command needs it
+    )
 
     mission = read_mission(args.file)
     timing = _timing(args)
@@ -200,7 +208,7 @@ def run_upload(args: argparse.Namespace) -> int:
 
 
 def run_download(args: argparse.Namespace) -> int:
-    from ..formats import MissionFormat, format_of, write_mission
+    from mission_planner.mission.formats import MissionFormat, format_of, write_mission
 
     kind = format_of(args.out)  # refuse a bad extension before talking to the vehicle
     timing = _timing(args)

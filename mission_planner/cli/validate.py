@@ -9,9 +9,9 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ..formats import read_mission
-from ..plan_file import read_plan_json
-from ..scenario import Scenario, load_scenario
+from mission_planner.mission.formats import read_mission
+from mission_planner.mission.plan_file import read_plan_json
+from mission_planner.planning.scenario import Scenario, load_scenario
 
 KNOT = 0.514444
 

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import maximum_filter
 
-from ._kernels import (
+from mission_planner.planning._kernels import (
     N_TERMS,
     N_VIOLATIONS,
     TERM_HEIGHT,
@@ -34,9 +34,9 @@ from ._kernels import (
     evaluate_population,
     tile_maxima,
 )
-from .encoding import AxisEncoding
-from .scenario import Scenario
-from .terrain import Terrain
+from mission_planner.planning.encoding import AxisEncoding
+from mission_planner.planning.scenario import Scenario
+from mission_planner.planning.terrain import Terrain
 
 CONSTRAINTS = ("threat", "terrain", "altitude", "turn", "climb", "turn_room")
 # Terrain is read from a raster at a twelfth of its shortest feature, and sampled along

@@ -7,10 +7,10 @@ import math
 from pathlib import Path
 from typing import Any
 
-from .errors import MissionFileError
-from .fileio import write_json_atomic
-from .flyable import CheckReport, SmoothPath
-from .planner import PlanResult
+from mission_planner.errors import MissionFileError
+from mission_planner.fileio import write_json_atomic
+from mission_planner.path.flyable import CheckReport, SmoothPath
+from mission_planner.planning.planner import PlanResult
 
 # Keys the stages after planning rely on (the rest is for people and scripts).
 REQUIRED_KEYS = ("waypoints_enu_m", "scenario_spec")

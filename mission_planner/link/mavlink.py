@@ -26,8 +26,8 @@ os.environ["MAVLINK20"] = "1"
 
 from pymavlink import mavutil
 
-from .errors import UserError
-from .mission import MissionItem
+from mission_planner.errors import UserError
+from mission_planner.mission.model import MissionItem
 
 DIALECT = "ardupilotmega"  # only if none is loaded; every standard one includes common.xml
 GCS_SYSTEM_ID = 255

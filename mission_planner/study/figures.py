@@ -17,10 +17,10 @@ import numpy as np
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
-from .cost import Problem
-from .experiments import LABELS, Comparison, best_run, convergence_curves
-from .scenario import Scenario
-from .terrain import Terrain
+from mission_planner.planning.cost import Problem
+from mission_planner.planning.scenario import Scenario
+from mission_planner.planning.terrain import Terrain
+from mission_planner.study.experiments import LABELS, Comparison, best_run, convergence_curves
 
 Array = NDArray[np.float64]
 

@@ -33,11 +33,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .cost import FEASIBLE_TOL, Problem
-from .errors import UserError
-from .optimize.de import deb_better_one
-from .planner import make_solver
-from .scenario import Scenario
+from mission_planner.errors import UserError
+from mission_planner.planning.cost import FEASIBLE_TOL, Problem
+from mission_planner.planning.optimize.de import deb_better_one
+from mission_planner.planning.planner import make_solver
+from mission_planner.planning.scenario import Scenario
 
 ALGORITHMS = ("de", "cde", "scipy-de", "cmaes")
 REFERENCE = "cde"  # the algorithm every other is tested against

@@ -1,7 +1,7 @@
 """Optimizers: classic DE (rand/1/bin) and chaotic DE, sharing one generation loop."""
 
-from .chaotic import ChaoticDE, LogisticMap
-from .de import (
+from mission_planner.planning.optimize.chaotic import ChaoticDE, LogisticMap
+from mission_planner.planning.optimize.de import (
     DifferentialEvolution,
     FunctionProblem,
     GenerationInfo,

@@ -16,7 +16,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from ..cost import FEASIBLE_TOL, Evaluation
+from mission_planner.planning.cost import FEASIBLE_TOL, Evaluation
 
 Array = NDArray[np.float64]
 

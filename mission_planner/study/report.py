@@ -16,11 +16,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import MissionFileError
-from .fileio import write_text_atomic
-from .plan_file import read_plan_json
-from .scenario import Scenario, parse_scenario
-from .terrain import Terrain
+from mission_planner.errors import MissionFileError
+from mission_planner.fileio import write_text_atomic
+from mission_planner.mission.plan_file import read_plan_json
+from mission_planner.planning.scenario import Scenario, parse_scenario
+from mission_planner.planning.terrain import Terrain
 
 Array = NDArray[np.float64]
 
@@ -92,7 +92,7 @@ def _smoothed_path(plan: dict[str, Any], scenario: Scenario, waypoints: Array) -
         if path.ndim == 2 and path.shape[1] == 3 and len(path) >= 2:
             return path
         raise MissionFileError("expected a list of [x, y, z] points", field="path_enu_m")
-    from .flyable import smooth_path
+    from mission_planner.path.flyable import smooth_path
 
     try:
         return smooth_path(waypoints, scenario).points_enu_m

@@ -23,8 +23,8 @@ from pydantic import (
     model_validator,
 )
 
-from .errors import ScenarioError
-from .geo import GeoFrame
+from mission_planner.errors import ScenarioError
+from mission_planner.geo import GeoFrame
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]

@@ -13,9 +13,9 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from ..errors import MissionFileError
-from ..fileio import write_text_atomic
-from ..mission import (
+from mission_planner.errors import MissionFileError
+from mission_planner.fileio import write_text_atomic
+from mission_planner.mission.model import (
     FenceCircle,
     Firmware,
     HomePosition,

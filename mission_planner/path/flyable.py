@@ -15,8 +15,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .scenario import Scenario
-from .terrain import Terrain
+from mission_planner.planning.scenario import Scenario
+from mission_planner.planning.terrain import Terrain
 
 FloatArray = NDArray[np.float64]
 

@@ -24,9 +24,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..cost import FEASIBLE_TOL
-from ..scenario import ChaoticSpec
-from .de import Array, DifferentialEvolution, deb_better_one
+from mission_planner.planning.cost import FEASIBLE_TOL
+from mission_planner.planning.optimize.de import Array, DifferentialEvolution, deb_better_one
+from mission_planner.planning.scenario import ChaoticSpec
 
 # The logistic map x -> 4x(1 - x) has fixed points 0 and 3/4 and reaches them from 1/4,
 # 1/2 and 1; in floating point an orbit can also collapse onto them. All five traps are

@@ -11,9 +11,9 @@ from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
 
-from ..errors import MissionFileError
-from ..mission import Firmware, Mission
-from . import qgc_plan, wpl
+from mission_planner.errors import MissionFileError
+from mission_planner.mission.formats import qgc_plan, wpl
+from mission_planner.mission.model import Firmware, Mission
 
 
 class MissionFormat(StrEnum):

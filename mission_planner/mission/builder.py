@@ -18,9 +18,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from .errors import MissionFileError, ScenarioError
-from .formats import qgc_plan, wpl
-from .mission import (
+from mission_planner.errors import MissionFileError, ScenarioError
+from mission_planner.mission.formats import qgc_plan, wpl
+from mission_planner.mission.model import (
     FenceCircle,
     Firmware,
     HomePosition,
@@ -30,8 +30,8 @@ from .mission import (
     MissionItem,
     home_item,
 )
-from .scenario import Scenario, parse_scenario, section_error
-from .terrain import Terrain
+from mission_planner.planning.scenario import Scenario, parse_scenario, section_error
+from mission_planner.planning.terrain import Terrain
 
 AltitudeFrame = Literal["relative", "amsl", "terrain"]
 MAV_FRAME_OF: dict[str, MavFrame] = {

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .scenario import GridSpec, Scenario, TerrainSpec
+from mission_planner.planning.scenario import GridSpec, Scenario, TerrainSpec
 
 
 @dataclass(frozen=True, eq=False)

@@ -12,9 +12,9 @@ import re
 from dataclasses import replace
 from pathlib import Path
 
-from ..errors import MissionFileError
-from ..fileio import write_text_atomic
-from ..mission import Firmware, HomePosition, MavCmd, Mission, MissionItem
+from mission_planner.errors import MissionFileError
+from mission_planner.fileio import write_text_atomic
+from mission_planner.mission.model import Firmware, HomePosition, MavCmd, Mission, MissionItem
 
 HEADER = "QGC WPL 110"
 FIELDS = (

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._kernels import decode_population
+from mission_planner.planning._kernels import decode_population
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

@@ -16,8 +16,8 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 
-from .errors import UserError
-from .mavlink_link import (
+from mission_planner.errors import UserError
+from mission_planner.link.mavlink import (
     Link,
     MissionAck,
     MissionClearAll,
@@ -32,7 +32,7 @@ from .mavlink_link import (
     mission_result_name,
     over_the_wire,
 )
-from .mission import FenceCircle, Firmware, HomePosition, Mission, MissionItem
+from mission_planner.mission.model import FenceCircle, Firmware, HomePosition, Mission, MissionItem
 
 MAV_MISSION_ACCEPTED = 0
 MAV_MISSION_UNSUPPORTED = 3

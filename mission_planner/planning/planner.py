@@ -10,9 +10,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .cost import CONSTRAINTS, FEASIBLE_TOL, Problem
-from .optimize import ChaoticDE, DifferentialEvolution, GenerationInfo, OptimizeResult
-from .scenario import PlannerSpec, Scenario
+from mission_planner.planning.cost import CONSTRAINTS, FEASIBLE_TOL, Problem
+from mission_planner.planning.optimize import (
+    ChaoticDE,
+    DifferentialEvolution,
+    GenerationInfo,
+    OptimizeResult,
+)
+from mission_planner.planning.scenario import PlannerSpec, Scenario
 
 ALGORITHMS = ("de", "cde")
 
