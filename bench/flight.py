@@ -15,7 +15,7 @@ from flightsim.aircraft import JSBSimAircraft
 from flightsim.settings import SimulationSpec
 from flightsim.validate import validate
 from mission_planner.mission.builder import build_mission
-from mission_planner.mission.plan_file import plan_to_json
+from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.path.flyable import smooth_path
 from mission_planner.planning.planner import plan
 from mission_planner.planning.scenario import load_scenario
@@ -28,7 +28,7 @@ def main() -> None:
     scenario = load_scenario("missions/paper.yaml")
     # The paper mission as `uavplan run` makes it: planned, smoothed, exported.
     result = plan(scenario)
-    document = plan_to_json(result, smooth_path(result.waypoints_enu_m, scenario))
+    document = PlanDocument.of(result, smooth_path(result.waypoints_enu_m, scenario))
     mission = build_mission(document)
     spec = SimulationSpec.model_validate({})
 

@@ -1,4 +1,5 @@
-"""The flight: a mission flown in JSBSim by L1 guidance and TECS, one control period a step.
+"""The flight: a mission flown in JSBSim by L1 guidance and TECS, one control period a step,
+along the route smoothed exactly as the checks smoothed the plan (`guidance_path`).
 
 `Flight` is steppable (`step()` advances one control period and returns the waypoints
 reached in it), so a MAVLink vehicle can drive the same loop; `fly()` runs it to the end
@@ -25,6 +26,7 @@ from flightsim.route import Route, route_from_mission
 from flightsim.settings import SimulationSpec
 from mission_planner.geo import GeoFrame
 from mission_planner.mission.model import Mission
+from mission_planner.path.flyable import smooth_path
 from mission_planner.planning.scenario import Scenario
 
 Array = NDArray[np.float64]
@@ -102,6 +104,15 @@ class FlightLog:
         return self.sim_time_s / max(self.wall_time_s, 1e-9)
 
 
+def guidance_path(
+    route: Route, scenario: Scenario, *, turn_radius_m: float | None = None
+) -> FilletPath:
+    """The path the guidance follows: the route smoothed exactly as the checks smooth a
+    plan (`smooth_path`: R_min fillets, the altitude fitted to the climb and dive limits),
+    so the aircraft flies the path that was checked and is scored against it."""
+    return FilletPath.of(smooth_path(route.points_m, scenario, turn_radius_m=turn_radius_m))
+
+
 class Flight:
     """A mission being flown. `step()` advances one control period."""
 
@@ -119,8 +130,7 @@ class Flight:
         vehicle = scenario.vehicle
         self.route = route
         self.spec = spec
-        radius = turn_radius_m if turn_radius_m is not None else vehicle.turn_radius_min_m
-        self.path = FilletPath.build(route.points_m, radius)
+        self.path = guidance_path(route, scenario, turn_radius_m=turn_radius_m)
         pts = route.points_m
         margin = 5000.0
         self._project = LocalProjection(

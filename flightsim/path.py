@@ -1,9 +1,10 @@
-"""The flown path of a route: straight legs joined by circular fillets, and a tracker on it.
+"""The flown path of a route, as analytic lines and arcs, and a tracker on it.
 
-Each interior waypoint gets an arc of the turn radius tangent to both legs (shrunk where a
-leg is too short to hold it), the smoothing the planner sizes its turns for. Altitude runs
-linearly between the waypoints' stations (the arc midpoints). Geometry is kept as
-analytic lines and arcs so the tracker's per-step work is a few float operations.
+The path is the smoothed path the checks verified (`mission_planner.path.fillet`, via
+`mission_planner.path.flyable.smooth_path`): its sections become lines and arcs here so
+the tracker's per-step work is a few float operations, and its altitude is the checked
+samples' own profile (linear between samples), so the guidance follows, point for point,
+the reference the flight is scored against.
 """
 
 from __future__ import annotations
@@ -13,11 +14,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
+
+from mission_planner.path.fillet import SmoothPath, fillet_path
 
 _LINE, _ARC = 0, 1
-# Heading changes below this are treated as straight through (no fillet).
-_MIN_TURN_RAD = 1e-4
 
 
 @dataclass(frozen=True, slots=True)
@@ -35,66 +36,81 @@ class _Piece:
 
 @dataclass(frozen=True, eq=False)
 class FilletPath:
+    """Lines and arcs with stations (horizontal metres along the path from its start).
+
+    `stations_m` is the finish line of each route point (the start, each fillet's
+    midpoint, the end); `reference_m` the smoothed path's samples, at stations
+    `reference_station_m`, whose altitudes `altitude_at` interpolates.
+    """
+
     pieces: tuple[_Piece, ...]
-    stations_m: tuple[float, ...]  # station of each route point (waypoint)
-    altitudes_m: tuple[float, ...]  # altitude AMSL of each route point
+    stations_m: tuple[float, ...]
+    reference_m: NDArray[np.float64]
+    reference_station_m: tuple[float, ...]
+    reference_altitude_m: tuple[float, ...]
     length_m: float
 
     @classmethod
-    def build(cls, points_m: NDArray[np.float64], turn_radius_m: float) -> FilletPath:
-        """Fillet the polyline `points_m` (N, 3) with arcs of (at most) `turn_radius_m`."""
-        p = np.asarray(points_m, dtype=float)
-        n = len(p)
-        if n < 2:
-            raise ValueError("a path needs at least two points")
-        legs = np.diff(p[:, :2], axis=0)
-        leg_len = np.hypot(legs[:, 0], legs[:, 1])
-        if np.any(leg_len < 1e-6):
-            raise ValueError("two consecutive route points coincide horizontally")
-        unit = legs / leg_len[:, None]
-        tangent = np.zeros(n)
-        angle = np.zeros(n)
-        for i in range(1, n - 1):
-            cross = unit[i - 1, 0] * unit[i, 1] - unit[i - 1, 1] * unit[i, 0]
-            dot = float(np.clip(unit[i - 1] @ unit[i], -1.0, 1.0))
-            angle[i] = math.copysign(math.acos(dot), cross)
-            if abs(angle[i]) < _MIN_TURN_RAD:
-                continue
-            # A leg between two fillets lends each half its length; an end leg lends all.
-            room_in = leg_len[i - 1] * (0.5 if i - 1 > 0 else 1.0)
-            room_out = leg_len[i] * (0.5 if i + 1 < n - 1 else 1.0)
-            half = min(abs(angle[i]) / 2, math.radians(89.0))
-            tangent[i] = min(turn_radius_m * math.tan(half), room_in, room_out)
+    def of(cls, smooth: SmoothPath) -> FilletPath:
+        """The smoothed path as the tracker follows it."""
         pieces: list[_Piece] = []
-        stations = [0.0]
-        s = 0.0
-        cursor = p[0, :2].copy()
-        for i in range(1, n):
-            end = p[i, :2] - tangent[i] * unit[i - 1] if i < n - 1 else p[i, :2]
-            length = float(np.hypot(*(end - cursor)))
-            if length > 1e-9:
-                ux, uy = (float(v) for v in unit[i - 1])
-                cx0, cy0 = (float(v) for v in cursor)
-                pieces.append(_Piece(_LINE, s, length, cx0, cy0, ux, uy, 0.0, 0.0))
-                s += length
-            if i == n - 1:
-                stations.append(s)
-                break
-            if tangent[i] == 0.0:
-                stations.append(s)
-                cursor = p[i, :2].copy()
-                continue
-            turn = 1.0 if angle[i] > 0 else -1.0
-            radius = tangent[i] / math.tan(abs(angle[i]) / 2)
-            ux, uy = unit[i - 1]
-            cx, cy = end[0] - turn * uy * radius, end[1] + turn * ux * radius
-            start_angle = math.atan2(end[1] - cy, end[0] - cx)
-            arc = radius * abs(angle[i])
-            pieces.append(_Piece(_ARC, s, arc, cx, cy, start_angle, 0.0, radius, turn))
-            stations.append(s + arc / 2)
-            s += arc
-            cursor = p[i, :2] + tangent[i] * unit[i]
-        return cls(tuple(pieces), tuple(stations), tuple(float(z) for z in p[:, 2]), s)
+        distance = smooth.distance_m
+        for section in smooth.sections:
+            if section.length_h_m <= 0.0:
+                continue  # a fillet squeezed to a point: the lines either side meet there
+            s0 = float(distance[section.first])
+            x0, y0 = section.start_enu_m
+            if section.centre_enu_m is None:
+                ux, uy = math.cos(section.heading_rad), math.sin(section.heading_rad)
+                pieces.append(_Piece(_LINE, s0, section.length_h_m, x0, y0, ux, uy, 0.0, 0.0))
+            else:
+                cx, cy = section.centre_enu_m
+                pieces.append(
+                    _Piece(
+                        _ARC,
+                        s0,
+                        section.length_h_m,
+                        cx,
+                        cy,
+                        section.start_angle_rad,
+                        0.0,
+                        section.radius_m,
+                        section.side,
+                    )
+                )
+        if not pieces:
+            raise ValueError("the path has no length to fly")
+        return cls(
+            pieces=tuple(pieces),
+            stations_m=tuple(float(s) for s in smooth.waypoint_distance_m),
+            reference_m=smooth.points_enu_m,
+            reference_station_m=tuple(float(s) for s in distance),
+            reference_altitude_m=tuple(float(z) for z in smooth.points_enu_m[:, 2]),
+            length_m=float(distance[-1]),
+        )
+
+    @classmethod
+    def build(
+        cls,
+        points_m: ArrayLike,
+        turn_radius_m: float,
+        *,
+        max_climb_deg: float | None = None,
+        max_dive_deg: float | None = None,
+    ) -> FilletPath:
+        """Fillet the polyline `points_m` (N, 3) with arcs of (at most) `turn_radius_m`.
+
+        With the climb and dive limits the altitude is fitted as `smooth_path` fits it;
+        without them it is the reference profile (the polyline's on the straights).
+        """
+        return cls.of(
+            fillet_path(
+                points_m,
+                turn_radius_m=turn_radius_m,
+                max_climb_deg=max_climb_deg,
+                max_dive_deg=max_dive_deg,
+            )
+        )
 
     def point_at(self, station_m: float, hint: int = 0) -> tuple[float, float, int]:
         """(x, y) at a station (beyond the ends, on the end lines extended) and its piece."""
@@ -111,25 +127,29 @@ class FilletPath:
 
     def altitude_at(self, station_m: float) -> tuple[float, float]:
         """Altitude AMSL and its slope dz/ds at a station (held beyond the ends)."""
-        st = self.stations_m
+        st, z = self.reference_station_m, self.reference_altitude_m
         i = bisect.bisect_right(st, station_m) - 1
         if i < 0:
-            return self.altitudes_m[0], 0.0
+            return z[0], 0.0
         if i >= len(st) - 1:
-            return self.altitudes_m[-1], 0.0
-        z0, z1 = self.altitudes_m[i], self.altitudes_m[i + 1]
-        slope = (z1 - z0) / max(st[i + 1] - st[i], 1e-9)
+            return z[-1], 0.0
+        z0, z1 = z[i], z[i + 1]
+        slope = (z1 - z0) / (st[i + 1] - st[i])
         return z0 + slope * (station_m - st[i]), slope
+
+    def points_at(self, stations_m: ArrayLike) -> NDArray[np.float64]:
+        """(M, 3) points of the path at increasing stations."""
+        out = []
+        k = 0
+        for s in np.asarray(stations_m, dtype=float):
+            x, y, k = self.point_at(float(s), k)
+            out.append((x, y, self.altitude_at(float(s))[0]))
+        return np.array(out, dtype=float).reshape(-1, 3)
 
     def sample(self, step_m: float = 5.0) -> NDArray[np.float64]:
         """The path as (M, 3) points no more than `step_m` apart, both ends included."""
         count = max(math.ceil(self.length_m / step_m), 1)
-        out = np.empty((count + 1, 3))
-        k = 0
-        for j, s in enumerate(np.linspace(0.0, self.length_m, count + 1)):
-            x, y, k = self.point_at(float(s), k)
-            out[j] = (x, y, self.altitude_at(float(s))[0])
-        return out
+        return self.points_at(np.linspace(0.0, self.length_m, count + 1))
 
 
 class PathTracker:

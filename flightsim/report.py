@@ -40,7 +40,8 @@ def reference_path(
     scenario: Scenario, waypoints_m: NDArray[np.float64], plan: dict[str, Any] | None = None
 ) -> NDArray[np.float64]:
     """plan.json's smoothed `path_enu_m` when it has one, else `waypoints_m` smoothed by
-    the project's own smoothing (R_min fillets, mission_planner.path.flyable)."""
+    the project's own smoothing (`mission_planner.path.flyable.smooth_path`): either way
+    the path the checks verified and the flight's guidance follows."""
     if plan is not None and "path_enu_m" in plan:
         path = np.asarray(plan["path_enu_m"], dtype=float)
         if path.ndim != 2 or path.shape[1] != 3 or len(path) < 2 or not np.isfinite(path).all():

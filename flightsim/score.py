@@ -1,15 +1,17 @@
 """Score a flight against the reference path: tracking, threat exposure, terrain, timing.
 
 The reference is a plain (N, 3) array (the smoothed planned path, x east, y north, z AMSL
-metres); cross-track error is the horizontal distance of each flown sample to that curve,
-split into straight legs and turns by the reference's own curvature. Threat cost is the
-planner's equation (4) in map units (see mission_planner/planning/cost.py for its reading).
+metres: the samples `smooth_path` checked, which the guidance also follows); cross-track
+error is the horizontal distance of each flown sample to that polyline, split into
+straight legs and turns by the reference's own curvature. Threat cost is the planner's
+equation (4) in map units, `mission_planner.planning.cost.threat_term` itself.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -18,11 +20,12 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from flightsim.fly import FlightLog
+from mission_planner.path.geometry import point_segment_distance
+from mission_planner.planning.cost import threat_term
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.terrain import Terrain
 
 Array = NDArray[np.float64]
-_FRACTIONS = (0.1, 0.3, 0.5, 0.7, 0.9)
 # The reference is resampled this finely before the nearest-point search.
 REFERENCE_STEP_M = 2.0
 # A reference point is in a turn when the heading changes faster than 1 / (3 R_min) on
@@ -170,16 +173,22 @@ def nearest_on_polyline(
     last = len(ref) - 2
     # The nearest point of the curve lies on a segment touching the nearest vertex.
     for seg in (np.clip(vertex - 1, 0, last), np.clip(vertex, 0, last)):
-        a, b = ref[seg, :2], ref[seg + 1, :2]
-        ab = b - a
-        denom = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12)
-        t = np.clip(np.einsum("ij,ij->i", pts[:, :2] - a, ab) / denom, 0.0, 1.0)
-        d = np.hypot(*(pts[:, :2] - (a + t[:, None] * ab)).T)
+        d, t = point_segment_distance(pts, ref[seg], ref[seg + 1])
         better = d < best_d
         best_d = np.where(better, d, best_d)
         best_seg = np.where(better, seg, best_seg)
         best_t = np.where(better, t, best_t)
     return best_d, best_seg, best_t
+
+
+def track_errors(reference_m: Array, points_m: Array) -> tuple[Array, Array, NDArray[np.intp]]:
+    """Cross-track error (horizontal distance to the polyline `reference_m`), altitude
+    error (|z - z_ref| at that nearest point) and the reference segment, of each point."""
+    ref = np.asarray(reference_m, dtype=float)
+    pts = np.asarray(points_m, dtype=float)
+    xte, seg, t = nearest_on_polyline(ref, pts)
+    z_ref = ref[seg, 2] + t * (ref[seg + 1, 2] - ref[seg, 2])
+    return xte, np.abs(pts[:, 2] - z_ref), seg
 
 
 def turn_mask(reference_m: Array, turn_radius_m: float) -> NDArray[np.bool_]:
@@ -195,32 +204,18 @@ def turn_mask(reference_m: Array, turn_radius_m: float) -> NDArray[np.bool_]:
     return rate > 1.0 / (3.0 * turn_radius_m)
 
 
-def threat_cost(segments: list[Array], scenario: Scenario) -> float:
+def threat_cost(segments: Sequence[Array], scenario: Scenario) -> float:
     """Eq. (4) summed over `segments`, each a polyline (K, 3) in metres (a straight segment
-    is two points): charged for threat k when the segment comes within its radius, with
-    L / 5 * t_k * sum of 1 / d^4 at 0.1, 0.3, ..., 0.9 of its length, in map units."""
+    is two points), over the scenario's threats, in map units (`cost.threat_term`)."""
     s = scenario.scale
-    total = 0.0
-    for seg in segments:
-        q = np.asarray(seg, dtype=float) / s
-        if len(q) < 2:
-            continue
-        steps = np.diff(q, axis=0)
-        length_3d = float(np.sum(np.linalg.norm(steps, axis=1)))
-        horiz = np.hypot(steps[:, 0], steps[:, 1])
-        stations = np.concatenate([[0.0], np.cumsum(horiz)])
-        if stations[-1] <= 0:
-            continue
-        at = np.array(_FRACTIONS) * stations[-1]
-        fx = np.interp(at, stations, q[:, 0])
-        fy = np.interp(at, stations, q[:, 1])
-        for threat in scenario.threats:
-            c = np.asarray(threat.center, dtype=float)
-            reach = float(nearest_on_polyline(q, c[None, :])[0][0])
-            if reach <= threat.radius:
-                d2 = np.maximum((fx - c[0]) ** 2 + (fy - c[1]) ** 2, 1e-12)
-                total += length_3d / 5.0 * threat.level * float(np.sum(1.0 / (d2 * d2)))
-    return total
+    threats = scenario.threats
+    return threat_term(
+        segments,
+        centers_m=np.array([t.center for t in threats], dtype=float).reshape(-1, 2) * s,
+        radii_m=np.array([t.radius for t in threats], dtype=float) * s,
+        levels=np.array([t.level for t in threats], dtype=float),
+        metres_per_unit=s,
+    )
 
 
 def score(
@@ -236,9 +231,7 @@ def score(
     """
     ref = resample(np.asarray(reference_path_m, dtype=float), REFERENCE_STEP_M)
     pos = log.position_m
-    xte, seg, t = nearest_on_polyline(ref, pos)
-    z_ref = ref[seg, 2] + t * (ref[seg + 1, 2] - ref[seg, 2])
-    alt_err = np.abs(pos[:, 2] - z_ref)
+    xte, alt_err, seg = track_errors(ref, pos)
     turning = turn_mask(ref, scenario.vehicle.turn_radius_min_m)[seg]
 
     s = scenario.scale

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -14,6 +13,7 @@ from flightsim.route import route_from_mission
 from flightsim.score import ValidationReport, score
 from flightsim.settings import SimulationSpec
 from mission_planner.mission.model import Mission
+from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.planning.scenario import Scenario
 
 
@@ -30,23 +30,19 @@ def validate(
     scenario: Scenario,
     spec: SimulationSpec,
     *,
-    plan: dict[str, Any] | None = None,
+    plan: PlanDocument | None = None,
 ) -> Validation:
     """Fly `mission` (the items as they will be uploaded) and score the flown trajectory
-    against the plan's smoothed path (`plan["path_enu_m"]`), or, without a plan, against
-    the mission's own waypoints smoothed to the turn radius."""
+    against the plan's smoothed path (`plan.path_enu_m`), or, without one, against the
+    mission's own waypoints smoothed to the turn radius."""
     route = route_from_mission(mission, scenario)
-    planned = (
-        np.asarray(plan["waypoints_enu_m"], dtype=float)
-        if plan is not None and "waypoints_enu_m" in plan
-        else route.points_m
-    )
-    reference = reference_path(scenario, planned, plan)
-    source = (
-        "plan.json path_enu_m"
-        if plan is not None and "path_enu_m" in plan
-        else "planned waypoints smoothed to R_min"
-    )
+    planned = plan.waypoints if plan is not None else route.points_m
+    checked = plan.path if plan is not None else None
+    if checked is not None:
+        reference, source = checked, "plan.json path_enu_m"
+    else:
+        reference = reference_path(scenario, planned)
+        source = "planned waypoints smoothed to R_min"
     log = fly(mission, scenario, spec)
     report = score(log, reference, scenario, planned_waypoints_m=planned)
     return Validation(log=log, report=report, reference_m=reference, reference_source=source)

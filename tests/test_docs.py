@@ -19,6 +19,8 @@ def test_readme_opens_with_the_two_commands() -> None:
     lines = readme.splitlines()
     commands = [line.strip() for line in lines if line.startswith("    python3 -m venv")]
     assert commands[0].endswith("uavplan run missions/paper.yaml --out out/paper")
-    assert commands[1].endswith("python -m pytest")
+    setup = 'python3 -m venv .venv && . .venv/bin/activate && pip install -e ".[test]" && '
+    assert commands[1].startswith(setup) and commands[1].endswith("python -m pytest")
     ci = (ROOT / ".ci" / "run").read_text()
-    assert ci.rstrip().splitlines()[-1] == "python -m pytest"
+    # CI runs exactly the README's test command, after its own setup.
+    assert ci.rstrip().splitlines()[-1] == commands[1].removeprefix(setup)

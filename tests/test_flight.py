@@ -9,7 +9,6 @@ import math
 import numpy as np
 import pytest
 
-from flightsim._testing import paper_zigzag_m
 from flightsim.aircraft import JSBSimAircraft, TrimError
 from flightsim.fly import Flight, fly
 from flightsim.report import FLIGHT_CSV_COLUMNS, reference_path
@@ -20,6 +19,8 @@ from mission_planner.cli import validate
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import read_mission, write_mission
 from mission_planner.planning.scenario import load_scenario
+
+from handmade import paper_zigzag_m
 
 pytestmark = pytest.mark.slow
 KNOT = 0.514444
@@ -58,6 +59,8 @@ def test_calm_air_paper_mission_meets_the_tracking_bounds(paper, mission_file, r
     assert report.passed
     # The flight took about as long as the path at cruise speed.
     assert log.sim_time_s == pytest.approx(log.path.length_m / 45.0, rel=0.05)
+    # What the guidance followed is what was scored: the same samples, the same stations.
+    np.testing.assert_allclose(log.path.reference_m, reference, rtol=0, atol=1e-6)
 
 
 def test_crosswind_with_moderate_turbulence_stays_on_track(paper, mission_file, reference):

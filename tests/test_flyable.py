@@ -18,10 +18,10 @@ from hypothesis import strategies as st
 
 from mission_planner.cli import check as check_cli
 from mission_planner.errors import UserError
+from mission_planner.path.fillet import LIMIT_REL_TOL
+from mission_planner.path.fillet import altitude_profile as _altitude_profile
 from mission_planner.path.flyable import (
-    _REL_TOL,
     CheckReport,
-    _altitude_profile,
     check_path,
     check_smoothed,
     smooth_path,
@@ -332,7 +332,7 @@ def test_altitude_profile_properties(
     if name == "unresolved":
         assert np.array_equal(out, z)
         return
-    slack = _REL_TOL * max(climb, dive)  # the tolerance every limit is compared with
+    slack = LIMIT_REL_TOL * max(climb, dive)  # the tolerance every limit is compared with
     assert slope.max() <= climb + slack
     assert -slope.min() <= dive + slack
     if name == "raised":
@@ -556,11 +556,11 @@ GOOD_SPEC = SCENARIO.model_dump(mode="json")
         (json.dumps({"waypoints_enu_m": CLEAN}), "scenario_spec: required key is missing"),
         (
             json.dumps({"scenario_spec": GOOD_SPEC, "waypoints_enu_m": [[0, 0]]}),
-            "waypoints_enu_m: expected",
+            "waypoints_enu_m[0]",
         ),
         (
             json.dumps({"scenario_spec": GOOD_SPEC, "waypoints_enu_m": [[0, 0, 0]]}),
-            "waypoints_enu_m: expected",
+            "waypoints_enu_m: Tuple should have at least 2 items",
         ),
         (
             json.dumps(

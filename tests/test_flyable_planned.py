@@ -35,7 +35,7 @@ def test_check_command_on_a_planned_paper_mission(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     result = planner.plan(scenario_of(MISSIONS_BY_NAME["paper"]), seed=1)
-    path = plan_file.write_plan_json(plan_file.plan_to_json(result), tmp_path)
+    path = plan_file.write_plan_json(plan_file.PlanDocument.of(result), tmp_path)
     code = run_check(str(path))
     out = capsys.readouterr().out
     assert code == 0, out

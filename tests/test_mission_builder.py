@@ -23,6 +23,14 @@ from mission_planner.mission.builder import (
 )
 from mission_planner.mission.formats import read_mission
 from mission_planner.mission.model import Firmware, MavCmd, MavFrame
+from mission_planner.mission.plan_file import (
+    PlanDocument,
+    parse_plan_json,
+    read_plan_json,
+    write_plan_json,
+)
+from mission_planner.path.fillet import fillet_path
+from mission_planner.planning.planner import plan
 from mission_planner.planning.scenario import parse_scenario
 from mission_planner.planning.terrain import Terrain
 
@@ -45,8 +53,14 @@ def _spec(mission: dict[str, Any] | None = None) -> dict[str, Any]:
     return spec
 
 
-def _plan(mission: dict[str, Any] | None = None) -> dict[str, Any]:
+def _plan_data(mission: dict[str, Any] | None = None) -> dict[str, Any]:
+    """A plan.json's data for WAYPOINTS_M, as a hand-written one holds: the two keys the
+    stages after planning need."""
     return {"waypoints_enu_m": WAYPOINTS_M, "scenario_spec": _spec(mission)}
+
+
+def _plan(mission: dict[str, Any] | None = None, *, source: str = "<plan>") -> PlanDocument:
+    return parse_plan_json(_plan_data(mission), source=source)
 
 
 def test_ardupilot_mission_sequence_and_relative_altitudes() -> None:
@@ -122,6 +136,37 @@ def test_fillet_acceptance_radius_is_the_tangent_length(
     assert fillet_acceptance_radii_m(path, radius_m, firmware=firmware) == [0.0, expected_m, 0.0]
 
 
+# A hand-made path that turns at every interior waypoint.
+TURNING_M = [
+    [0, 0, 1500],
+    [1000, 1500, 1400],
+    [2500, 2000, 1450],
+    [3000, 4000, 1500],
+    [0, 5000, 1500],
+]
+
+
+@pytest.mark.parametrize(
+    ("path", "radius_m"),
+    [
+        (TURNING_M, 45.0**2 / (9.80665 * math.tan(math.radians(30)))),
+        # Two right angles 150 m apart: no room for R = 200 m, both fillets shrink to 75 m.
+        ([[0, 0, 100], [0, 1000, 100], [150, 1000, 100], [150, 0, 100]], 200.0),
+    ],
+)
+def test_fillet_acceptance_radius_is_where_the_smoothed_path_starts_turning(
+    path: list[list[float]], radius_m: float
+) -> None:
+    radii = fillet_acceptance_radii_m(path, radius_m, firmware=Firmware.PX4)
+    smooth = fillet_path(path, turn_radius_m=radius_m)
+    arcs = {s.waypoint: s for s in smooth.sections if s.kind == "arc"}
+    assert sorted(arcs) == list(range(1, len(path) - 1))
+    starts = [math.dist(arcs[i].start_enu_m, path[i][:2]) for i in range(1, len(path) - 1)]
+    assert radii == [0.0, *(float(round(d)) for d in starts), 0.0]
+    if radius_m == 200.0:
+        assert radii == [0.0, 75.0, 75.0, 0.0]
+
+
 def test_waypoints_carry_the_fillet_acceptance_radius() -> None:
     mission = build_mission(_plan({}))
     r_min = 45.0**2 / (9.80665 * math.tan(math.radians(30)))
@@ -129,7 +174,7 @@ def test_waypoints_carry_the_fillet_acceptance_radius() -> None:
     assert [w.param2 for w in mission.items[3:8]] == expected
     assert expected[0] == 0.0 and expected[-1] == 0.0 and all(r >= 1 for r in expected[1:-1])
     # A plan's own turn radius (from smoothing) wins over the vehicle's.
-    plan = {**_plan({}), "turn_radius_min_m": 50.0}
+    plan = parse_plan_json({**_plan_data({}), "turn_radius_min_m": 50.0})
     smaller = fillet_acceptance_radii_m(WAYPOINTS_M, 50.0, firmware=Firmware.ARDUPILOT)
     assert [w.param2 for w in build_mission(plan).items[3:8]] == smaller
     override = build_mission(_plan({"acceptance_radius_m": 30}))
@@ -197,9 +242,9 @@ def test_bad_mission_section_names_file_and_field(
     section: dict[str, Any], field: str, problem: str
 ) -> None:
     with pytest.raises(ScenarioError) as caught:
-        build_mission(_plan(section), source="run/plan.json")
+        build_mission(_plan(section, source="run/plan.json"))
     message = str(caught.value)
-    assert message.startswith(f"run/plan.json (scenario_spec): {field}: "), message
+    assert message.startswith(f"run/plan.json: scenario_spec: {field}: "), message
     assert problem in message
 
 
@@ -207,33 +252,50 @@ def test_bad_mission_section_names_file_and_field(
     ("change", "expected"),
     [
         ({"waypoints_enu_m": None}, "waypoints_enu_m: required key is missing"),
-        ({"waypoints_enu_m": [[0, 0, 0]]}, "waypoints_enu_m: expected a list of at least two"),
-        ({"waypoints_enu_m": [[0, 0, 0], [1, "x", 2]]}, "waypoints_enu_m[1]: expected [x, y, z]"),
+        ({"waypoints_enu_m": [[0, 0, 0]]}, "waypoints_enu_m: Tuple should have at least 2 items"),
+        (
+            {"waypoints_enu_m": [[0, 0, 0], [1, "x", 2]]},
+            "waypoints_enu_m[1][1]: Input should be a valid number",
+        ),
         ({"scenario_spec": None}, "scenario_spec: required key is missing"),
     ],
 )
-def test_bad_plan_dict_names_the_key(change: dict[str, Any], expected: str) -> None:
-    plan = _plan({})
+def test_bad_plan_data_names_the_key(change: dict[str, Any], expected: str) -> None:
+    plan = _plan_data({})
     for key, value in change.items():
         if value is None:
             del plan[key]
         else:
             plan[key] = value
     with pytest.raises(MissionFileError) as caught:
-        build_mission(plan, source="plan.json")
+        parse_plan_json(plan, source="plan.json")
     assert f"plan.json: {expected}" in str(caught.value)
 
 
-def test_build_mission_from_plain_data_matches_the_dict_door() -> None:
+def test_build_mission_from_plain_data_matches_the_plan_json_door() -> None:
     scenario = parse_scenario(_spec({}))
     assert build_mission_from(scenario, np.array(WAYPOINTS_M)) == build_mission(_plan({}))
 
 
+def test_build_mission_takes_a_plan_result_as_it_takes_its_plan_json(tmp_path: Path) -> None:
+    scenario = parse_scenario(_spec({}))
+    result = plan(scenario, population=12, generations=3, seed=4)
+    document = PlanDocument.of(result)
+    read_back = read_plan_json(write_plan_json(document, tmp_path))
+    from_result = build_mission(result)
+    assert from_result == build_mission(document) == build_mission(read_back)
+    assert from_result == build_mission_from(scenario, result.waypoints_enu_m)
+    with pytest.raises(TypeError, match="PlanResult or a PlanDocument"):
+        build_mission({"waypoints_enu_m": WAYPOINTS_M})  # type: ignore[arg-type]
+
+
 def test_write_plan_outputs_writes_both_files_that_read_back(tmp_path: Path) -> None:
-    plan = _plan({})
-    plan_path, waypoints_path = write_plan_outputs(plan, tmp_path / "run")
+    document = _plan({}).model_copy(update={"feasible": True, "checks_passed": True})
+    json_path, plan_path, waypoints_path = write_plan_outputs(document, tmp_path / "run")
     assert (plan_path.name, waypoints_path.name) == ("mission.plan", "mission.waypoints")
-    built = build_mission(plan)
+    back = read_plan_json(json_path)
+    assert back.flyable and back.waypoints_enu_m == document.waypoints_enu_m
+    built = build_mission(document)
     for path in (plan_path, waypoints_path):
         back = read_mission(path)
         assert all(a.same_as(b) for a, b in zip(built.items, back.items, strict=True))
@@ -253,7 +315,7 @@ def _export(*argv: str) -> int:
 
 def test_export_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     plan_json = tmp_path / "plan.json"
-    plan_json.write_text(json.dumps(_plan({})))
+    plan_json.write_text(json.dumps(_plan_data({})))
     out = tmp_path / "px4.waypoints"
     code = _export(str(plan_json), "--frame", "terrain", "--firmware", "px4", "--out", str(out))
     assert code == 0
@@ -263,7 +325,7 @@ def test_export_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     plan_out = tmp_path / "x.plan"
     assert _export(str(plan_json), "--no-fence", "--format", "plan", "--out", str(plan_out)) == 0
     assert read_mission(plan_out).fence_circles == ()
-    broken = copy.deepcopy(_plan({}))
+    broken = copy.deepcopy(_plan_data({}))
     broken["waypoints_enu_m"] = "nope"
     plan_json.write_text(json.dumps(broken))
     assert _export(str(plan_json), "--out", str(tmp_path / "y.plan")) == 2

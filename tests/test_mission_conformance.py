@@ -17,9 +17,10 @@ import numpy as np
 import pytest
 import yaml
 
-from mission_planner.mission.builder import build_mission
+from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import read_mission, write_mission
 from mission_planner.mission.model import Firmware, Mission, MissionItem
+from mission_planner.planning.scenario import parse_scenario
 
 PAPER = Path(__file__).parents[1] / "missions" / "paper.yaml"
 WAYPOINTS_M = [
@@ -39,7 +40,7 @@ MISSIONS: dict[str, dict[str, Any]] = {
 def _mission(kind: str, firmware: Firmware) -> Mission:
     spec = yaml.safe_load(PAPER.read_text())
     spec["mission"] = MISSIONS[kind]
-    return build_mission({"waypoints_enu_m": WAYPOINTS_M, "scenario_spec": spec}, firmware=firmware)
+    return build_mission_from(parse_scenario(spec), WAYPOINTS_M, firmware=firmware)
 
 
 def _float32_close(ours: float, theirs: float) -> bool:

@@ -475,6 +475,60 @@ def test_inspect_prints_the_items_of_each_fixture(capsys: pytest.CaptureFixture[
     assert "IMAGE_START_CAPTURE" in capsys.readouterr().out
 
 
+def _row(out: str, seq: int) -> list[str]:
+    """The cells of item `seq`'s row (two spaces apart; labels hold single spaces)."""
+    for line in out.splitlines():
+        cells = line.split("  ")
+        if cells[0].rstrip("*") == str(seq):
+            return [cell.strip() for cell in cells if cell.strip()]
+    raise AssertionError(f"no row for seq {seq}:\n{out}")
+
+
+def test_inspect_names_each_items_params_as_pymavlink_does(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert _inspect(str(DATA / "qgc-ardupilot-plane.plan")) == 0
+    out = capsys.readouterr().out
+    assert "params named by pymavlink's MAV_CMD labels" in out
+    assert _row(out, 1)[:7] == ["1", "NAV_TAKEOFF", "GLOBAL_RELATIVE_ALT", "Pitch=15", "0",
+                                "Flags=0", "Yaw=NaN"]  # fmt: skip
+    assert _row(out, 4)[3:7] == ["Turns=2", "0", "Radius=250", "Forward moving aircraft…=1"]
+    assert _row(out, 6)[3:7] == ["Heading Required=0", "Radius=-200", "0", "Xtrack Location=0"]
+    assert _row(out, 7)[3:11] == ["Speed Type=1", "Speed=18", "Throttle=-1", "0", "0", "0",
+                                  "0", "yes"]  # fmt: skip
+    assert _row(out, 10)[3:7] == ["Abort Alt=0", "Land Mode=0", "0", "Yaw Angle=NaN"]
+    # Positions keep their columns unnamed.
+    assert _row(out, 2)[7:10] == ["-35.3497863", "149.1817532", "120"]
+    assert _inspect(str(DATA / "mavsdk-qgc-sample.plan")) == 0
+    out = capsys.readouterr().out
+    assert _row(out, 2)[3:7] == ["Target Camera ID=0", "Interval=0", "Total Images=1",
+                                 "Sequence Number=0"]  # fmt: skip
+    assert _row(out, 5)[1:7] == ["NAV_RETURN_TO_LAUNCH", "MISSION", "0", "0", "0", "0"]
+    assert "vehicle type QUADROTOR (2)" in out
+    assert _inspect(str(DATA / "mission-planner.waypoints")) == 0
+    out = capsys.readouterr().out
+    assert _row(out, 3)[3:7] == ["Hold=0", "Accept Radius=0", "Pass Radius=0", "Yaw=0"]
+
+
+def test_inspect_names_the_position_columns_of_a_command_without_a_position(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # CONDITION_CHANGE_ALT keeps its target altitude in param7 (the alt_m column), and
+    # an unknown command shows its numbers bare.
+    path = tmp_path / "m.waypoints"
+    path.write_text(
+        "QGC WPL 110\n"
+        f"{_HOME}\n"
+        "1\t0\t2\t113\t2.5\t0\t0\t0\t0\t0\t150\t1\n"
+        "2\t0\t2\t31337\t1\t2\t3\t4\t5\t6\t7\t1\n"
+    )
+    assert _inspect(str(path)) == 0
+    out = capsys.readouterr().out
+    assert _row(out, 1)[1:10] == ["CONDITION_CHANGE_ALT", "MISSION", "Rate=2.5", "0", "0", "0",
+                                  "0", "0", "Altitude=150"]  # fmt: skip
+    assert _row(out, 2)[1:10] == ["31337", "MISSION", "1", "2", "3", "4", "5", "6", "7"]
+
+
 def test_inspect_names_complex_items_and_malformed_files(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

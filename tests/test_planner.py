@@ -12,7 +12,7 @@ import pytest
 
 from mission_planner.cli import main
 from mission_planner.planning.cost import Problem
-from mission_planner.planning.planner import plan
+from mission_planner.planning.planner import make_solver, plan
 from mission_planner.planning.scenario import load_scenario
 
 from helpers import BUNDLED, MISSIONS
@@ -62,6 +62,30 @@ def test_result_is_consistent_with_the_problem() -> None:
     # Start and goal are the scenario's, in metres.
     np.testing.assert_allclose(result.waypoints_enu_m[0], np.array(PAPER.start) * 50)
     np.testing.assert_allclose(result.waypoints_enu_m[-1], np.array(PAPER.goal) * 50)
+
+
+@pytest.mark.parametrize("algorithm", ["de", "cde"])
+def test_solver_result_is_in_waypoints_and_ask_tell_is_plan(algorithm: str) -> None:
+    # At 60 generations this seed finds a feasible path with chaotic DE, none with DE.
+    scenario = PAPER.with_planner(algorithm=algorithm, seed=5, generations=60)
+    problem = Problem.from_scenario(scenario)
+    rng = np.random.default_rng(5)
+    solver = make_solver(problem, scenario.planner, rng=rng)
+    assert solver.nfev == 0  # nothing evaluated before the first ask
+    while not solver.done():
+        solver.tell(problem.evaluate(solver.ask()))
+    result = solver.result()
+    n = PAPER.planner.waypoints + 2
+    assert result.x.shape == (n, 3) and result.genes.shape == (problem.dimension,)
+    np.testing.assert_array_equal(result.x, problem.encoding.decode(result.genes))
+    np.testing.assert_allclose(result.x[0], np.array(PAPER.start) * 50)
+    planned = plan(scenario)
+    np.testing.assert_array_equal(planned.waypoints_enu_m, result.x)
+    assert (planned.cost, planned.evaluations) == (result.fun, result.nfev)
+    assert result.success is planned.feasible is result.feasible is (algorithm == "cde")
+    found = "feasible" if result.success else "no feasible"
+    assert planned.message.startswith(f"{found} path found (reached 60 generations)")
+    assert result.message.startswith("reached 60 generations; ")
 
 
 def test_evaluation_budget() -> None:

@@ -18,7 +18,7 @@ import pytest
 
 from mission_planner.cli import report as report_cli
 from mission_planner.errors import MissionFileError
-from mission_planner.mission.plan_file import plan_to_json, write_plan_json
+from mission_planner.mission.plan_file import PlanDocument, write_plan_json
 from mission_planner.planning.planner import plan
 from mission_planner.planning.scenario import load_scenario
 from mission_planner.study.report import read_flight_csv, write_report
@@ -34,12 +34,12 @@ FLIGHT_HEADER = (
 @pytest.fixture(scope="module")
 def plan_doc():
     scenario = load_scenario(MISSIONS / "paper.yaml")
-    return plan_to_json(plan(scenario, population=20, generations=30, seed=2))
+    return PlanDocument.of(plan(scenario, population=20, generations=30, seed=2))
 
 
-def _run_dir(tmp_path: Path, plan_doc: dict, **extra) -> Path:
+def _run_dir(tmp_path: Path, plan_doc: PlanDocument, **extra) -> Path:
     out = tmp_path / "run"
-    write_plan_json({**plan_doc, **extra}, out)
+    write_plan_json(PlanDocument.model_validate({**plan_doc.to_json(), **extra}), out)
     return out
 
 
@@ -77,7 +77,7 @@ def test_report_of_a_plan_is_self_contained(tmp_path, plan_doc):
     assert not re.search(r"<script[^>]+src=", page)
     assert not re.search(r"<link[^>]+href=\"https?:", page)
     assert "Cost terms" in page and "Planner constraints" in page
-    for term in plan_doc["cost_terms"]:
+    for term in plan_doc.cost_terms:
         assert f"<td>{term}</td>" in page
     assert "planned waypoints" in page and "smoothed path" in page
     assert "flown trajectory" not in page
@@ -91,9 +91,9 @@ def test_report_shows_checks_and_the_flight(tmp_path, plan_doc):
         {"kind": "segment", "index": 2, "quantity": "threat_clearance", "value": 250.0,
          "limit": 100.0, "unit": "m", "passed": True, "threat": 4},
     ]  # fmt: skip
-    path_enu = plan_doc["waypoints_enu_m"]
+    path_enu = plan_doc.waypoints.tolist()
     out = _run_dir(tmp_path, plan_doc, checks=checks, path_enu_m=path_enu)
-    _flight(out, plan_doc["waypoints_enu_m"])
+    _flight(out, plan_doc.waypoints.tolist())
     page = write_report(out).read_text()
     assert "Flyability checks (1 of 2 FAIL)" in page
     assert '<tr class="fail"><td>waypoint</td><td>3</td><td>turn_angle</td>' in page
@@ -105,7 +105,7 @@ def test_report_shows_checks_and_the_flight(tmp_path, plan_doc):
 
 def test_flight_without_validation_is_not_shown_and_said_so(tmp_path, plan_doc):
     out = _run_dir(tmp_path, plan_doc)
-    _flight(out, plan_doc["waypoints_enu_m"])
+    _flight(out, plan_doc.waypoints.tolist())
     (out / "validation.json").unlink()
     page = write_report(out).read_text()
     assert "flown trajectory" not in page
@@ -192,7 +192,7 @@ def _chromium(args: list[str], tmp_path: Path) -> subprocess.CompletedProcess[st
 )
 def test_report_renders_in_headless_chromium(tmp_path, plan_doc):
     out = _run_dir(tmp_path, plan_doc)
-    _flight(out, plan_doc["waypoints_enu_m"])
+    _flight(out, plan_doc.waypoints.tolist())
     page = write_report(out).read_text()
 
     probed = tmp_path / "probed.html"

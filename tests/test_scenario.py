@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from mission_planner.errors import ScenarioError
-from mission_planner.planning.scenario import load_scenario
+from mission_planner.planning.scenario import load_scenario, parse_scenario
 from mission_planner.planning.terrain import Terrain
 
 from helpers import BUNDLED, MISSIONS, paper_data
@@ -142,9 +142,8 @@ def test_bad_height_grid_file(tmp_path: Path, csv: str, words: str) -> None:
         load_scenario(tmp_path / "s.yaml")
 
 
-def test_cli_reports_bad_scenario_without_traceback(tmp_path: Path) -> None:
-    data = paper_data()
-    data["planner"]["generations"] = 0
+def _plan_bad(tmp_path: Path, data: dict[str, Any], field: str) -> None:
+    """`uavplan plan` on `data` exits 2 naming the file and `field`, and writes nothing."""
     file = tmp_path / "bad.yaml"
     file.write_text(yaml.safe_dump(data))
     out = tmp_path / "out"
@@ -153,8 +152,44 @@ def test_cli_reports_bad_scenario_without_traceback(tmp_path: Path) -> None:
         capture_output=True,
         text=True,
         check=False,
+        timeout=60,
     )
-    assert proc.returncode == 2
-    assert f"{file}: planner.generations: " in proc.stderr
+    assert proc.returncode == 2, proc.stderr
+    assert f"{file}: {field}: " in proc.stderr
     assert "Traceback" not in proc.stderr
     assert not out.exists()
+
+
+def test_cli_reports_bad_scenario_without_traceback(tmp_path: Path) -> None:
+    data = paper_data()
+    data["planner"]["generations"] = 0
+    _plan_bad(tmp_path, data, "planner.generations")
+
+
+@pytest.mark.parametrize(
+    ("section", "change", "field"),
+    [
+        ("mission", {"altitude_frame": "agl"}, "mission.altitude_frame"),
+        ("mission", {"end": {"behaviour": "land", "approach_distance_m": -1}},
+         "mission.end.approach_distance_m"),
+        ("simulation", {"turbulence": "extreme"}, "simulation.turbulence"),
+        ("simulation", {"wind_speed_m_s": float("nan")}, "simulation.wind_speed_m_s"),
+    ],
+)  # fmt: skip
+def test_mission_and_simulation_sections_are_refused_before_planning(
+    tmp_path: Path, section: str, change: dict[str, Any], field: str
+) -> None:
+    data = paper_data()
+    data[section] = change
+    data["planner"]["generations"] = 100_000  # planning would take minutes: it must not start
+    _plan_bad(tmp_path, data, field)
+
+
+def test_a_misspelt_field_is_named_before_the_one_it_leaves_missing(tmp_path: Path) -> None:
+    data = paper_data()
+    data["planner"]["lateral_rang"] = data["planner"].pop("lateral_range")
+    with pytest.raises(ScenarioError) as caught:
+        parse_scenario(data, source="s.yaml")
+    message = str(caught.value)
+    assert message.startswith("s.yaml: planner.lateral_rang: unknown field"), message
+    assert "also planner.lateral_range: required field is missing" in message

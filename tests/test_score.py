@@ -9,7 +9,6 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from flightsim._testing import ardupilot_mission, paper_zigzag_m
 from flightsim.path import FilletPath, PathTracker
 from flightsim.route import route_from_mission
 from flightsim.score import nearest_on_polyline, resample, threat_cost, turn_mask
@@ -17,8 +16,11 @@ from flightsim.settings import simulation_spec
 from mission_planner.errors import MissionFileError, ScenarioError
 from mission_planner.mission.model import Mission, MissionItem
 from mission_planner.planning.cost import Problem
-from mission_planner.planning.scenario import load_scenario
+from mission_planner.planning.scenario import load_scenario, parse_scenario
 from mission_planner.planning.terrain import Terrain
+
+from handmade import ardupilot_mission, paper_zigzag_m
+from helpers import paper_data
 
 
 @pytest.fixture(scope="module")
@@ -130,11 +132,14 @@ def test_route_refuses_a_command_it_cannot_fly(paper):
 
 
 def test_simulation_section_errors_name_the_field(paper):
-    bad = paper.model_copy(update={"simulation": {"turbulence": "extreme"}})
+    data = paper_data()
+    data["simulation"] = {"turbulence": "extreme"}
     with pytest.raises(ScenarioError, match=r"paper\.yaml: simulation\.turbulence: "):
-        simulation_spec(bad)
-    typo = paper.model_copy(update={"simulation": {"wind_sped_m_s": 3}})
+        parse_scenario(data, source="missions/paper.yaml")  # at load time, before planning
+    data["simulation"] = {"wind_sped_m_s": 3}
     with pytest.raises(ScenarioError, match=r"simulation\.wind_sped_m_s: unknown field"):
-        simulation_spec(typo)
+        parse_scenario(data, source="missions/paper.yaml")
+    with pytest.raises(ScenarioError, match=r"paper\.yaml: simulation\.turbulence: "):
+        simulation_spec(paper, turbulence="extreme")  # a command-line override
     spec = simulation_spec(paper, wind_speed_m_s=5.0, seed=None)
     assert spec.wind_speed_m_s == 5.0 and spec.seed == 1

@@ -9,7 +9,9 @@ import math
 import os
 import queue
 import random
+import re
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -22,18 +24,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from flightsim._testing import paper_zigzag_m
-from flightsim.sitl.missions import (
-    ACCEPTED,
-    DENIED,
-    INVALID_PARAM5_X,
-    INVALID_SEQUENCE,
-    NO_SPACE,
-    OPERATION_CANCELLED,
-    UNSUPPORTED,
-    UNSUPPORTED_FRAME,
-    VehicleMissions,
-)
+from flightsim.sitl.missions import VehicleMissions
 from mission_planner import cli
 from mission_planner.link.mavlink import (
     MissionAck,
@@ -42,6 +33,7 @@ from mission_planner.link.mavlink import (
     MissionItemMessage,
     MissionRequest,
     MissionRequestList,
+    MissionResult,
 )
 from mission_planner.link.transfer import Timing
 from mission_planner.mission.builder import build_mission_from
@@ -49,18 +41,13 @@ from mission_planner.mission.formats import read_mission, write_mission
 from mission_planner.mission.model import MissionItem, home_item
 from mission_planner.planning.scenario import load_scenario
 
-from peers import LOCALHOST, free_udp_port
+from handmade import paper_zigzag_m
+from peers import LOCALHOST, SitlProcess, free_udp_port
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "missions" / "paper.yaml"
 MAVPROXY = Path(sys.executable).with_name("mavproxy.py")
 SPEEDUP = 50.0
-# `sitl` registered for the child process until the lead adds it to COMMAND_MODULES.
-_ENTRY = (
-    "import sys; from mission_planner import cli; "
-    "cli.COMMAND_MODULES = tuple(dict.fromkeys((*cli.COMMAND_MODULES, 'sitl'))); "
-    "sys.exit(cli.main(sys.argv[1:]))"
-)
 
 
 @pytest.fixture(scope="module")
@@ -75,65 +62,38 @@ def paper_files(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     return plan, waypoints
 
 
-class Sitl:
-    """`uavplan sitl` as a child process listening on a free UDP port."""
+class Sitl(SitlProcess):
+    """`uavplan sitl` as a child process on a free UDP port of 127.0.0.1.
 
-    def __init__(self, out: Path | None, *extra: str) -> None:
-        self.port = free_udp_port()
-        self.url = f"udpout:{LOCALHOST}:{self.port}"
-        args = [sys.executable, "-c", _ENTRY, "sitl", "--scenario", str(SCENARIO)]
-        args += ["--connect", f"udpin:{LOCALHOST}:{self.port}", "--speedup", str(SPEEDUP)]
-        if out is not None:
-            args += ["--out", str(out)]
-        self.proc = subprocess.Popen(
-            [*args, *extra],
-            cwd=ROOT,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            env={**os.environ, "PYTHONPATH": str(ROOT)},
-        )
-        self.lines: queue.Queue[str] = queue.Queue()
-        self.output: list[str] = []
-        threading.Thread(target=self._read, daemon=True).start()
-        self.wait_for("ready:", timeout_s=30)
+    By default in ArduPilot SITL's direction: the vehicle sends to the port and one ground
+    station listens there (`url`, `udpin:`). With `listen=True` the vehicle listens on the
+    port instead and answers every station that sends to it (`url` is then `udpout:`):
+    for tests with several stations, or that flood its port. `connect=None` leaves the
+    vehicle its default URL (`port` is then 14550)."""
 
-    def _read(self) -> None:
-        assert self.proc.stdout is not None
-        for line in self.proc.stdout:
-            self.output.append(line)
-            self.lines.put(line)
-
-    def wait_for(self, text: str, timeout_s: float = 20) -> str:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            try:
-                line = self.lines.get(timeout=0.1)
-            except queue.Empty:
-                if self.proc.poll() is not None:
-                    break
-                continue
-            if text in line:
-                return line
-        raise AssertionError(f"the vehicle never said {text!r}:\n{''.join(self.output)}")
-
-    def stop(self, sig: int = signal.SIGTERM) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(sig)
-        try:
-            return self.proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-            raise
+    def __init__(
+        self,
+        out: Path | None,
+        *extra: str,
+        listen: bool = False,
+        connect: str | None = "",
+    ) -> None:
+        self.port = free_udp_port() if connect is not None else 14550
+        here, there = ("udpout", "udpin") if listen else ("udpin", "udpout")
+        self.url = f"{here}:{LOCALHOST}:{self.port}"  # the ground station's side
+        if connect == "":
+            connect = f"{there}:{LOCALHOST}:{self.port}"
+        super().__init__(SCENARIO, connect, *extra, speedup=SPEEDUP, out=out)
 
 
 @pytest.fixture
 def start_sitl() -> Iterator[type[Sitl]]:
     started: list[Sitl] = []
 
-    def start(out: Path | None = None, *extra: str) -> Sitl:
-        vehicle = Sitl(out, *extra)
+    def start(
+        out: Path | None = None, *extra: str, listen: bool = False, connect: str | None = ""
+    ) -> Sitl:
+        vehicle = Sitl(out, *extra, listen=listen, connect=connect)
         started.append(vehicle)
         return vehicle
 
@@ -159,7 +119,8 @@ def same_mission(
 
 
 def gcs(port: int, system_id: int = 250):  # type: ignore[no-untyped-def]
-    """A pymavlink ground station on the vehicle's port, after its first heartbeat."""
+    """A pymavlink ground station sending to a listening vehicle's port, after its first
+    heartbeat."""
     os.environ["MAVLINK20"] = "1"
     from pymavlink import mavutil
 
@@ -215,7 +176,7 @@ def test_a_complete_upload_is_committed_with_the_vehicle_home_at_seq_0() -> None
     server = served()
     items = [waypoint(0, lat=1.0), waypoint(1), waypoint(2)]
     replies = upload(server, items)
-    assert replies[-1] == (MissionAck(result=ACCEPTED), A)
+    assert replies[-1] == (MissionAck(result=MissionResult.ACCEPTED), A)
     assert [r[0] for r in replies[:-1]] == [MissionRequest(seq=s) for s in range(3)]
     assert server.mission == (HOME, items[1], items[2])
     assert server.handle(MissionRequestList(), B, 0.0) == [(MissionCount(count=3), B)]
@@ -224,12 +185,21 @@ def test_a_complete_upload_is_committed_with_the_vehicle_home_at_seq_0() -> None
 @pytest.mark.parametrize(
     ("bad", "result"),
     [
-        (waypoint(1, frame=1), UNSUPPORTED_FRAME),  # MAV_FRAME_LOCAL_NED for a waypoint
-        (waypoint(1, frame=40), UNSUPPORTED_FRAME),
-        (waypoint(1, command=31337), UNSUPPORTED),
-        (waypoint(1, command=5003), UNSUPPORTED),  # a fence circle in the mission list
-        (waypoint(1, lat=91.0), INVALID_PARAM5_X),
-        (waypoint(1, frame=4, command=178), UNSUPPORTED_FRAME),  # DO_ in a local frame
+        (
+            waypoint(1, frame=1),
+            MissionResult.UNSUPPORTED_FRAME,
+        ),  # MAV_FRAME_LOCAL_NED for a waypoint
+        (waypoint(1, frame=40), MissionResult.UNSUPPORTED_FRAME),
+        (waypoint(1, command=31337), MissionResult.UNSUPPORTED),
+        (
+            waypoint(1, command=5003),
+            MissionResult.UNSUPPORTED,
+        ),  # a fence circle in the mission list
+        (waypoint(1, lat=91.0), MissionResult.INVALID_PARAM5_X),
+        (
+            waypoint(1, frame=4, command=178),
+            MissionResult.UNSUPPORTED_FRAME,
+        ),  # DO_ in a local frame
     ],
 )
 def test_a_bad_item_ends_the_upload_with_its_result_and_keeps_the_old_mission(
@@ -246,18 +216,20 @@ def test_a_bad_item_ends_the_upload_with_its_result_and_keeps_the_old_mission(
 
 def test_wrong_sequence_and_counts_get_their_result_codes() -> None:
     server = served()
-    assert server.handle(MissionCount(count=21), A, 0.0) == [(MissionAck(result=NO_SPACE), A)]
+    assert server.handle(MissionCount(count=21), A, 0.0) == [
+        (MissionAck(result=MissionResult.NO_SPACE), A)
+    ]
     assert server.handle(MissionCount(count=3, mission_type=7), A, 0.0) == [
-        (MissionAck(result=UNSUPPORTED, mission_type=7), A)
+        (MissionAck(result=MissionResult.UNSUPPORTED, mission_type=7), A)
     ]
     server.handle(MissionCount(count=3), A, 0.0)
     server.handle(MissionItemMessage(item=HOME), A, 0.0)
     # Skipping ahead is an error the station hears about; a repeat is ignored.
     skipped = server.handle(MissionItemMessage(item=waypoint(2)), A, 0.0)
-    assert skipped == [(MissionAck(result=INVALID_SEQUENCE), A)]
+    assert skipped == [(MissionAck(result=MissionResult.INVALID_SEQUENCE), A)]
     assert server.handle(MissionItemMessage(item=HOME), A, 0.0) == []
     assert server.handle(MissionRequest(seq=5), A, 0.0) == [
-        (MissionAck(result=INVALID_SEQUENCE), A)
+        (MissionAck(result=MissionResult.INVALID_SEQUENCE), A)
     ]
 
 
@@ -266,20 +238,24 @@ def test_a_silent_upload_is_cancelled_after_the_retries() -> None:
     server.handle(MissionCount(count=2), A, 0.0)
     requests = [server.poll(t / 10) for t in range(1, 5)]
     assert [r for r in requests if r][:2] == [[(MissionRequest(seq=0), A)]] * 2
-    assert requests[-1] == [(MissionAck(result=OPERATION_CANCELLED), A)]
+    assert requests[-1] == [(MissionAck(result=MissionResult.OPERATION_CANCELLED), A)]
     assert server.mission == (HOME,)
 
 
 def test_a_second_station_is_denied_while_an_upload_runs() -> None:
     server = served()
     server.handle(MissionCount(count=2), A, 0.0)
-    assert server.handle(MissionCount(count=1), B, 0.0) == [(MissionAck(result=DENIED), B)]
-    assert server.handle(MissionClearAll(), B, 0.0) == [(MissionAck(result=DENIED), B)]
+    assert server.handle(MissionCount(count=1), B, 0.0) == [
+        (MissionAck(result=MissionResult.DENIED), B)
+    ]
+    assert server.handle(MissionClearAll(), B, 0.0) == [
+        (MissionAck(result=MissionResult.DENIED), B)
+    ]
     assert server.handle(MissionItemMessage(item=waypoint(0)), B, 0.0) == []
     server.handle(MissionItemMessage(item=HOME), A, 0.0)
     assert server.handle(MissionItemMessage(item=waypoint(1, lat=2.0)), B, 0.0) == []
     done = server.handle(MissionItemMessage(item=waypoint(1)), A, 0.0)
-    assert done == [(MissionAck(result=ACCEPTED), A)]
+    assert done == [(MissionAck(result=MissionResult.ACCEPTED), A)]
     assert server.mission == (HOME, waypoint(1))
     assert server.refused == 2
 
@@ -355,7 +331,8 @@ def test_mavsdk_flies_the_paper_mission_to_completion(
     config = mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION)
     ground = mavsdk.Mavsdk(config)
     try:
-        assert int(ground.add_any_connection(f"udpout://{LOCALHOST}:{vehicle.port}")) == 0
+        # The vehicle sends to the port, as ArduPilot SITL does; MAVSDK listens there.
+        assert int(ground.add_any_connection(f"udpin://{LOCALHOST}:{vehicle.port}")) == 0
         system = ground.first_autopilot(10.0)
         assert system is not None
         raw, telemetry, action = MissionRaw(system), Telemetry(system), Action(system)
@@ -422,6 +399,31 @@ def test_uavplan_upload_verifies_and_download_reads_back(
     assert vehicle.stop() == 0
 
 
+def _port_is_free(port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        try:
+            sock.bind(("0.0.0.0", port))
+        except OSError:
+            return False
+    return True
+
+
+@pytest.mark.slow
+def test_the_documented_session_needs_no_urls(
+    start_sitl, paper_files: tuple[Path, Path], monkeypatch, capsys
+) -> None:  # type: ignore[no-untyped-def]
+    """docs/sitl.md: `uavplan sitl` sends to UDP 14550 as ArduPilot SITL does, and
+    `uavplan upload FILE` listens there as QGroundControl and MAVProxy do."""
+    if not _port_is_free(14550):
+        pytest.skip("UDP 14550 is taken on this machine (a ground station running?)")
+    vehicle = start_sitl(connect=None)
+    assert "on udpout:127.0.0.1:14550 " in "".join(vehicle.output)
+    plan, _ = paper_files
+    assert uavplan(monkeypatch, "upload", str(plan)) == 0
+    assert "verified; geofence verified" in capsys.readouterr().out
+    assert vehicle.stop() == 0
+
+
 @pytest.mark.slow
 def test_mavproxy_loads_a_waypoints_file_and_lists_it_back(
     start_sitl, paper_files: tuple[Path, Path], tmp_path: Path, monkeypatch
@@ -430,7 +432,7 @@ def test_mavproxy_loads_a_waypoints_file_and_lists_it_back(
     vehicle = start_sitl()
     _, waypoints = paper_files
     proxy = subprocess.Popen(
-        [str(MAVPROXY), f"--master=udpout:{LOCALHOST}:{vehicle.port}", "--mav20",
+        [str(MAVPROXY), f"--master=udpin:{LOCALHOST}:{vehicle.port}", "--mav20",
          "--default-modules=wp,mode", f"--state-basedir={tmp_path}"],
         cwd=tmp_path, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True,
@@ -476,8 +478,11 @@ def test_mavproxy_loads_a_waypoints_file_and_lists_it_back(
             proxy.stdin.close()
         proxy.terminate()
         proxy.wait(timeout=10)
-    listed = [line for line in seen if line.startswith(("16 ", "17 ", "22 ", "178 "))]
-    assert len(listed) == 11
+    # Its `wp list` rows ("16 3 47.4310213000 8.5548726000 882.500000 p1=..."), wherever
+    # they fall: another thread of MAVProxy's may print on the same line.
+    row = re.compile(r"\b(?:16|17|22|178) \d+ -?\d+\.\d{10} -?\d+\.\d{10} -?\d+\.\d{6} p1=")
+    listed = row.findall("".join(seen))
+    assert len(listed) == 11, "".join(seen)
     # What MAVProxy saved from its `wp list` is the file it loaded (to its 6 decimals).
     saved = tmp_path / "listed.waypoints"
     saved.write_text((tmp_path / "way.txt").read_text())
@@ -493,7 +498,6 @@ def _garbage(port: int, stop: threading.Event, seed: int) -> int:
     """Random datagrams, MAVLink frames with bad checksums, truncated frames, and
     well-formed messages out of context (stray items, counts never followed up, random
     payloads under real message ids) from several sockets; returns how many were sent."""
-    import socket
 
     os.environ["MAVLINK20"] = "1"
     from pymavlink.dialects.v20 import ardupilotmega as dialect
@@ -552,7 +556,7 @@ def _garbage(port: int, stop: threading.Event, seed: int) -> int:
 def test_thirty_seconds_of_garbage_neither_crash_it_nor_touch_the_mission(
     start_sitl, paper_files: tuple[Path, Path], tmp_path: Path, monkeypatch
 ) -> None:  # type: ignore[no-untyped-def]
-    vehicle = start_sitl()
+    vehicle = start_sitl(listen=True)  # the flood and a second station send to it
     plan, _ = paper_files
     assert uavplan(monkeypatch, "upload", str(plan), "--connect", vehicle.url) == 0
     stop = threading.Event()
@@ -583,7 +587,7 @@ def test_thirty_seconds_of_garbage_neither_crash_it_nor_touch_the_mission(
 def test_a_second_ground_station_is_refused_mid_upload_and_not_mixed_in(
     start_sitl, paper_files: tuple[Path, Path], tmp_path: Path, monkeypatch, capsys
 ) -> None:  # type: ignore[no-untyped-def]
-    vehicle = start_sitl()
+    vehicle = start_sitl(listen=True)  # two stations at once
     first = gcs(vehicle.port, system_id=250)
     mine = [waypoint(seq, lat=47.40 + seq * 1e-3) for seq in range(4)]
     first.mav.mission_count_send(1, 1, len(mine), 0)
@@ -601,7 +605,7 @@ def test_a_second_ground_station_is_refused_mid_upload_and_not_mixed_in(
         first.mav.mission_item_int_send(1, 1, *fields)
         if item.seq < len(mine) - 1:
             recv(first, "MISSION_REQUEST_INT", seq=item.seq + 1)
-    assert recv(first, "MISSION_ACK").type == ACCEPTED
+    assert recv(first, "MISSION_ACK").type == MissionResult.ACCEPTED
     first.close()
     back = tmp_path / "held.waypoints"
     assert uavplan(monkeypatch, "download", "--connect", vehicle.url, "--out", str(back)) == 0
@@ -618,7 +622,8 @@ def test_modes_commands_and_telemetry_and_a_clean_stop_mid_flight(
     start_sitl, paper_files: tuple[Path, Path], tmp_path: Path, monkeypatch
 ) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "partial"
-    vehicle = start_sitl(out, "--speedup", "10")  # the flight takes 13 s: time to look
+    # The flight takes 13 s at 10x: time to look. Two stations (pymavlink and uavplan).
+    vehicle = start_sitl(out, "--speedup", "10", listen=True)
     conn = gcs(vehicle.port)
     beat = recv(conn, "HEARTBEAT", type=1)
     assert (beat.autopilot, beat.custom_mode, beat.base_mode & 128) == (3, 0, 0)  # MANUAL

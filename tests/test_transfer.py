@@ -1,13 +1,17 @@
 """Mission upload, download, clear and verify over MAVLink, against real peers on 127.0.0.1:
-MAVSDK as an autopilot, our pymavlink vehicle (error ACKs, signing), a seeded lossy relay."""
+MAVSDK as an autopilot, our pymavlink vehicle (error ACKs, signing), a seeded lossy relay;
+connection URLs in MAVSDK's and pymavlink's spellings; .tlog files and log lines."""
 
 from __future__ import annotations
 
 import hashlib
+import logging
 import math
+import time
 from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import pytest
 from hypothesis import given
@@ -16,14 +20,17 @@ from hypothesis import strategies as st
 from mission_planner import cli
 from mission_planner.errors import UserError
 from mission_planner.link.mavlink import (
+    DEFAULT_GCS_URL,
+    Endpoint,
     LinkError,
     MavlinkLink,
     MissionAck,
     MissionCount,
     MissionItemMessage,
+    MissionResult,
     MissionType,
     NoHeartbeat,
-    RecordingLink,
+    Tlog,
     item_fields,
     mission_result_name,
     over_the_wire,
@@ -31,9 +38,7 @@ from mission_planner.link.mavlink import (
     signing_key,
 )
 from mission_planner.link.transfer import (
-    MAV_MISSION_NO_SPACE,
     MissionRefused,
-    MissionServer,
     ProtocolViolation,
     Timing,
     TransferError,
@@ -55,7 +60,14 @@ from mission_planner.mission.model import (
     home_item,
 )
 
-from peers import LossyRelay, MavsdkAutopilot, PymavlinkVehicle
+from peers import (
+    LossyRelay,
+    MavsdkAutopilot,
+    MissionServer,
+    PymavlinkVehicle,
+    RecordingLink,
+    free_udp_port,
+)
 
 HOME = HomePosition(latitude_deg=47.397742, longitude_deg=8.545594, altitude_m=497.5)
 METRES_PER_UNIT = 50.0
@@ -165,26 +177,100 @@ def test_an_item_the_message_cannot_carry_is_refused() -> None:
         item_fields(MissionItem(seq=0, frame=2, command=177, latitude_deg=3e9))
 
 
-@pytest.mark.parametrize(
-    ("url", "text"),
-    [
-        ("udpin:0.0.0.0:14550", "udpin:0.0.0.0:14550"),
-        ("udp::14550", "udpin:0.0.0.0:14550"),
-        ("udpout:127.0.0.1:14540", "udpout:127.0.0.1:14540"),
-        ("tcp:127.0.0.1:5760", "tcp:127.0.0.1:5760"),
-        ("/dev/ttyUSB0,921600", "/dev/ttyUSB0,921600"),
-        ("/dev/ttyACM0", "/dev/ttyACM0,57600"),
-    ],
-)
-def test_connection_urls(url: str, text: str) -> None:
-    assert str(parse_url(url)) == text
+DEFAULT_BAUD = 57600
+# (URL, scheme, address, baud): MAVSDK's spellings, then pymavlink's, for the same links.
+URLS = [
+    ("udp://:14540", "udpin", "0.0.0.0:14540", DEFAULT_BAUD),  # MAVSDK: every interface
+    ("udp://127.0.0.1:14540", "udpin", "127.0.0.1:14540", DEFAULT_BAUD),
+    ("udpin://:14550", "udpin", "0.0.0.0:14550", DEFAULT_BAUD),
+    ("udpin://0.0.0.0:14550", "udpin", "0.0.0.0:14550", DEFAULT_BAUD),
+    ("udpout://127.0.0.1:14550", "udpout", "127.0.0.1:14550", DEFAULT_BAUD),
+    ("udpout://localhost:14550", "udpout", "localhost:14550", DEFAULT_BAUD),
+    ("tcp://127.0.0.1:5760", "tcp", "127.0.0.1:5760", DEFAULT_BAUD),
+    ("tcpout://127.0.0.1:5760", "tcp", "127.0.0.1:5760", DEFAULT_BAUD),
+    ("tcpin://:5760", "tcpin", "0.0.0.0:5760", DEFAULT_BAUD),
+    ("tcpin://127.0.0.1:5760", "tcpin", "127.0.0.1:5760", DEFAULT_BAUD),
+    ("serial:///dev/ttyUSB0:57600", "serial", "/dev/ttyUSB0", 57600),
+    ("serial:///dev/ttyACM0:921600", "serial", "/dev/ttyACM0", 921600),
+    ("serial:///dev/ttyACM0", "serial", "/dev/ttyACM0", DEFAULT_BAUD),
+    ("serial://COM3:115200", "serial", "COM3", 115200),
+    ("udpin:0.0.0.0:14550", "udpin", "0.0.0.0:14550", DEFAULT_BAUD),
+    ("udpin::14550", "udpin", "0.0.0.0:14550", DEFAULT_BAUD),
+    ("udp::14550", "udpin", "0.0.0.0:14550", DEFAULT_BAUD),  # pymavlink's udp: listens too
+    ("udpout:127.0.0.1:14540", "udpout", "127.0.0.1:14540", DEFAULT_BAUD),
+    ("tcp:127.0.0.1:5760", "tcp", "127.0.0.1:5760", DEFAULT_BAUD),
+    ("tcpin:0.0.0.0:5760", "tcpin", "0.0.0.0:5760", DEFAULT_BAUD),
+    ("/dev/ttyUSB0,921600", "serial", "/dev/ttyUSB0", 921600),
+    ("/dev/ttyACM0", "serial", "/dev/ttyACM0", DEFAULT_BAUD),
+    ("COM4,57600", "serial", "COM4", 57600),
+]
 
 
-@pytest.mark.parametrize("url", ["udpout::14550", "udp:host", "tcp:1.2.3.4:99999", "flight.tlog"])
-def test_bad_connection_urls_are_bad_input(url: str) -> None:
-    with pytest.raises(LinkError, match="--connect") as caught:
+@pytest.mark.parametrize(("url", "scheme", "address", "baud"), URLS)
+def test_connection_urls(url: str, scheme: str, address: str, baud: int) -> None:
+    endpoint = parse_url(url)
+    assert (endpoint.scheme, endpoint.address, endpoint.baud) == (scheme, address, baud)
+    assert endpoint.listens == (scheme in ("udpin", "tcpin"))
+    assert parse_url(str(endpoint)) == endpoint  # str() is pymavlink's spelling of the same
+
+
+def test_serial_flowcontrol_is_mavsdks_rts_cts_serial() -> None:
+    assert parse_url("serial_flowcontrol:///dev/ttyUSB0:57600") == Endpoint(
+        scheme="serial", address="/dev/ttyUSB0", baud=57600, flow_control=True
+    )
+
+
+# (URL, what the message says was expected)
+BAD_URLS = [
+    ("udp://14540", "expected udp://[HOST]:PORT, found 'udp://14540'"),
+    ("udp://", "expected udp://[HOST]:PORT"),
+    ("udpout://:14550", "expected udpout://HOST:PORT (the host to send to"),
+    ("tcp://:5760", "expected tcp://HOST:PORT (the host"),
+    ("udp://host:99999", "with a port in 1..65535"),
+    ("udp://[::1]:14540", "pymavlink has no IPv6"),
+    ("udp://host name:14540", "expected udp://[HOST]:PORT"),
+    ("http://127.0.0.1:80", "expected one of udp://[HOST]:PORT"),
+    ("serial://ttyUSB0:57600", "expected serial://DEVICE[:BAUD]"),
+    ("serial://", "expected serial://DEVICE[:BAUD]"),
+    ("serial:///dev/ttyUSB0:0", "expected serial://DEVICE[:BAUD]"),
+    ("udpout::14550", "expected udpout:HOST:PORT (the host"),
+    ("udp:host", "expected udp:HOST:PORT"),
+    ("tcp:1.2.3.4:99999", "with a port in 1..65535"),
+    ("udpin:0.0.0.0:0", "with a port in 1..65535"),
+    ("/dev/ttyUSB0,fast", "expected DEVICE[,BAUD]"),
+    ("flight.tlog", "expected one of"),  # never replayed as a log
+    ("", "expected one of"),
+]
+
+
+@pytest.mark.parametrize(("url", "expected"), BAD_URLS)
+def test_bad_connection_urls_are_bad_input(url: str, expected: str) -> None:
+    with pytest.raises(LinkError) as caught:
         parse_url(url)
     assert caught.value.exit_code == 2
+    assert str(caught.value).startswith("--connect: expected ")
+    assert expected in str(caught.value)
+
+
+def test_a_bad_url_is_exit_2_before_anything_is_sent(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from mission_planner.mission.formats import write_mission
+
+    source = write_mission(paper_mission(), tmp_path / "paper.plan")
+    assert uavplan(monkeypatch, "upload", str(source), "--connect", "udp://14540") == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err == (
+        "uavplan upload: error: --connect: expected udp://[HOST]:PORT, found 'udp://14540'\n"
+    )
+
+
+def test_transfers_listen_where_ground_stations_do_by_default() -> None:
+    parser = cli.build_parser()
+    for argv in (["upload", "m.plan"], ["download", "--out", "m.plan"], ["clear"]):
+        assert parser.parse_args(argv).connect == DEFAULT_GCS_URL == "udpin:0.0.0.0:14550"
+    assert parser.parse_args(["sitl", "--scenario", "s.yaml"]).connect == "udpout:127.0.0.1:14550"
 
 
 def test_signing_keys() -> None:
@@ -194,7 +280,7 @@ def test_signing_keys() -> None:
 
 def test_result_names() -> None:
     assert mission_result_name(0) == "MAV_MISSION_ACCEPTED"
-    assert mission_result_name(MAV_MISSION_NO_SPACE) == "MAV_MISSION_NO_SPACE"
+    assert mission_result_name(MissionResult.NO_SPACE) == "MAV_MISSION_NO_SPACE"
 
 
 def test_compare_skips_only_ardupilot_home() -> None:
@@ -221,7 +307,7 @@ def test_the_vehicle_side_commits_only_a_complete_upload() -> None:
     server.handle(MissionItemMessage(item=first), now=0.0)
     assert server.poll(now=1.0)  # re-request
     abandoned = server.poll(now=2.0)
-    assert abandoned[0].result == 15  # type: ignore[union-attr]  # OPERATION_CANCELLED
+    assert abandoned[0].result == MissionResult.OPERATION_CANCELLED  # type: ignore[union-attr]
     assert server.lists[MissionType.MISSION] == ()
 
 
@@ -378,7 +464,7 @@ def test_total_loss_before_the_heartbeat_fails_with_exit_1(
 
 @pytest.mark.slow
 def test_total_loss_mid_session_gives_up_after_the_documented_budget(
-    autopilot: MavsdkAutopilot,
+    autopilot: MavsdkAutopilot, caplog: pytest.LogCaptureFixture
 ) -> None:
     timing = Timing(timeout_s=0.1, item_timeout_s=0.02, retries=2, attempts=2)
     with (
@@ -388,7 +474,10 @@ def test_total_loss_mid_session_gives_up_after_the_documented_budget(
         mavlink.wait_heartbeat(5.0)
         relay.drop = 1.0
         link = RecordingLink(inner=mavlink)
-        with pytest.raises(TransferTimeout) as caught:
+        with (
+            caplog.at_level(logging.DEBUG, logger="mission_planner"),
+            pytest.raises(TransferTimeout) as caught,
+        ):
             upload_mission(link, paper_mission(), timing=timing)
     message = str(caught.value)
     assert "did not answer MISSION_COUNT" in message and "gave up after 2 attempts" in message
@@ -397,6 +486,185 @@ def test_total_loss_mid_session_gives_up_after_the_documented_budget(
     counts = [m for m in link.sent if isinstance(m, MissionCount)]
     assert len(counts) == timing.attempts * (timing.retries + 1)
     assert not any(result == "SUCCESS" for result, _, _ in autopilot.uploads)
+    # The retries and the restart are in the log, at the level each belongs to.
+    lines = [(r.levelno, r.getMessage()) for r in caplog.records]
+    assert (logging.INFO, "uploading 20 mission items") in lines
+    assert (
+        logging.DEBUG,
+        "no request for mission items after 0.1 s: MISSION_COUNT again (retry 2 of 2)",
+    ) in lines
+    assert any(
+        level == logging.INFO and text.startswith("attempt 1 failed") for level, text in lines
+    )
+
+
+# ---------------------------------------------------------------------------------------
+# MAVSDK's URL spellings, .tlog files and log lines, with real peers.
+
+
+@pytest.mark.slow
+def test_mavsdk_spellings_reach_mavsdk_either_way(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from mission_planner.mission.formats import write_mission
+
+    source = write_mission(paper_mission(), tmp_path / "paper.plan")
+    # The vehicle sends to the port (as PX4 SITL sends to 14540) and we listen on it.
+    with MavsdkAutopilot(timeout_s=MAVSDK_TIMEOUT_S, sends=True) as autopilot:
+        assert autopilot.url.startswith("udp://:")
+        code = uavplan(monkeypatch, "upload", str(source), "--connect", autopilot.url,
+                       *FAST_FLAGS)  # fmt: skip
+        assert code == 0, capsys.readouterr().err
+        assert "uploaded 20 mission items, verified" in capsys.readouterr().out
+        assert autopilot.wait_uploads(1)[0][:2] == ("SUCCESS", 0)
+    # The vehicle listens and we send first, spelled as MAVSDK spells it.
+    with (
+        MavsdkAutopilot(timeout_s=MAVSDK_TIMEOUT_S) as autopilot,
+        MavlinkLink(f"udpout://127.0.0.1:{autopilot.port}") as link,
+    ):
+        assert link.wait_heartbeat(5.0).system_id == 1
+        assert upload_mission(link, paper_mission(), timing=FAST).verified
+
+
+def _tlog_records(data: bytes) -> list[tuple[int, bytes]]:
+    """(timestamp µs, message bytes) of each record, walking MAVLink 2 framing on our own:
+    a reader that fails on a record cut short or on bytes between records."""
+    records, at = [], 0
+    while at < len(data):
+        assert at + 8 + 10 <= len(data), f"a record cut short at byte {at}"
+        stamp = int.from_bytes(data[at : at + 8], "big")
+        frame = data[at + 8 :]
+        assert frame[0] == 0xFD, f"not a MAVLink 2 frame at byte {at + 8}"
+        signed = frame[2] & 0x01  # MAVLINK_IFLAG_SIGNED
+        length = 10 + frame[1] + 2 + (13 if signed else 0)
+        assert len(frame) >= length, f"a message cut short at byte {at + 8}"
+        records.append((stamp, bytes(frame[:length])))
+        at += 8 + length
+    return records
+
+
+def _read_tlog(path: Path) -> list[Any]:
+    from pymavlink import mavutil
+
+    log = mavutil.mavlink_connection(str(path))
+    messages = []
+    while (msg := log.recv_match(blocking=False)) is not None:
+        messages.append(msg)
+    log.close()
+    return messages
+
+
+@pytest.mark.slow
+def test_an_upload_leaves_a_tlog_that_pymavlink_reads(
+    autopilot: MavsdkAutopilot,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from mission_planner.mission.formats import write_mission
+
+    source = write_mission(paper_mission(), tmp_path / "paper.plan")
+    tlog = tmp_path / "session.tlog"
+    started_us = time.time_ns() // 1000
+    code = uavplan(monkeypatch, "upload", str(source), "--connect", autopilot.url,
+                   "--tlog", str(tlog), *FAST_FLAGS)  # fmt: skip
+    ended_us = time.time_ns() // 1000
+    assert code == 0, capsys.readouterr().err
+    messages = _read_tlog(tlog)
+    sent = [m for m in messages if m.get_srcSystem() == 255]
+    received = [m for m in messages if m.get_srcSystem() == 1]
+    counts = [m for m in sent if m.get_type() == "MISSION_COUNT"]
+    assert [(m.count, m.mission_type, m.target_system) for m in counts] == [(20, 0, 1), (6, 1, 1)]
+    acks = [m for m in received if m.get_type() == "MISSION_ACK"]
+    assert [(m.type, m.mission_type, m.target_system) for m in acks] == [(0, 0, 255), (0, 1, 255)]
+    # Both directions, whole: our heartbeats, every item sent, the read-back received.
+    assert any(m.get_type() == "HEARTBEAT" for m in sent)
+    assert any(m.get_type() == "HEARTBEAT" for m in received)
+    items = [m for m in sent if m.get_type() == "MISSION_ITEM_INT" and m.mission_type == 0]
+    assert {m.seq for m in items} == set(range(20))
+    assert len([m for m in received if m.get_type() == "MISSION_ITEM_INT"]) >= 20 + 6
+    # Timestamps: microseconds since the epoch, within the session, in order.
+    records = _tlog_records(tlog.read_bytes())
+    assert len(records) == len(messages)
+    stamps = [stamp for stamp, _ in records]
+    assert started_us <= stamps[0] and stamps[-1] <= ended_us and stamps == sorted(stamps)
+    assert all(abs(m._timestamp * 1e6 - t) < 2 for m, t in zip(messages, stamps, strict=True))
+
+
+@pytest.mark.slow
+def test_a_refused_upload_still_leaves_a_whole_tlog(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from mission_planner.mission.formats import write_mission
+
+    source = write_mission(paper_mission(), tmp_path / "paper.plan")
+    tlog = tmp_path / "refused.tlog"
+    with PymavlinkVehicle(refuse={MissionType.MISSION: MissionResult.NO_SPACE}) as vehicle:
+        code = uavplan(monkeypatch, "upload", str(source), "--connect", vehicle.url,
+                       "--tlog", str(tlog), *FAST_FLAGS)  # fmt: skip
+    assert code == 1 and "MAV_MISSION_NO_SPACE" in capsys.readouterr().err
+    _tlog_records(tlog.read_bytes())  # whole records, nothing after the last
+    kinds = [(m.get_type(), m.get_srcSystem()) for m in _read_tlog(tlog)]
+    assert ("MISSION_COUNT", 255) in kinds
+    acks = [m for m in _read_tlog(tlog) if m.get_type() == "MISSION_ACK"]
+    assert [m.type for m in acks] == [MissionResult.NO_SPACE]
+
+
+def test_a_tlog_that_cannot_be_written_ends_the_log_not_the_session() -> None:
+    if not Path("/dev/full").exists():
+        pytest.skip("needs /dev/full")
+    tlog = Tlog("/dev/full")  # every write fails with ENOSPC, as on a full disk
+    tlog.write(b"\xfd" + bytes(11))
+    tlog.write(b"\xfd" + bytes(11))  # later messages are dropped, not raised
+    assert tlog.records == 0
+    assert tlog.error is not None and "the log stops at record 0" in tlog.error
+    tlog.close()
+
+
+def test_a_tlog_that_cannot_be_opened_is_bad_input(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from mission_planner.mission.formats import write_mission
+
+    source = write_mission(paper_mission(), tmp_path / "paper.plan")
+    url = f"udpout:127.0.0.1:{free_udp_port()}"
+    missing = tmp_path / "no such folder" / "x.tlog"
+    assert uavplan(monkeypatch, "upload", str(source), "--connect", url,
+                   "--tlog", str(missing)) == 2  # fmt: skip
+    assert f"--tlog: cannot write {missing}: No such file or directory" in capsys.readouterr().err
+    assert uavplan(monkeypatch, "upload", str(source), "--connect", url,
+                   "--tlog", str(source)) == 2  # fmt: skip
+    assert "--tlog: expected a file other than the mission's" in capsys.readouterr().err
+    assert source.read_text().startswith("{")  # not truncated
+
+
+@pytest.mark.slow
+def test_the_phases_are_logged_at_info_and_the_messages_at_debug(
+    autopilot: MavsdkAutopilot, caplog: pytest.LogCaptureFixture
+) -> None:
+    mission = replace(paper_mission(), fence_circles=())
+    with (
+        caplog.at_level(logging.DEBUG, logger="mission_planner"),
+        MavlinkLink(autopilot.url) as link,
+    ):
+        link.wait_heartbeat(5.0)
+        upload_mission(link, mission, timing=FAST)
+    info = [r.getMessage() for r in caplog.records if r.levelno == logging.INFO]
+    debug = [r.getMessage() for r in caplog.records if r.levelno == logging.DEBUG]
+    assert info[0].startswith("waiting up to 5 s for a heartbeat from a vehicle on udpout:")
+    assert info[1:5] == [
+        "heartbeat from system 1 component 1 (GENERIC, GENERIC)",
+        "uploading 20 mission items",
+        "the vehicle accepted the mission (20 items)",
+        "verifying the mission: reading it back",
+    ]
+    assert "verified the mission: 20 items match" in info
+    assert any(line.startswith("sent MISSION_COUNT {") for line in debug)
+    assert any(line.startswith("received MISSION_ACK {") for line in debug)
+    assert {r.name for r in caplog.records} == {
+        "mission_planner.link.mavlink",
+        "mission_planner.link.transfer",
+    }
 
 
 # ---------------------------------------------------------------------------------------
@@ -410,7 +678,7 @@ def test_an_error_ack_is_named_and_exits_1(
     from mission_planner.mission.formats import write_mission
 
     source = write_mission(paper_mission(), tmp_path / "paper.waypoints")
-    with PymavlinkVehicle(refuse={MissionType.MISSION: MAV_MISSION_NO_SPACE}) as vehicle:
+    with PymavlinkVehicle(refuse={MissionType.MISSION: MissionResult.NO_SPACE}) as vehicle:
         with MavlinkLink(vehicle.url) as link:
             link.wait_heartbeat(5.0)
             with pytest.raises(MissionRefused) as caught:
@@ -438,7 +706,7 @@ def test_a_vehicle_without_geofence_support_still_takes_the_mission() -> None:
 @pytest.mark.slow
 def test_a_refused_geofence_fails_but_says_the_mission_is_on_board() -> None:
     with (
-        PymavlinkVehicle(refuse={MissionType.FENCE: MAV_MISSION_NO_SPACE}) as vehicle,
+        PymavlinkVehicle(refuse={MissionType.FENCE: MissionResult.NO_SPACE}) as vehicle,
         MavlinkLink(vehicle.url) as link,
     ):
         link.wait_heartbeat(5.0)

@@ -1,9 +1,9 @@
 """The vehicle side of the mission protocol as ArduPilot serves it: several ground stations,
 one upload at a time, every item checked as it arrives, home kept at seq 0.
 
-Unlike `mission_planner.link.transfer.MissionServer` (a single-peer test server), this one knows
-who sent each message: an upload belongs to the station that started it, and another
-station's MISSION_COUNT (or CLEAR_ALL) is refused with MAV_MISSION_DENIED while it runs.
+It knows who sent each message: an upload belongs to the station that started it, and
+another station's MISSION_COUNT (or CLEAR_ALL) is refused with MAV_MISSION_DENIED while it
+runs.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from mission_planner.link.mavlink import (
     MissionMessage,
     MissionRequest,
     MissionRequestList,
+    MissionResult,
     MissionType,
 )
 from mission_planner.link.transfer import Timing
@@ -28,15 +29,10 @@ from mission_planner.mission.model import GLOBAL_FRAMES, MavCmd, MavFrame, Missi
 Sender = tuple[int, int]  # (system id, component id)
 Reply = tuple[MissionMessage, Sender]
 
-ACCEPTED = 0
-UNSUPPORTED_FRAME = 2
-UNSUPPORTED = 3
-NO_SPACE = 4
-INVALID_PARAM5_X = 10
-INVALID_PARAM6_Y = 11
-INVALID_SEQUENCE = 13
-DENIED = 14
-OPERATION_CANCELLED = 15
+
+def _ack(result: MissionResult, mission_type: int, to: Sender) -> list[Reply]:
+    return [(MissionAck(result=result, mission_type=mission_type), to)]
+
 
 # Commands with a position: their frame must be a global one.
 NAV_COMMANDS = frozenset(
@@ -82,31 +78,39 @@ OTHER_COMMANDS = frozenset(
         MavCmd.VIDEO_STOP_CAPTURE,
     }
 )
-FENCE_COMMANDS = frozenset({5000, 5001, 5002, 5003, 5004})  # return point, polygons, circles
+FENCE_COMMANDS = frozenset(
+    {
+        MavCmd.NAV_FENCE_RETURN_POINT,
+        MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+        MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+        MavCmd.NAV_FENCE_CIRCLE_INCLUSION,
+        MavCmd.NAV_FENCE_CIRCLE_EXCLUSION,
+    }
+)
 RALLY_COMMANDS = frozenset({MavCmd.NAV_RALLY_POINT})
 
 
-def check_item(item: MissionItem, mission_type: int) -> int:
+def check_item(item: MissionItem, mission_type: int) -> MissionResult:
     """MAV_MISSION_ACCEPTED, or the MAV_MISSION_RESULT refusing `item` in that list."""
     if mission_type == MissionType.MISSION:
         positioned = item.command in NAV_COMMANDS
         if not positioned and item.command not in OTHER_COMMANDS:
-            return UNSUPPORTED
+            return MissionResult.UNSUPPORTED
     else:
         allowed = FENCE_COMMANDS if mission_type == MissionType.FENCE else RALLY_COMMANDS
         if item.command not in allowed:
-            return UNSUPPORTED
+            return MissionResult.UNSUPPORTED
         positioned = True
     if positioned:
         if item.frame not in GLOBAL_FRAMES:
-            return UNSUPPORTED_FRAME
+            return MissionResult.UNSUPPORTED_FRAME
         if not (math.isfinite(item.latitude_deg) and abs(item.latitude_deg) <= 90.0):
-            return INVALID_PARAM5_X
+            return MissionResult.INVALID_PARAM5_X
         if not (math.isfinite(item.longitude_deg) and abs(item.longitude_deg) <= 180.0):
-            return INVALID_PARAM6_Y
+            return MissionResult.INVALID_PARAM6_Y
     elif item.frame != MavFrame.MISSION and item.frame not in GLOBAL_FRAMES:
-        return UNSUPPORTED_FRAME
-    return ACCEPTED
+        return MissionResult.UNSUPPORTED_FRAME
+    return MissionResult.ACCEPTED
 
 
 @dataclass(kw_only=True)
@@ -156,15 +160,15 @@ class VehicleMissions:
             case MissionCount(count=count, mission_type=mt):
                 if upload is not None and upload.owner != sender:
                     self.refused += 1
-                    return [(MissionAck(result=DENIED, mission_type=mt), sender)]
+                    return _ack(MissionResult.DENIED, mt, sender)
                 self._upload = None  # the owner may restart its own upload
                 if mt not in self.lists:
-                    return [(MissionAck(result=UNSUPPORTED, mission_type=mt), sender)]
+                    return _ack(MissionResult.UNSUPPORTED, mt, sender)
                 if count > self.capacity:
-                    return [(MissionAck(result=NO_SPACE, mission_type=mt), sender)]
+                    return _ack(MissionResult.NO_SPACE, mt, sender)
                 if count == 0:
                     self._commit(mt, ())
-                    return [(MissionAck(result=ACCEPTED, mission_type=mt), sender)]
+                    return _ack(MissionResult.ACCEPTED, mt, sender)
                 self._upload = _Upload(owner=sender, mission_type=mt, count=count)
                 return [self._request(now)]
             case MissionItemMessage(item=item, mission_type=mt):
@@ -174,43 +178,44 @@ class VehicleMissions:
                 if item.seq < expected:
                     return []  # a duplicate; silence re-requests what is still missing
                 if item.seq > expected:
-                    return [(MissionAck(result=INVALID_SEQUENCE, mission_type=mt), sender)]
-                result = check_item(item, mt) if not (mt == 0 and item.seq == 0) else ACCEPTED
-                if result != ACCEPTED:
+                    return _ack(MissionResult.INVALID_SEQUENCE, mt, sender)
+                home = mt == MissionType.MISSION and item.seq == 0  # replaced by ours anyway
+                result = MissionResult.ACCEPTED if home else check_item(item, mt)
+                if result != MissionResult.ACCEPTED:
                     self._upload = None
-                    return [(MissionAck(result=result, mission_type=mt), sender)]
+                    return _ack(result, mt, sender)
                 upload.items.append(item)
                 if len(upload.items) < upload.count:
                     upload.requests = 0
                     return [self._request(now)]
                 self._upload = None
                 self._commit(mt, tuple(upload.items))
-                return [(MissionAck(result=ACCEPTED, mission_type=mt), sender)]
+                return _ack(MissionResult.ACCEPTED, mt, sender)
             case MissionAck(mission_type=mt):
                 if upload is not None and upload.owner == sender and mt == upload.mission_type:
                     self._upload = None  # the station gave up (QGC cancels with an ACK)
                 return []
             case MissionRequestList(mission_type=mt):
                 if mt not in self.lists:
-                    return [(MissionAck(result=UNSUPPORTED, mission_type=mt), sender)]
+                    return _ack(MissionResult.UNSUPPORTED, mt, sender)
                 return [(MissionCount(count=len(self.lists[mt]), mission_type=mt), sender)]
             case MissionRequest(seq=seq, mission_type=mt):
                 held = self.lists.get(mt)
                 if held is None:
-                    return [(MissionAck(result=UNSUPPORTED, mission_type=mt), sender)]
+                    return _ack(MissionResult.UNSUPPORTED, mt, sender)
                 if seq >= len(held):
-                    return [(MissionAck(result=INVALID_SEQUENCE, mission_type=mt), sender)]
+                    return _ack(MissionResult.INVALID_SEQUENCE, mt, sender)
                 return [(MissionItemMessage(item=held[seq], mission_type=mt), sender)]
             case MissionClearAll(mission_type=mt):
                 if upload is not None and upload.owner != sender:
                     self.refused += 1
-                    return [(MissionAck(result=DENIED, mission_type=mt), sender)]
+                    return _ack(MissionResult.DENIED, mt, sender)
                 if mt != MissionType.ALL and mt not in self.lists:
-                    return [(MissionAck(result=UNSUPPORTED, mission_type=mt), sender)]
+                    return _ack(MissionResult.UNSUPPORTED, mt, sender)
                 for t in self.lists:
                     if mt in (t, MissionType.ALL):
                         self._commit(t, ())
-                return [(MissionAck(result=ACCEPTED, mission_type=mt), sender)]
+                return _ack(MissionResult.ACCEPTED, mt, sender)
         return []
 
     def poll(self, now: float) -> list[Reply]:
@@ -221,7 +226,9 @@ class VehicleMissions:
             return []
         if upload.requests > self.timing.retries:
             self._upload = None
-            ack = MissionAck(result=OPERATION_CANCELLED, mission_type=upload.mission_type)
+            ack = MissionAck(
+                result=MissionResult.OPERATION_CANCELLED, mission_type=upload.mission_type
+            )
             return [(ack, upload.owner)]
         return [self._request(now)]
 

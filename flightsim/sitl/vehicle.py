@@ -12,6 +12,7 @@ goal's loiter (or returns home, as ArduPlane does at the end of a mission).
 
 from __future__ import annotations
 
+import logging
 import math
 import signal
 import threading
@@ -24,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from flightsim.aircraft import FT
 from flightsim.fly import Flight, LocalProjection, WaypointEvent
@@ -41,6 +43,7 @@ from mission_planner.link.mavlink import (
     AutopilotVersion,
     Command,
     CommandAck,
+    CommandResult,
     GlobalPosition,
     HomePositionReport,
     MavlinkLink,
@@ -56,76 +59,83 @@ from mission_planner.link.mavlink import (
     VfrHud,
 )
 from mission_planner.link.transfer import Timing
-from mission_planner.mission.model import Firmware, HomePosition, MavCmd, Mission, home_item
+from mission_planner.mission.model import (
+    Firmware,
+    HomePosition,
+    MavAutopilot,
+    MavCmd,
+    MavType,
+    Mission,
+    home_item,
+)
 from mission_planner.planning.scenario import Scenario
+
+log = logging.getLogger(__name__)
 
 Outgoing = tuple[MissionMessage | VehicleReport, Sender]
 BROADCAST: Sender = (0, 0)
+SYSTEM_ID = 1
+COMPONENT_ID = mavlink.MAV_COMP_ID_AUTOPILOT1
 
 
 class PlaneMode(IntEnum):
-    """ArduPlane's custom_mode numbers (HEARTBEAT.custom_mode)."""
+    """ArduPlane's custom_mode numbers (HEARTBEAT.custom_mode), ardupilotmega's PLANE_MODE."""
 
-    MANUAL = 0
-    CIRCLE = 1
-    STABILIZE = 2
-    FBWA = 5
-    FBWB = 6
-    CRUISE = 7
-    AUTO = 10
-    RTL = 11
-    LOITER = 12
-    TAKEOFF = 13
-    GUIDED = 15
+    MANUAL = mavlink.PLANE_MODE_MANUAL
+    CIRCLE = mavlink.PLANE_MODE_CIRCLE
+    STABILIZE = mavlink.PLANE_MODE_STABILIZE
+    FLY_BY_WIRE_A = mavlink.PLANE_MODE_FLY_BY_WIRE_A
+    FLY_BY_WIRE_B = mavlink.PLANE_MODE_FLY_BY_WIRE_B
+    CRUISE = mavlink.PLANE_MODE_CRUISE
+    AUTO = mavlink.PLANE_MODE_AUTO
+    RTL = mavlink.PLANE_MODE_RTL
+    LOITER = mavlink.PLANE_MODE_LOITER
+    TAKEOFF = mavlink.PLANE_MODE_TAKEOFF
+    GUIDED = mavlink.PLANE_MODE_GUIDED
 
 
 FLOWN_MODES = frozenset({PlaneMode.AUTO, PlaneMode.RTL, PlaneMode.LOITER})
 
 # HEARTBEAT.base_mode bits, set as ArduPlane's GCS_MAVLINK_Plane::base_mode() does.
-MODE_FLAG_CUSTOM_MODE_ENABLED = 1
-MODE_FLAG_GUIDED_ENABLED = 8
-MODE_FLAG_STABILIZE_ENABLED = 16
-MODE_FLAG_MANUAL_INPUT_ENABLED = 64
-MODE_FLAG_SAFETY_ARMED = 128
-MAV_STATE_STANDBY = 3
-MAV_STATE_ACTIVE = 4
+MODE_FLAG_CUSTOM_MODE_ENABLED = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+MODE_FLAG_GUIDED_ENABLED = mavlink.MAV_MODE_FLAG_GUIDED_ENABLED
+MODE_FLAG_STABILIZE_ENABLED = mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
+MODE_FLAG_MANUAL_INPUT_ENABLED = mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+MODE_FLAG_SAFETY_ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
 
-MAV_RESULT_ACCEPTED = 0
-MAV_RESULT_TEMPORARILY_REJECTED = 1
-MAV_RESULT_DENIED = 2
-MAV_RESULT_UNSUPPORTED = 3
-MAV_RESULT_FAILED = 4
+# param2 of COMPONENT_ARM_DISARM that disarms even in flight (a magic number in the
+# MAV_CMD's description, not an enum value).
+FORCE_DISARM_MAGIC = 21196
 
-MAV_CMD_DO_SET_MODE = 176
-MAV_CMD_DO_SET_MISSION_CURRENT = 224
-MAV_CMD_MISSION_START = 300
-MAV_CMD_COMPONENT_ARM_DISARM = 400
-MAV_CMD_GET_HOME_POSITION = 410
-MAV_CMD_SET_MESSAGE_INTERVAL = 511
-MAV_CMD_REQUEST_MESSAGE = 512
-MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES = 520
-FORCE_DISARM_MAGIC = 21196  # param2 of ARM_DISARM that disarms even in flight
-
-MISSION_STATE_NO_MISSION = 1
-MISSION_STATE_NOT_STARTED = 2
-MISSION_STATE_ACTIVE = 3
-MISSION_STATE_PAUSED = 4
-MISSION_STATE_COMPLETE = 5
-
-# MAV_PROTOCOL_CAPABILITY: MISSION_INT, COMMAND_INT, MISSION_FENCE, MISSION_RALLY, MAVLINK2.
-CAPABILITIES = 4 | 8 | 16 | 32 | 8192
-# MAV_SYS_STATUS_SENSOR: gyro, accel, mag, absolute pressure, GPS, attitude and position
-# control, motor outputs, AHRS: what a healthy ArduPlane reports.
-SENSORS = 1 | 2 | 4 | 8 | 32 | 0x1000 | 0x2000 | 0x4000 | 0x8000 | 0x200000
+CAPABILITIES = (
+    mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+)
+# What a healthy ArduPlane reports as present, enabled and healthy.
+SENSORS = (
+    mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO
+    | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+    | mavlink.MAV_SYS_STATUS_SENSOR_3D_MAG
+    | mavlink.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+    | mavlink.MAV_SYS_STATUS_SENSOR_GPS
+    | mavlink.MAV_SYS_STATUS_SENSOR_YAW_POSITION
+    | mavlink.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+    | mavlink.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+    | mavlink.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+    | mavlink.MAV_SYS_STATUS_AHRS
+)
 
 # Telemetry message ids and default wall-clock periods (SET_MESSAGE_INTERVAL changes them).
-MSG_SYS_STATUS = 1
-MSG_ATTITUDE = 30
-MSG_GLOBAL_POSITION_INT = 33
-MSG_MISSION_CURRENT = 42
-MSG_VFR_HUD = 74
-MSG_AUTOPILOT_VERSION = 148
-MSG_HOME_POSITION = 242
+MSG_SYS_STATUS = mavlink.MAVLINK_MSG_ID_SYS_STATUS
+MSG_ATTITUDE = mavlink.MAVLINK_MSG_ID_ATTITUDE
+MSG_GLOBAL_POSITION_INT = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
+MSG_MISSION_CURRENT = mavlink.MAVLINK_MSG_ID_MISSION_CURRENT
+MSG_VFR_HUD = mavlink.MAVLINK_MSG_ID_VFR_HUD
+MSG_AUTOPILOT_VERSION = mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION
+MSG_HOME_POSITION = mavlink.MAVLINK_MSG_ID_HOME_POSITION
 DEFAULT_PERIODS_S = {
     MSG_GLOBAL_POSITION_INT: 0.1,
     MSG_ATTITUDE: 0.1,
@@ -166,7 +176,7 @@ class SitlVehicle:
         spec: SimulationSpec,
         options: SitlOptions | None = None,
         *,
-        say: Callable[[str], None] = print,
+        say: Callable[[str], None] = log.info,
     ) -> None:
         if options is not None and not options.speedup > 0:
             raise UserError(
@@ -226,7 +236,8 @@ class SitlVehicle:
         base |= MODE_FLAG_CUSTOM_MODE_ENABLED
         if self.armed:
             base |= MODE_FLAG_SAFETY_ARMED
-        return base, int(self.mode), MAV_STATE_ACTIVE if self.armed else MAV_STATE_STANDBY
+        state = mavlink.MAV_STATE_ACTIVE if self.armed else mavlink.MAV_STATE_STANDBY
+        return base, int(self.mode), state
 
     @property
     def flying(self) -> bool:
@@ -260,49 +271,49 @@ class SitlVehicle:
     def _command(self, command: Command) -> tuple[int, list[Outgoing]]:
         p = command.params
         match command.command:
-            case 400:  # MAV_CMD_COMPONENT_ARM_DISARM
+            case MavCmd.COMPONENT_ARM_DISARM:
                 return self._arm(p[0] == 1.0, force=round(p[1]) == FORCE_DISARM_MAGIC), []
-            case 300:  # MAV_CMD_MISSION_START
+            case MavCmd.MISSION_START:
                 if len(self.missions.mission) <= 1:
-                    return MAV_RESULT_FAILED, []
+                    return CommandResult.FAILED, []
                 if p[0] >= 1 and not self.flying:
                     self._set_current(round(p[0]))
                 result = self._set_mode(PlaneMode.AUTO)
-                if result == MAV_RESULT_ACCEPTED:
+                if result == CommandResult.ACCEPTED:
                     self._maybe_start()  # also when already in AUTO: a new mission starts
                 return result, []
-            case 176:  # MAV_CMD_DO_SET_MODE
+            case MavCmd.DO_SET_MODE:
                 if not round(p[0]) & MODE_FLAG_CUSTOM_MODE_ENABLED:
-                    return MAV_RESULT_UNSUPPORTED, []
+                    return CommandResult.UNSUPPORTED, []
                 return self._set_mode(round(p[1])), []
-            case 224:  # MAV_CMD_DO_SET_MISSION_CURRENT
+            case MavCmd.DO_SET_MISSION_CURRENT:
                 result = self._set_current(round(p[0]))
                 return result, [(self._mission_current(), BROADCAST)]
-            case 410:  # MAV_CMD_GET_HOME_POSITION
-                return MAV_RESULT_ACCEPTED, [(self._home_report(), BROADCAST)]
-            case 511:  # MAV_CMD_SET_MESSAGE_INTERVAL
+            case MavCmd.GET_HOME_POSITION:
+                return CommandResult.ACCEPTED, [(self._home_report(), BROADCAST)]
+            case MavCmd.SET_MESSAGE_INTERVAL:
                 return self._set_interval(round(p[0]), p[1]), []
-            case 512:  # MAV_CMD_REQUEST_MESSAGE
+            case MavCmd.REQUEST_MESSAGE:
                 report = self._report(round(p[0]))
                 if report is None:
-                    return MAV_RESULT_UNSUPPORTED, []
-                return MAV_RESULT_ACCEPTED, [(report, BROADCAST)]
-            case 520:  # MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES
+                    return CommandResult.UNSUPPORTED, []
+                return CommandResult.ACCEPTED, [(report, BROADCAST)]
+            case MavCmd.REQUEST_AUTOPILOT_CAPABILITIES:
                 version = AutopilotVersion(capabilities=CAPABILITIES)
-                return MAV_RESULT_ACCEPTED, [(version, BROADCAST)]
-        return MAV_RESULT_UNSUPPORTED, []
+                return CommandResult.ACCEPTED, [(version, BROADCAST)]
+        return CommandResult.UNSUPPORTED, []
 
     def _arm(self, arm: bool, *, force: bool) -> int:
         if arm:
             if self._lost:
-                return MAV_RESULT_FAILED
+                return CommandResult.FAILED
             if not self.armed:
                 self.armed = True
                 self.say("armed")
                 self._maybe_start()
-            return MAV_RESULT_ACCEPTED
+            return CommandResult.ACCEPTED
         if self.flying and self._airborne and not force:
-            return MAV_RESULT_FAILED  # ArduPlane refuses to disarm in the air
+            return CommandResult.FAILED  # ArduPlane refuses to disarm in the air
         if self.armed:
             self.armed = False
             self.say("disarmed")
@@ -310,7 +321,7 @@ class SitlVehicle:
                 self.say("force-disarmed in flight: the aircraft is lost, simulation stopped")
                 self._lost = True
                 self.write_outputs()
-        return MAV_RESULT_ACCEPTED
+        return CommandResult.ACCEPTED
 
     @property
     def _airborne(self) -> bool:
@@ -320,28 +331,28 @@ class SitlVehicle:
         try:
             mode = PlaneMode(custom)
         except ValueError:
-            return MAV_RESULT_UNSUPPORTED
+            return CommandResult.UNSUPPORTED
         if mode not in FLOWN_MODES and not (mode == PlaneMode.MANUAL and not self.flying):
-            return MAV_RESULT_UNSUPPORTED  # modes that need a pilot's sticks
+            return CommandResult.UNSUPPORTED  # modes that need a pilot's sticks
         if mode == PlaneMode.AUTO and len(self.missions.mission) <= 1:
-            return MAV_RESULT_FAILED  # nothing to fly
+            return CommandResult.FAILED  # nothing to fly
         if self._lost:
-            return MAV_RESULT_FAILED
+            return CommandResult.FAILED
         if mode != self.mode:
             self.mode = mode
             self.say(f"mode {mode.name}")
             self._enter_mode()
-        return MAV_RESULT_ACCEPTED
+        return CommandResult.ACCEPTED
 
     def _set_current(self, seq: int) -> int:
         mission = self.missions.mission
         if not 1 <= seq < len(mission):
-            return MAV_RESULT_FAILED
+            return CommandResult.FAILED
         if self.flying and not self._mission_done and self._flight_version == self.missions.version:
             assert self._mission_route is not None
             index = self._route_index_of(seq)
             if index is None:
-                return MAV_RESULT_FAILED  # past the last waypoint the flight knows
+                return CommandResult.FAILED  # past the last waypoint the flight knows
             self.current_seq = seq
             self.reached_seq = seq - 1
             if self.mode == PlaneMode.AUTO:
@@ -349,14 +360,14 @@ class SitlVehicle:
                 self._reroute(index)
             else:
                 self._resume_index = index
-            return MAV_RESULT_ACCEPTED
+            return CommandResult.ACCEPTED
         self.current_seq = seq
         self.reached_seq = seq - 1
-        return MAV_RESULT_ACCEPTED
+        return CommandResult.ACCEPTED
 
     def _set_interval(self, message_id: int, interval_us: float) -> int:
         if message_id not in DEFAULT_PERIODS_S:
-            return MAV_RESULT_UNSUPPORTED
+            return CommandResult.UNSUPPORTED
         if interval_us == 0:
             self._periods[message_id] = DEFAULT_PERIODS_S[message_id]
         elif interval_us < 0:
@@ -364,7 +375,7 @@ class SitlVehicle:
         else:
             self._periods[message_id] = max(interval_us / 1e6, 0.01)
         self._due.pop(message_id, None)
-        return MAV_RESULT_ACCEPTED
+        return CommandResult.ACCEPTED
 
     # -- flying -------------------------------------------------------------------------
 
@@ -569,7 +580,7 @@ class SitlVehicle:
         else:
             self.say(f"mission timed out after {flight.time_s:.0f} s of flight")
             text = "Mission timed out"
-        out.append((StatusText(severity=6, text=text), BROADCAST))
+        out.append((StatusText(severity=mavlink.MAV_SEVERITY_INFO, text=text), BROADCAST))
         self.write_outputs()
         self._circle_final()
         return out
@@ -677,15 +688,15 @@ class SitlVehicle:
     def _mission_current(self) -> MissionCurrent:
         total = len(self.missions.mission)
         if total <= 1:
-            state = MISSION_STATE_NO_MISSION
+            state = mavlink.MISSION_STATE_NO_MISSION
         elif self.flight is None or self._flight_version != self.missions.version:
-            state = MISSION_STATE_NOT_STARTED
+            state = mavlink.MISSION_STATE_NOT_STARTED
         elif self._mission_done:
-            state = MISSION_STATE_COMPLETE
+            state = mavlink.MISSION_STATE_COMPLETE
         elif self.mode == PlaneMode.AUTO:
-            state = MISSION_STATE_ACTIVE
+            state = mavlink.MISSION_STATE_ACTIVE
         else:
-            state = MISSION_STATE_PAUSED
+            state = mavlink.MISSION_STATE_PAUSED
         return MissionCurrent(seq=self.current_seq, total=total, mission_state=state)
 
     # -- the loop -----------------------------------------------------------------------
@@ -738,22 +749,26 @@ def run_sitl(
     options: SitlOptions,
     *,
     stop: threading.Event,
-    say: Callable[[str], None] = print,
+    say: Callable[[str], None] = log.info,
 ) -> SitlVehicle:
-    """Open `url` as system 1, component 1 (a fixed-wing ArduPilot) and serve until `stop`."""
-    from mission_planner.link.mavlink import MAV_AUTOPILOT_ARDUPILOTMEGA, MAV_TYPE_FIXED_WING
+    """Open `url` as system 1, component 1 (a fixed-wing ArduPilot) and serve until `stop`.
 
+    The default direction is ArduPilot SITL's: the vehicle sends to the ground station
+    (`udpout:127.0.0.1:14550`), which listens there as QGroundControl and MAVProxy do."""
     vehicle = SitlVehicle(scenario, spec, options, say=say)
     with MavlinkLink(
         url,
-        system_id=1,
-        component_id=1,
-        mav_type=MAV_TYPE_FIXED_WING,
-        autopilot=MAV_AUTOPILOT_ARDUPILOTMEGA,
+        system_id=SYSTEM_ID,
+        component_id=COMPONENT_ID,
+        mav_type=MavType.FIXED_WING,
+        autopilot=MavAutopilot.ARDUPILOTMEGA,
         learn_peer=True,
     ) as link:
         link.heartbeat_state = vehicle.heartbeat_state
         link.heartbeat()
-        say(f"ready: system 1 component 1 on {link.endpoint} ({options.speedup:g}x real time)")
+        say(
+            f"ready: system {SYSTEM_ID} component {COMPONENT_ID} on {link.endpoint} "
+            f"({options.speedup:g}x real time)"
+        )
         vehicle.serve(link, stop)
     return vehicle

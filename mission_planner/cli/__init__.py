@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import os
 import sys
 from collections.abc import Sequence
 
+from mission_planner import __version__
 from mission_planner.errors import UserError
 
 # Modules under mission_planner.cli, one per command (or family of commands).
@@ -33,6 +35,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="uavplan",
         description="Plan, check, export, upload and validate fixed-wing UAV trajectories.",
+    )
+    parser.add_argument("--version", action="version", version=f"uavplan {__version__}")
+    parser.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        default=0,
+        help="log what happens on stderr (-v: steps, -vv: every MAVLink message)",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMAND_MODULES:
@@ -64,9 +74,18 @@ def command_reference() -> str:
             os.environ["COLUMNS"] = previous
 
 
+def configure_logging(verbosity: int) -> None:
+    """Warnings always; -v adds the steps (INFO), -vv the details (DEBUG), on stderr."""
+    level = logging.WARNING if verbosity <= 0 else logging.INFO if verbosity == 1 else logging.DEBUG
+    logging.basicConfig(
+        level=level, format="%(asctime)s %(name)s %(levelname)s: %(message)s", force=True
+    )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    configure_logging(args.verbose)
     try:
         code = int(args.func(args) or 0)
     except UserError as exc:

@@ -6,14 +6,11 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from mission_planner.mission.plan_file import read_plan_json
 from mission_planner.path.flyable import check_path, check_smoothed, smooth_path
-from mission_planner.planning.scenario import Scenario, load_scenario, parse_scenario
+from mission_planner.planning.scenario import load_scenario
 
 
 def register(subparsers: Any) -> None:
@@ -42,18 +39,11 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(func=run)
 
 
-def _scenario(plan: dict[str, Any], path: Path, override: str | None) -> Scenario:
-    if override is not None:
-        return load_scenario(override)
-    # plan.json carries the whole scenario it was planned for, terrain grid included.
-    return parse_scenario(plan["scenario_spec"], source=f"{path}: scenario_spec")
-
-
 def run(args: argparse.Namespace) -> int:
-    plan_path = Path(args.plan_json)
-    plan = read_plan_json(plan_path)
-    waypoints = np.asarray(plan["waypoints_enu_m"], dtype=float)
-    scenario = _scenario(plan, plan_path, args.scenario)
+    plan = read_plan_json(args.plan_json)
+    waypoints = plan.waypoints
+    # plan.json carries the whole scenario it was planned for, terrain grid included.
+    scenario = load_scenario(args.scenario) if args.scenario else plan.scenario_spec
 
     report = check_path(waypoints, scenario)
     try:

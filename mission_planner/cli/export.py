@@ -49,9 +49,7 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     kind = MissionFormat(args.format) if args.format else format_of(args.out)
     plan = read_plan_json(args.plan_json)
-    mission = build_mission(
-        plan, frame=args.frame, firmware=args.firmware, fence=args.fence, source=args.plan_json
-    )
+    mission = build_mission(plan, frame=args.frame, firmware=args.firmware, fence=args.fence)
     path = write_mission(mission, args.out, format=kind)
     print(
         f"wrote {path}: {len(mission.items)} items ({mission.firmware.value} numbering), "

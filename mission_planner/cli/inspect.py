@@ -1,4 +1,5 @@
-"""`uavplan inspect FILE`: the items of a .plan or .waypoints file, as a table."""
+"""`uavplan inspect FILE`: the items of a .plan or .waypoints file, as a table whose params
+are named from pymavlink's MAV_CMD metadata."""
 
 from __future__ import annotations
 
@@ -8,7 +9,16 @@ import sys
 from typing import Any
 
 from mission_planner.mission.formats import inspect_mission_file
-from mission_planner.mission.model import Firmware, Mission, command_name, frame_name
+from mission_planner.mission.model import (
+    Firmware,
+    Mission,
+    MissionItem,
+    command_name,
+    frame_name,
+    has_position,
+    mav_type_name,
+    param_labels,
+)
 
 
 def register(subparsers: Any) -> None:
@@ -35,6 +45,31 @@ def _num(value: float, decimals: int) -> str:
     return text.rstrip("0").rstrip(".") if "." in text else text
 
 
+def _named(label: str | None, text: str) -> str:
+    return f"{label}={text}" if label else text
+
+
+def _cells(item: MissionItem) -> tuple[str, ...]:
+    """p1..p4, then x, y, z: each as `Label=value` where pymavlink names the param, the bare
+    value where the param carries nothing or the command is unknown. Positions keep their
+    columns' meaning (lat_deg, lon_deg, alt_m) unnamed; a command without one shows what
+    its params 5 to 7 are instead."""
+    labels = param_labels(item.command)
+    params = tuple(
+        _named(label, _num(value, 4)) for label, value in zip(labels[:4], item.params, strict=True)
+    )
+    position: tuple[str, ...] = (
+        _num(item.latitude_deg, 7),
+        _num(item.longitude_deg, 7),
+        _num(item.altitude_m, 2),
+    )
+    if not has_position(item.command):
+        position = tuple(
+            _named(label, text) for label, text in zip(labels[4:], position, strict=True)
+        )
+    return (*params, *position)
+
+
 def format_table(mission: Mission) -> str:
     """One row per item: seq, command, frame, params, position, autocontinue."""
     header = (
@@ -57,10 +92,7 @@ def format_table(mission: Mission) -> str:
                 f"{item.seq}{'*' if item.current else ''}",
                 command_name(item.command),
                 frame_name(item.frame),
-                *(_num(p, 4) for p in item.params),
-                _num(item.latitude_deg, 7),
-                _num(item.longitude_deg, 7),
-                _num(item.altitude_m, 2),
+                *_cells(item),
                 "yes" if item.autocontinue else "no",
             )
         )
@@ -79,14 +111,14 @@ def run(args: argparse.Namespace) -> int:
     home = mission.planned_home
     print(
         f"{args.file}: {found.format.value} file, {mission.firmware.value} numbering, "
-        f"vehicle type {mission.vehicle_type}"
+        f"vehicle type {mav_type_name(mission.vehicle_type)} ({mission.vehicle_type})"
     )
     print(
         f"planned home: {home.latitude_deg:.7f}, {home.longitude_deg:.7f}, "
         f"{home.altitude_m:.2f} m AMSL"
     )
     print(format_table(mission))
-    print(f"{len(mission.items)} items (* = current)")
+    print(f"{len(mission.items)} items (* = current; params named by pymavlink's MAV_CMD labels)")
     for fence in mission.fence_circles:
         kind = "inclusion" if fence.inclusion else "exclusion"
         print(

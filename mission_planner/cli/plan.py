@@ -11,8 +11,8 @@ from pydantic import ValidationError
 
 from mission_planner.errors import ScenarioError
 from mission_planner.mission.builder import write_plan_outputs
-from mission_planner.mission.plan_file import plan_to_json, write_plan_json
-from mission_planner.path.flyable import check_path, check_smoothed, smooth_path
+from mission_planner.mission.plan_file import PlanDocument
+from mission_planner.path.stage import check, smooth
 from mission_planner.planning.optimize import GenerationInfo
 from mission_planner.planning.planner import ALGORITHMS, PlanResult, plan
 from mission_planner.planning.scenario import Scenario, load_scenario
@@ -85,39 +85,30 @@ def summary(result: PlanResult) -> str:
     )
 
 
-def plan_and_write(args: argparse.Namespace) -> tuple[PlanResult, dict[str, Any], list[Path]]:
-    """Plan, check and smooth; write plan.json, and the mission files beside it when the
+def plan_and_write(
+    args: argparse.Namespace, scenario: Scenario | None = None
+) -> tuple[PlanResult, PlanDocument, list[Path]]:
+    """Plan, smooth and check; write plan.json, and the mission files beside it when the
     plan is flyable (feasible and every check passed)."""
-    scenario = scenario_with_overrides(args)
+    scenario = scenario or scenario_with_overrides(args)
     result = run_planner(scenario, quiet=args.quiet)
-    smooth = smooth_path(result.waypoints_enu_m, scenario)
-    checks = check_path(result.waypoints_enu_m, scenario) + check_smoothed(smooth, scenario)
-    document = plan_to_json(result, smooth, checks)
-    out = Path(args.out)
-    flyable = result.feasible and checks.passed
-    written: list[Path] = []
-    if flyable:
-        # The mission files first: plan.json appears only once everything it names is there.
-        written.extend(write_plan_outputs(document, out, source=str(out / "plan.json")))
-    else:
-        # A mission file is what gets uploaded: none for a plan that is not flyable, and
-        # none left from an earlier run beside a plan.json that no longer matches it.
-        for stale in (out / "mission.plan", out / "mission.waypoints"):
-            stale.unlink(missing_ok=True)
-    path = write_plan_json(document, out)
+    smoothed = smooth(result)
+    checks = check(result, smoothed=smoothed)
+    document = PlanDocument.of(result, smoothed, checks)
+    written = write_plan_outputs(document, args.out)
     if not args.quiet:
         print(summary(result))
         if not checks.passed:
             print(checks.table(failures_only=True))
-        print(f"wrote {', '.join(str(p) for p in [path, *written])}")
-        if not flyable:
+        print(f"wrote {', '.join(str(p) for p in written)}")
+        if not document.flyable:
             print(
                 "no mission files written: the plan is not flyable "
                 "(uavplan export writes one anyway)"
             )
-    return result, document, [path, *written]
+    return result, document, written
 
 
 def run(args: argparse.Namespace) -> int:
-    result, document, _ = plan_and_write(args)
-    return 0 if result.feasible and document["checks_passed"] else 1
+    _, document, _ = plan_and_write(args)
+    return 0 if document.flyable else 1

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from mission_planner.cli.plan import add_planner_options, plan_and_write
+from mission_planner.cli.plan import add_planner_options, plan_and_write, scenario_with_overrides
 from mission_planner.cli.validate import (
     add_simulation_options,
     simulation_spec_from,
@@ -35,12 +35,13 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    result, document, _ = plan_and_write(args)
+    scenario = scenario_with_overrides(args)
+    spec = simulation_spec_from(args, scenario)  # bad options refused before planning
+    result, document, _ = plan_and_write(args, scenario)
     out = Path(args.out)
-    if not (result.feasible and document["checks_passed"]):
+    if not document.flyable:
         print(f"not flown: the plan is not flyable; wrote {write_report(out)}")
         return 1
-    spec = simulation_spec_from(args, result.scenario)
     flown = validate_and_write(out / "mission.plan", result.scenario, spec, document, out)
     print(f"wrote {write_report(out)}")
     return flown

@@ -1,4 +1,4 @@
-"""`uavplan sitl --scenario S --connect URL`: a simulated ArduPlane-like vehicle that flies
+"""`uavplan sitl --scenario S [--connect URL]`: a simulated ArduPlane-like vehicle that flies
 uploaded missions in JSBSim; Ctrl-C or SIGTERM stops it, keeping what it logged."""
 
 from __future__ import annotations
@@ -9,7 +9,10 @@ from pathlib import Path
 from typing import Any
 
 from mission_planner.cli.validate import add_simulation_options, simulation_spec_from
+from mission_planner.link.mavlink import parse_url
 from mission_planner.planning.scenario import load_scenario
+
+DEFAULT_URL = "udpout:127.0.0.1:14550"  # ArduPilot SITL's direction: to the ground station
 
 
 def register(subparsers: Any) -> None:
@@ -17,7 +20,8 @@ def register(subparsers: Any) -> None:
         "sitl",
         help="run a simulated MAVLink vehicle that flies uploaded missions in JSBSim",
         description="A MAVLink 2 autopilot (system 1, component 1, fixed wing, ArduPlane "
-        "modes) on URL: upload a mission with any ground station, arm, switch to AUTO "
+        "modes) on URL, by default sending to a ground station listening on UDP 14550 as "
+        "ArduPilot SITL does: upload a mission with any ground station, arm, switch to AUTO "
         "(or send MISSION_START) and it flies the mission in JSBSim with the validation "
         "flight's guidance, --speedup times faster than real time. When the mission's goal "
         "is reached it writes DIR/flight.csv and DIR/validation.json. Stop it with Ctrl-C "
@@ -26,10 +30,13 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--scenario", required=True, metavar="SCENARIO_YAML")
     parser.add_argument(
         "--connect",
-        required=True,
+        default=DEFAULT_URL,
         metavar="URL",
-        help="where the vehicle listens or sends: udpin:127.0.0.1:14550 (ground stations "
-        "send to it), udpout:HOST:PORT, tcpin:HOST:PORT, tcp:HOST:PORT, or a serial device",
+        help=f"where the vehicle sends or listens (default {DEFAULT_URL}: it sends to the "
+        "ground station's port, as ArduPilot SITL does, so `uavplan upload FILE` and "
+        "QGroundControl find it there); udpin:HOST:PORT to let several ground stations "
+        "send to it, or any URL `uavplan upload` takes (MAVSDK's udp://:PORT, tcpin:, "
+        "serial devices)",
     )
     parser.add_argument(
         "--speedup",
@@ -56,6 +63,7 @@ def _factor(text: str) -> float:
 def run(args: argparse.Namespace) -> int:
     from flightsim.sitl import SitlOptions, run_sitl, stop_on_signals
 
+    parse_url(args.connect)  # a bad URL is refused before the simulation is built
     scenario = load_scenario(args.scenario)
     spec = simulation_spec_from(args, scenario)
     options = SitlOptions(speedup=args.speedup, out_dir=Path(args.out) if args.out else None)

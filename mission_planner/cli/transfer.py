@@ -10,17 +10,13 @@ import argparse
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 from mission_planner.errors import UserError
-from mission_planner.link.mavlink import MavlinkLink, signing_key
-from mission_planner.link.transfer import (
-    Progress,
-    Timing,
-    clear_all,
-    download_mission,
-    upload_mission,
-)
+from mission_planner.link.mavlink import DEFAULT_GCS_URL
+from mission_planner.link.session import Session, clear, download, upload
+from mission_planner.link.transfer import Progress
 from mission_planner.mission.model import Firmware
 
 
@@ -77,10 +73,13 @@ def register(subparsers: Any) -> None:
 def _link_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--connect",
-        required=True,
+        default=DEFAULT_GCS_URL,
         metavar="URL",
-        help="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT, or a serial "
-        "device such as /dev/ttyUSB0,57600",
+        help=f"the vehicle's link (default {DEFAULT_GCS_URL}: listen where QGroundControl "
+        "and MAVProxy do, for a vehicle or SITL sending there). MAVSDK's spellings "
+        "udp://[HOST]:PORT (listen), udpin://, udpout://HOST:PORT, tcp://HOST:PORT, "
+        "tcpin://[HOST]:PORT, serial:///dev/ttyUSB0:57600, or pymavlink's udpin:HOST:PORT, "
+        "udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT, /dev/ttyUSB0,57600",
     )
     parser.add_argument(
         "--timeout",
@@ -107,6 +106,13 @@ def _link_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--target-system", type=_count, metavar="N", help="vehicle system id")
     parser.add_argument("--target-component", type=_count, metavar="N", help="its component id")
     parser.add_argument(
+        "--tlog",
+        metavar="FILE",
+        help="write every MAVLink message sent and received to FILE, as QGroundControl and "
+        "MAVProxy write .tlog files (kept, up to the last whole message, when the "
+        "transfer fails)",
+    )
+    parser.add_argument(
         "--signing-key",
         metavar="KEY",
         help="sign with MAVLink 2 and reject unsigned messages: 64 hex digits, or a "
@@ -130,22 +136,27 @@ def _count(text: str) -> int:
     return int(text)
 
 
-def _timing(args: argparse.Namespace) -> Timing:
-    if args.attempts < 1:
-        raise UserError("expected at least 1, found 0", field="--attempts")
-    return Timing.from_timeout(args.timeout, retries=args.retries, attempts=args.attempts)
-
-
-@contextmanager
-def _connected(args: argparse.Namespace, timing: Timing) -> Iterator[MavlinkLink]:
-    key = signing_key(args.signing_key) if args.signing_key is not None else None
-    with MavlinkLink(args.connect, signing_key=key) as link:
-        link.wait_heartbeat(
-            timing.heartbeat_wait_s,
-            system_id=args.target_system,
-            component_id=args.target_component,
+def _session(args: argparse.Namespace, *, mission_file: str | None = None) -> Session:
+    if args.tlog is not None and mission_file is not None and _same_file(args.tlog, mission_file):
+        raise UserError(
+            f"expected a file other than the mission's, found {args.tlog}", field="--tlog"
         )
-        yield link
+    session = Session(
+        url=args.connect,
+        timeout_s=args.timeout,
+        retries=args.retries,
+        attempts=args.attempts,
+        target_system=args.target_system,
+        target_component=args.target_component,
+        signing_key=args.signing_key,
+        tlog=args.tlog,
+    )
+    session.timing  # noqa: B018 -- refuses bad retry settings before anything is opened
+    return session
+
+
+def _same_file(a: str, b: str) -> bool:
+    return Path(a).resolve() == Path(b).resolve()
 
 
 @contextmanager
@@ -184,26 +195,16 @@ def run_upload(args: argparse.Namespace) -> int:
     )
 
     mission = read_mission(args.file)
-    timing = _timing(args)
-    with _connected(args, timing) as link:
-        hint = link.peer.firmware_hint if link.peer is not None else None
-        if args.firmware and hint and args.firmware != hint:
-            raise UserError(
-                f"expected the vehicle's firmware, found {args.firmware} but the vehicle "
-                f"reports {hint}",
-                field="--firmware",
-            )
-        # Sending one firmware's numbering to the other eats or invents a home item, so
-        # the mission is renumbered for the vehicle (home added or dropped) first.
-        target = Firmware(args.firmware or hint or mission.firmware.value)
-        converted = target is not mission.firmware
-        mission = mission.with_firmware(target)
-        with _progress_bar("upload") as progress:
-            report = upload_mission(
-                link, mission, timing=timing, verify=args.verify, progress=progress
-            )
-    renumbered = f" (renumbered for {target.value})" if converted else ""
-    print(f"uavplan upload: {args.file}{renumbered}: {report.summary()}")
+    session = _session(args, mission_file=args.file)
+    with _progress_bar("upload") as progress:
+        done = upload(
+            mission,
+            firmware=args.firmware,
+            verify=args.verify,
+            session=session,
+            progress=progress,
+        )
+    print(f"uavplan upload: {args.file}: {done.summary()}")
     return 0
 
 
@@ -211,12 +212,9 @@ def run_download(args: argparse.Namespace) -> int:
     from mission_planner.mission.formats import MissionFormat, format_of, write_mission
 
     kind = format_of(args.out)  # refuse a bad extension before talking to the vehicle
-    timing = _timing(args)
-    with _connected(args, timing) as link:
-        hint = link.peer.firmware_hint if link.peer is not None else None
-        firmware = Firmware(args.firmware or hint or Firmware.ARDUPILOT.value)
-        with _progress_bar("download") as progress:
-            mission = download_mission(link, firmware=firmware, timing=timing, progress=progress)
+    session = _session(args, mission_file=args.out)
+    with _progress_bar("download") as progress:
+        mission = download(firmware=args.firmware, session=session, progress=progress)
     write_mission(mission, args.out)
     fence = ""
     if mission.fence_circles:
@@ -227,8 +225,6 @@ def run_download(args: argparse.Namespace) -> int:
 
 
 def run_clear(args: argparse.Namespace) -> int:
-    timing = _timing(args)
-    with _connected(args, timing) as link:
-        cleared = clear_all(link, timing=timing)
+    cleared = clear(session=_session(args))
     print(f"uavplan clear: the vehicle acknowledged clearing its {', '.join(cleared)}")
     return 0

@@ -10,8 +10,9 @@ from pathlib import Path
 from typing import Any
 
 from mission_planner.mission.formats import read_mission
-from mission_planner.mission.plan_file import read_plan_json
+from mission_planner.mission.plan_file import PlanDocument, read_plan_json
 from mission_planner.planning.scenario import Scenario, load_scenario
+from mission_planner.planning.sections import SimulationSpec
 
 KNOT = 0.514444
 
@@ -52,7 +53,7 @@ def add_simulation_options(parser: argparse.ArgumentParser, *, seed_flag: str = 
     parser.add_argument(seed_flag, dest="sim_seed", type=int, metavar="N", help="turbulence seed")
 
 
-def simulation_spec_from(args: argparse.Namespace, scenario: Scenario) -> Any:
+def simulation_spec_from(args: argparse.Namespace, scenario: Scenario) -> SimulationSpec:
     from flightsim.settings import simulation_spec
 
     wind = args.wind_speed if args.wind_kt is None else args.wind_kt * KNOT
@@ -67,7 +68,11 @@ def simulation_spec_from(args: argparse.Namespace, scenario: Scenario) -> Any:
 
 
 def validate_and_write(
-    mission_path: Path, scenario: Scenario, spec: Any, plan: dict[str, Any] | None, out: Path
+    mission_path: Path,
+    scenario: Scenario,
+    spec: SimulationSpec,
+    plan: PlanDocument | None,
+    out: Path,
 ) -> int:
     """Fly, score, write validation.json and flight.csv, print the result; the exit code."""
     # flightsim is imported here so the rest of the CLI does not load JSBSim.

@@ -1,0 +1,45 @@
+"""The link: MAVLink sessions with a vehicle (one pymavlink adapter, `mavlink.py`) and the
+mission protocol over them (upload, download, verify, clear)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from mission_planner import lazy_exports
+
+_NAMES: dict[str, str] = {
+    "Session": "mission_planner.link.session",
+    "Upload": "mission_planner.link.session",
+    "upload": "mission_planner.link.session",
+    "download": "mission_planner.link.session",
+    "clear": "mission_planner.link.session",
+    "connected": "mission_planner.link.session",
+    "MavlinkLink": "mission_planner.link.mavlink",
+    "Link": "mission_planner.link.mavlink",
+    "parse_url": "mission_planner.link.mavlink",
+    "DEFAULT_GCS_URL": "mission_planner.link.mavlink",
+    "Timing": "mission_planner.link.transfer",
+    "UploadReport": "mission_planner.link.transfer",
+    "upload_mission": "mission_planner.link.transfer",
+    "download_mission": "mission_planner.link.transfer",
+    "TransferError": "mission_planner.link.transfer",
+    "TransferTimeout": "mission_planner.link.transfer",
+    "MissionRefused": "mission_planner.link.transfer",
+    "VerifyMismatch": "mission_planner.link.transfer",
+}
+__all__ = sorted(_NAMES)
+__getattr__, __dir__ = lazy_exports(__name__, _NAMES)
+
+if TYPE_CHECKING:
+    from mission_planner.link.mavlink import DEFAULT_GCS_URL, Link, MavlinkLink, parse_url
+    from mission_planner.link.session import Session, Upload, clear, connected, download, upload
+    from mission_planner.link.transfer import (
+        MissionRefused,
+        Timing,
+        TransferError,
+        TransferTimeout,
+        UploadReport,
+        VerifyMismatch,
+        download_mission,
+        upload_mission,
+    )

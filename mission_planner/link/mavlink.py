@@ -1,20 +1,24 @@
-"""The project's one pymavlink adapter: connections, heartbeats, signing, and mission messages.
+"""The project's one pymavlink adapter: connections, heartbeats, signing, telemetry logs
+and mission messages.
 
 Everything else speaks `MissionItem` and the small message types below through `Link`;
 pymavlink's process-global dialect, string-parsed connection factory and loose
-`recv_match` timeouts stay in this module.
+`recv_match` timeouts stay in this module. MAVLink numbers come from pymavlink's
+generated ardupilotmega dialect (which includes common.xml), never typed by hand.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import logging
 import math
 import os
 import re
 import select
 import struct
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import IntEnum
 from pathlib import Path
 from typing import Any, Protocol
@@ -25,30 +29,67 @@ from typing import Any, Protocol
 os.environ["MAVLINK20"] = "1"
 
 from pymavlink import mavutil
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from mission_planner.errors import UserError
-from mission_planner.mission.model import MissionItem
+from mission_planner.mission.model import (
+    MavAutopilot,
+    MavFrame,
+    MavType,
+    MissionItem,
+    autopilot_name,
+    mav_type_name,
+)
+
+log = logging.getLogger(__name__)
 
 DIALECT = "ardupilotmega"  # only if none is loaded; every standard one includes common.xml
 GCS_SYSTEM_ID = 255
-GCS_COMPONENT_ID = 190  # MAV_COMP_ID_MISSIONPLANNER
+GCS_COMPONENT_ID = mavlink.MAV_COMP_ID_MISSIONPLANNER
 HEARTBEAT_PERIOD_S = 1.0
-MAV_FRAME_MISSION = 2  # x/y are plain integers (param5/param6), not degrees * 1e7
-MAV_TYPE_GCS = 6
-MAV_AUTOPILOT_INVALID = 8
-MAV_AUTOPILOT_ARDUPILOTMEGA = 3
-MAV_AUTOPILOT_PX4 = 12
-MAV_TYPE_FIXED_WING = 1
+DEFAULT_GCS_URL = "udpin:0.0.0.0:14550"  # where QGroundControl and MAVProxy listen
 _INT32 = (-(2**31), 2**31 - 1)
 
 
 class MissionType(IntEnum):
     """MAV_MISSION_TYPE: the three lists a vehicle keeps (and ALL, for clearing)."""
 
-    MISSION = 0
-    FENCE = 1
-    RALLY = 2
-    ALL = 255
+    MISSION = mavlink.MAV_MISSION_TYPE_MISSION
+    FENCE = mavlink.MAV_MISSION_TYPE_FENCE
+    RALLY = mavlink.MAV_MISSION_TYPE_RALLY
+    ALL = mavlink.MAV_MISSION_TYPE_ALL
+
+
+class MissionResult(IntEnum):
+    """MAV_MISSION_RESULT: what a MISSION_ACK says."""
+
+    ACCEPTED = mavlink.MAV_MISSION_ACCEPTED
+    ERROR = mavlink.MAV_MISSION_ERROR
+    UNSUPPORTED_FRAME = mavlink.MAV_MISSION_UNSUPPORTED_FRAME
+    UNSUPPORTED = mavlink.MAV_MISSION_UNSUPPORTED
+    NO_SPACE = mavlink.MAV_MISSION_NO_SPACE
+    INVALID = mavlink.MAV_MISSION_INVALID
+    INVALID_PARAM1 = mavlink.MAV_MISSION_INVALID_PARAM1
+    INVALID_PARAM2 = mavlink.MAV_MISSION_INVALID_PARAM2
+    INVALID_PARAM3 = mavlink.MAV_MISSION_INVALID_PARAM3
+    INVALID_PARAM4 = mavlink.MAV_MISSION_INVALID_PARAM4
+    INVALID_PARAM5_X = mavlink.MAV_MISSION_INVALID_PARAM5_X
+    INVALID_PARAM6_Y = mavlink.MAV_MISSION_INVALID_PARAM6_Y
+    INVALID_PARAM7 = mavlink.MAV_MISSION_INVALID_PARAM7
+    INVALID_SEQUENCE = mavlink.MAV_MISSION_INVALID_SEQUENCE
+    DENIED = mavlink.MAV_MISSION_DENIED
+    OPERATION_CANCELLED = mavlink.MAV_MISSION_OPERATION_CANCELLED
+
+
+class CommandResult(IntEnum):
+    """MAV_RESULT: what a COMMAND_ACK says."""
+
+    ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
+    TEMPORARILY_REJECTED = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+    DENIED = mavlink.MAV_RESULT_DENIED
+    UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
+    FAILED = mavlink.MAV_RESULT_FAILED
+    IN_PROGRESS = mavlink.MAV_RESULT_IN_PROGRESS
 
 
 class LinkError(UserError):
@@ -277,9 +318,8 @@ class Peer:
     @property
     def firmware_hint(self) -> str | None:
         """'ardupilot' or 'px4' when the heartbeat says so, None for anything else."""
-        return {MAV_AUTOPILOT_ARDUPILOTMEGA: "ardupilot", MAV_AUTOPILOT_PX4: "px4"}.get(
-            self.autopilot
-        )
+        names: dict[int, str] = {MavAutopilot.ARDUPILOTMEGA: "ardupilot", MavAutopilot.PX4: "px4"}
+        return names.get(self.autopilot)
 
 
 @dataclass(kw_only=True)
@@ -302,14 +342,14 @@ def _scaled(value_deg: float, frame: int, what: str) -> int:
     # frame degrees * 1e7. NaN (an unused position) travels as 0.
     if math.isnan(value_deg):
         return 0
-    raw = round(value_deg) if frame == MAV_FRAME_MISSION else round(value_deg * 1e7)
+    raw = round(value_deg) if frame == MavFrame.MISSION else round(value_deg * 1e7)
     if not _INT32[0] <= raw <= _INT32[1]:
         raise ValueError(f"{what} {value_deg!r} does not fit MISSION_ITEM_INT in frame {frame}")
     return raw
 
 
 def _unscaled(raw: int, frame: int) -> float:
-    return float(raw) if frame == MAV_FRAME_MISSION else raw / 1e7
+    return float(raw) if frame == MavFrame.MISSION else raw / 1e7
 
 
 def _clip16(value: float) -> int:
@@ -409,28 +449,63 @@ def over_the_wire(item: MissionItem) -> MissionItem:
 
 def mission_result_name(code: int) -> str:
     """MAV_MISSION_RESULT by name, e.g. 4 -> 'MAV_MISSION_NO_SPACE'."""
-    entry = mavutil.mavlink.enums["MAV_MISSION_RESULT"].get(code)
+    entry = mavlink.enums["MAV_MISSION_RESULT"].get(code)
     return entry.name if entry is not None and entry.name else f"MAV_MISSION_RESULT({code})"
 
 
 def mission_result_description(code: int) -> str:
-    entry = mavutil.mavlink.enums["MAV_MISSION_RESULT"].get(code)
+    entry = mavlink.enums["MAV_MISSION_RESULT"].get(code)
     return (entry.description or "").strip().rstrip(".") if entry is not None else ""
 
 
 # ---------------------------------------------------------------------------------------
 # Connection URLs: parsed here so that pymavlink's factory never guesses (it opens an
-# existing file path as a log to replay, and anything with a colon as UDP).
+# existing file path as a log to replay, and anything with a colon as UDP). Both MAVSDK's
+# spellings (`udp://:14540`) and pymavlink's (`udpin:0.0.0.0:14540`) are taken.
 
-_SCHEMES = ("udpin", "udpout", "udp", "tcp", "tcpin")
-_HOSTPORT = re.compile(r"^(?P<host>[^:\s]*):(?P<port>\d{1,5})$")
+# MAVSDK's `scheme://`: which of our schemes each is. `udp://` listens, as it does in
+# MAVSDK (where it is the older name of `udpin://`); `tcp://` connects (`tcpout://`).
+_MAVSDK_SCHEMES = {
+    "udp": "udpin",
+    "udpin": "udpin",
+    "udpout": "udpout",
+    "tcp": "tcp",
+    "tcpout": "tcp",
+    "tcpin": "tcpin",
+}
+# pymavlink's `scheme:`; its `udp:` listens too.
+_PYMAVLINK_SCHEMES = {
+    "udpin": "udpin",
+    "udp": "udpin",
+    "udpout": "udpout",
+    "tcp": "tcp",
+    "tcpin": "tcpin",
+}
+_SERIAL_SCHEMES = {"serial": False, "serial_flowcontrol": True}  # -> hardware flow control
+_LISTENING = frozenset({"udpin", "tcpin"})  # an empty host is every interface
+_HOSTPORT = re.compile(r"^(?P<host>[A-Za-z0-9._-]*):(?P<port>\d{1,5})$")
+_SERIAL_DEVICE = re.compile(r"^(/\S+|COM\d+)$")
+DEFAULT_BAUD = 57600
+URL_FORMS = (
+    "udp://[HOST]:PORT, udpin://[HOST]:PORT, udpout://HOST:PORT, tcp://HOST:PORT, "
+    "tcpin://[HOST]:PORT, serial://DEVICE[:BAUD] (MAVSDK), or udpin:HOST:PORT, "
+    "udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT, DEVICE[,BAUD] (pymavlink)"
+)
 
 
 @dataclass(frozen=True, kw_only=True)
 class Endpoint:
+    """Where a link goes. `str()` is pymavlink's spelling of it."""
+
     scheme: str  # udpin, udpout, tcp, tcpin, serial
     address: str  # host:port, or the serial device
-    baud: int = 57600
+    baud: int = DEFAULT_BAUD
+    flow_control: bool = False  # serial only: RTS/CTS
+
+    @property
+    def listens(self) -> bool:
+        """True when we wait for the peer to send first (udpin, tcpin)."""
+        return self.scheme in _LISTENING
 
     def __str__(self) -> str:
         if self.scheme == "serial":
@@ -438,28 +513,64 @@ class Endpoint:
         return f"{self.scheme}:{self.address}"
 
 
-def parse_url(url: str) -> Endpoint:
-    """`udpin:HOST:PORT`, `udpout:HOST:PORT`, `udp:` (= udpin), `tcp:HOST:PORT`,
-    `tcpin:HOST:PORT`, or a serial device with an optional baud rate (`/dev/ttyUSB0,57600`)."""
-    scheme, sep, rest = url.partition(":")
-    if sep and scheme in _SCHEMES:
-        match = _HOSTPORT.match(rest)
-        if not match or not 0 < int(match["port"]) < 65536:
-            raise LinkError(f"expected {scheme}:HOST:PORT, found {url!r}", field="--connect")
-        host = match["host"] or ("0.0.0.0" if scheme in ("udpin", "udp", "tcpin") else "")
-        if not host:
-            raise LinkError(f"{scheme}: needs a host, found {url!r}", field="--connect")
-        return Endpoint(
-            scheme="udpin" if scheme == "udp" else scheme, address=f"{host}:{match['port']}"
-        )
-    device, _, baud = url.partition(",")
-    if device.startswith(("/dev/", "COM")) and (not baud or baud.isdigit()):
-        return Endpoint(scheme="serial", address=device, baud=int(baud) if baud else 57600)
-    raise LinkError(
-        "expected udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT or a "
-        f"serial device such as /dev/ttyUSB0,57600; found {url!r}",
-        field="--connect",
+def _bad_url(url: str, expected: str) -> LinkError:
+    return LinkError(f"expected {expected}, found {url!r}", field="--connect")
+
+
+def _host_port(url: str, scheme: str, rest: str, form: str) -> Endpoint:
+    match = _HOSTPORT.match(rest)
+    if not match and rest.startswith("["):
+        raise _bad_url(url, f"{form} with an IPv4 address or a name (pymavlink has no IPv6)")
+    if not match:
+        raise _bad_url(url, form)
+    port = int(match["port"])
+    if not 0 < port < 65536:
+        raise _bad_url(url, f"{form} with a port in 1..65535")
+    host = match["host"] or ("0.0.0.0" if scheme in _LISTENING else "")
+    if not host:
+        raise _bad_url(url, f"{form} (the host to send to or connect to)")
+    return Endpoint(scheme=scheme, address=f"{host}:{port}")
+
+
+def _serial(url: str, device: str, baud: str, form: str, *, flow_control: bool = False) -> Endpoint:
+    baud_ok = baud == "" or (baud.isdigit() and int(baud) > 0)
+    if not _SERIAL_DEVICE.match(device) or not baud_ok:
+        raise _bad_url(url, form)
+    return Endpoint(
+        scheme="serial",
+        address=device,
+        baud=int(baud) if baud else DEFAULT_BAUD,
+        flow_control=flow_control,
     )
+
+
+def parse_url(url: str) -> Endpoint:
+    """A connection URL in MAVSDK's spelling (`udp://:14540`, `udpin://HOST:PORT`,
+    `udpout://HOST:PORT`, `tcp://HOST:PORT`, `tcpin://HOST:PORT`,
+    `serial:///dev/ttyUSB0:57600`) or pymavlink's (`udpin:HOST:PORT`, `udpout:HOST:PORT`,
+    `udp:` = udpin, `tcp:HOST:PORT`, `tcpin:HOST:PORT`, `/dev/ttyUSB0,57600`). A listening
+    URL without a host listens on every interface. Raises `LinkError` (bad input, exit 2)
+    naming what was expected."""
+    scheme, sep, rest = url.partition("://")
+    if sep:
+        if scheme in _MAVSDK_SCHEMES:
+            ours = _MAVSDK_SCHEMES[scheme]
+            host = "[HOST]" if ours in _LISTENING else "HOST"
+            return _host_port(url, ours, rest, f"{scheme}://{host}:PORT")
+        if scheme in _SERIAL_SCHEMES:
+            device, colon, baud = rest.rpartition(":")
+            if not colon or not baud.isdigit():
+                device, baud = rest, ""
+            form = f"{scheme}://DEVICE[:BAUD], e.g. {scheme}:///dev/ttyUSB0:57600"
+            return _serial(url, device, baud, form, flow_control=_SERIAL_SCHEMES[scheme])
+        raise _bad_url(url, f"one of {URL_FORMS}")
+    scheme, sep, rest = url.partition(":")
+    if sep and scheme in _PYMAVLINK_SCHEMES:
+        return _host_port(url, _PYMAVLINK_SCHEMES[scheme], rest, f"{scheme}:HOST:PORT")
+    if url.startswith(("/", "COM")):
+        device, _, baud = url.partition(",")
+        return _serial(url, device, baud, "DEVICE[,BAUD], e.g. /dev/ttyUSB0,57600")
+    raise _bad_url(url, f"one of {URL_FORMS}")
 
 
 def signing_key(text: str) -> bytes:
@@ -487,6 +598,56 @@ def _mavlink2() -> Any:
 # ---------------------------------------------------------------------------------------
 
 
+class Tlog:
+    """A telemetry log as QGroundControl and MAVProxy write them (`.tlog`): every message
+    sent or received, each as an 8-byte big-endian timestamp (microseconds since the Unix
+    epoch) followed by the message's bytes as they went over the wire.
+
+    Each record goes to the file in one unbuffered write, so whatever happens to the
+    session (a refusal, a timeout, a kill) the file holds whole records up to the last
+    one written. A write that fails (a full disk) is cut back to the last whole record
+    and ends the log, not the session: `error` then says why.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.records = 0
+        self.error: str | None = None
+        self._size = 0
+        try:
+            self._fd: int | None = os.open(
+                self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_CLOEXEC, 0o644
+            )
+        except OSError as exc:
+            raise UserError(f"cannot write {self.path}: {exc.strerror}", field="--tlog") from exc
+
+    def write(self, packet: bytes) -> None:
+        """Append `packet` (one MAVLink message's bytes), stamped now."""
+        if self._fd is None:
+            return
+        record = struct.pack(">Q", time.time_ns() // 1000) + packet
+        try:
+            written = os.write(self._fd, record)
+            if written != len(record):
+                raise OSError(f"wrote {written} of {len(record)} bytes")
+        except OSError as exc:
+            self.error = (
+                f"{self.path}: {exc.strerror or exc}; the log stops at record {self.records}"
+            )
+            log.warning("telemetry log %s", self.error)
+            with contextlib.suppress(OSError):  # not every file can be cut (a device)
+                os.ftruncate(self._fd, self._size)
+            self.close()
+            return
+        self._size += written
+        self.records += 1
+
+    def close(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+
 @dataclass(kw_only=True)
 class _PeerFilter:
     system_id: int | None = None
@@ -508,10 +669,11 @@ class MavlinkLink:
         *,
         system_id: int = GCS_SYSTEM_ID,
         component_id: int = GCS_COMPONENT_ID,
-        mav_type: int = MAV_TYPE_GCS,
-        autopilot: int = MAV_AUTOPILOT_INVALID,
+        mav_type: int = MavType.GCS,
+        autopilot: int = MavAutopilot.INVALID,
         signing_key: bytes | None = None,
         learn_peer: bool = False,
+        tlog: str | Path | None = None,
     ) -> None:
         self.endpoint = parse_url(url)
         self.system_id = system_id
@@ -526,10 +688,17 @@ class MavlinkLink:
         self._last_packet: dict[tuple[int, int], bytes] = {}
         self._next_heartbeat = 0.0
         # base_mode, custom_mode, system_status of our heartbeat; a vehicle updates them.
-        self.heartbeat_state = (0, 0, 4)
+        self.heartbeat_state = (0, 0, mavlink.MAV_STATE_ACTIVE)
         self._boot = time.monotonic()
         self._dialect = _mavlink2()
-        self._conn = self._open()
+        # Opened first, so a bad path is refused before anything goes out.
+        self.tlog = Tlog(tlog) if tlog is not None else None
+        try:
+            self._conn = self._open()
+        except BaseException:
+            if self.tlog is not None:
+                self.tlog.close()
+            raise
         if signing_key is not None:
             if len(signing_key) != 32:
                 raise LinkError("a signing key is 32 bytes", field="--signing-key")
@@ -541,11 +710,15 @@ class MavlinkLink:
     def _open(self) -> Any:
         ep = self.endpoint
         kwargs = {"source_system": self.system_id, "source_component": self.component_id}
+        log.debug("opening %s as system %d component %d", ep, self.system_id, self.component_id)
         try:
             if ep.scheme == "serial":
                 if not Path(ep.address).exists() and not ep.address.startswith("COM"):
                     raise LinkError(f"no serial device {ep.address}", field="--connect")
-                return mavutil.mavserial(ep.address, baud=ep.baud, **kwargs)
+                conn = mavutil.mavserial(ep.address, baud=ep.baud, **kwargs)
+                if ep.flow_control:
+                    conn.port.rtscts = True  # pyserial's; mavserial has no argument for it
+                return conn
             if ep.scheme in ("udpin", "udpout"):
                 return mavutil.mavudp(ep.address, input=ep.scheme == "udpin", **kwargs)
             if ep.scheme == "tcp":
@@ -558,6 +731,8 @@ class MavlinkLink:
 
     def close(self) -> None:
         self._conn.close()
+        if self.tlog is not None:
+            self.tlog.close()
 
     def __enter__(self) -> MavlinkLink:
         return self
@@ -573,11 +748,19 @@ class MavlinkLink:
         return (self._peer.system_id or 0, self._peer.component_id or 0)
 
     def _write(self, msg: Any) -> None:
+        if self.endpoint.scheme == "udpin" and not getattr(self._conn, "clients", True):
+            # Listening, and nobody has sent to us yet: pymavlink would drop it unsent.
+            log.debug("not sent (no peer has sent to %s yet): %s", self.endpoint, msg)
+            return
         try:
             self._conn.mav.send(msg)
         except OSError as exc:
             raise LinkError(f"cannot send on {self.endpoint}: {exc}", field="--connect") from exc
         self.stats.sent += 1
+        if self.tlog is not None:
+            self.tlog.write(bytes(msg.get_msgbuf()))  # as packed by send(), signature and all
+        if log.isEnabledFor(logging.DEBUG):
+            log.debug("sent %s", msg)
 
     def heartbeat(self) -> None:
         base_mode, custom_mode, status = self.heartbeat_state
@@ -730,13 +913,19 @@ class MavlinkLink:
                     self.stats.bad_signature += 1
                 else:
                     self.stats.bad_data += 1
+                log.debug("dropped unreadable data: %s", reason or "bad checksum")
                 continue
             key = (msg.get_srcSystem(), msg.get_srcComponent())
             buf = bytes(msg.get_msgbuf())
+            if self.tlog is not None:
+                self.tlog.write(buf)  # everything that arrived, repeats and strays too
+            if log.isEnabledFor(logging.DEBUG):
+                log.debug("received %s from %d/%d", msg, *key)
             # A radio or relay may deliver one datagram twice; MAVLink's sequence byte
             # (inside the buffer) tells a repeat from a new message with equal content.
             if self._last_packet.get(key) == buf:
                 self.stats.duplicates_dropped += 1
+                log.debug("dropped a repeat of the last message from %d/%d", *key)
                 continue
             self._last_packet[key] = buf
             return msg
@@ -764,6 +953,8 @@ class MavlinkLink:
         """Wait for a vehicle's heartbeat (from `system_id`/`component_id` when given) and
         address everything after it to that vehicle."""
         deadline = time.monotonic() + timeout_s
+        who = "a vehicle" if system_id is None else f"system {system_id}"
+        log.info("waiting up to %g s for a heartbeat from %s on %s", timeout_s, who, self.endpoint)
         self.heartbeat()
         while True:
             msg = self._raw(deadline)
@@ -776,13 +967,16 @@ class MavlinkLink:
                     )
                 elif self.stats.bad_data:
                     hint = f"; {self.stats.bad_data} unreadable packets: check the baud rate"
-                who = "a vehicle" if system_id is None else f"system {system_id}"
+                elif not self.stats.received and self.endpoint.listens:
+                    hint = "; nothing arrived there: is the vehicle sending to this port?"
+                elif not self.stats.received:
+                    hint = "; nothing came back: is the vehicle listening at that address?"
                 raise NoHeartbeat(
                     f"no heartbeat from {who} on {self.endpoint} within {timeout_s:g} s{hint}"
                 )
-            if msg.get_type() != "HEARTBEAT" or msg.type == MAV_TYPE_GCS:
+            if msg.get_type() != "HEARTBEAT" or msg.type == MavType.GCS:
                 continue
-            if msg.autopilot == MAV_AUTOPILOT_INVALID:
+            if msg.autopilot == MavAutopilot.INVALID:
                 continue  # a camera, gimbal or other non-autopilot component
             if system_id is not None and msg.get_srcSystem() != system_id:
                 continue
@@ -796,6 +990,13 @@ class MavlinkLink:
             )
             self._peer = _PeerFilter(
                 system_id=self.peer.system_id, component_id=self.peer.component_id
+            )
+            log.info(
+                "heartbeat from system %d component %d (%s, %s)",
+                self.peer.system_id,
+                self.peer.component_id,
+                mav_type_name(msg.type),
+                autopilot_name(msg.autopilot),
             )
             return self.peer
 
@@ -866,7 +1067,7 @@ class MavlinkLink:
 
     def _decode(self, msg: Any) -> MissionMessage | None:
         kind = msg.get_type()
-        mt = int(getattr(msg, "mission_type", 0))
+        mt = int(getattr(msg, "mission_type", MissionType.MISSION))  # absent in MAVLink 1
         if kind == "MISSION_COUNT":
             return MissionCount(count=msg.count, mission_type=mt)
         if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
@@ -882,22 +1083,3 @@ class MavlinkLink:
         if kind == "MISSION_CLEAR_ALL":
             return MissionClearAll(mission_type=mt)
         return None
-
-
-@dataclass(kw_only=True)
-class RecordingLink:
-    """A `Link` wrapper that keeps what went each way (for tests and debugging)."""
-
-    inner: Link
-    sent: list[MissionMessage] = field(default_factory=list)
-    received: list[MissionMessage] = field(default_factory=list)
-
-    def send(self, message: MissionMessage) -> None:
-        self.sent.append(message)
-        self.inner.send(message)
-
-    def receive(self, deadline: float) -> MissionMessage | None:
-        message = self.inner.receive(deadline)
-        if message is not None:
-            self.received.append(message)
-        return message

@@ -1,6 +1,5 @@
-"""The MAVLink mission protocol over a `Link`: upload, download, clear and verify (GCS side),
-and `MissionServer`, a minimal vehicle side that the test peers serve (the SITL vehicle
-has its own, per-station and item-checking one: flightsim/sitl/missions.py).
+"""The MAVLink mission protocol over a `Link`, ground-station side: upload, download, clear
+and verify. (The vehicle side is the SITL vehicle's: flightsim/sitl/missions.py.)
 
 Timing follows QGroundControl's PlanManager: 1500 ms while waiting for the vehicle,
 250 ms while we request an item, 5 retries; on top of that a whole transfer is restarted
@@ -10,11 +9,11 @@ Timing follows QGroundControl's PlanManager: 1500 ms while waiting for the vehic
 from __future__ import annotations
 
 import contextlib
+import logging
 import math
-import threading
 import time
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 
 from mission_planner.errors import UserError
 from mission_planner.link.mavlink import (
@@ -23,25 +22,27 @@ from mission_planner.link.mavlink import (
     MissionClearAll,
     MissionCount,
     MissionItemMessage,
-    MissionMessage,
     MissionRequest,
     MissionRequestList,
+    MissionResult,
     MissionType,
     item_fields,
     mission_result_description,
     mission_result_name,
     over_the_wire,
 )
-from mission_planner.mission.model import FenceCircle, Firmware, HomePosition, Mission, MissionItem
+from mission_planner.mission.model import (
+    FenceCircle,
+    Firmware,
+    HomePosition,
+    MavCmd,
+    MavFrame,
+    Mission,
+    MissionItem,
+)
 
-MAV_MISSION_ACCEPTED = 0
-MAV_MISSION_UNSUPPORTED = 3
-MAV_MISSION_NO_SPACE = 4
-MAV_MISSION_INVALID_SEQUENCE = 13
-MAV_MISSION_OPERATION_CANCELLED = 15
-MAV_FRAME_GLOBAL = 0
-MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION = 5003
-MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION = 5004
+log = logging.getLogger(__name__)
+FENCE_CIRCLES = (MavCmd.NAV_FENCE_CIRCLE_INCLUSION, MavCmd.NAV_FENCE_CIRCLE_EXCLUSION)
 
 Progress = Callable[[int, int], None]  # (items done, items in total)
 
@@ -89,7 +90,12 @@ class VerifyMismatch(TransferError):
 
 
 def _list_name(mission_type: int) -> str:
-    return {1: "geofence", 2: "rally points", 255: "mission lists"}.get(mission_type, "mission")
+    names: dict[int, str] = {
+        MissionType.FENCE: "geofence",
+        MissionType.RALLY: "rally points",
+        MissionType.ALL: "mission lists",
+    }
+    return names.get(mission_type, "mission")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -147,6 +153,7 @@ def upload_items(
     """
     count = len(items)
     what = _list_name(mission_type)
+    log.info("uploading %d %s items", count, what)
     link.send(MissionCount(count=count, mission_type=mission_type))
     requested: set[int] = set()
     # An ACCEPTED ack before every item was requested: a partial mission, or, on a link that
@@ -184,7 +191,23 @@ def upload_items(
                 )
             if not requested:
                 # The count or the first request was lost; the vehicle drives the rest.
+                log.debug(
+                    "no request for %s items after %g s: MISSION_COUNT again (retry %d of %d)",
+                    what,
+                    timing.timeout_s,
+                    silent_periods,
+                    timing.retries,
+                )
                 link.send(MissionCount(count=count, mission_type=mission_type))
+            else:
+                log.debug(
+                    "the vehicle is silent after %d of %d %s items (period %d of %d)",
+                    len(requested),
+                    count,
+                    what,
+                    silent_periods,
+                    timing.retries,
+                )
             deadline = time.monotonic() + timing.timeout_s
             continue
         match message:
@@ -193,6 +216,8 @@ def upload_items(
                     raise ProtocolViolation(
                         f"the vehicle requested {what} item {seq} of a {count}-item upload"
                     )
+                if seq in requested:
+                    log.debug("the vehicle asked for %s item %d again", what, seq)
                 link.send(MissionItemMessage(item=items[seq], mission_type=mission_type))
                 if seq not in requested:
                     requested.add(seq)
@@ -201,13 +226,22 @@ def upload_items(
                 silent_periods = 0
                 deadline = time.monotonic() + timing.timeout_s
             case MissionAck(result=result, mission_type=mt) if mt == mission_type:
-                if result == MAV_MISSION_INVALID_SEQUENCE:
-                    continue  # ArduPilot's answer to a duplicated item; the upload goes on
-                if result != MAV_MISSION_ACCEPTED:
+                if result == MissionResult.INVALID_SEQUENCE:
+                    # ArduPilot's answer to a duplicated item; the upload goes on.
+                    log.debug("MAV_MISSION_INVALID_SEQUENCE during the %s upload: ignored", what)
+                    continue
+                if result != MissionResult.ACCEPTED:
                     raise MissionRefused(result, mission_type, during="upload")
                 if len(requested) < count:
+                    log.debug(
+                        "ACCEPTED after %d of %d %s items: waiting to see whether it is late",
+                        len(requested),
+                        count,
+                        what,
+                    )
                     early_ack = len(requested)
                     continue
+                log.info("the vehicle accepted the %s (%d items)", what, count)
                 return
             case _:
                 continue
@@ -223,7 +257,9 @@ def download_items(
     """Download the vehicle's list once: MISSION_REQUEST_LIST, MISSION_COUNT, a request per
     item (any order of arrival accepted), then our MISSION_ACK."""
     what = _list_name(mission_type)
+    log.info("downloading the %s", what)
     count = _request_count(link, mission_type=mission_type, timing=timing)
+    log.info("the vehicle holds %d %s items", count, what)
     received: dict[int, MissionItem] = {}
     if count:
         missing = 0  # lowest seq not yet received
@@ -239,6 +275,13 @@ def download_items(
                         f"{what} item {missing} of {count} did not arrive "
                         f"({timing.retries + 1} requests, {timing.item_timeout_s:g} s apart)"
                     )
+                log.debug(
+                    "%s item %d did not arrive: requesting it again (retry %d of %d)",
+                    what,
+                    missing,
+                    resends,
+                    timing.retries,
+                )
                 link.send(MissionRequest(seq=missing, mission_type=mission_type))
                 deadline = time.monotonic() + timing.item_timeout_s
                 continue
@@ -258,16 +301,18 @@ def download_items(
                         link.send(MissionRequest(seq=missing, mission_type=mission_type))
                         deadline = time.monotonic() + timing.item_timeout_s
                 case MissionAck(result=result, mission_type=mt) if mt == mission_type:
-                    if result not in (MAV_MISSION_ACCEPTED, MAV_MISSION_INVALID_SEQUENCE):
+                    if result not in (MissionResult.ACCEPTED, MissionResult.INVALID_SEQUENCE):
                         raise MissionRefused(result, mission_type, during="download")
                 case _:
                     continue
-    link.send(MissionAck(result=MAV_MISSION_ACCEPTED, mission_type=mission_type))
+    link.send(MissionAck(result=MissionResult.ACCEPTED, mission_type=mission_type))
     return tuple(received[seq] for seq in range(count))
 
 
 def _request_count(link: Link, *, mission_type: int, timing: Timing) -> int:
-    for _ in range(timing.retries + 1):
+    for attempt in range(timing.retries + 1):
+        if attempt:
+            log.debug("no MISSION_COUNT: MISSION_REQUEST_LIST again (retry %d)", attempt)
         link.send(MissionRequestList(mission_type=mission_type))
         deadline = time.monotonic() + timing.timeout_s
         while (message := link.receive(deadline)) is not None:
@@ -275,7 +320,7 @@ def _request_count(link: Link, *, mission_type: int, timing: Timing) -> int:
                 case MissionCount(count=count, mission_type=mt) if mt == mission_type:
                     return count
                 case MissionAck(result=result, mission_type=mt) if (
-                    mt == mission_type and result != MAV_MISSION_ACCEPTED
+                    mt == mission_type and result != MissionResult.ACCEPTED
                 ):
                     raise MissionRefused(result, mission_type, during="download")
     raise TransferTimeout(
@@ -286,13 +331,16 @@ def _request_count(link: Link, *, mission_type: int, timing: Timing) -> int:
 
 def clear(link: Link, *, mission_type: int = MissionType.ALL, timing: Timing = Timing()) -> None:
     """MISSION_CLEAR_ALL, resent until the vehicle acknowledges it."""
-    for _ in range(timing.retries + 1):
+    log.info("clearing the %s", _list_name(mission_type))
+    for attempt in range(timing.retries + 1):
+        if attempt:
+            log.debug("no MISSION_ACK: MISSION_CLEAR_ALL again (retry %d)", attempt)
         link.send(MissionClearAll(mission_type=mission_type))
         deadline = time.monotonic() + timing.timeout_s
         while (message := link.receive(deadline)) is not None:
             match message:
                 case MissionAck(result=result, mission_type=mt) if mt == mission_type:
-                    if result != MAV_MISSION_ACCEPTED:
+                    if result != MissionResult.ACCEPTED:
                         raise MissionRefused(result, mission_type, during="clear")
                     return
     raise TransferTimeout(
@@ -311,7 +359,8 @@ def clear_all(link: Link, *, timing: Timing = Timing()) -> tuple[str, ...]:
     for mission_type in (MissionType.FENCE, MissionType.RALLY):
         try:
             clear(link, mission_type=mission_type, timing=optional)
-        except (MissionRefused, TransferTimeout):
+        except (MissionRefused, TransferTimeout) as exc:
+            log.info("the %s was not cleared: %s", _list_name(mission_type), exc)
             continue
         cleared.append(_list_name(mission_type))
     return tuple(cleared)
@@ -364,11 +413,11 @@ def fence_items(circles: Sequence[FenceCircle]) -> tuple[MissionItem, ...]:
     return tuple(
         MissionItem(
             seq=seq,
-            frame=MAV_FRAME_GLOBAL,
+            frame=MavFrame.GLOBAL,
             command=(
-                MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION
+                MavCmd.NAV_FENCE_CIRCLE_INCLUSION
                 if circle.inclusion
-                else MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION
+                else MavCmd.NAV_FENCE_CIRCLE_EXCLUSION
             ),
             param1=circle.radius_m,
             latitude_deg=circle.latitude_deg,
@@ -384,10 +433,10 @@ def fence_circles(items: Sequence[MissionItem]) -> tuple[FenceCircle, ...]:
             latitude_deg=item.latitude_deg,
             longitude_deg=item.longitude_deg,
             radius_m=item.param1,
-            inclusion=item.command == MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION,
+            inclusion=item.command == MavCmd.NAV_FENCE_CIRCLE_INCLUSION,
         )
         for item in items
-        if item.command in (MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION)
+        if item.command in FENCE_CIRCLES
     )
 
 
@@ -446,15 +495,20 @@ def _send_list(
                 )
                 uploaded = True
             if verify:
+                log.info("verifying the %s: reading it back", _list_name(mission_type))
                 got = download_items(link, mission_type=mission_type, timing=timing)
                 differences = compare_items(items, got, vehicle_home_at_0=vehicle_home_at_0)
                 if differences:
                     uploaded = False
                     raise VerifyMismatch(differences, mission_type)
+                log.info("verified the %s: %d items match", _list_name(mission_type), len(got))
             return attempt
         except (TransferTimeout, VerifyMismatch) as exc:
             last = exc
             notes.append(f"attempt {attempt}: {exc}")
+            if attempt < timing.attempts:
+                again = "the read-back" if uploaded else "the upload"
+                log.info("attempt %d failed (%s); repeating %s", attempt, exc, again)
     assert last is not None
     if isinstance(last, VerifyMismatch):
         raise last
@@ -465,11 +519,13 @@ def _download_with_restarts(
     link: Link, *, mission_type: int, timing: Timing, progress: Progress | None = None
 ) -> tuple[MissionItem, ...]:
     last: TransferTimeout | None = None
-    for _ in range(timing.attempts):
+    for attempt in range(1, timing.attempts + 1):
         try:
             return download_items(link, mission_type=mission_type, timing=timing, progress=progress)
         except TransferTimeout as exc:
             last = exc
+            if attempt < timing.attempts:
+                log.info("download attempt %d failed (%s); starting again", attempt, exc)
     assert last is not None
     raise TransferTimeout(f"{last} (gave up after {timing.attempts} attempts)") from last
 
@@ -514,9 +570,10 @@ def upload_mission(
             )
             fence_state = "verified" if verify else "uploaded"
         except MissionRefused as exc:
-            if exc.result != MAV_MISSION_UNSUPPORTED:
+            if exc.result != MissionResult.UNSUPPORTED:
                 raise _fence_failed(exc, verify) from exc
             fence_state = "skipped: the vehicle does not take one (MAV_MISSION_UNSUPPORTED)"
+            log.info("geofence %s", fence_state)
         except TransferError as exc:
             raise _fence_failed(exc, verify) from exc
     return UploadReport(
@@ -569,130 +626,3 @@ def _home_of(items: Sequence[MissionItem], firmware: Firmware) -> HomePosition:
                 altitude_m=item.altitude_m,
             )
     return HomePosition(latitude_deg=0.0, longitude_deg=0.0, altitude_m=0.0)
-
-
-# ---------------------------------------------------------------------------------------
-# The vehicle side.
-
-
-@dataclass
-class _Incoming:
-    mission_type: int
-    count: int
-    items: list[MissionItem] = field(default_factory=list)
-    deadline: float = 0.0
-    requests: int = 0
-
-
-class MissionServer:
-    """The vehicle side of the mission protocol, as a message-in/messages-out machine.
-
-    It asks for items in order and re-requests on silence (`timing.item_timeout_s`,
-    `timing.retries`), commits a list only once every item arrived, and serves downloads
-    statelessly. `refuse` maps a mission_type to the MAV_MISSION_RESULT to answer every
-    upload of it with (test peers use it for error ACKs); `capacity` bounds a list;
-    `legacy_requests` asks with the deprecated MISSION_REQUEST, as old firmware does.
-    """
-
-    def __init__(
-        self,
-        *,
-        timing: Timing = Timing(),
-        refuse: Mapping[int, int] | None = None,
-        capacity: int = 718,
-        accepted_types: Sequence[int] = (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY),
-        legacy_requests: bool = False,
-    ) -> None:
-        self.timing = timing
-        self.refuse = dict(refuse or {})
-        self.capacity = capacity
-        self.accepted_types = tuple(accepted_types)
-        self.legacy_requests = legacy_requests
-        self.lists: dict[int, tuple[MissionItem, ...]] = {t: () for t in self.accepted_types}
-        self.uploads_completed = 0
-        self._incoming: _Incoming | None = None
-        self._lock = threading.Lock()
-
-    def handle(self, message: MissionMessage, now: float) -> list[MissionMessage]:
-        with self._lock:
-            return self._handle(message, now)
-
-    def _handle(self, message: MissionMessage, now: float) -> list[MissionMessage]:
-        match message:
-            case MissionCount(count=count, mission_type=mt):
-                if mt in self.refuse:
-                    return [MissionAck(result=self.refuse[mt], mission_type=mt)]
-                if mt not in self.accepted_types:
-                    return [MissionAck(result=MAV_MISSION_UNSUPPORTED, mission_type=mt)]
-                if count > self.capacity:
-                    return [MissionAck(result=MAV_MISSION_NO_SPACE, mission_type=mt)]
-                if count == 0:
-                    self.lists[mt] = ()
-                    self.uploads_completed += 1
-                    return [MissionAck(result=MAV_MISSION_ACCEPTED, mission_type=mt)]
-                self._incoming = _Incoming(mission_type=mt, count=count)
-                return [self._request(now)]
-            case MissionItemMessage(item=item, mission_type=mt):
-                incoming = self._incoming
-                if incoming is None or mt != incoming.mission_type:
-                    return []
-                if item.seq != len(incoming.items):
-                    return [self._request(now)]  # a repeat or a stray: ask for what we need
-                incoming.items.append(item)
-                if len(incoming.items) < incoming.count:
-                    incoming.requests = 0
-                    return [self._request(now)]
-                self.lists[mt] = tuple(incoming.items)
-                self.uploads_completed += 1
-                self._incoming = None
-                return [MissionAck(result=MAV_MISSION_ACCEPTED, mission_type=mt)]
-            case MissionRequestList(mission_type=mt):
-                if mt not in self.accepted_types:
-                    return [MissionAck(result=MAV_MISSION_UNSUPPORTED, mission_type=mt)]
-                return [MissionCount(count=len(self.lists[mt]), mission_type=mt)]
-            case MissionRequest(seq=seq, mission_type=mt):
-                held = self.lists.get(mt, ())
-                if seq >= len(held):
-                    return [MissionAck(result=MAV_MISSION_INVALID_SEQUENCE, mission_type=mt)]
-                return [MissionItemMessage(item=held[seq], mission_type=mt)]
-            case MissionClearAll(mission_type=mt):
-                for t in self.lists:
-                    if mt in (t, MissionType.ALL):
-                        self.lists[t] = ()
-                return [MissionAck(result=MAV_MISSION_ACCEPTED, mission_type=mt)]
-        return []
-
-    def _request(self, now: float) -> MissionMessage:
-        incoming = self._incoming
-        assert incoming is not None
-        incoming.requests += 1
-        incoming.deadline = now + self.timing.item_timeout_s
-        return MissionRequest(
-            seq=len(incoming.items),
-            mission_type=incoming.mission_type,
-            legacy=self.legacy_requests,
-        )
-
-    def poll(self, now: float) -> list[MissionMessage]:
-        """Re-request on silence; abandon (OPERATION_CANCELLED) once retries are spent."""
-        with self._lock:
-            incoming = self._incoming
-            if incoming is None or now < incoming.deadline:
-                return []
-            if incoming.requests > self.timing.retries:
-                self._incoming = None
-                return [
-                    MissionAck(
-                        result=MAV_MISSION_OPERATION_CANCELLED, mission_type=incoming.mission_type
-                    )
-                ]
-            return [self._request(now)]
-
-    def serve(self, link: Link, stop: threading.Event, *, tick_s: float = 0.02) -> None:
-        """Answer `link` until `stop` is set."""
-        while not stop.is_set():
-            message = link.receive(time.monotonic() + tick_s)
-            now = time.monotonic()
-            replies = self.handle(message, now) if message is not None else []
-            for reply in replies + self.poll(now):
-                link.send(reply)

@@ -12,11 +12,10 @@ import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from mission_planner.errors import MissionFileError, ScenarioError
 from mission_planner.mission.formats import qgc_plan, wpl
@@ -30,10 +29,21 @@ from mission_planner.mission.model import (
     MissionItem,
     home_item,
 )
-from mission_planner.planning.scenario import Scenario, parse_scenario, section_error
+from mission_planner.mission.plan_file import PlanDocument, write_plan_json
+from mission_planner.path.fillet import corners
+from mission_planner.planning.planner import PlanResult
+from mission_planner.planning.scenario import Scenario
+from mission_planner.planning.sections import (
+    LOITER_RADIUS_FACTOR,
+    AltitudeFrame,
+    LandEnd,
+    LoiterEnd,
+    MissionSpec,
+    RtlEnd,
+    TakeoffSpec,
+)
 from mission_planner.planning.terrain import Terrain
 
-AltitudeFrame = Literal["relative", "amsl", "terrain"]
 MAV_FRAME_OF: dict[str, MavFrame] = {
     "relative": MavFrame.GLOBAL_RELATIVE_ALT,
     "amsl": MavFrame.GLOBAL,
@@ -42,96 +52,27 @@ MAV_FRAME_OF: dict[str, MavFrame] = {
 # ArduPilot stores a waypoint's acceptance radius in one byte (AP_Mission packs it with the
 # pass-by distance into p1), so anything above 255 m would be cut on upload.
 ARDUPILOT_MAX_ACCEPTANCE_M = 255.0
-LOITER_RADIUS_FACTOR = 1.2  # default loiter radius / R_min: leaves bank for wind
 SPEED_TYPE_AIRSPEED = 0.0
 THROTTLE_NO_CHANGE = -1.0
-
-Positive = Annotated[float, Field(gt=0)]
-
-
-class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class TakeoffSpec(_Model):
-    enabled: bool = True
-    altitude_m: Positive | None = Field(
-        default=None, description="height above home; default: the start's height above home"
-    )
-    pitch_deg: Annotated[float, Field(ge=0, le=45)] = 15.0
-
-
-class LoiterEnd(_Model):
-    behaviour: Literal["loiter"] = "loiter"
-    radius_m: Positive | None = Field(
-        default=None, description=f"default {LOITER_RADIUS_FACTOR} x R_min"
-    )
-    turns: Positive | None = Field(default=None, description="None loiters until told otherwise")
-    clockwise: bool = True
-
-
-class RtlEnd(_Model):
-    behaviour: Literal["rtl"]
-
-
-class LandEnd(_Model):
-    """Landing at home: DO_LAND_START, an approach waypoint, NAV_LAND."""
-
-    behaviour: Literal["land"]
-    approach_distance_m: Positive = 1500.0
-    approach_altitude_m: Positive = 80.0
-    heading_deg: Annotated[float, Field(ge=0, lt=360)] | None = Field(
-        default=None, description="course flown on final; default: from the goal towards home"
-    )
-
-
-class MissionSpec(_Model):
-    """The scenario's `mission:` section."""
-
-    takeoff: TakeoffSpec = TakeoffSpec()
-    end: Annotated[LoiterEnd | RtlEnd | LandEnd, Field(discriminator="behaviour")] = LoiterEnd()
-    altitude_frame: AltitudeFrame = "relative"
-    fence: bool = True
-    acceptance_radius_m: Annotated[float, Field(gt=0)] | None = Field(
-        default=None, description="one acceptance radius for every waypoint instead of the fillet's"
-    )
-    firmware: Firmware = Firmware.ARDUPILOT
-
-
-def mission_spec(scenario: Scenario) -> MissionSpec:
-    """Validate `scenario.mission`; a bad field raises `file: mission.field: problem`."""
-    try:
-        return MissionSpec.model_validate(scenario.mission)
-    except ValidationError as exc:
-        first = exc.errors()[0]
-        # Drop the union tag pydantic puts in the path (end.land.x -> end.x).
-        loc = tuple(
-            part
-            for i, part in enumerate(first["loc"])
-            if not (i == 1 and first["loc"][0] == "end" and part in ("loiter", "rtl", "land"))
-        )
-        raise section_error(exc, source=scenario.source, section="mission", loc=loc) from None
 
 
 def fillet_acceptance_radii_m(
     waypoints_enu_m: ArrayLike, turn_radius_m: float, *, firmware: Firmware
 ) -> list[float]:
-    """Acceptance radius per waypoint: R·tan(Δψ/2) at interior corners, whole metres.
+    """Acceptance radius per waypoint: the fillet's tangent length at interior corners,
+    R·tan(Δψ/2) (shrunk, as the smoothed path shrinks it, where a leg is too short for
+    the fillets at both its ends), in whole metres.
 
-    That is where the fillet of radius R leaves the incoming leg, so an autopilot that
-    switches waypoints within the acceptance radius starts turning where the smoothed
-    path does. Start and goal have no fillet: 0 leaves the autopilot's default. Interior
-    radii are at least 1 m (0 would mean "default") and at most 255 m for ArduPilot.
+    That is where the fillet of `mission_planner.path.fillet` leaves the incoming leg, so
+    an autopilot that switches waypoints within the acceptance radius starts turning where
+    the smoothed path does. Start and goal have no fillet: 0 leaves the autopilot's
+    default. Interior radii are at least 1 m (0 would mean "default") and at most 255 m
+    for ArduPilot.
     """
-    p = np.asarray(waypoints_enu_m, dtype=float)[:, :2]
-    radii = [0.0] * len(p)
-    for i in range(1, len(p) - 1):
-        a, b = p[i] - p[i - 1], p[i + 1] - p[i]
-        if not (np.any(a) and np.any(b)):
-            turn = 0.0  # a repeated point: no heading change to fillet
-        else:
-            turn = math.atan2(abs(a[0] * b[1] - a[1] * b[0]), float(a @ b))
-        radius = max(1.0, round(turn_radius_m * math.tan(turn / 2)))
+    tangent = corners(waypoints_enu_m, turn_radius_m).tangent_m
+    radii = [0.0] * len(tangent)
+    for i in range(1, len(tangent) - 1):
+        radius = max(1.0, round(float(tangent[i])))
         if firmware is Firmware.ARDUPILOT:
             radius = min(radius, ARDUPILOT_MAX_ACCEPTANCE_M)
         radii[i] = float(radius)
@@ -167,7 +108,7 @@ def build_mission_from(
 
     `frame`, `firmware` and `fence` default to the scenario's `mission:` section.
     """
-    spec = mission_spec(scenario)
+    spec = scenario.mission
     frame = frame or spec.altitude_frame
     if frame not in MAV_FRAME_OF:
         raise MissionFileError(
@@ -313,71 +254,46 @@ def _end_items(
     ]
 
 
-def _waypoints_of(plan: dict[str, Any], source: str) -> NDArray[np.float64]:
-    if "waypoints_enu_m" not in plan:
-        raise MissionFileError("required key is missing", path=source, field="waypoints_enu_m")
-    raw = plan["waypoints_enu_m"]
-    if not isinstance(raw, list) or len(raw) < 2:
-        raise MissionFileError(
-            "expected a list of at least two [x, y, z] points (start and goal)",
-            path=source,
-            field="waypoints_enu_m",
-        )
-    for i, point in enumerate(raw):
-        ok = isinstance(point, list) and len(point) == 3
-        ok = ok and all(
-            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-            for v in point
-        )
-        if not ok:
-            raise MissionFileError(
-                f"expected [x, y, z] finite numbers in metres, found {point!r}",
-                path=source,
-                field=f"waypoints_enu_m[{i}]",
-            )
-    return np.asarray(raw, dtype=float)
-
-
-def scenario_of(plan: dict[str, Any], *, source: str = "<plan>") -> Scenario:
-    """The Scenario stored in a plan's `scenario_spec`."""
-    if not isinstance(plan, dict):
-        raise MissionFileError("expected a JSON object at the top level", path=source)
-    if "scenario_spec" not in plan:
-        raise MissionFileError("required key is missing", path=source, field="scenario_spec")
-    return parse_scenario(plan["scenario_spec"], source=f"{source} (scenario_spec)")
-
-
 def build_mission(
-    plan: dict[str, Any],
+    plan: PlanResult | PlanDocument,
     *,
     frame: AltitudeFrame | None = None,
     firmware: Firmware | str | None = None,
     fence: bool | None = None,
-    source: str = "<plan>",
 ) -> Mission:
-    """The mission for a plan dict as `uavplan plan` writes it to plan.json."""
-    scenario = scenario_of(plan, source=source)
-    turn = plan.get("turn_radius_min_m")
+    """The mission for a plan: a planner result in this process, or a plan.json read back.
+
+    `frame`, `firmware` and `fence` default to the scenario's `mission:` section.
+    """
+    if isinstance(plan, PlanResult):
+        scenario, points, turn = plan.scenario, plan.waypoints_enu_m, None
+    elif isinstance(plan, PlanDocument):
+        scenario, points, turn = plan.scenario_spec, plan.waypoints, plan.turn_radius_min_m
+    else:
+        raise TypeError(f"expected a PlanResult or a PlanDocument, got {type(plan).__name__}")
     return build_mission_from(
-        scenario,
-        _waypoints_of(plan, source),
-        frame=frame,
-        firmware=firmware,
-        fence=fence,
-        turn_radius_min_m=float(turn) if isinstance(turn, int | float) and turn > 0 else None,
+        scenario, points, frame=frame, firmware=firmware, fence=fence, turn_radius_min_m=turn
     )
 
 
-def write_plan_outputs(
-    plan: dict[str, Any], out_dir: str | os.PathLike[str], *, source: str = "plan.json"
-) -> tuple[Path, Path]:
-    """Write DIR/mission.plan and DIR/mission.waypoints with the scenario's settings."""
-    mission = build_mission(plan, source=source)
+def write_plan_outputs(plan: PlanDocument, out_dir: str | os.PathLike[str]) -> list[Path]:
+    """Write DIR/plan.json, and DIR/mission.plan and DIR/mission.waypoints (with the
+    scenario's mission settings) when the plan is flyable; the paths written.
+
+    The mission files come first, so plan.json appears only once everything it names is
+    there. A mission file is what gets uploaded: none for a plan that is not flyable, and
+    none left from an earlier run beside a plan.json that no longer matches it.
+    """
     out = Path(out_dir)
-    return (
-        qgc_plan.write_plan(mission, out / "mission.plan"),
-        wpl.write_waypoints(mission, out / "mission.waypoints"),
-    )
+    written: list[Path] = []
+    if plan.flyable:
+        mission = build_mission(plan)
+        written.append(qgc_plan.write_plan(mission, out / "mission.plan"))
+        written.append(wpl.write_waypoints(mission, out / "mission.waypoints"))
+    else:
+        for stale in (out / "mission.plan", out / "mission.waypoints"):
+            stale.unlink(missing_ok=True)
+    return [write_plan_json(plan, out), *written]
 
 
 __all__: Sequence[str] = (
@@ -389,7 +305,5 @@ __all__: Sequence[str] = (
     "build_mission",
     "build_mission_from",
     "fillet_acceptance_radii_m",
-    "mission_spec",
-    "scenario_of",
     "write_plan_outputs",
 )

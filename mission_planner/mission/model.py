@@ -1,14 +1,18 @@
 """The project's own MAVLink mission model: items, geofence and the mission that holds them.
 
-Everything outside the pymavlink adapter speaks these types. Numbers follow MAVLink:
+Everything outside the pymavlink adapter speaks these types. Numbers follow MAVLink and are
+taken from pymavlink's generated dialect (data only: no connection, no global state):
 `frame` is a MAV_FRAME, `command` a MAV_CMD; positions are WGS-84 degrees and metres.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field, replace
 from enum import IntEnum, StrEnum
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 
 class Firmware(StrEnum):
@@ -19,66 +23,94 @@ class Firmware(StrEnum):
 
 
 class MavFrame(IntEnum):
-    """The MAV_FRAME values a mission uses (numbers from the MAVLink common dialect)."""
+    """The MAV_FRAME values a mission uses."""
 
-    GLOBAL = 0  # altitude above mean sea level
-    LOCAL_NED = 1
-    MISSION = 2  # not a position: DO_ and CONDITION_ commands
-    GLOBAL_RELATIVE_ALT = 3  # altitude above home
-    LOCAL_ENU = 4
-    GLOBAL_INT = 5
-    GLOBAL_RELATIVE_ALT_INT = 6
-    LOCAL_OFFSET_NED = 7
-    BODY_NED = 8
-    BODY_OFFSET_NED = 9
-    GLOBAL_TERRAIN_ALT = 10  # altitude above the terrain under the aircraft
-    GLOBAL_TERRAIN_ALT_INT = 11
+    GLOBAL = mavlink.MAV_FRAME_GLOBAL  # altitude above mean sea level
+    LOCAL_NED = mavlink.MAV_FRAME_LOCAL_NED
+    MISSION = mavlink.MAV_FRAME_MISSION  # not a position: DO_ and CONDITION_ commands
+    GLOBAL_RELATIVE_ALT = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT  # altitude above home
+    LOCAL_ENU = mavlink.MAV_FRAME_LOCAL_ENU
+    GLOBAL_INT = mavlink.MAV_FRAME_GLOBAL_INT
+    GLOBAL_RELATIVE_ALT_INT = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+    LOCAL_OFFSET_NED = mavlink.MAV_FRAME_LOCAL_OFFSET_NED
+    BODY_NED = mavlink.MAV_FRAME_BODY_NED
+    BODY_OFFSET_NED = mavlink.MAV_FRAME_BODY_OFFSET_NED
+    # Altitude above the terrain under the aircraft.
+    GLOBAL_TERRAIN_ALT = mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT
+    GLOBAL_TERRAIN_ALT_INT = mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT
 
 
 class MavCmd(IntEnum):
-    """The MAV_CMD values this project writes, plus common ones it should name when read."""
+    """The MAV_CMD values this project writes, checks or answers by name."""
 
-    NAV_WAYPOINT = 16
-    NAV_LOITER_UNLIM = 17
-    NAV_LOITER_TURNS = 18
-    NAV_LOITER_TIME = 19
-    NAV_RETURN_TO_LAUNCH = 20
-    NAV_LAND = 21
-    NAV_TAKEOFF = 22
-    NAV_CONTINUE_AND_CHANGE_ALT = 30
-    NAV_LOITER_TO_ALT = 31
-    NAV_SPLINE_WAYPOINT = 82
-    NAV_VTOL_TAKEOFF = 84
-    NAV_VTOL_LAND = 85
-    NAV_DELAY = 93
-    CONDITION_DELAY = 112
-    CONDITION_CHANGE_ALT = 113
-    CONDITION_DISTANCE = 114
-    CONDITION_YAW = 115
-    DO_SET_MODE = 176
-    DO_JUMP = 177
-    DO_CHANGE_SPEED = 178
-    DO_SET_HOME = 179
-    DO_SET_RELAY = 181
-    DO_SET_SERVO = 183
-    DO_LAND_START = 189
-    DO_SET_ROI = 201
-    DO_DIGICAM_CONTROL = 203
-    DO_MOUNT_CONTROL = 205
-    DO_SET_CAM_TRIGG_DIST = 206
-    DO_FENCE_ENABLE = 207
-    DO_PARACHUTE = 208
-    DO_GRIPPER = 211
-    DO_AUTOTUNE_ENABLE = 212
-    DO_SET_ROI_LOCATION = 195
-    IMAGE_START_CAPTURE = 2000
-    IMAGE_STOP_CAPTURE = 2001
-    VIDEO_START_CAPTURE = 2500
-    VIDEO_STOP_CAPTURE = 2501
-    DO_VTOL_TRANSITION = 3000
-    NAV_FENCE_CIRCLE_INCLUSION = 5003
-    NAV_FENCE_CIRCLE_EXCLUSION = 5004
-    NAV_RALLY_POINT = 5100
+    NAV_WAYPOINT = mavlink.MAV_CMD_NAV_WAYPOINT
+    NAV_LOITER_UNLIM = mavlink.MAV_CMD_NAV_LOITER_UNLIM
+    NAV_LOITER_TURNS = mavlink.MAV_CMD_NAV_LOITER_TURNS
+    NAV_LOITER_TIME = mavlink.MAV_CMD_NAV_LOITER_TIME
+    NAV_RETURN_TO_LAUNCH = mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH
+    NAV_LAND = mavlink.MAV_CMD_NAV_LAND
+    NAV_TAKEOFF = mavlink.MAV_CMD_NAV_TAKEOFF
+    NAV_CONTINUE_AND_CHANGE_ALT = mavlink.MAV_CMD_NAV_CONTINUE_AND_CHANGE_ALT
+    NAV_LOITER_TO_ALT = mavlink.MAV_CMD_NAV_LOITER_TO_ALT
+    NAV_SPLINE_WAYPOINT = mavlink.MAV_CMD_NAV_SPLINE_WAYPOINT
+    NAV_VTOL_TAKEOFF = mavlink.MAV_CMD_NAV_VTOL_TAKEOFF
+    NAV_VTOL_LAND = mavlink.MAV_CMD_NAV_VTOL_LAND
+    NAV_DELAY = mavlink.MAV_CMD_NAV_DELAY
+    CONDITION_DELAY = mavlink.MAV_CMD_CONDITION_DELAY
+    CONDITION_CHANGE_ALT = mavlink.MAV_CMD_CONDITION_CHANGE_ALT
+    CONDITION_DISTANCE = mavlink.MAV_CMD_CONDITION_DISTANCE
+    CONDITION_YAW = mavlink.MAV_CMD_CONDITION_YAW
+    DO_SET_MODE = mavlink.MAV_CMD_DO_SET_MODE
+    DO_JUMP = mavlink.MAV_CMD_DO_JUMP
+    DO_CHANGE_SPEED = mavlink.MAV_CMD_DO_CHANGE_SPEED
+    DO_SET_HOME = mavlink.MAV_CMD_DO_SET_HOME
+    DO_SET_RELAY = mavlink.MAV_CMD_DO_SET_RELAY
+    DO_SET_SERVO = mavlink.MAV_CMD_DO_SET_SERVO
+    DO_LAND_START = mavlink.MAV_CMD_DO_LAND_START
+    DO_SET_ROI_LOCATION = mavlink.MAV_CMD_DO_SET_ROI_LOCATION
+    DO_SET_ROI = mavlink.MAV_CMD_DO_SET_ROI
+    DO_DIGICAM_CONTROL = mavlink.MAV_CMD_DO_DIGICAM_CONTROL
+    DO_MOUNT_CONTROL = mavlink.MAV_CMD_DO_MOUNT_CONTROL
+    DO_SET_CAM_TRIGG_DIST = mavlink.MAV_CMD_DO_SET_CAM_TRIGG_DIST
+    DO_FENCE_ENABLE = mavlink.MAV_CMD_DO_FENCE_ENABLE
+    DO_PARACHUTE = mavlink.MAV_CMD_DO_PARACHUTE
+    DO_GRIPPER = mavlink.MAV_CMD_DO_GRIPPER
+    DO_AUTOTUNE_ENABLE = mavlink.MAV_CMD_DO_AUTOTUNE_ENABLE
+    DO_SET_MISSION_CURRENT = mavlink.MAV_CMD_DO_SET_MISSION_CURRENT
+    MISSION_START = mavlink.MAV_CMD_MISSION_START
+    COMPONENT_ARM_DISARM = mavlink.MAV_CMD_COMPONENT_ARM_DISARM
+    GET_HOME_POSITION = mavlink.MAV_CMD_GET_HOME_POSITION
+    SET_MESSAGE_INTERVAL = mavlink.MAV_CMD_SET_MESSAGE_INTERVAL
+    REQUEST_MESSAGE = mavlink.MAV_CMD_REQUEST_MESSAGE
+    REQUEST_AUTOPILOT_CAPABILITIES = mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES
+    IMAGE_START_CAPTURE = mavlink.MAV_CMD_IMAGE_START_CAPTURE
+    IMAGE_STOP_CAPTURE = mavlink.MAV_CMD_IMAGE_STOP_CAPTURE
+    VIDEO_START_CAPTURE = mavlink.MAV_CMD_VIDEO_START_CAPTURE
+    VIDEO_STOP_CAPTURE = mavlink.MAV_CMD_VIDEO_STOP_CAPTURE
+    DO_VTOL_TRANSITION = mavlink.MAV_CMD_DO_VTOL_TRANSITION
+    NAV_FENCE_RETURN_POINT = mavlink.MAV_CMD_NAV_FENCE_RETURN_POINT
+    NAV_FENCE_POLYGON_VERTEX_INCLUSION = mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION
+    NAV_FENCE_POLYGON_VERTEX_EXCLUSION = mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION
+    NAV_FENCE_CIRCLE_INCLUSION = mavlink.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION
+    NAV_FENCE_CIRCLE_EXCLUSION = mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION
+    NAV_RALLY_POINT = mavlink.MAV_CMD_NAV_RALLY_POINT
+
+
+class MavType(IntEnum):
+    """The MAV_TYPE values (HEARTBEAT.type, a .plan's vehicleType) this project names."""
+
+    GENERIC = mavlink.MAV_TYPE_GENERIC
+    FIXED_WING = mavlink.MAV_TYPE_FIXED_WING
+    GCS = mavlink.MAV_TYPE_GCS
+
+
+class MavAutopilot(IntEnum):
+    """The MAV_AUTOPILOT values (HEARTBEAT.autopilot, a .plan's firmwareType) named here."""
+
+    GENERIC = mavlink.MAV_AUTOPILOT_GENERIC
+    ARDUPILOTMEGA = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+    INVALID = mavlink.MAV_AUTOPILOT_INVALID  # not an autopilot: a GCS, camera, gimbal
+    PX4 = mavlink.MAV_AUTOPILOT_PX4
 
 
 # Frames whose x, y, z are latitude, longitude and an altitude.
@@ -94,19 +126,72 @@ GLOBAL_FRAMES = frozenset(
 )
 
 
+def _enum_name(enum: str, value: int, prefix: str) -> str:
+    entry = mavlink.enums[enum].get(value)
+    if entry is None or not entry.name.startswith(prefix) or entry.name.endswith("_ENUM_END"):
+        return str(value)
+    return entry.name.removeprefix(prefix)
+
+
 def command_name(command: int) -> str:
-    """`NAV_WAYPOINT` for 16; the bare number for a command this module does not list."""
-    try:
-        return MavCmd(command).name
-    except ValueError:
-        return str(command)
+    """`NAV_WAYPOINT` for 16: MAV_CMD's name without its prefix, from pymavlink's dialect;
+    the bare number for a command the dialect does not define."""
+    return _enum_name("MAV_CMD", command, "MAV_CMD_")
 
 
 def frame_name(frame: int) -> str:
-    try:
-        return MavFrame(frame).name
-    except ValueError:
-        return str(frame)
+    """`GLOBAL_RELATIVE_ALT` for 3; the bare number for a frame MAVLink does not define."""
+    return _enum_name("MAV_FRAME", frame, "MAV_FRAME_")
+
+
+def mav_type_name(mav_type: int) -> str:
+    """`FIXED_WING` for 1; the bare number for a type MAVLink does not define."""
+    return _enum_name("MAV_TYPE", mav_type, "MAV_TYPE_")
+
+
+def autopilot_name(autopilot: int) -> str:
+    """`ARDUPILOTMEGA` for 3; the bare number for an autopilot MAVLink does not define."""
+    return _enum_name("MAV_AUTOPILOT", autopilot, "MAV_AUTOPILOT_")
+
+
+# A param whose description says it carries nothing (`Empty`, `Reserved (default:0)`).
+_UNUSED_PARAM = re.compile(r"^\s*(empty|reserved|unused)\b", re.IGNORECASE)
+_LABEL_WORDS = 3
+
+
+def param_labels(command: int) -> tuple[str | None, ...]:
+    """Short names of `command`'s params 1 to 7 from pymavlink's MAV_CMD metadata (its
+    `label`, e.g. 'Accept Radius'); None for a param that carries nothing, and seven
+    Nones for a command the dialect does not define.
+
+    A param with a description but no label (some of the dialect's older entries) is
+    named by the description's first words."""
+    entry = mavlink.enums["MAV_CMD"].get(command)
+    if entry is None:
+        return (None,) * 7
+    labels: list[str | None] = []
+    for index in range(1, 8):
+        label = (entry.label.get(index) or "").strip()
+        description = (entry.param.get(index) or "").strip()
+        if not label and description and not _UNUSED_PARAM.match(description):
+            label = _short(description)
+        labels.append(label or None)
+    return tuple(labels)
+
+
+def _short(description: str) -> str:
+    text = description.removeprefix("WIP:").strip()
+    text = re.split(r"[.(:,;]", text, maxsplit=1)[0].strip()
+    words = text.split()
+    if len(words) > _LABEL_WORDS:
+        return " ".join(words[:_LABEL_WORDS]) + "…"
+    return text
+
+
+def has_position(command: int) -> bool:
+    """Whether pymavlink's metadata says `command`'s params 5 to 7 are a position."""
+    entry = mavlink.enums["MAV_CMD"].get(command)
+    return bool(entry is not None and entry.has_location)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -204,7 +289,7 @@ class Mission:
     items: tuple[MissionItem, ...]
     planned_home: HomePosition
     firmware: Firmware = Firmware.ARDUPILOT
-    vehicle_type: int = 1  # MAV_TYPE_FIXED_WING
+    vehicle_type: int = int(MavType.FIXED_WING)  # a MAV_TYPE
     fence_circles: tuple[FenceCircle, ...] = field(default_factory=tuple)
     rally_points: tuple[HomePosition, ...] = field(default_factory=tuple)
 

@@ -1,114 +1,259 @@
-"""`plan.json`: the planner's result as the JSON document scripts and later stages read."""
+"""`plan.json`: the planner's result as a typed document, validated when it is read.
+
+`PlanDocument` is the hand-over from planning to the later stages (export, check,
+validate, report) when they run in another process: the same fields `uavplan plan`
+writes, checked for type, shape and finiteness, with the scenario it was planned for.
+"""
 
 from __future__ import annotations
 
 import json
-import math
+import os
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from mission_planner.errors import MissionFileError
 from mission_planner.fileio import write_json_atomic
-from mission_planner.path.flyable import CheckReport, SmoothPath
+from mission_planner.path.flyable import AltitudeProfile, CheckReport, SmoothPath
 from mission_planner.planning.planner import PlanResult
+from mission_planner.planning.scenario import PlannerSpec, Scenario, parse_scenario
 
-# Keys the stages after planning rely on (the rest is for people and scripts).
-REQUIRED_KEYS = ("waypoints_enu_m", "scenario_spec")
+# Version 1 is the document as it was first written (files without the key read as 1).
+FORMAT_VERSION: Literal[1] = 1
+MAX_PLAN_BYTES = 64 * 1024 * 1024  # a plan of 10^5 path samples is about 10 MB
 
-
-def plan_to_json(
-    result: PlanResult, smooth: SmoothPath | None = None, checks: CheckReport | None = None
-) -> dict[str, Any]:
-    """The plan as plain JSON data (metres, degrees, SI units throughout), with the smoothed
-    path and the constraint checks when given."""
-    scenario = result.scenario
-    s = scenario.scale
-    vehicle = scenario.vehicle.model_dump()
-    vehicle["turn_radius_min_m"] = scenario.vehicle.turn_radius_min_m
-    document: dict[str, Any] = {
-        "scenario": scenario.name,
-        "scenario_file": scenario.source,
-        "algorithm": result.algorithm,
-        "seed": result.seed,
-        "settings": result.settings.model_dump(),
-        "cost": result.cost,
-        "cost_terms": result.cost_terms,
-        "feasible": result.feasible,
-        "violation": result.violation,
-        "violations": result.violations,
-        "message": result.message,
-        "evaluations": result.evaluations,
-        "generations": result.generations,
-        "history": list(result.history),
-        "history_violation": list(result.history_violation),
-        "history_evaluations": list(result.history_evaluations),
-        "waypoints_enu_m": result.waypoints_enu_m.tolist(),
-        "waypoints_geo": result.waypoints_geo.tolist(),
-        "threats_enu_m": [
-            {
-                "center_m": [t.center[0] * s, t.center[1] * s],
-                "radius_m": t.radius * s,
-                "level": t.level,
-            }
-            for t in scenario.threats
-        ],
-        "vehicle": vehicle,
-        "frame": {
-            "latitude_deg": scenario.frame.home.latitude_deg,
-            "longitude_deg": scenario.frame.home.longitude_deg,
-            "altitude_m": scenario.frame.home.altitude_m,
-            "metres_per_unit": s,
-        },
-        "wall_time_s": result.wall_time_s,
-        "scenario_spec": scenario.model_dump(mode="json"),
-    }
-    if smooth is not None:
-        document["turn_radius_min_m"] = smooth.turn_radius_min_m
-        document["path_enu_m"] = smooth.points_enu_m.tolist()
-        document["path_curvature_1_m"] = smooth.curvature_1_m.tolist()
-        document["path_altitude_profile"] = smooth.altitude_profile
-    if checks is not None:
-        document["checks_passed"] = checks.passed
-        document["checks"] = checks.to_json()
-    return document
+Point3 = tuple[float, float, float]
+NonNegative = Annotated[float, Field(ge=0)]
 
 
-def write_plan_json(plan: dict[str, Any], out_dir: str | Path) -> Path:
-    return write_json_atomic(Path(out_dir) / "plan.json", plan)
+class _Doc(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
-def read_plan_json(path: str | Path) -> dict[str, Any]:
+class ThreatRecord(_Doc):
+    center_m: tuple[float, float]
+    radius_m: Annotated[float, Field(gt=0)]
+    level: Annotated[float, Field(gt=0)]
+
+
+class FrameRecord(_Doc):
+    latitude_deg: Annotated[float, Field(ge=-90, le=90)]
+    longitude_deg: Annotated[float, Field(ge=-180, le=180)]
+    altitude_m: float
+    metres_per_unit: Annotated[float, Field(gt=0)]
+
+
+class PlanDocument(_Doc):
+    """plan.json. Metres, degrees and SI units throughout; ENU positions east, north and
+    up (altitude above mean sea level) of the scenario's home."""
+
+    format_version: Literal[1] = FORMAT_VERSION
+    # What the planner did: absent from a plan.json written by hand or by another planner,
+    # which the later stages (check, export, validate) take as well.
+    scenario: str | None = Field(None, description="the scenario's name")
+    scenario_file: str = ""
+    algorithm: str | None = None
+    seed: int | None = None
+    settings: PlannerSpec | None = None
+    cost: float | None = None
+    cost_terms: dict[str, float] = Field(default_factory=dict)
+    feasible: bool | None = None
+    violation: NonNegative | None = None
+    violations: dict[str, NonNegative] = Field(default_factory=dict)
+    message: str = ""
+    evaluations: Annotated[int, Field(ge=0)] | None = None
+    generations: Annotated[int, Field(ge=0)] | None = None
+    history: tuple[float, ...] = ()
+    history_violation: tuple[NonNegative, ...] = ()
+    history_evaluations: tuple[int, ...] = ()
+    waypoints_enu_m: Annotated[tuple[Point3, ...], Field(min_length=2)]
+    waypoints_geo: tuple[Point3, ...] = ()
+    threats_enu_m: tuple[ThreatRecord, ...] = ()
+    vehicle: dict[str, Any] = Field(default_factory=dict)
+    frame: FrameRecord | None = None
+    wall_time_s: NonNegative = 0.0
+    scenario_spec: Scenario
+    # The smoothed path and the checks, when the plan was checked.
+    turn_radius_min_m: Annotated[float, Field(gt=0)] | None = None
+    path_enu_m: tuple[Point3, ...] | None = None
+    path_curvature_1_m: tuple[NonNegative, ...] | None = None
+    path_altitude_profile: AltitudeProfile | None = None
+    checks_passed: bool | None = None
+    checks: tuple[dict[str, Any], ...] | None = None
+
+    @field_validator("path_enu_m")
+    @classmethod
+    def _path_long_enough(cls, value: tuple[Point3, ...] | None) -> tuple[Point3, ...] | None:
+        if value is not None and len(value) < 2:
+            raise ValueError("a smoothed path needs at least two points")
+        return value
+
+    @property
+    def waypoints(self) -> NDArray[np.float64]:
+        """The planned waypoints, (n + 2, 3) ENU metres: start, interior, goal."""
+        return np.asarray(self.waypoints_enu_m, dtype=float).reshape(-1, 3)
+
+    @property
+    def path(self) -> NDArray[np.float64] | None:
+        """The smoothed path the checks passed on (None when it was not smoothed)."""
+        if self.path_enu_m is None:
+            return None
+        return np.asarray(self.path_enu_m, dtype=float).reshape(-1, 3)
+
+    @property
+    def flyable(self) -> bool:
+        """Feasible and every check passed: what gets mission files and is flown."""
+        return self.feasible is True and self.checks_passed is True
+
+    def to_json(self) -> dict[str, Any]:
+        return self.model_dump(mode="json", exclude_none=True)
+
+    @classmethod
+    def of(
+        cls,
+        result: PlanResult,
+        smooth: SmoothPath | None = None,
+        checks: CheckReport | None = None,
+    ) -> PlanDocument:
+        """The document for a planner result, with the smoothed path and the checks."""
+        scenario = result.scenario
+        s = scenario.scale
+        vehicle = scenario.vehicle.model_dump()
+        vehicle["turn_radius_min_m"] = scenario.vehicle.turn_radius_min_m
+        fields: dict[str, Any] = {
+            "scenario": scenario.name,
+            "scenario_file": scenario.source,
+            "algorithm": result.algorithm,
+            "seed": result.seed,
+            "settings": result.settings,
+            "cost": result.cost,
+            "cost_terms": result.cost_terms,
+            "feasible": result.feasible,
+            "violation": result.violation,
+            "violations": result.violations,
+            "message": result.message,
+            "evaluations": result.evaluations,
+            "generations": result.generations,
+            "history": result.history,
+            "history_violation": result.history_violation,
+            "history_evaluations": result.history_evaluations,
+            "waypoints_enu_m": _points(result.waypoints_enu_m),
+            "waypoints_geo": _points(result.waypoints_geo),
+            "threats_enu_m": tuple(
+                ThreatRecord(
+                    center_m=(t.center[0] * s, t.center[1] * s),
+                    radius_m=t.radius * s,
+                    level=t.level,
+                )
+                for t in scenario.threats
+            ),
+            "vehicle": vehicle,
+            "frame": FrameRecord(
+                latitude_deg=scenario.frame.home.latitude_deg,
+                longitude_deg=scenario.frame.home.longitude_deg,
+                altitude_m=scenario.frame.home.altitude_m,
+                metres_per_unit=s,
+            ),
+            "wall_time_s": result.wall_time_s,
+            "scenario_spec": scenario,
+        }
+        if smooth is not None:
+            fields["turn_radius_min_m"] = smooth.turn_radius_min_m
+            fields["path_enu_m"] = _points(smooth.points_enu_m)
+            fields["path_curvature_1_m"] = tuple(float(c) for c in smooth.curvature_1_m)
+            fields["path_altitude_profile"] = smooth.altitude_profile
+        if checks is not None:
+            fields["checks_passed"] = checks.passed
+            fields["checks"] = tuple(checks.to_json())
+        return cls.model_validate(fields)
+
+
+def _points(array: NDArray[np.float64]) -> tuple[Point3, ...]:
+    return tuple((float(x), float(y), float(z)) for x, y, z in np.asarray(array, dtype=float))
+
+
+def write_plan_json(plan: PlanDocument, out_dir: str | os.PathLike[str]) -> Path:
+    """DIR/plan.json, written atomically."""
+    return write_json_atomic(Path(out_dir) / "plan.json", plan.to_json())
+
+
+def parse_plan_json(data: Any, *, source: str = "<plan>") -> PlanDocument:
+    """Validate parsed plan.json data; a MissionFileError names the first bad key."""
+    if not isinstance(data, dict):
+        raise MissionFileError("expected a JSON object written by 'uavplan plan'", path=source)
+    version = data.get("format_version", FORMAT_VERSION)
+    if version != FORMAT_VERSION:
+        raise MissionFileError(
+            f"format_version {version!r} is not one this uavplan reads "
+            f"(it reads {FORMAT_VERSION}): re-plan, or use the uavplan that wrote it",
+            path=source,
+            field="format_version",
+        )
+    if isinstance(data.get("scenario_spec"), dict):
+        # The scenario's own errors first, named as a scenario file's would be.
+        parse_scenario(data["scenario_spec"], source=f"{source}: scenario_spec")
+    try:
+        document = PlanDocument.model_validate(data)
+    except ValidationError as exc:
+        errors = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
+        first = errors[0]
+        more = f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""
+        raise MissionFileError(
+            _describe(dict(first)) + more, path=source, field=_key_path(first["loc"])
+        ) from None
+    scenario = document.scenario_spec.model_copy(update={"source": f"{source}: scenario_spec"})
+    return document.model_copy(update={"scenario_spec": scenario})
+
+
+def read_plan_json(path: str | os.PathLike[str]) -> PlanDocument:
     """Read a plan.json written by `uavplan plan`; a bad file names what is wrong with it."""
     source = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        with open(path, "rb") as handle:
+            raw = handle.read(MAX_PLAN_BYTES + 1)
     except OSError as exc:
         raise MissionFileError(f"cannot read plan: {exc.strerror}", path=source) from None
+    if len(raw) > MAX_PLAN_BYTES:
+        raise MissionFileError(
+            f"larger than {MAX_PLAN_BYTES // (1024 * 1024)} MB: not a plan.json", path=source
+        )
     try:
-        data = json.loads(text)
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise MissionFileError(f"not UTF-8 text (byte {exc.start})", path=source) from None
+    try:
+        data = json.loads(text, parse_constant=_refuse_constant)
     except json.JSONDecodeError as exc:
         raise MissionFileError(
             f"line {exc.lineno}, column {exc.colno}: invalid JSON: {exc.msg}", path=source
         ) from None
-    if not isinstance(data, dict):
-        raise MissionFileError("expected a JSON object written by 'uavplan plan'", path=source)
-    for key in REQUIRED_KEYS:
-        if key not in data:
-            raise MissionFileError("required key is missing", path=source, field=key)
-    points = data["waypoints_enu_m"]
-    if (
-        not isinstance(points, list)
-        or len(points) < 2
-        or not all(
-            isinstance(p, list)
-            and len(p) == 3
-            and all(isinstance(v, int | float) and math.isfinite(v) for v in p)
-            for p in points
-        )
-    ):
-        raise MissionFileError(
-            "expected a list of at least two [x, y, z] number triples",
-            path=source,
-            field="waypoints_enu_m",
-        )
-    return data
+    except ValueError as exc:
+        raise MissionFileError(str(exc), path=source) from None
+    return parse_plan_json(data, source=source)
+
+
+def _refuse_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a number plan.json may hold (numbers must be finite)")
+
+
+def _key_path(loc: tuple[int | str, ...]) -> str:
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(top level)"
+
+
+def _describe(error: dict[str, Any]) -> str:
+    if error["type"] == "extra_forbidden":
+        return "unknown key"
+    if error["type"] == "missing":
+        return "required key is missing"
+    message = str(error["msg"]).removeprefix("Value error, ")
+    got = error.get("input")
+    if not isinstance(got, dict | list | tuple):
+        message += f" (got {got!r:.60})"
+    return message

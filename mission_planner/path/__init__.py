@@ -1,0 +1,44 @@
+"""The path: a planned polyline checked against the vehicle's limits and smoothed into the
+fillet path it flies (one fillet geometry, `fillet.py`, for every stage)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from mission_planner import lazy_exports
+
+_NAMES: dict[str, str] = {
+    "smooth": "mission_planner.path.stage",
+    "check": "mission_planner.path.stage",
+    "smooth_path": "mission_planner.path.flyable",
+    "check_path": "mission_planner.path.flyable",
+    "check_smoothed": "mission_planner.path.flyable",
+    "CheckReport": "mission_planner.path.flyable",
+    "CheckEntry": "mission_planner.path.flyable",
+    "SmoothPath": "mission_planner.path.fillet",
+    "Section": "mission_planner.path.fillet",
+    "corners": "mission_planner.path.fillet",
+    "tangent_lengths_m": "mission_planner.path.fillet",
+    "fillet_path": "mission_planner.path.fillet",
+    "point_segment_distance": "mission_planner.path.geometry",
+}
+__all__ = sorted(_NAMES)
+__getattr__, __dir__ = lazy_exports(__name__, _NAMES)
+
+if TYPE_CHECKING:
+    from mission_planner.path.fillet import (
+        Section,
+        SmoothPath,
+        corners,
+        fillet_path,
+        tangent_lengths_m,
+    )
+    from mission_planner.path.flyable import (
+        CheckEntry,
+        CheckReport,
+        check_path,
+        check_smoothed,
+        smooth_path,
+    )
+    from mission_planner.path.geometry import point_segment_distance
+    from mission_planner.path.stage import check, smooth

@@ -2,7 +2,11 @@
 
 numba keeps the paper's per-segment arithmetic readable as loops while evaluating a
 population of 60 paths in a fraction of a millisecond (see bench/planner.py). `cost.py`
-owns the meaning of every number; this module only computes them.
+owns the meaning of every number; this module only computes them, with compiled copies
+of the project's one implementations: the corner turn and fillet tangent length
+(`mission_planner.path.fillet`), the point-segment distance (`mission_planner.path.
+geometry`), bilinear reading of the raster (`terrain.bilinear`) and equation (4)
+(`cost.threat_term`). tests/test_kernel_agreement.py checks each copy against its original.
 """
 
 from __future__ import annotations
@@ -17,7 +21,8 @@ TERM_LENGTH, TERM_HEIGHT, TERM_THREAT = 0, 1, 2
 V_THREAT, V_TERRAIN, V_ALTITUDE, V_TURN, V_CLIMB, V_TURN_ROOM = 0, 1, 2, 3, 4, 5
 N_TERMS, N_VIOLATIONS = 3, 6
 
-_THREAT_FRACTIONS = (0.1, 0.3, 0.5, 0.7, 0.9)
+# Eq. (4) samples each segment at these fractions of its length (cost.threat_term).
+THREAT_FRACTIONS = (0.1, 0.3, 0.5, 0.7, 0.9)
 # Raster cells per side of the tiles whose maxima let a segment skip the terrain sampling.
 BLOCK = 8
 
@@ -37,7 +42,7 @@ def tile_maxima(raster: np.ndarray) -> np.ndarray:
 
 @njit(cache=True, inline="always", fastmath=True)
 def _segment_distance(px, py, ax, ay, bx, by):  # type: ignore[no-untyped-def]
-    """Horizontal distance from point p to segment a-b."""
+    """Horizontal distance from point p to segment a-b (geometry.point_segment_distance)."""
     abx, aby = bx - ax, by - ay
     denom = abx * abx + aby * aby
     t = 0.0
@@ -50,8 +55,8 @@ def _segment_distance(px, py, ax, ay, bx, by):  # type: ignore[no-untyped-def]
 
 @njit(cache=True, inline="always", fastmath=True)
 def _ground(x, y, r_x0, r_y0, r_step, raster):  # type: ignore[no-untyped-def]
-    """Bilinear interpolation of the terrain raster (edge value held outside);
-    `r_step` is the inverse of the raster spacing."""
+    """Bilinear interpolation of the terrain raster (edge value held outside), as
+    terrain.bilinear; `r_step` is the inverse of the raster spacing."""
     rows, cols = raster.shape
     gx = min(max((x - r_x0) * r_step, 0.0), cols - 1.0)
     gy = min(max((y - r_y0) * r_step, 0.0), rows - 1.0)
@@ -167,7 +172,7 @@ def evaluate_population(  # type: ignore[no-untyped-def]
                     v_threat += keep_out[k] - reach
                 if reach <= radii[k]:
                     acc = 0.0
-                    for f in _THREAT_FRACTIONS:
+                    for f in THREAT_FRACTIONS:
                         dx = (p[s, 0] + f * seg[s, 0] - centers[k, 0]) * inv_s
                         dy = (p[s, 1] + f * seg[s, 1] - centers[k, 1]) * inv_s
                         d2 = max(dx * dx + dy * dy, 1e-12)

@@ -10,6 +10,8 @@ them, so its weights mean what they meant there:
   radius (R_ik <= R_k, R_ik read as the least horizontal distance between the segment and
   the threat centre), with L_i / 5 * t_k * sum over the points at 0.1, 0.3, 0.5, 0.7, 0.9 of
   the segment of 1 / d^4, d the horizontal distance of that point to the centre.
+  `threat_term` is that equation in Python, the one the flight's scoring uses; the
+  compiled kernel mirrors it (tests/test_kernel_agreement.py).
 
 Hard constraints, each a non-negative shortfall (0 when met), in map units for distances
 and radians for angles; their sum is the violation used by Deb's feasibility rules.
@@ -17,26 +19,29 @@ and radians for angles; their sum is the violation used by Deb's feasibility rul
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import maximum_filter
 
+from mission_planner.path.geometry import point_segment_distance
 from mission_planner.planning._kernels import (
     N_TERMS,
     N_VIOLATIONS,
     TERM_HEIGHT,
     TERM_LENGTH,
     TERM_THREAT,
+    THREAT_FRACTIONS,
     evaluate_population,
     tile_maxima,
 )
 from mission_planner.planning.encoding import AxisEncoding
 from mission_planner.planning.scenario import Scenario
-from mission_planner.planning.terrain import Terrain
+from mission_planner.planning.terrain import Terrain, bilinear
 
 CONSTRAINTS = ("threat", "terrain", "altitude", "turn", "climb", "turn_room")
 # Terrain is read from a raster at a twelfth of its shortest feature, and sampled along
@@ -94,16 +99,8 @@ class TerrainRaster:
         )
 
     def interpolate(self, x_m: Array, y_m: Array) -> Array:
-        rows, cols = self.heights_m.shape
-        gx = np.clip((x_m - self.x0_m) / self.step_m, 0.0, cols - 1.0)
-        gy = np.clip((y_m - self.y0_m) / self.step_m, 0.0, rows - 1.0)
-        i = np.minimum(gx.astype(np.intp), cols - 2)
-        j = np.minimum(gy.astype(np.intp), rows - 2)
-        fx, fy = gx - i, gy - j
-        h = self.heights_m
-        return (h[j, i] * (1 - fx) + h[j, i + 1] * fx) * (1 - fy) + (
-            h[j + 1, i] * (1 - fx) + h[j + 1, i + 1] * fx
-        ) * fy
+        """The raster read as the kernel reads it (`terrain.bilinear`, mirrored there)."""
+        return bilinear(self.heights_m, self.x0_m, self.y0_m, self.step_m, x_m, y_m)
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,6 +167,11 @@ class Problem:
     @property
     def dimension(self) -> int:
         return self.encoding.dimension
+
+    def to_x(self, genes: Array) -> Array:
+        """Genes (..., D) in [0, 1] -> waypoints (..., n + 2, 3), ENU metres (the
+        optimizer's result in this problem's space)."""
+        return self.encoding.decode(genes)
 
     @cached_property
     def _kernel_args(self) -> tuple[Any, ...]:
@@ -238,6 +240,50 @@ class Problem:
     def evaluate(self, genes: Array) -> Evaluation:
         """Cost and violation of a population of gene vectors (NP, D) in [0, 1]."""
         return self.evaluate_points(self.encoding.decode(genes))
+
+
+def threat_term(
+    legs_m: Sequence[ArrayLike],
+    *,
+    centers_m: ArrayLike,
+    radii_m: ArrayLike,
+    levels: ArrayLike,
+    metres_per_unit: float,
+) -> float:
+    """Eq. (4), f(c), summed over `legs_m`, in map units; each leg a polyline (K, 3) in
+    metres, a straight segment being two points.
+
+    A leg is charged for threat k (centre, radius in metres, level t_k) when its least
+    horizontal distance to the centre is within the radius: L / 5 * t_k * sum of 1 / d^4
+    over the points at 0.1, 0.3, ..., 0.9 of its horizontal length, L its 3-D length and
+    d the points' horizontal distances to the centre, both in map units.
+    """
+    centers = np.asarray(centers_m, dtype=float).reshape(-1, 2)
+    radii = np.asarray(radii_m, dtype=float).reshape(-1)
+    level = np.asarray(levels, dtype=float).reshape(-1)
+    inv_s = 1.0 / metres_per_unit
+    fractions = np.asarray(THREAT_FRACTIONS)
+    total = 0.0
+    for leg in legs_m:
+        q = np.asarray(leg, dtype=float).reshape(-1, 3)
+        if len(q) < 2 or not len(radii):
+            continue
+        steps = np.diff(q, axis=0)
+        length_u = float(np.linalg.norm(steps, axis=1).sum()) * inv_s
+        stations = np.concatenate([[0.0], np.cumsum(np.hypot(steps[:, 0], steps[:, 1]))])
+        if stations[-1] > 0:
+            at = fractions * stations[-1]
+            fx, fy = np.interp(at, stations, q[:, 0]), np.interp(at, stations, q[:, 1])
+        else:  # a vertical leg: every point is its foot
+            fx, fy = np.full(len(fractions), q[0, 0]), np.full(len(fractions), q[0, 1])
+        reach = point_segment_distance(centers[:, None, :], q[None, :-1], q[None, 1:])[0]
+        charged = reach.min(axis=1) <= radii
+        for k in np.flatnonzero(charged):
+            dx = (fx - centers[k, 0]) * inv_s
+            dy = (fy - centers[k, 1]) * inv_s
+            d2 = np.maximum(dx * dx + dy * dy, 1e-12)
+            total += length_u / 5.0 * level[k] * float(np.sum(1.0 / (d2 * d2)))
+    return total
 
 
 def _interpolation_pad(nodes: Array) -> Array:

@@ -89,15 +89,17 @@ def plan(
 def _plan_result(
     scenario: Scenario, problem: Problem, result: OptimizeResult, wall_time_s: float
 ) -> PlanResult:
-    points = problem.encoding.decode(result.x)
+    points = result.x  # the problem's own space: waypoints (n + 2, 3), ENU metres
     terms = {k: float(v) for k, v in problem.cost_terms(points).items()}
     violations = {k: float(v) for k, v in problem.constraint_violations(points).items()}
     feasible = result.violation <= FEASIBLE_TOL
     if feasible:
-        message = f"feasible path found ({result.message})"
+        message = f"feasible path found ({result.stop_reason})"
     else:
         worst = [k for k in CONSTRAINTS if violations[k] > FEASIBLE_TOL]
-        message = f"no feasible path found ({result.message}); still violated: {', '.join(worst)}"
+        message = (
+            f"no feasible path found ({result.stop_reason}); still violated: {', '.join(worst)}"
+        )
     return PlanResult(
         scenario=scenario,
         algorithm=scenario.planner.algorithm,

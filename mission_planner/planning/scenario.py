@@ -25,6 +25,7 @@ from pydantic import (
 
 from mission_planner.errors import ScenarioError
 from mission_planner.geo import GeoFrame
+from mission_planner.planning.sections import END_BEHAVIOURS, MissionSpec, SimulationSpec
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
@@ -33,7 +34,7 @@ Point3 = tuple[float, float, float]
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class HomeSpec(_Model):
@@ -200,10 +201,9 @@ class Scenario(_Model):
     vehicle: VehicleSpec
     weights: WeightsSpec
     planner: PlannerSpec
-    # Sections read by later stages (mission export, simulation): kept as plain mappings
-    # here and validated by the stage that owns them.
-    mission: dict[str, Any] = Field(default_factory=dict)
-    simulation: dict[str, Any] = Field(default_factory=dict)
+    # Read by later stages (mission export, the flight), validated here with the rest.
+    mission: MissionSpec = MissionSpec()
+    simulation: SimulationSpec = SimulationSpec()
     source: str = Field("", exclude=True, description="the file it was read from")
 
     @field_validator("start", "goal")
@@ -241,20 +241,25 @@ def section_error(
     *,
     source: str,
     section: str,
-    loc: tuple[int | str, ...] | None = None,
 ) -> ScenarioError:
-    """One ScenarioError for the first problem pydantic found in a scenario's `section`
-    (the `mission:` or `simulation:` a later stage validates): `file: section.field: ...`.
-    `loc` replaces the error's own field path when the caller has tidied it."""
-    first = exc.errors()[0]
-    path = tuple(first["loc"]) if loc is None else loc
-    field = f"{section}.{_field_path(path)}" if path else section
-    return ScenarioError(_describe(dict(first)), path=source or "<scenario>", field=field)
+    """One ScenarioError for the problems pydantic found in a scenario's `section` (a
+    command-line override of `simulation:` or `planner:`): `file: section.field: ...`."""
+    return _scenario_error(exc, source=source or "<scenario>", prefix=(section,))
+
+
+def _tidy_loc(loc: tuple[int | str, ...]) -> tuple[int | str, ...]:
+    # pydantic puts the tag of a discriminated union in the path (mission.end.land.x):
+    # the file has no such level, so drop it (mission.end.x).
+    return tuple(
+        part
+        for i, part in enumerate(loc)
+        if not (i > 0 and loc[i - 1] == "end" and part in END_BEHAVIOURS)
+    )
 
 
 def _field_path(loc: tuple[int | str, ...]) -> str:
     out = ""
-    for part in loc:
+    for part in _tidy_loc(loc):
         if isinstance(part, int):
             out += f"[{part}]"
         else:
@@ -271,23 +276,43 @@ def _describe(error: dict[str, Any]) -> str:
         return "required field is missing"
     got = error.get("input")
     if error["type"] not in {"model_type"} and not isinstance(got, dict | list):
-        message += f" (got {got!r})"
+        message += f" (got {got!r:.60})"
     return message
 
 
+MAX_LISTED_PROBLEMS = 5
+
+
+def _scenario_error(
+    exc: ValidationError, *, source: str, prefix: tuple[int | str, ...] = ()
+) -> ScenarioError:
+    """The first problem as the error's field and message, the next few listed after it.
+    An unknown field comes first: a misspelt name also makes the right one 'missing', and
+    the misspelling is the mistake to fix."""
+    errors = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
+    first = errors[0]
+    others = [
+        f"{_field_path((*prefix, *e['loc']))}: {_describe(dict(e))}"
+        for e in errors[1 : 1 + MAX_LISTED_PROBLEMS]
+    ]
+    hidden = len(errors) - 1 - len(others)
+    more = f"; also {'; '.join(others)}" if others else ""
+    more += f" (and {hidden} more)" if hidden > 0 else ""
+    return ScenarioError(
+        _describe(dict(first)) + more,
+        path=source,
+        field=_field_path((*prefix, *first["loc"])),
+    )
+
+
 def parse_scenario(data: Any, *, source: str = "<scenario>") -> Scenario:
-    """Validate already-parsed YAML; raise one ScenarioError naming the first bad field."""
+    """Validate already-parsed YAML; a ScenarioError names the bad fields."""
     if not isinstance(data, dict):
         raise ScenarioError("expected a mapping of scenario fields at the top level", path=source)
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
-        errors = exc.errors()
-        first = errors[0]
-        more = f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""
-        raise ScenarioError(
-            _describe(dict(first)) + more, path=source, field=_field_path(first["loc"])
-        ) from None
+        raise _scenario_error(exc, source=source) from None
     return scenario.model_copy(update={"source": source})
 
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mission_planner.planning.scenario import GridSpec, Scenario, TerrainSpec
+from mission_planner.planning.scenario import Scenario, TerrainSpec
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,18 +78,28 @@ class Terrain:
                 peaks = peaks + p.height * np.exp(-(dx * dx) - dy * dy)
             combine(peaks)
         if self.spec.grid is not None and self._grid is not None:
-            combine(_bilinear(self.spec.grid, self._grid, x, y))
+            grid = self.spec.grid
+            combine(bilinear(self._grid, grid.origin[0], grid.origin[1], grid.spacing, x, y))
         if height is None:
             return np.zeros(np.broadcast_shapes(x.shape, y.shape))
         return height * s
 
 
-def _bilinear(
-    grid: GridSpec, heights: NDArray[np.float64], x: NDArray[np.float64], y: NDArray[np.float64]
+def bilinear(
+    heights: NDArray[np.float64],
+    x0: float,
+    y0: float,
+    step: float,
+    x: ArrayLike,
+    y: ArrayLike,
 ) -> NDArray[np.float64]:
+    """Bilinear interpolation of a grid of `heights` (rows go north, columns east) whose
+    node [0, 0] is at (x0, y0) and whose nodes are `step` apart, in the same unit as x, y;
+    outside the grid the edge value holds. The one interpolation of a height grid: the
+    terrain's own grid and the planner's raster use it (the kernel mirrors it)."""
     rows, cols = heights.shape
-    gx = np.clip((x - grid.origin[0]) / grid.spacing, 0.0, cols - 1.0)
-    gy = np.clip((y - grid.origin[1]) / grid.spacing, 0.0, rows - 1.0)
+    gx = np.clip((np.asarray(x, dtype=float) - x0) / step, 0.0, cols - 1.0)
+    gy = np.clip((np.asarray(y, dtype=float) - y0) / step, 0.0, rows - 1.0)
     i0 = np.minimum(gx.astype(np.intp), cols - 2)
     j0 = np.minimum(gy.astype(np.intp), rows - 2)
     fx, fy = gx - i0, gy - j0
@@ -97,4 +107,4 @@ def _bilinear(
     h10 = heights[j0, i0 + 1]
     h01 = heights[j0 + 1, i0]
     h11 = heights[j0 + 1, i0 + 1]
-    return (h00 * (1 - fx) + h10 * fx) * (1 - fy) + (h01 * (1 - fx) + h11 * fx) * fy
+    return np.asarray((h00 * (1 - fx) + h10 * fx) * (1 - fy) + (h01 * (1 - fx) + h11 * fx) * fy)

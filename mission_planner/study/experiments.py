@@ -247,7 +247,7 @@ def _run_planner_de(
         history_cost=result.history_cost,
         history_violation=result.history_violation,
         history_evaluations=result.history_nfev,
-        genes=tuple(float(g) for g in result.x),
+        genes=tuple(float(g) for g in result.genes),
         wall_time_s=time.perf_counter() - started,
     )
 

@@ -18,8 +18,8 @@ from numpy.typing import NDArray
 
 from mission_planner.errors import MissionFileError
 from mission_planner.fileio import write_text_atomic
-from mission_planner.mission.plan_file import read_plan_json
-from mission_planner.planning.scenario import Scenario, parse_scenario
+from mission_planner.mission.plan_file import PlanDocument, read_plan_json
+from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.terrain import Terrain
 
 Array = NDArray[np.float64]
@@ -81,17 +81,10 @@ def read_flight_csv(path: str | os.PathLike[str]) -> Array:
     return points
 
 
-def _scenario(plan: dict[str, Any], source: str) -> Scenario:
-    return parse_scenario(plan["scenario_spec"], source=f"{source}: scenario_spec")
-
-
-def _smoothed_path(plan: dict[str, Any], scenario: Scenario, waypoints: Array) -> Array | None:
+def _smoothed_path(plan: PlanDocument, scenario: Scenario, waypoints: Array) -> Array | None:
     """plan.json's `path_enu_m`, else the waypoints smoothed here; None if not flyable."""
-    if "path_enu_m" in plan:
-        path = np.asarray(plan["path_enu_m"], dtype=float)
-        if path.ndim == 2 and path.shape[1] == 3 and len(path) >= 2:
-            return path
-        raise MissionFileError("expected a list of [x, y, z] points", field="path_enu_m")
+    if plan.path is not None:
+        return plan.path
     from mission_planner.path.flyable import smooth_path
 
     try:
@@ -195,13 +188,13 @@ def scene_figure(
     return fig
 
 
-def convergence_figure(plan: dict[str, Any]) -> Any | None:
+def convergence_figure(plan: PlanDocument) -> Any | None:
     import plotly.graph_objects as go
 
-    history = plan.get("history") or []
+    history = plan.history
     if not history:
         return None
-    violation = plan.get("history_violation") or [0.0] * len(history)
+    violation = plan.history_violation or (0.0,) * len(history)
     cost = [c if v <= 1e-9 else None for c, v in zip(history, violation, strict=False)]
     fig = go.Figure(
         go.Scatter(x=list(range(1, len(cost) + 1)), y=cost, mode="lines", name="best cost")
@@ -241,23 +234,23 @@ def _table(headers: list[str], rows: list[list[Any]], *, classes: list[str] | No
     return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
 
 
-def _plan_tables(plan: dict[str, Any]) -> str:
+def _plan_tables(plan: PlanDocument) -> str:
     out = []
-    summary = [
-        ["scenario", plan.get("scenario")],
-        ["algorithm", plan.get("algorithm")],
-        ["seed", plan.get("seed")],
-        ["cost", plan.get("cost")],
-        ["feasible", plan.get("feasible")],
-        ["violation", plan.get("violation")],
-        ["evaluations", plan.get("evaluations")],
-        ["generations", plan.get("generations")],
-        ["planning wall time (s)", plan.get("wall_time_s")],
-        ["message", plan.get("message")],
+    summary: list[list[Any]] = [
+        ["scenario", plan.scenario],
+        ["algorithm", plan.algorithm],
+        ["seed", plan.seed],
+        ["cost", plan.cost],
+        ["feasible", plan.feasible],
+        ["violation", plan.violation],
+        ["evaluations", plan.evaluations],
+        ["generations", plan.generations],
+        ["planning wall time (s)", plan.wall_time_s],
+        ["message", plan.message],
     ]
     out.append("<h2>Plan</h2>" + _table(["", ""], [r for r in summary if r[1] is not None]))
-    terms = plan.get("cost_terms") or {}
-    weights = (plan.get("scenario_spec") or {}).get("weights") or {}
+    terms = plan.cost_terms
+    weights = plan.scenario_spec.weights.model_dump()
     if terms:
         rows = []
         for name, value in terms.items():
@@ -267,7 +260,7 @@ def _plan_tables(plan: dict[str, Any]) -> str:
             "<h2>Cost terms</h2>"
             + _table(["term", "value (map units)", "weight", "weighted"], rows)
         )
-    violations = plan.get("violations") or {}
+    violations = plan.violations
     if violations:
         rows = [[k, v, "met" if v <= 1e-9 else "VIOLATED"] for k, v in violations.items()]
         out.append(
@@ -278,7 +271,7 @@ def _plan_tables(plan: dict[str, Any]) -> str:
                 classes=["" if r[2] == "met" else "fail" for r in rows],
             )
         )
-    checks = plan.get("checks")
+    checks = plan.checks
     if checks:
         rows, classes = [], []
         for c in checks:
@@ -344,7 +337,7 @@ th { background: #f2f2f2; } tr.fail td { background: #fde2e2; }
 
 
 def render_report(
-    plan: dict[str, Any],
+    plan: PlanDocument,
     scenario: Scenario,
     *,
     validation: dict[str, Any] | None = None,
@@ -354,7 +347,7 @@ def render_report(
     """The report page as one HTML string (plotly.js embedded once)."""
     import plotly.io as pio
 
-    waypoints = np.asarray(plan["waypoints_enu_m"], dtype=float)
+    waypoints = plan.waypoints
     smoothed = _smoothed_path(plan, scenario, waypoints)
     notes = list(notes or [])
     if smoothed is None:
@@ -370,8 +363,8 @@ def render_report(
         )
         for i, f in enumerate(figures)
     ]
-    title = f"uavplan report: {plan.get('scenario', scenario.name)}"
-    verdict = "feasible" if plan.get("feasible") else "NOT feasible"
+    title = f"uavplan report: {plan.scenario or scenario.name}"
+    verdict = "feasible" if plan.feasible else "NOT feasible"
     if validation is not None:
         verdict += ", flight " + ("passed" if validation.get("passed") else "FAILED")
     sections = [parts[0], _plan_tables(plan)]
@@ -383,7 +376,7 @@ def render_report(
         '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
         f"<title>{html.escape(title)}</title>\n<style>{_STYLE}</style>\n</head>\n<body>\n"
         f"<h1>{html.escape(title)}</h1>\n<p>{html.escape(verdict)}; "
-        f"{html.escape(str(plan.get('algorithm', '')))} seed {html.escape(str(plan.get('seed')))}"
+        f"{html.escape(plan.algorithm or '')} seed {plan.seed}"
         f"</p>\n{note_html}\n" + "\n".join(sections) + "\n</body>\n</html>\n"
     )
 
@@ -398,7 +391,7 @@ def write_report(out_dir: str | os.PathLike[str]) -> Path:
         )
     plan_path = out / "plan.json"
     plan = read_plan_json(plan_path)
-    scenario = _scenario(plan, str(plan_path))
+    scenario = plan.scenario_spec
     validation = flown = None
     notes = []
     v_path, f_path = out / "validation.json", out / "flight.csv"

@@ -14,7 +14,10 @@
    below `variance_threshold`, the population has converged; the best individual is then
    displaced by a small chaotic step (`disturbance_scale`) so the search can leave the
    basin. The best point ever found is kept by the solver regardless.
-All chaotic evaluations of a generation go out in one vectorised call and are counted.
+The chaotic evaluations of a generation go out through ask/tell like the trial vectors:
+after the NP trials, one batch with the search points and the moved losers, then, if
+the population has converged, the one disturbed point. All are counted, and an
+evaluation budget truncates them.
 """
 
 from __future__ import annotations
@@ -24,8 +27,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mission_planner.planning.cost import FEASIBLE_TOL
-from mission_planner.planning.optimize.de import Array, DifferentialEvolution, deb_better_one
+from mission_planner.planning.cost import FEASIBLE_TOL, Evaluation
+from mission_planner.planning.optimize.de import (
+    Array,
+    Batches,
+    DifferentialEvolution,
+    Objective,
+    deb_better_one,
+)
 from mission_planner.planning.scenario import ChaoticSpec
 
 # The logistic map x -> 4x(1 - x) has fixed points 0 and 3/4 and reaches them from 1/4,
@@ -63,9 +72,13 @@ class LogisticMap:
 
 
 class ChaoticDE(DifferentialEvolution):
+    """DE whose generations end with the chaotic search, loser mutation and disturbance."""
+
     name = "cde"
 
-    def __init__(self, problem: Any, *, chaotic: ChaoticSpec | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self, problem: Objective, *, chaotic: ChaoticSpec | None = None, **kwargs: Any
+    ) -> None:
         c = chaotic if chaotic is not None else ChaoticSpec()
         self.settings = c
         self.search = c.search
@@ -80,6 +93,10 @@ class ChaoticDE(DifferentialEvolution):
         self.disturbances = 0
         self._lost: NDArray[np.bool_] | None = None
         super().__init__(problem, **kwargs)
+
+    def setup(self) -> None:
+        super().setup()
+        # Seeded after the initial population, from the same generator.
         d = self.dimension
         self.search_map = LogisticMap(self.rng, (d,))
         self.loser_map = LogisticMap(self.rng, (self.size, d))
@@ -105,7 +122,7 @@ class ChaoticDE(DifferentialEvolution):
             done = max(done, self.nfev / self.max_evaluations)
         return min(done, 1.0)
 
-    def after_generation(self) -> None:
+    def after_generation(self) -> Batches:
         candidates: list[Array] = []
         slots: list[NDArray[np.intp]] = []  # which individual each candidate competes with
         best = self.best_index()
@@ -128,11 +145,12 @@ class ChaoticDE(DifferentialEvolution):
             if left is not None:
                 genes, slot = genes[: max(left, 0)], slot[: max(left, 0)]
             if len(genes):
-                self._replace_if_better(genes, slot, self.evaluate(genes))
+                ev = yield genes
+                self._replace_if_better(genes, slot, ev)
         if self.disturbance and self.variance_ratio() < self.variance_threshold:
-            self._disturb_best()
+            yield from self._disturb_best()
 
-    def _replace_if_better(self, genes: Array, slot: NDArray[np.intp], ev: Any) -> None:
+    def _replace_if_better(self, genes: Array, slot: NDArray[np.intp], ev: Evaluation) -> None:
         # Several search points compete for the best's slot: take them in order so each
         # slot ends up with the best candidate that beat it.
         for k in range(len(genes)):
@@ -147,14 +165,14 @@ class ChaoticDE(DifferentialEvolution):
                 self.cost[i] = ev.cost[k]
                 self.violation[i] = ev.violation[k]
 
-    def _disturb_best(self) -> None:
+    def _disturb_best(self) -> Batches:
         left = self.remaining_evaluations()
         if left is not None and left < 1:
             return
         best = self.best_index()
         step = self.disturbance_scale * (2 * self.disturb_map.next() - 1)
         moved = np.clip(self.population[best] + step, 0, 1)[None, :]
-        ev = self.evaluate(moved)
+        ev = yield moved
         self.population[best] = moved[0]
         self.cost[best] = ev.cost[0]
         self.violation[best] = ev.violation[0]

@@ -1,15 +1,19 @@
 """Classic differential evolution, DE/rand/1/bin (the paper's eqs. 5-7), as a template.
 
-The solver is an iterator: each `next()` advances one generation, so a single generation
-can be run and tested. Subclasses change the algorithm only by overriding the hooks
-`after_selection` and `after_generation` (chaotic DE does). The population is held
-normalised to [0, 1]^D and evaluated in one vectorised call per step; the problem maps
-genes to its own space. Constraints are handled by Deb's feasibility rules.
+The solver is driven by `ask()` (the next genes to evaluate) and `tell(evaluation)`;
+`step()` asks, evaluates and tells until one generation is complete, and the solver is an
+iterator over generations. Constructing one evaluates and draws nothing: the initial
+population is the first batch asked. Subclasses change the algorithm only through the
+hooks `setup`, `after_selection` and `after_generation`; the last may ask for further
+batches, which go through ask/tell like the trial vectors (chaotic DE does). The
+population is held normalised to [0, 1]^D and each batch is evaluated in one vectorised
+call; the problem maps genes to its own space. Constraints are handled by Deb's rules.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+import math
+from collections.abc import Callable, Generator, Iterator
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -21,13 +25,16 @@ from mission_planner.planning.cost import FEASIBLE_TOL, Evaluation
 Array = NDArray[np.float64]
 
 
-class Problem(Protocol):
-    """What an optimizer needs: a dimension and a vectorised evaluation of genes in [0, 1]."""
+class Objective(Protocol):
+    """What an optimizer needs: the number of genes, a vectorised evaluation of genes
+    (NP, D) in [0, 1], and the map from genes to the problem's own space (the result's x)."""
 
     @property
     def dimension(self) -> int: ...
 
     def evaluate(self, genes: Array) -> Evaluation: ...
+
+    def to_x(self, genes: Array) -> Array: ...
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,6 +50,7 @@ class FunctionProblem:
         return int(np.size(self.lower))
 
     def to_x(self, genes: Array) -> Array:
+        """Genes (..., D) in [0, 1] -> points (..., D) within the bounds."""
         return self.lower + genes * (self.upper - self.lower)
 
     def evaluate(self, genes: Array) -> Evaluation:
@@ -85,29 +93,55 @@ class GenerationInfo:
     best_violation: float
 
 
-@dataclass(frozen=True, kw_only=True)
+# A hook's further batches within a generation: yields genes, is sent their evaluation.
+Batches = Generator[Array, Evaluation, None]
+# A stretch of the run that asks for batches, as Batches, and returns the generation's
+# summary (None for the initial population).
+Phase = Generator[Array, Evaluation, GenerationInfo | None]
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
 class OptimizeResult:
-    x: Array  # best genes, in [0, 1]^D
+    """A run's outcome, named as scipy's `OptimizeResult` where the two agree."""
+
+    x: Array  # the best point, in the problem's own space: problem.to_x(genes)
+    genes: Array  # the same point as genes in [0, 1]^D
     fun: float  # its cost
     violation: float  # its summed constraint shortfall (0 when feasible)
     feasible: bool
     nfev: int  # every evaluation made, chaotic ones included
     nit: int  # generations run
-    success: bool
-    message: str
+    success: bool  # a feasible point was found, and no callback stopped the run
+    message: str  # why the run stopped, and whether a feasible point was found
+    stop_reason: str  # why the run stopped, alone
+    # The final population (genes, as scipy's `population`, and its costs and violations,
+    # as `population_energies`). The best point ever found need not be in it.
+    population_genes: Array  # (NP, D)
+    population_cost: Array  # (NP,)
+    population_violation: Array  # (NP,)
     history_cost: tuple[float, ...] = field(default=())  # best cost after each generation
     history_violation: tuple[float, ...] = field(default=())
     history_nfev: tuple[int, ...] = field(default=())
 
 
 class DifferentialEvolution(Iterator[GenerationInfo]):
-    """DE/rand/1/bin with Deb's feasibility rules and an elitist record of the best."""
+    """DE/rand/1/bin with Deb's feasibility rules and an elitist record of the best.
+
+    Driving it by hand, with any evaluator::
+
+        while not solver.done():
+            genes = solver.ask()
+            solver.tell(Evaluation(cost=..., violation=...))  # one entry per row of genes
+        result = solver.result()
+
+    gives, for the same generator state, exactly what `solve()` gives.
+    """
 
     name = "de"
 
     def __init__(
         self,
-        problem: Problem,
+        problem: Objective,
         *,
         rng: np.random.Generator,
         population: int = 60,
@@ -131,38 +165,127 @@ class DifferentialEvolution(Iterator[GenerationInfo]):
         self.generation = 0
         self.nfev = 0
         self.stopped_by_callback = False
+        self.initialized = False  # the initial population has been told
+        self.population: Array = np.empty((0, self.dimension))
+        self.cost: Array = np.empty(0)
+        self.violation: Array = np.empty(0)
+        self.best_genes: Array | None = None
+        self.best_cost = math.inf
+        self.best_violation = math.inf
         self.history_cost: list[float] = []
         self.history_violation: list[float] = []
         self.history_nfev: list[int] = []
-        self.setup()
+        self._phase: Phase | None = None  # the initial population or a generation under way
+        self._asked: Array | None = None  # the batch handed out by ask(), awaiting tell()
+
+    # -- ask / tell ----------------------------------------------------------------------
+
+    def ask(self) -> Array:
+        """The next genes to evaluate, (k, D) in [0, 1]: the initial population first, then
+        each generation's NP trial vectors followed by whatever batches the subclass adds.
+
+        Asking again before telling returns the same batch. Termination is not checked
+        here (see `done`)."""
+        if self._asked is None:
+            self._phase = self._initial() if not self.initialized else self._generation()
+            self._asked = next(self._phase)
+        return self._asked.copy()
+
+    def tell(self, evaluation: Evaluation) -> GenerationInfo | None:
+        """Take the cost and violation of the batch last asked, one entry per row.
+
+        Returns the generation's summary when this batch completed a generation (the
+        callback has then been called), else None."""
+        genes = self._asked
+        if genes is None or self._phase is None:
+            raise RuntimeError("tell() without a batch asked: call ask() first")
+        cost = np.asarray(evaluation.cost, dtype=float)
+        violation = np.asarray(evaluation.violation, dtype=float)
+        if cost.shape != (len(genes),) or violation.shape != (len(genes),):
+            raise ValueError(
+                f"tell() expects cost and violation of shape ({len(genes)},) for the "
+                f"{len(genes)} genes asked; got {cost.shape} and {violation.shape}"
+            )
+        self._asked = None
+        self.nfev += len(genes)
+        self.consider(genes, cost, violation)
+        try:
+            self._asked = self._phase.send(Evaluation(cost=cost, violation=violation))
+        except StopIteration as finished:
+            self._phase = None
+            info: GenerationInfo | None = finished.value
+            return info
+        return None
+
+    def step(self) -> GenerationInfo:
+        """One generation (steps 4-7 of the paper): ask, evaluate, tell, until every batch
+        of the generation is told. The first step evaluates the initial population first.
+        Termination is not checked here (the iterator and `solve` do)."""
+        while True:
+            info = self.tell(self.problem.evaluate(self.ask()))
+            if info is not None:
+                return info
+
+    def done(self) -> bool:
+        """Whether the run has met its end (max generations, the evaluation budget, or the
+        callback), judged between generations, once the initial population is told."""
+        if self._phase is not None or not self.initialized:
+            return False
+        if self.stopped_by_callback or self.generation >= self.max_generations:
+            return True
+        left = self.remaining_evaluations()
+        return left is not None and left < self.size
 
     # -- template ------------------------------------------------------------------------
 
     def setup(self) -> None:
-        """Step 3: a random initial population, evaluated."""
+        """Step 3: draw a random initial population (it is evaluated through ask/tell)."""
         self.population = self.rng.random((self.size, self.dimension))
-        ev = self.evaluate(self.population)
-        self.cost, self.violation = ev.cost.copy(), ev.violation.copy()
-        best = self.best_index()
-        self.best_x = self.population[best].copy()
-        self.best_cost = float(self.cost[best])
-        self.best_violation = float(self.violation[best])
 
-    def evaluate(self, genes: Array) -> Evaluation:
-        ev = self.problem.evaluate(genes)
-        self.nfev += len(genes)
-        self.consider(genes, ev.cost, ev.violation)
-        return ev
+    def _initial(self) -> Phase:
+        self.setup()
+        ev = yield self.population
+        self.cost, self.violation = ev.cost.copy(), ev.violation.copy()
+        self.initialized = True
+        return None
+
+    def _generation(self) -> Phase:
+        trial = self.propose()
+        ev = yield trial
+        # Eq. (7), under Deb's rules: the trial replaces its target only if strictly better.
+        won = deb_better(ev.cost, ev.violation, self.cost, self.violation)
+        self.population[won] = trial[won]
+        self.cost[won] = ev.cost[won]
+        self.violation[won] = ev.violation[won]
+        self.after_selection(won)
+        yield from self.after_generation()
+        return self._end_generation()
+
+    def _end_generation(self) -> GenerationInfo:
+        self.generation += 1
+        self.history_cost.append(self.best_cost)
+        self.history_violation.append(self.best_violation)
+        self.history_nfev.append(self.nfev)
+        info = GenerationInfo(
+            generation=self.generation,
+            max_generations=self.max_generations,
+            evaluations=self.nfev,
+            best_cost=self.best_cost,
+            best_violation=self.best_violation,
+        )
+        if self.callback is not None and self.callback(info):
+            self.stopped_by_callback = True
+        return info
 
     def consider(self, genes: Array, cost: Array, violation: Array) -> None:
         """Keep the best point ever evaluated, whatever later steps do to the population."""
         if len(genes) == 0:
             return
         i = _deb_argmin(cost, violation)
-        if not hasattr(self, "best_x") or deb_better_one(
+        if self.best_genes is None or deb_better_one(
             float(cost[i]), float(violation[i]), self.best_cost, self.best_violation
         ):
-            self.best_x = genes[i].copy()
+            self.best_genes = genes[i].copy()
             self.best_cost = float(cost[i])
             self.best_violation = float(violation[i])
 
@@ -171,12 +294,6 @@ class DifferentialEvolution(Iterator[GenerationInfo]):
 
     def remaining_evaluations(self) -> int | None:
         return None if self.max_evaluations is None else self.max_evaluations - self.nfev
-
-    def done(self) -> bool:
-        if self.stopped_by_callback or self.generation >= self.max_generations:
-            return True
-        left = self.remaining_evaluations()
-        return left is not None and left < self.size
 
     def propose(self) -> Array:
         """Eqs. (5)-(6): rand/1 mutation, then binomial crossover with one forced gene."""
@@ -194,41 +311,20 @@ class DifferentialEvolution(Iterator[GenerationInfo]):
         cross[np.arange(n), self.rng.integers(0, d, size=n)] = True
         return np.where(cross, mutant, x)
 
-    def step(self) -> GenerationInfo:
-        """Steps 4-7 of the paper: one generation."""
-        trial = self.propose()
-        ev = self.evaluate(trial)
-        # Eq. (7), under Deb's rules: the trial replaces its target only if strictly better.
-        won = deb_better(ev.cost, ev.violation, self.cost, self.violation)
-        self.population[won] = trial[won]
-        self.cost[won] = ev.cost[won]
-        self.violation[won] = ev.violation[won]
-        self.after_selection(won)
-        self.after_generation()
-        self.generation += 1
-        self.history_cost.append(self.best_cost)
-        self.history_violation.append(self.best_violation)
-        self.history_nfev.append(self.nfev)
-        info = GenerationInfo(
-            generation=self.generation,
-            max_generations=self.max_generations,
-            evaluations=self.nfev,
-            best_cost=self.best_cost,
-            best_violation=self.best_violation,
-        )
-        if self.callback is not None and self.callback(info):
-            self.stopped_by_callback = True
-        return info
-
     def after_selection(self, won: NDArray[np.bool_]) -> None:
         """Hook: called with the mask of targets that were replaced this generation."""
 
-    def after_generation(self) -> None:
-        """Hook: called once the population of the new generation is settled."""
+    def after_generation(self) -> Batches:
+        """Hook: the rest of the generation once selection is done. Yield each further
+        batch of genes to evaluate; the yield returns its evaluation."""
+        yield from ()
 
     # -- iteration -----------------------------------------------------------------------
 
     def __next__(self) -> GenerationInfo:
+        if not self.initialized:
+            # The initial population is evaluated whatever the limits, as scipy does.
+            self.tell(self.problem.evaluate(self.ask()))
         if self.done():
             raise StopIteration
         return self.step()
@@ -236,22 +332,40 @@ class DifferentialEvolution(Iterator[GenerationInfo]):
     def solve(self) -> OptimizeResult:
         for _ in self:
             pass
+        return self.result()
+
+    def result(self) -> OptimizeResult:
+        """The best point so far and the population as it stands."""
+        if self.best_genes is None:
+            raise RuntimeError("nothing evaluated yet: ask() and tell() a batch first")
         if self.stopped_by_callback:
-            message = "stopped by the progress callback"
+            reason = "stopped by the progress callback"
         elif self.generation >= self.max_generations:
-            message = f"reached {self.max_generations} generations"
+            reason = f"reached {self.max_generations} generations"
+        elif self.done():
+            reason = f"reached the budget of {self.max_evaluations} evaluations"
         else:
-            message = f"reached the budget of {self.max_evaluations} evaluations"
+            reason = f"not finished: {self.generation} of {self.max_generations} generations run"
         feasible = self.best_violation <= FEASIBLE_TOL
+        if feasible:
+            found = "a feasible point was found"
+        else:
+            found = f"no feasible point was found (least violation {self.best_violation:.3g})"
+        genes = self.best_genes.copy()
         return OptimizeResult(
-            x=self.best_x.copy(),
+            x=self.problem.to_x(genes),
+            genes=genes,
             fun=self.best_cost,
             violation=self.best_violation,
             feasible=feasible,
             nfev=self.nfev,
             nit=self.generation,
-            success=not self.stopped_by_callback,
-            message=message,
+            success=feasible and not self.stopped_by_callback,
+            message=f"{reason}; {found}",
+            stop_reason=reason,
+            population_genes=self.population.copy(),
+            population_cost=self.cost.copy(),
+            population_violation=self.violation.copy(),
             history_cost=tuple(self.history_cost),
             history_violation=tuple(self.history_violation),
             history_nfev=tuple(self.history_nfev),

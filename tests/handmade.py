@@ -1,4 +1,4 @@
-"""A hand-made paper mission for flight tests and the benchmark (until the planner's own).
+"""A hand-made paper mission for the flight and SITL tests (not the planner's: fixed points).
 
 A zig-zag west of the paper scenario's threats, clear of each by at least the 100 m margin
 plus 37 m once filleted at R_min, climbing and diving within 3 degrees; written as an

@@ -1,0 +1,95 @@
+"""The scenario's `mission:` and `simulation:` sections: validated with the rest of the file.
+
+They are read by later stages (the mission builder, the flight), but a typo in them must be
+reported when the scenario is loaded, before the planner runs, not after it: so their
+schemas live beside the scenario's. Plain data, no behaviour.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from mission_planner.mission.model import Firmware
+
+AltitudeFrame = Literal["relative", "amsl", "terrain"]
+Turbulence = Literal["none", "light", "moderate", "severe"]
+LOITER_RADIUS_FACTOR = 1.2  # default loiter radius / R_min: leaves bank for wind
+
+Positive = Annotated[float, Field(gt=0)]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class TakeoffSpec(_Model):
+    enabled: bool = True
+    altitude_m: Positive | None = Field(
+        default=None, description="height above home; default: the start's height above home"
+    )
+    pitch_deg: Annotated[float, Field(ge=0, le=45)] = 15.0
+
+
+class LoiterEnd(_Model):
+    behaviour: Literal["loiter"] = "loiter"
+    radius_m: Positive | None = Field(
+        default=None, description=f"default {LOITER_RADIUS_FACTOR} x R_min"
+    )
+    turns: Positive | None = Field(default=None, description="None loiters until told otherwise")
+    clockwise: bool = True
+
+
+class RtlEnd(_Model):
+    behaviour: Literal["rtl"]
+
+
+class LandEnd(_Model):
+    """Landing at home: DO_LAND_START, an approach waypoint, NAV_LAND."""
+
+    behaviour: Literal["land"]
+    approach_distance_m: Positive = 1500.0
+    approach_altitude_m: Positive = 80.0
+    heading_deg: Annotated[float, Field(ge=0, lt=360)] | None = Field(
+        default=None, description="course flown on final; default: from the goal towards home"
+    )
+
+
+END_BEHAVIOURS = ("loiter", "rtl", "land")
+
+
+class MissionSpec(_Model):
+    """The scenario's `mission:` section (docs/mission-files.md)."""
+
+    takeoff: TakeoffSpec = TakeoffSpec()
+    end: Annotated[LoiterEnd | RtlEnd | LandEnd, Field(discriminator="behaviour")] = LoiterEnd()
+    altitude_frame: AltitudeFrame = "relative"
+    fence: bool = True
+    acceptance_radius_m: Annotated[float, Field(gt=0)] | None = Field(
+        default=None, description="one acceptance radius for every waypoint instead of the fillet's"
+    )
+    firmware: Firmware = Firmware.ARDUPILOT
+
+
+class SimulationSpec(_Model):
+    """The scenario's `simulation:` section: how a mission is flown in JSBSim
+    (docs/flightsim.md). Wind is steady, given as where it blows from."""
+
+    aircraft: Literal["c172p"] = "c172p"
+    wind_speed_m_s: Annotated[float, Field(ge=0, le=40)] = 0.0
+    wind_from_deg: Annotated[float, Field(ge=0, lt=360)] = 0.0
+    turbulence: Turbulence = "none"
+    turbulence_model: Literal["milspec", "tustin"] = "milspec"
+    seed: Annotated[int, Field(ge=0, lt=2**31)] = 1
+    time_limit_s: Annotated[float, Field(gt=0, le=36000)] | None = Field(
+        None, description="default: three times the route length at cruise speed, plus 60 s"
+    )
+    fdm_rate_hz: Annotated[float, Field(ge=50, le=1000)] = 120.0
+    control_rate_hz: Annotated[float, Field(ge=5, le=100)] = 10.0  # ArduPlane navigates at 10 Hz
+    max_bank_deg: Annotated[float, Field(gt=0, le=60)] = Field(
+        45.0,
+        description="the autopilot's bank limit; the planner's smaller vehicle.max_bank_deg "
+        "sizes the turns, the difference is the headroom for wind and gusts",
+    )
+    log_rate_hz: Annotated[float, Field(gt=0, le=100)] = 10.0
