@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from mission_planner.errors import MissionFileError
 from mission_planner.mission.model import Firmware, MavCmd, Mission
+from mission_planner.mission.params import tas_from_eas
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.terrain import Terrain
 
@@ -69,14 +70,17 @@ def route_from_mission(mission: Mission, scenario: Scenario) -> Route:
     items = list(mission.items)
     if mission.firmware is Firmware.ARDUPILOT and items and items[0].seq == 0:
         items = items[1:]  # ArduPilot keeps home at seq 0
-    speed = scenario.vehicle.cruise_speed_m_s
+    # (speed, is_equivalent_airspeed): the scenario's cruise is a true airspeed; a
+    # DO_CHANGE_SPEED of type airspeed is an equivalent one (ArduPlane and PX4 alike hold
+    # EAS), flown as the true airspeed it means at each leg's altitude.
+    speed: tuple[float, bool] = (scenario.vehicle.cruise_speed_m_s, False)
     geo: list[tuple[float, float, float, int]] = []  # lat, lon, alt, frame
     seqs: list[int] = []
-    speeds: list[float] = []
+    speeds: list[tuple[float, bool]] = []
     for item in items:
         if item.command == DO_CHANGE_SPEED:
             if item.param1 in (0.0, 1.0) and item.param2 > 0:  # airspeed (or ground speed)
-                speed = item.param2
+                speed = (item.param2, item.param1 == 0.0)
             continue
         if item.command in _DONE_OR_END:
             if item.command != NAV_TAKEOFF:
@@ -112,11 +116,15 @@ def route_from_mission(mission: Mission, scenario: Scenario) -> Route:
                 "understands (expected 0, 3 or 10)",
                 field=f"items[{seqs[i]}].frame",
             )
+    true_speeds = [
+        tas_from_eas(value, float(point[2])) if equivalent else value
+        for (value, equivalent), point in zip(speeds, local, strict=True)
+    ]
     start = np.asarray(scenario.start, dtype=float) * scenario.scale
     points: list[NDArray[np.float64]] = [start]
     groups: list[list[int]] = [[]]
-    leg_speeds: list[float] = [speeds[0]]
-    for point, seq, leg_speed in zip(local, seqs, speeds, strict=True):
+    leg_speeds: list[float] = [true_speeds[0]]
+    for point, seq, leg_speed in zip(local, seqs, true_speeds, strict=True):
         if np.hypot(*(point[:2] - points[-1][:2])) < SAME_POINT_M:
             groups[-1].append(seq)  # reached together with the point before
             continue

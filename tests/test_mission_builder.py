@@ -22,6 +22,7 @@ from mission_planner.mission.builder import (
     write_plan_outputs,
 )
 from mission_planner.mission.formats import read_mission
+from mission_planner.mission.formats.param_file import read_param_file
 from mission_planner.mission.model import Firmware, MavCmd, MavFrame
 from mission_planner.mission.plan_file import (
     PlanDocument,
@@ -70,7 +71,9 @@ def test_ardupilot_mission_sequence_and_relative_altitudes() -> None:
     home, takeoff, speed = mission.items[:3]
     assert (home.frame, home.altitude_m, home.current) == (0, HOME_ALT_M, True)
     assert (takeoff.frame, takeoff.param1, takeoff.altitude_m) == (3, 15.0, 1500.0 - HOME_ALT_M)
-    assert (speed.frame, speed.params) == (2, (0.0, 45.0, -1.0, 0.0))
+    # 45 m/s true airspeed as equivalent airspeed at the waypoints' mean altitude, 1470 m
+    # AMSL (geopotential 1469.7 m): ISA sigma = (1 - 2.25577e-5 * 1469.7)^4.25588 = 0.8663.
+    assert (speed.frame, speed.params) == (2, (0.0, 41.88, -1.0, 0.0))
     waypoints = mission.items[3:8]
     assert [w.altitude_m for w in waypoints] == [z - HOME_ALT_M for _, _, z in WAYPOINTS_M]
     assert all(w.frame == MavFrame.GLOBAL_RELATIVE_ALT for w in waypoints)
@@ -291,7 +294,11 @@ def test_build_mission_takes_a_plan_result_as_it_takes_its_plan_json(tmp_path: P
 
 def test_write_plan_outputs_writes_both_files_that_read_back(tmp_path: Path) -> None:
     document = _plan({}).model_copy(update={"feasible": True, "checks_passed": True})
-    json_path, plan_path, waypoints_path = write_plan_outputs(document, tmp_path / "run")
+    json_path, plan_path, waypoints_path, param_path = write_plan_outputs(
+        document, tmp_path / "run"
+    )
+    assert param_path.name == "mission.param"
+    assert read_param_file(param_path)["AIRSPEED_MAX"] == 42.0  # ceil(41.88 EAS)
     assert (plan_path.name, waypoints_path.name) == ("mission.plan", "mission.waypoints")
     back = read_plan_json(json_path)
     assert back.flyable and back.waypoints_enu_m == document.waypoints_enu_m

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 from mission_planner.mission.builder import build_mission
 from mission_planner.mission.formats import MissionFormat, format_of, write_mission
 from mission_planner.mission.model import Firmware
+from mission_planner.mission.params import write_mission_params
 from mission_planner.mission.plan_file import read_plan_json
 
 
@@ -51,9 +53,10 @@ def run(args: argparse.Namespace) -> int:
     plan = read_plan_json(args.plan_json)
     mission = build_mission(plan, frame=args.frame, firmware=args.firmware, fence=args.fence)
     path = write_mission(mission, args.out, format=kind)
+    params = write_mission_params(mission, plan.scenario_spec, Path(args.out).with_suffix(".param"))
     print(
         f"wrote {path}: {len(mission.items)} items ({mission.firmware.value} numbering), "
-        f"{kind.value} format"
+        f"{kind.value} format; and {params}: the vehicle parameters it relies on"
     )
     if kind is MissionFormat.WAYPOINTS and mission.fence_circles:
         print(

@@ -29,6 +29,7 @@ from mission_planner.mission.model import (
     MissionItem,
     home_item,
 )
+from mission_planner.mission.params import eas_from_tas, write_mission_params
 from mission_planner.mission.plan_file import PlanDocument, write_plan_json
 from mission_planner.path.fillet import corners
 from mission_planner.planning.planner import PlanResult
@@ -158,7 +159,11 @@ def build_mission_from(
             "frame": MavFrame.MISSION,
             "command": MavCmd.DO_CHANGE_SPEED,
             "param1": SPEED_TYPE_AIRSPEED,
-            "param2": scenario.vehicle.cruise_speed_m_s,
+            # The autopilot holds equivalent airspeed; the plan's speed is a true one, so
+            # it is sent as the EAS that means it at the mission's mean altitude (ISA).
+            "param2": round(
+                eas_from_tas(scenario.vehicle.cruise_speed_m_s, float(points[:, 2].mean())), 2
+            ),
             "param3": THROTTLE_NO_CHANGE,
         }
     )
@@ -277,8 +282,9 @@ def build_mission(
 
 
 def write_plan_outputs(plan: PlanDocument, out_dir: str | os.PathLike[str]) -> list[Path]:
-    """Write DIR/plan.json, and DIR/mission.plan and DIR/mission.waypoints (with the
-    scenario's mission settings) when the plan is flyable; the paths written.
+    """Write DIR/plan.json, and DIR/mission.plan, DIR/mission.waypoints (with the
+    scenario's mission settings) and DIR/mission.param (the vehicle parameters the mission
+    relies on) when the plan is flyable; the paths written.
 
     The mission files come first, so plan.json appears only once everything it names is
     there. A mission file is what gets uploaded: none for a plan that is not flyable, and
@@ -290,9 +296,10 @@ def write_plan_outputs(plan: PlanDocument, out_dir: str | os.PathLike[str]) -> l
         mission = build_mission(plan)
         written.append(qgc_plan.write_plan(mission, out / "mission.plan"))
         written.append(wpl.write_waypoints(mission, out / "mission.waypoints"))
+        written.append(write_mission_params(mission, plan.scenario_spec, out / "mission.param"))
     else:
-        for stale in (out / "mission.plan", out / "mission.waypoints"):
-            stale.unlink(missing_ok=True)
+        for stale in ("mission.plan", "mission.waypoints", "mission.param"):
+            (out / stale).unlink(missing_ok=True)
     return [write_plan_json(plan, out), *written]
 
 

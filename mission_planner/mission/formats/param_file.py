@@ -1,0 +1,109 @@
+"""Parameter files (`.param`): Mission Planner's `NAME,VALUE` lines, read and written, and
+QGroundControl's tab-separated `SYS COMP NAME VALUE TYPE` lines, read.
+
+Names are ArduPilot/PX4 parameter ids: at most 16 characters of A-Z, 0-9 and `_` (the
+MAVLink param_id field). Values are finite numbers. `#` starts a comment.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from mission_planner.errors import MissionFileError
+from mission_planner.fileio import write_text_atomic
+
+MAX_PARAM_FILE_BYTES = 4 * 1024 * 1024  # a full ArduPilot dump is about 40 kB
+PARAM_ID_MAX = 16  # MAVLink's param_id is char[16]
+_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
+
+
+def check_param_name(name: str) -> str:
+    """`name` if it can be a MAVLink parameter id; else ValueError saying why."""
+    if not _NAME.fullmatch(name) or len(name) > PARAM_ID_MAX:
+        raise ValueError(
+            f"expected a parameter name of at most {PARAM_ID_MAX} letters, digits and _, "
+            f"starting with a letter, found {name!r:.40}"
+        )
+    return name
+
+
+def parse_param_file(text: str, *, source: str = "<params>") -> dict[str, float]:
+    """The parameters of a Mission Planner or QGroundControl parameter file, in order.
+    A name given twice is refused (which one would the vehicle get?)."""
+    values: dict[str, float] = {}
+    for number, raw in enumerate(text.splitlines(), start=1):
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        fields = [f for f in re.split(r"[,\s]+", line) if f]
+        if len(fields) == 2:  # Mission Planner: NAME,VALUE (or NAME VALUE)
+            name, value_text = fields
+        elif len(fields) == 5 and fields[0].isdigit() and fields[1].isdigit():
+            name, value_text = fields[2], fields[3]  # QGroundControl: SYS COMP NAME VALUE TYPE
+        else:
+            raise MissionFileError(
+                "expected NAME,VALUE (Mission Planner) or SYS COMP NAME VALUE TYPE "
+                f"(QGroundControl), found {raw.strip()!r:.60}",
+                path=source,
+                field=f"line {number}",
+            )
+        try:
+            check_param_name(name)
+            value = float(value_text)
+        except ValueError as exc:
+            problem = str(exc) if "parameter name" in str(exc) else f"not a number: {value_text!r}"
+            raise MissionFileError(problem, path=source, field=f"line {number}") from None
+        if not math.isfinite(value):
+            raise MissionFileError(
+                f"{name}: expected a finite number, found {value_text}",
+                path=source,
+                field=f"line {number}",
+            )
+        if name in values:
+            raise MissionFileError(f"{name} is given twice", path=source, field=f"line {number}")
+        values[name] = value
+    return values
+
+
+def read_param_file(path: str | os.PathLike[str]) -> dict[str, float]:
+    source = str(path)
+    try:
+        with open(path, "rb") as handle:
+            raw = handle.read(MAX_PARAM_FILE_BYTES + 1)
+    except OSError as exc:
+        raise MissionFileError(f"cannot read parameters: {exc.strerror}", path=source) from None
+    if len(raw) > MAX_PARAM_FILE_BYTES:
+        raise MissionFileError("larger than 4 MB: not a parameter file", path=source)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise MissionFileError(f"not UTF-8 text (byte {exc.start})", path=source) from None
+    return parse_param_file(text, source=source)
+
+
+def format_value(value: float) -> str:
+    """As Mission Planner writes them: integers without a point, others in full."""
+    if float(value).is_integer() and abs(value) < 2**53:
+        return str(int(value))
+    return repr(float(value))
+
+
+def format_param_file(values: Mapping[str, float], *, comments: Sequence[str] = ()) -> str:
+    lines = [f"# {c}" if c else "#" for c in comments]
+    for name, value in values.items():
+        check_param_name(name)
+        if not math.isfinite(value):
+            raise ValueError(f"{name}: {value} is not a finite number")
+        lines.append(f"{name},{format_value(value)}")
+    return "\n".join(lines) + "\n"
+
+
+def write_param_file(
+    values: Mapping[str, float], path: str | os.PathLike[str], *, comments: Sequence[str] = ()
+) -> Path:
+    """Write a Mission Planner parameter file atomically (comments first, `# ` each)."""
+    return write_text_atomic(path, format_param_file(values, comments=comments))

@@ -1,0 +1,380 @@
+"""The vehicle parameters a mission relies on (`mission.param`), per firmware, and the
+check of a vehicle's values against them.
+
+A mission file says where to fly; how the vehicle flies it is in its parameters. ArduPlane
+ignores a DO_CHANGE_SPEED outside AIRSPEED_MIN..AIRSPEED_MAX (ArduPlane/commands_logic.cpp,
+`do_change_speed`), banks no further than ROLL_LIMIT_DEG, and flies a loiter radius scaled
+by (TAS/EAS)^2 unless NAVL1_LIM_BANK is set (libraries/AP_L1_Control, `loiter_radius`).
+So the planner writes, beside the mission, the values the plan was checked and flown with;
+`uavplan upload` reads the vehicle's and refuses a vehicle that would fly something else.
+
+Each need has the firmware's names, newest first, with the scale of each (ArduPlane renamed
+ARSPD_FBW_MAX to AIRSPEED_MAX and LIM_ROLL_CD, in centidegrees, to ROLL_LIMIT_DEG): the
+vehicle is read under whichever name it has.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from mission_planner.mission.formats.param_file import read_param_file, write_param_file
+from mission_planner.mission.model import Firmware, MavCmd, MavFrame, Mission
+from mission_planner.planning.scenario import Scenario
+
+Rule = Literal["at_least", "at_most", "equal", "has_bits"]
+
+# ISA troposphere: density ratio sigma = (1 - L h / T0)^(g M / (R L) - 1).
+_ISA_LAPSE_PER_M = 2.25577e-5
+_ISA_DENSITY_EXPONENT = 4.25588
+SPEED_TYPE_AIRSPEED = 0  # DO_CHANGE_SPEED param1: 0 airspeed, 1 ground speed
+
+
+_EARTH_RADIUS_M = 6_356_766.0  # the ISA's, for geopotential altitude
+
+
+def density_ratio(altitude_amsl_m: float) -> float:
+    """ISA density over sea-level density at a geometric altitude, in the troposphere
+    (clamped to -500 m .. 11 km); the standard is written in geopotential altitude."""
+    z = min(max(altitude_amsl_m, -500.0), 11_000.0)
+    h = _EARTH_RADIUS_M * z / (_EARTH_RADIUS_M + z)
+    return float((1.0 - _ISA_LAPSE_PER_M * h) ** _ISA_DENSITY_EXPONENT)
+
+
+def eas_from_tas(tas_m_s: float, altitude_amsl_m: float) -> float:
+    """Equivalent airspeed for a true airspeed at an altitude (ISA): TAS sqrt(sigma)."""
+    return tas_m_s * math.sqrt(density_ratio(altitude_amsl_m))
+
+
+def tas_from_eas(eas_m_s: float, altitude_amsl_m: float) -> float:
+    return eas_m_s / math.sqrt(density_ratio(altitude_amsl_m))
+
+
+@dataclass(frozen=True, kw_only=True)
+class ParamKind:
+    """One parameter a mission relies on, as a firmware names it."""
+
+    key: str
+    names: tuple[str, ...]  # newest first
+    scales: tuple[float, ...]  # the value under names[i] is value * scales[i]
+    rule: Rule
+    why: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class ParamNeed:
+    """A value the mission needs of one parameter (in the unit of `names[0]`)."""
+
+    key: str
+    names: tuple[str, ...]
+    scales: tuple[float, ...]
+    value: float
+    rule: Rule
+    why: str
+
+    def met_by(self, vehicle_value: float, scale: float) -> bool:
+        """Whether the vehicle's value (under a name of `scale`) meets the need."""
+        wanted = self.value * scale
+        tolerance = 1e-6 * max(1.0, abs(wanted))  # float32 storage on the vehicle
+        if self.rule == "at_least":
+            return vehicle_value >= wanted - tolerance
+        if self.rule == "at_most":
+            return vehicle_value <= wanted + tolerance
+        if self.rule == "equal":
+            return abs(vehicle_value - wanted) <= tolerance
+        bits = round(wanted)
+        return (round(vehicle_value) & bits) == bits
+
+    def describe(self, scale: float = 1.0) -> str:
+        wanted = _number(self.value * scale)
+        return {
+            "at_least": f"at least {wanted}",
+            "at_most": f"at most {wanted}",
+            "equal": f"exactly {wanted}",
+            "has_bits": f"bit(s) {wanted} set",
+        }[self.rule]
+
+
+def _kinds(*kinds: ParamKind) -> dict[str, ParamKind]:
+    return {k.key: k for k in kinds}
+
+
+_SPEED_WHY = "the mission's DO_CHANGE_SPEED (equivalent airspeed) is ignored outside the limits"
+KINDS: dict[Firmware, dict[str, ParamKind]] = {
+    Firmware.ARDUPILOT: _kinds(
+        ParamKind(
+            key="airspeed_max",
+            names=("AIRSPEED_MAX", "ARSPD_FBW_MAX"),
+            scales=(1.0, 1.0),
+            rule="at_least",
+            why=_SPEED_WHY,
+        ),
+        ParamKind(
+            key="airspeed_min",
+            names=("AIRSPEED_MIN", "ARSPD_FBW_MIN"),
+            scales=(1.0, 1.0),
+            rule="at_most",
+            why=_SPEED_WHY,
+        ),
+        ParamKind(
+            key="roll_limit",
+            names=("ROLL_LIMIT_DEG", "LIM_ROLL_CD"),
+            scales=(1.0, 100.0),
+            rule="at_least",
+            why="the bank limit the mission's flight was validated with",
+        ),
+        ParamKind(
+            key="loiter_bank",
+            names=("NAVL1_LIM_BANK",),
+            scales=(1.0,),
+            rule="at_least",
+            why="at 0 ArduPlane scales every loiter radius by (TAS/EAS)^2: the circle flown "
+            "is then larger than the one checked",
+        ),
+        ParamKind(
+            key="wp_radius",
+            names=("WP_RADIUS",),
+            scales=(1.0,),
+            rule="at_most",
+            why="start and goal carry no acceptance radius of their own: larger than the "
+            "turn radius, the vehicle leaves them early",
+        ),
+        ParamKind(
+            key="loiter_radius",
+            names=("WP_LOITER_RAD",),
+            scales=(1.0,),
+            rule="equal",
+            why="the loiter radius (negative: counter-clockwise) of the mission's ending",
+        ),
+        ParamKind(
+            key="rtl_altitude",
+            names=("RTL_ALTITUDE", "ALT_HOLD_RTL"),
+            scales=(1.0, 100.0),
+            rule="at_least",
+            why="RTL flies home at this height above home (-1: the current height)",
+        ),
+        ParamKind(
+            key="fence_enable",
+            names=("FENCE_ENABLE",),
+            scales=(1.0,),
+            rule="equal",
+            why="the mission's threat circles are uploaded as exclusion fences",
+        ),
+        ParamKind(
+            key="fence_type",
+            names=("FENCE_TYPE",),
+            scales=(1.0,),
+            rule="has_bits",
+            why="exclusion circles are enforced only with the polygon fence (bit 4) on",
+        ),
+    ),
+    Firmware.PX4: _kinds(
+        ParamKind(
+            key="airspeed_max",
+            names=("FW_AIRSPD_MAX",),
+            scales=(1.0,),
+            rule="at_least",
+            why=_SPEED_WHY,
+        ),
+        ParamKind(
+            key="airspeed_min",
+            names=("FW_AIRSPD_MIN",),
+            scales=(1.0,),
+            rule="at_most",
+            why=_SPEED_WHY,
+        ),
+        ParamKind(
+            key="roll_limit",
+            names=("FW_R_LIM",),
+            scales=(1.0,),
+            rule="at_least",
+            why="the bank limit the mission's flight was validated with",
+        ),
+        ParamKind(
+            key="loiter_radius",
+            names=("NAV_LOITER_RAD",),
+            scales=(1.0,),
+            rule="equal",
+            why="the loiter radius of the mission's ending",
+        ),
+        ParamKind(
+            key="rtl_altitude",
+            names=("RTL_RETURN_ALT",),
+            scales=(1.0,),
+            rule="at_least",
+            why="RTL flies home at this height above home",
+        ),
+    ),
+}
+
+
+def _need(firmware: Firmware, key: str, value: float) -> ParamNeed:
+    kind = KINDS[firmware][key]
+    return ParamNeed(
+        key=key,
+        names=kind.names,
+        scales=kind.scales,
+        value=float(value),
+        rule=kind.rule,
+        why=kind.why,
+    )
+
+
+def commanded_airspeeds_m_s(mission: Mission) -> tuple[float, ...]:
+    """The airspeeds the mission's DO_CHANGE_SPEED items command (as sent: EAS)."""
+    return tuple(
+        item.param2
+        for item in mission.items
+        if item.command == MavCmd.DO_CHANGE_SPEED
+        and round(item.param1) == SPEED_TYPE_AIRSPEED
+        and item.param2 > 0
+    )
+
+
+def mission_needs(mission: Mission, scenario: Scenario) -> tuple[ParamNeed, ...]:
+    """What the vehicle's parameters must be for it to fly `mission` as it was planned,
+    checked and validated over `scenario`."""
+    firmware = mission.firmware
+    kinds = KINDS[firmware]
+    needs: list[ParamNeed] = []
+    speeds = commanded_airspeeds_m_s(mission)
+    if speeds:
+        needs.append(_need(firmware, "airspeed_max", math.ceil(max(speeds))))
+        needs.append(_need(firmware, "airspeed_min", math.floor(min(speeds))))
+    needs.append(_need(firmware, "roll_limit", scenario.simulation.max_bank_deg))
+    radius_min = scenario.vehicle.turn_radius_min_m
+    if "loiter_bank" in kinds:
+        needs.append(_need(firmware, "loiter_bank", scenario.vehicle.max_bank_deg))
+    if "wp_radius" in kinds:
+        needs.append(_need(firmware, "wp_radius", math.floor(radius_min)))
+    loiter = _ending_loiter_radius(mission)
+    if loiter is not None:
+        needs.append(_need(firmware, "loiter_radius", loiter))
+    home_m = mission.planned_home.altitude_m
+    heights = [
+        item.altitude_m - (home_m if item.frame == MavFrame.GLOBAL else 0.0)
+        for item in mission.items
+        if item.command == MavCmd.NAV_WAYPOINT
+        and item.frame in (MavFrame.GLOBAL, MavFrame.GLOBAL_RELATIVE_ALT)
+    ]
+    if heights:
+        needs.append(_need(firmware, "rtl_altitude", math.ceil(max(heights))))
+    if mission.fence_circles and "fence_enable" in kinds:
+        needs.append(_need(firmware, "fence_enable", 1))
+        needs.append(_need(firmware, "fence_type", 4))
+    return tuple(needs)
+
+
+def _ending_loiter_radius(mission: Mission) -> float | None:
+    for item in reversed(mission.items):
+        if item.command in (MavCmd.NAV_LOITER_UNLIM, MavCmd.NAV_LOITER_TURNS):
+            return float(round(item.param3))
+    return None
+
+
+def needs_as_values(needs: Sequence[ParamNeed]) -> dict[str, float]:
+    """What mission.param holds: each need's value under the firmware's newest name."""
+    return {need.names[0]: need.value for need in needs}
+
+
+def needs_from_values(values: Mapping[str, float], firmware: Firmware) -> tuple[ParamNeed, ...]:
+    """The needs a mission.param states. Names it does not know are refused: a parameter
+    file that is not a mission's (a full vehicle dump, say) is not a statement of needs."""
+    by_name = {kind.names[0]: kind for kind in KINDS[firmware].values()}
+    needs: list[ParamNeed] = []
+    for name, value in values.items():
+        kind = by_name.get(name)
+        if kind is None:
+            known = ", ".join(sorted(by_name))
+            raise ValueError(
+                f"{name} is not a parameter a {firmware.value} mission states (expected "
+                f"some of {known})"
+            )
+        needs.append(_need(firmware, kind.key, value))
+    return tuple(needs)
+
+
+def needs_from_param_file(
+    path: str | os.PathLike[str], firmware: Firmware
+) -> tuple[ParamNeed, ...]:
+    """mission.param read back (a MissionFileError names a bad line or name)."""
+    from mission_planner.errors import MissionFileError
+
+    values = read_param_file(path)
+    try:
+        return needs_from_values(values, firmware)
+    except ValueError as exc:
+        raise MissionFileError(str(exc), path=str(path)) from None
+
+
+def write_mission_params(
+    mission: Mission, scenario: Scenario, path: str | os.PathLike[str]
+) -> Path:
+    """Write mission.param: the mission's needs, each with its reason as a comment."""
+    needs = mission_needs(mission, scenario)
+    comments = [
+        f"Parameters the mission relies on ({mission.firmware.value}); written by uavplan.",
+        "uavplan upload checks the vehicle against them; --apply-params sets them.",
+        *(f"{n.names[0]}: {n.describe()}: {n.why}" for n in needs),
+    ]
+    return write_param_file(needs_as_values(needs), path, comments=comments)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ParamFinding:
+    """One need against the vehicle."""
+
+    need: ParamNeed
+    name: str | None  # the name the vehicle has (None: it has none of them)
+    vehicle_value: float | None
+    ok: bool
+    set_to: float | None  # what to set under `name` to meet the need
+
+    def message(self) -> str:
+        need = self.need
+        if self.name is None or self.vehicle_value is None:
+            return (
+                f"the vehicle has none of {', '.join(need.names)}; the mission needs "
+                f"{need.names[0]} {need.describe()} ({need.why})"
+            )
+        scale = need.scales[need.names.index(self.name)]
+        state = "meets" if self.ok else "does not meet"
+        return (
+            f"{self.name} is {_number(self.vehicle_value)} on the vehicle, which {state} "
+            f"the mission's need of {need.describe(scale)} ({need.why})"
+        )
+
+
+def check_vehicle_params(
+    needs: Sequence[ParamNeed], vehicle: Mapping[str, float]
+) -> tuple[ParamFinding, ...]:
+    """Each need against the vehicle's values (read under any of the need's names)."""
+    findings: list[ParamFinding] = []
+    for need in needs:
+        name = next((n for n in need.names if n in vehicle), None)
+        if name is None:
+            findings.append(
+                ParamFinding(need=need, name=None, vehicle_value=None, ok=False, set_to=None)
+            )
+            continue
+        scale = need.scales[need.names.index(name)]
+        value = float(vehicle[name])
+        ok = need.met_by(value, scale)
+        if ok:
+            set_to = None
+        elif need.rule == "has_bits":
+            set_to = float(round(value) | round(need.value * scale))
+        else:
+            set_to = need.value * scale
+        findings.append(
+            ParamFinding(need=need, name=name, vehicle_value=value, ok=ok, set_to=set_to)
+        )
+    return tuple(findings)
+
+
+def _number(value: float) -> str:
+    return str(int(value)) if float(value).is_integer() else f"{value:.6g}"
