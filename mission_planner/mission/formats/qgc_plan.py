@@ -19,6 +19,7 @@ from mission_planner.mission.model import (
     FenceCircle,
     Firmware,
     HomePosition,
+    MavAutopilot,
     MavCmd,
     MavFrame,
     Mission,
@@ -26,10 +27,8 @@ from mission_planner.mission.model import (
     home_item,
 )
 
-# MAV_AUTOPILOT numbers QGroundControl writes as `firmwareType`.
-AUTOPILOT_ARDUPILOTMEGA = 3
-AUTOPILOT_PX4 = 12
-_FIRMWARE_TYPE = {Firmware.ARDUPILOT: AUTOPILOT_ARDUPILOTMEGA, Firmware.PX4: AUTOPILOT_PX4}
+# The MAV_AUTOPILOT numbers QGroundControl writes as `firmwareType`.
+_FIRMWARE_TYPE = {Firmware.ARDUPILOT: MavAutopilot.ARDUPILOTMEGA, Firmware.PX4: MavAutopilot.PX4}
 
 # QGroundControl's AltMode: how the `Altitude` key relates to the item's frame.
 ALT_MODE_MIXED = 0
@@ -278,7 +277,9 @@ def parse_plan(text: str, *, source: str = "<plan>", firmware: Firmware | None =
     if mission_version != 2:
         raise r.fail("mission.version", f"expected mission version 2, found {mission_version}")
     firmware_type = r.integer(r.key(mission, "firmwareType", "mission"), "mission.firmwareType")
-    file_firmware = Firmware.ARDUPILOT if firmware_type == AUTOPILOT_ARDUPILOTMEGA else Firmware.PX4
+    file_firmware = (
+        Firmware.ARDUPILOT if firmware_type == MavAutopilot.ARDUPILOTMEGA else Firmware.PX4
+    )
     vehicle_type = r.integer(mission.get("vehicleType", 1), "mission.vehicleType")
     home_raw = r.array(
         r.key(mission, "plannedHomePosition", "mission"), "mission.plannedHomePosition", length=3
