@@ -193,3 +193,40 @@ def test_a_misspelt_field_is_named_before_the_one_it_leaves_missing(tmp_path: Pa
     message = str(caught.value)
     assert message.startswith("s.yaml: planner.lateral_rang: unknown field"), message
     assert "also planner.lateral_range: required field is missing" in message
+
+
+def _alias_bomb(levels: int = 8) -> str:
+    """9^levels strings from a few hundred bytes of YAML, if anything expands it."""
+    lines = ['  a0: &a0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
+    for i in range(1, levels + 1):
+        lines.append(f"  a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]")
+    return "\n".join(lines)
+
+
+@pytest.mark.parametrize("section", ["simulation", "mission"])
+def test_a_yaml_alias_bomb_is_refused_without_expanding_it(tmp_path: Path, section: str) -> None:
+    text = (MISSIONS / "paper.yaml").read_text()
+    data = yaml.safe_load(text)
+    data.pop(section, None)
+    file = tmp_path / "bomb.yaml"
+    file.write_text(
+        f"x-anchors:\n{_alias_bomb()}\n" + yaml.safe_dump(data) + f"{section}:\n  wind: *a8\n"
+    )
+    with pytest.raises(ScenarioError, match=rf"{section}\.wind: unknown field"):
+        load_scenario(file)
+
+
+@pytest.mark.parametrize(
+    ("content", "problem"),
+    [
+        (b"name: a\nname: b\n", "line 2, column 1: invalid YAML: 'name' is given twice"),
+        (b"\xff\xfename: a\n", "not UTF-8 text"),
+        (b"#" * (16 * 1024 * 1024 + 1), "larger than 16 MB"),
+    ],
+)
+def test_hostile_files_are_refused_by_name(tmp_path: Path, content: bytes, problem: str) -> None:
+    file = tmp_path / "s.yaml"
+    file.write_bytes(content)
+    with pytest.raises(ScenarioError, match=problem) as caught:
+        load_scenario(file)
+    assert str(caught.value).startswith(f"{file}: ")

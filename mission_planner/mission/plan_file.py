@@ -27,6 +27,12 @@ FORMAT_VERSION: Literal[1] = 1
 MAX_PLAN_BYTES = 64 * 1024 * 1024  # a plan of 10^5 path samples is about 10 MB
 
 Point3 = tuple[float, float, float]
+# A local east-north-up frame is a flat-earth approximation: beyond a few hundred km of
+# home it is wrong, and a point 10^9 m away is a corrupt file, not a mission.
+MAX_OFFSET_M = 1_000_000.0
+MIN_ALTITUDE_M = -1_000.0
+MAX_ALTITUDE_M = 100_000.0
+MAX_PATH_POINTS = 1_000_000
 NonNegative = Annotated[float, Field(ge=0)]
 
 
@@ -85,11 +91,22 @@ class PlanDocument(_Doc):
     checks_passed: bool | None = None
     checks: tuple[dict[str, Any], ...] | None = None
 
-    @field_validator("path_enu_m")
+    @field_validator("waypoints_enu_m", "path_enu_m")
     @classmethod
-    def _path_long_enough(cls, value: tuple[Point3, ...] | None) -> tuple[Point3, ...] | None:
-        if value is not None and len(value) < 2:
-            raise ValueError("a smoothed path needs at least two points")
+    def _within_the_local_frame(cls, value: tuple[Point3, ...] | None) -> tuple[Point3, ...] | None:
+        if value is None:
+            return value
+        if len(value) < 2:
+            raise ValueError("a path needs at least two points")
+        if len(value) > MAX_PATH_POINTS:
+            raise ValueError(f"more than {MAX_PATH_POINTS} points")
+        for i, (x, y, z) in enumerate(value):
+            if max(abs(x), abs(y)) > MAX_OFFSET_M or not MIN_ALTITUDE_M <= z <= MAX_ALTITUDE_M:
+                raise ValueError(
+                    f"point {i} ({x:.6g}, {y:.6g}, {z:.6g}) m is outside the local frame: "
+                    f"east and north within {MAX_OFFSET_M:g} m of home, altitude "
+                    f"{MIN_ALTITUDE_M:g} to {MAX_ALTITUDE_M:g} m"
+                )
         return value
 
     @property
