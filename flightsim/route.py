@@ -79,8 +79,10 @@ def route_from_mission(mission: Mission, scenario: Scenario) -> Route:
     speeds: list[tuple[float, bool]] = []
     for item in items:
         if item.command == DO_CHANGE_SPEED:
-            if item.param1 in (0.0, 1.0) and item.param2 > 0:  # airspeed (or ground speed)
-                speed = (item.param2, item.param1 == 0.0)
+            # Only an airspeed changes what the flight holds: a ground speed (type 1) is a
+            # minimum ground speed on ArduPlane, for wind, not a speed to fly.
+            if item.param1 == 0.0 and item.param2 > 0:
+                speed = (item.param2, True)
             continue
         if item.command in _DONE_OR_END:
             if item.command != NAV_TAKEOFF:

@@ -1,11 +1,14 @@
 """Real MAVLink peers on 127.0.0.1 for tests: a MAVSDK autopilot, our own pymavlink vehicle
 (error ACKs, signature checks) with its minimal vehicle side `MissionServer`, a seeded lossy
 UDP relay, `uavplan sitl` as a child process, and `RecordingLink`, a `Link` wrapper that
-keeps what went each way. Ports are picked free."""
+keeps what went each way. Ports are picked free. For the parameter protocol: MAVSDK's
+ParamServer (`MavsdkAutopilot(params=...)`) and our vehicle with the SITL vehicle's
+parameter server (`PymavlinkVehicle(params=...)`, `LimitedParams` to clamp or refuse)."""
 
 from __future__ import annotations
 
 import ctypes
+import math
 import os
 import queue
 import random
@@ -18,13 +21,19 @@ import threading
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import numpy
+from pymavlink.dialects.v20 import ardupilotmega as mavlink_dialect
+
+from flightsim.sitl.param_server import ParamServer, ParamStore
+from flightsim.sitl.params import ARDUPLANE_PARAMS, ParamSpec, VehicleParams
 from mission_planner.link.mavlink import (
     Link,
     MavlinkLink,
+    MavState,
     MissionAck,
     MissionClearAll,
     MissionCount,
@@ -34,9 +43,12 @@ from mission_planner.link.mavlink import (
     MissionRequestList,
     MissionResult,
     MissionType,
+    ParamRequestList,
+    ParamRequestRead,
+    ParamSet,
 )
 from mission_planner.link.transfer import Timing
-from mission_planner.mission.model import MavAutopilot, MavFrame, MavType, MissionItem
+from mission_planner.mission.model import MavAutopilot, MavCmd, MavFrame, MavType, MissionItem
 
 LOCALHOST = "127.0.0.1"
 ROOT = Path(__file__).resolve().parents[1]
@@ -85,10 +97,17 @@ class MavsdkAutopilot:
     default); the lossy tests shorten it for a 127.0.0.1 round trip of well under 1 ms.
     """
 
-    def __init__(self, *, timeout_s: float | None = None, sends: bool = False) -> None:
+    def __init__(
+        self,
+        *,
+        timeout_s: float | None = None,
+        sends: bool = False,
+        params: Mapping[str, int | float] | None = None,
+    ) -> None:
         import mavsdk
         from mavsdk.cmavsdk_loader import _cmavsdk_lib
         from mavsdk.plugins.mission_raw_server import MissionRawServer
+        from mavsdk.plugins.param_server import ParamServer as MavsdkParamServer
 
         self.port = free_udp_port()
         self.url = f"udp://:{self.port}" if sends else f"udpout:{LOCALHOST}:{self.port}"
@@ -107,6 +126,23 @@ class MavsdkAutopilot:
             raise RuntimeError(f"MAVSDK could not open {direction} {self.port}: {result!r}")
         self._server = MissionRawServer(self._mavsdk.server_component())
         self._server.subscribe_incoming_mission(self._on_mission)
+        # `params`: MAVSDK's ParamServer plugin serves them (ints as INT32, floats as
+        # REAL32, both bytewise: MAVSDK's heartbeat says MAV_AUTOPILOT_GENERIC).
+        self.param_server: Any = None
+        if params is not None:
+            self.param_server = MavsdkParamServer(self._mavsdk.server_component())
+            for name, value in params.items():
+                if isinstance(value, int):
+                    self.param_server.provide_param_int(name, value)
+                else:
+                    self.param_server.provide_param_float(name, value)
+        self._param_types = {name: type(value) for name, value in (params or {}).items()}
+
+    def param(self, name: str) -> int | float:
+        """What MAVSDK's ParamServer holds for `name` (its own view, not over MAVLink)."""
+        if self._param_types[name] is int:
+            return int(self.param_server.retrieve_param_int(name))
+        return float(self.param_server.retrieve_param_float(name))
 
     def _on_mission(self, result: Any, plan: Any, _user_data: Any) -> None:
         items = tuple(_item_from_mavsdk(raw) for raw in plan.mission_items)
@@ -288,10 +324,131 @@ class MissionServer:
 # ---------------------------------------------------------------------------------------
 
 
+class LimitedParams(VehicleParams):
+    """The SITL vehicle's parameter table with some values clamped to a range (as PX4's
+    and some ArduPilot parameters are) and some read-only (ArduPilot answers a write to
+    those with the value it keeps)."""
+
+    def __init__(
+        self,
+        overrides: Mapping[str, float] | None = None,
+        *,
+        limits: Mapping[str, tuple[float, float]] | None = None,
+        read_only: Sequence[str] = (),
+        specs: Sequence[ParamSpec] = ARDUPLANE_PARAMS,
+    ) -> None:
+        self.limits = dict(limits or {})
+        self.read_only = frozenset(read_only)
+        super().__init__(overrides, specs=specs)
+
+    def set(self, name: str, value: float) -> float | None:
+        if name in self.read_only:
+            return self.get(name)
+        if name in self.limits:
+            low, high = self.limits[name]
+            value = min(max(value, low), high)
+        return super().set(name, value)
+
+
+# What ArduPlane keeps of a mission, written here from its sources (AP_Mission.cpp's
+# mavlink_int_to_mission_cmd and mission_cmd_to_mavlink_int, MissionItemProtocol_Fence.cpp,
+# AC_PolyFence_loader.cpp) and independently of mission_planner.link.transfer, so that
+# verify's rules are tested against a second reading, not against themselves. Only the
+# commands of the tests' missions are converted (waypoint, take-off, speed, return, land,
+# unlimited loiter); others keep their params as sent.
+_AP_LOCATION = frozenset(
+    getattr(mavlink_dialect, f"MAV_CMD_{name}")
+    for name in (
+        "NAV_WAYPOINT", "NAV_LOITER_UNLIM", "NAV_LOITER_TURNS", "NAV_LOITER_TIME", "NAV_LAND",
+        "NAV_TAKEOFF", "NAV_CONTINUE_AND_CHANGE_ALT", "NAV_LOITER_TO_ALT",
+        "NAV_SPLINE_WAYPOINT", "NAV_GUIDED_ENABLE", "DO_SET_HOME", "DO_LAND_START",
+        "DO_GO_AROUND", "DO_SET_ROI", "NAV_VTOL_TAKEOFF", "NAV_VTOL_LAND", "NAV_PAYLOAD_PLACE",
+    )
+)  # fmt: skip
+
+
+def _c_uint(value: float, limit: int) -> float:
+    """A float assigned to a C unsigned integer: truncated (in range, as sent here)."""
+    return float(min(int(value), limit))
+
+
+def arduplane_keeps(item: MissionItem) -> MissionItem:
+    """`item` (a mission item after seq 0, as it arrived) as ArduPlane reads it back."""
+    f32 = numpy.float32
+    p1, p2, p3, p4 = (float(f32(p)) for p in item.params)
+    cmd = item.command
+    if cmd == MavCmd.NAV_WAYPOINT:  # ArduPlane: acceptance and pass-by radius, a byte each
+        p1, p2, p3, p4 = 0.0, _c_uint(p2, 255), _c_uint(p3, 255), 0.0
+    elif cmd in (MavCmd.NAV_TAKEOFF, MavCmd.DO_LAND_START, MavCmd.NAV_RETURN_TO_LAUNCH):
+        p1, p2, p3, p4 = (_c_uint(p1, 65535) if cmd == MavCmd.NAV_TAKEOFF else 0.0), 0.0, 0.0, 0.0
+    elif cmd == MavCmd.DO_CHANGE_SPEED:  # speed_type uint8, speed and throttle floats
+        p1, p4 = _c_uint(p1, 255), 0.0
+    elif cmd == MavCmd.NAV_LOITER_UNLIM:  # |radius| in uint16 p1, the sign in loiter_ccw
+        p1, p2, p3, p4 = 0.0, 0.0, math.copysign(_c_uint(abs(p3), 65535), p3), 0.0
+    elif cmd == MavCmd.NAV_LAND:
+        p1, p2, p3, p4 = _c_uint(p1, 65535), 0.0, 0.0, (-1.0 if p4 < 0 else 1.0)
+    if cmd not in _AP_LOCATION:  # no Location: frame 0 and x, y, z 0 on the way back
+        return replace(item, frame=MavFrame.GLOBAL, param1=p1, param2=p2, param3=p3,
+                       param4=p4, latitude_deg=0.0, longitude_deg=0.0, altitude_m=0.0,
+                       autocontinue=True)  # fmt: skip
+    frame = {MavFrame.GLOBAL_RELATIVE_ALT: MavFrame.GLOBAL_RELATIVE_ALT,
+             MavFrame.GLOBAL_RELATIVE_ALT_INT: MavFrame.GLOBAL_RELATIVE_ALT,
+             MavFrame.GLOBAL_TERRAIN_ALT: MavFrame.GLOBAL_TERRAIN_ALT,
+             MavFrame.GLOBAL_TERRAIN_ALT_INT: MavFrame.GLOBAL_TERRAIN_ALT}.get(
+                 item.frame, MavFrame.GLOBAL)  # fmt: skip
+    centimetres = int(f32(item.altitude_m) * f32(100.0))  # int32 alt = z * 100.0f
+    altitude = float(f32(centimetres) * f32(0.01))  # z = alt * 0.01f
+    return replace(item, frame=frame, param1=p1, param2=p2, param3=p3, param4=p4,
+                   altitude_m=altitude, autocontinue=True)  # fmt: skip
+
+
+def arduplane_keeps_fence(item: MissionItem) -> MissionItem:
+    """A geofence item as ArduPilot reads it back."""
+    radius = float(numpy.float32(item.param1))
+    if radius - int(radius) < 0.001:  # write_fence: stored as a uint32 then
+        radius = float(int(radius))
+    return replace(item, frame=MavFrame.GLOBAL, autocontinue=False, param1=radius,
+                   param2=0.0, param3=0.0, param4=0.0, altitude_m=0.0)  # fmt: skip
+
+
+class ArduPlaneServer(MissionServer):
+    """`MissionServer` keeping lists as ArduPlane does: whole truncated centimetres, params
+    packed per command, frame 0 for commands without a position, autocontinue 1; fence
+    items with autocontinue 0, frame 0 and z 0; seq 0 read back as its own `home`. Until
+    `ready_at` (time.monotonic(); `PymavlinkVehicle(boot_s=...)` sets it) it answers every
+    MISSION_COUNT with MAV_MISSION_NO_SPACE, as a booting ArduPilot does."""
+
+    def __init__(self, *, home: MissionItem, timing: Timing | None = None) -> None:
+        super().__init__(timing=timing or Timing(item_timeout_s=0.1))
+        self.home = home
+        self.ready_at = 0.0
+        self.refused_while_starting = 0
+
+    def _handle(self, message: MissionMessage, now: float) -> list[MissionMessage]:
+        if isinstance(message, MissionCount) and now < self.ready_at:
+            self.refused_while_starting += 1
+            return [MissionAck(result=MissionResult.NO_SPACE, mission_type=message.mission_type)]
+        before = self.uploads_completed
+        replies = super()._handle(message, now)
+        if self.uploads_completed != before:
+            mt = message.mission_type  # type: ignore[union-attr]
+            held = self.lists[mt]
+            if mt == MissionType.MISSION:
+                kept = [arduplane_keeps(item) for item in held[1:]]
+                self.lists[mt] = (replace(self.home, seq=0), *kept) if held else ()
+            elif mt == MissionType.FENCE:
+                self.lists[mt] = tuple(arduplane_keeps_fence(item) for item in held)
+        return replies
+
+
 class PymavlinkVehicle:
     """Our own small vehicle: `MissionServer` behind a pymavlink link on a free UDP port,
     with ArduPilot's heartbeat. For what MAVSDK cannot do: error ACKs (`refuse`), signature
-    checks (`signing_key`)."""
+    checks (`signing_key`). Without `params` it has no parameter protocol (it answers no
+    PARAM_* request); with them it serves them with the SITL vehicle's `ParamServer`.
+
+    `boot_s`: its heartbeat says `boot_state` (BOOT) for that long, then STANDBY (never,
+    for math.inf); an `ArduPlaneServer` refuses uploads until `storage_lag_s` after that."""
 
     def __init__(
         self,
@@ -300,6 +457,10 @@ class PymavlinkVehicle:
         signing_key: bytes | None = None,
         timing: Timing | None = None,
         server: MissionServer | None = None,
+        params: ParamStore | None = None,
+        boot_s: float = 0.0,
+        boot_state: int = MavState.BOOT,
+        storage_lag_s: float = 0.0,
     ) -> None:
         self.port = free_udp_port()
         self.url = f"udpout:{LOCALHOST}:{self.port}"
@@ -315,13 +476,50 @@ class PymavlinkVehicle:
             signing_key=signing_key,
             learn_peer=True,
         )
+        self._boot_timer: threading.Timer | None = None
+        if boot_s > 0:
+            self.link.heartbeat_state = (0, 0, boot_state)
+            if math.isfinite(boot_s):
+                self._boot_timer = threading.Timer(boot_s, self._booted)
+                self._boot_timer.start()
+        if isinstance(self.server, ArduPlaneServer):
+            self.server.ready_at = time.monotonic() + boot_s + storage_lag_s
         self._stop = threading.Event()
+        self.params = params
+        self.param_server = ParamServer(params) if params is not None else None
         self._thread = threading.Thread(
-            target=self.server.serve, args=(self.link, self._stop), daemon=True
+            target=self.server.serve if params is None else self._serve,
+            args=(self.link, self._stop),
+            daemon=True,
         )
         self._thread.start()
 
+    def _serve(self, link: MavlinkLink, stop: threading.Event) -> None:
+        """`MissionServer.serve` with parameter requests answered too."""
+        assert self.param_server is not None
+        mission_peer = (0, 0)
+        while not stop.is_set():
+            received = link.receive_from(time.monotonic() + 0.02)
+            now = time.monotonic()
+            replies: list[Any] = []
+            if received is not None:
+                message = received.message
+                if isinstance(message, ParamRequestRead | ParamRequestList | ParamSet):
+                    replies += self.param_server.handle(message, received.sender, now)
+                elif isinstance(message, MissionMessage):
+                    mission_peer = received.sender
+                    replies += [(m, mission_peer) for m in self.server.handle(message, now)]
+            replies += [(m, mission_peer) for m in self.server.poll(now)]
+            replies += self.param_server.poll(now)
+            for reply, target in replies:
+                link.send_to(reply, target)
+
+    def _booted(self) -> None:
+        self.link.heartbeat_state = (0, 0, MavState.STANDBY)
+
     def close(self) -> None:
+        if self._boot_timer is not None:
+            self._boot_timer.cancel()
         self._stop.set()
         self._thread.join(timeout=5)
         self.link.close()
@@ -457,6 +655,7 @@ class SitlProcess:
         *extra: str,
         speedup: float = 50.0,
         out: Path | None = None,
+        ready: str = "ready:",
     ) -> None:
         args = [sys.executable, "-m", "mission_planner", "sitl", "--scenario", str(scenario)]
         if connect is not None:  # None: the vehicle's default URL
@@ -475,7 +674,7 @@ class SitlProcess:
         self.lines: queue.Queue[str] = queue.Queue()
         self.output: list[str] = []
         threading.Thread(target=self._read, daemon=True).start()
-        self.wait_for("ready:", timeout_s=30)
+        self.wait_for(ready, timeout_s=30)  # "ready:" once booted; "link up:" before
 
     def _read(self) -> None:
         assert self.proc.stdout is not None
@@ -517,3 +716,59 @@ def sitl_process(
         yield vehicle
     finally:
         vehicle.stop()
+
+
+# ---------------------------------------------------------------------------------------
+
+MAVPROXY = Path(sys.executable).with_name("mavproxy.py")
+
+
+class MavproxyConsole:
+    """MAVProxy as a second ground station, driven through its stdin (`say`) and read line
+    by line (`expect`): an independent client of a vehicle's protocols."""
+
+    def __init__(self, master: str, state_dir: Path, *, modules: str = "param") -> None:
+        self.proc = subprocess.Popen(
+            [str(MAVPROXY), f"--master={master}", "--mav20", f"--default-modules={modules}",
+             f"--state-basedir={state_dir}"],
+            cwd=state_dir, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT, text=True,
+        )  # fmt: skip
+        self.lines: queue.Queue[str] = queue.Queue()
+        self.seen: list[str] = []
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            self.seen.append(line)
+            self.lines.put(line)
+
+    def expect(self, text: str, timeout_s: float = 20) -> str:
+        """The next line holding `text` (AssertionError, with all output, if none comes)."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            try:
+                line = self.lines.get(timeout=0.1)
+            except queue.Empty:
+                continue
+            if text in line:
+                return line
+        raise AssertionError(f"MAVProxy never said {text!r}:\n{''.join(self.seen)}")
+
+    def say(self, text: str) -> None:
+        assert self.proc.stdin is not None
+        self.proc.stdin.write(text + "\n")
+        self.proc.stdin.flush()
+
+    def close(self) -> None:
+        if self.proc.stdin is not None:
+            self.proc.stdin.close()
+        self.proc.terminate()
+        self.proc.wait(timeout=10)
+
+    def __enter__(self) -> MavproxyConsole:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()

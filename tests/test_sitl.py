@@ -20,12 +20,17 @@ from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from flightsim.sitl import arduplane, storage
 from flightsim.sitl.missions import VehicleMissions
+from flightsim.sitl.params import VehicleParams
+from flightsim.sitl.storage import stored_mission_item
 from mission_planner import cli
+from mission_planner.errors import UserError
 from mission_planner.link.mavlink import (
     MissionAck,
     MissionClearAll,
@@ -34,11 +39,13 @@ from mission_planner.link.mavlink import (
     MissionRequest,
     MissionRequestList,
     MissionResult,
+    StatusText,
 )
 from mission_planner.link.transfer import Timing
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import read_mission, write_mission
 from mission_planner.mission.model import MissionItem, home_item
+from mission_planner.mission.params import density_ratio
 from mission_planner.planning.scenario import load_scenario
 
 from handmade import paper_zigzag_m
@@ -77,13 +84,14 @@ class Sitl(SitlProcess):
         *extra: str,
         listen: bool = False,
         connect: str | None = "",
+        ready: str = "ready:",
     ) -> None:
         self.port = free_udp_port() if connect is not None else 14550
         here, there = ("udpout", "udpin") if listen else ("udpin", "udpout")
         self.url = f"{here}:{LOCALHOST}:{self.port}"  # the ground station's side
         if connect == "":
             connect = f"{there}:{LOCALHOST}:{self.port}"
-        super().__init__(SCENARIO, connect, *extra, speedup=SPEEDUP, out=out)
+        super().__init__(SCENARIO, connect, *extra, speedup=SPEEDUP, out=out, ready=ready)
 
 
 @pytest.fixture
@@ -91,9 +99,13 @@ def start_sitl() -> Iterator[type[Sitl]]:
     started: list[Sitl] = []
 
     def start(
-        out: Path | None = None, *extra: str, listen: bool = False, connect: str | None = ""
+        out: Path | None = None,
+        *extra: str,
+        listen: bool = False,
+        connect: str | None = "",
+        ready: str = "ready:",
     ) -> Sitl:
-        vehicle = Sitl(out, *extra, listen=listen, connect=connect)
+        vehicle = Sitl(out, *extra, listen=listen, connect=connect, ready=ready)
         started.append(vehicle)
         return vehicle
 
@@ -132,7 +144,7 @@ def gcs(port: int, system_id: int = 250):  # type: ignore[no-untyped-def]
     return conn
 
 
-def recv(conn, kind: str, timeout_s: float = 10.0, **match):  # type: ignore[no-untyped-def]
+def recv(conn, kind: str | list[str], timeout_s: float = 10.0, **match):  # type: ignore[no-untyped-def]
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         msg = conn.recv_match(type=kind, blocking=True, timeout=0.2)
@@ -165,10 +177,11 @@ def served() -> VehicleMissions:
     return VehicleMissions(home=HOME, timing=Timing(item_timeout_s=0.1, retries=2), capacity=20)
 
 
-def upload(server: VehicleMissions, items: list[MissionItem], sender=A) -> list:  # type: ignore[no-untyped-def]
-    replies = server.handle(MissionCount(count=len(items)), sender, 0.0)
+def upload(server: VehicleMissions, items: list[MissionItem], sender=A, mission_type=0) -> list:  # type: ignore[no-untyped-def]
+    replies = server.handle(MissionCount(count=len(items), mission_type=mission_type), sender, 0.0)
     for item in items:
-        replies += server.handle(MissionItemMessage(item=item), sender, 0.0)
+        message = MissionItemMessage(item=item, mission_type=mission_type)
+        replies += server.handle(message, sender, 0.0)
     return replies
 
 
@@ -196,10 +209,12 @@ def test_a_complete_upload_is_committed_with_the_vehicle_home_at_seq_0() -> None
             MissionResult.UNSUPPORTED,
         ),  # a fence circle in the mission list
         (waypoint(1, lat=91.0), MissionResult.INVALID_PARAM5_X),
+        (waypoint(1, altitude_m=83000.0), MissionResult.INVALID_PARAM7),  # 24-bit altitude
         (
-            waypoint(1, frame=4, command=178),
-            MissionResult.UNSUPPORTED_FRAME,
-        ),  # DO_ in a local frame
+            waypoint(1, command=178, param2=math.nan),
+            MissionResult.INVALID_PARAM2,
+        ),  # AP_Mission::sanity_check_params
+        (waypoint(1, command=82), MissionResult.UNSUPPORTED),  # ArduPlane takes no splines
     ],
 )
 def test_a_bad_item_ends_the_upload_with_its_result_and_keeps_the_old_mission(
@@ -217,7 +232,8 @@ def test_a_bad_item_ends_the_upload_with_its_result_and_keeps_the_old_mission(
 def test_wrong_sequence_and_counts_get_their_result_codes() -> None:
     server = served()
     assert server.handle(MissionCount(count=21), A, 0.0) == [
-        (MissionAck(result=MissionResult.NO_SPACE), A)
+        (MissionAck(result=MissionResult.NO_SPACE), A),
+        (StatusText(severity=4, text="Only 20 items are supported"), (0, 0)),
     ]
     assert server.handle(MissionCount(count=3, mission_type=7), A, 0.0) == [
         (MissionAck(result=MissionResult.UNSUPPORTED, mission_type=7), A)
@@ -483,11 +499,16 @@ def test_mavproxy_loads_a_waypoints_file_and_lists_it_back(
     row = re.compile(r"\b(?:16|17|22|178) \d+ -?\d+\.\d{10} -?\d+\.\d{10} -?\d+\.\d{6} p1=")
     listed = row.findall("".join(seen))
     assert len(listed) == 11, "".join(seen)
-    # What MAVProxy saved from its `wp list` is the file it loaded (to its 6 decimals).
+    # What MAVProxy saved from its `wp list` is the file it loaded, as ArduPlane stores it
+    # (DO_CHANGE_SPEED in frame 0, altitudes in whole centimetres): equal by its rules.
     saved = tmp_path / "listed.waypoints"
     saved.write_text((tmp_path / "way.txt").read_text())
     original = read_mission(waypoints)
-    assert same_mission(read_mission(saved).items, original.items, deg_tol=1e-6)
+    listed_items = read_mission(saved).items
+    kept = tuple(stored_mission_item(item) for item in original.items)
+    assert same_mission(listed_items, kept, deg_tol=1e-6)  # MAVProxy writes 6 decimals
+    speed = next(i for i in listed_items if i.command == 178)
+    assert speed.frame == 0  # not the file's 2: what the vehicle keeps
     ours = tmp_path / "ours.waypoints"
     assert uavplan(monkeypatch, "download", "--connect", vehicle.url, "--out", str(ours)) == 0
     assert same_mission(read_mission(ours).items, original.items)
@@ -638,14 +659,17 @@ def test_modes_commands_and_telemetry_and_a_clean_stop_mid_flight(
     assert command(conn, 224, 99) == 4  # no item 99
     assert command(conn, 400, 1) == 0
     armed = recv(conn, "HEARTBEAT", type=1)
-    assert (armed.base_mode & 128, armed.system_status) == (128, 4)
+    # Armed on the ground is STANDBY: ArduPlane says ACTIVE only once is_flying().
+    assert (armed.base_mode & 128, armed.system_status) == (128, 3)
     assert command(conn, 300) == 0  # MISSION_START
     reached = recv(conn, "MISSION_ITEM_REACHED", timeout_s=20, seq=4)
     assert reached is not None
     assert recv(conn, "HEARTBEAT", type=1).custom_mode == 10
     assert command(conn, 400, 0) == 4  # no disarming in the air
-    assert command(conn, 176, 1, 12) == 0  # LOITER pauses the mission
-    assert recv(conn, "MISSION_CURRENT", mission_state=4).total == 11
+    assert recv(conn, "HEARTBEAT", type=1).system_status == 4  # flying: ACTIVE
+    assert command(conn, 176, 1, 12) == 0  # LOITER stops the mission (ModeAuto::_exit)
+    # MISSION_STATE_NOT_STARTED, as AP_Mission's MISSION_STOPPED; total without home.
+    assert recv(conn, "MISSION_CURRENT", mission_state=2).total == 10
     assert command(conn, 176, 1, 10) == 0  # AUTO resumes it
     recv(conn, "MISSION_CURRENT", mission_state=3)
     conn.close()
@@ -667,7 +691,8 @@ def test_loiter_and_rtl_circle_and_auto_then_finishes_the_mission(tmp_path: Path
 
     scenario = load_scenario(SCENARIO)
     mission = build_mission_from(scenario, paper_zigzag_m(scenario))
-    options = SitlOptions(speedup=20.0, out_dir=tmp_path)
+    # Booted at once, and RTL at the altitude held (ArduPlane's RTL_ALTITUDE -1).
+    options = SitlOptions(speedup=20.0, out_dir=tmp_path, boot_s=0.0, params={"RTL_ALTITUDE": -1})
     vehicle = SitlVehicle(scenario, SimulationSpec(), options, say=lambda _text: None)
     clock = [time.monotonic()]
 
@@ -701,7 +726,7 @@ def test_loiter_and_rtl_circle_and_auto_then_finishes_the_mission(tmp_path: Path
         assert orbit is not None
         if centre is not None:
             assert (orbit.x_m, orbit.y_m) == centre
-        assert vehicle._mission_current().mission_state == 4  # MISSION_STATE_PAUSED
+        assert vehicle._mission_current().mission_state == 2  # stopped: NOT_STARTED
         last = fly(400)[-60:]
         radii = [math.hypot(x - orbit.x_m, y - orbit.y_m) for x, y, _ in last]
         assert all(abs(r - orbit.radius_m) < 15.0 for r in radii)
@@ -712,3 +737,455 @@ def test_loiter_and_rtl_circle_and_auto_then_finishes_the_mission(tmp_path: Path
     assert vehicle.reached_seq == len(mission.items) - 1
     report = json.loads((tmp_path / "validation.json").read_text())
     assert report["completed"] and report["waypoints_reached"] == 8
+
+
+# ---------------------------------------------------------------------------------------
+# As ArduPlane: its parameters, what it stores, how it flies them, its boot and its clock
+# (each rule's ArduPilot source is in docs/sitl.md).
+
+ARDUPLANE_DEFAULTS = [  # name, MAV_PARAM_TYPE (2 INT8, 4 INT16, 9 REAL32), 4.7-dev default
+    ("AIRSPEED_MIN", 4, 9.0),
+    ("AIRSPEED_MAX", 4, 22.0),
+    ("AIRSPEED_CRUISE", 9, 12.0),
+    ("ROLL_LIMIT_DEG", 9, 45.0),
+    ("PTCH_LIM_MAX_DEG", 9, 20.0),
+    ("PTCH_LIM_MIN_DEG", 9, -25.0),
+    ("WP_RADIUS", 4, 90.0),
+    ("WP_LOITER_RAD", 4, 60.0),
+    ("RTL_RADIUS", 4, 0.0),
+    ("RTL_ALTITUDE", 9, 100.0),
+    ("FENCE_ENABLE", 2, 0.0),
+    ("FENCE_TYPE", 2, 4.0),
+    ("FENCE_ACTION", 2, 1.0),
+    ("NAVL1_LIM_BANK", 9, 0.0),
+    ("MAV_SYSID", 4, 1.0),
+    ("MAV_GCS_SYSID", 4, 255.0),
+]
+
+
+@pytest.mark.parametrize(("name", "param_type", "default"), ARDUPLANE_DEFAULTS)
+def test_parameters_have_arduplanes_names_types_and_defaults(
+    name: str, param_type: int, default: float
+) -> None:
+    params = VehicleParams()
+    assert (params.get(name), params.type_of(name)) == (default, param_type)
+    index = params.index(name)
+    assert index is not None and params.names()[index] == name
+    assert len(params) == len(params.names()) == len(set(params.names()))
+
+
+def test_the_names_arduplane_retired_are_unknown() -> None:
+    params = VehicleParams()
+    for old in ("ARSPD_FBW_MIN", "ARSPD_FBW_MAX", "TRIM_ARSPD_CM", "LIM_ROLL_CD",
+                "ALT_HOLD_RTL", "SYSID_THISMAV", "SYSID_MYGCS"):  # fmt: skip
+        assert params.get(old) is None and params.set(old, 1.0) is None and old not in params
+    with pytest.raises(UserError, match="no parameter ARSPD_FBW_MAX"):
+        VehicleParams({"ARSPD_FBW_MAX": 30.0})
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "stored"),
+    [
+        ("WP_RADIUS", 2.9999998, 3.0),  # set_float adds 0.01 before truncating
+        ("WP_RADIUS", 89.98, 89.0),
+        ("WP_RADIUS", -3.5, -3.0),  # towards zero
+        ("WP_RADIUS", 1e9, 32767.0),  # clamped to int16
+        ("FENCE_TYPE", 300.0, 127.0),  # and int8
+        ("FENCE_TYPE", -300.0, -128.0),
+        ("AIRSPEED_CRUISE", 0.1, float(np.float32(0.1))),  # a float32
+        ("ROLL_LIMIT_DEG", 95.0, 95.0),  # @Range is for ground stations: no clamp
+        ("AIRSPEED_MAX", math.nan, None),  # ignored
+        ("AIRSPEED_MAX", math.inf, None),
+    ],
+)
+def test_a_value_is_stored_as_ap_param_set_float_stores_it(
+    name: str, value: float, stored: float | None
+) -> None:
+    params = VehicleParams()
+    before = params.get(name)
+    assert params.set(name, value) == stored
+    assert params.get(name) == (before if stored is None else stored)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.sampled_from([n for n, _, _ in ARDUPLANE_DEFAULTS]),
+    st.floats(min_value=-1e6, max_value=1e6, allow_nan=False),
+)
+def test_a_stored_value_stores_as_itself(name: str, value: float) -> None:
+    params = VehicleParams()
+    stored = params.set(name, value)
+    assert stored is not None and params.set(name, stored) == stored
+    if params.type_of(name) != 9:
+        assert stored == math.trunc(stored)
+
+
+def wp(**changes: float) -> MissionItem:
+    return waypoint(1, **changes)
+
+
+F32 = storage.f32
+
+
+@pytest.mark.parametrize(
+    ("sent", "read_back"),
+    [
+        (  # no location: frame 0 (MAV_FRAME_GLOBAL), no x/y/z; speed type a byte
+            replace(wp(command=178, frame=2, param1=0.7, param2=41.7, param3=-1.0), altitude_m=5.0),
+            MissionItem(seq=1, frame=0, command=178, param2=F32(41.7), param3=-1.0),
+        ),
+        (  # one byte each for acceptance radius and pass-by; no hold time; INT frame not kept
+            wp(frame=6, param1=5.0, param2=300.0, param3=2.7, altitude_m=123.456),
+            wp(frame=3, param2=255.0, param3=2.0, altitude_m=F32(123.45)),
+        ),
+        (wp(altitude_m=-1.999), wp(altitude_m=F32(-1.99))),  # whole cm, truncated
+        (wp(altitude_m=882.5), wp(altitude_m=882.5)),
+        (wp(frame=2), wp(frame=0)),  # MAV_FRAME_MISSION: an absolute altitude
+        (wp(frame=11), wp(frame=10)),
+        (wp(param4=math.nan), wp()),  # the yaw is not kept
+        (wp(command=17, param3=-429.7), wp(command=17, param3=-429.0)),  # uint16, sign apart
+        (wp(command=18, param1=2.5, param3=305.0), wp(command=18, param1=2.0, param3=300.0)),
+        (wp(command=18, param3=-42.0, param4=3.0), wp(command=18, param3=-42.0, param4=1.0)),
+        (wp(command=19, param1=30.9, param3=-5.0), wp(command=19, param1=30.0, param3=-1.0)),
+        (wp(command=22, param1=15.7), wp(command=22, param1=15.0)),  # take-off pitch in p1
+        (
+            replace(wp(command=20), altitude_m=0.0),
+            MissionItem(seq=1, frame=0, command=20),  # RTL: nothing kept at all
+        ),
+        (  # DO_LAND_START has a location, and keeps it
+            wp(command=189, param1=3.0),
+            wp(command=189),
+        ),
+    ],
+)
+def test_items_read_back_as_arduplane_stores_them(
+    sent: MissionItem, read_back: MissionItem
+) -> None:
+    assert storage.check_mission_item(sent) == MissionResult.ACCEPTED
+    assert storage.stored_mission_item(sent) == read_back
+
+
+def test_fence_items_read_back_with_autocontinue_frame_and_z_zero() -> None:
+    circle = MissionItem(seq=0, frame=3, command=5004, param1=500.0004, param2=7.0,
+                         latitude_deg=47.41, longitude_deg=8.58, altitude_m=123.0)  # fmt: skip
+    vertex = replace(circle, seq=1, command=5001, param1=3.0)
+    assert storage.stored_fence_item(circle) == MissionItem(
+        seq=0, frame=0, command=5004, param1=500.0, latitude_deg=47.41, longitude_deg=8.58,
+        autocontinue=False,
+    )  # fmt: skip
+    assert storage.stored_fence_item(replace(circle, param1=150.7)).param1 == F32(150.7)
+    stored_vertex = storage.stored_fence_item(vertex)
+    assert (stored_vertex.param1, stored_vertex.frame, stored_vertex.autocontinue) == (3, 0, False)
+    assert storage.check_fence_item(replace(circle, frame=2)) == MissionResult.UNSUPPORTED_FRAME
+
+
+def test_a_fence_arduplane_would_not_write_is_refused_whole_with_error() -> None:
+    server = served()
+    circle = MissionItem(seq=0, frame=0, command=5004, param1=500.0, latitude_deg=47.41,
+                         longitude_deg=8.58)  # fmt: skip
+    assert upload(server, [circle], mission_type=1)[-1][0].result == MissionResult.ACCEPTED
+    kept = server.fence
+    bad = [
+        [replace(circle, param1=0.0)],  # "Non-positive circle radius"
+        [
+            replace(circle, command=5001, param1=2.0),
+            replace(circle, seq=1, command=5001, param1=2.0),
+        ],
+        [replace(circle, command=5001, param1=3.0), replace(circle, seq=1, command=5004)],
+    ]
+    for fence in bad:
+        assert upload(server, fence, mission_type=1)[-1][0].result == MissionResult.ERROR
+        assert server.fence == kept
+
+
+def test_before_mission_init_an_upload_gets_no_space_and_seq_0_is_a_zeroed_home() -> None:
+    server = VehicleMissions(home=None, ready=False)
+    replies = server.handle(MissionCount(count=3), A, 0.0)
+    assert replies == [
+        (MissionAck(result=MissionResult.NO_SPACE), A),
+        (StatusText(severity=4, text="Only 0 items are supported"), (0, 0)),
+    ]
+    item = server.handle(MissionRequest(seq=0), A, 0.0)[0][0]
+    assert isinstance(item, MissionItemMessage)
+    assert (item.item.command, item.item.latitude_deg, item.item.altitude_m) == (16, 0.0, 0.0)
+    server.ready = True
+    server.set_home(HOME)
+    elsewhere = waypoint(0, lat=1.0)
+    assert upload(server, [elsewhere, waypoint(1)])[-1][0].result == MissionResult.ACCEPTED
+    assert server.mission[0] == HOME  # the vehicle's own home, not what was uploaded
+    server.running = True  # AP_Mission::clear() refuses while the mission runs
+    assert server.handle(MissionClearAll(), A, 0.0) == [(MissionAck(result=MissionResult.ERROR), A)]
+
+
+@pytest.mark.parametrize(
+    ("speed", "honoured"),
+    [(9.0, True), (22.0, True), (22.01, False), (8.99, False), (-2.0, True), (0.0, False)],
+)
+def test_do_change_speed_is_honoured_within_the_airspeed_limits_inclusive(
+    speed: float, honoured: bool
+) -> None:
+    limits = {"AIRSPEED_MIN": 9.0, "AIRSPEED_MAX": 22.0}
+    item = MissionItem(seq=2, frame=2, command=178, param1=0.0, param2=speed, param3=-1.0)
+    assert arduplane.speed_change_honoured(item, limits) is honoured
+    ground_speed = replace(item, param1=1.0)
+    assert arduplane.speed_change_honoured(ground_speed, limits) is False
+
+
+def test_isa_density_and_the_speeds_arduplane_flies() -> None:
+    assert arduplane.eas2tas(0.0) == pytest.approx(1.0)
+    # ISA at 1500 m: 1.0581 kg/m^3 against 1.225 at sea level.
+    assert arduplane.eas2tas(1500.0) == pytest.approx(1.0 / math.sqrt(1.0581 / 1.225), rel=1e-3)
+    params = {"AIRSPEED_MIN": 9.0, "AIRSPEED_MAX": 40.0, "AIRSPEED_CRUISE": 30.0}
+    assert arduplane.target_airspeed_eas(36.789, params) == 36.78  # whole cm/s
+    assert arduplane.target_airspeed_eas(45.0, params) == 40.0  # limited to AIRSPEED_MAX
+    items = [HOME, MissionItem(seq=1, frame=2, command=178, param2=50.0),
+             MissionItem(seq=2, frame=2, command=178, param2=-2.0)]  # fmt: skip
+    flown = arduplane.mission_for_flight(items, params)
+    assert [i.seq for i in flown] == [0, 1, 2]
+    assert flown[1].param1 == arduplane.NOT_AN_AIRSPEED  # above AIRSPEED_MAX: not flown
+    assert (flown[2].param1, flown[2].param2) == (0.0, 30.0)  # -2: AIRSPEED_CRUISE again
+
+
+def test_waypoint_and_loiter_radii_follow_arduplanes_rules() -> None:
+    params = {"WP_RADIUS": 90.0, "WP_LOITER_RAD": 60.0, "NAVL1_LIM_BANK": 0.0}
+    distance = arduplane.turn_distance_m
+    assert distance(90.0, 45.0, eas2tas_ratio=1.0, l1_m=200.0) == 45.0  # under 90 deg: less
+    assert distance(90.0, -120.0, eas2tas_ratio=1.0, l1_m=200.0) == 90.0
+    assert distance(90.0, 120.0, eas2tas_ratio=1.0, l1_m=50.0) == 50.0  # no more than L1
+    assert distance(90.0, 120.0, eas2tas_ratio=1.1, l1_m=500.0) == pytest.approx(108.9)
+    own = waypoint(1, param2=25.0)
+    assert arduplane.waypoint_acceptance_m(own, params, 10.0, eas2tas_ratio=1, l1_m=99) == 25.0
+    assert arduplane.waypoint_acceptance_m(wp(), params, 90.0, eas2tas_ratio=1, l1_m=99) == 90.0
+    assert arduplane.loiter_radius_m(0.0, params) == (60.0, True)  # WP_LOITER_RAD
+    assert arduplane.loiter_radius_m(-80.0, params) == (80.0, False)
+    assert arduplane.loiter_radius_m(1.0, {**params, "WP_LOITER_RAD": -1.0}) == (60.0, False)
+    loiter = arduplane.l1_loiter_radius_m
+    assert loiter(200.0, params, target_eas_m_s=40.0, eas2tas_ratio=1.1) == pytest.approx(242.0)
+    banked = {**params, "NAVL1_LIM_BANK": 30.0}  # sea-level radius 40^2 / (g tan 30) = 282.6
+    sea = 40.0**2 / (9.80665 * math.tan(math.radians(30.0)))
+    assert loiter(400.0, banked, target_eas_m_s=40.0, eas2tas_ratio=1.1) == pytest.approx(
+        max(sea * 1.21, 400.0)
+    )
+    assert loiter(200.0, banked, target_eas_m_s=40.0, eas2tas_ratio=1.1) == pytest.approx(242.0)
+
+
+def raw_items(items: list[MissionItem], mission_type: int = 0) -> list:  # type: ignore[type-arg]
+    os.environ["MAVLINK20"] = "1"
+    from pymavlink.dialects.v20 import ardupilotmega as dialect
+
+    return [
+        dialect.MAVLink_mission_item_int_message(
+            1,
+            1,
+            it.seq,
+            it.frame,
+            it.command,
+            0,
+            int(it.autocontinue),
+            it.param1,
+            it.param2,
+            it.param3,
+            it.param4,
+            round(it.latitude_deg * (1 if it.frame == 2 else 1e7)),
+            round(it.longitude_deg * (1 if it.frame == 2 else 1e7)),
+            it.altitude_m,
+            mission_type,
+        )
+        for it in items
+    ]
+
+
+def upload_raw(conn, items: list[MissionItem], mission_type: int = 0) -> int:  # type: ignore[no-untyped-def]
+    """A plain MAVLink upload; the MISSION_ACK's result."""
+    messages = raw_items(items, mission_type)
+    conn.mav.mission_count_send(1, 1, len(items), mission_type)
+    while True:
+        msg = recv(conn, ["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"])
+        if msg.get_type() == "MISSION_ACK":
+            return int(msg.type)
+        conn.mav.send(messages[msg.seq])
+
+
+def download_raw(conn, mission_type: int = 0) -> list:  # type: ignore[no-untyped-def,type-arg]
+    conn.mav.mission_request_list_send(1, 1, mission_type)
+    count = recv(conn, "MISSION_COUNT").count
+    items = []
+    for seq in range(count):
+        conn.mav.mission_request_int_send(1, 1, seq, mission_type)
+        items.append(recv(conn, "MISSION_ITEM_INT", seq=seq))
+    return items
+
+
+@pytest.mark.slow
+def test_booting_it_refuses_uploads_then_reads_them_back_as_arduplane_stores_them(
+    start_sitl,
+) -> None:  # type: ignore[no-untyped-def]
+    vehicle = start_sitl(None, "--speedup", "1", "--boot-s", "5", listen=True, ready="link up:")
+    conn = gcs(vehicle.port)
+    beat = recv(conn, "HEARTBEAT", type=1)
+    assert (beat.custom_mode, beat.system_status) == (16, 2)  # INITIALISING, CALIBRATING
+    conn.mav.mission_count_send(1, 1, 3, 0)
+    assert recv(conn, "MISSION_ACK").type == MissionResult.NO_SPACE
+    recv(conn, "STATUSTEXT", text="Only 0 items are supported")
+    conn.mav.mission_request_int_send(1, 1, 0, 0)
+    home = recv(conn, "MISSION_ITEM_INT", seq=0)
+    assert (home.x, home.y, home.z) == (0, 0, 0)  # no home yet
+    assert command(conn, 400, 1) == 4  # and no arming
+    beat = recv(conn, "HEARTBEAT", timeout_s=20, type=1, system_status=3)  # STANDBY
+    assert beat.custom_mode == 0  # MANUAL (INITIAL_MODE)
+    vehicle.wait_for("ready:")
+    sent = [
+        waypoint(0, lat=1.0),  # not home: the vehicle keeps its own
+        replace(waypoint(1, command=22, param1=15.0), altitude_m=500.0),
+        MissionItem(
+            seq=2,
+            frame=2,
+            command=178,
+            param2=41.7,
+            param3=-1.0,
+            latitude_deg=3.0,
+            longitude_deg=4.0,
+            altitude_m=5.0,
+        ),
+        waypoint(3, frame=6, param1=5.0, param2=300.0, altitude_m=123.456),
+        waypoint(4, command=17, param3=-429.7, altitude_m=-1.999),
+    ]
+    assert upload_raw(conn, sent) == MissionResult.ACCEPTED
+    back = download_raw(conn)
+    assert (back[0].x, back[0].y, back[0].z) == (473977420, 85455940, 497.5)  # its home
+    speed = back[2]
+    assert (speed.frame, speed.x, speed.y, speed.z) == (0, 0, 0, 0.0)
+    assert speed.param2 == pytest.approx(41.7, abs=1e-5) and speed.autocontinue == 1
+    point = back[3]
+    assert (point.frame, point.param1, point.param2) == (3, 0.0, 255.0)
+    assert point.z == pytest.approx(123.45, abs=1e-5)  # truncated to whole centimetres
+    assert (back[4].param3, back[4].z) == (-429.0, pytest.approx(-1.99, abs=1e-5))
+    fence = [
+        MissionItem(
+            seq=0,
+            frame=3,
+            command=5004,
+            param1=500.0,
+            latitude_deg=47.41,
+            longitude_deg=8.58,
+            altitude_m=123.0,
+        ),
+        *(
+            MissionItem(
+                seq=1 + i,
+                frame=6,
+                command=5001,
+                param1=3.0,
+                latitude_deg=47.39 + i * 0.01,
+                longitude_deg=8.5 + (i % 2) * 0.02,
+                altitude_m=50.0,
+            )
+            for i in range(3)
+        ),
+    ]
+    assert upload_raw(conn, fence, mission_type=1) == MissionResult.ACCEPTED
+    fenced = download_raw(conn, 1)
+    assert [(f.frame, f.autocontinue, f.z) for f in fenced] == [(0, 0, 0.0)] * 4
+    assert [f.param1 for f in fenced] == [500.0, 3.0, 3.0, 3.0]
+    conn.close()
+    assert vehicle.stop() == 0
+
+
+def _measure_speed(conn, first: int, last: int) -> tuple[float, float, list[str]]:  # type: ignore[no-untyped-def]
+    """Median true airspeed (VFR_HUD) and altitude between MISSION_ITEM_REACHED `first` and
+    `last`, and the status texts seen since the start."""
+    texts: list[str] = []
+    speeds: list[float] = []
+    altitudes: list[float] = []
+    inside = False
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        msg = conn.recv_match(blocking=True, timeout=0.5)
+        if msg is None:
+            continue
+        kind = msg.get_type()
+        if kind == "STATUSTEXT":
+            texts.append(msg.text)
+        elif kind == "MISSION_ITEM_REACHED":
+            inside = inside or msg.seq == first
+            if msg.seq == last:
+                break
+        elif inside and kind == "VFR_HUD":
+            speeds.append(msg.airspeed)
+        elif inside and kind == "GLOBAL_POSITION_INT":
+            altitudes.append(msg.alt / 1000.0)
+    assert speeds and altitudes, texts
+    return float(np.median(speeds)), float(np.median(altitudes)), texts
+
+
+@pytest.mark.slow
+def test_do_change_speed_above_airspeed_max_is_ignored_and_within_is_flown_as_eas(
+    start_sitl,
+) -> None:  # type: ignore[no-untyped-def]
+    from flightsim.settings import SimulationSpec
+
+    scenario = load_scenario(SCENARIO)
+    cruise_eas = arduplane.scenario_params(scenario, SimulationSpec())["AIRSPEED_CRUISE"]
+    base = build_mission_from(scenario, paper_zigzag_m(scenario)).items
+    vehicle = start_sitl(None, "--param", "AIRSPEED_MAX=40", listen=True)
+    conn = gcs(vehicle.port)
+
+    def fly(speed: float) -> tuple[float, float, list[str]]:
+        items = [replace(i, param2=speed) if i.command == 178 else i for i in base]
+        assert upload_raw(conn, items) == MissionResult.ACCEPTED
+        command(conn, 400, 1)
+        assert command(conn, 300) == 0  # MISSION_START: a new flight from the start
+        return _measure_speed(conn, 5, 7)
+
+    tas, altitude, texts = fly(45.0)  # above AIRSPEED_MAX: ignored, silently
+    assert not any(t.startswith("Set airspeed") for t in texts), texts
+    expected = min(cruise_eas, 40.0) * arduplane.eas2tas(altitude)  # AIRSPEED_CRUISE, limited
+    assert tas == pytest.approx(expected, rel=0.05)
+    assert abs(tas - 45.0 * arduplane.eas2tas(altitude)) > 0.1 * tas
+    tas, altitude, texts = fly(33.0)  # within AIRSPEED_MIN..MAX: EAS, flown as TAS
+    assert "Set airspeed 33 m/s" in texts
+    assert tas == pytest.approx(33.0 / math.sqrt(density_ratio(altitude)), rel=0.05)
+    assert abs(tas - 33.0) > 0.03 * tas  # and not as if 33 m/s were a true airspeed
+    conn.close()
+    assert vehicle.stop() == 0
+
+
+@pytest.mark.slow
+def test_time_boot_ms_and_telemetry_run_on_simulated_time(start_sitl) -> None:  # type: ignore[no-untyped-def]
+    vehicle = start_sitl(None, "--speedup", "10", listen=True)
+    conn = gcs(vehicle.port)
+    recv(conn, "GLOBAL_POSITION_INT")
+    stamps: list[int] = []
+    heartbeats = 0
+    wall0 = time.monotonic()
+    while time.monotonic() - wall0 < 3.0:
+        msg = conn.recv_match(type=["GLOBAL_POSITION_INT", "HEARTBEAT"], blocking=True, timeout=0.5)
+        if msg is None:
+            continue
+        if msg.get_type() == "GLOBAL_POSITION_INT":
+            stamps.append(msg.time_boot_ms)
+        elif msg.type == 1:
+            heartbeats += 1
+    wall = time.monotonic() - wall0
+    sim = (stamps[-1] - stamps[0]) / 1000.0
+    assert stamps == sorted(stamps)
+    # 10 Hz and 1 Hz of simulated time: ten times as many per wall second at 10x.
+    assert len(stamps) == pytest.approx(10.0 * sim, rel=0.1)
+    assert heartbeats == pytest.approx(sim, abs=2.0)
+    assert 7.0 < sim / wall < 10.5  # simulated seconds per wall second (parked: no lag)
+    conn.close()
+    assert vehicle.stop() == 0
+
+
+def test_sitl_refuses_unknown_parameters_before_it_starts(
+    tmp_path: Path, monkeypatch, capsys
+) -> None:  # type: ignore[no-untyped-def]
+    base = ("sitl", "--scenario", str(SCENARIO), "--connect", f"udpout:{LOCALHOST}:9")
+    assert uavplan(monkeypatch, *base, "--param", "ARSPD_FBW_MAX=30") == 2
+    assert "ArduPlane has no parameter ARSPD_FBW_MAX" in capsys.readouterr().err
+    assert uavplan(monkeypatch, *base, "--param", "AIRSPEED_MAX") == 2
+    assert "expected NAME=VALUE" in capsys.readouterr().err
+    params = tmp_path / "vehicle.param"
+    params.write_text("AIRSPEED_MAX,30\nLIM_ROLL_CD,4500\n")
+    assert uavplan(monkeypatch, *base, "--params", str(params)) == 2
+    assert "no parameter LIM_ROLL_CD" in capsys.readouterr().err

@@ -7,12 +7,14 @@ from __future__ import annotations
 import hashlib
 import logging
 import math
+import re
 import time
 from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -24,6 +26,7 @@ from mission_planner.link.mavlink import (
     Endpoint,
     LinkError,
     MavlinkLink,
+    MavState,
     MissionAck,
     MissionCount,
     MissionItemMessage,
@@ -37,35 +40,46 @@ from mission_planner.link.mavlink import (
     parse_url,
     signing_key,
 )
+from mission_planner.link.session import VehicleReadiness
 from mission_planner.link.transfer import (
+    ArduPilotRules,
     MissionRefused,
     ProtocolViolation,
+    Px4Rules,
     Timing,
     TransferError,
     TransferTimeout,
+    VehicleNotReady,
     VerifyMismatch,
+    VerifyRules,
+    ardupilot_altitude,
     compare_items,
     download_items,
     download_mission,
     fence_circles,
     fence_items,
     upload_mission,
+    verify_rules,
 )
 from mission_planner.mission.model import (
     FenceCircle,
     Firmware,
     HomePosition,
+    MavAutopilot,
+    MavFrame,
     Mission,
     MissionItem,
     home_item,
 )
 
 from peers import (
+    ArduPlaneServer,
     LossyRelay,
     MavsdkAutopilot,
     MissionServer,
     PymavlinkVehicle,
     RecordingLink,
+    arduplane_keeps,
     free_udp_port,
 )
 
@@ -261,8 +275,9 @@ def test_a_bad_url_is_exit_2_before_anything_is_sent(
     assert uavplan(monkeypatch, "upload", str(source), "--connect", "udp://14540") == 2
     captured = capsys.readouterr()
     assert captured.out == ""
-    assert captured.err == (
-        "uavplan upload: error: --connect: expected udp://[HOST]:PORT, found 'udp://14540'\n"
+    # The last line (a note on the parameter file may come before it).
+    assert captured.err.splitlines()[-1] == (
+        "uavplan upload: error: --connect: expected udp://[HOST]:PORT, found 'udp://14540'"
     )
 
 
@@ -283,20 +298,26 @@ def test_result_names() -> None:
     assert mission_result_name(MissionResult.NO_SPACE) == "MAV_MISSION_NO_SPACE"
 
 
+def f32_text(value: float) -> str:
+    """A float32 as verify's messages show it: its shortest text."""
+    return str(np.format_float_positional(np.float32(value), unique=True, trim="-"))
+
+
 def test_compare_skips_only_ardupilot_home() -> None:
     sent = paper_mission().items
     vehicle_home = MissionItem(seq=0, frame=0, command=16, latitude_deg=1.0, altitude_m=9.0)
     got = (vehicle_home, *sent[1:])
-    assert compare_items(sent, got, vehicle_home_at_0=True) == []
-    assert compare_items(sent, got, vehicle_home_at_0=False)[0].startswith("item 0: ")
+    assert compare_items(sent, got, VerifyRules(home_at_0=True)) == []
+    assert compare_items(sent, got, VerifyRules(home_at_0=False))[0].startswith("item 0: ")
     moved = list(sent)
     moved[5] = replace(sent[5], altitude_m=sent[5].altitude_m + 0.02)
-    assert compare_items(sent, moved, vehicle_home_at_0=True) == [
-        f"item 5: altitude_m {over_the_wire(sent[5]).altitude_m!r} != {moved[5].altitude_m!r}"
+    sent_z, got_z = over_the_wire(sent[5]).altitude_m, over_the_wire(moved[5]).altitude_m
+    assert compare_items(sent, moved, VerifyRules(home_at_0=True)) == [
+        f"item 5: altitude_m {f32_text(sent_z)} != {f32_text(got_z)}"
     ]
     assert (
-        "holds 19 items, 20 were uploaded"
-        in compare_items(sent, sent[:-1], vehicle_home_at_0=True)[0]
+        "holds 19 mission items, 20 were uploaded"
+        in compare_items(sent, sent[:-1], VerifyRules(home_at_0=True))[0]
     )
 
 
@@ -309,6 +330,181 @@ def test_the_vehicle_side_commits_only_a_complete_upload() -> None:
     abandoned = server.poll(now=2.0)
     assert abandoned[0].result == MissionResult.OPERATION_CANCELLED  # type: ignore[union-attr]
     assert server.lists[MissionType.MISSION] == ()
+
+
+# ---------------------------------------------------------------------------------------
+# Verify by what each firmware keeps: no peer needed.
+
+ARDUPLANE = ArduPilotRules(fixed_wing=True)
+ARDUCOPTER = ArduPilotRules(fixed_wing=False)
+PX4 = Px4Rules()
+GENERIC = VerifyRules()
+MISSION, FENCE, RALLY = MissionType.MISSION, MissionType.FENCE, MissionType.RALLY
+# The issue's item 8: 1089.57995 m, which ArduPilot keeps as 108957 cm, read back 1089.57.
+WAYPOINT = MissionItem(
+    seq=1,
+    frame=0,
+    command=16,
+    param1=12,
+    param2=37.5,
+    param4=90,
+    latitude_deg=47.3977419,
+    longitude_deg=8.5455941,
+    altitude_m=1089.57995,
+)
+SPEED = MissionItem(seq=1, frame=2, command=178, param1=0, param2=45.0, param3=-1)
+TURNS = MissionItem(
+    seq=1,
+    frame=3,
+    command=18,
+    param1=2.5,
+    param3=-305,
+    param4=1,
+    latitude_deg=47.4,
+    longitude_deg=8.55,
+    altitude_m=120,
+)
+LAND = MissionItem(seq=1, frame=3, command=21, latitude_deg=47.4, longitude_deg=8.55)
+JUMP = MissionItem(seq=1, frame=2, command=177, param1=3.7, param2=2)
+CIRCLE = MissionItem(
+    seq=0, frame=0, command=5004, param1=450.0004, latitude_deg=47.4, longitude_deg=8.55
+)
+RALLY_POINT = MissionItem(seq=0, frame=3, command=5100, latitude_deg=47.4, longitude_deg=8.55,
+                          altitude_m=80.7)  # fmt: skip
+CM_1089_57 = float(np.float32(108957) * np.float32(0.01))  # ArduPilot's alt * 0.01f
+CM_1089_58 = float(np.float32(108958) * np.float32(0.01))
+
+# (rules, item sent, its list, what the read-back changes, verify's verdict: None for a
+# match, else a text its message holds)
+KEPT = [
+    # ArduPlane keeps NAV_WAYPOINT's acceptance radius in a byte, drops hold time and yaw.
+    (ARDUPLANE, WAYPOINT, MISSION, {"param2": 37.0}, None),
+    (ARDUPLANE, WAYPOINT, MISSION, {"param2": 38.0},
+     "item 1: param2 37.5 != 38 (ArduPilot keeps 37: a whole number of metres, at most 255)"),
+    (ARDUPLANE, WAYPOINT, MISSION, {"param1": 0.0, "param4": 0.0}, None),
+    (ARDUPLANE, WAYPOINT, MISSION, {"param1": 11.0}, "item 1: param1 12 != 11 (ArduPilot keeps 0"),
+    # ...and altitudes in whole centimetres, truncated (the issue's item 8).
+    (ARDUPLANE, WAYPOINT, MISSION, {"altitude_m": CM_1089_57}, None),
+    (ARDUPLANE, WAYPOINT, MISSION, {"altitude_m": 1089.56},
+     "item 1: altitude_m 1089.58 != 1089.56 (ArduPilot keeps 1089.57: whole centimetres"),
+    # As we send it to ArduPilot: the float32 its truncation turns into 1089.58.
+    (ARDUPLANE, ARDUPLANE.to_send(WAYPOINT, MISSION), MISSION, {"altitude_m": CM_1089_58}, None),
+    (ARDUPLANE, ARDUPLANE.to_send(WAYPOINT, MISSION), MISSION, {"altitude_m": CM_1089_57},
+     "item 1: altitude_m 1089.58 != 1089.57"),
+    (ARDUPLANE, WAYPOINT, MISSION, {"latitude_deg": 47.3977420}, "latitude_deg 47.3977419 !="),
+    (ARDUPLANE, WAYPOINT, MISSION, {"frame": 3}, "frame GLOBAL != GLOBAL_RELATIVE_ALT"),
+    (ARDUPLANE, replace(WAYPOINT, frame=5), MISSION, {"frame": 0}, None),  # _INT: same frame
+    (ARDUPLANE, replace(WAYPOINT, autocontinue=False), MISSION, {"autocontinue": True}, None),
+    (ARDUPLANE, WAYPOINT, MISSION, {"command": 17}, "command NAV_WAYPOINT != NAV_LOITER_UNLIM"),
+    # ArduCopter keeps the hold time (whole seconds) instead.
+    (ARDUCOPTER, WAYPOINT, MISSION, {"param2": 0.0, "param4": 0.0}, None),
+    (ARDUCOPTER, WAYPOINT, MISSION, {"param1": 0.0}, "param1 12 != 0"),
+    # Commands without a position come back in frame 0 (the issue's item 2).
+    (ARDUPLANE, SPEED, MISSION, {"frame": 0}, None),
+    (ARDUPLANE, SPEED, MISSION, {"param2": 46.0}, "item 1: param2 45 != 46"),
+    (ARDUPLANE, TURNS, MISSION, {"param1": 2.0, "param3": -300.0}, None),
+    (ARDUPLANE, TURNS, MISSION, {"param3": -310.0}, "param3 -305 != -310 (ArduPilot keeps -300"),
+    (ARDUPLANE, LAND, MISSION, {"param4": 1.0}, None),  # its yaw direction: -1 or 1
+    # Geofence items keep command, param1 and position: autocontinue 0, frame 0, z 0.
+    (ARDUPLANE, CIRCLE, FENCE, {"param1": 450.0, "autocontinue": False}, None),
+    (ARDUPLANE, replace(CIRCLE, altitude_m=100), FENCE, {"altitude_m": 0.0}, None),
+    (ARDUPLANE, CIRCLE, FENCE, {"param1": 451.0}, "param1 450.0004 != 451"),
+    (ARDUPLANE, RALLY_POINT, RALLY, {"altitude_m": 80.0, "autocontinue": False}, None),
+    # PX4 keeps yaw in radians, 0..2 pi, answers in the _INT frames, drops param3.
+    (PX4, WAYPOINT, MISSION, {"param4": 90.00001, "frame": 5, "param3": 0.0}, None),
+    (PX4, replace(WAYPOINT, param4=-90), MISSION, {"param4": 270.00002}, None),
+    (PX4, WAYPOINT, MISSION, {"altitude_m": CM_1089_57}, "altitude_m 1089.58 != 1089.57"),
+    (PX4, WAYPOINT, MISSION, {"param2": 37.0}, "param2 37.5 != 37"),
+    (PX4, CIRCLE, FENCE, {"frame": 5, "autocontinue": False}, None),
+    (PX4, JUMP, MISSION, {"param1": 3.0}, None),
+    # MAVLink's own: float32 params and z, 1e-7 degrees; the frame of commands without a
+    # position is not compared.
+    (GENERIC, WAYPOINT, MISSION, {"frame": 5}, None),
+    (GENERIC, SPEED, MISSION, {"frame": 0}, None),
+    (GENERIC, WAYPOINT, MISSION, {"altitude_m": CM_1089_57}, "altitude_m 1089.58 != 1089.57"),
+    (GENERIC, WAYPOINT, MISSION, {"param2": 37.0}, "item 1: param2 37.5 != 37"),
+    (GENERIC, CIRCLE, FENCE, {"autocontinue": False}, "item 0: autocontinue 1 != 0"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("rules", "item", "mission_type", "changes", "verdict"), KEPT)
+def test_verify_compares_by_what_each_firmware_keeps(
+    rules: VerifyRules,
+    item: MissionItem,
+    mission_type: int,
+    changes: dict[str, Any],
+    verdict: str | None,
+) -> None:
+    got = replace(over_the_wire(item), **changes)
+    found = compare_items([item], [got], rules, mission_type=mission_type)
+    if verdict is None:
+        assert found == []
+    else:
+        assert len(found) == 1 and verdict in found[0], found
+
+
+def test_the_rules_come_from_the_heartbeat() -> None:
+    plane = verify_rules(autopilot=MavAutopilot.ARDUPILOTMEGA, mav_type=1, numbering=Firmware.PX4)
+    assert isinstance(plane, ArduPilotRules) and plane.fixed_wing and not plane.home_at_0
+    copter = verify_rules(
+        autopilot=MavAutopilot.ARDUPILOTMEGA, mav_type=2, numbering=Firmware.ARDUPILOT
+    )
+    assert isinstance(copter, ArduPilotRules) and not copter.fixed_wing and copter.home_at_0
+    assert isinstance(
+        verify_rules(autopilot=MavAutopilot.PX4, mav_type=1, numbering=Firmware.PX4), Px4Rules
+    )
+    generic = verify_rules(autopilot=MavAutopilot.GENERIC, mav_type=0, numbering=Firmware.ARDUPILOT)
+    assert type(generic) is VerifyRules and generic.home_at_0  # MAVSDK's heartbeat
+    unknown = verify_rules(autopilot=None, mav_type=None, numbering=Firmware.PX4)
+    assert type(unknown) is VerifyRules and not unknown.home_at_0
+
+
+def test_mav_states_are_pymavlinks() -> None:
+    from pymavlink.dialects.v20 import ardupilotmega
+
+    for member in MavState:
+        assert member.value == getattr(ardupilotmega, f"MAV_STATE_{member.name}")
+
+
+@given(st.floats(-20_000.0, 20_000.0))
+def test_an_altitude_goes_out_so_that_ardupilot_keeps_its_nearest_centimetre(z: float) -> None:
+    sent = ardupilot_altitude(z)
+    assert float(np.float32(sent)) == sent  # a float32, sent exactly
+    nearest = math.floor(abs(z) * 100 + 0.5) * (1 if z >= 0 else -1)
+    assert int(np.float32(sent) * np.float32(100.0)) == nearest  # AP_Mission's truncation
+    assert math.trunc(sent * 100.0) == nearest  # and a vehicle's that multiplies in double
+    assert abs(sent - z) <= 0.005 + 4 * float(np.spacing(np.float32(abs(z))))
+
+
+def test_reuploading_what_arduplane_returns_loses_centimetres_unless_sent_for_it() -> None:
+    # As a ground station that sends altitudes as they are: a download/upload cycle may
+    # lose a centimetre, since ArduPilot truncates z * 100.0f and 1089.57 as a float32
+    # (1089.5699...) times 100 is 108956.99... (a third of altitudes near 1000 m do).
+    naive = WAYPOINT
+    kept = []
+    for _ in range(4):
+        naive = arduplane_keeps(over_the_wire(naive))
+        kept.append(round(naive.altitude_m * 100))
+    assert kept == [108957, 108956, 108955, 108954]  # a centimetre lost every cycle
+    # Sent for ArduPilot (its nearest centimetre, landing there): the first cycle keeps the
+    # nearest centimetre and every later one keeps it.
+    ours = WAYPOINT
+    kept = []
+    for _ in range(4):
+        ours = ARDUPLANE.as_downloaded(
+            arduplane_keeps(over_the_wire(ARDUPLANE.to_send(ours, MISSION))), MISSION
+        )
+        kept.append(ours.altitude_m)
+    assert kept == [1089.58] * 4
+
+
+def test_a_download_writes_what_arduplane_holds() -> None:
+    held = arduplane_keeps(over_the_wire(ARDUPLANE.to_send(WAYPOINT, MISSION)))
+    assert held.altitude_m != 1089.58  # the float32 that carried it
+    assert ARDUPLANE.as_downloaded(held, MISSION).altitude_m == 1089.58
+    speed = arduplane_keeps(over_the_wire(SPEED))
+    assert speed.frame == MavFrame.GLOBAL  # ArduPilot's frame 0 for "no position"...
+    assert ARDUPLANE.as_downloaded(speed, MISSION).frame == MavFrame.MISSION  # ...as planned
 
 
 # ---------------------------------------------------------------------------------------
@@ -785,3 +981,257 @@ def test_a_vehicle_that_acknowledges_a_partial_upload_is_caught() -> None:
 def test_errors_are_user_errors_with_exit_1() -> None:
     for kind in (TransferError, TransferTimeout, MissionRefused, VerifyMismatch, NoHeartbeat):
         assert issubclass(kind, UserError) and kind.exit_code == 1
+
+
+# ---------------------------------------------------------------------------------------
+# An ArduPlane-like vehicle: what it keeps, and its start.
+
+VEHICLE_HOME = HomePosition(latitude_deg=47.3970001, longitude_deg=8.5450002, altitude_m=488.31)
+FAST_WAIT = replace(FAST, ready_wait_s=10.0)
+ARDUPLANE_NUMBERED = ArduPilotRules(home_at_0=True, fixed_wing=True)
+
+
+def arduplane(**options: Any) -> PymavlinkVehicle:
+    """Our vehicle keeping lists as ArduPlane does, with its own home at seq 0."""
+    server = options.pop("server", None) or ArduPlaneServer(home=home_item(VEHICLE_HOME))
+    return PymavlinkVehicle(server=server, **options)
+
+
+def awkward_mission() -> Mission:
+    """The paper mission with the issue's altitude, one ArduPilot loses a centimetre of
+    on every re-upload when sent as it is."""
+    items = list(paper_mission().items)
+    items[8] = replace(items[8], altitude_m=1089.57995)
+    return replace(paper_mission(), items=tuple(items))
+
+
+@pytest.mark.slow
+def test_the_paper_mission_verifies_against_an_arduplane(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from mission_planner.mission.formats import write_mission
+
+    source = write_mission(awkward_mission(), tmp_path / "paper.plan")
+    with arduplane() as vehicle:
+        code = uavplan(monkeypatch, "upload", str(source), "--connect", vehicle.url, *FAST_FLAGS)
+        captured = capsys.readouterr()
+        assert code == 0, captured.err
+        assert "uploaded 20 mission items, verified; geofence verified" in captured.out
+        held = vehicle.server.lists[MissionType.MISSION]
+        fence = vehicle.server.lists[MissionType.FENCE]
+    # It holds what ArduPlane keeps, not what was sent: and verify passed.
+    assert held[0].latitude_deg == VEHICLE_HOME.latitude_deg  # its own home
+    assert held[2].frame == MavFrame.GLOBAL  # DO_CHANGE_SPEED, sent in MAV_FRAME_MISSION
+    assert [item.param2 for item in held[3:6]] == [37.0, 38.0, 39.0]  # sent 37.5, 38.5, ...
+    assert round(held[8].altitude_m * 100) == 108958  # 1089.57995: its nearest centimetre
+    assert {(f.autocontinue, f.frame, f.altitude_m) for f in fence} == {(False, 0, 0.0)}
+
+
+class _Corrupting(ArduPlaneServer):
+    """An ArduPlane that holds something else than it was sent: `change` edits the list."""
+
+    def __init__(self, change: Any) -> None:
+        super().__init__(home=home_item(VEHICLE_HOME))
+        self.change = change
+
+    def _handle(self, message: Any, now: float) -> list[Any]:
+        before = self.uploads_completed
+        replies = super()._handle(message, now)
+        if self.uploads_completed != before and message.mission_type == MissionType.MISSION:
+            held = list(self.lists[MissionType.MISSION])
+            self.lists[MissionType.MISSION] = tuple(self.change(held))
+        return replies
+
+
+def _edit(index: int, **fields: Any) -> Any:
+    def change(held: list[MissionItem]) -> list[MissionItem]:
+        held[index] = replace(held[index], **fields)
+        return held
+
+    return change
+
+
+# (what the vehicle holds instead, the difference verify names)
+DIFFERENCES = [
+    pytest.param(_edit(5, latitude_deg=47.40001), "item 5: latitude_deg 47.", id="moved-waypoint"),
+    pytest.param(lambda held: held[:-1], "the vehicle holds 19 mission items, 20 were uploaded",
+                 id="missing-item"),
+    pytest.param(_edit(19, command=21), "item 19: command NAV_RETURN_TO_LAUNCH != NAV_LAND",
+                 id="changed-command"),
+    pytest.param(_edit(4, param2=41.0), "item 4: param2 38.5 != 41 (ArduPilot keeps 38",
+                 id="changed-param"),
+    pytest.param(_edit(8, altitude_m=1089.57), "item 8: altitude_m 1089.58 != 1089.57",
+                 id="a-centimetre-lower"),
+    pytest.param(_edit(1, frame=0), "item 1: frame GLOBAL_RELATIVE_ALT != GLOBAL", id="frame"),
+]  # fmt: skip
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("change", "named"), DIFFERENCES)
+def test_a_real_difference_still_fails_verify_naming_item_and_field(
+    change: Any, named: str
+) -> None:
+    mission = awkward_mission()
+    with arduplane(server=_Corrupting(change)) as vehicle, MavlinkLink(vehicle.url) as link:
+        link.wait_heartbeat(5.0)
+        with pytest.raises(VerifyMismatch) as caught:
+            upload_mission(
+                link, mission, timing=replace(FAST, attempts=1), rules=ARDUPLANE_NUMBERED
+            )
+    assert caught.value.exit_code == 1
+    assert len(caught.value.differences) == 1, caught.value.differences
+    assert named in caught.value.differences[0], caught.value.differences
+
+
+@pytest.mark.slow
+def test_a_mismatch_through_uavplan_upload_is_exit_1(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from mission_planner.mission.formats import write_mission
+
+    source = write_mission(awkward_mission(), tmp_path / "paper.plan")
+    with arduplane(server=_Corrupting(_edit(5, latitude_deg=47.40001))) as vehicle:
+        code = uavplan(monkeypatch, "upload", str(source), "--connect", vehicle.url,
+                       "--attempts", "1", *FAST_FLAGS)  # fmt: skip
+    captured = capsys.readouterr()
+    assert code == 1 and captured.out == ""
+    assert "verify failed: the mission read back from the vehicle differs" in captured.err
+    assert "item 5: latitude_deg 47.4" in captured.err
+
+
+@pytest.mark.slow
+def test_download_upload_cycles_converge_on_a_vehicle_that_truncates(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from mission_planner.mission.formats import read_mission, write_mission
+
+    planned = awkward_mission()
+    source = write_mission(planned, tmp_path / "planned.plan")
+    downloads: list[str] = []
+    with arduplane() as vehicle:
+        for cycle in range(1, 5):
+            code = uavplan(monkeypatch, "upload", str(source), "--connect", vehicle.url,
+                           *FAST_FLAGS)  # fmt: skip
+            captured = capsys.readouterr()
+            assert code == 0, f"cycle {cycle}: {captured.err}"
+            assert "verified; geofence verified" in captured.out
+            source = tmp_path / f"cycle{cycle}.plan"
+            code = uavplan(monkeypatch, "download", "--connect", vehicle.url, "--out",
+                           str(source), *FAST_FLAGS)  # fmt: skip
+            assert code == 0, capsys.readouterr().err
+            downloads.append(source.read_text())
+    # From the second cycle on nothing changes: the files are the same, byte for byte.
+    assert downloads[1:] == downloads[:1] * 3
+    back = read_mission(tmp_path / "cycle1.plan")
+    for mine, held in zip(planned.items[1:], back.items[1:], strict=True):
+        assert held.command == mine.command and held.frame in (mine.frame, MavFrame.GLOBAL)
+        if mine.is_global:  # its nearest centimetre, written as such
+            assert held.altitude_m == round(mine.altitude_m * 100) / 100
+            assert (held.latitude_deg, held.longitude_deg) == (
+                over_the_wire(mine).latitude_deg,
+                over_the_wire(mine).longitude_deg,
+            )
+    assert back.items[2].frame == MavFrame.MISSION  # DO_CHANGE_SPEED, as planned
+    sent_fence = [over_the_wire(item) for item in fence_items(planned.fence_circles)]
+    assert back.fence_circles == fence_circles(sent_fence)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("state", [MavState.BOOT, MavState.CALIBRATING])
+def test_an_upload_while_the_vehicle_starts_waits_until_it_is_up(
+    state: MavState,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from mission_planner.mission.formats import write_mission
+
+    source = write_mission(awkward_mission(), tmp_path / "paper.plan")
+    with arduplane(boot_s=1.5, boot_state=state) as vehicle:
+        code = uavplan(monkeypatch, "-v", "upload", str(source), "--connect", vehicle.url,
+                       "--wait", "10", *FAST_FLAGS)  # fmt: skip
+        captured = capsys.readouterr()
+        assert code == 0, captured.err
+        assert "verified; geofence verified" in captured.out
+        # Nothing went out before its heartbeat said STANDBY: nothing was refused.
+        assert vehicle.server.refused_while_starting == 0  # type: ignore[attr-defined]
+    assert (
+        f"the vehicle is starting up (its heartbeat says {state.name}): waiting up to 10 s for it"
+        in captured.err
+    )
+    assert "the vehicle is up (its heartbeat says STANDBY) after" in captured.err
+
+
+@pytest.mark.slow
+def test_an_upload_sent_while_the_vehicle_boots_is_retried_once_it_is_up() -> None:
+    # Sent at once, without the wait connected() makes: NO_SPACE while its heartbeat says
+    # BOOT is "not ready yet", and the same attempt goes on once it says STANDBY.
+    with arduplane(boot_s=1.5) as vehicle, MavlinkLink(vehicle.url) as link:
+        assert link.wait_heartbeat(5.0).starting
+        readiness = VehicleReadiness(FAST_WAIT)
+        readiness.bind(link)
+        report = upload_mission(
+            link, awkward_mission(), timing=FAST, rules=ARDUPLANE_NUMBERED, readiness=readiness
+        )
+        assert vehicle.server.refused_while_starting >= 1  # type: ignore[attr-defined]
+    assert report.verified and report.attempts == 1 and report.fence == "verified"
+
+
+@pytest.mark.slow
+def test_refusals_just_after_the_vehicle_says_it_is_up_are_still_its_start() -> None:
+    # Its heartbeat says STANDBY 1.5 s before its mission storage is there.
+    with arduplane(boot_s=2.5, storage_lag_s=1.5) as vehicle, MavlinkLink(vehicle.url) as link:
+        assert link.wait_heartbeat(5.0).starting
+        readiness = VehicleReadiness(FAST_WAIT)
+        readiness.bind(link)
+        readiness.wait_until_ready()  # as connected() does
+        assert link.peer is not None and not link.peer.starting
+        report = upload_mission(
+            link, awkward_mission(), timing=FAST, rules=ARDUPLANE_NUMBERED, readiness=readiness
+        )
+        assert vehicle.server.refused_while_starting >= 1  # type: ignore[attr-defined]
+    assert report.verified
+
+
+@pytest.mark.slow
+def test_a_vehicle_that_never_gets_up_fails_with_exit_1_naming_why(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from mission_planner.mission.formats import write_mission
+
+    source = write_mission(awkward_mission(), tmp_path / "paper.plan")
+    with arduplane(boot_s=math.inf) as vehicle:
+        code = uavplan(monkeypatch, "upload", str(source), "--connect", vehicle.url,
+                       "--wait", "1.5", *FAST_FLAGS)  # fmt: skip
+        captured = capsys.readouterr()
+        assert vehicle.server.refused_while_starting == 0  # type: ignore[attr-defined]
+    assert code == 1 and captured.out == ""
+    assert (
+        "the vehicle stayed in BOOT for 1.5 s (its heartbeat's system_status): it is still "
+        "starting up; give it longer with --wait"
+    ) in captured.err
+    # Refusals while it starts are counted in the message.
+    with arduplane(boot_s=math.inf) as vehicle, MavlinkLink(vehicle.url) as link:
+        link.wait_heartbeat(5.0)
+        readiness = VehicleReadiness(replace(FAST, ready_wait_s=4.5))
+        readiness.bind(link)
+        with pytest.raises(VehicleNotReady) as caught:
+            upload_mission(link, awkward_mission(), timing=FAST, readiness=readiness)
+    assert caught.value.exit_code == 1
+    assert re.search(  # tried again every 2 s while it said BOOT
+        r"refused the upload with MAV_MISSION_NO_SPACE \d times while its heartbeat said "
+        r"BOOT, and was still starting up after 4.5 s; give it longer with --wait",
+        str(caught.value),
+    ), str(caught.value)
+
+
+def test_wait_takes_seconds(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    parser = cli.build_parser()
+    assert parser.parse_args(["upload", "m.plan"]).wait == 30.0
+    assert parser.parse_args(["download", "--out", "m.plan", "--wait", "0"]).wait == 0.0
+    with pytest.raises(SystemExit) as caught:
+        parser.parse_args(["upload", "m.plan", "--wait", "-1"])
+    assert caught.value.code == 2
+    assert "--wait: expected seconds >= 0, found '-1'" in capsys.readouterr().err

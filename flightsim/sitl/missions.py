@@ -1,17 +1,29 @@
-"""The vehicle side of the mission protocol as ArduPilot serves it: several ground stations,
-one upload at a time, every item checked as it arrives, home kept at seq 0.
+"""The vehicle side of the mission protocol as ArduPlane serves it: several ground stations,
+one upload at a time, every item checked as it arrives and kept as ArduPlane stores it,
+home at seq 0, and no uploads before the mission library is up.
 
 It knows who sent each message: an upload belongs to the station that started it, and
 another station's MISSION_COUNT (or CLEAR_ALL) is refused with MAV_MISSION_DENIED while it
-runs.
+runs (libraries/GCS_MAVLink/MissionItemProtocol.cpp). What an item becomes once stored is
+`flightsim.sitl.storage`'s.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from flightsim.sitl.storage import (
+    check_fence,
+    check_fence_item,
+    check_mission_item,
+    stored_fence_item,
+    stored_home,
+    stored_mission_item,
+)
 from mission_planner.link.mavlink import (
     MissionAck,
     MissionClearAll,
@@ -22,95 +34,45 @@ from mission_planner.link.mavlink import (
     MissionRequestList,
     MissionResult,
     MissionType,
+    StatusText,
 )
 from mission_planner.link.transfer import Timing
 from mission_planner.mission.model import GLOBAL_FRAMES, MavCmd, MavFrame, MissionItem
 
 Sender = tuple[int, int]  # (system id, component id)
-Reply = tuple[MissionMessage, Sender]
+Reply = tuple[MissionMessage | StatusText, Sender]
+BROADCAST: Sender = (0, 0)
+
+# Seq 0 before home is set: AP::ahrs().get_home() is a zeroed Location.
+UNSET_HOME = MissionItem(seq=0, frame=MavFrame.GLOBAL, command=MavCmd.NAV_WAYPOINT)
+RALLY_COMMANDS = frozenset({MavCmd.NAV_RALLY_POINT})
 
 
 def _ack(result: MissionResult, mission_type: int, to: Sender) -> list[Reply]:
     return [(MissionAck(result=result, mission_type=mission_type), to)]
 
 
-# Commands with a position: their frame must be a global one.
-NAV_COMMANDS = frozenset(
-    {
-        MavCmd.NAV_WAYPOINT,
-        MavCmd.NAV_LOITER_UNLIM,
-        MavCmd.NAV_LOITER_TURNS,
-        MavCmd.NAV_LOITER_TIME,
-        MavCmd.NAV_LAND,
-        MavCmd.NAV_TAKEOFF,
-        MavCmd.NAV_LOITER_TO_ALT,
-        MavCmd.NAV_SPLINE_WAYPOINT,
-    }
-)
-# Commands without one: MAV_FRAME_MISSION or any global frame (ArduPilot ignores it).
-OTHER_COMMANDS = frozenset(
-    {
-        MavCmd.NAV_RETURN_TO_LAUNCH,
-        MavCmd.NAV_DELAY,
-        MavCmd.CONDITION_DELAY,
-        MavCmd.CONDITION_CHANGE_ALT,
-        MavCmd.CONDITION_DISTANCE,
-        MavCmd.CONDITION_YAW,
-        MavCmd.DO_SET_MODE,
-        MavCmd.DO_JUMP,
-        MavCmd.DO_CHANGE_SPEED,
-        MavCmd.DO_SET_HOME,
-        MavCmd.DO_SET_RELAY,
-        MavCmd.DO_SET_SERVO,
-        MavCmd.DO_LAND_START,
-        MavCmd.DO_SET_ROI,
-        MavCmd.DO_SET_ROI_LOCATION,
-        MavCmd.DO_DIGICAM_CONTROL,
-        MavCmd.DO_MOUNT_CONTROL,
-        MavCmd.DO_SET_CAM_TRIGG_DIST,
-        MavCmd.DO_FENCE_ENABLE,
-        MavCmd.DO_PARACHUTE,
-        MavCmd.DO_GRIPPER,
-        MavCmd.DO_AUTOTUNE_ENABLE,
-        MavCmd.IMAGE_START_CAPTURE,
-        MavCmd.IMAGE_STOP_CAPTURE,
-        MavCmd.VIDEO_START_CAPTURE,
-        MavCmd.VIDEO_STOP_CAPTURE,
-    }
-)
-FENCE_COMMANDS = frozenset(
-    {
-        MavCmd.NAV_FENCE_RETURN_POINT,
-        MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION,
-        MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
-        MavCmd.NAV_FENCE_CIRCLE_INCLUSION,
-        MavCmd.NAV_FENCE_CIRCLE_EXCLUSION,
-    }
-)
-RALLY_COMMANDS = frozenset({MavCmd.NAV_RALLY_POINT})
-
-
 def check_item(item: MissionItem, mission_type: int) -> MissionResult:
     """MAV_MISSION_ACCEPTED, or the MAV_MISSION_RESULT refusing `item` in that list."""
     if mission_type == MissionType.MISSION:
-        positioned = item.command in NAV_COMMANDS
-        if not positioned and item.command not in OTHER_COMMANDS:
-            return MissionResult.UNSUPPORTED
-    else:
-        allowed = FENCE_COMMANDS if mission_type == MissionType.FENCE else RALLY_COMMANDS
-        if item.command not in allowed:
-            return MissionResult.UNSUPPORTED
-        positioned = True
-    if positioned:
-        if item.frame not in GLOBAL_FRAMES:
-            return MissionResult.UNSUPPORTED_FRAME
-        if not (math.isfinite(item.latitude_deg) and abs(item.latitude_deg) <= 90.0):
-            return MissionResult.INVALID_PARAM5_X
-        if not (math.isfinite(item.longitude_deg) and abs(item.longitude_deg) <= 180.0):
-            return MissionResult.INVALID_PARAM6_Y
-    elif item.frame != MavFrame.MISSION and item.frame not in GLOBAL_FRAMES:
+        return check_mission_item(item)
+    if mission_type == MissionType.FENCE:
+        return check_fence_item(item)
+    if item.command not in RALLY_COMMANDS:
+        return MissionResult.UNSUPPORTED
+    if item.frame not in GLOBAL_FRAMES:
         return MissionResult.UNSUPPORTED_FRAME
+    if not (math.isfinite(item.latitude_deg) and abs(item.latitude_deg) <= 90.0):
+        return MissionResult.INVALID_PARAM5_X
+    if not (math.isfinite(item.longitude_deg) and abs(item.longitude_deg) <= 180.0):
+        return MissionResult.INVALID_PARAM6_Y
     return MissionResult.ACCEPTED
+
+
+def _jump_target_bad(item: MissionItem, count: int) -> bool:
+    """MissionItemProtocol_Waypoints: a DO_JUMP to seq 0 or past the upload is an error."""
+    target = stored_mission_item(item).param1
+    return item.command == MavCmd.DO_JUMP and (target == 0 or target >= count)
 
 
 @dataclass(kw_only=True)
@@ -128,15 +90,25 @@ class VehicleMissions:
 
     `handle` and `poll` return the replies, each with the station to address it to.
     `version` counts committed changes of the mission list, so the vehicle can tell a new
-    mission from the one it is flying.
+    mission from the one it is flying. Until `ready` (ArduPlane's mission.init(), after
+    the gyros are calibrated) the mission takes no items; until `set_home`, seq 0 is the
+    zeroed home ArduPilot answers before it has one. `running` (the mission is being
+    flown in AUTO) refuses MISSION_CLEAR_ALL, as AP_Mission::clear() does.
     """
 
     def __init__(
-        self, *, home: MissionItem, timing: Timing | None = None, capacity: int = 700
+        self,
+        *,
+        home: MissionItem | None,
+        timing: Timing | None = None,
+        capacity: int = 700,
+        ready: bool = True,
     ) -> None:
         self.timing = timing or Timing()
         self.capacity = capacity
-        self.home = replace(home, seq=0)
+        self.ready = ready
+        self.running = False
+        self.home = stored_home(home) if home is not None else UNSET_HOME
         self.lists: dict[int, tuple[MissionItem, ...]] = {
             MissionType.MISSION: (self.home,),
             MissionType.FENCE: (),
@@ -151,8 +123,23 @@ class VehicleMissions:
         return self.lists[MissionType.MISSION]
 
     @property
+    def fence(self) -> tuple[MissionItem, ...]:
+        return self.lists[MissionType.FENCE]
+
+    @property
     def uploading(self) -> Sender | None:
         return self._upload.owner if self._upload is not None else None
+
+    def set_home(self, home: MissionItem) -> None:
+        """Home is set (the vehicle's own, whatever was uploaded at seq 0)."""
+        self.home = stored_home(home)
+        self.lists[MissionType.MISSION] = (self.home, *self.mission[1:])
+
+    def max_items(self, mission_type: int) -> int:
+        """MissionItemProtocol::max_items: 0 for the mission before mission.init()."""
+        if mission_type == MissionType.MISSION and not self.ready:
+            return 0
+        return self.capacity
 
     def handle(self, message: MissionMessage, sender: Sender, now: float) -> list[Reply]:
         upload = self._upload
@@ -164,9 +151,14 @@ class VehicleMissions:
                 self._upload = None  # the owner may restart its own upload
                 if mt not in self.lists:
                     return _ack(MissionResult.UNSUPPORTED, mt, sender)
-                if count > self.capacity:
-                    return _ack(MissionResult.NO_SPACE, mt, sender)
+                if count > self.max_items(mt):
+                    # MissionItemProtocol::handle_mission_count, with its warning
+                    text = f"Only {self.max_items(mt)} items are supported"
+                    warning = StatusText(severity=mavlink.MAV_SEVERITY_WARNING, text=text)
+                    return [*_ack(MissionResult.NO_SPACE, mt, sender), (warning, BROADCAST)]
                 if count == 0:
+                    if mt == MissionType.MISSION and self.running:
+                        return _ack(MissionResult.ERROR, mt, sender)
                     self._commit(mt, ())
                     return _ack(MissionResult.ACCEPTED, mt, sender)
                 self._upload = _Upload(owner=sender, mission_type=mt, count=count)
@@ -179,8 +171,10 @@ class VehicleMissions:
                     return []  # a duplicate; silence re-requests what is still missing
                 if item.seq > expected:
                     return _ack(MissionResult.INVALID_SEQUENCE, mt, sender)
-                home = mt == MissionType.MISSION and item.seq == 0  # replaced by ours anyway
-                result = MissionResult.ACCEPTED if home else check_item(item, mt)
+                result = check_item(item, mt)
+                jump = mt == MissionType.MISSION and result == MissionResult.ACCEPTED
+                if jump and _jump_target_bad(item, upload.count):
+                    result = MissionResult.ERROR
                 if result != MissionResult.ACCEPTED:
                     self._upload = None
                     return _ack(result, mt, sender)
@@ -189,7 +183,12 @@ class VehicleMissions:
                     upload.requests = 0
                     return [self._request(now)]
                 self._upload = None
-                self._commit(mt, tuple(upload.items))
+                items = tuple(upload.items)
+                if mt == MissionType.FENCE:
+                    verdict = check_fence(items)
+                    if verdict != MissionResult.ACCEPTED:
+                        return _ack(verdict, mt, sender)
+                self._commit(mt, items)
                 return _ack(MissionResult.ACCEPTED, mt, sender)
             case MissionAck(mission_type=mt):
                 if upload is not None and upload.owner == sender and mt == upload.mission_type:
@@ -212,6 +211,8 @@ class VehicleMissions:
                     return _ack(MissionResult.DENIED, mt, sender)
                 if mt != MissionType.ALL and mt not in self.lists:
                     return _ack(MissionResult.UNSUPPORTED, mt, sender)
+                if self.running and mt in (MissionType.MISSION, MissionType.ALL):
+                    return _ack(MissionResult.ERROR, mt, sender)
                 for t in self.lists:
                     if mt in (t, MissionType.ALL):
                         self._commit(t, ())
@@ -241,8 +242,11 @@ class VehicleMissions:
         return (request, upload.owner)
 
     def _commit(self, mission_type: int, items: Sequence[MissionItem]) -> None:
+        """Keep `items` as ArduPlane stores them."""
         if mission_type == MissionType.MISSION:
-            # ArduPilot keeps its own home at seq 0 whatever was uploaded there.
-            items = (self.home, *items[1:])
+            # ArduPilot answers seq 0 with its own home, whatever was uploaded there.
+            items = (self.home, *(stored_mission_item(item) for item in items[1:]))
             self.version += 1
+        elif mission_type == MissionType.FENCE:
+            items = tuple(stored_fence_item(item) for item in items)
         self.lists[mission_type] = tuple(items)

@@ -1,13 +1,17 @@
 """The SITL vehicle: an ArduPlane-like MAVLink autopilot whose aircraft is the validation
-flight's JSBSim model, paced against the wall clock (`speedup` times real time).
+flight's JSBSim model, on a simulated clock paced against the wall clock (`speedup` times
+real time) that `time_boot_ms` and every message rate follow.
 
 Modes are ArduPlane's custom modes (so MAVProxy and QGC show their names): it boots in
-MANUAL, disarmed, holding at the scenario's start; AUTO (or MAV_CMD_MISSION_START) while
-armed flies the uploaded mission with `flightsim.fly.Flight`, starting airborne at the
-start point as validation does; LOITER circles where the aircraft is, RTL circles home;
-AUTO again resumes the mission towards its current waypoint. When the mission's goal is
-reached, DIR/flight.csv and DIR/validation.json are written, and the aircraft circles the
-goal's loiter (or returns home, as ArduPlane does at the end of a mission).
+INITIALISING (no home, no mission uploads) for `boot_s` simulated seconds, then MANUAL,
+disarmed, holding at the scenario's start; it keeps missions as ArduPlane stores them
+(`storage`) and flies them by its parameters (`params`, `arduplane`). AUTO (or
+MAV_CMD_MISSION_START) while armed flies the uploaded mission with `flightsim.fly.Flight`,
+starting airborne at the start point as validation does; LOITER circles where the
+aircraft is, RTL circles home; AUTO again resumes the mission towards its current
+waypoint. When the mission's goal is reached, DIR/flight.csv and DIR/validation.json are
+written, and the aircraft circles the goal's loiter (or returns home, as ArduPlane does at
+the end of a mission).
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ import math
 import signal
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from enum import IntEnum
@@ -35,8 +39,23 @@ from flightsim.report import reference_path, write_validation
 from flightsim.route import Route, route_from_mission
 from flightsim.score import score
 from flightsim.settings import SimulationSpec
+from flightsim.sitl.arduplane import (
+    cruise_route,
+    eas2tas,
+    l1_loiter_radius_m,
+    loiter_radius_m,
+    mission_for_flight,
+    rtl_radius_m,
+    scenario_params,
+    speed_change_honoured,
+    target_airspeed_eas,
+    turn_angle_deg,
+    waypoint_acceptance_m,
+)
 from flightsim.sitl.loiter import Orbit, OrbitFlight
 from flightsim.sitl.missions import Sender, VehicleMissions
+from flightsim.sitl.param_server import ParamServer
+from flightsim.sitl.params import VehicleParams
 from mission_planner.errors import UserError
 from mission_planner.link.mavlink import (
     Attitude,
@@ -51,6 +70,9 @@ from mission_planner.link.mavlink import (
     MissionItemReached,
     MissionMessage,
     MissionSetCurrent,
+    ParamRequestList,
+    ParamRequestRead,
+    ParamSet,
     Received,
     SetMode,
     StatusText,
@@ -66,6 +88,7 @@ from mission_planner.mission.model import (
     MavCmd,
     MavType,
     Mission,
+    MissionItem,
     home_item,
 )
 from mission_planner.planning.scenario import Scenario
@@ -92,6 +115,7 @@ class PlaneMode(IntEnum):
     LOITER = mavlink.PLANE_MODE_LOITER
     TAKEOFF = mavlink.PLANE_MODE_TAKEOFF
     GUIDED = mavlink.PLANE_MODE_GUIDED
+    INITIALIZING = mavlink.PLANE_MODE_INITIALIZING
 
 
 FLOWN_MODES = frozenset({PlaneMode.AUTO, PlaneMode.RTL, PlaneMode.LOITER})
@@ -128,7 +152,9 @@ SENSORS = (
     | mavlink.MAV_SYS_STATUS_AHRS
 )
 
-# Telemetry message ids and default wall-clock periods (SET_MESSAGE_INTERVAL changes them).
+# Telemetry message ids and default periods in simulated seconds (SET_MESSAGE_INTERVAL
+# changes them); the heartbeat too, as ArduPilot's scheduler runs on simulated time.
+MSG_HEARTBEAT = mavlink.MAVLINK_MSG_ID_HEARTBEAT
 MSG_SYS_STATUS = mavlink.MAVLINK_MSG_ID_SYS_STATUS
 MSG_ATTITUDE = mavlink.MAVLINK_MSG_ID_ATTITUDE
 MSG_GLOBAL_POSITION_INT = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
@@ -137,6 +163,7 @@ MSG_VFR_HUD = mavlink.MAVLINK_MSG_ID_VFR_HUD
 MSG_AUTOPILOT_VERSION = mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION
 MSG_HOME_POSITION = mavlink.MAVLINK_MSG_ID_HOME_POSITION
 DEFAULT_PERIODS_S = {
+    MSG_HEARTBEAT: 1.0,
     MSG_GLOBAL_POSITION_INT: 0.1,
     MSG_ATTITUDE: 0.1,
     MSG_VFR_HUD: 0.25,
@@ -144,22 +171,28 @@ DEFAULT_PERIODS_S = {
     MSG_MISSION_CURRENT: 1.0,
     MSG_HOME_POSITION: 2.0,
 }
-DEFAULT_LOITER_RADIUS_M = 60.0  # ArduPlane's WP_LOITER_RAD
-LOITER_COMMANDS: dict[int, int] = {
-    MavCmd.NAV_LOITER_UNLIM: 3,  # the param holding the radius
+LOITER_COMMANDS: dict[int, int | None] = {
+    MavCmd.NAV_LOITER_UNLIM: 3,  # the param holding the radius, as stored
     MavCmd.NAV_LOITER_TURNS: 3,
-    MavCmd.NAV_LOITER_TIME: 3,
+    MavCmd.NAV_LOITER_TIME: None,  # no radius kept: WP_LOITER_RAD (verify_loiter_time)
     MavCmd.NAV_LOITER_TO_ALT: 2,
 }
+BOOT_S = 3.0  # simulated seconds in INITIALISING (gyro calibration) before home is set
 MAX_BEHIND_S = 1.0  # wall seconds the simulation may lag before pacing restarts from now
 STEP_BUDGET_S = 0.02  # wall time spent stepping before the link is served again
 
 
 @dataclass(frozen=True, kw_only=True)
 class SitlOptions:
+    """`boot_s`: simulated seconds in INITIALISING before the mission library and home
+    are up (0: ready at once). `params`: values over the vehicle's defaults (ArduPlane's,
+    with the scenario's airframe), as --param and --params give them."""
+
     speedup: float = 1.0
     out_dir: Path | None = None
     timing: Timing = field(default_factory=Timing)
+    boot_s: float = BOOT_S
+    params: Mapping[str, float] = field(default_factory=dict)
 
 
 class SitlVehicle:
@@ -182,6 +215,10 @@ class SitlVehicle:
             raise UserError(
                 f"expected a positive factor, found {options.speedup}", field="--speedup"
             )
+        if options is not None and not options.boot_s >= 0:
+            raise UserError(
+                f"expected simulated seconds >= 0, found {options.boot_s}", field="--boot-s"
+            )
         options = options or SitlOptions()
         self.scenario = scenario
         self.spec = spec
@@ -196,11 +233,16 @@ class SitlVehicle:
         start = np.asarray(scenario.start, dtype=float) * scenario.scale
         lat, lon, alt = (float(v) for v in frame.to_geodetic(start))
         self._parked = (lat, lon, alt)  # where the aircraft waits before a flight
-        self.missions = VehicleMissions(home=home_item(self.home), timing=options.timing)
-        self.mode = PlaneMode.MANUAL
+        # Booting: no home yet, and the mission takes no items (ArduPlane's startup_ground).
+        self.missions = VehicleMissions(home=None, timing=options.timing, ready=False)
+        # ArduPlane's names, types and defaults, the scenario's airframe, then the options.
+        self.params = VehicleParams({**scenario_params(scenario, spec), **options.params})
+        self.param_server = ParamServer(self.params)  # the PARAM_* protocol over them
+        self.mode = PlaneMode.INITIALIZING
         self.armed = False
-        self.current_seq = 0
+        self.current_seq = 0  # AP_Mission's current nav command (0: none yet)
         self.reached_seq = -1  # the last MISSION_ITEM_REACHED sent
+        self._start_seq = 0  # where the next new flight heads first (0: the first item)
         self.flight: Flight | None = None
         self._flight_version = -1  # the mission list version being flown
         self._mission_route: Route | None = None  # the whole mission's route
@@ -215,18 +257,30 @@ class SitlVehicle:
         self._stepped = False  # the flight logged at least one row
         self._lost = False  # force-disarmed in flight: the simulation stops
         self._wall_started = 0.0
-        self._anchor: tuple[float, float] = (0.0, 0.0)  # (wall, sim) seconds
+        # The vehicle's clock, simulated seconds since boot: speedup x the wall time from
+        # the anchor (wall, sim), and never ahead of the flight's physics.
+        self.sim_s = 0.0
+        self._anchor: tuple[float, float] = (time.monotonic(), 0.0)
+        self._flight_offset_s = 0.0  # vehicle time = flight.time_s + this
+        self._acceptance: dict[int, tuple[MissionItem, float]] = {}  # route index: item, turn
         self.lag_restarts = 0
         self._periods = dict(DEFAULT_PERIODS_S)
         self._due: dict[int, float] = {}
-        self._boot = time.monotonic()
         self.outputs: tuple[Path, Path] | None = None
+        text = StatusText(severity=mavlink.MAV_SEVERITY_INFO, text="Ground start")
+        self._pending: list[Outgoing] = [(text, BROADCAST)]  # sent with the next advance
+        if options.boot_s <= 0:
+            self._boot_complete()
 
     # -- heartbeat ----------------------------------------------------------------------
 
     @property
     def heartbeat_state(self) -> tuple[int, int, int]:
-        """(base_mode, custom_mode, system_status) for HEARTBEAT."""
+        """(base_mode, custom_mode, system_status) for HEARTBEAT, as ArduPlane's
+        GCS_MAVLINK_Plane::base_mode() and vehicle_system_status() give them: CALIBRATING
+        while INITIALISING, ACTIVE only while flying (is_flying), else STANDBY."""
+        if self.mode == PlaneMode.INITIALIZING:
+            return MODE_FLAG_CUSTOM_MODE_ENABLED, int(self.mode), mavlink.MAV_STATE_CALIBRATING
         if self.mode == PlaneMode.MANUAL:
             base = MODE_FLAG_MANUAL_INPUT_ENABLED
         elif self.mode in FLOWN_MODES:
@@ -236,12 +290,50 @@ class SitlVehicle:
         base |= MODE_FLAG_CUSTOM_MODE_ENABLED
         if self.armed:
             base |= MODE_FLAG_SAFETY_ARMED
-        state = mavlink.MAV_STATE_ACTIVE if self.armed else mavlink.MAV_STATE_STANDBY
+        state = mavlink.MAV_STATE_ACTIVE if self.flying else mavlink.MAV_STATE_STANDBY
         return base, int(self.mode), state
+
+    @property
+    def booting(self) -> bool:
+        return self.mode == PlaneMode.INITIALIZING
+
+    def _boot_complete(self) -> None:
+        """The end of startup_ground: mission.init() (uploads now fit), the initial mode
+        (INITIAL_MODE), and home set at the scenario's frame origin, as if GPS had a fix."""
+        self.missions.ready = True
+        self.missions.set_home(home_item(self.home))
+        initial = round(self.params.value("INITIAL_MODE"))
+        self.mode = PlaneMode.MANUAL
+        if initial in FLOWN_MODES and initial != PlaneMode.AUTO:
+            self.mode = PlaneMode(initial)
+        self._sync_mission_params()
+        text = StatusText(severity=mavlink.MAV_SEVERITY_INFO, text="ArduPilot Ready")
+        self._pending.append((text, BROADCAST))
+        self.say(
+            f"ready: booted in {self.sim_s:.1f} s (simulated), home set, mode {self.mode.name}"
+        )
+
+    def _sync_mission_params(self) -> None:
+        """MIS_TOTAL (items, home included) and FENCE_TOTAL, as AP_Mission and
+        AC_PolyFence_loader keep them up to date."""
+        self.params.set("MIS_TOTAL", len(self.missions.mission))
+        vertices = len(self.missions.fence)
+        self.params.set("FENCE_TOTAL", 0 if vertices < 3 else vertices + 2)
 
     @property
     def flying(self) -> bool:
         return self.flight is not None and not self._lost
+
+    @property
+    def _running(self) -> bool:
+        """AP_Mission's MISSION_RUNNING: this mission flown in AUTO, not yet complete
+        (ModeAuto's exit stops it; LOITER and RTL leave it stopped)."""
+        return (
+            self.flying
+            and self.mode == PlaneMode.AUTO
+            and self._flight_version == self.missions.version
+            and not self._mission_done
+        )
 
     # -- messages in --------------------------------------------------------------------
 
@@ -258,14 +350,20 @@ class SitlVehicle:
             case MissionSetCurrent(seq=seq):
                 self._set_current(seq)
                 return [(self._mission_current(), BROADCAST)]
-        before = self.missions.version
+            case ParamRequestRead() | ParamRequestList() | ParamSet():
+                return [*self.param_server.handle(message, sender, now)]
+        before, fence = self.missions.version, self.missions.fence
+        self.missions.running = self._running
         replies: list[Outgoing] = [*self.missions.handle(message, sender, now)]
         if self.missions.version != before:
             items = len(self.missions.mission)
             self.say(f"mission: {items} items (from system {sender[0]})")
+            self._start_seq = 0
             if not self.flying:
-                self.current_seq = 1 if items > 1 else 0
+                self.current_seq = 0  # AP_Mission has no current command until started
                 self.reached_seq = -1
+        if self.missions.version != before or self.missions.fence is not fence:
+            self._sync_mission_params()
         return replies
 
     def _command(self, command: Command) -> tuple[int, list[Outgoing]]:
@@ -305,8 +403,8 @@ class SitlVehicle:
 
     def _arm(self, arm: bool, *, force: bool) -> int:
         if arm:
-            if self._lost:
-                return CommandResult.FAILED
+            if self._lost or self.booting:
+                return CommandResult.FAILED  # the arming checks fail while initialising
             if not self.armed:
                 self.armed = True
                 self.say("armed")
@@ -336,7 +434,7 @@ class SitlVehicle:
             return CommandResult.UNSUPPORTED  # modes that need a pilot's sticks
         if mode == PlaneMode.AUTO and len(self.missions.mission) <= 1:
             return CommandResult.FAILED  # nothing to fly
-        if self._lost:
+        if self._lost or self.booting:
             return CommandResult.FAILED
         if mode != self.mode:
             self.mode = mode
@@ -363,6 +461,7 @@ class SitlVehicle:
             return CommandResult.ACCEPTED
         self.current_seq = seq
         self.reached_seq = seq - 1
+        self._start_seq = seq
         return CommandResult.ACCEPTED
 
     def _set_interval(self, message_id: int, interval_us: float) -> int:
@@ -384,9 +483,19 @@ class SitlVehicle:
             self._maybe_start()
         elif self.mode == PlaneMode.LOITER and self.flying:
             x, y, z = self._position_local()
-            self._circle(x, y, z, DEFAULT_LOITER_RADIUS_M)
+            radius, clockwise = loiter_radius_m(0.0, self.params.snapshot())
+            self._circle(x, y, z, radius, clockwise=clockwise)
         elif self.mode == PlaneMode.RTL and self.flying:
-            self._circle(0.0, 0.0, self._position_local()[2], DEFAULT_LOITER_RADIUS_M)
+            self._rtl()
+
+    def _rtl(self) -> None:
+        """ModeRTL: circle home at RTL_ALTITUDE above it (-1: the altitude held), on
+        RTL_RADIUS (0: WP_LOITER_RAD)."""
+        params = self.params.snapshot()
+        height = params["RTL_ALTITUDE"]
+        z = self.home.altitude_m + height if height >= 0 else self._position_local()[2]
+        radius, clockwise = rtl_radius_m(params)
+        self._circle(0.0, 0.0, z, radius, clockwise=clockwise)
 
     def _maybe_start(self) -> None:
         """Fly the mission when armed in AUTO: resume it, or start the uploaded one."""
@@ -406,13 +515,22 @@ class SitlVehicle:
             self.write_outputs()  # the last mission's flight, before the new one replaces it
         self._start_flight()
 
+    def _flight_spec(self) -> SimulationSpec:
+        """The simulation spec with the autopilot's bank limit, ROLL_LIMIT_DEG (not
+        validated again: ArduPlane takes 0..90 where the scenario's section takes 0..60)."""
+        roll_limit = self.params.value("ROLL_LIMIT_DEG")
+        return self.spec.model_copy(update={"max_bank_deg": roll_limit})
+
     def _start_flight(self) -> None:
-        mission = Mission(
-            items=self.missions.mission, planned_home=self.home, firmware=Firmware.ARDUPILOT
-        )
+        # The mission as ArduPlane will hold it: DO_CHANGE_SPEED within AIRSPEED_MIN..MAX
+        # as EAS, the others dropped, AIRSPEED_CRUISE before the first.
+        params = self.params.snapshot()
+        items = mission_for_flight(self.missions.mission, params)
+        mission = Mission(items=items, planned_home=self.home, firmware=Firmware.ARDUPILOT)
+        target, self._start_seq = self._start_seq, 0  # DO_SET_MISSION_CURRENT's, if any
         try:
-            route = route_from_mission(mission, self.scenario)
-            flight = Flight(route, self.scenario, self.spec)
+            route = cruise_route(route_from_mission(mission, self.scenario), items, params)
+            flight = Flight(route, self.scenario, self._flight_spec())
         except UserError as exc:
             self.say(f"cannot fly the mission: {exc}")
             self.mode = PlaneMode.LOITER if self.flying else PlaneMode.MANUAL
@@ -434,12 +552,35 @@ class SitlVehicle:
             pts[:, :2].max(axis=0) + 5000.0,
         )
         self._wall_started = time.monotonic()
-        self._anchor = (self._wall_started, flight.time_s)
+        self._flight_offset_s = self.sim_s - flight.time_s
+        self._acceptance = self._acceptance_table(route)
+        self.reached_seq = target - 1 if target > 1 else -1
         self.say(f"flying the mission: {len(route.points_m) - 1} waypoints")
-        self._report_events(flight.events)
-        first = self._route_index_of(self.current_seq) if self.current_seq > 1 else None
+        first = self._route_index_of(target) if target > 1 else None
         if first is not None and first > 1:
+            self.current_seq = target
             self._reroute(first)
+            return
+        # Airborne at the start: the take-off is done, and the DO_ items after it with it.
+        first_nav = min(next(seqs for seqs in route.seqs if seqs))
+        self._pending += self._reached_up_to(first_nav)
+        self.current_seq = first_nav
+        self._pending += self._report_events(flight.events)
+
+    def _acceptance_table(self, route: Route) -> dict[int, tuple[MissionItem, float]]:
+        """For each route point a NAV_WAYPOINT (not the goal): the item as stored and the
+        turn there (ArduPlane's next_turn_angle), for Plane::verify_nav_wp's radius."""
+        items = {item.seq: item for item in self.missions.mission}
+        pts = route.points_m
+        table: dict[int, tuple[MissionItem, float]] = {}
+        for i in range(1, len(pts) - 1):
+            item = items.get(min(route.seqs[i])) if route.seqs[i] else None
+            if item is None or item.command != MavCmd.NAV_WAYPOINT:
+                continue
+            before = (float(pts[i, 0] - pts[i - 1, 0]), float(pts[i, 1] - pts[i - 1, 1]))
+            after = (float(pts[i + 1, 0] - pts[i, 0]), float(pts[i + 1, 1] - pts[i, 1]))
+            table[i] = (item, turn_angle_deg(before, after))
+        return table
 
     def _route_index_of(self, seq: int) -> int | None:
         """The mission route's index of the first point at or after item `seq`."""
@@ -481,18 +622,37 @@ class SitlVehicle:
         flight.next_waypoint = 1
         self._route_offset = index - 1
 
-    def _circle(self, x: float, y: float, z: float, radius_m: float) -> None:
+    def _circle(
+        self,
+        x: float,
+        y: float,
+        z: float,
+        radius_m: float,
+        *,
+        clockwise: bool,
+        target_eas_m_s: float | None = None,
+    ) -> None:
+        """Circle (x, y) at altitude z: `radius_m` as AP_L1_Control::loiter_radius flies it
+        (scaled with altitude, NAVL1_LIM_BANK), at the target EAS (AIRSPEED_CRUISE unless
+        given) flown as TAS. No tighter than R_min, where ArduPlane's L1 loiter would fly
+        the tightest circle its bank limit allows instead of the one asked for."""
         assert self.flight is not None and self._projection is not None
         if self._orbit is None:
             self._paused_at_s = self.flight.time_s
-        radius = max(abs(radius_m), self.scenario.vehicle.turn_radius_min_m)
+        params = self.params.snapshot()
+        if target_eas_m_s is None:
+            target_eas_m_s = target_airspeed_eas(params["AIRSPEED_CRUISE"], params)
+        ratio = eas2tas(z)
+        flown = l1_loiter_radius_m(
+            abs(radius_m), params, target_eas_m_s=target_eas_m_s, eas2tas_ratio=ratio
+        )
         orbit = Orbit(
             x_m=x,
             y_m=y,
-            radius_m=radius,
+            radius_m=max(flown, self.scenario.vehicle.turn_radius_min_m),
             altitude_m=z,
-            speed_m_s=self.scenario.vehicle.cruise_speed_m_s,
-            clockwise=radius_m >= 0,
+            speed_m_s=target_eas_m_s * ratio,
+            clockwise=clockwise,
         )
         self._orbit = OrbitFlight(self.flight, self._projection, orbit)
 
@@ -504,14 +664,17 @@ class SitlVehicle:
         last = max(whole.seqs[-1]) if whole.seqs[-1] else 0
         item = mission[last] if last < len(mission) else None
         if item is not None and item.command in LOITER_COMMANDS:
-            radius = item.params[LOITER_COMMANDS[item.command] - 1] or DEFAULT_LOITER_RADIUS_M
+            param = LOITER_COMMANDS[item.command]
+            asked = item.params[param - 1] if param is not None else 0.0
+            radius, clockwise = loiter_radius_m(asked, self.params.snapshot())
             x, y, z = (float(v) for v in whole.points_m[-1])
-            self._circle(x, y, z, radius)
+            eas = whole.speeds_m_s[-1] / eas2tas(z)  # the last leg's airspeed goes on
+            self._circle(x, y, z, radius, clockwise=clockwise, target_eas_m_s=eas)
             return
         if self.mode != PlaneMode.RTL:
-            self.mode = PlaneMode.RTL
+            self.mode = PlaneMode.RTL  # exit_mission_callback: RTL at the end of a mission
             self.say("mode RTL (end of mission)")
-        self._circle(0.0, 0.0, self._position_local()[2], DEFAULT_LOITER_RADIUS_M)
+        self._rtl()
 
     def _position_local(self) -> tuple[float, float, float]:
         assert self.flight is not None and self._projection is not None
@@ -520,32 +683,116 @@ class SitlVehicle:
         return x, y, s[2] * FT
 
     def advance(self, now: float) -> list[Outgoing]:
-        """Step the simulation until it catches up with the wall clock (or the step
-        budget runs out, so the link is served in time)."""
-        flight = self.flight
-        if flight is None or self._lost:
-            return []
-        out: list[Outgoing] = []
+        """Move the vehicle's clock to the wall clock (`speedup` x the wall time), stepping
+        the flight there (until the step budget runs out, so the link is served in time);
+        what that produced: items reached, status texts."""
+        out, self._pending = self._pending, []
+        speedup = self.options.speedup
         wall0, sim0 = self._anchor
-        target = sim0 + (now - wall0) * self.options.speedup
-        if target - flight.time_s > MAX_BEHIND_S * self.options.speedup:
+        target = sim0 + (now - wall0) * speedup
+        if target - self.sim_s > MAX_BEHIND_S * speedup:
             # The machine cannot keep this pace: run as fast as it can from here on.
-            self._anchor = (now, flight.time_s)
+            self._anchor = (now, self.sim_s)
             self.lag_restarts += 1
-        budget = time.monotonic() + STEP_BUDGET_S
-        while flight.time_s < target and time.monotonic() < budget:
-            if self.mode == PlaneMode.AUTO and self._orbit is None and not flight.done:
-                out += self._report_events(flight.step())
+            target = self.sim_s
+        flight = self.flight
+        if flight is None or self._lost or not self._steppable:
+            if flight is not None:
+                self._flight_offset_s = target - flight.time_s  # the flight is frozen
+            self.sim_s = max(self.sim_s, target)
+        else:
+            self._live_params(flight)
+            budget = time.monotonic() + STEP_BUDGET_S
+            while flight.time_s + self._flight_offset_s < target and time.monotonic() < budget:
+                if not self._steppable:
+                    self._flight_offset_s = target - flight.time_s
+                    break  # the mission ended, or a mode without guidance: nothing to step
+                if self._orbit is not None:
+                    self._orbit.step()
+                    continue
+                events = flight.step()
+                events += self._accepted(flight)
+                out += self._report_events(events)
                 self._stepped = True
                 if flight.done:
                     out += self._finish_mission()
-            elif self._orbit is not None:
-                self._orbit.step()
-            else:
-                break  # disarmed on the way, or a mode without guidance: nothing to step
+            self.sim_s = max(self.sim_s, min(target, flight.time_s + self._flight_offset_s))
+        if self.booting and self.sim_s >= self.options.boot_s:
+            self._boot_complete()
+            out, self._pending = out + self._pending, []
+        return out
+
+    @property
+    def _steppable(self) -> bool:
+        flight = self.flight
+        if flight is None or self._lost:
+            return False
+        if self._orbit is not None:
+            return True
+        return self.mode == PlaneMode.AUTO and not flight.done
+
+    def _live_params(self, flight: Flight) -> None:
+        """Parameters a ground station changes in flight act at once, as in ArduPlane:
+        the bank limit of the guidance and of the circles."""
+        roll_limit = self.params.value("ROLL_LIMIT_DEG")
+        if roll_limit != flight.spec.max_bank_deg:
+            flight.spec = self._flight_spec()
+            flight.guidance.max_bank_rad = math.radians(roll_limit)
+
+    def _accepted(self, flight: Flight) -> list[WaypointEvent]:
+        """Plane::verify_nav_wp's other way to reach a waypoint: within its acceptance
+        radius (the item's, else WP_RADIUS's turn distance), before the finish line that
+        the flight checks itself."""
+        i = flight.next_waypoint
+        entry = self._acceptance.get(i + self._route_offset)
+        if entry is None or i >= len(flight.route.points_m) - 1:
+            return []
+        item, turn = entry
+        s = flight.aircraft.state()
+        x, y = self._position_local()[:2]
+        altitude = s[2] * FT
+        ground = math.hypot(s[3] * FT, s[4] * FT)
+        gains = flight.guidance.gains
+        l1 = max(gains.damping * gains.period_s / math.pi * ground, gains.min_l1_m)
+        radius = waypoint_acceptance_m(
+            item, self.params.snapshot(), turn, eas2tas_ratio=eas2tas(altitude), l1_m=l1
+        )
+        wx, wy = flight.route.points_m[i, :2]
+        if math.hypot(x - wx, y - wy) > radius:
+            return []
+        event = WaypointEvent(
+            index=i, seqs=flight.route.seqs[i], time_s=flight.time_s, position_m=(x, y, altitude)
+        )
+        flight.events.append(event)
+        flight.next_waypoint += 1
+        return [event]
+
+    def _reached(self, seq: int) -> list[Outgoing]:
+        """MISSION_ITEM_REACHED for `seq` (verify_command_callback), after the status text
+        ArduPlane's do_change_speed sends when it takes a DO_CHANGE_SPEED."""
+        out: list[Outgoing] = []
+        mission = self.missions.mission
+        ours = self._flight_version == self.missions.version and seq < len(mission)
+        item = mission[seq] if ours else None
+        params = self.params.snapshot()
+        if item is not None and speed_change_honoured(item, params) and item.param2 > 0:
+            text = f"Set airspeed {math.trunc(item.param2)} m/s"
+            out.append((StatusText(severity=mavlink.MAV_SEVERITY_INFO, text=text), BROADCAST))
+        out.append((MissionItemReached(seq=seq), BROADCAST))
+        return out
+
+    def _reached_up_to(self, stop: int) -> list[Outgoing]:
+        """Every item after the last one reached and before `stop`, reached now."""
+        out: list[Outgoing] = []
+        for seq in range(max(self.reached_seq + 1, 1), stop):
+            out += self._reached(seq)
+        self.reached_seq = max(self.reached_seq, stop - 1)
         return out
 
     def _report_events(self, events: list[WaypointEvent]) -> list[Outgoing]:
+        """MISSION_ITEM_REACHED as AP_Mission runs the mission: a waypoint when it is
+        passed, then the DO_ items after it, which start with the next waypoint and are
+        done at once; the current command (MISSION_CURRENT's seq) is that next waypoint."""
         out: list[Outgoing] = []
         whole = self._mission_route
         for event in events:
@@ -556,17 +803,13 @@ class SitlVehicle:
             if not event.seqs:
                 continue
             top = max(event.seqs)
-            # Items without a position passed on the way (DO_CHANGE_SPEED...) count as
-            # reached with the waypoint after them, as ArduPlane runs them in passing.
-            for seq in range(self.reached_seq + 1, top + 1):
-                out.append((MissionItemReached(seq=seq), BROADCAST))
-            self.reached_seq = max(self.reached_seq, top)
-            if whole is not None and index + 1 < len(whole.seqs) and whole.seqs[index + 1]:
-                self.current_seq = min(whole.seqs[index + 1])
+            out += self._reached_up_to(top + 1)
+            following = whole.seqs[index + 1] if whole and index + 1 < len(whole.seqs) else ()
+            if following:
+                out += self._reached_up_to(min(following))
+                self.current_seq = min(following)
             else:
                 self.current_seq = top
-        if out:
-            out.append((self._mission_current(), BROADCAST))  # progress at once, not at 1 Hz
         return out
 
     def _finish_mission(self) -> list[Outgoing]:
@@ -619,22 +862,38 @@ class SitlVehicle:
 
     # -- messages out -------------------------------------------------------------------
 
-    def telemetry(self, now: float) -> list[Outgoing]:
+    def telemetry(self, _now: float | None = None) -> list[Outgoing]:
+        """The messages due on the vehicle's clock (simulated time, as ArduPilot's
+        scheduler: with --speedup K they come K times as often in wall time)."""
         out: list[Outgoing] = []
-        for message_id, period in self._periods.items():
-            if not math.isfinite(period):
-                continue
-            due = self._due.get(message_id, now)
-            if now >= due:
+        for message_id in self._periods:
+            if message_id != MSG_HEARTBEAT and self._is_due(message_id):
                 report = self._report(message_id)
                 if report is not None:
                     out.append((report, BROADCAST))
-                # Keep the cadence, but never send a burst to catch up after a stall.
-                self._due[message_id] = max(due + period, now)
         return out
 
+    def heartbeat_due(self) -> bool:
+        """Whether the 1 Hz (simulated) heartbeat is due; it then counts as sent."""
+        return self._is_due(MSG_HEARTBEAT)
+
+    def _is_due(self, message_id: int) -> bool:
+        period = self._periods[message_id]
+        if not math.isfinite(period):
+            return False
+        now = self.sim_s
+        due = self._due.get(message_id, now)
+        if now < due:
+            return False
+        # Keep the cadence, but never send a burst to catch up after a stall.
+        self._due[message_id] = max(due + period, now)
+        return True
+
     def next_telemetry(self) -> float:
-        return min(self._due.values(), default=time.monotonic())
+        """The wall-clock time of the next message due."""
+        due = min(self._due.values(), default=self.sim_s)
+        wall0, sim0 = self._anchor
+        return wall0 + (due - sim0) / self.options.speedup
 
     def _report(self, message_id: int) -> VehicleReport | None:
         if message_id == MSG_AUTOPILOT_VERSION:
@@ -648,7 +907,7 @@ class SitlVehicle:
                 sensors=SENSORS, load_percent=10.0, battery_voltage_v=12.6,
                 battery_remaining_percent=100,
             )  # fmt: skip
-        t_ms = round((time.monotonic() - self._boot) * 1000) & 0xFFFFFFFF
+        t_ms = round(self.sim_s * 1000) & 0xFFFFFFFF  # time_boot_ms: simulated time
         if self.flight is not None:
             s = self.flight.aircraft.state()
             lat, lon, alt = s[0], s[1], s[2] * FT
@@ -686,18 +945,21 @@ class SitlVehicle:
         )
 
     def _mission_current(self) -> MissionCurrent:
-        total = len(self.missions.mission)
-        if total <= 1:
+        """GCS_MAVLINK::send_mission_current: the current nav command's seq, `total`
+        without home, and mission_state from AP_Mission's state: NO_MISSION without
+        items, ACTIVE while running, COMPLETE once done, else NOT_STARTED (stopped,
+        which is also what LOITER and RTL leave a mission in mid-flight)."""
+        count = len(self.missions.mission)
+        ours = self.flight is not None and self._flight_version == self.missions.version
+        if count <= 1:
             state = mavlink.MISSION_STATE_NO_MISSION
-        elif self.flight is None or self._flight_version != self.missions.version:
-            state = mavlink.MISSION_STATE_NOT_STARTED
-        elif self._mission_done:
+        elif ours and self._mission_done:
             state = mavlink.MISSION_STATE_COMPLETE
-        elif self.mode == PlaneMode.AUTO:
+        elif self._running:
             state = mavlink.MISSION_STATE_ACTIVE
         else:
-            state = mavlink.MISSION_STATE_PAUSED
-        return MissionCurrent(seq=self.current_seq, total=total, mission_state=state)
+            state = mavlink.MISSION_STATE_NOT_STARTED
+        return MissionCurrent(seq=self.current_seq, total=max(count - 1, 0), mission_state=state)
 
     # -- the loop -----------------------------------------------------------------------
 
@@ -709,7 +971,10 @@ class SitlVehicle:
                 outgoing = self.advance(now)
                 outgoing += self.telemetry(now)
                 outgoing += self.missions.poll(now)
+                outgoing += self.param_server.poll(now)  # a parameter list being streamed
                 link.heartbeat_state = self.heartbeat_state
+                if self.heartbeat_due():
+                    link.heartbeat()
                 for message, target in outgoing:
                     link.send_to(message, target)
                 step = 0.002 if self.flying and self.flight is not None else 0.02
@@ -767,8 +1032,8 @@ def run_sitl(
         link.heartbeat_state = vehicle.heartbeat_state
         link.heartbeat()
         say(
-            f"ready: system {SYSTEM_ID} component {COMPONENT_ID} on {link.endpoint} "
-            f"({options.speedup:g}x real time)"
+            f"link up: system {SYSTEM_ID} component {COMPONENT_ID} on {link.endpoint} "
+            f"({options.speedup:g}x real time), booting for {options.boot_s:g} s simulated"
         )
         vehicle.serve(link, stop)
     return vehicle

@@ -25,6 +25,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "inspect",
     "validate",
     "transfer",
+    "params",
     "sitl",
     "compare",
     "report",

@@ -10,6 +10,7 @@ from typing import Any
 
 from mission_planner.cli.validate import add_simulation_options, simulation_spec_from
 from mission_planner.link.mavlink import parse_url
+from mission_planner.mission.formats.param_file import read_param_file
 from mission_planner.planning.scenario import load_scenario
 
 DEFAULT_URL = "udpout:127.0.0.1:14550"  # ArduPilot SITL's direction: to the ground station
@@ -47,7 +48,40 @@ def register(subparsers: Any) -> None:
     )
     add_simulation_options(parser)
     parser.add_argument("--out", metavar="DIR", help="where flight.csv and validation.json go")
+    parser.add_argument(
+        "--boot-s",
+        type=_seconds,
+        default=None,
+        metavar="S",
+        help="simulated seconds the vehicle spends booting (INITIALISING, no home, mission "
+        "uploads refused with MAV_MISSION_NO_SPACE) before it is ready, as ArduPlane "
+        "calibrating its gyros (default 3)",
+    )
+    parser.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="set an ArduPlane parameter at boot (repeatable; after --params), e.g. "
+        "--param AIRSPEED_MAX=50",
+    )
+    parser.add_argument(
+        "--params",
+        metavar="FILE",
+        help="a parameter file (Mission Planner NAME,VALUE or QGroundControl lines) to set at "
+        "boot, over ArduPlane's defaults and the scenario's airframe",
+    )
     parser.set_defaults(func=run)
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds, found {text!r}") from None
+    if not 0 <= value <= 3600:
+        raise argparse.ArgumentTypeError(f"expected seconds in [0, 3600], found {text!r}")
+    return value
 
 
 def _factor(text: str) -> float:
@@ -62,11 +96,23 @@ def _factor(text: str) -> float:
 
 def run(args: argparse.Namespace) -> int:
     from flightsim.sitl import SitlOptions, run_sitl, stop_on_signals
+    from flightsim.sitl.params import VehicleParams, parse_param_assignment
 
     parse_url(args.connect)  # a bad URL is refused before the simulation is built
     scenario = load_scenario(args.scenario)
     spec = simulation_spec_from(args, scenario)
-    options = SitlOptions(speedup=args.speedup, out_dir=Path(args.out) if args.out else None)
+    values = read_param_file(args.params) if args.params else {}
+    for text in args.param:
+        name, value = parse_param_assignment(text)
+        values[name] = value
+    VehicleParams(values)  # unknown names and unusable values are refused before the start
+    extra = {"boot_s": args.boot_s} if args.boot_s is not None else {}
+    options = SitlOptions(
+        speedup=args.speedup,
+        out_dir=Path(args.out) if args.out else None,
+        params=values,
+        **extra,
+    )
 
     def say(text: str) -> None:
         print(f"uavplan sitl: {text}", flush=True)

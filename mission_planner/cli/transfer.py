@@ -43,6 +43,27 @@ def register(subparsers: Any) -> None:
         default=True,
         help="read the mission back and compare it item by item (default: on)",
     )
+    upload.add_argument(
+        "--params",
+        metavar="FILE",
+        help="the parameters the mission relies on (default: FILE with the suffix .param, "
+        "the mission.param the planner writes beside it; none there: not checked). Before "
+        "any mission message, the vehicle's values are read and the upload is refused "
+        "(exit 1) when one does not meet the mission's need",
+    )
+    choice = upload.add_mutually_exclusive_group()
+    choice.add_argument(
+        "--apply-params",
+        action="store_true",
+        help="set each parameter that fails the check to what the mission needs (written "
+        "to the vehicle's persistent storage, EEPROM: it outlasts the flight), verify each "
+        "echo, then upload",
+    )
+    choice.add_argument(
+        "--ignore-params",
+        action="store_true",
+        help="upload even when parameters fail the check, printing what was ignored",
+    )
     upload.set_defaults(func=run_upload)
 
     download = subparsers.add_parser(
@@ -103,6 +124,15 @@ def _link_options(parser: argparse.ArgumentParser) -> None:
         metavar="N",
         help="whole-transfer restarts after a timeout or a verify mismatch (default 3)",
     )
+    parser.add_argument(
+        "--wait",
+        type=_seconds,
+        default=30.0,
+        metavar="S",
+        help="seconds to wait for a vehicle whose heartbeat says it is still starting up "
+        "(BOOT, CALIBRATING), and for the uploads it refuses meanwhile, before anything else "
+        "is sent (default 30: a vehicle takes tens of seconds to boot; 0: do not wait)",
+    )
     parser.add_argument("--target-system", type=_count, metavar="N", help="vehicle system id")
     parser.add_argument("--target-component", type=_count, metavar="N", help="its component id")
     parser.add_argument(
@@ -130,6 +160,16 @@ def _positive(text: str) -> float:
     return value
 
 
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds, found {text!r}") from None
+    if not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected seconds >= 0, found {text!r}")
+    return value
+
+
 def _count(text: str) -> int:
     if not text.isdigit():
         raise argparse.ArgumentTypeError(f"expected a whole number >= 0, found {text!r}")
@@ -150,6 +190,7 @@ def _session(args: argparse.Namespace, *, mission_file: str | None = None) -> Se
         target_component=args.target_component,
         signing_key=args.signing_key,
         tlog=args.tlog,
+        wait_s=args.wait,
     )
     session.timing  # noqa: B018 -- refuses bad retry settings before anything is opened
     return session
@@ -196,6 +237,7 @@ def run_upload(args: argparse.Namespace) -> int:
 
     mission = read_mission(args.file)
     session = _session(args, mission_file=args.file)
+    params = _param_file(args, mission.firmware)
     with _progress_bar("upload") as progress:
         done = upload(
             mission,
@@ -203,9 +245,38 @@ def run_upload(args: argparse.Namespace) -> int:
             verify=args.verify,
             session=session,
             progress=progress,
+            params=params,
+            apply_params=args.apply_params,
+            ignore_params=args.ignore_params,
         )
+    if done.params is not None:
+        for applied in done.params.applied:
+            print(
+                f"uavplan upload: set {applied.name} to {applied.now:g} on the vehicle "
+                f"(was {applied.was:g}; kept in its EEPROM)",
+                file=sys.stderr,
+            )
+        for warning in done.params.warnings:
+            print(f"uavplan upload: warning: {warning}", file=sys.stderr)
     print(f"uavplan upload: {args.file}: {done.summary()}")
     return 0
+
+
+def _param_file(args: argparse.Namespace, firmware: Firmware) -> Path | None:
+    """The parameter file to check the vehicle against (read once here, so that a bad one
+    is refused before anything is sent); None, said on stderr, when there is none."""
+    from mission_planner.mission.params import needs_from_param_file
+
+    path = Path(args.params) if args.params else Path(args.file).with_suffix(".param")
+    if args.params is None and not path.exists():
+        print(
+            f"uavplan upload: no {path} beside the mission: the vehicle's parameters are not "
+            "checked",
+            file=sys.stderr,
+        )
+        return None
+    needs_from_param_file(path, Firmware(args.firmware) if args.firmware else firmware)
+    return path
 
 
 def run_download(args: argparse.Namespace) -> int:

@@ -26,12 +26,30 @@ _NAMES: dict[str, str] = {
     "TransferTimeout": "mission_planner.link.transfer",
     "MissionRefused": "mission_planner.link.transfer",
     "VerifyMismatch": "mission_planner.link.transfer",
+    "read_param": "mission_planner.link.params",
+    "read_all": "mission_planner.link.params",
+    "set_param": "mission_planner.link.params",
+    "set_params": "mission_planner.link.params",
+    "check_params": "mission_planner.link.params",
+    "ParamCheck": "mission_planner.link.params",
+    "NoParamProtocol": "mission_planner.link.params",
+    "ParamCheckFailed": "mission_planner.link.params",
 }
 __all__ = sorted(_NAMES)
 __getattr__, __dir__ = lazy_exports(__name__, _NAMES)
 
 if TYPE_CHECKING:
     from mission_planner.link.mavlink import DEFAULT_GCS_URL, Link, MavlinkLink, parse_url
+    from mission_planner.link.params import (
+        NoParamProtocol,
+        ParamCheck,
+        ParamCheckFailed,
+        check_params,
+        read_all,
+        read_param,
+        set_param,
+        set_params,
+    )
     from mission_planner.link.session import Session, Upload, clear, connected, download, upload
     from mission_planner.link.transfer import (
         MissionRefused,

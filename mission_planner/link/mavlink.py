@@ -18,7 +18,7 @@ import re
 import select
 import struct
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import IntEnum
 from pathlib import Path
 from typing import Any, Protocol
@@ -185,7 +185,129 @@ class MissionSetCurrent:
     seq: int
 
 
-VehicleRequest = Command | SetMode | MissionSetCurrent
+# ---------------------------------------------------------------------------------------
+# The parameter protocol. Values are MAV_PARAM_TYPE-typed but travel in a float32 field:
+# ArduPilot puts an integer's value there (C cast, exact up to 2**24), the MAVLink default
+# (PX4, MAVSDK) its bytes (bytewise). The adapter converts; these carry plain numbers.
+
+
+class ParamType(IntEnum):
+    """MAV_PARAM_TYPE: what a parameter's value is on the vehicle."""
+
+    UINT8 = mavlink.MAV_PARAM_TYPE_UINT8
+    INT8 = mavlink.MAV_PARAM_TYPE_INT8
+    UINT16 = mavlink.MAV_PARAM_TYPE_UINT16
+    INT16 = mavlink.MAV_PARAM_TYPE_INT16
+    UINT32 = mavlink.MAV_PARAM_TYPE_UINT32
+    INT32 = mavlink.MAV_PARAM_TYPE_INT32
+    REAL32 = mavlink.MAV_PARAM_TYPE_REAL32
+
+
+PARAM_ID_LEN = 16  # PARAM_*.param_id is char[16], without a NUL when all 16 are used
+# struct format and range of each integer type, as its bytes sit in the float field.
+_PARAM_INTS: dict[int, tuple[str, int, int]] = {
+    ParamType.UINT8: ("<B", 0, 2**8 - 1),
+    ParamType.INT8: ("<b", -(2**7), 2**7 - 1),
+    ParamType.UINT16: ("<H", 0, 2**16 - 1),
+    ParamType.INT16: ("<h", -(2**15), 2**15 - 1),
+    ParamType.UINT32: ("<I", 0, 2**32 - 1),
+    ParamType.INT32: ("<i", -(2**31), 2**31 - 1),
+}
+
+
+def param_type_name(param_type: int) -> str:
+    """MAV_PARAM_TYPE by name, e.g. 9 -> 'REAL32'."""
+    entry = mavlink.enums["MAV_PARAM_TYPE"].get(param_type)
+    name = entry.name if entry is not None and entry.name else f"MAV_PARAM_TYPE({param_type})"
+    return name.removeprefix("MAV_PARAM_TYPE_")
+
+
+def is_integer_param(param_type: int) -> bool:
+    return param_type in _PARAM_INTS
+
+
+def param_to_wire(value: float, param_type: int, *, c_cast: bool) -> bytes:
+    """The four bytes of PARAM_VALUE/PARAM_SET's float field that carry `value` as a
+    `param_type` (C cast: the value as a float32, ArduPilot's; else the integer's own bytes,
+    zero-padded). ValueError for a value the type cannot hold."""
+    ints = _PARAM_INTS.get(param_type)
+    if ints is None:  # REAL32, and the 64-bit types PARAM_VALUE cannot carry anyway
+        if math.isfinite(value) and abs(value) > 3.4028234663852886e38:
+            raise ValueError(f"expected a float32 (at most 3.4e38 either way), found {value!r}")
+        return struct.pack("<f", value)
+    fmt, low, high = ints
+    if not (math.isfinite(value) and float(value).is_integer() and low <= value <= high):
+        shown = int(value) if math.isfinite(value) and float(value).is_integer() else value
+        raise ValueError(f"expected a whole number in {low}..{high}, found {shown!r}")
+    if c_cast:
+        return struct.pack("<f", value)
+    return struct.pack(fmt, int(value)).ljust(4, b"\0")
+
+
+def param_from_wire(raw: bytes, param_type: int, *, c_cast: bool) -> float:
+    """The value that the float field's four bytes `raw` carry for a `param_type`."""
+    raw = raw[:4].ljust(4, b"\0")
+    ints = _PARAM_INTS.get(param_type)
+    if ints is None or c_cast:
+        return float(struct.unpack("<f", raw)[0])
+    fmt = ints[0]
+    return float(struct.unpack_from(fmt, raw)[0])
+
+
+def _param_id(name: str) -> bytes:
+    data = name.encode("ascii", errors="replace")
+    if not data or len(data) > PARAM_ID_LEN:
+        raise ValueError(f"expected a parameter name of 1 to {PARAM_ID_LEN} characters: {name!r}")
+    return data
+
+
+def _wire_float(msg: Any) -> bytes:
+    """The first four payload bytes of a received message (PARAM_VALUE's and PARAM_SET's
+    float), from its buffer: a bytewise integer may be a signalling NaN, which pymavlink's
+    Python float has already quietened."""
+    buf = bytes(msg.get_msgbuf())
+    start = 10 if buf[:1] == b"\xfd" else 6  # MAVLink 2 header, else MAVLink 1
+    return buf[start : start + min(buf[1], 4)].ljust(4, b"\0")  # MAVLink 2 trims zeros
+
+
+def _pack_float_as(msg: Any, raw: bytes) -> Any:
+    """`msg` (PARAM_VALUE or PARAM_SET, whose float comes first on the wire) packed with
+    `raw` as that float's bytes, for the same reason as `_wire_float`."""
+    pack = msg._pack
+
+    def exact(mav: Any, crc_extra: int, payload: bytes, force_mavlink1: bool = False) -> Any:
+        return pack(mav, crc_extra, raw + payload[4:], force_mavlink1=force_mavlink1)
+
+    msg._pack = exact
+    msg.param_value = struct.unpack("<f", raw)[0]
+    return msg
+
+
+@dataclass(frozen=True, kw_only=True)
+class ParamRequestRead:
+    """PARAM_REQUEST_READ: one parameter by name (`index` -1) or by index."""
+
+    name: str
+    index: int = -1
+
+
+@dataclass(frozen=True, kw_only=True)
+class ParamRequestList:
+    """PARAM_REQUEST_LIST: every parameter, as PARAM_VALUEs with their index and count."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class ParamSet:
+    """PARAM_SET: write `value`; the vehicle answers with PARAM_VALUE, what it stored."""
+
+    name: str
+    value: float
+    param_type: int  # MAV_PARAM_TYPE, the vehicle's for this name
+
+
+ParamRequest = ParamRequestRead | ParamRequestList | ParamSet
+
+VehicleRequest = Command | SetMode | MissionSetCurrent | ParamRequest
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -268,6 +390,18 @@ class StatusText:
     text: str
 
 
+@dataclass(frozen=True, kw_only=True)
+class ParamValue:
+    """PARAM_VALUE: a parameter's value as the vehicle holds it. `index` is -1 for a value
+    that is not part of a list (ArduPilot's answers to a set or to a read by name)."""
+
+    name: str
+    value: float
+    param_type: int  # MAV_PARAM_TYPE
+    count: int  # parameters the vehicle has
+    index: int
+
+
 VehicleReport = (
     CommandAck
     | GlobalPosition
@@ -279,6 +413,7 @@ VehicleReport = (
     | MissionItemReached
     | AutopilotVersion
     | StatusText
+    | ParamValue
 )
 
 
@@ -306,20 +441,74 @@ class Link(Protocol):
         ...
 
 
+class MavState(IntEnum):
+    """MAV_STATE: a heartbeat's system_status."""
+
+    UNINIT = mavlink.MAV_STATE_UNINIT
+    BOOT = mavlink.MAV_STATE_BOOT
+    CALIBRATING = mavlink.MAV_STATE_CALIBRATING
+    STANDBY = mavlink.MAV_STATE_STANDBY
+    ACTIVE = mavlink.MAV_STATE_ACTIVE
+    CRITICAL = mavlink.MAV_STATE_CRITICAL
+    EMERGENCY = mavlink.MAV_STATE_EMERGENCY
+    POWEROFF = mavlink.MAV_STATE_POWEROFF
+    FLIGHT_TERMINATION = mavlink.MAV_STATE_FLIGHT_TERMINATION
+
+
+# The states of a vehicle that is not up: ArduPlane says CALIBRATING while it initialises
+# (GCS_MAVLINK_Plane::vehicle_system_status), ArduCopter BOOT, and PX4 POWEROFF while it
+# shuts down (streams/HEARTBEAT.hpp). UNINIT is not among them: MAVLink calls it "state
+# unknown", and components that never set a state send it (MAVSDK's autopilot does).
+# CRITICAL and EMERGENCY are up: ArduPlane on a bench without RC reports a failsafe.
+STARTING_STATES = frozenset({MavState.BOOT, MavState.CALIBRATING, MavState.POWEROFF})
+
+
+def mav_state_name(state: int) -> str:
+    """MAV_STATE by name without its prefix, e.g. 1 -> 'BOOT'."""
+    entry = mavlink.enums["MAV_STATE"].get(state)
+    name = entry.name if entry is not None and entry.name else f"MAV_STATE({state})"
+    return name.removeprefix("MAV_STATE_")
+
+
 @dataclass(frozen=True, kw_only=True)
 class Peer:
-    """Who answered the heartbeat wait."""
+    """Who answered the heartbeat wait, and what its latest heartbeat says of its state:
+    `system_status` (a MAV_STATE) since `status_since` (time.monotonic()), and the state
+    before that one (None until it changes)."""
 
     system_id: int
     component_id: int
     mav_type: int = 0
     autopilot: int = 0
+    system_status: int = MavState.UNINIT
+    status_since: float = 0.0
+    previous_status: int | None = None
 
     @property
     def firmware_hint(self) -> str | None:
         """'ardupilot' or 'px4' when the heartbeat says so, None for anything else."""
         names: dict[int, str] = {MavAutopilot.ARDUPILOTMEGA: "ardupilot", MavAutopilot.PX4: "px4"}
         return names.get(self.autopilot)
+
+    @property
+    def starting(self) -> bool:
+        """Whether its heartbeat says it is not up yet (BOOT, CALIBRATING, POWEROFF)."""
+        return self.system_status in STARTING_STATES
+
+    @property
+    def status_name(self) -> str:
+        return mav_state_name(self.system_status)
+
+    def with_status(self, system_status: int, now: float) -> Peer:
+        """The same peer after a heartbeat with `system_status` at `now`."""
+        if system_status == self.system_status:
+            return self
+        return replace(
+            self,
+            system_status=system_status,
+            status_since=now,
+            previous_status=self.system_status,
+        )
 
 
 @dataclass(kw_only=True)
@@ -775,9 +964,37 @@ class MavlinkLink:
         if time.monotonic() >= self._next_heartbeat:
             self.heartbeat()
 
-    def send(self, message: MissionMessage) -> None:
+    def send(self, message: MissionMessage | ParamRequest) -> None:
         self._keep_alive()
-        self._write(self._encode(message))
+        if isinstance(message, ParamRequest):
+            self._write(self._encode_param_request(message))
+        else:
+            self._write(self._encode(message))
+
+    @property
+    def param_c_cast(self) -> bool:
+        """Whether integer parameters travel as their value in the float (ArduPilot's C
+        cast) rather than as their bytes (the MAVLink default: PX4, MAVSDK): the
+        vehicle's convention, so our own as a vehicle, else the peer's heartbeat's."""
+        autopilot = self._autopilot
+        if autopilot == MavAutopilot.INVALID and self.peer is not None:
+            autopilot = self.peer.autopilot
+        return autopilot == MavAutopilot.ARDUPILOTMEGA
+
+    def _encode_param_request(self, message: ParamRequest) -> Any:
+        mav = self._conn.mav
+        ts, tc = self._targets()
+        match message:
+            case ParamRequestRead(name=name, index=index):
+                param_id = _param_id(name) if index < 0 else name.encode("ascii")[:PARAM_ID_LEN]
+                return mav.param_request_read_encode(ts, tc, param_id, index)
+            case ParamRequestList():
+                return mav.param_request_list_encode(ts, tc)
+            case ParamSet(name=name, value=value, param_type=param_type):
+                raw = param_to_wire(value, param_type, c_cast=self.param_c_cast)
+                msg = mav.param_set_encode(ts, tc, _param_id(name), 0.0, param_type)
+                return _pack_float_as(msg, raw)
+        raise TypeError(f"not a parameter request: {message!r}")
 
     def send_to(
         self, message: MissionMessage | VehicleReport, target: tuple[int, int] = (0, 0)
@@ -862,6 +1079,13 @@ class MavlinkLink:
                 )
             case StatusText(severity=severity, text=text):
                 return mav.statustext_encode(severity, text.encode("utf-8")[:50])
+            case ParamValue() as pv:
+                raw = param_to_wire(pv.value, pv.param_type, c_cast=self.param_c_cast)
+                index = pv.index if pv.index >= 0 else 0xFFFF  # -1 as ArduPilot sends it
+                msg = mav.param_value_encode(
+                    _param_id(pv.name), 0.0, pv.param_type, pv.count, index
+                )
+                return _pack_float_as(msg, raw)
         raise TypeError(f"not a vehicle report: {message!r}")
 
     def _encode(self, message: MissionMessage) -> Any:
@@ -928,7 +1152,24 @@ class MavlinkLink:
                 log.debug("dropped a repeat of the last message from %d/%d", *key)
                 continue
             self._last_packet[key] = buf
+            if self.peer is not None and msg.get_type() == "HEARTBEAT":
+                self._note_heartbeat(msg, key)
             return msg
+
+    def _note_heartbeat(self, msg: Any, sender: tuple[int, int]) -> None:
+        # Every reader goes through _raw, so the peer's state stays current during a
+        # transfer, a parameter read or a wait alike.
+        peer = self.peer
+        if peer is None or sender != (peer.system_id, peer.component_id):
+            return
+        updated = peer.with_status(int(msg.system_status), time.monotonic())
+        if updated is not peer:
+            log.info(
+                "the vehicle's heartbeat says %s (was %s)",
+                updated.status_name,
+                mav_state_name(peer.system_status),
+            )
+            self.peer = updated
 
     def _select(self, timeout_s: float) -> None:
         fd = getattr(self._conn, "fd", None)
@@ -987,6 +1228,8 @@ class MavlinkLink:
                 component_id=msg.get_srcComponent(),
                 mav_type=msg.type,
                 autopilot=msg.autopilot,
+                system_status=int(msg.system_status),
+                status_since=time.monotonic(),
             )
             self._peer = _PeerFilter(
                 system_id=self.peer.system_id, component_id=self.peer.component_id
@@ -1044,9 +1287,39 @@ class MavlinkLink:
             if decoded is not None:
                 return Received(message=decoded, system_id=src[0], component_id=src[1])
 
-    @staticmethod
-    def _decode_request(msg: Any) -> VehicleRequest | None:
+    def receive_param(self, deadline: float) -> ParamValue | None:
+        """The next PARAM_VALUE from the peer (the vehicle whose heartbeat we waited for),
+        or None once `time.monotonic()` reaches `deadline`. Mission messages arriving
+        meanwhile are dropped, as `receive` drops parameters: one protocol at a time."""
+        while True:
+            msg = self._raw(deadline)
+            if msg is None:
+                return None
+            if msg.get_type() != "PARAM_VALUE":
+                continue
+            src = (msg.get_srcSystem(), msg.get_srcComponent())
+            if src != (self._peer.system_id, self._peer.component_id):
+                continue  # another component's parameters (a gimbal, a camera) or no peer
+            return self._decode_param_value(msg)
+
+    def _decode_param_value(self, msg: Any) -> ParamValue:
+        return ParamValue(
+            name=str(msg.param_id),
+            value=param_from_wire(_wire_float(msg), msg.param_type, c_cast=self.param_c_cast),
+            param_type=int(msg.param_type),
+            count=int(msg.param_count),
+            index=-1 if msg.param_index == 0xFFFF else int(msg.param_index),
+        )
+
+    def _decode_request(self, msg: Any) -> VehicleRequest | None:
         kind = msg.get_type()
+        if kind == "PARAM_REQUEST_READ":
+            return ParamRequestRead(name=str(msg.param_id), index=int(msg.param_index))
+        if kind == "PARAM_REQUEST_LIST":
+            return ParamRequestList()
+        if kind == "PARAM_SET":
+            value = param_from_wire(_wire_float(msg), msg.param_type, c_cast=self.param_c_cast)
+            return ParamSet(name=str(msg.param_id), value=value, param_type=int(msg.param_type))
         if kind == "COMMAND_LONG":
             params = (
                 float(msg.param1), float(msg.param2), float(msg.param3), float(msg.param4),

@@ -4,22 +4,43 @@ download or clear its mission; what `uavplan upload`, `download` and `clear` run
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterator
+import math
+import time
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from mission_planner.errors import UserError
-from mission_planner.link.mavlink import DEFAULT_GCS_URL, MavlinkLink, signing_key
+from mission_planner.link.mavlink import (
+    DEFAULT_GCS_URL,
+    HEARTBEAT_PERIOD_S,
+    STARTING_STATES,
+    MavlinkLink,
+    Peer,
+    mav_state_name,
+    signing_key,
+)
 from mission_planner.link.transfer import (
+    MissionRefused,
     Progress,
     Timing,
     UploadReport,
+    VehicleNotReady,
+    VerifyRules,
     clear_all,
     download_mission,
     upload_mission,
+    verify_rules,
 )
-from mission_planner.mission.model import Firmware, Mission
+from mission_planner.mission.model import Firmware, MavAutopilot, Mission
+
+if TYPE_CHECKING:
+    import os
+
+    from mission_planner.link.params import ParamCheck
+    from mission_planner.mission.params import ParamNeed
 
 log = logging.getLogger(__name__)
 
@@ -37,12 +58,17 @@ class Session:
     target_component: int | None = None
     signing_key: str | None = None  # 64 hex digits, or a passphrase (SHA-256, as MAVProxy)
     tlog: str | Path | None = None
+    wait_s: float = 30.0  # for a vehicle whose heartbeat says it is starting up (--wait)
 
     @property
     def timing(self) -> Timing:
         if self.attempts < 1:
             raise UserError(f"expected at least 1, found {self.attempts}", field="--attempts")
-        return Timing.from_timeout(self.timeout_s, retries=self.retries, attempts=self.attempts)
+        if not self.wait_s >= 0:
+            raise UserError(f"expected seconds >= 0, found {self.wait_s:g}", field="--wait")
+        return Timing.from_timeout(
+            self.timeout_s, retries=self.retries, attempts=self.attempts, ready_wait_s=self.wait_s
+        )
 
 
 def _session(url: str | None, session: Session | None) -> Session:
@@ -51,10 +77,112 @@ def _session(url: str | None, session: Session | None) -> Session:
     return replace(base, url=url) if url is not None else base
 
 
+# A NO_SPACE or DENIED this soon after the heartbeat first said the vehicle is up still
+# belongs to its start: the state can change a beat before the mission storage is there.
+STARTUP_GRACE_S = 2 * HEARTBEAT_PERIOD_S
+# While its heartbeat still says it is starting, a refused upload is tried again this often.
+RETRY_S = 2 * HEARTBEAT_PERIOD_S
+
+
+class VehicleReadiness:
+    """Whether the vehicle is up, from its heartbeat's system_status (`Peer`), and the wait
+    for it: one budget of `timing.ready_wait_s` from the moment it is first seen starting
+    (BOOT, CALIBRATING, POWEROFF), for the wait before the first mission message and for
+    the refusals (NO_SPACE, DENIED) it answers while it starts."""
+
+    def __init__(self, timing: Timing) -> None:
+        self.timing = timing
+        self._link: MavlinkLink | None = None
+        self._since: float | None = None  # when it was first seen starting
+        self._state: str | None = None  # the starting state last seen, for messages
+        self._refusals: list[MissionRefused] = []
+
+    def bind(self, link: MavlinkLink) -> None:
+        self._link = link
+
+    def _peer(self) -> Peer | None:
+        return self._link.peer if self._link is not None else None
+
+    def starting(self) -> str | None:
+        """The state the vehicle is starting up in ('BOOT'), or left less than
+        `STARTUP_GRACE_S` ago; None once it is up."""
+        peer = self._peer()
+        if peer is None:
+            return None
+        if peer.starting:
+            return peer.status_name
+        recent = time.monotonic() - peer.status_since < STARTUP_GRACE_S
+        if peer.previous_status in STARTING_STATES and recent:
+            return mav_state_name(peer.previous_status)
+        return None
+
+    def wait_until_ready(self, refused: MissionRefused | None = None) -> None:
+        """Return once the heartbeat says the vehicle is up. After a refusal, no sooner
+        than a heartbeat later, and at the latest `RETRY_S` later even if it still says it
+        is starting (its answer may change before its state does). `VehicleNotReady` when
+        the budget runs out."""
+        link = self._link
+        assert link is not None, "bind() the link first"
+        now = time.monotonic()
+        state = self.starting()
+        if refused is None and state is None:
+            return
+        self._state = state or self._state
+        if refused is not None:
+            self._refusals.append(refused)
+        if self._since is None:
+            self._since = now
+            log.info(
+                "the vehicle is starting up (its heartbeat says %s): waiting up to %g s for it",
+                self._state,
+                self.timing.ready_wait_s,
+            )
+        deadline = self._since + self.timing.ready_wait_s
+        earliest = now + HEARTBEAT_PERIOD_S if refused is not None else now
+        retry = now + RETRY_S if refused is not None else math.inf
+        while now < earliest or (self._starting_now() and now < retry):
+            if now >= deadline:
+                raise self._not_ready()
+            link.receive(min(deadline, now + 0.1))  # heartbeats update link.peer meanwhile
+            now = time.monotonic()
+        if link.peer is not None and not link.peer.starting:
+            log.info(
+                "the vehicle is up (its heartbeat says %s) after %.1f s",
+                link.peer.status_name,
+                now - self._since,
+            )
+
+    def _starting_now(self) -> bool:
+        peer = self._peer()
+        if peer is None or not peer.starting:
+            return False
+        self._state = peer.status_name
+        return True
+
+    def _not_ready(self) -> VehicleNotReady:
+        wait = self.timing.ready_wait_s
+        if not self._refusals:
+            return VehicleNotReady(
+                f"the vehicle stayed in {self._state} for {wait:g} s (its heartbeat's "
+                "system_status): it is still starting up; give it longer with --wait"
+            )
+        last = self._refusals[-1]
+        times = "once" if len(self._refusals) == 1 else f"{len(self._refusals)} times"
+        return VehicleNotReady(
+            f"the vehicle refused the upload with {last.result_name} {times} while its "
+            f"heartbeat said {self._state}, and was still starting up after {wait:g} s; "
+            "give it longer with --wait"
+        )
+
+
 @contextmanager
-def connected(session: Session) -> Iterator[MavlinkLink]:
-    """An open link whose peer has sent its heartbeat (bounded by the session's timing)."""
+def connected(session: Session, readiness: VehicleReadiness | None = None) -> Iterator[MavlinkLink]:
+    """An open link whose peer has sent its heartbeat (bounded by the session's timing)
+    and says it is up: a vehicle still starting (BOOT, CALIBRATING) is waited for, up to
+    `session.wait_s`, before anything else is sent. `readiness` carries that wait on into
+    the transfer (refusals while the vehicle starts)."""
     timing = session.timing
+    readiness = readiness or VehicleReadiness(timing)
     key = signing_key(session.signing_key) if session.signing_key is not None else None
     with MavlinkLink(session.url, signing_key=key, tlog=session.tlog) as link:
         log.info("waiting for a vehicle's heartbeat on %s", session.url)
@@ -63,7 +191,24 @@ def connected(session: Session) -> Iterator[MavlinkLink]:
             system_id=session.target_system,
             component_id=session.target_component,
         )
+        readiness.bind(link)
+        if readiness.starting() is not None:
+            readiness.wait_until_ready()
         yield link
+
+
+def _rules(link: MavlinkLink, numbering: Firmware, wanted: Firmware | None) -> VerifyRules:
+    """Verify by the firmware the heartbeat names; else by the one `--firmware` names;
+    else by MAVLink's own rules."""
+    peer = link.peer
+    autopilot = peer.autopilot if peer is not None else None
+    mav_type = peer.mav_type if peer is not None else None
+    if autopilot not in (MavAutopilot.ARDUPILOTMEGA, MavAutopilot.PX4) and wanted is not None:
+        autopilot = MavAutopilot.ARDUPILOTMEGA if wanted is Firmware.ARDUPILOT else MavAutopilot.PX4
+        mav_type = None  # the heartbeat's type is not that firmware's
+    rules = verify_rules(autopilot=autopilot, mav_type=mav_type, numbering=numbering)
+    log.info("comparing read-backs by what %s keeps", rules.firmware)
+    return rules
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -73,10 +218,12 @@ class Upload:
     report: UploadReport
     firmware: Firmware
     renumbered: bool  # the mission was renumbered for the vehicle's firmware
+    params: ParamCheck | None = None  # the parameter check before the upload, if asked
 
     def summary(self) -> str:
         again = f" (renumbered for {self.firmware.value})" if self.renumbered else ""
-        return f"{self.report.summary()}{again}"
+        checked = f"; {self.params.summary()}" if self.params is not None else ""
+        return f"{self.report.summary()}{again}{checked}"
 
 
 def upload(
@@ -87,16 +234,29 @@ def upload(
     verify: bool = True,
     session: Session | None = None,
     progress: Progress | None = None,
+    params: str | os.PathLike[str] | Sequence[ParamNeed] | None = None,
+    apply_params: bool = False,
+    ignore_params: bool = False,
 ) -> Upload:
     """Upload `mission` (and its geofence, where the vehicle takes one) and, with `verify`,
     read both back and compare. `firmware` says which numbering the vehicle expects
     (default: what its heartbeat says, else the mission's); the mission is renumbered for
     it (home added or dropped), since sending one firmware's numbering to the other eats
     or invents an item. Raises a `TransferError` when the vehicle refuses or stops
-    answering: a return is an upload the vehicle acknowledged."""
+    answering: a return is an upload the vehicle acknowledged.
+
+    A vehicle whose heartbeat says it is starting up is waited for (`session.wait_s`), and
+    the read-back is compared by what its firmware keeps (`transfer.VerifyRules`: the
+    heartbeat's autopilot, else `firmware`'s, else MAVLink's own).
+
+    `params` (the needs, or a mission.param file read for the target firmware) are checked
+    against the vehicle before any mission message goes out (`link.params.check_params`):
+    a need not met raises `ParamCheckFailed`, unless `apply_params` sets it on the vehicle
+    (persistently) or `ignore_params` uploads anyway."""
     session = _session(url, session)
     wanted = Firmware(firmware) if firmware is not None else None
-    with connected(session) as link:
+    readiness = VehicleReadiness(session.timing)
+    with connected(session, readiness) as link:
         hint = link.peer.firmware_hint if link.peer is not None else None
         if wanted is not None and hint is not None and wanted.value != hint:
             raise UserError(
@@ -106,6 +266,17 @@ def upload(
             )
         target = wanted or (Firmware(hint) if hint else mission.firmware)
         renumbered = target is not mission.firmware
+        checked = None
+        if params is not None:
+            from mission_planner.link.params import check_params, needs_for
+
+            checked = check_params(
+                link,
+                needs_for(params, target),
+                session.timing,
+                apply=apply_params,
+                ignore=ignore_params,
+            )
         log.info("uploading %d items (%s numbering)", len(mission.items), target.value)
         report = upload_mission(
             link,
@@ -113,8 +284,10 @@ def upload(
             timing=session.timing,
             verify=verify,
             progress=progress,
+            rules=_rules(link, target, wanted),
+            readiness=readiness,
         )
-    return Upload(report=report, firmware=target, renumbered=renumbered)
+    return Upload(report=report, firmware=target, renumbered=renumbered, params=checked)
 
 
 def download(
@@ -125,12 +298,20 @@ def download(
     progress: Progress | None = None,
 ) -> Mission:
     """The vehicle's mission (and geofence circles, where it keeps them). `firmware`
-    says how to number it (default: the vehicle's heartbeat, else ArduPilot)."""
+    says how to number it (default: the vehicle's heartbeat, else ArduPilot). What an
+    ArduPilot holds is written as it holds it: altitudes in whole centimetres."""
     session = _session(url, session)
     with connected(session) as link:
         hint = link.peer.firmware_hint if link.peer is not None else None
         chosen = Firmware(firmware or hint or Firmware.ARDUPILOT.value)
-        return download_mission(link, firmware=chosen, timing=session.timing, progress=progress)
+        wanted = Firmware(firmware) if firmware is not None else None
+        return download_mission(
+            link,
+            firmware=chosen,
+            timing=session.timing,
+            progress=progress,
+            rules=_rules(link, chosen, wanted),
+        )
 
 
 def clear(url: str | None = None, *, session: Session | None = None) -> tuple[str, ...]:

@@ -3,7 +3,9 @@ and verify. (The vehicle side is the SITL vehicle's: flightsim/sitl/missions.py.
 
 Timing follows QGroundControl's PlanManager: 1500 ms while waiting for the vehicle,
 250 ms while we request an item, 5 retries; on top of that a whole transfer is restarted
-(`attempts`) when the vehicle falls silent or the read-back does not match.
+(`attempts`) when the vehicle falls silent or the read-back does not match. Verify
+compares the read-back with what the vehicle's firmware keeps of what was sent
+(`VerifyRules`: ArduPilot's, PX4's, or MAVLink's own).
 """
 
 from __future__ import annotations
@@ -12,8 +14,12 @@ import contextlib
 import logging
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
+from typing import Any, ClassVar, Protocol
+
+import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as _dialect  # enum values only
 
 from mission_planner.errors import UserError
 from mission_planner.link.mavlink import (
@@ -29,16 +35,19 @@ from mission_planner.link.mavlink import (
     item_fields,
     mission_result_description,
     mission_result_name,
-    over_the_wire,
 )
 from mission_planner.mission.model import (
     FenceCircle,
     Firmware,
     HomePosition,
+    MavAutopilot,
     MavCmd,
     MavFrame,
     Mission,
     MissionItem,
+    command_name,
+    frame_name,
+    has_position,
 )
 
 log = logging.getLogger(__name__)
@@ -60,15 +69,40 @@ class TransferTimeout(TransferError):
 class MissionRefused(TransferError):
     """The vehicle answered with an error MISSION_ACK; `result` is its MAV_MISSION_RESULT."""
 
-    def __init__(self, result: int, mission_type: int, *, during: str) -> None:
+    def __init__(self, result: int, mission_type: int, *, during: str, count: int = 0) -> None:
         self.result = result
         self.result_name = mission_result_name(result)
         self.mission_type = mission_type
         description = mission_result_description(result)
         detail = f" ({description})" if description else ""
+        if result == MissionResult.NO_SPACE and count:
+            detail += f": it has no room for {count} {_list_name(mission_type)} items"
         super().__init__(
             f"vehicle refused the {_list_name(mission_type)} {during}: {self.result_name}{detail}"
         )
+
+
+class VehicleNotReady(TransferError):
+    """The vehicle stayed in a starting-up state (its heartbeat's system_status) for the
+    whole ready wait (`Timing.ready_wait_s`, `--wait`)."""
+
+
+class Readiness(Protocol):
+    """Whether the vehicle is up, from its heartbeats; `session.py` has the one in use."""
+
+    def starting(self) -> str | None:
+        """The state (e.g. 'BOOT') the vehicle is starting up in, or None once it is up."""
+        ...
+
+    def wait_until_ready(self, refused: MissionRefused | None = None) -> None:
+        """Return once the vehicle is up (after a refusal, at least one heartbeat later);
+        raise `VehicleNotReady`, naming why, when the ready wait runs out."""
+        ...
+
+
+# What a vehicle that is still starting up answers to MISSION_COUNT (ArduPilot: NO_SPACE
+# before its storage is there, DENIED while it cannot take an upload).
+_NOT_YET = (MissionResult.NO_SPACE, MissionResult.DENIED)
 
 
 class ProtocolViolation(TransferError):
@@ -103,18 +137,27 @@ class Timing:
     """Timeouts and retry budgets. `timeout_s`: waiting for the vehicle (its next request,
     count or ack); `item_timeout_s`: waiting for an item we requested; `retries`: resends
     (or silent periods) per step before the step fails; `attempts`: restarts of a whole
-    transfer after a timeout or a verify mismatch."""
+    transfer after a timeout or a verify mismatch; `ready_wait_s`: how long a vehicle that is
+    there (its heartbeat came) but starting up (BOOT, CALIBRATING) is waited for, refusals
+    while it starts included."""
 
     timeout_s: float = 1.5
     item_timeout_s: float = 0.25
     retries: int = 5
     attempts: int = 3
+    ready_wait_s: float = 30.0  # for a vehicle whose heartbeat says it is starting up
 
     @classmethod
-    def from_timeout(cls, timeout_s: float, *, retries: int = 5, attempts: int = 3) -> Timing:
+    def from_timeout(
+        cls, timeout_s: float, *, retries: int = 5, attempts: int = 3, ready_wait_s: float = 30.0
+    ) -> Timing:
         """QGC's 1500/250 ms ratio kept when the user scales the timeout."""
         return cls(
-            timeout_s=timeout_s, item_timeout_s=timeout_s / 6, retries=retries, attempts=attempts
+            timeout_s=timeout_s,
+            item_timeout_s=timeout_s / 6,
+            retries=retries,
+            attempts=attempts,
+            ready_wait_s=ready_wait_s,
         )
 
     @property
@@ -231,7 +274,7 @@ def upload_items(
                     log.debug("MAV_MISSION_INVALID_SEQUENCE during the %s upload: ignored", what)
                     continue
                 if result != MissionResult.ACCEPTED:
-                    raise MissionRefused(result, mission_type, during="upload")
+                    raise MissionRefused(result, mission_type, during="upload", count=count)
                 if len(requested) < count:
                     log.debug(
                         "ACCEPTED after %d of %d %s items: waiting to see whether it is late",
@@ -367,45 +410,609 @@ def clear_all(link: Link, *, timing: Timing = Timing()) -> tuple[str, ...]:
 
 
 # ---------------------------------------------------------------------------------------
-# Comparing and converting.
+# Verify: what each autopilot keeps of an item.
+#
+# A vehicle does not keep MISSION_ITEM_INT as it arrived: each firmware converts it into
+# records of its own and builds a new message from them when asked. So verify compares a
+# read-back field by field with two things: what was sent (at MAVLink's precision) and
+# what the vehicle's firmware keeps of it. Either is a match; anything else is a
+# difference, named by item and field. Every rule below says the source file it was read
+# from; docs/upload.md ("Verify") gives the reasons.
+
+_F32_ULPS = 2  # a vehicle's own float arithmetic (x * 0.01f) may move a float32 by an ulp
+_ANGLE_TOL_DEG = 1e-3  # PX4 keeps yaw in radians: degrees -> radians -> degrees in float32
+_FLT_EPSILON = 2.0**-23
+# The deprecated *_INT frames mean the same as their plain names in MISSION_ITEM_INT, and
+# both firmwares answer with the other spelling (ArduPilot the plain, PX4 the _INT one).
+_FRAME_ALIAS: dict[int, int] = {
+    MavFrame.GLOBAL_INT: MavFrame.GLOBAL,
+    MavFrame.GLOBAL_RELATIVE_ALT_INT: MavFrame.GLOBAL_RELATIVE_ALT,
+    MavFrame.GLOBAL_TERRAIN_ALT_INT: MavFrame.GLOBAL_TERRAIN_ALT,
+}
+
+
+def _cmd(name: str) -> int:
+    return int(getattr(_dialect, f"MAV_CMD_{name}"))
+
+
+def _f32(value: float | np.floating[Any]) -> float:
+    return float(np.float32(value))
+
+
+def _frame_class(frame: int) -> int:
+    return int(_FRAME_ALIAS.get(frame, frame))
+
+
+@dataclass(frozen=True)
+class _Keep:
+    """How a firmware keeps one number: `values(sent)` are what it may read back (none: it
+    cannot store that value), `how` says it in a message, `angle` compares modulo 360."""
+
+    values: Callable[[float], tuple[float, ...]]
+    how: str = ""
+    angle: bool = False
+
+
+def _whole(low: int, high: int) -> Callable[[float], tuple[float, ...]]:
+    # C++'s float-to-integer conversion truncates toward zero, and is undefined outside the
+    # type's range: a value there is one the firmware cannot store.
+    def keep(value: float) -> tuple[float, ...]:
+        if not math.isfinite(value) or not low <= math.trunc(value) <= high:
+            return ()
+        return (float(math.trunc(value)),)
+
+    return keep
+
+
+_AS_SENT = _Keep(lambda v: (v,))
+_NOT_KEPT = _Keep(lambda v: (0.0,), "not stored: it reads back 0")
+_U8 = _Keep(_whole(0, 255), "a whole number 0..255")
+_I8 = _Keep(_whole(-128, 127), "a whole number -128..127")
+_U16 = _Keep(_whole(0, 65535), "a whole number 0..65535")
+_I16 = _Keep(_whole(-32768, 32767), "a whole number -32768..32767")
+_ABOVE_0 = _Keep(lambda v: (1.0 if v > 0 else 0.0,), "only whether it is above 0 (1 or 0)")
+_BYTE = _Keep(lambda v: (float(int(v) % 256),), "one byte")  # int32 -> uint8: modulo 256
+
+
+def _ap_up_to_255(value: float) -> tuple[float, ...]:
+    # uint16_t acp = packet.param2; acp = MIN(0xFF, acp): a whole number, at most 255.
+    kept = _whole(0, 65535)(value)
+    return (min(255.0, kept[0]),) if kept else ()
+
+
+def _ap_signed_radius(value: float) -> tuple[float, ...]:
+    # cmd.p1 = fabsf(radius) (uint16), the sign in loiter_ccw; read back as -p1 or p1.
+    kept = _whole(0, 65535)(abs(value)) if math.isfinite(value) else ()
+    return (math.copysign(kept[0], -1.0 if value < 0 else 1.0),) if kept else ()
+
+
+def _ap_turns(value: float) -> tuple[float, ...]:
+    # cmd.p1 = MIN(255, packet.param1): the low byte of p1.
+    return _whole(0, 65535)(min(255.0, value)) if math.isfinite(value) else ()
+
+
+def _ap_turns_radius(value: float) -> tuple[float, ...]:
+    # The high byte of p1: metres up to 255, else tens of metres (abs * 0.1, in double)
+    # with a flag bit, multiplied by 10 on the way back.
+    if not math.isfinite(value):
+        return ()
+    size = abs(value)
+    metres = float(math.trunc(size)) if size <= 255 else 10.0 * math.trunc(min(255.0, size * 0.1))
+    return (-metres if value < 0 else metres,)
+
+
+def _ap_direction(value: float) -> tuple[float, ...]:
+    # Only loiter_ccw is kept (param3 < 0); it reads back as -1 or 1.
+    return (-1.0 if value < 0 else 1.0,)
+
+
+def _ap_land_direction(value: float) -> tuple[float, ...]:
+    # loiter_ccw = is_negative(param4) unless NaN; reads back loiter_ccw ? -1 : 1.
+    return (-1.0 if not math.isnan(value) and value <= -_FLT_EPSILON else 1.0,)
+
+
+def _ap_centimetres_u16(value: float) -> tuple[float, ...]:
+    # cmd.p1 = packet.param1 * 100 (uint16); packet.param1 = cmd.p1 / 100.0f.
+    kept = _whole(0, 65535)(_f32(np.float32(value) * np.float32(100.0)))
+    return (float(np.float32(kept[0]) / np.float32(100.0)),) if kept else ()
+
+
+def _ap_fence_radius(value: float) -> tuple[float, ...]:
+    # write_fence: a radius within 0.001 above a whole number is stored as uint32.
+    if not math.isfinite(value):
+        return ()
+    if value - math.trunc(value) < 0.001:
+        return _whole(0, 2**32 - 1)(value)
+    return (value,)
+
+
+def _ap_rally_altitude(value: float) -> tuple[float, ...]:
+    return _whole(-32768, 32767)(value)  # RallyLocation.alt: int16_t metres
+
+
+def _ap_altitude(value: float) -> tuple[float, ...]:
+    # cmd.content.location.alt = packet.z * 100.0f: whole centimetres, truncated toward
+    # zero from a float32 product; packet.z = alt * 0.01f on the way back. Also the
+    # truncation of the exact product, for a vehicle that multiplies in double.
+    if not math.isfinite(value):
+        return ()
+    centimetres = {int(np.float32(value) * np.float32(100.0)), math.trunc(value * 100.0)}
+    return tuple(_ap_metres(cm) for cm in sorted(centimetres))
+
+
+def _ap_metres(centimetres: int) -> float:
+    return float(np.float32(centimetres) * np.float32(0.01))
+
+
+def _px4_yaw(value: float) -> tuple[float, ...]:
+    # yaw = wrap_2pi(radians(param4)); param4 = degrees(yaw).
+    return (value if math.isnan(value) else value % 360.0,)
+
+
+def _px4_vertices(value: float) -> tuple[float, ...]:
+    return _whole(0, 65535)(_f32(np.float32(value) + np.float32(0.5)))  # (uint16_t)(p1 + 0.5f)
+
+
+_AP_CM = _Keep(_ap_altitude, "whole centimetres, truncated")
+_AP_UP_TO_255 = _Keep(_ap_up_to_255, "a whole number of metres, at most 255")
+_AP_SIGNED_RADIUS = _Keep(_ap_signed_radius, "whole metres, its sign the direction")
+_AP_TURNS = _Keep(_ap_turns, "whole turns, at most 255")
+_AP_TURNS_RADIUS = _Keep(_ap_turns_radius, "whole metres up to 255, then tens of metres")
+_AP_DIRECTION = _Keep(_ap_direction, "only its sign: -1 or 1")
+_AP_LAND_DIRECTION = _Keep(_ap_land_direction, "only its sign: -1 or 1")
+_AP_CENTIMETRES = _Keep(_ap_centimetres_u16, "whole centimetres")
+_AP_FENCE_RADIUS = _Keep(_ap_fence_radius, "a whole number when within 0.001 above one")
+_PX4_VERTICES = _Keep(_px4_vertices, "rounded to a whole number")
+_PX4_YAW = _Keep(_px4_yaw, "an angle, wrapped to 0..360", angle=True)
+_NONE4 = (_NOT_KEPT, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT)
+Params = tuple[_Keep, _Keep, _Keep, _Keep]
+
+
+@dataclass(frozen=True)
+class _Kept:
+    """What a firmware keeps of one item: per field, as `_Keep`s of the value sent; for the
+    frame and autocontinue, the value it reads back (None: as sent)."""
+
+    params: Params = (_AS_SENT, _AS_SENT, _AS_SENT, _AS_SENT)
+    x: _Keep = _AS_SENT
+    y: _Keep = _AS_SENT
+    z: _Keep = _AS_SENT
+    frame: int | None = None
+    autocontinue: bool | None = None
+
+
+@dataclass(frozen=True)
+class _Field:
+    """One field of one item: the value sent and the values the firmware may read back."""
+
+    name: str
+    sent: float
+    kept: tuple[float, ...]
+    how: str = ""
+    angle: bool = False
+    exact: bool = False
+    show: Callable[[float], str] = lambda v: _number(v)
+
+    def matches(self, got: float) -> bool:
+        return any(self._same(want, got) for want in (self.sent, *self.kept))
+
+    def _same(self, want: float, got: float) -> bool:
+        if math.isnan(want) or math.isnan(got):
+            return math.isnan(want) and math.isnan(got)
+        if self.exact or want == got:
+            return want == got
+        if self.angle:
+            return abs((want - got + 180.0) % 360.0 - 180.0) <= _ANGLE_TOL_DEG
+        if math.isinf(want) or math.isinf(got):
+            return False
+        ulp = float(np.spacing(np.float32(max(abs(want), abs(got)))))
+        return abs(want - got) <= _F32_ULPS * ulp
+
+    def difference(self, got: float, firmware: str) -> str:
+        """`name sent != got`, and what the firmware keeps where that is not what was sent."""
+        # What the vehicle should hold, where that is what was sent at float32 precision
+        # (ArduPilot's 1089.58 for the 1089.5800171 that made it keep 1089.58).
+        same = [kept for kept in self.kept if self._same(self.sent, kept)]
+        text = f"{self.name} {self.show(same[0] if same else self.sent)} != {self.show(got)}"
+        if not self.kept:
+            return f"{text} ({firmware} cannot store {self.show(self.sent)}: {self.how})"
+        if not any(self._same(self.sent, kept) for kept in self.kept):
+            kept = " or ".join(self.show(k) for k in self.kept)
+            return f"{text} ({firmware} keeps {kept}: {self.how})"
+        return text
+
+
+def _number(value: float) -> str:
+    """A float32 value as its shortest text (1089.57, 37.5, nan)."""
+    if math.isnan(value) or math.isinf(value):
+        return str(value)
+    return np.format_float_positional(np.float32(value), unique=True, trim="-")
+
+
+def _wire(item: MissionItem) -> dict[str, Any]:
+    """`item` as MISSION_ITEM_INT carries it: x and y integers, params and z float32."""
+    fields = item_fields(item)
+    for name in ("param1", "param2", "param3", "param4", "z"):
+        fields[name] = _f32(fields[name])
+    return fields
+
+
+@dataclass(frozen=True, kw_only=True)
+class VerifyRules:
+    """Generic MAVLink: a vehicle keeps what MISSION_ITEM_INT carries (int32 1e-7 degrees,
+    float32 z and params). The subclasses say what ArduPilot and PX4 keep of it.
+
+    `home_at_0`: seq 0 of the mission is home (ArduPilot's numbering), which the vehicle
+    replaces with its own; that item only has to exist."""
+
+    home_at_0: bool = False
+    firmware: ClassVar[str] = "the MAVLink protocol"
+
+    def carries_position(self, command: int) -> bool:
+        """Whether x, y and z of `command` are a position, so its frame matters; the
+        frame of any other command is not compared."""
+        return has_position(command)
+
+    def kept(self, item: MissionItem, mission_type: int) -> _Kept:
+        """What the vehicle keeps of `item`, sent in `mission_type`'s list."""
+        return _Kept()
+
+    def to_send(self, item: MissionItem, mission_type: int) -> MissionItem:
+        """`item` as it should go out to this firmware (ArduPilot: see its class)."""
+        return item
+
+    def as_downloaded(self, item: MissionItem, mission_type: int) -> MissionItem:
+        """A read-back item as a file should keep it (ArduPilot: whole centimetres)."""
+        return item
+
+    def differences(
+        self, sent: Sequence[MissionItem], got: Sequence[MissionItem], *, mission_type: int
+    ) -> list[str]:
+        """How the read-back `got` differs from `sent`: one line per item that differs,
+        naming the item and its fields; empty when the vehicle holds what was sent."""
+        what = _list_name(mission_type)
+        found: list[str] = []
+        if len(sent) != len(got):
+            found.append(f"the vehicle holds {len(got)} {what} items, {len(sent)} were uploaded")
+        for index, (mine, theirs) in enumerate(zip(sent, got, strict=False)):
+            if self.home_at_0 and index == 0 and mission_type == MissionType.MISSION:
+                continue  # the vehicle's own home
+            fields = self._item_differences(mine, theirs, mission_type)
+            if fields:
+                found.append(f"item {mine.seq}: {', '.join(fields[:3])}")
+        return found
+
+    def _item_differences(
+        self, sent: MissionItem, got: MissionItem, mission_type: int
+    ) -> list[str]:
+        if got.seq != sent.seq:
+            return [f"seq {sent.seq} != {got.seq}"]
+        if got.command != sent.command:
+            return [f"command {command_name(sent.command)} != {command_name(got.command)}"]
+        theirs = _wire(got)
+        theirs["frame"] = _frame_class(got.frame)
+        return [
+            field.difference(theirs[key], self.firmware)
+            for key, field in self._fields(sent, mission_type)
+            if not field.matches(theirs[key])
+        ]
+
+    def _fields(self, sent: MissionItem, mission_type: int) -> Iterator[tuple[str, _Field]]:
+        """(wire field name, what verify accepts there) for each compared field of `sent`."""
+        kept = self.kept(sent, mission_type)
+        mine = _wire(sent)
+        position = self.carries_position(sent.command)
+        if position:
+            frame = float(_frame_class(sent.frame))
+            back = frame if kept.frame is None else float(_frame_class(kept.frame))
+            how = "the frame its altitude reads back in"
+            yield "frame", _Field("frame", frame, (back,), how, exact=True, show=_frame_text)
+        sent_ac = float(sent.autocontinue)
+        back = sent_ac if kept.autocontinue is None else float(kept.autocontinue)
+        how = "it reads back that way whatever is sent"
+        yield "autocontinue", _Field("autocontinue", sent_ac, (back,), how, exact=True)
+        for i, keep in enumerate(kept.params, start=1):
+            key = f"param{i}"
+            value = mine[key]
+            yield key, _Field(key, value, keep.values(value), keep.how, angle=keep.angle)
+        degrees = position and sent.frame != MavFrame.MISSION
+        show = _degrees_text if degrees else _int_text
+        for key, name, keep in (("x", "latitude_deg", kept.x), ("y", "longitude_deg", kept.y)):
+            value = mine[key]
+            label = name if degrees else key
+            yield key, _Field(label, value, keep.values(value), keep.how, exact=True, show=show)
+        label = "altitude_m" if position else "z"
+        yield "z", _Field(label, mine["z"], kept.z.values(mine["z"]), kept.z.how)
+
+
+def _frame_text(frame: float) -> str:
+    return frame_name(int(frame))
+
+
+def _int_text(value: float) -> str:
+    return str(int(value))
+
+
+def _degrees_text(raw: float) -> str:
+    return f"{raw / 1e7:.7f}"
+
+
+# -- ArduPilot --------------------------------------------------------------------------
+# libraries/AP_Mission/AP_Mission.cpp: mavlink_int_to_mission_cmd (what is kept),
+# mission_cmd_to_mavlink_int (what is read back), stored_in_location (which commands have
+# a position); AP_Mission.h for the field types. GCS_MAVLink/MissionItemProtocol_Fence.cpp
+# and AC_Fence/AC_PolyFence_loader.cpp for the geofence, MissionItemProtocol_Rally.cpp and
+# AP_Rally.h for rally points.
+
+# stored_in_location(): these keep a Location (lat, lng, alt in cm, frame flags); every
+# other command reads back with frame 0 and x, y, z 0 unless it keeps them as params.
+ARDUPILOT_LOCATION_COMMANDS = frozenset(
+    _cmd(name)
+    for name in (
+        "NAV_WAYPOINT", "NAV_LOITER_UNLIM", "NAV_LOITER_TURNS", "NAV_LOITER_TIME", "NAV_LAND",
+        "NAV_TAKEOFF", "NAV_CONTINUE_AND_CHANGE_ALT", "NAV_LOITER_TO_ALT",
+        "NAV_SPLINE_WAYPOINT", "NAV_GUIDED_ENABLE", "DO_SET_HOME", "DO_LAND_START",
+        "DO_GO_AROUND", "DO_SET_ROI", "NAV_VTOL_TAKEOFF", "NAV_VTOL_LAND", "NAV_PAYLOAD_PLACE",
+    )
+)  # fmt: skip
+
+_AP_U16_P1 = (_U16, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT)  # cmd.p1 = packet.param1, nothing else
+# Params 1 to 4 of each command ArduPilot converts (mission_cmd_to_mavlink_int sets the
+# rest to 0). NAV_WAYPOINT is set per vehicle in ArduPilotRules.kept.
+_AP_PARAMS: dict[int, Params] = {
+    _cmd(name): params
+    for name, params in {
+        "NAV_LOITER_UNLIM": (_NOT_KEPT, _NOT_KEPT, _AP_SIGNED_RADIUS, _NOT_KEPT),
+        "NAV_LOITER_TURNS": (
+            _AP_TURNS,
+            _NOT_KEPT,
+            _AP_TURNS_RADIUS,
+            _ABOVE_0,
+        ),
+        "NAV_LOITER_TIME": (_U16, _NOT_KEPT, _AP_DIRECTION, _ABOVE_0),
+        "NAV_RETURN_TO_LAUNCH": _NONE4,
+        "NAV_LAND": (_U16, _NOT_KEPT, _NOT_KEPT, _AP_LAND_DIRECTION),
+        "NAV_TAKEOFF": _AP_U16_P1,
+        "NAV_CONTINUE_AND_CHANGE_ALT": _AP_U16_P1,
+        "NAV_LOITER_TO_ALT": (_NOT_KEPT, _AP_SIGNED_RADIUS, _NOT_KEPT, _ABOVE_0),
+        "NAV_SPLINE_WAYPOINT": _AP_U16_P1,
+        "NAV_GUIDED_ENABLE": _AP_U16_P1,
+        "NAV_DELAY": (_AS_SENT, _I8, _I8, _I8),
+        "NAV_ALTITUDE_WAIT": (_AS_SENT, _AS_SENT, _U8, _NOT_KEPT),
+        "NAV_VTOL_TAKEOFF": _NONE4,
+        "NAV_VTOL_LAND": _AP_U16_P1,
+        "NAV_PAYLOAD_PLACE": (_AP_CENTIMETRES, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT),
+        "NAV_SET_YAW_SPEED": (_AS_SENT, _AS_SENT, _U8, _NOT_KEPT),
+        "CONDITION_DELAY": (_AS_SENT, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT),
+        "CONDITION_DISTANCE": (_AS_SENT, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT),
+        "CONDITION_YAW": (_AS_SENT, _AS_SENT, _I8, _U8),
+        "DO_JUMP": (_U16, _I16, _NOT_KEPT, _NOT_KEPT),
+        "DO_CHANGE_SPEED": (_U8, _AS_SENT, _AS_SENT, _NOT_KEPT),
+        "DO_SET_HOME": _AP_U16_P1,
+        "DO_SET_RELAY": (_U8, _U8, _NOT_KEPT, _NOT_KEPT),
+        "DO_REPEAT_RELAY": (_U8, _I16, _AS_SENT, _NOT_KEPT),
+        "DO_SET_SERVO": (_U8, _U16, _NOT_KEPT, _NOT_KEPT),
+        "DO_REPEAT_SERVO": (_U8, _U16, _I16, _AS_SENT),
+        "DO_LAND_START": _NONE4,
+        "DO_GO_AROUND": _NONE4,
+        "DO_SET_ROI": _AP_U16_P1,
+        "DO_DIGICAM_CONFIGURE": (_U8, _U16, _U8, _U16),
+        "DO_DIGICAM_CONTROL": (_U8, _U8, _I8, _U8),
+        "DO_MOUNT_CONTROL": (_AS_SENT, _AS_SENT, _AS_SENT, _NOT_KEPT),
+        "DO_SET_CAM_TRIGG_DIST": (_AS_SENT, _NOT_KEPT, _U8, _NOT_KEPT),
+        "DO_FENCE_ENABLE": _AP_U16_P1,
+        "DO_PARACHUTE": _AP_U16_P1,
+        "DO_INVERTED_FLIGHT": _AP_U16_P1,
+        "DO_GRIPPER": (_U8, _U8, _NOT_KEPT, _NOT_KEPT),
+        "DO_AUTOTUNE_ENABLE": _AP_U16_P1,
+        "DO_AUX_FUNCTION": (_U16, _U8, _NOT_KEPT, _NOT_KEPT),
+        "DO_GUIDED_LIMITS": (_U16, _AS_SENT, _AS_SENT, _AS_SENT),
+        "DO_VTOL_TRANSITION": (_U8, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT),
+        "DO_SET_REVERSE": _AP_U16_P1,
+        "DO_SET_RESUME_REPEAT_DIST": _AP_U16_P1,
+        "DO_SPRAYER": _AP_U16_P1,
+        "DO_SEND_SCRIPT_MESSAGE": (_U16, _AS_SENT, _AS_SENT, _AS_SENT),
+        "DO_WINCH": (_U8, _U8, _AS_SENT, _AS_SENT),
+        "DO_PAUSE_CONTINUE": _AP_U16_P1,
+    }.items()
+}  # fmt: skip
+# ArduPlane: acceptance radius (param2) and pass-by distance (param3) share cmd.p1, a byte
+# each; hold time and yaw are dropped. Other vehicles keep the hold time (param1) only.
+_AP_PLANE_WAYPOINT: Params = (
+    _NOT_KEPT,
+    _AP_UP_TO_255,
+    _AP_UP_TO_255,
+    _NOT_KEPT,
+)
+_AP_OTHER_WAYPOINT: Params = _AP_U16_P1
+# The x, y and z of commands without a position that keep them (as bytes and a float).
+_AP_XYZ: dict[int, tuple[_Keep, _Keep, _Keep]] = {
+    _cmd("DO_DIGICAM_CONFIGURE"): (_BYTE, _BYTE, _AS_SENT),
+    _cmd("DO_DIGICAM_CONTROL"): (_BYTE, _BYTE, _NOT_KEPT),
+}
+_AP_FENCE: dict[int, _Keep] = {  # param1 of each fence item (AC_PolyFenceItem)
+    _cmd("NAV_FENCE_POLYGON_VERTEX_INCLUSION"): _U8,
+    _cmd("NAV_FENCE_POLYGON_VERTEX_EXCLUSION"): _U8,
+    _cmd("NAV_FENCE_RETURN_POINT"): _NOT_KEPT,
+    _cmd("NAV_FENCE_CIRCLE_INCLUSION"): _AP_FENCE_RADIUS,
+    _cmd("NAV_FENCE_CIRCLE_EXCLUSION"): _AP_FENCE_RADIUS,
+}  # fmt: skip
+# Location::relative_alt and terrain_alt: the frame a position reads back in.
+_AP_FRAME_BACK: dict[int, int] = {
+    MavFrame.MISSION: MavFrame.GLOBAL,
+    MavFrame.GLOBAL: MavFrame.GLOBAL,
+    MavFrame.GLOBAL_RELATIVE_ALT: MavFrame.GLOBAL_RELATIVE_ALT,
+    MavFrame.GLOBAL_TERRAIN_ALT: MavFrame.GLOBAL_TERRAIN_ALT,
+}
+_FIXED_WING_TYPES = frozenset(
+    int(getattr(_dialect, name))
+    for name in dir(_dialect)
+    if name == "MAV_TYPE_FIXED_WING" or name.startswith("MAV_TYPE_VTOL_")
+)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ArduPilotRules(VerifyRules):
+    """ArduPilot (AP_Mission): positions in whole centimetres, params packed into small
+    integers per command, frame 0 for commands without a position, autocontinue always
+    1; fence items keep only command, param1 and position, rally points whole metres.
+    `fixed_wing`: ArduPlane, whose NAV_WAYPOINT keeps other params than Copter's."""
+
+    fixed_wing: bool = True
+    firmware: ClassVar[str] = "ArduPilot"
+
+    def carries_position(self, command: int) -> bool:
+        return command in ARDUPILOT_LOCATION_COMMANDS
+
+    def kept(self, item: MissionItem, mission_type: int) -> _Kept:
+        if mission_type == MissionType.FENCE:
+            # get_item_as_mission_item: a zeroed packet with command, param1, x and y.
+            return _Kept(
+                params=(_AP_FENCE.get(item.command, _AS_SENT), _NOT_KEPT, _NOT_KEPT, _NOT_KEPT),
+                z=_NOT_KEPT,
+                frame=MavFrame.GLOBAL,
+                autocontinue=False,
+            )
+        if mission_type == MissionType.RALLY:
+            return _Kept(
+                params=_NONE4,
+                z=_Keep(_ap_rally_altitude, "whole metres, truncated"),
+                frame=_AP_FRAME_BACK.get(_frame_class(item.frame), item.frame),
+                autocontinue=False,
+            )
+        if item.command == MavCmd.NAV_WAYPOINT:
+            params = _AP_PLANE_WAYPOINT if self.fixed_wing else _AP_OTHER_WAYPOINT
+        else:
+            params = _AP_PARAMS.get(item.command, (_AS_SENT, _AS_SENT, _AS_SENT, _AS_SENT))
+        if item.command in ARDUPILOT_LOCATION_COMMANDS:
+            frame = _AP_FRAME_BACK.get(_frame_class(item.frame), item.frame)
+            return _Kept(params=params, z=_AP_CM, frame=frame, autocontinue=True)
+        x, y, z = _AP_XYZ.get(item.command, (_NOT_KEPT, _NOT_KEPT, _NOT_KEPT))
+        return _Kept(params=params, x=x, y=y, z=z, frame=MavFrame.GLOBAL, autocontinue=True)
+
+    def to_send(self, item: MissionItem, mission_type: int) -> MissionItem:
+        """The altitude of a position sent as the float32 that ArduPilot's truncation
+        (int32(z * 100.0f)) turns into the centimetre nearest to it. Sent as it is, a
+        float32 just below a whole centimetre (most are: 1089.58 is 1089.5799560546875)
+        loses that centimetre, and a downloaded mission uploaded again loses another."""
+        if mission_type != MissionType.MISSION or item.command not in ARDUPILOT_LOCATION_COMMANDS:
+            return item
+        z = item.altitude_m
+        if not math.isfinite(z) or abs(z) >= 83_000:  # LOCATION_ALT_MAX_M: refused anyway
+            return item
+        return replace(item, altitude_m=ardupilot_altitude(z))
+
+    def as_downloaded(self, item: MissionItem, mission_type: int) -> MissionItem:
+        """The altitude ArduPilot holds, in whole centimetres, rather than the float32
+        (alt * 0.01f) that carried it; a command without a position in MAV_FRAME_MISSION,
+        where ArduPilot's frame 0 only stands for "none" (and PX4 would refuse frame 0)."""
+        if mission_type != MissionType.MISSION:
+            return item
+        if item.command not in ARDUPILOT_LOCATION_COMMANDS:
+            if item.frame != MavFrame.GLOBAL:
+                return item
+            raw = item_fields(item)  # x and y as sent, kept as the plain integers they are
+            return replace(
+                item,
+                frame=MavFrame.MISSION,
+                latitude_deg=float(raw["x"]),
+                longitude_deg=float(raw["y"]),
+            )
+        z = item.altitude_m
+        if not item.is_global or not math.isfinite(z):
+            return item
+        return replace(item, altitude_m=round(z * 100.0) / 100.0)
+
+
+def ardupilot_altitude(altitude_m: float) -> float:
+    """The float32 to send for `altitude_m` so that ArduPilot keeps the centimetre nearest
+    to it: the float32 closest to that centimetre on the far side from zero, since
+    ArduPilot truncates `z * 100` toward zero (in float32, or exactly; both land there)."""
+    centimetres = math.floor(abs(altitude_m) * 100.0 + 0.5)
+    away = np.float32(math.inf)
+    value = np.float32(centimetres / 100.0)
+    while float(value) * 100.0 < centimetres:  # exact: a float32 times 100 fits a double
+        value = np.nextafter(value, away)
+    return math.copysign(float(value), altitude_m)
+
+
+# -- PX4 --------------------------------------------------------------------------------
+# src/modules/mavlink/mavlink_mission.cpp: parse_mavlink_mission_item (what is kept in
+# the dataman's mission_item_s, src/modules/navigator/navigation.h) and
+# format_mavlink_mission_item (what is read back); send_mission_item for the geofence
+# (mission_fence_point_s) and rally points.
+
+# Params of the commands with a position: format_mavlink_mission_item sets the others to 0.
+_PX4_POSITION_PARAMS: dict[int, Params] = {
+    _cmd(name): params
+    for name, params in {
+        "NAV_WAYPOINT": (_AS_SENT, _AS_SENT, _NOT_KEPT, _PX4_YAW),
+        "NAV_LOITER_UNLIM": (_NOT_KEPT, _NOT_KEPT, _AS_SENT, _PX4_YAW),
+        "NAV_LOITER_TIME": (_AS_SENT, _ABOVE_0, _AS_SENT, _ABOVE_0),
+        "NAV_LAND": (_NOT_KEPT, _U16, _NOT_KEPT, _PX4_YAW),
+        "NAV_TAKEOFF": (_NOT_KEPT, _NOT_KEPT, _NOT_KEPT, _PX4_YAW),
+        "NAV_LOITER_TO_ALT": (_ABOVE_0, _AS_SENT, _NOT_KEPT, _ABOVE_0),
+        "NAV_VTOL_TAKEOFF": (_NOT_KEPT, _NOT_KEPT, _NOT_KEPT, _PX4_YAW),
+        "NAV_VTOL_LAND": (_NOT_KEPT, _NOT_KEPT, _NOT_KEPT, _PX4_YAW),
+        "NAV_FENCE_RETURN_POINT": _NONE4,
+        "NAV_FENCE_POLYGON_VERTEX_INCLUSION": (_PX4_VERTICES, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT),
+        "NAV_FENCE_POLYGON_VERTEX_EXCLUSION": (_PX4_VERTICES, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT),
+        "NAV_FENCE_CIRCLE_INCLUSION": (_AS_SENT, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT),
+        "NAV_FENCE_CIRCLE_EXCLUSION": (_AS_SENT, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT),
+        "NAV_RALLY_POINT": _NONE4,
+    }.items()
+}  # fmt: skip
+
+
+@dataclass(frozen=True, kw_only=True)
+class Px4Rules(VerifyRules):
+    """PX4 (dataman mission_item_s): positions as double degrees and float32 altitude,
+    exact; the params each command with a position keeps (yaw in radians), and all four of
+    a MAV_FRAME_MISSION item; geofence items come back in MAV_FRAME_GLOBAL_INT with
+    autocontinue 0."""
+
+    firmware: ClassVar[str] = "PX4"
+
+    def kept(self, item: MissionItem, mission_type: int) -> _Kept:
+        if item.frame == MavFrame.MISSION:
+            if item.command == MavCmd.DO_JUMP:  # do_jump_mission_index, do_jump_repeat_count
+                return _Kept(params=(_I16, _U16, _AS_SENT, _AS_SENT))
+            return _Kept()
+        params = _PX4_POSITION_PARAMS.get(item.command, (_AS_SENT, _AS_SENT, _AS_SENT, _AS_SENT))
+        if mission_type == MissionType.FENCE:
+            # send_mission_item copies command, frame, position and radius into a zeroed
+            # mission_item_s: relative altitude and autocontinue are lost.
+            return _Kept(params=params, frame=MavFrame.GLOBAL_INT, autocontinue=False)
+        return _Kept(params=params)
+
+
+def verify_rules(
+    *, autopilot: int | None, mav_type: int | None, numbering: Firmware
+) -> VerifyRules:
+    """The rules for a vehicle whose heartbeat says `autopilot` (a MAV_AUTOPILOT) and
+    `mav_type`, uploaded in `numbering`: ArduPilot's, PX4's, else MAVLink's own."""
+    home_at_0 = numbering is Firmware.ARDUPILOT
+    if autopilot == MavAutopilot.ARDUPILOTMEGA:
+        fixed_wing = mav_type is None or mav_type in _FIXED_WING_TYPES
+        return ArduPilotRules(home_at_0=home_at_0, fixed_wing=fixed_wing)
+    if autopilot == MavAutopilot.PX4:
+        return Px4Rules(home_at_0=home_at_0)
+    return VerifyRules(home_at_0=home_at_0)
 
 
 def compare_items(
-    sent: Sequence[MissionItem], got: Sequence[MissionItem], *, vehicle_home_at_0: bool
+    sent: Sequence[MissionItem],
+    got: Sequence[MissionItem],
+    rules: VerifyRules,
+    *,
+    mission_type: int = MissionType.MISSION,
 ) -> list[str]:
-    """How `got` (a download) differs from `sent` once both are what MISSION_ITEM_INT can
-    carry (1e-7 degrees, 1 cm). With `vehicle_home_at_0` (ArduPilot) seq 0 is the vehicle's
-    own home and only has to exist."""
-    differences: list[str] = []
-    if len(sent) != len(got):
-        differences.append(f"the vehicle holds {len(got)} items, {len(sent)} were uploaded")
-    for index, (mine, theirs) in enumerate(zip(sent, got, strict=False)):
-        if vehicle_home_at_0 and index == 0:
-            continue
-        expected = over_the_wire(mine)
-        if not expected.same_as(theirs):
-            shown = ", ".join(_field_differences(expected, theirs)[:2])
-            differences.append(f"item {index}: {shown or 'differs'}")
-    return differences
+    """How `got` (a download) differs from `sent` by `rules` (the vehicle's firmware)."""
+    return rules.differences(sent, got, mission_type=mission_type)
 
 
-_TOLERANCES = (
-    ("param1", 1e-4), ("param2", 1e-4), ("param3", 1e-4), ("param4", 1e-4),
-    ("latitude_deg", 1e-7), ("longitude_deg", 1e-7), ("altitude_m", 0.01),
-)  # fmt: skip
-
-
-def _field_differences(expected: MissionItem, got: MissionItem) -> list[str]:
-    found = [
-        f"{name} {getattr(expected, name)!r} != {getattr(got, name)!r}"
-        for name in ("seq", "frame", "command", "autocontinue")
-        if getattr(expected, name) != getattr(got, name)
-    ]
-    for name, tolerance in _TOLERANCES:
-        a, b = getattr(expected, name), getattr(got, name)
-        if (math.isnan(a) != math.isnan(b)) or abs(a - b) > tolerance:
-            found.append(f"{name} {a!r} != {b!r}")
-    return found
+# ---------------------------------------------------------------------------------------
+# Converting.
 
 
 def fence_items(circles: Sequence[FenceCircle]) -> tuple[MissionItem, ...]:
@@ -477,31 +1084,41 @@ def _send_list(
     mission_type: int,
     timing: Timing,
     verify: bool,
-    vehicle_home_at_0: bool,
+    rules: VerifyRules,
+    readiness: Readiness | None,
     progress: Progress | None,
     notes: list[str],
 ) -> int:
     """Upload (and read back) one list within `timing.attempts` attempts; returns how many
     it took. A timeout or mismatch in the upload restarts it from MISSION_COUNT; a timeout
     in the read-back repeats only the read-back. Every attempt fails at its first silent
-    step, so a dead link costs at most `worst_case_s`."""
+    step, so a dead link costs at most `worst_case_s`. Refusals while the vehicle starts
+    up cost no attempt: they wait for it (`_upload_when_ready`)."""
     last: TransferError | None = None
     uploaded = False
+    what = _list_name(mission_type)
     for attempt in range(1, timing.attempts + 1):
         try:
             if not uploaded:
-                upload_items(
-                    link, items, mission_type=mission_type, timing=timing, progress=progress
+                _upload_when_ready(
+                    link,
+                    items,
+                    mission_type=mission_type,
+                    timing=timing,
+                    progress=progress,
+                    readiness=readiness,
                 )
                 uploaded = True
             if verify:
-                log.info("verifying the %s: reading it back", _list_name(mission_type))
+                log.info("verifying the %s: reading it back", what)
                 got = download_items(link, mission_type=mission_type, timing=timing)
-                differences = compare_items(items, got, vehicle_home_at_0=vehicle_home_at_0)
+                if type(rules) is not VerifyRules:
+                    log.info("comparing the %s by what %s keeps of each item", what, rules.firmware)
+                differences = compare_items(items, got, rules, mission_type=mission_type)
                 if differences:
                     uploaded = False
                     raise VerifyMismatch(differences, mission_type)
-                log.info("verified the %s: %d items match", _list_name(mission_type), len(got))
+                log.info("verified the %s: %d items match", what, len(got))
             return attempt
         except (TransferTimeout, VerifyMismatch) as exc:
             last = exc
@@ -513,6 +1130,36 @@ def _send_list(
     if isinstance(last, VerifyMismatch):
         raise last
     raise TransferTimeout(f"{last} (gave up after {timing.attempts} attempts)") from last
+
+
+def _upload_when_ready(
+    link: Link,
+    items: Sequence[MissionItem],
+    *,
+    mission_type: int,
+    timing: Timing,
+    progress: Progress | None,
+    readiness: Readiness | None,
+) -> None:
+    """`upload_items`, again after each NO_SPACE or DENIED the vehicle answers while its
+    heartbeat says it is still starting up; any other refusal, or one from a vehicle that
+    is up (a mission too large for it), is raised as it is."""
+    while True:
+        try:
+            upload_items(link, items, mission_type=mission_type, timing=timing, progress=progress)
+            return
+        except MissionRefused as exc:
+            state = readiness.starting() if readiness and exc.result in _NOT_YET else None
+            if readiness is None or state is None:
+                raise
+            log.info(
+                "the vehicle refused the %s with %s while its heartbeat says %s: it is not "
+                "ready yet",
+                _list_name(mission_type),
+                exc.result_name,
+                state,
+            )
+            readiness.wait_until_ready(exc)
 
 
 def _download_with_restarts(
@@ -537,21 +1184,32 @@ def upload_mission(
     timing: Timing = Timing(),
     verify: bool = True,
     progress: Progress | None = None,
+    rules: VerifyRules | None = None,
+    readiness: Readiness | None = None,
 ) -> UploadReport:
     """Upload the mission, then its threat circles as a geofence where the vehicle takes
-    one (MAV_MISSION_UNSUPPORTED for the fence is reported, not fatal)."""
-    check_sendable(mission.items)
-    fence = fence_items(mission.fence_circles)
+    one (MAV_MISSION_UNSUPPORTED for the fence is reported, not fatal).
+
+    `rules`: what the vehicle's firmware keeps of each item, which verify compares by and
+    which shapes what is sent (default: MAVLink's own, with the mission's numbering).
+    `readiness`: the vehicle's state, so that a refusal while it starts up is waited out."""
+    if rules is None:
+        rules = verify_rules(autopilot=None, mav_type=None, numbering=mission.firmware)
+    items = tuple(rules.to_send(item, MissionType.MISSION) for item in mission.items)
+    check_sendable(items)
+    fence = tuple(
+        rules.to_send(item, MissionType.FENCE) for item in fence_items(mission.fence_circles)
+    )
     check_sendable(fence, what="geofence")
-    home_at_0 = mission.firmware == Firmware.ARDUPILOT
     notes: list[str] = []
     attempts = _send_list(
         link,
-        mission.items,
+        items,
         mission_type=MissionType.MISSION,
         timing=timing,
         verify=verify,
-        vehicle_home_at_0=home_at_0,
+        rules=rules,
+        readiness=readiness,
         progress=progress,
         notes=notes,
     )
@@ -564,7 +1222,8 @@ def upload_mission(
                 mission_type=MissionType.FENCE,
                 timing=timing,
                 verify=verify,
-                vehicle_home_at_0=False,
+                rules=rules,
+                readiness=readiness,
                 progress=None,
                 notes=notes,
             )
@@ -597,14 +1256,21 @@ def download_mission(
     firmware: Firmware,
     timing: Timing = Timing(),
     progress: Progress | None = None,
+    rules: VerifyRules | None = None,
 ) -> Mission:
     """The vehicle's mission (and geofence circles, where it keeps them) as a `Mission`.
 
     ArduPilot: seq 0 is the vehicle's home and becomes `planned_home`. PX4: the first
     item with a position stands in for home, since the mission does not carry one.
+    `rules` (the vehicle's firmware) say how to write what it holds: ArduPilot's
+    altitudes in the whole centimetres it keeps.
     """
-    items = _download_with_restarts(
-        link, mission_type=MissionType.MISSION, timing=timing, progress=progress
+    rules = rules or VerifyRules()
+    items = tuple(
+        rules.as_downloaded(item, MissionType.MISSION)
+        for item in _download_with_restarts(
+            link, mission_type=MissionType.MISSION, timing=timing, progress=progress
+        )
     )
     circles: tuple[FenceCircle, ...] = ()
     # Many vehicles keep no geofence list; the mission is what was asked for.

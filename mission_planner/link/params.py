@@ -1,0 +1,526 @@
+"""The MAVLink parameter protocol over a link, ground-station side: read parameters by
+name, the whole list, set one confirmed by the vehicle's echo; and the upload's check of
+the parameters a mission relies on (`check_params`, `apply` to set what fails).
+
+Timing is the mission protocol's (`Timing`): a read is answered at once, as an item we
+requested is, so it waits `item_timeout_s`; a set writes the vehicle's storage before it
+answers, so it waits `timeout_s`; either is sent again up to `retries` times.
+
+Vehicles do not answer a read or set of a name they do not have (ArduPilot, PX4 and
+MAVSDK alike), so "no such parameter" is silence too. What tells it from a vehicle with no
+parameter protocol is a read by index 0 sent alongside: any vehicle with parameters has a
+first one. Silence to that as well raises `NoParamProtocol`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import struct
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+from mission_planner.errors import UserError
+from mission_planner.link.mavlink import (
+    PARAM_ID_LEN,
+    ParamRequest,
+    ParamRequestList,
+    ParamRequestRead,
+    ParamSet,
+    ParamType,
+    ParamValue,
+    is_integer_param,
+    param_to_wire,
+    param_type_name,
+)
+from mission_planner.link.transfer import Timing, TransferError, TransferTimeout
+from mission_planner.mission.model import Firmware
+from mission_planner.mission.params import (
+    ParamFinding,
+    ParamNeed,
+    check_vehicle_params,
+    needs_from_param_file,
+)
+
+log = logging.getLogger(__name__)
+
+Progress = Callable[[int, int], None]  # (parameters received, parameters in total)
+# Reads in flight at once: ArduPilot queues 20 requests and answers 5 per loop, so a window
+# of 10 is never dropped for space, and a dozen names cost one round trip, not twelve.
+READ_WINDOW = 10
+
+
+class ParamLink(Protocol):
+    """What the parameter protocol needs from a link (`MavlinkLink` has both)."""
+
+    def send(self, message: ParamRequest) -> None: ...
+
+    def receive_param(self, deadline: float) -> ParamValue | None:
+        """The next PARAM_VALUE from the vehicle, or None once `time.monotonic()` reaches
+        `deadline`."""
+        ...
+
+
+class ParamError(TransferError):
+    """A parameter read or set that failed, or a vehicle the mission cannot fly as it is."""
+
+
+class NoParamProtocol(TransferTimeout):
+    """Nothing answered any parameter request: the vehicle has no parameter protocol (or
+    the link is dead)."""
+
+
+class ParamNotFound(ParamError):
+    """The vehicle answers parameter requests but has no parameter of this name."""
+
+    def __init__(self, name: str, *, detail: str = "") -> None:
+        self.name = name
+        super().__init__(f"the vehicle has no parameter {name}{detail}")
+
+
+class ParamRejected(ParamError):
+    """The vehicle's echo of a PARAM_SET holds another value than the one sent: it clamped,
+    truncated or refused it. `stored` is what it holds."""
+
+    def __init__(self, name: str, requested: float, stored: float) -> None:
+        self.name = name
+        self.requested = requested
+        self.stored = stored
+        super().__init__(
+            f"the vehicle did not store {name} = {_number(requested)}: it holds "
+            f"{_number(stored)} (clamped, truncated or refused)"
+        )
+
+
+class ParamCheckFailed(ParamError):
+    """The vehicle's parameters do not meet what the mission needs; nothing was uploaded."""
+
+    def __init__(self, message: str, findings: Sequence[ParamFinding] = ()) -> None:
+        self.findings = tuple(findings)
+        super().__init__(message)
+
+
+# ---------------------------------------------------------------------------------------
+# Reading and setting
+
+
+def _check_name(name: str) -> str:
+    if not name or len(name) > PARAM_ID_LEN or not name.isascii():
+        raise UserError(
+            f"expected a parameter name of 1 to {PARAM_ID_LEN} ASCII characters, "
+            f"found {name!r:.40}",
+            field="NAME",
+        )
+    return name
+
+
+def read_values(link: ParamLink, names: Iterable[str], timing: Timing) -> dict[str, ParamValue]:
+    """The vehicle's PARAM_VALUE for each of `names` it has (absent names are left out).
+
+    Reads by name, up to `READ_WINDOW` at once, each re-sent up to `timing.retries` times
+    `item_timeout_s` apart; a name still unanswered then is one the vehicle does not have.
+    Raises `NoParamProtocol` when nothing at all answered (the index-0 probe included).
+    """
+    wanted = list(dict.fromkeys(_check_name(n) for n in names))
+    got: dict[str, ParamValue] = {}
+    if not wanted:
+        return got
+    sent: dict[str, int] = dict.fromkeys(wanted, 0)
+    answered = False  # a PARAM_VALUE came: the vehicle has the protocol
+    probes = 0
+    while True:
+        pending = [n for n in wanted if n not in got and sent[n] <= timing.retries]
+        if not pending:
+            break
+        batch = pending[:READ_WINDOW]
+        for name in batch:
+            sent[name] += 1
+            link.send(ParamRequestRead(name=name))
+        if not answered:
+            if probes > timing.retries:
+                raise _no_protocol(wanted, timing)
+            probes += 1
+            link.send(ParamRequestRead(name="", index=0))
+        deadline = time.monotonic() + timing.item_timeout_s
+        while any(n not in got for n in batch):
+            value = link.receive_param(deadline)
+            if value is None:
+                break
+            answered = True
+            if value.name in sent and value.name not in got:
+                got[value.name] = value
+        missing = [n for n in batch if n not in got]
+        if missing:
+            log.debug("no answer yet for %s", ", ".join(missing))
+    if not answered:
+        raise _no_protocol(wanted, timing)
+    absent = [n for n in wanted if n not in got]
+    if absent:
+        log.info("the vehicle has no parameter %s", ", ".join(absent))
+    return got
+
+
+def _no_protocol(names: Sequence[str], timing: Timing) -> NoParamProtocol:
+    shown = ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")
+    return NoParamProtocol(
+        f"the vehicle answered no parameter request ({shown} by name, its first parameter "
+        f"by index; {timing.retries} retries, {timing.item_timeout_s:g} s apart): it has no "
+        "parameter protocol"
+    )
+
+
+def read_param(link: ParamLink, name: str, timing: Timing) -> float | None:
+    """The vehicle's value of `name`, or None when it has no such parameter. Raises
+    `NoParamProtocol` when the vehicle answers no parameter request at all."""
+    found = read_values(link, [name], timing).get(name)
+    return None if found is None else found.value
+
+
+def read_all(link: ParamLink, timing: Timing, progress: Progress | None = None) -> dict[str, float]:
+    """Every parameter of the vehicle, in its index order.
+
+    PARAM_REQUEST_LIST (re-sent while nothing comes back); the vehicle streams the list,
+    and once it has been silent for `timeout_s` the indices that were lost are read one by
+    one, as QGroundControl and MAVProxy do. Raises `NoParamProtocol` when nothing answers,
+    `TransferTimeout` when some values never arrive.
+    """
+    log.info("reading every parameter")
+    by_index: dict[int, ParamValue] = {}
+    count: int | None = None
+    requests = 0
+    while count is None:
+        if requests > timing.retries:
+            raise NoParamProtocol(
+                f"the vehicle did not answer PARAM_REQUEST_LIST ({timing.retries} retries, "
+                f"{timing.timeout_s:g} s apart): it has no parameter protocol"
+            )
+        requests += 1
+        link.send(ParamRequestList())
+        count = _stream(link, by_index, timing, progress)
+    sent: dict[int, int] = {}
+    while True:
+        missing = [i for i in range(count) if i not in by_index]
+        if not missing:
+            break
+        pending = [i for i in missing if sent.get(i, 0) <= timing.retries]
+        if not pending:
+            raise TransferTimeout(
+                f"{len(missing)} of the vehicle's {count} parameters never arrived (indices "
+                f"{', '.join(map(str, missing[:5]))}{', ...' if len(missing) > 5 else ''}; "
+                f"{timing.retries} retries)"
+            )
+        batch = pending[:READ_WINDOW]
+        log.debug("re-reading parameters %s by index", batch)
+        for index in batch:
+            sent[index] = sent.get(index, 0) + 1
+            link.send(ParamRequestRead(name="", index=index))
+        deadline = time.monotonic() + timing.item_timeout_s
+        while any(i not in by_index for i in batch):
+            value = link.receive_param(deadline)
+            if value is None:
+                break
+            count = _keep(value, by_index, count)
+            if progress is not None:
+                progress(len(by_index), count)
+    ordered = sorted(by_index.items())
+    return {value.name: value.value for _, value in ordered}
+
+
+def _stream(
+    link: ParamLink,
+    by_index: dict[int, ParamValue],
+    timing: Timing,
+    progress: Progress | None,
+) -> int | None:
+    """Receive a streamed list until `timeout_s` of silence; the vehicle's count (None if
+    nothing came)."""
+    count: int | None = None
+    deadline = time.monotonic() + timing.timeout_s
+    while True:
+        value = link.receive_param(deadline)
+        if value is None:
+            return count
+        count = _keep(value, by_index, count)
+        if progress is not None:
+            progress(len(by_index), count)
+        if len(by_index) >= count:
+            return count
+        deadline = time.monotonic() + timing.timeout_s
+
+
+def _keep(value: ParamValue, by_index: dict[int, ParamValue], count: int | None) -> int:
+    """Keep a listed value; the count as the vehicle last said it."""
+    if 0 <= value.index < value.count:
+        by_index[value.index] = value
+    else:  # an echo of someone's set (index -1): newer than the listed value
+        for index, listed in by_index.items():
+            if listed.name == value.name:
+                by_index[index] = ParamValue(
+                    name=value.name,
+                    value=value.value,
+                    param_type=value.param_type,
+                    count=value.count,
+                    index=index,
+                )
+    if value.count != count:
+        for index in [i for i in by_index if i >= value.count]:
+            del by_index[index]
+    return value.count
+
+
+def _as_stored(value: float, param_type: int) -> float:
+    """`value` as a vehicle of `param_type` holds it exactly, if it can (float32 for
+    REAL32); ValueError (bad input) when the type cannot hold it."""
+    if not math.isfinite(value):
+        raise ValueError(f"expected a finite number, found {value!r}")
+    param_to_wire(value, param_type, c_cast=False)  # raises for what the type cannot hold
+    if is_integer_param(param_type):
+        return float(value)
+    return float(struct.unpack("<f", struct.pack("<f", value))[0])
+
+
+def set_param(
+    link: ParamLink,
+    name: str,
+    value: float,
+    timing: Timing,
+    *,
+    current: ParamValue | None = None,
+) -> float:
+    """Set `name` to `value` and return what the vehicle stored, from its PARAM_VALUE echo.
+
+    The parameter is read first, for its type (vehicles refuse a PARAM_SET of another
+    type), unless `current` is its PARAM_VALUE already read. An echo with another value
+    is confirmed by sending the set once more (a late answer to the read would look the
+    same), then raises `ParamRejected`; no echo within the retries raises
+    `TransferTimeout`, no such parameter `ParamNotFound`, a vehicle without the protocol
+    `NoParamProtocol`, and a value the type cannot hold `UserError` (bad input) before
+    anything is written.
+    """
+    if current is None or current.name != name:
+        current = read_values(link, [name], timing).get(name)
+    if current is None:
+        raise ParamNotFound(name)
+    try:
+        wanted = _as_stored(value, current.param_type)
+    except ValueError as exc:
+        raise UserError(
+            f"{name} ({param_type_name(current.param_type)}): {exc}", field="VALUE"
+        ) from None
+    log.info("setting %s to %s (was %s)", name, _number(wanted), _number(current.value))
+    request = ParamSet(name=name, value=wanted, param_type=current.param_type)
+    silent = 0
+    disagreed: float | None = None
+    link.send(request)
+    deadline = time.monotonic() + timing.timeout_s
+    while True:
+        echo = link.receive_param(deadline)
+        if echo is None:
+            silent += 1
+            if silent > timing.retries:
+                raise TransferTimeout(
+                    f"the vehicle did not confirm {name} = {_number(wanted)} (no PARAM_VALUE "
+                    f"after {timing.retries} retries, {timing.timeout_s:g} s apart)"
+                )
+            log.debug("no echo for %s: PARAM_SET again (retry %d)", name, silent)
+        elif echo.name != name:
+            continue
+        elif _agrees(echo.value, wanted, echo.param_type):
+            return echo.value
+        elif disagreed is None:
+            disagreed = echo.value
+            log.debug("%s echoed %s, not %s: PARAM_SET again", name, echo.value, wanted)
+        else:
+            raise ParamRejected(name, wanted, echo.value)
+        link.send(request)
+        deadline = time.monotonic() + timing.timeout_s
+
+
+def _agrees(stored: float, wanted: float, param_type: int) -> bool:
+    if param_type == ParamType.REAL32:
+        return _as_stored(stored, param_type) == wanted
+    return stored == wanted
+
+
+def set_params(
+    link: ParamLink, values: Mapping[str, float], timing: Timing, *, skip_held: bool = True
+) -> tuple[Applied, ...]:
+    """Set each of `values` (a parameter file's, say), each echo verified; what was
+    written, in order. All are read first: a name the vehicle lacks (`ParamNotFound`) or a
+    value its type cannot hold (`UserError`) stops everything before anything is written.
+    With `skip_held`, values the vehicle already holds (as it stores them) are not sent."""
+    current = read_values(link, values, timing)
+    absent = [name for name in values if name not in current]
+    if absent:
+        raise ParamNotFound(", ".join(absent), detail="; nothing was set")
+    wanted: dict[str, float] = {}
+    for name, value in values.items():
+        param_type = current[name].param_type
+        try:
+            wanted[name] = _as_stored(value, param_type)
+        except ValueError as exc:
+            raise UserError(
+                f"{name} ({param_type_name(param_type)}): {exc}", field="VALUE"
+            ) from None
+    applied: list[Applied] = []
+    for name, value in wanted.items():
+        was = current[name].value
+        if skip_held and was == value:
+            continue
+        now = set_param(link, name, value, timing, current=current[name])
+        applied.append(Applied(name=name, was=was, now=now))
+    return tuple(applied)
+
+
+# ---------------------------------------------------------------------------------------
+# The upload's check
+
+
+@dataclass(frozen=True, kw_only=True)
+class Applied:
+    """One parameter `--apply-params` wrote: its name, its value before and after."""
+
+    name: str
+    was: float
+    now: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class ParamCheck:
+    """What the upload's parameter check found and did."""
+
+    findings: tuple[ParamFinding, ...] = ()
+    applied: tuple[Applied, ...] = ()
+    ignored: tuple[ParamFinding, ...] = ()
+    supported: bool = True  # False: the vehicle has no parameter protocol; nothing checked
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """What a user should hear even when the upload succeeds."""
+        if not self.supported:
+            return (
+                "the vehicle answered no parameter request: its parameters were not "
+                "checked against the mission's",
+            )
+        return tuple(f"ignored: {f.message()}" for f in self.ignored)
+
+    def summary(self) -> str:
+        if not self.supported:
+            return "parameters not checked (no parameter protocol)"
+        parts = [f"{len(self.findings)} parameters checked"]
+        if self.applied:
+            parts.append(f"{len(self.applied)} set")
+        if self.ignored:
+            parts.append(f"{len(self.ignored)} ignored")
+        return ", ".join(parts)
+
+
+def needs_for(
+    params: str | os.PathLike[str] | Sequence[ParamNeed], firmware: Firmware
+) -> tuple[ParamNeed, ...]:
+    """Needs as given, or read from a parameter file (mission.param) for `firmware`."""
+    if isinstance(params, (str, os.PathLike)):
+        return needs_from_param_file(params, firmware)
+    return tuple(params)
+
+
+def check_params(
+    link: ParamLink,
+    needs: Sequence[ParamNeed],
+    timing: Timing,
+    *,
+    apply: bool = False,
+    ignore: bool = False,
+) -> ParamCheck:
+    """Read every name of every need from the vehicle and check each need.
+
+    Names are read by name, all of them at once (`read_values`): a mission states about
+    ten, and the alternatives a firmware has for one need cost nothing more when the
+    vehicle has the first. The full list is never faster: ArduPlane has over a thousand
+    parameters and streams them at most five per loop at 30 % of the link, about half a
+    minute on a 57600-baud radio, against a round trip or two here. Only the names the
+    vehicle lacks cost a wait, `(retries + 1) * item_timeout_s` once for all of them.
+
+    A need that is not met raises `ParamCheckFailed` naming each parameter, the vehicle's
+    value and the need, unless `apply` (set each to the finding's `set_to` under the
+    vehicle's own name, each echo verified, in its persistent storage) or `ignore` (kept in
+    the report's `ignored`). A vehicle without the parameter protocol gives a report with
+    `supported` False.
+    """
+    if apply and ignore:
+        raise UserError("expected one of --apply-params and --ignore-params, found both")
+    if not needs:
+        return ParamCheck()
+    names = [name for need in needs for name in need.names]
+    try:
+        values = read_values(link, names, timing)
+    except NoParamProtocol as exc:
+        log.info("parameters not checked: %s", exc)
+        return ParamCheck(supported=False)
+    vehicle = {name: v.value for name, v in values.items()}
+    findings = check_vehicle_params(needs, vehicle)
+    failing = [f for f in findings if not f.ok]
+    for finding in findings:
+        log.info("parameter check: %s", finding.message())
+    if not failing:
+        return ParamCheck(findings=findings)
+    if ignore:
+        for finding in failing:
+            log.info("ignored: %s", finding.message())
+        return ParamCheck(findings=findings, ignored=tuple(failing))
+    if not apply:
+        raise ParamCheckFailed(
+            _refusal(
+                failing,
+                "nothing was uploaded: --apply-params sets them on the vehicle (persistently), "
+                "--ignore-params uploads anyway",
+            ),
+            findings,
+        )
+    unsettable = [f for f in failing if f.name is None or f.set_to is None]
+    if unsettable:
+        raise ParamCheckFailed(
+            _refusal(unsettable, "nothing was set or uploaded: the vehicle has none of the names"),
+            findings,
+        )
+    return ParamCheck(findings=findings, applied=_apply(link, failing, needs, vehicle, timing))
+
+
+def _apply(
+    link: ParamLink,
+    failing: Sequence[ParamFinding],
+    needs: Sequence[ParamNeed],
+    vehicle: dict[str, float],
+    timing: Timing,
+) -> tuple[Applied, ...]:
+    applied: list[Applied] = []
+    for finding in failing:
+        assert finding.name is not None and finding.set_to is not None
+        was = vehicle[finding.name]
+        try:
+            now = set_param(link, finding.name, finding.set_to, timing)
+        except UserError as exc:
+            done = "; ".join(f"{a.name} {_number(a.was)} -> {_number(a.now)}" for a in applied)
+            kept = f" (already written: {done})" if applied else ""
+            raise ParamCheckFailed(f"{exc}; nothing was uploaded{kept}", failing) from exc
+        vehicle[finding.name] = now
+        applied.append(Applied(name=finding.name, was=was, now=now))
+    still = [f for f in check_vehicle_params(needs, vehicle) if not f.ok]
+    if still:
+        raise ParamCheckFailed(
+            _refusal(still, "nothing was uploaded: they still fail after being set"), still
+        )
+    return tuple(applied)
+
+
+def _refusal(failing: Sequence[ParamFinding], outcome: str) -> str:
+    lines = "".join(f"\n  {f.message()}" for f in failing)
+    what = "parameter does" if len(failing) == 1 else "parameters do"
+    return f"{len(failing)} vehicle {what} not meet the mission's needs:{lines}\n{outcome}"
+
+
+def _number(value: float) -> str:
+    return str(int(value)) if float(value).is_integer() else f"{value:.7g}"
