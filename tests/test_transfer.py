@@ -281,6 +281,40 @@ def test_a_bad_url_is_exit_2_before_anything_is_sent(
     )
 
 
+@pytest.mark.parametrize(
+    ("index", "value", "problem"),
+    [
+        (4, None, "command 16 needs a position, found latitude nan"),  # QGC writes NaN as null
+        (6, None, "altitude nan: not a place to fly to"),
+        (4, 91.0, "latitude 91.0 / longitude"),
+        (5, -180.5, "outside -90..90 / -180..180 degrees"),
+    ],
+)
+def test_a_position_no_vehicle_can_fly_to_is_bad_input_before_any_connection(
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    index: int,
+    value: float | None,
+    problem: str,
+) -> None:
+    """A NaN latitude travels as 0 and was 'verified' by every peer; a NaN altitude travels
+    as NaN; latitude 91 went out unchecked. All are the file's fault: exit 2, naming it."""
+    import json
+
+    from mission_planner.mission.formats import write_mission
+
+    source = write_mission(paper_mission(), tmp_path / "paper.plan")
+    document = json.loads(source.read_text())
+    waypoint = next(i for i in document["mission"]["items"] if i.get("command") == 16)
+    waypoint["params"][index] = value
+    source.write_text(json.dumps(document))
+    port = free_udp_port()  # nobody there: a connection attempt would be exit 1, not 2
+    assert uavplan(monkeypatch, "upload", str(source), "--connect", f"udpin:127.0.0.1:{port}") == 2
+    err = capsys.readouterr().err.splitlines()[-1]
+    assert err.startswith(f"uavplan upload: error: {source}: mission item ") and problem in err
+
+
 def test_transfers_listen_where_ground_stations_do_by_default() -> None:
     parser = cli.build_parser()
     for argv in (["upload", "m.plan"], ["download", "--out", "m.plan"], ["clear"]):

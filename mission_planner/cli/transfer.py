@@ -16,7 +16,7 @@ from typing import Any
 from mission_planner.errors import UserError
 from mission_planner.link.mavlink import DEFAULT_GCS_URL
 from mission_planner.link.session import Session, clear, download, upload
-from mission_planner.link.transfer import Progress
+from mission_planner.link.transfer import Progress, check_sendable, fence_items
 from mission_planner.mission.model import Firmware
 
 
@@ -236,6 +236,11 @@ def run_upload(args: argparse.Namespace) -> int:
     )
 
     mission = read_mission(args.file)
+    try:  # items no vehicle can fly are the file's fault: named before any connection
+        check_sendable(mission.items)
+        check_sendable(fence_items(mission.fence_circles), what="geofence")
+    except UserError as exc:
+        raise UserError(exc.problem, path=args.file, field=exc.field) from None
     session = _session(args, mission_file=args.file)
     params = _param_file(args, mission.firmware)
     with _progress_bar("upload") as progress:

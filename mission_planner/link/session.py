@@ -29,8 +29,10 @@ from mission_planner.link.transfer import (
     UploadReport,
     VehicleNotReady,
     VerifyRules,
+    check_sendable,
     clear_all,
     download_mission,
+    fence_items,
     upload_mission,
     verify_rules,
 )
@@ -255,6 +257,9 @@ def upload(
     (persistently) or `ignore_params` uploads anyway."""
     session = _session(url, session)
     wanted = Firmware(firmware) if firmware is not None else None
+    # Bad items are bad input: refused before the vehicle is even looked for.
+    check_sendable(mission.items)
+    check_sendable(fence_items(mission.fence_circles), what="geofence")
     readiness = VehicleReadiness(session.timing)
     with connected(session, readiness) as link:
         hint = link.peer.firmware_hint if link.peer is not None else None

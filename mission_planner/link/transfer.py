@@ -1047,15 +1047,46 @@ def fence_circles(items: Sequence[MissionItem]) -> tuple[FenceCircle, ...]:
     )
 
 
+# Commands whose latitude, longitude and altitude are a place to fly to or keep out of:
+# the ones ArduPilot stores as a location, and the fence and rally items.
+POSITION_COMMANDS = ARDUPILOT_LOCATION_COMMANDS | {
+    MavCmd.NAV_FENCE_RETURN_POINT,
+    MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+    MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+    MavCmd.NAV_FENCE_CIRCLE_INCLUSION,
+    MavCmd.NAV_FENCE_CIRCLE_EXCLUSION,
+    MavCmd.NAV_RALLY_POINT,
+}
+
+
 def check_sendable(items: Sequence[MissionItem], *, what: str = "mission") -> None:
-    """Refuse, before anything goes out, items MISSION_ITEM_INT cannot carry."""
+    """Refuse, before anything goes out, items MISSION_ITEM_INT cannot carry, and positions
+    no vehicle can fly to: a NaN latitude would travel as 0 (the Gulf of Guinea), a NaN
+    altitude as NaN, a latitude of 91 degrees nowhere. NaN params stay allowed: MAVLink
+    uses them for "unchanged"."""
     for index, item in enumerate(items):
+        where = f"{what} item {index}"
         if item.seq != index:
-            raise UserError(f"expected seq {index}, found {item.seq}", field=f"{what} item {index}")
+            raise UserError(f"expected seq {index}, found {item.seq}", field=where)
+        if item.command in POSITION_COMMANDS and item.frame != MavFrame.MISSION:
+            position = (item.latitude_deg, item.longitude_deg, item.altitude_m)
+            if not all(math.isfinite(v) for v in position):
+                raise UserError(
+                    f"command {item.command} needs a position, found latitude "
+                    f"{item.latitude_deg}, longitude {item.longitude_deg}, altitude "
+                    f"{item.altitude_m}: not a place to fly to",
+                    field=where,
+                )
+            if abs(item.latitude_deg) > 90 or abs(item.longitude_deg) > 180:
+                raise UserError(
+                    f"latitude {item.latitude_deg} / longitude {item.longitude_deg} is "
+                    "outside -90..90 / -180..180 degrees",
+                    field=where,
+                )
         try:
             item_fields(item)
         except ValueError as exc:
-            raise UserError(str(exc), field=f"{what} item {index}") from exc
+            raise UserError(str(exc), field=where) from exc
 
 
 # ---------------------------------------------------------------------------------------
