@@ -106,6 +106,7 @@ class JSBSimAircraft:
         self._getters = [node(p).get_double_value for p in STATE_PROPERTIES]
         self._setters = [node(p).set_double_value for p in COMMAND_PROPERTIES]
         self._throttle_pos = node("fcs/throttle-pos-norm").get_double_value
+        self._h_agl_ft = node("position/h-agl-ft").get_double_value
         self._run = fdm.run
 
     def start(
@@ -208,6 +209,10 @@ class JSBSimAircraft:
         s[1](elevator)
         s[2](rudder)
         s[3](throttle)
+
+    def height_above_ground_m(self) -> float:
+        """Height above JSBSim's own ground (sea level here, not the scenario's terrain)."""
+        return float(self._h_agl_ft()) * FT
 
     def run(self, steps: int) -> None:
         run = self._run

@@ -28,10 +28,14 @@ from mission_planner.geo import GeoFrame
 from mission_planner.mission.model import Mission
 from mission_planner.path.flyable import smooth_path
 from mission_planner.planning.scenario import Scenario
+from mission_planner.planning.terrain import Terrain
 
 Array = NDArray[np.float64]
 # Within this of the end of the path (or past its finish line) the goal counts as reached.
 GOAL_ACCEPTANCE_M = 30.0
+# JSBSim's gear contact points sit about a metre below the reference point: within this
+# of its ground, the aircraft has touched it.
+GROUND_CONTACT_M = 1.0
 
 
 class LocalProjection:
@@ -75,6 +79,26 @@ class WaypointEvent:
     position_m: tuple[float, float, float]
 
 
+@dataclass(frozen=True, kw_only=True)
+class Crash:
+    """Where and when the aircraft met the ground: the scenario's terrain, or JSBSim's own
+    ground (sea level) under it. The flight ends there."""
+
+    time_s: float
+    position_m: tuple[float, float, float]  # x east, y north, z AMSL
+    latitude_deg: float
+    longitude_deg: float
+    terrain_m: float  # the scenario's terrain height there, AMSL
+    what: str  # "terrain" or "ground contact"
+
+    def describe(self) -> str:
+        x, y, z = self.position_m
+        return (
+            f"crashed ({self.what}) at {self.time_s:.1f} s, at ({x:.0f}, {y:.0f}) m, "
+            f"{z:.0f} m AMSL over terrain at {self.terrain_m:.0f} m"
+        )
+
+
 @dataclass(frozen=True, kw_only=True, eq=False)
 class FlightLog:
     """What the aircraft did, sampled at the log rate; angles in degrees, local metres."""
@@ -93,6 +117,7 @@ class FlightLog:
     route: Route
     path: FilletPath
     completed: bool
+    crash: Crash | None
     sim_time_s: float
     wall_time_s: float
     spec: SimulationSpec
@@ -179,6 +204,8 @@ class Flight:
         self.events: list[WaypointEvent] = []
         self.completed = False
         self.timed_out = False
+        self.crash: Crash | None = None
+        self.terrain = Terrain.of(scenario)
         self._steps = 0
         self._rows: list[tuple[float, ...]] = []
         state = self.aircraft.state()
@@ -191,7 +218,7 @@ class Flight:
 
     @property
     def done(self) -> bool:
-        return self.completed or self.timed_out
+        return self.completed or self.timed_out or self.crash is not None
 
     @property
     def time_s(self) -> float:
@@ -242,6 +269,9 @@ class Flight:
         h = s[2] * FT
         v_n, v_e, v_d = s[3] * FT, s[4] * FT, s[5] * FT
         speed = s[12] * FT
+        if self._crashed(s, x, y, h):
+            self._log(s, x, y)
+            return []
         lateral = self.guidance.update(x, y, v_e, v_n)
         tracker = self.guidance.tracker
         events = self._reached(tracker.station_m, tracker.beyond_end_m, x, y, h)
@@ -281,6 +311,26 @@ class Flight:
             self.timed_out = True
         self.events.extend(events)
         return events
+
+    def _crashed(self, s: list[float], x: float, y: float, h: float) -> bool:
+        """Below the scenario's terrain, or on JSBSim's ground: the flight ends as a crash
+        (a flight that ran along the sea-level ground under the terrain used to 'complete')."""
+        terrain = float(self.terrain(x, y))
+        if h <= terrain:
+            what = "terrain"
+        elif self.aircraft.height_above_ground_m() <= GROUND_CONTACT_M:
+            what = "ground contact"
+        else:
+            return False
+        self.crash = Crash(
+            time_s=self.time_s,
+            position_m=(x, y, h),
+            latitude_deg=s[0],
+            longitude_deg=s[1],
+            terrain_m=terrain,
+            what=what,
+        )
+        return True
 
     def _reached(
         self, station: float, beyond_end: float, x: float, y: float, h: float
@@ -327,6 +377,7 @@ class Flight:
             route=self.route,
             path=self.path,
             completed=self.completed,
+            crash=self.crash,
             sim_time_s=self.time_s,
             wall_time_s=wall_time_s,
             spec=self.spec,

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from flightsim.fly import FlightLog
+from flightsim.fly import Crash, FlightLog
 from mission_planner.path.geometry import point_segment_distance
 from mission_planner.planning.cost import threat_term
 from mission_planner.planning.scenario import Scenario
@@ -79,6 +79,7 @@ class ValidationReport:
     required_min_agl_m: float
     waypoints: tuple[WaypointResult, ...]
     completed: bool
+    crash: Crash | None
     sim_time_s: float
     wall_time_s: float
     cross_track_m: Array  # per flown sample, for flight.csv
@@ -91,6 +92,8 @@ class ValidationReport:
     @property
     def failures(self) -> list[str]:
         out = []
+        if self.crash is not None:
+            out.append(self.crash.describe())
         if self.seconds_inside_threats > 0:
             out.append(
                 f"entered a threat: {self.seconds_inside_threats:.1f} s inside, "
@@ -141,6 +144,16 @@ class ValidationReport:
                 for w in self.waypoints
             ],
             "completed": self.completed,
+            "crash": None
+            if self.crash is None
+            else {
+                "time_s": self.crash.time_s,
+                "position_m": list(self.crash.position_m),
+                "latitude_deg": self.crash.latitude_deg,
+                "longitude_deg": self.crash.longitude_deg,
+                "terrain_m": self.crash.terrain_m,
+                "what": self.crash.what,
+            },
             "sim_time_s": self.sim_time_s,
             "wall_time_s": self.wall_time_s,
             "realtime_factor": self.sim_time_s / max(self.wall_time_s, 1e-9),
@@ -276,7 +289,8 @@ def score(
         min_agl_m=float(agl.min()),
         required_min_agl_m=scenario.vehicle.min_agl_m,
         waypoints=waypoints,
-        completed=log.completed,
+        completed=log.completed and log.crash is None,
+        crash=log.crash,
         sim_time_s=log.sim_time_s,
         wall_time_s=log.wall_time_s,
         cross_track_m=xte,

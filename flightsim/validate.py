@@ -51,7 +51,8 @@ def validate(
 def summary(v: Validation) -> str:
     log, report = v.log, v.report
     xte = report.cross_track
-    return (
+    crashed = f"CRASHED: {report.crash.describe()}; " if report.crash is not None else ""
+    return crashed + (
         f"flew {log.sim_time_s:.0f} s ({log.realtime_factor:.0f}x real time); cross-track "
         f"mean {xte.mean:.1f} m, p95 {xte.p95:.1f} m, max {xte.max:.1f} m; altitude error "
         f"mean {report.altitude_error_mean_m:.1f} m; {report.waypoints_reached}/"

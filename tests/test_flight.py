@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+import yaml
 
 from flightsim.aircraft import JSBSimAircraft, TrimError
 from flightsim.fly import Flight, fly
@@ -18,9 +19,11 @@ from flightsim.settings import SimulationSpec
 from mission_planner.cli import validate
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import read_mission, write_mission
-from mission_planner.planning.scenario import load_scenario
+from mission_planner.planning.scenario import load_scenario, parse_scenario
+from mission_planner.planning.terrain import Terrain
 
 from handmade import paper_zigzag_m
+from helpers import paper_data
 
 pytestmark = pytest.mark.slow
 KNOT = 0.514444
@@ -149,3 +152,32 @@ def test_validate_refuses_a_bad_setting(mission_file, tmp_path):
         _cli("validate", str(mission_file), "--scenario", "missions/paper.yaml",
              "--wind-speed", "99", "--out", str(tmp_path))  # fmt: skip
     assert not (tmp_path / "validation.json").exists()
+
+
+def test_a_mission_into_the_terrain_ends_as_a_crash_not_a_completion(tmp_path):
+    """Waypoints below the ground, from a start 150 m above it: the flight stops where it
+    meets the terrain, and the report says so (it used to fly on and say 'completed')."""
+    data = paper_data()
+    scenario = parse_scenario(data)
+    terrain = Terrain.of(scenario)
+    start_m = float(terrain(0.0, 0.0)) + 150.0
+    data["start"][2] = start_m / scenario.scale
+    low = tmp_path / "low.yaml"
+    low.write_text(yaml.safe_dump(data))
+    scenario = load_scenario(low)
+    points = paper_zigzag_m(scenario).copy()
+    points[0, 2] = start_m
+    points[1:, 2] = terrain(points[1:, 0], points[1:, 1]) - 400.0  # underground
+    mission = tmp_path / "into-the-ground.plan"
+    write_mission(build_mission_from(scenario, points), mission)
+    out = tmp_path / "out"
+    code = _cli("validate", str(mission), "--scenario", str(low), "--out", str(out))
+    assert code == 1
+    report = json.loads((out / "validation.json").read_text())
+    assert report["completed"] is False and report["passed"] is False
+    crash = report["crash"]
+    assert crash["what"] == "terrain"
+    assert crash["position_m"][2] <= crash["terrain_m"]
+    assert 0 < crash["time_s"] <= report["sim_time_s"]
+    assert any(f.startswith("crashed (terrain) at ") for f in report["failures"])
+    assert report["waypoints_reached"] < report["waypoints_total"]

@@ -817,7 +817,10 @@ class SitlVehicle:
         assert flight is not None
         self._mission_done = True
         out: list[Outgoing] = []
-        if flight.completed:
+        if flight.crash is not None:
+            self.say(flight.crash.describe())
+            text = "Crashed"
+        elif flight.completed:
             self.say(f"mission complete after {flight.time_s:.0f} s of flight")
             text = "Mission complete"
         else:
