@@ -230,3 +230,39 @@ def test_hostile_files_are_refused_by_name(tmp_path: Path, content: bytes, probl
     with pytest.raises(ScenarioError, match=problem) as caught:
         load_scenario(file)
     assert str(caught.value).startswith(f"{file}: ")
+
+
+@pytest.mark.parametrize(
+    ("point", "where", "problem"),
+    [
+        ("start", "threat", "the start is inside threat"),
+        ("goal", "threat", "the goal is inside threat"),
+        ("goal", "margin", "m from the edge of threat"),
+        ("start", "underground", "the start is -"),
+    ],
+)
+def test_a_start_or_goal_no_flight_can_have_is_refused_at_load(
+    point: str, where: str, problem: str
+) -> None:
+    """Planning from inside a threat or under the ground can never be feasible: refused
+    with the field named, instead of a whole budget spent to say 'still violated'."""
+    data = paper_data()
+    threat = data["threats"][0]
+    cx, cy = threat["center"]
+    if where == "threat":
+        data[point][:2] = [cx, cy]
+    elif where == "margin":  # just outside the circle, inside the margin
+        margin_units = data["vehicle"]["threat_margin_m"] / data["frame"]["metres_per_unit"]
+        data[point][:2] = [cx + threat["radius"] + margin_units / 2, cy]
+    else:
+        data[point][2] = 0.0  # sea level, under the paper's hills
+    with pytest.raises(ScenarioError, match=problem) as caught:
+        parse_scenario(data, source="s.yaml")
+    assert str(caught.value).startswith(f"s.yaml: {point}: ")
+
+
+def test_a_budget_below_one_population_is_refused() -> None:
+    data = paper_data()
+    data["planner"]["max_evaluations"] = data["planner"]["population"] - 1
+    with pytest.raises(ScenarioError, match="less than the population"):
+        parse_scenario(data, source="s.yaml")

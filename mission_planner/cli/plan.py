@@ -56,8 +56,10 @@ def scenario_with_overrides(args: argparse.Namespace) -> Scenario:
         return scenario.with_planner(**changes)
     except ValidationError as exc:
         first = exc.errors()[0]
-        flag = f"--{first['loc'][0]}".replace("_", "-") if first["loc"] else "command line"
-        raise ScenarioError(str(first["msg"]), path="command line", field=flag) from None
+        names = [str(first["loc"][0])] if first["loc"] else list(changes)  # a cross-field rule
+        flags = ", ".join(f"--{n}".replace("_", "-") for n in names)
+        message = str(first["msg"]).removeprefix("Value error, ")
+        raise ScenarioError(message, path="command line", field=flags) from None
 
 
 def run_planner(scenario: Scenario, *, quiet: bool) -> PlanResult:

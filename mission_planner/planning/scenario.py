@@ -187,6 +187,15 @@ class PlannerSpec(_Model):
     )
     chaotic: ChaoticSpec = ChaoticSpec()
 
+    @model_validator(mode="after")
+    def _budget_holds_the_first_population(self) -> PlannerSpec:
+        if self.max_evaluations is not None and self.max_evaluations < self.population:
+            raise ValueError(
+                f"max_evaluations {self.max_evaluations} is less than the population "
+                f"({self.population}): the first generation alone evaluates that many"
+            )
+        return self
+
 
 class Scenario(_Model):
     """A whole planning problem, as read from a scenario file."""
@@ -313,7 +322,43 @@ def parse_scenario(data: Any, *, source: str = "<scenario>") -> Scenario:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
         raise _scenario_error(exc, source=source) from None
-    return scenario.model_copy(update={"source": source})
+    scenario = scenario.model_copy(update={"source": source})
+    if scenario.terrain.grid is None or scenario.terrain.grid.heights is not None:
+        _check_ends(scenario)  # (a grid still in its file is checked once it is read)
+    return scenario
+
+
+def _check_ends(scenario: Scenario) -> None:
+    """Start and goal where a flight can begin and end: outside every threat and its
+    margin, and at least the minimum height above the terrain. A plan from anywhere else
+    can never be feasible, and the planner would spend its whole budget to say so."""
+    from mission_planner.planning.terrain import Terrain  # the terrain needs a Scenario
+
+    s = scenario.scale
+    v = scenario.vehicle
+    terrain = Terrain.of(scenario)
+    for label, point in (("start", scenario.start), ("goal", scenario.goal)):
+        x, y, z = (c * s for c in point)
+        for k, threat in enumerate(scenario.threats):
+            gap = math.hypot(x - threat.center[0] * s, y - threat.center[1] * s)
+            gap -= threat.radius * s
+            if gap < v.threat_margin_m:
+                where = "inside" if gap < 0 else f"{gap:.0f} m from the edge of"
+                raise ScenarioError(
+                    f"the {label} is {where} threat {k} (centre {list(threat.center)}, "
+                    f"radius {threat.radius:g}): it must be at least vehicle.threat_margin_m "
+                    f"({v.threat_margin_m:g} m) outside every threat",
+                    path=scenario.source or "<scenario>",
+                    field=label,
+                )
+        agl = z - float(terrain(x, y))
+        if agl < v.min_agl_m:
+            raise ScenarioError(
+                f"the {label} is {agl:.0f} m above the terrain there, below "
+                f"vehicle.min_agl_m ({v.min_agl_m:g} m)",
+                path=scenario.source or "<scenario>",
+                field=label,
+            )
 
 
 def _read_grid_file(grid: GridSpec, base_dir: Path, source: str) -> GridSpec:
@@ -391,4 +436,5 @@ def load_scenario(path: str | Path) -> Scenario:
             update={"grid": _read_grid_file(grid, file.parent, source)}
         )
         scenario = scenario.model_copy(update={"terrain": terrain})
+        _check_ends(scenario)
     return scenario
