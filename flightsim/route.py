@@ -77,6 +77,7 @@ def route_from_mission(mission: Mission, scenario: Scenario) -> Route:
     geo: list[tuple[float, float, float, int]] = []  # lat, lon, alt, frame
     seqs: list[int] = []
     speeds: list[tuple[float, bool]] = []
+    loiter_radius_m: float | None = None  # of a final loiter
     for item in items:
         if item.command == DO_CHANGE_SPEED:
             # Only an airspeed changes what the flight holds: a ground speed (type 1) is a
@@ -100,6 +101,8 @@ def route_from_mission(mission: Mission, scenario: Scenario) -> Route:
         seqs.append(item.seq)
         speeds.append(speed)
         if item.command in _FINAL:
+            if item.command != NAV_LAND:
+                loiter_radius_m = abs(item.param3)
             break
     if not geo:
         raise MissionFileError("the mission has no waypoint to fly", field="items")
@@ -126,8 +129,18 @@ def route_from_mission(mission: Mission, scenario: Scenario) -> Route:
     points: list[NDArray[np.float64]] = [start]
     groups: list[list[int]] = [[]]
     leg_speeds: list[float] = [true_speeds[0]]
-    for point, seq, leg_speed in zip(local, seqs, true_speeds, strict=True):
-        if np.hypot(*(point[:2] - points[-1][:2])) < SAME_POINT_M:
+    for i, (point, seq, leg_speed) in enumerate(zip(local, seqs, true_speeds, strict=True)):
+        gap = float(np.hypot(*(point[:2] - points[-1][:2])))
+        # A final loiter whose circle passes through the last waypoint (the builder moves
+        # it off a goal whose own circle would cross a threat) is entered there: it is the
+        # ending, not another leg to fly to its centre.
+        on_circle = (
+            i == len(local) - 1
+            and loiter_radius_m is not None
+            and len(points) > 1
+            and gap <= loiter_radius_m + SAME_POINT_M
+        )
+        if gap < SAME_POINT_M or on_circle:
             groups[-1].append(seq)  # reached together with the point before
             continue
         points.append(point)

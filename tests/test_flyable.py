@@ -535,7 +535,7 @@ def test_cli_json_and_scenario_option(tmp_path: Path, capsys: pytest.CaptureFixt
     assert run_check(str(plan), "--scenario", str(scenario_file), "--json") == 0
     data = json.loads(capsys.readouterr().out)
     assert data["passed"] is True
-    assert {e["kind"] for e in data["checks"]} == {"waypoint", "segment", "path"}
+    assert {e["kind"] for e in data["checks"]} == {"waypoint", "segment", "path", "ending"}
 
 
 def test_cli_vertical_leg_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

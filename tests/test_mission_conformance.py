@@ -52,8 +52,10 @@ def _float32_close(ours: float, theirs: float) -> bool:
 def _matches(ours: MissionItem, theirs: Any, *, int_coordinates: bool) -> bool:
     """One of our items against a reader's MISSION_ITEM(_INT)-like object."""
     if int_coordinates:
-        lat_ok = abs(theirs.x - ours.latitude_deg * 1e7) <= 0.5 + 1e-6
-        lon_ok = abs(theirs.y - ours.longitude_deg * 1e7) <= 0.5 + 1e-6
+        # One unit of 1e-7 degree: a .waypoints file carries 8 decimals, and MAVSDK's
+        # importer may truncate them to MISSION_ITEM_INT's integers rather than round.
+        lat_ok = abs(theirs.x - ours.latitude_deg * 1e7) <= 1.0 + 1e-6
+        lon_ok = abs(theirs.y - ours.longitude_deg * 1e7) <= 1.0 + 1e-6
     else:
         lat_ok = abs(theirs.x - ours.latitude_deg) <= 1e-7
         lon_ok = abs(theirs.y - ours.longitude_deg) <= 1e-7

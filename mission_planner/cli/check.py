@@ -9,6 +9,7 @@ import json
 from typing import Any
 
 from mission_planner.mission.plan_file import read_plan_json
+from mission_planner.path.ending import check_ending
 from mission_planner.path.flyable import check_path, check_smoothed, smooth_path
 from mission_planner.planning.scenario import load_scenario
 
@@ -46,6 +47,7 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario) if args.scenario else plan.scenario_spec
 
     report = check_path(waypoints, scenario)
+    ending = check_ending(waypoints, scenario)
     try:
         smooth = smooth_path(waypoints, scenario)
     except ValueError as exc:  # a vertical leg: nothing to smooth, and nothing flyable
@@ -53,10 +55,11 @@ def run(args: argparse.Namespace) -> int:
         why = str(exc)
     else:
         smoothed = check_smoothed(smooth, scenario)
-    passed = report.passed and smoothed is not None and smoothed.passed
+    passed = report.passed and ending.passed and smoothed is not None and smoothed.passed
 
     if args.json:
         entries = report.to_json() + (smoothed.to_json() if smoothed is not None else [])
+        entries += ending.to_json()
         print(json.dumps({"passed": passed, "checks": entries}, indent=2))
         return 0 if passed else 1
 
@@ -72,7 +75,11 @@ def run(args: argparse.Namespace) -> int:
             "worst values:"
         )
         print(smoothed.table(failures_only=args.failures_only))
-    total = report + smoothed if smoothed is not None else report
+    if ending.entries:
+        print()
+        print(f"ending ({scenario.mission.end.behaviour}, as the vehicle flies it):")
+        print(ending.table(failures_only=args.failures_only))
+    total = (report + smoothed if smoothed is not None else report) + ending
     failed = len(total.failures) + (smoothed is None)
     print()
     if passed:

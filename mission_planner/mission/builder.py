@@ -31,11 +31,11 @@ from mission_planner.mission.model import (
 )
 from mission_planner.mission.params import eas_from_tas, write_mission_params
 from mission_planner.mission.plan_file import PlanDocument, write_plan_json
+from mission_planner.path.ending import place_loiter
 from mission_planner.path.fillet import corners
 from mission_planner.planning.planner import PlanResult
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.sections import (
-    LOITER_RADIUS_FACTOR,
     AltitudeFrame,
     LandEnd,
     LoiterEnd,
@@ -213,15 +213,18 @@ def _end_items(
     end = spec.end
     gx, gy, gz = points[-1]
     if isinstance(end, LoiterEnd):
-        loiter_m = float(round(end.radius_m or LOITER_RADIUS_FACTOR * radius_m))
-        signed = loiter_m if end.clockwise else -loiter_m
+        # Around the goal, or one radius from it where that circle would cross a threat or
+        # the ground: the circle the checks passed (mission_planner.path.ending).
+        circle = place_loiter(points, scenario, turn_radius_m=radius_m)
+        cx, cy = circle.center_m
+        signed = circle.radius_m if end.clockwise else -circle.radius_m
         if end.turns is None:
             return [
                 {
                     "frame": mav_frame,
                     "command": MavCmd.NAV_LOITER_UNLIM,
                     "param3": signed,
-                    **at(gx, gy, gz),
+                    **at(cx, cy, gz),
                 }
             ]
         return [
@@ -230,7 +233,7 @@ def _end_items(
                 "command": MavCmd.NAV_LOITER_TURNS,
                 "param1": end.turns,
                 "param3": signed,
-                **at(gx, gy, gz),
+                **at(cx, cy, gz),
             }
         ]
     if isinstance(end, RtlEnd):

@@ -57,7 +57,7 @@ __all__ = (
     "terrain_sample_spacing_m",
 )
 
-Kind = Literal["waypoint", "segment", "path"]
+Kind = Literal["waypoint", "segment", "path", "ending"]
 
 # quantity -> (unit, sense): "max" means value <= limit passes, "min" means value >= limit.
 QUANTITIES: dict[str, tuple[str, Literal["max", "min"]]] = {
@@ -69,6 +69,10 @@ QUANTITIES: dict[str, tuple[str, Literal["max", "min"]]] = {
     "leg_length": ("m", "min"),
     "threat_clearance": ("m", "min"),
     "curvature": ("1/m", "max"),
+    "loiter_threat_clearance": ("m", "min"),
+    "loiter_agl_min": ("m", "min"),
+    "rtl_threat_clearance": ("m", "min"),
+    "rtl_agl_min": ("m", "min"),
 }
 
 
@@ -105,7 +109,7 @@ class CheckEntry:
         return out
 
 
-def _entry(
+def entry(
     kind: Kind, index: int, quantity: str, value: float, limit: float, threat: int | None = None
 ) -> CheckEntry:
     unit, sense = QUANTITIES[quantity]
@@ -243,8 +247,8 @@ def check_path(waypoints_enu_m: ArrayLike, scenario: Scenario) -> CheckReport:
     turn_deg = np.degrees(np.abs(lg.turn_rad))
     for i in range(n):
         if 0 < i < n - 1:
-            entries.append(_entry("waypoint", i, "turn_angle", turn_deg[i], v.max_turn_deg))
-        entries.append(_entry("waypoint", i, "altitude", p[i, 2], v.max_altitude_m))
+            entries.append(entry("waypoint", i, "turn_angle", turn_deg[i], v.max_turn_deg))
+        entries.append(entry("waypoint", i, "altitude", p[i, 2], v.max_altitude_m))
 
     terrain = Terrain.of(scenario)
     samples, _, starts = _sample_segments(p, terrain_sample_spacing_m(terrain))
@@ -258,14 +262,14 @@ def check_path(waypoints_enu_m: ArrayLike, scenario: Scenario) -> CheckReport:
 
     for k in range(n - 1):
         if climb_deg[k] >= 0:
-            entries.append(_entry("segment", k, "climb_angle", climb_deg[k], v.max_climb_deg))
+            entries.append(entry("segment", k, "climb_angle", climb_deg[k], v.max_climb_deg))
         else:
-            entries.append(_entry("segment", k, "dive_angle", -climb_deg[k], v.max_dive_deg))
-        entries.append(_entry("segment", k, "agl_min", agl_min[k], v.min_agl_m))
-        entries.append(_entry("segment", k, "leg_length", lg.length_h_m[k], need[k] + need[k + 1]))
+            entries.append(entry("segment", k, "dive_angle", -climb_deg[k], v.max_dive_deg))
+        entries.append(entry("segment", k, "agl_min", agl_min[k], v.min_agl_m))
+        entries.append(entry("segment", k, "leg_length", lg.length_h_m[k], need[k] + need[k + 1]))
         for j in range(len(radii)):
             entries.append(
-                _entry("segment", k, "threat_clearance", clearance[k, j], v.threat_margin_m, j)
+                entry("segment", k, "threat_clearance", clearance[k, j], v.threat_margin_m, j)
             )
     return CheckReport(entries=tuple(entries))
 
@@ -314,21 +318,21 @@ def check_smoothed(smooth: SmoothPath, scenario: Scenario) -> CheckReport:
 
     i = int(np.argmax(smooth.curvature_1_m))
     entries.append(
-        _entry("path", i, "curvature", smooth.curvature_1_m[i], 1.0 / v.turn_radius_min_m)
+        entry("path", i, "curvature", smooth.curvature_1_m[i], 1.0 / v.turn_radius_min_m)
     )
     slope_deg = np.degrees(np.arctan2(np.diff(xyz[:, 2]), np.diff(smooth.distance_m)))
     i = int(np.argmax(slope_deg))
-    entries.append(_entry("path", i, "climb_angle", max(0.0, slope_deg[i]), v.max_climb_deg))
+    entries.append(entry("path", i, "climb_angle", max(0.0, slope_deg[i]), v.max_climb_deg))
     i = int(np.argmin(slope_deg))
-    entries.append(_entry("path", i, "dive_angle", max(0.0, -slope_deg[i]), v.max_dive_deg))
+    entries.append(entry("path", i, "dive_angle", max(0.0, -slope_deg[i]), v.max_dive_deg))
     i = int(np.argmax(xyz[:, 2]))
-    entries.append(_entry("path", i, "altitude", xyz[i, 2], v.max_altitude_m))
+    entries.append(entry("path", i, "altitude", xyz[i, 2], v.max_altitude_m))
 
     terrain = Terrain.of(scenario)
     samples, seg, _ = _sample_segments(xyz, terrain_sample_spacing_m(terrain))
     agl = samples[:, 2] - terrain(samples[:, 0], samples[:, 1])
     j = int(np.argmin(agl))
-    entries.append(_entry("path", int(seg[j]), "agl_min", agl[j], v.min_agl_m))
+    entries.append(entry("path", int(seg[j]), "agl_min", agl[j], v.min_agl_m))
 
     centers, radii = _threats_m(scenario)
     if len(radii):
@@ -336,7 +340,7 @@ def check_smoothed(smooth: SmoothPath, scenario: Scenario) -> CheckReport:
         worst = np.argmin(clearance, axis=0)
         for k in range(len(radii)):
             entries.append(
-                _entry(
+                entry(
                     "path",
                     int(worst[k]),
                     "threat_clearance",

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mission_planner.path.ending import check_ending
 from mission_planner.path.flyable import CheckReport, SmoothPath, check_path, check_smoothed
 from mission_planner.path.flyable import smooth_path as _smooth_path
 from mission_planner.planning.planner import PlanResult
@@ -46,8 +47,13 @@ def check(
     *,
     smoothed: SmoothPath | None = None,
 ) -> CheckReport:
-    """Every check: the waypoints and segments against the vehicle's limits, then the
-    smoothed path's worst samples (smoothed here unless given)."""
+    """Every check: the waypoints and segments against the vehicle's limits, the smoothed
+    path's worst samples (smoothed here unless given), and the ending (the final loiter
+    circle where it will be flown, or the line home of an RTL)."""
     waypoints, scenario = _waypoints_and_scenario(plan, scenario)
     path = smoothed if smoothed is not None else _smooth_path(waypoints, scenario)
-    return check_path(waypoints, scenario) + check_smoothed(path, scenario)
+    return (
+        check_path(waypoints, scenario)
+        + check_smoothed(path, scenario)
+        + check_ending(waypoints, scenario)
+    )
