@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from flightsim.envelope import check_envelope
 from flightsim.fly import FlightLog, fly
 from flightsim.report import reference_path
 from flightsim.route import route_from_mission
@@ -36,6 +37,8 @@ def validate(
     against the plan's smoothed path (`plan.path_enu_m`), or, without one, against the
     mission's own waypoints smoothed to the turn radius."""
     route = route_from_mission(mission, scenario)
+    heights = route.points_m[:, 2]
+    check_envelope(scenario, spec.aircraft, (float(heights.min()), float(heights.max())))
     planned = plan.waypoints if plan is not None else route.points_m
     checked = plan.path if plan is not None else None
     if checked is not None:

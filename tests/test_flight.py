@@ -11,6 +11,7 @@ import pytest
 import yaml
 
 from flightsim.aircraft import JSBSimAircraft, TrimError
+from flightsim.envelope import trim_range
 from flightsim.fly import Flight, fly
 from flightsim.report import FLIGHT_CSV_COLUMNS, reference_path
 from flightsim.route import route_from_mission
@@ -181,3 +182,29 @@ def test_a_mission_into_the_terrain_ends_as_a_crash_not_a_completion(tmp_path):
     assert 0 < crash["time_s"] <= report["sim_time_s"]
     assert any(f.startswith("crashed (terrain) at ") for f in report["failures"])
     assert report["waypoints_reached"] < report["waypoints_total"]
+
+
+def test_a_vehicle_the_airframe_cannot_fly_is_refused_before_planning(tmp_path):
+    """A 25 m/s UAV on the c172p: refused with exit 2, naming the field and the measured
+    limit, before anything is planned or written (it used to sink to JSBSim's sea-level
+    ground and report a completed flight)."""
+    import subprocess
+    import sys
+
+    measured = trim_range("c172p", 1500.0)
+    assert measured is not None and measured.holds(45.0) and not measured.holds(25.0)
+    assert 20.0 < measured.low_m_s < 45.0 < measured.high_m_s < 100.0
+    data = paper_data()
+    data["vehicle"]["cruise_speed_m_s"] = 25.0
+    slow = tmp_path / "slow.yaml"
+    slow.write_text(yaml.safe_dump(data))
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [sys.executable, "-m", "mission_planner", "run", str(slow), "--out", str(out),
+         "--quiet"],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    assert f"{slow}: vehicle.cruise_speed_m_s: 25 m/s is outside what the c172p" in proc.stderr
+    assert f"{measured.low_m_s:.1f} to {measured.high_m_s:.1f} m/s" in proc.stderr
+    assert not out.exists()

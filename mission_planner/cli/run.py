@@ -37,6 +37,11 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     scenario = scenario_with_overrides(args)
     spec = simulation_spec_from(args, scenario)  # bad options refused before planning
+    from flightsim.envelope import check_envelope  # JSBSim only for this command
+
+    # A vehicle the airframe cannot fly is refused before planning, not after.
+    ends = (scenario.start[2] * scenario.scale, scenario.goal[2] * scenario.scale)
+    check_envelope(scenario, spec.aircraft, ends)
     result, document, _ = plan_and_write(args, scenario)
     out = Path(args.out)
     if not document.flyable:
