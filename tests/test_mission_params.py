@@ -71,8 +71,9 @@ def test_paper_mission_needs(paper) -> None:
     assert needs["AIRSPEED_MIN"].value == math.floor(speed.param2)
     assert needs["ROLL_LIMIT_DEG"].value == paper.simulation.max_bank_deg
     assert needs["NAVL1_LIM_BANK"].value == paper.vehicle.max_bank_deg
-    loiter = mission.items[-1]
-    assert needs["WP_LOITER_RAD"].value == loiter.param3
+    # The final loiter carries its own radius, which both firmwares fly: the vehicle's
+    # default loiter radius (WP_LOITER_RAD, NAV_LOITER_RAD) is not a need.
+    assert "WP_LOITER_RAD" not in needs
     # Waypoints are relative to home (seq 0, the home item itself, is at 0 m above home).
     highest = max(i.altitude_m for i in mission.items[1:] if i.command == MavCmd.NAV_WAYPOINT)
     assert needs["RTL_ALTITUDE"].value == math.ceil(highest)
@@ -82,7 +83,7 @@ def test_paper_mission_needs(paper) -> None:
 def test_px4_needs_use_px4_names(paper) -> None:
     mission = build_mission_from(paper, paper_zigzag_m(paper), firmware="px4")
     names = {n.names[0] for n in mission_needs(mission, paper)}
-    assert {"FW_AIRSPD_MAX", "FW_AIRSPD_MIN", "FW_R_LIM", "NAV_LOITER_RAD"} <= names
+    assert {"FW_AIRSPD_MAX", "FW_AIRSPD_MIN", "FW_R_LIM", "RTL_RETURN_ALT"} <= names
     assert not any(n.startswith(("AIRSPEED", "NAVL1", "FENCE")) for n in names)
 
 

@@ -144,13 +144,6 @@ KINDS: dict[Firmware, dict[str, ParamKind]] = {
             "turn radius, the vehicle leaves them early",
         ),
         ParamKind(
-            key="loiter_radius",
-            names=("WP_LOITER_RAD",),
-            scales=(1.0,),
-            rule="equal",
-            why="the loiter radius (negative: counter-clockwise) of the mission's ending",
-        ),
-        ParamKind(
             key="rtl_altitude",
             names=("RTL_ALTITUDE", "ALT_HOLD_RTL"),
             scales=(1.0, 100.0),
@@ -193,13 +186,6 @@ KINDS: dict[Firmware, dict[str, ParamKind]] = {
             scales=(1.0,),
             rule="at_least",
             why="the bank limit the mission's flight was validated with",
-        ),
-        ParamKind(
-            key="loiter_radius",
-            names=("NAV_LOITER_RAD",),
-            scales=(1.0,),
-            rule="equal",
-            why="the loiter radius of the mission's ending",
         ),
         ParamKind(
             key="rtl_altitude",
@@ -251,9 +237,6 @@ def mission_needs(mission: Mission, scenario: Scenario) -> tuple[ParamNeed, ...]
         needs.append(_need(firmware, "loiter_bank", scenario.vehicle.max_bank_deg))
     if "wp_radius" in kinds:
         needs.append(_need(firmware, "wp_radius", math.floor(radius_min)))
-    loiter = _ending_loiter_radius(mission)
-    if loiter is not None:
-        needs.append(_need(firmware, "loiter_radius", loiter))
     home_m = mission.planned_home.altitude_m
     heights = [
         item.altitude_m - (home_m if item.frame == MavFrame.GLOBAL else 0.0)
@@ -267,13 +250,6 @@ def mission_needs(mission: Mission, scenario: Scenario) -> tuple[ParamNeed, ...]
         needs.append(_need(firmware, "fence_enable", 1))
         needs.append(_need(firmware, "fence_type", 4))
     return tuple(needs)
-
-
-def _ending_loiter_radius(mission: Mission) -> float | None:
-    for item in reversed(mission.items):
-        if item.command in (MavCmd.NAV_LOITER_UNLIM, MavCmd.NAV_LOITER_TURNS):
-            return float(round(item.param3))
-    return None
 
 
 def needs_as_values(needs: Sequence[ParamNeed]) -> dict[str, float]:
