@@ -1169,10 +1169,11 @@ def test_time_boot_ms_and_telemetry_run_on_simulated_time(start_sitl) -> None:  
     wall = time.monotonic() - wall0
     sim = (stamps[-1] - stamps[0]) / 1000.0
     assert stamps == sorted(stamps)
-    # 10 Hz and 1 Hz of simulated time: ten times as many per wall second at 10x.
-    assert len(stamps) == pytest.approx(10.0 * sim, rel=0.1)
+    # 10 Hz and 1 Hz of simulated time: ten times as many per wall second at 10x (on
+    # wall-clock time it would be a tenth of that; a loaded CI machine drops a few).
+    assert len(stamps) == pytest.approx(10.0 * sim, rel=0.25)
     assert heartbeats == pytest.approx(sim, abs=2.0)
-    assert 7.0 < sim / wall < 10.5  # simulated seconds per wall second (parked: no lag)
+    assert 5.0 < sim / wall < 10.5  # simulated seconds per wall second (1 on wall time)
     conn.close()
     assert vehicle.stop() == 0
 

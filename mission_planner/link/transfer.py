@@ -1151,14 +1151,17 @@ def _send_list(
                     raise VerifyMismatch(differences, mission_type)
                 log.info("verified the %s: %d items match", what, len(got))
             return attempt
-        except (TransferTimeout, VerifyMismatch) as exc:
+        except (TransferTimeout, VerifyMismatch, ProtocolViolation) as exc:
+            # A protocol violation is retried too: on a lossy link a stale ack or request
+            # from an earlier attempt looks like one, and a new MISSION_COUNT starts over.
+            # A vehicle that really does it every time still fails, saying so.
             last = exc
             notes.append(f"attempt {attempt}: {exc}")
             if attempt < timing.attempts:
                 again = "the read-back" if uploaded else "the upload"
                 log.info("attempt %d failed (%s); repeating %s", attempt, exc, again)
     assert last is not None
-    if isinstance(last, VerifyMismatch):
+    if isinstance(last, VerifyMismatch | ProtocolViolation):
         raise last
     raise TransferTimeout(f"{last} (gave up after {timing.attempts} attempts)") from last
 
