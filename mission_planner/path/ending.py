@@ -11,7 +11,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mission_planner.path.fillet import as_polyline
-from mission_planner.path.flyable import CheckEntry, CheckReport, entry, terrain_sample_spacing_m
+from mission_planner.path.flyable import (
+    CheckEntry,
+    CheckReport,
+    entry,
+    terrain_sample_spacing_m,
+    threats_m,
+)
 from mission_planner.path.geometry import point_segment_distance
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.sections import LOITER_RADIUS_FACTOR, LoiterEnd
@@ -43,21 +49,19 @@ def loiter_radius_m(scenario: Scenario, turn_radius_m: float | None = None) -> f
     return float(round(chosen or LOITER_RADIUS_FACTOR * radius))
 
 
-def _threats_m(scenario: Scenario) -> tuple[FloatArray, FloatArray]:
-    s = scenario.scale
-    centers = np.array([t.center for t in scenario.threats], dtype=float).reshape(-1, 2) * s
-    radii = np.array([t.radius for t in scenario.threats], dtype=float) * s
-    return centers, radii
-
-
 def circle_at(
-    center_m: tuple[float, float], radius_m: float, altitude_m: float, scenario: Scenario
+    center_m: tuple[float, float],
+    radius_m: float,
+    altitude_m: float,
+    scenario: Scenario,
+    terrain: Terrain | None = None,
 ) -> Circle:
-    """The circle with its clearances from every threat and from the ground."""
-    centers, radii = _threats_m(scenario)
+    """The circle with its clearances from every threat and from the ground (`terrain`:
+    the scenario's, when the caller already built it)."""
+    centers, radii = threats_m(scenario)
     cx, cy = center_m
     clearance = np.hypot(centers[:, 0] - cx, centers[:, 1] - cy) - radius_m - radii
-    terrain = Terrain.of(scenario)
+    terrain = terrain or Terrain.of(scenario)
     step = terrain_sample_spacing_m(terrain)
     count = max(36, math.ceil(2 * math.pi * radius_m / step))
     angle = np.linspace(0.0, 2 * math.pi, count, endpoint=False)
@@ -89,15 +93,15 @@ def place_loiter(
     p = as_polyline(waypoints_enu_m)
     gx, gy, gz = (float(v) for v in p[-1])
     radius = loiter_radius_m(scenario, turn_radius_m)
-    at_goal = circle_at((gx, gy), radius, gz, scenario)
+    terrain = Terrain.of(scenario)
+    at_goal = circle_at((gx, gy), radius, gz, scenario, terrain)
     if _slack(at_goal, scenario) >= 0:
         return at_goal
     best = at_goal
     for k in range(PLACEMENT_DIRECTIONS):
         angle = 2 * math.pi * k / PLACEMENT_DIRECTIONS
-        candidate = circle_at(
-            (gx + radius * math.cos(angle), gy + radius * math.sin(angle)), radius, gz, scenario
-        )
+        center = (gx + radius * math.cos(angle), gy + radius * math.sin(angle))
+        candidate = circle_at(center, radius, gz, scenario, terrain)
         if _slack(candidate, scenario) > _slack(best, scenario):
             best = candidate
     if best is at_goal:
@@ -122,7 +126,7 @@ def line_home(waypoints_enu_m: ArrayLike, scenario: Scenario) -> LineHome:
     home_z = scenario.frame.home.altitude_m
     altitude = home_z + math.ceil(float(np.max(p[:, 2])) - home_z)
     gx, gy = float(p[-1, 0]), float(p[-1, 1])
-    centers, radii = _threats_m(scenario)
+    centers, radii = threats_m(scenario)
     distance, _ = point_segment_distance(centers, np.array([gx, gy]), np.array([0.0, 0.0]))
     terrain = Terrain.of(scenario)
     count = max(2, math.ceil(math.hypot(gx, gy) / terrain_sample_spacing_m(terrain)) + 1)

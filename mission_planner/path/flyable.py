@@ -220,7 +220,7 @@ def _segment_point_distance(a: FloatArray, b: FloatArray, c: FloatArray) -> Floa
     return point_segment_distance(c[None, :, :], a[:, None, :], b[:, None, :])[0]
 
 
-def _threats_m(scenario: Scenario) -> tuple[FloatArray, FloatArray]:
+def threats_m(scenario: Scenario) -> tuple[FloatArray, FloatArray]:
     s = scenario.scale
     centers = np.array([t.center for t in scenario.threats], dtype=float).reshape(-1, 2) * s
     radii = np.array([t.radius for t in scenario.threats], dtype=float) * s
@@ -257,7 +257,7 @@ def check_path(waypoints_enu_m: ArrayLike, scenario: Scenario) -> CheckReport:
 
     climb_deg = np.degrees(np.arctan2(lg.delta_m[:, 2], lg.length_h_m))
     need = tangent_lengths_m(lg.turn_rad, radius)
-    centers, radii = _threats_m(scenario)
+    centers, radii = threats_m(scenario)
     clearance = _segment_point_distance(p[:-1], p[1:], centers) - radii[None, :]
 
     for k in range(n - 1):
@@ -334,7 +334,7 @@ def check_smoothed(smooth: SmoothPath, scenario: Scenario) -> CheckReport:
     j = int(np.argmin(agl))
     entries.append(entry("path", int(seg[j]), "agl_min", agl[j], v.min_agl_m))
 
-    centers, radii = _threats_m(scenario)
+    centers, radii = threats_m(scenario)
     if len(radii):
         clearance = _segment_point_distance(xyz[:-1], xyz[1:], centers) - radii[None, :]
         worst = np.argmin(clearance, axis=0)
