@@ -3,11 +3,16 @@
 Property nodes are looked up once and read through their bound getters, since string
 lookups would dominate a step. JSBSim writes to the C stdout; loading and trimming run
 with file descriptors 1 and 2 pointed at /dev/null so a validation prints only our output.
+
+The piston engines' mixture is leaned for the start altitude: full rich floods them higher
+up (measured: the c172p's and the J3Cub's engines stop at 2500 m AMSL with mixture 1.0, and
+trim fails).
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import math
 import os
 import sys
@@ -55,6 +60,20 @@ class TrimError(UserError):
     """JSBSim could not trim the aircraft for the requested start."""
 
 
+SEA_LEVEL_DENSITY_SLUG_FT3 = 0.0023769  # ISA
+
+
+def leaned_mixture(density_ratio: float) -> float:
+    """The mixture for the air's density (sigma = rho / rho_0): a little richer than the
+    density ratio, so the fuel follows the air. Measured with the c172p and the J3Cub at
+    28 m/s: 0.8 to 1.0 trim at 1500 m (sigma 0.86), 0.7 to 0.9 at 2500 m (0.78), 0.6 to 0.8
+    at 3500 m (0.71); the least throttle near sigma + 0.05."""
+    return min(1.0, max(0.5, density_ratio + 0.05))
+
+
+_LIBC = ctypes.CDLL(None)
+
+
 @contextlib.contextmanager
 def _quiet() -> Iterator[None]:
     """Silence JSBSim's C++ output (it bypasses sys.stdout)."""
@@ -67,6 +86,8 @@ def _quiet() -> Iterator[None]:
         os.dup2(devnull, 2)
         yield
     finally:
+        # C++ streams buffer: flush them into /dev/null before stdout comes back.
+        _LIBC.fflush(None)
         os.dup2(saved[0], 1)
         os.dup2(saved[1], 2)
         for fd in (*saved, devnull):
@@ -107,6 +128,9 @@ class JSBSimAircraft:
         self._setters = [node(p).set_double_value for p in COMMAND_PROPERTIES]
         self._throttle_pos = node("fcs/throttle-pos-norm").get_double_value
         self._h_agl_ft = node("position/h-agl-ft").get_double_value
+        self._terrain_ft = node("position/terrain-elevation-asl-ft").set_double_value
+        steering = manager.get_node("fcs/steer-cmd-norm")  # not every model steers
+        self._steer = steering.set_double_value if steering is not None else lambda _: None
         self._run = fdm.run
 
     def start(
@@ -142,10 +166,10 @@ class JSBSimAircraft:
         fdm["ic/psi-true-deg"] = math.degrees(heading) % 360.0
         fdm["ic/vt-fps"] = airspeed_m_s / FT
         fdm["ic/gamma-deg"] = 0.0
+        fdm["ic/phi-deg"] = 0.0
         with _quiet():
             fdm.run_ic()
-            fdm["propulsion/set-running"] = -1
-            fdm["fcs/mixture-cmd-norm"] = 1.0
+            self._start_engine()
             try:
                 fdm.do_trim(1)  # tFull: all six axes, airborne
             except jsbsim.TrimFailureError:
@@ -185,19 +209,124 @@ class JSBSimAircraft:
             fdm["ic/vd-fps"] = state["velocities/v-down-fps"]
             with _quiet():
                 fdm.run_ic()
-            # JSBSim quirk: the magnitude first, or the direction is lost on a zero vector.
-            fdm["atmosphere/wind-mag-fps"] = wind_speed_m_s / FT
-            fdm["atmosphere/psiw-rad"] = to % (2 * math.pi)
+            self._set_wind(wind_speed_m_s, to)
             for name, value in controls.items():
                 fdm[name] = value
-        if turbulence != "none":
-            speed_20ft, severity = TURBULENCE_LEVELS[turbulence]
-            fdm["atmosphere/turb-type"] = TURBULENCE_TYPES[turbulence_model]
-            fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = speed_20ft
-            fdm["atmosphere/turbulence/milspec/severity"] = severity
+        self._set_turbulence(turbulence, turbulence_model)
         # One step so derived values (airspeed, alpha) reflect the wind just set.
         fdm.run()
         return trim
+
+    def _start_engine(self) -> None:
+        """Engines running, mixture leaned for the air at the initial condition (run_ic
+        done)."""
+        fdm = self.fdm
+        fdm["propulsion/set-running"] = -1
+        sigma = fdm["atmosphere/rho-slugs_ft3"] / SEA_LEVEL_DENSITY_SLUG_FT3
+        fdm["fcs/mixture-cmd-norm"] = leaned_mixture(sigma)
+
+    def trims(
+        self,
+        *,
+        altitude_m: float,
+        airspeed_m_s: float,
+        gamma_deg: float = 0.0,
+        bank_deg: float = 0.0,
+        latitude_deg: float = 0.0,
+        longitude_deg: float = 0.0,
+    ) -> Trim | None:
+        """JSBSim's trim in still air, engine started as `start` starts it: straight on a
+        flight-path angle `gamma_deg` (full trim, throttle free), or a steady level turn at
+        `bank_deg` (turn trim). None when it fails: JSBSim finds no controls within their
+        travel (throttle 0..1 included) that hold it. For the envelope's probes."""
+        fdm = self.fdm
+        fdm["ic/lat-geod-deg"] = latitude_deg
+        fdm["ic/long-gc-deg"] = longitude_deg
+        fdm["ic/h-sl-ft"] = altitude_m / FT
+        fdm["ic/psi-true-deg"] = 0.0
+        fdm["ic/vt-fps"] = airspeed_m_s / FT
+        fdm["ic/gamma-deg"] = gamma_deg
+        fdm["ic/phi-deg"] = bank_deg
+        with _quiet():
+            fdm.run_ic()
+            self._start_engine()
+            try:
+                fdm.do_trim(5 if bank_deg else 1)  # tTurn, tFull
+            except jsbsim.TrimFailureError:
+                return None
+        return Trim(
+            throttle=fdm["fcs/throttle-cmd-norm"],
+            elevator=fdm["fcs/elevator-cmd-norm"],
+            aileron=fdm["fcs/aileron-cmd-norm"],
+            rudder=fdm["fcs/rudder-cmd-norm"],
+            alpha_rad=fdm["aero/alpha-rad"],
+            pitch_rad=fdm["attitude/theta-rad"],
+        )
+
+    def start_on_ground(
+        self,
+        *,
+        latitude_deg: float,
+        longitude_deg: float,
+        ground_m: float,
+        heading_deg: float,
+        wind_speed_m_s: float = 0.0,
+        wind_from_deg: float = 0.0,
+        turbulence: str = "none",
+        turbulence_model: str = "milspec",
+        seed: int = 1,
+    ) -> Trim:
+        """At rest on its wheels at `ground_m` AMSL, pointing `heading_deg`, engine running
+        (the armed vehicle on the runway); JSBSim's ground is put at `ground_m`."""
+        fdm = self.fdm
+        fdm["simulation/randomseed"] = seed
+        fdm["ic/lat-geod-deg"] = latitude_deg
+        fdm["ic/long-gc-deg"] = longitude_deg
+        fdm["ic/terrain-elevation-ft"] = ground_m / FT
+        fdm["ic/h-agl-ft"] = 0.0
+        fdm["ic/psi-true-deg"] = heading_deg % 360.0
+        fdm["ic/vt-fps"] = 0.0
+        with _quiet():
+            fdm.run_ic()
+            fdm["propulsion/set-running"] = -1
+            fdm["fcs/mixture-cmd-norm"] = 1.0
+            # tGround settles it on the gear; if it fails, the first steps settle it.
+            with contextlib.suppress(jsbsim.TrimFailureError):
+                fdm.do_trim(2)
+        if wind_speed_m_s > 0.0:
+            self._set_wind(wind_speed_m_s, math.radians(wind_from_deg + 180.0))
+        self._set_turbulence(turbulence, turbulence_model)
+        fdm.run()
+        return Trim(
+            throttle=0.0,
+            elevator=fdm["fcs/elevator-cmd-norm"],
+            aileron=0.0,
+            rudder=0.0,
+            alpha_rad=fdm["aero/alpha-rad"],
+            pitch_rad=fdm["attitude/theta-rad"],
+        )
+
+    def _set_wind(self, speed_m_s: float, towards_rad: float) -> None:
+        # JSBSim quirk: the magnitude first, or the direction is lost on a zero vector.
+        self.fdm["atmosphere/wind-mag-fps"] = speed_m_s / FT
+        self.fdm["atmosphere/psiw-rad"] = towards_rad % (2 * math.pi)
+
+    def _set_turbulence(self, turbulence: str, model: str) -> None:
+        if turbulence == "none":
+            return
+        speed_20ft, severity = TURBULENCE_LEVELS[turbulence]
+        self.fdm["atmosphere/turb-type"] = TURBULENCE_TYPES[model]
+        self.fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = speed_20ft
+        self.fdm["atmosphere/turbulence/milspec/severity"] = severity
+
+    def set_ground_m(self, ground_m: float) -> None:
+        """Put JSBSim's ground under the aircraft at `ground_m` AMSL (the scenario's
+        terrain there), so its gear meets the scenario's ground, not sea level."""
+        self._terrain_ft(ground_m / FT)
+
+    def steer(self, command: float) -> None:
+        """Nose-wheel steering, -1..1 (positive turns right)."""
+        self._steer(command)
 
     def state(self) -> list[float]:
         """STATE_PROPERTIES in order, JSBSim units."""

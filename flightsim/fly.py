@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
@@ -71,6 +71,61 @@ class LocalProjection:
         return x, y
 
 
+def sample_row(aircraft: JSBSimAircraft, s: list[float], x: float, y: float) -> tuple[float, ...]:
+    """One logged sample: time, lat, lon, altitude, x, y, roll, pitch, yaw (rad), TAS,
+    throttle: the first `LOG_COLUMNS` of a flight's rows."""
+    return (
+        aircraft.sim_time_s, s[0], s[1], s[2] * FT, x, y, s[6], s[7], s[8], s[12] * FT,
+        aircraft.throttle_position,
+    )  # fmt: skip
+
+
+LOG_COLUMNS = 11
+
+
+class LogArrays(TypedDict):
+    time_s: Array
+    latitude_deg: Array
+    longitude_deg: Array
+    altitude_m: Array
+    position_m: Array
+    roll_deg: Array
+    pitch_deg: Array
+    yaw_deg: Array
+    airspeed_m_s: Array
+    throttle: Array
+
+
+def log_arrays(rows: NDArray[np.float64]) -> LogArrays:
+    """The FlightLog sample fields of `sample_row` rows."""
+    return {
+        "time_s": rows[:, 0],
+        "latitude_deg": rows[:, 1],
+        "longitude_deg": rows[:, 2],
+        "altitude_m": rows[:, 3],
+        "position_m": np.stack([rows[:, 4], rows[:, 5], rows[:, 3]], axis=-1),
+        "roll_deg": np.degrees(rows[:, 6]),
+        "pitch_deg": np.degrees(rows[:, 7]),
+        "yaw_deg": np.degrees(rows[:, 8]) % 360.0,
+        "airspeed_m_s": rows[:, 9],
+        "throttle": rows[:, 10],
+    }
+
+
+def acceleration_along(
+    previous: tuple[float, float, float],
+    velocity: tuple[float, float, float],
+    s: list[float],
+    dt: float,
+) -> float:
+    """Inertial acceleration along the heading and flight path (north-east-down velocities
+    a control period apart): with the yaw damper holding sideslip near zero, that is how
+    fast the airspeed changes, gusts aside."""
+    a_n, a_e, a_d = ((a - b) / dt for a, b in zip(velocity, previous, strict=True))
+    cos_pitch = math.cos(s[7])
+    return cos_pitch * (a_n * math.cos(s[8]) + a_e * math.sin(s[8])) - a_d * math.sin(s[7])
+
+
 @dataclass(frozen=True, kw_only=True)
 class WaypointEvent:
     index: int  # index in the route (0 is the start)
@@ -99,6 +154,30 @@ class Crash:
         )
 
 
+@dataclass(frozen=True, kw_only=True)
+class EndingFlown:
+    """The mission's ending as it was flown: the loiter (or RTL circle) round its centre."""
+
+    kind: str  # "loiter", "rtl" or "land"
+    center_m: tuple[float, float] | None
+    radius_checked_m: float | None  # the loiter item's radius: what the checks used
+    radius_commanded_m: float | None  # what the autopilot flew it as (loiter_radius)
+    radius_flown_m: float | None  # mean distance from the centre once on the circle
+    widest_m: float | None  # the farthest from the centre since the ending began
+    circle_completed: bool
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "kind": self.kind,
+            "center_m": list(self.center_m) if self.center_m is not None else None,
+            "radius_checked_m": self.radius_checked_m,
+            "radius_commanded_m": self.radius_commanded_m,
+            "radius_flown_m": self.radius_flown_m,
+            "widest_m": self.widest_m,
+            "circle_completed": self.circle_completed,
+        }
+
+
 @dataclass(frozen=True, kw_only=True, eq=False)
 class FlightLog:
     """What the aircraft did, sampled at the log rate; angles in degrees, local metres."""
@@ -123,6 +202,12 @@ class FlightLog:
     spec: SimulationSpec
     aircraft: str
     trim: Trim
+    # The ArduPlane model's extras (the fillet follower flies the legs only).
+    phase_index: NDArray[np.int8] | None = None  # per sample, into flightsim.autopilot.PHASES
+    guidance: str = "fillet"
+    takeoff_heading_deg: float | None = None
+    ending: EndingFlown | None = None
+    home_m: tuple[float, float, float] | None = None
 
     @property
     def realtime_factor(self) -> float:
@@ -136,6 +221,16 @@ def guidance_path(
     plan (`smooth_path`: R_min fillets, the altitude fitted to the climb and dive limits),
     so the aircraft flies the path that was checked and is scored against it."""
     return FilletPath.of(smooth_path(route.points_m, scenario, turn_radius_m=turn_radius_m))
+
+
+def resolved_model(scenario: Scenario, spec: SimulationSpec) -> str:
+    """The JSBSim model `simulation.aircraft` names ("auto": the airframe chosen for the
+    scenario's vehicle, flightsim.airframes)."""
+    if spec.aircraft != "auto":
+        return spec.aircraft
+    from flightsim.airframes import airframe_for  # the envelope probes load JSBSim models
+
+    return airframe_for(scenario, spec.aircraft).model
 
 
 class Flight:
@@ -161,7 +256,8 @@ class Flight:
         self._project = LocalProjection(
             scenario.frame.geo, pts[:, :2].min(axis=0) - margin, pts[:, :2].max(axis=0) + margin
         )
-        self.aircraft = JSBSimAircraft(model=spec.aircraft, fdm_rate_hz=spec.fdm_rate_hz)
+        self.model = resolved_model(scenario, spec)
+        self.aircraft = JSBSimAircraft(model=self.model, fdm_rate_hz=spec.fdm_rate_hz)
         self.steps_per_control = max(round(spec.fdm_rate_hz / spec.control_rate_hz), 1)
         self.dt_s = self.steps_per_control * self.aircraft.dt_s
         self._log_every = max(round(spec.control_rate_hz / spec.log_rate_hz), 1)
@@ -225,21 +321,7 @@ class Flight:
         return self.aircraft.sim_time_s
 
     def _log(self, s: list[float], x: float, y: float) -> None:
-        self._rows.append(
-            (
-                self.aircraft.sim_time_s,
-                s[0],
-                s[1],
-                s[2] * FT,
-                x,
-                y,
-                s[6],
-                s[7],
-                s[8],
-                s[12] * FT,
-                self.aircraft.throttle_position,
-            )
-        )
+        self._rows.append(sample_row(self.aircraft, s, x, y))
 
     def actuate(
         self, bank_rad: float, pitch_rad: float, throttle: float, s: Any, speed_m_s: float
@@ -283,16 +365,8 @@ class Flight:
         station = tracker.station_m
         height_dem, slope = self.path.altitude_at(station)
         ground_speed = math.hypot(v_n, v_e)
-        # Inertial acceleration along the heading and flight path: with the yaw damper
-        # holding sideslip near zero, that is how fast the airspeed changes, gusts aside.
-        a_n, a_e, a_d = (
-            (a - b) / self.dt_s for a, b in zip((v_n, v_e, v_d), self._velocity, strict=True)
-        )
+        accel_along = acceleration_along(self._velocity, (v_n, v_e, v_d), s, self.dt_s)
         self._velocity = (v_n, v_e, v_d)
-        cos_pitch = math.cos(s[7])
-        accel_along = cos_pitch * (a_n * math.cos(s[8]) + a_e * math.sin(s[8])) - a_d * math.sin(
-            s[7]
-        )
         leg = min(self.next_waypoint, len(self.route.speeds_m_s) - 1)
         throttle, pitch_dem = self.tecs.update(
             dt=self.dt_s,
@@ -363,16 +437,7 @@ class Flight:
     def log(self, *, wall_time_s: float = 0.0) -> FlightLog:
         rows = np.array(self._rows, dtype=float)
         return FlightLog(
-            time_s=rows[:, 0],
-            latitude_deg=rows[:, 1],
-            longitude_deg=rows[:, 2],
-            altitude_m=rows[:, 3],
-            position_m=np.stack([rows[:, 4], rows[:, 5], rows[:, 3]], axis=-1),
-            roll_deg=np.degrees(rows[:, 6]),
-            pitch_deg=np.degrees(rows[:, 7]),
-            yaw_deg=np.degrees(rows[:, 8]) % 360.0,
-            airspeed_m_s=rows[:, 9],
-            throttle=rows[:, 10],
+            **log_arrays(rows),
             events=tuple(self.events),
             route=self.route,
             path=self.path,
@@ -381,7 +446,7 @@ class Flight:
             sim_time_s=self.time_s,
             wall_time_s=wall_time_s,
             spec=self.spec,
-            aircraft=self.spec.aircraft,
+            aircraft=self.model,
             trim=self.trim,
         )
 

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from flightsim.autopilot import PHASES
 from flightsim.fly import FlightLog
 from flightsim.score import ValidationReport
 from mission_planner.errors import MissionFileError
@@ -33,6 +34,7 @@ FLIGHT_CSV_COLUMNS = (
     "airspeed_m_s",
     "throttle",
     "cross_track_error_m",
+    "phase",
 )
 
 
@@ -71,8 +73,13 @@ def flight_csv(log: FlightLog, report: ValidationReport) -> str:
     )
     formats = ("%.3f", "%.8f", "%.8f", "%.2f", "%.2f", "%.2f", "%.2f",
                "%.2f", "%.2f", "%.2f", "%.2f", "%.3f", "%.2f")  # fmt: skip
-    for row in zip(*columns, strict=True):
-        writer.writerow([f % v for f, v in zip(formats, row, strict=True)])
+    phases = (
+        [PHASES[int(k)] for k in log.phase_index]
+        if log.phase_index is not None
+        else ["legs"] * len(log.time_s)
+    )
+    for row, phase in zip(zip(*columns, strict=True), phases, strict=True):
+        writer.writerow([*(f % v for f, v in zip(formats, row, strict=True)), phase])
     return buffer.getvalue()
 
 

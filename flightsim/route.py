@@ -12,8 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from flightsim.autopilot import NavCommand, NavKind
 from mission_planner.errors import MissionFileError
-from mission_planner.mission.model import Firmware, MavCmd, Mission
+from mission_planner.mission.model import Firmware, MavCmd, Mission, MissionItem
 from mission_planner.mission.params import tas_from_eas
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.terrain import Terrain
@@ -43,6 +44,17 @@ _FINAL = {NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LOITER_TO_ALT
 # Start airborne: a take-off item is already done. RTL, or the landing sequence after the
 # goal (DO_LAND_START onwards), ends the validated route.
 _DONE_OR_END = {NAV_TAKEOFF, NAV_RETURN_TO_LAUNCH, DO_LAND_START}
+_NAV_KINDS: dict[int, NavKind] = {
+    int(NAV_TAKEOFF): "takeoff",
+    int(NAV_WAYPOINT): "waypoint",
+    int(NAV_SPLINE_WAYPOINT): "waypoint",
+    int(NAV_LOITER_UNLIM): "loiter",
+    int(NAV_LOITER_TURNS): "loiter",
+    int(NAV_LOITER_TIME): "loiter",
+    int(NAV_LOITER_TO_ALT): "loiter",
+    int(NAV_RETURN_TO_LAUNCH): "rtl",
+    int(NAV_LAND): "land",
+}
 # Closer than this to the start, the first waypoint is the start itself.
 SAME_POINT_M = 5.0
 
@@ -62,9 +74,113 @@ class Route:
         return sum(len(s) for s in self.seqs)
 
 
+def _local_positions(
+    geo: list[tuple[float, float, float, int]],
+    seqs: list[int],
+    scenario: Scenario,
+    home_alt_m: float,
+    terrain: Terrain,
+) -> NDArray[np.float64]:
+    """(N, 3) local metres, altitude AMSL, of items given as (lat, lon, alt, frame)."""
+    latlon = np.array([[g[0], g[1], 0.0] for g in geo]).reshape(-1, 3)
+    local = scenario.frame.geo.to_local(latlon).reshape(-1, 3)
+    for i, (_, _, alt, item_frame) in enumerate(geo):
+        if item_frame in (FRAME_GLOBAL, FRAME_GLOBAL_INT):
+            local[i, 2] = alt
+        elif item_frame in (FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_RELATIVE_ALT_INT):
+            local[i, 2] = home_alt_m + alt
+        elif item_frame in (FRAME_GLOBAL_TERRAIN_ALT, FRAME_GLOBAL_TERRAIN_ALT_INT):
+            local[i, 2] = float(terrain(local[i, 0], local[i, 1])) + alt
+        else:
+            raise MissionFileError(
+                f"item seq {seqs[i]}: frame {item_frame} is not a global frame the flight "
+                "understands (expected 0, 3 or 10)",
+                field=f"items[{seqs[i]}].frame",
+            )
+    return local
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class NavPlan:
+    """The mission's navigation commands as the autopilot runs them, with the airspeed
+    it is told to hold (equivalent airspeed, as sent) and home in local metres."""
+
+    commands: tuple[NavCommand, ...]
+    cruise_eas_m_s: float | None  # None: no DO_CHANGE_SPEED (the vehicle's own cruise)
+    home_m: tuple[float, float, float]
+
+
+def nav_plan(mission: Mission, scenario: Scenario) -> NavPlan:
+    """Every navigation item in order (take-off, waypoints, loiter, RTL, land), DO_* and
+    CONDITION_* items aside; the mission ends at its first loiter, RTL or landing."""
+    terrain = Terrain.of(scenario)
+    home = mission.planned_home
+    home_alt = home.altitude_m
+    home_local = scenario.frame.geo.to_local([home.latitude_deg, home.longitude_deg, 0.0])
+    items = list(mission.items)
+    if mission.firmware is Firmware.ARDUPILOT and items and items[0].seq == 0:
+        items = items[1:]
+    speed: float | None = None
+    picked: list[tuple[MissionItem, NavKind]] = []
+    for item in items:
+        if item.command == DO_CHANGE_SPEED:
+            if item.param1 == 0.0 and item.param2 > 0 and speed is None:
+                speed = item.param2
+            continue
+        kind = _NAV_KINDS.get(int(item.command))
+        if kind is None:
+            if item.command >= 80 or item.command == DO_LAND_START:
+                continue
+            raise MissionFileError(
+                f"item seq {item.seq}: command {item.command} is not one the flight can fly "
+                "(expected take-off, waypoints, loiter, RTL or land)",
+                field=f"items[{item.seq}]",
+            )
+        picked.append((item, kind))
+        if kind in ("loiter", "rtl", "land"):
+            break
+    positioned = [(item, kind) for item, kind in picked if kind != "rtl"]
+    geo = [(i.latitude_deg, i.longitude_deg, i.altitude_m, i.frame) for i, _ in positioned]
+    local = _local_positions(geo, [i.seq for i, _ in positioned], scenario, home_alt, terrain)
+    where = {id(item): row for (item, _), row in zip(positioned, local, strict=True)}
+    commands: list[NavCommand] = []
+    for item, kind in picked:
+        if kind == "rtl":
+            continue  # the autopilot's own RTL follows the last command
+        x, y, z = (float(v) for v in where[id(item)])
+        if kind == "takeoff":
+            x, y = float(home_local[0]), float(home_local[1])
+        radius = 0.0
+        turns: float | None = None
+        if kind == "loiter":
+            radius = abs(item.param3) if item.command != NAV_LOITER_TO_ALT else abs(item.param2)
+            turns = item.param1 if item.command == NAV_LOITER_TURNS else None
+        clockwise = (item.param3 if item.command != NAV_LOITER_TO_ALT else item.param2) >= 0
+        commands.append(
+            NavCommand(
+                kind=kind,
+                seq=item.seq,
+                x_m=x,
+                y_m=y,
+                z_m=z,
+                accept_m=float(item.param2) if kind == "waypoint" else 0.0,
+                radius_m=radius,
+                clockwise=clockwise,
+                turns=turns,
+                pitch_deg=float(item.param1) if kind == "takeoff" else 0.0,
+            )
+        )
+    if not any(c.kind == "waypoint" for c in commands):
+        raise MissionFileError("the mission has no waypoint to fly", field="items")
+    return NavPlan(
+        commands=tuple(commands),
+        cruise_eas_m_s=speed,
+        home_m=(float(home_local[0]), float(home_local[1]), float(home_alt)),
+    )
+
+
 def route_from_mission(mission: Mission, scenario: Scenario) -> Route:
     """The scenario's start followed by the mission's navigation waypoints."""
-    frame = scenario.frame.geo
     terrain = Terrain.of(scenario)
     home_alt = mission.planned_home.altitude_m
     items = list(mission.items)
@@ -106,21 +222,7 @@ def route_from_mission(mission: Mission, scenario: Scenario) -> Route:
             break
     if not geo:
         raise MissionFileError("the mission has no waypoint to fly", field="items")
-    latlon = np.array([[g[0], g[1], 0.0] for g in geo])
-    local = frame.to_local(latlon)
-    for i, (_, _, alt, item_frame) in enumerate(geo):
-        if item_frame in (FRAME_GLOBAL, FRAME_GLOBAL_INT):
-            local[i, 2] = alt
-        elif item_frame in (FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_RELATIVE_ALT_INT):
-            local[i, 2] = home_alt + alt
-        elif item_frame in (FRAME_GLOBAL_TERRAIN_ALT, FRAME_GLOBAL_TERRAIN_ALT_INT):
-            local[i, 2] = float(terrain(local[i, 0], local[i, 1])) + alt
-        else:
-            raise MissionFileError(
-                f"item seq {seqs[i]}: frame {item_frame} is not a global frame the flight "
-                "understands (expected 0, 3 or 10)",
-                field=f"items[{seqs[i]}].frame",
-            )
+    local = _local_positions(geo, seqs, scenario, home_alt, terrain)
     true_speeds = [
         tas_from_eas(value, float(point[2])) if equivalent else value
         for (value, equivalent), point in zip(speeds, local, strict=True)

@@ -19,7 +19,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from flightsim.fly import Crash, FlightLog
+from flightsim.autopilot import PHASES
+from flightsim.fly import Crash, EndingFlown, FlightLog
 from mission_planner.path.geometry import point_segment_distance
 from mission_planner.planning.cost import threat_term
 from mission_planner.planning.scenario import Scenario
@@ -63,6 +64,41 @@ class WaypointResult:
     time_s: float | None
 
 
+@dataclass(frozen=True, kw_only=True)
+class PhaseReport:
+    """One phase of the flight (take-off, transit, legs, ending) and how it went."""
+
+    name: str
+    start_s: float
+    end_s: float
+    cross_track: ErrorStats | None  # None where no reference exists
+    altitude_error_mean_m: float | None
+    altitude_error_max_m: float | None
+    min_agl_m: float
+    seconds_inside_threats: float
+    max_penetration_m: float
+    fence_breaches: int
+    reference: str | None  # what the errors were measured against
+    threats_entered: tuple[int, ...] = ()  # indices into the scenario's threats
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "start_s": self.start_s,
+            "end_s": self.end_s,
+            "cross_track_error_m": None if self.cross_track is None else self.cross_track.as_dict(),
+            "altitude_error_m": None
+            if self.altitude_error_mean_m is None
+            else {"mean": self.altitude_error_mean_m, "max": self.altitude_error_max_m},
+            "min_agl_m": self.min_agl_m,
+            "seconds_inside_threats": self.seconds_inside_threats,
+            "max_penetration_m": self.max_penetration_m,
+            "fence_breaches": self.fence_breaches,
+            "threats_entered": list(self.threats_entered),
+            "reference": self.reference,
+        }
+
+
 @dataclass(frozen=True, kw_only=True, eq=False)
 class ValidationReport:
     cross_track: ErrorStats
@@ -82,8 +118,14 @@ class ValidationReport:
     crash: Crash | None
     sim_time_s: float
     wall_time_s: float
-    cross_track_m: Array  # per flown sample, for flight.csv
+    cross_track_m: Array  # per flown sample against its phase's reference (NaN: none)
     settings: dict[str, Any]
+    phases: tuple[PhaseReport, ...] = ()
+    threats_entered: tuple[int, ...] = ()
+    fence_breaches: int = 0
+    ending: EndingFlown | None = None
+    takeoff_heading_deg: float | None = None
+    guidance: str = "fillet"
 
     @property
     def waypoints_reached(self) -> int:
@@ -95,10 +137,14 @@ class ValidationReport:
         if self.crash is not None:
             out.append(self.crash.describe())
         if self.seconds_inside_threats > 0:
+            which = ", ".join(str(k) for k in self.threats_entered)
+            where = ", ".join(p.name for p in self.phases if p.seconds_inside_threats > 0)
             out.append(
-                f"entered a threat: {self.seconds_inside_threats:.1f} s inside, "
-                f"{self.max_penetration_m:.1f} m deep"
+                f"entered threat(s) {which}: {self.seconds_inside_threats:.1f} s inside, "
+                f"{self.max_penetration_m:.1f} m deep" + (f" (in the {where})" if where else "")
             )
+        if self.fence_breaches:
+            out.append(f"breached the fence {self.fence_breaches} time(s)")
         if self.min_agl_m < self.required_min_agl_m:
             out.append(
                 f"{self.min_agl_m:.1f} m above terrain, below the minimum "
@@ -137,6 +183,11 @@ class ValidationReport:
             },
             "min_agl_m": self.min_agl_m,
             "required_min_agl_m": self.required_min_agl_m,
+            "fence_breaches": self.fence_breaches,
+            "guidance": self.guidance,
+            "takeoff_heading_deg": self.takeoff_heading_deg,
+            "phases": [phase.as_dict() for phase in self.phases],
+            "ending": None if self.ending is None else self.ending.as_dict(),
             "waypoints_reached": self.waypoints_reached,
             "waypoints_total": len(self.waypoints),
             "waypoints": [
@@ -231,39 +282,74 @@ def threat_cost(segments: Sequence[Array], scenario: Scenario) -> float:
     )
 
 
+def _threat_depths(pos: Array, scenario: Scenario) -> Array:
+    """(N, K) how deep each sample is inside each threat circle (negative: outside)."""
+    s = scenario.scale
+    if not scenario.threats:
+        return np.zeros((len(pos), 0))
+    centres = np.array([t.center for t in scenario.threats], dtype=float) * s
+    radii = np.array([t.radius for t in scenario.threats], dtype=float) * s
+    d = np.hypot(pos[:, None, 0] - centres[None, :, 0], pos[:, None, 1] - centres[None, :, 1])
+    return radii[None, :] - d
+
+
+def fence_entries(pos: Array, fence_m: Array) -> NDArray[np.int_]:
+    """Per sample: 1 where the track enters an exclusion circle (x, y, r) it was outside
+    of at the sample before."""
+    if len(fence_m) == 0 or len(pos) == 0:
+        return np.zeros(len(pos), dtype=int)
+    d = np.hypot(pos[:, None, 0] - fence_m[None, :, 0], pos[:, None, 1] - fence_m[None, :, 1])
+    inside = d < fence_m[None, :, 2]
+    entered = inside & ~np.vstack([np.zeros((1, inside.shape[1]), dtype=bool), inside[:-1]])
+    return np.asarray(entered.sum(axis=1), dtype=int)
+
+
+def _circle_errors(
+    pos: Array, centre: tuple[float, float], radius_m: float, z_m: float
+) -> tuple[Array, Array]:
+    d = np.hypot(pos[:, 0] - centre[0], pos[:, 1] - centre[1])
+    return np.abs(d - radius_m), np.abs(pos[:, 2] - z_m)
+
+
 def score(
     log: FlightLog,
     reference_path_m: Array,
     scenario: Scenario,
     *,
     planned_waypoints_m: Array | None = None,
+    climb_out_m: Array | None = None,
+    fence_m: Array | None = None,
 ) -> ValidationReport:
     """Measure the flight `log` against `reference_path_m` (N, 3) over `scenario`.
 
-    `planned_waypoints_m` (default: the mission's route) gives the planned threat cost.
+    `planned_waypoints_m` (default: the mission's route) gives the planned threat cost;
+    `climb_out_m` (the planned take-off and transit, from home) is the reference of those
+    phases; `fence_m` (K, 3) the exclusion circles (x, y, radius) the vehicle enforces.
+    The headline tracking errors are the legs' (the whole flight for a log with no phases).
     """
     ref = resample(np.asarray(reference_path_m, dtype=float), REFERENCE_STEP_M)
     pos = log.position_m
     xte, alt_err, seg = track_errors(ref, pos)
     turning = turn_mask(ref, scenario.vehicle.turn_radius_min_m)[seg]
+    phase = log.phase_index if log.phase_index is not None else np.full(len(pos), 2, np.int8)
+    legs = phase == PHASES.index("legs")
 
-    s = scenario.scale
     dt = np.diff(log.time_s, append=log.time_s[-1])
-    inside_any = np.zeros(len(pos), dtype=bool)
-    penetration = 0.0
-    clearance = math.inf
-    for threat in scenario.threats:
-        d = np.hypot(pos[:, 0] - threat.center[0] * s, pos[:, 1] - threat.center[1] * s)
-        depth = threat.radius * s - d
-        inside_any |= depth > 0
-        penetration = max(penetration, float(depth.max()))
-        clearance = min(clearance, -float(depth.max()))
+    depth = _threat_depths(pos, scenario)
+    inside_any: NDArray[np.bool_] = (
+        np.asarray((depth > 0).any(axis=1)) if depth.size else np.zeros(len(pos), dtype=bool)
+    )
+    deepest = depth.max(axis=1) if depth.size else np.full(len(pos), -math.inf)
+    fence = np.zeros((0, 3)) if fence_m is None else np.asarray(fence_m, dtype=float)
+    entries = fence_entries(pos, fence)
+    terrain = Terrain.of(scenario)
+    agl = pos[:, 2] - terrain(pos[:, 0], pos[:, 1])
 
     # The flown legs: the track cut where each waypoint was reached.
     cuts = [0, *(int(np.searchsorted(log.time_s, e.time_s)) for e in log.events if e.index > 0)]
-    legs = [pos[a : b + 1] for a, b in itertools.pairwise(cuts) if b > a]
+    flown = [pos[a : b + 1] for a, b in itertools.pairwise(cuts) if b > a]
     if cuts[-1] < len(pos) - 1:
-        legs.append(pos[cuts[-1] :])
+        flown.append(pos[cuts[-1] :])
     planned = log.route.points_m if planned_waypoints_m is None else planned_waypoints_m
     planned_segments = [planned[i : i + 2] for i in range(len(planned) - 1)]
 
@@ -273,26 +359,129 @@ def score(
         for i, seqs in enumerate(log.route.seqs)
         for seq in seqs
     )
-    terrain = Terrain.of(scenario)
-    agl = pos[:, 2] - terrain(pos[:, 0], pos[:, 1])
+    inside = depth > 0
+    phases, per_sample_xte = _phase_reports(
+        log, phase, pos, xte, alt_err, agl, dt, inside, deepest, entries, climb_out_m
+    )
+    # Low on the runway and in the climb from it is the take-off, not a height failure.
+    airborne = phase != PHASES.index("takeoff")
+    if log.ending is not None and log.ending.kind == "land":
+        airborne &= phase != PHASES.index("ending")
+    head = legs if legs.any() else np.ones(len(pos), dtype=bool)
+    head_alt = alt_err[head]
     return ValidationReport(
-        cross_track=ErrorStats.of(xte),
-        cross_track_straight=ErrorStats.of(xte[~turning]),
-        cross_track_turns=ErrorStats.of(xte[turning]),
-        altitude_error_mean_m=float(alt_err.mean()),
-        altitude_error_max_m=float(alt_err.max()),
+        cross_track=ErrorStats.of(xte[head]),
+        cross_track_straight=ErrorStats.of(xte[head & ~turning]),
+        cross_track_turns=ErrorStats.of(xte[head & turning]),
+        altitude_error_mean_m=float(head_alt.mean()) if head_alt.size else 0.0,
+        altitude_error_max_m=float(head_alt.max()) if head_alt.size else 0.0,
         planned_threat_cost=threat_cost(planned_segments, scenario),
-        flown_threat_cost=threat_cost(legs, scenario),
+        flown_threat_cost=threat_cost(flown, scenario),
         seconds_inside_threats=float(dt[inside_any].sum()),
-        max_penetration_m=max(penetration, 0.0),
-        min_threat_clearance_m=clearance if math.isfinite(clearance) else None,
-        min_agl_m=float(agl.min()),
+        max_penetration_m=max(float(deepest.max()) if len(pos) else 0.0, 0.0),
+        min_threat_clearance_m=-float(deepest.max()) if depth.size else None,
+        min_agl_m=float(agl[airborne].min()) if airborne.any() else float(agl.min()),
         required_min_agl_m=scenario.vehicle.min_agl_m,
         waypoints=waypoints,
         completed=log.completed and log.crash is None,
         crash=log.crash,
         sim_time_s=log.sim_time_s,
         wall_time_s=log.wall_time_s,
-        cross_track_m=xte,
+        cross_track_m=per_sample_xte,
         settings={"aircraft": log.aircraft, **log.spec.model_dump()},
+        phases=phases,
+        threats_entered=_entered(inside),
+        fence_breaches=int(entries.sum()),
+        ending=log.ending,
+        takeoff_heading_deg=log.takeoff_heading_deg,
+        guidance=log.guidance,
     )
+
+
+def _entered(inside: NDArray[np.bool_]) -> tuple[int, ...]:
+    """The threats (indices) any sample is inside of."""
+    if inside.size == 0:
+        return ()
+    return tuple(int(k) for k in np.flatnonzero(inside.any(axis=0)))
+
+
+def _planned_climb(climb_out_m: Array | None) -> Array | None:
+    """The climb of the planned climb-out (home to the take-off altitude), resampled."""
+    if climb_out_m is None or len(climb_out_m) < 2:
+        return None
+    points = np.asarray(climb_out_m, dtype=float)
+    top = max(int(np.argmax(points[:, 2] >= points[:, 2].max() - 0.5)), 1)
+    return resample(points[: top + 1], REFERENCE_STEP_M)
+
+
+def _reference_height(reference_m: Array, points_m: Array) -> Array:
+    _, seg, t = nearest_on_polyline(reference_m, points_m)
+    return np.asarray(
+        reference_m[seg, 2] + t * (reference_m[seg + 1, 2] - reference_m[seg, 2]), dtype=float
+    )
+
+
+def _phase_reports(
+    log: FlightLog,
+    phase: NDArray[np.int8],
+    pos: Array,
+    xte: Array,
+    alt_err: Array,
+    agl: Array,
+    dt: Array,
+    inside: NDArray[np.bool_],
+    deepest: Array,
+    entries: NDArray[np.int_],
+    climb_out_m: Array | None,
+) -> tuple[tuple[PhaseReport, ...], Array]:
+    """Each phase's report, and each sample's cross-track error against its phase's
+    reference (NaN where the phase has none)."""
+    per_sample = np.full(len(pos), np.nan)
+    inside_any = inside.any(axis=1) if inside.size else np.zeros(len(pos), dtype=bool)
+    if log.phase_index is None:
+        return (), xte
+    out: list[PhaseReport] = []
+    climb = _planned_climb(climb_out_m)
+    for k, name in enumerate(PHASES):
+        sel = phase == k
+        if not sel.any():
+            continue
+        e_xte: Array | None = None
+        e_alt: Array | None = None
+        reference: str | None = None
+        if name == "legs":
+            e_xte, e_alt, reference = xte[sel], alt_err[sel], "planned path"
+        elif name == "takeoff" and climb is not None:
+            # Below the planned climb is what matters: a steeper climb than planned is safe.
+            e_xte, _, _ = track_errors(climb, pos[sel])
+            e_alt = np.maximum(_reference_height(climb, pos[sel]) - pos[sel, 2], 0.0)
+            reference = "planned climb (altitude: below it only)"
+        # The transit has no line to measure against: ArduPlane flies it direct to the
+        # first waypoint from wherever the climb ended (no cross-track), a homing curve.
+        elif name == "ending" and log.ending is not None and log.ending.center_m is not None:
+            radius = log.ending.radius_checked_m or log.ending.radius_commanded_m
+            if radius is not None:
+                # Measured from the last waypoint's altitude, the loiter's own.
+                z = float(log.route.points_m[-1, 2])
+                e_xte, e_alt = _circle_errors(pos[sel], log.ending.center_m, radius, z)
+                reference = "loiter circle as checked"
+        if e_xte is not None and len(e_xte) == int(sel.sum()):
+            per_sample[sel] = e_xte
+        times = log.time_s[sel]
+        out.append(
+            PhaseReport(
+                name=name,
+                start_s=float(times[0]),
+                end_s=float(times[-1]),
+                cross_track=None if e_xte is None else ErrorStats.of(e_xte),
+                altitude_error_mean_m=None if e_alt is None else float(e_alt.mean()),
+                altitude_error_max_m=None if e_alt is None else float(e_alt.max()),
+                min_agl_m=float(agl[sel].min()),
+                seconds_inside_threats=float(dt[sel & inside_any].sum()),
+                max_penetration_m=max(float(deepest[sel].max()), 0.0),
+                fence_breaches=int(entries[sel].sum()),
+                reference=reference,
+                threats_entered=_entered(inside[sel]),
+            )
+        )
+    return tuple(out), per_sample

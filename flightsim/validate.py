@@ -7,7 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from flightsim.envelope import check_envelope
+from flightsim.airframes import airframe_for
+from flightsim.auto import fly_auto
 from flightsim.fly import FlightLog, fly
 from flightsim.report import reference_path
 from flightsim.route import route_from_mission
@@ -15,6 +16,7 @@ from flightsim.score import ValidationReport, score
 from flightsim.settings import SimulationSpec
 from mission_planner.mission.model import Mission
 from mission_planner.mission.plan_file import PlanDocument
+from mission_planner.path.takeoff import plan_climb_out
 from mission_planner.planning.scenario import Scenario
 
 
@@ -35,10 +37,17 @@ def validate(
 ) -> Validation:
     """Fly `mission` (the items as they will be uploaded) and score the flown trajectory
     against the plan's smoothed path (`plan.path_enu_m`), or, without one, against the
-    mission's own waypoints smoothed to the turn radius."""
+    mission's own waypoints smoothed to the turn radius.
+
+    By default the flight is ArduPlane's (`flightsim.auto`: from the runway when the
+    mission takes off, on the plan's runway heading, to the end of its ending), on the
+    airframe chosen for the vehicle; `simulation.guidance: fillet` flies the legs only,
+    along the smoothed path, as the project's first flight model did."""
     route = route_from_mission(mission, scenario)
     heights = route.points_m[:, 2]
-    check_envelope(scenario, spec.aircraft, (float(heights.min()), float(heights.max())))
+    airframe = airframe_for(
+        scenario, spec.aircraft, altitudes_m=(float(heights.min()), float(heights.max()))
+    )
     planned = plan.waypoints if plan is not None else route.points_m
     checked = plan.path if plan is not None else None
     if checked is not None:
@@ -46,19 +55,86 @@ def validate(
     else:
         reference = reference_path(scenario, planned)
         source = "planned waypoints smoothed to R_min"
-    log = fly(mission, scenario, spec)
-    report = score(log, reference, scenario, planned_waypoints_m=planned)
+    # The runway heading and the climb-out reference: plan.json's; without one, what the
+    # planner would choose for these waypoints (`uavplan check` tells the operator), or
+    # the scenario's own runway.
+    heading: float | None = None
+    climb_points: NDArray[np.float64] | None = None
+    takeoff = plan.takeoff if plan is not None else None
+    if takeoff is not None:
+        heading = takeoff.heading_deg
+        climb_points = np.asarray(takeoff.climb_out_enu_m, dtype=float).reshape(-1, 3)
+    else:
+        planned_climb = plan_climb_out(scenario, route.points_m)
+        if planned_climb is not None:
+            heading, climb_points = planned_climb.heading_deg, planned_climb.points_m
+    if spec.guidance == "fillet":
+        log = fly(mission, scenario, spec.model_copy(update={"aircraft": airframe.model}))
+    else:
+        log = fly_auto(
+            mission,
+            scenario,
+            spec,
+            runway_heading_deg=heading,
+            tecs_gains=airframe.tecs_gains,
+            attitude_gains=airframe.attitude_gains,
+            model=airframe.model,
+            rotate_speed_m_s=airframe.rotate_speed_m_s,
+            min_climb_speed_m_s=airframe.min_climb_speed_m_s,
+        )
+    report = score(
+        log,
+        reference,
+        scenario,
+        planned_waypoints_m=planned,
+        climb_out_m=climb_points if climb_points is not None and len(climb_points) >= 2 else None,
+        fence_m=fence_circles_m(mission, scenario),
+    )
     return Validation(log=log, report=report, reference_m=reference, reference_source=source)
+
+
+def fence_circles_m(mission: Mission, scenario: Scenario) -> NDArray[np.float64]:
+    """The mission's exclusion circles as (K, 3) x, y, radius in local metres."""
+    circles = [c for c in mission.fence_circles if not c.inclusion]
+    if not circles:
+        return np.zeros((0, 3))
+    local = scenario.frame.geo.to_local([[c.latitude_deg, c.longitude_deg, 0.0] for c in circles])
+    local = np.asarray(local, dtype=float).reshape(-1, 3)
+    return np.column_stack([local[:, :2], [c.radius_m for c in circles]])
 
 
 def summary(v: Validation) -> str:
     log, report = v.log, v.report
     xte = report.cross_track
     crashed = f"CRASHED: {report.crash.describe()}; " if report.crash is not None else ""
-    return crashed + (
-        f"flew {log.sim_time_s:.0f} s ({log.realtime_factor:.0f}x real time); cross-track "
-        f"mean {xte.mean:.1f} m, p95 {xte.p95:.1f} m, max {xte.max:.1f} m; altitude error "
-        f"mean {report.altitude_error_mean_m:.1f} m; {report.waypoints_reached}/"
-        f"{len(report.waypoints)} waypoints; min AGL {report.min_agl_m:.0f} m; "
-        f"{report.seconds_inside_threats:.1f} s inside threats"
-    )
+    lines = [
+        crashed
+        + (
+            f"flew {log.sim_time_s:.0f} s ({log.realtime_factor:.0f}x real time, {log.aircraft}, "
+            f"{report.guidance}); legs cross-track mean {xte.mean:.1f} m, p95 {xte.p95:.1f} m, "
+            f"max {xte.max:.1f} m; altitude error mean {report.altitude_error_mean_m:.1f} m; "
+            f"{report.waypoints_reached}/{len(report.waypoints)} waypoints; min AGL "
+            f"{report.min_agl_m:.0f} m; {report.seconds_inside_threats:.1f} s inside threats"
+        )
+    ]
+    if report.takeoff_heading_deg is not None:
+        lines.append(f"  took off on heading {report.takeoff_heading_deg:.0f} deg")
+    for phase in report.phases:
+        track = (
+            f"XTE p95 {phase.cross_track.p95:.1f} / max {phase.cross_track.max:.1f} m"
+            if phase.cross_track is not None
+            else "no reference"
+        )
+        lines.append(
+            f"  {phase.name:8s} {phase.start_s:6.0f}-{phase.end_s:4.0f} s  {track}; min AGL "
+            f"{phase.min_agl_m:.0f} m; {phase.seconds_inside_threats:.1f} s in threats; "
+            f"{phase.fence_breaches} fence breaches"
+        )
+    ending = report.ending
+    if ending is not None and ending.radius_flown_m is not None:
+        checked = f"{ending.radius_checked_m:.0f}" if ending.radius_checked_m else "-"
+        lines.append(
+            f"  ending: {ending.kind}, radius flown {ending.radius_flown_m:.0f} m (checked "
+            f"{checked} m), widest {ending.widest_m or 0:.0f} m from the centre"
+        )
+    return "\n".join(lines)

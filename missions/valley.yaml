@@ -52,3 +52,9 @@ planner:
   CR: 0.9
   seed: 1
   lateral_range: 250
+mission:
+  # No runway here: the start is 100 m straight above home, and the 180-degree turn back
+  # to it after a runway climb-out (716 m across at R_min) does not fit between the
+  # ridges whichever way it turns (`uavplan check` with this line removed shows it). The
+  # vehicle is launched and put into AUTO airborne, so the mission begins at the start.
+  takeoff: {enabled: false}

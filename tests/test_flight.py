@@ -178,7 +178,8 @@ def test_a_mission_into_the_terrain_ends_as_a_crash_not_a_completion(tmp_path):
     assert report["completed"] is False and report["passed"] is False
     crash = report["crash"]
     assert crash["what"] == "terrain"
-    assert crash["position_m"][2] <= crash["terrain_m"]
+    # JSBSim's ground is the terrain: the gear (a metre below the reference point) met it.
+    assert crash["position_m"][2] <= crash["terrain_m"] + 1.0
     assert 0 < crash["time_s"] <= report["sim_time_s"]
     assert any(f.startswith("crashed (terrain) at ") for f in report["failures"])
     assert report["waypoints_reached"] < report["waypoints_total"]

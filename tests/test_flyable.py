@@ -535,7 +535,10 @@ def test_cli_json_and_scenario_option(tmp_path: Path, capsys: pytest.CaptureFixt
     assert run_check(str(plan), "--scenario", str(scenario_file), "--json") == 0
     data = json.loads(capsys.readouterr().out)
     assert data["passed"] is True
-    assert {e["kind"] for e in data["checks"]} == {"waypoint", "segment", "path", "ending"}
+    kinds = {e["kind"] for e in data["checks"]}
+    assert kinds == {"waypoint", "segment", "path", "takeoff", "ending", "failsafe"}
+    assert all(e.get("severity") == "note" for e in data["checks"] if e["kind"] == "failsafe")
+    assert data["takeoff"]["chosen"] is True and 0 <= data["takeoff"]["heading_deg"] < 360
 
 
 def test_cli_vertical_leg_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -174,12 +174,14 @@ def test_waypoints_carry_the_fillet_acceptance_radius() -> None:
     mission = build_mission(_plan({}))
     r_min = 45.0**2 / (9.80665 * math.tan(math.radians(30)))
     expected = fillet_acceptance_radii_m(WAYPOINTS_M, r_min, firmware=Firmware.ARDUPILOT)
-    assert [w.param2 for w in mission.items[3:8]] == expected
+    # The goal lies on the final loiter's circle: its radius is 1 m, so the vehicle flies
+    # to it before rolling onto the circle (not from the default turn distance before it).
+    assert [w.param2 for w in mission.items[3:8]] == [*expected[:-1], 1.0]
     assert expected[0] == 0.0 and expected[-1] == 0.0 and all(r >= 1 for r in expected[1:-1])
     # A plan's own turn radius (from smoothing) wins over the vehicle's.
     plan = parse_plan_json({**_plan_data({}), "turn_radius_min_m": 50.0})
     smaller = fillet_acceptance_radii_m(WAYPOINTS_M, 50.0, firmware=Firmware.ARDUPILOT)
-    assert [w.param2 for w in build_mission(plan).items[3:8]] == smaller
+    assert [w.param2 for w in build_mission(plan).items[3:8]] == [*smaller[:-1], 1.0]
     override = build_mission(_plan({"acceptance_radius_m": 30}))
     assert {w.param2 for w in override.items[3:8]} == {30.0}
 
@@ -196,7 +198,12 @@ def test_end_behaviours() -> None:
         3.0,
         -500.0,
     )
-    rtl = build_mission(_plan({"end": {"behaviour": "rtl"}})).items[-1]
+    # An RTL whose line home crosses the paper's threats is flown as the loiter instead
+    # (mission_planner.path.ending.choose_ending); with the line clear it stays an RTL.
+    refused = build_mission(_plan({"end": {"behaviour": "rtl"}})).items[-1]
+    assert refused.command == MavCmd.NAV_LOITER_UNLIM
+    clear = parse_scenario(_spec({"end": {"behaviour": "rtl"}})).model_copy(update={"threats": ()})
+    rtl = build_mission_from(clear, np.array(WAYPOINTS_M)).items[-1]
     assert (rtl.command, rtl.frame) == (MavCmd.NAV_RETURN_TO_LAUNCH, MavFrame.MISSION)
     land = build_mission(_plan({"end": {"behaviour": "land", "approach_distance_m": 2000}}))
     start, approach, touchdown = land.items[-3:]

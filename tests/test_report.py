@@ -202,7 +202,8 @@ def test_report_renders_in_headless_chromium(tmp_path, plan_doc):
     assert found, f"the page never finished loading:\n{dom.stderr[-2000:]}"
     status = json.loads(found.group(1).replace("&quot;", '"').replace("&amp;", "&"))
     assert status["errors"] == []
-    assert status["plots"] == 2  # the 3-D scene and the convergence chart
+    # The 3-D scene, plan view, altitude profile, cross-track and convergence charts.
+    assert status["plots"] == 5
     assert status["gl"] >= 1 and not status["nogl"]  # the 3-D scene got a WebGL canvas
 
     shot = tmp_path / "shot.png"

@@ -35,6 +35,7 @@ PLANE_CONFIG = "ArduPlane/config.h"
 FENCE = "libraries/AC_Fence/AC_Fence.cpp"
 MISSION = "libraries/AP_Mission/AP_Mission.cpp"
 L1 = "libraries/AP_L1_Control/AP_L1_Control.cpp"
+TECS = "libraries/AP_TECS/AP_TECS.cpp"
 GCS = "libraries/GCS_MAVLink (4.7 moved SYSID_THISMAV/SYSID_MYGCS to MAV_SYSID/MAV_GCS_SYSID)"
 
 
@@ -76,6 +77,16 @@ ARDUPLANE_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec(name="RTL_ALTITUDE", type=REAL32, default=100, units="m"),  # ALT_HOLD_HOME
     ParamSpec(name="RTL_AUTOLAND", type=INT8, default=0),
     ParamSpec(name="NAVL1_LIM_BANK", type=REAL32, default=0, units="deg", source=L1),
+    ParamSpec(name="NAVL1_PERIOD", type=REAL32, default=17, units="s", source=L1),
+    ParamSpec(name="NAVL1_DAMPING", type=REAL32, default=0.75, source=L1),
+    ParamSpec(name="NAVL1_XTRACK_I", type=REAL32, default=0.02, source=L1),
+    ParamSpec(name="TECS_CLMB_MAX", type=REAL32, default=5, units="m/s", source=TECS),
+    ParamSpec(name="TECS_SINK_MAX", type=REAL32, default=5, units="m/s", source=TECS),
+    ParamSpec(name="TECS_TIME_CONST", type=REAL32, default=5, units="s", source=TECS),
+    ParamSpec(name="TECS_HDEM_TCONST", type=REAL32, default=3, units="s", source=TECS),
+    ParamSpec(name="TECS_PITCH_MAX", type=INT8, default=15, units="deg", source=TECS),
+    ParamSpec(name="LEVEL_ROLL_LIMIT", type=INT8, default=5, units="deg"),
+    ParamSpec(name="TKOFF_ROTATE_SPD", type=REAL32, default=0, units="m/s"),
     ParamSpec(name="FENCE_ENABLE", type=INT8, default=0, source=FENCE),
     ParamSpec(name="FENCE_TYPE", type=INT8, default=4, source=FENCE),  # polygon, Plane's
     ParamSpec(name="FENCE_ACTION", type=INT8, default=1, source=FENCE),  # RTL

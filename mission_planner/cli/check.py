@@ -1,5 +1,6 @@
 """`uavplan check PLAN_JSON`: is the plan's path flyable? A table per waypoint and segment,
-then the smoothed path's worst values; exit 0 when all pass, 1 when any fails, 2 bad input.
+then the smoothed path's worst values, the take-off's climb-out, the ending and the fence
+failsafe's note; exit 0 when all pass, 1 when any fails, 2 bad input.
 """
 
 from __future__ import annotations
@@ -9,8 +10,14 @@ import json
 from typing import Any
 
 from mission_planner.mission.plan_file import read_plan_json
-from mission_planner.path.ending import check_ending
-from mission_planner.path.flyable import check_path, check_smoothed, smooth_path
+from mission_planner.path.ending import (
+    check_ending,
+    check_fence_failsafe,
+    choose_ending,
+    failsafe_summary,
+)
+from mission_planner.path.flyable import CheckReport, check_path, check_smoothed, smooth_path
+from mission_planner.path.takeoff import check_climb_out, plan_climb_out
 from mission_planner.planning.scenario import load_scenario
 
 
@@ -21,7 +28,9 @@ def register(subparsers: Any) -> None:
         description=(
             "Check plan.json's waypoints against the scenario's vehicle limits (turn, "
             "climb/dive, height above terrain, altitude, threat clearance, leg length for "
-            "the turns), then smooth the path to the turn radius and check it again. "
+            "the turns), then smooth the path to the turn radius and check it again; then "
+            "the take-off's climb-out (heading, climb and transit to the first waypoint) "
+            "and the ending as flown, and a note on what the fence failsafe's RTL crosses. "
             "Exit code 0 when every check passes, 1 when any fails, 2 for bad input."
         ),
     )
@@ -47,20 +56,36 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario) if args.scenario else plan.scenario_spec
 
     report = check_path(waypoints, scenario)
+    climb_out = plan_climb_out(scenario, waypoints)
+    takeoff = check_climb_out(climb_out, scenario)
+    end = choose_ending(waypoints, scenario)
     ending = check_ending(waypoints, scenario)
     try:
         smooth = smooth_path(waypoints, scenario)
     except ValueError as exc:  # a vertical leg: nothing to smooth, and nothing flyable
         smoothed = None
         why = str(exc)
+        failsafe = CheckReport(entries=())
     else:
         smoothed = check_smoothed(smooth, scenario)
-    passed = report.passed and ending.passed and smoothed is not None and smoothed.passed
+        failsafe = check_fence_failsafe(smooth.points_enu_m, scenario)
+    rest = takeoff + ending + failsafe
+    passed = report.passed and rest.passed and smoothed is not None and smoothed.passed
 
     if args.json:
         entries = report.to_json() + (smoothed.to_json() if smoothed is not None else [])
-        entries += ending.to_json()
-        print(json.dumps({"passed": passed, "checks": entries}, indent=2))
+        entries += rest.to_json()
+        out: dict[str, Any] = {"passed": passed, "checks": entries}
+        if climb_out is not None:
+            out["takeoff"] = {
+                "heading_deg": climb_out.heading_deg,
+                "chosen": climb_out.chosen,
+                "note": climb_out.note,
+                "takeoff_length_m": climb_out.takeoff_length_m,
+                "transit_length_m": climb_out.transit_length_m,
+            }
+        out["ending"] = {"requested": end.requested, "chosen": end.chosen, "reason": end.reason}
+        print(json.dumps(out, indent=2))
         return 0 if passed else 1
 
     print(f"waypoints ({len(waypoints)}) and segments ({len(waypoints) - 1}):")
@@ -75,15 +100,25 @@ def run(args: argparse.Namespace) -> int:
             "worst values:"
         )
         print(smoothed.table(failures_only=args.failures_only))
+    print()
+    if climb_out is None:
+        print("take-off: none (mission.takeoff.enabled is false)")
+    else:
+        print(f"{climb_out.describe()}; climb-out as flown, worst values:")
+        print(takeoff.table(failures_only=args.failures_only))
+    print()
+    print(f"{end.describe()}; as the vehicle flies it:")
     if ending.entries:
-        print()
-        print(f"ending ({scenario.mission.end.behaviour}, as the vehicle flies it):")
         print(ending.table(failures_only=args.failures_only))
-    total = (report + smoothed if smoothed is not None else report) + ending
-    failed = len(total.failures) + (smoothed is None)
+    if failsafe.entries:
+        print()
+        print(f"fence failsafe (a note, not a check): {failsafe_summary(failsafe)}:")
+        print(failsafe.table(failures_only=args.failures_only))
+    checks = (report + smoothed if smoothed is not None else report) + takeoff + ending
+    failed = len(checks.failures) + (smoothed is None)
     print()
     if passed:
-        print(f"all {len(total.entries)} checks pass")
+        print(f"all {len(checks.entries)} checks pass")
     else:
-        print(f"{failed} of {len(total.entries) + (smoothed is None)} checks FAIL")
+        print(f"{failed} of {len(checks.entries) + (smoothed is None)} checks FAIL")
     return 0 if passed else 1

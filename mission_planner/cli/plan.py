@@ -12,7 +12,10 @@ from pydantic import ValidationError
 from mission_planner.errors import ScenarioError
 from mission_planner.mission.builder import write_plan_outputs
 from mission_planner.mission.plan_file import PlanDocument
-from mission_planner.path.stage import check, smooth
+from mission_planner.path.ending import Ending, failsafe_summary
+from mission_planner.path.flyable import CheckReport
+from mission_planner.path.stage import check, ending, smooth, takeoff
+from mission_planner.path.takeoff import ClimbOut
 from mission_planner.planning.optimize import GenerationInfo
 from mission_planner.planning.planner import ALGORITHMS, PlanResult, plan
 from mission_planner.planning.scenario import Scenario, load_scenario
@@ -87,6 +90,17 @@ def summary(result: PlanResult) -> str:
     )
 
 
+def ends_summary(climb_out: ClimbOut | None, end: Ending, checks: CheckReport) -> str:
+    """The take-off heading and the ending, in words, and the notes whose limit is broken
+    (what a fence breach's RTL would cross)."""
+    lines = [climb_out.describe() if climb_out is not None else "no take-off (airborne start)"]
+    lines.append(end.describe())
+    failsafe = checks.of_kind("failsafe")
+    if not failsafe.passed or any(not e.passed for e in failsafe.entries):
+        lines.append(f"note: {failsafe_summary(failsafe)}")
+    return "\n".join(lines)
+
+
 def plan_and_write(
     args: argparse.Namespace, scenario: Scenario | None = None
 ) -> tuple[PlanResult, PlanDocument, list[Path]]:
@@ -95,11 +109,14 @@ def plan_and_write(
     scenario = scenario or scenario_with_overrides(args)
     result = run_planner(scenario, quiet=args.quiet)
     smoothed = smooth(result)
-    checks = check(result, smoothed=smoothed)
-    document = PlanDocument.of(result, smoothed, checks)
+    climb_out = takeoff(result)
+    end = ending(result)
+    checks = check(result, smoothed=smoothed, climb_out=climb_out)
+    document = PlanDocument.of(result, smoothed, checks, climb_out=climb_out, ending=end)
     written = write_plan_outputs(document, args.out)
     if not args.quiet:
         print(summary(result))
+        print(ends_summary(climb_out, end, checks))
         if not checks.passed:
             print(checks.table(failures_only=True))
         print(f"wrote {', '.join(str(p) for p in written)}")

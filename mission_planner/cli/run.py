@@ -37,11 +37,11 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     scenario = scenario_with_overrides(args)
     spec = simulation_spec_from(args, scenario)  # bad options refused before planning
-    from flightsim.envelope import check_envelope  # JSBSim only for this command
+    from flightsim.airframes import airframe_for  # JSBSim only for this command
 
-    # A vehicle the airframe cannot fly is refused before planning, not after.
+    # A vehicle no airframe can fly is refused before planning, not after.
     ends = (scenario.start[2] * scenario.scale, scenario.goal[2] * scenario.scale)
-    check_envelope(scenario, spec.aircraft, ends)
+    airframe_for(scenario, spec.aircraft, altitudes_m=ends, autopilot_bank_deg=spec.max_bank_deg)
     result, document, _ = plan_and_write(args, scenario)
     out = Path(args.out)
     if not document.flyable:

@@ -1,20 +1,30 @@
-"""`uavplan validate MISSION --scenario S --out DIR`: fly the mission file in JSBSim and
-score it; exit 0 when it passed, 1 when it entered a threat, went below the minimum height
-above terrain or did not complete, 2 for bad input.
+"""`uavplan validate MISSION --scenario S --out DIR [--monte-carlo N]`: fly the mission
+file in JSBSim and score it (and, with --monte-carlo, fly it N more times in drawn wind,
+turbulence and initial conditions); exit 0 when every flight passed, 1 when one entered a
+threat, went below the minimum height above terrain or did not complete, 2 for bad input.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from mission_planner.errors import UserError
 from mission_planner.mission.formats import read_mission
 from mission_planner.mission.plan_file import PlanDocument, read_plan_json
 from mission_planner.planning.scenario import Scenario, load_scenario
 from mission_planner.planning.sections import SimulationSpec
 
+if TYPE_CHECKING:
+    from flightsim.montecarlo import MonteCarloResult
+    from mission_planner.mission.model import Mission
+
 KNOT = 0.514444
+MAX_FLIGHTS = 10_000  # flightsim.montecarlo.MAX_FLIGHTS, without loading JSBSim to parse
+FAILED_FLIGHTS_SHOWN = 5
 
 
 def register(subparsers: Any) -> None:
@@ -25,7 +35,10 @@ def register(subparsers: Any) -> None:
         "L1 guidance and TECS, then score it against the smoothed planned path: cross-track "
         "and altitude error, threat exposure, height above terrain, waypoints reached. "
         "Writes DIR/validation.json and DIR/flight.csv. Wind and turbulence default to the "
-        "scenario's simulation: section. Exit 0 passed, 1 failed, 2 bad input.",
+        "scenario's simulation: section. With --monte-carlo N, N more flights in wind, "
+        "turbulence and initial conditions drawn from simulation.monte_carlo, their "
+        "distribution and failure rates under monte_carlo in validation.json. Exit 0 "
+        "passed (every flight), 1 failed, 2 bad input.",
     )
     parser.add_argument("mission", metavar="MISSION", help="a .plan or .waypoints file")
     parser.add_argument("--scenario", required=True, metavar="SCENARIO_YAML")
@@ -36,8 +49,57 @@ def register(subparsers: Any) -> None:
         "there is one, else the mission's waypoints smoothed to the turn radius)",
     )
     add_simulation_options(parser)
+    add_monte_carlo_options(parser)
     parser.add_argument("--out", required=True, metavar="DIR")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(func=run)
+
+
+def add_monte_carlo_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--monte-carlo",
+        type=int,
+        metavar="N",
+        help=f"also fly N (1 to {MAX_FLIGHTS}) flights with wind, turbulence and initial "
+        "conditions drawn from the scenario's simulation.monte_carlo ranges",
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        metavar="K",
+        help="parallel processes for the Monte-Carlo flights (default: the CPUs "
+        "available, at most 8); the results do not depend on it",
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class MonteCarloOptions:
+    flights: int
+    workers: int
+    quiet: bool
+
+
+def monte_carlo_options(args: argparse.Namespace) -> MonteCarloOptions | None:
+    """--monte-carlo and --workers checked (exit 2 before anything is flown); None when
+    no Monte-Carlo flights were asked for."""
+    flights, workers = args.monte_carlo, args.workers
+    if flights is not None and not 1 <= flights <= MAX_FLIGHTS:
+        raise UserError(
+            f"expected a number of flights from 1 to {MAX_FLIGHTS}, got {flights}",
+            path="command line",
+            field="--monte-carlo",
+        )
+    if workers is not None and workers < 1:
+        raise UserError(
+            f"expected an integer >= 1, got {workers}", path="command line", field="--workers"
+        )
+    if flights is None:
+        return None
+    from mission_planner.study.experiments import default_workers
+
+    return MonteCarloOptions(
+        flights=flights, workers=workers or default_workers(), quiet=bool(args.quiet)
+    )
 
 
 def add_simulation_options(parser: argparse.ArgumentParser, *, seed_flag: str = "--seed") -> None:
@@ -73,13 +135,24 @@ def validate_and_write(
     spec: SimulationSpec,
     plan: PlanDocument | None,
     out: Path,
+    *,
+    monte_carlo: MonteCarloOptions | None = None,
 ) -> int:
-    """Fly, score, write validation.json and flight.csv, print the result; the exit code."""
+    """Fly, score (and fly the Monte-Carlo flights), write validation.json and flight.csv,
+    print the result; the exit code."""
     # flightsim is imported here so the rest of the CLI does not load JSBSim.
     from flightsim.report import write_validation
     from flightsim.validate import summary, validate
 
-    result = validate(read_mission(mission_path), scenario, spec, plan=plan)
+    mission = read_mission(mission_path)
+    result = validate(mission, scenario, spec, plan=plan)
+    extra: dict[str, Any] = {}
+    varied = None
+    if monte_carlo is not None:
+        from flightsim.montecarlo import summary_dict
+
+        varied = _fly_monte_carlo(mission, scenario, spec, plan, monte_carlo)
+        extra["monte_carlo"] = summary_dict(varied)
     json_path, csv_path = write_validation(
         out,
         result.log,
@@ -87,17 +160,76 @@ def validate_and_write(
         mission_file=str(mission_path),
         scenario_file=scenario.source,
         reference=result.reference_source,
+        **extra,
     )
     print(summary(result))
     print(f"wrote {json_path} and {csv_path}")
     for failure in result.report.failures:
         print(f"FAILED: {failure}")
-    return 0 if result.report.passed else 1
+    if varied is not None:
+        _print_monte_carlo(varied)
+    passed = result.report.passed and (varied is None or varied.failed == 0)
+    return 0 if passed else 1
+
+
+def _fly_monte_carlo(
+    mission: Mission,
+    scenario: Scenario,
+    spec: SimulationSpec,
+    plan: PlanDocument | None,
+    options: MonteCarloOptions,
+) -> MonteCarloResult:
+    from flightsim.montecarlo import FlightOutcome, run_monte_carlo
+
+    bar: Any = None
+    if not options.quiet and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=options.flights, desc="Monte-Carlo", unit="flight")
+
+    def progress(outcome: FlightOutcome) -> None:
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(f"flight {outcome.draw.index}")
+
+    try:
+        return run_monte_carlo(
+            mission,
+            scenario,
+            spec,
+            options.flights,
+            plan=plan,
+            workers=options.workers,
+            progress=progress,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _print_monte_carlo(varied: MonteCarloResult) -> None:
+    from flightsim.montecarlo import summary
+
+    print(summary(varied))
+    failed = [o for o in varied.outcomes if not o.passed]
+    for o in failed[:FAILED_FLIGHTS_SHOWN]:
+        d = o.draw
+        print(
+            f"FAILED: Monte-Carlo flight {d.index} (wind {d.wind_speed_m_s:.1f} m/s from "
+            f"{d.wind_from_deg:.0f} deg, turbulence {d.turbulence} seed {d.turbulence_seed}, "
+            f"heading {d.heading_offset_deg:+.1f} deg, speed {d.speed_offset_m_s:+.1f} m/s): "
+            + "; ".join(o.failures)
+        )
+    if len(failed) > FAILED_FLIGHTS_SHOWN:
+        print(f"... and {len(failed) - FAILED_FLIGHTS_SHOWN} more (validation.json monte_carlo)")
 
 
 def run(args: argparse.Namespace) -> int:
+    monte_carlo = monte_carlo_options(args)
     scenario = load_scenario(args.scenario)
     spec = simulation_spec_from(args, scenario)
     plan_path = Path(args.plan) if args.plan else Path(args.mission).with_name("plan.json")
     plan = read_plan_json(plan_path) if args.plan or plan_path.exists() else None
-    return validate_and_write(Path(args.mission), scenario, spec, plan, Path(args.out))
+    return validate_and_write(
+        Path(args.mission), scenario, spec, plan, Path(args.out), monte_carlo=monte_carlo
+    )

@@ -8,7 +8,6 @@ an ArduPlane-style autopilot then starts its turn where the smoothed path's arc 
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -31,8 +30,9 @@ from mission_planner.mission.model import (
 )
 from mission_planner.mission.params import eas_from_tas, write_mission_params
 from mission_planner.mission.plan_file import PlanDocument, write_plan_json
-from mission_planner.path.ending import place_loiter
+from mission_planner.path.ending import Ending, choose_ending, land_approach
 from mission_planner.path.fillet import corners
+from mission_planner.path.takeoff import takeoff_height_m
 from mission_planner.planning.planner import PlanResult
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.sections import (
@@ -139,13 +139,9 @@ def build_mission_from(
         return {"latitude_deg": lat, "longitude_deg": lon, "altitude_m": altitude(x, y, z)}
 
     if spec.takeoff.enabled:
-        height = spec.takeoff.altitude_m or points[0, 2] - home.altitude_m
-        if height <= 0:
-            raise ScenarioError(
-                f"the start is not above home ({height:g} m): give the take-off height",
-                path=scenario.source or "<scenario>",
-                field="mission.takeoff.altitude_m",
-            )
+        # NAV_TAKEOFF holds the heading the aircraft had when it started rolling: the
+        # runway's (plan.json's takeoff.heading_deg), which the operator lines up on.
+        height = takeoff_height_m(scenario, points)
         body.append(
             {
                 "frame": mav_frame,
@@ -167,10 +163,17 @@ def build_mission_from(
             "param3": THROTTLE_NO_CHANGE,
         }
     )
+    # The ending the checks passed (mission_planner.path.ending): the loiter placed clear
+    # of the threats and the ground; an RTL only where the line home is clear.
+    ending = choose_ending(points, scenario, turn_radius_m=radius_m)
     if spec.acceptance_radius_m is not None:
         radii = [spec.acceptance_radius_m] * len(points)
     else:
         radii = fillet_acceptance_radii_m(points, radius_m, firmware=flavour)
+        if ending.circle is not None and ending.circle.moved:
+            # The goal lies on the loiter circle: fly to it (its finish line) before
+            # turning onto the circle, not from the default turn distance before it.
+            radii[-1] = 1.0
     for (x, y, z), accept in zip(points, radii, strict=True):
         body.append(
             {
@@ -180,7 +183,7 @@ def build_mission_from(
                 **at(x, y, z),
             }
         )
-    body.extend(_end_items(scenario, spec, points, radius_m, mav_frame, at))
+    body.extend(_end_items(scenario, spec, points, ending, mav_frame, at))
 
     items = [home_item(home)] if flavour is Firmware.ARDUPILOT else []
     for fields in body:
@@ -206,19 +209,18 @@ def _end_items(
     scenario: Scenario,
     spec: MissionSpec,
     points: NDArray[np.float64],
-    radius_m: float,
+    ending: Ending,
     mav_frame: MavFrame,
     at: Any,
 ) -> list[dict[str, Any]]:
     end = spec.end
-    gx, gy, gz = points[-1]
-    if isinstance(end, LoiterEnd):
-        # Around the goal, or one radius from it where that circle would cross a threat or
-        # the ground: the circle the checks passed (mission_planner.path.ending).
-        circle = place_loiter(points, scenario, turn_radius_m=radius_m)
+    gz = points[-1, 2]
+    if ending.circle is not None:
+        circle = ending.circle
+        loiter = end if isinstance(end, LoiterEnd) else LoiterEnd()
         cx, cy = circle.center_m
-        signed = circle.radius_m if end.clockwise else -circle.radius_m
-        if end.turns is None:
+        signed = circle.radius_m if loiter.clockwise else -circle.radius_m
+        if loiter.turns is None:
             return [
                 {
                     "frame": mav_frame,
@@ -231,14 +233,15 @@ def _end_items(
             {
                 "frame": mav_frame,
                 "command": MavCmd.NAV_LOITER_TURNS,
-                "param1": end.turns,
+                "param1": loiter.turns,
                 "param3": signed,
                 **at(cx, cy, gz),
             }
         ]
     if isinstance(end, RtlEnd):
         return [{"frame": MavFrame.MISSION, "command": MavCmd.NAV_RETURN_TO_LAUNCH}]
-    glide_deg = math.degrees(math.atan2(end.approach_altitude_m, end.approach_distance_m))
+    landing = land_approach(points, scenario)
+    glide_deg = landing.glide_deg
     if glide_deg > scenario.vehicle.max_dive_deg:
         raise ScenarioError(
             f"the approach descends at {glide_deg:.1f} deg, steeper than vehicle.max_dive_deg "
@@ -247,14 +250,7 @@ def _end_items(
             field="mission.end.approach_altitude_m",
         )
     home_z = scenario.frame.home.altitude_m
-    if end.heading_deg is None:
-        dx, dy = -gx, -gy  # from the goal towards home (the landing point)
-        norm = math.hypot(dx, dy) or 1.0
-        ux, uy = dx / norm, dy / norm
-    else:
-        ux, uy = math.sin(math.radians(end.heading_deg)), math.cos(math.radians(end.heading_deg))
-    ax, ay = -ux * end.approach_distance_m, -uy * end.approach_distance_m
-    approach = at(ax, ay, home_z + end.approach_altitude_m)
+    approach = at(*landing.approach_m)
     return [
         {"frame": mav_frame, "command": MavCmd.DO_LAND_START, **approach},
         {"frame": mav_frame, "command": MavCmd.NAV_WAYPOINT, **approach},

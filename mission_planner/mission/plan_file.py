@@ -18,7 +18,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from mission_planner.errors import MissionFileError
 from mission_planner.fileio import write_json_atomic
+from mission_planner.path.ending import Ending
 from mission_planner.path.flyable import AltitudeProfile, CheckReport, SmoothPath
+from mission_planner.path.takeoff import ClimbOut
 from mission_planner.planning.planner import PlanResult
 from mission_planner.planning.scenario import PlannerSpec, Scenario, parse_scenario
 
@@ -51,6 +53,80 @@ class FrameRecord(_Doc):
     longitude_deg: Annotated[float, Field(ge=-180, le=180)]
     altitude_m: float
     metres_per_unit: Annotated[float, Field(gt=0)]
+
+
+def _local_points(value: tuple[Point3, ...] | None) -> tuple[Point3, ...] | None:
+    if value is None:
+        return value
+    if len(value) < 2:
+        raise ValueError("a path needs at least two points")
+    if len(value) > MAX_PATH_POINTS:
+        raise ValueError(f"more than {MAX_PATH_POINTS} points")
+    for i, (x, y, z) in enumerate(value):
+        if max(abs(x), abs(y)) > MAX_OFFSET_M or not MIN_ALTITUDE_M <= z <= MAX_ALTITUDE_M:
+            raise ValueError(
+                f"point {i} ({x:.6g}, {y:.6g}, {z:.6g}) m is outside the local frame: "
+                f"east and north within {MAX_OFFSET_M:g} m of home, altitude "
+                f"{MIN_ALTITUDE_M:g} to {MAX_ALTITUDE_M:g} m"
+            )
+    return value
+
+
+class TakeoffRecord(_Doc):
+    """The planned take-off (mission_planner.path.takeoff): the runway heading the aircraft
+    lines up on and the climb-out reference from home to the first waypoint."""
+
+    heading_deg: Annotated[float, Field(ge=0, lt=360)]
+    chosen: bool = Field(description="True: the planner chose the heading; False: the scenario's")
+    climb_deg: Annotated[float, Field(gt=0, lt=90)]
+    takeoff_altitude_m: float = Field(description="AMSL, where NAV_TAKEOFF completes")
+    takeoff_end_m: Point3
+    climb_out_enu_m: tuple[Point3, ...] = Field(
+        description="home (on the ground), the climb, the turn and the line to the first waypoint"
+    )
+    takeoff_length_m: NonNegative | None = None
+    transit_length_m: NonNegative | None = None
+    note: str = ""
+
+    @field_validator("climb_out_enu_m")
+    @classmethod
+    def _within_the_local_frame(cls, value: tuple[Point3, ...]) -> tuple[Point3, ...]:
+        return _local_points(value) or value
+
+    @classmethod
+    def of(cls, climb_out: ClimbOut) -> TakeoffRecord:
+        return cls(
+            heading_deg=climb_out.heading_deg,
+            chosen=climb_out.chosen,
+            climb_deg=climb_out.climb_deg,
+            takeoff_altitude_m=climb_out.takeoff_altitude_m,
+            takeoff_end_m=climb_out.takeoff_end_m,
+            climb_out_enu_m=_points(climb_out.points_m),
+            takeoff_length_m=climb_out.takeoff_length_m,
+            transit_length_m=climb_out.transit_length_m,
+            note=climb_out.note,
+        )
+
+
+class EndingRecord(_Doc):
+    """The ending the mission flies (mission_planner.path.ending.choose_ending)."""
+
+    requested: Literal["loiter", "rtl", "land"]
+    chosen: Literal["loiter", "rtl", "land"]
+    reason: str = ""
+    loiter_center_enu_m: tuple[float, float] | None = None
+    loiter_radius_m: Annotated[float, Field(gt=0)] | None = None
+
+    @classmethod
+    def of(cls, ending: Ending) -> EndingRecord:
+        circle = ending.circle
+        return cls(
+            requested=ending.requested,
+            chosen=ending.chosen,
+            reason=ending.reason,
+            loiter_center_enu_m=circle.center_m if circle is not None else None,
+            loiter_radius_m=circle.radius_m if circle is not None else None,
+        )
 
 
 class PlanDocument(_Doc):
@@ -90,24 +166,14 @@ class PlanDocument(_Doc):
     path_altitude_profile: AltitudeProfile | None = None
     checks_passed: bool | None = None
     checks: tuple[dict[str, Any], ...] | None = None
+    # The planned take-off and ending (absent from files written before they were planned).
+    takeoff: TakeoffRecord | None = None
+    ending: EndingRecord | None = None
 
     @field_validator("waypoints_enu_m", "path_enu_m")
     @classmethod
     def _within_the_local_frame(cls, value: tuple[Point3, ...] | None) -> tuple[Point3, ...] | None:
-        if value is None:
-            return value
-        if len(value) < 2:
-            raise ValueError("a path needs at least two points")
-        if len(value) > MAX_PATH_POINTS:
-            raise ValueError(f"more than {MAX_PATH_POINTS} points")
-        for i, (x, y, z) in enumerate(value):
-            if max(abs(x), abs(y)) > MAX_OFFSET_M or not MIN_ALTITUDE_M <= z <= MAX_ALTITUDE_M:
-                raise ValueError(
-                    f"point {i} ({x:.6g}, {y:.6g}, {z:.6g}) m is outside the local frame: "
-                    f"east and north within {MAX_OFFSET_M:g} m of home, altitude "
-                    f"{MIN_ALTITUDE_M:g} to {MAX_ALTITUDE_M:g} m"
-                )
-        return value
+        return _local_points(value)
 
     @property
     def waypoints(self) -> NDArray[np.float64]:
@@ -135,8 +201,12 @@ class PlanDocument(_Doc):
         result: PlanResult,
         smooth: SmoothPath | None = None,
         checks: CheckReport | None = None,
+        *,
+        climb_out: ClimbOut | None = None,
+        ending: Ending | None = None,
     ) -> PlanDocument:
-        """The document for a planner result, with the smoothed path and the checks."""
+        """The document for a planner result, with the smoothed path, the checks, the
+        take-off's climb-out and the ending, those given."""
         scenario = result.scenario
         s = scenario.scale
         vehicle = scenario.vehicle.model_dump()
@@ -186,6 +256,10 @@ class PlanDocument(_Doc):
         if checks is not None:
             fields["checks_passed"] = checks.passed
             fields["checks"] = tuple(checks.to_json())
+        if climb_out is not None:
+            fields["takeoff"] = TakeoffRecord.of(climb_out)
+        if ending is not None:
+            fields["ending"] = EndingRecord.of(ending)
         return cls.model_validate(fields)
 
 

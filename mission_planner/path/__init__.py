@@ -10,6 +10,15 @@ from mission_planner import lazy_exports
 _NAMES: dict[str, str] = {
     "smooth": "mission_planner.path.stage",
     "check": "mission_planner.path.stage",
+    "takeoff": "mission_planner.path.stage",
+    "ending": "mission_planner.path.stage",
+    "ClimbOut": "mission_planner.path.takeoff",
+    "plan_climb_out": "mission_planner.path.takeoff",
+    "check_climb_out": "mission_planner.path.takeoff",
+    "Ending": "mission_planner.path.ending",
+    "choose_ending": "mission_planner.path.ending",
+    "check_ending": "mission_planner.path.ending",
+    "check_fence_failsafe": "mission_planner.path.ending",
     "smooth_path": "mission_planner.path.flyable",
     "check_path": "mission_planner.path.flyable",
     "check_smoothed": "mission_planner.path.flyable",
@@ -26,6 +35,12 @@ __all__ = sorted(_NAMES)
 __getattr__, __dir__ = lazy_exports(__name__, _NAMES)
 
 if TYPE_CHECKING:
+    from mission_planner.path.ending import (
+        Ending,
+        check_ending,
+        check_fence_failsafe,
+        choose_ending,
+    )
     from mission_planner.path.fillet import (
         Section,
         SmoothPath,
@@ -41,4 +56,5 @@ if TYPE_CHECKING:
         smooth_path,
     )
     from mission_planner.path.geometry import point_segment_distance
-    from mission_planner.path.stage import check, smooth
+    from mission_planner.path.stage import check, ending, smooth, takeoff
+    from mission_planner.path.takeoff import ClimbOut, check_climb_out, plan_climb_out

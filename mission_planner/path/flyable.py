@@ -57,7 +57,8 @@ __all__ = (
     "terrain_sample_spacing_m",
 )
 
-Kind = Literal["waypoint", "segment", "path", "ending"]
+Kind = Literal["waypoint", "segment", "path", "takeoff", "ending", "failsafe"]
+Severity = Literal["check", "note"]
 
 # quantity -> (unit, sense): "max" means value <= limit passes, "min" means value >= limit.
 QUANTITIES: dict[str, tuple[str, Literal["max", "min"]]] = {
@@ -73,6 +74,16 @@ QUANTITIES: dict[str, tuple[str, Literal["max", "min"]]] = {
     "loiter_agl_min": ("m", "min"),
     "rtl_threat_clearance": ("m", "min"),
     "rtl_agl_min": ("m", "min"),
+    "land_threat_clearance": ("m", "min"),
+    "land_agl_min": ("m", "min"),
+    "land_final_clearance": ("m", "min"),
+    "land_dive_angle": ("deg", "max"),
+    "takeoff_threat_clearance": ("m", "min"),
+    "takeoff_climb_clearance": ("m", "min"),
+    "takeoff_agl_min": ("m", "min"),
+    "takeoff_climb_angle": ("deg", "max"),
+    "takeoff_dive_angle": ("deg", "max"),
+    "fence_rtl_threat_clearance": ("m", "min"),
 }
 
 
@@ -82,7 +93,9 @@ class CheckEntry:
 
     `index` is the waypoint index (kind "waypoint"), the segment index k for the segment
     from waypoint k to k + 1 ("segment"), or the sample index of the worst sample of the
-    smoothed path ("path"). `threat` names the threat for "threat_clearance" entries.
+    smoothed path ("path"); take-off entries are at the first waypoint (0), ending
+    entries at the goal. `threat` names the threat for the threat entries. A "note" is
+    measured and shown like a check but never makes the plan fail (`CheckReport.passed`).
     """
 
     kind: Kind
@@ -93,6 +106,12 @@ class CheckEntry:
     unit: str
     passed: bool
     threat: int | None = None
+    severity: Severity = "check"
+
+    @property
+    def blocking(self) -> bool:
+        """A failure of this entry makes the plan not flyable (every entry but a note)."""
+        return self.severity == "check"
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -106,11 +125,20 @@ class CheckEntry:
         }
         if self.threat is not None:
             out["threat"] = self.threat
+        if self.severity != "check":
+            out["severity"] = self.severity
         return out
 
 
 def entry(
-    kind: Kind, index: int, quantity: str, value: float, limit: float, threat: int | None = None
+    kind: Kind,
+    index: int,
+    quantity: str,
+    value: float,
+    limit: float,
+    threat: int | None = None,
+    *,
+    severity: Severity = "check",
 ) -> CheckEntry:
     unit, sense = QUANTITIES[quantity]
     slack = _REL_TOL * abs(limit) + 1e-12
@@ -124,6 +152,7 @@ def entry(
         unit=unit,
         passed=bool(passed),
         threat=threat,
+        severity=severity,
     )
 
 
@@ -135,11 +164,20 @@ class CheckReport:
 
     @property
     def passed(self) -> bool:
-        return all(e.passed for e in self.entries)
+        """Every check passes (notes aside)."""
+        return all(e.passed or not e.blocking for e in self.entries)
 
     @property
     def failures(self) -> tuple[CheckEntry, ...]:
-        return tuple(e for e in self.entries if not e.passed)
+        """The checks that fail (notes are never failures)."""
+        return tuple(e for e in self.entries if not e.passed and e.blocking)
+
+    @property
+    def notes(self) -> tuple[CheckEntry, ...]:
+        return tuple(e for e in self.entries if not e.blocking)
+
+    def of_kind(self, *kinds: Kind) -> CheckReport:
+        return CheckReport(entries=tuple(e for e in self.entries if e.kind in kinds))
 
     def to_json(self) -> list[dict[str, Any]]:
         """The entries as plain dicts, as stored under `checks` in plan.json."""
@@ -149,8 +187,9 @@ class CheckReport:
         return CheckReport(entries=self.entries + other.entries)
 
     def table(self, *, failures_only: bool = False) -> str:
-        """A fixed-width text table, one line per entry (or per failing entry)."""
-        rows = self.failures if failures_only else self.entries
+        """A fixed-width text table, one line per entry (or per failing entry and note
+        whose limit is broken)."""
+        rows = tuple(e for e in self.entries if not (failures_only and e.passed))
         header = ("kind", "index", "quantity", "value", "", "limit", "unit", "result")
         lines = [header]
         for e in rows:
@@ -165,7 +204,7 @@ class CheckReport:
                     sense,
                     _number(e.limit),
                     e.unit,
-                    "pass" if e.passed else "FAIL",
+                    _result(e),
                 )
             )
         widths = [max(len(row[c]) for row in lines) for c in range(len(header))]
@@ -178,6 +217,12 @@ class CheckReport:
             ]
             out.append("  ".join(cells).rstrip())
         return "\n".join(out)
+
+
+def _result(e: CheckEntry) -> str:
+    if not e.blocking:
+        return "note: clear" if e.passed else "note: breaks it"
+    return "pass" if e.passed else "FAIL"
 
 
 def _number(value: float) -> str:

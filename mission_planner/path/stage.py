@@ -1,16 +1,24 @@
-"""The path stage's two doors: smooth a planned path and check it, from a planner result,
-a plan.json read back, or bare waypoints with their scenario."""
+"""The path stage's doors: smooth a planned path, plan its take-off and its ending, and
+check it all, from a planner result, a plan.json read back, or bare waypoints with their
+scenario."""
 
 from __future__ import annotations
 
+from types import EllipsisType
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mission_planner.path.ending import check_ending
+from mission_planner.path.ending import (
+    Ending,
+    check_ending,
+    check_fence_failsafe,
+    choose_ending,
+)
 from mission_planner.path.flyable import CheckReport, SmoothPath, check_path, check_smoothed
 from mission_planner.path.flyable import smooth_path as _smooth_path
+from mission_planner.path.takeoff import ClimbOut, check_climb_out, plan_climb_out
 from mission_planner.planning.planner import PlanResult
 from mission_planner.planning.scenario import Scenario
 
@@ -41,19 +49,40 @@ def smooth(
     return _smooth_path(waypoints, scenario)
 
 
+def takeoff(
+    plan: PlanResult | PlanDocument | ArrayLike, scenario: Scenario | None = None
+) -> ClimbOut | None:
+    """The planned take-off: the runway heading (the scenario's, or chosen clear of the
+    threats and the terrain) and the climb-out to the first waypoint; None without one."""
+    waypoints, scenario = _waypoints_and_scenario(plan, scenario)
+    return plan_climb_out(scenario, waypoints)
+
+
+def ending(plan: PlanResult | PlanDocument | ArrayLike, scenario: Scenario | None = None) -> Ending:
+    """The ending the mission flies: the one asked for, or a loiter where an RTL's line
+    home is not clear, and why."""
+    waypoints, scenario = _waypoints_and_scenario(plan, scenario)
+    return choose_ending(waypoints, scenario)
+
+
 def check(
     plan: PlanResult | PlanDocument | ArrayLike,
     scenario: Scenario | None = None,
     *,
     smoothed: SmoothPath | None = None,
+    climb_out: ClimbOut | EllipsisType | None = ...,
 ) -> CheckReport:
     """Every check: the waypoints and segments against the vehicle's limits, the smoothed
-    path's worst samples (smoothed here unless given), and the ending (the final loiter
-    circle where it will be flown, or the line home of an RTL)."""
+    path's worst samples (smoothed here unless given), the take-off's climb-out (planned
+    here unless given), the ending (the final loiter circle where it will be flown, the
+    line home of an RTL, the land sequence), and the fence failsafe's line home (a note)."""
     waypoints, scenario = _waypoints_and_scenario(plan, scenario)
     path = smoothed if smoothed is not None else _smooth_path(waypoints, scenario)
+    climb = plan_climb_out(scenario, waypoints) if climb_out is ... else climb_out
     return (
         check_path(waypoints, scenario)
         + check_smoothed(path, scenario)
+        + check_climb_out(climb, scenario)
         + check_ending(waypoints, scenario)
+        + check_fence_failsafe(path.points_enu_m, scenario)
     )

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from mission_planner.mission.model import Firmware
 
@@ -30,6 +30,15 @@ class TakeoffSpec(_Model):
         default=None, description="height above home; default: the start's height above home"
     )
     pitch_deg: Annotated[float, Field(ge=0, le=45)] = 15.0
+    heading_deg: Annotated[float, Field(ge=0, lt=360)] | None = Field(
+        default=None,
+        description="the runway heading, degrees clockwise from north; default: the planner "
+        "chooses one whose climb-out clears every threat and the terrain",
+    )
+    climb_deg: Annotated[float, Field(gt=0, lt=60)] | None = Field(
+        default=None,
+        description="the climb gradient the climb-out check assumes; default vehicle.max_climb_deg",
+    )
 
 
 class LoiterEnd(_Model):
@@ -72,11 +81,41 @@ class MissionSpec(_Model):
     firmware: Firmware = Firmware.ARDUPILOT
 
 
+class MonteCarloSpec(_Model):
+    """`simulation.monte_carlo`: the ranges `uavplan validate --monte-carlo N` draws each
+    flight's wind, turbulence and initial conditions from (uniformly; docs/flightsim.md).
+    Each range is `[low, high]` within the bounds of the `simulation:` field it varies."""
+
+    wind_speed_m_s: tuple[
+        Annotated[float, Field(ge=0, le=40)], Annotated[float, Field(ge=0, le=40)]
+    ] = (0.0, 8.0)
+    # Up to 360 so that [0, 360] is every direction; a drawn 360 is flown as 0.
+    wind_from_deg: tuple[
+        Annotated[float, Field(ge=0, le=360)], Annotated[float, Field(ge=0, le=360)]
+    ] = (0.0, 360.0)
+    turbulence: Annotated[tuple[Turbulence, ...], Field(min_length=1)] = ("none", "light")
+    heading_offset_deg: tuple[
+        Annotated[float, Field(ge=-45, le=45)], Annotated[float, Field(ge=-45, le=45)]
+    ] = (-10.0, 10.0)
+    speed_offset_m_s: tuple[
+        Annotated[float, Field(ge=-10, le=10)], Annotated[float, Field(ge=-10, le=10)]
+    ] = (-2.0, 2.0)
+    seed: Annotated[int, Field(ge=0, lt=2**63)] = 1
+    confidence: Annotated[float, Field(gt=0, lt=1)] = 0.95
+
+    @field_validator("wind_speed_m_s", "wind_from_deg", "heading_offset_deg", "speed_offset_m_s")
+    @classmethod
+    def _ordered(cls, value: tuple[float, float]) -> tuple[float, float]:
+        if value[0] > value[1]:
+            raise ValueError(f"expected [low, high] with low <= high, got {list(value)}")
+        return value
+
+
 class SimulationSpec(_Model):
     """The scenario's `simulation:` section: how a mission is flown in JSBSim
     (docs/flightsim.md). Wind is steady, given as where it blows from."""
 
-    aircraft: Literal["c172p"] = "c172p"
+    aircraft: Literal["auto", "c172p", "J3Cub"] = "auto"  # flightsim/airframes.py
     wind_speed_m_s: Annotated[float, Field(ge=0, le=40)] = 0.0
     wind_from_deg: Annotated[float, Field(ge=0, lt=360)] = 0.0
     turbulence: Turbulence = "none"
@@ -93,3 +132,17 @@ class SimulationSpec(_Model):
         "sizes the turns, the difference is the headroom for wind and gusts",
     )
     log_rate_hz: Annotated[float, Field(gt=0, le=100)] = 10.0
+    guidance: Literal["arduplane", "fillet"] = Field(
+        "arduplane",
+        description="arduplane: the whole flight as ArduPlane's AUTO flies it (take-off, "
+        "waypoint switching, L1, TECS, the ending); fillet: the legs only, along the "
+        "smoothed path (docs/flightsim.md)",
+    )
+    # Initial conditions a Monte-Carlo flight varies (0 for the nominal flight).
+    heading_offset_deg: Annotated[float, Field(ge=-45, le=45)] = Field(
+        0.0, description="the aircraft's heading at the start, off the runway heading"
+    )
+    speed_offset_m_s: Annotated[float, Field(ge=-10, le=10)] = Field(
+        0.0, description="the airspeed at an airborne start, off the commanded one"
+    )
+    monte_carlo: MonteCarloSpec = MonteCarloSpec()

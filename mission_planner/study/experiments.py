@@ -28,7 +28,7 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,6 +51,7 @@ CMA_SIGMA0 = 0.3  # initial step size, in the unit box (about a third of each ra
 CMA_STALL_GENERATIONS = 40  # restart CMA-ES after this many generations without progress
 
 Array = NDArray[np.float64]
+R = TypeVar("R")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -355,25 +356,47 @@ def run_all(
 ) -> list[RunResult]:
     """Every algorithm on every seed, in `workers` processes; results in (algorithm,
     seed) order whatever order they finished in."""
-    tasks = [(a, s) for a in algorithms for s in seeds]
-    results: dict[tuple[str, int], RunResult] = {}
+    tasks = [(a, s, budget) for a in algorithms for s in seeds]
+    return map_in_processes(
+        _work,
+        tasks,
+        workers=workers,
+        initializer=_init_worker,
+        initargs=(scenario,),
+        progress=progress,
+    )
+
+
+def map_in_processes(
+    work: Callable[..., R],
+    tasks: Sequence[tuple[Any, ...]],
+    *,
+    workers: int,
+    initializer: Callable[..., None],
+    initargs: tuple[Any, ...] = (),
+    progress: Callable[[R], None] | None = None,
+) -> list[R]:
+    """`work(*task)` for every task in `workers` processes, each set up once by
+    `initializer(*initargs)` (in this process when `workers` <= 1); the results in the
+    tasks' order whatever order they finished in, `progress` called as each finishes."""
     if workers <= 1:
-        _init_worker(scenario)
-        for a, s in tasks:
-            results[(a, s)] = r = _work(a, s, budget)
+        initializer(*initargs)
+        done = []
+        for task in tasks:
+            done.append(r := work(*task))
             if progress is not None:
                 progress(r)
-    else:
-        with ProcessPoolExecutor(
-            max_workers=workers, initializer=_init_worker, initargs=(scenario,)
-        ) as pool:
-            futures = [pool.submit(_work, a, s, budget) for a, s in tasks]
-            for future in as_completed(futures):
-                r = future.result()
-                results[(r.algorithm, r.seed)] = r
-                if progress is not None:
-                    progress(r)
-    return [results[t] for t in tasks]
+        return done
+    results: dict[int, R] = {}
+    with ProcessPoolExecutor(
+        max_workers=workers, initializer=initializer, initargs=initargs
+    ) as pool:
+        futures = {pool.submit(work, *task): i for i, task in enumerate(tasks)}
+        for future in as_completed(futures):
+            results[futures[future]] = r = future.result()
+            if progress is not None:
+                progress(r)
+    return [results[i] for i in range(len(tasks))]
 
 
 # -- statistics --------------------------------------------------------------------------

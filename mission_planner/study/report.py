@@ -1,6 +1,7 @@
 """DIR/report.html: one self-contained page (plotly's JavaScript embedded, works offline)
-showing a plan in 3-D over its terrain and threats, with its flight when there is one,
-and the cost terms, checks and flight metrics as tables."""
+showing what an operator looks at before the numbers: the plan in 3-D and from above, the
+altitude profile and cross-track error of its flight by phase, the checks tightest first;
+then the cost terms, constraints, flight metrics and per-phase metrics as tables."""
 
 from __future__ import annotations
 
@@ -10,15 +11,19 @@ import io
 import json
 import math
 import os
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from mission_planner.errors import MissionFileError
 from mission_planner.fileio import write_text_atomic
 from mission_planner.mission.plan_file import PlanDocument, read_plan_json
+from mission_planner.path.flyable import QUANTITIES
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.terrain import Terrain
 
@@ -26,7 +31,20 @@ Array = NDArray[np.float64]
 
 REPORT_NAME = "report.html"
 TERRAIN_NODES = 90  # per side of the terrain surface: detail enough, a page of modest size
+# Per trace of the flown track: an hour's flight logged at 10 Hz stays a page of modest size.
+MAX_TRACE_POINTS = 3000
+# A passing check this close to its limit (a fraction of the limit) stays in view.
+TIGHT_FRACTION = 0.05
+# A flown sample farther than this from the planned path has no planned altitude beside it.
+STATION_TOLERANCE_M = 100.0
 _FLIGHT_COLUMNS = ("x_m", "y_m", "z_m")
+PHASE_COLOURS = {
+    "takeoff": "seagreen",
+    "transit": "mediumpurple",
+    "legs": "darkorange",
+    "ending": "teal",
+}
+_OTHER_COLOURS = ("sienna", "slategray", "olive", "deeppink")
 
 
 # -- reading the run directory -------------------------------------------------------
@@ -46,8 +64,19 @@ def _read_json(path: Path) -> dict[str, Any]:
     return data
 
 
-def read_flight_csv(path: str | os.PathLike[str]) -> Array:
-    """The flown positions (x_m, y_m, z_m) of a flight.csv written by `uavplan validate`."""
+@dataclass(frozen=True, kw_only=True, eq=False)
+class FlightTrack:
+    """The columns of a flight.csv the report draws; those an older file lacks are None."""
+
+    position_m: Array  # (N, 3) x east, y north, z AMSL
+    time_s: Array | None = None
+    cross_track_m: Array | None = None
+    phase: tuple[str, ...] | None = None  # per sample: takeoff, transit, legs, ending
+
+
+def read_flight_track(path: str | os.PathLike[str]) -> FlightTrack:
+    """The flown positions of a flight.csv written by `uavplan validate`, with its times,
+    cross-track errors and phases when the file has those columns."""
     source = str(path)
     try:
         text = Path(path).read_text(encoding="utf-8")
@@ -63,8 +92,10 @@ def read_flight_csv(path: str | os.PathLike[str]) -> Array:
             f"header lacks column(s) {', '.join(missing)} (found {', '.join(header)})",
             path=source,
         )
-    cols = [header.index(c) for c in _FLIGHT_COLUMNS]
-    rows = []
+    numeric = [c for c in (*_FLIGHT_COLUMNS, "time_s", "cross_track_error_m") if c in header]
+    cols = [header.index(c) for c in numeric]
+    phase_col = header.index("phase") if "phase" in header else None
+    rows, phases = [], []
     for number, row in enumerate(reader, start=2):
         if not row:
             continue
@@ -72,13 +103,180 @@ def read_flight_csv(path: str | os.PathLike[str]) -> Array:
             rows.append([float(row[c]) for c in cols])
         except (ValueError, IndexError):
             raise MissionFileError(
-                f"line {number}: expected numbers in columns {', '.join(_FLIGHT_COLUMNS)}",
+                f"line {number}: expected numbers in columns {', '.join(numeric)}",
                 path=source,
             ) from None
-    points = np.asarray(rows, dtype=float).reshape(-1, 3)
-    if not np.isfinite(points).all():
-        raise MissionFileError("positions must be finite numbers", path=source)
-    return points
+        if phase_col is not None:
+            phases.append(row[phase_col].strip() if phase_col < len(row) else "")
+    table = np.asarray(rows, dtype=float).reshape(-1, len(cols))
+    column = {name: table[:, i] for i, name in enumerate(numeric)}
+    # The cross-track error may be nan: a phase flown without a reference to measure it by.
+    timed = [c for c in numeric if c != "cross_track_error_m"]
+    if not all(np.isfinite(column[c]).all() for c in timed):
+        raise MissionFileError(f"{', '.join(timed)} must be finite numbers", path=source)
+    return FlightTrack(
+        position_m=table[:, :3],
+        time_s=column.get("time_s"),
+        cross_track_m=column.get("cross_track_error_m"),
+        phase=tuple(phases) if phase_col is not None and any(phases) else None,
+    )
+
+
+def read_flight_csv(path: str | os.PathLike[str]) -> Array:
+    """The flown positions (x_m, y_m, z_m) of a flight.csv written by `uavplan validate`."""
+    return read_flight_track(path).position_m
+
+
+def _number(value: Any) -> float | None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    return float(value) if math.isfinite(value) else None
+
+
+def _points(value: Any, width: int) -> Array | None:
+    """A list of `width`-long lists of finite numbers as an array, else None."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    if array.ndim != 2 or array.shape[1] != width or not np.isfinite(array).all():
+        return None
+    return array
+
+
+@dataclass(frozen=True, kw_only=True)
+class Takeoff:
+    """plan.json's `takeoff` record, as far as it could be read."""
+
+    heading_deg: float | None
+    climb_out_enu_m: Array | None
+
+
+def takeoff_of(record: Any) -> Takeoff | None:
+    """The take-off heading and climb-out of a raw plan.json `takeoff` record; None if it
+    has neither in a usable form (a plan.json written before the record existed)."""
+    if not isinstance(record, dict):
+        return None
+    heading = _number(record.get("heading_deg"))
+    climb = _points(record.get("climb_out_enu_m"), 3)
+    if climb is not None and len(climb) < 2:
+        climb = None
+    if heading is None and climb is None:
+        return None
+    return Takeoff(heading_deg=heading, climb_out_enu_m=climb)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Ending:
+    """validation.json's `ending`: how the flight ended, and its loiter circle if any."""
+
+    kind: str
+    center_m: tuple[float, float] | None
+    radius_checked_m: float | None
+    radius_flown_m: float | None
+
+
+def ending_of(record: Any) -> Ending | None:
+    if not isinstance(record, dict):
+        return None
+    center = _points([record.get("center_m")], 2)
+    return Ending(
+        kind=str(record.get("kind", "")),
+        center_m=None if center is None else (float(center[0, 0]), float(center[0, 1])),
+        radius_checked_m=_number(record.get("radius_checked_m")),
+        radius_flown_m=_number(record.get("radius_flown_m")),
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class PhaseSpan:
+    """One phase of the flight: its times and the samples of the track it covers (`last`
+    is the first sample of the next phase, so that the pieces of the track join)."""
+
+    name: str
+    start_s: float | None
+    end_s: float | None
+    first: int
+    last: int
+
+
+def phase_records(validation: dict[str, Any] | None) -> list[dict[str, Any]] | None:
+    """validation.json's `phases`, each with a name and finite start and end times; None
+    when the file has none or they are not in that form."""
+    phases = None if validation is None else validation.get("phases")
+    if not isinstance(phases, list) or not phases:
+        return None
+    for p in phases:
+        if not isinstance(p, dict) or not isinstance(p.get("name"), str):
+            return None
+        if _number(p.get("start_s")) is None or _number(p.get("end_s")) is None:
+            return None
+    return phases
+
+
+def phase_spans(records: list[dict[str, Any]] | None, flight: FlightTrack) -> list[PhaseSpan]:
+    """The phases from validation.json's records when there are any (and the track has
+    times), else from flight.csv's `phase` column; empty when neither says."""
+    n = len(flight.position_m)
+    if n == 0:
+        return []
+    t = flight.time_s
+    if records is not None and t is not None:
+        spans = []
+        for p in records:
+            start, end = float(p["start_s"]), float(p["end_s"])
+            first = int(np.searchsorted(t, start, side="left"))
+            last = int(np.searchsorted(t, end, side="left"))
+            spans.append(PhaseSpan(
+                name=p["name"], start_s=start, end_s=end,
+                first=min(first, n - 1), last=min(last, n - 1),
+            ))  # fmt: skip
+        return spans
+    if flight.phase is None:
+        return []
+    labels = flight.phase
+    starts = [0] + [i for i in range(1, n) if labels[i] != labels[i - 1]]
+    ends = [*starts[1:], n - 1]
+    return [
+        PhaseSpan(
+            name=labels[a] or "(none)",
+            start_s=None if t is None else float(t[a]),
+            end_s=None if t is None else float(t[b]),
+            first=a,
+            last=b,
+        )
+        for a, b in zip(starts, ends, strict=True)
+    ]
+
+
+def _sample_labels(flight: FlightTrack, spans: Sequence[PhaseSpan]) -> list[str] | None:
+    """The phase of each flown sample: flight.csv's column, else from the spans."""
+    if flight.phase is not None:
+        return list(flight.phase)
+    if not spans:
+        return None
+    labels = ["(none)"] * len(flight.position_m)
+    for span in spans:
+        labels[span.first : span.last] = [span.name] * (span.last - span.first)
+    labels[spans[-1].last] = spans[-1].name
+    return labels
+
+
+def _phase_colour(name: str, names: Sequence[str]) -> str:
+    if name in PHASE_COLOURS:
+        return PHASE_COLOURS[name]
+    others = [n for n in names if n not in PHASE_COLOURS]
+    return _OTHER_COLOURS[others.index(name) % len(_OTHER_COLOURS)] if name in others else "gray"
+
+
+def _decimate(n: int, keep: Iterable[int] = (), limit: int = MAX_TRACE_POINTS) -> NDArray[np.intp]:
+    """Indices of at most `limit` of n samples, evenly spread, always with the first, the
+    last and those in `keep` (phase boundaries, the worst sample)."""
+    if n <= limit:
+        return np.arange(n, dtype=np.intp)
+    kept = np.unique(np.clip(np.fromiter(keep, dtype=np.intp), 0, n - 1))[: limit // 2]
+    base = np.linspace(0, n - 1, max(limit - len(kept), 2)).round().astype(np.intp)
+    return np.union1d(base, kept)
 
 
 def _smoothed_path(plan: PlanDocument, scenario: Scenario, waypoints: Array) -> Array | None:
@@ -112,6 +310,8 @@ def scene_figure(
     clearance margin), the planned polyline, the smoothed path and the flown track."""
     import plotly.graph_objects as go
 
+    if flown is not None:
+        flown = flown[_decimate(len(flown))]
     s = scenario.scale
     margin = scenario.vehicle.threat_margin_m
     threats = [(np.asarray(t.center) * s, t.radius * s, t.level) for t in scenario.threats]
@@ -184,6 +384,347 @@ def scene_figure(
         margin={"l": 0, "r": 0, "t": 30, "b": 0},
         height=720,
         title={"text": f"{scenario.name}: plan in 3-D"},
+    )
+    return fig
+
+
+# -- the figures seen from above, along the track and over time ------------------------
+
+
+def _circle(cx: float, cy: float, r: float) -> tuple[Array, Array]:
+    theta = np.linspace(0, 2 * np.pi, 97)
+    return cx + r * np.cos(theta), cy + r * np.sin(theta)
+
+
+def _runs(labels: Sequence[str], idx: NDArray[np.intp]) -> dict[str, list[tuple[int, int]]]:
+    """For each phase, its runs of samples as (first, last) positions in `idx`, each run
+    ending on the first sample of the next phase so that the pieces join."""
+    out: dict[str, list[tuple[int, int]]] = {}
+    names = [labels[i] for i in idx]
+    start = 0
+    for k in range(1, len(names) + 1):
+        if k == len(names) or names[k] != names[start]:
+            out.setdefault(names[start], []).append((start, min(k, len(names) - 1)))
+            start = k
+    return out
+
+
+def plan_view_figure(
+    scenario: Scenario,
+    waypoints: Array,
+    smoothed: Array | None = None,
+    flight: FlightTrack | None = None,
+    *,
+    spans: Sequence[PhaseSpan] = (),
+    takeoff: Takeoff | None = None,
+    ending: Ending | None = None,
+) -> Any:
+    """A plotly 2-D figure, x east and y north in metres on equal axes: the threat circles
+    (and at the clearance margin, dashed), the geofence, home and the take-off, the planned
+    waypoints, the smoothed path, the flown track by phase and the loiter circle."""
+    import plotly.graph_objects as go
+
+    s = scenario.scale
+    margin = scenario.vehicle.threat_margin_m
+    threats = [(np.asarray(t.center) * s, t.radius * s, t.level) for t in scenario.threats]
+    fig = go.Figure()
+    fence = scenario.mission.fence and bool(threats)
+    for k, (c, r, level) in enumerate(threats):
+        cx, cy = float(c[0]), float(c[1])
+        x, y = _circle(cx, cy, r)
+        if fence:
+            fig.add_trace(go.Scatter(
+                x=x, y=y, mode="lines", fill="toself", fillcolor="rgba(220,20,60,0.12)",
+                line={"width": 0}, name="geofence (exclusion, the threat circles)",
+                legendgroup="fence", showlegend=k == 0, hoverinfo="skip",
+            ))  # fmt: skip
+        fig.add_trace(go.Scatter(
+            x=x, y=y, mode="lines", line={"color": "crimson", "width": 2},
+            name="threat radius", legendgroup="threat", showlegend=k == 0,
+            hovertemplate=f"threat T{k + 1}: level {level:g}, radius {r:.0f} m<extra></extra>",
+        ))  # fmt: skip
+        if margin > 0:
+            x, y = _circle(cx, cy, r + margin)
+            fig.add_trace(go.Scatter(
+                x=x, y=y, mode="lines", line={"color": "crimson", "width": 1, "dash": "dash"},
+                name=f"threat radius + margin ({margin:g} m)", legendgroup="margin",
+                showlegend=k == 0,
+                hovertemplate=f"T{k + 1} + margin: {r + margin:.0f} m<extra></extra>",
+            ))  # fmt: skip
+    if threats:
+        fig.add_trace(go.Scatter(
+            x=[float(c[0]) for c, _, _ in threats], y=[float(c[1]) for c, _, _ in threats],
+            mode="text", text=[f"T{k + 1}" for k in range(len(threats))],
+            textfont={"color": "crimson"}, showlegend=False, hoverinfo="skip", name="threats",
+        ))  # fmt: skip
+
+    fig.add_trace(go.Scatter(
+        x=waypoints[:, 0], y=waypoints[:, 1], mode="lines+markers", name="planned waypoints",
+        line={"color": "black", "width": 1}, marker={"size": 7, "color": "black"},
+        customdata=np.arange(len(waypoints)),
+        hovertemplate="waypoint %{customdata}<br>x %{x:.0f} m, y %{y:.0f} m<extra></extra>",
+    ))  # fmt: skip
+    if smoothed is not None and len(smoothed):
+        fig.add_trace(go.Scatter(
+            x=smoothed[:, 0], y=smoothed[:, 1], mode="lines", name="smoothed path",
+            line={"color": "royalblue", "width": 2},
+        ))  # fmt: skip
+
+    if flight is not None and len(flight.position_m):
+        pos = flight.position_m
+        labels = _sample_labels(flight, spans)
+        keep = [b for span in spans for b in (span.first, span.last)]
+        idx = _decimate(len(pos), keep)
+        if labels is None:
+            fig.add_trace(go.Scatter(
+                x=pos[idx, 0], y=pos[idx, 1], mode="lines", name="flown track",
+                line={"color": "darkorange", "width": 2},
+            ))  # fmt: skip
+        else:
+            runs = _runs(labels, idx)
+            names = list(runs)
+            for name, pieces in runs.items():
+                gap = np.full((1, 2), np.nan)  # between the runs of one phase: a break
+                xy = np.concatenate(
+                    [part for a, b in pieces for part in (pos[idx[a : b + 1], :2], gap)]
+                )[:-1]
+                fig.add_trace(go.Scatter(
+                    x=xy[:, 0], y=xy[:, 1], mode="lines",
+                    name=f"flown: {name}",
+                    line={"color": _phase_colour(name, names), "width": 2.5},
+                ))  # fmt: skip
+
+    if ending is not None and ending.center_m is not None:
+        cx, cy = ending.center_m
+        for radius, label, dash in (
+            (ending.radius_flown_m, "as flown", "solid"),
+            (ending.radius_checked_m, "as checked", "dash"),
+        ):
+            if radius is None or radius <= 0:
+                continue
+            x, y = _circle(cx, cy, radius)
+            fig.add_trace(go.Scatter(
+                x=x, y=y, mode="lines", name=f"loiter {label} (r {radius:.0f} m)",
+                line={"color": "teal" if label == "as flown" else "gray", "width": 1.5,
+                      "dash": dash},
+            ))  # fmt: skip
+        fig.add_trace(go.Scatter(
+            x=[cx], y=[cy], mode="markers", name="loiter centre", showlegend=False,
+            marker={"symbol": "x", "size": 8, "color": "teal"},
+        ))  # fmt: skip
+
+    fig.add_trace(go.Scatter(
+        x=[0.0], y=[0.0], mode="markers", name="take-off point (home)",
+        marker={"symbol": "star", "size": 14, "color": "gold", "line": {"color": "black",
+                                                                      "width": 1}},
+    ))  # fmt: skip
+    if takeoff is not None and takeoff.climb_out_enu_m is not None:
+        climb = takeoff.climb_out_enu_m
+        fig.add_trace(go.Scatter(
+            x=climb[:, 0], y=climb[:, 1], mode="lines+markers", name="climb-out",
+            line={"color": "seagreen", "width": 2, "dash": "dot"}, marker={"size": 4},
+            customdata=climb[:, 2],
+            hovertemplate="climb-out: %{customdata:.0f} m AMSL<extra></extra>",
+        ))  # fmt: skip
+    if takeoff is not None and takeoff.heading_deg is not None:
+        length = max(0.08 * float(np.ptp(waypoints[:, :2], axis=0).max()), 50.0)
+        h = math.radians(takeoff.heading_deg)  # compass: 0 north, 90 east
+        tip = (length * math.sin(h), length * math.cos(h))
+        fig.add_trace(go.Scatter(
+            x=[0.0, tip[0]], y=[0.0, tip[1]], mode="lines", line={"color": "black", "width": 2},
+            name=f"take-off heading {takeoff.heading_deg:.0f} deg",
+        ))  # fmt: skip
+        fig.add_annotation(
+            x=tip[0],
+            y=tip[1],
+            ax=0.0,
+            ay=0.0,
+            xref="x",
+            yref="y",
+            axref="x",
+            ayref="y",
+            showarrow=True,
+            arrowhead=3,
+            arrowsize=1.5,
+            arrowwidth=2,
+            arrowcolor="black",
+            text="",
+        )
+    fig.update_layout(
+        xaxis={"title": {"text": "x east (m)"}, "constrain": "domain"},
+        yaxis={"title": {"text": "y north (m)"}, "scaleanchor": "x", "scaleratio": 1},
+        height=720,
+        margin={"l": 60, "r": 20, "t": 40, "b": 50},
+        legend={"x": 1.01, "y": 1.0},
+        title={"text": f"{scenario.name}: plan view"},
+    )
+    return fig
+
+
+def _distance(points: Array) -> Array:
+    """Horizontal distance along a polyline, from its first point."""
+    step = np.hypot(*np.diff(points[:, :2], axis=0).T)
+    return np.concatenate([[0.0], np.cumsum(step)])
+
+
+def _planned_at_stations(
+    planned: Array, flown: Array, labels: Sequence[str] | None, skip: Sequence[str]
+) -> Array | None:
+    """The planned altitude beside each flown sample: the z of the nearest station of the
+    planned reference, where the flight is on its way along it (not back over an earlier
+    part, not past its end, not in the phases `skip`, within STATION_TOLERANCE_M); NaN
+    elsewhere. None when too few samples match. Nearest in 3-D: a climb-out that loops
+    back over home must not match the ground roll to the start of the path above it."""
+    if len(planned) < 2 or len(flown) < 2:
+        return None
+    d, j = cKDTree(planned).query(flown)
+    j = np.asarray(j, dtype=np.intp)
+    onward = j == np.maximum.accumulate(j)
+    ok = onward & (d <= STATION_TOLERANCE_M)
+    at_end = np.flatnonzero(j == len(planned) - 1)
+    if at_end.size:
+        ok[at_end[0] + 1 :] = False
+    if labels is not None:
+        ok &= np.array([label not in skip for label in labels])
+    if ok.sum() < 2:
+        return None
+    return np.where(ok, planned[j, 2], np.nan)
+
+
+def _phase_bands(fig: Any, spans: Sequence[PhaseSpan], x_of: Any) -> None:
+    """Each phase as a shaded band with its name, and its start as a dotted line."""
+    names = [s.name for s in spans]
+    for k, span in enumerate(spans):
+        x0, x1 = x_of(span)
+        if x0 is None or x1 is None or not x1 > x0:
+            continue
+        fig.add_vrect(
+            x0=x0, x1=x1, fillcolor=_phase_colour(span.name, names), opacity=0.1,
+            layer="below", line_width=0, annotation_text=span.name,
+            # Alternate heights: the names of short phases side by side would overlap.
+            annotation_position="top left" if k % 2 == 0 else "bottom left",
+            annotation_font_size=11,
+        )  # fmt: skip
+        fig.add_vline(x=x0, line_width=1, line_dash="dot", line_color="gray")
+
+
+def altitude_profile_figure(
+    scenario: Scenario,
+    smoothed: Array | None = None,
+    flight: FlightTrack | None = None,
+    *,
+    spans: Sequence[PhaseSpan] = (),
+    climb_out: Array | None = None,
+) -> Any | None:
+    """Altitude against horizontal distance flown: the flown altitude, the terrain under
+    the track, the minimum height above it (terrain + vehicle.min_agl_m) and the planned
+    altitude at the nearest planned station (of the climb-out, when there is one, and the
+    smoothed path), the phases as bands. Without a flight, the same along the planned
+    path. None when there is neither."""
+    if smoothed is not None and climb_out is not None:
+        smoothed = np.vstack([climb_out, smoothed])
+    skip = ("ending",) if climb_out is not None else ("takeoff", "ending")
+    import plotly.graph_objects as go
+
+    terrain = Terrain.of(scenario)
+    min_agl = scenario.vehicle.min_agl_m
+    fig = go.Figure()
+    if flight is not None and len(flight.position_m) >= 2:
+        pos = flight.position_m
+        along = _distance(pos)
+        labels = _sample_labels(flight, spans)
+        ground_all = terrain(pos[:, 0], pos[:, 1])
+        keep = [b for span in spans for b in (span.first, span.last)]
+        keep.append(int(np.argmin(pos[:, 2] - ground_all)))
+        idx = _decimate(len(pos), keep)
+        x, under, z = along[idx], ground_all[idx], pos[idx, 2]
+        x_title = "horizontal distance flown (m)"
+        planned = None
+        if smoothed is not None:
+            sub_labels = None if labels is None else [labels[i] for i in idx]
+            planned = _planned_at_stations(smoothed, pos[idx], sub_labels, skip)
+    elif smoothed is not None and len(smoothed) >= 2:
+        idx = _decimate(len(smoothed))
+        x = _distance(smoothed)[idx]
+        under = terrain(smoothed[idx, 0], smoothed[idx, 1])
+        z, planned, x_title = None, None, "horizontal distance along the planned path (m)"
+    else:
+        return None
+    heights = [under + min_agl] + [a for a in (z, planned) if a is not None]
+    low = float(under.min())
+    high = float(np.nanmax(np.concatenate(heights)))
+    pad = 0.08 * max(high - low, 10.0)
+    fig.add_trace(go.Scatter(
+        x=x, y=np.full(len(x), low - pad), mode="lines", line={"width": 0},
+        showlegend=False, hoverinfo="skip", name="base",
+    ))  # fmt: skip
+    fig.add_trace(go.Scatter(
+        x=x, y=under, mode="lines", fill="tonexty", fillcolor="rgba(139,115,85,0.35)",
+        line={"color": "saddlebrown", "width": 1}, name="terrain under the track",
+    ))  # fmt: skip
+    fig.add_trace(go.Scatter(
+        x=x, y=under + min_agl, mode="lines", line={"color": "red", "width": 1, "dash": "dash"},
+        name=f"minimum height (terrain + {min_agl:g} m)",
+    ))  # fmt: skip
+    if z is None and smoothed is not None:
+        fig.add_trace(go.Scatter(
+            x=x, y=smoothed[idx, 2], mode="lines", line={"color": "royalblue", "width": 2},
+            name="planned (climb-out and smoothed path)" if climb_out is not None
+            else "planned (smoothed path)",
+        ))  # fmt: skip
+    elif smoothed is not None and planned is not None:
+        fig.add_trace(go.Scatter(
+            x=x, y=planned, mode="lines",
+            line={"color": "royalblue", "width": 2, "dash": "dash"},
+            name="planned (at the nearest planned station)",
+        ))  # fmt: skip
+    elif smoothed is not None and len(smoothed) >= 2:
+        sub = _decimate(len(smoothed))
+        fig.add_trace(go.Scatter(
+            x=_distance(smoothed)[sub], y=smoothed[sub, 2], mode="lines",
+            line={"color": "royalblue", "width": 2},
+            name="planned (on its own distance axis, not matched to the flight)",
+        ))  # fmt: skip
+    if z is not None:
+        fig.add_trace(go.Scatter(
+            x=x, y=z, mode="lines", line={"color": "darkorange", "width": 2},
+            name="flown altitude",
+        ))  # fmt: skip
+        _phase_bands(fig, spans, lambda span: (along[span.first], along[span.last]))
+    fig.update_layout(
+        xaxis={"title": {"text": x_title}},
+        yaxis={"title": {"text": "altitude AMSL (m)"}, "range": [low - pad, high + pad]},
+        height=420,
+        margin={"l": 60, "r": 20, "t": 40, "b": 50},
+        title={"text": "altitude profile"},
+    )
+    return fig
+
+
+def cross_track_figure(flight: FlightTrack, *, spans: Sequence[PhaseSpan] = ()) -> Any | None:
+    """Cross-track error against time, each phase a shaded band with its name; None when
+    flight.csv has no times or no cross-track column."""
+    import plotly.graph_objects as go
+
+    t, xte = flight.time_s, flight.cross_track_m
+    if t is None or xte is None or len(t) < 2 or not np.isfinite(xte).any():
+        return None
+    keep = [int(np.nanargmax(xte))] + [b for span in spans for b in (span.first, span.last)]
+    idx = _decimate(len(t), keep)
+    fig = go.Figure(
+        go.Scatter(
+            x=t[idx], y=xte[idx], mode="lines", name="cross-track error",
+            line={"color": "darkorange", "width": 1.5},
+        )
+    )  # fmt: skip
+    _phase_bands(fig, spans, lambda span: (span.start_s, span.end_s))
+    fig.update_layout(
+        xaxis={"title": {"text": "time (s)"}},
+        yaxis={"title": {"text": "cross-track error (m)"}, "rangemode": "tozero"},
+        height=360,
+        margin={"l": 60, "r": 20, "t": 40, "b": 50},
+        title={"text": "cross-track error"},
+        showlegend=False,
     )
     return fig
 
@@ -271,36 +812,128 @@ def _plan_tables(plan: PlanDocument) -> str:
                 classes=["" if r[2] == "met" else "fail" for r in rows],
             )
         )
-    checks = plan.checks
-    if checks:
-        rows, classes = [], []
-        for c in checks:
-            quantity = str(c.get("quantity"))
-            if c.get("threat") is not None:
-                quantity += f"[{c['threat']}]"
-            rows.append(
-                [
-                    c.get("kind"),
-                    c.get("index"),
-                    quantity,
-                    c.get("value"),
-                    c.get("limit"),
-                    c.get("unit"),
-                    "pass" if c.get("passed") else "FAIL",
-                ]
-            )
-            classes.append("" if c.get("passed") else "fail")
-        failed = sum(1 for c in checks if not c.get("passed"))
-        verdict = f"all {len(checks)} pass" if not failed else f"{failed} of {len(checks)} FAIL"
+    return "\n".join(out)
+
+
+def check_margin(check: dict[str, Any]) -> tuple[float | None, float | None]:
+    """A check's slack (positive inside its limit, negative beyond it, in the check's
+    unit: its `margin` when it has one, else from value, limit and the quantity's sense)
+    and that slack as a fraction of the limit (None for a limit of zero)."""
+    value, limit = _number(check.get("value")), _number(check.get("limit"))
+    slack = _number(check.get("margin"))
+    if slack is None:
+        sense = QUANTITIES.get(str(check.get("quantity")), (None, None))[1]
+        if value is None or limit is None or sense is None:
+            return None, None
+        slack = limit - value if sense == "max" else value - limit
+    fraction = slack / abs(limit) if limit is not None and limit != 0 else None
+    return slack, fraction
+
+
+def _blocking(check: dict[str, Any]) -> bool:
+    """A failed check that makes the plan not flyable: not a `severity: note` (which says
+    what, say, a failsafe would cross, without refusing the plan)."""
+    return not check.get("passed") and check.get("severity", "check") == "check"
+
+
+def _checks_table(checks: Sequence[dict[str, Any]]) -> str:
+    """The checks, failures first, then tightest first (by slack over limit); failures,
+    notes over their limit and passes within TIGHT_FRACTION of it in view, the other
+    passes folded away."""
+
+    def key(c: dict[str, Any]) -> tuple[bool, float]:
+        slack, fraction = check_margin(c)
+        tightness = fraction if fraction is not None else slack
+        return not _blocking(c), math.inf if tightness is None else tightness
+
+    shown: list[list[Any]] = []
+    shown_classes: list[str] = []
+    folded: list[list[Any]] = []
+    for c in sorted(checks, key=key):
+        slack, fraction = check_margin(c)
+        quantity = str(c.get("quantity"))
+        if c.get("threat") is not None:
+            quantity += f"[{c['threat']}]"
+        # A pass at or just over the limit (within the checks' tolerance) is tight too.
+        tight = fraction is not None and fraction < TIGHT_FRACTION
+        if _blocking(c):
+            result, cls = "FAIL", "fail"
+        elif not c.get("passed"):
+            result, cls = str(c.get("severity", "warning")).upper(), "warn"
+        elif tight:
+            result, cls = "pass (tight)", "warn"
+        else:
+            result, cls = "pass", ""
+        row = [
+            c.get("kind"), c.get("index"), quantity, c.get("value"), c.get("limit"),
+            c.get("unit"), slack, None if fraction is None else f"{100 * fraction:+.1f} %",
+            result,
+        ]  # fmt: skip
+        if cls:
+            shown.append(row)
+            shown_classes.append(cls)
+        else:
+            folded.append(row)
+    headers = ["kind", "index", "quantity", "value", "limit", "unit", "margin",
+               "margin / limit", "result"]  # fmt: skip
+    failed = sum(1 for c in checks if _blocking(c))
+    noted = sum(1 for c in checks if not c.get("passed")) - failed
+    verdict = f"all {len(checks)} pass" if not failed else f"{failed} of {len(checks)} FAIL"
+    if noted:
+        verdict += f", {noted} note{'s' if noted > 1 else ''} over the limit"
+    out = [
+        f"<h2>Flyability checks ({verdict})</h2>",
+        '<p class="note">tightest first: margin is the room left to the limit (negative '
+        f"beyond it); passes within {100 * TIGHT_FRACTION:g} % of their limit stay in view; "
+        "a NOTE is over its limit without making the plan unflyable</p>",
+    ]
+    if shown:
+        out.append(_table(headers, shown, classes=shown_classes))
+    else:
+        out.append('<p class="note">no failures, notes or tight passes</p>')
+    if folded:
         out.append(
-            f"<h2>Flyability checks ({verdict})</h2>"
-            + _table(
-                ["kind", "index", "quantity", "value", "limit", "unit", "result"],
-                rows,
-                classes=classes,
-            )
+            f'<details class="passes"><summary>{len(folded)} passing checks with room to '
+            "spare</summary>" + _table(headers, folded) + "</details>"
         )
     return "\n".join(out)
+
+
+def _stat(record: Any, name: str) -> float | None:
+    return _number(record.get(name)) if isinstance(record, dict) else None
+
+
+def _phase_table(phases: list[dict[str, Any]], required_agl_m: float | None) -> str:
+    """validation.json's per-phase metrics, a row per phase."""
+    headers = ["phase", "start (s)", "end (s)", "duration (s)", "XTE mean (m)", "XTE p95 (m)",
+               "XTE max (m)", "alt. error mean (m)", "alt. error max (m)", "min AGL (m)",
+               "s inside threats", "max penetration (m)", "fence breaches"]  # fmt: skip
+    rows, classes = [], []
+    for p in phases:
+        xte, alt = p.get("cross_track_error_m"), p.get("altitude_error_m")
+        start, end = float(p["start_s"]), float(p["end_s"])
+        agl = _number(p.get("min_agl_m"))
+        inside = _number(p.get("seconds_inside_threats"))
+        breaches = p.get("fence_breaches")
+        rows.append([
+            p["name"], start, end, end - start, _stat(xte, "mean"), _stat(xte, "p95"),
+            _stat(xte, "max"), _stat(alt, "mean"), _stat(alt, "max"), agl, inside,
+            _number(p.get("max_penetration_m")),
+            breaches if isinstance(breaches, int) and not isinstance(breaches, bool) else None,
+        ])  # fmt: skip
+        bad = (
+            (inside or 0) > 0
+            or (isinstance(breaches, int) and breaches > 0)
+            # On the ground for part of the take-off: its minimum AGL is the runway's.
+            or (
+                p["name"] != "takeoff"
+                and agl is not None
+                and required_agl_m is not None
+                and agl < required_agl_m
+            )
+        )
+        classes.append("fail" if bad else "")
+    return "<h2>Flight by phase</h2>" + _table(headers, rows, classes=classes)
 
 
 def _validation_table(validation: dict[str, Any]) -> str:
@@ -332,6 +965,8 @@ h1 { font-size: 1.5em; } h2 { font-size: 1.15em; margin-top: 1.6em; }
 table { border-collapse: collapse; font-size: 0.9em; margin: 0.4em 0; }
 th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; }
 th { background: #f2f2f2; } tr.fail td { background: #fde2e2; }
+tr.warn td { background: #fff4d6; }
+details.passes summary { cursor: pointer; color: #444; margin: 0.4em 0; }
 .note { color: #666; font-size: 0.9em; }
 """
 
@@ -341,10 +976,12 @@ def render_report(
     scenario: Scenario,
     *,
     validation: dict[str, Any] | None = None,
-    flown: Array | None = None,
+    flight: FlightTrack | None = None,
+    takeoff: Any = None,
     notes: list[str] | None = None,
 ) -> str:
-    """The report page as one HTML string (plotly.js embedded once)."""
+    """The report page as one HTML string (plotly.js embedded once). `takeoff` is
+    plan.json's raw `takeoff` record; what a run directory lacks is left out."""
     import plotly.io as pio
 
     waypoints = plan.waypoints
@@ -352,25 +989,63 @@ def render_report(
     notes = list(notes or [])
     if smoothed is None:
         notes.append("the smoothed path could not be built for these waypoints")
-    figures = [scene_figure(scenario, waypoints, smoothed, flown)]
-    history = convergence_figure(plan)
-    if history is not None:
-        figures.append(history)
-    config = {"displaylogo": False, "responsive": True}
-    parts = [
-        pio.to_html(
-            f, include_plotlyjs=(i == 0), full_html=False, config=config, div_id=f"figure-{i}"
+    records = phase_records(validation)
+    if validation is not None and validation.get("phases") and records is None:
+        notes.append(
+            "validation.json: 'phases' is not a list of {name, start_s, end_s, ...}: "
+            "the phases are not shown"
         )
-        for i, f in enumerate(figures)
-    ]
+    spans = phase_spans(records, flight) if flight is not None else []
+    ending = ending_of(None if validation is None else validation.get("ending"))
+    take_off = takeoff_of(takeoff)
+    if takeoff is not None and take_off is None:
+        notes.append("plan.json: the 'takeoff' record has no heading_deg or climb_out_enu_m")
+    flown = None if flight is None else flight.position_m
+
+    figures: list[tuple[str, Any]] = [("scene", scene_figure(scenario, waypoints, smoothed, flown))]
+    figures.append((
+        "plan-view",
+        plan_view_figure(
+            scenario, waypoints, smoothed, flight, spans=spans, takeoff=take_off, ending=ending
+        ),
+    ))  # fmt: skip
+    profile = altitude_profile_figure(
+        scenario, smoothed, flight, spans=spans,
+        climb_out=None if take_off is None else take_off.climb_out_enu_m,
+    )  # fmt: skip
+    if profile is not None:
+        figures.append(("altitude-profile", profile))
+    if flight is not None:
+        xte = cross_track_figure(flight, spans=spans)
+        if xte is not None:
+            figures.append(("cross-track", xte))
+    history = convergence_figure(plan)
+    config = {"displaylogo": False, "responsive": True}
+
+    def div(name: str, figure: Any, first: bool) -> str:
+        return str(
+            pio.to_html(
+                figure, include_plotlyjs=first, full_html=False, config=config,
+                div_id=f"figure-{name}",
+            )
+        )  # fmt: skip
+
+    parts = [div(name, f, i == 0) for i, (name, f) in enumerate(figures)]
     title = f"uavplan report: {plan.scenario or scenario.name}"
     verdict = "feasible" if plan.feasible else "NOT feasible"
     if validation is not None:
         verdict += ", flight " + ("passed" if validation.get("passed") else "FAILED")
-    sections = [parts[0], _plan_tables(plan)]
+    sections = list(parts)
+    if plan.checks:
+        sections.append(_checks_table(plan.checks))
+    if records is not None:
+        sections.append(_phase_table(records, _number(validation and validation.get(
+            "required_min_agl_m"))))  # fmt: skip
+    sections.append(_plan_tables(plan))
     if validation is not None:
         sections.append(_validation_table(validation))
-    sections += parts[1:]
+    if history is not None:
+        sections.append(div("convergence", history, False))
     note_html = "".join(f'<p class="note">{html.escape(n)}</p>' for n in notes)
     return (
         '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
@@ -391,15 +1066,19 @@ def write_report(out_dir: str | os.PathLike[str]) -> Path:
         )
     plan_path = out / "plan.json"
     plan = read_plan_json(plan_path)
+    # Read raw: the record is newer than some plan.json files and than PlanDocument.
+    takeoff = _read_json(plan_path).get("takeoff")
     scenario = plan.scenario_spec
-    validation = flown = None
+    validation = flight = None
     notes = []
     v_path, f_path = out / "validation.json", out / "flight.csv"
     if v_path.exists() and f_path.exists():
         validation = _read_json(v_path)
-        flown = read_flight_csv(f_path)
+        flight = read_flight_track(f_path)
     elif v_path.exists() or f_path.exists():
         present = v_path if v_path.exists() else f_path
         notes.append(f"{present.name} found without its partner: the flight is not shown")
-    page = render_report(plan, scenario, validation=validation, flown=flown, notes=notes)
+    page = render_report(
+        plan, scenario, validation=validation, flight=flight, takeoff=takeoff, notes=notes
+    )
     return write_text_atomic(out / REPORT_NAME, page)

@@ -1,0 +1,119 @@
+"""The airframes a scenario's vehicle can be flown on, and the one chosen for it.
+
+Each airframe is a JSBSim model with the gains its autopilot flies it with. `airframe_for`
+resolves `simulation.aircraft`: a model name is checked against the vehicle (its envelope,
+measured in JSBSim, flightsim.envelope); "auto" takes the first airframe of `AIRFRAMES`
+whose envelope holds the vehicle, so the 45 m/s scenarios keep the c172p and a 25 m/s UAV
+gets the J3Cub. None fitting is bad input (exit 2), naming each candidate's measured limit.
+"""
+
+from __future__ import annotations
+
+import math
+import typing
+from dataclasses import dataclass, field
+
+from flightsim.control import AttitudeGains, TecsGains
+from flightsim.envelope import check_envelope
+from flightsim.guidance import L1Gains
+from mission_planner.errors import ScenarioError
+from mission_planner.planning.scenario import Scenario
+from mission_planner.planning.sections import SimulationSpec
+
+AUTO = "auto"
+
+
+@dataclass(frozen=True, kw_only=True)
+class Airframe:
+    model: str  # JSBSim's aircraft directory name
+    description: str
+    tecs_gains: TecsGains = field(default_factory=TecsGains)
+    attitude_gains: AttitudeGains = field(default_factory=AttitudeGains)
+    l1_gains: L1Gains | None = None  # None: the flight's default
+    # The runway take-off (flightsim.auto): the speed the nose comes up at when the
+    # vehicle's TKOFF_ROTATE_SPD is 0, and the least airspeed the climb may trade for
+    # its minimum pitch (the stall, with a margin), true airspeed.
+    rotate_speed_m_s: float = 27.0
+    min_climb_speed_m_s: float = 30.0
+
+
+C172P = Airframe(
+    model="c172p",
+    description="Cessna 172P: trims 26 to 68 m/s at 1500 m AMSL; the 45 m/s scenarios",
+)
+
+# The J3Cub at 25 m/s has about 2 m/s of climb between trim (throttle 0.55) and full
+# throttle, the c172p at 45 m/s about 6: a third of the energy rate per unit of throttle,
+# so the throttle gains are three times the c172p's (else the integrator does the work,
+# late). Pitch is held to 10 deg and its integrator slowed: at 25 m/s the Cub flies at 1.3
+# times its lowest trim speed, and in turbulence the c172p's 15 deg let it mush at 19 m/s,
+# nose up, at full throttle (light turbulence: max altitude error 206 m with the c172p's
+# gains, 143 m with these; calm air: 0.1 m mean either way). The attitude loops fly it as
+# they are. docs/flightsim.md, "J3Cub gains".
+J3CUB = Airframe(
+    model="J3Cub",
+    description="Piper J-3 Cub: trims 19 to 46 m/s at 1500 m AMSL; slow UAVs, 20 to 35 m/s",
+    rotate_speed_m_s=20.0,  # about 1.05 x its lowest trim speed at 1500 m
+    min_climb_speed_m_s=22.0,
+    tecs_gains=TecsGains(
+        throttle_per_energy_rate=0.18,
+        throttle_p=0.3,
+        throttle_i=0.15,
+        max_pitch_rad=math.radians(10.0),
+        pitch_i=0.05,
+    ),
+)
+
+# In the order "auto" tries them.
+AIRFRAMES: tuple[Airframe, ...] = (C172P, J3CUB)
+AIRCRAFT = typing.get_args(SimulationSpec.model_fields["aircraft"].annotation)
+
+
+def _by_model(aircraft: str) -> Airframe:
+    for airframe in AIRFRAMES:
+        if airframe.model == aircraft:
+            return airframe
+    raise ScenarioError(
+        f"unknown aircraft {aircraft!r}: one of {', '.join(AIRCRAFT)}",
+        field="simulation.aircraft",
+    )
+
+
+def airframe_for(
+    scenario: Scenario,
+    aircraft: str,
+    *,
+    altitudes_m: tuple[float, ...] | None = None,
+    autopilot_bank_deg: float | None = None,
+) -> Airframe:
+    """The airframe `aircraft` ("auto" or a model name) names for `scenario`'s vehicle,
+    checked against its envelope at `altitudes_m` AMSL (default: the start's and the goal's)
+    and the autopilot's bank limit (default `simulation.max_bank_deg`). Raises ScenarioError
+    (exit 2) naming the field the airframe cannot meet and its measured limit; for "auto",
+    each candidate's."""
+    if altitudes_m is None:
+        altitudes_m = (scenario.start[2] * scenario.scale, scenario.goal[2] * scenario.scale)
+    candidates = AIRFRAMES if aircraft == AUTO else (_by_model(aircraft),)
+    refusals: list[ScenarioError] = []
+    for airframe in candidates:
+        try:
+            check_envelope(
+                scenario, airframe.model, altitudes_m, autopilot_bank_deg=autopilot_bank_deg
+            )
+        except ScenarioError as exc:
+            refusals.append(exc)
+            continue
+        return airframe
+    if aircraft != AUTO:
+        raise refusals[0]
+    # The field the nearest candidate fails on: a speed some airframe trims at, then its
+    # climb, dive or bank; cruise speed when none trims at it.
+    fields = [exc.field for exc in refusals]
+    nearest = next((f for f in fields if f != "vehicle.cruise_speed_m_s"), fields[0])
+    reasons = "; ".join(f"{exc.field}: {exc.problem}" for exc in refusals)
+    raise ScenarioError(
+        f"no airframe flies this vehicle (simulation.aircraft: auto tried "
+        f"{', '.join(a.model for a in AIRFRAMES)}): {reasons}",
+        path=scenario.source or "<scenario>",
+        field=nearest,
+    )

@@ -1,0 +1,369 @@
+"""The take-off and climb-out: from home on the ground, along the runway heading, to the
+take-off altitude, then the turn and the straight line to the first waypoint, as ArduPlane
+flies NAV_TAKEOFF and the leg after it. Planned (the heading chosen when the scenario gives
+no runway) and checked against the threats and the terrain like the rest of the path."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mission_planner.errors import ScenarioError
+from mission_planner.path.fillet import as_polyline
+from mission_planner.path.flyable import (
+    CheckEntry,
+    CheckReport,
+    entry,
+    terrain_sample_spacing_m,
+    threats_m,
+)
+from mission_planner.path.geometry import point_segment_distance
+from mission_planner.planning.scenario import Scenario
+from mission_planner.planning.terrain import Terrain
+
+FloatArray = NDArray[np.float64]
+
+HEADING_STEP_DEG = 5.0
+"""Headings searched when the scenario gives no runway."""
+
+CLIMB_CLEARANCE_FRACTION = 0.5
+"""During the climb the aircraft must clear the ground by this fraction of its height above
+home, until that reaches vehicle.min_agl_m (at twice min_agl_m above home): the ground may
+rise under the climb at up to half its gradient. (PANS-OPS departures keep a clearance
+that grows with distance too: 0.8 % under a 3.3 % climb, a quarter of the height.)"""
+
+EARLY_TURN_STEP = 0.5
+"""An aircraft that climbs faster than assumed turns back sooner: the turn and transit are
+also checked from every EARLY_TURN_STEP x R_min along the climb, at the take-off altitude."""
+
+SLACK_TOL_M = 1e-6  # rounding (the climb starts on the ground, at no clearance) is no excess
+
+AMBIGUOUS_TURN_DEG = 30.0
+"""A first waypoint within this angle of straight behind can be turned to either way (wind
+or a small heading error decides): both turns are checked."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class ClimbOut:
+    """The planned take-off: the runway heading and the reference path from home.
+
+    Positions are metres east and north of home, altitudes AMSL. `points_m` runs from home
+    (on the ground) along the heading at `climb_deg` to `takeoff_end_m`, then turns at the
+    vehicle's R_min towards the first waypoint and flies straight to it (altitude linear
+    from the take-off altitude to the waypoint's over the turn and the straight).
+    """
+
+    heading_deg: float  # the runway heading, degrees clockwise from north
+    chosen: bool  # True: the planner chose it; False: the scenario gave it
+    climb_deg: float  # the climb gradient assumed
+    home_m: tuple[float, float, float]  # x, y and the ground's altitude
+    takeoff_altitude_m: float  # AMSL, where NAV_TAKEOFF completes
+    takeoff_end_m: tuple[float, float, float]
+    points_m: FloatArray  # (N, 3), at most the sample spacing apart
+    climb_samples: int  # points_m[:climb_samples] is the climb, home to takeoff_end_m
+    turn_left: bool  # the reference turn's direction
+    takeoff_length_m: float  # horizontal, home to the end of the climb
+    transit_length_m: float  # horizontal, the turn and the straight to the first waypoint
+    arrival_turn_deg: float  # the turn at the first waypoint, onto the first planned leg
+    note: str  # why this heading
+
+    @property
+    def length_m(self) -> float:
+        """Horizontal distance from home to the first waypoint."""
+        return self.takeoff_length_m + self.transit_length_m
+
+    def describe(self) -> str:
+        return (
+            f"take off on heading {self.heading_deg:03.0f}° ({self.note}); climb "
+            f"{self.takeoff_length_m / 1000:.1f} km at {self.climb_deg:g}° to "
+            f"{self.takeoff_altitude_m:.0f} m, then {self.transit_length_m / 1000:.1f} km "
+            f"to the first waypoint"
+        )
+
+
+def takeoff_height_m(scenario: Scenario, waypoints_enu_m: ArrayLike) -> float:
+    """NAV_TAKEOFF's altitude above home: mission.takeoff.altitude_m, else the start's."""
+    p = as_polyline(waypoints_enu_m)
+    home_z = scenario.frame.home.altitude_m
+    height = scenario.mission.takeoff.altitude_m or float(p[0, 2]) - home_z
+    if height <= 0:
+        raise ScenarioError(
+            f"the start is not above home ({height:g} m): give the take-off height",
+            path=scenario.source or "<scenario>",
+            field="mission.takeoff.altitude_m",
+        )
+    return float(height)
+
+
+def _unit(heading_deg: float) -> FloatArray:
+    a = math.radians(heading_deg)
+    return np.array([math.sin(a), math.cos(a)])
+
+
+def _line(a: FloatArray, b: FloatArray, spacing_m: float) -> FloatArray:
+    """Points from a to b (any dimension), both included, at most spacing_m apart
+    horizontally."""
+    n = max(1, math.ceil(float(np.hypot(*(b[:2] - a[:2]))) / spacing_m))
+    t = np.linspace(0.0, 1.0, n + 1)[:, None]
+    return np.asarray(a + t * (b - a), dtype=float)
+
+
+def _turn_to(
+    start: FloatArray, heading_deg: float, target: FloatArray, radius_m: float, left: bool,
+    spacing_m: float,
+) -> FloatArray:  # fmt: skip
+    """The horizontal track from `start` on `heading_deg`: a turn of `radius_m` (left or
+    right) until the target is dead ahead, then straight to it; (K, 2), starting at
+    `start`. A target inside the turn's circle is reached by flying straight on until it
+    is not (an aircraft cannot turn tighter)."""
+    u = _unit(heading_deg)
+    normal = np.array([-u[1], u[0]]) if left else np.array([u[1], -u[0]])
+    prefix = start[None, :]
+    w = start + radius_m * normal - target
+    if float(w @ w) < radius_m**2 * (1 + 1e-9):
+        along = -float(w @ u) + math.sqrt(max(0.0, float(w @ u) ** 2 - float(w @ w) + radius_m**2))
+        along += 1.0  # off the circle's edge, so the tangent exists
+        prefix = _line(start, start + along * u, spacing_m)[:-1]
+        start = start + along * u
+    center = start + radius_m * normal
+    d = float(np.hypot(*(target - center)))
+    beta = math.acos(min(1.0, radius_m / d))
+    phi = math.atan2(target[1] - center[1], target[0] - center[0])
+    a0 = math.atan2(start[1] - center[1], start[0] - center[0])
+    a1 = phi - beta if left else phi + beta
+    sweep = (a1 - a0) % (2 * math.pi) if left else (a0 - a1) % (2 * math.pi)
+    if sweep > 2 * math.pi - 1e-9:
+        sweep = 0.0
+    n = max(1, math.ceil(radius_m * sweep / spacing_m))
+    angles = a0 + (1 if left else -1) * sweep * np.linspace(0.0, 1.0, n + 1)
+    arc = center + radius_m * np.column_stack((np.cos(angles), np.sin(angles)))
+    straight = _line(arc[-1], target, spacing_m)
+    return np.concatenate((prefix, arc, straight[1:]))
+
+
+def _sides(start: FloatArray, heading_deg: float, target: FloatArray) -> tuple[bool, ...]:
+    """The turn directions the aircraft may take: towards the side the target is on, or
+    either when it is nearly straight behind."""
+    u = _unit(heading_deg)
+    to = target - start
+    bearing = math.degrees(math.atan2(u[0] * to[1] - u[1] * to[0], float(u @ to)))
+    if abs(bearing) >= 180.0 - AMBIGUOUS_TURN_DEG:
+        return (True, False)
+    return (bearing >= 0,)
+
+
+def _with_altitude(track: FloatArray, z0: float, z1: float) -> FloatArray:
+    s = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(track, axis=0).T))))
+    z = z0 + (z1 - z0) * s / (s[-1] or 1.0)
+    return np.column_stack((track, z))
+
+
+@dataclass(frozen=True)
+class _Setting:
+    """What every candidate climb-out of one plan shares."""
+
+    scenario: Scenario
+    terrain: Terrain
+    spacing_m: float
+    home: FloatArray  # (3,)
+    first: FloatArray  # (3,) the first waypoint
+    leg: FloatArray  # (2,) the first planned leg's direction
+    height_m: float
+    climb_deg: float
+    radius_m: float
+    centers: FloatArray
+    radii: FloatArray
+
+
+def _setting(
+    scenario: Scenario, first: FloatArray, leg: FloatArray, height_m: float, climb_deg: float
+) -> _Setting:
+    terrain = Terrain.of(scenario)
+    centers, radii = threats_m(scenario)
+    return _Setting(
+        scenario=scenario,
+        terrain=terrain,
+        spacing_m=terrain_sample_spacing_m(terrain),
+        home=np.array([0.0, 0.0, scenario.frame.home.altitude_m]),
+        first=np.asarray(first, dtype=float),
+        leg=leg / (np.hypot(*leg) or 1.0),
+        height_m=height_m,
+        climb_deg=climb_deg,
+        radius_m=scenario.vehicle.turn_radius_min_m,
+        centers=centers,
+        radii=radii,
+    )
+
+
+def _climb_out(
+    st: _Setting, heading_deg: float, *, chosen: bool, left: bool | None = None
+) -> ClimbOut:
+    u = _unit(heading_deg)
+    length = st.height_m / math.tan(math.radians(st.climb_deg))
+    end = np.array([*(st.home[:2] + length * u), st.home[2] + st.height_m])
+    climb = _line(st.home, end, st.spacing_m)
+    sides = _sides(end[:2], heading_deg, st.first[:2])
+    if left is None:
+        left = sides[0]
+    track = _turn_to(end[:2], heading_deg, st.first[:2], st.radius_m, left, st.spacing_m)
+    transit = _with_altitude(track, float(end[2]), float(st.first[2]))
+    arrive = track[-1] - track[-2]
+    arrival = math.degrees(
+        abs(math.atan2(arrive[0] * st.leg[1] - arrive[1] * st.leg[0], float(arrive @ st.leg)))
+    )
+    transit_length = float(np.sum(np.hypot(*np.diff(track, axis=0).T)))
+    return ClimbOut(
+        heading_deg=float(heading_deg),
+        chosen=chosen,
+        climb_deg=float(st.climb_deg),
+        home_m=(0.0, 0.0, float(st.home[2])),
+        takeoff_altitude_m=float(end[2]),
+        takeoff_end_m=(float(end[0]), float(end[1]), float(end[2])),
+        points_m=np.concatenate((climb, transit[1:])),
+        climb_samples=len(climb),
+        turn_left=left,
+        takeoff_length_m=float(length),
+        transit_length_m=transit_length,
+        arrival_turn_deg=arrival,
+        note="given by the scenario: mission.takeoff.heading_deg",
+    )
+
+
+# ------------------------------------------------------------------------------- check
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Worst:
+    threat_clearance_m: tuple[float, ...]  # least, per threat, over every track checked
+    climb_clearance_m: float  # least height above the ground, less the climb's requirement
+    agl_min_m: float  # lowest over the turns and transits
+    grade_deg: float  # the reference transit's (signed: + climbs)
+
+    def slack(self, scenario: Scenario) -> float:
+        v = scenario.vehicle
+        grade = (
+            v.max_climb_deg - self.grade_deg
+            if self.grade_deg >= 0
+            else v.max_dive_deg + self.grade_deg
+        )
+        threat = min((c - v.threat_margin_m for c in self.threat_clearance_m), default=math.inf)
+        return min(threat, self.climb_clearance_m, self.agl_min_m - v.min_agl_m, grade)
+
+
+def _threat_clearance(st: _Setting, points: FloatArray) -> FloatArray:
+    if not len(st.radii):
+        return np.zeros(0)
+    a, b = points[:-1, None, :2], points[1:, None, :2]
+    distance = point_segment_distance(st.centers[None, :, :], a, b)[0]
+    return np.asarray(np.min(distance, axis=0) - st.radii, dtype=float)
+
+
+def _measure(st: _Setting, co: ClimbOut, *, early_turns: bool) -> _Worst:
+    """The climb-out's worst values: the reference, plus (with `early_turns`) every earlier
+    turn and both turns when the first waypoint is nearly behind."""
+    v = st.scenario.vehicle
+    climb = co.points_m[: co.climb_samples]
+    height = climb[:, 2] - st.home[2]
+    need = np.minimum(v.min_agl_m, CLIMB_CLEARANCE_FRACTION * height)
+    climb_clearance = float(np.min(climb[:, 2] - st.terrain(climb[:, 0], climb[:, 1]) - need))
+    transit = co.points_m[co.climb_samples - 1 :]
+    threat = _threat_clearance(st, co.points_m)
+    agl = float(np.min(transit[:, 2] - st.terrain(transit[:, 0], transit[:, 1])))
+    dz = float(transit[-1, 2] - transit[0, 2])
+    grade = math.degrees(math.atan2(dz, co.transit_length_m))
+
+    u = _unit(co.heading_deg)
+    step = EARLY_TURN_STEP * st.radius_m
+    stations = np.arange(0.0, co.takeoff_length_m, step) if early_turns else np.zeros(0)
+    # The aircraft at the take-off altitude from the turn on; never above the first
+    # waypoint when that is lower (it may descend as soon as it turns).
+    z = min(co.takeoff_altitude_m, float(st.first[2]))
+    tracks = [
+        (station, left)
+        for station in stations
+        for left in _sides(station * u, co.heading_deg, st.first[:2])
+    ]
+    if (
+        early_turns
+        and len(_sides(np.asarray(co.takeoff_end_m[:2]), co.heading_deg, st.first[:2])) == 2
+    ):
+        tracks.append((co.takeoff_length_m, not co.turn_left))
+    for station, left in tracks:
+        track = _turn_to(station * u, co.heading_deg, st.first[:2], st.radius_m, left, st.spacing_m)
+        points = np.column_stack((track, np.full(len(track), z)))
+        if len(st.radii):
+            threat = np.minimum(threat, _threat_clearance(st, points))
+        agl = min(agl, float(np.min(z - st.terrain(track[:, 0], track[:, 1]))))
+    return _Worst(
+        threat_clearance_m=tuple(float(c) for c in threat),
+        climb_clearance_m=climb_clearance,
+        agl_min_m=agl,
+        grade_deg=grade,
+    )
+
+
+def plan_climb_out(scenario: Scenario, waypoints_enu_m: ArrayLike) -> ClimbOut | None:
+    """The take-off for a planned path, or None when the mission has no take-off.
+
+    With mission.takeoff.heading_deg (a runway) that heading is used as is. Without it the
+    heading is chosen: every HEADING_STEP_DEG, the climb-outs clear of every threat (by the
+    margin) and of the terrain (the climb's growing clearance, then min_agl_m), early turns
+    included, and of those the one with the shortest way onto the planned path (the
+    distance to the first waypoint plus the arc of the turn there onto the first leg). If
+    none is clear, the least bad; `check_climb_out` then fails it.
+    """
+    spec = scenario.mission.takeoff
+    if not spec.enabled:
+        return None
+    p = as_polyline(waypoints_enu_m)
+    climb = spec.climb_deg if spec.climb_deg is not None else scenario.vehicle.max_climb_deg
+    st = _setting(scenario, p[0], p[1, :2] - p[0, :2], takeoff_height_m(scenario, p), climb)
+    if spec.heading_deg is not None:
+        return _climb_out(st, spec.heading_deg, chosen=False)
+    candidates = []
+    for heading in np.arange(0.0, 360.0, HEADING_STEP_DEG):
+        co = _climb_out(st, float(heading), chosen=True)
+        slack = _measure(st, co, early_turns=False).slack(scenario)
+        score = co.length_m + st.radius_m * math.radians(co.arrival_turn_deg)
+        candidates.append((slack, score, co))
+    clear = sorted((c for c in candidates if c[0] >= -SLACK_TOL_M), key=lambda c: c[1])
+    for _, _, co in clear:
+        if _measure(st, co, early_turns=True).slack(scenario) >= -SLACK_TOL_M:
+            return _noted(co, "chosen: the climb-out clears every threat and the terrain")
+    best = max(candidates, key=lambda c: c[0])[2]
+    return _noted(best, "chosen: no heading clears every threat and the terrain; the least bad")
+
+
+def _noted(co: ClimbOut, note: str) -> ClimbOut:
+    return ClimbOut(**{**co.__dict__, "note": note})
+
+
+def check_climb_out(climb_out: ClimbOut | None, scenario: Scenario) -> CheckReport:
+    """The climb-out as flown (entries of kind "takeoff", at the first waypoint's index 0):
+    the least distance to each threat's edge over the climb, the turn and the transit
+    (early turns and both turn directions included where the aircraft may fly them);
+    the climb's clearance above the ground less its requirement (min(min_agl_m, half the
+    height above home)); the lowest height above the ground over the turns and transits;
+    and the transit's climb or dive. No entries when the mission has no take-off."""
+    if climb_out is None:
+        return CheckReport(entries=())
+    v = scenario.vehicle
+    home_z = scenario.frame.home.altitude_m
+    height = climb_out.takeoff_altitude_m - home_z
+    # (the first leg's direction only scores candidate headings; the check needs none)
+    st = _setting(scenario, climb_out.points_m[-1], np.ones(2), height, climb_out.climb_deg)
+    worst = _measure(st, climb_out, early_turns=True)
+    entries: list[CheckEntry] = [
+        entry("takeoff", 0, "takeoff_threat_clearance", c, v.threat_margin_m, j)
+        for j, c in enumerate(worst.threat_clearance_m)
+    ]
+    entries.append(entry("takeoff", 0, "takeoff_climb_clearance", worst.climb_clearance_m, 0.0))
+    entries.append(entry("takeoff", 0, "takeoff_agl_min", worst.agl_min_m, v.min_agl_m))
+    if worst.grade_deg >= 0:
+        entries.append(entry("takeoff", 0, "takeoff_climb_angle", worst.grade_deg, v.max_climb_deg))
+    else:
+        entries.append(entry("takeoff", 0, "takeoff_dive_angle", -worst.grade_deg, v.max_dive_deg))
+    return CheckReport(entries=tuple(entries))

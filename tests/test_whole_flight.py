@@ -1,0 +1,152 @@
+"""The whole flight as ArduPlane flies it, in real JSBSim: from the runway through the
+take-off, the transit, the legs and the ending, each phase scored on its own."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from flightsim.auto import AutoFlight, fly_auto
+from flightsim.autopilot import PHASES
+from flightsim.settings import SimulationSpec
+from flightsim.validate import validate
+from mission_planner.mission.builder import build_mission_from
+from mission_planner.mission.model import MavCmd
+from mission_planner.mission.params import tas_from_eas
+from mission_planner.planning.scenario import load_scenario
+from mission_planner.planning.terrain import Terrain
+
+from handmade import paper_zigzag_m
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_scenario("missions/paper.yaml")
+
+
+@pytest.fixture(scope="module")
+def zigzag_mission(paper):
+    return build_mission_from(paper, paper_zigzag_m(paper))
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    """`uavplan run` on the bundled paper mission: plan, check, export, fly."""
+    out = tmp_path_factory.mktemp("paper")
+    done = subprocess.run(
+        [sys.executable, "-m", "mission_planner", "run", "missions/paper.yaml", "--out",
+         str(out), "--quiet"],
+        capture_output=True, text=True, timeout=900, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stdout + done.stderr
+    return out, done.stdout
+
+
+def test_the_paper_mission_flies_every_phase_clear_of_threats_and_terrain(paper, paper_run):
+    out, stdout = paper_run
+    report = json.loads((out / "validation.json").read_text())
+    assert report["passed"] and report["guidance"] == "arduplane"
+    phases = {p["name"]: p for p in report["phases"]}
+    assert list(phases) == list(PHASES)
+    for name, phase in phases.items():
+        assert phase["seconds_inside_threats"] == 0.0, name
+        assert phase["fence_breaches"] == 0, name
+        assert phase["start_s"] <= phase["end_s"]
+        if name != "takeoff":
+            assert phase["min_agl_m"] >= paper.vehicle.min_agl_m, name
+    # The take-off starts on the ground, on the heading the plan chose.
+    plan = json.loads((out / "plan.json").read_text())
+    assert phases["takeoff"]["min_agl_m"] < 5.0
+    assert report["takeoff_heading_deg"] == pytest.approx(plan["takeoff"]["heading_deg"])
+    assert f"took off on heading {plan['takeoff']['heading_deg']:.0f}" in stdout
+    # The legs are measured against the planned path, the ending against its circle.
+    assert phases["legs"]["reference"] == "planned path"
+    assert phases["legs"]["cross_track_error_m"]["p95"] < 30.0
+    ending = report["ending"]
+    assert ending["kind"] == "loiter" and ending["circle_completed"]
+    # The loiter radius flown is the one the checks used (mission.param's NAVL1_LIM_BANK).
+    assert ending["radius_checked_m"] == plan["ending"]["loiter_radius_m"]
+    assert ending["radius_flown_m"] == pytest.approx(ending["radius_checked_m"], rel=0.02)
+    # flight.csv says which phase each sample is in, in flight order.
+    lines = (out / "flight.csv").read_text().splitlines()
+    assert lines[0].split(",")[-1] == "phase"
+    seen = [line.rsplit(",", 1)[1] for line in lines[1:]]
+    order = [name for k, name in enumerate(seen) if k == 0 or seen[k - 1] != name]
+    assert order == list(PHASES)
+
+
+def test_the_take_off_rolls_on_the_runway_heading_and_climbs_to_the_takeoff_altitude(
+    paper, zigzag_mission
+):
+    flight = AutoFlight(zigzag_mission, paper, SimulationSpec(), runway_heading_deg=200.0)
+    while not flight.done and flight.auto.phase == "takeoff":
+        flight.step()
+    log = flight.log()
+    terrain = Terrain.of(paper)
+    agl = log.position_m[:, 2] - terrain(log.position_m[:, 0], log.position_m[:, 1])
+    assert agl[0] < 3.0  # on its wheels at home
+    takeoff = next(c for c in flight.plan.commands if c.kind == "takeoff")
+    assert log.position_m[-1, 2] >= takeoff.z_m - 1.0  # the take-off altitude reached
+    # The ground track along the runway heading: east over north gives 200 deg.
+    moved = log.position_m[-1, :2] - log.position_m[0, :2]
+    track = math.degrees(math.atan2(moved[0], moved[1])) % 360.0
+    assert track == pytest.approx(200.0, abs=3.0)
+    roll = agl < 2.0
+    assert roll.sum() > 50  # a ground roll of some seconds before lift-off
+    assert np.all(np.abs(np.diff(log.yaw_deg[roll])) < 2.0)
+
+
+def test_a_mission_ending_at_its_last_waypoint_is_flown_home_and_fails_on_the_threats(
+    paper, zigzag_mission
+):
+    # No final loiter: at the end of its mission ArduPlane switches to RTL and flies the
+    # straight line home at RTL_ALTITUDE, which crosses the paper threats.
+    items = tuple(i for i in zigzag_mission.items if i.command != MavCmd.NAV_LOITER_UNLIM)
+    mission = replace(zigzag_mission, items=items)
+    result = validate(mission, paper, SimulationSpec())
+    report = result.report
+    assert report.ending is not None and report.ending.kind == "rtl"
+    ending = next(p for p in report.phases if p.name == "ending")
+    assert ending.seconds_inside_threats > 0 and ending.threats_entered
+    assert not report.passed
+    failure = next(f for f in report.failures if f.startswith("entered threat"))
+    assert "ending" in failure and str(ending.threats_entered[0]) in failure
+
+
+def test_the_legs_switch_at_each_waypoints_acceptance_radius(paper, zigzag_mission):
+    log = fly_auto(zigzag_mission, paper, SimulationSpec(), runway_heading_deg=200.0)
+    assert log.completed
+    points = log.route.points_m
+    accept = {
+        item.seq: item.param2
+        for item in zigzag_mission.items
+        if item.command == MavCmd.NAV_WAYPOINT
+    }
+    for event in log.events[1:-1]:  # the interior waypoints
+        here = np.asarray(event.position_m)
+        distance = float(np.hypot(*(here[:2] - points[event.index, :2])))
+        radius = accept[event.seqs[0]]
+        # Switched on entering the radius (within one control period of flight).
+        assert radius - 10.0 <= distance <= radius + 1.0, (event.index, distance, radius)
+
+
+def test_the_cruise_speed_is_held_as_the_equivalent_airspeed_it_was_sent_as(paper, zigzag_mission):
+    log = fly_auto(zigzag_mission, paper, SimulationSpec(), runway_heading_deg=200.0)
+    legs = log.phase_index == PHASES.index("legs")
+    sent = next(i.param2 for i in zigzag_mission.items if i.command == MavCmd.DO_CHANGE_SPEED)
+    expected = np.array([tas_from_eas(sent, z) for z in log.position_m[legs, 2]])
+    assert np.median(np.abs(log.airspeed_m_s[legs] - expected)) < 1.0
+
+
+def test_the_fillet_follower_is_still_there_for_the_legs_alone(paper, zigzag_mission):
+    result = validate(zigzag_mission, paper, SimulationSpec(guidance="fillet"))
+    assert result.report.guidance == "fillet" and result.report.phases == ()
+    assert result.report.passed
