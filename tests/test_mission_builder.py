@@ -16,6 +16,7 @@ import yaml
 from mission_planner.cli import export as export_cli
 from mission_planner.errors import MissionFileError, ScenarioError, UserError
 from mission_planner.mission.builder import (
+    ROLL_IN_S,
     build_mission,
     build_mission_from,
     fillet_acceptance_radii_m,
@@ -139,6 +140,27 @@ def test_fillet_acceptance_radius_is_the_tangent_length(
     assert fillet_acceptance_radii_m(path, radius_m, firmware=firmware) == [0.0, expected_m, 0.0]
 
 
+@pytest.mark.parametrize(
+    ("turn_deg", "leg_m", "lead_m", "expected_m"),
+    [
+        (60.0, 1000.0, 45.0, 252.0),  # 206.5 + 45
+        (60.0, 500.0, 45.0, 250.0),  # no further than half the shorter leg
+        (60.0, 300.0, 45.0, 207.0),  # no room for a lead: the tangent alone
+        (120.0, 1000.0, 45.0, 255.0),  # what ArduPilot stores
+        (0.0, 1000.0, 45.0, 45.0),  # straight on: the lead alone
+    ],
+)
+def test_the_lead_switches_a_second_of_flight_earlier_within_the_legs(
+    turn_deg: float, leg_m: float, lead_m: float, expected_m: float
+) -> None:
+    heading = math.radians(turn_deg)
+    corner = np.array([0.0, leg_m])
+    after = corner + leg_m * np.array([math.sin(heading), math.cos(heading)])
+    path = [[0.0, 0.0, 100.0], [*corner, 100.0], [*after, 100.0]]
+    radii = fillet_acceptance_radii_m(path, 357.7, firmware=Firmware.ARDUPILOT, lead_m=lead_m)
+    assert radii == [0.0, expected_m, 0.0]
+
+
 # A hand-made path that turns at every interior waypoint.
 TURNING_M = [
     [0, 0, 1500],
@@ -173,14 +195,17 @@ def test_fillet_acceptance_radius_is_where_the_smoothed_path_starts_turning(
 def test_waypoints_carry_the_fillet_acceptance_radius() -> None:
     mission = build_mission(_plan({}))
     r_min = 45.0**2 / (9.80665 * math.tan(math.radians(30)))
-    expected = fillet_acceptance_radii_m(WAYPOINTS_M, r_min, firmware=Firmware.ARDUPILOT)
+    lead = ROLL_IN_S * 45.0  # a second of flight at the cruise speed
+    expected = fillet_acceptance_radii_m(
+        WAYPOINTS_M, r_min, firmware=Firmware.ARDUPILOT, lead_m=lead
+    )
     # The goal lies on the final loiter's circle: its radius is 1 m, so the vehicle flies
     # to it before rolling onto the circle (not from the default turn distance before it).
     assert [w.param2 for w in mission.items[3:8]] == [*expected[:-1], 1.0]
     assert expected[0] == 0.0 and expected[-1] == 0.0 and all(r >= 1 for r in expected[1:-1])
     # A plan's own turn radius (from smoothing) wins over the vehicle's.
     plan = parse_plan_json({**_plan_data({}), "turn_radius_min_m": 50.0})
-    smaller = fillet_acceptance_radii_m(WAYPOINTS_M, 50.0, firmware=Firmware.ARDUPILOT)
+    smaller = fillet_acceptance_radii_m(WAYPOINTS_M, 50.0, firmware=Firmware.ARDUPILOT, lead_m=lead)
     assert [w.param2 for w in build_mission(plan).items[3:8]] == [*smaller[:-1], 1.0]
     override = build_mission(_plan({"acceptance_radius_m": 30}))
     assert {w.param2 for w in override.items[3:8]} == {30.0}

@@ -53,27 +53,37 @@ MAV_FRAME_OF: dict[str, MavFrame] = {
 # ArduPilot stores a waypoint's acceptance radius in one byte (AP_Mission packs it with the
 # pass-by distance into p1), so anything above 255 m would be cut on upload.
 ARDUPILOT_MAX_ACCEPTANCE_M = 255.0
+# The acceptance radius leads the fillet by this much flight time: the roll into the turn
+# and ArduPlane's L1 capture of the next leg (measured in the ArduPlane flight model on
+# the paper plan: cross-track max 13.7 m with no lead, 9.4 m at 20 m, 6.0 m from 45 m on).
+ROLL_IN_S = 1.0
 SPEED_TYPE_AIRSPEED = 0.0
 THROTTLE_NO_CHANGE = -1.0
 
 
 def fillet_acceptance_radii_m(
-    waypoints_enu_m: ArrayLike, turn_radius_m: float, *, firmware: Firmware
+    waypoints_enu_m: ArrayLike, turn_radius_m: float, *, firmware: Firmware, lead_m: float = 0.0
 ) -> list[float]:
     """Acceptance radius per waypoint: the fillet's tangent length at interior corners,
     R·tan(Δψ/2) (shrunk, as the smoothed path shrinks it, where a leg is too short for
-    the fillets at both its ends), in whole metres.
+    the fillets at both its ends), plus `lead_m`, in whole metres.
 
-    That is where the fillet of `mission_planner.path.fillet` leaves the incoming leg, so
-    an autopilot that switches waypoints within the acceptance radius starts turning where
-    the smoothed path does. Start and goal have no fillet: 0 leaves the autopilot's
-    default. Interior radii are at least 1 m (0 would mean "default") and at most 255 m
-    for ArduPilot.
+    The tangent length is where the fillet of `mission_planner.path.fillet` leaves the
+    incoming leg. An autopilot that switches waypoints there still needs about a second to
+    roll into the turn, and ArduPlane's L1 capture of the next leg then runs outside the
+    fillet: `lead_m` (the builder's: a second of flight, `ROLL_IN_S`) switches that much
+    earlier, no further than half the shorter leg at the corner, so the flown turn is
+    centred on the fillet (docs/flightsim.md). Start and goal have no fillet: 0 leaves the
+    autopilot's default. Interior radii are at least 1 m (0 would mean "default") and at
+    most 255 m for ArduPilot.
     """
-    tangent = corners(waypoints_enu_m, turn_radius_m).tangent_m
+    points = np.asarray(waypoints_enu_m, dtype=float)
+    tangent = corners(points, turn_radius_m).tangent_m
+    legs = np.hypot(*np.diff(points[:, :2], axis=0).T)
     radii = [0.0] * len(tangent)
     for i in range(1, len(tangent) - 1):
-        radius = max(1.0, round(float(tangent[i])))
+        room = max(float(tangent[i]), 0.5 * float(min(legs[i - 1], legs[i])))
+        radius = max(1.0, round(min(float(tangent[i]) + lead_m, room)))
         if firmware is Firmware.ARDUPILOT:
             radius = min(radius, ARDUPILOT_MAX_ACCEPTANCE_M)
         radii[i] = float(radius)
@@ -169,7 +179,12 @@ def build_mission_from(
     if spec.acceptance_radius_m is not None:
         radii = [spec.acceptance_radius_m] * len(points)
     else:
-        radii = fillet_acceptance_radii_m(points, radius_m, firmware=flavour)
+        radii = fillet_acceptance_radii_m(
+            points,
+            radius_m,
+            firmware=flavour,
+            lead_m=ROLL_IN_S * scenario.vehicle.cruise_speed_m_s,
+        )
         if ending.circle is not None and ending.circle.moved:
             # The goal lies on the loiter circle: fly to it (its finish line) before
             # turning onto the circle, not from the default turn distance before it.
