@@ -11,18 +11,21 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+import yaml
 
 from flightsim.auto import AutoFlight, fly_auto
 from flightsim.autopilot import PHASES
 from flightsim.settings import SimulationSpec
 from flightsim.validate import validate
+from mission_planner.cli import main
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.model import MavCmd
 from mission_planner.mission.params import tas_from_eas
-from mission_planner.planning.scenario import load_scenario
+from mission_planner.planning.scenario import load_scenario, parse_scenario
 from mission_planner.planning.terrain import Terrain
 
 from handmade import paper_zigzag_m
+from helpers import paper_data
 
 pytestmark = pytest.mark.slow
 
@@ -150,3 +153,43 @@ def test_the_fillet_follower_is_still_there_for_the_legs_alone(paper, zigzag_mis
     result = validate(zigzag_mission, paper, SimulationSpec(guidance="fillet"))
     assert result.report.guidance == "fillet" and result.report.phases == ()
     assert result.report.passed
+
+
+def test_a_landing_is_flown_down_the_approach_to_the_land_point():
+    data = paper_data()
+    data["threats"] = []
+    data["mission"] = {"end": {"behaviour": "land"}}
+    scenario = parse_scenario(data, source="land.yaml")
+    points = np.array([[0, 0, 900.0], [600, 2400, 900.0], [1800, 3000, 850.0]])
+    mission = build_mission_from(scenario, points)
+    assert [int(i.command) for i in mission.items][-3:] == [
+        MavCmd.DO_LAND_START,
+        MavCmd.NAV_WAYPOINT,
+        MavCmd.NAV_LAND,
+    ]
+    log = fly_auto(mission, scenario, SimulationSpec())
+    assert log.completed and log.crash is None
+    assert log.ending is not None and log.ending.kind == "land"
+    end = log.position_m[-1]
+    terrain = Terrain.of(scenario)
+    assert math.hypot(end[0], end[1]) < 150.0  # at the land point, home
+    assert end[2] - float(terrain(end[0], end[1])) < 30.0  # down to flare height
+
+
+def test_a_25_m_s_vehicle_over_the_paper_terrain_is_refused_naming_the_limit(tmp_path, capsys):
+    # The must-show of issue 12: never `completed: true` below the terrain. The paper
+    # scenario pins the c172p, which cannot trim at 25 m/s; with `aircraft: auto` the J3Cub
+    # trims but cannot hold the paper's 6 degree dive at idle. Both refused before planning.
+    for aircraft, field in (
+        ("c172p", "vehicle.cruise_speed_m_s"),
+        ("auto", "vehicle.max_dive_deg"),
+    ):
+        data = paper_data()
+        data["vehicle"]["cruise_speed_m_s"] = 25
+        data["simulation"]["aircraft"] = aircraft
+        path = tmp_path / f"slow-{aircraft}.yaml"
+        path.write_text(yaml.safe_dump(data))
+        out = tmp_path / aircraft
+        assert main(["run", str(path), "--out", str(out), "--quiet"]) == 2
+        assert field in capsys.readouterr().err
+        assert not (out / "validation.json").exists()
