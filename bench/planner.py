@@ -1,10 +1,13 @@
 """Planner speed on the paper scenario, against scipy's DE measured in the same run.
 
 Prints: path evaluations per second at NP = 60, D = 20; the wall time of the whole paper
-run (NP 60, 200 generations) for DE and for chaotic DE; and the ratio of chaotic DE's wall
-time to scipy.optimize.differential_evolution(vectorized=True, popsize and maxiter
+run (NP 60, 200 generations) for DE, for chaotic DE and for the default planner (seeded
+L-SHADE, its grid routes included, at the same 12,060 evaluations); and the ratio of
+chaotic DE's wall time to scipy.optimize.differential_evolution(vectorized=True, popsize and maxiter
 matched, polish=False) on the same objective. Targets: >= 100,000 evaluations/s, a paper
-run <= 0.5 s, ratio <= 1.5. Medians over --repeat runs.
+run <= 0.5 s, ratio <= 1.5. Then, over a synthetic 3601 x 3601 SRTM1 tile: its load time
+(target < 2 s) and the evaluations per second over it (target >= 100,000).
+Medians over --repeat runs.
 Run: .venv/bin/python bench/planner.py [--repeat N]
 """
 
@@ -12,10 +15,12 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+import yaml
 from scipy.optimize import differential_evolution
 
 from mission_planner.planning.cost import FEASIBLE_TOL, Problem
@@ -58,6 +63,7 @@ def main() -> None:
 
     de = [timed("de", seed) for seed in range(args.repeat)]
     cde = [timed("cde", seed) for seed in range(args.repeat)]
+    default = [timed("default", seed) for seed in range(args.repeat)]
 
     objective = penalised(problem)
     scipy_times = []
@@ -87,8 +93,76 @@ def main() -> None:
     print(f"path evaluations per second     {rate:12,.0f}   target >= 100,000")
     print(f"paper run, DE                   {de_s:12.3f} s target <= 0.5 s")
     print(f"paper run, chaotic DE           {cde_s:12.3f} s target <= 0.5 s")
+    default_s = statistics.median(default)
+    print(
+        f"paper run, default planner      {default_s:12.3f} s target <= 0.5 s (12,060 evaluations)"
+    )
     print(f"scipy differential_evolution    {sp_s:12.3f} s (same objective, vectorized)")
     print(f"chaotic DE / scipy DE           {cde_s / sp_s:12.2f}   target <= 1.5")
+    dem_figures(args.repeat, paper_rate=rate)
+
+
+def synthetic_srtm1_tile(folder: Path) -> Path:
+    """A SYNTHETIC 3601 x 3601 SRTM1 tile (N46E007.hgt, 16-bit big-endian heights):
+    ridges and valleys of 2 to 9 km between 300 and 1500 m, the size of a real one."""
+    n = 3601
+    u = np.linspace(0.0, 1.0, n)
+    lon, lat = np.meshgrid(7.0 + u, 47.0 - u)
+    x, y = (lon - 7.5) * 76000.0, (lat - 46.5) * 111000.0
+    z = 900 + 300 * np.sin(x / 1400.0) * np.cos(y / 1100.0) + 250 * np.sin((x + y) / 900.0)
+    path = folder / "N46E007.hgt"
+    path.write_bytes(np.rint(z).astype(">i2").tobytes())
+    return path
+
+
+def dem_figures(repeat: int, *, paper_rate: float) -> None:
+    """Load time of a 3601 x 3601 SRTM1 tile (planning area plus the default 2 km margin,
+    and the whole tile) and path evaluations per second over it (NP 60, D 20)."""
+    from mission_planner.planning import dem as dem_module
+    from mission_planner.planning.scenario import parse_scenario
+    from mission_planner.planning.terrain import Terrain
+
+    with tempfile.TemporaryDirectory() as tmp:
+        tile = synthetic_srtm1_tile(Path(tmp))
+        data = yaml.safe_load(PAPER.read_text())
+        data["frame"]["home"] = {"latitude_deg": 46.5, "longitude_deg": 7.5, "altitude_m": 0}
+        data["terrain"] = {"dem": tile.name}
+        data["threats"] = []
+        data["start"], data["goal"] = [0, 0, 40], [80, 120, 40]  # 50 m units: 4 km x 6 km
+        data.pop("mission", None)
+        scenario = parse_scenario(data, source=str(tile), base_dir=Path(tmp))
+        loads, whole = [], []
+        for _ in range(repeat):
+            dem_module._load_cached.cache_clear()
+            started = time.perf_counter()
+            Terrain.of(scenario)
+            loads.append(time.perf_counter() - started)
+        big = scenario.model_copy(
+            update={"terrain": scenario.terrain.model_copy(update={"dem_margin_m": 2e5})}
+        )
+        for _ in range(max(1, repeat // 3)):
+            dem_module._load_cached.cache_clear()
+            started = time.perf_counter()
+            grid = Terrain.of(big).dem
+            whole.append(time.perf_counter() - started)
+        problem = Problem.from_scenario(scenario)
+        genes = np.random.default_rng(0).random((60, problem.dimension))
+        problem.evaluate(genes)
+        rates = []
+        for _ in range(repeat):
+            started = time.perf_counter()
+            for _ in range(300):
+                problem.evaluate(genes)
+            rates.append(300 * len(genes) / (time.perf_counter() - started))
+    shape = "x".join(str(v) for v in grid.shape) if grid is not None else "?"
+    dem_rate = statistics.median(rates)
+    print("synthetic SRTM1 tile, 3601 x 3601 (N46E007.hgt), 4 x 6 km plan over it")
+    print(f"DEM load, planning area + 2 km  {statistics.median(loads):12.3f} s target < 2 s")
+    print(f"DEM load, whole tile ({shape})  {statistics.median(whole):8.3f} s")
+    print(
+        f"path evaluations per second     {dem_rate:12,.0f}   target >= 100,000 "
+        f"({dem_rate / paper_rate:.2f} x the paper scenario's in this run)"
+    )
 
 
 if __name__ == "__main__":

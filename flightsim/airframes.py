@@ -35,6 +35,14 @@ class Airframe:
     # its minimum pitch (the stall, with a margin), true airspeed.
     rotate_speed_m_s: float = 27.0
     min_climb_speed_m_s: float = 30.0
+    # The share of the lateral acceleration its bank should give that a turn achieves.
+    # JSBSim's airframes turn coordinated (the yaw damper); a real one, flown by ArduPlane
+    # without a tuned rudder mix, slips: ArduPlane 4.7 SITL's `plane` model held 30.1 deg of
+    # roll on a 110.7 m circle at 22 m/s, where a coordinated turn needs 24.0 deg (0.77);
+    # the paper variant's corners, flown up to 8.1 m off the path (p95 4.2 m), need 0.75
+    # to be met (docs/flightsim.md, "Calibration against the firmware"). The prediction must
+    # not be optimistic, so the flight assumes the worst measured.
+    turn_efficiency: float = 0.75
 
 
 C172P = Airframe(

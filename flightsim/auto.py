@@ -76,8 +76,10 @@ class AutoFlight:
         model: str | None = None,
         rotate_speed_m_s: float | None = None,
         min_climb_speed_m_s: float | None = None,
+        turn_efficiency: float = 1.0,
     ) -> None:
         self.spec = spec
+        self.turn_efficiency = turn_efficiency
         self.scenario = scenario
         self.plan = plan = nav_plan(mission, scenario)
         self.route = route = route_from_mission(mission, scenario)
@@ -297,7 +299,9 @@ class AutoFlight:
             speed_demand_m_s=self._tas(h),
             bank_rad=s[6],
         )
-        bank = demand.bank_rad
+        # An airframe that slips turns with only a share of the acceleration its bank
+        # should give: flown as the bank that gives that share, coordinated.
+        bank = math.atan(self.turn_efficiency * math.tan(demand.bank_rad))
         if underspeed:
             throttle = 1.0
         if demand.takeoff:
@@ -388,6 +392,7 @@ def fly_auto(
     model: str | None = None,
     rotate_speed_m_s: float | None = None,
     min_climb_speed_m_s: float | None = None,
+    turn_efficiency: float = 1.0,
 ) -> FlightLog:
     """Fly `mission` as ArduPlane's AUTO mode would, from the runway to the ending."""
     started = time.perf_counter()
@@ -402,6 +407,7 @@ def fly_auto(
         model=model,
         rotate_speed_m_s=rotate_speed_m_s,
         min_climb_speed_m_s=min_climb_speed_m_s,
+        turn_efficiency=turn_efficiency,
     )
     while not flight.done:
         flight.step()

@@ -11,7 +11,8 @@ shaping. Written from the firmware's documented and observable behaviour (ArduPl
   scaled by (TAS/EAS)^2, capped at the L1 distance, shrunk for turns under 90 degrees) or
   on passing its finish line (the perpendicular to the leg through it).
 - The height demanded along a leg is the previous waypoint's altitude moved towards the
-  next one in proportion to the along-track distance flown, then rate-limited to
+  next one in proportion to the along-track distance flown (at once when they differ by
+  less than ALT_SLOPE_MIN), then rate-limited to
   TECS_CLMB_MAX / TECS_SINK_MAX and lagged by TECS_HDEM_TCONST before the energy loops
   correct it with TECS_TIME_CONST: that is why the firmware trails every climb.
 - Final loiter (or RTL, or the end of the mission, which ArduPlane turns into an RTL):
@@ -72,6 +73,7 @@ class AutopilotParams:
     tecs_hdem_tconst_s: float
     pitch_max_deg: float
     rotate_speed_m_s: float  # TKOFF_ROTATE_SPD (0: the airframe's rotation speed)
+    alt_slope_min_m: float  # ALT_SLOPE_MIN: smaller height changes are not sloped
 
     @classmethod
     def of(cls, values: Mapping[str, float]) -> AutopilotParams:
@@ -97,6 +99,7 @@ class AutopilotParams:
             tecs_hdem_tconst_s=v["TECS_HDEM_TCONST"],
             pitch_max_deg=v["TECS_PITCH_MAX"],
             rotate_speed_m_s=v["TKOFF_ROTATE_SPD"],
+            alt_slope_min_m=v["ALT_SLOPE_MIN"],
         )
 
     @classmethod
@@ -422,10 +425,11 @@ class AutoMode:
 
     def _height_along(self, target: NavCommand, x: float, y: float) -> float:
         """The firmware's glide slope: the altitude moved from the previous waypoint's
-        towards the target's in proportion to the along-track distance."""
+        towards the target's in proportion to the along-track distance; a change smaller
+        than ALT_SLOPE_MIN is not sloped: the target's altitude is demanded at once."""
         ax, ay = target.x_m - self.prev[0], target.y_m - self.prev[1]
         length2 = ax * ax + ay * ay
-        if length2 < 1.0:
+        if length2 < 1.0 or abs(target.z_m - self.prev[2]) < self.params.alt_slope_min_m:
             return target.z_m
         t = ((x - self.prev[0]) * ax + (y - self.prev[1]) * ay) / length2
         t = min(max(t, 0.0), 1.0)

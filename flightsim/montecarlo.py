@@ -23,7 +23,7 @@ from mission_planner.mission.model import Mission
 from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.sections import MonteCarloSpec
-from mission_planner.study.experiments import map_in_processes
+from mission_planner.study.execution import Executor, LocalProcesses
 
 MAX_FLIGHTS = 10_000
 TURBULENCE_SEEDS = 2**31  # SimulationSpec.seed < 2**31
@@ -166,20 +166,25 @@ class FlightOutcome:
 
 # -- flying ------------------------------------------------------------------------------
 
-_WORKER: dict[str, Any] = {}
+
+@dataclass(frozen=True, kw_only=True)
+class _Flights:
+    """What every flight of one Monte-Carlo run shares, sent once to each worker."""
+
+    mission: Mission
+    scenario: Scenario
+    nominal: SimulationSpec
+    plan: PlanDocument | None
 
 
-def _init_worker(
-    mission: Mission, scenario: Scenario, nominal: SimulationSpec, plan: PlanDocument | None
-) -> None:
-    _WORKER.update(mission=mission, scenario=scenario, nominal=nominal, plan=plan)
+def _setup(flights: _Flights) -> _Flights:
+    return flights
 
 
-def _fly_one(draw: FlightDraw) -> FlightOutcome:
-    w = _WORKER
+def _fly_one(w: _Flights, draw: FlightDraw) -> FlightOutcome:
     started = time.perf_counter()
     try:
-        result = validate(w["mission"], w["scenario"], draw.spec(w["nominal"]), plan=w["plan"])
+        result = validate(w.mission, w.scenario, draw.spec(w.nominal), plan=w.plan)
     except Exception as exc:  # one flight's failure must not lose the others
         last = traceback.extract_tb(exc.__traceback__)[-1]
         where = f" ({last.filename.rsplit('/', 1)[-1]}:{last.lineno})"
@@ -189,7 +194,7 @@ def _fly_one(draw: FlightDraw) -> FlightOutcome:
             error=f"{type(exc).__name__}: {exc}{where}",
             wall_time_s=time.perf_counter() - started,
         )
-    return FlightOutcome.of(draw, result.report, fenced=bool(w["mission"].fence_circles))
+    return FlightOutcome.of(draw, result.report, fenced=bool(w.mission.fence_circles))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -214,27 +219,28 @@ def run_monte_carlo(
     plan: PlanDocument | None = None,
     workers: int = 1,
     progress: Callable[[FlightOutcome], None] | None = None,
+    executor: Executor | None = None,
 ) -> MonteCarloResult:
     """Fly `mission` `flights` times with conditions drawn from `nominal.monte_carlo`,
-    in `workers` processes; the outcomes in flight order."""
+    on `executor` (default: `workers` local processes); the outcomes in flight order."""
     if not 1 <= flights <= MAX_FLIGHTS:
         raise ValueError(f"flights must be 1 to {MAX_FLIGHTS}, got {flights}")
     started = time.perf_counter()
     draws = draw_flights(nominal.monte_carlo, flights)
-    workers = max(1, min(workers, flights))
-    outcomes = map_in_processes(
+    where = executor or LocalProcesses(max(1, min(workers, flights)))
+    outcomes = where.map(
         _fly_one,
         [(d,) for d in draws],
-        workers=workers,
-        initializer=_init_worker,
-        initargs=(mission, scenario, nominal, plan),
+        setup=_setup,
+        setup_args=(_Flights(mission=mission, scenario=scenario, nominal=nominal, plan=plan),),
         progress=progress,
+        describe=lambda t: f"Monte-Carlo flight {t[0].index} on {scenario.name}",
     )
     return MonteCarloResult(
         spec=nominal.monte_carlo,
         outcomes=tuple(outcomes),
         fenced=bool(mission.fence_circles),
-        workers=workers,
+        workers=where.workers,
         wall_time_s=time.perf_counter() - started,
     )
 

@@ -7,6 +7,7 @@ DO_CHANGE_SPEED for the legs after it. ArduPilot's home (seq 0) is not a waypoin
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,6 +15,7 @@ from numpy.typing import NDArray
 
 from flightsim.autopilot import NavCommand, NavKind
 from mission_planner.errors import MissionFileError
+from mission_planner.limits import MAX_ALTITUDE_M, MAX_FLIGHT_RANGE_M, MIN_ALTITUDE_M
 from mission_planner.mission.model import Firmware, MavCmd, Mission, MissionItem
 from mission_planner.mission.params import tas_from_eas
 from mission_planner.planning.scenario import Scenario
@@ -81,9 +83,33 @@ def _local_positions(
     home_alt_m: float,
     terrain: Terrain,
 ) -> NDArray[np.float64]:
-    """(N, 3) local metres, altitude AMSL, of items given as (lat, lon, alt, frame)."""
+    """(N, 3) local metres, altitude AMSL, of items given as (lat, lon, alt, frame);
+    a position that is no place, or farther from the scenario's home than the flight
+    simulation reaches, is the mission file's fault (bad input, named by item)."""
+    for (lat, lon, alt, _), seq in zip(geo, seqs, strict=True):
+        if not (abs(lat) <= 90 and abs(lon) <= 180 and math.isfinite(alt)):
+            hint = (
+                " (a NaN altitude: one QGroundControl computes from terrain data at upload)"
+                if math.isnan(alt)
+                else ""
+            )
+            raise MissionFileError(
+                f"item seq {seq}: latitude {lat}, longitude {lon}, altitude {alt} is not a "
+                f"place to fly to{hint}",
+                field=f"items[{seq}]",
+            )
+    if not math.isfinite(home_alt_m) or abs(home_alt_m) > MAX_ALTITUDE_M:
+        raise MissionFileError(f"home altitude {home_alt_m} m is not one", field="planned home")
     latlon = np.array([[g[0], g[1], 0.0] for g in geo]).reshape(-1, 3)
     local = scenario.frame.geo.to_local(latlon).reshape(-1, 3)
+    for (x, y, _), seq in zip(local, seqs, strict=True):
+        if not math.hypot(x, y) <= MAX_FLIGHT_RANGE_M:
+            raise MissionFileError(
+                f"item seq {seq} is {math.hypot(x, y) / 1000:.6g} km from the scenario's "
+                f"home (frame.home): the flight simulation reaches "
+                f"{MAX_FLIGHT_RANGE_M / 1000:g} km; is this the mission for this scenario?",
+                field=f"items[{seq}]",
+            )
     for i, (_, _, alt, item_frame) in enumerate(geo):
         if item_frame in (FRAME_GLOBAL, FRAME_GLOBAL_INT):
             local[i, 2] = alt
@@ -96,6 +122,13 @@ def _local_positions(
                 f"item seq {seqs[i]}: frame {item_frame} is not a global frame the flight "
                 "understands (expected 0, 3 or 10)",
                 field=f"items[{seqs[i]}].frame",
+            )
+    for (_, _, z), seq in zip(local, seqs, strict=True):
+        if not MIN_ALTITUDE_M <= z <= MAX_ALTITUDE_M:
+            raise MissionFileError(
+                f"item seq {seq}: altitude {z:.6g} m AMSL is outside {MIN_ALTITUDE_M:g} to "
+                f"{MAX_ALTITUDE_M:g} m",
+                field=f"items[{seq}]",
             )
     return local
 

@@ -81,6 +81,7 @@ def validate(
             model=airframe.model,
             rotate_speed_m_s=airframe.rotate_speed_m_s,
             min_climb_speed_m_s=airframe.min_climb_speed_m_s,
+            turn_efficiency=airframe.turn_efficiency,
         )
     report = score(
         log,

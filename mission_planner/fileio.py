@@ -1,36 +1,145 @@
-"""Atomic file writes: a reader sees the old file or the whole new one, never half of it."""
+"""Files in and out: reads bounded in size and depth and decoded with a clear error; writes
+atomic, one file or a set of them (a reader sees the old set or the whole new one).
+
+Temporary files are hidden (`.NAME.PID.XXXX.tmp`) beside their targets, removed on any
+error or signal that Python sees, and removed by the next write into the directory when a
+kill -9 left one behind (its process is gone).
+"""
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+from mission_planner.errors import MissionFileError, UserError
+from mission_planner.limits import MAX_NESTING
+
+# ---------------------------------------------------------------------------- reading
+
+
+def read_text_limited(
+    path: str | os.PathLike[str],
+    *,
+    max_bytes: int,
+    what: str,
+    error: type[UserError] = MissionFileError,
+    bom: bool = False,
+) -> str:
+    """The UTF-8 text of `path`, refused by name when it cannot be read, is larger than
+    `max_bytes`, or is not UTF-8 (the byte offset said). `bom`: a leading UTF-8 byte
+    order mark is allowed (ground stations on Windows write one)."""
+    source = str(path)
+    try:
+        with open(path, "rb") as handle:
+            raw = handle.read(max_bytes + 1)
+    except OSError as exc:
+        raise error(f"cannot read {what}: {exc.strerror}", path=source) from None
+    if len(raw) > max_bytes:
+        raise error(f"larger than {_size(max_bytes)}: not a {what} file", path=source)
+    try:
+        return raw.decode("utf-8-sig" if bom else "utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(
+            f"not UTF-8 text (byte {exc.start}: {raw[exc.start : exc.start + 1]!r})", path=source
+        ) from None
+
+
+def _size(n: int) -> str:
+    return f"{n // (1024 * 1024)} MB" if n >= 1024 * 1024 else f"{n} bytes"
+
+
+def nesting_depth(data: Any, *, limit: int = MAX_NESTING) -> int:
+    """How deep lists and dicts nest in `data` (a scalar is 0), counted without recursion
+    and up to `limit + 1` only."""
+    deepest = 0
+    stack: list[tuple[Any, int]] = [(data, 0)]
+    while stack:
+        value, depth = stack.pop()
+        if isinstance(value, dict | list | tuple):
+            depth += 1
+            deepest = max(deepest, depth)
+            if depth > limit:
+                return depth
+            children = value.values() if isinstance(value, dict) else value
+            stack.extend((child, depth) for child in children)
+    return deepest
+
+
+def loads_json(
+    text: str, *, source: str, error: type[UserError] = MissionFileError, what: str = "JSON"
+) -> Any:
+    """Strict JSON: no NaN or Infinity (not JSON), nesting at most MAX_NESTING deep."""
+
+    def refuse_constant(name: str) -> float:
+        raise ValueError(f"{name} is not a number {what} may hold (numbers must be finite)")
+
+    try:
+        data = json.loads(text, parse_constant=refuse_constant)
+    except json.JSONDecodeError as exc:
+        raise error(
+            f"line {exc.lineno}, column {exc.colno}: invalid JSON: {exc.msg}", path=source
+        ) from None
+    except RecursionError:
+        raise error(f"nested deeper than {MAX_NESTING} levels: not a {what}", path=source) from None
+    except ValueError as exc:  # a constant refused, an integer of more than 4300 digits
+        raise error(str(exc).split(";")[0], path=source) from None
+    if nesting_depth(data) > MAX_NESTING:
+        raise error(f"nested deeper than {MAX_NESTING} levels: not a {what}", path=source)
+    return data
+
+
+# ---------------------------------------------------------------------------- writing
+
+
+def _temp_for(target: Path) -> tuple[int, Path]:
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{target.name}.{os.getpid()}.", suffix=".tmp", dir=target.parent
+    )
+    return fd, Path(tmp)
+
+
+def _write_temp(target: Path, text: str) -> Path:
+    """`text` in a hidden temporary file beside `target`, flushed to disk; its path."""
+    fd, tmp = _temp_for(target)
+    try:
+        os.chmod(fd, _mode_for(target))
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
+            handle.write(text)
+            handle.flush()
+            os.fsync(handle.fileno())
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return tmp
 
 
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
     """Write `text` to a temporary file beside `path`, fsync it, then rename it over `path`."""
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    remove_stale_temps(target.parent)
+    tmp = _write_temp(target, text)
     try:
-        # mkstemp makes the file private (0600); give it the mode a plain open() would, or
-        # keep the mode of the file it replaces.
-        try:
-            mode = target.stat().st_mode & 0o777
-        except FileNotFoundError:
-            mode = 0o666 & ~_umask()
-        os.chmod(fd, mode)
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
         os.replace(tmp, target)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
     return target
+
+
+def _mode_for(target: Path) -> int:
+    # mkstemp makes the file private (0600); give it the mode a plain open() would, or
+    # keep the mode of the file it replaces.
+    try:
+        return target.stat().st_mode & 0o777
+    except FileNotFoundError:
+        return 0o666 & ~_umask()
 
 
 def _umask() -> int:
@@ -41,4 +150,103 @@ def _umask() -> int:
 
 def write_json_atomic(path: str | os.PathLike[str], data: Any) -> Path:
     """Serialise `data` as indented JSON (NaN refused) and write it atomically."""
-    return write_text_atomic(path, json.dumps(data, indent=2, allow_nan=False) + "\n")
+    return write_text_atomic(path, json_text(data))
+
+
+def json_text(data: Any) -> str:
+    return json.dumps(data, indent=2, allow_nan=False) + "\n"
+
+
+class FileSet:
+    """Files written together: each staged to a hidden temporary file, then all renamed
+    into place in the order staged, the last one (plan.json) last; `remove` names files
+    to delete before the renames. Nothing is renamed until every file is staged, so an
+    error while staging leaves the previous set whole and no temporary file behind."""
+
+    def __init__(self, directory: Path) -> None:
+        self.directory = directory
+        self._staged: list[tuple[Path, Path]] = []
+        self._remove: list[Path] = []
+
+    def stage(self, name: str, text: str) -> Path:
+        target = self.directory / name
+        self._staged.append((target, _write_temp(target, text)))
+        return target
+
+    def stage_path(self, name: str) -> Path:
+        """A hidden temporary path for `name` that the caller writes (with any writer);
+        renamed into place with the rest."""
+        target = self.directory / name
+        fd, tmp = _temp_for(target)
+        try:
+            os.chmod(fd, _mode_for(target))
+        finally:
+            os.close(fd)
+        self._staged.append((target, tmp))
+        return tmp
+
+    def remove(self, name: str) -> None:
+        self._remove.append(self.directory / name)
+
+    def _commit(self) -> list[Path]:
+        for stale in self._remove:
+            stale.unlink(missing_ok=True)
+        done: list[Path] = []
+        for target, tmp in self._staged:
+            os.replace(tmp, target)
+            done.append(target)
+        self._staged.clear()
+        return done
+
+    def _discard(self) -> None:
+        for _, tmp in self._staged:
+            tmp.unlink(missing_ok=True)
+        self._staged.clear()
+
+
+@contextmanager
+def file_set(directory: str | os.PathLike[str]) -> Iterator[FileSet]:
+    """`with file_set(DIR) as files: files.stage(name, text)...`: renamed into place
+    together when the block ends, discarded when it raises (or a signal interrupts it)."""
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    remove_stale_temps(out)
+    files = FileSet(out)
+    try:
+        yield files
+        files._commit()
+    finally:
+        files._discard()
+
+
+_TEMP = re.compile(r"\.(?P<name>.+)\.(?P<pid>\d+)\.[^.]+\.tmp")
+
+
+def remove_stale_temps(directory: Path) -> list[Path]:
+    """Delete the temporary files a killed uavplan left in `directory` (those whose
+    process no longer runs); the paths deleted."""
+    removed: list[Path] = []
+    try:
+        entries = list(os.scandir(directory))
+    except OSError:
+        return removed
+    for entry in entries:
+        match = _TEMP.fullmatch(entry.name)
+        if match is None or _running(int(match["pid"])):
+            continue
+        path = Path(entry.path)
+        path.unlink(missing_ok=True)
+        removed.append(path)
+    return removed
+
+
+def _running(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):
+        return True  # someone else's process (or not a pid we can ask about): leave it
+    return True

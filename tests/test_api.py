@@ -18,7 +18,8 @@ from helpers import ROOT
 from peers import free_udp_port, sitl_process
 
 PACKAGE = ROOT / "mission_planner"
-SHARED_TOP_LEVEL = {"__init__.py", "__main__.py", "errors.py", "fileio.py", "geo.py"}
+# limits.py: the input bounds every stage that reads a file or a link checks against.
+SHARED_TOP_LEVEL = {"__init__.py", "__main__.py", "errors.py", "fileio.py", "geo.py", "limits.py"}
 STAGES = {"planning", "path", "mission", "link", "study", "cli"}
 
 

@@ -146,3 +146,31 @@ def test_raster_never_reads_the_ground_low() -> None:
     y = r.y0_m + rng.random(20000) * (rows - 1) * r.step_m
     assert np.all(r.interpolate(x, y) >= problem.terrain(x, y))
     assert r.pad_m < 20.0  # conservative, but not so much that it distorts the plans
+
+
+def test_violation_scales_by_hand() -> None:
+    # Margin 0: the threat scale is the smallest radius (1.5 units); min AGL 20 m = 2
+    # units; turn 60 deg; climb and dive 30 deg; R = 100 / 9.80665 m = R / 10 units.
+    scales = dict(zip(CONSTRAINTS, tiny().violation_scales, strict=True))
+    assert scales["threat"] == pytest.approx(1.5)
+    assert scales["terrain"] == scales["altitude"] == pytest.approx(2.0)
+    assert scales["turn"] == pytest.approx(math.radians(60))
+    assert scales["climb"] == pytest.approx(math.radians(30))
+    assert scales["turn_room"] == pytest.approx(100 / 9.80665 / 10)
+    with_margin = tiny(vehicle={"threat_margin_m": 5, "max_dive_deg": 10})
+    assert with_margin.violation_scales[0] == pytest.approx(0.5)  # 5 m in 10 m units
+    assert with_margin.violation_scales[4] == pytest.approx(math.radians(10))
+
+
+def test_deb_violation_is_the_sum_of_the_normalised_shortfalls() -> None:
+    problem = tiny()
+    raw = problem.constraint_violations(PATH)
+    expected = sum(
+        raw[name][0] / s for name, s in zip(CONSTRAINTS, problem.violation_scales, strict=True)
+    )
+    # 30 deg of turn beyond 60 weighs half a unit: the same as 0.75 units of intrusion
+    # into a threat of radius 1.5, not as 0.52 units of it (radians added to map units).
+    assert raw["turn"][0] / problem.violation_scales[3] == pytest.approx(0.5)
+    assert problem.evaluate_points(PATH).violation[0] == pytest.approx(expected)
+    normalised = problem.normalised_violations(PATH)
+    assert sum(v[0] for v in normalised.values()) == pytest.approx(expected)

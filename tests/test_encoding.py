@@ -47,3 +47,27 @@ def test_gene_bounds_map_to_the_search_box() -> None:
     normal = np.array([-5000.0, 3250.0]) / np.hypot(3250, 5000)
     offsets = (high[1:-1, :2] - low[1:-1, :2]) @ normal
     np.testing.assert_allclose(offsets, 4000.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, 30), st.integers(0, 2**32 - 1))
+def test_plane_encoding_round_trip(n: int, seed: int) -> None:
+    from mission_planner.planning.encoding import PlaneEncoding
+
+    rng = np.random.default_rng(seed)
+    lower = rng.uniform(-5000, 0, 3)
+    enc = PlaneEncoding(
+        start_m=rng.uniform(0, 100, 3),
+        goal_m=rng.uniform(0, 100, 3),
+        n_waypoints=n,
+        lower_m=lower,
+        upper_m=lower + rng.uniform(10, 9000, 3),
+    )
+    genes = rng.random((4, enc.dimension))
+    points = enc.decode(genes)
+    assert points.shape == (4, n + 2, 3) and enc.dimension == 3 * n
+    np.testing.assert_allclose(points[:, 0], np.broadcast_to(enc.start_m, (4, 3)))
+    np.testing.assert_allclose(points[:, -1], np.broadcast_to(enc.goal_m, (4, 3)))
+    np.testing.assert_allclose(enc.encode(points), genes, atol=1e-9)
+    assert np.all(points[:, 1:-1] >= enc.lower_m - 1e-9)
+    assert np.all(points[:, 1:-1] <= enc.upper_m + 1e-9)

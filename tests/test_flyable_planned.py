@@ -1,5 +1,5 @@
 """What the planner calls feasible stays flyable after smoothing: every bundled scenario,
-30 seeds of chaotic DE, checked from the smoothed samples themselves."""
+30 seeds of its own planner, checked from the smoothed samples themselves."""
 
 from __future__ import annotations
 
@@ -57,7 +57,9 @@ def test_planned_paths_stay_flyable_after_smoothing(mission: Path) -> None:
             problems.append(f"seed {seed}: {what}")
 
     for seed in SEEDS:
-        result = planner.plan(scenario, seed=seed, algorithm="cde")
+        # Each scenario's own planner (the paper's three name cde; ring and wide need the
+        # default planner's free waypoints).
+        result = planner.plan(scenario, seed=seed)
         if not result.feasible:
             problems.append(f"seed {seed}: planner: {result.message}")
             continue

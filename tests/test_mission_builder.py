@@ -103,8 +103,10 @@ def test_positions_convert_to_wgs84_within_1e_7_degrees() -> None:
     assert mission.items[7].latitude_deg - geo.latitude_deg == pytest.approx(0.04496, abs=1e-4)
 
 
-@pytest.mark.parametrize("frame", ["relative", "amsl", "terrain"])
+@pytest.mark.parametrize("frame", ["relative", "amsl"])
 def test_each_altitude_frame_converts_the_same_amsl_altitude(frame: str) -> None:
+    # The terrain frame over a DEM: tests/test_export_gis.py; over synthetic terrain it
+    # is refused (the autopilot's terrain database is not the scenario's terrain).
     mission = build_mission(_plan({}), frame=frame)  # type: ignore[arg-type]
     terrain = Terrain.of(parse_scenario(_spec()))
     expected_frame = {"relative": 3, "amsl": 0, "terrain": 10}[frame]
@@ -356,10 +358,11 @@ def test_export_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     plan_json = tmp_path / "plan.json"
     plan_json.write_text(json.dumps(_plan_data({})))
     out = tmp_path / "px4.waypoints"
-    code = _export(str(plan_json), "--frame", "terrain", "--firmware", "px4", "--out", str(out))
+    # (--frame terrain needs a DEM: tests/test_export_gis.py)
+    code = _export(str(plan_json), "--frame", "amsl", "--firmware", "px4", "--out", str(out))
     assert code == 0
     mission = read_mission(out, firmware=Firmware.PX4)
-    assert mission.items[0].command == MavCmd.NAV_TAKEOFF and mission.items[0].frame == 10
+    assert mission.items[0].command == MavCmd.NAV_TAKEOFF and mission.items[0].frame == 0
     assert "fence circle(s) are not in a .waypoints file" in capsys.readouterr().out
     plan_out = tmp_path / "x.plan"
     assert _export(str(plan_json), "--no-fence", "--format", "plan", "--out", str(plan_out)) == 0

@@ -32,7 +32,8 @@ WAYPOINTS_M = [
 ]
 MISSIONS: dict[str, dict[str, Any]] = {
     "loiter": {},
-    "land": {"end": {"behaviour": "land"}, "altitude_frame": "terrain"},
+    # (the terrain frame needs a DEM now: tests/test_export_gis.py exports it over one)
+    "land": {"end": {"behaviour": "land"}, "altitude_frame": "amsl"},
     "rtl": {"end": {"behaviour": "rtl"}, "takeoff": {"enabled": False}, "altitude_frame": "amsl"},
 }
 

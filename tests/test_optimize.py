@@ -390,3 +390,91 @@ def test_zero_generations_still_evaluates_the_initial_population() -> None:
     ).solve()
     assert problem.calls == [9] and result.nit == 0 and result.nfev == 9
     assert result.history_cost == ()
+
+
+# -- L-SHADE (Tanabe & Fukunaga 2014) ----------------------------------------------------
+
+
+def rastrigin(x: np.ndarray) -> np.ndarray:
+    return 10 * x.shape[1] + np.sum(x**2 - 10 * np.cos(2 * np.pi * x), axis=1)
+
+
+def lshade(problem: FunctionProblem, seed: int, budget: int, **kw: Any) -> Any:
+    from mission_planner.planning.optimize import LSHADE
+
+    return LSHADE(
+        problem,
+        rng=np.random.default_rng(seed),
+        max_generations=budget,
+        max_evaluations=budget,
+        **kw,
+    )
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_lshade_solves_rastrigin_where_de_does_not(seed: int) -> None:
+    # 10-D Rastrigin, 100,000 evaluations: L-SHADE reaches the global optimum 0 (as in
+    # its paper's CEC runs); DE/rand/1/bin at F 0.5, CR 0.9 stays on a local one.
+    problem = FunctionProblem(rastrigin, np.full(10, -5.12), np.full(10, 5.12))
+    result = lshade(problem, seed, 100_000, population=180).solve()
+    np.testing.assert_allclose(result.x, 0.0, atol=1e-6)
+    de = solver(
+        DifferentialEvolution, problem, seed, population=180, max_generations=10**6,
+        max_evaluations=100_000,
+    ).solve()  # fmt: skip
+    assert de.fun > 5.0
+
+
+@pytest.mark.parametrize(("func", "low", "high", "optimum"), [
+    (sphere, -5.0, 5.0, 0.7), (rosenbrock, -2.0, 2.0, 1.0),
+])  # fmt: skip
+def test_lshade_optima(func: Any, low: float, high: float, optimum: float) -> None:
+    problem = FunctionProblem(func, np.full(6, low), np.full(6, high))
+    result = lshade(problem, 3, 60_000, population=100).solve()
+    np.testing.assert_allclose(result.x, optimum, atol=1e-4)
+
+
+def test_lshade_population_shrinks_linearly_to_four_and_the_archive_with_it() -> None:
+    problem = FunctionProblem(sphere, np.full(5, -5.0), np.full(5, 5.0))
+    budget = 5000
+    de = lshade(problem, 0, budget, population=50)
+    sizes = []
+    for _ in de:
+        sizes.append(de.size)
+        expected = round(50 + (4 - 50) * de.nfev / budget)
+        assert de.size == max(4, expected)
+        assert len(de.archive) <= round(2.6 * de.size)
+        assert de.population.shape == (de.size, 5) == (len(de.cost), 5)
+    assert sizes == sorted(sizes, reverse=True) and sizes[-1] <= 5
+    assert budget - 4 <= de.nfev <= budget
+    # The memory learnt: slots moved away from their initial 0.5.
+    assert np.any(de.memory_F != 0.5) and np.any(de.memory_CR != 0.5)
+
+
+def test_lshade_memory_update_by_hand() -> None:
+    from mission_planner.planning.optimize.lshade import TERMINAL_CR, deb_order, lehmer_mean
+
+    # Weighted Lehmer mean: weights 1/4, 3/4 of values 0.2, 0.6:
+    # (0.25 * 0.04 + 0.75 * 0.36) / (0.25 * 0.2 + 0.75 * 0.6) = 0.28 / 0.5.
+    assert lehmer_mean(np.array([0.2, 0.6]), np.array([1.0, 3.0])) == pytest.approx(0.56)
+    problem = FunctionProblem(sphere, np.full(2, -1.0), np.full(2, 1.0))
+    de = lshade(problem, 0, 1000, population=10)
+    de.update_memory(np.array([0.2, 0.6]), np.array([0.0, 0.0]), np.array([1.0, 3.0]))
+    assert de.memory_F[0] == pytest.approx(0.56) and de.memory_CR[0] == TERMINAL_CR
+    assert de.memory_slot == 1
+    _, cr = de.draw_parameters(200)
+    assert np.count_nonzero(cr == 0.0) > 0  # the terminal slot gives CR = 0
+    # Deb's order: feasible by cost, then infeasible by violation.
+    order = deb_order(np.array([5.0, 1.0, 0.0, 3.0]), np.array([0.0, 0.0, 2.0, 1.0]))
+    assert order.tolist() == [1, 0, 3, 2]
+
+
+def test_lshade_ask_tell_by_hand_is_solve() -> None:
+    problem = FunctionProblem(rosenbrock, np.full(4, -2.0), np.full(4, 2.0))
+    a = lshade(problem, 9, 3000, population=30).solve()
+    b = lshade(problem, 9, 3000, population=30)
+    while not b.done():
+        b.tell(problem.evaluate(b.ask()))
+    r = b.result()
+    assert (a.fun, a.nfev, a.nit) == (r.fun, r.nfev, r.nit)
+    np.testing.assert_array_equal(a.genes, r.genes)

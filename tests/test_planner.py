@@ -13,9 +13,9 @@ import pytest
 from mission_planner.cli import main
 from mission_planner.planning.cost import Problem
 from mission_planner.planning.planner import make_solver, plan
-from mission_planner.planning.scenario import load_scenario
+from mission_planner.planning.scenario import load_scenario, parse_scenario
 
-from helpers import BUNDLED, MISSIONS
+from helpers import BUNDLED, MISSIONS, paper_data
 
 PAPER = load_scenario(MISSIONS / "paper.yaml")
 
@@ -26,7 +26,7 @@ PLAN_KEYS = {
 }  # fmt: skip
 
 
-@pytest.mark.parametrize("algorithm", ["de", "cde"])
+@pytest.mark.parametrize("algorithm", ["de", "cde", "lshade", "default"])
 def test_same_seed_same_result_bit_for_bit(algorithm: str) -> None:
     a = plan(PAPER, algorithm=algorithm, seed=7, generations=40)
     b = plan(PAPER, algorithm=algorithm, seed=7, generations=40)
@@ -40,9 +40,32 @@ def test_different_seeds_differ() -> None:
     assert not np.array_equal(a.waypoints_enu_m, b.waypoints_enu_m)
 
 
-def test_chaotic_de_is_feasible_for_30_of_30_seeds() -> None:
-    infeasible = [seed for seed in range(30) if not plan(PAPER, seed=seed).feasible]
+@pytest.mark.parametrize("name", ["paper", "wide", "ring"])
+def test_the_default_planner_is_feasible_for_30_of_30_seeds(name: str) -> None:
+    scenario = load_scenario(MISSIONS / f"{name}.yaml")
+    infeasible = [s for s in range(30) if not plan(scenario, algorithm="default", seed=s).feasible]
     assert infeasible == []
+
+
+def test_the_paper_encoding_cannot_reach_a_goal_open_only_behind() -> None:
+    # ring.yaml: the gap faces away from the start; one waypoint per plane across the
+    # axis never comes back, so chaotic DE and L-SHADE stay infeasible, the default not.
+    ring = load_scenario(MISSIONS / "ring.yaml")
+    for algorithm in ("cde", "lshade"):
+        result = plan(ring, algorithm=algorithm, seed=1)
+        assert not result.feasible and result.violations["threat"] > 0
+    result = plan(ring, seed=1)
+    assert result.algorithm == "lcde" and result.feasible
+    # It enters the ring from the east: the last leg heads west, into the gap.
+    last = result.waypoints_enu_m[-1] - result.waypoints_enu_m[-2]
+    assert last[0] < 0 and result.waypoints_enu_m[-2, 0] > ring.goal[0] * ring.scale
+
+
+def test_chaotic_de_is_feasible_for_30_of_30_paper_seeds_on_its_own_constraint_sum() -> None:
+    # The paper's algorithms compare the raw sum (planner.PAPER_ALGORITHMS): 30 of 30, as
+    # reproduced. On the normalised sum chaotic DE managed 27 of 30 (seeds 8, 13, 16 not).
+    feasible = sum(plan(PAPER, algorithm="cde", seed=seed).feasible for seed in range(30))
+    assert feasible == 30
 
 
 def test_result_is_consistent_with_the_problem() -> None:
@@ -66,14 +89,13 @@ def test_result_is_consistent_with_the_problem() -> None:
 
 @pytest.mark.parametrize("algorithm", ["de", "cde"])
 def test_solver_result_is_in_waypoints_and_ask_tell_is_plan(algorithm: str) -> None:
-    # At 60 generations this seed finds a feasible path with chaotic DE, none with DE.
     scenario = PAPER.with_planner(algorithm=algorithm, seed=5, generations=60)
     problem = Problem.from_scenario(scenario)
     rng = np.random.default_rng(5)
     solver = make_solver(problem, scenario.planner, rng=rng)
     assert solver.nfev == 0  # nothing evaluated before the first ask
     while not solver.done():
-        solver.tell(problem.evaluate(solver.ask()))
+        solver.tell(solver.problem.evaluate(solver.ask()))  # its own constraint sum
     result = solver.result()
     n = PAPER.planner.waypoints + 2
     assert result.x.shape == (n, 3) and result.genes.shape == (problem.dimension,)
@@ -82,7 +104,7 @@ def test_solver_result_is_in_waypoints_and_ask_tell_is_plan(algorithm: str) -> N
     planned = plan(scenario)
     np.testing.assert_array_equal(planned.waypoints_enu_m, result.x)
     assert (planned.cost, planned.evaluations) == (result.fun, result.nfev)
-    assert result.success is planned.feasible is result.feasible is (algorithm == "cde")
+    assert result.success is planned.feasible is result.feasible
     found = "feasible" if result.success else "no feasible"
     assert planned.message.startswith(f"{found} path found (reached 60 generations)")
     assert result.message.startswith("reached 60 generations; ")
@@ -103,7 +125,9 @@ def test_cli_plan_end_to_end(
     assert "feasible path found" in capsys.readouterr().out
     data = json.loads((out / "plan.json").read_text())
     assert set(data) >= PLAN_KEYS
-    assert data["feasible"] is True and data["seed"] == 3 and data["algorithm"] == "cde"
+    named = load_scenario(path).planner.algorithm
+    expected = "lcde" if named == "default" else named
+    assert data["feasible"] is True and data["seed"] == 3 and data["algorithm"] == expected
     assert set(data["cost_terms"]) == {"length", "height", "threat"}
     n = load_scenario(path).planner.waypoints + 2
     assert len(data["waypoints_enu_m"]) == len(data["waypoints_geo"]) == n
@@ -147,3 +171,34 @@ def test_a_plan_that_is_not_flyable_gets_no_mission_files(
     assert not (tmp_path / "mission.plan").exists()
     assert not (tmp_path / "mission.waypoints").exists()
     assert "no mission files written" in capsys.readouterr().out
+
+
+def test_a_scenario_without_an_algorithm_gets_the_default_planner() -> None:
+    data = paper_data()
+    del data["planner"]["algorithm"]
+    scenario = parse_scenario(data)
+    assert scenario.planner.algorithm == "default"
+    result = plan(scenario, seed=2)
+    assert result.algorithm == "lcde" and result.feasible
+    # Adaptive planners run to NP x (generations + 1) evaluations when no budget is set.
+    assert result.evaluations == 60 * 201
+    # Its waypoints are free in the plane: not on the paper encoding's planes.
+    problem = Problem.from_scenario(scenario)
+    back = problem.encoding.decode(problem.encoding.encode(result.waypoints_enu_m))
+    assert not np.allclose(back, result.waypoints_enu_m)
+    assert problem.evaluate_points(result.waypoints_enu_m[None]).cost[0] == pytest.approx(
+        result.cost
+    )
+
+
+@pytest.mark.parametrize("algorithm", ["lshade", "default"])
+def test_adaptive_ask_tell_is_plan(algorithm: str) -> None:
+    scenario = PAPER.with_planner(algorithm=algorithm, seed=4, max_evaluations=3000)
+    problem = Problem.from_scenario(scenario)
+    solver = make_solver(problem, scenario.planner, rng=np.random.default_rng(4))
+    while not solver.done():
+        solver.tell(solver.problem.evaluate(solver.ask()))
+    result = solver.result()
+    planned = plan(scenario)
+    np.testing.assert_array_equal(planned.waypoints_enu_m, result.x)
+    assert planned.evaluations == result.nfev <= 3000

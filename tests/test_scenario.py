@@ -68,16 +68,16 @@ BAD_FIELDS = [
     ("name", _DELETE, "name", "required field is missing"),
     ("weights.threat", 0.5, "weights", "must be 1"),
     ("planner.population", 3, "planner.population", "greater than or equal to 5"),
-    ("planner.algorithm", "pso", "planner.algorithm", "'de' or 'cde'"),
+    ("planner.algorithm", "pso", "planner.algorithm", "'lshade' or 'lcde'"),
     ("planner.CR", 1.5, "planner.CR", "less than or equal to 1"),
-    ("vehicle.max_bank_deg", -10, "vehicle.max_bank_deg", "greater than 0"),
+    ("vehicle.max_bank_deg", -10, "vehicle.max_bank_deg", "greater than or equal to 0.01"),
     ("vehicle.cruise_speed_m_s", "fast", "vehicle.cruise_speed_m_s", "valid number"),
     ("threats.1.radius", 0, "threats[1].radius", "greater than 0"),
     ("threats.0.centre", [1, 2], "threats[0].centre", "unknown field"),
     ("start", [0, 0], "start[2]", "missing"),
     ("frame.home.latitude_deg", 95, "frame.home.latitude_deg", "less than or equal to 90"),
     ("frame.metres_per_unit", 0, "frame.metres_per_unit", "greater than 0"),
-    ("goal", [65, 100, 60], "(top level)", "above vehicle.max_altitude_m"),
+    ("goal", [65, 100, 60], "goal", "above vehicle.max_altitude_m"),
     ("terrain.peaks.0.spread", [9, -1], "terrain.peaks[0].spread[1]", "greater than 0"),
 ]
 
@@ -212,7 +212,8 @@ def test_a_yaml_alias_bomb_is_refused_without_expanding_it(tmp_path: Path, secti
     file.write_text(
         f"x-anchors:\n{_alias_bomb()}\n" + yaml.safe_dump(data) + f"{section}:\n  wind: *a8\n"
     )
-    with pytest.raises(ScenarioError, match=rf"{section}\.wind: unknown field"):
+    # Counted on the composed nodes, before anything is built from them.
+    with pytest.raises(ScenarioError, match=r"more than 5,000,000 values once its aliases"):
         load_scenario(file)
 
 
@@ -266,3 +267,12 @@ def test_a_budget_below_one_population_is_refused() -> None:
     data["planner"]["max_evaluations"] = data["planner"]["population"] - 1
     with pytest.raises(ScenarioError, match="less than the population"):
         parse_scenario(data, source="s.yaml")
+
+
+@pytest.mark.parametrize("point", ["start", "goal"])
+def test_a_start_or_goal_above_the_ceiling_names_its_field(point: str) -> None:
+    data = paper_data()
+    data[point][2] = data["vehicle"]["max_altitude_m"] / data["frame"]["metres_per_unit"] + 1
+    with pytest.raises(ScenarioError, match=r"above vehicle\.max_altitude_m") as caught:
+        parse_scenario(data, source="s.yaml")
+    assert str(caught.value).startswith(f"s.yaml: {point}: ")

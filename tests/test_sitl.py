@@ -599,7 +599,14 @@ def test_thirty_seconds_of_garbage_neither_crash_it_nor_touch_the_mission(
     assert heartbeats >= 20  # 1 Hz throughout, give or take a loaded machine
     assert counts and counts[0] > 1000
     back = tmp_path / "after.plan"
-    assert uavplan(monkeypatch, "download", "--connect", vehicle.url, "--out", str(back)) == 0
+    # Garbage that parses as a MISSION_COUNT opens an upload from a stranger, which the
+    # vehicle (as ArduPilot does) lets no one else read over until it times out.
+    wait = time.monotonic() + 30.0
+    while (
+        code := uavplan(monkeypatch, "download", "--connect", vehicle.url, "--out", str(back))
+    ) != 0 and time.monotonic() < wait:
+        time.sleep(1.0)
+    assert code == 0
     assert same_mission(read_mission(back).items, read_mission(plan).items)
     assert vehicle.stop() == 0
 

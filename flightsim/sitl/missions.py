@@ -2,10 +2,12 @@
 one upload at a time, every item checked as it arrives and kept as ArduPlane stores it,
 home at seq 0, and no uploads before the mission library is up.
 
-It knows who sent each message: an upload belongs to the station that started it, and
-another station's MISSION_COUNT (or CLEAR_ALL) is refused with MAV_MISSION_DENIED while it
-runs (libraries/GCS_MAVLink/MissionItemProtocol.cpp). What an item becomes once stored is
-`flightsim.sitl.storage`'s.
+It knows who sent each message, by (system, component): an upload belongs to the station
+that started it, and another station's MISSION_COUNT (or CLEAR_ALL) is refused with
+MAV_MISSION_DENIED while it runs, as is a new read of the list (MISSION_REQUEST_LIST, from
+anyone), as ArduPilot's MissionItemProtocol does. The lists
+change only when an upload completes: until then the previous mission stays whole. What
+an item becomes once stored is `flightsim.sitl.storage`'s.
 """
 
 from __future__ import annotations
@@ -195,6 +197,8 @@ class VehicleMissions:
                     self._upload = None  # the station gave up (QGC cancels with an ACK)
                 return []
             case MissionRequestList(mission_type=mt):
+                if upload is not None and upload.mission_type == mt:
+                    return _ack(MissionResult.DENIED, mt, sender)  # being replaced
                 if mt not in self.lists:
                     return _ack(MissionResult.UNSUPPORTED, mt, sender)
                 return [(MissionCount(count=len(self.lists[mt]), mission_type=mt), sender)]

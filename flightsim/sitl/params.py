@@ -87,6 +87,7 @@ ARDUPLANE_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec(name="TECS_PITCH_MAX", type=INT8, default=15, units="deg", source=TECS),
     ParamSpec(name="LEVEL_ROLL_LIMIT", type=INT8, default=5, units="deg"),
     ParamSpec(name="TKOFF_ROTATE_SPD", type=REAL32, default=0, units="m/s"),
+    ParamSpec(name="ALT_SLOPE_MIN", type=INT16, default=15, units="m"),  # GLIDE_SLOPE_MIN
     ParamSpec(name="FENCE_ENABLE", type=INT8, default=0, source=FENCE),
     ParamSpec(name="FENCE_TYPE", type=INT8, default=4, source=FENCE),  # polygon, Plane's
     ParamSpec(name="FENCE_ACTION", type=INT8, default=1, source=FENCE),  # RTL

@@ -1,7 +1,8 @@
 """The `uavplan` command line: wires the stages together and holds no logic of its own.
 
 Each command lives in its own module with `register(subparsers)`; bad input surfaces as a
-`UserError` and becomes one message on stderr and its exit code, never a traceback.
+`UserError` and becomes one message on stderr and its exit code, never a traceback;
+anything else is our bug: one line and exit 3 (the traceback with -v).
 """
 
 from __future__ import annotations
@@ -10,8 +11,12 @@ import argparse
 import importlib
 import logging
 import os
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+import traceback
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 
 from mission_planner import __version__
 from mission_planner.errors import UserError
@@ -28,6 +33,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "params",
     "sitl",
     "compare",
+    "batch",
     "report",
 )
 
@@ -83,21 +89,75 @@ def configure_logging(verbosity: int) -> None:
     )
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised where the process is, so that temporary files are removed on the way
+    out (a BaseException, like KeyboardInterrupt: no `except Exception` swallows it)."""
+
+
+@contextmanager
+def _terminate_as_exception() -> Iterator[None]:
+    if threading.current_thread() is not threading.main_thread():
+        yield  # only the main thread may set signal handlers (in-process callers)
+        return
+
+    def handler(signum: int, frame: object) -> None:
+        raise Terminated(signum)
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """The exit-code contract (docs/limits.md): 0 success; 1 refused, infeasible or failed;
+    2 bad input; 3 a bug of ours (one line, the traceback with -v); 130 and 143 when
+    interrupted (SIGINT, SIGTERM), after removing any temporary file."""
     parser = build_parser()
     args = parser.parse_args(argv)
     configure_logging(args.verbose)
+    name = f"uavplan {args.command}"
     try:
-        code = int(args.func(args) or 0)
+        with _terminate_as_exception():
+            code = int(args.func(args) or 0)
+            sys.stdout.flush()  # a closed pipe shows here, not at exit
     except UserError as exc:
-        print(f"uavplan {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{name}: error: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
-        print(f"uavplan {args.command}: interrupted", file=sys.stderr)
+        print(f"{name}: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print(f"{name}: terminated", file=sys.stderr)
+        return 143
     except BrokenPipeError:
         # The reader went away (`uavplan ... | head`): the files are written, the rest of
         # the output has nowhere to go. Point stdout at nothing so exit does not fail too.
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        _silence_stdout()
         return 1
+    except Exception as exc:  # the last resort: our own bug, never bad input
+        if args.verbose:
+            traceback.print_exc()
+        hint = "" if args.verbose else " (uavplan -v shows the traceback)"
+        print(
+            f"{name}: internal error: {type(exc).__name__}: {_first_line(exc)}; this is a bug "
+            f"in uavplan, please report it{hint}",
+            file=sys.stderr,
+        )
+        return 3
     return code
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return (text.splitlines()[0] if text else "")[:200]
+
+
+def _silence_stdout() -> None:
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):  # stdout is no file (a test's StringIO)
+        pass

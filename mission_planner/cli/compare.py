@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import argparse
 import sys
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
 from mission_planner.errors import UserError
 from mission_planner.fileio import write_json_atomic, write_text_atomic
 from mission_planner.planning.scenario import load_scenario
+from mission_planner.study.execution import add_execution_options, execution_from, open_executor
 from mission_planner.study.experiments import (
     ALGORITHMS,
+    COMPARED,
     Budget,
     RunResult,
     compare,
@@ -28,8 +31,9 @@ def register(sub: Any) -> None:
     p.add_argument("scenario", help="scenario file (missions/*.yaml)")
     p.add_argument(
         "--algorithms",
-        default=",".join(ALGORITHMS),
-        help=f"comma-separated, from {', '.join(ALGORITHMS)} (default: all)",
+        default=",".join(COMPARED),
+        help=f"comma-separated, from {', '.join(ALGORITHMS)} (default: {','.join(COMPARED)}); "
+        "default is the default planner",
     )
     p.add_argument("--seeds", type=int, default=30, help="number of seeds (default: 30)")
     p.add_argument("--first-seed", type=int, default=1, help="seeds run from this one (default 1)")
@@ -39,12 +43,7 @@ def register(sub: Any) -> None:
         type=int,
         help="stop each run at this many evaluations instead (the fair comparison)",
     )
-    p.add_argument(
-        "--workers",
-        type=int,
-        default=None,
-        help="parallel processes (default: the CPUs available, at most 8)",
-    )
+    add_execution_options(p, what="runs")
     p.add_argument("--out", default="out/compare", help="output directory (default: out/compare)")
     p.add_argument("--no-figures", action="store_true", help="write only compare.json and .md")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no table")
@@ -75,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     _positive(args.seeds, "--seeds")
     _positive(args.first_seed, "--first-seed", 0)
     _positive(args.generations, "--generations")
-    _positive(args.workers, "--workers")
+    execution = execution_from(args, default_workers=default_workers())
     scenario = load_scenario(args.scenario)
     population = scenario.planner.population
     _positive(args.budget_evaluations, "--budget-evaluations", 2 * population)
@@ -84,8 +83,10 @@ def run(args: argparse.Namespace) -> int:
         evaluations=args.budget_evaluations,
     )
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    workers = args.workers or default_workers()
     total = len(algorithms) * len(seeds)
+    # Connected (or started) before the bar, which the Dask dashboard line would break.
+    cluster = ExitStack()
+    executor = cluster.enter_context(open_executor(execution, quiet=args.quiet))
 
     bar: Any = None
     if not args.quiet and sys.stderr.isatty():
@@ -100,11 +101,12 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         comparison = compare(
-            scenario, algorithms, seeds, budget, workers=workers, progress=progress
+            scenario, algorithms, seeds, budget, progress=progress, executor=executor
         )
     finally:
         if bar is not None:
             bar.close()
+        cluster.close()
     out = Path(args.out)
     table = comparison_table(comparison)
     written = [
@@ -117,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
         written += write_figures(comparison, out)
     if not args.quiet:
         print(table, end="")
-        print(f"{total} runs in {comparison.wall_time_s:.1f} s on {workers} worker(s)")
+        print(f"{total} runs in {comparison.wall_time_s:.1f} s on {executor.where}")
         for path in written:
             print(f"wrote {path}")
     return 0

@@ -1,4 +1,5 @@
-"""`uavplan export PLAN_JSON --out FILE`: one mission file from a plan, on demand."""
+"""`uavplan export PLAN_JSON --out FILE`: one mission file from a plan, on demand; or
+the plan as GIS layers (`--format kml|geojson`, with the flown track after `validate`)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from typing import Any
 
 from mission_planner.mission.builder import build_mission
 from mission_planner.mission.formats import MissionFormat, format_of, write_mission
+from mission_planner.mission.gis_export import write_gis
 from mission_planner.mission.model import Firmware
 from mission_planner.mission.params import write_mission_params
 from mission_planner.mission.plan_file import read_plan_json
@@ -16,21 +18,25 @@ from mission_planner.mission.plan_file import read_plan_json
 def register(subparsers: Any) -> None:
     parser: argparse.ArgumentParser = subparsers.add_parser(
         "export",
-        help="write a .plan or .waypoints mission from a plan.json",
+        help="write a .plan or .waypoints mission, or KML / GeoJSON layers, from a plan.json",
         description="Build the MAVLink mission for a plan and write it as a QGroundControl "
-        ".plan or a QGC WPL 110 .waypoints file. Unset options take the scenario's "
-        "mission: section (relative altitudes, ArduPilot, fence on, by default).",
+        ".plan or a QGC WPL 110 .waypoints file; or write the plan's layers as KML or "
+        "GeoJSON. Unset options take the scenario's mission: section (relative altitudes, "
+        "ArduPilot, fence on, by default).",
     )
     parser.add_argument("plan_json", metavar="PLAN_JSON", help="plan.json written by uavplan plan")
     parser.add_argument(
         "--format",
-        choices=[f.value for f in MissionFormat],
-        help="file format (default: from the --out extension)",
+        choices=[*(f.value for f in MissionFormat), *GIS_FORMATS],
+        help="file format (default: from the --out extension); kml and geojson write the "
+        "plan's layers (paths, waypoints, threats, zones; the flown track when flight.csv "
+        "is beside PLAN_JSON) for Google Earth or QGIS",
     )
     parser.add_argument(
         "--frame",
         choices=["relative", "amsl", "terrain"],
-        help="altitude frame: above home, above sea level, or above the scenario's terrain",
+        help="altitude frame: above home, above sea level, or above the scenario's DEM "
+        "(terrain: only over a DEM, see docs/geography.md)",
     )
     parser.add_argument(
         "--firmware",
@@ -48,7 +54,16 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(func=run)
 
 
+GIS_FORMATS = ("kml", "geojson")
+_GIS_SUFFIX = {".kml": "kml", ".geojson": "geojson"}
+
+
 def run(args: argparse.Namespace) -> int:
+    gis = args.format if args.format in GIS_FORMATS else None
+    if gis is None and args.format is None:
+        gis = _GIS_SUFFIX.get(Path(args.out).suffix.lower())
+    if gis is not None:
+        return _run_gis(args, gis)
     kind = MissionFormat(args.format) if args.format else format_of(args.out)
     plan = read_plan_json(args.plan_json)
     mission = build_mission(plan, frame=args.frame, firmware=args.firmware, fence=args.fence)
@@ -58,9 +73,41 @@ def run(args: argparse.Namespace) -> int:
         f"wrote {path}: {len(mission.items)} items ({mission.firmware.value} numbering), "
         f"{kind.value} format; and {params}: the vehicle parameters it relies on"
     )
+    _say_terrain_frame(mission, plan)
     if kind is MissionFormat.WAYPOINTS and mission.fence_circles:
         print(
             f"note: {len(mission.fence_circles)} threat fence circle(s) are not in a .waypoints "
             "file; export a .plan to keep them"
         )
+    return 0
+
+
+def _say_terrain_frame(mission: Any, plan: Any) -> None:
+    from mission_planner.mission.model import MavFrame
+    from mission_planner.planning.terrain import dem_of
+
+    if any(item.frame == MavFrame.GLOBAL_TERRAIN_ALT for item in mission.items):
+        dem = dem_of(plan.scenario_spec)
+        if dem is not None:
+            print(
+                f"terrain heights (MAV_FRAME_GLOBAL_TERRAIN_ALT) are above the DEM "
+                f"{dem.describe()}; the autopilot flies them above its own terrain "
+                "database, so the two must be the same data (docs/geography.md)"
+            )
+
+
+def _run_gis(args: argparse.Namespace, kind: str) -> int:
+    plan = read_plan_json(args.plan_json)
+    flight = Path(args.plan_json).with_name("flight.csv")
+    path, items = write_gis(
+        plan, args.out, format="kml" if kind == "kml" else "geojson", flight_csv=flight
+    )
+    flown = any(layer.properties.get("role") == "flown" for layer in items)
+    print(
+        f"wrote {path}: {len(items)} {kind} features (paths, waypoints, threats, zones"
+        f"{', the flown track from ' + str(flight) if flown else ''})"
+    )
+    terrain = items[0].properties.get("terrain")
+    if terrain:
+        print(f"terrain: {terrain}")
     return 0

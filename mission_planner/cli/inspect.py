@@ -132,6 +132,10 @@ def run(args: argparse.Namespace) -> int:
         )
     for note in found.notes:
         print(f"note: {note}")
+    for unknown in found.unknown:  # shown as numbers; validate and upload refuse them
+        print(f"note: {unknown} (pymavlink's dialect defines no such number)")
     for problem in found.unsupported:
         print(f"uavplan inspect: not shown: {problem}", file=sys.stderr)
-    return 1 if found.unsupported else 0
+    for problem in found.invalid:  # shown, and the file is bad input all the same
+        print(f"uavplan inspect: error: {args.file}: {problem}", file=sys.stderr)
+    return 2 if found.invalid else 1 if found.unsupported else 0

@@ -101,6 +101,19 @@ def ends_summary(climb_out: ClimbOut | None, end: Ending, checks: CheckReport) -
     return "\n".join(lines)
 
 
+def checked_document(
+    result: PlanResult,
+) -> tuple[PlanDocument, ClimbOut | None, Ending, CheckReport]:
+    """Smooth, plan the take-off and the ending, check: plan.json's document for a result
+    (what `plan_and_write` writes, and what `uavplan batch`'s workers send back)."""
+    smoothed = smooth(result)
+    climb_out = takeoff(result)
+    end = ending(result)
+    checks = check(result, smoothed=smoothed, climb_out=climb_out)
+    document = PlanDocument.of(result, smoothed, checks, climb_out=climb_out, ending=end)
+    return document, climb_out, end, checks
+
+
 def plan_and_write(
     args: argparse.Namespace, scenario: Scenario | None = None
 ) -> tuple[PlanResult, PlanDocument, list[Path]]:
@@ -108,11 +121,7 @@ def plan_and_write(
     plan is flyable (feasible and every check passed)."""
     scenario = scenario or scenario_with_overrides(args)
     result = run_planner(scenario, quiet=args.quiet)
-    smoothed = smooth(result)
-    climb_out = takeoff(result)
-    end = ending(result)
-    checks = check(result, smoothed=smoothed, climb_out=climb_out)
-    document = PlanDocument.of(result, smoothed, checks, climb_out=climb_out, ending=end)
+    document, climb_out, end, checks = checked_document(result)
     written = write_plan_outputs(document, args.out)
     if not args.quiet:
         print(summary(result))

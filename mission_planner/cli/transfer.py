@@ -14,10 +14,16 @@ from pathlib import Path
 from typing import Any
 
 from mission_planner.errors import UserError
-from mission_planner.link.mavlink import DEFAULT_GCS_URL
+from mission_planner.link.mavlink import (
+    DEFAULT_GCS_URL,
+    GCS_SYSTEM_ID,
+    SOURCE_COMPONENTS,
+    parse_url,
+    resolve_host,
+)
 from mission_planner.link.session import Session, clear, download, upload
 from mission_planner.link.transfer import Progress, check_sendable, fence_items
-from mission_planner.mission.model import Firmware
+from mission_planner.mission.model import Firmware, Mission
 
 
 def register(subparsers: Any) -> None:
@@ -104,25 +110,29 @@ def _link_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--timeout",
-        type=_positive,
+        type=_timeout,
         default=1.5,
         metavar="S",
         help="seconds to wait for the vehicle per message (default 1.5, as QGroundControl; "
-        "items we request wait a sixth of it)",
+        f"items we request wait a sixth of it; at most {MAX_TIMEOUT_S:g})",
     )
     parser.add_argument(
         "--retries",
-        type=_count,
+        type=_bounded(0, MAX_RETRIES),
         default=5,
         metavar="N",
-        help="resends per message before a transfer attempt fails (default 5)",
+        help=f"resends per message before a transfer attempt fails (default 5, at most "
+        f"{MAX_RETRIES})",
     )
     parser.add_argument(
         "--attempts",
-        type=_count,
+        type=_bounded(1, MAX_RETRIES),
         default=3,
         metavar="N",
-        help="whole-transfer restarts after a timeout or a verify mismatch (default 3)",
+        help="attempts at a list in which the vehicle answered nothing, or read back "
+        "another list, before the transfer fails (default 3). Attempts cut short by a lossy "
+        "link are repeated while the vehicle answers, within a deadline that grows with the "
+        "list",
     )
     parser.add_argument(
         "--wait",
@@ -133,8 +143,31 @@ def _link_options(parser: argparse.ArgumentParser) -> None:
         "(BOOT, CALIBRATING), and for the uploads it refuses meanwhile, before anything else "
         "is sent (default 30: a vehicle takes tens of seconds to boot; 0: do not wait)",
     )
-    parser.add_argument("--target-system", type=_count, metavar="N", help="vehicle system id")
-    parser.add_argument("--target-component", type=_count, metavar="N", help="its component id")
+    parser.add_argument(
+        "--target-system", type=_bounded(1, 255), metavar="N", help="vehicle system id (1-255)"
+    )
+    parser.add_argument(
+        "--target-component",
+        type=_bounded(1, 255),
+        metavar="N",
+        help="its component id (1-255)",
+    )
+    parser.add_argument(
+        "--source-system",
+        type=_bounded(1, 255),
+        default=GCS_SYSTEM_ID,
+        metavar="N",
+        help=f"our own system id (default {GCS_SYSTEM_ID}, the ground stations'; vehicles take "
+        "mission uploads from any)",
+    )
+    parser.add_argument(
+        "--source-component",
+        type=_bounded(1, 255),
+        metavar="N",
+        help=f"our own component id (default: one of {SOURCE_COMPONENTS.start}-"
+        f"{SOURCE_COMPONENTS.stop - 1}, MAVLink's user range, picked per process, so that two "
+        "uavplan processes on one vehicle are two ground stations whose uploads cannot mix)",
+    )
     parser.add_argument(
         "--tlog",
         metavar="FILE",
@@ -150,14 +183,31 @@ def _link_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _positive(text: str) -> float:
+MAX_TIMEOUT_S = 60.0  # per message; a vehicle that needs longer is not answering
+MAX_RETRIES = 100
+
+
+def _timeout(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected seconds, found {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"expected a positive number, found {text!r}")
+    if not 0 < value <= MAX_TIMEOUT_S:
+        raise argparse.ArgumentTypeError(
+            f"expected seconds above 0 and at most {MAX_TIMEOUT_S:g}, found {text!r}"
+        )
     return value
+
+
+def _bounded(low: int, high: int) -> Any:
+    def parse(text: str) -> int:
+        value = _count(text)
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"expected {low}..{high}, found {text!r}")
+        return value
+
+    parse.__name__ = f"a whole number {low}..{high}"  # argparse's "invalid ... value"
+    return parse
 
 
 def _seconds(text: str) -> float:
@@ -171,7 +221,7 @@ def _seconds(text: str) -> float:
 
 
 def _count(text: str) -> int:
-    if not text.isdigit():
+    if not (text.isascii() and text.isdigit()) or len(text) > 6:
         raise argparse.ArgumentTypeError(f"expected a whole number >= 0, found {text!r}")
     return int(text)
 
@@ -181,6 +231,7 @@ def _session(args: argparse.Namespace, *, mission_file: str | None = None) -> Se
         raise UserError(
             f"expected a file other than the mission's, found {args.tlog}", field="--tlog"
         )
+    resolve_host(parse_url(args.connect))  # a bad URL or host is bad input, said now
     session = Session(
         url=args.connect,
         timeout_s=args.timeout,
@@ -191,6 +242,8 @@ def _session(args: argparse.Namespace, *, mission_file: str | None = None) -> Se
         signing_key=args.signing_key,
         tlog=args.tlog,
         wait_s=args.wait,
+        source_system=args.source_system,
+        source_component=args.source_component,
     )
     session.timing  # noqa: B018 -- refuses bad retry settings before anything is opened
     return session
@@ -230,12 +283,20 @@ def _progress_bar(description: str) -> Iterator[Progress]:
             bar.close()
 
 
-def run_upload(args: argparse.Namespace) -> int:
-    from mission_planner.mission.formats import (
-        read_mission,  # the mission-file stage, only when a command needs it
-    )
+def _read(path: str) -> Mission:
+    """The mission in a `.plan` or `.waypoints` file, or a `.txt` one, ArduPilot's and
+    Mission Planner's usual name for QGC WPL 110 (read as `.waypoints`)."""
+    from mission_planner.mission import formats  # the mission-file stage, when needed
 
-    mission = read_mission(args.file)
+    if Path(path).suffix.lower() == ".txt":
+        from mission_planner.mission.formats import wpl
+
+        return wpl.read_waypoints(path, firmware=Firmware.ARDUPILOT)
+    return formats.read_mission(path)
+
+
+def run_upload(args: argparse.Namespace) -> int:
+    mission = _read(args.file)
     try:  # items no vehicle can fly are the file's fault: named before any connection
         check_sendable(mission.items)
         check_sendable(fence_items(mission.fence_circles), what="geofence")
@@ -287,11 +348,12 @@ def _param_file(args: argparse.Namespace, firmware: Firmware) -> Path | None:
 def run_download(args: argparse.Namespace) -> int:
     from mission_planner.mission.formats import MissionFormat, format_of, write_mission
 
-    kind = format_of(args.out)  # refuse a bad extension before talking to the vehicle
+    txt = Path(args.out).suffix.lower() == ".txt"  # QGC WPL 110, as ArduPilot names it
+    kind = MissionFormat.WAYPOINTS if txt else format_of(args.out)  # refused before the link
     session = _session(args, mission_file=args.out)
     with _progress_bar("download") as progress:
         mission = download(firmware=args.firmware, session=session, progress=progress)
-    write_mission(mission, args.out)
+    write_mission(mission, args.out, format=kind)
     fence = ""
     if mission.fence_circles:
         kept = "" if kind is MissionFormat.PLAN else " (not kept: .waypoints has no geofence)"

@@ -8,15 +8,23 @@ from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import dataclass
+from contextlib import ExitStack
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from mission_planner.errors import UserError
+from mission_planner.errors import MissionFileError, UserError
 from mission_planner.mission.formats import read_mission
 from mission_planner.mission.plan_file import PlanDocument, read_plan_json
 from mission_planner.planning.scenario import Scenario, load_scenario
 from mission_planner.planning.sections import SimulationSpec
+from mission_planner.study.execution import (
+    ExecutionSpec,
+    Executor,
+    add_execution_options,
+    execution_from,
+    open_executor,
+)
 
 if TYPE_CHECKING:
     from flightsim.montecarlo import MonteCarloResult
@@ -63,43 +71,37 @@ def add_monte_carlo_options(parser: argparse.ArgumentParser) -> None:
         help=f"also fly N (1 to {MAX_FLIGHTS}) flights with wind, turbulence and initial "
         "conditions drawn from the scenario's simulation.monte_carlo ranges",
     )
-    parser.add_argument(
-        "--workers",
-        type=int,
-        metavar="K",
-        help="parallel processes for the Monte-Carlo flights (default: the CPUs "
-        "available, at most 8); the results do not depend on it",
-    )
+    add_execution_options(parser, what="Monte-Carlo flights", workers_metavar="K")
 
 
 @dataclass(frozen=True, kw_only=True)
 class MonteCarloOptions:
     flights: int
-    workers: int
+    execution: ExecutionSpec
     quiet: bool
+    executor: Executor | None = None  # the Dask cluster, connected before any flight
+
+    @property
+    def workers(self) -> int:
+        return self.execution.workers
 
 
 def monte_carlo_options(args: argparse.Namespace) -> MonteCarloOptions | None:
-    """--monte-carlo and --workers checked (exit 2 before anything is flown); None when
-    no Monte-Carlo flights were asked for."""
-    flights, workers = args.monte_carlo, args.workers
+    """--monte-carlo and where to fly them checked (exit 2 before anything is flown);
+    None when no Monte-Carlo flights were asked for."""
+    flights = args.monte_carlo
     if flights is not None and not 1 <= flights <= MAX_FLIGHTS:
         raise UserError(
             f"expected a number of flights from 1 to {MAX_FLIGHTS}, got {flights}",
             path="command line",
             field="--monte-carlo",
         )
-    if workers is not None and workers < 1:
-        raise UserError(
-            f"expected an integer >= 1, got {workers}", path="command line", field="--workers"
-        )
-    if flights is None:
-        return None
     from mission_planner.study.experiments import default_workers
 
-    return MonteCarloOptions(
-        flights=flights, workers=workers or default_workers(), quiet=bool(args.quiet)
-    )
+    execution = execution_from(args, default_workers=default_workers())
+    if flights is None:
+        return None
+    return MonteCarloOptions(flights=flights, execution=execution, quiet=bool(args.quiet))
 
 
 def add_simulation_options(parser: argparse.ArgumentParser, *, seed_flag: str = "--seed") -> None:
@@ -145,7 +147,12 @@ def validate_and_write(
     from flightsim.validate import summary, validate
 
     mission = read_mission(mission_path)
-    result = validate(mission, scenario, spec, plan=plan)
+    try:
+        result = validate(mission, scenario, spec, plan=plan)
+    except MissionFileError as exc:  # the flight names the item; the file is the mission's
+        if exc.path:
+            raise
+        raise MissionFileError(exc.problem, path=str(mission_path), field=exc.field) from None
     extra: dict[str, Any] = {}
     varied = None
     if monte_carlo is not None:
@@ -201,6 +208,7 @@ def _fly_monte_carlo(
             plan=plan,
             workers=options.workers,
             progress=progress,
+            executor=options.executor,  # None: local processes, no more than the flights
         )
     finally:
         if bar is not None:
@@ -230,6 +238,11 @@ def run(args: argparse.Namespace) -> int:
     spec = simulation_spec_from(args, scenario)
     plan_path = Path(args.plan) if args.plan else Path(args.mission).with_name("plan.json")
     plan = read_plan_json(plan_path) if args.plan or plan_path.exists() else None
-    return validate_and_write(
-        Path(args.mission), scenario, spec, plan, Path(args.out), monte_carlo=monte_carlo
-    )
+    with ExitStack() as stack:
+        if monte_carlo is not None and monte_carlo.execution.dask:
+            # Connected (or started) before the first flight: a bad address is exit 2.
+            executor = open_executor(monte_carlo.execution, quiet=monte_carlo.quiet)
+            monte_carlo = replace(monte_carlo, executor=stack.enter_context(executor))
+        return validate_and_write(
+            Path(args.mission), scenario, spec, plan, Path(args.out), monte_carlo=monte_carlo
+        )

@@ -16,6 +16,7 @@ import math
 import os
 import re
 import select
+import socket
 import struct
 import time
 from dataclasses import dataclass, replace
@@ -44,11 +45,26 @@ from mission_planner.mission.model import (
 log = logging.getLogger(__name__)
 
 DIALECT = "ardupilotmega"  # only if none is loaded; every standard one includes common.xml
-GCS_SYSTEM_ID = 255
-GCS_COMPONENT_ID = mavlink.MAV_COMP_ID_MISSIONPLANNER
+GCS_SYSTEM_ID = 255  # the ground stations' system id (ArduPilot's MAV_GCS_SYSID default)
+GCS_COMPONENT_ID = mavlink.MAV_COMP_ID_MISSIONPLANNER  # QGC's and Mission Planner's
+# The component ids a private MAVLink network may use for anything (USER1..USER75). Each
+# process takes one of them by default, so that two uavplan processes talking to one
+# vehicle are two ground stations to it: a vehicle tells uploads apart by the sender's
+# (system, component) alone (ArduPilot's MissionItemProtocol, PX4's mavlink_mission).
+SOURCE_COMPONENTS = range(mavlink.MAV_COMP_ID_USER1, mavlink.MAV_COMP_ID_USER75 + 1)
+
+
+def process_component_id(pid: int | None = None) -> int:
+    """This process's own component id among `SOURCE_COMPONENTS`, from its process id:
+    processes started together have nearby pids, hence different ids."""
+    pid = os.getpid() if pid is None else pid
+    return SOURCE_COMPONENTS[pid % len(SOURCE_COMPONENTS)]
+
+
 HEARTBEAT_PERIOD_S = 1.0
 DEFAULT_GCS_URL = "udpin:0.0.0.0:14550"  # where QGroundControl and MAVProxy listen
 _INT32 = (-(2**31), 2**31 - 1)
+FLOAT32_MAX = 3.4028234663852886e38
 
 
 class MissionType(IntEnum):
@@ -520,6 +536,7 @@ class LinkStats:
     duplicates_dropped: int = 0
     bad_signature: int = 0
     bad_data: int = 0
+    signed: int = 0  # messages that came signed (MAVLink 2 incompat flag), keyed or not
 
 
 # ---------------------------------------------------------------------------------------
@@ -531,6 +548,8 @@ def _scaled(value_deg: float, frame: int, what: str) -> int:
     # frame degrees * 1e7. NaN (an unused position) travels as 0.
     if math.isnan(value_deg):
         return 0
+    if math.isinf(value_deg):
+        raise ValueError(f"{what} {value_deg!r} does not fit MISSION_ITEM_INT in frame {frame}")
     raw = round(value_deg) if frame == MavFrame.MISSION else round(value_deg * 1e7)
     if not _INT32[0] <= raw <= _INT32[1]:
         raise ValueError(f"{what} {value_deg!r} does not fit MISSION_ITEM_INT in frame {frame}")
@@ -577,6 +596,15 @@ def item_fields(item: MissionItem) -> dict[str, Any]:
         limit = 255 if name == "frame" else 65535
         if not 0 <= value <= limit:
             raise ValueError(f"{name} {value} is outside 0..{limit}")
+    for name in ("param1", "param2", "param3", "param4", "altitude_m"):
+        value = getattr(item, name)
+        # MISSION_ITEM_INT carries them as float32: 1e39 cannot go (pymavlink's struct.pack
+        # would fail mid-transfer), inf means nothing to a vehicle. NaN is "unchanged".
+        if math.isinf(value) or (math.isfinite(value) and abs(value) > FLOAT32_MAX):
+            raise ValueError(
+                f"{name} {value!r} is not a float32 MISSION_ITEM_INT can carry "
+                f"(finite, at most {FLOAT32_MAX:.7g} either way)"
+            )
     return {
         "seq": item.seq,
         "frame": item.frame,
@@ -760,6 +788,23 @@ def parse_url(url: str) -> Endpoint:
         device, _, baud = url.partition(",")
         return _serial(url, device, baud, "DEVICE[,BAUD], e.g. /dev/ttyUSB0,57600")
     raise _bad_url(url, f"one of {URL_FORMS}")
+
+
+def resolve_host(endpoint: Endpoint) -> None:
+    """Refuse (bad input) a URL whose host name does not resolve, before anything waits on
+    it: pymavlink would resolve it at its first send, and the heartbeat wait would then
+    time out with no word on why."""
+    if endpoint.scheme == "serial":
+        return
+    host = endpoint.address.rpartition(":")[0]
+    try:
+        socket.getaddrinfo(host, None, socket.AF_INET)
+    except (OSError, UnicodeError) as exc:
+        reason = getattr(exc, "strerror", None) or str(exc)
+        raise LinkError(
+            f"expected a host that resolves to an IPv4 address, found {host!r} ({reason})",
+            field="--connect",
+        ) from None
 
 
 def signing_key(text: str) -> bytes:
@@ -1141,6 +1186,8 @@ class MavlinkLink:
                 continue
             key = (msg.get_srcSystem(), msg.get_srcComponent())
             buf = bytes(msg.get_msgbuf())
+            if buf[:1] == b"\xfd" and len(buf) > 2 and buf[2] & mavlink.MAVLINK_IFLAG_SIGNED:
+                self.stats.signed += 1
             if self.tlog is not None:
                 self.tlog.write(buf)  # everything that arrived, repeats and strays too
             if log.isEnabledFor(logging.DEBUG):
@@ -1183,6 +1230,22 @@ class MavlinkLink:
             select.select([fd], [], [], timeout_s)
         except (OSError, ValueError):
             time.sleep(min(timeout_s, 0.01))
+
+    def signing_hint(self) -> str | None:
+        """The likely cause of a vehicle that sent its heartbeat and then ignored us, when
+        signing explains it: it signs and we do not (so it most likely drops our unsigned
+        messages), or we sign and its messages fail our check."""
+        if not self.signing and self.stats.signed:
+            return (
+                f"the vehicle signs its messages ({self.stats.signed} signed) and we do not: "
+                "it most likely ignores our unsigned ones; give its key with --signing-key"
+            )
+        if self.signing and self.stats.bad_signature:
+            return (
+                f"{self.stats.bad_signature} messages had a missing or wrong signature: the "
+                "vehicle signs with another key, or not at all; check --signing-key"
+            )
+        return None
 
     def wait_heartbeat(
         self,
@@ -1254,6 +1317,9 @@ class MavlinkLink:
             src = (msg.get_srcSystem(), msg.get_srcComponent())
             target = getattr(msg, "target_system", 0)
             if target not in (0, self.system_id):
+                continue
+            if getattr(msg, "target_component", 0) not in (0, self.component_id):
+                # Another ground station's answer: several share system 255 on one vehicle.
                 continue
             if self._peer.system_id is None:
                 if not self._learn_peer:

@@ -15,17 +15,20 @@ from typing import TYPE_CHECKING
 from mission_planner.errors import UserError
 from mission_planner.link.mavlink import (
     DEFAULT_GCS_URL,
+    GCS_SYSTEM_ID,
     HEARTBEAT_PERIOD_S,
     STARTING_STATES,
     MavlinkLink,
     Peer,
     mav_state_name,
+    process_component_id,
     signing_key,
 )
 from mission_planner.link.transfer import (
     MissionRefused,
     Progress,
     Timing,
+    TransferTimeout,
     UploadReport,
     VehicleNotReady,
     VerifyRules,
@@ -50,7 +53,13 @@ log = logging.getLogger(__name__)
 @dataclass(frozen=True, kw_only=True)
 class Session:
     """How to reach the vehicle: the URL (pymavlink's or MAVSDK's spelling), the per-message
-    timeout and retries (as QGroundControl's), which vehicle, signing, and a `.tlog`."""
+    timeout and retries (as QGroundControl's), which vehicle, signing, and a `.tlog`.
+
+    `source_system`/`source_component`: who we are on the link. System 255 is the ground
+    stations' (ArduPilot's MAV_GCS_SYSID default, which only its GCS failsafe and RC
+    overrides look at: it takes mission uploads from any system and component). The
+    component defaults to one of this process's own (`process_component_id`), so that two
+    uavplan processes are two ground stations to a vehicle, whose uploads cannot mix."""
 
     url: str = DEFAULT_GCS_URL
     timeout_s: float = 1.5
@@ -61,6 +70,12 @@ class Session:
     signing_key: str | None = None  # 64 hex digits, or a passphrase (SHA-256, as MAVProxy)
     tlog: str | Path | None = None
     wait_s: float = 30.0  # for a vehicle whose heartbeat says it is starting up (--wait)
+    source_system: int = GCS_SYSTEM_ID
+    source_component: int | None = None  # None: this process's own
+
+    @property
+    def component_id(self) -> int:
+        return self.source_component or process_component_id()
 
     @property
     def timing(self) -> Timing:
@@ -186,8 +201,19 @@ def connected(session: Session, readiness: VehicleReadiness | None = None) -> It
     timing = session.timing
     readiness = readiness or VehicleReadiness(timing)
     key = signing_key(session.signing_key) if session.signing_key is not None else None
-    with MavlinkLink(session.url, signing_key=key, tlog=session.tlog) as link:
-        log.info("waiting for a vehicle's heartbeat on %s", session.url)
+    with MavlinkLink(
+        session.url,
+        system_id=session.source_system,
+        component_id=session.component_id,
+        signing_key=key,
+        tlog=session.tlog,
+    ) as link:
+        log.info(
+            "waiting for a vehicle's heartbeat on %s (we are system %d component %d)",
+            session.url,
+            link.system_id,
+            link.component_id,
+        )
         link.wait_heartbeat(
             timing.heartbeat_wait_s,
             system_id=session.target_system,
@@ -196,7 +222,13 @@ def connected(session: Session, readiness: VehicleReadiness | None = None) -> It
         readiness.bind(link)
         if readiness.starting() is not None:
             readiness.wait_until_ready()
-        yield link
+        try:
+            yield link
+        except TransferTimeout as exc:
+            hint = link.signing_hint()
+            if hint is None:
+                raise
+            raise TransferTimeout(f"{exc}; {hint}") from exc
 
 
 def _rules(link: MavlinkLink, numbering: Firmware, wanted: Firmware | None) -> VerifyRules:

@@ -15,7 +15,7 @@ import logging
 import math
 import time
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar, Protocol
 
 import numpy as np
@@ -28,6 +28,7 @@ from mission_planner.link.mavlink import (
     MissionClearAll,
     MissionCount,
     MissionItemMessage,
+    MissionMessage,
     MissionRequest,
     MissionRequestList,
     MissionResult,
@@ -69,16 +70,34 @@ class TransferTimeout(TransferError):
 class MissionRefused(TransferError):
     """The vehicle answered with an error MISSION_ACK; `result` is its MAV_MISSION_RESULT."""
 
-    def __init__(self, result: int, mission_type: int, *, during: str, count: int = 0) -> None:
+    def __init__(
+        self,
+        result: int,
+        mission_type: int,
+        *,
+        during: str,
+        count: int = 0,
+        item: MissionItem | None = None,
+    ) -> None:
         self.result = result
         self.result_name = mission_result_name(result)
         self.mission_type = mission_type
+        self.item = item  # the item the refusal answered (the last one sent), if any
         description = mission_result_description(result)
         detail = f" ({description})" if description else ""
         if result == MissionResult.NO_SPACE and count:
             detail += f": it has no room for {count} {_list_name(mission_type)} items"
+        if result == MissionResult.DENIED and during == "upload" and item is None:
+            detail += ": another ground station is uploading to it, or it takes no uploads now"
+        if result == MissionResult.DENIED and during == "download":
+            detail += ": another ground station is uploading to it"
+        at = ""
+        if item is not None:
+            name = command_name(item.command)
+            at = f" at item {item.seq} ({name}; the MISSION_ACK came after seq {item.seq})"
         super().__init__(
-            f"vehicle refused the {_list_name(mission_type)} {during}: {self.result_name}{detail}"
+            f"vehicle refused the {_list_name(mission_type)} {during}{at}: "
+            f"{self.result_name}{detail}"
         )
 
 
@@ -103,6 +122,17 @@ class Readiness(Protocol):
 # What a vehicle that is still starting up answers to MISSION_COUNT (ArduPilot: NO_SPACE
 # before its storage is there, DENIED while it cannot take an upload).
 _NOT_YET = (MissionResult.NO_SPACE, MissionResult.DENIED)
+
+
+class UploadUnconfirmed(TransferTimeout):
+    """Every item went out but no MISSION_ACK ACCEPTED came after the last one (it was lost,
+    or came early, before every item was requested): only a read-back can tell whether the
+    vehicle holds the list."""
+
+
+class UploadCancelled(TransferTimeout):
+    """The vehicle gave the upload up (MAV_MISSION_OPERATION_CANCELLED): it waited too long
+    for an item, which on a lossy link is loss, not a refusal. The upload starts over."""
 
 
 class ProtocolViolation(TransferError):
@@ -176,6 +206,18 @@ class Timing:
         """Upper bound on the silence one list's transfer waits through before it fails."""
         return self.attempts * self.step_budget_s
 
+    def list_budget_s(self, count: int) -> float:
+        """The total deadline of one list's transfer (upload, read-back and their restarts)
+        on a link that answers but loses messages: the dead-link bound plus
+        `ITEM_BUDGET_TIMEOUTS` timeouts per item, so a longer list gets a longer budget."""
+        return self.worst_case_s + ITEM_BUDGET_TIMEOUTS * max(count, 1) * self.timeout_s
+
+
+# Per item of a list, how many `timeout_s` its transfer may take in all on a lossy link
+# before the transfer gives up: at 35 % loss each way a peer that abandons a transfer
+# after five silent re-requests (MAVSDK) completes one attempt in three or four.
+ITEM_BUDGET_TIMEOUTS = 10
+
 
 # ---------------------------------------------------------------------------------------
 # One transfer, GCS side.
@@ -188,17 +230,21 @@ def upload_items(
     mission_type: int = MissionType.MISSION,
     timing: Timing = Timing(),
     progress: Progress | None = None,
+    read_back: bool = False,
 ) -> None:
     """Upload `items` once: MISSION_COUNT, answer each request, end on MISSION_ACK.
 
     Returns only when the vehicle acknowledged with MAV_MISSION_ACCEPTED after asking for
-    every item.
+    every item. With `read_back` (a read-back will follow), an ACK lost after the last
+    item, or an ACCEPTED that came before every item was requested, raises
+    `UploadUnconfirmed`: the read-back, not a new upload, tells whether the vehicle has it.
     """
     count = len(items)
     what = _list_name(mission_type)
     log.info("uploading %d %s items", count, what)
     link.send(MissionCount(count=count, mission_type=mission_type))
     requested: set[int] = set()
+    last_sent: MissionItem | None = None  # what a refusal answers
     # An ACCEPTED ack before every item was requested: a partial mission, or, on a link that
     # reorders or duplicates, the late ack of an earlier attempt. Which one shows if the
     # vehicle goes on requesting items; if it falls silent instead, it is the former.
@@ -213,10 +259,13 @@ def upload_items(
             # (vehicles do not resend it); before that the vehicle may still re-request.
             all_sent = count > 0 and len(requested) == count
             if early_ack is not None and (silent_periods > 1 or all_sent):
-                raise ProtocolViolation(
+                text = (
                     f"the vehicle acknowledged the {what} after requesting only "
                     f"{early_ack} of {count} items; it may hold a partial {what}"
                 )
+                if read_back:
+                    raise UploadUnconfirmed(text)
+                raise ProtocolViolation(text)
             if silent_periods > timing.retries or all_sent:
                 if not requested:
                     raise TransferTimeout(
@@ -228,10 +277,13 @@ def upload_items(
                         f"the vehicle stopped requesting {what} items after {len(requested)} "
                         f"of {count} (silent for {timing.step_budget_s:g} s)"
                     )
-                raise TransferTimeout(
+                text = (
                     f"no MISSION_ACK from the vehicle after the last {what} item "
                     f"(silent for {timing.timeout_s:g} s)"
                 )
+                if read_back:
+                    raise UploadUnconfirmed(text)
+                raise TransferTimeout(text)
             if not requested:
                 # The count or the first request was lost; the vehicle drives the rest.
                 log.debug(
@@ -261,7 +313,8 @@ def upload_items(
                     )
                 if seq in requested:
                     log.debug("the vehicle asked for %s item %d again", what, seq)
-                link.send(MissionItemMessage(item=items[seq], mission_type=mission_type))
+                last_sent = items[seq]
+                link.send(MissionItemMessage(item=last_sent, mission_type=mission_type))
                 if seq not in requested:
                     requested.add(seq)
                     if progress is not None:
@@ -273,8 +326,16 @@ def upload_items(
                     # ArduPilot's answer to a duplicated item; the upload goes on.
                     log.debug("MAV_MISSION_INVALID_SEQUENCE during the %s upload: ignored", what)
                     continue
+                if result == MissionResult.OPERATION_CANCELLED:
+                    raise UploadCancelled(
+                        f"the vehicle cancelled the {what} upload after {len(requested)} of "
+                        f"{count} items (MAV_MISSION_OPERATION_CANCELLED: an item it asked "
+                        "for did not come in time)"
+                    )
                 if result != MissionResult.ACCEPTED:
-                    raise MissionRefused(result, mission_type, during="upload", count=count)
+                    raise MissionRefused(
+                        result, mission_type, during="upload", count=count, item=last_sent
+                    )
                 if len(requested) < count:
                     log.debug(
                         "ACCEPTED after %d of %d %s items: waiting to see whether it is late",
@@ -290,44 +351,77 @@ def upload_items(
                 continue
 
 
+@dataclass(kw_only=True)
+class Partial:
+    """What a download attempt got: the count the vehicle gave and the items received
+    (kept for a caller to inspect after a timeout)."""
+
+    count: int | None = None
+    items: dict[int, MissionItem] = field(default_factory=dict)
+
+
 def download_items(
     link: Link,
     *,
     mission_type: int = MissionType.MISSION,
     timing: Timing = Timing(),
     progress: Progress | None = None,
+    partial: Partial | None = None,
+    until: float | None = None,
 ) -> tuple[MissionItem, ...]:
     """Download the vehicle's list once: MISSION_REQUEST_LIST, MISSION_COUNT, a request per
-    item (any order of arrival accepted), then our MISSION_ACK."""
+    item (any order of arrival accepted), then our MISSION_ACK.
+
+    A missing item is requested again every `item_timeout_s`, `retries` times; the attempt
+    fails then, after `step_budget_s` of silence, or at `until` (time.monotonic()), and
+    the caller starts a new one while the vehicle answers. `partial` keeps what arrived."""
     what = _list_name(mission_type)
     log.info("downloading the %s", what)
     count = _request_count(link, mission_type=mission_type, timing=timing)
     log.info("the vehicle holds %d %s items", count, what)
-    received: dict[int, MissionItem] = {}
-    if count:
-        missing = 0  # lowest seq not yet received
+    # Each MISSION_REQUEST_LIST starts a new download: MAVSDK's server then answers only
+    # requests in order from seq 0 ("sequence incorrect" otherwise), so what an earlier
+    # attempt got cannot be resumed from; within an attempt, every item received is kept
+    # and only the missing ones are asked for again.
+    partial = partial if partial is not None else Partial()
+    partial.count, partial.items = count, {}
+    received = partial.items
+    missing = 0  # lowest seq not yet received
+    while missing in received:
+        missing += 1
+    if missing < count:
         link.send(MissionRequest(seq=missing, mission_type=mission_type))
-        resends = 0
-        deadline = time.monotonic() + timing.item_timeout_s
+        requests = tries = 1  # in all, and for the item awaited
+        heard = time.monotonic()  # when the vehicle last sent us anything
+        deadline = heard + timing.item_timeout_s
         while missing < count:
             message = link.receive(deadline)
+            now = time.monotonic()
             if message is None:
-                resends += 1
-                if resends > timing.retries:
+                if tries > timing.retries:
+                    # A peer that drops a download after a few unanswered requests (MAVSDK)
+                    # answers no more requests until a new MISSION_REQUEST_LIST: start over.
                     raise TransferTimeout(
-                        f"{what} item {missing} of {count} did not arrive "
-                        f"({timing.retries + 1} requests, {timing.item_timeout_s:g} s apart)"
+                        f"{what} item {missing} of {count} did not arrive ({tries} requests, "
+                        f"{timing.item_timeout_s:g} s apart; {len(received)} items in)"
                     )
-                log.debug(
-                    "%s item %d did not arrive: requesting it again (retry %d of %d)",
-                    what,
-                    missing,
-                    resends,
-                    timing.retries,
-                )
+                if now - heard >= timing.step_budget_s:
+                    raise TransferTimeout(
+                        f"{what} item {missing} of {count} did not arrive: the vehicle was "
+                        f"silent for {timing.step_budget_s:g} s ({len(received)} items in)"
+                    )
+                if until is not None and now >= until:
+                    raise TransferTimeout(
+                        f"{what} item {missing} of {count} did not arrive within the "
+                        f"transfer's deadline ({requests} requests, {len(received)} items in)"
+                    )
+                log.debug("%s item %d did not arrive: requesting it again", what, missing)
                 link.send(MissionRequest(seq=missing, mission_type=mission_type))
-                deadline = time.monotonic() + timing.item_timeout_s
+                requests += 1
+                tries += 1
+                deadline = now + timing.item_timeout_s
                 continue
+            heard = now
             match message:
                 case MissionItemMessage(item=item, mission_type=mt) if mt == mission_type:
                     if not 0 <= item.seq < count or item.seq in received:
@@ -339,10 +433,11 @@ def download_items(
                         continue
                     while missing in received:
                         missing += 1
-                    resends = 0
+                    tries = 1
                     if missing < count:
                         link.send(MissionRequest(seq=missing, mission_type=mission_type))
-                        deadline = time.monotonic() + timing.item_timeout_s
+                        requests += 1
+                        deadline = now + timing.item_timeout_s
                 case MissionAck(result=result, mission_type=mt) if mt == mission_type:
                     if result not in (MissionResult.ACCEPTED, MissionResult.INVALID_SEQUENCE):
                         raise MissionRefused(result, mission_type, during="download")
@@ -1108,6 +1203,24 @@ class UploadReport:
         return f"uploaded {self.items} mission items{checked}{tries}{fence}"
 
 
+class _Heard:
+    """A `Link` that counts what the vehicle sent, so that a failed attempt in which the
+    vehicle answered (a lossy link) is told from one in which it did not (a dead link)."""
+
+    def __init__(self, inner: Link) -> None:
+        self.inner = inner
+        self.heard = 0
+
+    def send(self, message: MissionMessage) -> None:
+        self.inner.send(message)
+
+    def receive(self, deadline: float) -> MissionMessage | None:
+        message = self.inner.receive(deadline)
+        if message is not None:
+            self.heard += 1
+        return message
+
+
 def _send_list(
     link: Link,
     items: Sequence[MissionItem],
@@ -1120,34 +1233,82 @@ def _send_list(
     progress: Progress | None,
     notes: list[str],
 ) -> int:
-    """Upload (and read back) one list within `timing.attempts` attempts; returns how many
-    it took. A timeout or mismatch in the upload restarts it from MISSION_COUNT; a timeout
-    in the read-back repeats only the read-back. Every attempt fails at its first silent
-    step, so a dead link costs at most `worst_case_s`. Refusals while the vehicle starts
-    up cost no attempt: they wait for it (`_upload_when_ready`)."""
-    last: TransferError | None = None
-    uploaded = False
+    """Upload (and read back) one list; returns how many attempts it took.
+
+    A timeout in the upload (or the vehicle cancelling it) restarts it from MISSION_COUNT;
+    a timeout in the read-back repeats only the read-back;
+    an upload whose final ACK was lost is settled by the read-back. Restarts go on while
+    the vehicle answers, up to the list's total deadline (`Timing.list_budget_s`, which
+    grows with the list); `timing.attempts` attempts in which it answered nothing (a dead
+    link, at most `worst_case_s` of silence), or that read back a different list, end it.
+    Refusals while the vehicle starts up cost no attempt: they wait for it."""
     what = _list_name(mission_type)
-    for attempt in range(1, timing.attempts + 1):
+    heard = _Heard(link)
+    deadline = time.monotonic() + timing.list_budget_s(len(items))
+    state = "upload"  # then "read-back" (acknowledged) or "unconfirmed" (the ACK was lost)
+    partial = Partial()
+    last: TransferError | None = None
+    unconfirmed: UploadUnconfirmed | None = None
+    charged = 0
+    attempt = 0
+    while True:
+        attempt += 1
+        before = heard.heard
         try:
-            if not uploaded:
-                _upload_when_ready(
-                    link,
-                    items,
-                    mission_type=mission_type,
-                    timing=timing,
-                    progress=progress,
-                    readiness=readiness,
-                )
-                uploaded = True
+            if state == "upload":
+                try:
+                    deadline += _upload_when_ready(
+                        heard,
+                        items,
+                        mission_type=mission_type,
+                        timing=timing,
+                        progress=progress,
+                        readiness=readiness,
+                        read_back=verify,
+                    )
+                    state = "read-back"
+                except UploadUnconfirmed as exc:
+                    log.info("%s: reading the %s back to see whether the vehicle has it", exc, what)
+                    notes.append(f"attempt {attempt}: {exc}")
+                    state = "unconfirmed"
+                    unconfirmed = exc
+                partial = Partial()
             if verify:
                 log.info("verifying the %s: reading it back", what)
-                got = download_items(link, mission_type=mission_type, timing=timing)
+                try:
+                    got = download_items(
+                        heard, mission_type=mission_type, timing=timing, partial=partial,
+                        until=deadline,
+                    )  # fmt: skip
+                except MissionRefused as exc:
+                    if exc.result != MissionResult.DENIED:
+                        raise
+                    if state == "unconfirmed":
+                        # ArduPilot refuses reads while it still receives an upload: ours,
+                        # whose last item it is still waiting for. Start it again.
+                        state = "upload"
+                        raise TransferTimeout(
+                            f"the vehicle refused the read-back (MAV_MISSION_DENIED): it is "
+                            f"still receiving an upload of the {what}"
+                        ) from exc
+                    raise TransferError(
+                        f"the vehicle acknowledged the {what}, then refused its read-back "
+                        "with MAV_MISSION_DENIED: another ground station is uploading to it, "
+                        f"so the {what} uploaded here is being replaced"
+                    ) from exc
                 if type(rules) is not VerifyRules:
                     log.info("comparing the %s by what %s keeps of each item", what, rules.firmware)
                 differences = compare_items(items, got, rules, mission_type=mission_type)
                 if differences:
-                    uploaded = False
+                    confirmed = state == "read-back"
+                    state = "upload"
+                    if confirmed:
+                        charged += 1  # not the link's fault: counted like a dead attempt
+                    elif unconfirmed is not None and "acknowledged" in str(unconfirmed):
+                        # An early ACCEPTED, and the vehicle holds something else: it
+                        # acknowledged a partial list.
+                        charged += 1
+                        raise ProtocolViolation(str(unconfirmed))
                     raise VerifyMismatch(differences, mission_type)
                 log.info("verified the %s: %d items match", what, len(got))
             return attempt
@@ -1157,13 +1318,21 @@ def _send_list(
             # A vehicle that really does it every time still fails, saying so.
             last = exc
             notes.append(f"attempt {attempt}: {exc}")
-            if attempt < timing.attempts:
-                again = "the read-back" if uploaded else "the upload"
-                log.info("attempt %d failed (%s); repeating %s", attempt, exc, again)
+            if not isinstance(exc, VerifyMismatch) and heard.heard == before:
+                charged += 1  # the vehicle said nothing at all this attempt
+            if charged >= timing.attempts or time.monotonic() >= deadline:
+                break
+            again = "the upload" if state == "upload" else "the read-back"
+            log.info("attempt %d failed (%s); repeating %s", attempt, exc, again)
     assert last is not None
     if isinstance(last, VerifyMismatch | ProtocolViolation):
         raise last
-    raise TransferTimeout(f"{last} (gave up after {timing.attempts} attempts)") from last
+    why = (
+        f"{charged} without an answer"
+        if charged >= timing.attempts
+        else f"the {timing.list_budget_s(len(items)):g} s the {what} may take ran out"
+    )
+    raise TransferTimeout(f"{last} (gave up after {attempt} attempts: {why})") from last
 
 
 def _upload_when_ready(
@@ -1174,14 +1343,20 @@ def _upload_when_ready(
     timing: Timing,
     progress: Progress | None,
     readiness: Readiness | None,
-) -> None:
+    read_back: bool = False,
+) -> float:
     """`upload_items`, again after each NO_SPACE or DENIED the vehicle answers while its
     heartbeat says it is still starting up; any other refusal, or one from a vehicle that
-    is up (a mission too large for it), is raised as it is."""
+    is up (a mission too large for it, another station's upload running), is raised as it
+    is. Returns the seconds spent waiting for the vehicle to start."""
+    waited = 0.0
     while True:
         try:
-            upload_items(link, items, mission_type=mission_type, timing=timing, progress=progress)
-            return
+            upload_items(
+                link, items, mission_type=mission_type, timing=timing, progress=progress,
+                read_back=read_back,
+            )  # fmt: skip
+            return waited
         except MissionRefused as exc:
             state = readiness.starting() if readiness and exc.result in _NOT_YET else None
             if readiness is None or state is None:
@@ -1193,22 +1368,38 @@ def _upload_when_ready(
                 exc.result_name,
                 state,
             )
+            started = time.monotonic()
             readiness.wait_until_ready(exc)
+            waited += time.monotonic() - started
 
 
 def _download_with_restarts(
     link: Link, *, mission_type: int, timing: Timing, progress: Progress | None = None
 ) -> tuple[MissionItem, ...]:
+    """`download_items` again after each timeout while the vehicle answers, within the
+    list's deadline; `timing.attempts` attempts without any answer end it."""
+    heard = _Heard(link)
+    partial = Partial()
+    started = time.monotonic()
     last: TransferTimeout | None = None
-    for attempt in range(1, timing.attempts + 1):
+    charged = attempt = 0
+    while True:
+        attempt += 1
+        before = heard.heard
+        deadline = started + timing.list_budget_s(partial.count or 1)
         try:
-            return download_items(link, mission_type=mission_type, timing=timing, progress=progress)
+            return download_items(
+                heard, mission_type=mission_type, timing=timing, progress=progress,
+                partial=partial, until=deadline,
+            )  # fmt: skip
         except TransferTimeout as exc:
             last = exc
-            if attempt < timing.attempts:
-                log.info("download attempt %d failed (%s); starting again", attempt, exc)
-    assert last is not None
-    raise TransferTimeout(f"{last} (gave up after {timing.attempts} attempts)") from last
+            if heard.heard == before:
+                charged += 1
+            if charged >= timing.attempts or time.monotonic() >= deadline:
+                break
+            log.info("download attempt %d failed (%s); starting again", attempt, exc)
+    raise TransferTimeout(f"{last} (gave up after {attempt} attempts)") from last
 
 
 def upload_mission(
@@ -1309,7 +1500,9 @@ def download_mission(
     circles: tuple[FenceCircle, ...] = ()
     # Many vehicles keep no geofence list; the mission is what was asked for.
     with contextlib.suppress(MissionRefused, TransferTimeout):
-        circles = fence_circles(download_items(link, mission_type=MissionType.FENCE, timing=timing))
+        circles = fence_circles(
+            _download_with_restarts(link, mission_type=MissionType.FENCE, timing=timing)
+        )
     if not items and firmware == Firmware.ARDUPILOT:
         raise TransferError("the vehicle holds no mission (MISSION_COUNT 0)")
     home = _home_of(items, firmware)

@@ -17,9 +17,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mission_planner.errors import MissionFileError, ScenarioError
+from mission_planner.fileio import file_set, json_text
 from mission_planner.mission.formats import qgc_plan, wpl
 from mission_planner.mission.model import (
     FenceCircle,
+    FencePolygon,
     Firmware,
     HomePosition,
     MavCmd,
@@ -29,7 +31,7 @@ from mission_planner.mission.model import (
     home_item,
 )
 from mission_planner.mission.params import eas_from_tas, write_mission_params
-from mission_planner.mission.plan_file import PlanDocument, write_plan_json
+from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.path.ending import Ending, choose_ending, land_approach
 from mission_planner.path.fillet import corners
 from mission_planner.path.takeoff import takeoff_height_m
@@ -97,6 +99,17 @@ class _Altitudes:
         self.frame = frame
         self.home_m = scenario.frame.home.altitude_m
         self.terrain = Terrain.of(scenario)
+        if frame == "terrain" and self.terrain.dem is None:
+            # ArduPilot flies terrain altitudes above its own SRTM database: heights
+            # above a synthetic terrain would be off by the difference between the two.
+            raise ScenarioError(
+                "the terrain altitude frame needs a DEM (terrain.dem): the autopilot flies "
+                "terrain heights above its own SRTM terrain database, and this scenario's "
+                "terrain is synthetic, so the heights would be off by the difference; use "
+                "relative or amsl",
+                path=scenario.source or "<scenario>",
+                field="mission.altitude_frame",
+            )
 
     def __call__(self, x_m: float, y_m: float, z_amsl_m: float) -> float:
         if self.frame == "relative":
@@ -208,7 +221,52 @@ def build_mission_from(
         fences = tuple(
             _fence(scenario, threat_index) for threat_index in range(len(scenario.threats))
         )
-    return Mission(items=tuple(items), planned_home=home, firmware=flavour, fence_circles=fences)
+    polygons: tuple[FencePolygon, ...] = ()
+    if with_fence:
+        zone_circles, polygons = zone_fences(scenario, points)
+        fences += zone_circles
+    return Mission(
+        items=tuple(items),
+        planned_home=home,
+        firmware=flavour,
+        fence_circles=fences,
+        fence_polygons=polygons,
+    )
+
+
+def zone_fences(
+    scenario: Scenario, points: NDArray[np.float64]
+) -> tuple[tuple[FenceCircle, ...], tuple[FencePolygon, ...]]:
+    """The zones as geofences: no-fly zones excluded, inclusion zones included (threat
+    zones are a cost the path may pay, never a fence). A fence has no altitude band, so a
+    no-fly zone with a floor or ceiling is fenced only where the path passes clear of it
+    horizontally; one it flies over or under is left to the plan (docs/geography.md)."""
+    from mission_planner.planning.zones import scenario_zones, segment_clearance_m
+
+    circles: list[FenceCircle] = []
+    polygons: list[FencePolygon] = []
+    for zone in scenario_zones(scenario):
+        spec = zone.spec
+        if spec.kind == "threat":
+            continue
+        banded = spec.floor_m is not None or spec.ceiling_m is not None
+        crossed = float(segment_clearance_m(zone, points[:-1], points[1:]).min()) <= 0
+        if spec.kind == "no_fly" and banded and crossed:
+            continue
+        inclusion = spec.kind == "inclusion"
+        if spec.circle is not None:
+            c = spec.circle
+            circles.append(
+                FenceCircle(
+                    latitude_deg=c.latitude_deg,
+                    longitude_deg=c.longitude_deg,
+                    radius_m=c.radius_m,
+                    inclusion=inclusion,
+                )
+            )
+        elif spec.polygon is not None:
+            polygons.append(FencePolygon(vertices=spec.polygon, inclusion=inclusion))
+    return tuple(circles), tuple(polygons)
 
 
 def _fence(scenario: Scenario, index: int) -> FenceCircle:
@@ -300,21 +358,24 @@ def write_plan_outputs(plan: PlanDocument, out_dir: str | os.PathLike[str]) -> l
     scenario's mission settings) and DIR/mission.param (the vehicle parameters the mission
     relies on) when the plan is flyable; the paths written.
 
-    The mission files come first, so plan.json appears only once everything it names is
-    there. A mission file is what gets uploaded: none for a plan that is not flyable, and
-    none left from an earlier run beside a plan.json that no longer matches it.
+    The files are written as a set: each to a hidden temporary name first, then renamed
+    into place with plan.json last, so a failure (or a kill) before that leaves the
+    previous set whole. A mission file is what gets uploaded: none for a plan that is not
+    flyable, and none left from an earlier run beside a plan.json that no longer matches.
     """
-    out = Path(out_dir)
     written: list[Path] = []
-    if plan.flyable:
-        mission = build_mission(plan)
-        written.append(qgc_plan.write_plan(mission, out / "mission.plan"))
-        written.append(wpl.write_waypoints(mission, out / "mission.waypoints"))
-        written.append(write_mission_params(mission, plan.scenario_spec, out / "mission.param"))
-    else:
-        for stale in ("mission.plan", "mission.waypoints", "mission.param"):
-            (out / stale).unlink(missing_ok=True)
-    return [write_plan_json(plan, out), *written]
+    with file_set(out_dir) as files:
+        if plan.flyable:
+            mission = build_mission(plan)
+            written.append(files.stage("mission.plan", qgc_plan.format_plan(mission)))
+            written.append(files.stage("mission.waypoints", wpl.format_waypoints(mission)))
+            write_mission_params(mission, plan.scenario_spec, files.stage_path("mission.param"))
+            written.append(files.directory / "mission.param")
+        else:
+            for stale in ("mission.plan", "mission.waypoints", "mission.param"):
+                files.remove(stale)
+        plan_json = files.stage("plan.json", json_text(plan.to_json()))
+    return [plan_json, *written]
 
 
 __all__: Sequence[str] = (

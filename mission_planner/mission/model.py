@@ -263,6 +263,15 @@ class FenceCircle:
 
 
 @dataclass(frozen=True, kw_only=True)
+class FencePolygon:
+    """A polygon geofence: its vertices (latitude_deg, longitude_deg), the ring closed
+    implicitly; an inclusion fence keeps the vehicle inside, an exclusion one outside."""
+
+    vertices: tuple[tuple[float, float], ...]
+    inclusion: bool = False
+
+
+@dataclass(frozen=True, kw_only=True)
 class HomePosition:
     latitude_deg: float
     longitude_deg: float
@@ -291,6 +300,7 @@ class Mission:
     firmware: Firmware = Firmware.ARDUPILOT
     vehicle_type: int = int(MavType.FIXED_WING)  # a MAV_TYPE
     fence_circles: tuple[FenceCircle, ...] = field(default_factory=tuple)
+    fence_polygons: tuple[FencePolygon, ...] = field(default_factory=tuple)
     rally_points: tuple[HomePosition, ...] = field(default_factory=tuple)
 
     def __post_init__(self) -> None:

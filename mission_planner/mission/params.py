@@ -246,7 +246,7 @@ def mission_needs(mission: Mission, scenario: Scenario) -> tuple[ParamNeed, ...]
     ]
     if heights:
         needs.append(_need(firmware, "rtl_altitude", math.ceil(max(heights))))
-    if mission.fence_circles and "fence_enable" in kinds:
+    if (mission.fence_circles or mission.fence_polygons) and "fence_enable" in kinds:
         needs.append(_need(firmware, "fence_enable", 1))
         needs.append(_need(firmware, "fence_type", 4))
     return tuple(needs)

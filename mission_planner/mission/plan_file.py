@@ -7,17 +7,27 @@ writes, checked for type, shape and finiteness, with the scenario it was planned
 
 from __future__ import annotations
 
-import json
+import itertools
+import math
 import os
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import Field, ValidationError, field_validator
 
 from mission_planner.errors import MissionFileError
-from mission_planner.fileio import write_json_atomic
+from mission_planner.fileio import loads_json, read_text_limited, write_json_atomic
+from mission_planner.limits import (
+    MAX_ALTITUDE_M,
+    MAX_OFFSET_M,
+    MAX_PATH_POINTS,
+    MAX_PLAN_BYTES,
+    MAX_TERRAIN_SAMPLES,
+    MIN_ALTITUDE_M,
+    StrictModel,
+)
 from mission_planner.path.ending import Ending
 from mission_planner.path.flyable import AltitudeProfile, CheckReport, SmoothPath
 from mission_planner.path.takeoff import ClimbOut
@@ -26,32 +36,27 @@ from mission_planner.planning.scenario import PlannerSpec, Scenario, parse_scena
 
 # Version 1 is the document as it was first written (files without the key read as 1).
 FORMAT_VERSION: Literal[1] = 1
-MAX_PLAN_BYTES = 64 * 1024 * 1024  # a plan of 10^5 path samples is about 10 MB
-
+Offset = Annotated[float, Field(ge=-MAX_OFFSET_M, le=MAX_OFFSET_M)]
+Altitude = Annotated[float, Field(ge=MIN_ALTITUDE_M, le=MAX_ALTITUDE_M)]
+Length = Annotated[float, Field(ge=0, le=MAX_OFFSET_M)]
 Point3 = tuple[float, float, float]
-# A local east-north-up frame is a flat-earth approximation: beyond a few hundred km of
-# home it is wrong, and a point 10^9 m away is a corrupt file, not a mission.
-MAX_OFFSET_M = 1_000_000.0
-MIN_ALTITUDE_M = -1_000.0
-MAX_ALTITUDE_M = 100_000.0
-MAX_PATH_POINTS = 1_000_000
 NonNegative = Annotated[float, Field(ge=0)]
 
 
-class _Doc(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+class _Doc(StrictModel):
+    """Frozen, no unknown keys, finite numbers that are numbers (mission_planner.limits)."""
 
 
 class ThreatRecord(_Doc):
-    center_m: tuple[float, float]
-    radius_m: Annotated[float, Field(gt=0)]
+    center_m: tuple[Offset, Offset]
+    radius_m: Annotated[float, Field(gt=0, le=MAX_OFFSET_M)]
     level: Annotated[float, Field(gt=0)]
 
 
 class FrameRecord(_Doc):
     latitude_deg: Annotated[float, Field(ge=-90, le=90)]
     longitude_deg: Annotated[float, Field(ge=-180, le=180)]
-    altitude_m: float
+    altitude_m: Altitude
     metres_per_unit: Annotated[float, Field(gt=0)]
 
 
@@ -79,13 +84,13 @@ class TakeoffRecord(_Doc):
     heading_deg: Annotated[float, Field(ge=0, lt=360)]
     chosen: bool = Field(description="True: the planner chose the heading; False: the scenario's")
     climb_deg: Annotated[float, Field(gt=0, lt=90)]
-    takeoff_altitude_m: float = Field(description="AMSL, where NAV_TAKEOFF completes")
-    takeoff_end_m: Point3
+    takeoff_altitude_m: Altitude = Field(description="AMSL, where NAV_TAKEOFF completes")
+    takeoff_end_m: tuple[Offset, Offset, Altitude]
     climb_out_enu_m: tuple[Point3, ...] = Field(
         description="home (on the ground), the climb, the turn and the line to the first waypoint"
     )
-    takeoff_length_m: NonNegative | None = None
-    transit_length_m: NonNegative | None = None
+    takeoff_length_m: Length | None = None
+    transit_length_m: Length | None = None
     note: str = ""
 
     @field_validator("climb_out_enu_m")
@@ -114,8 +119,8 @@ class EndingRecord(_Doc):
     requested: Literal["loiter", "rtl", "land"]
     chosen: Literal["loiter", "rtl", "land"]
     reason: str = ""
-    loiter_center_enu_m: tuple[float, float] | None = None
-    loiter_radius_m: Annotated[float, Field(gt=0)] | None = None
+    loiter_center_enu_m: tuple[Offset, Offset] | None = None
+    loiter_radius_m: Annotated[float, Field(gt=0, le=MAX_OFFSET_M)] | None = None
 
     @classmethod
     def of(cls, ending: Ending) -> EndingRecord:
@@ -160,7 +165,7 @@ class PlanDocument(_Doc):
     wall_time_s: NonNegative = 0.0
     scenario_spec: Scenario
     # The smoothed path and the checks, when the plan was checked.
-    turn_radius_min_m: Annotated[float, Field(gt=0)] | None = None
+    turn_radius_min_m: Annotated[float, Field(gt=0, le=100_000)] | None = None
     path_enu_m: tuple[Point3, ...] | None = None
     path_curvature_1_m: tuple[NonNegative, ...] | None = None
     path_altitude_profile: AltitudeProfile | None = None
@@ -297,38 +302,42 @@ def parse_plan_json(data: Any, *, source: str = "<plan>") -> PlanDocument:
             _describe(dict(first)) + more, path=source, field=_key_path(first["loc"])
         ) from None
     scenario = document.scenario_spec.model_copy(update={"source": f"{source}: scenario_spec"})
-    return document.model_copy(update={"scenario_spec": scenario})
+    document = document.model_copy(update={"scenario_spec": scenario})
+    _check_sampling(document, source)
+    return document
+
+
+def _check_sampling(document: PlanDocument, source: str) -> None:
+    """`check` samples the terrain along the waypoints and the path at most
+    `terrain_sample_spacing_m` apart: refuse paths that would take more than
+    MAX_TERRAIN_SAMPLES samples (points far apart over fine terrain), before any is taken."""
+    from mission_planner.path.flyable import terrain_sample_spacing_m
+    from mission_planner.planning.terrain import Terrain
+
+    spacing = terrain_sample_spacing_m(Terrain.of(document.scenario_spec))
+    for key, points in (
+        ("waypoints_enu_m", document.waypoints_enu_m),
+        ("path_enu_m", document.path_enu_m),
+    ):
+        if points is None:
+            continue
+        length = sum(math.dist(a[:2], b[:2]) for a, b in itertools.pairwise(points))
+        if length / spacing > MAX_TERRAIN_SAMPLES:
+            raise MissionFileError(
+                f"the path is {length / 1000:.6g} km long: checking it against terrain "
+                f"sampled every {spacing:.3g} m would take {length / spacing:.3g} samples, "
+                f"more than the {MAX_TERRAIN_SAMPLES:.3g} allowed",
+                path=source,
+                field=key,
+            )
 
 
 def read_plan_json(path: str | os.PathLike[str]) -> PlanDocument:
     """Read a plan.json written by `uavplan plan`; a bad file names what is wrong with it."""
     source = str(path)
-    try:
-        with open(path, "rb") as handle:
-            raw = handle.read(MAX_PLAN_BYTES + 1)
-    except OSError as exc:
-        raise MissionFileError(f"cannot read plan: {exc.strerror}", path=source) from None
-    if len(raw) > MAX_PLAN_BYTES:
-        raise MissionFileError(
-            f"larger than {MAX_PLAN_BYTES // (1024 * 1024)} MB: not a plan.json", path=source
-        )
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise MissionFileError(f"not UTF-8 text (byte {exc.start})", path=source) from None
-    try:
-        data = json.loads(text, parse_constant=_refuse_constant)
-    except json.JSONDecodeError as exc:
-        raise MissionFileError(
-            f"line {exc.lineno}, column {exc.colno}: invalid JSON: {exc.msg}", path=source
-        ) from None
-    except ValueError as exc:
-        raise MissionFileError(str(exc), path=source) from None
+    text = read_text_limited(path, max_bytes=MAX_PLAN_BYTES, what="plan.json")
+    data = loads_json(text, source=source, what="plan.json")
     return parse_plan_json(data, source=source)
-
-
-def _refuse_constant(name: str) -> float:
-    raise ValueError(f"{name} is not a number plan.json may hold (numbers must be finite)")
 
 
 def _key_path(loc: tuple[int | str, ...]) -> str:

@@ -84,6 +84,7 @@ QUANTITIES: dict[str, tuple[str, Literal["max", "min"]]] = {
     "takeoff_climb_angle": ("deg", "max"),
     "takeoff_dive_angle": ("deg", "max"),
     "fence_rtl_threat_clearance": ("m", "min"),
+    "zone_clearance": ("m", "min"),
 }
 
 
@@ -316,7 +317,31 @@ def check_path(waypoints_enu_m: ArrayLike, scenario: Scenario) -> CheckReport:
             entries.append(
                 entry("segment", k, "threat_clearance", clearance[k, j], v.threat_margin_m, j)
             )
+    entries.extend(_zone_entries(p, scenario, "segment"))
     return CheckReport(entries=tuple(entries))
+
+
+def _zone_entries(p: FloatArray, scenario: Scenario, kind: Kind) -> list[CheckEntry]:
+    """`zone_clearance` of each segment of `p` (kind "segment"), or of the worst chord
+    between samples ("path"), per zone whose altitude band the segment meets; the zone's
+    index goes in `threat`. No-fly and inclusion zones must be cleared by the threat
+    margin (zones.segment_clearance_m: negative inside a no-fly zone or outside an
+    inclusion zone); entering a threat zone is a note (it is a cost, not a limit)."""
+    from mission_planner.planning.zones import in_band, scenario_zones, segment_clearance_m
+
+    out: list[CheckEntry] = []
+    for z, zone in enumerate(scenario_zones(scenario)):
+        active = in_band(zone.spec, p[:-1, 2], p[1:, 2])
+        if not active.any():
+            continue
+        clear = np.where(active, segment_clearance_m(zone, p[:-1], p[1:]), np.inf)
+        threat = zone.spec.kind == "threat"
+        limit = 0.0 if threat else scenario.vehicle.threat_margin_m
+        severity: Severity = "note" if threat else "check"
+        rows = np.flatnonzero(active) if kind == "segment" else [int(np.argmin(clear))]
+        for k in rows:
+            out.append(entry(kind, int(k), "zone_clearance", clear[k], limit, z, severity=severity))
+    return out
 
 
 # ------------------------------------------------------------------------------ smooth
@@ -394,4 +419,5 @@ def check_smoothed(smooth: SmoothPath, scenario: Scenario) -> CheckReport:
                     k,
                 )
             )
+    entries.extend(_zone_entries(xyz, scenario, "path"))
     return CheckReport(entries=tuple(entries))

@@ -14,13 +14,16 @@ them, so its weights mean what they meant there:
   compiled kernel mirrors it (tests/test_kernel_agreement.py).
 
 Hard constraints, each a non-negative shortfall (0 when met), in map units for distances
-and radians for angles; their sum is the violation used by Deb's feasibility rules.
+and radians for angles. Before they are added up, each is divided by a scale that means
+something for it (`Problem.violation_scales`: the threat margin, the minimum height, the
+turn and climb limits, R_min), so one unit of each is "as bad as" one unit of any other;
+that normalised sum is the violation Deb's feasibility rules compare.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import Any
 
@@ -36,18 +39,23 @@ from mission_planner.planning._kernels import (
     TERM_LENGTH,
     TERM_THREAT,
     THREAT_FRACTIONS,
+    V_THREAT,
     evaluate_population,
     tile_maxima,
 )
-from mission_planner.planning.encoding import AxisEncoding
+from mission_planner.planning._zones_kernel import zones_population
+from mission_planner.planning.encoding import AxisEncoding, PlaneEncoding
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.terrain import Terrain, bilinear
+from mission_planner.planning.zones import kernel_args as zone_kernel_args
 
 CONSTRAINTS = ("threat", "terrain", "altitude", "turn", "climb", "turn_room")
 # Terrain is read from a raster at a twelfth of its shortest feature, and sampled along
 # every segment and chord at that spacing, never farther apart than this.
 MAX_TERRAIN_SPACING_M = 50.0
 FEASIBLE_TOL = 1e-9
+# Floor of the vertical scale (terrain, altitude) when min_agl_m is 0.
+MIN_VERTICAL_SCALE_M = 10.0
 
 Array = NDArray[np.float64]
 
@@ -55,7 +63,7 @@ Array = NDArray[np.float64]
 @dataclass(frozen=True, kw_only=True)
 class Evaluation:
     cost: Array  # (NP,) weighted cost F
-    violation: Array  # (NP,) summed constraint shortfall
+    violation: Array  # (NP,) summed constraint shortfall (normalised, for the path problem)
 
     @property
     def feasible(self) -> NDArray[np.bool_]:
@@ -88,11 +96,15 @@ class TerrainRaster:
         xs = np.arange(lo[0], hi[0] + step_m, step_m)
         ys = np.arange(lo[1], hi[1] + step_m, step_m)
         gx, gy = np.meshgrid(xs, ys)
-        nodes = terrain(gx, gy)
+        return cls.of_nodes(float(xs[0]), float(ys[0]), step_m, terrain(gx, gy))
+
+    @classmethod
+    def of_nodes(cls, x0_m: float, y0_m: float, step_m: float, nodes: Array) -> TerrainRaster:
+        """The raster of given terrain nodes (a DEM's own: `Terrain.grid_nodes`), padded."""
         pad = _interpolation_pad(nodes)
         return cls(
-            x0_m=float(xs[0]),
-            y0_m=float(ys[0]),
+            x0_m=x0_m,
+            y0_m=y0_m,
             step_m=step_m,
             heights_m=nodes + pad,
             pad_m=float(pad.max()),
@@ -108,13 +120,16 @@ class Problem:
     """A scenario turned into arrays: encoding, cost weights, threats and limits in metres."""
 
     scenario: Scenario
-    encoding: AxisEncoding
+    encoding: AxisEncoding | PlaneEncoding  # the paper's (de, cde, lshade) or free (default)
     terrain: Terrain
     raster: TerrainRaster
     threat_centers_m: Array  # (K, 2)
     threat_radii_m: Array  # (K,)
     threat_levels: Array  # (K,)
     terrain_spacing_m: float
+    # Deb's rules on the normalised sum (`violation_scales`); False: on the raw sum of map
+    # units and radians, as the paper's DE and chaotic DE were tuned and reproduced with.
+    normalised: bool = True
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> Problem:
@@ -144,6 +159,11 @@ class Problem:
         spacing = MAX_TERRAIN_SPACING_M
         if terrain.flat:
             raster = TerrainRaster(x0_m=0, y0_m=0, step_m=1, heights_m=np.zeros((2, 2)), pad_m=0)
+        elif (nodes := terrain.grid_nodes(corridor)) is not None:
+            # A DEM alone: the raster is the DEM's own nodes, so the planner, the checks
+            # and the flight read one grid (the pad covers sampling along segments).
+            raster = TerrainRaster.of_nodes(*nodes)
+            spacing = min(raster.step_m, MAX_TERRAIN_SPACING_M)
         else:
             feature = terrain.feature_size_m()
             step = float(np.clip(feature / 12, 2.0, MAX_TERRAIN_SPACING_M))
@@ -167,6 +187,10 @@ class Problem:
     @property
     def dimension(self) -> int:
         return self.encoding.dimension
+
+    def with_encoding(self, encoding: AxisEncoding | PlaneEncoding) -> Problem:
+        """The same problem (cost, constraints, terrain) over another encoding."""
+        return replace(self, encoding=encoding)
 
     def to_x(self, genes: Array) -> Array:
         """Genes (..., D) in [0, 1] -> waypoints (..., n + 2, 3), ENU metres (the
@@ -203,7 +227,15 @@ class Problem:
         batch = p.shape[:-2]
         p = np.ascontiguousarray(p.reshape(-1, p.shape[-2], 3))
         terms, viol = evaluate_population(p, *self._kernel_args)
+        if self._zone_args is not None:  # polygon and circle zones (docs/geography.md)
+            zone_cost, zone_viol = zones_population(p, *self._zone_args)
+            terms[:, TERM_THREAT] += zone_cost
+            viol[:, V_THREAT] += zone_viol
         return terms.reshape(*batch, N_TERMS), viol.reshape(*batch, N_VIOLATIONS)
+
+    @cached_property
+    def _zone_args(self) -> tuple[Any, ...] | None:
+        return zone_kernel_args(self.scenario)
 
     def cost_terms(self, points: Array) -> dict[str, Array]:
         """Unweighted f(l), f(h), f(c) (map units) of paths (..., N, 3) in metres."""
@@ -229,13 +261,44 @@ class Problem:
         _, viol = self._run(points)
         return {name: viol[..., col] for col, name in enumerate(CONSTRAINTS)}
 
+    @cached_property
+    def violation_scales(self) -> Array:
+        """What one unit of each constraint's normalised violation is, in the units of
+        `constraint_violations` (CONSTRAINTS order): threat, the clearance margin (the
+        smallest threat radius when the margin is 0); terrain and altitude, the minimum
+        height above the terrain (at least MIN_VERTICAL_SCALE_M); turn, the turn limit;
+        climb, the tighter of the climb and dive limits; turn_room, R_min."""
+        v = self.scenario.vehicle
+        s = float(self.scenario.scale)
+        margin = v.threat_margin_m
+        if margin <= 0:
+            margin = float(self.threat_radii_m.min()) if len(self.threat_radii_m) else 1.0
+        vertical = max(v.min_agl_m, MIN_VERTICAL_SCALE_M)
+        return np.array(
+            [
+                margin / s,
+                vertical / s,
+                vertical / s,
+                np.radians(v.max_turn_deg),
+                np.radians(min(v.max_climb_deg, v.max_dive_deg)),
+                v.turn_radius_min_m / s,
+            ]
+        )
+
+    def normalised_violations(self, points: Array) -> dict[str, Array]:
+        """`constraint_violations` divided by `violation_scales`: dimensionless."""
+        _, viol = self._run(points)
+        viol = viol / self.violation_scales
+        return {name: viol[..., col] for col, name in enumerate(CONSTRAINTS)}
+
     def weighted(self, terms: dict[str, Array]) -> Array:
         w = self.scenario.weights
         return w.length * terms["length"] + w.height * terms["height"] + w.threat * terms["threat"]
 
     def evaluate_points(self, points: Array) -> Evaluation:
         terms, viol = self._run(points)
-        return Evaluation(cost=self.weighted(self._terms(terms)), violation=viol.sum(axis=-1))
+        violation = (viol / self.violation_scales if self.normalised else viol).sum(axis=-1)
+        return Evaluation(cost=self.weighted(self._terms(terms)), violation=violation)
 
     def evaluate(self, genes: Array) -> Evaluation:
         """Cost and violation of a population of gene vectors (NP, D) in [0, 1]."""

@@ -84,3 +84,48 @@ class AxisEncoding:
             self.altitude_max_m - self.altitude_min_m
         )
         return genes
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class PlaneEncoding:
+    """Waypoints free in the plane: genes [x_1, y_1, z_1, x_2, ...] (D = 3n), each
+    normalised over a box (`lower_m`, `upper_m`, both (3,): east, north, altitude).
+
+    Unlike `AxisEncoding`, nothing ties waypoint k to a plane across the start-goal axis,
+    so a path can go round and approach the goal from any side; the default planner seeds
+    its population from graph-search routes decoded into this space."""
+
+    start_m: NDArray[np.float64]  # (3,)
+    goal_m: NDArray[np.float64]  # (3,)
+    n_waypoints: int
+    lower_m: NDArray[np.float64]  # (3,) the box's lowest east, north, altitude
+    upper_m: NDArray[np.float64]  # (3,)
+
+    def __post_init__(self) -> None:
+        for name in ("start_m", "goal_m", "lower_m", "upper_m"):
+            object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float))
+        if np.any(self.upper_m <= self.lower_m):
+            raise ValueError("upper_m must be above lower_m on every axis")
+
+    @property
+    def dimension(self) -> int:
+        return 3 * self.n_waypoints
+
+    def decode(self, genes: ArrayLike) -> NDArray[np.float64]:
+        """(..., D) genes in [0, 1] -> (..., n + 2, 3) metres, start and goal included."""
+        g = np.asarray(genes, dtype=float)
+        batch = g.shape[:-1]
+        inner = self.lower_m + g.reshape(*batch, self.n_waypoints, 3) * (
+            self.upper_m - self.lower_m
+        )
+        ends = (
+            np.broadcast_to(self.start_m, (*batch, 1, 3)),
+            np.broadcast_to(self.goal_m, (*batch, 1, 3)),
+        )
+        return np.concatenate([ends[0], inner, ends[1]], axis=-2)
+
+    def encode(self, waypoints_m: ArrayLike) -> NDArray[np.float64]:
+        """Inverse of `decode`: (..., n + 2, 3) -> (..., D), clipped to the box."""
+        w = np.asarray(waypoints_m, dtype=float)[..., 1:-1, :]
+        genes = (w - self.lower_m) / (self.upper_m - self.lower_m)
+        return np.clip(genes, 0.0, 1.0).reshape(*w.shape[:-2], self.dimension)

@@ -4,22 +4,36 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mission_planner.planning.cost import CONSTRAINTS, FEASIBLE_TOL, Problem
+from mission_planner.planning.encoding import AxisEncoding, PlaneEncoding
 from mission_planner.planning.optimize import (
+    LSHADE,
     ChaoticDE,
     DifferentialEvolution,
     GenerationInfo,
     OptimizeResult,
+    SeededChaoticLSHADE,
 )
+from mission_planner.planning.routes import grid_routes, route_waypoints, search_box
 from mission_planner.planning.scenario import PlannerSpec, Scenario
 
-ALGORITHMS = ("de", "cde")
+# "default" names whichever planner is the default: today the seeded chaotic L-SHADE.
+DEFAULT_ALGORITHM = "lcde"
+ALGORITHMS = ("default", "de", "cde", "lshade", "lcde")
+# These adapt their population size, so they run to an evaluation budget: the scenario's
+# own, or NP x (generations + 1), what DE spends in its generations.
+ADAPTIVE = ("lshade", "lcde")
+
+
+def resolve(algorithm: str) -> str:
+    """An algorithm's own name ("default" -> the default planner's)."""
+    return DEFAULT_ALGORITHM if algorithm == "default" else algorithm
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -44,6 +58,9 @@ class PlanResult:
     wall_time_s: float
 
 
+PAPER_ALGORITHMS = ("de", "cde")
+
+
 def make_solver(
     problem: Problem,
     settings: PlannerSpec,
@@ -51,7 +68,10 @@ def make_solver(
     rng: np.random.Generator,
     callback: Callable[[GenerationInfo], bool | None] | None = None,
 ) -> DifferentialEvolution:
-    """The optimizer named by `settings.algorithm`, configured and ready to step."""
+    """The optimizer named by `settings.algorithm`, configured and ready to step. The
+    default planner searches its own encoding (`seeded_problem`): the solver's `problem`
+    is then not `problem`, but its results are waypoints all the same."""
+    algorithm = resolve(settings.algorithm)
     common: dict[str, Any] = {
         "rng": rng,
         "population": settings.population,
@@ -61,9 +81,47 @@ def make_solver(
         "max_evaluations": settings.max_evaluations,
         "callback": callback,
     }
-    if settings.algorithm == "de":
+    if algorithm in ADAPTIVE:
+        budget = settings.max_evaluations or settings.population * (settings.generations + 1)
+        common.update(max_evaluations=budget, max_generations=budget)
+    if algorithm in PAPER_ALGORITHMS:
+        # The paper's algorithms compare the raw sum, as they were tuned and as the
+        # reproduction was measured (docs/planner.md, "Constraints"); with the normalised
+        # sum chaotic DE found the paper scenario feasible in 27 of 30 seeds, not 30.
+        problem = replace(problem, normalised=False)
+    if algorithm == "de":
         return DifferentialEvolution(problem, **common)
+    if algorithm == "lshade":
+        return LSHADE(problem, **common)
+    if algorithm == "lcde":
+        seeded, seeds = seeded_problem(problem)
+        return SeededChaoticLSHADE(seeded, seeds=seeds, **common)
     return ChaoticDE(problem, chaotic=settings.chaotic, **common)
+
+
+def seeded_problem(problem: Problem) -> tuple[Problem, NDArray[np.float64]]:
+    """The default planner's problem: waypoints free in the plane (`PlaneEncoding`) over
+    the routes' search box, altitudes over the axis encoding's bands widened to the
+    routes' own; and the grid routes (`routes.py`) as genes of that encoding."""
+    n = problem.scenario.planner.waypoints
+    paths = [route_waypoints(problem, r, n) for r in grid_routes(problem)]
+    lo_xy, hi_xy = search_box(problem)
+    axis = problem.encoding
+    if not isinstance(axis, AxisEncoding):
+        raise TypeError("seeded_problem expects a problem on the paper's axis encoding")
+    z = np.array([p[:, 2] for p in paths]).ravel() if paths else np.zeros(0)
+    low = min(float(axis.altitude_min_m.min()), float(z.min(initial=np.inf)))
+    high = max(float(axis.altitude_max_m.max()), float(z.max(initial=-np.inf)))
+    high = min(high, problem.scenario.vehicle.max_altitude_m)
+    encoding = PlaneEncoding(
+        start_m=axis.start_m,
+        goal_m=axis.goal_m,
+        n_waypoints=n,
+        lower_m=np.array([lo_xy[0], lo_xy[1], low]),
+        upper_m=np.array([hi_xy[0], hi_xy[1], max(high, low + 1.0)]),
+    )
+    seeds = encoding.encode(np.array(paths)) if paths else np.empty((0, encoding.dimension))
+    return problem.with_encoding(encoding), seeds
 
 
 def plan(
@@ -93,6 +151,8 @@ def _plan_result(
     terms = {k: float(v) for k, v in problem.cost_terms(points).items()}
     violations = {k: float(v) for k, v in problem.constraint_violations(points).items()}
     feasible = result.violation <= FEASIBLE_TOL
+    # The normalised sum, whichever sum the algorithm selected on (PAPER_ALGORITHMS).
+    violation = float(problem.evaluate_points(points[None]).violation[0])
     if feasible:
         message = f"feasible path found ({result.stop_reason})"
     else:
@@ -102,13 +162,13 @@ def _plan_result(
         )
     return PlanResult(
         scenario=scenario,
-        algorithm=scenario.planner.algorithm,
+        algorithm=resolve(scenario.planner.algorithm),
         seed=scenario.planner.seed,
         settings=scenario.planner,
         cost=result.fun,
         cost_terms=terms,
         feasible=feasible,
-        violation=result.violation,
+        violation=violation,
         violations=violations,
         evaluations=result.nfev,
         generations=result.nit,

@@ -15,8 +15,6 @@ from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import (
-    BaseModel,
-    ConfigDict,
     Field,
     ValidationError,
     field_validator,
@@ -24,8 +22,21 @@ from pydantic import (
 )
 
 from mission_planner.errors import ScenarioError
+from mission_planner.fileio import read_text_limited
 from mission_planner.geo import GeoFrame
+from mission_planner.limits import (
+    MAX_ALTITUDE_M,
+    MAX_NESTING,
+    MAX_OFFSET_M,
+    MAX_SCENARIO_BYTES,
+    MAX_TERRAIN_SAMPLES,
+    MAX_YAML_NODES,
+    MIN_ALTITUDE_M,
+    MIN_FEATURE_M,
+    StrictModel,
+)
 from mission_planner.planning.sections import END_BEHAVIOURS, MissionSpec, SimulationSpec
+from mission_planner.planning.zones import ZonesSpec
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
@@ -33,14 +44,16 @@ Point2 = tuple[float, float]
 Point3 = tuple[float, float, float]
 
 
-class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+class _Model(StrictModel):
+    """Frozen, no unknown fields, finite numbers that are numbers (mission_planner.limits)."""
 
 
 class HomeSpec(_Model):
     latitude_deg: Annotated[float, Field(ge=-90, le=90)]
     longitude_deg: Annotated[float, Field(ge=-180, le=180)]
-    altitude_m: float = Field(0.0, description="home (take-off) altitude above mean sea level")
+    altitude_m: Annotated[float, Field(ge=MIN_ALTITUDE_M, le=MAX_ALTITUDE_M)] = Field(
+        0.0, description="home (take-off) altitude above mean sea level"
+    )
 
 
 class FrameSpec(_Model):
@@ -109,27 +122,45 @@ class GridSpec(_Model):
 
 
 class TerrainSpec(_Model):
-    """Terrain height is the maximum of the components present (Zheng's composition)."""
+    """Terrain height is the maximum of the components present (Zheng's composition).
+
+    `dem` names elevation files (GeoTIFF, SRTM .hgt; relative to the scenario file, made
+    absolute when it is loaded), read by `mission_planner.planning.dem` (docs/geography.md).
+    """
 
     base: BaseTerrainSpec | None = None
     peaks: tuple[PeakSpec, ...] = ()
     grid: GridSpec | None = None
+    dem: tuple[str, ...] | None = None
+    dem_voids: Literal["refuse", "fill"] = "refuse"
+    dem_spacing_m: Annotated[float, Field(ge=1, le=1000)] | None = None
+    dem_margin_m: Annotated[float, Field(ge=0, le=100000)] = 2000.0
+
+    @field_validator("dem", mode="before")
+    @classmethod
+    def _one_or_many(cls, value: Any) -> Any:
+        if isinstance(value, str):
+            return (value,)
+        if isinstance(value, list | tuple) and not value:
+            raise ValueError("give at least one DEM file")
+        return value
 
 
 class ThreatSpec(_Model):
     center: Point2
     radius: Positive
-    level: Positive
+    level: Annotated[float, Field(gt=0, le=1e6)]
 
 
 class VehicleSpec(_Model):
-    cruise_speed_m_s: Annotated[float, Field(gt=0, le=150)]
-    max_bank_deg: Annotated[float, Field(gt=0, lt=80)]
-    max_turn_deg: Annotated[float, Field(gt=0, le=180)]
-    max_climb_deg: Annotated[float, Field(gt=0, lt=60)]
-    max_dive_deg: Annotated[float, Field(gt=0, lt=60)]
+    cruise_speed_m_s: Annotated[float, Field(ge=1, le=150)]
+    # At least 0.01 degrees: a 1e-320 degree climb makes every path infinitely violating.
+    max_bank_deg: Annotated[float, Field(ge=0.01, lt=80)]
+    max_turn_deg: Annotated[float, Field(ge=0.01, le=180)]
+    max_climb_deg: Annotated[float, Field(ge=0.01, lt=60)]
+    max_dive_deg: Annotated[float, Field(ge=0.01, lt=60)]
     min_agl_m: NonNegative
-    max_altitude_m: float
+    max_altitude_m: Annotated[float, Field(ge=MIN_ALTITUDE_M, le=MAX_ALTITUDE_M)]
     threat_margin_m: NonNegative = 0.0
 
     @property
@@ -166,11 +197,11 @@ class ChaoticSpec(_Model):
 
 
 class PlannerSpec(_Model):
-    algorithm: Literal["de", "cde"] = "cde"
+    algorithm: Literal["default", "de", "cde", "lshade", "lcde"] = "default"
     waypoints: Annotated[int, Field(ge=1, le=100)] = 10
     population: Annotated[int, Field(ge=5, le=10000)] = 60
     generations: Annotated[int, Field(ge=1, le=100000)] = 200
-    max_evaluations: Annotated[int, Field(ge=1)] | None = None
+    max_evaluations: Annotated[int, Field(ge=1, le=10**12)] | None = None
     F: Annotated[float, Field(gt=0, le=2)] = 0.5
     CR: Annotated[float, Field(ge=0, le=1)] = 0.9
     seed: Annotated[int, Field(ge=0)] = 1
@@ -207,6 +238,8 @@ class Scenario(_Model):
     goal: Point3
     terrain: TerrainSpec = TerrainSpec()
     threats: tuple[ThreatSpec, ...] = ()
+    # Polygon and circle zones (a GeoJSON or KML file; read when the scenario is loaded).
+    zones: ZonesSpec | None = None
     vehicle: VehicleSpec
     weights: WeightsSpec
     planner: PlannerSpec
@@ -214,6 +247,11 @@ class Scenario(_Model):
     mission: MissionSpec = MissionSpec()
     simulation: SimulationSpec = SimulationSpec()
     source: str = Field("", exclude=True, description="the file it was read from")
+
+    @field_validator("zones", mode="before")
+    @classmethod
+    def _zones_file(cls, value: Any) -> Any:
+        return {"file": value} if isinstance(value, str) else value
 
     @field_validator("start", "goal")
     @classmethod
@@ -224,15 +262,8 @@ class Scenario(_Model):
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:
-        s = self.frame.metres_per_unit
         if math.hypot(self.goal[0] - self.start[0], self.goal[1] - self.start[1]) == 0:
             raise ValueError("start and goal must differ horizontally")
-        for label, point in (("start", self.start), ("goal", self.goal)):
-            if point[2] * s > self.vehicle.max_altitude_m:
-                raise ValueError(
-                    f"{label} altitude {point[2] * s:g} m is above vehicle.max_altitude_m "
-                    f"({self.vehicle.max_altitude_m:g} m)"
-                )
         return self
 
     @property
@@ -314,18 +345,116 @@ def _scenario_error(
     )
 
 
-def parse_scenario(data: Any, *, source: str = "<scenario>") -> Scenario:
-    """Validate already-parsed YAML; a ScenarioError names the bad fields."""
+def parse_scenario(
+    data: Any, *, source: str = "<scenario>", base_dir: Path | None = None
+) -> Scenario:
+    """Validate already-parsed YAML; a ScenarioError names the bad fields. DEM and zones
+    files are found relative to `base_dir` (default: the source's folder, or the current
+    one); geographic positions are turned into map units (`geo_input`)."""
+    from mission_planner.planning import geo_input
+
     if not isinstance(data, dict):
         raise ScenarioError("expected a mapping of scenario fields at the top level", path=source)
+    data, agl = geo_input.localise(data, source=source)
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
         raise _scenario_error(exc, source=source) from None
     scenario = scenario.model_copy(update={"source": source})
+    if base_dir is None:
+        base_dir = Path(source).parent if Path(source).is_file() else Path.cwd()
+    scenario = geo_input.attach_files(scenario, base_dir=base_dir, agl=agl)
+    _check_bounds(scenario)
     if scenario.terrain.grid is None or scenario.terrain.grid.heights is not None:
         _check_ends(scenario)  # (a grid still in its file is checked once it is read)
     return scenario
+
+
+def _check_bounds(scenario: Scenario) -> None:
+    """Every position and size in map units within the limits once scaled to metres
+    (docs/limits.md): places within MAX_OFFSET_M of home, altitudes within
+    MIN_ALTITUDE_M..MAX_ALTITUDE_M, terrain features no finer than MIN_FEATURE_M, so that
+    nothing downstream is sized by a corrupt number (a 1e300 start, a 1e-300 spread)."""
+    s = scenario.scale
+    places: list[tuple[str, float]] = []  # (field, metres east or north of home)
+    heights: list[tuple[str, float]] = []  # (field, metres of altitude or height)
+    features: list[tuple[str, float]] = []  # (field, metres: a length sampling must resolve)
+    for label, point in (("start", scenario.start), ("goal", scenario.goal)):
+        places += [(f"{label}[0]", point[0] * s), (f"{label}[1]", point[1] * s)]
+        heights.append((f"{label}[2]", point[2] * s))
+    for k, threat in enumerate(scenario.threats):
+        where = f"threats[{k}]"
+        places += [(f"{where}.center[{i}]", c * s) for i, c in enumerate(threat.center)]
+        places.append((f"{where}.radius", threat.radius * s))
+    p = scenario.planner
+    places.append(("planner.lateral_range", p.lateral_range * s))
+    if p.min_altitude is not None:
+        heights.append(("planner.min_altitude", p.min_altitude * s))
+    terrain = scenario.terrain
+    if terrain.base is not None:
+        b = terrain.base
+        for name in ("a", "b", "c", "d", "e", "f", "g"):
+            if abs(getattr(b, name)) > 1000:
+                raise ScenarioError(
+                    f"expected a coefficient from -1000 to 1000, got {getattr(b, name):g}",
+                    path=scenario.source or "<scenario>",
+                    field=f"terrain.base.{name}",
+                )
+        heights += [("terrain.base.amplitude", b.amplitude * s)]
+        heights += [("terrain.base.offset", b.offset * s)]
+        features.append(("terrain.base.wavelength", b.wavelength * s))
+    for k, peak in enumerate(terrain.peaks):
+        where = f"terrain.peaks[{k}]"
+        places += [(f"{where}.center[{i}]", c * s) for i, c in enumerate(peak.center)]
+        heights.append((f"{where}.height", peak.height * s))
+        features += [(f"{where}.spread[{i}]", w * s) for i, w in enumerate(peak.spread)]
+    if terrain.grid is not None:
+        g = terrain.grid
+        places += [(f"terrain.grid.origin[{i}]", c * s) for i, c in enumerate(g.origin)]
+        features.append(("terrain.grid.spacing", g.spacing * s))
+        if g.heights is not None:
+            rows, cols = len(g.heights), len(g.heights[0])
+            places.append(("terrain.grid.heights", max(rows, cols) * g.spacing * s))
+            low = min(min(row) for row in g.heights) * s
+            high = max(max(row) for row in g.heights) * s
+            heights += [("terrain.grid.heights", low), ("terrain.grid.heights", high)]
+
+    def refuse(field: str, value_m: float, expected: str) -> ScenarioError:
+        return ScenarioError(
+            f"{value_m:.6g} m (x frame.metres_per_unit {s:g}) is {expected}",
+            path=scenario.source or "<scenario>",
+            field=field,
+        )
+
+    for field, metres in places:
+        if not abs(metres) <= MAX_OFFSET_M:
+            raise refuse(field, metres, f"beyond the local frame's {MAX_OFFSET_M:g} m of home")
+    for field, metres in heights:
+        if not MIN_ALTITUDE_M <= metres <= MAX_ALTITUDE_M:
+            raise refuse(field, metres, f"outside {MIN_ALTITUDE_M:g} to {MAX_ALTITUDE_M:g} m")
+    for field, metres in features:
+        if not metres >= MIN_FEATURE_M:
+            raise refuse(field, metres, f"finer than {MIN_FEATURE_M:g} m")
+
+
+def _check_sampling(scenario: Scenario, feature_m: float) -> None:
+    """The planner samples the terrain over its corridor at a quarter of the finest
+    feature: refuse a corridor that would take more than MAX_TERRAIN_SAMPLES heights."""
+    s = scenario.scale
+    length = math.hypot(scenario.goal[0] - scenario.start[0], scenario.goal[1] - scenario.start[1])
+    step = feature_m / 4
+    if not step > 0 or math.isinf(step):
+        return
+    samples = (length * s / step + 1) * (2 * scenario.planner.lateral_range * s / step + 1)
+    if samples > MAX_TERRAIN_SAMPLES:
+        raise ScenarioError(
+            f"the finest terrain feature is {feature_m:.3g} m across a corridor of "
+            f"{length * s / 1000:.3g} km by {2 * scenario.planner.lateral_range * s / 1000:.3g} "
+            f"km: sampling it would take {samples:.3g} heights, more than the "
+            f"{MAX_TERRAIN_SAMPLES:.3g} allowed (coarser terrain, or a shorter corridor)",
+            path=scenario.source or "<scenario>",
+            field="terrain",
+        )
 
 
 def _check_ends(scenario: Scenario) -> None:
@@ -337,8 +466,17 @@ def _check_ends(scenario: Scenario) -> None:
     s = scenario.scale
     v = scenario.vehicle
     terrain = Terrain.of(scenario)
+    if not terrain.flat:
+        _check_sampling(scenario, terrain.feature_size_m())
     for label, point in (("start", scenario.start), ("goal", scenario.goal)):
         x, y, z = (c * s for c in point)
+        if z > v.max_altitude_m:
+            raise ScenarioError(
+                f"the {label} altitude {z:g} m is above vehicle.max_altitude_m "
+                f"({v.max_altitude_m:g} m)",
+                path=scenario.source or "<scenario>",
+                field=label,
+            )
         for k, threat in enumerate(scenario.threats):
             gap = math.hypot(x - threat.center[0] * s, y - threat.center[1] * s)
             gap -= threat.radius * s
@@ -365,12 +503,12 @@ def _read_grid_file(grid: GridSpec, base_dir: Path, source: str) -> GridSpec:
     assert grid.file is not None
     path = base_dir / grid.file
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
+        text = read_text_limited(
+            path, max_bytes=MAX_SCENARIO_BYTES, what="height grid", error=ScenarioError
+        )
+    except ScenarioError as exc:
         raise ScenarioError(
-            f"cannot read height grid {path}: {exc.strerror}",
-            path=source,
-            field="terrain.grid.file",
+            f"height grid {path}: {exc.problem}", path=source, field="terrain.grid.file"
         ) from None
     rows: list[tuple[float, ...]] = []
     for number, row in enumerate(csv.reader(text.splitlines()), start=1):
@@ -386,9 +524,6 @@ def _read_grid_file(grid: GridSpec, base_dir: Path, source: str) -> GridSpec:
         return GridSpec(origin=grid.origin, spacing=grid.spacing, heights=tuple(rows))
     except ValidationError as exc:
         raise ScenarioError(_describe(dict(exc.errors()[0])), path=str(path)) from None
-
-
-MAX_SCENARIO_BYTES = 16 * 1024 * 1024  # inline height grids included
 
 
 class _StrictLoader(yaml.SafeLoader):
@@ -407,34 +542,89 @@ class _StrictLoader(yaml.SafeLoader):
         return super().construct_mapping(node, deep=deep)
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file; a height grid file is read relative to it."""
-    file = Path(path)
-    source = str(path)
+def _load_yaml(text: str, source: str) -> Any:
+    """The YAML document in `text`, its size and nesting measured with aliases expanded
+    before anything is built from it (an alias bomb is refused, never expanded)."""
     try:
-        with open(file, "rb") as handle:
-            raw = handle.read(MAX_SCENARIO_BYTES + 1)
-    except OSError as exc:
-        raise ScenarioError(f"cannot read scenario: {exc.strerror}", path=source) from None
-    if len(raw) > MAX_SCENARIO_BYTES:
-        raise ScenarioError("larger than 16 MB: not a scenario file", path=source)
+        loader = _StrictLoader(text)  # checks the characters first (no NUL, no C0)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"invalid YAML: {exc}", path=source) from None
     try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(f"not UTF-8 text (byte {exc.start})", path=source) from None
-    try:
-        data = yaml.load(text, Loader=_StrictLoader)  # a SafeLoader: no arbitrary objects
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        problem = _yaml_size_problem(node)
+        if problem is not None:
+            raise ScenarioError(problem, path=source)
+        return loader.construct_document(node)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
         problem = getattr(exc, "problem", None) or str(exc)
         raise ScenarioError(f"{where}invalid YAML: {problem}", path=source) from None
-    scenario = parse_scenario(data, source=source)
+    except RecursionError:
+        raise ScenarioError(
+            f"nested deeper than {MAX_NESTING} levels: not a scenario", path=source
+        ) from None
+    finally:
+        loader.dispose()  # type: ignore[no-untyped-call]
+
+
+def _yaml_size_problem(root: yaml.Node) -> str | None:
+    """Why the document under `root` is too large or too deep once its aliases are
+    expanded (an alias is the same node object reached twice), or None."""
+    size: dict[int, tuple[int, int]] = {}  # id(node) -> (nodes, depth) expanded
+    stack: list[tuple[yaml.Node, bool]] = [(root, False)]
+    busy: set[int] = set()
+    while stack:
+        node, children_done = stack.pop()
+        key = id(node)
+        if isinstance(node, yaml.ScalarNode):
+            size[key] = (1, 0)
+            continue
+        children = [
+            child
+            for entry in node.value
+            for child in (entry if isinstance(node, yaml.MappingNode) else (entry,))
+        ]
+        if not children_done:
+            if key in size:
+                continue
+            if key in busy:
+                return "an alias refers to a node that contains it: not a scenario"
+            busy.add(key)
+            stack.append((node, True))
+            stack.extend((child, False) for child in children if id(child) not in size)
+            continue
+        busy.discard(key)
+        nodes = 1 + sum(size[id(child)][0] for child in children)
+        depth = 1 + max((size[id(child)][1] for child in children), default=0)
+        if depth > MAX_NESTING:
+            return f"nested deeper than {MAX_NESTING} levels: not a scenario"
+        if nodes > MAX_YAML_NODES:
+            return (
+                f"more than {MAX_YAML_NODES:,} values once its aliases are expanded: "
+                "not a scenario (an alias bomb?)"
+            )
+        size[key] = (nodes, depth)
+    return None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file; a height grid file is read relative to it."""
+    file = Path(path)
+    source = str(path)
+    text = read_text_limited(
+        file, max_bytes=MAX_SCENARIO_BYTES, what="scenario", error=ScenarioError
+    )
+    data = _load_yaml(text, source)
+    scenario = parse_scenario(data, source=source, base_dir=file.parent)
     grid = scenario.terrain.grid
     if grid is not None and grid.file is not None:
         terrain = scenario.terrain.model_copy(
             update={"grid": _read_grid_file(grid, file.parent, source)}
         )
         scenario = scenario.model_copy(update={"terrain": terrain})
+        _check_bounds(scenario)
         _check_ends(scenario)
     return scenario

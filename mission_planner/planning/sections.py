@@ -9,24 +9,26 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, Field, field_validator
 
+from mission_planner.limits import MAX_ALTITUDE_M, StrictModel, TaggedModel, numbers_are_numbers
 from mission_planner.mission.model import Firmware
 
 AltitudeFrame = Literal["relative", "amsl", "terrain"]
 Turbulence = Literal["none", "light", "moderate", "severe"]
 LOITER_RADIUS_FACTOR = 1.2  # default loiter radius / R_min: leaves bank for wind
 
-Positive = Annotated[float, Field(gt=0)]
+Height = Annotated[float, Field(gt=0, le=MAX_ALTITUDE_M)]
+Distance = Annotated[float, Field(gt=0, le=100_000)]  # m: beyond, a typo, not a mission
 
 
-class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+class _Model(StrictModel):
+    """Frozen, no unknown fields, finite numbers that are numbers (mission_planner.limits)."""
 
 
 class TakeoffSpec(_Model):
     enabled: bool = True
-    altitude_m: Positive | None = Field(
+    altitude_m: Height | None = Field(
         default=None, description="height above home; default: the start's height above home"
     )
     pitch_deg: Annotated[float, Field(ge=0, le=45)] = 15.0
@@ -41,28 +43,38 @@ class TakeoffSpec(_Model):
     )
 
 
-class LoiterEnd(_Model):
+def _numbers(*fields: str) -> classmethod[BaseModel, ..., object]:
+    return field_validator(*fields, mode="before")(classmethod(numbers_are_numbers))  # type: ignore[arg-type, return-value]
+
+
+class LoiterEnd(TaggedModel):
     behaviour: Literal["loiter"] = "loiter"
-    radius_m: Positive | None = Field(
+    radius_m: Distance | None = Field(
         default=None, description=f"default {LOITER_RADIUS_FACTOR} x R_min"
     )
-    turns: Positive | None = Field(default=None, description="None loiters until told otherwise")
+    turns: Annotated[float, Field(gt=0, le=10_000)] | None = Field(
+        default=None, description="None loiters until told otherwise"
+    )
     clockwise: bool = True
 
+    _check_numbers = _numbers("radius_m", "turns", "clockwise")
 
-class RtlEnd(_Model):
+
+class RtlEnd(TaggedModel):
     behaviour: Literal["rtl"]
 
 
-class LandEnd(_Model):
+class LandEnd(TaggedModel):
     """Landing at home: DO_LAND_START, an approach waypoint, NAV_LAND."""
 
     behaviour: Literal["land"]
-    approach_distance_m: Positive = 1500.0
-    approach_altitude_m: Positive = 80.0
+    approach_distance_m: Distance = 1500.0
+    approach_altitude_m: Height = 80.0
     heading_deg: Annotated[float, Field(ge=0, lt=360)] | None = Field(
         default=None, description="course flown on final; default: from the goal towards home"
     )
+
+    _check_numbers = _numbers("approach_distance_m", "approach_altitude_m", "heading_deg")
 
 
 END_BEHAVIOURS = ("loiter", "rtl", "land")
@@ -75,7 +87,7 @@ class MissionSpec(_Model):
     end: Annotated[LoiterEnd | RtlEnd | LandEnd, Field(discriminator="behaviour")] = LoiterEnd()
     altitude_frame: AltitudeFrame = "relative"
     fence: bool = True
-    acceptance_radius_m: Annotated[float, Field(gt=0)] | None = Field(
+    acceptance_radius_m: Annotated[float, Field(gt=0, le=10_000)] | None = Field(
         default=None, description="one acceptance radius for every waypoint instead of the fillet's"
     )
     firmware: Firmware = Firmware.ARDUPILOT

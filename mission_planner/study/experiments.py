@@ -3,7 +3,10 @@ or at an equal evaluation budget, with the statistics to tell them apart.
 
 Algorithms, all on the same `Problem` (genes in [0, 1]^D, the same cost and constraints):
 
-- `de`, `cde`: the planner's own classic and chaotic DE (`planner.make_solver`);
+- `de`, `cde`, `lshade`: the planner's own classic DE, chaotic DE and L-SHADE (Tanabe &
+  Fukunaga 2014), on the paper's encoding (`planner.make_solver`);
+- `default`: the default planner (today `lcde`, the seeded chaotic L-SHADE, on its own
+  encoding), named so in the table whichever algorithm it is;
 - `scipy-de`: `scipy.optimize.differential_evolution`, rand/1/bin with the scenario's NP,
   F and CR, `vectorized=True`, `polish=False`, no early stop (tol = atol = 0);
 - `cmaes`: CMA-ES (the `cma` package, ask/tell) with NP offspring per generation, bounds
@@ -26,32 +29,46 @@ import math
 import os
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mission_planner.errors import UserError
 from mission_planner.planning.cost import FEASIBLE_TOL, Problem
+from mission_planner.planning.encoding import AxisEncoding
 from mission_planner.planning.optimize.de import deb_better_one
 from mission_planner.planning.planner import make_solver
 from mission_planner.planning.scenario import Scenario
+from mission_planner.study.execution import Executor, LocalProcesses
 
-ALGORITHMS = ("de", "cde", "scipy-de", "cmaes")
-REFERENCE = "cde"  # the algorithm every other is tested against
+ALGORITHMS = ("de", "cde", "scipy-de", "cmaes", "lshade", "default", "lcde")
+COMPARED = ("de", "cde", "scipy-de", "cmaes", "lshade", "default")  # compare's default
+PLANNER_ALGORITHMS = ("de", "cde", "lshade", "default", "lcde")  # planner.make_solver's
+# The algorithm every other is tested against: the first of these in the comparison.
+REFERENCES = ("default", "lcde", "cde")
+REFERENCE = "cde"  # when none of REFERENCES is compared: the first algorithm
 LABELS = {
     "de": "DE",
     "cde": "chaotic DE",
     "scipy-de": "scipy DE",
     "cmaes": "CMA-ES",
+    "lshade": "L-SHADE",
+    "default": "default",
+    "lcde": "seeded chaotic L-SHADE",
 }
+
+
+def reference_of(algorithms: Sequence[str]) -> str:
+    """Which of the compared algorithms the others are tested against."""
+    return next((a for a in REFERENCES if a in algorithms), algorithms[0])
+
+
 CMA_SIGMA0 = 0.3  # initial step size, in the unit box (about a third of each range)
 CMA_STALL_GENERATIONS = 40  # restart CMA-ES after this many generations without progress
 
 Array = NDArray[np.float64]
-R = TypeVar("R")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -68,8 +85,11 @@ class RunResult:
     history_cost: tuple[float, ...]  # best cost after each generation
     history_violation: tuple[float, ...]
     history_evaluations: tuple[int, ...]  # evaluations spent by the end of each generation
-    genes: tuple[float, ...]  # the best point, in [0, 1]^D
+    genes: tuple[float, ...]  # the best point, in [0, 1]^D of the algorithm's encoding
     wall_time_s: float
+    # The best path, (n + 2, 3) ENU metres (the default planner's genes are not the
+    # paper encoding's, so figures draw this).
+    waypoints_enu_m: tuple[tuple[float, float, float], ...] = ()
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -81,6 +101,7 @@ class RunResult:
             "generations": self.generations,
             "wall_time_s": self.wall_time_s,
             "genes": list(self.genes),
+            "waypoints_enu_m": [list(w) for w in self.waypoints_enu_m],
             "history_cost": list(self.history_cost),
             "history_violation": list(self.history_violation),
             "history_evaluations": list(self.history_evaluations),
@@ -114,6 +135,8 @@ def feasible_cost_bound(problem: Problem) -> float:
     of eq. (4)'s five samples adds at most t_k / R_k^4.
     """
     enc = problem.encoding
+    if not isinstance(enc, AxisEncoding):
+        raise TypeError("feasible_cost_bound is over the paper encoding's box")
     s = problem.scenario.scale
     n = enc.n_waypoints
     lateral = enc.lateral_range_m
@@ -189,6 +212,7 @@ class _Recorder:
             history_evaluations=tuple(self.history_nfev[skip:]),
             genes=tuple(float(g) for g in self.best_x),
             wall_time_s=time.perf_counter() - started,
+            waypoints_enu_m=_waypoints(self.problem.to_x(self.best_x)),
         )
 
 
@@ -203,7 +227,7 @@ def run_one(
         raise ValueError(f"unknown algorithm {algorithm!r}")
     started = time.perf_counter()
     rng = np.random.default_rng(seed)
-    if algorithm in ("de", "cde"):
+    if algorithm in PLANNER_ALGORITHMS:
         return _run_planner_de(problem, algorithm, seed, budget, rng, started)
     if bound is None:
         bound = feasible_cost_bound(problem)
@@ -241,7 +265,9 @@ def _run_planner_de(
         algorithm=algorithm,
         seed=seed,
         cost=result.fun,
-        violation=result.violation,
+        # Reported on the normalised sum for every algorithm (the paper's select on the
+        # raw one: planner.PAPER_ALGORITHMS), so runs compare alike.
+        violation=float(problem.evaluate_points(result.x[None]).violation[0]),
         feasible=result.feasible,
         evaluations=result.nfev,
         generations=result.nit,
@@ -250,7 +276,12 @@ def _run_planner_de(
         history_evaluations=result.history_nfev,
         genes=tuple(float(g) for g in result.genes),
         wall_time_s=time.perf_counter() - started,
+        waypoints_enu_m=_waypoints(result.x),
     )
+
+
+def _waypoints(points: Array) -> tuple[tuple[float, float, float], ...]:
+    return tuple((float(x), float(y), float(z)) for x, y, z in np.asarray(points))
 
 
 def _generations_within(budget: Budget, population: int) -> int:
@@ -332,17 +363,14 @@ def _run_cmaes(
 # -- many runs ---------------------------------------------------------------------------
 
 
-_WORKER: dict[str, Any] = {}
-
-
-def _init_worker(scenario: Scenario) -> None:
+def _setup(scenario: Scenario) -> tuple[Problem, float]:
     problem = Problem.from_scenario(scenario)
-    _WORKER["problem"] = problem
-    _WORKER["bound"] = feasible_cost_bound(problem)
+    return problem, feasible_cost_bound(problem)
 
 
-def _work(algorithm: str, seed: int, budget: Budget) -> RunResult:
-    return run_one(_WORKER["problem"], algorithm, seed, budget, bound=_WORKER["bound"])
+def _work(context: tuple[Problem, float], algorithm: str, seed: int, budget: Budget) -> RunResult:
+    problem, bound = context
+    return run_one(problem, algorithm, seed, budget, bound=bound)
 
 
 def run_all(
@@ -353,50 +381,19 @@ def run_all(
     *,
     workers: int = 1,
     progress: Callable[[RunResult], None] | None = None,
+    executor: Executor | None = None,
 ) -> list[RunResult]:
-    """Every algorithm on every seed, in `workers` processes; results in (algorithm,
-    seed) order whatever order they finished in."""
+    """Every algorithm on every seed, on `executor` (default: `workers` local processes);
+    results in (algorithm, seed) order whatever order they finished in."""
     tasks = [(a, s, budget) for a in algorithms for s in seeds]
-    return map_in_processes(
+    return (executor or LocalProcesses(workers)).map(
         _work,
         tasks,
-        workers=workers,
-        initializer=_init_worker,
-        initargs=(scenario,),
+        setup=_setup,
+        setup_args=(scenario,),
         progress=progress,
+        describe=lambda t: f"{t[0]} seed {t[1]} on {scenario.name}",
     )
-
-
-def map_in_processes(
-    work: Callable[..., R],
-    tasks: Sequence[tuple[Any, ...]],
-    *,
-    workers: int,
-    initializer: Callable[..., None],
-    initargs: tuple[Any, ...] = (),
-    progress: Callable[[R], None] | None = None,
-) -> list[R]:
-    """`work(*task)` for every task in `workers` processes, each set up once by
-    `initializer(*initargs)` (in this process when `workers` <= 1); the results in the
-    tasks' order whatever order they finished in, `progress` called as each finishes."""
-    if workers <= 1:
-        initializer(*initargs)
-        done = []
-        for task in tasks:
-            done.append(r := work(*task))
-            if progress is not None:
-                progress(r)
-        return done
-    results: dict[int, R] = {}
-    with ProcessPoolExecutor(
-        max_workers=workers, initializer=initializer, initargs=initargs
-    ) as pool:
-        futures = {pool.submit(work, *task): i for i, task in enumerate(tasks)}
-        for future in as_completed(futures):
-            results[futures[future]] = r = future.result()
-            if progress is not None:
-                progress(r)
-    return [results[i] for i in range(len(tasks))]
 
 
 # -- statistics --------------------------------------------------------------------------
@@ -449,6 +446,7 @@ class Comparison:
     summaries: tuple[AlgorithmSummary, ...]
     wall_time_s: float
     workers: int
+    reference: str = REFERENCE  # the algorithm the p-values and A12 are against
     extra: dict[str, Any] = field(default_factory=dict)
 
     def summary(self, algorithm: str) -> AlgorithmSummary:
@@ -464,13 +462,20 @@ def summarise(
     wall_time_s: float = 0.0,
     workers: int = 1,
 ) -> Comparison:
-    """Per-algorithm statistics and the tests against chaotic DE.
+    """Per-algorithm statistics and the tests against the reference (`reference_of`: the
+    default planner when it is compared, else chaotic DE, else the first).
 
     Statistics of cost are over the feasible runs; the rank tests use every run's
     Deb-equivalent score, so a run that found no feasible path ranks below all that did.
     """
     algorithms = list(dict.fromkeys(r.algorithm for r in runs))
     seeds = tuple(dict.fromkeys(r.seed for r in runs))
+    reference = reference_of(algorithms)
+    # The bound is over the paper encoding's box; the default planner searches a larger
+    # one, so raise it above every feasible cost actually found.
+    found = [r.cost for r in runs if r.violation <= FEASIBLE_TOL and math.isfinite(r.cost)]
+    if found:
+        bound = max(bound, max(found) * (1.0 + 1e-6) + 1.0)
     scores: dict[str, Array] = {}
     partial: list[dict[str, Any]] = []
     for a in algorithms:
@@ -502,9 +507,9 @@ def summarise(
     summaries = []
     for item in partial:
         a = item["algorithm"]
-        if REFERENCE in scores and a != REFERENCE:
-            item["p_value"] = rank_sum_p(scores[REFERENCE], scores[a])
-            item["a12"] = vargha_delaney_a12(scores[REFERENCE], scores[a])
+        if a != reference:
+            item["p_value"] = rank_sum_p(scores[reference], scores[a])
+            item["a12"] = vargha_delaney_a12(scores[reference], scores[a])
         summaries.append(AlgorithmSummary(**item))
     return Comparison(
         scenario=scenario,
@@ -514,6 +519,7 @@ def summarise(
         summaries=tuple(summaries),
         wall_time_s=wall_time_s,
         workers=workers,
+        reference=reference,
     )
 
 
@@ -525,8 +531,10 @@ def compare(
     *,
     workers: int = 1,
     progress: Callable[[RunResult], None] | None = None,
+    executor: Executor | None = None,
 ) -> Comparison:
-    """Run the comparison and summarise it."""
+    """Run the comparison (on `executor`, default `workers` local processes) and
+    summarise it."""
     unknown = [a for a in algorithms if a not in ALGORITHMS]
     if unknown:
         raise UserError(
@@ -534,7 +542,8 @@ def compare(
             field="--algorithms",
         )
     started = time.perf_counter()
-    runs = run_all(scenario, algorithms, seeds, budget, workers=workers, progress=progress)
+    where = executor or LocalProcesses(workers)
+    runs = run_all(scenario, algorithms, seeds, budget, progress=progress, executor=where)
     bound = feasible_cost_bound(Problem.from_scenario(scenario))
     return summarise(
         scenario,
@@ -542,7 +551,7 @@ def compare(
         budget,
         bound=bound,
         wall_time_s=time.perf_counter() - started,
-        workers=workers,
+        workers=where.workers,
     )
 
 
@@ -572,7 +581,7 @@ def comparison_to_json(comparison: Comparison) -> dict[str, Any]:
             "worst": _finite(summ.worst),
             "evaluations_median": summ.evaluations_median,
             "generations_median": summ.generations_median,
-            "vs_" + REFERENCE: None
+            "vs_" + comparison.reference: None
             if summ.p_value is None
             else {"rank_sum_p": summ.p_value, "a12": summ.a12},
             "runs": [r.to_json() for r in summ.runs],
@@ -593,7 +602,7 @@ def comparison_to_json(comparison: Comparison) -> dict[str, Any]:
             "chaotic": p.chaotic.model_dump(),
         },
         "seeds": list(comparison.seeds),
-        "reference": REFERENCE,
+        "reference": comparison.reference,
         "tests": {
             "rank_sum": "two-sided Wilcoxon rank-sum (scipy.stats.mannwhitneyu) on the final "
             "Deb-equivalent score of each run",
@@ -623,6 +632,7 @@ def comparison_table(comparison: Comparison) -> str:
     """The comparison as a Markdown table, with a line saying how it was run."""
     b = comparison.budget
     p = comparison.scenario.planner
+    ref = LABELS[comparison.reference]
     how = (
         f"{b.generations} generations each"
         if b.evaluations is None
@@ -634,7 +644,7 @@ def comparison_table(comparison: Comparison) -> str:
         f"F = {p.F}, CR = {p.CR}, {how}.",
         "",
         "| algorithm | feasible | median | mean | std | best | worst | evaluations "
-        f"| generations | p vs {LABELS[REFERENCE]} | A12 ({LABELS[REFERENCE]} better) |",
+        f"| generations | p vs {ref} | A12 ({ref} better) |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in comparison.summaries:
@@ -649,7 +659,7 @@ def comparison_table(comparison: Comparison) -> str:
         "",
         "Cost statistics are over the feasible runs. p: two-sided Wilcoxon rank-sum "
         "(scipy.stats.mannwhitneyu) on every run's final Deb-equivalent score. "
-        f"A12: the chance a {LABELS[REFERENCE]} run ends lower than one of the other.",
+        f"A12: the chance a {ref} run ends lower than one of the other.",
     ]
     return "\n".join(lines) + "\n"
 

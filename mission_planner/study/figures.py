@@ -46,11 +46,17 @@ def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 130) ->
 
 
 def best_paths(comparison: Comparison) -> dict[str, Array]:
-    """Each algorithm's best path, (n + 2, 3) metres, decoded from its best run's genes."""
+    """Each algorithm's best path, (n + 2, 3) metres: its best run's waypoints, or its
+    genes decoded by the paper encoding when the run has none (an older compare.json)."""
     encoding = Problem.from_scenario(comparison.scenario).encoding
-    return {
-        s.algorithm: encoding.decode(np.asarray(best_run(s).genes)) for s in comparison.summaries
-    }
+    paths = {}
+    for s in comparison.summaries:
+        run = best_run(s)
+        if run.waypoints_enu_m:
+            paths[s.algorithm] = np.asarray(run.waypoints_enu_m, dtype=float)
+        else:
+            paths[s.algorithm] = encoding.decode(np.asarray(run.genes))
+    return paths
 
 
 def convergence_figure(comparison: Comparison) -> Figure:

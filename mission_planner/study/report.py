@@ -300,6 +300,35 @@ def _cylinder(cx: float, cy: float, r: float, z0: float, z1: float) -> tuple[Arr
     return cx + r * np.cos(th), cy + r * np.sin(th), zz
 
 
+def _draw_zones(fig: Any, scenario: Scenario, land: Terrain) -> None:
+    """Each zone's boundary draped on the ground (no-fly red, threat orange, inclusion
+    green), its altitude band in the hover text."""
+    import plotly.graph_objects as go
+
+    from mission_planner.planning.zones import scenario_zones
+
+    colours = {"no_fly": "crimson", "threat": "darkorange", "inclusion": "green"}
+    for k, zone in enumerate(scenario_zones(scenario)):
+        ring = zone.kernel_vertices_m() if zone.center_m is not None else zone.vertices_m
+        closed = np.vstack([ring, ring[:1]])
+        steps = np.hypot(*np.diff(closed, axis=0).T)
+        dense = [
+            closed[i] + t[:, None] * (closed[i + 1] - closed[i])
+            for i, t in enumerate(np.linspace(0, 1, max(int(n / 50), 1) + 1)[:-1] for n in steps)
+        ]
+        xy = np.vstack([*dense, closed[:1]])
+        lo, hi = zone.spec.band_m
+        band = "" if np.isinf(lo) and np.isinf(hi) else f", {lo:g} to {hi:g} m"
+        fig.add_trace(
+            go.Scatter3d(
+                x=xy[:, 0], y=xy[:, 1], z=land(xy[:, 0], xy[:, 1]) + 5.0, mode="lines",
+                line={"color": colours[zone.spec.kind], "width": 5},
+                name=f"zone {k}: {zone.spec.label}",
+                hovertemplate=f"{zone.spec.kind} zone {k}{band}<extra></extra>",
+            )
+        )  # fmt: skip
+
+
 def scene_figure(
     scenario: Scenario,
     waypoints: Array,
@@ -325,7 +354,8 @@ def scene_figure(
     xs = np.linspace(lo[0], hi[0], TERRAIN_NODES)
     ys = np.linspace(lo[1], hi[1], TERRAIN_NODES)
     gx, gy = np.meshgrid(xs, ys)
-    gz = Terrain.of(scenario)(gx, gy)
+    land = Terrain.of(scenario)
+    gz = land(gx, gy)
     heights = [waypoints[:, 2]] + [p[:, 2] for p in (smoothed, flown) if p is not None and len(p)]
     z_top = max(float(np.max(np.concatenate(heights))), float(gz.max())) * 1.05 + 10
     z_low = float(gz.min())
@@ -338,6 +368,9 @@ def scene_figure(
             hovertemplate="x %{x:.0f} m<br>y %{y:.0f} m<br>terrain %{z:.0f} m<extra></extra>",
         )
     )  # fmt: skip
+    if land.dem is not None:  # real ground: say which DEM the surface is
+        fig.update_layout(title={"text": f"terrain: DEM {land.dem.describe()}"})
+    _draw_zones(fig, scenario, land)
     for k, (c, r, level) in enumerate(threats):
         for radius, opacity, label in ((r, 0.3, ""), (r + margin, 0.08, " + margin")):
             if label and margin <= 0:

@@ -14,9 +14,16 @@ from pathlib import Path
 from typing import Any
 
 from mission_planner.errors import MissionFileError
-from mission_planner.fileio import write_text_atomic
+from mission_planner.fileio import loads_json, read_text_limited, write_text_atomic
+from mission_planner.limits import (
+    FLOAT32_MAX,
+    MAX_FENCE_ITEMS,
+    MAX_MISSION_FILE_BYTES,
+    MAX_MISSION_ITEMS,
+)
 from mission_planner.mission.model import (
     FenceCircle,
+    FencePolygon,
     Firmware,
     HomePosition,
     MavAutopilot,
@@ -126,7 +133,14 @@ def plan_document(mission: Mission) -> dict[str, Any]:
                 }
                 for fence in mission.fence_circles
             ],
-            "polygons": [],
+            "polygons": [
+                {
+                    "inclusion": fence.inclusion,
+                    "polygon": [[lat, lon] for lat, lon in fence.vertices],
+                    "version": 1,
+                }
+                for fence in mission.fence_polygons
+            ],
         },
         "rallyPoints": {
             "version": 2,
@@ -177,18 +191,28 @@ class _Reader:
         return value
 
     def number(self, value: Any, where: str, *, nullable: bool = False) -> float:
+        """A finite number MAVLink's float32 fields can carry (null: NaN, where allowed)."""
         if value is None and nullable:
             return math.nan
         if isinstance(value, bool) or not isinstance(value, int | float):
             expected = "a number or null" if nullable else "a number"
             raise self.fail(where, f"expected {expected}, found {_kind(value)}")
+        if isinstance(value, int) and abs(value) > FLOAT32_MAX:
+            raise self.fail(where, f"{value!r:.20}... is beyond what MAVLink carries (float32)")
+        if not abs(value) <= FLOAT32_MAX:  # inf cannot come from JSON; a 1e39 can
+            raise self.fail(where, f"{value:.6g} is beyond what MAVLink carries (float32)")
         return float(value)
 
-    def integer(self, value: Any, where: str) -> int:
-        number = self.number(value, where)
-        if not number.is_integer():
+    def integer(self, value: Any, where: str, low: int = 0, high: int = 2**31 - 1) -> int:
+        """An integer from `low` to `high` (a MAVLink field's range)."""
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.fail(where, f"expected an integer, found {_kind(value)}")
+        if isinstance(value, float) and not value.is_integer():
             raise self.fail(where, f"expected an integer, found {value!r}")
-        return int(number)
+        if not low <= value <= high:
+            found = f"{value!r:.20}" + ("..." if len(repr(value)) > 20 else "")
+            raise self.fail(where, f"expected an integer from {low} to {high}, found {found}")
+        return int(value)
 
     def boolean(self, value: Any, where: str) -> bool:
         if not isinstance(value, bool):
@@ -213,8 +237,9 @@ def _kind(value: Any) -> str:
 def _simple_item(
     r: _Reader, raw: dict[str, Any], where: str, seq: int, notes: list[str]
 ) -> MissionItem:
-    command = r.integer(r.key(raw, "command", where), f"{where}.command")
-    frame = r.integer(r.key(raw, "frame", where), f"{where}.frame")
+    # MAV_CMD is a uint16 on the wire, MAV_FRAME a uint8.
+    command = r.integer(r.key(raw, "command", where), f"{where}.command", 0, 65535)
+    frame = r.integer(r.key(raw, "frame", where), f"{where}.frame", 0, 255)
     autocontinue = r.boolean(r.key(raw, "autoContinue", where), f"{where}.autoContinue")
     params = r.array(r.key(raw, "params", where), f"{where}.params", length=7)
     values = [r.number(p, f"{where}.params[{i}]", nullable=True) for i, p in enumerate(params)]
@@ -228,7 +253,7 @@ def _simple_item(
         )
     altitude = values[6]
     if present:
-        mode = r.integer(raw["AltitudeMode"], f"{where}.AltitudeMode")
+        mode = r.integer(raw["AltitudeMode"], f"{where}.AltitudeMode", 0, 255)
         above = r.number(raw["Altitude"], f"{where}.Altitude", nullable=True)
         amsl = r.number(raw["AMSLAltAboveTerrain"], f"{where}.AMSLAltAboveTerrain", nullable=True)
         if mode == ALT_MODE_CALC_ABOVE_TERRAIN and math.isnan(altitude):
@@ -258,12 +283,7 @@ def _simple_item(
 
 def parse_plan(text: str, *, source: str = "<plan>", firmware: Firmware | None = None) -> PlanFile:
     """Read `.plan` text. `firmware` overrides the file's `firmwareType` numbering."""
-    try:
-        root = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise MissionFileError(
-            f"line {exc.lineno}, column {exc.colno}: invalid JSON: {exc.msg}", path=source
-        ) from None
+    root = loads_json(text, source=source, what=".plan")
     r = _Reader(source)
     r.mapping(root, "(top level)")
     file_type = r.key(root, "fileType", "")
@@ -276,11 +296,13 @@ def parse_plan(text: str, *, source: str = "<plan>", firmware: Firmware | None =
     mission_version = r.integer(r.key(mission, "version", "mission"), "mission.version")
     if mission_version != 2:
         raise r.fail("mission.version", f"expected mission version 2, found {mission_version}")
-    firmware_type = r.integer(r.key(mission, "firmwareType", "mission"), "mission.firmwareType")
+    firmware_type = r.integer(
+        r.key(mission, "firmwareType", "mission"), "mission.firmwareType", 0, 255
+    )
     file_firmware = (
         Firmware.ARDUPILOT if firmware_type == MavAutopilot.ARDUPILOTMEGA else Firmware.PX4
     )
-    vehicle_type = r.integer(mission.get("vehicleType", 1), "mission.vehicleType")
+    vehicle_type = r.integer(mission.get("vehicleType", 1), "mission.vehicleType", 0, 255)
     home_raw = r.array(
         r.key(mission, "plannedHomePosition", "mission"), "mission.plannedHomePosition", length=3
     )
@@ -292,7 +314,10 @@ def parse_plan(text: str, *, source: str = "<plan>", firmware: Firmware | None =
     unsupported: list[str] = []
     notes: list[str] = []
     items: list[MissionItem] = [home_item(home)] if file_firmware is Firmware.ARDUPILOT else []
-    for index, entry in enumerate(r.array(r.key(mission, "items", "mission"), "mission.items")):
+    entries = r.array(r.key(mission, "items", "mission"), "mission.items")
+    if len(entries) >= MAX_MISSION_ITEMS:  # with home, at most MISSION_COUNT's 65535
+        raise r.fail("mission.items", f"{len(entries)} items: more than a mission can hold")
+    for index, entry in enumerate(entries):
         where = f"mission.items[{index}]"
         raw = r.mapping(entry, where)
         kind = r.key(raw, "type", where)
@@ -310,13 +335,15 @@ def parse_plan(text: str, *, source: str = "<plan>", firmware: Firmware | None =
             )
     if file_firmware is Firmware.ARDUPILOT:
         items[0] = replace(items[0], current=True)
-    fences, rally = _fences_and_rally(r, root, unsupported)
+    fence_polygons: list[FencePolygon] = []
+    fences, rally = _fences_and_rally(r, root, unsupported, fence_polygons)
     result = Mission(
         items=tuple(items),
         planned_home=home,
         firmware=file_firmware,
         vehicle_type=vehicle_type,
         fence_circles=fences,
+        fence_polygons=tuple(fence_polygons),
         rally_points=rally,
     )
     if firmware is not None:
@@ -325,7 +352,10 @@ def parse_plan(text: str, *, source: str = "<plan>", firmware: Firmware | None =
 
 
 def _fences_and_rally(
-    r: _Reader, root: dict[str, Any], unsupported: list[str]
+    r: _Reader,
+    root: dict[str, Any],
+    unsupported: list[str],
+    fence_polygons: list[FencePolygon],
 ) -> tuple[tuple[FenceCircle, ...], tuple[HomePosition, ...]]:
     fences: list[FenceCircle] = []
     if "geoFence" in root:
@@ -333,7 +363,10 @@ def _fences_and_rally(
         version = r.integer(r.key(fence, "version", "geoFence"), "geoFence.version")
         if version != 2:
             raise r.fail("geoFence.version", f"expected geofence version 2, found {version}")
-        for i, entry in enumerate(r.array(fence.get("circles", []), "geoFence.circles")):
+        circles = r.array(fence.get("circles", []), "geoFence.circles")
+        if len(circles) > MAX_FENCE_ITEMS:
+            raise r.fail("geoFence.circles", f"{len(circles)} circles: more than {MAX_FENCE_ITEMS}")
+        for i, entry in enumerate(circles):
             where = f"geoFence.circles[{i}]"
             raw = r.mapping(entry, where)
             circle = r.mapping(r.key(raw, "circle", where), f"{where}.circle")
@@ -352,15 +385,42 @@ def _fences_and_rally(
                 )
             )
         polygons = r.array(fence.get("polygons", []), "geoFence.polygons")
-        if polygons:
-            unsupported.append(
-                f"geoFence.polygons: {len(polygons)} polygon fence(s): uavplan represents "
-                "circular fences only"
+        if len(polygons) > MAX_FENCE_ITEMS:
+            raise r.fail(
+                "geoFence.polygons", f"{len(polygons)} polygons: more than {MAX_FENCE_ITEMS}"
+            )
+        for i, entry in enumerate(polygons):
+            where = f"geoFence.polygons[{i}]"
+            raw = r.mapping(entry, where)
+            ring = r.array(r.key(raw, "polygon", where), f"{where}.polygon")
+            vertices = []
+            for k, vertex in enumerate(ring):
+                pair = r.array(vertex, f"{where}.polygon[{k}]")
+                if len(pair) != 2:
+                    raise r.fail(f"{where}.polygon[{k}]", "expected [lat, lon]")
+                vertices.append(
+                    (
+                        r.number(pair[0], f"{where}.polygon[{k}][0]"),
+                        r.number(pair[1], f"{where}.polygon[{k}][1]"),
+                    )
+                )
+            if len(vertices) < 3:
+                raise r.fail(f"{where}.polygon", f"{len(vertices)} vertices: a polygon needs 3")
+            fence_polygons.append(
+                FencePolygon(
+                    vertices=tuple(vertices),
+                    inclusion=r.boolean(r.key(raw, "inclusion", where), f"{where}.inclusion"),
+                )
             )
     rally: list[HomePosition] = []
     if "rallyPoints" in root:
         points = r.mapping(root["rallyPoints"], "rallyPoints")
-        for i, entry in enumerate(r.array(points.get("points", []), "rallyPoints.points")):
+        entries = r.array(points.get("points", []), "rallyPoints.points")
+        if len(entries) > MAX_FENCE_ITEMS:
+            raise r.fail(
+                "rallyPoints.points", f"{len(entries)} points: more than {MAX_FENCE_ITEMS}"
+            )
+        for i, entry in enumerate(entries):
             where = f"rallyPoints.points[{i}]"
             lat, lon, alt = (
                 r.number(v, f"{where}[{j}]") for j, v in enumerate(r.array(entry, where, length=3))
@@ -370,12 +430,7 @@ def _fences_and_rally(
 
 
 def read_plan_file(path: str | os.PathLike[str], *, firmware: Firmware | None = None) -> PlanFile:
-    try:
-        text = Path(path).read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise MissionFileError(f"cannot read: {exc.strerror}", path=str(path)) from None
-    except UnicodeDecodeError:
-        raise MissionFileError("not a text file (expected UTF-8 JSON)", path=str(path)) from None
+    text = read_text_limited(path, max_bytes=MAX_MISSION_FILE_BYTES, what=".plan", bom=True)
     return parse_plan(text, source=str(path), firmware=firmware)
 
 

@@ -13,7 +13,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from mission_planner.errors import MissionFileError
-from mission_planner.fileio import write_text_atomic
+from mission_planner.fileio import read_text_limited, write_text_atomic
+from mission_planner.limits import FLOAT32_MAX, MAX_MISSION_FILE_BYTES, MAX_MISSION_ITEMS
 from mission_planner.mission.model import Firmware, HomePosition, MavCmd, Mission, MissionItem
 
 HEADER = "QGC WPL 110"
@@ -69,15 +70,22 @@ def write_waypoints(mission: Mission, path: str | os.PathLike[str]) -> Path:
 
 
 def _parse_row(fields: list[str], line: int, source: str) -> MissionItem:
-    def integer(index: int) -> int:
+    def integer(index: int, high: int = MAX_MISSION_ITEMS) -> int:
         text = fields[index]
         if not _INT.fullmatch(text):
             raise MissionFileError(
                 f"line {line}: field {index + 1} ({FIELDS[index]}): expected an integer, "
-                f"found {text!r}",
+                f"found {text!r:.40}",
                 path=source,
             )
-        return int(text)
+        value = int(text) if len(text) < 20 else high + 1
+        if not 0 <= value <= high:  # MAVLink's range for the field
+            raise MissionFileError(
+                f"line {line}: field {index + 1} ({FIELDS[index]}): expected an integer "
+                f"from 0 to {high}, found {text:.40}",
+                path=source,
+            )
+        return value
 
     def flag(index: int) -> bool:
         value = integer(index)
@@ -97,13 +105,20 @@ def _parse_row(fields: list[str], line: int, source: str) -> MissionItem:
                 f"found {text!r}",
                 path=source,
             )
-        return float(text)
+        value = float(text)
+        if abs(value) > FLOAT32_MAX:  # NaN passes: MAVLink's "unchanged"
+            raise MissionFileError(
+                f"line {line}: field {index + 1} ({FIELDS[index]}): {text:.40} is beyond "
+                "what MAVLink carries (float32)",
+                path=source,
+            )
+        return value
 
     return MissionItem(
         seq=integer(0),
         current=flag(1),
-        frame=integer(2),
-        command=integer(3),
+        frame=integer(2, 255),  # MAV_FRAME is a uint8, MAV_CMD a uint16
+        command=integer(3, 65535),
         param1=real(4),
         param2=real(5),
         param3=real(6),
@@ -125,6 +140,13 @@ def parse_waypoints(
         found = repr(header) if lines else "an empty file"
         raise MissionFileError(
             f"line 1: expected the header {HEADER!r}, found {found}", path=source
+        )
+    if (
+        len(lines) > MAX_MISSION_ITEMS + 1
+        and sum(bool(x.strip()) for x in lines) > MAX_MISSION_ITEMS
+    ):
+        raise MissionFileError(
+            f"more than {MAX_MISSION_ITEMS} rows: more than a mission can hold", path=source
         )
     items: list[MissionItem] = []
     for number, raw in enumerate(lines[1:], start=2):
@@ -166,10 +188,5 @@ def parse_waypoints(
 def read_waypoints(
     path: str | os.PathLike[str], *, firmware: Firmware = Firmware.ARDUPILOT
 ) -> Mission:
-    try:
-        text = Path(path).read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise MissionFileError(f"cannot read: {exc.strerror}", path=str(path)) from None
-    except UnicodeDecodeError:
-        raise MissionFileError("not a text file (expected UTF-8)", path=str(path)) from None
+    text = read_text_limited(path, max_bytes=MAX_MISSION_FILE_BYTES, what=".waypoints", bom=True)
     return parse_waypoints(text, source=str(path), firmware=firmware)

@@ -1,4 +1,5 @@
-"""Optimizers: classic DE (rand/1/bin) and chaotic DE, sharing one ask/tell generation loop."""
+"""Optimizers: classic DE (rand/1/bin), chaotic DE, L-SHADE and the default planner's
+seeded chaotic L-SHADE, sharing one ask/tell generation loop."""
 
 from mission_planner.planning.cost import Evaluation
 from mission_planner.planning.optimize.chaotic import ChaoticDE, LogisticMap
@@ -10,8 +11,11 @@ from mission_planner.planning.optimize.de import (
     OptimizeResult,
     deb_better,
 )
+from mission_planner.planning.optimize.lshade import LSHADE
+from mission_planner.planning.optimize.seeded import SeededChaoticLSHADE
 
 __all__ = [
+    "LSHADE",
     "ChaoticDE",
     "DifferentialEvolution",
     "Evaluation",
@@ -20,5 +24,6 @@ __all__ = [
     "LogisticMap",
     "Objective",
     "OptimizeResult",
+    "SeededChaoticLSHADE",
     "deb_better",
 ]

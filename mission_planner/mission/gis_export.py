@@ -1,0 +1,237 @@
+"""A plan as GIS layers, KML (Google Earth) or GeoJSON (QGIS): the planned waypoints and
+polyline, the smoothed path, the threats and zones, home, and the flown track when a
+validation flight left one (flight.csv). Coordinates are WGS-84 longitude, latitude and
+altitude above mean sea level (KML `absolute`; GeoJSON's optional third coordinate).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mission_planner.mission.plan_file import PlanDocument
+
+Array = NDArray[np.float64]
+GisFormat = Literal["kml", "geojson"]
+CIRCLE_VERTICES = 72
+KML_NS = "http://www.opengis.net/kml/2.2"
+
+
+@dataclass(frozen=True, kw_only=True)
+class Layer:
+    """One feature: a name, a geometry (Point, LineString or Polygon) in [lon, lat, alt]
+    coordinates, its properties, and a KML colour (aabbggrr)."""
+
+    name: str
+    geometry: Literal["Point", "LineString", "Polygon"]
+    coordinates: list[list[float]]
+    properties: dict[str, Any] = field(default_factory=dict)
+    colour: str = "ff000000"
+
+
+def _geo(plan: PlanDocument, enu: Array) -> list[list[float]]:
+    geo = plan.scenario_spec.frame.geo.to_geodetic(enu)
+    return [[float(lon), float(lat), round(float(alt), 2)] for lat, lon, alt in geo]
+
+
+def _circle(plan: PlanDocument, cx: float, cy: float, r: float) -> list[list[float]]:
+    t = np.linspace(0.0, 2 * math.pi, CIRCLE_VERTICES + 1)
+    ring = np.column_stack([cx + r * np.cos(t), cy + r * np.sin(t), np.zeros(len(t))])
+    return [c[:2] for c in _geo(plan, ring)]
+
+
+def read_flown_track(path: Path) -> Array | None:
+    """latitude, longitude, altitude rows of a validation flight's flight.csv (None when
+    there is none)."""
+    if not path.is_file():
+        return None
+    with open(path, encoding="utf-8", newline="") as handle:
+        rows = [
+            (float(r["latitude_deg"]), float(r["longitude_deg"]), float(r["altitude_m"]))
+            for r in csv.DictReader(handle)
+        ]
+    return np.asarray(rows, dtype=float).reshape(-1, 3) if rows else None
+
+
+def layers(plan: PlanDocument, *, flown_geo: Array | None = None) -> list[Layer]:
+    """Every layer of a plan, in drawing order."""
+    from mission_planner.planning.terrain import dem_of
+    from mission_planner.planning.zones import scenario_zones
+
+    scenario = plan.scenario_spec
+    s = scenario.scale
+    home = scenario.frame.home
+    out = [
+        Layer(
+            name="home",
+            geometry="Point",
+            coordinates=[[home.longitude_deg, home.latitude_deg, home.altitude_m]],
+            properties={"role": "home"},
+        )
+    ]
+    for threat_index, t in enumerate(scenario.threats):
+        ring = _circle(plan, t.center[0] * s, t.center[1] * s, t.radius * s)
+        out.append(
+            Layer(
+                name=f"threat {threat_index}",
+                geometry="Polygon",
+                coordinates=ring,
+                properties={"role": "threat", "level": t.level, "radius_m": t.radius * s},
+                colour="800000ff",
+            )
+        )
+    for zone_index, zone in enumerate(scenario_zones(scenario)):
+        spec = zone.spec
+        if zone.center_m is not None and zone.radius_m is not None:
+            ring = _circle(plan, float(zone.center_m[0]), float(zone.center_m[1]), zone.radius_m)
+        else:
+            assert spec.polygon is not None
+            ring = [[lon, lat] for lat, lon in spec.polygon]
+            ring.append(ring[0])
+        props: dict[str, Any] = {"role": "zone", "kind": spec.kind, "index": zone_index}
+        for key in ("level", "floor_m", "ceiling_m"):
+            if getattr(spec, key) is not None:
+                props[key] = getattr(spec, key)
+        colour = {"no_fly": "800000ff", "threat": "8000a5ff", "inclusion": "4000ff00"}[spec.kind]
+        out.append(
+            Layer(
+                name=spec.label,
+                geometry="Polygon",
+                coordinates=ring,
+                properties=props,
+                colour=colour,
+            )
+        )
+    waypoints = plan.waypoints
+    out.append(
+        Layer(
+            name="planned polyline",
+            geometry="LineString",
+            coordinates=_geo(plan, waypoints),
+            properties={"role": "planned"},
+            colour="ff000000",
+        )
+    )
+    for k, point in enumerate(_geo(plan, waypoints)):
+        label = "start" if k == 0 else "goal" if k == len(waypoints) - 1 else f"waypoint {k}"
+        out.append(
+            Layer(
+                name=label,
+                geometry="Point",
+                coordinates=[point],
+                properties={"role": "waypoint", "index": k, "altitude_m": point[2]},
+            )
+        )
+    if plan.path is not None:
+        out.append(
+            Layer(
+                name="smoothed path",
+                geometry="LineString",
+                coordinates=_geo(plan, plan.path),
+                properties={"role": "smoothed", "turn_radius_min_m": plan.turn_radius_min_m},
+                colour="ffe16941",
+            )
+        )
+    if flown_geo is not None and len(flown_geo):
+        out.append(
+            Layer(
+                name="flown track",
+                geometry="LineString",
+                coordinates=[
+                    [float(lo), float(la), round(float(al), 2)] for la, lo, al in flown_geo
+                ],
+                properties={"role": "flown"},
+                colour="ff008cff",
+            )
+        )
+    dem = dem_of(scenario)
+    if dem is not None:
+        out[0].properties["terrain"] = f"DEM {dem.describe()}"
+    return out
+
+
+def to_geojson(plan: PlanDocument, items: list[Layer]) -> dict[str, Any]:
+    features = []
+    for layer in items:
+        if layer.geometry == "Point":
+            coordinates: Any = layer.coordinates[0]
+        elif layer.geometry == "Polygon":
+            coordinates = [layer.coordinates]
+        else:
+            coordinates = layer.coordinates
+        features.append(
+            {
+                "type": "Feature",
+                "properties": {"name": layer.name, **layer.properties},
+                "geometry": {"type": layer.geometry, "coordinates": coordinates},
+            }
+        )
+    return {
+        "type": "FeatureCollection",
+        "name": plan.scenario or "uavplan",
+        "features": features,
+    }
+
+
+def to_kml(plan: PlanDocument, items: list[Layer]) -> bytes:
+    ET.register_namespace("", KML_NS)
+    q = f"{{{KML_NS}}}"
+    root = ET.Element(f"{q}kml")
+    doc = ET.SubElement(root, f"{q}Document")
+    ET.SubElement(doc, f"{q}name").text = plan.scenario or "uavplan"
+    for k, layer in enumerate(items):
+        style = ET.SubElement(doc, f"{q}Style", id=f"s{k}")
+        line = ET.SubElement(style, f"{q}LineStyle")
+        ET.SubElement(line, f"{q}color").text = layer.colour
+        ET.SubElement(line, f"{q}width").text = "3" if layer.geometry == "LineString" else "1"
+        poly = ET.SubElement(style, f"{q}PolyStyle")
+        ET.SubElement(poly, f"{q}color").text = layer.colour
+    for k, layer in enumerate(items):
+        mark = ET.SubElement(doc, f"{q}Placemark")
+        ET.SubElement(mark, f"{q}name").text = layer.name
+        ET.SubElement(mark, f"{q}styleUrl").text = f"#s{k}"
+        data = ET.SubElement(mark, f"{q}ExtendedData")
+        for key, value in layer.properties.items():
+            entry = ET.SubElement(data, f"{q}Data", name=key)
+            ET.SubElement(entry, f"{q}value").text = str(value)
+        text = " ".join(
+            ",".join(f"{v:.8f}" if i < 2 else f"{v:.2f}" for i, v in enumerate(c))
+            for c in layer.coordinates
+        )
+        if layer.geometry == "Point":
+            geom = ET.SubElement(mark, f"{q}Point")
+            ET.SubElement(geom, f"{q}altitudeMode").text = "absolute"
+            ET.SubElement(geom, f"{q}coordinates").text = text
+        elif layer.geometry == "LineString":
+            geom = ET.SubElement(mark, f"{q}LineString")
+            ET.SubElement(geom, f"{q}altitudeMode").text = "absolute"
+            ET.SubElement(geom, f"{q}coordinates").text = text
+        else:
+            geom = ET.SubElement(mark, f"{q}Polygon")
+            ET.SubElement(geom, f"{q}altitudeMode").text = "clampToGround"
+            ring = ET.SubElement(ET.SubElement(geom, f"{q}outerBoundaryIs"), f"{q}LinearRing")
+            ET.SubElement(ring, f"{q}coordinates").text = text
+    ET.indent(root)
+    return ET.tostring(root, encoding="utf-8", xml_declaration=True)
+
+
+def write_gis(
+    plan: PlanDocument, path: str | Path, *, format: GisFormat, flight_csv: Path | None = None
+) -> tuple[Path, list[Layer]]:
+    """Write the plan's layers as KML or GeoJSON; the path and the layers written."""
+    flown = read_flown_track(flight_csv) if flight_csv is not None else None
+    items = layers(plan, flown_geo=flown)
+    out = Path(path)
+    if format == "kml":
+        out.write_bytes(to_kml(plan, items))
+    else:
+        out.write_text(json.dumps(to_geojson(plan, items), indent=1) + "\n", encoding="utf-8")
+    return out, items

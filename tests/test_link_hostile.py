@@ -1,0 +1,425 @@
+"""Issue 16, the link rows: hostile links and hostile neighbours against real peers on
+127.0.0.1 (`uavplan sitl` as a child process, MAVSDK's MissionRawServer, our pymavlink
+vehicle, a seeded lossy relay). Two uploads at once, lossy links, strangers on the link,
+signing mismatches, refusals naming the item, bad link options, unsendable numbers.
+
+The full lossy-link measurement (50 uploads at 20 %, 10 at 35 %) runs with
+UAVPLAN_LOSSY_FULL=1; the default suite runs a smaller count of the same test."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as dialect
+from test_transfer import FAST_FLAGS, MAVSDK_TIMEOUT_S, paper_mission
+
+from mission_planner.errors import UserError
+from mission_planner.link.mavlink import (
+    MavlinkLink,
+    MissionAck,
+    MissionItemMessage,
+    MissionMessage,
+    MissionResult,
+    MissionType,
+    over_the_wire,
+    process_component_id,
+)
+from mission_planner.link.transfer import (
+    MissionRefused,
+    Timing,
+    download_mission,
+    upload_mission,
+    verify_rules,
+)
+from mission_planner.mission.formats import read_mission, write_mission
+from mission_planner.mission.model import Firmware, MavAutopilot, MavType, Mission
+
+from helpers import MISSIONS, ROOT
+from peers import (
+    LOCALHOST,
+    LossyRelay,
+    MavsdkAutopilot,
+    MissionServer,
+    PymavlinkVehicle,
+    RecordingLink,
+    SitlProcess,
+    free_udp_port,
+)
+
+PAPER = MISSIONS / "paper.yaml"
+FULL = os.environ.get("UAVPLAN_LOSSY_FULL") == "1"
+
+
+def run(*argv: str, timeout_s: float = 90) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "mission_planner", *argv],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=timeout_s,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+
+
+def _sitl_rules() -> object:
+    return verify_rules(
+        autopilot=MavAutopilot.ARDUPILOTMEGA, mav_type=MavType.FIXED_WING,
+        numbering=Firmware.ARDUPILOT,
+    )  # fmt: skip
+
+
+def holds(downloaded: Mission, sent: Mission) -> bool:
+    """Whether the vehicle's list is `sent`, whole, by what ArduPlane keeps of each item."""
+    rules = _sitl_rules()
+    items = [rules.to_send(i, MissionType.MISSION) for i in sent.items]  # type: ignore[attr-defined]
+    return not rules.differences(items, downloaded.items, mission_type=MissionType.MISSION)  # type: ignore[attr-defined]
+
+
+@pytest.fixture
+def listening_sitl() -> Iterator[tuple[SitlProcess, int]]:
+    """`uavplan sitl` listening on a free port, where several ground stations can send."""
+    port = free_udp_port()
+    vehicle = SitlProcess(PAPER, f"udpin:{LOCALHOST}:{port}", "--boot-s", "0", speedup=50.0)
+    try:
+        yield vehicle, port
+    finally:
+        if vehicle.proc.poll() is None:
+            vehicle.proc.send_signal(signal.SIGCONT)
+        vehicle.stop()
+
+
+# ---------------------------------------------------------------------------------------
+# Two uploads at once.
+
+
+def _longer(mission: Mission, extra: int) -> Mission:
+    """`mission` with `extra` more waypoints before its last item (RTL)."""
+    items = list(mission.items)
+    last = items.pop()
+    for k in range(extra):
+        base = items[-1]
+        items.append(replace(base, seq=len(items), latitude_deg=base.latitude_deg + 1e-4 * (k + 1)))
+    items.append(replace(last, seq=len(items)))
+    return replace(mission, items=tuple(items))
+
+
+def _other_altitudes(mission: Mission) -> Mission:
+    """As many items, but the first three waypoints 17 m higher: a mix of the two differs
+    from both only in the items it took from the first."""
+    items = [
+        replace(i, altitude_m=i.altitude_m + 17.0) if 3 <= i.seq <= 5 else i for i in mission.items
+    ]
+    return replace(mission, items=tuple(items))
+
+
+class _Uploader:
+    """`uavplan -v upload FILE` as a child process, its stderr read line by line."""
+
+    def __init__(self, *argv: str) -> None:
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "mission_planner", "-v", "upload", *argv],
+            cwd=ROOT,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env={**os.environ, "PYTHONPATH": str(ROOT)},
+        )
+        self.err: list[str] = []
+        self.waiting = threading.Event()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        assert self.proc.stderr is not None
+        for line in self.proc.stderr:
+            self.err.append(line)
+            if "waiting up to" in line and "heartbeat" in line:
+                self.waiting.set()
+
+    def finish(self) -> tuple[int, str, str]:
+        assert self.proc.stdout is not None
+        out = self.proc.stdout.read()
+        code = self.proc.wait(timeout=90)
+        self._reader.join(timeout=5)
+        return code, out, "".join(self.err)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("other", [_longer, _other_altitudes], ids=["more-items", "same-count"])
+def test_two_concurrent_uploads_leave_one_mission_whole_and_one_success(
+    listening_sitl: tuple[SitlProcess, int], tmp_path: Path, other: object
+) -> None:
+    vehicle, port = listening_sitl
+    # 170 items, so that each upload and read-back takes longer than two processes take
+    # to react to one heartbeat.
+    base = _longer(replace(paper_mission(), fence_circles=()), 150)
+    missions = [base, other(base, 7) if other is _longer else other(base)]  # type: ignore[operator]
+    assert missions[0].items != missions[1].items
+    files = [write_mission(m, tmp_path / f"m{k}.plan") for k, m in enumerate(missions)]
+    # Hold the vehicle still until both wait for its heartbeat, so that both see its next
+    # one at once and send MISSION_COUNT within milliseconds of each other.
+    vehicle.proc.send_signal(signal.SIGSTOP)
+    url = f"udpout:{LOCALHOST}:{port}"
+    uploaders = [_Uploader(str(f), "--connect", url, "--ignore-params") for f in files]
+    assert process_component_id(uploaders[0].proc.pid) != process_component_id(
+        uploaders[1].proc.pid
+    )
+    for uploader in uploaders:
+        assert uploader.waiting.wait(timeout=30), "".join(uploader.err)
+    vehicle.proc.send_signal(signal.SIGCONT)
+    outcomes = [u.finish() for u in uploaders]
+    codes = [code for code, _, _ in outcomes]
+    assert sorted(codes) == [0, 1], outcomes
+    winner, loser = (0, 1) if codes[0] == 0 else (1, 0)
+    assert "verified" in outcomes[winner][1]
+    _, out, err = outcomes[loser]
+    assert out == ""  # nothing on stdout without a confirmed transfer
+    assert "MAV_MISSION_DENIED" in err and "another ground station" in err, err
+    back = tmp_path / "back.plan"
+    down = run("download", "--connect", url, "--out", str(back))
+    assert down.returncode == 0, down.stderr
+    held = read_mission(back)
+    assert [holds(held, m) for m in missions] == [k == winner for k in range(2)]
+
+
+# ---------------------------------------------------------------------------------------
+# Lossy links.
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("drop", "uploads", "at_least"),
+    [(0.2, 50 if FULL else 8, 50 if FULL else 8), (0.35, 10 if FULL else 4, 9 if FULL else 3)],
+    ids=["20%", "35%"],
+)
+def test_uploads_and_downloads_outlast_a_lossy_link(
+    drop: float, uploads: int, at_least: int
+) -> None:
+    """The paper mission and its geofence, through `drop` loss each way with duplicates and
+    reordering, at the default retry settings (the budget grows with the list)."""
+    mission = paper_mission()
+    # Short timeouts keep the test quick; not so short that a busy machine's scheduling
+    # (tens of milliseconds) reads as loss.
+    lossy = Timing(timeout_s=0.15, item_timeout_s=0.05, retries=5, attempts=3)
+    done = 0
+    with (
+        MavsdkAutopilot(timeout_s=0.05) as autopilot,
+        LossyRelay(autopilot.port, seed=20240611 + int(drop * 100), drop=drop) as relay,
+        MavlinkLink(relay.url) as link,
+    ):
+        link.wait_heartbeat(15.0)  # MAVSDK beats at 1 Hz, a fifth of them lost
+        for _ in range(uploads):
+            try:
+                report = upload_mission(link, mission, timing=lossy)
+            except MissionRefused:
+                raise  # a refusal is not loss
+            except UserError:
+                continue
+            assert report.verified and report.fence == "verified"
+            done += 1
+        # What the vehicle holds is the mission: never a success that is not true.
+        result, kind, last = [u for u in autopilot.uploads if u[1] == 0][-1]
+        assert (result, kind) == ("SUCCESS", 0)
+        assert [over_the_wire(a) for a in mission.items] == list(last)
+        got = download_mission(link, firmware=Firmware.ARDUPILOT, timing=lossy)
+        assert [over_the_wire(a) for a in mission.items][1:] == list(got.items)[1:]
+        assert len(got.fence_circles) == len(mission.fence_circles)
+    print(f"{drop:.0%} loss: {done} of {uploads} uploads verified; relay {relay.up.stats}")
+    assert done >= at_least
+
+
+# ---------------------------------------------------------------------------------------
+# Strangers on the link, signing, refusals naming the item.
+
+
+def _stranger(port: int, stop: threading.Event) -> None:
+    """A ground station sharing our system id (255, component 230, MAVProxy's) that keeps
+    reading the mission, and another system (77) broadcasting stray mission messages."""
+    from pymavlink import mavutil
+
+    neighbour = mavutil.mavlink_connection(
+        f"udpout:{LOCALHOST}:{port}", source_system=255, source_component=230
+    )
+    stranger = mavutil.mavlink_connection(
+        f"udpout:{LOCALHOST}:{port}", source_system=77, source_component=1
+    )
+    try:
+        while not stop.is_set():
+            neighbour.mav.heartbeat_send(
+                dialect.MAV_TYPE_GCS, dialect.MAV_AUTOPILOT_INVALID, 0, 0, 0
+            )
+            neighbour.mav.mission_request_list_send(1, 1, dialect.MAV_MISSION_TYPE_MISSION)
+            for seq in range(3):
+                neighbour.mav.mission_request_int_send(1, 1, seq, dialect.MAV_MISSION_TYPE_MISSION)
+            stranger.mav.mission_ack_send(0, 0, dialect.MAV_MISSION_ACCEPTED, 0)
+            stranger.mav.mission_request_int_send(0, 0, 1, 0)
+            stranger.mav.mission_item_int_send(0, 0, 2, 0, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0.0, 0)
+            neighbour.recv_msg()
+            stranger.recv_msg()
+            time.sleep(0.01)
+    finally:
+        neighbour.close()
+        stranger.close()
+
+
+@pytest.mark.slow
+def test_stray_mission_messages_from_strangers_do_not_lock_out_an_upload(
+    listening_sitl: tuple[SitlProcess, int], tmp_path: Path
+) -> None:
+    _, port = listening_sitl
+    source = write_mission(paper_mission(), tmp_path / "paper.plan")
+    stop = threading.Event()
+    thread = threading.Thread(target=_stranger, args=(port, stop), daemon=True)
+    thread.start()
+    try:
+        url = f"udpout:{LOCALHOST}:{port}"
+        for _ in range(2):
+            up = run("upload", str(source), "--connect", url, "--ignore-params")
+            assert up.returncode == 0, up.stdout + up.stderr
+            assert "verified; geofence verified" in up.stdout
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+
+
+@pytest.mark.slow
+def test_a_vehicle_that_signs_while_we_do_not_is_named_as_the_likely_cause(
+    tmp_path: Path,
+) -> None:
+    source = write_mission(paper_mission(), tmp_path / "paper.plan")
+    with PymavlinkVehicle(signing_key=bytes(range(32))) as vehicle:
+        up = run("upload", str(source), "--connect", vehicle.url, *FAST_FLAGS, "--attempts", "1")
+    assert up.returncode == 1, up.stderr
+    assert "the vehicle signs its messages" in up.stderr and "--signing-key" in up.stderr
+    assert up.stdout == ""
+
+
+class _RefusesItem3(MissionServer):
+    def _handle(self, message: MissionMessage, now: float) -> list[MissionMessage]:
+        if isinstance(message, MissionItemMessage) and message.item.seq == 3:
+            self._incoming = None
+            return [MissionAck(result=MissionResult.INVALID_PARAM1)]
+        return super()._handle(message, now)
+
+
+@pytest.mark.slow
+def test_a_refusal_names_the_item_it_answers(tmp_path: Path) -> None:
+    source = write_mission(paper_mission(), tmp_path / "paper.plan")
+    with PymavlinkVehicle(server=_RefusesItem3(timing=Timing(item_timeout_s=0.1))) as vehicle:
+        up = run("upload", str(source), "--connect", vehicle.url, *FAST_FLAGS)
+    assert up.returncode == 1
+    assert "at item 3 (DO_CHANGE_SPEED" not in up.stderr  # item 3 is the first waypoint
+    assert "at item 3 (NAV_WAYPOINT; the MISSION_ACK came after seq 3)" in up.stderr, up.stderr
+    assert "MAV_MISSION_INVALID_PARAM1" in up.stderr
+
+
+# ---------------------------------------------------------------------------------------
+# Bad link options and unsendable numbers: exit 2 before anything is sent.
+
+
+@pytest.mark.parametrize(
+    ("flags", "named"),
+    [
+        (("--timeout", "inf"), "--timeout"),
+        (("--timeout", "nan"), "--timeout"),
+        (("--timeout", "0"), "--timeout"),
+        (("--timeout", "1e9"), "--timeout"),
+        (("--target-system", "300"), "--target-system"),
+        (("--target-system", "0"), "--target-system"),
+        (("--target-component", "256"), "--target-component"),
+        (("--source-component", "0"), "--source-component"),
+        (("--retries", "99999999999"), "--retries"),
+        (("--connect", "udpout:no-such-host.invalid:14550"), "--connect"),
+        (("--connect", "tcp:no-such-host.invalid:5760"), "--connect"),
+    ],
+)
+def test_bad_link_options_are_exit_2_before_any_wait(
+    flags: tuple[str, str], named: str, tmp_path: Path
+) -> None:
+    source = write_mission(paper_mission(), tmp_path / "paper.plan")
+    proc = run("upload", str(source), *flags, timeout_s=30)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert named in proc.stderr and "Traceback" not in proc.stderr
+    assert "heartbeat" not in proc.stderr  # refused before waiting for one
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"param1": 1e39},
+        {"altitude_m": -1e39},
+        {"param3": float("inf")},
+    ],
+)
+def test_a_number_mission_item_int_cannot_carry_is_refused_before_sending(
+    change: dict[str, float],
+) -> None:
+    mission = paper_mission()
+    items = list(mission.items)
+    items[4] = replace(items[4], **change)
+    bad = replace(mission, items=tuple(items))
+
+    class _Nothing:
+        def send(self, message: object) -> None:
+            raise AssertionError(f"sent {message}")
+
+        def receive(self, deadline: float) -> None:
+            return None
+
+    link = RecordingLink(inner=_Nothing())  # type: ignore[arg-type]
+    with pytest.raises(UserError, match=r"mission item 4") as caught:
+        upload_mission(link, bad)
+    assert caught.value.exit_code == 2 and link.sent == []
+
+
+@pytest.mark.slow
+def test_an_unsendable_upload_leaves_the_peer_fit_for_the_next_one(tmp_path: Path) -> None:
+    good = paper_mission()
+    items = list(good.items)
+    items[5] = replace(items[5], param2=1e39)
+    bad = write_mission(replace(good, items=tuple(items)), tmp_path / "bad.waypoints")
+    rows = write_mission(good, tmp_path / "inf.waypoints").read_text().splitlines()
+    fields = rows[1 + 6].split("\t")  # item 6, a waypoint
+    fields[8] = "1e999"  # a latitude that reads as inf
+    rows[1 + 6] = "\t".join(fields)
+    inf = tmp_path / "inf.waypoints"
+    inf.write_text("\n".join(rows) + "\n")
+    source = write_mission(good, tmp_path / "good.plan")
+    with MavsdkAutopilot(timeout_s=MAVSDK_TIMEOUT_S) as autopilot:
+        for path in (bad, inf):
+            refused = run("upload", str(path), "--connect", autopilot.url, *FAST_FLAGS)
+            assert refused.returncode == 2, refused.stdout + refused.stderr
+            assert "Traceback" not in refused.stderr and str(path) in refused.stderr
+        assert autopilot.uploads == []
+        up = run("upload", str(source), "--connect", autopilot.url, *FAST_FLAGS)
+        assert up.returncode == 0, up.stderr
+        assert "verified" in up.stdout
+
+
+@pytest.mark.slow
+def test_txt_files_are_read_and_written_as_qgc_wpl_110(tmp_path: Path) -> None:
+    mission = replace(paper_mission(), fence_circles=())
+    waypoints = write_mission(mission, tmp_path / "m.waypoints")
+    txt = tmp_path / "m.txt"
+    txt.write_text(waypoints.read_text())
+    with MavsdkAutopilot(timeout_s=MAVSDK_TIMEOUT_S) as autopilot:
+        up = run("upload", str(txt), "--connect", autopilot.url, *FAST_FLAGS)
+        assert up.returncode == 0, up.stderr
+        back = tmp_path / "back.txt"
+        down = run("download", "--connect", autopilot.url, "--out", str(back), *FAST_FLAGS)
+        assert down.returncode == 0, down.stderr
+    assert back.read_text().startswith("QGC WPL 110")
+    copy = back.with_suffix(".waypoints")
+    copy.write_text(back.read_text())
+    assert len(read_mission(copy).items) == len(mission.items)
+    assert autopilot.uploads[-1][:2] == ("SUCCESS", 0)

@@ -1,0 +1,57 @@
+"""The default planner's grid routes: blocked cells, distinct routes, the far-side approach."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mission_planner.planning.cost import Problem
+from mission_planner.planning.planner import seeded_problem
+from mission_planner.planning.routes import grid_routes, route_grid, route_waypoints
+from mission_planner.planning.scenario import load_scenario
+
+from helpers import MISSIONS
+
+
+def problem_of(name: str) -> Problem:
+    return Problem.from_scenario(load_scenario(MISSIONS / f"{name}.yaml"))
+
+
+def test_threat_cells_are_blocked_with_their_margin() -> None:
+    problem = problem_of("paper")
+    grid = route_grid(problem)
+    gx, gy = grid.centres()
+    margin = problem.scenario.vehicle.threat_margin_m
+    for (cx, cy), r in zip(problem.threat_centers_m, problem.threat_radii_m, strict=True):
+        d = np.hypot(gx - cx, gy - cy)
+        assert grid.blocked[d < r + margin].all()
+    assert not grid.blocked[grid.cell_of(problem.encoding.start_m[:2])]
+
+
+def test_routes_stay_out_of_threats_and_differ() -> None:
+    problem = problem_of("dense")
+    routes = grid_routes(problem)
+    assert len(routes) >= 3
+    n = problem.scenario.planner.waypoints
+    paths = np.stack([route_waypoints(problem, r, n) for r in routes])
+    assert paths.shape == (len(routes), n + 2, 3)
+    # The shortest route is already feasible here; all are distinct.
+    assert problem.evaluate_points(paths[:1]).feasible[0]
+    assert len({tuple(np.round(p[1:-1, :2].ravel())) for p in paths}) == len(paths)
+
+
+def test_the_ring_is_entered_from_its_far_side() -> None:
+    problem = problem_of("ring")
+    goal = problem.encoding.goal_m
+    for route in grid_routes(problem):
+        # Every route reaches the goal through the gap to its east.
+        assert route[-2, 0] > goal[0]
+
+
+def test_valley_ridges_above_the_ceiling_are_blocked() -> None:
+    problem = problem_of("valley")
+    grid = route_grid(problem)
+    ceiling = problem.scenario.vehicle.max_altitude_m
+    assert grid.blocked[grid.need_m > ceiling].all()
+    seeded, seeds = seeded_problem(problem)
+    assert seeds.shape == (len(grid_routes(problem)), seeded.dimension)
+    assert np.all((seeds >= 0) & (seeds <= 1))
