@@ -288,8 +288,7 @@ class JSBSimAircraft:
         fdm["ic/vt-fps"] = 0.0
         with _quiet():
             fdm.run_ic()
-            fdm["propulsion/set-running"] = -1
-            fdm["fcs/mixture-cmd-norm"] = 1.0
+            self._start_engine()
             # tGround settles it on the gear; if it fails, the first steps settle it.
             with contextlib.suppress(jsbsim.TrimFailureError):
                 fdm.do_trim(2)

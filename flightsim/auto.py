@@ -14,8 +14,9 @@ import time
 import numpy as np
 
 from flightsim.aircraft import FT, JSBSimAircraft
+from flightsim.airframes import Airframe
 from flightsim.autopilot import PHASES, AutoMode, AutopilotParams
-from flightsim.control import AttitudeController, AttitudeGains, Tecs, TecsGains
+from flightsim.control import AttitudeController, Tecs
 from flightsim.fly import (
     LOG_COLUMNS,
     Crash,
@@ -71,15 +72,9 @@ class AutoFlight:
         *,
         runway_heading_deg: float | None = None,
         params: AutopilotParams | None = None,
-        tecs_gains: TecsGains | None = None,
-        attitude_gains: AttitudeGains | None = None,
-        model: str | None = None,
-        rotate_speed_m_s: float | None = None,
-        min_climb_speed_m_s: float | None = None,
-        turn_efficiency: float = 1.0,
+        airframe: Airframe | None = None,
     ) -> None:
         self.spec = spec
-        self.turn_efficiency = turn_efficiency
         self.scenario = scenario
         self.plan = plan = nav_plan(mission, scenario)
         self.route = route = route_from_mission(mission, scenario)
@@ -88,7 +83,19 @@ class AutoFlight:
         self.terrain = Terrain.of(scenario)
         vehicle = scenario.vehicle
         self.cruise_eas = plan.cruise_eas_m_s
-        self.model = model or resolved_model(scenario, spec)
+        if airframe is None:
+            # A bare flight: the model `simulation.aircraft` names, the default gains,
+            # turns coordinated, the nose up at a fraction of the cruise speed.
+            rotate = p.rotate_speed_m_s or ROTATE_FRACTION * vehicle.cruise_speed_m_s
+            airframe = Airframe(
+                model=resolved_model(scenario, spec),
+                description="",
+                rotate_speed_m_s=rotate,
+                min_climb_speed_m_s=1.1 * rotate,
+                turn_efficiency=1.0,
+            )
+        self.airframe = airframe
+        self.model = airframe.model
         self.aircraft = JSBSimAircraft(model=self.model, fdm_rate_hz=spec.fdm_rate_hz)
         self.steps_per_control = max(round(spec.fdm_rate_hz / spec.control_rate_hz), 1)
         self.dt_s = self.steps_per_control * self.aircraft.dt_s
@@ -153,7 +160,7 @@ class AutoFlight:
         if not self.takes_off:
             self.auto.prev = (float(pts[0, 0]), float(pts[0, 1]), float(pts[0, 2]))
         gains = dataclasses.replace(
-            tecs_gains or TecsGains(), height_rate_per_s=1.0 / p.tecs_time_const_s
+            airframe.tecs_gains, height_rate_per_s=1.0 / p.tecs_time_const_s
         )
         v = max(first_speed, 1.0)
         self.tecs = Tecs(
@@ -164,18 +171,15 @@ class AutoFlight:
             max_dive_rad=math.asin(min(p.tecs_sink_max_m_s / v, 0.9)),
             speed_m_s=first_speed if self.airborne else 0.0,
         )
-        self._alpha_cruise = self.trim.alpha_rad if self.airborne else math.radians(2.0)
         self.attitude = AttitudeController(
-            gains=attitude_gains or AttitudeGains(),
+            gains=airframe.attitude_gains,
             aileron_trim=self.trim.aileron,
             elevator_trim=self.trim.elevator,
             rudder_trim=self.trim.rudder,
         )
-        self.rotate_speed = (
-            p.rotate_speed_m_s or rotate_speed_m_s or ROTATE_FRACTION * vehicle.cruise_speed_m_s
-        )
+        self.rotate_speed = p.rotate_speed_m_s or airframe.rotate_speed_m_s
         # Below this the climb gives up its minimum pitch for speed (TECS's underspeed).
-        self.min_climb_speed = min_climb_speed_m_s or 1.1 * self.rotate_speed
+        self.min_climb_speed = airframe.min_climb_speed_m_s
         length = float(np.sum(np.hypot(*np.diff(pts[:, :2], axis=0).T)))
         length += float(np.hypot(pts[0, 0] - hx, pts[0, 1] - hy))
         length += float(np.hypot(pts[-1, 0] - hx, pts[-1, 1] - hy))  # an RTL, at worst
@@ -301,7 +305,7 @@ class AutoFlight:
         )
         # An airframe that slips turns with only a share of the acceleration its bank
         # should give: flown as the bank that gives that share, coordinated.
-        bank = math.atan(self.turn_efficiency * math.tan(demand.bank_rad))
+        bank = math.atan(self.airframe.turn_efficiency * math.tan(demand.bank_rad))
         if underspeed:
             throttle = 1.0
         if demand.takeoff:
@@ -387,12 +391,7 @@ def fly_auto(
     *,
     runway_heading_deg: float | None = None,
     params: AutopilotParams | None = None,
-    tecs_gains: TecsGains | None = None,
-    attitude_gains: AttitudeGains | None = None,
-    model: str | None = None,
-    rotate_speed_m_s: float | None = None,
-    min_climb_speed_m_s: float | None = None,
-    turn_efficiency: float = 1.0,
+    airframe: Airframe | None = None,
 ) -> FlightLog:
     """Fly `mission` as ArduPlane's AUTO mode would, from the runway to the ending."""
     started = time.perf_counter()
@@ -402,12 +401,7 @@ def fly_auto(
         spec,
         runway_heading_deg=runway_heading_deg,
         params=params,
-        tecs_gains=tecs_gains,
-        attitude_gains=attitude_gains,
-        model=model,
-        rotate_speed_m_s=rotate_speed_m_s,
-        min_climb_speed_m_s=min_climb_speed_m_s,
-        turn_efficiency=turn_efficiency,
+        airframe=airframe,
     )
     while not flight.done:
         flight.step()

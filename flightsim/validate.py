@@ -71,18 +71,7 @@ def validate(
     if spec.guidance == "fillet":
         log = fly(mission, scenario, spec.model_copy(update={"aircraft": airframe.model}))
     else:
-        log = fly_auto(
-            mission,
-            scenario,
-            spec,
-            runway_heading_deg=heading,
-            tecs_gains=airframe.tecs_gains,
-            attitude_gains=airframe.attitude_gains,
-            model=airframe.model,
-            rotate_speed_m_s=airframe.rotate_speed_m_s,
-            min_climb_speed_m_s=airframe.min_climb_speed_m_s,
-            turn_efficiency=airframe.turn_efficiency,
-        )
+        log = fly_auto(mission, scenario, spec, runway_heading_deg=heading, airframe=airframe)
     report = score(
         log,
         reference,
