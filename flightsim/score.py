@@ -21,6 +21,7 @@ from scipy.spatial import cKDTree
 
 from flightsim.autopilot import PHASES
 from flightsim.fly import Crash, EndingFlown, FlightLog
+from mission_planner.path.flyable import threats_m
 from mission_planner.path.geometry import point_segment_distance
 from mission_planner.planning.cost import threat_term
 from mission_planner.planning.scenario import Scenario
@@ -245,14 +246,21 @@ def nearest_on_polyline(
     return best_d, best_seg, best_t
 
 
+def nearest_with_height(
+    reference_m: Array, points_m: Array
+) -> tuple[Array, Array, NDArray[np.intp]]:
+    """Horizontal distance of each point to the polyline `reference_m`, the reference's
+    altitude at that nearest point, and its segment."""
+    ref = np.asarray(reference_m, dtype=float)
+    xte, seg, t = nearest_on_polyline(ref, np.asarray(points_m, dtype=float))
+    return xte, ref[seg, 2] + t * (ref[seg + 1, 2] - ref[seg, 2]), seg
+
+
 def track_errors(reference_m: Array, points_m: Array) -> tuple[Array, Array, NDArray[np.intp]]:
     """Cross-track error (horizontal distance to the polyline `reference_m`), altitude
     error (|z - z_ref| at that nearest point) and the reference segment, of each point."""
-    ref = np.asarray(reference_m, dtype=float)
-    pts = np.asarray(points_m, dtype=float)
-    xte, seg, t = nearest_on_polyline(ref, pts)
-    z_ref = ref[seg, 2] + t * (ref[seg + 1, 2] - ref[seg, 2])
-    return xte, np.abs(pts[:, 2] - z_ref), seg
+    xte, z_ref, seg = nearest_with_height(reference_m, points_m)
+    return xte, np.abs(np.asarray(points_m, dtype=float)[:, 2] - z_ref), seg
 
 
 def turn_mask(reference_m: Array, turn_radius_m: float) -> NDArray[np.bool_]:
@@ -284,11 +292,7 @@ def threat_cost(segments: Sequence[Array], scenario: Scenario) -> float:
 
 def _threat_depths(pos: Array, scenario: Scenario) -> Array:
     """(N, K) how deep each sample is inside each threat circle (negative: outside)."""
-    s = scenario.scale
-    if not scenario.threats:
-        return np.zeros((len(pos), 0))
-    centres = np.array([t.center for t in scenario.threats], dtype=float) * s
-    radii = np.array([t.radius for t in scenario.threats], dtype=float) * s
+    centres, radii = threats_m(scenario)
     d = np.hypot(pos[:, None, 0] - centres[None, :, 0], pos[:, None, 1] - centres[None, :, 1])
     return radii[None, :] - d
 
@@ -414,13 +418,6 @@ def _planned_climb(climb_out_m: Array | None) -> Array | None:
     return resample(points[: top + 1], REFERENCE_STEP_M)
 
 
-def _reference_height(reference_m: Array, points_m: Array) -> Array:
-    _, seg, t = nearest_on_polyline(reference_m, points_m)
-    return np.asarray(
-        reference_m[seg, 2] + t * (reference_m[seg + 1, 2] - reference_m[seg, 2]), dtype=float
-    )
-
-
 def _phase_reports(
     log: FlightLog,
     phase: NDArray[np.int8],
@@ -453,8 +450,8 @@ def _phase_reports(
             e_xte, e_alt, reference = xte[sel], alt_err[sel], "planned path"
         elif name == "takeoff" and climb is not None:
             # Below the planned climb is what matters: a steeper climb than planned is safe.
-            e_xte, _, _ = track_errors(climb, pos[sel])
-            e_alt = np.maximum(_reference_height(climb, pos[sel]) - pos[sel, 2], 0.0)
+            e_xte, z_ref, _ = nearest_with_height(climb, pos[sel])
+            e_alt = np.maximum(z_ref - pos[sel, 2], 0.0)
             reference = "planned climb (altitude: below it only)"
         # The transit has no line to measure against: ArduPlane flies it direct to the
         # first waypoint from wherever the climb ended (no cross-track), a homing curve.
