@@ -341,3 +341,36 @@ def test_the_scenario_copy_is_untouched(tmp_path: Path) -> None:
     before = copy.deepcopy(data)
     load_scenario(write_scenario(tmp_path, data))
     assert data == before
+
+
+def test_the_resampled_grid_is_the_files_bilinear_and_its_edge_beyond(tmp_path: Path) -> None:
+    """Every node inside the tile is the tile's own bilinear height (rasterio and scipy,
+    not our kernel); a node beyond it (the margin's corners past the tile's curved
+    footprint) holds the height at the tile's nearest edge pixel, so a ridge at the edge is
+    not lowered by what lies past the data."""
+    from mission_planner.geo import GeoFrame
+
+    path = write_hgt(tmp_path, "N46E007")
+    grid = load_dem(
+        [path],
+        latitude_deg=46.5,
+        longitude_deg=7.95,
+        core_m=(-1000, -1000, 1000, 1000),
+        margin_m=200000,
+    )
+    rows, cols = grid.shape
+    xs = grid.x0_m + grid.step_m * np.arange(0, cols, 5)
+    ys = grid.y0_m + grid.step_m * np.arange(0, rows, 5)
+    gx, gy = np.meshgrid(xs, ys)
+    geo = GeoFrame(latitude_deg=46.5, longitude_deg=7.95).to_geodetic(
+        np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], axis=-1)
+    )
+    lat, lon = geo[:, 0], geo[:, 1]
+    half = 0.5 / 1200  # pixel centres run from the tile's edges inwards by half a pixel
+    inside = (lon >= 7.0 + half) & (lon <= 8.0 - half) & (lat >= 46.0 + half) & (lat <= 47 - half)
+    beyond = (lon > 8.0 + 1e-3) | (lat > 47.0 + 1e-3) | (lat < 46.0 - 1e-3)
+    assert inside.sum() > 1000 and beyond.sum() > 100
+    got = grid.heights_m[::5, ::5].ravel()
+    expected = _source_bilinear(path, lon, lat)  # mode="nearest": clamped to the edge
+    assert np.abs(got[inside] - expected[inside]).max() < 0.01
+    assert np.abs(got[beyond] - expected[beyond]).max() < 0.01

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from mission_planner.errors import ScenarioError
@@ -157,7 +158,7 @@ def load_dem(
     live: it must be covered by data; the grid spans it plus `margin_m` wherever the files
     reach. No data inside the core is refused (`voids="refuse"`) or filled by inverse-
     distance interpolation from the surrounding data (`"fill"`, GDAL's fillnodata); in the
-    margin, beyond the files' coverage, the nearest node's height holds. `spacing_m`
+    margin, beyond the files' coverage, the height at the nearest file's edge holds. `spacing_m`
     defaults to the finest file's pixel size. Raises ScenarioError naming the file."""
     paths = tuple(str(Path(f).resolve()) for f in files)
     stamps = tuple(_stamp(p) for p in paths)
@@ -231,18 +232,29 @@ def _load_cached(
         rows = max(math.ceil((y1 - y0) / step) + 1, 2)
         xs = x0 + step * np.arange(cols)
         ys = y0 + step * np.arange(rows)
+        in_core_x = (xs >= cx0 - step) & (xs <= cx1 + step)
+        in_core_y = (ys >= cy0 - step) & (ys <= cy1 + step)
+        in_core = in_core_y[:, None] & in_core_x[None, :]
         heights = np.full((rows, cols), np.nan)
+        edge = np.full((rows, cols), np.nan)  # beyond every file: the nearest file's edge
+        edge_pixels = np.full((rows, cols), np.inf)
         for dataset in datasets:  # the first file that has data at a node wins
-            holes = np.isnan(heights)
-            if holes.any():
-                part = _resample(dataset, dst_crs, xs, ys)
-                heights[holes] = part[holes]
+            if not np.isnan(heights).any():
+                break
+            part, beyond = _resample(dataset, dst_crs, xs, ys)
+            take = np.isnan(heights) & (beyond == 0.0)
+            heights[take] = part[take]
+            nearer = (beyond > 0.0) & (beyond < edge_pixels)
+            edge[nearer] = part[nearer]
+            edge_pixels[nearer] = beyond[nearer]
     finally:
         for dataset in datasets:
             dataset.close()
-    in_core_x = (xs >= cx0 - step) & (xs <= cx1 + step)
-    in_core_y = (ys >= cy0 - step) & (ys <= cy1 + step)
-    core_holes = np.isnan(heights) & in_core_y[:, None] & in_core_x[None, :]
+    # In the margin, a node no file reaches takes the height at the nearest file's edge;
+    # in the core (inside the files' bounds but off a tilted footprint) it is a void.
+    outside = np.isnan(heights) & np.isfinite(edge_pixels) & ~in_core
+    heights[outside] = edge[outside]
+    core_holes = np.isnan(heights) & in_core
     filled = int(core_holes.sum())
     if filled and voids == "refuse":
         j, i = np.argwhere(core_holes)[0]
@@ -287,12 +299,12 @@ COORDINATE_STRIDE = 8
 linearly between (the mapping is smooth: a millimetre off over 8 nodes of 30 m)."""
 
 
-def _resample(dataset: Any, dst_crs: Any, xs: Array, ys: Array) -> Array:
+def _resample(dataset: Any, dst_crs: Any, xs: Array, ys: Array) -> tuple[Array, Array]:
     """The file's heights at the local nodes (xs east, ys north; rows going north),
-    bilinear in the file's own pixels; NaN where it has no data (a node next to a void
-    is void) or does not reach."""
+    bilinear in the file's own pixels, and how many pixels beyond the file each node is
+    (0 inside). Inside, NaN where the file has no data (a node next to a void is void);
+    beyond, the height at the file's nearest edge."""
     from rasterio.warp import transform
-    from scipy.ndimage import map_coordinates
 
     k = COORDINATE_STRIDE
     step = float(xs[1] - xs[0]) if len(xs) > 1 else 1.0
@@ -302,18 +314,52 @@ def _resample(dataset: Any, dst_crs: Any, xs: Array, ys: Array) -> Array:
     sx, sy = transform(dst_crs, dataset.crs, gx.ravel(), gy.ravel())
     inv = ~dataset.transform
     sx, sy = np.asarray(sx), np.asarray(sy)
-    col = inv.a * sx + inv.b * sy + inv.c
-    row = inv.d * sx + inv.e * sy + inv.f
     # pixel (r, c) of the file holds the value at its centre, (c + 0.5, r + 0.5)
-    sub_col = np.reshape(col, gx.shape) - 0.5
-    sub_row = np.reshape(row, gx.shape) - 0.5
-    jj, ii = np.meshgrid(np.arange(len(ys)) / k, np.arange(len(xs)) / k, indexing="ij")
-    node_col = map_coordinates(sub_col, [jj, ii], order=1)
-    node_row = map_coordinates(sub_row, [jj, ii], order=1)
+    sub_col = np.reshape(inv.a * sx + inv.b * sy + inv.c, gx.shape) - 0.5
+    sub_row = np.reshape(inv.d * sx + inv.e * sy + inv.f, gx.shape) - 0.5
     data = dataset.read(1, masked=True).astype(np.float64).filled(np.nan)
-    return np.asarray(
-        map_coordinates(data, [node_row, node_col], order=1, mode="constant", cval=np.nan)
-    )
+    heights = np.empty((len(ys), len(xs)))
+    beyond = np.empty((len(ys), len(xs)))
+    _resample_kernel(data, sub_row, sub_col, k, heights, beyond)
+    return heights, beyond
+
+
+@njit(cache=True)
+def _resample_kernel(
+    data: Array, sub_row: Array, sub_col: Array, k: int, heights: Array, beyond: Array
+) -> None:  # pragma: no cover - compiled; tests/test_dem.py checks it against rasterio
+    """Node (j, i)'s pixel position is bilinear in the coarse grid of exact positions
+    (node j / k, i / k); its height bilinear in `data` at that position, clamped to the
+    file's edge when beyond it (and `beyond` says by how many pixels)."""
+    n_rows, n_cols = data.shape
+    rows, cols = heights.shape
+    for j in range(rows):
+        cj = j // k
+        v = (j - cj * k) / k
+        for i in range(cols):
+            ci = i // k
+            u = (i - ci * k) / k
+            r = (1 - v) * ((1 - u) * sub_row[cj, ci] + u * sub_row[cj, ci + 1]) + v * (
+                (1 - u) * sub_row[cj + 1, ci] + u * sub_row[cj + 1, ci + 1]
+            )
+            c = (1 - v) * ((1 - u) * sub_col[cj, ci] + u * sub_col[cj, ci + 1]) + v * (
+                (1 - u) * sub_col[cj + 1, ci] + u * sub_col[cj + 1, ci + 1]
+            )
+            out_r = max(-r, r - (n_rows - 1), 0.0)
+            out_c = max(-c, c - (n_cols - 1), 0.0)
+            out = max(out_r, out_c)
+            beyond[j, i] = out if out > 1e-6 else 0.0  # rounding at the edge is inside
+            r = min(max(r, 0.0), n_rows - 1.0)
+            c = min(max(c, 0.0), n_cols - 1.0)
+            r0 = min(int(r), n_rows - 2) if n_rows > 1 else 0
+            c0 = min(int(c), n_cols - 2) if n_cols > 1 else 0
+            fr = r - r0
+            fc = c - c0
+            r1 = min(r0 + 1, n_rows - 1)
+            c1 = min(c0 + 1, n_cols - 1)
+            heights[j, i] = (1 - fr) * ((1 - fc) * data[r0, c0] + fc * data[r0, c1]) + fr * (
+                (1 - fc) * data[r1, c0] + fc * data[r1, c1]
+            )
 
 
 def _nearest_fill(grid: Array) -> Array:
