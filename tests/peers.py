@@ -403,10 +403,10 @@ def arduplane_keeps(item: MissionItem) -> MissionItem:
 
 
 def arduplane_keeps_fence(item: MissionItem) -> MissionItem:
-    """A geofence item as ArduPilot reads it back."""
+    """A geofence item as ArduPilot 4.7 reads it back: the radius as the float32 sent
+    (4.7 SITL read 500.0004 back as 500.00039672; older releases stored a radius within
+    0.001 above a whole number as that number)."""
     radius = float(numpy.float32(item.param1))
-    if radius - int(radius) < 0.001:  # write_fence: stored as a uint32 then
-        radius = float(int(radius))
     return replace(item, frame=MavFrame.GLOBAL, autocontinue=False, param1=radius,
                    param2=0.0, param3=0.0, param4=0.0, altitude_m=0.0)  # fmt: skip
 

@@ -34,6 +34,7 @@ import pytest
 import yaml
 
 from flightsim.score import REFERENCE_STEP_M, resample, track_errors
+from mission_planner.errors import UserError
 from mission_planner.mission.params import tas_from_eas
 from mission_planner.planning.scenario import load_scenario
 
@@ -365,6 +366,8 @@ def test_the_prediction_is_not_optimistic_against_arduplane(tmp_path: Path) -> N
     }
     rec = _fly(plan_dir, tmp_path, float(plan["takeoff"]["heading_deg"]), loiter)
     flown = _measure(rec, plan, loiter)
+    rows = np.array(rec.rows)  # the flown track beside the prediction, for a look
+    np.savetxt(tmp_path / "flown.csv", rows, delimiter=",", header="time_s,lat,lon,alt_amsl")
     phases = {p["name"]: p for p in validation["phases"]}
     legs = phases["legs"]
     predicted = {
@@ -410,3 +413,127 @@ def test_the_prediction_is_not_optimistic_against_arduplane(tmp_path: Path) -> N
         if not ok
     ]
     assert not failures, "; ".join(failures) + "\n" + table
+
+
+def _boot_sitl(run_dir: Path) -> tuple[subprocess.Popen[bytes], Recorder, int]:
+    """ArduPlane SITL at the paper home, its recorder link up and the EKF settled."""
+    instance = _free_instance()
+    cmd = [SITL, "--model", MODEL, "--speedup", str(SPEEDUP), "--home",
+           "47.397742,8.545594,497.5,0", "--defaults", ",".join(DEFAULTS), "-w", "-I",
+           str(instance)]  # fmt: skip
+    log = (run_dir / "sitl.log").open("w")
+    sitl = subprocess.Popen(cmd, cwd=run_dir, stdout=log, stderr=subprocess.STDOUT)
+    time.sleep(1)
+    rec = Recorder(f"tcp:127.0.0.1:{5760 + 10 * instance}")
+    booted = rec.time_s
+    rec.pump(60, until=lambda _: rec.time_s - booted > 10.0)
+    return sitl, rec, instance
+
+
+def _run_pumping(rec: Recorder, *argv: str) -> tuple[int, str]:
+    """`uavplan ARGV` while the recorder's link is drained (the SITL blocks otherwise)."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mission_planner", *argv],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    while proc.poll() is None:
+        rec.pump(0.5)
+    return proc.returncode, proc.stdout.read() if proc.stdout else ""
+
+
+def test_polygon_fences_upload_and_read_back_equal_on_arduplane(tmp_path: Path) -> None:
+    """Issue #14 against the firmware: an inclusion and an exclusion polygon and circles go
+    up verified by ArduPilot's rules, a download writes the same polygons (to 1e-7 deg) and
+    circles (float32 radii) back; the fence storage limit is where our rules put it."""
+    reason = _skip_reason()
+    if reason:
+        pytest.skip(reason)
+    from dataclasses import replace
+
+    from mission_planner.link.mavlink import MavlinkLink, MissionResult, MissionType
+    from mission_planner.link.transfer import (
+        ArduPilotRules,
+        MissionRefused,
+        Timing,
+        fence_items,
+        upload_items,
+    )
+    from mission_planner.mission.builder import build_mission_from
+    from mission_planner.mission.formats import write_mission
+    from mission_planner.mission.formats.qgc_plan import read_plan
+    from mission_planner.mission.model import FenceCircle, FencePolygon
+
+    from handmade import paper_zigzag_m
+
+    scenario = load_scenario(ROOT / "missions" / "paper.yaml")
+    paper = build_mission_from(scenario, paper_zigzag_m(scenario))
+    keep_in = FencePolygon(
+        vertices=((47.3801234567, 8.5201234567), (47.4498765432, 8.5198765432),
+                  (47.4501111111, 8.6102222222), (47.3799999999, 8.6100000001)),
+        inclusion=True,
+    )  # fmt: skip
+    keep_out = FencePolygon(
+        vertices=((47.3900000004, 8.5900000004), (47.3950000005, 8.5990000006), (47.387, 8.6)),
+        inclusion=False,
+    )
+    circle = FenceCircle(latitude_deg=47.41, longitude_deg=8.56, radius_m=5000.25, inclusion=True)
+    mission = replace(
+        paper,
+        fence_polygons=(keep_in, keep_out),
+        fence_circles=(*paper.fence_circles, circle),
+    )
+    plan = write_mission(mission, tmp_path / "fenced.plan")
+    sitl, rec, instance = _boot_sitl(tmp_path)
+    url = f"tcp:127.0.0.1:{5762 + 10 * instance}"
+    try:
+        code, out = _run_pumping(rec, "upload", "--connect", url, str(plan))
+        assert code == 0, out
+        assert "geofence verified: 7 geofence circles and 2 polygons (7 vertices)" in out, out
+        back = tmp_path / "back.plan"
+        code, out = _run_pumping(rec, "download", "--connect", url, "--out", str(back))
+        assert code == 0, out
+        got = read_plan(back)
+        assert [p.inclusion for p in got.fence_polygons] == [True, False]
+        for mine, held in zip(mission.fence_polygons, got.fence_polygons, strict=True):
+            assert len(held.vertices) == len(mine.vertices)
+            for (a, b), (c, d) in zip(mine.vertices, held.vertices, strict=True):
+                assert abs(a - c) <= 0.5e-7 + 1e-12 and abs(b - d) <= 0.5e-7 + 1e-12
+        assert [c.inclusion for c in got.fence_circles] == [
+            c.inclusion for c in mission.fence_circles
+        ]
+        for mine_c, held_c in zip(mission.fence_circles, got.fence_circles, strict=True):
+            assert held_c.radius_m == float(np.float32(mine_c.radius_m))  # 4.7: float32
+        # The storage limit our rules refuse beyond (672 bytes) is the firmware's: 83
+        # vertices fit, 84 are refused after the last item ("Fence exceeds storage size").
+        rec.link.close()
+        with MavlinkLink(f"tcp:127.0.0.1:{5760 + 10 * instance}") as link:
+            link.wait_heartbeat(10.0)
+            timing = Timing(timeout_s=3.0, item_timeout_s=0.5)
+            for count, fits in ((83, True), (84, False)):
+                ring = FencePolygon(
+                    vertices=tuple(
+                        (47.4 + 0.01 * math.sin(2 * math.pi * k / count),
+                         8.55 + 0.01 * math.cos(2 * math.pi * k / count))
+                        for k in range(count)
+                    )
+                )  # fmt: skip
+                items = fence_items((), (ring,))
+                refused = None
+                try:
+                    upload_items(link, items, mission_type=MissionType.FENCE, timing=timing)
+                except MissionRefused as exc:
+                    refused = exc.result
+                assert refused == (None if fits else MissionResult.ERROR), count
+                try:
+                    ArduPilotRules().check_fence_items(items)
+                    ours = True
+                except UserError:
+                    ours = False
+                assert ours == fits, count
+    finally:
+        sitl.terminate()
+        try:
+            sitl.wait(10)
+        except subprocess.TimeoutExpired:
+            sitl.kill()
+            sitl.wait(10)

@@ -876,9 +876,9 @@ def test_fence_items_read_back_with_autocontinue_frame_and_z_zero() -> None:
     circle = MissionItem(seq=0, frame=3, command=5004, param1=500.0004, param2=7.0,
                          latitude_deg=47.41, longitude_deg=8.58, altitude_m=123.0)  # fmt: skip
     vertex = replace(circle, seq=1, command=5001, param1=3.0)
-    assert storage.stored_fence_item(circle) == MissionItem(
-        seq=0, frame=0, command=5004, param1=500.0, latitude_deg=47.41, longitude_deg=8.58,
-        autocontinue=False,
+    assert storage.stored_fence_item(circle) == MissionItem(  # ArduPlane 4.7: float32 radius
+        seq=0, frame=0, command=5004, param1=F32(500.0004), latitude_deg=47.41,
+        longitude_deg=8.58, autocontinue=False,
     )  # fmt: skip
     assert storage.stored_fence_item(replace(circle, param1=150.7)).param1 == F32(150.7)
     stored_vertex = storage.stored_fence_item(vertex)

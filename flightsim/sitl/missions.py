@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from flightsim.sitl.storage import (
+    FENCE_MAX_ITEMS,
     check_fence,
     check_fence_item,
     check_mission_item,
@@ -138,9 +139,12 @@ class VehicleMissions:
         self.lists[MissionType.MISSION] = (self.home, *self.mission[1:])
 
     def max_items(self, mission_type: int) -> int:
-        """MissionItemProtocol::max_items: 0 for the mission before mission.init()."""
+        """MissionItemProtocol::max_items: 0 for the mission before mission.init(); the
+        fence's is what its storage holds."""
         if mission_type == MissionType.MISSION and not self.ready:
             return 0
+        if mission_type == MissionType.FENCE:
+            return min(self.capacity, FENCE_MAX_ITEMS)
         return self.capacity
 
     def handle(self, message: MissionMessage, sender: Sender, now: float) -> list[Reply]:

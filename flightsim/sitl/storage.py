@@ -11,7 +11,9 @@ param1 on a waypoint (ArduPlane keeps its acceptance radius and pass-by distance
 byte each instead), every param a command does not use. Fence items go through
 AC_PolyFence_loader (libraries/GCS_MAVLink/MissionItemProtocol_Fence.cpp,
 `get_item_as_mission_item`): command, param1 and the position only, so frame 0, z 0 and
-autocontinue 0.
+autocontinue 0. The fence's storage rules (vertex count a byte, the bytes a fence takes,
+the 672 bytes there are) are the ground side's, `mission_planner.link.transfer`'s, so the
+two cannot drift apart.
 
 The C conversions are those of the x86 SITL build: float to integer truncates towards
 zero, and to a narrow unsigned type keeps the low bits of the 32-bit result.
@@ -26,7 +28,15 @@ from dataclasses import replace
 import numpy as np
 
 from mission_planner.link.mavlink import MissionResult
-from mission_planner.link.transfer import ARDUPILOT_LOCATION_COMMANDS
+from mission_planner.link.transfer import (
+    AP_FENCE_MAX_VERTICES,
+    AP_FENCE_STORAGE_BYTES,
+    AP_FENCE_VERTEX_BYTES,
+    ARDUPILOT_LOCATION_COMMANDS,
+    ardupilot_fence_bytes,
+)
+from mission_planner.link.transfer import FENCE_CIRCLES as _CIRCLE_COMMANDS
+from mission_planner.link.transfer import FENCE_POLYGONS as _POLYGON_COMMANDS
 from mission_planner.mission.model import MavCmd, MavFrame, MissionItem
 
 # AP_Mission::stored_in_location: the commands whose item carries a location (the same
@@ -65,10 +75,12 @@ FENCE_COMMANDS = frozenset(
         MavCmd.NAV_FENCE_CIRCLE_EXCLUSION,
     }
 )
-FENCE_POLYGONS = frozenset(
-    {MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION, MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION}
-)
-FENCE_CIRCLES = frozenset({MavCmd.NAV_FENCE_CIRCLE_INCLUSION, MavCmd.NAV_FENCE_CIRCLE_EXCLUSION})
+FENCE_POLYGONS = frozenset(_POLYGON_COMMANDS)
+FENCE_CIRCLES = frozenset(_CIRCLE_COMMANDS)
+# MissionItemProtocol_Fence::max_items: the fence storage's size / 8 (84 in SITL); a
+# MISSION_COUNT above it gets MAV_MISSION_NO_SPACE, "Only 84 items are supported".
+FENCE_MAX_ITEMS = AP_FENCE_STORAGE_BYTES // AP_FENCE_VERTEX_BYTES
+_FLT_EPSILON = 2.0**-23  # is_positive(): at least FLT_EPSILON
 FENCE_FRAMES = frozenset(
     {
         MavFrame.GLOBAL,
@@ -325,17 +337,24 @@ def stored_home(home: MissionItem) -> MissionItem:
 
 
 def check_fence_item(item: MissionItem) -> MissionResult:
-    """convert_MISSION_ITEM_INT_to_AC_PolyFenceItem's answer to one fence item."""
+    """convert_MISSION_ITEM_INT_to_AC_PolyFenceItem's answer to one fence item: a vertex
+    count above 255 is MAV_MISSION_INVALID_PARAM1 (ArduPlane 4.7 answers 255.5 so)."""
     if item.frame not in FENCE_FRAMES:
         return MissionResult.UNSUPPORTED_FRAME
     if item.command not in FENCE_COMMANDS:
         return MissionResult.UNSUPPORTED
+    if item.command in FENCE_POLYGONS and f32(item.param1) > AP_FENCE_MAX_VERTICES:
+        return MissionResult.INVALID_PARAM1
     return MissionResult.ACCEPTED
 
 
 def check_fence(items: tuple[MissionItem, ...]) -> MissionResult:
-    """AC_PolyFence_loader::validate_fence over a whole upload, run when its last item is
-    in: MAV_MISSION_ERROR ("Fence validation failed") refuses the upload."""
+    """AC_PolyFence_loader::write_fence over a whole upload, run when its last item is
+    in: MAV_MISSION_ERROR refuses the upload when validate_fence fails ("Fence validation
+    failed": a polygon of fewer than 3 vertices, or whose count or kind changes inside it,
+    cut short, a circle of radius below FLT_EPSILON, two return points, a bad position)
+    or when it needs more than the fence storage ("Fence exceeds storage size"). A polygon
+    whose edges cross is taken: ArduPlane 4.7 stores a bow tie as it came."""
     i = 0
     return_points = 0
     while i < len(items):
@@ -343,11 +362,13 @@ def check_fence(items: tuple[MissionItem, ...]) -> MissionResult:
         if item.command in FENCE_POLYGONS:
             count = u8(item.param1)
             run = items[i : i + count]
-            if count < 3 or len(run) < count or any(r.command != item.command for r in run):
-                return MissionResult.ERROR
+            if count < 3 or len(run) < count:
+                return MissionResult.ERROR  # "Invalid vertex count", "Incorrect item count"
+            if any(r.command != item.command or u8(r.param1) != count for r in run):
+                return MissionResult.ERROR  # "Received incorrect vertex type", "Unexpected..."
             i += count
             continue
-        if item.command in FENCE_CIRCLES and not f32(item.param1) > 0:
+        if item.command in FENCE_CIRCLES and not f32(item.param1) >= _FLT_EPSILON:
             return MissionResult.ERROR  # "Non-positive circle radius"
         if item.command == MavCmd.NAV_FENCE_RETURN_POINT:
             return_points += 1
@@ -357,18 +378,28 @@ def check_fence(items: tuple[MissionItem, ...]) -> MissionResult:
     for item in items:
         if abs(e7(item.latitude_deg)) > 900_000_000 or abs(e7(item.longitude_deg)) > 1_800_000_000:
             return MissionResult.ERROR  # "Bad lat or lon"
+    if ardupilot_fence_bytes(items) > AP_FENCE_STORAGE_BYTES:
+        return MissionResult.ERROR  # "Fence exceeds storage size"
     return MissionResult.ACCEPTED
+
+
+def fence_total(items: tuple[MissionItem, ...]) -> int:
+    """FENCE_TOTAL after write_fence: the polygons' vertices and the circles, plus 2 (the
+    old protocol's return point and closing point), or 0 below 3; return points do not
+    count. ArduPlane 4.7 sets 53 for 51 circles."""
+    total = sum(item.command in FENCE_POLYGONS or item.command in FENCE_CIRCLES for item in items)
+    return total + 2 if total >= 3 else 0
 
 
 def stored_fence_item(item: MissionItem) -> MissionItem:
     """A fence item as get_item_as_mission_item answers it: command, param1 (a polygon's
-    vertex count as a byte; a circle's radius, kept as a whole number when it is within
-    0.001 m above one, else as a float) and the position; frame, z, autocontinue 0."""
+    vertex count as a byte; a circle's radius as a float32, which ArduPilot 4.7 stores
+    whole or not, where earlier versions kept one within 0.001 m above a whole number as
+    that number) and the position; frame, z, autocontinue 0."""
     if item.command in FENCE_POLYGONS:
         param1 = float(u8(item.param1))
     elif item.command in FENCE_CIRCLES:
-        radius = f32(item.param1)
-        param1 = float(math.trunc(radius)) if radius - math.trunc(radius) < 0.001 else radius
+        param1 = f32(item.param1)
     else:
         param1 = 0.0
     return MissionItem(

@@ -56,6 +56,7 @@ from flightsim.sitl.loiter import Orbit, OrbitFlight
 from flightsim.sitl.missions import Sender, VehicleMissions
 from flightsim.sitl.param_server import ParamServer
 from flightsim.sitl.params import VehicleParams
+from flightsim.sitl.storage import fence_total
 from mission_planner.errors import UserError
 from mission_planner.link.mavlink import (
     Attitude,
@@ -317,8 +318,7 @@ class SitlVehicle:
         """MIS_TOTAL (items, home included) and FENCE_TOTAL, as AP_Mission and
         AC_PolyFence_loader keep them up to date."""
         self.params.set("MIS_TOTAL", len(self.missions.mission))
-        vertices = len(self.missions.fence)
-        self.params.set("FENCE_TOTAL", 0 if vertices < 3 else vertices + 2)
+        self.params.set("FENCE_TOTAL", fence_total(self.missions.fence))
 
     @property
     def flying(self) -> bool:

@@ -125,6 +125,10 @@ def run(args: argparse.Namespace) -> int:
             f"fence: {kind} circle at {fence.latitude_deg:.7f}, {fence.longitude_deg:.7f}, "
             f"radius {fence.radius_m:g} m"
         )
+    for polygon in mission.fence_polygons:
+        kind = "inclusion" if polygon.inclusion else "exclusion"
+        corners = ", ".join(f"({lat:.7f}, {lon:.7f})" for lat, lon in polygon.vertices)
+        print(f"fence: {kind} polygon of {len(polygon.vertices)} vertices: {corners}")
     for point in mission.rally_points:
         print(
             f"rally point: {point.latitude_deg:.7f}, {point.longitude_deg:.7f}, "

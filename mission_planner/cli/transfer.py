@@ -22,7 +22,7 @@ from mission_planner.link.mavlink import (
     resolve_host,
 )
 from mission_planner.link.session import Session, clear, download, upload
-from mission_planner.link.transfer import Progress, check_sendable, fence_items
+from mission_planner.link.transfer import Progress, check_fence, check_sendable, fence_shapes
 from mission_planner.mission.model import Firmware, Mission
 
 
@@ -30,10 +30,12 @@ def register(subparsers: Any) -> None:
     upload = subparsers.add_parser(
         "upload",
         help="upload a .plan or .waypoints mission (and its geofence) to a vehicle",
-        description="Upload FILE's mission over MAVLink, then its threat circles as a "
-        "geofence where the vehicle takes one, and read both back to compare (--verify, "
+        description="Upload FILE's mission over MAVLink, then its geofence (polygons and "
+        "circles) where the vehicle takes one, and read both back to compare (--verify, "
         "the default). Exit 0 only when the vehicle acknowledged and the read-back "
-        "matched; 1 when the vehicle refused or stopped answering; 2 for bad input.",
+        "matched; 1 when the vehicle refused or stopped answering; 2 for bad input, a "
+        "geofence the firmware would refuse included (a polygon of fewer than 3 "
+        "vertices; for ArduPilot, more than 255 or more than its fence storage holds).",
     )
     upload.add_argument("file", metavar="FILE", help=".plan or .waypoints file")
     _link_options(upload)
@@ -75,8 +77,8 @@ def register(subparsers: Any) -> None:
     download = subparsers.add_parser(
         "download",
         help="download the vehicle's mission into a .plan or .waypoints file",
-        description="Download the vehicle's mission (and geofence circles, where it keeps "
-        "them) and write it atomically to FILE.",
+        description="Download the vehicle's mission (and geofence polygons and circles, "
+        "where it keeps them) and write it atomically to FILE.",
     )
     _link_options(download)
     download.add_argument("--out", required=True, metavar="FILE", help=".plan or .waypoints")
@@ -299,7 +301,7 @@ def run_upload(args: argparse.Namespace) -> int:
     mission = _read(args.file)
     try:  # items no vehicle can fly are the file's fault: named before any connection
         check_sendable(mission.items)
-        check_sendable(fence_items(mission.fence_circles), what="geofence")
+        check_fence(mission)  # a polygon of 2 vertices, a circle of radius 0
     except UserError as exc:
         raise UserError(exc.problem, path=args.file, field=exc.field) from None
     session = _session(args, mission_file=args.file)
@@ -355,9 +357,11 @@ def run_download(args: argparse.Namespace) -> int:
         mission = download(firmware=args.firmware, session=session, progress=progress)
     write_mission(mission, args.out, format=kind)
     fence = ""
-    if mission.fence_circles:
+    if mission.fence_circles or mission.fence_polygons:
         kept = "" if kind is MissionFormat.PLAN else " (not kept: .waypoints has no geofence)"
-        fence = f" and {len(mission.fence_circles)} geofence circles{kept}"
+        vertices = sum(len(polygon.vertices) for polygon in mission.fence_polygons)
+        shapes = fence_shapes(len(mission.fence_circles), len(mission.fence_polygons), vertices)
+        fence = f" and {shapes}{kept}"
     print(f"uavplan download: wrote {len(mission.items)} mission items{fence} to {args.out}")
     return 0
 

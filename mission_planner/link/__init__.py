@@ -26,6 +26,8 @@ _NAMES: dict[str, str] = {
     "TransferTimeout": "mission_planner.link.transfer",
     "MissionRefused": "mission_planner.link.transfer",
     "VerifyMismatch": "mission_planner.link.transfer",
+    "FenceRefused": "mission_planner.link.transfer",
+    "MalformedFence": "mission_planner.link.transfer",
     "read_param": "mission_planner.link.params",
     "read_all": "mission_planner.link.params",
     "set_param": "mission_planner.link.params",
@@ -52,6 +54,8 @@ if TYPE_CHECKING:
     )
     from mission_planner.link.session import Session, Upload, clear, connected, download, upload
     from mission_planner.link.transfer import (
+        FenceRefused,
+        MalformedFence,
         MissionRefused,
         Timing,
         TransferError,

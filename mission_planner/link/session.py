@@ -25,17 +25,22 @@ from mission_planner.link.mavlink import (
     signing_key,
 )
 from mission_planner.link.transfer import (
+    AP_FENCE_SD_MAX_BYTES,
+    ArduPilotRules,
     MissionRefused,
     Progress,
     Timing,
+    TransferError,
     TransferTimeout,
     UploadReport,
     VehicleNotReady,
     VerifyRules,
+    ardupilot_fence_bytes,
+    check_fence,
     check_sendable,
     clear_all,
     download_mission,
-    fence_items,
+    mission_fence_items,
     upload_mission,
     verify_rules,
 )
@@ -245,6 +250,30 @@ def _rules(link: MavlinkLink, numbering: Firmware, wanted: Firmware | None) -> V
     return rules
 
 
+def _fence_room(
+    link: MavlinkLink, rules: VerifyRules, mission: Mission, timing: Timing
+) -> VerifyRules:
+    """ArduPilot's rules with the fence storage of this vehicle: asked for (BRD_SD_FENCE,
+    the kB of fence storage on its SD card) only when the fence needs more than the
+    built-in area, since most fences fit and most vehicles keep it there."""
+    if not isinstance(rules, ArduPilotRules):
+        return rules
+    if ardupilot_fence_bytes(mission_fence_items(mission)) <= rules.fence_storage_bytes:
+        return rules
+    from mission_planner.link.params import NoParamProtocol, read_param
+
+    try:
+        sd_kb = read_param(link, "BRD_SD_FENCE", timing)
+    except (NoParamProtocol, TransferError) as exc:
+        log.info("BRD_SD_FENCE not read (%s): the fence storage is the built-in one", exc)
+        return rules
+    if sd_kb is None or not sd_kb > 0:
+        return rules
+    room = min(AP_FENCE_SD_MAX_BYTES, int(sd_kb) * 1024)
+    log.info("BRD_SD_FENCE %g: %d bytes of fence storage on the SD card", sd_kb, room)
+    return replace(rules, fence_storage_bytes=room)
+
+
 @dataclass(frozen=True, kw_only=True)
 class Upload:
     """What an upload did: the transfer's report, and the numbering it was sent in."""
@@ -291,7 +320,7 @@ def upload(
     wanted = Firmware(firmware) if firmware is not None else None
     # Bad items are bad input: refused before the vehicle is even looked for.
     check_sendable(mission.items)
-    check_sendable(fence_items(mission.fence_circles), what="geofence")
+    check_fence(mission)
     readiness = VehicleReadiness(session.timing)
     with connected(session, readiness) as link:
         hint = link.peer.firmware_hint if link.peer is not None else None
@@ -315,13 +344,14 @@ def upload(
                 ignore=ignore_params,
             )
         log.info("uploading %d items (%s numbering)", len(mission.items), target.value)
+        rules = _fence_room(link, _rules(link, target, wanted), mission, session.timing)
         report = upload_mission(
             link,
             mission.with_firmware(target),
             timing=session.timing,
             verify=verify,
             progress=progress,
-            rules=_rules(link, target, wanted),
+            rules=rules,
             readiness=readiness,
         )
     return Upload(report=report, firmware=target, renumbered=renumbered, params=checked)
@@ -334,7 +364,7 @@ def download(
     session: Session | None = None,
     progress: Progress | None = None,
 ) -> Mission:
-    """The vehicle's mission (and geofence circles, where it keeps them). `firmware`
+    """The vehicle's mission (and geofence polygons and circles, where it keeps them). `firmware`
     says how to number it (default: the vehicle's heartbeat, else ArduPilot). What an
     ArduPilot holds is written as it holds it: altitudes in whole centimetres."""
     session = _session(url, session)

@@ -39,6 +39,7 @@ from mission_planner.link.mavlink import (
 )
 from mission_planner.mission.model import (
     FenceCircle,
+    FencePolygon,
     Firmware,
     HomePosition,
     MavAutopilot,
@@ -53,6 +54,10 @@ from mission_planner.mission.model import (
 
 log = logging.getLogger(__name__)
 FENCE_CIRCLES = (MavCmd.NAV_FENCE_CIRCLE_INCLUSION, MavCmd.NAV_FENCE_CIRCLE_EXCLUSION)
+FENCE_POLYGONS = (
+    MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+    MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+)
 
 Progress = Callable[[int, int], None]  # (items done, items in total)
 
@@ -151,6 +156,17 @@ class VerifyMismatch(TransferError):
             f"verify failed: the {_list_name(mission_type)} read back from the vehicle "
             f"differs from the one uploaded: {shown}{more}"
         )
+
+
+class FenceRefused(UserError):
+    """A geofence the vehicle's firmware would refuse (a polygon of fewer than 3 vertices,
+    more vertices than ArduPilot counts in a byte, more than its fence storage holds):
+    refused before anything is sent, so the mission is not uploaded without its fence."""
+
+
+class MalformedFence(TransferError):
+    """The geofence read back is not a list of whole polygons and circles (a vertex count
+    that changes inside a polygon, a polygon cut short)."""
 
 
 def _list_name(mission_type: int) -> str:
@@ -613,7 +629,8 @@ def _ap_centimetres_u16(value: float) -> tuple[float, ...]:
 
 
 def _ap_fence_radius(value: float) -> tuple[float, ...]:
-    # write_fence: a radius within 0.001 above a whole number is stored as uint32.
+    # write_fence before ArduPilot 4.7: a radius within 0.001 above a whole number is stored
+    # as uint32 (4.7 stores every radius as the float32 sent, which matches as sent).
     if not math.isfinite(value):
         return ()
     if value - math.trunc(value) < 0.001:
@@ -760,6 +777,10 @@ class VerifyRules:
         """A read-back item as a file should keep it (ArduPilot: whole centimetres)."""
         return item
 
+    def check_fence_items(self, items: Sequence[MissionItem]) -> None:
+        """Raise `FenceRefused` for fence `items` (from `fence_items`) this firmware would
+        refuse; what every firmware refuses is `check_fence`'s, before any connection."""
+
     def differences(
         self, sent: Sequence[MissionItem], got: Sequence[MissionItem], *, mission_type: int
     ) -> list[str]:
@@ -810,7 +831,10 @@ class VerifyRules:
             key = f"param{i}"
             value = mine[key]
             yield key, _Field(key, value, keep.values(value), keep.how, angle=keep.angle)
-        degrees = position and sent.frame != MavFrame.MISSION
+        # A fence vertex or centre is a place whatever the firmware keeps of its frame.
+        fence = mission_type == MissionType.FENCE
+        place = position or (fence and sent.command in POSITION_COMMANDS)
+        degrees = place and sent.frame != MavFrame.MISSION
         show = _degrees_text if degrees else _int_text
         for key, name, keep in (("x", "latitude_deg", kept.x), ("y", "longitude_deg", kept.y)):
             value = mine[key]
@@ -932,6 +956,53 @@ _AP_FENCE: dict[int, _Keep] = {  # param1 of each fence item (AC_PolyFenceItem)
     _cmd("NAV_FENCE_CIRCLE_INCLUSION"): _AP_FENCE_RADIUS,
     _cmd("NAV_FENCE_CIRCLE_EXCLUSION"): _AP_FENCE_RADIUS,
 }  # fmt: skip
+# AC_PolyFence_loader.cpp (fence_storage_space_required, write_fence): the fence in
+# StorageManager's fence area, a 4-byte header, then per polygon a type and a count byte
+# and each vertex as two int32 (1e-7 degrees), per circle a type byte, its centre and a
+# float32 radius, per return point a type byte and its position. MissionItemProtocol_
+# Fence::max_items is the area's size / 8. The area: 672 bytes on boards with 16 kB of
+# storage or more (SITL, Pixhawk, Cube; StorageManager.cpp, the fixed-wing layout),
+# unless BRD_SD_FENCE moves the fence to a file on the SD card of that many kB.
+AP_FENCE_STORAGE_BYTES = 672
+AP_FENCE_HEADER_BYTES = 4
+AP_FENCE_POLYGON_BYTES = 2  # type and vertex count, then AP_FENCE_VERTEX_BYTES each
+AP_FENCE_VERTEX_BYTES = 8
+AP_FENCE_CIRCLE_BYTES = 13
+AP_FENCE_RETURN_POINT_BYTES = 9
+AP_FENCE_MAX_VERTICES = 255  # AC_PolyFenceItem::vertex_count is a uint8_t
+AP_FENCE_SD_MAX_BYTES = 0xFFFF  # StorageAccess::attach_file: MIN(0xFFFF, kB * 1024)
+
+
+def ardupilot_fence_bytes(items: Sequence[MissionItem]) -> int:
+    """The bytes of fence storage ArduPilot needs for fence `items` (whole polygons)."""
+    need = AP_FENCE_HEADER_BYTES
+    for run in _polygon_runs(items):
+        need += AP_FENCE_POLYGON_BYTES + AP_FENCE_VERTEX_BYTES * len(run)
+    for item in items:
+        if item.command in FENCE_CIRCLES:
+            need += AP_FENCE_CIRCLE_BYTES
+        elif item.command == MavCmd.NAV_FENCE_RETURN_POINT:
+            need += AP_FENCE_RETURN_POINT_BYTES
+    return need
+
+
+def _polygon_runs(items: Sequence[MissionItem]) -> list[tuple[MissionItem, ...]]:
+    """The polygons among fence `items`: runs of vertices of one command, each as long
+    as its first vertex's count says (or what is left of the list)."""
+    runs: list[tuple[MissionItem, ...]] = []
+    index = 0
+    while index < len(items):
+        item = items[index]
+        if item.command not in FENCE_POLYGONS:
+            index += 1
+            continue
+        count = max(1, int(item.param1)) if math.isfinite(item.param1) else 1
+        run = tuple(items[index : index + count])
+        runs.append(run)
+        index += len(run)
+    return runs
+
+
 # Location::relative_alt and terrain_alt: the frame a position reads back in.
 _AP_FRAME_BACK: dict[int, int] = {
     MavFrame.MISSION: MavFrame.GLOBAL,
@@ -954,10 +1025,40 @@ class ArduPilotRules(VerifyRules):
     `fixed_wing`: ArduPlane, whose NAV_WAYPOINT keeps other params than Copter's."""
 
     fixed_wing: bool = True
+    fence_storage_bytes: int = AP_FENCE_STORAGE_BYTES
     firmware: ClassVar[str] = "ArduPilot"
 
     def carries_position(self, command: int) -> bool:
         return command in ARDUPILOT_LOCATION_COMMANDS
+
+    def check_fence_items(self, items: Sequence[MissionItem]) -> None:
+        """What MissionItemProtocol_Fence and AC_PolyFence_loader refuse of a fence that
+        every firmware takes: a vertex count above 255 (INVALID_PARAM1: it is a byte), and
+        a fence larger than the fence storage (MAV_MISSION_NO_SPACE beyond
+        `fence_storage_bytes` / 8 items, else MAV_MISSION_ERROR, "Fence exceeds storage
+        size", after the last item)."""
+        for index, polygon in enumerate(_polygon_runs(items)):
+            if len(polygon) > AP_FENCE_MAX_VERTICES:
+                raise FenceRefused(
+                    f"{len(polygon)} vertices: ArduPilot keeps a polygon's vertex count in a "
+                    f"byte, so a polygon has at most {AP_FENCE_MAX_VERTICES} (it answers "
+                    "MAV_MISSION_INVALID_PARAM1); split it",
+                    field=f"geofence polygon {index}",
+                )
+        need = ardupilot_fence_bytes(items)
+        if need > self.fence_storage_bytes:
+            circles = sum(item.command in FENCE_CIRCLES for item in items)
+            polygons = _polygon_runs(items)
+            vertices = sum(len(run) for run in polygons)
+            raise FenceRefused(
+                f"{fence_shapes(circles, len(polygons), vertices)} need "
+                f"{need} bytes of ArduPilot's fence storage, and it holds "
+                f"{self.fence_storage_bytes} (AC_PolyFence_loader: 4 bytes, then 2 per "
+                "polygon and 8 per vertex, 13 per circle; the vehicle would refuse the fence "
+                'with MAV_MISSION_NO_SPACE or "Fence exceeds storage size"); use fewer '
+                "vertices",
+                field="geofence",
+            )
 
     def kept(self, item: MissionItem, mission_type: int) -> _Kept:
         if mission_type == MissionType.FENCE:
@@ -1110,23 +1211,84 @@ def compare_items(
 # Converting.
 
 
-def fence_items(circles: Sequence[FenceCircle]) -> tuple[MissionItem, ...]:
-    """Threat circles as MAV_CMD_NAV_FENCE_CIRCLE_* items (param1 radius), as QGC sends them."""
-    return tuple(
-        MissionItem(
-            seq=seq,
-            frame=MavFrame.GLOBAL,
-            command=(
-                MavCmd.NAV_FENCE_CIRCLE_INCLUSION
-                if circle.inclusion
-                else MavCmd.NAV_FENCE_CIRCLE_EXCLUSION
-            ),
-            param1=circle.radius_m,
-            latitude_deg=circle.latitude_deg,
-            longitude_deg=circle.longitude_deg,
-        )
-        for seq, circle in enumerate(circles)
+def fence_shapes(circles: int, polygons: int, vertices: int) -> str:
+    """`N geofence circles and M polygons (K vertices)`, for people."""
+
+    def count(n: int, one: str, many: str) -> str:
+        return f"{n} {one if n == 1 else many}"
+
+    return (
+        f"{count(circles, 'geofence circle', 'geofence circles')} and "
+        f"{count(polygons, 'polygon', 'polygons')} ({count(vertices, 'vertex', 'vertices')})"
     )
+
+
+def fence_items(
+    circles: Sequence[FenceCircle], polygons: Sequence[FencePolygon] = ()
+) -> tuple[MissionItem, ...]:
+    """The geofence as MAVLink fence items, in QGroundControl's order (GeoFenceManager::
+    sendToVehicle): each polygon as one MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION (or
+    _EXCLUSION) item per vertex, param1 its polygon's vertex count, the ring not closed
+    (the first vertex is not repeated); then each circle as a MAV_CMD_NAV_FENCE_CIRCLE_*
+    item, param1 its radius."""
+    items: list[MissionItem] = []
+    for polygon in polygons:
+        command = (
+            MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION
+            if polygon.inclusion
+            else MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION
+        )
+        for latitude_deg, longitude_deg in polygon.vertices:
+            items.append(
+                MissionItem(
+                    seq=len(items),
+                    frame=MavFrame.GLOBAL,
+                    command=command,
+                    param1=float(len(polygon.vertices)),
+                    latitude_deg=latitude_deg,
+                    longitude_deg=longitude_deg,
+                )
+            )
+    for circle in circles:
+        items.append(
+            MissionItem(
+                seq=len(items),
+                frame=MavFrame.GLOBAL,
+                command=(
+                    MavCmd.NAV_FENCE_CIRCLE_INCLUSION
+                    if circle.inclusion
+                    else MavCmd.NAV_FENCE_CIRCLE_EXCLUSION
+                ),
+                param1=circle.radius_m,
+                latitude_deg=circle.latitude_deg,
+                longitude_deg=circle.longitude_deg,
+            )
+        )
+    return tuple(items)
+
+
+def mission_fence_items(mission: Mission) -> tuple[MissionItem, ...]:
+    """`mission`'s geofence (its polygons, then its circles) as fence items."""
+    return fence_items(mission.fence_circles, mission.fence_polygons)
+
+
+def check_fence(mission: Mission) -> None:
+    """Refuse, before any connection, a geofence no firmware takes: a polygon of fewer than
+    3 vertices (ArduPilot's validate_fence, PX4's geofence check, QGC), a circle whose
+    radius is not above 0 (validate_fence: "Non-positive circle radius")."""
+    for index, polygon in enumerate(mission.fence_polygons):
+        if len(polygon.vertices) < 3:
+            raise FenceRefused(
+                f"{len(polygon.vertices)} vertices: a polygon needs at least 3",
+                field=f"geofence polygon {index}",
+            )
+    for index, circle in enumerate(mission.fence_circles):
+        if not circle.radius_m > 0:
+            raise FenceRefused(
+                f"radius {circle.radius_m:g} m: a circle's radius must be above 0",
+                field=f"geofence circle {index}",
+            )
+    check_sendable(mission_fence_items(mission), what="geofence")
 
 
 def fence_circles(items: Sequence[MissionItem]) -> tuple[FenceCircle, ...]:
@@ -1140,6 +1302,47 @@ def fence_circles(items: Sequence[MissionItem]) -> tuple[FenceCircle, ...]:
         for item in items
         if item.command in FENCE_CIRCLES
     )
+
+
+def fence_polygons(items: Sequence[MissionItem]) -> tuple[FencePolygon, ...]:
+    """The polygons of a geofence read back: consecutive vertices of one command, as many
+    as their param1 says, as QGroundControl's GeoFenceManager rebuilds them. Raises
+    `MalformedFence` for a list that is not whole polygons: a count below 3 or that
+    changes inside a polygon, a vertex of the other kind, a polygon cut short."""
+    polygons: list[FencePolygon] = []
+    index = 0
+    while index < len(items):
+        first = items[index]
+        if first.command not in FENCE_POLYGONS:
+            index += 1
+            continue
+        count = first.param1
+        if not (math.isfinite(count) and count == int(count) and count >= 3):
+            raise MalformedFence(
+                f"geofence item {first.seq} starts a polygon of {_number(count)} vertices: "
+                "a polygon needs a whole number of at least 3"
+            )
+        run = items[index : index + int(count)]
+        for item in run:
+            if item.command != first.command or item.param1 != count:
+                raise MalformedFence(
+                    f"geofence item {item.seq} ({command_name(item.command)}, count "
+                    f"{_number(item.param1)}) is inside the polygon of {int(count)} "
+                    f"{command_name(first.command)} vertices that starts at item {first.seq}"
+                )
+        if len(run) < count:
+            raise MalformedFence(
+                f"the polygon of {int(count)} vertices that starts at geofence item "
+                f"{first.seq} has only {len(run)}: the list ends"
+            )
+        polygons.append(
+            FencePolygon(
+                vertices=tuple((item.latitude_deg, item.longitude_deg) for item in run),
+                inclusion=first.command == MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+            )
+        )
+        index += len(run)
+    return tuple(polygons)
 
 
 # Commands whose latitude, longitude and altitude are a place to fly to or keep out of:
@@ -1195,12 +1398,21 @@ class UploadReport:
     verified: bool
     fence: str  # "none", "uploaded", "verified", or why it was skipped
     notes: tuple[str, ...] = ()
+    fence_circles: int = 0
+    fence_polygons: int = 0
+    fence_vertices: int = 0  # of the polygons
 
     def summary(self) -> str:
         checked = ", verified" if self.verified else " (not verified)"
         tries = f" in {self.attempts} attempts" if self.attempts > 1 else ""
         fence = "" if self.fence == "none" else f"; geofence {self.fence}"
+        if self.fence in ("uploaded", "verified"):
+            fence += f": {self.fence_shapes()}"
         return f"uploaded {self.items} mission items{checked}{tries}{fence}"
+
+    def fence_shapes(self) -> str:
+        """`N geofence circles and M polygons (K vertices)`."""
+        return fence_shapes(self.fence_circles, self.fence_polygons, self.fence_vertices)
 
 
 class _Heard:
@@ -1412,8 +1624,10 @@ def upload_mission(
     rules: VerifyRules | None = None,
     readiness: Readiness | None = None,
 ) -> UploadReport:
-    """Upload the mission, then its threat circles as a geofence where the vehicle takes
-    one (MAV_MISSION_UNSUPPORTED for the fence is reported, not fatal).
+    """Upload the mission, then its geofence (polygons and circles, `fence_items`) where
+    the vehicle takes one (MAV_MISSION_UNSUPPORTED for the fence is reported, not fatal).
+    A fence the firmware would refuse (`check_fence`, `VerifyRules.check_fence_items`)
+    raises `FenceRefused` before anything is sent.
 
     `rules`: what the vehicle's firmware keeps of each item, which verify compares by and
     which shapes what is sent (default: MAVLink's own, with the mission's numbering).
@@ -1422,10 +1636,10 @@ def upload_mission(
         rules = verify_rules(autopilot=None, mav_type=None, numbering=mission.firmware)
     items = tuple(rules.to_send(item, MissionType.MISSION) for item in mission.items)
     check_sendable(items)
-    fence = tuple(
-        rules.to_send(item, MissionType.FENCE) for item in fence_items(mission.fence_circles)
-    )
+    check_fence(mission)
+    fence = tuple(rules.to_send(item, MissionType.FENCE) for item in mission_fence_items(mission))
     check_sendable(fence, what="geofence")
+    rules.check_fence_items(fence)
     notes: list[str] = []
     attempts = _send_list(
         link,
@@ -1466,6 +1680,9 @@ def upload_mission(
         verified=verify,
         fence=fence_state,
         notes=tuple(notes),
+        fence_circles=len(mission.fence_circles),
+        fence_polygons=len(mission.fence_polygons),
+        fence_vertices=sum(len(polygon.vertices) for polygon in mission.fence_polygons),
     )
 
 
@@ -1483,7 +1700,8 @@ def download_mission(
     progress: Progress | None = None,
     rules: VerifyRules | None = None,
 ) -> Mission:
-    """The vehicle's mission (and geofence circles, where it keeps them) as a `Mission`.
+    """The vehicle's mission (and geofence polygons and circles, where it keeps them) as
+    a `Mission`; a geofence that is not whole polygons raises `MalformedFence`.
 
     ArduPilot: seq 0 is the vehicle's home and becomes `planned_home`. PX4: the first
     item with a position stands in for home, since the mission does not carry one.
@@ -1497,16 +1715,20 @@ def download_mission(
             link, mission_type=MissionType.MISSION, timing=timing, progress=progress
         )
     )
-    circles: tuple[FenceCircle, ...] = ()
+    fence: tuple[MissionItem, ...] = ()
     # Many vehicles keep no geofence list; the mission is what was asked for.
     with contextlib.suppress(MissionRefused, TransferTimeout):
-        circles = fence_circles(
-            _download_with_restarts(link, mission_type=MissionType.FENCE, timing=timing)
-        )
+        fence = _download_with_restarts(link, mission_type=MissionType.FENCE, timing=timing)
     if not items and firmware == Firmware.ARDUPILOT:
         raise TransferError("the vehicle holds no mission (MISSION_COUNT 0)")
     home = _home_of(items, firmware)
-    return Mission(items=items, planned_home=home, firmware=firmware, fence_circles=circles)
+    return Mission(
+        items=items,
+        planned_home=home,
+        firmware=firmware,
+        fence_circles=fence_circles(fence),
+        fence_polygons=fence_polygons(fence),
+    )
 
 
 def _home_of(items: Sequence[MissionItem], firmware: Firmware) -> HomePosition:

@@ -55,7 +55,7 @@ _ALT_KEYS = ("AltitudeMode", "Altitude", "AMSLAltAboveTerrain")
 class PlanFile:
     """What a `.plan` holds that we can represent, and what we could not.
 
-    `unsupported` names parts left out (complex items, polygon fences): a mission read
+    `unsupported` names parts left out (complex items): a mission read
     without them is not the mission in the file. `notes` are facts worth telling a reader.
     """
 
