@@ -17,6 +17,7 @@ from flightsim.control import AttitudeGains, TecsGains
 from flightsim.envelope import check_envelope
 from flightsim.guidance import L1Gains
 from mission_planner.errors import ScenarioError
+from mission_planner.path.ending import TURN_EFFICIENCY
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.sections import SimulationSpec
 
@@ -42,7 +43,7 @@ class Airframe:
     # the paper variant's corners, flown up to 8.1 m off the path (p95 4.2 m), need 0.75
     # to be met (docs/flightsim.md, "Calibration against the firmware"). The prediction must
     # not be optimistic, so the flight assumes the worst measured.
-    turn_efficiency: float = 0.75
+    turn_efficiency: float = TURN_EFFICIENCY  # 0.75, shared with the loiter check
 
 
 C172P = Airframe(

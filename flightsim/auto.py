@@ -1,8 +1,10 @@
-"""The whole flight as ArduPlane flies it: from the armed vehicle on the runway (when the
-mission takes off) through the take-off, the transit to the first waypoint, the legs and
-the ending, steered by `flightsim.autopilot.AutoMode` (the firmware's AUTO logic, L1 and
-TECS shaping) over JSBSim, whose ground is kept at the scenario's terrain under the
-aircraft. A mission without NAV_TAKEOFF starts airborne at its first waypoint, as before.
+"""The whole flight as the autopilot flies it: from the armed vehicle on the runway (when
+the mission takes off) through the take-off, the transit to the first waypoint, the legs
+and the ending, steered by the firmware's mission model over JSBSim, whose ground is kept
+at the scenario's terrain under the aircraft: `flightsim.autopilot.AutoMode` (ArduPlane's
+AUTO: L1, TECS shaping) or `flightsim.px4.Px4Mode` (PX4's mission: NPFG, Navigator's
+acceptance, TECS's reference), chosen by `simulation.guidance` (`auto`: the mission's
+firmware). A mission without NAV_TAKEOFF starts airborne at its first waypoint.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import numpy as np
 
 from flightsim.aircraft import FT, JSBSimAircraft
 from flightsim.airframes import Airframe
-from flightsim.autopilot import PHASES, AutoMode, AutopilotParams
+from flightsim.autopilot import PHASES, AutoMode, AutopilotParams, ModeParams
 from flightsim.control import AttitudeController, Tecs
 from flightsim.fly import (
     LOG_COLUMNS,
@@ -30,9 +32,10 @@ from flightsim.fly import (
     resolved_model,
     sample_row,
 )
+from flightsim.px4 import Px4Mode, Px4Params
 from flightsim.route import NavPlan, nav_plan, route_from_mission
 from flightsim.settings import SimulationSpec
-from mission_planner.mission.model import Mission
+from mission_planner.mission.model import Firmware, MavCmd, Mission
 from mission_planner.mission.params import tas_from_eas
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.terrain import Terrain
@@ -46,6 +49,30 @@ LIFTOFF_M = 3.0
 ROTATE_FRACTION = 0.6
 STEER_GAIN = 1.0  # nose-wheel command per radian of heading error
 FIRST_LEG_MIN_M = 50.0  # closer than this, home and the first waypoint share a point
+_ENDINGS = {
+    MavCmd.NAV_LOITER_UNLIM,
+    MavCmd.NAV_LOITER_TURNS,
+    MavCmd.NAV_LOITER_TIME,
+    MavCmd.NAV_LOITER_TO_ALT,
+    MavCmd.NAV_RETURN_TO_LAUNCH,
+    MavCmd.NAV_LAND,
+}
+
+
+def flight_guidance(mission: Mission, spec: SimulationSpec) -> str:
+    """The firmware model a mission is flown with: `simulation.guidance`, where `auto` is
+    the mission's own firmware (a PX4 export flown as PX4, an ArduPilot one as ArduPlane)."""
+    if spec.guidance == "auto":
+        return "px4" if mission.firmware is Firmware.PX4 else "arduplane"
+    if spec.guidance not in ("arduplane", "px4"):
+        raise ValueError(f"the whole flight has no {spec.guidance!r} model")
+    return spec.guidance
+
+
+def ends_with_return(mission: Mission) -> bool:
+    """Whether the mission's first ending item is NAV_RETURN_TO_LAUNCH."""
+    ending = next((i for i in mission.mission_items if i.command in _ENDINGS), None)
+    return ending is not None and ending.command == MavCmd.NAV_RETURN_TO_LAUNCH
 
 
 def default_runway_heading_deg(plan: NavPlan) -> float:
@@ -62,7 +89,8 @@ def default_runway_heading_deg(plan: NavPlan) -> float:
 
 
 class AutoFlight:
-    """A mission flown by the ArduPlane AUTO model. `step()` advances one control period."""
+    """A mission flown by a firmware's mission model (ArduPlane's AUTO or PX4's mission,
+    `flight_guidance`). `step()` advances one control period."""
 
     def __init__(
         self,
@@ -71,15 +99,23 @@ class AutoFlight:
         spec: SimulationSpec,
         *,
         runway_heading_deg: float | None = None,
-        params: AutopilotParams | None = None,
+        params: AutopilotParams | Px4Params | None = None,
         airframe: Airframe | None = None,
     ) -> None:
         self.spec = spec
+        self.guidance = flight_guidance(mission, spec)
         self.scenario = scenario
         self.plan = plan = nav_plan(mission, scenario)
         self.route = route = route_from_mission(mission, scenario)
         self.path = guidance_path(route, scenario)
-        self.params = p = params or AutopilotParams.for_mission(mission, scenario)
+        p: ModeParams
+        if params is not None:
+            p = params
+        elif self.guidance == "px4":
+            p = Px4Params.for_mission(mission, scenario)
+        else:
+            p = AutopilotParams.for_mission(mission, scenario)
+        self.params = p
         self.terrain = Terrain.of(scenario)
         vehicle = scenario.vehicle
         self.cruise_eas = plan.cruise_eas_m_s
@@ -150,12 +186,33 @@ class AutoFlight:
                 seed=spec.seed,
             )
             self.airborne = True
-        self.auto = AutoMode(
-            commands=commands,
-            params=p,
-            home_m=(hx, hy, home_z),
-            runway_heading_rad=math.radians(aircraft_heading),
-            cruise_eas_m_s=self.cruise_eas or vehicle.cruise_speed_m_s,
+        self.auto: AutoMode | Px4Mode
+        home = (hx, hy, home_z)
+        runway = math.radians(aircraft_heading)
+        cruise = self.cruise_eas or vehicle.cruise_speed_m_s
+        if isinstance(p, Px4Params):
+            self.auto = Px4Mode(
+                commands=commands,
+                params=p,
+                home_m=home,
+                runway_heading_rad=runway,
+                cruise_eas_m_s=cruise,
+                returns=ends_with_return(mission),
+            )
+        else:
+            assert isinstance(p, AutopilotParams)
+            self.auto = AutoMode(
+                commands=commands,
+                params=p,
+                home_m=home,
+                runway_heading_rad=runway,
+                cruise_eas_m_s=cruise,
+            )
+        # The steady wind (north, east), which the firmware's own estimate would give.
+        towards = math.radians(spec.wind_from_deg + 180.0)
+        self._wind_ne = (
+            spec.wind_speed_m_s * math.cos(towards),
+            spec.wind_speed_m_s * math.sin(towards),
         )
         if not self.takes_off:
             self.auto.prev = (float(pts[0, 0]), float(pts[0, 1]), float(pts[0, 2]))
@@ -275,6 +332,7 @@ class AutoFlight:
             airborne=self.airborne,
             eas2tas=eas2tas,
             dt=self.dt_s,
+            wind_ne=self._wind_ne,
         )
         for seq in demand.reached:
             index = self._seq_index.get(seq)
@@ -300,7 +358,11 @@ class AutoFlight:
             accel_along_m_s2=accel_along,
             height_demand_m=h if underspeed else demand.height_m,
             climb_feedforward_m_s=0.0 if underspeed else demand.climb_feedforward_m_s,
-            speed_demand_m_s=self._tas(h),
+            speed_demand_m_s=(
+                self._tas(h)
+                if demand.speed_eas_m_s is None
+                else max(tas_from_eas(demand.speed_eas_m_s, h), self.min_climb_speed)
+            ),
             bank_rad=s[6],
         )
         # An airframe that slips turns with only a share of the acceleration its bank
@@ -351,7 +413,13 @@ class AutoFlight:
         centre = auto.loiter_centre_m
         checked = None
         if auto.ending_kind == "loiter" and loiter is not None:
-            checked = loiter.radius_m or abs(self.params.loiter_radius_m)
+            # The radius the ending checks held clear: the item's as ArduPlane flies it.
+            from mission_planner.path.ending import loiter_radii
+
+            exported = loiter.radius_m or abs(self.params.loiter_radius_m)
+            checked = loiter_radii(
+                self.scenario, exported, loiter.z_m, airspeed_eas_m_s=self.cruise_eas
+            ).flown_m
         return EndingFlown(
             kind=auto.ending_kind,
             center_m=centre,
@@ -377,7 +445,7 @@ class AutoFlight:
             spec=self.spec,
             aircraft=self.model,
             trim=self.trim,
-            guidance="arduplane",
+            guidance=self.guidance,
             takeoff_heading_deg=self.runway_heading_deg if self.takes_off else None,
             ending=self.ending(),
             home_m=self.plan.home_m,
@@ -390,10 +458,11 @@ def fly_auto(
     spec: SimulationSpec,
     *,
     runway_heading_deg: float | None = None,
-    params: AutopilotParams | None = None,
+    params: AutopilotParams | Px4Params | None = None,
     airframe: Airframe | None = None,
 ) -> FlightLog:
-    """Fly `mission` as ArduPlane's AUTO mode would, from the runway to the ending."""
+    """Fly `mission` as its autopilot would (`flight_guidance`: ArduPlane's AUTO or PX4's
+    mission), from the runway to the ending."""
     started = time.perf_counter()
     flight = AutoFlight(
         mission,

@@ -26,10 +26,11 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Generic, Literal, Protocol, TypeVar
 
 from mission_planner.mission.model import Mission
 from mission_planner.mission.params import mission_needs, needs_as_values
+from mission_planner.path.ending import commanded_loiter_radius_m
 from mission_planner.planning.scenario import Scenario
 
 G = 9.80665
@@ -146,14 +147,14 @@ def turn_distance(
 def loiter_radius(
     params: AutopilotParams, radius_m: float, eas2tas: float, airspeed_eas_m_s: float
 ) -> float:
-    """The radius ArduPlane flies for a loiter of `radius_m` at this altitude and speed."""
-    bank = min(max(params.loiter_bank_deg, 0.0), 89.0)
-    if bank <= 0.0 or airspeed_eas_m_s <= 0.0:
-        return radius_m * eas2tas**2
-    sea_level = airspeed_eas_m_s**2 / (G * math.tan(math.radians(bank)))
-    if sea_level > radius_m:
-        return radius_m * eas2tas**2
-    return max(sea_level * eas2tas**2, radius_m)
+    """The radius ArduPlane flies for a loiter of `radius_m` at this altitude and speed
+    (`mission_planner.path.ending.commanded_loiter_radius_m`, which the checks use)."""
+    return commanded_loiter_radius_m(
+        radius_m,
+        eas2tas=eas2tas,
+        airspeed_eas_m_s=airspeed_eas_m_s,
+        loiter_bank_deg=params.loiter_bank_deg,
+    )
 
 
 @dataclass
@@ -327,19 +328,54 @@ class AutoDemand:
     min_pitch_rad: float
     on_ground_steer: float | None  # heading error (rad) to steer on the runway
     reached: tuple[int, ...]  # mission seqs reached this period
+    speed_eas_m_s: float | None = None  # an airspeed of its own (None: the cruise speed)
+
+
+class ModeParams(Protocol):
+    """What the flight and the sequencer read of a firmware's parameters, whichever it is
+    (`AutopilotParams` for ArduPlane, `flightsim.px4.Px4Params` for PX4)."""
+
+    @property
+    def roll_limit_deg(self) -> float: ...
+    @property
+    def level_roll_limit_deg(self) -> float: ...
+    @property
+    def loiter_radius_m(self) -> float: ...
+    @property
+    def tecs_time_const_s(self) -> float: ...
+    @property
+    def tecs_climb_max_m_s(self) -> float: ...
+    @property
+    def tecs_sink_max_m_s(self) -> float: ...
+    @property
+    def pitch_max_deg(self) -> float: ...
+    @property
+    def rotate_speed_m_s(self) -> float: ...
+
+
+class HeightShaping(Protocol):
+    """A firmware's shaping of the height it demands: (height, climb feed-forward)."""
+
+    def reset(self, height_m: float) -> None: ...
+    def update(self, demand_m: float, dt: float) -> tuple[float, float]: ...
+
+
+P = TypeVar("P", bound=ModeParams)
 
 
 @dataclass
-class AutoMode:
-    """The mission's navigation commands run one after another, as ArduPlane runs them."""
+class NavMode(Generic[P]):
+    """The mission's navigation commands run one after another: the sequence, the phases,
+    the loiter's measured turns. What a firmware does differently (steering, acceptance,
+    the height demanded, the end of the mission) is in the hooks a subclass fills in:
+    `AutoMode` for ArduPlane, `flightsim.px4.Px4Mode` for PX4."""
 
     commands: tuple[NavCommand, ...]
-    params: AutopilotParams
+    params: P
     home_m: tuple[float, float, float]
     runway_heading_rad: float
     cruise_eas_m_s: float
-    l1: L1Controller = field(init=False)
-    height: HeightDemand = field(init=False)
+    height: HeightShaping = field(init=False)
     index: int = 0
     prev: tuple[float, float, float] = (0.0, 0.0, 0.0)  # x east, y north, z AMSL
     crosstrack: bool = True
@@ -355,15 +391,77 @@ class AutoMode:
     rtl_target: NavCommand | None = None
     first_waypoint: int | None = None
     last_waypoint: int | None = None
+    wind_ne: tuple[float, float] = (0.0, 0.0)  # this period's wind, north-east m/s
 
     def __post_init__(self) -> None:
-        self.l1 = L1Controller(self.params)
-        self.height = HeightDemand(self.params)
         waypoints = [i for i, c in enumerate(self.commands) if c.kind == "waypoint"]
         self.first_waypoint = waypoints[0] if waypoints else None
         self.last_waypoint = waypoints[-1] if waypoints else None
         first = self.commands[0] if self.commands else None
         self.phase = "takeoff" if first is not None and first.kind == "takeoff" else "legs"
+
+    # -- what a firmware model fills in ------------------------------------------------
+
+    def _steer_waypoint(
+        self,
+        a: tuple[float, float],
+        b: tuple[float, float],
+        pos: tuple[float, float],
+        vel: tuple[float, float],
+        yaw: float,
+        dt: float,
+    ) -> float:
+        """Lateral acceleration (m/s^2, + right) along the line a -> b (north-east)."""
+        raise NotImplementedError
+
+    def _steer_loiter(
+        self,
+        centre: tuple[float, float],
+        radius_m: float,
+        clockwise: bool,
+        pos: tuple[float, float],
+        vel: tuple[float, float],
+        yaw: float,
+    ) -> float:
+        raise NotImplementedError
+
+    def _steer_takeoff(
+        self, pos: tuple[float, float], vel: tuple[float, float], yaw: float, speed: float
+    ) -> float:
+        """The climb-out's steering along the runway heading."""
+        raise NotImplementedError
+
+    def _on_circle(self) -> bool:
+        raise NotImplementedError
+
+    def _takeoff_min_pitch_rad(self, target: NavCommand) -> float:
+        raise NotImplementedError
+
+    def _fly_waypoint(
+        self,
+        target: NavCommand,
+        here: tuple[float, float, float],
+        vel: tuple[float, float],
+        yaw: float,
+        eas2tas: float,
+        dt: float,
+        reached: list[int],
+    ) -> tuple[float, float]:
+        """(lateral acceleration, height demand) towards a waypoint; `_reach_waypoint`
+        once the firmware counts it reached."""
+        raise NotImplementedError
+
+    def _height_along(self, target: NavCommand, x: float, y: float) -> float:
+        """The height demanded on the way to `target` (before the TECS shaping)."""
+        raise NotImplementedError
+
+    def _loiter_radius(self, target: NavCommand, eas2tas: float) -> float:
+        """The radius the firmware flies for this loiter (or RTL circle)."""
+        raise NotImplementedError
+
+    def _mission_complete(self, position: tuple[float, float, float]) -> None:
+        """What the firmware does when the last command is done."""
+        raise NotImplementedError
 
     # -- helpers -----------------------------------------------------------------------
 
@@ -373,16 +471,15 @@ class AutoMode:
             return self.rtl_target
         return self.commands[self.index] if self.index < len(self.commands) else None
 
-    def _turn_angle_deg(self) -> float:
-        """The turn at the waypoint being flown to: the bearing change to the next leg
-        (90 degrees when the next command is not a waypoint, as the firmware assumes)."""
-        here = self.commands[self.index]
-        following = self.commands[self.index + 1] if self.index + 1 < len(self.commands) else None
-        if following is None or following.kind != "waypoint":
-            return 90.0
-        b1 = math.atan2(here.x_m - self.prev[0], here.y_m - self.prev[1])
-        b2 = math.atan2(following.x_m - here.x_m, following.y_m - here.y_m)
-        return math.degrees(abs(_wrap_pi(b2 - b1)))
+    def _reach_waypoint(
+        self, target: NavCommand, position: tuple[float, float, float], reached: list[int]
+    ) -> None:
+        reached.append(target.seq)
+        if self.index == self.last_waypoint:
+            self.phase = "ending"
+        elif self.phase == "transit" or self.index == self.first_waypoint:
+            self.phase = "legs"
+        self._advance(position)
 
     def _advance(self, position: tuple[float, float, float]) -> None:
         done = self.commands[self.index]
@@ -396,25 +493,15 @@ class AutoMode:
         if self.index == self.first_waypoint and self.phase == "takeoff":
             self.phase = "transit"
         if self.index >= len(self.commands):
-            self._start_rtl(position)  # ArduPlane: mission complete, changing mode to RTL
+            self._mission_complete(position)
 
-    def _start_rtl(self, position: tuple[float, float, float]) -> None:
-        p = self.params
-        altitude = position[2] if p.rtl_altitude_m < 0 else self.home_m[2] + p.rtl_altitude_m
-        radius = abs(p.rtl_radius_m) if p.rtl_radius_m != 0 else abs(p.loiter_radius_m)
-        clockwise = (p.rtl_radius_m if p.rtl_radius_m != 0 else p.loiter_radius_m) >= 0
-        self.rtl_target = NavCommand(
-            kind="rtl",
-            seq=-1,
-            x_m=self.home_m[0],
-            y_m=self.home_m[1],
-            z_m=altitude,
-            radius_m=radius,
-            clockwise=clockwise,
-        )
+    def _begin_ending(
+        self, target: NavCommand, kind: str, position: tuple[float, float, float]
+    ) -> None:
+        self.rtl_target = target
         self.prev = position
         self.phase = "ending"
-        self.ending_kind = "rtl"
+        self.ending_kind = kind
         self._reset_loiter()
 
     def _reset_loiter(self) -> None:
@@ -422,18 +509,6 @@ class AutoMode:
         self._last_angle = None
         self.flown_radius_samples = []
         self.widest_m = 0.0
-
-    def _height_along(self, target: NavCommand, x: float, y: float) -> float:
-        """The firmware's glide slope: the altitude moved from the previous waypoint's
-        towards the target's in proportion to the along-track distance; a change smaller
-        than ALT_SLOPE_MIN is not sloped: the target's altitude is demanded at once."""
-        ax, ay = target.x_m - self.prev[0], target.y_m - self.prev[1]
-        length2 = ax * ax + ay * ay
-        if length2 < 1.0 or abs(target.z_m - self.prev[2]) < self.params.alt_slope_min_m:
-            return target.z_m
-        t = ((x - self.prev[0]) * ax + (y - self.prev[1]) * ay) / length2
-        t = min(max(t, 0.0), 1.0)
-        return self.prev[2] + t * (target.z_m - self.prev[2])
 
     # -- one control period ------------------------------------------------------------
 
@@ -450,7 +525,9 @@ class AutoMode:
         airborne: bool,
         eas2tas: float,
         dt: float,
+        wind_ne: tuple[float, float] = (0.0, 0.0),
     ) -> AutoDemand:
+        self.wind_ne = wind_ne
         reached: list[int] = []
         pos_ne, vel_ne = (y, x), (v_north, v_east)
         ground_speed = math.hypot(v_east, v_north)
@@ -464,8 +541,8 @@ class AutoMode:
             self.done = True
         elif target.kind == "takeoff":
             takeoff = True
-            min_pitch = math.radians(target.pitch_deg or 4.0)
-            lat_acc = self.l1.heading_hold(self.runway_heading_rad, yaw, ground_speed)
+            min_pitch = self._takeoff_min_pitch_rad(target)
+            lat_acc = self._steer_takeoff(pos_ne, vel_ne, yaw, ground_speed)
             if not airborne:
                 steer = _wrap_pi(self.runway_heading_rad - yaw)
             height_dem = target.z_m
@@ -474,42 +551,25 @@ class AutoMode:
                 self._advance((x, y, z))
                 self.height.reset(z)
         elif target.kind == "waypoint":
-            a = (self.prev[1], self.prev[0]) if self.crosstrack else pos_ne
-            b = (target.y_m, target.x_m)
-            lat_acc = self.l1.waypoint(a, b, pos_ne, vel_ne, yaw, dt)
-            height_dem = self._height_along(target, x, y)
-            distance = math.hypot(target.x_m - x, target.y_m - y)
-            accept = target.accept_m or turn_distance(
-                self.params, eas2tas, ground_speed, self._turn_angle_deg()
+            lat_acc, height_dem = self._fly_waypoint(
+                target, (x, y, z), vel_ne, yaw, eas2tas, dt, reached
             )
-            # Past the finish line: the perpendicular to the leg through the waypoint.
-            ax, ay = target.x_m - self.prev[0], target.y_m - self.prev[1]
-            past = (x - target.x_m) * ax + (y - target.y_m) * ay >= 0.0 and ax * ax + ay * ay > 0
-            if distance <= accept or past:
-                reached.append(target.seq)
-                if self.index == self.last_waypoint:
-                    self.phase = "ending"
-                elif self.phase == "transit" or self.index == self.first_waypoint:
-                    self.phase = "legs"
-                self._advance((x, y, z))
         else:  # loiter, rtl, land
             self.phase = "ending"
             self.ending_kind = self.ending_kind or target.kind
             if target.kind == "land":
                 # Fly the approach to the land point; the flare and touchdown are not flown.
                 a = (self.prev[1], self.prev[0])
-                lat_acc = self.l1.waypoint(a, (target.y_m, target.x_m), pos_ne, vel_ne, yaw, dt)
+                lat_acc = self._steer_waypoint(a, (target.y_m, target.x_m), pos_ne, vel_ne, yaw, dt)
                 height_dem = self._height_along(target, x, y)
                 if math.hypot(target.x_m - x, target.y_m - y) < 2.0 * ground_speed:
                     reached.append(target.seq)
                     self.done = True
             else:
-                eas = self.cruise_eas_m_s
-                nominal = target.radius_m or abs(self.params.loiter_radius_m)
-                radius = loiter_radius(self.params, nominal, eas2tas, eas)
+                radius = self._loiter_radius(target, eas2tas)
                 self.loiter_radius_m = radius
                 self.loiter_centre_m = (target.x_m, target.y_m)
-                lat_acc = self.l1.loiter(
+                lat_acc = self._steer_loiter(
                     (target.y_m, target.x_m), radius, target.clockwise, pos_ne, vel_ne, yaw
                 )
                 height_dem = (
@@ -537,11 +597,16 @@ class AutoMode:
             min_pitch_rad=min_pitch,
             on_ground_steer=steer,
             reached=tuple(reached),
+            speed_eas_m_s=self._speed_eas(takeoff),
         )
+
+    def _speed_eas(self, takeoff: bool) -> float | None:
+        """An airspeed to fly other than the cruise speed (None: the cruise speed)."""
+        return None
 
     def _sweep(self, x: float, y: float, target: NavCommand) -> None:
         """Angle flown round the centre once on the circle, and the radius flown there."""
-        if not self.l1.on_circle and self._last_angle is None:
+        if not self._on_circle() and self._last_angle is None:
             return
         angle = math.atan2(y - target.y_m, x - target.x_m)
         if self._last_angle is not None:
@@ -551,3 +616,122 @@ class AutoMode:
         self.widest_m = max(self.widest_m, distance)
         if self.loiter_swept_rad >= 2.0 * math.pi * SETTLE_TURNS:
             self.flown_radius_samples.append(distance)
+
+
+@dataclass
+class AutoMode(NavMode[AutopilotParams]):
+    """The mission's navigation commands run one after another, as ArduPlane runs them."""
+
+    l1: L1Controller = field(init=False)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self.l1 = L1Controller(self.params)
+        self.height = HeightDemand(self.params)
+
+    def _steer_waypoint(
+        self,
+        a: tuple[float, float],
+        b: tuple[float, float],
+        pos: tuple[float, float],
+        vel: tuple[float, float],
+        yaw: float,
+        dt: float,
+    ) -> float:
+        return self.l1.waypoint(a, b, pos, vel, yaw, dt)
+
+    def _steer_loiter(
+        self,
+        centre: tuple[float, float],
+        radius_m: float,
+        clockwise: bool,
+        pos: tuple[float, float],
+        vel: tuple[float, float],
+        yaw: float,
+    ) -> float:
+        return self.l1.loiter(centre, radius_m, clockwise, pos, vel, yaw)
+
+    def _steer_takeoff(
+        self, pos: tuple[float, float], vel: tuple[float, float], yaw: float, speed: float
+    ) -> float:
+        return self.l1.heading_hold(self.runway_heading_rad, yaw, speed)
+
+    def _on_circle(self) -> bool:
+        return self.l1.on_circle
+
+    def _takeoff_min_pitch_rad(self, target: NavCommand) -> float:
+        return math.radians(target.pitch_deg or 4.0)
+
+    def _turn_angle_deg(self) -> float:
+        """The turn at the waypoint being flown to: the bearing change to the next leg
+        (90 degrees when the next command is not a waypoint, as the firmware assumes)."""
+        here = self.commands[self.index]
+        following = self.commands[self.index + 1] if self.index + 1 < len(self.commands) else None
+        if following is None or following.kind != "waypoint":
+            return 90.0
+        b1 = math.atan2(here.x_m - self.prev[0], here.y_m - self.prev[1])
+        b2 = math.atan2(following.x_m - here.x_m, following.y_m - here.y_m)
+        return math.degrees(abs(_wrap_pi(b2 - b1)))
+
+    def _fly_waypoint(
+        self,
+        target: NavCommand,
+        here: tuple[float, float, float],
+        vel: tuple[float, float],
+        yaw: float,
+        eas2tas: float,
+        dt: float,
+        reached: list[int],
+    ) -> tuple[float, float]:
+        x, y, _ = here
+        pos_ne = (y, x)
+        ground_speed = math.hypot(*vel)
+        a = (self.prev[1], self.prev[0]) if self.crosstrack else pos_ne
+        b = (target.y_m, target.x_m)
+        lat_acc = self.l1.waypoint(a, b, pos_ne, vel, yaw, dt)
+        height_dem = self._height_along(target, x, y)
+        distance = math.hypot(target.x_m - x, target.y_m - y)
+        accept = target.accept_m or turn_distance(
+            self.params, eas2tas, ground_speed, self._turn_angle_deg()
+        )
+        # Past the finish line: the perpendicular to the leg through the waypoint.
+        ax, ay = target.x_m - self.prev[0], target.y_m - self.prev[1]
+        past = (x - target.x_m) * ax + (y - target.y_m) * ay >= 0.0 and ax * ax + ay * ay > 0
+        if distance <= accept or past:
+            self._reach_waypoint(target, here, reached)
+        return lat_acc, height_dem
+
+    def _loiter_radius(self, target: NavCommand, eas2tas: float) -> float:
+        nominal = target.radius_m or abs(self.params.loiter_radius_m)
+        return loiter_radius(self.params, nominal, eas2tas, self.cruise_eas_m_s)
+
+    def _mission_complete(self, position: tuple[float, float, float]) -> None:
+        self._start_rtl(position)  # ArduPlane: mission complete, changing mode to RTL
+
+    def _start_rtl(self, position: tuple[float, float, float]) -> None:
+        p = self.params
+        altitude = position[2] if p.rtl_altitude_m < 0 else self.home_m[2] + p.rtl_altitude_m
+        radius = abs(p.rtl_radius_m) if p.rtl_radius_m != 0 else abs(p.loiter_radius_m)
+        clockwise = (p.rtl_radius_m if p.rtl_radius_m != 0 else p.loiter_radius_m) >= 0
+        target = NavCommand(
+            kind="rtl",
+            seq=-1,
+            x_m=self.home_m[0],
+            y_m=self.home_m[1],
+            z_m=altitude,
+            radius_m=radius,
+            clockwise=clockwise,
+        )
+        self._begin_ending(target, "rtl", position)
+
+    def _height_along(self, target: NavCommand, x: float, y: float) -> float:
+        """The firmware's glide slope: the altitude moved from the previous waypoint's
+        towards the target's in proportion to the along-track distance; a change smaller
+        than ALT_SLOPE_MIN is not sloped: the target's altitude is demanded at once."""
+        ax, ay = target.x_m - self.prev[0], target.y_m - self.prev[1]
+        length2 = ax * ax + ay * ay
+        if length2 < 1.0 or abs(target.z_m - self.prev[2]) < self.params.alt_slope_min_m:
+            return target.z_m
+        t = ((x - self.prev[0]) * ax + (y - self.prev[1]) * ay) / length2
+        t = min(max(t, 0.0), 1.0)
+        return self.prev[2] + t * (target.z_m - self.prev[2])

@@ -103,6 +103,7 @@ class FlightOutcome:
     min_agl_m: float | None = None
     crashed: bool = False
     entered_threat: bool = False
+    entered_zone: bool = False  # a no-fly zone, or out of an inclusion zone
     breached_fence: bool = False
     completed: bool = False
     sim_time_s: float = 0.0
@@ -131,6 +132,7 @@ class FlightOutcome:
             min_agl_m=report.min_agl_m,
             crashed=report.crash is not None,
             entered_threat=entered,
+            entered_zone=report.seconds_inside_zones > 0,
             breached_fence=bool(breaches) if breaches is not None else fenced and entered,
             completed=report.completed,
             sim_time_s=report.sim_time_s,
@@ -157,6 +159,7 @@ class FlightOutcome:
             "min_agl_m": self.min_agl_m,
             "crashed": self.crashed,
             "entered_threat": self.entered_threat,
+            "entered_zone": self.entered_zone,
             "breached_fence": self.breached_fence,
             "completed": self.completed,
             "sim_time_s": self.sim_time_s,
@@ -296,6 +299,7 @@ def summary_dict(result: MonteCarloResult) -> dict[str, Any]:
         },
         "rates": {
             "entered_threat": rate(sum(o.entered_threat for o in out), n, c),
+            "entered_zone": rate(sum(o.entered_zone for o in out), n, c),
             # None: the mission has no geofence to breach (a .waypoints file).
             "breached_fence": rate(sum(o.breached_fence for o in out), n, c)
             if result.fenced

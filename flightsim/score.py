@@ -1,10 +1,13 @@
-"""Score a flight against the reference path: tracking, threat exposure, terrain, timing.
+"""Score a flight against the reference path: tracking, threat and zone exposure, the
+geofence, terrain, timing.
 
 The reference is a plain (N, 3) array (the smoothed planned path, x east, y north, z AMSL
 metres: the samples `smooth_path` checked, which the guidance also follows); cross-track
 error is the horizontal distance of each flown sample to that polyline, split into
 straight legs and turns by the reference's own curvature. Threat cost is the planner's
-equation (4) in map units, `mission_planner.planning.cost.threat_term` itself.
+equation (4) in map units, `mission_planner.planning.cost.threat_term` itself. A zone
+(`mission_planner.planning.zones`) is breached by a sample in its altitude band inside a
+no-fly zone or outside an inclusion zone; a threat zone is reported, as the checks note it.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from mission_planner.path.geometry import point_segment_distance
 from mission_planner.planning.cost import threat_term
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.terrain import Terrain
+from mission_planner.planning.zones import LocalZone, in_band, scenario_zones
 
 Array = NDArray[np.float64]
 # The reference is resampled this finely before the nearest-point search.
@@ -81,6 +85,9 @@ class PhaseReport:
     fence_breaches: int
     reference: str | None  # what the errors were measured against
     threats_entered: tuple[int, ...] = ()  # indices into the scenario's threats
+    seconds_inside_zones: float = 0.0  # in a no-fly zone or out of an inclusion zone
+    max_zone_penetration_m: float = 0.0
+    zones_entered: tuple[int, ...] = ()  # indices into the scenario's zones (no-fly, inclusion)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -96,8 +103,46 @@ class PhaseReport:
             "max_penetration_m": self.max_penetration_m,
             "fence_breaches": self.fence_breaches,
             "threats_entered": list(self.threats_entered),
+            "seconds_inside_zones": self.seconds_inside_zones,
+            "max_zone_penetration_m": self.max_zone_penetration_m,
+            "zones_entered": list(self.zones_entered),
             "reference": self.reference,
         }
+
+
+@dataclass(frozen=True, kw_only=True)
+class ZoneExposure:
+    """How long the flight spent where a zone forbids it (inside a no-fly or threat zone,
+    outside an inclusion zone) in its altitude band, and how deep it went."""
+
+    index: int  # into the scenario's zones
+    name: str
+    kind: str
+    seconds: float
+    max_penetration_m: float
+
+    @property
+    def label(self) -> str:
+        return f"{self.index} ({self.name})" if self.name else str(self.index)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "index": self.index,
+            "name": self.name,
+            "kind": self.kind,
+            "seconds": self.seconds,
+            "max_penetration_m": self.max_penetration_m,
+        }
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Fence:
+    """A geofence the vehicle enforces, in local metres: a polygon (V, 2) or a circle
+    (x, y, radius), keeping the vehicle out (exclusion) or in (inclusion)."""
+
+    inclusion: bool
+    vertices_m: Array | None = None
+    circle_m: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -127,6 +172,10 @@ class ValidationReport:
     ending: EndingFlown | None = None
     takeoff_heading_deg: float | None = None
     guidance: str = "fillet"
+    seconds_inside_zones: float = 0.0  # in a no-fly zone or out of an inclusion zone
+    max_zone_penetration_m: float = 0.0
+    zones_entered: tuple[int, ...] = ()  # the no-fly and inclusion zones breached
+    zone_exposure: tuple[ZoneExposure, ...] = ()  # every zone breached, threat zones too
 
     @property
     def waypoints_reached(self) -> int:
@@ -144,12 +193,25 @@ class ValidationReport:
                 f"entered threat(s) {which}: {self.seconds_inside_threats:.1f} s inside, "
                 f"{self.max_penetration_m:.1f} m deep" + (f" (in the {where})" if where else "")
             )
+        if self.seconds_inside_zones > 0:
+            which = ", ".join(
+                f"{z.label}, {z.kind.replace('_', '-')}"
+                for z in self.zone_exposure
+                if z.index in self.zones_entered
+            )
+            where = ", ".join(p.name for p in self.phases if p.seconds_inside_zones > 0)
+            out.append(
+                f"entered zone(s) {which}: {self.seconds_inside_zones:.1f} s inside a no-fly "
+                f"zone or outside an inclusion zone, {self.max_zone_penetration_m:.1f} m deep"
+                + (f" (in the {where})" if where else "")
+            )
         if self.fence_breaches:
             out.append(f"breached the fence {self.fence_breaches} time(s)")
         if self.min_agl_m < self.required_min_agl_m:
             out.append(
                 f"{self.min_agl_m:.1f} m above terrain, below the minimum "
-                f"{self.required_min_agl_m:g} m"
+                f"{self.required_min_agl_m:g} m (the autopilot's height control trails "
+                "climbs: vehicle.agl_margin_m plans that much higher)"
             )
         if not self.completed:
             out.append(
@@ -181,6 +243,12 @@ class ValidationReport:
                 "seconds_inside": self.seconds_inside_threats,
                 "max_penetration_m": self.max_penetration_m,
                 "min_clearance_m": self.min_threat_clearance_m,
+            },
+            "zone_exposure": {
+                "seconds_inside": self.seconds_inside_zones,
+                "max_penetration_m": self.max_zone_penetration_m,
+                "zones_entered": list(self.zones_entered),
+                "zones": [z.as_dict() for z in self.zone_exposure],
             },
             "min_agl_m": self.min_agl_m,
             "required_min_agl_m": self.required_min_agl_m,
@@ -258,9 +326,23 @@ def nearest_with_height(
 
 def track_errors(reference_m: Array, points_m: Array) -> tuple[Array, Array, NDArray[np.intp]]:
     """Cross-track error (horizontal distance to the polyline `reference_m`), altitude
-    error (|z - z_ref| at that nearest point) and the reference segment, of each point."""
-    xte, z_ref, seg = nearest_with_height(reference_m, points_m)
-    return xte, np.abs(np.asarray(points_m, dtype=float)[:, 2] - z_ref), seg
+    error (|z - z_ref| at that nearest point) and the reference segment, of each point.
+
+    Before the reference's start or past its end, the cross-track error is the distance
+    from the line of its first or last segment, not from its end point: an aircraft lined
+    up on the first leg before reaching it (PX4 switches to it ~100 m early) is on track."""
+    ref = np.asarray(reference_m, dtype=float)
+    pts = np.asarray(points_m, dtype=float)
+    xte, seg, t = nearest_on_polyline(ref, pts)
+    z_ref = ref[seg, 2] + t * (ref[seg + 1, 2] - ref[seg, 2])
+    last = len(ref) - 2
+    for k, beyond in ((0, (seg == 0) & (t <= 0.0)), (last, (seg == last) & (t >= 1.0))):
+        a, b = ref[k, :2], ref[k + 1, :2]
+        length = float(np.hypot(*(b - a)))
+        if length > 0.0 and beyond.any():
+            d = pts[beyond, :2] - a
+            xte[beyond] = np.abs((b[0] - a[0]) * d[:, 1] - (b[1] - a[1]) * d[:, 0]) / length
+    return xte, np.abs(pts[:, 2] - z_ref), seg
 
 
 def turn_mask(reference_m: Array, turn_radius_m: float) -> NDArray[np.bool_]:
@@ -297,15 +379,62 @@ def _threat_depths(pos: Array, scenario: Scenario) -> Array:
     return radii[None, :] - d
 
 
-def fence_entries(pos: Array, fence_m: Array) -> NDArray[np.int_]:
-    """Per sample: 1 where the track enters an exclusion circle (x, y, r) it was outside
-    of at the sample before."""
-    if len(fence_m) == 0 or len(pos) == 0:
+def zone_depths(pos: Array, zones: Sequence[LocalZone]) -> Array:
+    """(N, Z) how far each sample is where each zone forbids it, in metres (negative:
+    that far from it): inside a keep-out zone (no-fly, threat) or outside an inclusion
+    zone, horizontally; -inf where the sample's altitude is outside the zone's band."""
+    import shapely
+
+    out = np.full((len(pos), len(zones)), -np.inf)
+    if not len(pos):
+        return out
+    points = shapely.points(pos[:, :2])
+    for k, zone in enumerate(zones):
+        if zone.center_m is not None and zone.radius_m is not None:
+            inside = zone.radius_m - np.hypot(*(pos[:, :2] - zone.center_m).T)
+        else:
+            shape = zone.shape
+            edge = shapely.distance(points, shape.boundary)
+            inside = np.where(shapely.contains(shape, points), edge, -edge)
+        depth = -inside if zone.spec.kind == "inclusion" else inside
+        out[:, k] = np.where(in_band(zone.spec, pos[:, 2], pos[:, 2]), depth, -np.inf)
+    return out
+
+
+def _entries(breached: NDArray[np.bool_]) -> NDArray[np.int_]:
+    """Per sample: how many of the columns turned true there (from false, or at the
+    first sample)."""
+    if breached.size == 0:
+        return np.zeros(len(breached), dtype=int)
+    before = np.vstack([np.zeros((1, breached.shape[1]), dtype=bool), breached[:-1]])
+    return np.asarray((breached & ~before).sum(axis=1), dtype=int)
+
+
+def fence_entries(pos: Array, fence_m: Array, fences: Sequence[Fence] = ()) -> NDArray[np.int_]:
+    """Per sample: how many fences the track breaches there that it had not at the sample
+    before: entering an exclusion circle (x, y, r) of `fence_m`, or, of `fences`, entering
+    an exclusion polygon or circle or leaving an inclusion one."""
+    import shapely
+
+    if len(pos) == 0:
+        return np.zeros(0, dtype=int)
+    columns = []
+    if len(fence_m):
+        d = np.hypot(pos[:, None, 0] - fence_m[None, :, 0], pos[:, None, 1] - fence_m[None, :, 1])
+        columns.append(d < fence_m[None, :, 2])
+    points = shapely.points(pos[:, :2])
+    for fence in fences:
+        if fence.circle_m is not None:
+            x, y, r = fence.circle_m
+            inside = np.hypot(pos[:, 0] - x, pos[:, 1] - y) < r
+        elif fence.vertices_m is not None:
+            inside = shapely.contains(shapely.Polygon(fence.vertices_m), points)
+        else:
+            continue
+        columns.append((~inside if fence.inclusion else inside)[:, None])
+    if not columns:
         return np.zeros(len(pos), dtype=int)
-    d = np.hypot(pos[:, None, 0] - fence_m[None, :, 0], pos[:, None, 1] - fence_m[None, :, 1])
-    inside = d < fence_m[None, :, 2]
-    entered = inside & ~np.vstack([np.zeros((1, inside.shape[1]), dtype=bool), inside[:-1]])
-    return np.asarray(entered.sum(axis=1), dtype=int)
+    return _entries(np.hstack(columns))
 
 
 def _circle_errors(
@@ -323,12 +452,15 @@ def score(
     planned_waypoints_m: Array | None = None,
     climb_out_m: Array | None = None,
     fence_m: Array | None = None,
+    fences: Sequence[Fence] = (),
 ) -> ValidationReport:
     """Measure the flight `log` against `reference_path_m` (N, 3) over `scenario`.
 
     `planned_waypoints_m` (default: the mission's route) gives the planned threat cost;
     `climb_out_m` (the planned take-off and transit, from home) is the reference of those
-    phases; `fence_m` (K, 3) the exclusion circles (x, y, radius) the vehicle enforces.
+    phases; `fence_m` (K, 3) the exclusion circles (x, y, radius) the vehicle enforces,
+    `fences` its other fences (polygons, inclusion circles). The scenario's zones are
+    measured on every sample (`zone_depths`).
     The headline tracking errors are the legs' (the whole flight for a log with no phases).
     """
     ref = resample(np.asarray(reference_path_m, dtype=float), REFERENCE_STEP_M)
@@ -345,7 +477,11 @@ def score(
     )
     deepest = depth.max(axis=1) if depth.size else np.full(len(pos), -math.inf)
     fence = np.zeros((0, 3)) if fence_m is None else np.asarray(fence_m, dtype=float)
-    entries = fence_entries(pos, fence)
+    entries = fence_entries(pos, fence, fences)
+    zones = scenario_zones(scenario)
+    zone_depth = zone_depths(pos, zones)
+    hard = np.array([z.spec.kind != "threat" for z in zones], dtype=bool)
+    in_zone = zone_depth > 0
     terrain = Terrain.of(scenario)
     agl = pos[:, 2] - terrain(pos[:, 0], pos[:, 1])
 
@@ -364,9 +500,11 @@ def score(
         for seq in seqs
     )
     inside = depth > 0
+    hard_index = np.flatnonzero(hard)
     phases, per_sample_xte = _phase_reports(
-        log, phase, pos, xte, alt_err, agl, dt, inside, deepest, entries, climb_out_m
-    )
+        log, phase, pos, xte, alt_err, agl, dt, inside, deepest, entries, climb_out_m,
+        zone_depth[:, hard], hard_index,
+    )  # fmt: skip
     # Low on the runway and in the climb from it is the take-off, not a height failure.
     airborne = phase != PHASES.index("takeoff")
     if log.ending is not None and log.ending.kind == "land":
@@ -399,7 +537,25 @@ def score(
         ending=log.ending,
         takeoff_heading_deg=log.takeoff_heading_deg,
         guidance=log.guidance,
+        seconds_inside_zones=float(dt[in_zone[:, hard].any(axis=1)].sum()),
+        max_zone_penetration_m=_deepest(zone_depth[:, hard]),
+        zones_entered=tuple(int(hard_index[k]) for k in _entered(in_zone[:, hard])),
+        zone_exposure=tuple(
+            ZoneExposure(
+                index=k,
+                name=zones[k].spec.name,
+                kind=zones[k].spec.kind,
+                seconds=float(dt[in_zone[:, k]].sum()),
+                max_penetration_m=float(zone_depth[:, k].max()),
+            )
+            for k in _entered(in_zone)
+        ),
     )
+
+
+def _deepest(depth: Array) -> float:
+    """The deepest breach (0 when none)."""
+    return max(float(depth.max()), 0.0) if depth.size else 0.0
 
 
 def _entered(inside: NDArray[np.bool_]) -> tuple[int, ...]:
@@ -430,11 +586,15 @@ def _phase_reports(
     deepest: Array,
     entries: NDArray[np.int_],
     climb_out_m: Array | None,
+    zone_depth: Array,
+    zone_index: NDArray[np.intp],
 ) -> tuple[tuple[PhaseReport, ...], Array]:
     """Each phase's report, and each sample's cross-track error against its phase's
-    reference (NaN where the phase has none)."""
+    reference (NaN where the phase has none); `zone_depth` (N, Z) the no-fly and
+    inclusion zones' `zone_depths` (`zone_index` their indices in the scenario's)."""
     per_sample = np.full(len(pos), np.nan)
     inside_any = inside.any(axis=1) if inside.size else np.zeros(len(pos), dtype=bool)
+    in_zone = zone_depth > 0
     if log.phase_index is None:
         return (), xte
     out: list[PhaseReport] = []
@@ -479,6 +639,9 @@ def _phase_reports(
                 fence_breaches=int(entries[sel].sum()),
                 reference=reference,
                 threats_entered=_entered(inside[sel]),
+                seconds_inside_zones=float(dt[sel & in_zone.any(axis=1)].sum()),
+                max_zone_penetration_m=_deepest(zone_depth[sel]),
+                zones_entered=tuple(int(zone_index[k]) for k in _entered(in_zone[sel])),
             )
         )
     return tuple(out), per_sample

@@ -12,7 +12,7 @@ from flightsim.auto import fly_auto
 from flightsim.fly import FlightLog, fly
 from flightsim.report import reference_path
 from flightsim.route import route_from_mission
-from flightsim.score import ValidationReport, score
+from flightsim.score import Fence, ValidationReport, score
 from flightsim.settings import SimulationSpec
 from mission_planner.mission.model import Mission
 from mission_planner.mission.plan_file import PlanDocument
@@ -79,6 +79,7 @@ def validate(
         planned_waypoints_m=planned,
         climb_out_m=climb_points if climb_points is not None and len(climb_points) >= 2 else None,
         fence_m=fence_circles_m(mission, scenario),
+        fences=fences_m(mission, scenario),
     )
     return Validation(log=log, report=report, reference_m=reference, reference_source=source)
 
@@ -93,6 +94,24 @@ def fence_circles_m(mission: Mission, scenario: Scenario) -> NDArray[np.float64]
     return np.column_stack([local[:, :2], [c.radius_m for c in circles]])
 
 
+def fences_m(mission: Mission, scenario: Scenario) -> tuple[Fence, ...]:
+    """The mission's other fences in local metres: its polygons (exclusion and inclusion,
+    the zones as exported) and its inclusion circles."""
+    geo = scenario.frame.geo
+    out = []
+    for polygon in mission.fence_polygons:
+        ring = geo.to_local([[lat, lon, 0.0] for lat, lon in polygon.vertices])
+        vertices = np.asarray(ring, dtype=float).reshape(-1, 3)[:, :2]
+        out.append(Fence(inclusion=polygon.inclusion, vertices_m=vertices))
+    for circle in mission.fence_circles:
+        if circle.inclusion:
+            x, y, _ = (
+                float(c) for c in geo.to_local([circle.latitude_deg, circle.longitude_deg, 0.0])
+            )
+            out.append(Fence(inclusion=True, circle_m=(x, y, circle.radius_m)))
+    return tuple(out)
+
+
 def summary(v: Validation) -> str:
     log, report = v.log, v.report
     xte = report.cross_track
@@ -104,9 +123,17 @@ def summary(v: Validation) -> str:
             f"{report.guidance}); legs cross-track mean {xte.mean:.1f} m, p95 {xte.p95:.1f} m, "
             f"max {xte.max:.1f} m; altitude error mean {report.altitude_error_mean_m:.1f} m; "
             f"{report.waypoints_reached}/{len(report.waypoints)} waypoints; min AGL "
-            f"{report.min_agl_m:.0f} m; {report.seconds_inside_threats:.1f} s inside threats"
+            f"{report.min_agl_m:.0f} m; {report.seconds_inside_threats:.1f} s inside threats; "
+            f"{report.seconds_inside_zones:.1f} s in no-fly zones (or out of inclusion zones); "
+            f"{report.fence_breaches} fence breaches"
         )
     ]
+    for zone in report.zone_exposure:
+        lines.append(
+            f"  zone {zone.label} ({zone.kind.replace('_', '-')}): {zone.seconds:.1f} s "
+            f"{'outside' if zone.kind == 'inclusion' else 'inside'}, "
+            f"{zone.max_penetration_m:.1f} m deep"
+        )
     if report.takeoff_heading_deg is not None:
         lines.append(f"  took off on heading {report.takeoff_heading_deg:.0f} deg")
     for phase in report.phases:
@@ -118,7 +145,7 @@ def summary(v: Validation) -> str:
         lines.append(
             f"  {phase.name:8s} {phase.start_s:6.0f}-{phase.end_s:4.0f} s  {track}; min AGL "
             f"{phase.min_agl_m:.0f} m; {phase.seconds_inside_threats:.1f} s in threats; "
-            f"{phase.fence_breaches} fence breaches"
+            f"{phase.seconds_inside_zones:.1f} s in zones; {phase.fence_breaches} fence breaches"
         )
     ending = report.ending
     if ending is not None and ending.radius_flown_m is not None:

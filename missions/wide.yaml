@@ -42,6 +42,9 @@ vehicle:
   max_climb_deg: 4
   max_dive_deg: 6
   min_agl_m: 100
+  # Planned 15 m higher still: ArduPlane's TECS trails the climbs over the rising ground
+  # by up to 10 m (the flight of this mission at agl_margin_m 0 went to 93.7 m).
+  agl_margin_m: 15
   max_altitude_m: 1500
   threat_margin_m: 100
 weights: {length: 0.5, height: 0.3, threat: 0.2}

@@ -601,3 +601,34 @@ def test_paper_scenario_straight_line_crosses_its_threats() -> None:
     report = check_path(straight, scenario)
     # The paper's straight line crosses its threats (that is the point of the scenario).
     assert "threat_clearance" in failing(report)
+
+
+def test_the_agl_margin_is_planned_and_checked_above_min_agl() -> None:
+    """vehicle.agl_margin_m: the planner and the checks keep min_agl_m + the margin above
+    the terrain (the flight is then held to min_agl_m); a start inside the margin is
+    refused at load, naming both fields."""
+    from mission_planner.errors import ScenarioError
+    from mission_planner.path.stage import check
+    from mission_planner.planning.planner import plan
+
+    base = yaml.safe_load((Path(__file__).parent.parent / "missions/valley.yaml").read_text())
+    floor = {}
+    for margin in (0.0, 20.0):
+        data = json.loads(json.dumps(base))
+        data["vehicle"]["agl_margin_m"] = margin
+        scenario = parse_scenario(data, source="valley.yaml")
+        assert scenario.vehicle.planned_agl_m == scenario.vehicle.min_agl_m + margin
+        result = plan(scenario, algorithm="default", seed=1)
+        assert result.feasible
+        path = smooth_path(result.waypoints_enu_m, scenario).points_enu_m
+        ground = Terrain.of(scenario)(path[:, 0], path[:, 1])
+        floor[margin] = float(np.min(path[:, 2] - ground))
+        report = check(result.waypoints_enu_m, scenario)
+        limits = {e.limit for e in report.entries if e.quantity == "agl_min"}
+        assert limits == {scenario.vehicle.min_agl_m + margin}
+    assert floor[20.0] >= base["vehicle"]["min_agl_m"] + 20.0 - 1e-6
+    assert floor[0.0] < base["vehicle"]["min_agl_m"] + 20.0  # the margin made the difference
+    low = json.loads(json.dumps(base))
+    low["vehicle"]["agl_margin_m"] = 40.0  # the start is 123 m up: 23 m above min_agl_m
+    with pytest.raises(ScenarioError, match=r"agl_margin_m \(40 m\).*at most 23 m"):
+        parse_scenario(low, source="valley.yaml")

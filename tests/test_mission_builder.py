@@ -86,8 +86,20 @@ def test_px4_mission_starts_at_seq_0_without_home() -> None:
     ardupilot = build_mission(_plan({}))
     px4 = build_mission(_plan({}), firmware="px4")
     assert px4.firmware is Firmware.PX4
-    assert [i.command for i in px4.items] == [i.command for i in ardupilot.items[1:]]
     assert px4.items[0].seq == 0 and px4.items[0].command == MavCmd.NAV_TAKEOFF
+    assert [i.seq for i in px4.items] == list(range(len(px4.items)))
+
+    # The same items but home, except that each corner is flown as points on its fillet
+    # (PX4 reads no acceptance radius for a fixed-wing waypoint).
+    def kinds(items):  # consecutive waypoints as one
+        out = [i.command for i in items]
+        return [
+            c for k, c in enumerate(out) if k == 0 or c != out[k - 1] or c != MavCmd.NAV_WAYPOINT
+        ]
+
+    assert kinds(px4.items) == kinds(ardupilot.items[1:])
+    waypoints = sum(i.command == MavCmd.NAV_WAYPOINT for i in px4.items)
+    assert waypoints > sum(i.command == MavCmd.NAV_WAYPOINT for i in ardupilot.items)
 
 
 def test_positions_convert_to_wgs84_within_1e_7_degrees() -> None:

@@ -158,7 +158,7 @@ def test_monte_carlo_flights_that_pass_exit_0_and_report_their_distribution(zigz
     assert block["distribution"]["cross_track_max_m"]["p50"] == pytest.approx(xte_max[1])
     assert block["distribution"]["cross_track_max_m"]["max"] == pytest.approx(xte_max[2])
     no_event = 1 - 0.05 ** (1 / 3)
-    for name in ("entered_threat", "breached_fence", "crashed", "failed"):
+    for name in ("entered_threat", "entered_zone", "breached_fence", "crashed", "failed"):
         assert block["rates"][name]["fraction"] == 0
         assert block["rates"][name]["upper_bound"] == pytest.approx(no_event)
     # The flights flew what was drawn: not three copies of one flight.

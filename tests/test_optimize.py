@@ -469,6 +469,21 @@ def test_lshade_memory_update_by_hand() -> None:
     assert order.tolist() == [1, 0, 3, 2]
 
 
+def test_lshade_improvement_is_the_deb_equivalent_penalty_difference() -> None:
+    from mission_planner.planning.optimize.lshade import improvement
+
+    cost, violation = np.array([5.0, 9.0, 9.0]), np.array([0.0, 2.0, 3.0])
+    # Both feasible: the drop in cost; both infeasible: the drop in violation.
+    trial_cost, trial_violation = np.array([4.0, 9.0, 9.0]), np.array([0.0, 1.5, 1.0])
+    gain = improvement(cost, violation, trial_cost, trial_violation)
+    assert gain.tolist() == pytest.approx([1.0, 0.5, 2.0])
+    # A trial reaching feasibility gains the penalty's bound B, every other gain is
+    # nothing beside it: those trials alone weigh, equally.
+    trial_violation = np.array([0.0, 0.0, 1.0])
+    gain = improvement(cost, violation, trial_cost, trial_violation)
+    assert gain.tolist() == [0.0, 1.0, 0.0]
+
+
 def test_lshade_ask_tell_by_hand_is_solve() -> None:
     problem = FunctionProblem(rosenbrock, np.full(4, -2.0), np.full(4, 2.0))
     a = lshade(problem, 9, 3000, population=30).solve()

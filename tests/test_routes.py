@@ -6,7 +6,14 @@ import numpy as np
 
 from mission_planner.planning.cost import Problem
 from mission_planner.planning.planner import seeded_problem
-from mission_planner.planning.routes import grid_routes, route_grid, route_waypoints
+from mission_planner.planning.routes import (
+    CLEARANCE_M,
+    CLIMB_SHARE,
+    grid_routes,
+    lowest_profile,
+    route_grid,
+    route_waypoints,
+)
 from mission_planner.planning.scenario import load_scenario
 
 from helpers import MISSIONS
@@ -55,3 +62,30 @@ def test_valley_ridges_above_the_ceiling_are_blocked() -> None:
     seeded, seeds = seeded_problem(problem)
     assert seeds.shape == (len(grid_routes(problem)), seeded.dimension)
     assert np.all((seeds >= 0) & (seeds <= 1))
+
+
+def test_the_valleys_shortest_route_is_feasible_at_its_lowest_profile() -> None:
+    # Pulled straight over no higher ground than it cuts off, and at the altitudes of the
+    # linear programme, the route along the valley floor is feasible as found (before,
+    # it climbed the inside of the bend and broke the climb limit).
+    problem = problem_of("valley")
+    n = problem.scenario.planner.waypoints
+    path = route_waypoints(problem, grid_routes(problem)[0], n)
+    assert problem.evaluate_points(path[None]).feasible[0]
+
+
+def test_the_lowest_profile_keeps_within_the_climb_limits_and_above_the_terrain() -> None:
+    problem = problem_of("paper")
+    v = problem.scenario.vehicle
+    n = problem.scenario.planner.waypoints
+    for route in grid_routes(problem):
+        path = route_waypoints(problem, route, n)
+        xy = path[:, :2]
+        assert np.allclose(lowest_profile(problem, xy), path[:, 2])
+        slope = np.diff(path[:, 2]) / np.hypot(*np.diff(xy, axis=0).T)
+        assert np.all(slope <= CLIMB_SHARE * np.tan(np.radians(v.max_climb_deg)) + 1e-6)
+        assert np.all(-slope <= CLIMB_SHARE * np.tan(np.radians(v.max_dive_deg)) + 1e-6)
+        t = np.linspace(0.0, 1.0, 50)
+        legs = path[:-1, None, :] + t[None, :, None] * np.diff(path, axis=0)[:, None, :]
+        ground = problem.raster.interpolate(legs[..., 0], legs[..., 1])
+        assert np.all(legs[..., 2] >= ground + v.min_agl_m + CLEARANCE_M - 1e-3)

@@ -19,6 +19,7 @@ from mission_planner.path.geometry import point_segment_distance
 from mission_planner.path.stage import check, ending, smooth, takeoff
 from mission_planner.path.takeoff import (
     CLIMB_CLEARANCE_FRACTION,
+    COURSE_ERROR_DEG,
     check_climb_out,
     plan_climb_out,
 )
@@ -134,7 +135,8 @@ def test_a_climb_out_into_rising_terrain_fails(paper: Scenario) -> None:
     height = climb[:, 2] - runway.frame.home.altitude_m
     need = np.minimum(runway.vehicle.min_agl_m, CLIMB_CLEARANCE_FRACTION * height)
     margin = climb[:, 2] - terrain(climb[:, 0], climb[:, 1]) - need
-    assert failed.value == pytest.approx(float(margin.min()))
+    # the reference's worst, or worse on a climb held COURSE_ERROR_DEG off the runway
+    assert float(margin.min()) - 1.0 <= failed.value <= float(margin.min())
     # A steep assumed climb (25 degrees) clears that ground.
     steep = _takeoff(paper, heading_deg=60.0, climb_deg=25.0).model_copy(update={"threats": ()})
     assert check_climb_out(plan_climb_out(steep, WAYPOINTS_M), steep).passed
@@ -156,6 +158,34 @@ def test_an_earlier_turn_after_a_faster_climb_is_checked(paper: Scenario) -> Non
     assert _clearance(co.points_m, runway, 0) >= 300  # the reference passes far from it
     report = check_climb_out(co, runway)
     assert _threat_failures(report) == {0}
+
+
+def test_the_climb_is_checked_held_off_the_runway_by_the_firmwares_course_error(
+    paper: Scenario,
+) -> None:
+    """ArduPlane holds the course it locked during the roll, which its SITL held 0.55 deg
+    off the runway: a threat that the runway-heading climb clears by the margin plus 40 m at
+    its far end, but that a climb 0.55 deg off (about 110 m there) comes within the margin
+    of, fails the check."""
+    a = math.radians(245.0)
+    along, side = np.array([math.sin(a), math.cos(a)]), np.array([-math.cos(a), math.sin(a)])
+    runway = _takeoff(paper, heading_deg=245.0).model_copy(update={"threats": ()})
+    co = plan_climb_out(runway, WAYPOINTS_M)
+    assert co is not None and check_climb_out(co, runway).passed
+    length = co.takeoff_length_m
+    radius_m = 200.0
+    # Beside the end of the climb, on the side the turn back does not sweep.
+    gap = runway.vehicle.threat_margin_m + 40.0
+    away = -1.0 if co.turn_left else 1.0  # `side` is to the left of the climb
+    centre = length * along + away * (radius_m + gap) * side
+    threat = ThreatSpec(center=tuple(centre / paper.scale), radius=radius_m / paper.scale, level=5)
+    beside = runway.model_copy(update={"threats": (threat,)})
+    assert _clearance(co.points_m, beside, 0) >= gap - 1.0  # the reference clears it
+    assert length * math.tan(math.radians(COURSE_ERROR_DEG)) > 40.0
+    report = check_climb_out(co, beside)
+    assert _threat_failures(report) == {0}
+    (failed,) = [e for e in report.failures if e.quantity == "takeoff_threat_clearance"]
+    assert failed.value < runway.vehicle.threat_margin_m
 
 
 def test_no_takeoff_no_climb_out_and_a_start_below_home_is_refused(paper: Scenario) -> None:

@@ -75,12 +75,22 @@ def test_the_paper_mission_flies_every_phase_clear_of_threats_and_terrain(paper,
     assert phases["legs"]["cross_track_error_m"]["p95"] < 30.0
     ending = report["ending"]
     assert ending["kind"] == "loiter" and ending["circle_completed"]
-    # The loiter radius flown is the one the checks used (mission.param's NAVL1_LIM_BANK).
-    assert ending["radius_checked_m"] == plan["ending"]["loiter_radius_m"]
-    # Flown a little wider, as the firmware flies it: the airframe's turn efficiency
-    # (flightsim/airframes.py) leaves the circle law a few metres of radial error.
-    checked = ending["radius_checked_m"]
-    assert checked <= ending["radius_flown_m"] <= 1.05 * checked
+    # Commanded as exported (mission.param's NAVL1_LIM_BANK); flown a little wider, as the
+    # firmware flies it (the airframe's turn efficiency leaves the circle law some metres
+    # of radial error), and checked at that wider radius (path.ending.loiter_radii).
+    exported = plan["ending"]["loiter_radius_m"]
+    assert ending["radius_commanded_m"] == pytest.approx(exported)
+    assert exported < ending["radius_checked_m"] <= 1.05 * exported
+    assert f"flown and checked at {ending['radius_checked_m']:.0f} m" in plan["ending"]["reason"]
+
+
+def test_the_paper_loiter_is_flown_at_the_radius_the_checks_used(paper_run):
+    """#12's must-show: the loiter radius flown equals the one the ending checks used."""
+    out, stdout = paper_run
+    ending = json.loads((out / "validation.json").read_text())["ending"]
+    flown, checked = ending["radius_flown_m"], ending["radius_checked_m"]
+    assert abs(flown - checked) / checked <= 0.02, (flown, checked)
+    assert f"radius flown {flown:.0f} m (checked {checked:.0f} m)" in stdout
     # flight.csv says which phase each sample is in, in flight order.
     lines = (out / "flight.csv").read_text().splitlines()
     assert lines[0].split(",")[-1] == "phase"

@@ -15,6 +15,7 @@ from dataclasses import replace
 from flightsim.route import Route
 from mission_planner.mission.model import MavCmd, MissionItem
 from mission_planner.mission.params import density_ratio, eas_from_tas, tas_from_eas
+from mission_planner.path.ending import commanded_loiter_radius_m
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.sections import SimulationSpec
 
@@ -167,16 +168,14 @@ def l1_loiter_radius_m(
 ) -> float:
     """AP_L1_Control::loiter_radius: the circle flown for a radius asked for. With
     NAVL1_LIM_BANK 0 (the default) it grows with altitude as (TAS/EAS)^2; with a bank
-    limit, no tighter than that bank allows at the target airspeed."""
-    bank = min(max(params["NAVL1_LIM_BANK"], 0.0), 89.0)
-    scale = eas2tas_ratio**2
-    lateral = math.tan(math.radians(bank)) * 9.80665
-    if bank == 0.0 or target_eas_m_s == 0.0 or lateral == 0.0:
-        return radius_m * scale
-    sea_level = target_eas_m_s**2 / lateral
-    if sea_level > radius_m:
-        return radius_m * scale
-    return max(sea_level * scale, radius_m)
+    limit, no tighter than that bank allows at the target airspeed (one implementation:
+    `mission_planner.path.ending.commanded_loiter_radius_m`)."""
+    return commanded_loiter_radius_m(
+        radius_m,
+        eas2tas=eas2tas_ratio,
+        airspeed_eas_m_s=target_eas_m_s,
+        loiter_bank_deg=params["NAVL1_LIM_BANK"],
+    )
 
 
 def rtl_radius_m(params: Mapping[str, float]) -> tuple[float, bool]:

@@ -4,6 +4,9 @@ Home, an optional NAV_TAKEOFF, DO_CHANGE_SPEED to the cruise speed, one NAV_WAYP
 planned waypoint (start, interior waypoints, goal), then the scenario's end behaviour.
 Each interior waypoint's acceptance radius is the fillet's tangent length R·tan(Δψ/2):
 an ArduPlane-style autopilot then starts its turn where the smoothed path's arc starts.
+PX4 ignores a fixed-wing waypoint's acceptance radius (it switches at its guidance's own
+distance, about 100 m at 45 m/s), so a PX4 mission flies each fillet as waypoints on its
+arc, no more than `PX4_ARC_STEP_DEG` of turn apart.
 """
 
 from __future__ import annotations
@@ -90,6 +93,52 @@ def fillet_acceptance_radii_m(
             radius = min(radius, ARDUPILOT_MAX_ACCEPTANCE_M)
         radii[i] = float(radius)
     return radii
+
+
+# Turn between the waypoints a PX4 mission flies a fillet's arc by: small enough that
+# PX4's switch distance (NPFG: 0.32 x ground speed x period x damping) covers each corner's
+# tangent length, so the flown turn follows the arc instead of overshooting it.
+PX4_ARC_STEP_DEG = 15.0
+
+
+def fillet_arc_waypoints_m(
+    waypoints_enu_m: ArrayLike, turn_radius_m: float, *, step_deg: float = PX4_ARC_STEP_DEG
+) -> NDArray[np.float64]:
+    """The polyline with each interior corner replaced by points on its fillet's arc
+    (`mission_planner.path.fillet.corners`: tangent point in, every `step_deg` of turn
+    at most, tangent point out), heights as the polyline has them at the same distance
+    along it. Start, goal and corners without a turn are kept as they are."""
+    points = np.asarray(waypoints_enu_m, dtype=float)
+    c = corners(points, turn_radius_m)
+    out: list[NDArray[np.float64]] = [points[0]]
+    for i in range(1, len(points) - 1):
+        turn = float(c.turn_rad[i])
+        tangent = float(c.tangent_m[i])
+        if abs(turn) < 1e-9 or tangent <= 0.0:
+            out.append(points[i])
+            continue
+        n = max(1, int(np.ceil(abs(np.degrees(turn)) / step_deg - 1e-9)))
+        start, end = c.arc_start_m[i], c.arc_end_m[i]
+        centre = c.centre_m[i]
+        radius = float(c.radius_m[i])
+        a0 = np.arctan2(start[1] - centre[1], start[0] - centre[0])
+        for k in range(n + 1):
+            f = k / n
+            angle = a0 + f * turn
+            # along the polyline: tangent in to the corner, then tangent out
+            s = 2.0 * f
+            z = (
+                start[2] + (points[i, 2] - start[2]) * s
+                if s <= 1.0
+                else (points[i, 2] + (end[2] - points[i, 2]) * (s - 1.0))
+            )
+            out.append(
+                np.array(
+                    [centre[0] + radius * np.cos(angle), centre[1] + radius * np.sin(angle), z]
+                )
+            )
+    out.append(points[-1])
+    return np.asarray(out, dtype=float)
 
 
 class _Altitudes:
@@ -189,9 +238,16 @@ def build_mission_from(
     # The ending the checks passed (mission_planner.path.ending): the loiter placed clear
     # of the threats and the ground; an RTL only where the line home is clear.
     ending = choose_ending(points, scenario, turn_radius_m=radius_m)
-    if spec.acceptance_radius_m is not None:
+    if flavour is Firmware.PX4 and spec.acceptance_radius_m is None:
+        # PX4 switches by its own distance: the fillets are flown as points on their arcs
+        # (param2 0: PX4's default, which is all a fixed-wing PX4 reads of it).
+        flown = fillet_arc_waypoints_m(points, radius_m)
+        radii = [0.0] * len(flown)
+    elif spec.acceptance_radius_m is not None:
+        flown = points
         radii = [spec.acceptance_radius_m] * len(points)
     else:
+        flown = points
         radii = fillet_acceptance_radii_m(
             points,
             radius_m,
@@ -202,7 +258,7 @@ def build_mission_from(
             # The goal lies on the loiter circle: fly to it (its finish line) before
             # turning onto the circle, not from the default turn distance before it.
             radii[-1] = 1.0
-    for (x, y, z), accept in zip(points, radii, strict=True):
+    for (x, y, z), accept in zip(flown, radii, strict=True):
         body.append(
             {
                 "frame": mav_frame,

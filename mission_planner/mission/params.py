@@ -194,7 +194,58 @@ KINDS: dict[Firmware, dict[str, ParamKind]] = {
             rule="at_least",
             why="RTL flies home at this height above home",
         ),
+        ParamKind(
+            key="loiter_radius",
+            names=("NAV_LOITER_RAD",),
+            scales=(1.0,),
+            rule="at_least",
+            why="PX4 circles a waypoint it reached more than NAV_FW_ALT_RAD off its altitude, "
+            "and ends a mission without an ending item, at this radius: it cannot fly one "
+            "tighter than its turn radius",
+        ),
+        ParamKind(
+            key="climb_rate",
+            names=("FW_T_CLMB_R_SP",),
+            scales=(1.0,),
+            rule="at_least",
+            why="PX4 climbs no faster than this between waypoints, and reaches each one's "
+            "altitude NAV_LOITER_RAD before it: slower, it arrives low and circles for height",
+        ),
+        ParamKind(
+            key="climb_max",
+            names=("FW_T_CLMB_MAX",),
+            scales=(1.0,),
+            rule="at_least",
+            why="TECS never demands a faster climb than this (nor than FW_T_CLMB_R_SP)",
+        ),
+        ParamKind(
+            key="sink_rate",
+            names=("FW_T_SINK_R_SP",),
+            scales=(1.0,),
+            rule="at_least",
+            why="PX4 descends no faster than this between waypoints: slower, it arrives "
+            "high and circles to lose height",
+        ),
+        ParamKind(
+            key="sink_max",
+            names=("FW_T_SINK_MAX",),
+            scales=(1.0,),
+            rule="at_least",
+            why="TECS never demands a faster descent than this",
+        ),
     ),
+}
+
+# PX4's defaults (v1.15 parameter definitions) for what the needs above may raise: a need
+# is never below the default, so mission.param only ever asks for more than the firmware
+# has out of the box. flightsim.px4 reads the same numbers.
+PX4_DEFAULTS: dict[str, float] = {
+    "NAV_ACC_RAD": 10.0,
+    "NAV_LOITER_RAD": 80.0,
+    "FW_T_CLMB_R_SP": 3.0,
+    "FW_T_CLMB_MAX": 5.0,
+    "FW_T_SINK_R_SP": 2.0,
+    "FW_T_SINK_MAX": 5.0,
 }
 
 
@@ -249,7 +300,55 @@ def mission_needs(mission: Mission, scenario: Scenario) -> tuple[ParamNeed, ...]
     if (mission.fence_circles or mission.fence_polygons) and "fence_enable" in kinds:
         needs.append(_need(firmware, "fence_enable", 1))
         needs.append(_need(firmware, "fence_type", 4))
+    if firmware == Firmware.PX4:
+        needs.extend(_px4_height_needs(mission, scenario))
     return tuple(needs)
+
+
+def _px4_height_needs(mission: Mission, scenario: Scenario) -> list[ParamNeed]:
+    """NAV_LOITER_RAD no tighter than the turn radius, and the climb and sink rates the
+    legs take as PX4 flies them: its altitude setpoint slopes along a leg to reach the
+    next waypoint's altitude max(NAV_ACC_RAD, NAV_LOITER_RAD) before it (at most half the
+    leg early), so a leg's rate is V dh / (d - that lead). Each never below PX4's default,
+    rounded up to 0.1 m/s."""
+    from mission_planner.geo import GeoFrame
+
+    home = mission.planned_home
+    frame = GeoFrame(latitude_deg=home.latitude_deg, longitude_deg=home.longitude_deg)
+    loiter = max(PX4_DEFAULTS["NAV_LOITER_RAD"], math.ceil(scenario.vehicle.turn_radius_min_m))
+    needs = [_need(Firmware.PX4, "loiter_radius", loiter)]
+    points = [
+        (
+            item.latitude_deg,
+            item.longitude_deg,
+            item.altitude_m - (home.altitude_m if item.frame == MavFrame.GLOBAL else 0.0),
+        )
+        for item in mission.items
+        if item.command == MavCmd.NAV_WAYPOINT
+        and item.frame in (MavFrame.GLOBAL, MavFrame.GLOBAL_RELATIVE_ALT)
+    ]
+    speed = scenario.vehicle.cruise_speed_m_s
+    lead = max(PX4_DEFAULTS["NAV_ACC_RAD"], loiter)
+    climb = sink = 0.0
+    if len(points) >= 2:
+        local = frame.to_local([[lat, lon, 0.0] for lat, lon, _ in points])
+        for k in range(1, len(points)):
+            d = math.hypot(local[k][0] - local[k - 1][0], local[k][1] - local[k - 1][1])
+            dh = points[k][2] - points[k - 1][2]
+            if d <= 0.0:
+                continue
+            rate = speed * abs(dh) / max(d - lead, 0.5 * d)
+            climb, sink = (max(climb, rate), sink) if dh > 0 else (climb, max(sink, rate))
+
+    def at_least(key: str, rate: float) -> float:
+        return max(PX4_DEFAULTS[key], math.ceil(rate * 10.0 - 1e-9) / 10.0)
+
+    climb_sp, sink_sp = at_least("FW_T_CLMB_R_SP", climb), at_least("FW_T_SINK_R_SP", sink)
+    needs.append(_need(Firmware.PX4, "climb_rate", climb_sp))
+    needs.append(_need(Firmware.PX4, "climb_max", max(at_least("FW_T_CLMB_MAX", 0), climb_sp)))
+    needs.append(_need(Firmware.PX4, "sink_rate", sink_sp))
+    needs.append(_need(Firmware.PX4, "sink_max", max(at_least("FW_T_SINK_MAX", 0), sink_sp)))
+    return needs
 
 
 def needs_as_values(needs: Sequence[ParamNeed]) -> dict[str, float]:

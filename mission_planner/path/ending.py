@@ -1,7 +1,9 @@
-"""Where the mission ends: the final loiter circle, placed clear of the threats and the
-terrain at the radius the vehicle flies; the line home of an RTL, flown only where it is
-clear (else the loiter); the land sequence; and what the fence failsafe would fly. Used by
-the checks and by the mission builder, so the ending that was checked is the one exported."""
+"""Where the mission ends: the final loiter circle, placed clear of the threats, the zones
+and the terrain at the radius the vehicle flies; the line home of an RTL, flown only where
+it is clear (else the loiter); the land sequence; and what the fence failsafe would fly.
+Used by the checks and by the mission builder, so the ending that was checked is the one
+exported; and the radius ArduPlane flies a loiter at (`loiter_radii`), which the checks
+use and the flight reports as the one checked."""
 
 from __future__ import annotations
 
@@ -22,34 +24,164 @@ from mission_planner.path.flyable import (
     threats_m,
 )
 from mission_planner.path.geometry import point_segment_distance
+from mission_planner.path.takeoff import CLIMB_CLEARANCE_FRACTION, polyline_zone_clearance_m
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.sections import LOITER_RADIUS_FACTOR, LandEnd, LoiterEnd, MissionSpec
 from mission_planner.planning.terrain import Terrain
+from mission_planner.planning.zones import LocalZone, in_band, scenario_zones, segment_clearance_m
 
 FloatArray = NDArray[np.float64]
 PLACEMENT_DIRECTIONS = 36  # candidate centres every 10 degrees around the goal
+G = 9.80665
+
+TURN_EFFICIENCY = 0.75
+"""The share of the lateral acceleration its bank should give that the aircraft's turn
+achieves (flightsim's airframes default to it). JSBSim's airframes turn coordinated; a real
+one flown by ArduPlane without a tuned rudder mix slips: ArduPlane 4.7 SITL's `plane` model
+held 30.1 deg of roll on a 110.7 m circle at 22 m/s, where a coordinated turn needs 24.0
+deg (0.77), and the paper variant's corners need 0.75 (docs/flightsim.md, "Calibration
+against the firmware"). The worst measured, so that the prediction is not optimistic."""
+
+L1_PERIOD_S = 17.0
+"""ArduPlane's default NAVL1_PERIOD (mission.param leaves it as it is)."""
+
+
+# ------------------------------------------------------------------ the radius flown
+
+
+def commanded_loiter_radius_m(
+    radius_m: float, *, eas2tas: float, airspeed_eas_m_s: float, loiter_bank_deg: float
+) -> float:
+    """The radius ArduPlane's L1 loiter is asked to fly for an item of `radius_m` (its
+    documented behaviour, AP_L1_Control's loiter_radius): with NAVL1_LIM_BANK 0 the radius
+    scaled by (TAS/EAS)^2; with a bank limit, no tighter than that bank allows at the
+    target airspeed, V_EAS^2 / (g tan bank) (TAS/EAS)^2, and never below the item's."""
+    bank = min(max(loiter_bank_deg, 0.0), 89.0)
+    scale = eas2tas**2
+    if bank <= 0.0 or airspeed_eas_m_s <= 0.0:
+        return radius_m * scale
+    sea_level = airspeed_eas_m_s**2 / (G * math.tan(math.radians(bank)))
+    if sea_level > radius_m:
+        return radius_m * scale
+    return max(sea_level * scale, radius_m)
+
+
+def flown_loiter_radius_m(
+    commanded_m: float,
+    *,
+    speed_m_s: float,
+    roll_limit_deg: float,
+    l1_period_s: float = L1_PERIOD_S,
+    turn_efficiency: float = TURN_EFFICIENCY,
+) -> float:
+    """Where L1's circle law settles for an aircraft that achieves only `turn_efficiency`
+    (eta) of the lateral acceleration it is asked for. The demand is Kx e + Kv de/dt +
+    V^2 / (R + e), Kx = omega^2, omega = 2 pi / NAVL1_PERIOD, e the radial error; steady
+    (de/dt = 0) when eta (Kx e + V^2 / (R + e)) = V^2 / (R + e), that is Kx e (R + e) =
+    (1 / eta - 1) V^2, so e = (-R + sqrt(R^2 + 4 (1 / eta - 1) V^2 / Kx)) / 2; and no
+    tighter than the bank limit lets it turn, V^2 / (eta g tan(roll_limit))."""
+    eta = min(max(turn_efficiency, 1e-3), 1.0)
+    kx = (2.0 * math.pi / l1_period_s) ** 2
+    v2 = speed_m_s**2
+    r = commanded_m
+    error = (-r + math.sqrt(r * r + 4.0 * (1.0 / eta - 1.0) * v2 / kx)) / 2.0
+    bank = math.radians(min(max(roll_limit_deg, 1e-3), 89.0))
+    return max(r + error, v2 / (eta * G * math.tan(bank)))
+
+
+@dataclass(frozen=True, kw_only=True)
+class LoiterRadii:
+    """A loiter's radius as exported (the item's), as ArduPlane commands it, and as the
+    aircraft flies it: the checks hold the whole annulus from the first to the last clear."""
+
+    exported_m: float
+    commanded_m: float
+    flown_m: float
+
+
+def loiter_radii(
+    scenario: Scenario, radius_m: float, altitude_m: float, *, airspeed_eas_m_s: float | None = None
+) -> LoiterRadii:
+    """The radii of a loiter of `radius_m` at `altitude_m`, as the mission's vehicle flies
+    it: the cruise speed held as the equivalent airspeed `airspeed_eas_m_s` (the mission's
+    DO_CHANGE_SPEED; default: the cruise speed at that altitude), NAVL1_LIM_BANK and
+    ROLL_LIMIT_DEG as mission.param sets them (vehicle.max_bank_deg and
+    simulation.max_bank_deg; PX4 sets no loiter bank: ArduPlane's default 0), NAVL1_PERIOD
+    its default, in calm air, turning at TURN_EFFICIENCY."""
+    from mission_planner.mission.params import eas_from_tas, tas_from_eas
+
+    v = scenario.vehicle
+    eas = airspeed_eas_m_s or eas_from_tas(v.cruise_speed_m_s, altitude_m)
+    eas2tas = tas_from_eas(1.0, altitude_m)
+    bank = v.max_bank_deg if scenario.mission.firmware == "ardupilot" else 0.0
+    commanded = commanded_loiter_radius_m(
+        radius_m, eas2tas=eas2tas, airspeed_eas_m_s=eas, loiter_bank_deg=bank
+    )
+    flown = flown_loiter_radius_m(
+        commanded, speed_m_s=eas * eas2tas, roll_limit_deg=scenario.simulation.max_bank_deg
+    )
+    return LoiterRadii(exported_m=float(radius_m), commanded_m=commanded, flown_m=flown)
+
+
+def _mission_eas_m_s(scenario: Scenario, points: FloatArray) -> float:
+    """The cruise speed as the mission sends it: the EAS at the waypoints' mean altitude
+    (mission_planner.mission.builder's DO_CHANGE_SPEED)."""
+    from mission_planner.mission.params import eas_from_tas
+
+    return eas_from_tas(scenario.vehicle.cruise_speed_m_s, float(points[:, 2].mean()))
+
+
+def _zone_names(zones: tuple[LocalZone, ...], which: list[int]) -> str:
+    kinds = {zones[k].spec.kind.replace("_", "-") for k in which}
+    kind = kinds.pop() + " " if len(kinds) == 1 else ""
+    named = [f"{k} ({zones[k].spec.name})" if zones[k].spec.name else str(k) for k in which]
+    return f"{kind}zone{'s' if len(which) > 1 else ''} {_listed_words(named)}"
+
+
+def _listed_words(words: list[str]) -> str:
+    return words[0] if len(words) == 1 else ", ".join(words[:-1]) + " and " + words[-1]
 
 
 @dataclass(frozen=True, kw_only=True)
 class Circle:
-    """A loiter circle (metres east and north of home; altitude AMSL) and how clear it is."""
+    """A loiter circle (metres east and north of home; altitude AMSL) and how clear it is.
+
+    `radius_m` is the exported radius (the item's); the aircraft enters the circle there
+    and settles at `flown_radius_m` (`loiter_radii`), so the clearances are the whole
+    annulus between the two's."""
 
     center_m: tuple[float, float]
     radius_m: float
     altitude_m: float
     threat_clearance_m: tuple[float, ...]  # edge to edge, per threat (negative: overlap)
-    agl_min_m: float  # the altitude above the highest ground under the circle
-    moved: bool  # the centre was moved off the goal to clear a threat or the terrain
+    agl_min_m: float  # the altitude above the highest ground under the annulus
+    moved: bool  # the centre was moved off the goal to clear a threat, a zone or the terrain
+    flown_radius_m: float = 0.0  # 0: the exported radius
+    zone_clearance_m: tuple[float, ...] = ()  # per scenario zone (inf: out of its band)
+
+    @property
+    def outer_radius_m(self) -> float:
+        return max(self.radius_m, self.flown_radius_m)
 
 
 def loiter_radius_m(scenario: Scenario, turn_radius_m: float | None = None) -> float:
     """The final loiter's radius as exported, in whole metres (the mission's radius_m, else
-    1.2 R_min). The vehicle flies it exactly once its loiter bank limit is set (mission.param's
-    NAVL1_LIM_BANK); at ArduPlane's default it would scale it by (TAS/EAS)^2."""
+    1.2 R_min). ArduPlane commands it as is once its loiter bank limit is set (mission.param's
+    NAVL1_LIM_BANK; at the default it would scale it by (TAS/EAS)^2) and flies it a little
+    wider (`loiter_radii`)."""
     end = scenario.mission.end
     radius = turn_radius_m or scenario.vehicle.turn_radius_min_m
     chosen = end.radius_m if isinstance(end, LoiterEnd) else None
     return float(round(chosen or LOITER_RADIUS_FACTOR * radius))
+
+
+def _ring(center: tuple[float, float], radius_m: float, step_m: float) -> FloatArray:
+    """A closed polygon (K + 1, 2) around the circle (its vertices at R / cos(pi / K)), so
+    that keeping it clear keeps the circle clear; sides at most `step_m`."""
+    count = max(36, math.ceil(2 * math.pi * radius_m / step_m))
+    angle = np.linspace(0.0, 2 * math.pi, count + 1)
+    r = radius_m / math.cos(math.pi / count)
+    return np.column_stack((center[0] + r * np.cos(angle), center[1] + r * np.sin(angle)))
 
 
 def circle_at(
@@ -58,24 +190,40 @@ def circle_at(
     altitude_m: float,
     scenario: Scenario,
     terrain: Terrain | None = None,
+    *,
+    airspeed_eas_m_s: float | None = None,
 ) -> Circle:
-    """The circle with its clearances from every threat and from the ground (`terrain`:
-    the scenario's, when the caller already built it)."""
+    """The circle with its clearances from every threat, every zone in whose band its
+    altitude is and from the ground (`terrain`: the scenario's, when the caller already
+    built it), over the annulus from `radius_m` to the radius it is flown at
+    (`loiter_radii`, at `airspeed_eas_m_s`)."""
+    flown = loiter_radii(scenario, radius_m, altitude_m, airspeed_eas_m_s=airspeed_eas_m_s)
+    outer = max(radius_m, flown.flown_m)
     centers, radii = threats_m(scenario)
     cx, cy = center_m
-    clearance = np.hypot(centers[:, 0] - cx, centers[:, 1] - cy) - radius_m - radii
+    clearance = np.hypot(centers[:, 0] - cx, centers[:, 1] - cy) - outer - radii
     terrain = terrain or Terrain.of(scenario)
     step = terrain_sample_spacing_m(terrain)
-    count = max(36, math.ceil(2 * math.pi * radius_m / step))
-    angle = np.linspace(0.0, 2 * math.pi, count, endpoint=False)
-    ground = terrain(cx + radius_m * np.cos(angle), cy + radius_m * np.sin(angle))
+    # The annulus as rings at most a terrain step apart, from the exported circle out.
+    rings = [
+        _ring((cx, cy), float(r), step)
+        for r in np.linspace(radius_m, outer, max(2, math.ceil((outer - radius_m) / step) + 1))
+    ]
+    ground = max(float(np.max(terrain(ring[:, 0], ring[:, 1]))) for ring in rings)
+    zones = [
+        min(polyline_zone_clearance_m(np.column_stack((ring, np.full(len(ring), altitude_m))), zone)
+            for ring in rings)
+        for zone in scenario_zones(scenario)
+    ]  # fmt: skip
     return Circle(
         center_m=(float(cx), float(cy)),
         radius_m=radius_m,
         altitude_m=altitude_m,
         threat_clearance_m=tuple(float(c) for c in clearance),
-        agl_min_m=altitude_m - float(np.max(ground)),
+        agl_min_m=altitude_m - ground,
         moved=False,
+        flown_radius_m=flown.flown_m,
+        zone_clearance_m=tuple(zones),
     )
 
 
@@ -83,20 +231,22 @@ def _slack(circle: Circle, scenario: Scenario) -> float:
     """How far the circle is inside its limits (negative: by how much it breaks one)."""
     v = scenario.vehicle
     threat = min((c - v.threat_margin_m for c in circle.threat_clearance_m), default=math.inf)
-    return min(threat, circle.agl_min_m - v.min_agl_m)
+    zone = min((c - v.threat_margin_m for c in circle.zone_clearance_m), default=math.inf)
+    return min(threat, zone, circle.agl_min_m - v.planned_agl_m)
 
 
 def place_loiter(
     waypoints_enu_m: ArrayLike, scenario: Scenario, *, turn_radius_m: float | None = None
 ) -> Circle:
     """The final loiter through the goal (its centre one radius from it, so the aircraft
-    enters it there), clear of every threat (by the margin) and of the terrain (by the
-    minimum height): of the clear ones, the nearest to tangent to the final leg on the
-    side the loiter turns to; else around the goal if that is clear; else the one that
-    clears them best, and the check says so."""
+    enters it there), clear of every threat and zone (by the margin) and of the terrain
+    (by the minimum height) out to the radius it is flown at: of the clear ones, the
+    nearest to tangent to the final leg on the side the loiter turns to; else around the
+    goal if that is clear; else the one that clears them best, and the check says so."""
     p = as_polyline(waypoints_enu_m)
     gx, gy, gz = (float(v) for v in p[-1])
     radius = loiter_radius_m(scenario, turn_radius_m)
+    eas = _mission_eas_m_s(scenario, p)
     terrain = Terrain.of(scenario)
     # The circle the final leg runs into tangentially at the goal, on the side the loiter
     # turns to, lets the aircraft roll straight onto it; the further a centre is round
@@ -113,12 +263,13 @@ def place_loiter(
         angle = ideal + 2 * math.pi * k / PLACEMENT_DIRECTIONS
         centre = (gx + radius * math.cos(angle), gy + radius * math.sin(angle))
         off = abs((2 * math.pi * k / PLACEMENT_DIRECTIONS + math.pi) % (2 * math.pi) - math.pi)
-        candidates.append((off, circle_at(centre, radius, gz, scenario, terrain)))
+        circle = circle_at(centre, radius, gz, scenario, terrain, airspeed_eas_m_s=eas)
+        candidates.append((off, circle))
     clear = [(off, c) for off, c in candidates if _slack(c, scenario) >= 0]
     if clear:
         best = min(clear, key=lambda pair: pair[0])[1]
         return Circle(**{**best.__dict__, "moved": True})
-    at_goal = circle_at((gx, gy), radius, gz, scenario, terrain)
+    at_goal = circle_at((gx, gy), radius, gz, scenario, terrain, airspeed_eas_m_s=eas)
     if _slack(at_goal, scenario) >= 0:
         return at_goal
     best = max((c for _, c in candidates), key=lambda c: _slack(c, scenario))
@@ -135,11 +286,24 @@ class LineHome:
     altitude_m: float
     threat_clearance_m: tuple[float, ...]  # least distance from the line to each threat's edge
     agl_min_m: float
+    zone_clearance_m: tuple[float, ...] = ()  # per scenario zone (inf: out of its band)
+
+
+def _line_zone_clearance_m(
+    a: FloatArray, b: FloatArray, zones: tuple[LocalZone, ...]
+) -> tuple[float, ...]:
+    """Each zone's clearance (`segment_clearance_m`) of the straight line from a to b
+    (x, y, altitude: the altitude range flown), inf for a zone whose band it misses."""
+    return tuple(
+        float(segment_clearance_m(zone, a, b)[0]) if in_band(zone.spec, a[2], b[2]) else math.inf
+        for zone in zones
+    )
 
 
 def line_home(waypoints_enu_m: ArrayLike, scenario: Scenario) -> LineHome:
     """The RTL as ArduPlane flies it: a straight line from where it is (the goal) to home,
-    at RTL_ALTITUDE above home, which mission.param sets to the highest waypoint's height."""
+    at RTL_ALTITUDE above home, which mission.param sets to the highest waypoint's height
+    (the zones are measured over the heights between the goal's and that)."""
     p = as_polyline(waypoints_enu_m)
     home_z = scenario.frame.home.altitude_m
     altitude = home_z + math.ceil(float(np.max(p[:, 2])) - home_z)
@@ -150,12 +314,35 @@ def line_home(waypoints_enu_m: ArrayLike, scenario: Scenario) -> LineHome:
     count = max(2, math.ceil(math.hypot(gx, gy) / terrain_sample_spacing_m(terrain)) + 1)
     t = np.linspace(0.0, 1.0, count)
     ground = terrain(gx * (1 - t), gy * (1 - t))
+    zones = _line_zone_clearance_m(
+        np.array([gx, gy, float(p[-1, 2])]), np.array([0.0, 0.0, altitude]),
+        scenario_zones(scenario),
+    )  # fmt: skip
     return LineHome(
         start_m=(gx, gy),
         altitude_m=float(altitude),
         threat_clearance_m=tuple(float(d - r) for d, r in zip(distance, radii, strict=True)),
         agl_min_m=float(altitude - np.max(ground)),
+        zone_clearance_m=zones,
     )
+
+
+def _zone_breaches(
+    clearance_m: tuple[float, ...], zones: tuple[LocalZone, ...], margin_m: float
+) -> list[str]:
+    """What a line's zone clearances break, in words: the keep-out zones crossed, the
+    inclusion zones left, and those passed within the margin."""
+    crossed = [k for k, c in enumerate(clearance_m) if c < 0 and zones[k].spec.kind != "inclusion"]
+    left = [k for k, c in enumerate(clearance_m) if c < 0 and zones[k].spec.kind == "inclusion"]
+    near = [k for k, c in enumerate(clearance_m) if 0 <= c < margin_m]
+    out = []
+    if crossed:
+        out.append(f"crosses {_zone_names(zones, crossed)}")
+    if left:
+        out.append(f"leaves {_zone_names(zones, left)}")
+    if near:
+        out.append(f"passes within the margin of {_zone_names(zones, near)}")
+    return out
 
 
 EndBehaviour = Literal["loiter", "rtl", "land"]
@@ -178,18 +365,17 @@ class Ending:
 
 
 def _listed(numbers: list[int]) -> str:
-    words = [str(k) for k in numbers]
-    return words[0] if len(words) == 1 else ", ".join(words[:-1]) + " and " + words[-1]
+    return _listed_words([str(k) for k in numbers])
 
 
 def choose_ending(
     waypoints_enu_m: ArrayLike, scenario: Scenario, *, turn_radius_m: float | None = None
 ) -> Ending:
     """The ending as planned: a loiter where `place_loiter` puts it; an RTL when its
-    straight line home at the RTL altitude clears every threat (by the margin) and the
-    terrain (by the minimum height), else a loiter at the goal instead (the default loiter,
-    placed the same way), with the reason; a land ending as asked (`check_ending` checks
-    its approach)."""
+    straight line home at the RTL altitude clears every threat and every zone in whose band
+    it flies (by the margin) and the terrain (by the minimum height), else a loiter at the
+    goal instead (the default loiter, placed the same way), with the reason naming what it
+    crosses; a land ending as asked (`check_ending` checks its approach)."""
     v = scenario.vehicle
     behaviour = scenario.mission.end.behaviour
     if behaviour == "land":
@@ -197,23 +383,24 @@ def choose_ending(
     if behaviour == "loiter":
         circle = place_loiter(waypoints_enu_m, scenario, turn_radius_m=turn_radius_m)
         where = (
-            "moved one radius off the goal to clear the threats and the terrain"
+            "moved one radius off the goal to clear the threats, the zones and the terrain"
             if circle.moved
             else "around the goal"
         )
         return Ending(
-            requested="loiter", chosen="loiter", reason=f"{circle.radius_m:.0f} m, {where}",
+            requested="loiter", chosen="loiter", reason=f"{_radii(circle)}, {where}",
             circle=circle,
         )  # fmt: skip
     home = line_home(waypoints_enu_m, scenario)
     crossed = [k for k, c in enumerate(home.threat_clearance_m) if c < 0]
     near = [k for k, c in enumerate(home.threat_clearance_m) if 0 <= c < v.threat_margin_m]
-    low = home.agl_min_m < v.min_agl_m
-    if not crossed and not near and not low:
+    zones = _zone_breaches(home.zone_clearance_m, scenario_zones(scenario), v.threat_margin_m)
+    low = home.agl_min_m < v.planned_agl_m
+    if not crossed and not near and not zones and not low:
         return Ending(
             requested="rtl",
             chosen="rtl",
-            reason="the straight line home clears every threat and the terrain",
+            reason="the straight line home clears every threat, every zone and the terrain",
             home=home,
         )
     height = home.altitude_m - scenario.frame.home.altitude_m
@@ -223,6 +410,7 @@ def choose_ending(
     if near:
         why.append(f"passes within the margin of threat{'s' if len(near) > 1 else ''} "
                    f"{_listed(near)}")  # fmt: skip
+    why.extend(zones)
     if low:
         why.append(f"comes within {home.agl_min_m:.0f} m of the ground")
     circle = place_loiter(
@@ -233,11 +421,16 @@ def choose_ending(
         requested="rtl",
         chosen="loiter",
         reason=f"the straight line home at {height:.0f} m above home {' and '.join(why)}; "
-        f"loitering at the goal instead ({circle.radius_m:.0f} m"
+        f"loitering at the goal instead ({_radii(circle)}"
         + (", moved one radius off it to clear the threats)" if circle.moved else ")"),
         circle=circle,
         home=home,
     )
+
+
+def _radii(circle: Circle) -> str:
+    """Both radii, as `uavplan plan` and `check` print them."""
+    return f"{circle.radius_m:.0f} m exported, flown and checked at {circle.outer_radius_m:.0f} m"
 
 
 def _as_loiter(scenario: Scenario) -> MissionSpec:
@@ -276,12 +469,10 @@ def land_approach(waypoints_enu_m: ArrayLike, scenario: Scenario) -> Landing:
 
 
 def _check_land(waypoints_enu_m: ArrayLike, scenario: Scenario) -> list[CheckEntry]:
-    """Goal -> approach waypoint -> home: each threat (both legs), the height above the
-    ground on the way to the approach (min_agl_m) and on the final (the clearance that
-    shrinks to 0 at touchdown as the climb-out's grows from it), and the descent to the
-    approach point (max_dive_deg)."""
-    from mission_planner.path.takeoff import CLIMB_CLEARANCE_FRACTION
-
+    """Goal -> approach waypoint -> home: each threat and each zone (both legs, a zone where
+    a leg's heights meet its band), the height above the ground on the way to the approach
+    (min_agl_m) and on the final (the clearance that shrinks to 0 at touchdown as the
+    climb-out's grows from it), and the descent to the approach point (max_dive_deg)."""
     v = scenario.vehicle
     p = as_polyline(waypoints_enu_m)
     goal = len(p) - 1
@@ -296,6 +487,13 @@ def _check_land(waypoints_enu_m: ArrayLike, scenario: Scenario) -> list[CheckEnt
     )
     for j, (d, r) in enumerate(zip(distance, radii, strict=True)):
         entries.append(entry("ending", goal, "land_threat_clearance", d - r, v.threat_margin_m, j))
+    approach = np.vstack(legs)
+    for z, zone in enumerate(scenario_zones(scenario)):
+        clearance = polyline_zone_clearance_m(approach, zone)
+        if math.isfinite(clearance):
+            entries.append(
+                entry("ending", goal, "land_zone_clearance", clearance, v.threat_margin_m, z)
+            )
     terrain = Terrain.of(scenario)
     step = terrain_sample_spacing_m(terrain)
 
@@ -305,7 +503,7 @@ def _check_land(waypoints_enu_m: ArrayLike, scenario: Scenario) -> list[CheckEnt
 
     inbound = along(legs[0], legs[1])
     agl = inbound[:, 2] - terrain(inbound[:, 0], inbound[:, 1])
-    entries.append(entry("ending", goal, "land_agl_min", float(np.min(agl)), v.min_agl_m))
+    entries.append(entry("ending", goal, "land_agl_min", float(np.min(agl)), v.planned_agl_m))
     final = along(legs[1], legs[2])
     need = np.minimum(v.min_agl_m, CLIMB_CLEARANCE_FRACTION * (final[:, 2] - home[2]))
     clearance = final[:, 2] - terrain(final[:, 0], final[:, 1]) - need
@@ -319,8 +517,9 @@ def _check_land(waypoints_enu_m: ArrayLike, scenario: Scenario) -> list[CheckEnt
 
 def check_ending(waypoints_enu_m: ArrayLike, scenario: Scenario) -> CheckReport:
     """The ending as the vehicle flies it after the goal, against the path's limits (kind
-    "ending", at the goal's index): the final loiter circle where `choose_ending` puts it
-    (`loiter_*`), an RTL's line home (`rtl_*`; notes, not checks, when the line home was
+    "ending", at the goal's index; the zone entries carry the zone's index in `threat`):
+    the final loiter circle where `choose_ending` puts it, the annulus out to the radius it
+    is flown at (`loiter_*`), an RTL's line home (`rtl_*`; notes, not checks, when the line home was
     refused and the loiter flown instead), or the land sequence (`land_*`)."""
     goal = len(as_polyline(waypoints_enu_m)) - 1
     v = scenario.vehicle
@@ -336,8 +535,14 @@ def check_ending(waypoints_enu_m: ArrayLike, scenario: Scenario) -> CheckReport:
                 )
             )  # fmt: skip
         entries.append(
-            entry("ending", goal, "rtl_agl_min", ending.home.agl_min_m, v.min_agl_m,
+            entry("ending", goal, "rtl_agl_min", ending.home.agl_min_m, v.planned_agl_m,
                   severity=severity)
+        )  # fmt: skip
+        entries.extend(
+            entry("ending", goal, "rtl_zone_clearance", c, v.threat_margin_m, z,
+                  severity=severity)
+            for z, c in enumerate(ending.home.zone_clearance_m)
+            if math.isfinite(c)
         )  # fmt: skip
     if ending.circle is not None:
         circle = ending.circle
@@ -345,36 +550,56 @@ def check_ending(waypoints_enu_m: ArrayLike, scenario: Scenario) -> CheckReport:
             entries.append(
                 entry("ending", goal, "loiter_threat_clearance", clearance, v.threat_margin_m, j)
             )
-        entries.append(entry("ending", goal, "loiter_agl_min", circle.agl_min_m, v.min_agl_m))
+        entries.append(entry("ending", goal, "loiter_agl_min", circle.agl_min_m, v.planned_agl_m))
+        entries.extend(
+            entry("ending", goal, "loiter_zone_clearance", c, v.threat_margin_m, z)
+            for z, c in enumerate(circle.zone_clearance_m)
+            if math.isfinite(c)
+        )
     if ending.chosen == "land":
         entries.extend(_check_land(waypoints_enu_m, scenario))
     return CheckReport(entries=tuple(entries))
 
 
 def check_fence_failsafe(path_enu_m: ArrayLike, scenario: Scenario) -> CheckReport:
-    """A note, not a check: with the threats uploaded as exclusion fences (ArduPilot,
+    """A note, not a check: with the threats and the zones uploaded as fences (ArduPilot,
     FENCE_ENABLE 1 in mission.param), a breach triggers FENCE_ACTION, RTL by default,
-    which flies straight home. From the path's point nearest a threat's edge (where a
-    breach is likeliest), the clearance of that line home from every threat (kind
-    "failsafe", severity "note"), so an operator knows what the failsafe would cross."""
+    which flies straight home at RTL_ALTITUDE. From the path's point nearest a threat's
+    edge or a no-fly or inclusion zone's boundary in its band (where a breach is
+    likeliest), the clearance of that line home from every threat and every zone whose
+    band it meets (kind "failsafe", severity "note"), so an operator knows what the
+    failsafe would cross."""
     spec = scenario.mission
-    if not (spec.fence and scenario.threats and spec.firmware == "ardupilot"):
+    zones = scenario_zones(scenario)
+    fenced = [z for z in zones if z.spec.kind != "threat"]
+    if not (spec.fence and (scenario.threats or fenced) and spec.firmware == "ardupilot"):
         return CheckReport(entries=())
     p = as_polyline(path_enu_m)
     centers, radii = threats_m(scenario)
     gap = np.hypot(*(p[:, None, :2] - centers[None, :, :]).transpose(2, 0, 1)) - radii[None, :]
-    worst = int(np.argmin(np.min(gap, axis=1)))  # the sample nearest a threat's edge
+    nearest = np.min(gap, axis=1) if len(radii) else np.full(len(p), np.inf)
+    for zone in fenced:
+        edge = np.where(
+            in_band(zone.spec, p[:, 2], p[:, 2]), segment_clearance_m(zone, p, p), np.inf
+        )
+        nearest = np.minimum(nearest, edge)
+    worst = int(np.argmin(nearest))  # the sample nearest a threat's edge or a fence
     start = p[worst, :2]
     home_line = point_segment_distance(centers, start, np.zeros(2))[0] - radii
-    return CheckReport(
-        entries=tuple(
-            entry(
-                "failsafe", worst, "fence_rtl_threat_clearance", float(c),
-                scenario.vehicle.threat_margin_m, j, severity="note",
-            )
-            for j, c in enumerate(home_line)
-        )
-    )  # fmt: skip
+    home_z = scenario.frame.home.altitude_m
+    rtl = np.array([0.0, 0.0, home_z + math.ceil(float(np.max(p[:, 2])) - home_z)])
+    margin = scenario.vehicle.threat_margin_m
+    entries = [
+        entry("failsafe", worst, "fence_rtl_threat_clearance", float(c), margin, j,
+              severity="note")
+        for j, c in enumerate(home_line)
+    ]  # fmt: skip
+    entries.extend(
+        entry("failsafe", worst, "fence_rtl_zone_clearance", c, margin, z, severity="note")
+        for z, c in enumerate(_line_zone_clearance_m(p[worst], rtl, zones))
+        if math.isfinite(c)
+    )
+    return CheckReport(entries=tuple(entries))
 
 
 def failsafe_summary(report: CheckReport) -> str:
@@ -382,15 +607,22 @@ def failsafe_summary(report: CheckReport) -> str:
     notes = [e for e in report.entries if e.kind == "failsafe"]
     if not notes:
         return ""
-    crossed = [e.threat for e in notes if e.value < 0 and e.threat is not None]
-    near = [e.threat for e in notes if e.value >= 0 and not e.passed and e.threat is not None]
     parts = []
-    if crossed:
-        parts.append(f"crosses threat(s) {_listed(crossed)}")
-    if near:
-        parts.append(f"passes within the margin of threat(s) {_listed(near)}")
-    what = " and ".join(parts) if parts else "clears every threat by the margin"
+    for quantity, what in (
+        ("fence_rtl_threat_clearance", "threat(s)"),
+        ("fence_rtl_zone_clearance", "zone(s)"),
+    ):
+        crossed = [e.threat for e in notes if e.quantity == quantity and e.value < 0]
+        near = [e.threat for e in notes if e.quantity == quantity and e.value >= 0 and not e.passed]
+        if crossed:
+            parts.append(f"crosses {what} {_listed([k for k in crossed if k is not None])}")
+        if near:
+            parts.append(
+                f"passes within the margin of {what} {_listed([k for k in near if k is not None])}"
+            )
+    what = " and ".join(parts) if parts else "clears every threat and zone by the margin"
     return (
         "a fence breach flies RTL (ArduPlane's default FENCE_ACTION) straight home: from the "
-        f"path's nearest approach to a threat (sample {notes[0].index}) that line {what}"
+        f"path's nearest approach to a threat or a fence (sample {notes[0].index}) that line "
+        f"{what}"
     )

@@ -85,6 +85,11 @@ QUANTITIES: dict[str, tuple[str, Literal["max", "min"]]] = {
     "takeoff_dive_angle": ("deg", "max"),
     "fence_rtl_threat_clearance": ("m", "min"),
     "zone_clearance": ("m", "min"),
+    "takeoff_zone_clearance": ("m", "min"),
+    "loiter_zone_clearance": ("m", "min"),
+    "rtl_zone_clearance": ("m", "min"),
+    "land_zone_clearance": ("m", "min"),
+    "fence_rtl_zone_clearance": ("m", "min"),
 }
 
 
@@ -311,7 +316,7 @@ def check_path(waypoints_enu_m: ArrayLike, scenario: Scenario) -> CheckReport:
             entries.append(entry("segment", k, "climb_angle", climb_deg[k], v.max_climb_deg))
         else:
             entries.append(entry("segment", k, "dive_angle", -climb_deg[k], v.max_dive_deg))
-        entries.append(entry("segment", k, "agl_min", agl_min[k], v.min_agl_m))
+        entries.append(entry("segment", k, "agl_min", agl_min[k], v.planned_agl_m))
         entries.append(entry("segment", k, "leg_length", lg.length_h_m[k], need[k] + need[k + 1]))
         for j in range(len(radii)):
             entries.append(
@@ -402,7 +407,7 @@ def check_smoothed(smooth: SmoothPath, scenario: Scenario) -> CheckReport:
     samples, seg, _ = _sample_segments(xyz, terrain_sample_spacing_m(terrain))
     agl = samples[:, 2] - terrain(samples[:, 0], samples[:, 1])
     j = int(np.argmin(agl))
-    entries.append(entry("path", int(seg[j]), "agl_min", agl[j], v.min_agl_m))
+    entries.append(entry("path", int(seg[j]), "agl_min", agl[j], v.planned_agl_m))
 
     centers, radii = threats_m(scenario)
     if len(radii):

@@ -1,7 +1,8 @@
 """The take-off and climb-out: from home on the ground, along the runway heading, to the
 take-off altitude, then the turn and the straight line to the first waypoint, as ArduPlane
 flies NAV_TAKEOFF and the leg after it. Planned (the heading chosen when the scenario gives
-no runway) and checked against the threats and the terrain like the rest of the path."""
+no runway) and checked against the threats, the zones and the terrain like the rest of the
+path."""
 
 from __future__ import annotations
 
@@ -23,6 +24,7 @@ from mission_planner.path.flyable import (
 from mission_planner.path.geometry import point_segment_distance
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.terrain import Terrain
+from mission_planner.planning.zones import LocalZone, in_band, scenario_zones, segment_clearance_m
 
 FloatArray = NDArray[np.float64]
 
@@ -34,6 +36,13 @@ CLIMB_CLEARANCE_FRACTION = 0.5
 home, until that reaches vehicle.min_agl_m (at twice min_agl_m above home): the ground may
 rise under the climb at up to half its gradient. (PANS-OPS departures keep a clearance
 that grows with distance too: 0.8 % under a 3.3 % climb, a quarter of the height.)"""
+
+COURSE_ERROR_DEG = 0.55
+"""How far off the runway heading the firmware may hold its climb: ArduPlane locks the
+take-off course from the GPS ground course during the roll and holds the heading there;
+its 4.7 SITL held its climb 0.55 deg off the runway (docs/flightsim.md, "Calibration
+against the firmware"), where our flight model holds 0.1 deg. The check flies the
+climb-out on both sides of the runway heading by this much as well."""
 
 EARLY_TURN_STEP = 0.5
 """An aircraft that climbs faster than assumed turns back sooner: the turn and transit are
@@ -155,6 +164,20 @@ def _sides(start: FloatArray, heading_deg: float, target: FloatArray) -> tuple[b
     return (bearing >= 0,)
 
 
+def polyline_zone_clearance_m(points_m: ArrayLike, zone: LocalZone) -> float:
+    """A polyline's (N, 3) clearance from a zone, `zones.segment_clearance_m` taken over
+    the segments whose altitude range meets the zone's band: the least distance when all
+    of them clear it, else minus the length of the polyline inside a keep-out zone (or
+    outside an inclusion zone); inf when no segment is in the band."""
+    p = np.asarray(points_m, dtype=float).reshape(-1, 3)
+    active = in_band(zone.spec, p[:-1, 2], p[1:, 2])
+    if not active.any():
+        return math.inf
+    clearance = segment_clearance_m(zone, p[:-1][active], p[1:][active])
+    inside = clearance[clearance < 0]
+    return float(inside.sum()) if inside.size else float(clearance.min())
+
+
 def _with_altitude(track: FloatArray, z0: float, z1: float) -> FloatArray:
     s = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(track, axis=0).T))))
     z = z0 + (z1 - z0) * s / (s[-1] or 1.0)
@@ -176,6 +199,7 @@ class _Setting:
     radius_m: float
     centers: FloatArray
     radii: FloatArray
+    zones: tuple[LocalZone, ...]
 
 
 def _setting(
@@ -195,6 +219,7 @@ def _setting(
         radius_m=scenario.vehicle.turn_radius_min_m,
         centers=centers,
         radii=radii,
+        zones=scenario_zones(scenario),
     )
 
 
@@ -238,6 +263,7 @@ def _climb_out(
 @dataclass(frozen=True, kw_only=True)
 class _Worst:
     threat_clearance_m: tuple[float, ...]  # least, per threat, over every track checked
+    zone_clearance_m: tuple[float, ...]  # least, per zone (inf: no track in its band)
     climb_clearance_m: float  # least height above the ground, less the climb's requirement
     agl_min_m: float  # lowest over the turns and transits
     grade_deg: float  # the reference transit's (signed: + climbs)
@@ -250,7 +276,8 @@ class _Worst:
             else v.max_dive_deg + self.grade_deg
         )
         threat = min((c - v.threat_margin_m for c in self.threat_clearance_m), default=math.inf)
-        return min(threat, self.climb_clearance_m, self.agl_min_m - v.min_agl_m, grade)
+        zone = min((c - v.threat_margin_m for c in self.zone_clearance_m), default=math.inf)
+        return min(threat, zone, self.climb_clearance_m, self.agl_min_m - v.planned_agl_m, grade)
 
 
 def _threat_clearance(st: _Setting, points: FloatArray) -> FloatArray:
@@ -271,6 +298,7 @@ def _measure(st: _Setting, co: ClimbOut, *, early_turns: bool) -> _Worst:
     climb_clearance = float(np.min(climb[:, 2] - st.terrain(climb[:, 0], climb[:, 1]) - need))
     transit = co.points_m[co.climb_samples - 1 :]
     threat = _threat_clearance(st, co.points_m)
+    zones = [polyline_zone_clearance_m(co.points_m, zone) for zone in st.zones]
     agl = float(np.min(transit[:, 2] - st.terrain(transit[:, 0], transit[:, 1])))
     dz = float(transit[-1, 2] - transit[0, 2])
     grade = math.degrees(math.atan2(dz, co.transit_length_m))
@@ -291,14 +319,37 @@ def _measure(st: _Setting, co: ClimbOut, *, early_turns: bool) -> _Worst:
         and len(_sides(np.asarray(co.takeoff_end_m[:2]), co.heading_deg, st.first[:2])) == 2
     ):
         tracks.append((co.takeoff_length_m, not co.turn_left))
+    if early_turns:  # the climb held COURSE_ERROR_DEG off the runway, either side
+        for off in (-COURSE_ERROR_DEG, COURSE_ERROR_DEG):
+            skewed = _climb_out(st, co.heading_deg + off, chosen=co.chosen, left=co.turn_left)
+            points = skewed.points_m
+            if len(st.radii):
+                threat = np.minimum(threat, _threat_clearance(st, points))
+            zones = [
+                min(c, polyline_zone_clearance_m(points, zone))
+                for c, zone in zip(zones, st.zones, strict=True)
+            ]
+            side = points[skewed.climb_samples - 1 :]
+            agl = min(agl, float(np.min(side[:, 2] - st.terrain(side[:, 0], side[:, 1]))))
+            arc = points[: skewed.climb_samples]
+            rise = np.minimum(v.min_agl_m, CLIMB_CLEARANCE_FRACTION * (arc[:, 2] - st.home[2]))
+            climb_clearance = min(
+                climb_clearance,
+                float(np.min(arc[:, 2] - st.terrain(arc[:, 0], arc[:, 1]) - rise)),
+            )
     for station, left in tracks:
         track = _turn_to(station * u, co.heading_deg, st.first[:2], st.radius_m, left, st.spacing_m)
         points = np.column_stack((track, np.full(len(track), z)))
         if len(st.radii):
             threat = np.minimum(threat, _threat_clearance(st, points))
+        zones = [
+            min(c, polyline_zone_clearance_m(points, zone))
+            for c, zone in zip(zones, st.zones, strict=True)
+        ]
         agl = min(agl, float(np.min(z - st.terrain(track[:, 0], track[:, 1]))))
     return _Worst(
         threat_clearance_m=tuple(float(c) for c in threat),
+        zone_clearance_m=tuple(zones),
         climb_clearance_m=climb_clearance,
         agl_min_m=agl,
         grade_deg=grade,
@@ -309,11 +360,12 @@ def plan_climb_out(scenario: Scenario, waypoints_enu_m: ArrayLike) -> ClimbOut |
     """The take-off for a planned path, or None when the mission has no take-off.
 
     With mission.takeoff.heading_deg (a runway) that heading is used as is. Without it the
-    heading is chosen: every HEADING_STEP_DEG, the climb-outs clear of every threat (by the
-    margin) and of the terrain (the climb's growing clearance, then min_agl_m), early turns
-    included, and of those the one with the shortest way onto the planned path (the
-    distance to the first waypoint plus the arc of the turn there onto the first leg). If
-    none is clear, the least bad; `check_climb_out` then fails it.
+    heading is chosen: every HEADING_STEP_DEG, the climb-outs clear of every threat and
+    every zone in whose band they fly (by the margin) and of the terrain (the climb's
+    growing clearance, then min_agl_m), early turns included, and of those the one with
+    the shortest way onto the planned path (the distance to the first waypoint plus the
+    arc of the turn there onto the first leg). If none is clear, the least bad;
+    `check_climb_out` then fails it, naming what it crosses.
     """
     spec = scenario.mission.takeoff
     if not spec.enabled:
@@ -332,9 +384,11 @@ def plan_climb_out(scenario: Scenario, waypoints_enu_m: ArrayLike) -> ClimbOut |
     clear = sorted((c for c in candidates if c[0] >= -SLACK_TOL_M), key=lambda c: c[1])
     for _, _, co in clear:
         if _measure(st, co, early_turns=True).slack(scenario) >= -SLACK_TOL_M:
-            return _noted(co, "chosen: the climb-out clears every threat and the terrain")
+            return _noted(co, "chosen: the climb-out clears every threat, zone and the terrain")
     best = max(candidates, key=lambda c: c[0])[2]
-    return _noted(best, "chosen: no heading clears every threat and the terrain; the least bad")
+    return _noted(
+        best, "chosen: no heading clears every threat, zone and the terrain; the least bad"
+    )
 
 
 def _noted(co: ClimbOut, note: str) -> ClimbOut:
@@ -344,7 +398,9 @@ def _noted(co: ClimbOut, note: str) -> ClimbOut:
 def check_climb_out(climb_out: ClimbOut | None, scenario: Scenario) -> CheckReport:
     """The climb-out as flown (entries of kind "takeoff", at the first waypoint's index 0):
     the least distance to each threat's edge over the climb, the turn and the transit
-    (early turns and both turn directions included where the aircraft may fly them);
+    (early turns and both turn directions included where the aircraft may fly them), and
+    to each zone whose band they meet (`polyline_zone_clearance_m`, the zone's index in
+    `threat`);
     the climb's clearance above the ground less its requirement (min(min_agl_m, half the
     height above home)); the lowest height above the ground over the turns and transits;
     and the transit's climb or dive. No entries when the mission has no take-off."""
@@ -360,8 +416,13 @@ def check_climb_out(climb_out: ClimbOut | None, scenario: Scenario) -> CheckRepo
         entry("takeoff", 0, "takeoff_threat_clearance", c, v.threat_margin_m, j)
         for j, c in enumerate(worst.threat_clearance_m)
     ]
+    entries.extend(
+        entry("takeoff", 0, "takeoff_zone_clearance", c, v.threat_margin_m, z)
+        for z, c in enumerate(worst.zone_clearance_m)
+        if math.isfinite(c)
+    )
     entries.append(entry("takeoff", 0, "takeoff_climb_clearance", worst.climb_clearance_m, 0.0))
-    entries.append(entry("takeoff", 0, "takeoff_agl_min", worst.agl_min_m, v.min_agl_m))
+    entries.append(entry("takeoff", 0, "takeoff_agl_min", worst.agl_min_m, v.planned_agl_m))
     if worst.grade_deg >= 0:
         entries.append(entry("takeoff", 0, "takeoff_climb_angle", worst.grade_deg, v.max_climb_deg))
     else:

@@ -144,9 +144,9 @@ class Problem:
         if p.min_altitude is not None:
             floor = p.min_altitude * s
         elif terrain.flat:
-            floor = v.min_agl_m
+            floor = v.planned_agl_m
         else:
-            floor = _lowest_terrain(terrain, start, goal, lateral) + v.min_agl_m
+            floor = _lowest_terrain(terrain, start, goal, lateral) + v.planned_agl_m
         alt_min, alt_max = _reachable_altitudes(scenario, start, goal, floor)
         encoding = AxisEncoding(
             start_m=start,
@@ -212,7 +212,7 @@ class Problem:
             float(np.radians(v.max_climb_deg)),
             float(np.radians(v.max_dive_deg)),
             float(v.max_altitude_m),
-            float(v.min_agl_m),
+            float(v.planned_agl_m),
             float(self.terrain_spacing_m),
             r.x0_m,
             r.y0_m,

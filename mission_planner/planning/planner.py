@@ -59,6 +59,10 @@ class PlanResult:
 
 
 PAPER_ALGORITHMS = ("de", "cde")
+# Deb's rules on the raw sum: the paper's algorithms, and L-SHADE, the baseline, which is
+# stronger on it (paper scenario 22 of 30 seeds feasible against 14 of 30 on the normalised
+# sum; niapy's L-SHADE 27 against 19; docs/planner.md).
+RAW_SUM_ALGORITHMS = (*PAPER_ALGORITHMS, "lshade")
 
 
 def make_solver(
@@ -84,10 +88,11 @@ def make_solver(
     if algorithm in ADAPTIVE:
         budget = settings.max_evaluations or settings.population * (settings.generations + 1)
         common.update(max_evaluations=budget, max_generations=budget)
-    if algorithm in PAPER_ALGORITHMS:
+    if algorithm in RAW_SUM_ALGORITHMS:
         # The paper's algorithms compare the raw sum, as they were tuned and as the
         # reproduction was measured (docs/planner.md, "Constraints"); with the normalised
-        # sum chaotic DE found the paper scenario feasible in 27 of 30 seeds, not 30.
+        # sum chaotic DE found the paper scenario feasible in 27 of 30 seeds, not 30. L-SHADE
+        # too: the baseline is the stronger on it (RAW_SUM_ALGORITHMS).
         problem = replace(problem, normalised=False)
     if algorithm == "de":
         return DifferentialEvolution(problem, **common)
@@ -151,7 +156,7 @@ def _plan_result(
     terms = {k: float(v) for k, v in problem.cost_terms(points).items()}
     violations = {k: float(v) for k, v in problem.constraint_violations(points).items()}
     feasible = result.violation <= FEASIBLE_TOL
-    # The normalised sum, whichever sum the algorithm selected on (PAPER_ALGORITHMS).
+    # The normalised sum, whichever sum the algorithm selected on (RAW_SUM_ALGORITHMS).
     violation = float(problem.evaluate_points(points[None]).violation[0])
     if feasible:
         message = f"feasible path found ({result.stop_reason})"

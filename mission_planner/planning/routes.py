@@ -8,8 +8,9 @@ the ceiling. Dijkstra over the free cells (16 neighbours: headings every 22.5 de
 gives the shortest route; routes through other gaps come from the penalty method (the
 cells near each route found are made dearer, and the search run again), and one more
 route is charged for the height the terrain forces. Each route is pulled straight
-(greedy line of sight over the free cells), then resampled at n equally spaced waypoints
-with the lowest altitudes that clear the terrain and keep within the climb and dive
+(greedy line of sight over the free cells, and over ground no higher than what it cuts
+off), then resampled at n equally spaced waypoints whose altitudes a small linear
+programme makes the lowest that clear the terrain and keep within the climb and dive
 limits. The routes need not be feasible: they put the population in the right corridors,
 and the optimizer does the rest.
 """
@@ -20,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.optimize import linprog
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
@@ -31,6 +33,9 @@ GRID_CELLS = 90  # cells along the box's longer side
 ROUTES = 4  # shortest-distance routes by the penalty method, plus one height-charged route
 PENALTY = 4.0  # weight factor near a route already found
 PENALTY_RADIUS_CELLS = 3
+CLEARANCE_M = 5.0  # a route's legs are kept this far above the planner's terrain
+CLIMB_SHARE = 0.88  # of the climb and dive limits a route's legs may use (fillet arcs)
+SLACK_WEIGHT = 1e3  # of a metre of broken limit against a metre of altitude
 # Offsets of the 16-neighbourhood (the 8 neighbours and the knight's moves).
 _STEPS = np.array(
     [(dx, dy) for dx in range(-2, 3) for dy in range(-2, 3) if np.gcd(abs(dx), abs(dy)) == 1]
@@ -61,13 +66,17 @@ class RouteGrid:
 
     def visible(self, a: Array, b: Array) -> bool:
         """Whether the straight line a-b crosses no blocked cell (sampled at 1/3 cell)."""
+        return not bool(self.blocked[self.cells_on(a, b)].any())
+
+    def cells_on(self, a: Array, b: Array) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """(rows, columns) of the cells the line a-b crosses, sampled at 1/3 cell."""
         length = float(np.hypot(*(b - a)))
         t = np.linspace(0.0, 1.0, max(int(length / (self.cell_m / 3)), 1) + 1)
         pts = a[None, :] + t[:, None] * (b - a)[None, :]
         rows, cols = self.blocked.shape
         i = np.clip(((pts[:, 0] - self.x0_m) // self.cell_m).astype(int), 0, cols - 1)
         j = np.clip(((pts[:, 1] - self.y0_m) // self.cell_m).astype(int), 0, rows - 1)
-        return not bool(self.blocked[j, i].any())
+        return j, i
 
 
 def search_box(problem: Problem) -> tuple[Array, Array]:
@@ -97,9 +106,9 @@ def route_grid(problem: Problem) -> RouteGrid:
     for (cx, cy), r in zip(problem.threat_centers_m, problem.threat_radii_m, strict=True):
         blocked |= np.hypot(gx - cx, gy - cy) < r + buffer
     if problem.terrain.flat:
-        need = np.full((rows, cols), v.min_agl_m)
+        need = np.full((rows, cols), v.planned_agl_m)
     else:
-        need = problem.terrain(gx, gy) + v.min_agl_m + problem.raster.pad_m
+        need = problem.terrain(gx, gy) + v.planned_agl_m + problem.raster.pad_m
         # What the climb and dive limits let the vehicle reach there, over a route
         # `detour_factor` times the straight distance from the start and to the goal (as
         # the axis encoding's altitude bands): higher ground cannot be flown over.
@@ -150,12 +159,18 @@ def _shortest(grid: RouteGrid, node_weight: Array, source: int, target: int) -> 
 
 
 def _pull_straight(grid: RouteGrid, points: Array) -> Array:
-    """Greedy line of sight: from each kept point, the farthest later one still visible."""
+    """Greedy line of sight: from each kept point, the farthest later one still visible
+    over ground no higher than the stretch of route it cuts off (so that, in a valley, a
+    shortcut does not climb the inside of a bend)."""
+    need = grid.need_m[tuple(np.array([grid.cell_of(p) for p in points]).T)]
     kept = [0]
     i = 0
     while i < len(points) - 1:
         j = i + 1
-        while j + 1 < len(points) and grid.visible(points[i], points[j + 1]):
+        while j + 1 < len(points):
+            cells = grid.cells_on(points[i], points[j + 1])
+            if grid.blocked[cells].any() or grid.need_m[cells].max() > need[i : j + 2].max():
+                break
             j += 1
         kept.append(j)
         i = j
@@ -214,18 +229,85 @@ def resample(route: Array, n: int) -> Array:
 
 
 def route_waypoints(problem: Problem, route: Array, n: int) -> Array:
-    """A route as a waypoint path (n + 2, 3): equally spaced, each waypoint as low as the
-    terrain under its two legs allows, then raised where the climb or dive limits need it."""
-    v = problem.scenario.vehicle
+    """A route as a waypoint path (n + 2, 3): equally spaced, at the altitudes of
+    `lowest_profile` (or, should the solver fail, each waypoint as low as the terrain
+    under its two legs allows, raised where the climb or dive limits need it)."""
     start, goal = problem.encoding.start_m, problem.encoding.goal_m
     xy = np.vstack([start[:2], resample(route, n), goal[:2]])
-    need = np.full(n + 2, v.min_agl_m)
+    z = lowest_profile(problem, xy)
+    if z is None:
+        z = _raised_profile(problem, xy)
+    return np.column_stack([xy, z])
+
+
+def lowest_profile(problem: Problem, xy: Array) -> Array | None:
+    """The lowest altitudes (n + 2,) over the horizontal path `xy`, ends fixed, that keep
+    every leg CLEARANCE_M above the planner's terrain (the padded raster, sampled at its
+    own spacing) plus the minimum height, each leg within CLIMB_SHARE of the climb and
+    dive limits (a fillet's arc climbs up to 2 tan(x/2) / x times as steeply as its legs,
+    1.10 at a 60 degree turn) and under the ceiling: a linear programme, minimising the
+    sum of the altitudes (the height term of the cost). Where no profile meets every
+    limit, the one that breaks them least. None if the solver fails."""
+    v = problem.scenario.vehicle
+    start, goal = problem.encoding.start_m, problem.encoding.goal_m
+    n = len(xy) - 2
+    if n < 1:
+        return None
+    horiz = np.hypot(*np.diff(xy, axis=0).T)  # (n + 1,)
+    up = CLIMB_SHARE * np.tan(np.radians(v.max_climb_deg))
+    down = CLIMB_SHARE * np.tan(np.radians(v.max_dive_deg))
+    # Rows of A z <= b over all n + 2 altitudes; the fixed ends go to the right-hand side.
+    blocks: list[Array] = []
+    rhs: list[Array] = []
+    for k in range(n + 1):
+        # Climb and dive: z_{k+1} - z_k <= up h_k, z_k - z_{k+1} <= down h_k.
+        rows = np.zeros((2, n + 2))
+        rows[0, k], rows[0, k + 1], rows[1, k], rows[1, k + 1] = -1.0, 1.0, 1.0, -1.0
+        blocks.append(rows)
+        rhs.append(np.array([up * horiz[k], down * horiz[k]]))
+        if problem.terrain.flat:
+            continue
+        # Terrain along the leg: (1 - t) z_k + t z_{k+1} >= need(t).
+        count = int(np.clip(horiz[k] / problem.terrain_spacing_m, 2, 200)) + 1
+        t = np.linspace(0.0, 1.0, count)
+        pts = xy[k] + t[:, None] * (xy[k + 1] - xy[k])
+        need = problem.raster.interpolate(pts[:, 0], pts[:, 1]) + v.planned_agl_m + CLEARANCE_M
+        rows = np.zeros((count, n + 2))
+        rows[:, k], rows[:, k + 1] = -(1.0 - t), -t
+        blocks.append(rows)
+        rhs.append(-need)
+    full = np.vstack(blocks)
+    bounds = np.concatenate(rhs) - full[:, 0] * start[2] - full[:, -1] * goal[2]
+    a = full[:, 1:-1]
+    # Each limit may be broken, at SLACK_WEIGHT per metre, so the programme always has a
+    # solution: the least violation first, then the lowest profile.
+    m = len(a)
+    floor = v.planned_agl_m if problem.terrain.flat else None
+    result = linprog(
+        np.concatenate([np.ones(n), np.full(m, SLACK_WEIGHT)]),
+        A_ub=np.hstack([a, -np.eye(m)]),
+        b_ub=bounds,
+        bounds=[(floor, v.max_altitude_m)] * n + [(0.0, None)] * m,
+        method="highs",
+    )
+    if result.status != 0:
+        return None
+    return np.concatenate([[start[2]], result.x[:n], [goal[2]]])
+
+
+def _raised_profile(problem: Problem, xy: Array) -> Array:
+    """Each waypoint as low as the terrain under its two legs allows, then raised where
+    the climb or dive limits need it (the fallback of `lowest_profile`)."""
+    v = problem.scenario.vehicle
+    start, goal = problem.encoding.start_m, problem.encoding.goal_m
+    n = len(xy) - 2
+    need = np.full(n + 2, v.planned_agl_m)
     if not problem.terrain.flat:
         t = np.linspace(0.0, 1.0, 17)
         legs = xy[:-1, None, :] + t[None, :, None] * (xy[1:] - xy[:-1])[:, None, :]
         ground = problem.terrain(legs[..., 0], legs[..., 1]).max(axis=1)  # (n + 1,)
         need = np.maximum(np.concatenate([[ground[0]], ground]), np.concatenate([ground, [0]]))
-        need = need + v.min_agl_m + problem.raster.pad_m + 10.0
+        need = need + v.planned_agl_m + problem.raster.pad_m + 10.0
     z = need.copy()
     z[0], z[-1] = start[2], goal[2]
     z[1:-1] = np.maximum(z[1:-1], min(start[2], goal[2]))
@@ -237,4 +319,4 @@ def route_waypoints(problem: Problem, route: Array, n: int) -> Array:
         for k in range(1, n + 1):  # a dive from a high point raises the later ones
             z[k] = max(z[k], z[k - 1] - down * horiz[k - 1])
     z[1:-1] = np.minimum(z[1:-1], v.max_altitude_m)
-    return np.column_stack([xy, z])
+    return z

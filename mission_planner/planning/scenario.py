@@ -162,6 +162,15 @@ class VehicleSpec(_Model):
     min_agl_m: NonNegative
     max_altitude_m: Annotated[float, Field(ge=MIN_ALTITUDE_M, le=MAX_ALTITUDE_M)]
     threat_margin_m: NonNegative = 0.0
+    # Planned paths keep min_agl_m + this above the terrain; the flight must keep min_agl_m.
+    # The autopilot's height control trails climbs (TECS: 5 to 10 m in the flights of
+    # docs/flightsim.md), so a path planned at min_agl_m over rising ground is flown below it.
+    agl_margin_m: Annotated[float, Field(ge=0, le=1000)] = 0.0
+
+    @property
+    def planned_agl_m(self) -> float:
+        """The least height above terrain planned paths keep: min_agl_m + agl_margin_m."""
+        return self.min_agl_m + self.agl_margin_m
 
     @property
     def turn_radius_min_m(self) -> float:
@@ -490,10 +499,16 @@ def _check_ends(scenario: Scenario) -> None:
                     field=label,
                 )
         agl = z - float(terrain(x, y))
-        if agl < v.min_agl_m:
+        if agl < v.planned_agl_m:
+            margin = ""
+            if v.agl_margin_m and agl >= v.min_agl_m:
+                margin = (
+                    f" + vehicle.agl_margin_m ({v.agl_margin_m:g} m): planned paths keep both, "
+                    f"so the margin can be at most {math.floor(agl - v.min_agl_m):g} m here"
+                )
             raise ScenarioError(
                 f"the {label} is {agl:.0f} m above the terrain there, below "
-                f"vehicle.min_agl_m ({v.min_agl_m:g} m)",
+                f"vehicle.min_agl_m ({v.min_agl_m:g} m){margin}",
                 path=scenario.source or "<scenario>",
                 field=label,
             )

@@ -144,11 +144,13 @@ class SimulationSpec(_Model):
         "sizes the turns, the difference is the headroom for wind and gusts",
     )
     log_rate_hz: Annotated[float, Field(gt=0, le=100)] = 10.0
-    guidance: Literal["arduplane", "fillet"] = Field(
-        "arduplane",
-        description="arduplane: the whole flight as ArduPlane's AUTO flies it (take-off, "
-        "waypoint switching, L1, TECS, the ending); fillet: the legs only, along the "
-        "smoothed path (docs/flightsim.md)",
+    guidance: Literal["auto", "arduplane", "px4", "fillet"] = Field(
+        "auto",
+        description="auto: the whole flight as the mission's firmware flies it (a PX4 export "
+        "as px4, an ArduPilot one as arduplane); arduplane: as ArduPlane's AUTO flies it "
+        "(take-off, waypoint switching, L1, TECS, the ending); px4: as PX4's fixed-wing "
+        "mission flies it (Navigator's acceptance, NPFG, TECS); fillet: the legs only, "
+        "along the smoothed path (docs/flightsim.md)",
     )
     # Initial conditions a Monte-Carlo flight varies (0 for the nominal flight).
     heading_offset_deg: Annotated[float, Field(ge=-45, le=45)] = Field(

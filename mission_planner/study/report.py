@@ -442,6 +442,34 @@ def _runs(labels: Sequence[str], idx: NDArray[np.intp]) -> dict[str, list[tuple[
     return out
 
 
+def _draw_zones_from_above(fig: Any, scenario: Scenario) -> None:
+    """Each zone's polygon or circle in the plan view, filled lightly (no-fly red, threat
+    orange, inclusion green as in 3-D), its name, kind and altitude band in the hover."""
+    import plotly.graph_objects as go
+
+    from mission_planner.planning.zones import scenario_zones
+
+    colours = {"no_fly": "220,20,60", "threat": "255,140,0", "inclusion": "0,128,0"}
+    for k, zone in enumerate(scenario_zones(scenario)):
+        if zone.center_m is not None and zone.radius_m is not None:
+            x, y = _circle(float(zone.center_m[0]), float(zone.center_m[1]), zone.radius_m)
+        else:
+            ring = np.vstack([zone.vertices_m, zone.vertices_m[:1]])
+            x, y = ring[:, 0], ring[:, 1]
+        lo, hi = zone.spec.band_m
+        band = "any altitude" if np.isinf(lo) and np.isinf(hi) else f"{lo:g} to {hi:g} m AMSL"
+        rgb = colours[zone.spec.kind]
+        fill = {} if zone.spec.kind == "inclusion" else {
+            "fill": "toself", "fillcolor": f"rgba({rgb},0.10)",
+        }  # fmt: skip
+        fig.add_trace(go.Scatter(
+            x=x, y=y, mode="lines", line={"color": f"rgb({rgb})", "width": 2}, **fill,
+            name=f"zone {k}: {zone.spec.label}",
+            hovertemplate=f"zone {k}: {html.escape(zone.spec.label)}<br>"
+            f"{zone.spec.kind.replace('_', '-')}, {band}<extra></extra>",
+        ))  # fmt: skip
+
+
 def plan_view_figure(
     scenario: Scenario,
     waypoints: Array,
@@ -452,15 +480,17 @@ def plan_view_figure(
     takeoff: Takeoff | None = None,
     ending: Ending | None = None,
 ) -> Any:
-    """A plotly 2-D figure, x east and y north in metres on equal axes: the threat circles
-    (and at the clearance margin, dashed), the geofence, home and the take-off, the planned
-    waypoints, the smoothed path, the flown track by phase and the loiter circle."""
+    """A plotly 2-D figure, x east and y north in metres on equal axes: the zones, the
+    threat circles (and at the clearance margin, dashed), the geofence, home and the
+    take-off, the planned waypoints, the smoothed path, the flown track by phase and the
+    loiter circle."""
     import plotly.graph_objects as go
 
     s = scenario.scale
     margin = scenario.vehicle.threat_margin_m
     threats = [(np.asarray(t.center) * s, t.radius * s, t.level) for t in scenario.threats]
     fig = go.Figure()
+    _draw_zones_from_above(fig, scenario)
     fence = scenario.mission.fence and bool(threats)
     for k, (c, r, level) in enumerate(threats):
         cx, cy = float(c[0]), float(c[1])

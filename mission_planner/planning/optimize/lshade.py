@@ -13,8 +13,10 @@ population size reduction", IEEE CEC 2014), on the project's ask/tell generation
 - Linear population size reduction from the initial NP to `min_population` over the run
   (by evaluations under a budget, else by generations): the worst are dropped.
 
-A trial replaces its target unless it is worse (Deb's rules, ties go to the trial);
-"improvement" is the drop in cost between feasible points and in violation otherwise.
+A trial replaces its target unless it is worse (Deb's rules, ties go to the trial). The
+paper weighs each success by |f(u) - f(x)|; here f is the Deb-equivalent penalty (cost
+when feasible, a bound B + violation otherwise) as B grows (`improvement`): the trials
+that reached feasibility alone, when any did, else the drop in cost or in violation.
 """
 
 from __future__ import annotations
@@ -47,6 +49,20 @@ def lehmer_mean(values: Array, weights: Array) -> float:
     w = weights / weights.sum() if weights.sum() > 0 else np.full(len(values), 1 / len(values))
     den = float(np.sum(w * values))
     return float(np.sum(w * values * values)) / den if den > 0 else 0.0
+
+
+def improvement(cost: Array, violation: Array, new_cost: Array, new_violation: Array) -> Array:
+    """|f(u) - f(x)| of L-SHADE's weights, on the Deb-equivalent penalty f = cost when
+    feasible, B + violation otherwise, in the limit of a large B: a trial that reaches
+    feasibility from an infeasible parent gains B (1 here, every other gain 0), so in a
+    generation where any did, they alone set the memory, with equal weights; otherwise
+    the gain is the drop in cost (both feasible) or in violation (both infeasible)."""
+    feasible, new_feasible = violation <= FEASIBLE_TOL, new_violation <= FEASIBLE_TOL
+    reached = new_feasible & ~feasible
+    if reached.any():
+        return reached.astype(float)
+    both = feasible & new_feasible
+    return np.abs(np.where(both, cost - new_cost, violation - new_violation))
 
 
 class LSHADE(DifferentialEvolution):
@@ -144,9 +160,7 @@ class LSHADE(DifferentialEvolution):
         worse = deb_better(self.cost, self.violation, ev.cost, ev.violation)
         better = deb_better(ev.cost, ev.violation, self.cost, self.violation)
         won = ~worse
-        both_feasible = (ev.violation <= FEASIBLE_TOL) & (self.violation <= FEASIBLE_TOL)
-        gain = np.where(both_feasible, self.cost - ev.cost, self.violation - ev.violation)
-        gain = np.abs(gain[better])
+        gain = improvement(self.cost, self.violation, ev.cost, ev.violation)[better]
         self.archive = np.vstack([self.archive, self.population[better]])
         self.update_memory(self._F[better], self._CR[better], gain)
         self.population[won] = trial[won]

@@ -7,8 +7,8 @@ mechanisms (`chaotic.py`: logistic-map search around the best, chaotic moves of 
 losers, a disturbance of the best on premature convergence), and whose initial
 population holds, besides random points, the given seeds (the grid routes of
 `planning/routes.py`) and noisy copies of them. The seeds put the search in the right
-corridors from the first generation; the adaptive DE refines and the chaotic search
-polishes the best.
+corridors from the first generation and the adaptive DE refines them; the chaotic
+mechanisms are there to switch on, off by default (`DEFAULT_CHAOTIC`).
 """
 
 from __future__ import annotations
@@ -23,10 +23,10 @@ from mission_planner.planning.optimize.lshade import LSHADE
 from mission_planner.planning.scenario import ChaoticSpec
 
 # The default planner's chaotic settings: all three mechanisms off. Tuned at an equal
-# budget on generated scenarios (random threat fields, never the bundled ones; see
-# docs/planner.md): with the routes as seeds, every evaluation the chaotic search and the
-# loser moves spend was worth more to L-SHADE itself (medians 0.5-1 % lower with them off
-# on each of three fields, 8 seeds each). They stay available, switched on here.
+# budget on eight generated scenarios (threat fields, valleys, a ring; never the bundled
+# ones; docs/planner.md): with the routes as seeds no mechanism helped consistently (each
+# within a few tenths of a percent either way, the disturbance worse on most), so every
+# evaluation is left to L-SHADE itself. They stay available, switched on here.
 DEFAULT_CHAOTIC = ChaoticSpec(search=False, mutate_losers=False, disturbance=False)
 SEED_SHARE = 0.5  # of the initial population: the seeds and noisy copies of them
 SEED_NOISE = 0.01  # standard deviation of the copies' noise, in genes
