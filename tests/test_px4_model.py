@@ -199,11 +199,17 @@ def exports(paper):
 
 def test_a_px4_export_flies_each_fillet_as_waypoints_on_its_arc(paper, exports):
     """PX4 reads no acceptance radius for a fixed-wing waypoint: its export replaces each
-    corner by points on the fillet, at most PX4_ARC_STEP_DEG of turn apart, on the arc."""
+    corner by points on the fillet, at most PX4_ARC_STEP_DEG of turn apart, on the arc
+    and at the heights of the smoothed path the checks passed."""
+    from flightsim.score import nearest_with_height
     from mission_planner.path.fillet import corners
+    from mission_planner.path.flyable import smooth_path
 
     points = paper_zigzag_m(paper)
-    arc = fillet_arc_waypoints_m(points, paper.vehicle.turn_radius_min_m)
+    smoothed = smooth_path(points, paper)
+    arc = fillet_arc_waypoints_m(smoothed)
+    off, z_path, _ = nearest_with_height(smoothed.points_enu_m, arc)
+    assert off.max() < 0.05 and np.abs(arc[:, 2] - z_path).max() < 0.01
     c = corners(points, paper.vehicle.turn_radius_min_m)
     turns = np.degrees(np.abs(c.turn_rad[1:-1]))
     expected = 2 + sum(math.ceil(t / PX4_ARC_STEP_DEG - 1e-9) + 1 for t in turns)

@@ -11,6 +11,7 @@ arc, no more than `PX4_ARC_STEP_DEG` of turn apart.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -36,7 +37,8 @@ from mission_planner.mission.model import (
 from mission_planner.mission.params import eas_from_tas, write_mission_params
 from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.path.ending import Ending, choose_ending, land_approach
-from mission_planner.path.fillet import corners
+from mission_planner.path.fillet import SmoothPath, corners
+from mission_planner.path.flyable import smooth_path
 from mission_planner.path.takeoff import takeoff_height_m
 from mission_planner.planning.planner import PlanResult
 from mission_planner.planning.scenario import Scenario
@@ -102,41 +104,24 @@ PX4_ARC_STEP_DEG = 15.0
 
 
 def fillet_arc_waypoints_m(
-    waypoints_enu_m: ArrayLike, turn_radius_m: float, *, step_deg: float = PX4_ARC_STEP_DEG
+    path: SmoothPath, *, step_deg: float = PX4_ARC_STEP_DEG
 ) -> NDArray[np.float64]:
-    """The polyline with each interior corner replaced by points on its fillet's arc
-    (`mission_planner.path.fillet.corners`: tangent point in, every `step_deg` of turn
-    at most, tangent point out), heights as the polyline has them at the same distance
-    along it. Start, goal and corners without a turn are kept as they are."""
-    points = np.asarray(waypoints_enu_m, dtype=float)
-    c = corners(points, turn_radius_m)
+    """The smoothed path as waypoints: its start, each arc's tangent points with points
+    between them at most `step_deg` of turn apart, and its end; positions and heights are
+    the path's own (the one the checks passed), the straights left to the legs between."""
+    points, distance = path.points_enu_m, path.distance_m
     out: list[NDArray[np.float64]] = [points[0]]
-    for i in range(1, len(points) - 1):
-        turn = float(c.turn_rad[i])
-        tangent = float(c.tangent_m[i])
-        if abs(turn) < 1e-9 or tangent <= 0.0:
-            out.append(points[i])
+    for section in path.sections:
+        if section.kind != "arc":
             continue
-        n = max(1, int(np.ceil(abs(np.degrees(turn)) / step_deg - 1e-9)))
-        start, end = c.arc_start_m[i], c.arc_end_m[i]
-        centre = c.centre_m[i]
-        radius = float(c.radius_m[i])
-        a0 = np.arctan2(start[1] - centre[1], start[0] - centre[0])
-        for k in range(n + 1):
-            f = k / n
-            angle = a0 + f * turn
-            # along the polyline: tangent in to the corner, then tangent out
-            s = 2.0 * f
-            z = (
-                start[2] + (points[i, 2] - start[2]) * s
-                if s <= 1.0
-                else (points[i, 2] + (end[2] - points[i, 2]) * (s - 1.0))
-            )
-            out.append(
-                np.array(
-                    [centre[0] + radius * np.cos(angle), centre[1] + radius * np.sin(angle), z]
-                )
-            )
+        if section.length_h_m <= 0.0:  # a turn squeezed to a point: its one sample
+            out.append(points[section.first])
+            continue
+        n = max(1, math.ceil(abs(section.turn_deg) / step_deg - 1e-9))
+        along = np.linspace(0.0, section.length_h_m, n + 1)
+        span = slice(section.first, section.last + 1)
+        z = np.interp(distance[section.first] + along, distance[span], points[span, 2])
+        out.extend(np.column_stack([section.xy_at(along), z]))
     out.append(points[-1])
     return np.asarray(out, dtype=float)
 
@@ -241,7 +226,7 @@ def build_mission_from(
     if flavour is Firmware.PX4 and spec.acceptance_radius_m is None:
         # PX4 switches by its own distance: the fillets are flown as points on their arcs
         # (param2 0: PX4's default, which is all a fixed-wing PX4 reads of it).
-        flown = fillet_arc_waypoints_m(points, radius_m)
+        flown = fillet_arc_waypoints_m(smooth_path(points, scenario, turn_radius_m=radius_m))
         radii = [0.0] * len(flown)
     elif spec.acceptance_radius_m is not None:
         flown = points
