@@ -333,15 +333,17 @@ def track_errors(reference_m: Array, points_m: Array) -> tuple[Array, Array, NDA
     up on the first leg before reaching it (PX4 switches to it ~100 m early) is on track."""
     ref = np.asarray(reference_m, dtype=float)
     pts = np.asarray(points_m, dtype=float)
-    xte, seg, t = nearest_on_polyline(ref, pts)
-    z_ref = ref[seg, 2] + t * (ref[seg + 1, 2] - ref[seg, 2])
+    xte, z_ref, seg = nearest_with_height(ref, pts)
     last = len(ref) - 2
-    for k, beyond in ((0, (seg == 0) & (t <= 0.0)), (last, (seg == last) & (t >= 1.0))):
-        a, b = ref[k, :2], ref[k + 1, :2]
-        length = float(np.hypot(*(b - a)))
+    for k, end, outward in (
+        (0, ref[0, :2], ref[0, :2] - ref[1, :2]),
+        (last, ref[-1, :2], ref[-1, :2] - ref[-2, :2]),
+    ):
+        length = float(np.hypot(*outward))
+        beyond = (seg == k) & ((pts[:, :2] - end) @ outward >= 0.0)
         if length > 0.0 and beyond.any():
-            d = pts[beyond, :2] - a
-            xte[beyond] = np.abs((b[0] - a[0]) * d[:, 1] - (b[1] - a[1]) * d[:, 0]) / length
+            d = pts[beyond, :2] - end
+            xte[beyond] = np.abs(outward[0] * d[:, 1] - outward[1] * d[:, 0]) / length
     return xte, np.abs(pts[:, 2] - z_ref), seg
 
 
@@ -410,18 +412,14 @@ def _entries(breached: NDArray[np.bool_]) -> NDArray[np.int_]:
     return np.asarray((breached & ~before).sum(axis=1), dtype=int)
 
 
-def fence_entries(pos: Array, fence_m: Array, fences: Sequence[Fence] = ()) -> NDArray[np.int_]:
+def fence_entries(pos: Array, fences: Sequence[Fence]) -> NDArray[np.int_]:
     """Per sample: how many fences the track breaches there that it had not at the sample
-    before: entering an exclusion circle (x, y, r) of `fence_m`, or, of `fences`, entering
-    an exclusion polygon or circle or leaving an inclusion one."""
+    before: entering an exclusion polygon or circle, or leaving an inclusion one."""
     import shapely
 
     if len(pos) == 0:
         return np.zeros(0, dtype=int)
     columns = []
-    if len(fence_m):
-        d = np.hypot(pos[:, None, 0] - fence_m[None, :, 0], pos[:, None, 1] - fence_m[None, :, 1])
-        columns.append(d < fence_m[None, :, 2])
     points = shapely.points(pos[:, :2])
     for fence in fences:
         if fence.circle_m is not None:
@@ -451,15 +449,14 @@ def score(
     *,
     planned_waypoints_m: Array | None = None,
     climb_out_m: Array | None = None,
-    fence_m: Array | None = None,
     fences: Sequence[Fence] = (),
 ) -> ValidationReport:
     """Measure the flight `log` against `reference_path_m` (N, 3) over `scenario`.
 
     `planned_waypoints_m` (default: the mission's route) gives the planned threat cost;
     `climb_out_m` (the planned take-off and transit, from home) is the reference of those
-    phases; `fence_m` (K, 3) the exclusion circles (x, y, radius) the vehicle enforces,
-    `fences` its other fences (polygons, inclusion circles). The scenario's zones are
+    phases; `fences` the geofences the vehicle enforces (polygons and circles, exclusion
+    and inclusion). The scenario's zones are
     measured on every sample (`zone_depths`).
     The headline tracking errors are the legs' (the whole flight for a log with no phases).
     """
@@ -476,8 +473,7 @@ def score(
         np.asarray((depth > 0).any(axis=1)) if depth.size else np.zeros(len(pos), dtype=bool)
     )
     deepest = depth.max(axis=1) if depth.size else np.full(len(pos), -math.inf)
-    fence = np.zeros((0, 3)) if fence_m is None else np.asarray(fence_m, dtype=float)
-    entries = fence_entries(pos, fence, fences)
+    entries = fence_entries(pos, fences)
     zones = scenario_zones(scenario)
     zone_depth = zone_depths(pos, zones)
     hard = np.array([z.spec.kind != "threat" for z in zones], dtype=bool)

@@ -78,25 +78,14 @@ def validate(
         scenario,
         planned_waypoints_m=planned,
         climb_out_m=climb_points if climb_points is not None and len(climb_points) >= 2 else None,
-        fence_m=fence_circles_m(mission, scenario),
         fences=fences_m(mission, scenario),
     )
     return Validation(log=log, report=report, reference_m=reference, reference_source=source)
 
 
-def fence_circles_m(mission: Mission, scenario: Scenario) -> NDArray[np.float64]:
-    """The mission's exclusion circles as (K, 3) x, y, radius in local metres."""
-    circles = [c for c in mission.fence_circles if not c.inclusion]
-    if not circles:
-        return np.zeros((0, 3))
-    local = scenario.frame.geo.to_local([[c.latitude_deg, c.longitude_deg, 0.0] for c in circles])
-    local = np.asarray(local, dtype=float).reshape(-1, 3)
-    return np.column_stack([local[:, :2], [c.radius_m for c in circles]])
-
-
 def fences_m(mission: Mission, scenario: Scenario) -> tuple[Fence, ...]:
-    """The mission's other fences in local metres: its polygons (exclusion and inclusion,
-    the zones as exported) and its inclusion circles."""
+    """The mission's fences in local metres: its polygons (exclusion and inclusion, the
+    zones as exported) and its circles (the threats' exclusion circles, the zones')."""
     geo = scenario.frame.geo
     out = []
     for polygon in mission.fence_polygons:
@@ -104,11 +93,8 @@ def fences_m(mission: Mission, scenario: Scenario) -> tuple[Fence, ...]:
         vertices = np.asarray(ring, dtype=float).reshape(-1, 3)[:, :2]
         out.append(Fence(inclusion=polygon.inclusion, vertices_m=vertices))
     for circle in mission.fence_circles:
-        if circle.inclusion:
-            x, y, _ = (
-                float(c) for c in geo.to_local([circle.latitude_deg, circle.longitude_deg, 0.0])
-            )
-            out.append(Fence(inclusion=True, circle_m=(x, y, circle.radius_m)))
+        x, y, _ = (float(c) for c in geo.to_local([circle.latitude_deg, circle.longitude_deg, 0.0]))
+        out.append(Fence(inclusion=circle.inclusion, circle_m=(x, y, circle.radius_m)))
     return tuple(out)
 
 

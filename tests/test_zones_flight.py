@@ -282,14 +282,15 @@ def test_zone_depths_and_polygon_fence_breaches(field) -> None:
         depth[:, 1], [-450, -450, -450, -350, -450, 100, 200, -500], atol=1e-3
     )
     fences = (
+        Fence(inclusion=False, circle_m=(0.0, 0.0, 20.0)),
         Fence(inclusion=False, vertices_m=zones[0].vertices_m),
         Fence(inclusion=True, vertices_m=zones[1].vertices_m),
         Fence(inclusion=True, circle_m=(0.0, 0.0, 650.0)),
     )
     # A fence has no band: the pass over the box at 1100 m enters it too.
-    entries = fence_entries(track, np.array([[0.0, 0.0, 20.0]]), fences)
+    entries = fence_entries(track, fences)
     assert entries.tolist() == [0, 1, 0, 0, 1, 1, 1, 1]
-    assert fence_entries(track, np.zeros((0, 3))).tolist() == [0] * len(track)
+    assert fence_entries(track, ()).tolist() == [0] * len(track)
 
 
 @pytest.mark.slow
@@ -303,7 +304,10 @@ def test_a_flight_through_a_no_fly_polygon_fails_with_its_seconds_inside(field) 
     zone = ZoneSpec(name="range", kind="no_fly", polygon=box(field, 1500, -200, 1800, 1000))
     zoned = with_zones(field, zone)
     mission = build_mission_from(zoned, PATH)
-    assert len(mission.fence_polygons) == 1 and len(fences_m(mission, zoned)) == 1
+    fences = fences_m(mission, zoned)
+    assert len(mission.fence_polygons) == 1
+    assert sum(f.vertices_m is not None for f in fences) == 1
+    assert sum(f.circle_m is not None for f in fences) == len(mission.fence_circles)
     result = validate(mission, zoned, SimulationSpec())
     report = result.report
     assert report.zones_entered == (0,)

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Literal
 
 from mission_planner.mission.formats.param_file import read_param_file, write_param_file
-from mission_planner.mission.model import Firmware, MavCmd, MavFrame, Mission
+from mission_planner.mission.model import Firmware, MavCmd, MavFrame, Mission, MissionItem
 from mission_planner.planning.scenario import Scenario
 
 Rule = Literal["at_least", "at_most", "equal", "has_bits"]
@@ -289,52 +289,49 @@ def mission_needs(mission: Mission, scenario: Scenario) -> tuple[ParamNeed, ...]
     if "wp_radius" in kinds:
         needs.append(_need(firmware, "wp_radius", math.floor(radius_min)))
     home_m = mission.planned_home.altitude_m
-    heights = [
-        item.altitude_m - (home_m if item.frame == MavFrame.GLOBAL else 0.0)
+    waypoints = [
+        item
         for item in mission.items
         if item.command == MavCmd.NAV_WAYPOINT
         and item.frame in (MavFrame.GLOBAL, MavFrame.GLOBAL_RELATIVE_ALT)
     ]
+    heights = [w.altitude_m - (home_m if w.frame == MavFrame.GLOBAL else 0.0) for w in waypoints]
     if heights:
         needs.append(_need(firmware, "rtl_altitude", math.ceil(max(heights))))
     if (mission.fence_circles or mission.fence_polygons) and "fence_enable" in kinds:
         needs.append(_need(firmware, "fence_enable", 1))
         needs.append(_need(firmware, "fence_type", 4))
     if firmware == Firmware.PX4:
-        needs.extend(_px4_height_needs(mission, scenario))
+        needs.extend(_px4_height_needs(mission, scenario, waypoints, heights))
     return tuple(needs)
 
 
-def _px4_height_needs(mission: Mission, scenario: Scenario) -> list[ParamNeed]:
+def _px4_height_needs(
+    mission: Mission,
+    scenario: Scenario,
+    waypoints: Sequence[MissionItem],
+    heights: Sequence[float],
+) -> list[ParamNeed]:
     """NAV_LOITER_RAD no tighter than the turn radius, and the climb and sink rates the
     legs take as PX4 flies them: its altitude setpoint slopes along a leg to reach the
     next waypoint's altitude max(NAV_ACC_RAD, NAV_LOITER_RAD) before it (at most half the
     leg early), so a leg's rate is V dh / (d - that lead). Each never below PX4's default,
-    rounded up to 0.1 m/s."""
+    rounded up to 0.1 m/s. `waypoints` are the mission's positioned waypoints and
+    `heights` theirs above home."""
     from mission_planner.geo import GeoFrame
 
     home = mission.planned_home
     frame = GeoFrame(latitude_deg=home.latitude_deg, longitude_deg=home.longitude_deg)
     loiter = max(PX4_DEFAULTS["NAV_LOITER_RAD"], math.ceil(scenario.vehicle.turn_radius_min_m))
     needs = [_need(Firmware.PX4, "loiter_radius", loiter)]
-    points = [
-        (
-            item.latitude_deg,
-            item.longitude_deg,
-            item.altitude_m - (home.altitude_m if item.frame == MavFrame.GLOBAL else 0.0),
-        )
-        for item in mission.items
-        if item.command == MavCmd.NAV_WAYPOINT
-        and item.frame in (MavFrame.GLOBAL, MavFrame.GLOBAL_RELATIVE_ALT)
-    ]
     speed = scenario.vehicle.cruise_speed_m_s
     lead = max(PX4_DEFAULTS["NAV_ACC_RAD"], loiter)
     climb = sink = 0.0
-    if len(points) >= 2:
-        local = frame.to_local([[lat, lon, 0.0] for lat, lon, _ in points])
-        for k in range(1, len(points)):
+    if len(waypoints) >= 2:
+        local = frame.to_local([[w.latitude_deg, w.longitude_deg, 0.0] for w in waypoints])
+        for k in range(1, len(waypoints)):
             d = math.hypot(local[k][0] - local[k - 1][0], local[k][1] - local[k - 1][1])
-            dh = points[k][2] - points[k - 1][2]
+            dh = heights[k] - heights[k - 1]
             if d <= 0.0:
                 continue
             rate = speed * abs(dh) / max(d - lead, 0.5 * d)

@@ -288,18 +288,29 @@ def _threat_clearance(st: _Setting, points: FloatArray) -> FloatArray:
     return np.asarray(np.min(distance, axis=0) - st.radii, dtype=float)
 
 
+def _climb_clearance(st: _Setting, climb: FloatArray) -> float:
+    """Least height above the ground over a climb, less its growing requirement."""
+    need = np.minimum(
+        st.scenario.vehicle.min_agl_m, CLIMB_CLEARANCE_FRACTION * (climb[:, 2] - st.home[2])
+    )
+    return float(np.min(climb[:, 2] - st.terrain(climb[:, 0], climb[:, 1]) - need))
+
+
+def _agl_min(st: _Setting, points: FloatArray) -> float:
+    return float(np.min(points[:, 2] - st.terrain(points[:, 0], points[:, 1])))
+
+
 def _measure(st: _Setting, co: ClimbOut, *, early_turns: bool) -> _Worst:
     """The climb-out's worst values: the reference, plus (with `early_turns`) every earlier
-    turn and both turns when the first waypoint is nearly behind."""
-    v = st.scenario.vehicle
-    climb = co.points_m[: co.climb_samples]
-    height = climb[:, 2] - st.home[2]
-    need = np.minimum(v.min_agl_m, CLIMB_CLEARANCE_FRACTION * height)
-    climb_clearance = float(np.min(climb[:, 2] - st.terrain(climb[:, 0], climb[:, 1]) - need))
+    turn, both turns when the first waypoint is nearly behind, and the climb held
+    COURSE_ERROR_DEG off the runway on either side."""
+    climb_outs = [co]
+    if early_turns:
+        climb_outs += [
+            _climb_out(st, co.heading_deg + off, chosen=co.chosen, left=co.turn_left)
+            for off in (-COURSE_ERROR_DEG, COURSE_ERROR_DEG)
+        ]
     transit = co.points_m[co.climb_samples - 1 :]
-    threat = _threat_clearance(st, co.points_m)
-    zones = [polyline_zone_clearance_m(co.points_m, zone) for zone in st.zones]
-    agl = float(np.min(transit[:, 2] - st.terrain(transit[:, 0], transit[:, 1])))
     dz = float(transit[-1, 2] - transit[0, 2])
     grade = math.degrees(math.atan2(dz, co.transit_length_m))
 
@@ -319,39 +330,28 @@ def _measure(st: _Setting, co: ClimbOut, *, early_turns: bool) -> _Worst:
         and len(_sides(np.asarray(co.takeoff_end_m[:2]), co.heading_deg, st.first[:2])) == 2
     ):
         tracks.append((co.takeoff_length_m, not co.turn_left))
-    if early_turns:  # the climb held COURSE_ERROR_DEG off the runway, either side
-        for off in (-COURSE_ERROR_DEG, COURSE_ERROR_DEG):
-            skewed = _climb_out(st, co.heading_deg + off, chosen=co.chosen, left=co.turn_left)
-            points = skewed.points_m
-            if len(st.radii):
-                threat = np.minimum(threat, _threat_clearance(st, points))
-            zones = [
-                min(c, polyline_zone_clearance_m(points, zone))
-                for c, zone in zip(zones, st.zones, strict=True)
-            ]
-            side = points[skewed.climb_samples - 1 :]
-            agl = min(agl, float(np.min(side[:, 2] - st.terrain(side[:, 0], side[:, 1]))))
-            arc = points[: skewed.climb_samples]
-            rise = np.minimum(v.min_agl_m, CLIMB_CLEARANCE_FRACTION * (arc[:, 2] - st.home[2]))
-            climb_clearance = min(
-                climb_clearance,
-                float(np.min(arc[:, 2] - st.terrain(arc[:, 0], arc[:, 1]) - rise)),
-            )
+    turns = []
     for station, left in tracks:
         track = _turn_to(station * u, co.heading_deg, st.first[:2], st.radius_m, left, st.spacing_m)
-        points = np.column_stack((track, np.full(len(track), z)))
-        if len(st.radii):
-            threat = np.minimum(threat, _threat_clearance(st, points))
-        zones = [
-            min(c, polyline_zone_clearance_m(points, zone))
-            for c, zone in zip(zones, st.zones, strict=True)
-        ]
-        agl = min(agl, float(np.min(z - st.terrain(track[:, 0], track[:, 1]))))
+        turns.append(np.column_stack((track, np.full(len(track), z))))
+    paths = [c.points_m for c in climb_outs] + turns
+    threat = (
+        np.min([_threat_clearance(st, path) for path in paths], axis=0)
+        if len(st.radii)
+        else np.zeros(0)
+    )
     return _Worst(
         threat_clearance_m=tuple(float(c) for c in threat),
-        zone_clearance_m=tuple(zones),
-        climb_clearance_m=climb_clearance,
-        agl_min_m=agl,
+        zone_clearance_m=tuple(
+            min(polyline_zone_clearance_m(path, zone) for path in paths) for zone in st.zones
+        ),
+        climb_clearance_m=min(
+            _climb_clearance(st, c.points_m[: c.climb_samples]) for c in climb_outs
+        ),
+        agl_min_m=min(
+            [_agl_min(st, c.points_m[c.climb_samples - 1 :]) for c in climb_outs]
+            + [_agl_min(st, t) for t in turns]
+        ),
         grade_deg=grade,
     )
 
