@@ -241,8 +241,9 @@ def test_the_flown_loiter_radius_is_where_the_circle_law_settles() -> None:
 
 
 def test_the_commanded_loiter_radius_is_the_flights(field) -> None:
-    """One implementation: the flight's autopilot commands the radius the checks predict
-    (until flightsim.autopilot imports it), and the L1 period is the SITL default."""
+    """One implementation: the flight's autopilot (its NAVL1_LIM_BANK passed through)
+    commands the radius the checks predict, as hand-computed, and the L1 period is the
+    SITL default."""
     from flightsim.airframes import C172P, J3CUB
     from flightsim.autopilot import AutopilotParams, loiter_radius
     from flightsim.sitl.params import ARDUPLANE_PARAMS
@@ -257,6 +258,16 @@ def test_the_commanded_loiter_radius_is_the_flights(field) -> None:
                 radius, eas2tas=ratio, airspeed_eas_m_s=eas, loiter_bank_deg=bank
             )
             assert ours == pytest.approx(loiter_radius(params, radius, ratio, eas), rel=1e-12)
+    # By hand: NAVL1_LIM_BANK 0 scales by (TAS/EAS)^2; 30 deg at 45 m/s needs 357.6 m, more
+    # than the 150 m asked, so that is scaled too; 60 deg at 42 m/s needs 103.9 m (121.1 m
+    # scaled), less than the 429 m asked, which holds.
+    assert loiter_radius(AutopilotParams.of({"NAVL1_LIM_BANK": 0.0}), 429.0, 1.08, 42.0) == (
+        pytest.approx(429.0 * 1.08**2)
+    )
+    assert loiter_radius(AutopilotParams.of({"NAVL1_LIM_BANK": 30.0}), 150.0, 1.2, 45.0) == (
+        pytest.approx(150.0 * 1.44)
+    )
+    assert loiter_radius(AutopilotParams.of({"NAVL1_LIM_BANK": 60.0}), 429.0, 1.08, 42.0) == 429.0
     # Without NAVL1_LIM_BANK (PX4 sets none) the radius grows as (TAS/EAS)^2.
     px4 = parse_scenario(scenario_data(mission={"firmware": "px4"}))
     radii = loiter_radii(px4, 429.0, 1500.0)
