@@ -99,6 +99,7 @@ class AutoFlight:
         spec: SimulationSpec,
         *,
         runway_heading_deg: float | None = None,
+        course_error_deg: float = 0.0,
         params: AutopilotParams | Px4Params | None = None,
         airframe: Airframe | None = None,
     ) -> None:
@@ -207,6 +208,7 @@ class AutoFlight:
                 home_m=home,
                 runway_heading_rad=runway,
                 cruise_eas_m_s=cruise,
+                course_error_rad=math.radians(course_error_deg),
             )
         # The steady wind (north, east), which the firmware's own estimate would give.
         towards = math.radians(spec.wind_from_deg + 180.0)
@@ -458,17 +460,21 @@ def fly_auto(
     spec: SimulationSpec,
     *,
     runway_heading_deg: float | None = None,
+    course_error_deg: float = 0.0,
     params: AutopilotParams | Px4Params | None = None,
     airframe: Airframe | None = None,
 ) -> FlightLog:
     """Fly `mission` as its autopilot would (`flight_guidance`: ArduPlane's AUTO or PX4's
-    mission), from the runway to the ending."""
+    mission), from the runway to the ending. ArduPlane's climb holds the runway heading
+    plus `course_error_deg` once it has locked its course (PX4 follows the runway's line
+    and corrects its course error)."""
     started = time.perf_counter()
     flight = AutoFlight(
         mission,
         scenario,
         spec,
         runway_heading_deg=runway_heading_deg,
+        course_error_deg=course_error_deg,
         params=params,
         airframe=airframe,
     )

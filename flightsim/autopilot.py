@@ -5,7 +5,11 @@ shaping. Written from the firmware's documented and observable behaviour (ArduPl
 
 - NAV_TAKEOFF: the runway heading held (heading-hold L1) at full throttle, the item's pitch
   as the minimum once rotated, until the take-off height above home; then "takeoff
-  complete": the next waypoint is flown to DIRECTLY from where the aircraft is.
+  complete": the next waypoint is flown to DIRECTLY from where the aircraft is. The course
+  held is locked during the roll, 2 s after the ground speed passes 5 m/s ("Holding
+  course"), from the GPS course then, which the firmware measured off the runway by up to
+  takeoff.COURSE_ERROR_DEG: the flight holds the runway heading plus `course_error_rad`
+  from that moment (over the ground where the airframe's own drift would reduce it).
 - NAV_WAYPOINT: L1 along the line from the previous waypoint; the waypoint is reached
   within its acceptance radius (the item's own, else turn_distance(WP_RADIUS): the radius
   scaled by (TAS/EAS)^2, capped at the L1 distance, shrunk for turns under 90 degrees) or
@@ -42,6 +46,9 @@ PAST_B_S = 3.0
 TAKEOFF_LEVEL_HEIGHT_M = 10.0
 # A loiter is flown half a turn to settle on its circle before its turns are measured.
 SETTLE_TURNS = 0.5
+# ArduPlane locks its take-off course this long after the ground speed passes the speed.
+COURSE_LOCK_SPEED_M_S = 5.0
+COURSE_LOCK_DELAY_S = 2.0
 
 
 def _wrap_pi(angle: float) -> float:
@@ -392,8 +399,12 @@ class NavMode(Generic[P]):
     first_waypoint: int | None = None
     last_waypoint: int | None = None
     wind_ne: tuple[float, float] = (0.0, 0.0)  # this period's wind, north-east m/s
+    course_error_rad: float = 0.0  # the take-off course's error, once locked
+    held_course_rad: float = field(init=False)  # the take-off course held now
+    _course_lock_s: float = 0.0  # time above COURSE_LOCK_SPEED_M_S on the take-off
 
     def __post_init__(self) -> None:
+        self.held_course_rad = self.runway_heading_rad
         waypoints = [i for i, c in enumerate(self.commands) if c.kind == "waypoint"]
         self.first_waypoint = waypoints[0] if waypoints else None
         self.last_waypoint = waypoints[-1] if waypoints else None
@@ -433,6 +444,10 @@ class NavMode(Generic[P]):
 
     def _on_circle(self) -> bool:
         raise NotImplementedError
+
+    def _lock_course(self, ground_speed: float, dt: float) -> None:
+        """Where the firmware locks the take-off course it then holds (`held_course_rad`);
+        by default it holds the runway heading throughout."""
 
     def _takeoff_min_pitch_rad(self, target: NavCommand) -> float:
         raise NotImplementedError
@@ -542,9 +557,10 @@ class NavMode(Generic[P]):
         elif target.kind == "takeoff":
             takeoff = True
             min_pitch = self._takeoff_min_pitch_rad(target)
+            self._lock_course(ground_speed, dt)
             lat_acc = self._steer_takeoff(pos_ne, vel_ne, yaw, ground_speed)
             if not airborne:
-                steer = _wrap_pi(self.runway_heading_rad - yaw)
+                steer = _wrap_pi(self.held_course_rad - yaw)
             height_dem = target.z_m
             if z >= target.z_m:
                 reached.append(target.seq)
@@ -654,10 +670,26 @@ class AutoMode(NavMode[AutopilotParams]):
     def _steer_takeoff(
         self, pos: tuple[float, float], vel: tuple[float, float], yaw: float, speed: float
     ) -> float:
-        return self.l1.heading_hold(self.runway_heading_rad, yaw, speed)
+        target = self.held_course_rad
+        if self.course_error_rad and speed > COURSE_LOCK_SPEED_M_S:
+            # The error is the firmware's whole course error over the ground, measured on
+            # its SITL: where this airframe's own drift (its sideslip) would take the climb
+            # back towards the runway, the error is held over the ground instead.
+            slip = _wrap_pi(math.atan2(vel[1], vel[0]) - yaw)
+            if slip * self.course_error_rad < 0.0:
+                target -= slip
+        return self.l1.heading_hold(target, yaw, speed)
 
     def _on_circle(self) -> bool:
         return self.l1.on_circle
+
+    def _lock_course(self, ground_speed: float, dt: float) -> None:
+        if self._course_lock_s >= COURSE_LOCK_DELAY_S:
+            return
+        if ground_speed > COURSE_LOCK_SPEED_M_S:
+            self._course_lock_s += dt
+            if self._course_lock_s >= COURSE_LOCK_DELAY_S:
+                self.held_course_rad = self.runway_heading_rad + self.course_error_rad
 
     def _takeoff_min_pitch_rad(self, target: NavCommand) -> float:
         return math.radians(target.pitch_deg or 4.0)
@@ -727,10 +759,12 @@ class AutoMode(NavMode[AutopilotParams]):
     def _height_along(self, target: NavCommand, x: float, y: float) -> float:
         """The firmware's glide slope: the altitude moved from the previous waypoint's
         towards the target's in proportion to the along-track distance; a change smaller
-        than ALT_SLOPE_MIN is not sloped: the target's altitude is demanded at once."""
+        than ALT_SLOPE_MIN is not sloped, nor any with ALT_SLOPE_MIN 0: the target's
+        altitude is demanded at once."""
         ax, ay = target.x_m - self.prev[0], target.y_m - self.prev[1]
         length2 = ax * ax + ay * ay
-        if length2 < 1.0 or abs(target.z_m - self.prev[2]) < self.params.alt_slope_min_m:
+        slope_min = self.params.alt_slope_min_m
+        if length2 < 1.0 or slope_min <= 0.0 or abs(target.z_m - self.prev[2]) < slope_min:
             return target.z_m
         t = ((x - self.prev[0]) * ax + (y - self.prev[1]) * ay) / length2
         t = min(max(t, 0.0), 1.0)

@@ -16,7 +16,7 @@ from flightsim.score import Fence, ValidationReport, score
 from flightsim.settings import SimulationSpec
 from mission_planner.mission.model import Mission
 from mission_planner.mission.plan_file import PlanDocument
-from mission_planner.path.takeoff import plan_climb_out
+from mission_planner.path.takeoff import held_course_error_deg, plan_climb_out
 from mission_planner.planning.scenario import Scenario
 
 
@@ -71,7 +71,17 @@ def validate(
     if spec.guidance == "fillet":
         log = fly(mission, scenario, spec.model_copy(update={"aircraft": airframe.model}))
     else:
-        log = fly_auto(mission, scenario, spec, runway_heading_deg=heading, airframe=airframe)
+        # The climb held off the runway by the course error the firmware was measured to
+        # hold, on the side the check finds tighter (takeoff.held_course_error_deg).
+        error = held_course_error_deg(scenario, planned, heading) if heading is not None else 0.0
+        log = fly_auto(
+            mission,
+            scenario,
+            spec,
+            runway_heading_deg=heading,
+            course_error_deg=error,
+            airframe=airframe,
+        )
     report = score(
         log,
         reference,

@@ -57,6 +57,7 @@ WALL_CAP_S = 900.0
 # 4.20-4.26 m and maxima 8.07-8.17 m: a tenth of a metre is three times the spread.
 ALT_MEAN_TOLERANCE_M = 0.1
 RADIUS_TOLERANCE_M = 1.0  # the three flights flew the loiter within 0.9 m of each other
+COURSE_TOLERANCE_DEG = 0.05  # the climb's course, measured over its whole length
 
 
 def _skip_reason() -> str | None:
@@ -318,6 +319,11 @@ def _measure(rec: Recorder, plan: dict[str, Any], loiter: dict[str, Any]) -> dic
     legs = (t >= reached[first]) & (t <= reached[last])
     ref = resample(np.asarray(plan["path_enu_m"], dtype=float), REFERENCE_STEP_M)
     xte, dz, _ = track_errors(ref, xyz[legs])
+    # The climb, from AUTO until the take-off altitude, against the runway's line.
+    climbing = (t >= rec.auto_s) & (t <= t[np.argmax(xyz[:, 2] >= loiter["takeoff_m"] - 1.0)])
+    u = np.array([math.sin(loiter["heading"]), math.cos(loiter["heading"])])
+    rel = xyz[climbing, :2] - xyz[climbing][0, :2]
+    along, across = rel @ u, rel[:, 0] * u[1] - rel[:, 1] * u[0]
     ending = t >= reached[last]
     c, r = loiter["centre"], loiter["radius"]
     d = np.hypot(xyz[ending, 0] - c[0], xyz[ending, 1] - c[1])
@@ -330,6 +336,8 @@ def _measure(rec: Recorder, plan: dict[str, Any], loiter: dict[str, Any]) -> dic
         cx, cy = threat["center_m"]
         inside |= np.hypot(xyz[:, 0] - cx, xyz[:, 1] - cy) < threat["radius_m"]
     return {
+        "takeoff_xte_max": float(np.abs(across).max()),
+        "takeoff_course_deg": math.degrees(math.atan2(across[-1], along[-1])),
         "legs_s": float(reached[last] - reached[first]),
         "xte_mean": float(xte.mean()),
         "xte_p95": float(np.percentile(xte, 95)),
@@ -361,6 +369,8 @@ def test_the_prediction_is_not_optimistic_against_arduplane(tmp_path: Path) -> N
         "centre": plan["ending"]["loiter_center_enu_m"],
         "radius": float(validation["ending"]["radius_checked_m"]),
         "altitude_m": float(plan["waypoints_enu_m"][-1][2]),
+        "takeoff_m": float(plan["takeoff"]["takeoff_altitude_m"]),
+        "heading": math.radians(float(plan["takeoff"]["heading_deg"])),
         "first_seq": nav[0],
         "goal_seq": nav[-1],
     }
@@ -370,7 +380,17 @@ def test_the_prediction_is_not_optimistic_against_arduplane(tmp_path: Path) -> N
     np.savetxt(tmp_path / "flown.csv", rows, delimiter=",", header="time_s,lat,lon,alt_amsl")
     phases = {p["name"]: p for p in validation["phases"]}
     legs = phases["legs"]
+    flight = np.genfromtxt(
+        plan_dir / "flight.csv", delimiter=",", names=True, dtype=None, encoding="utf-8"
+    )
+    climb = flight[flight["phase"] == "takeoff"]
+    moved = np.array([climb["x_m"][-1] - climb["x_m"][0], climb["y_m"][-1] - climb["y_m"][0]])
+    u = np.array([math.sin(loiter["heading"]), math.cos(loiter["heading"])])
     predicted = {
+        "takeoff_xte_max": phases["takeoff"]["cross_track_error_m"]["max"],
+        "takeoff_course_deg": math.degrees(
+            math.atan2(moved[0] * u[1] - moved[1] * u[0], float(moved @ u))
+        ),
         "legs_s": legs["end_s"] - legs["start_s"],
         "xte_mean": legs["cross_track_error_m"]["mean"],
         "xte_p95": legs["cross_track_error_m"]["p95"],
@@ -393,6 +413,17 @@ def test_the_prediction_is_not_optimistic_against_arduplane(tmp_path: Path) -> N
         for ok, what in (
             (predicted["xte_p95"] >= flown["xte_p95"], "legs cross-track p95: prediction below"),
             (predicted["xte_max"] >= flown["xte_max"], "legs cross-track max: prediction below"),
+            (
+                predicted["takeoff_xte_max"] >= flown["takeoff_xte_max"],
+                "take-off cross-track max: prediction below",
+            ),
+            # The climb held off the runway by at least the firmware's course error.
+            (
+                abs(predicted["takeoff_course_deg"])
+                >= abs(flown["takeoff_course_deg"]) - COURSE_TOLERANCE_DEG,
+                "take-off course error: prediction below",
+            ),
+            (predicted["alt_max"] >= flown["alt_max"], "legs altitude error max: prediction below"),
             (
                 predicted["alt_mean"] >= flown["alt_mean"] - ALT_MEAN_TOLERANCE_M,
                 f"legs altitude error mean: prediction below, by > {ALT_MEAN_TOLERANCE_M} m",

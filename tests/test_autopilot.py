@@ -7,9 +7,12 @@ import math
 import pytest
 
 from flightsim.autopilot import (
+    COURSE_LOCK_DELAY_S,
+    AutoMode,
     AutopilotParams,
     HeightDemand,
     L1Controller,
+    NavCommand,
     l1_distance,
     loiter_radius,
     turn_distance,
@@ -111,3 +114,56 @@ def test_height_demand_is_rate_limited_then_lagged(defaults):
     demand = 1000.0 + 2.0 * 599 * dt
     assert demand - filtered == pytest.approx(2.0 * 3.0, rel=0.05)
     assert rate == pytest.approx(2.0, rel=0.05)  # the discrete filter: (T + dt) / T
+
+
+def _mode(values: dict[str, float], *commands: NavCommand, error: float = 0.0) -> AutoMode:
+    return AutoMode(
+        commands=commands,
+        params=AutopilotParams.of(values),
+        home_m=(0.0, 0.0, 100.0),
+        runway_heading_rad=0.0,
+        cruise_eas_m_s=20.0,
+        course_error_rad=error,
+    )
+
+
+@pytest.mark.parametrize(
+    ("slope_min", "to_z", "expected_mid"),
+    [
+        (15.0, 120.0, 110.0),  # 20 m >= ALT_SLOPE_MIN: sloped along the leg
+        (15.0, 112.0, 112.0),  # 12 m < ALT_SLOPE_MIN: demanded at once
+        (12.0, 112.0, 106.0),  # ALT_SLOPE_MIN lowered to 12 (mission.param): sloped
+        (0.0, 120.0, 120.0),  # 0: never sloped
+        (15.0, 80.0, 90.0),  # descents alike
+    ],
+)
+def test_the_glide_slope_and_alt_slope_min(slope_min: float, to_z: float, expected_mid: float):
+    target = NavCommand(kind="waypoint", seq=1, x_m=0.0, y_m=1000.0, z_m=to_z)
+    mode = _mode({"ALT_SLOPE_MIN": slope_min}, target)
+    mode.prev = (0.0, 0.0, 100.0)
+    assert mode._height_along(target, 0.0, 500.0) == pytest.approx(expected_mid)
+    assert mode._height_along(target, 0.0, 1000.0) == pytest.approx(to_z)
+
+
+def test_the_take_off_course_is_locked_2_s_past_5_m_s_off_by_the_course_error():
+    """ArduPlane holds the runway until it locks its course from the GPS (2 s after the
+    ground speed passes 5 m/s), then the course locked, here the runway plus the error."""
+    error = math.radians(0.55)
+    takeoff = NavCommand(kind="takeoff", seq=1, x_m=0.0, y_m=0.0, z_m=400.0, pitch_deg=10.0)
+    mode = _mode({}, takeoff, error=error)
+    dt = 0.1
+
+    def steer(speed: float) -> float:
+        demand = mode.update(
+            x=0.0, y=0.0, z=100.0, v_east=0.0, v_north=speed, yaw=0.0, pitch=0.0,
+            airborne=False, eas2tas=1.0, dt=dt,
+        )  # fmt: skip
+        assert demand.on_ground_steer is not None
+        return demand.on_ground_steer
+
+    assert all(steer(4.0) == 0.0 for _ in range(50))  # slow: the runway heading
+    lock = round(COURSE_LOCK_DELAY_S / dt)
+    assert all(steer(6.0) == 0.0 for _ in range(lock - 1))
+    assert steer(6.0) == pytest.approx(error)  # locked: the course error from now on
+    assert steer(3.0) == pytest.approx(error)  # and kept
+    assert mode.held_course_rad == pytest.approx(error)

@@ -22,6 +22,8 @@ from mission_planner.mission.formats.param_file import (
 )
 from mission_planner.mission.model import Firmware, MavCmd
 from mission_planner.mission.params import (
+    ALT_SLOPE_MIN_DEFAULT_M,
+    alt_slope_min_m,
     check_vehicle_params,
     density_ratio,
     eas_from_tas,
@@ -78,6 +80,41 @@ def test_paper_mission_needs(paper) -> None:
     highest = max(i.altitude_m for i in mission.items[1:] if i.command == MavCmd.NAV_WAYPOINT)
     assert needs["RTL_ALTITUDE"].value == math.ceil(highest)
     assert needs["FENCE_ENABLE"].value == 1 and needs["FENCE_TYPE"].rule == "has_bits"
+
+
+@pytest.mark.parametrize(
+    ("heights", "expected"),
+    [
+        ([100.0, 112.9, 112.9, 140.0], 12.0),  # the 12.9 m step sloped, the level leg is not
+        ([100.0, 100.4, 107.5, 100.0], 7.0),  # a change under a metre is left to step
+        ([100.0, 101.2, 90.0], 1.0),  # the least sloped change, in whole metres
+        ([100.0, 140.0, 100.0], ALT_SLOPE_MIN_DEFAULT_M),  # every change over the default
+        ([100.0, 100.0], ALT_SLOPE_MIN_DEFAULT_M),
+    ],
+)
+def test_alt_slope_min_slopes_every_leg_of_a_metre_or_more(
+    heights: list[float], expected: float
+) -> None:
+    assert alt_slope_min_m(heights) == expected
+
+
+def test_alt_slope_min_is_a_need_that_zero_does_not_meet(paper) -> None:
+    """ArduPlane demands a waypoint's altitude at once when it differs from the last by
+    less than ALT_SLOPE_MIN, and at 0 never slopes: the need is met by 0 < value <= X."""
+    waypoints = paper_zigzag_m(paper)
+    mission = build_mission_from(paper, waypoints)
+    needs = mission_needs(mission, paper)
+    (need,) = [n for n in needs if n.names[0] == "ALT_SLOPE_MIN"]
+    heights = [i.altitude_m for i in mission.items[1:] if i.command == MavCmd.NAV_WAYPOINT]
+    assert need.value == alt_slope_min_m(heights) and need.names[1] == "GLIDE_SLOPE_MIN"
+    for value, ok in ((need.value, True), (1.0, True), (0.0, False), (need.value + 1, False)):
+        vehicle = {**needs_as_values(needs), "ALT_SLOPE_MIN": value}
+        (finding,) = [f for f in check_vehicle_params(needs, vehicle) if f.need is need]
+        assert finding.ok == ok, value
+        assert finding.set_to == (None if ok else need.value)
+    assert "above 0" in need.describe()
+    px4 = mission_needs(build_mission_from(paper, waypoints, firmware="px4"), paper)
+    assert not any(n.key == "alt_slope_min" for n in px4)
 
 
 def test_px4_needs_use_px4_names(paper) -> None:

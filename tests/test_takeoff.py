@@ -21,6 +21,7 @@ from mission_planner.path.takeoff import (
     CLIMB_CLEARANCE_FRACTION,
     COURSE_ERROR_DEG,
     check_climb_out,
+    held_course_error_deg,
     plan_climb_out,
 )
 from mission_planner.planning.planner import plan
@@ -186,6 +187,30 @@ def test_the_climb_is_checked_held_off_the_runway_by_the_firmwares_course_error(
     assert _threat_failures(report) == {0}
     (failed,) = [e for e in report.failures if e.quantity == "takeoff_threat_clearance"]
     assert failed.value < runway.vehicle.threat_margin_m
+
+
+def test_the_prediction_holds_the_climb_off_the_runway_towards_the_nearer_threat(
+    paper: Scenario,
+) -> None:
+    """The flight flies the climb COURSE_ERROR_DEG off the runway on the side the check
+    finds tighter: towards a threat beside the climb's end, on either side; clockwise
+    when nothing is nearer on one side; none without a take-off."""
+    a = math.radians(245.0)
+    along, left = np.array([math.sin(a), math.cos(a)]), np.array([-math.cos(a), math.sin(a)])
+    runway = _takeoff(paper, heading_deg=245.0).model_copy(update={"threats": ()})
+    co = plan_climb_out(runway, WAYPOINTS_M)
+    assert co is not None
+    assert held_course_error_deg(runway, WAYPOINTS_M, 245.0) == COURSE_ERROR_DEG
+    radius_m = 200.0
+    gap = runway.vehicle.threat_margin_m + 300.0
+    for side, expected in ((1.0, -COURSE_ERROR_DEG), (-1.0, COURSE_ERROR_DEG)):
+        centre = 0.8 * co.takeoff_length_m * along + side * (radius_m + gap) * left
+        threat = ThreatSpec(
+            center=tuple(centre / paper.scale), radius=radius_m / paper.scale, level=5
+        )
+        beside = runway.model_copy(update={"threats": (threat,)})
+        assert held_course_error_deg(beside, WAYPOINTS_M, 245.0) == expected, side
+    assert held_course_error_deg(_takeoff(paper, enabled=False), WAYPOINTS_M, 245.0) == 0.0
 
 
 def test_no_takeoff_no_climb_out_and_a_start_below_home_is_refused(paper: Scenario) -> None:

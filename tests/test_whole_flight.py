@@ -21,6 +21,7 @@ from mission_planner.cli import main
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.model import MavCmd
 from mission_planner.mission.params import tas_from_eas
+from mission_planner.path.takeoff import COURSE_ERROR_DEG, held_course_error_deg
 from mission_planner.planning.scenario import load_scenario, parse_scenario
 from mission_planner.planning.terrain import Terrain
 
@@ -118,6 +119,55 @@ def test_the_take_off_rolls_on_the_runway_heading_and_climbs_to_the_takeoff_alti
     roll = agl < 2.0
     assert roll.sum() > 50  # a ground roll of some seconds before lift-off
     assert np.all(np.abs(np.diff(log.yaw_deg[roll])) < 2.0)
+
+
+def _climb_track_deg(flight: AutoFlight) -> float:
+    while not flight.done and flight.auto.phase == "takeoff":
+        flight.step()
+    xy = flight.log().position_m[:, :2]
+    moved = xy[-1] - xy[len(xy) // 4]  # once locked and airborne
+    return math.degrees(math.atan2(moved[0], moved[1])) % 360.0
+
+
+def test_the_climb_is_flown_off_the_runway_by_the_course_error_it_is_given(paper, zigzag_mission):
+    """The course ArduPlane locks during the roll is off the runway by up to
+    takeoff.COURSE_ERROR_DEG (0.55 deg on its SITL): the flight holds the runway heading
+    plus the error it is given from the lock on, and over the ground where the airframe's
+    own drift would take it back: the climb's track is off by at least the error, on its
+    side, either way."""
+    tracks = {
+        error: _climb_track_deg(
+            AutoFlight(
+                zigzag_mission,
+                paper,
+                SimulationSpec(),
+                runway_heading_deg=200.0,
+                course_error_deg=error,
+            )
+        )
+        - 200.0
+        for error in (-0.55, 0.0, 0.55)
+    }
+    drift = tracks[0.0]  # the c172p's own, clockwise in this climb
+    assert drift > 0.1
+    assert tracks[0.55] == pytest.approx(drift + 0.55, abs=0.1)  # the drift adds
+    assert tracks[-0.55] <= -0.55 + 0.05  # the drift does not take it back
+
+
+def test_validate_flies_the_climb_off_the_runway_on_the_tighter_side(paper, paper_run):
+    out, _ = paper_run
+    plan = json.loads((out / "plan.json").read_text())
+    flight = np.genfromtxt(
+        out / "flight.csv", delimiter=",", names=True, dtype=None, encoding="utf-8"
+    )
+    climb = flight[flight["phase"] == "takeoff"]
+    moved = np.array([climb["x_m"][-1] - climb["x_m"][0], climb["y_m"][-1] - climb["y_m"][0]])
+    track = math.degrees(math.atan2(moved[0], moved[1])) % 360.0
+    heading = plan["takeoff"]["heading_deg"]
+    error = held_course_error_deg(paper, np.asarray(plan["waypoints_enu_m"]), heading)
+    assert abs(error) == COURSE_ERROR_DEG
+    # Off by at least the error, on its side (the airframe's own drift may add to it).
+    assert (track - heading) * math.copysign(1.0, error) >= COURSE_ERROR_DEG - 0.05
 
 
 def test_a_mission_ending_at_its_last_waypoint_is_flown_home_and_fails_on_the_threats(

@@ -15,6 +15,7 @@ vehicle is read under whichever name it has.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 from collections.abc import Mapping, Sequence
@@ -26,7 +27,7 @@ from mission_planner.mission.formats.param_file import read_param_file, write_pa
 from mission_planner.mission.model import Firmware, MavCmd, MavFrame, Mission, MissionItem
 from mission_planner.planning.scenario import Scenario
 
-Rule = Literal["at_least", "at_most", "equal", "has_bits"]
+Rule = Literal["at_least", "at_most", "at_most_positive", "equal", "has_bits"]
 
 # ISA troposphere: density ratio sigma = (1 - L h / T0)^(g M / (R L) - 1).
 _ISA_LAPSE_PER_M = 2.25577e-5
@@ -84,6 +85,8 @@ class ParamNeed:
             return vehicle_value >= wanted - tolerance
         if self.rule == "at_most":
             return vehicle_value <= wanted + tolerance
+        if self.rule == "at_most_positive":  # where 0 (or less) switches the feature off
+            return 0.0 < vehicle_value <= wanted + tolerance
         if self.rule == "equal":
             return abs(vehicle_value - wanted) <= tolerance
         bits = round(wanted)
@@ -94,6 +97,7 @@ class ParamNeed:
         return {
             "at_least": f"at least {wanted}",
             "at_most": f"at most {wanted}",
+            "at_most_positive": f"at most {wanted} and above 0",
             "equal": f"exactly {wanted}",
             "has_bits": f"bit(s) {wanted} set",
         }[self.rule]
@@ -142,6 +146,14 @@ KINDS: dict[Firmware, dict[str, ParamKind]] = {
             rule="at_most",
             why="start and goal carry no acceptance radius of their own: larger than the "
             "turn radius, the vehicle leaves them early",
+        ),
+        ParamKind(
+            key="alt_slope_min",
+            names=("ALT_SLOPE_MIN", "GLIDE_SLOPE_MIN"),
+            scales=(1.0, 1.0),
+            rule="at_most_positive",
+            why="ArduPlane climbs or descends at once, not along the leg as planned, to a "
+            "waypoint less than this above or below the last (0: never along the leg)",
         ),
         ParamKind(
             key="rtl_altitude",
@@ -298,12 +310,30 @@ def mission_needs(mission: Mission, scenario: Scenario) -> tuple[ParamNeed, ...]
     heights = [w.altitude_m - (home_m if w.frame == MavFrame.GLOBAL else 0.0) for w in waypoints]
     if heights:
         needs.append(_need(firmware, "rtl_altitude", math.ceil(max(heights))))
+    if "alt_slope_min" in kinds:
+        needs.append(_need(firmware, "alt_slope_min", alt_slope_min_m(heights)))
     if (mission.fence_circles or mission.fence_polygons) and "fence_enable" in kinds:
         needs.append(_need(firmware, "fence_enable", 1))
         needs.append(_need(firmware, "fence_type", 4))
     if firmware == Firmware.PX4:
         needs.extend(_px4_height_needs(mission, scenario, waypoints, heights))
     return tuple(needs)
+
+
+ALT_SLOPE_MIN_DEFAULT_M = 15.0  # ArduPlane's ALT_SLOPE_MIN
+
+
+def alt_slope_min_m(heights: Sequence[float]) -> float:
+    """The largest ALT_SLOPE_MIN (whole metres, at most the default) under which ArduPlane
+    slopes every leg that changes height by a metre or more, as the plan climbs and
+    descends them: below it the firmware demands the next altitude at once, and its
+    aircraft leaves the planned profile by up to that change (8.7 m flown on a 12.9 m
+    step, docs/flightsim.md). A change under a metre is left to step. `heights` are the
+    positioned waypoints', in mission order."""
+    steps = [abs(b - a) for a, b in itertools.pairwise(heights)]
+    sloped = [s for s in steps if s >= 1.0]
+    least = math.floor(min(sloped) + 1e-9) if sloped else ALT_SLOPE_MIN_DEFAULT_M
+    return float(max(1.0, min(ALT_SLOPE_MIN_DEFAULT_M, least)))
 
 
 def _px4_height_needs(

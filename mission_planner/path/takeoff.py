@@ -370,9 +370,7 @@ def plan_climb_out(scenario: Scenario, waypoints_enu_m: ArrayLike) -> ClimbOut |
     spec = scenario.mission.takeoff
     if not spec.enabled:
         return None
-    p = as_polyline(waypoints_enu_m)
-    climb = spec.climb_deg if spec.climb_deg is not None else scenario.vehicle.max_climb_deg
-    st = _setting(scenario, p[0], p[1, :2] - p[0, :2], takeoff_height_m(scenario, p), climb)
+    st = _planning_setting(scenario, waypoints_enu_m)
     if spec.heading_deg is not None:
         return _climb_out(st, spec.heading_deg, chosen=False)
     candidates = []
@@ -389,6 +387,37 @@ def plan_climb_out(scenario: Scenario, waypoints_enu_m: ArrayLike) -> ClimbOut |
     return _noted(
         best, "chosen: no heading clears every threat, zone and the terrain; the least bad"
     )
+
+
+def _planning_setting(scenario: Scenario, waypoints_enu_m: ArrayLike) -> _Setting:
+    spec = scenario.mission.takeoff
+    p = as_polyline(waypoints_enu_m)
+    climb = spec.climb_deg if spec.climb_deg is not None else scenario.vehicle.max_climb_deg
+    return _setting(scenario, p[0], p[1, :2] - p[0, :2], takeoff_height_m(scenario, p), climb)
+
+
+def held_course_error_deg(
+    scenario: Scenario, waypoints_enu_m: ArrayLike, heading_deg: float
+) -> float:
+    """The course error a flight prediction holds its climb with: COURSE_ERROR_DEG off the
+    runway heading (clockwise +), on the side whose climb-out comes nearer a threat, a zone
+    or the terrain, clockwise when both are as near; 0 when the mission has no take-off.
+    The check flies both sides; the prediction flies the worse one, as the firmware may."""
+    if not scenario.mission.takeoff.enabled:
+        return 0.0
+    st = _planning_setting(scenario, waypoints_enu_m)
+    reference = _climb_out(st, heading_deg, chosen=False)
+    slack = {
+        off: _measure(
+            st,
+            _climb_out(st, heading_deg + off, chosen=False, left=reference.turn_left),
+            early_turns=False,
+        ).slack(scenario)
+        for off in (COURSE_ERROR_DEG, -COURSE_ERROR_DEG)
+    }
+    if slack[-COURSE_ERROR_DEG] < slack[COURSE_ERROR_DEG]:
+        return -COURSE_ERROR_DEG
+    return COURSE_ERROR_DEG
 
 
 def _noted(co: ClimbOut, note: str) -> ClimbOut:
