@@ -166,19 +166,22 @@ def test_two_concurrent_uploads_leave_one_mission_whole_and_one_success(
     missions = [base, other(base, 7) if other is _longer else other(base)]  # type: ignore[operator]
     assert missions[0].items != missions[1].items
     files = [write_mission(m, tmp_path / f"m{k}.plan") for k, m in enumerate(missions)]
-    # Hold the vehicle still until both wait for its heartbeat, so that both see its next
-    # one at once and send MISSION_COUNT within milliseconds of each other.
-    vehicle.proc.send_signal(signal.SIGSTOP)
     url = f"udpout:{LOCALHOST}:{port}"
-    uploaders = [_Uploader(str(f), "--connect", url, "--ignore-params") for f in files]
-    assert process_component_id(uploaders[0].proc.pid) != process_component_id(
-        uploaders[1].proc.pid
-    )
-    for uploader in uploaders:
-        assert uploader.waiting.wait(timeout=30), "".join(uploader.err)
-    vehicle.proc.send_signal(signal.SIGCONT)
-    outcomes = [u.finish() for u in uploaders]
-    codes = [code for code, _, _ in outcomes]
+    for _ in range(3):  # a busy machine may start one so late that the two never overlap
+        # Hold the vehicle still until both wait for its heartbeat, so that both see its
+        # next one at once and send MISSION_COUNT within milliseconds of each other.
+        vehicle.proc.send_signal(signal.SIGSTOP)
+        uploaders = [_Uploader(str(f), "--connect", url, "--ignore-params") for f in files]
+        assert process_component_id(uploaders[0].proc.pid) != process_component_id(
+            uploaders[1].proc.pid
+        )
+        for uploader in uploaders:
+            assert uploader.waiting.wait(timeout=30), "".join(uploader.err)
+        vehicle.proc.send_signal(signal.SIGCONT)
+        outcomes = [u.finish() for u in uploaders]
+        codes = [code for code, _, _ in outcomes]
+        if codes != [0, 0]:  # both done and verified: one after the other, not together
+            break
     assert sorted(codes) == [0, 1], outcomes
     winner, loser = (0, 1) if codes[0] == 0 else (1, 0)
     assert "verified" in outcomes[winner][1]
