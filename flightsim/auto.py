@@ -198,6 +198,7 @@ class AutoFlight:
                 home_m=home,
                 runway_heading_rad=runway,
                 cruise_eas_m_s=cruise,
+                course_error_rad=math.radians(course_error_deg),
                 returns=ends_with_return(mission),
             )
         else:
@@ -466,8 +467,8 @@ def fly_auto(
 ) -> FlightLog:
     """Fly `mission` as its autopilot would (`flight_guidance`: ArduPlane's AUTO or PX4's
     mission), from the runway to the ending. ArduPlane's climb holds the runway heading
-    plus `course_error_deg` once it has locked its course (PX4 follows the runway's line
-    and corrects its course error)."""
+    plus `course_error_deg` once it has locked its course; PX4's follows the line to its
+    take-off item turned by it."""
     started = time.perf_counter()
     flight = AutoFlight(
         mission,

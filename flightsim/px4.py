@@ -75,6 +75,9 @@ SWITCH_DISTANCE_CAP_M = 500.0
 LEVEL_ROLL_LIMIT_DEG = 5.0
 # The feed-forward's circle is never taken tighter than this (NPFG's MIN_RADIUS).
 MIN_RADIUS_M = 0.5
+# PX4 follows the bearing to a take-off item any distance off the launch point at all; one
+# within this is taken as on it (there the bearing would be the rounding's, unpredictable).
+TAKEOFF_ITEM_ON_LAUNCH_M = 1.0
 # On the circle, for the measured turns: the course within 45 degrees of the tangent.
 ON_CIRCLE_COS = math.cos(math.radians(45.0))
 
@@ -416,6 +419,7 @@ class Px4Mode(NavMode[Px4Params]):
 
     npfg: Npfg = field(init=False)
     launch_ne: tuple[float, float] | None = None  # where the climb-out's line starts
+    takeoff_bearing_rad: float | None = None  # towards the take-off item (None: launch heading)
     closest_m: float = math.inf  # the closest the current waypoint has been (the FOH)
     altitude_loiter: bool = False  # circling the waypoint for its altitude
     returns: bool = False  # the mission ends with NAV_RETURN_TO_LAUNCH
@@ -453,13 +457,27 @@ class Px4Mode(NavMode[Px4Params]):
     def _steer_takeoff(
         self, pos: tuple[float, float], vel: tuple[float, float], yaw: float, speed: float
     ) -> float:
-        # The line from where the take-off began along the launch heading (the take-off
-        # item sits over home, so there is no bearing to it to follow instead).
+        # The line from where the take-off began towards the take-off item (a PX4 export
+        # puts it where the planned climb ends), or along the launch heading when the item
+        # stands on the launch point (FixedWingModeManager, control_auto_takeoff).
         if self.launch_ne is None:
             self.launch_ne = pos
+            target = self.current
+            if target is not None and target.kind == "takeoff":
+                dn, de = target.y_m - pos[0], target.x_m - pos[1]
+                if math.hypot(dn, de) > TAKEOFF_ITEM_ON_LAUNCH_M:
+                    self.takeoff_bearing_rad = math.atan2(de, dn)
         if speed < 1.0:
             return 0.0
-        return self.npfg.line(self.launch_ne, self.runway_heading_rad, pos, vel, self.wind_ne)
+        bearing = self.takeoff_bearing_rad
+        if bearing is None:
+            bearing = self.runway_heading_rad
+        # PX4 follows that line, but its SITL airplane held its climb up to 21 m off it
+        # (NPFG has no integrator against the airframe's own drift; docs/flightsim.md, "PX4
+        # against its firmware"): the prediction flies the line turned by the course error
+        # the climb-out check covers, so its take-off figures are not below the firmware's.
+        bearing += self.course_error_rad
+        return self.npfg.line(self.launch_ne, bearing, pos, vel, self.wind_ne)
 
     def _on_circle(self) -> bool:
         return self.npfg.on_circle

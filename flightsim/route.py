@@ -181,8 +181,6 @@ def nav_plan(mission: Mission, scenario: Scenario) -> NavPlan:
         if kind == "rtl":
             continue  # the autopilot's own RTL follows the last command
         x, y, z = (float(v) for v in where[id(item)])
-        if kind == "takeoff":
-            x, y = float(home_local[0]), float(home_local[1])
         radius = 0.0
         turns: float | None = None
         if kind == "loiter":

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import copy
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -16,3 +18,15 @@ BUNDLED = sorted(MISSIONS.glob("*.yaml"))
 
 def paper_data() -> dict[str, Any]:
     return copy.deepcopy(yaml.safe_load((MISSIONS / "paper.yaml").read_text()))
+
+
+def run_cli(*argv: str, timeout_s: float = 300) -> subprocess.CompletedProcess[str]:
+    """`uavplan ARGV` in a process of its own, from the repository's root."""
+    return subprocess.run(
+        [sys.executable, "-m", "mission_planner", *argv],
+        capture_output=True,
+        text=True,
+        check=False,
+        cwd=ROOT,
+        timeout=timeout_s,
+    )

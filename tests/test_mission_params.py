@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -31,6 +32,7 @@ from mission_planner.mission.params import (
     needs_as_values,
     needs_from_param_file,
     needs_from_values,
+    px4_takeoff_land_requirement,
     tas_from_eas,
     write_mission_params,
 )
@@ -122,6 +124,26 @@ def test_px4_needs_use_px4_names(paper) -> None:
     names = {n.names[0] for n in mission_needs(mission, paper)}
     assert {"FW_AIRSPD_MAX", "FW_AIRSPD_MIN", "FW_R_LIM", "RTL_RETURN_ALT"} <= names
     assert not any(n.startswith(("AIRSPEED", "NAVL1", "FENCE")) for n in names)
+
+
+def test_px4_is_asked_to_take_a_mission_without_a_landing(paper) -> None:
+    """A PX4 fixed-wing requires a landing by default (MIS_TKO_LAND_REQ 2): its mission
+    check rejects the paper mission, which takes off and loiters, and the mission cannot
+    be started (seen on PX4 SITL). The need: at most 1 (a take-off required at most)."""
+    mission = build_mission_from(paper, paper_zigzag_m(paper), firmware="px4")
+    (need,) = [n for n in mission_needs(mission, paper) if n.names[0] == "MIS_TKO_LAND_REQ"]
+    assert need.rule == "at_most" and need.value == 1
+    for value, ok in ((0.0, True), (1.0, True), (2.0, False), (4.0, False)):
+        (finding,) = check_vehicle_params([need], {"MIS_TKO_LAND_REQ": value})
+        assert finding.ok == ok and finding.set_to == (None if ok else 1.0)
+    land = replace(mission.items[-1], command=MavCmd.NAV_LAND, seq=len(mission.items))
+    landing = replace(mission, items=(*mission.items, land))
+    assert px4_takeoff_land_requirement(landing) is None  # both: any value takes it
+    kept = [i for i in mission.items if i.command != MavCmd.NAV_TAKEOFF]
+    no_takeoff = tuple(replace(item, seq=k) for k, item in enumerate(kept))
+    assert px4_takeoff_land_requirement(replace(mission, items=no_takeoff)) == 0
+    ardupilot = build_mission_from(paper, paper_zigzag_m(paper))
+    assert not any(n.key == "takeoff_land_req" for n in mission_needs(ardupilot, paper))
 
 
 def test_no_fence_no_fence_needs(paper) -> None:

@@ -276,3 +276,37 @@ def test_a_px4_mission_ending_at_its_last_waypoint_loiters_there(paper, exports)
     r_min = 45.0**2 / (9.80665 * math.tan(math.radians(45.0)))
     assert ending.radius_flown_m is not None and ending.radius_flown_m > 0.9 * r_min
     assert track_error_bound(45.0, 7.0) == pytest.approx(315.0)
+
+
+@pytest.mark.slow
+def test_px4_climbs_towards_its_takeoff_item_which_the_export_puts_at_the_climbs_end(
+    paper, exports
+):
+    """PX4 climbs along the line from where it starts rolling towards the take-off item
+    (at home the bearing would be the rounding's: PX4 SITL flew the paper climb on 172 deg
+    for the runway's 245): a PX4 export puts it where the planned climb reaches the
+    take-off altitude, ArduPlane's stays over home (it reads the altitude only)."""
+    from flightsim.auto import AutoFlight
+    from mission_planner.path.takeoff import plan_climb_out
+
+    points = paper_zigzag_m(paper)
+    climb_out = plan_climb_out(paper, points)
+    assert climb_out is not None
+    geo = paper.frame.geo
+    takeoffs = {
+        fw: next(i for i in exports[fw].items if i.command == MavCmd.NAV_TAKEOFF)
+        for fw in ("px4", "ardupilot")
+    }
+    at = {fw: geo.to_local([t.latitude_deg, t.longitude_deg, 0.0]) for fw, t in takeoffs.items()}
+    assert np.hypot(*np.asarray(at["ardupilot"])[:2]) < 0.01
+    end = np.asarray(climb_out.takeoff_end_m[:2])
+    assert np.hypot(*(np.asarray(at["px4"])[:2] - end)) < 0.1
+    assert takeoffs["px4"].altitude_m == takeoffs["ardupilot"].altitude_m
+    # Lined up 30 degrees off the line to the item, PX4 still climbs along that line.
+    skew = (climb_out.heading_deg + 30.0) % 360.0
+    flight = AutoFlight(exports["px4"], paper, SimulationSpec(), runway_heading_deg=skew)
+    while not flight.done and flight.auto.phase == "takeoff":
+        flight.step()
+    xy = flight.log().position_m[:, :2]
+    track = math.degrees(math.atan2(*(xy[-1] - xy[len(xy) // 2]))) % 360.0
+    assert track == pytest.approx(climb_out.heading_deg, abs=1.0)

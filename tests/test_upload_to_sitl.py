@@ -6,7 +6,6 @@ vehicle, refusing a vehicle whose parameters would fly another mission)."""
 from __future__ import annotations
 
 import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -18,7 +17,7 @@ from mission_planner.mission.formats import read_mission
 from mission_planner.mission.formats.param_file import read_param_file
 from mission_planner.mission.params import tas_from_eas
 
-from helpers import MISSIONS, ROOT
+from helpers import MISSIONS, run_cli
 from peers import SitlProcess, free_udp_port
 
 pytestmark = pytest.mark.slow
@@ -26,14 +25,7 @@ PAPER = MISSIONS / "paper.yaml"
 
 
 def uavplan(*argv: str, timeout_s: float = 120) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "mission_planner", *argv],
-        capture_output=True,
-        text=True,
-        check=False,
-        cwd=ROOT,
-        timeout=timeout_s,
-    )
+    return run_cli(*argv, timeout_s=timeout_s)
 
 
 @pytest.fixture(scope="module")

@@ -39,7 +39,7 @@ from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.path.ending import Ending, choose_ending, land_approach
 from mission_planner.path.fillet import SmoothPath, corners
 from mission_planner.path.flyable import smooth_path
-from mission_planner.path.takeoff import takeoff_height_m
+from mission_planner.path.takeoff import plan_climb_out, takeoff_height_m
 from mission_planner.planning.planner import PlanResult
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.sections import (
@@ -161,10 +161,13 @@ def build_mission_from(
     firmware: Firmware | str | None = None,
     fence: bool | None = None,
     turn_radius_min_m: float | None = None,
+    takeoff_end_m: Sequence[float] | None = None,
 ) -> Mission:
     """The mission for a path given as waypoints [x, y, z_amsl] m, start through goal.
 
     `frame`, `firmware` and `fence` default to the scenario's `mission:` section.
+    `takeoff_end_m` is where the planned climb-out reaches the take-off altitude (plan.json's
+    `takeoff.takeoff_end_m`; default: the climb-out `plan_climb_out` plans for the path).
     """
     spec = scenario.mission
     frame = frame or spec.altitude_frame
@@ -196,15 +199,28 @@ def build_mission_from(
         return {"latitude_deg": lat, "longitude_deg": lon, "altitude_m": altitude(x, y, z)}
 
     if spec.takeoff.enabled:
-        # NAV_TAKEOFF holds the heading the aircraft had when it started rolling: the
-        # runway's (plan.json's takeoff.heading_deg), which the operator lines up on.
+        # ArduPlane's NAV_TAKEOFF holds the heading the aircraft had when it started
+        # rolling: the runway's (plan.json's takeoff.heading_deg), which the operator lines
+        # up on; it reads only the item's altitude, so the item stands over home. PX4 climbs
+        # along the line from where it starts rolling towards the item's position, unless
+        # that is the launch point itself, to the last bit (FixedWingModeManager,
+        # control_auto_takeoff): over home, the rounding of its position picks the line
+        # (PX4 SITL flew the paper climb on 172 deg, not the runway's 245). So a PX4
+        # mission's item stands where the planned climb reaches the take-off altitude.
         height = takeoff_height_m(scenario, points)
+        z = home.altitude_m + height
+        x, y = 0.0, 0.0
+        if flavour == Firmware.PX4:
+            if takeoff_end_m is None:
+                climb_out = plan_climb_out(scenario, points)
+                takeoff_end_m = climb_out.takeoff_end_m if climb_out is not None else (0, 0)
+            x, y = float(takeoff_end_m[0]), float(takeoff_end_m[1])
         body.append(
             {
                 "frame": mav_frame,
                 "command": MavCmd.NAV_TAKEOFF,
                 "param1": spec.takeoff.pitch_deg,
-                **at(0.0, 0.0, home.altitude_m + height),
+                **at(x, y, z),
             }
         )
     body.append(
@@ -383,14 +399,22 @@ def build_mission(
 
     `frame`, `firmware` and `fence` default to the scenario's `mission:` section.
     """
+    takeoff_end: Sequence[float] | None = None
     if isinstance(plan, PlanResult):
         scenario, points, turn = plan.scenario, plan.waypoints_enu_m, None
     elif isinstance(plan, PlanDocument):
         scenario, points, turn = plan.scenario_spec, plan.waypoints, plan.turn_radius_min_m
+        takeoff_end = plan.takeoff.takeoff_end_m if plan.takeoff is not None else None
     else:
         raise TypeError(f"expected a PlanResult or a PlanDocument, got {type(plan).__name__}")
     return build_mission_from(
-        scenario, points, frame=frame, firmware=firmware, fence=fence, turn_radius_min_m=turn
+        scenario,
+        points,
+        frame=frame,
+        firmware=firmware,
+        fence=fence,
+        turn_radius_min_m=turn,
+        takeoff_end_m=takeoff_end,
     )
 
 

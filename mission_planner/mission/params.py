@@ -207,6 +207,15 @@ KINDS: dict[Firmware, dict[str, ParamKind]] = {
             why="RTL flies home at this height above home",
         ),
         ParamKind(
+            key="takeoff_land_req",
+            names=("MIS_TKO_LAND_REQ",),
+            scales=(1.0,),
+            rule="at_most",
+            why="PX4's mission check rejects a mission without the take-off or landing this "
+            "requires (a fixed-wing's default 2: a landing): the upload is taken, but the "
+            "mission cannot be started",
+        ),
+        ParamKind(
             key="loiter_radius",
             names=("NAV_LOITER_RAD",),
             scales=(1.0,),
@@ -316,8 +325,25 @@ def mission_needs(mission: Mission, scenario: Scenario) -> tuple[ParamNeed, ...]
         needs.append(_need(firmware, "fence_enable", 1))
         needs.append(_need(firmware, "fence_type", 4))
     if firmware == Firmware.PX4:
+        requirement = px4_takeoff_land_requirement(mission)
+        if requirement is not None:
+            needs.append(_need(firmware, "takeoff_land_req", requirement))
         needs.extend(_px4_height_needs(mission, scenario, waypoints, heights))
     return tuple(needs)
+
+
+def px4_takeoff_land_requirement(mission: Mission) -> int | None:
+    """The highest MIS_TKO_LAND_REQ under which PX4's mission check (FeasibilityChecker)
+    takes `mission`, None when every value does. Its values: 0 none, 1 a take-off, 2 a
+    landing, 3 both, 4 both or neither, 5 as 4 on the ground. A take-off without a landing
+    passes 0 and 1; a mission without a take-off is asked for 0 (a landing alone would
+    also pass 2, neither 4 and 5, but a need is one bound)."""
+    commands = {item.command for item in mission.items}
+    takes_off = bool(commands & {MavCmd.NAV_TAKEOFF, MavCmd.NAV_VTOL_TAKEOFF})
+    lands = bool(commands & {MavCmd.NAV_LAND, MavCmd.NAV_VTOL_LAND})
+    if takes_off and lands:
+        return None
+    return 1 if takes_off else 0
 
 
 ALT_SLOPE_MIN_DEFAULT_M = 15.0  # ArduPlane's ALT_SLOPE_MIN
