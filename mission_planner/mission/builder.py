@@ -202,11 +202,11 @@ def build_mission_from(
         # ArduPlane's NAV_TAKEOFF holds the heading the aircraft had when it started
         # rolling: the runway's (plan.json's takeoff.heading_deg), which the operator lines
         # up on; it reads only the item's altitude, so the item stands over home. PX4 climbs
-        # along the line from where it starts rolling towards the item's position, unless
-        # that is the launch point itself, to the last bit (FixedWingModeManager,
-        # control_auto_takeoff): over home, the rounding of its position picks the line
-        # (PX4 SITL flew the paper climb on 172 deg, not the runway's 245). So a PX4
-        # mission's item stands where the planned climb reaches the take-off altitude.
+        # along the line from where it starts rolling towards the item's position unless
+        # the item is exactly on the launch point (FixedWingModeManager,
+        # control_auto_takeoff): over home, the rounding of positions picks the line (PX4
+        # SITL flew the paper climb on 172 deg, not the runway's 245). So a PX4 mission's
+        # item stands where the planned climb reaches the take-off altitude.
         height = takeoff_height_m(scenario, points)
         z = home.altitude_m + height
         x, y = 0.0, 0.0
