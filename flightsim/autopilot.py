@@ -439,7 +439,7 @@ class NavMode(Generic[P]):
     def _steer_takeoff(
         self, pos: tuple[float, float], vel: tuple[float, float], yaw: float, speed: float
     ) -> float:
-        """The climb-out's steering along the runway heading."""
+        """The climb-out's steering: ArduPlane holds a course, PX4 follows a line."""
         raise NotImplementedError
 
     def _on_circle(self) -> bool:

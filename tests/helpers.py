@@ -14,13 +14,16 @@ ROOT = Path(__file__).resolve().parents[1]
 MISSIONS = ROOT / "missions"
 DATA = Path(__file__).resolve().parent / "data"
 BUNDLED = sorted(MISSIONS.glob("*.yaml"))
+ZONES_HOME = {"latitude_deg": 46.55, "longitude_deg": 7.55, "altitude_m": 500.0}
 
 
 def paper_data() -> dict[str, Any]:
     return copy.deepcopy(yaml.safe_load((MISSIONS / "paper.yaml").read_text()))
 
 
-def run_cli(*argv: str, timeout_s: float = 300) -> subprocess.CompletedProcess[str]:
+def run_cli(
+    *argv: str, timeout_s: float = 300, env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess[str]:
     """`uavplan ARGV` in a process of its own, from the repository's root."""
     return subprocess.run(
         [sys.executable, "-m", "mission_planner", *argv],
@@ -29,4 +32,33 @@ def run_cli(*argv: str, timeout_s: float = 300) -> subprocess.CompletedProcess[s
         check=False,
         cwd=ROOT,
         timeout=timeout_s,
+        env=env,
     )
+
+
+def zones_field(name: str, **over: Any) -> dict[str, Any]:
+    """The zone tests' field (tests/test_zones.py, test_zones_flight.py): home in the
+    Bernese Oberland, east then north-east to the goal over one synthetic peak, no
+    take-off; `over` replaces top-level sections."""
+    data: dict[str, Any] = {
+        "name": name,
+        "frame": {"home": dict(ZONES_HOME)},
+        "start": [0.0, 0.0, 900.0],
+        "goal": [4000.0, 4000.0, 900.0],
+        "terrain": {"peaks": [{"center": [2000, -3000], "height": 300, "spread": [800, 800]}]},
+        "vehicle": {
+            "cruise_speed_m_s": 45,
+            "max_bank_deg": 30,
+            "max_turn_deg": 60,
+            "max_climb_deg": 4,
+            "max_dive_deg": 6,
+            "min_agl_m": 100,
+            "max_altitude_m": 2000,
+            "threat_margin_m": 100,
+        },
+        "weights": {"length": 0.5, "height": 0.3, "threat": 0.2},
+        "planner": {"waypoints": 6, "population": 40, "generations": 150, "lateral_range": 2500},
+        "mission": {"takeoff": {"enabled": False}},
+    }
+    data.update(over)
+    return data

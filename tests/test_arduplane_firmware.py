@@ -124,7 +124,7 @@ def _airspeed_ratio(recorder: Recorder, altitude_m: float) -> float | None:
     return recorder.param("ARSPD_RATIO") * tas_from_eas(1.0, altitude_m) ** 2
 
 
-def _fly(run_dir: Path, heading_deg: float, loiter: dict[str, Any]) -> Recorder:
+def _fly(run_dir: Path, heading_deg: float, run: dict[str, Any]) -> Recorder:
     """Fly the planned mission.plan on the firmware; the recording."""
     instance = _free_instance()
     home = "47.397742,8.545594,497.5"
@@ -141,12 +141,12 @@ def _fly(run_dir: Path, heading_deg: float, loiter: dict[str, Any]) -> Recorder:
         position = mavutil.mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
         rec.command(mavutil.mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, position, 1e5)  # 10 Hz
         rec.param("ARMING_CHECK", 0.0)
-        ratio = _airspeed_ratio(rec, float(loiter["altitude_m"]))
+        ratio = _airspeed_ratio(rec, float(run["altitude_m"]))
         if ratio is not None:
             rec.param("ARSPD_RATIO", ratio)
         booted = rec.time_s
         rec.pump(120, until=lambda _: rec.time_s - booted > 40.0)  # GPS and EKF settle
-        upload(rec, loiter, f"tcp:127.0.0.1:{5762 + 10 * instance}", run_dir)
+        upload(rec, run, f"tcp:127.0.0.1:{5762 + 10 * instance}", run_dir)
         for _ in range(10):
             rec.command(mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, 21196)
             rec.pump(2)
@@ -162,7 +162,7 @@ def _fly(run_dir: Path, heading_deg: float, loiter: dict[str, Any]) -> Recorder:
             if rec.mode == AUTO_MODE:
                 break
         assert rec.armed and rec.mode == AUTO_MODE, "not armed in AUTO"
-        fly_to_the_loiter(rec, loiter, sitl, sim_s=SIM_CAP_S, wall_s=WALL_CAP_S)
+        fly_to_the_loiter(rec, run, sitl, sim_s=SIM_CAP_S, wall_s=WALL_CAP_S)
         return rec
     finally:
         stop(sitl)

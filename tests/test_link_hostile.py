@@ -43,7 +43,7 @@ from mission_planner.link.transfer import (
 from mission_planner.mission.formats import read_mission, write_mission
 from mission_planner.mission.model import Firmware, MavAutopilot, MavType, Mission
 
-from helpers import MISSIONS, ROOT
+from helpers import MISSIONS, ROOT, run_cli
 from peers import (
     LOCALHOST,
     LossyRelay,
@@ -60,15 +60,7 @@ FULL = os.environ.get("UAVPLAN_LOSSY_FULL") == "1"
 
 
 def run(*argv: str, timeout_s: float = 90) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "mission_planner", *argv],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=timeout_s,
-        env={**os.environ, "PYTHONPATH": str(ROOT)},
-    )
+    return run_cli(*argv, timeout_s=timeout_s, env={**os.environ, "PYTHONPATH": str(ROOT)})
 
 
 def _sitl_rules() -> object:

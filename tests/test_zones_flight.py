@@ -33,35 +33,16 @@ from mission_planner.path.takeoff import check_climb_out, plan_climb_out
 from mission_planner.planning.scenario import Scenario, parse_scenario
 from mission_planner.planning.zones import ZoneSpec, ZonesSpec, scenario_zones
 
-HOME = {"latitude_deg": 46.55, "longitude_deg": 7.55, "altitude_m": 500.0}
+from helpers import ZONES_HOME, zones_field
+
+HOME = ZONES_HOME
 # East 3 km, then north-east to the goal: the straight line home runs back diagonally.
 PATH = np.array([[0.0, 0.0, 900.0], [3000.0, 500.0, 900.0], [4000.0, 2000.0, 900.0],
                  [4000.0, 4000.0, 900.0]])  # fmt: skip
 
 
 def scenario_data(**over: Any) -> dict[str, Any]:
-    data: dict[str, Any] = {
-        "name": "zones-flight",
-        "frame": {"home": dict(HOME)},
-        "start": [0.0, 0.0, 900.0],
-        "goal": [4000.0, 4000.0, 900.0],
-        "terrain": {"peaks": [{"center": [2000, -3000], "height": 300, "spread": [800, 800]}]},
-        "vehicle": {
-            "cruise_speed_m_s": 45,
-            "max_bank_deg": 30,
-            "max_turn_deg": 60,
-            "max_climb_deg": 4,
-            "max_dive_deg": 6,
-            "min_agl_m": 100,
-            "max_altitude_m": 2000,
-            "threat_margin_m": 100,
-        },
-        "weights": {"length": 0.5, "height": 0.3, "threat": 0.2},
-        "planner": {"waypoints": 6, "population": 40, "generations": 150, "lateral_range": 2500},
-        "mission": {"takeoff": {"enabled": False}},
-    }
-    data.update(over)
-    return data
+    return zones_field("zones-flight", **over)
 
 
 @pytest.fixture(scope="module")

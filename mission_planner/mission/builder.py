@@ -213,7 +213,8 @@ def build_mission_from(
         if flavour == Firmware.PX4:
             if takeoff_end_m is None:
                 climb_out = plan_climb_out(scenario, points)
-                takeoff_end_m = climb_out.takeoff_end_m if climb_out is not None else (0, 0)
+                assert climb_out is not None  # the take-off is enabled
+                takeoff_end_m = climb_out.takeoff_end_m
             x, y = float(takeoff_end_m[0]), float(takeoff_end_m[1])
         body.append(
             {
