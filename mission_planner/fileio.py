@@ -1,5 +1,6 @@
-"""Files in and out: reads bounded in size and depth and decoded with a clear error; writes
-atomic, one file or a set of them (a reader sees the old set or the whole new one).
+"""Files in and out: reads of regular files only (never a FIFO, a device or a directory),
+bounded in size and depth and decoded with a clear error; writes atomic, one file or a set
+of them (a reader sees the old set or the whole new one).
 
 Temporary files are hidden (`.NAME.PID.XXXX.tmp`) beside their targets, removed on any
 error or signal that Python sees, and removed by the next write into the directory when a
@@ -8,9 +9,11 @@ kill -9 left one behind (its process is gone).
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import re
+import stat
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -23,6 +26,99 @@ from mission_planner.limits import MAX_NESTING
 # ---------------------------------------------------------------------------- reading
 
 
+def _kind(mode: int) -> str:
+    if stat.S_ISDIR(mode):
+        return "a directory"
+    if stat.S_ISFIFO(mode):
+        return "a FIFO (named pipe)"
+    if stat.S_ISCHR(mode):
+        return "a character device"
+    if stat.S_ISBLK(mode):
+        return "a block device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "not a regular file"
+
+
+def _open_problem(exc: OSError) -> str:
+    if exc.errno == errno.ELOOP:
+        return "a symbolic link that loops (too many levels of links)"
+    if exc.errno == errno.ENOENT:
+        return "no such file"
+    return exc.strerror or str(exc)
+
+
+def regular_input(
+    path: str | os.PathLike[str],
+    *,
+    what: str,
+    error: type[UserError] = MissionFileError,
+    field: str | None = None,
+) -> Path:
+    """`path` when it names a regular file (symbolic links followed); otherwise `error`
+    naming the path and what it is: missing, a directory, a FIFO, a device, a socket, a
+    link that loops. For readers that open the file themselves (GDAL); the others read
+    through `read_bytes_limited`, which checks the file it opened."""
+    source = str(path)
+    try:
+        mode = os.stat(path).st_mode
+    except OSError as exc:
+        raise error(f"cannot read {what}: {_open_problem(exc)}", path=source, field=field) from None
+    except ValueError:  # a NUL byte in the name
+        raise error(f"cannot read {what}: not a file name", path=source, field=field) from None
+    if not stat.S_ISREG(mode):
+        raise error(
+            f"cannot read {what}: {_kind(mode)}, expected a regular file", path=source, field=field
+        )
+    return Path(path)
+
+
+def read_bytes_limited(
+    path: str | os.PathLike[str],
+    *,
+    max_bytes: int,
+    what: str,
+    error: type[UserError] = MissionFileError,
+    field: str | None = None,
+    head: bool = False,
+) -> bytes:
+    """The bytes of `path`, a regular file of at most `max_bytes`; anything else (missing,
+    unreadable, a directory, FIFO, device or socket, a link that loops, too large) is
+    `error` naming the path. The file is opened without blocking and checked after it is
+    opened, so a FIFO put in its place never hangs the read. `head`: only the first
+    `max_bytes` bytes, whatever the file's size."""
+    source = str(path)
+    flags = os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(path, flags)
+    except OSError as exc:
+        raise error(f"cannot read {what}: {_open_problem(exc)}", path=source, field=field) from None
+    except ValueError:
+        raise error(f"cannot read {what}: not a file name", path=source, field=field) from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise error(
+                f"cannot read {what}: {_kind(info.st_mode)}, expected a regular file",
+                path=source,
+                field=field,
+            )
+        if info.st_size > max_bytes and not head:
+            raise error(
+                f"larger than {_size(max_bytes)}: not a {what} file", path=source, field=field
+            )
+        os.set_blocking(fd, True)
+        with os.fdopen(fd, "rb", closefd=False) as handle:
+            raw = handle.read(max_bytes if head else max_bytes + 1)
+    except OSError as exc:
+        raise error(f"cannot read {what}: {_open_problem(exc)}", path=source, field=field) from None
+    finally:
+        os.close(fd)
+    if len(raw) > max_bytes:  # grown since fstat
+        raise error(f"larger than {_size(max_bytes)}: not a {what} file", path=source, field=field)
+    return raw
+
+
 def read_text_limited(
     path: str | os.PathLike[str],
     *,
@@ -30,23 +126,19 @@ def read_text_limited(
     what: str,
     error: type[UserError] = MissionFileError,
     bom: bool = False,
+    field: str | None = None,
 ) -> str:
-    """The UTF-8 text of `path`, refused by name when it cannot be read, is larger than
-    `max_bytes`, or is not UTF-8 (the byte offset said). `bom`: a leading UTF-8 byte
-    order mark is allowed (ground stations on Windows write one)."""
-    source = str(path)
-    try:
-        with open(path, "rb") as handle:
-            raw = handle.read(max_bytes + 1)
-    except OSError as exc:
-        raise error(f"cannot read {what}: {exc.strerror}", path=source) from None
-    if len(raw) > max_bytes:
-        raise error(f"larger than {_size(max_bytes)}: not a {what} file", path=source)
+    """The UTF-8 text of `path` (read by `read_bytes_limited`: a regular file of at most
+    `max_bytes`), refused by name when it is not UTF-8 (the byte offset said). `bom`: a
+    leading UTF-8 byte order mark is allowed (ground stations on Windows write one)."""
+    raw = read_bytes_limited(path, max_bytes=max_bytes, what=what, error=error, field=field)
     try:
         return raw.decode("utf-8-sig" if bom else "utf-8")
     except UnicodeDecodeError as exc:
         raise error(
-            f"not UTF-8 text (byte {exc.start}: {raw[exc.start : exc.start + 1]!r})", path=source
+            f"not UTF-8 text (byte {exc.start}: {raw[exc.start : exc.start + 1]!r})",
+            path=str(path),
+            field=field,
         ) from None
 
 

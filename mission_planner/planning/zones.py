@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from mission_planner.errors import ScenarioError
+from mission_planner.fileio import read_bytes_limited
 from mission_planner.geo import GeoFrame
 
 Array = NDArray[np.float64]
@@ -103,14 +104,9 @@ def read_zones(path: str | Path, *, source: str = "<scenario>") -> tuple[ZoneSpe
     names the file and the feature for anything wrong (a self-intersecting polygon too)."""
     file = Path(path)
     try:
-        with open(file, "rb") as handle:
-            raw = handle.read(MAX_ZONES_BYTES + 1)
-    except OSError as exc:
-        raise ScenarioError(
-            f"cannot read zones file {file}: {exc.strerror}", path=source, field="zones"
-        ) from None
-    if len(raw) > MAX_ZONES_BYTES:
-        raise ScenarioError(f"{file}: larger than 16 MB", path=source, field="zones")
+        raw = read_bytes_limited(file, max_bytes=MAX_ZONES_BYTES, what="zones", error=ScenarioError)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{file}: {exc.problem}", path=source, field="zones") from None
     if file.suffix.lower() == ".kml":
         raw_zones = _kml_features(raw, str(file))
     elif file.suffix.lower() in {".geojson", ".json"}:

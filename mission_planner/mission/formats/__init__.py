@@ -15,6 +15,7 @@ from pathlib import Path
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from mission_planner.errors import MissionFileError
+from mission_planner.fileio import read_bytes_limited
 from mission_planner.mission.formats import qgc_plan, wpl
 from mission_planner.mission.model import (
     GLOBAL_FRAMES,
@@ -51,10 +52,9 @@ def format_of(path: str | os.PathLike[str], *, reading: bool = False) -> Mission
 
 def _starts_with(path: str | os.PathLike[str], header: str) -> bool:
     try:
-        with open(path, "rb") as handle:
-            start = handle.read(len(header) + 3)
-    except OSError:
-        return False
+        start = read_bytes_limited(path, max_bytes=len(header) + 3, what="mission", head=True)
+    except MissionFileError:
+        return False  # not a readable regular file: the reader says why
     return start.removeprefix(b"\xef\xbb\xbf").startswith(header.encode())
 
 

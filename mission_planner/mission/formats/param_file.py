@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from mission_planner.errors import MissionFileError
-from mission_planner.fileio import write_text_atomic
+from mission_planner.fileio import read_text_limited, write_text_atomic
 
 MAX_PARAM_FILE_BYTES = 4 * 1024 * 1024  # a full ArduPilot dump is about 40 kB
 PARAM_ID_MAX = 16  # MAVLink's param_id is char[16]
@@ -70,19 +70,8 @@ def parse_param_file(text: str, *, source: str = "<params>") -> dict[str, float]
 
 
 def read_param_file(path: str | os.PathLike[str]) -> dict[str, float]:
-    source = str(path)
-    try:
-        with open(path, "rb") as handle:
-            raw = handle.read(MAX_PARAM_FILE_BYTES + 1)
-    except OSError as exc:
-        raise MissionFileError(f"cannot read parameters: {exc.strerror}", path=source) from None
-    if len(raw) > MAX_PARAM_FILE_BYTES:
-        raise MissionFileError("larger than 4 MB: not a parameter file", path=source)
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise MissionFileError(f"not UTF-8 text (byte {exc.start})", path=source) from None
-    return parse_param_file(text, source=source)
+    text = read_text_limited(path, max_bytes=MAX_PARAM_FILE_BYTES, what="parameter")
+    return parse_param_file(text, source=str(path))
 
 
 def format_value(value: float) -> str:
