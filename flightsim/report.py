@@ -16,7 +16,7 @@ from flightsim.autopilot import PHASES
 from flightsim.fly import FlightLog
 from flightsim.score import ValidationReport
 from mission_planner.errors import MissionFileError
-from mission_planner.fileio import write_json_atomic, write_text_atomic
+from mission_planner.fileio import file_set, json_text
 from mission_planner.path.flyable import smooth_path
 from mission_planner.planning.scenario import Scenario
 
@@ -83,11 +83,21 @@ def flight_csv(log: FlightLog, report: ValidationReport) -> str:
     return buffer.getvalue()
 
 
+# What a validation flight writes into its --out, validation.json last (it names the rest).
+VALIDATION_FILES = ("flight.csv", "validation.json")
+
+
 def write_validation(
-    out_dir: str | os.PathLike[str], log: FlightLog, report: ValidationReport, **extra: Any
+    out_dir: str | os.PathLike[str],
+    log: FlightLog,
+    report: ValidationReport,
+    *,
+    field: str | None = None,
+    **extra: Any,
 ) -> tuple[Path, Path]:
-    """DIR/validation.json (the report, plus `extra` keys) and DIR/flight.csv."""
-    out = Path(out_dir)
-    csv_path = write_text_atomic(out / "flight.csv", flight_csv(log, report))
-    json_path = write_json_atomic(out / "validation.json", {**report.as_dict(), **extra})
+    """DIR/validation.json (the report, plus `extra` keys) and DIR/flight.csv, as one set
+    (fileio.file_set: both new, or both as they were). `field`: the option naming DIR."""
+    with file_set(out_dir, VALIDATION_FILES, field=field) as files:
+        csv_path = files.stage("flight.csv", flight_csv(log, report))
+        json_path = files.stage("validation.json", json_text({**report.as_dict(), **extra}))
     return json_path, csv_path

@@ -26,3 +26,16 @@ class ScenarioError(UserError):
 
 class MissionFileError(UserError):
     """A `.plan`, `.waypoints` or `plan.json` file cannot be read or represented."""
+
+
+class OutputError(UserError):
+    """An output path that cannot take the file: a directory, FIFO, device or socket where
+    a file goes (or the reverse), a link that dangles or loops, a directory we may not
+    write. Bad input (exit 2): nothing was written."""
+
+
+class WriteFailed(UserError):
+    """The file system failed a write it had accepted (full, over quota, a file too large,
+    an I/O error): exit 1, and the files it was to replace are as they were."""
+
+    exit_code = 1

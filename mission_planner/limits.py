@@ -24,6 +24,11 @@ MAX_FENCE_ITEMS = 1_000
 MAX_PATH_POINTS = 1_000_000
 MAX_TERRAIN_SAMPLES = 20_000_000  # terrain heights one command may sample
 
+# A run's own outputs read back (`report` DIR, `export --format kml|geojson` beside a
+# flight.csv): written by uavplan, but any file on disk may have been replaced since.
+MAX_FLIGHT_CSV_BYTES = 64 * 1024 * 1024  # 10 Hz rows of about 105 bytes: 17 hours of flight
+MAX_VALIDATION_BYTES = 64 * 1024 * 1024  # 10,000 Monte-Carlo flights' lines are about 5 MB
+
 # Numbers.
 MAX_INTEGER = 2**63 - 1  # what numpy and MAVLink's widest fields hold
 FLOAT32_MAX = 3.4028234663852886e38  # MAVLink's params and altitudes are float32

@@ -252,7 +252,7 @@ def test_bad_parameter_input_is_exit_2(tmp_path: Path, capsys: pytest.CaptureFix
     plan = mission_files(tmp_path, None)
     missing = tmp_path / "none.param"
     assert uavplan("upload", str(plan), "--params", str(missing), "--connect", nobody) == 2
-    assert f"{missing}: cannot read parameters" in capsys.readouterr().err
+    assert f"{missing}: cannot read parameter: no such file" in capsys.readouterr().err
     (tmp_path / "mission.param").write_text("THR_MAX,50\n")
     assert uavplan("upload", str(plan), "--connect", nobody) == 2
     assert "THR_MAX is not a parameter" in capsys.readouterr().err

@@ -113,7 +113,7 @@ def test_flight_without_validation_is_not_shown_and_said_so(tmp_path, plan_doc):
 
 
 def test_bad_inputs_name_the_file(tmp_path, plan_doc):
-    with pytest.raises(MissionFileError, match="not a directory"):
+    with pytest.raises(MissionFileError, match=r"nowhere: cannot read the run directory .*no such"):
         write_report(tmp_path / "nowhere")
     with pytest.raises(MissionFileError, match=r"plan\.json"):
         write_report(tmp_path)

@@ -861,7 +861,7 @@ def test_a_tlog_that_cannot_be_opened_is_bad_input(
     missing = tmp_path / "no such folder" / "x.tlog"
     assert uavplan(monkeypatch, "upload", str(source), "--connect", url,
                    "--tlog", str(missing)) == 2  # fmt: skip
-    assert f"--tlog: cannot write {missing}: No such file or directory" in capsys.readouterr().err
+    assert f"{missing}: --tlog: cannot write: No such file or directory" in capsys.readouterr().err
     assert uavplan(monkeypatch, "upload", str(source), "--connect", url,
                    "--tlog", str(source)) == 2  # fmt: skip
     assert "--tlog: expected a file other than the mission's" in capsys.readouterr().err

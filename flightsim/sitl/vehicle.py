@@ -847,6 +847,7 @@ class SitlVehicle:
             self.options.out_dir,
             log,
             report,
+            field="--out",
             scenario_file=self.scenario.source,
             reference="mission waypoints smoothed to R_min",
             source="uavplan sitl",

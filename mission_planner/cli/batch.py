@@ -23,8 +23,7 @@ from mission_planner.cli.plan import (
     summary,
 )
 from mission_planner.cli.validate import add_simulation_options, simulation_spec_from
-from mission_planner.errors import UserError
-from mission_planner.fileio import write_json_atomic, write_text_atomic
+from mission_planner.fileio import check_outputs, file_set, json_text
 from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.sections import SimulationSpec
@@ -214,7 +213,7 @@ def table(rows: list[dict[str, Any]], *, validated: bool) -> str:
 def folder_names(paths: list[str]) -> list[str]:
     """Each file's stem, with -2, -3... where two would share a folder."""
     names: list[str] = []
-    taken: set[str] = set()
+    taken: set[str] = set(SUMMARY_FILES)  # a folder never takes the summary's name
     for path in paths:
         stem = Path(path).stem or "scenario"
         name, k = stem, 1
@@ -289,11 +288,28 @@ def _run_all(
     return results, errors
 
 
+SUMMARY_FILES = ("batch.json", "batch.md")
+
+
+def _check_outputs(out: Path, names: list[str], validate: bool) -> None:
+    """Every folder and file the batch writes, checked before anything runs."""
+    from mission_planner.mission.builder import PLAN_FILES
+
+    files = list(PLAN_FILES)
+    if validate:
+        from flightsim.report import VALIDATION_FILES
+
+        files += VALIDATION_FILES
+    check_outputs(out, SUMMARY_FILES, field="--out")
+    for name in names:
+        check_outputs(out / name, files, field="--out")
+
+
 def _write(out: Path, planned: Planned, scenario: Scenario) -> list[Path]:
     from mission_planner.mission.builder import write_plan_outputs
 
     folder = out / planned.name
-    written = write_plan_outputs(planned.document, folder)
+    written = write_plan_outputs(planned.document, folder, field="--out")
     v = planned.validation
     if v is not None:
         from flightsim.report import write_validation
@@ -302,6 +318,7 @@ def _write(out: Path, planned: Planned, scenario: Scenario) -> list[Path]:
             folder,
             v.log,
             v.report,
+            field="--out",
             mission_file=str(folder / "mission.plan"),
             scenario_file=scenario.source,
             reference=v.reference_source,
@@ -314,11 +331,10 @@ def run(args: argparse.Namespace) -> int:
 
     execution = execution_from(args, default_workers=default_workers())
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UserError("exists and is not a directory", path=str(out), field="--out")
     scenarios = _scenarios(args)
     simulations = _simulations(args, scenarios)
     names = folder_names(list(args.scenarios))
+    _check_outputs(out, names, args.validate)
     tasks = list(zip(names, scenarios, simulations, strict=True))
     started = time.perf_counter()
     with open_executor(execution, quiet=args.quiet) as executor:
@@ -342,8 +358,9 @@ def run(args: argparse.Namespace) -> int:
         "workers": workers,
         "wall_time_s": time.perf_counter() - started,
     }
-    json_path = write_json_atomic(out / "batch.json", document)
-    md_path = write_text_atomic(out / "batch.md", text)
+    with file_set(out, SUMMARY_FILES, field="--out") as files:
+        json_path = files.stage("batch.json", json_text(document))
+        md_path = files.stage("batch.md", text)
     if not args.quiet:
         print(text, end="")
         print(f"{len(tasks)} scenarios in {document['wall_time_s']:.1f} s on {where}")

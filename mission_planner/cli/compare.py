@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from mission_planner.errors import UserError
-from mission_planner.fileio import write_json_atomic, write_text_atomic
+from mission_planner.fileio import check_outputs, file_set, json_text
 from mission_planner.planning.scenario import load_scenario
 from mission_planner.study.execution import add_execution_options, execution_from, open_executor
 from mission_planner.study.experiments import (
@@ -50,6 +50,15 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
+COMPARE_FILES = ("compare.json", "compare.md")
+
+
+def _figure_files() -> tuple[str, ...]:
+    from mission_planner.study.figures import FIGURE_FILES  # matplotlib, when drawing
+
+    return FIGURE_FILES
+
+
 def _algorithms(text: str) -> list[str]:
     names = [a.strip() for a in text.split(",") if a.strip()]
     unknown = [a for a in names if a not in ALGORITHMS]
@@ -84,6 +93,9 @@ def run(args: argparse.Namespace) -> int:
     )
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     total = len(algorithms) * len(seeds)
+    out = Path(args.out)
+    names = [*COMPARE_FILES, *(() if args.no_figures else _figure_files())]
+    check_outputs(out, names, field="--out")  # refused before the first run
     # Connected (or started) before the bar, which the Dask dashboard line would break.
     cluster = ExitStack()
     executor = cluster.enter_context(open_executor(execution, quiet=args.quiet))
@@ -107,16 +119,16 @@ def run(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
         cluster.close()
-    out = Path(args.out)
     table = comparison_table(comparison)
-    written = [
-        write_json_atomic(out / "compare.json", comparison_to_json(comparison)),
-        write_text_atomic(out / "compare.md", table),
-    ]
-    if not args.no_figures:
-        from mission_planner.study.figures import write_figures
+    with file_set(out, names, field="--out") as files:  # the table and its figures, one set
+        written = [
+            files.stage("compare.json", json_text(comparison_to_json(comparison))),
+            files.stage("compare.md", table),
+        ]
+        if not args.no_figures:
+            from mission_planner.study.figures import stage_figures
 
-        written += write_figures(comparison, out)
+            written += stage_figures(files, comparison)
     if not args.quiet:
         print(table, end="")
         print(f"{total} runs in {comparison.wall_time_s:.1f} s on {executor.where}")

@@ -7,11 +7,11 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from mission_planner.mission.builder import build_mission
-from mission_planner.mission.formats import MissionFormat, format_of, write_mission
+from mission_planner.fileio import check_outputs, output_file
+from mission_planner.mission.builder import build_mission, mission_file_names, write_mission_files
+from mission_planner.mission.formats import MissionFormat, format_of
 from mission_planner.mission.gis_export import write_gis
 from mission_planner.mission.model import Firmware
-from mission_planner.mission.params import write_mission_params
 from mission_planner.mission.plan_file import read_plan_json
 
 
@@ -65,10 +65,14 @@ def run(args: argparse.Namespace) -> int:
     if gis is not None:
         return _run_gis(args, gis)
     kind = MissionFormat(args.format) if args.format else format_of(args.out)
+    # Both files checked before anything is read or built: a refusal writes nothing.
+    names = mission_file_names(args.out, field="--out")
+    check_outputs(names[0].parent, [n.name for n in names], field="--out")
     plan = read_plan_json(args.plan_json)
     mission = build_mission(plan, frame=args.frame, firmware=args.firmware, fence=args.fence)
-    path = write_mission(mission, args.out, format=kind)
-    params = write_mission_params(mission, plan.scenario_spec, Path(args.out).with_suffix(".param"))
+    path, params = write_mission_files(
+        mission, plan.scenario_spec, args.out, format=kind, field="--out"
+    )
     print(
         f"wrote {path}: {len(mission.items)} items ({mission.firmware.value} numbering), "
         f"{kind.value} format; and {params}: the vehicle parameters it relies on"
@@ -97,10 +101,15 @@ def _say_terrain_frame(mission: Any, plan: Any) -> None:
 
 
 def _run_gis(args: argparse.Namespace, kind: str) -> int:
+    output_file(args.out, field="--out")
     plan = read_plan_json(args.plan_json)
     flight = Path(args.plan_json).with_name("flight.csv")
     path, items = write_gis(
-        plan, args.out, format="kml" if kind == "kml" else "geojson", flight_csv=flight
+        plan,
+        args.out,
+        format="kml" if kind == "kml" else "geojson",
+        flight_csv=flight,
+        field="--out",
     )
     flown = any(layer.properties.get("role") == "flown" for layer in items)
     print(

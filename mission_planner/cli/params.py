@@ -14,6 +14,7 @@ from typing import Any
 
 from mission_planner.cli.transfer import _link_options, _progress_bar, _session
 from mission_planner.errors import UserError
+from mission_planner.fileio import output_file
 from mission_planner.link.params import read_all, read_values, set_params
 from mission_planner.link.session import connected
 from mission_planner.mission.formats.param_file import (
@@ -133,6 +134,7 @@ def run_set(args: argparse.Namespace) -> int:
 
 
 def run_pull(args: argparse.Namespace) -> int:
+    output_file(args.out, field="--out")  # a device, a FIFO, a directory: before the link
     session = _session(args, mission_file=args.out)
     with connected(session) as link, _progress_bar("parameters") as progress:
         values = read_all(link, session.timing, progress=progress)
@@ -140,9 +142,6 @@ def run_pull(args: argparse.Namespace) -> int:
     who = f"system {peer.system_id} component {peer.component_id}" if peer else "the vehicle"
     stamp = time.strftime("%Y-%m-%d %H:%M:%S %z")
     comments = [f"{len(values)} parameters of {who}, read by uavplan params pull, {stamp}"]
-    try:
-        write_param_file(values, args.out, comments=comments)
-    except OSError as exc:
-        raise UserError(f"cannot write the parameters: {exc.strerror}", path=args.out) from exc
+    write_param_file(values, args.out, comments=comments, field="--out")
     print(f"uavplan params pull: wrote {len(values)} parameters to {args.out}")
     return 0

@@ -10,7 +10,8 @@ from typing import Any
 from pydantic import ValidationError
 
 from mission_planner.errors import ScenarioError
-from mission_planner.mission.builder import write_plan_outputs
+from mission_planner.fileio import check_outputs
+from mission_planner.mission.builder import PLAN_FILES, write_plan_outputs
 from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.path.ending import Ending, failsafe_summary
 from mission_planner.path.flyable import CheckReport
@@ -120,9 +121,10 @@ def plan_and_write(
     """Plan, smooth and check; write plan.json, and the mission files beside it when the
     plan is flyable (feasible and every check passed)."""
     scenario = scenario or scenario_with_overrides(args)
+    check_outputs(args.out, PLAN_FILES, field="--out")  # refused before planning
     result = run_planner(scenario, quiet=args.quiet)
     document, climb_out, end, checks = checked_document(result)
-    written = write_plan_outputs(document, args.out)
+    written = write_plan_outputs(document, args.out, field="--out")
     if not args.quiet:
         print(summary(result))
         print(ends_summary(climb_out, end, checks))

@@ -12,7 +12,9 @@ from mission_planner.cli.validate import (
     simulation_spec_from,
     validate_and_write,
 )
-from mission_planner.study.report import write_report
+from mission_planner.fileio import check_outputs
+from mission_planner.mission.builder import PLAN_FILES
+from mission_planner.study.report import REPORT_NAME, write_report
 
 
 def register(sub: Any) -> None:
@@ -38,6 +40,10 @@ def run(args: argparse.Namespace) -> int:
     scenario = scenario_with_overrides(args)
     spec = simulation_spec_from(args, scenario)  # bad options refused before planning
     from flightsim.airframes import airframe_for  # JSBSim only for this command
+    from flightsim.report import VALIDATION_FILES
+
+    # Every file the run writes, checked before it plans: a refusal writes nothing.
+    check_outputs(args.out, (*PLAN_FILES, *VALIDATION_FILES, REPORT_NAME), field="--out")
 
     # A vehicle no airframe can fly is refused before planning, not after.
     ends = (scenario.start[2] * scenario.scale, scenario.goal[2] * scenario.scale)

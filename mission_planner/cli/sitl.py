@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from mission_planner.cli.validate import add_simulation_options, simulation_spec_from
+from mission_planner.fileio import check_outputs
 from mission_planner.link.mavlink import parse_url
 from mission_planner.mission.formats.param_file import read_param_file
 from mission_planner.planning.scenario import load_scenario
@@ -95,10 +96,13 @@ def _factor(text: str) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
+    from flightsim.report import VALIDATION_FILES
     from flightsim.sitl import SitlOptions, run_sitl, stop_on_signals
     from flightsim.sitl.params import VehicleParams, parse_param_assignment
 
     parse_url(args.connect)  # a bad URL is refused before the simulation is built
+    if args.out:  # written when the flight ends: refused now, not then
+        check_outputs(args.out, VALIDATION_FILES, field="--out")
     scenario = load_scenario(args.scenario)
     spec = simulation_spec_from(args, scenario)
     values = read_param_file(args.params) if args.params else {}

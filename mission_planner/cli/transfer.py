@@ -7,6 +7,7 @@ Exit 0 only when the vehicle acknowledged (and, with verify, the read-back match
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -14,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from mission_planner.errors import UserError
+from mission_planner.fileio import output_file
 from mission_planner.link.mavlink import (
     DEFAULT_GCS_URL,
     GCS_SYSTEM_ID,
@@ -336,7 +338,8 @@ def _param_file(args: argparse.Namespace, firmware: Firmware) -> Path | None:
     from mission_planner.mission.params import needs_from_param_file
 
     path = Path(args.params) if args.params else Path(args.file).with_suffix(".param")
-    if args.params is None and not path.exists():
+    # Anything by that name beside the mission is read (a FIFO, a dangling link: named).
+    if args.params is None and not os.path.lexists(path):
         print(
             f"uavplan upload: no {path} beside the mission: the vehicle's parameters are not "
             "checked",
@@ -352,10 +355,11 @@ def run_download(args: argparse.Namespace) -> int:
 
     txt = Path(args.out).suffix.lower() == ".txt"  # QGC WPL 110, as ArduPilot names it
     kind = MissionFormat.WAYPOINTS if txt else format_of(args.out)  # refused before the link
+    output_file(args.out, field="--out")  # a device, a FIFO, a directory: before the link
     session = _session(args, mission_file=args.out)
     with _progress_bar("download") as progress:
         mission = download(firmware=args.firmware, session=session, progress=progress)
-    write_mission(mission, args.out, format=kind)
+    write_mission(mission, args.out, format=kind, field="--out")
     fence = ""
     if mission.fence_circles or mission.fence_polygons:
         kept = "" if kind is MissionFormat.PLAN else " (not kept: .waypoints has no geofence)"

@@ -7,6 +7,7 @@ threat, went below the minimum height above terrain or did not complete, 2 for b
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from contextlib import ExitStack
 from dataclasses import dataclass, replace
@@ -14,6 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from mission_planner.errors import MissionFileError, UserError
+from mission_planner.fileio import check_outputs
 from mission_planner.mission.formats import read_mission
 from mission_planner.mission.plan_file import PlanDocument, read_plan_json
 from mission_planner.planning.scenario import Scenario, load_scenario
@@ -164,6 +166,7 @@ def validate_and_write(
         out,
         result.log,
         result.report,
+        field="--out",
         mission_file=str(mission_path),
         scenario_file=scenario.source,
         reference=result.reference_source,
@@ -233,11 +236,15 @@ def _print_monte_carlo(varied: MonteCarloResult) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from flightsim.report import VALIDATION_FILES
+
     monte_carlo = monte_carlo_options(args)
     scenario = load_scenario(args.scenario)
     spec = simulation_spec_from(args, scenario)
     plan_path = Path(args.plan) if args.plan else Path(args.mission).with_name("plan.json")
-    plan = read_plan_json(plan_path) if args.plan or plan_path.exists() else None
+    # Anything named plan.json beside the mission is read (a FIFO, a dangling link: named).
+    plan = read_plan_json(plan_path) if args.plan or os.path.lexists(plan_path) else None
+    check_outputs(args.out, VALIDATION_FILES, field="--out")  # refused before flying
     with ExitStack() as stack:
         if monte_carlo is not None and monte_carlo.execution.dask:
             # Connected (or started) before the first flight: a bad address is exit 2.

@@ -33,6 +33,7 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from mission_planner.errors import UserError
+from mission_planner.fileio import open_output_stream
 from mission_planner.mission.model import (
     MavAutopilot,
     MavFrame,
@@ -848,12 +849,9 @@ class Tlog:
         self.records = 0
         self.error: str | None = None
         self._size = 0
-        try:
-            self._fd: int | None = os.open(
-                self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_CLOEXEC, 0o644
-            )
-        except OSError as exc:
-            raise UserError(f"cannot write {self.path}: {exc.strerror}", field="--tlog") from exc
+        # A regular file or a new name, through the output door: a FIFO would block the
+        # open for ever, a device take the log.
+        self._fd: int | None = open_output_stream(self.path, field="--tlog")
 
     def write(self, packet: bytes) -> None:
         """Append `packet` (one MAVLink message's bytes), stamped now."""

@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mission_planner.errors import MissionFileError, ScenarioError
+from mission_planner.errors import MissionFileError, OutputError, ScenarioError
 from mission_planner.fileio import file_set, json_text
-from mission_planner.mission.formats import qgc_plan, wpl
+from mission_planner.mission.formats import MissionFormat, format_mission, qgc_plan, wpl
 from mission_planner.mission.model import (
     FenceCircle,
     FencePolygon,
@@ -34,7 +34,7 @@ from mission_planner.mission.model import (
     MissionItem,
     home_item,
 )
-from mission_planner.mission.params import eas_from_tas, write_mission_params
+from mission_planner.mission.params import eas_from_tas, mission_params_text
 from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.path.ending import Ending, choose_ending, land_approach
 from mission_planner.path.fillet import SmoothPath, corners
@@ -419,29 +419,71 @@ def build_mission(
     )
 
 
-def write_plan_outputs(plan: PlanDocument, out_dir: str | os.PathLike[str]) -> list[Path]:
+# What `plan` writes into its --out, plan.json last: a reader that sees it sees the rest.
+MISSION_FILES = ("mission.plan", "mission.waypoints", "mission.param")
+PLAN_FILES = (*MISSION_FILES, "plan.json")
+
+
+def write_plan_outputs(
+    plan: PlanDocument, out_dir: str | os.PathLike[str], *, field: str | None = None
+) -> list[Path]:
     """Write DIR/plan.json, and DIR/mission.plan, DIR/mission.waypoints (with the
     scenario's mission settings) and DIR/mission.param (the vehicle parameters the mission
     relies on) when the plan is flyable; the paths written.
 
-    The files are written as a set: each to a hidden temporary name first, then renamed
-    into place with plan.json last, so a failure (or a kill) before that leaves the
-    previous set whole. A mission file is what gets uploaded: none for a plan that is not
-    flyable, and none left from an earlier run beside a plan.json that no longer matches.
+    The files are written as a set (fileio.file_set): every one of them checked first (a
+    regular file or a new name), each written to a hidden temporary name, then renamed
+    into place with plan.json last, so a refusal, a failure (a full disk) or a kill before
+    that leaves the previous set whole. A mission file is what gets uploaded: none for a
+    plan that is not flyable, and none left from an earlier run beside a plan.json that no
+    longer matches. `field`: the option that named DIR, for the messages.
     """
+    names = PLAN_FILES if plan.flyable else ("plan.json",)
+    stale = () if plan.flyable else MISSION_FILES
     written: list[Path] = []
-    with file_set(out_dir) as files:
+    with file_set(out_dir, names, remove=stale, field=field) as files:
         if plan.flyable:
             mission = build_mission(plan)
             written.append(files.stage("mission.plan", qgc_plan.format_plan(mission)))
             written.append(files.stage("mission.waypoints", wpl.format_waypoints(mission)))
-            write_mission_params(mission, plan.scenario_spec, files.stage_path("mission.param"))
-            written.append(files.directory / "mission.param")
-        else:
-            for stale in ("mission.plan", "mission.waypoints", "mission.param"):
-                files.remove(stale)
+            text = mission_params_text(mission, plan.scenario_spec)
+            written.append(files.stage("mission.param", text))
         plan_json = files.stage("plan.json", json_text(plan.to_json()))
     return [plan_json, *written]
+
+
+def mission_file_names(
+    path: str | os.PathLike[str], *, field: str | None = None
+) -> tuple[Path, Path]:
+    """A mission file and its parameter file beside it (the suffix .param), as `export`
+    writes them; refused when the two would be one file (a mission file named .param)."""
+    mission_path = Path(path)
+    params_path = mission_path.with_suffix(".param")
+    if params_path.name == mission_path.name:
+        raise OutputError(
+            "the mission file would be its own .param file: name it .plan or .waypoints",
+            path=str(mission_path),
+            field=field,
+        )
+    return mission_path, params_path
+
+
+def write_mission_files(
+    mission: Mission,
+    scenario: Scenario,
+    path: str | os.PathLike[str],
+    *,
+    format: MissionFormat,
+    field: str | None = None,
+) -> tuple[Path, Path]:
+    """FILE (the mission in `format`) and FILE with the suffix .param (the parameters it
+    relies on), written as one set: both new, or both as they were."""
+    mission_path, params_path = mission_file_names(path, field=field)
+    names = (mission_path.name, params_path.name)
+    with file_set(mission_path.parent, names, field=field) as files:
+        files.stage(mission_path.name, format_mission(mission, format))
+        files.stage(params_path.name, mission_params_text(mission, scenario))
+    return mission_path, params_path
 
 
 __all__: Sequence[str] = (
@@ -453,5 +495,7 @@ __all__: Sequence[str] = (
     "build_mission",
     "build_mission_from",
     "fillet_acceptance_radii_m",
+    "mission_file_names",
+    "write_mission_files",
     "write_plan_outputs",
 )

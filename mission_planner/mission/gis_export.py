@@ -7,8 +7,10 @@ altitude above mean sea level (KML `absolute`; GeoJSON's optional third coordina
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
+import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,6 +19,9 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from mission_planner.errors import MissionFileError
+from mission_planner.fileio import read_text_limited, write_bytes_atomic
+from mission_planner.limits import MAX_FLIGHT_CSV_BYTES
 from mission_planner.mission.plan_file import PlanDocument
 
 Array = NDArray[np.float64]
@@ -50,15 +55,38 @@ def _circle(plan: PlanDocument, cx: float, cy: float, r: float) -> list[list[flo
 
 def read_flown_track(path: Path) -> Array | None:
     """latitude, longitude, altitude rows of a validation flight's flight.csv (None when
-    there is none)."""
-    if not path.is_file():
+    there is none). Read through the input door: a FIFO, a device, a directory or a link
+    that dangles in its place, a file beyond MAX_FLIGHT_CSV_BYTES, text that is not UTF-8
+    or rows that are not numbers are refused by name (exit 2)."""
+    if not os.path.lexists(path):
         return None
-    with open(path, encoding="utf-8", newline="") as handle:
-        rows = [
-            (float(r["latitude_deg"]), float(r["longitude_deg"]), float(r["altitude_m"]))
-            for r in csv.DictReader(handle)
-        ]
+    text = read_text_limited(path, max_bytes=MAX_FLIGHT_CSV_BYTES, what="flight.csv")
+    reader = csv.DictReader(io.StringIO(text, newline=""))
+    missing = [c for c in _TRACK_COLUMNS if c not in (reader.fieldnames or ())]
+    if missing:
+        raise MissionFileError(
+            f"header lacks column(s) {', '.join(missing)}: not a flight.csv of uavplan validate",
+            path=str(path),
+        )
+    rows = []
+    for number, row in enumerate(reader, start=2):
+        try:
+            point = tuple(float(row[c]) for c in _TRACK_COLUMNS)
+        except (TypeError, ValueError):  # a short row leaves None, a bad cell is no number
+            raise MissionFileError(
+                f"expected numbers in columns {', '.join(_TRACK_COLUMNS)}",
+                path=str(path),
+                field=f"line {number}",
+            ) from None
+        if not all(math.isfinite(v) for v in point):
+            raise MissionFileError(
+                "expected finite numbers", path=str(path), field=f"line {number}"
+            )
+        rows.append(point)
     return np.asarray(rows, dtype=float).reshape(-1, 3) if rows else None
+
+
+_TRACK_COLUMNS = ("latitude_deg", "longitude_deg", "altitude_m")
 
 
 def layers(plan: PlanDocument, *, flown_geo: Array | None = None) -> list[Layer]:
@@ -224,14 +252,19 @@ def to_kml(plan: PlanDocument, items: list[Layer]) -> bytes:
 
 
 def write_gis(
-    plan: PlanDocument, path: str | Path, *, format: GisFormat, flight_csv: Path | None = None
+    plan: PlanDocument,
+    path: str | Path,
+    *,
+    format: GisFormat,
+    flight_csv: Path | None = None,
+    field: str | None = None,
 ) -> tuple[Path, list[Layer]]:
-    """Write the plan's layers as KML or GeoJSON; the path and the layers written."""
+    """Write the plan's layers as KML or GeoJSON, atomically through the output door;
+    the path and the layers written. `field`: the option that named `path`."""
     flown = read_flown_track(flight_csv) if flight_csv is not None else None
     items = layers(plan, flown_geo=flown)
-    out = Path(path)
     if format == "kml":
-        out.write_bytes(to_kml(plan, items))
+        data: bytes | str = to_kml(plan, items)
     else:
-        out.write_text(json.dumps(to_geojson(plan, items), indent=1) + "\n", encoding="utf-8")
-    return out, items
+        data = json.dumps(to_geojson(plan, items), indent=1) + "\n"
+    return write_bytes_atomic(path, data, field=field), items

@@ -23,7 +23,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from mission_planner.mission.formats.param_file import read_param_file, write_param_file
+from mission_planner.fileio import write_text_atomic
+from mission_planner.mission.formats.param_file import format_param_file, read_param_file
 from mission_planner.mission.model import Firmware, MavCmd, MavFrame, Mission, MissionItem
 from mission_planner.planning.scenario import Scenario
 
@@ -439,17 +440,22 @@ def needs_from_param_file(
         raise MissionFileError(str(exc), path=str(path)) from None
 
 
-def write_mission_params(
-    mission: Mission, scenario: Scenario, path: str | os.PathLike[str]
-) -> Path:
-    """Write mission.param: the mission's needs, each with its reason as a comment."""
+def mission_params_text(mission: Mission, scenario: Scenario) -> str:
+    """mission.param's text: the mission's needs, each with its reason as a comment."""
     needs = mission_needs(mission, scenario)
     comments = [
         f"Parameters the mission relies on ({mission.firmware.value}); written by uavplan.",
         "uavplan upload checks the vehicle against them; --apply-params sets them.",
         *(f"{n.names[0]}: {n.describe()}: {n.why}" for n in needs),
     ]
-    return write_param_file(needs_as_values(needs), path, comments=comments)
+    return format_param_file(needs_as_values(needs), comments=comments)
+
+
+def write_mission_params(
+    mission: Mission, scenario: Scenario, path: str | os.PathLike[str]
+) -> Path:
+    """Write mission.param (`mission_params_text`) atomically."""
+    return write_text_atomic(path, mission_params_text(mission, scenario))
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -4,7 +4,7 @@ terrain and threats in plan view, and the same paths in 3-D from several angles.
 from __future__ import annotations
 
 import os
-import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +17,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
+from mission_planner.fileio import FileSet, file_set
 from mission_planner.planning.cost import Problem
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.terrain import Terrain
@@ -28,18 +29,24 @@ COLOURS = {"de": "tab:blue", "cde": "tab:red", "scipy-de": "tab:green", "cmaes":
 VIEWS_3D = ((30, -60), (55, -130), (12, 20), (88, -90))  # (elevation, azimuth) in degrees
 
 
-def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 130) -> Path:
-    """Save as PNG through a temporary file and a rename: never a half-written image."""
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".png", dir=target.parent)
-    os.close(fd)
-    try:
+# What `compare` draws into its --out.
+FIGURE_FILES = ("convergence.png", "paths_xy.png", "paths_3d.png")
+
+
+def _png(fig: Figure, dpi: int) -> Callable[[Path], None]:
+    def write(tmp: Path) -> None:
         fig.savefig(tmp, dpi=dpi, format="png", bbox_inches="tight")
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+
+    return write
+
+
+def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 130) -> Path:
+    """Save as PNG atomically, through the output door (fileio.file_set): never a
+    half-written image, never over a device or a directory."""
+    target = Path(path)
+    try:
+        with file_set(target.parent, [target.name]) as files:
+            files.stage_with(target.name, _png(fig, dpi))
     finally:
         plt.close(fig)
     return target
@@ -206,12 +213,27 @@ def paths_3d_figure(scenario: Scenario, paths: dict[str, Array], *, title: str =
     return fig
 
 
-def write_figures(comparison: Comparison, out_dir: str | os.PathLike[str]) -> list[Path]:
-    """DIR/convergence.png, DIR/paths_xy.png and DIR/paths_3d.png."""
-    out = Path(out_dir)
+def stage_figures(files: FileSet, comparison: Comparison, *, dpi: int = 130) -> list[Path]:
+    """convergence.png, paths_xy.png and paths_3d.png staged in `files`, a set that names
+    FIGURE_FILES (compare's, beside compare.json); the paths as named."""
     paths = best_paths(comparison)
-    return [
-        save_figure(convergence_figure(comparison), out / "convergence.png"),
-        save_figure(paths_xy_figure(comparison.scenario, paths), out / "paths_xy.png"),
-        save_figure(paths_3d_figure(comparison.scenario, paths), out / "paths_3d.png"),
-    ]
+    figures = (
+        ("convergence.png", lambda: convergence_figure(comparison)),
+        ("paths_xy.png", lambda: paths_xy_figure(comparison.scenario, paths)),
+        ("paths_3d.png", lambda: paths_3d_figure(comparison.scenario, paths)),
+    )
+    staged = []
+    for name, draw in figures:
+        fig = draw()
+        try:
+            staged.append(files.stage_with(name, _png(fig, dpi)))
+        finally:
+            plt.close(fig)
+    return staged
+
+
+def write_figures(comparison: Comparison, out_dir: str | os.PathLike[str]) -> list[Path]:
+    """DIR/convergence.png, DIR/paths_xy.png and DIR/paths_3d.png, as one set."""
+    with file_set(out_dir, FIGURE_FILES) as files:
+        written = stage_figures(files, comparison)
+    return written

@@ -8,7 +8,6 @@ from __future__ import annotations
 import csv
 import html
 import io
-import json
 import math
 import os
 from collections.abc import Iterable, Sequence
@@ -21,7 +20,14 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from mission_planner.errors import MissionFileError
-from mission_planner.fileio import write_text_atomic
+from mission_planner.fileio import (
+    input_directory,
+    loads_json,
+    output_file,
+    read_text_limited,
+    write_text_atomic,
+)
+from mission_planner.limits import MAX_FLIGHT_CSV_BYTES, MAX_PLAN_BYTES, MAX_VALIDATION_BYTES
 from mission_planner.mission.plan_file import PlanDocument, read_plan_json
 from mission_planner.path.flyable import QUANTITIES
 from mission_planner.planning.scenario import Scenario
@@ -50,15 +56,11 @@ _OTHER_COLOURS = ("sienna", "slategray", "olive", "deeppink")
 # -- reading the run directory -------------------------------------------------------
 
 
-def _read_json(path: Path) -> dict[str, Any]:
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise MissionFileError(f"cannot read: {exc.strerror}", path=str(path)) from None
-    except json.JSONDecodeError as exc:
-        raise MissionFileError(
-            f"line {exc.lineno}, column {exc.colno}: invalid JSON: {exc.msg}", path=str(path)
-        ) from None
+def _read_json(path: Path, *, max_bytes: int, what: str) -> dict[str, Any]:
+    """A JSON object from the run directory, through the input door (a regular file of at
+    most `max_bytes`, UTF-8, strict JSON): anything else is refused by name (exit 2)."""
+    text = read_text_limited(path, max_bytes=max_bytes, what=what)
+    data = loads_json(text, source=str(path), what=what)
     if not isinstance(data, dict):
         raise MissionFileError("expected a JSON object", path=str(path))
     return data
@@ -78,11 +80,8 @@ def read_flight_track(path: str | os.PathLike[str]) -> FlightTrack:
     """The flown positions of a flight.csv written by `uavplan validate`, with its times,
     cross-track errors and phases when the file has those columns."""
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise MissionFileError(f"cannot read: {exc.strerror}", path=source) from None
-    reader = csv.reader(io.StringIO(text))
+    text = read_text_limited(path, max_bytes=MAX_FLIGHT_CSV_BYTES, what="flight.csv")
+    reader = csv.reader(io.StringIO(text, newline=""))
     header = next(reader, None)
     if header is None:
         raise MissionFileError("empty file: expected a header row", path=source)
@@ -1122,24 +1121,23 @@ def render_report(
 def write_report(out_dir: str | os.PathLike[str]) -> Path:
     """Read DIR/plan.json (and DIR/validation.json, DIR/flight.csv when both are there)
     and write DIR/report.html atomically. Returns its path."""
-    out = Path(out_dir)
-    if not out.is_dir():
-        raise MissionFileError(
-            "not a directory (expected the --out of 'uavplan plan')", path=str(out)
-        )
+    out = input_directory(out_dir, what="the run directory (the --out of 'uavplan plan')")
+    output_file(out / REPORT_NAME)  # refused before anything is read or drawn
     plan_path = out / "plan.json"
     plan = read_plan_json(plan_path)
     # Read raw: the record is newer than some plan.json files and than PlanDocument.
-    takeoff = _read_json(plan_path).get("takeoff")
+    takeoff = _read_json(plan_path, max_bytes=MAX_PLAN_BYTES, what="plan.json").get("takeoff")
     scenario = plan.scenario_spec
     validation = flight = None
     notes = []
     v_path, f_path = out / "validation.json", out / "flight.csv"
-    if v_path.exists() and f_path.exists():
-        validation = _read_json(v_path)
+    # Anything by those names counts as there (a dangling link, a FIFO): the reader names it.
+    v_there, f_there = os.path.lexists(v_path), os.path.lexists(f_path)
+    if v_there and f_there:
+        validation = _read_json(v_path, max_bytes=MAX_VALIDATION_BYTES, what="validation.json")
         flight = read_flight_track(f_path)
-    elif v_path.exists() or f_path.exists():
-        present = v_path if v_path.exists() else f_path
+    elif v_there or f_there:
+        present = v_path if v_there else f_path
         notes.append(f"{present.name} found without its partner: the flight is not shown")
     page = render_report(
         plan, scenario, validation=validation, flight=flight, takeoff=takeoff, notes=notes

@@ -15,7 +15,7 @@ from pathlib import Path
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from mission_planner.errors import MissionFileError
-from mission_planner.fileio import read_bytes_limited
+from mission_planner.fileio import read_bytes_limited, write_text_atomic
 from mission_planner.mission.formats import qgc_plan, wpl
 from mission_planner.mission.model import (
     GLOBAL_FRAMES,
@@ -160,22 +160,31 @@ def read_mission(
     return found.mission
 
 
+def format_mission(mission: Mission, kind: MissionFormat) -> str:
+    """The text of the mission file in `kind`."""
+    if kind is MissionFormat.PLAN:
+        return qgc_plan.format_plan(mission)
+    return wpl.format_waypoints(mission)
+
+
 def write_mission(
     mission: Mission,
     path: str | os.PathLike[str],
     *,
     format: MissionFormat | str | None = None,  # the contract's name
+    field: str | None = None,
 ) -> Path:
-    """Write atomically in the given format, or the one the extension asks for."""
+    """Write atomically in the given format, or the one the extension asks for; `path`
+    must be a regular file or a new name (fileio's output door), `field` the option
+    that named it."""
     kind = MissionFormat(format) if format is not None else format_of(path)
-    if kind is MissionFormat.PLAN:
-        return qgc_plan.write_plan(mission, path)
-    return wpl.write_waypoints(mission, path)
+    return write_text_atomic(path, format_mission(mission, kind), field=field)
 
 
 __all__ = [
     "MissionFile",
     "MissionFormat",
+    "format_mission",
     "format_of",
     "inspect_mission_file",
     "position_problems",

@@ -92,7 +92,13 @@ def format_param_file(values: Mapping[str, float], *, comments: Sequence[str] = 
 
 
 def write_param_file(
-    values: Mapping[str, float], path: str | os.PathLike[str], *, comments: Sequence[str] = ()
+    values: Mapping[str, float],
+    path: str | os.PathLike[str],
+    *,
+    comments: Sequence[str] = (),
+    field: str | None = None,
 ) -> Path:
-    """Write a Mission Planner parameter file atomically (comments first, `# ` each)."""
-    return write_text_atomic(path, format_param_file(values, comments=comments))
+    """Write a Mission Planner parameter file atomically (comments first, `# ` each),
+    through the output door; `field`: the option that named `path`."""
+    text = format_param_file(values, comments=comments)
+    return write_text_atomic(path, text, field=field)
