@@ -94,32 +94,41 @@ class Terminated(BaseException):
     out (a BaseException, like KeyboardInterrupt: no `except Exception` swallows it)."""
 
 
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise Terminated(signum)
+
+
 @contextmanager
-def _terminate_as_exception() -> Iterator[None]:
+def _signals_as_exceptions() -> Iterator[None]:
+    """SIGTERM raises Terminated and SIGINT KeyboardInterrupt for as long as the command
+    runs, its imports included (numba's and scipy's take seconds); the previous handlers
+    come back afterwards (in-process callers keep theirs)."""
     if threading.current_thread() is not threading.main_thread():
         yield  # only the main thread may set signal handlers (in-process callers)
         return
-
-    def handler(signum: int, frame: object) -> None:
-        raise Terminated(signum)
-
-    previous = signal.signal(signal.SIGTERM, handler)
+    previous = {
+        signal.SIGTERM: signal.signal(signal.SIGTERM, _raise_terminated),
+        signal.SIGINT: signal.signal(signal.SIGINT, signal.default_int_handler),
+    }
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """The exit-code contract (docs/limits.md): 0 success; 1 refused, infeasible or failed;
     2 bad input; 3 a bug of ours (one line, the traceback with -v); 130 and 143 when
     interrupted (SIGINT, SIGTERM), after removing any temporary file."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    configure_logging(args.verbose)
-    name = f"uavplan {args.command}"
+    name, verbose = "uavplan", 0
     try:
-        with _terminate_as_exception():
+        with _signals_as_exceptions():
+            # Inside: building the parser imports every command (seconds of numba and
+            # scipy), and a signal then is an interruption like any other.
+            args = build_parser().parse_args(argv)
+            name, verbose = f"uavplan {args.command}", args.verbose
+            configure_logging(verbose)
             code = int(args.func(args) or 0)
             sys.stdout.flush()  # a closed pipe shows here, not at exit
     except UserError as exc:
@@ -137,9 +146,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         _silence_stdout()
         return 1
     except Exception as exc:  # the last resort: our own bug, never bad input
-        if args.verbose:
+        if verbose:
             traceback.print_exc()
-        hint = "" if args.verbose else " (uavplan -v shows the traceback)"
+        hint = "" if verbose else " (uavplan -v shows the traceback)"
         print(
             f"{name}: internal error: {type(exc).__name__}: {_first_line(exc)}; this is a bug "
             f"in uavplan, please report it{hint}",
