@@ -62,3 +62,64 @@ def zones_field(name: str, **over: Any) -> dict[str, Any]:
     }
     data.update(over)
     return data
+
+
+def run_cli_forked(
+    *argv: str, timeout_s: float = 120, before: Any = None
+) -> tuple[int | None, str, str]:
+    """`uavplan ARGV` in a child process forked from this one: its own process (a hang
+    is killed at `timeout_s` and reported as None), without the seconds of start-up a
+    fresh interpreter spends importing numba and scipy. `before()` runs in the child
+    first (to drop privileges, say). (exit code or None, stdout, stderr)."""
+    import os
+    import selectors
+    import signal
+    import time
+
+    from mission_planner import cli
+
+    out_r, out_w = os.pipe()
+    err_r, err_w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: run, report the code, never return into pytest
+        code = 99
+        try:
+            os.close(out_r)
+            os.close(err_r)
+            os.dup2(out_w, 1)
+            os.dup2(err_w, 2)
+            sys.stdout = open(1, "w", closefd=False)  # noqa: SIM115
+            sys.stderr = open(2, "w", closefd=False)  # noqa: SIM115
+            if before is not None:
+                before()
+            code = cli.main(list(argv))
+            sys.stdout.flush()
+            sys.stderr.flush()
+        finally:
+            os._exit(code)
+    os.close(out_w)
+    os.close(err_w)
+    chunks: dict[int, list[bytes]] = {out_r: [], err_r: []}
+    selector = selectors.DefaultSelector()
+    for fd in chunks:
+        selector.register(fd, selectors.EVENT_READ)
+    deadline = time.monotonic() + timeout_s
+    hung = False
+    while selector.get_map():
+        left = deadline - time.monotonic()
+        if left <= 0:
+            hung = True
+            os.kill(pid, signal.SIGKILL)
+            break
+        for key, _ in selector.select(timeout=left):
+            data = os.read(key.fd, 65536)
+            if data:
+                chunks[key.fd].append(data)
+            else:
+                selector.unregister(key.fd)
+    selector.close()
+    _, status = os.waitpid(pid, 0)
+    for fd in chunks:
+        os.close(fd)
+    out, err = (b"".join(chunks[fd]).decode(errors="replace") for fd in (out_r, err_r))
+    return (None if hung else os.waitstatus_to_exitcode(status)), out, err

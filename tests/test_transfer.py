@@ -4,10 +4,12 @@ connection URLs in MAVSDK's and pymavlink's spellings; .tlog files and log lines
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import logging
 import math
 import re
+import subprocess
 import time
 from collections.abc import Iterator
 from dataclasses import replace
@@ -840,15 +842,26 @@ def test_a_refused_upload_still_leaves_a_whole_tlog(
     assert [m.type for m in acks] == [MissionResult.NO_SPACE]
 
 
-def test_a_tlog_that_cannot_be_written_ends_the_log_not_the_session() -> None:
-    if not Path("/dev/full").exists():
-        pytest.skip("needs /dev/full")
-    tlog = Tlog("/dev/full")  # every write fails with ENOSPC, as on a full disk
-    tlog.write(b"\xfd" + bytes(11))
-    tlog.write(b"\xfd" + bytes(11))  # later messages are dropped, not raised
-    assert tlog.records == 0
-    assert tlog.error is not None and "the log stops at record 0" in tlog.error
-    tlog.close()
+def test_a_tlog_that_cannot_be_written_ends_the_log_not_the_session(tmp_path: Path) -> None:
+    # A full disk for real (a device like /dev/full is no longer a tlog uavplan writes).
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4k", "tmpfs", str(disk)],
+                             capture_output=True, check=False)  # fmt: skip
+    if mounted.returncode != 0:
+        pytest.skip("needs to mount a small tmpfs (root)")
+    try:
+        with open(disk / "filler", "wb", buffering=0) as filler, contextlib.suppress(OSError):
+            while True:
+                filler.write(bytes(4096))
+        tlog = Tlog(disk / "x.tlog")  # every write fails with ENOSPC
+        tlog.write(b"\xfd" + bytes(11))
+        tlog.write(b"\xfd" + bytes(11))  # later messages are dropped, not raised
+        assert tlog.records == 0
+        assert tlog.error is not None and "the log stops at record 0" in tlog.error
+        tlog.close()
+    finally:
+        subprocess.run(["umount", str(disk)], check=False)
 
 
 def test_a_tlog_that_cannot_be_opened_is_bad_input(
