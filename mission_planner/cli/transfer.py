@@ -254,7 +254,9 @@ def _session(args: argparse.Namespace, *, mission_file: str | None = None) -> Se
 
 
 def _same_file(a: str, b: str) -> bool:
-    return Path(a).resolve() == Path(b).resolve()
+    # os.path.realpath, not Path.resolve: that raises on a link that loops (the output
+    # door names it a moment later).
+    return os.path.realpath(a) == os.path.realpath(b)
 
 
 @contextmanager
