@@ -239,3 +239,87 @@ def test_an_input_that_is_not_a_regular_file_is_refused_by_name(
     assert str(named) in err or os.path.realpath(named) in err, err
     assert sorted(p.name for p in tmp_path.iterdir()) == before  # nothing written
     assert not c.out.exists()
+
+
+# ------------------------------------------------------------------ what the files hold
+
+BINARY = b"\x00\xff\xfe binary \x80\x81\n"
+
+
+def _report_dir(c: Case, **files: bytes) -> list[str]:
+    c.copy("plan.json")
+    (c.tmp / "validation.json").write_text("{}\n")
+    (c.tmp / "flight.csv").write_text("time_s,x_m,y_m,z_m\n0,0,0,500\n")
+    for name, data in files.items():
+        (c.tmp / name.replace("_", ".")).write_bytes(data)
+    return ["report", str(c.tmp)]
+
+
+def _gis(c: Case, flight: bytes) -> list[str]:
+    c.copy("plan.json")
+    (c.tmp / "flight.csv").write_bytes(flight)
+    return ["export", str(c.tmp / "plan.json"), "--out", str(c.tmp / "m.kml")]
+
+
+CONTENTS: dict[str, tuple[Callable[[Case], list[str]], str, str]] = {
+    "report: binary flight.csv": (
+        lambda c: _report_dir(c, flight_csv=BINARY),
+        "flight.csv",
+        "not UTF-8 text (byte 1",
+    ),
+    "report: binary validation.json": (
+        lambda c: _report_dir(c, validation_json=BINARY),
+        "validation.json",
+        "not UTF-8 text (byte 1",
+    ),
+    "report: validation.json not JSON": (
+        lambda c: _report_dir(c, validation_json=b"{nope"),
+        "validation.json",
+        "invalid JSON",
+    ),
+    "report: validation.json NaN": (
+        lambda c: _report_dir(c, validation_json=b'{"x": NaN}'),
+        "validation.json",
+        "numbers must be finite",
+    ),
+    "export kml: binary flight.csv": (lambda c: _gis(c, BINARY), "flight.csv", "not UTF-8"),
+    "export kml: flight.csv without its columns": (
+        lambda c: _gis(c, b"a,b\n1,2\n"),
+        "flight.csv",
+        "header lacks column(s) latitude_deg",
+    ),
+    "export kml: flight.csv with a word for a number": (
+        lambda c: _gis(c, b"latitude_deg,longitude_deg,altitude_m\n47.0,8.5,oops\n"),
+        "flight.csv: line 2",
+        "expected numbers",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(CONTENTS))
+def test_a_run_file_that_is_not_what_uavplan_wrote_is_refused_by_name(
+    run_dir: Path, tmp_path: Path, case: str
+) -> None:
+    """report's and export's reads of a run's own files (flight.csv, validation.json,
+    plan.json): a binary flight.csv was UnicodeDecodeError, exit 3."""
+    build, names, says = CONTENTS[case]
+    argv = build(Case(run=run_dir, tmp=tmp_path, kind="regular"))
+    code, _, err = run_cli_forked(*argv)
+    assert code == 2, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert f"{tmp_path / names}" in err and says in err, err
+    assert not (tmp_path / "report.html").exists() and not (tmp_path / "m.kml").exists()
+
+
+@pytest.mark.parametrize("name", ["flight.csv", "validation.json"])
+def test_a_run_file_beyond_its_limit_is_refused_unread(
+    run_dir: Path, tmp_path: Path, name: str
+) -> None:
+    from mission_planner.limits import MAX_FLIGHT_CSV_BYTES, MAX_VALIDATION_BYTES
+
+    c = Case(run=run_dir, tmp=tmp_path, kind="regular")
+    argv = _report_dir(c)
+    limit = MAX_FLIGHT_CSV_BYTES if name == "flight.csv" else MAX_VALIDATION_BYTES
+    os.truncate(tmp_path / name, limit + 1)  # sparse: nothing of it is read
+    code, _, err = run_cli_forked(*argv)
+    assert code == 2 and f"{tmp_path / name}: larger than {limit // 2**20} MB" in err, err
