@@ -37,6 +37,20 @@ MIN_FEATURE_M = 1.0  # the finest terrain feature (a peak's spread, a grid's spa
 # The flight simulation's local projection holds to 5 cm within this of the home.
 MAX_FLIGHT_RANGE_M = 50_000.0
 
+# Zones (a GeoJSON or KML zones file, and the zones a plan.json stores; docs/geography.md).
+# Each zone becomes at most one fence, and a .plan holds MAX_FENCE_ITEMS of each kind.
+MAX_ZONES_BYTES = 16 * 1024 * 1024
+MAX_ZONES = MAX_FENCE_ITEMS
+MAX_ZONE_VERTICES = 10_000  # one polygon's
+# All polygons together: the planner's kernel measures every candidate leg against every
+# vertex, and a fence upload counts its vertices in MAVLink's uint16 item count.
+MAX_ZONES_VERTICES = 60_000
+# The smallest zone: a ring of (nearly) no area, or one narrower than this everywhere (a
+# 1 cm sliver), is a slip of the pen, not airspace; a circle is at least this across.
+MIN_ZONE_AREA_M2 = 1.0
+MIN_ZONE_WIDTH_M = 1.0
+MAX_THREAT_LEVEL = 1e6  # a threat zone's level, as a threat circle's
+
 
 def _admits(annotation: Any, kind: type) -> bool:
     """Whether a field annotated `annotation` may take a `kind` (a bool) as such."""

@@ -83,7 +83,7 @@ def test_mixing_kinds_is_refused_naming_the_field(field: str, value: Any) -> Non
     [
         ({"altitude_m": 900.0}, "goal", "exactly one of"),  # both altitude_m and agl_m
         ({"alt": 3}, "goal", "unknown field 'alt'"),
-        ({"latitude_deg": 97.0}, "goal", "not a latitude"),
+        ({"latitude_deg": 97.0}, "goal.latitude_deg", "latitude 97 is outside -90 to 90"),
     ],
 )
 def test_bad_geographic_positions_name_the_field(

@@ -10,11 +10,13 @@ scenario's terrain once it is loaded. See docs/geography.md.
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 from typing import Any
 
 from mission_planner.errors import ScenarioError
-from mission_planner.geo import GeoFrame
+from mission_planner.geo import GeoFrame, latlon_problem
+from mission_planner.limits import MAX_OFFSET_M
 
 GEO_KEYS = {"latitude_deg", "longitude_deg"}
 POSITION_KEYS = {"latitude_deg", "longitude_deg", "altitude_m", "agl_m"}
@@ -33,23 +35,72 @@ def _number(value: Any, field: str, source: str) -> float:
     return float(value)
 
 
-def _home(data: dict[str, Any]) -> tuple[GeoFrame, float] | None:
+def _home(data: dict[str, Any], source: str) -> tuple[GeoFrame, float] | None:
+    """frame.home and frame.metres_per_unit, each checked (the field named); None when
+    the scenario gives no home."""
     frame = data.get("frame")
-    if not isinstance(frame, dict) or not isinstance(frame.get("home"), dict):
+    if not isinstance(frame, dict) or frame.get("home") is None:
         return None
     home = frame["home"]
-    try:
-        geo = GeoFrame(
-            latitude_deg=float(home["latitude_deg"]),
-            longitude_deg=float(home["longitude_deg"]),
-            altitude_m=float(home.get("altitude_m", 0.0)),
+    if not isinstance(home, dict):
+        raise ScenarioError(
+            "expected {latitude_deg, longitude_deg, altitude_m} (the take-off point), found "
+            f"{type(home).__name__}",
+            path=source,
+            field="frame.home",
         )
-        scale = float(frame.get("metres_per_unit", 1.0))
-    except (KeyError, TypeError, ValueError):
-        return None
-    if not (-90 <= geo.latitude_deg <= 90 and -180 <= geo.longitude_deg <= 180) or scale <= 0:
-        return None
+    missing = [key for key in ("latitude_deg", "longitude_deg") if key not in home]
+    if missing:
+        raise ScenarioError(
+            f"missing {' and '.join(missing)} (home is {{latitude_deg, longitude_deg, "
+            "altitude_m}, the take-off point)",
+            path=source,
+            field="frame.home",
+        )
+    problem = latlon_problem(home["latitude_deg"], home["longitude_deg"])
+    if problem is not None:
+        which = "latitude_deg" if problem.startswith("latitude") else "longitude_deg"
+        raise ScenarioError(problem, path=source, field=f"frame.home.{which}")
+    altitude = _number(home.get("altitude_m", 0.0), "frame.home.altitude_m", source)
+    scale = _number(frame.get("metres_per_unit", 1.0), "frame.metres_per_unit", source)
+    if not scale > 0:
+        raise ScenarioError(
+            f"expected a positive number of metres, found {scale:g}",
+            path=source,
+            field="frame.metres_per_unit",
+        )
+    geo = GeoFrame(
+        latitude_deg=float(home["latitude_deg"]),
+        longitude_deg=float(home["longitude_deg"]),
+        altitude_m=altitude,
+    )
     return geo, scale
+
+
+def _local(
+    frame: GeoFrame, latitude: Any, longitude: Any, field: str, source: str
+) -> tuple[float, float]:
+    """A geographic position's metres east and north of home, checked before it is
+    projected: numbers, in range, within MAX_OFFSET_M of home (Vincenty's projection is
+    not to be trusted near the antipode, nor the local frame far from home)."""
+    problem = latlon_problem(latitude, longitude)
+    if problem is not None:
+        which = "latitude_deg" if problem.startswith("latitude") else "longitude_deg"
+        raise ScenarioError(problem, path=source, field=f"{field}.{which}")
+    lat, lon = float(latitude), float(longitude)
+    distance = float(frame.great_circle_m(lat, lon))
+    x = y = math.nan
+    if distance <= 1.01 * MAX_OFFSET_M:
+        x, y, _ = (float(v) for v in frame.to_local([lat, lon, 0.0]))
+        distance = math.hypot(x, y)
+    if not distance <= MAX_OFFSET_M:
+        raise ScenarioError(
+            f"({lat:g}, {lon:g}) is {distance / 1000:,.0f} km from frame.home: positions must "
+            f"be within {MAX_OFFSET_M / 1000:,.0f} km of home, where the local frame holds",
+            path=source,
+            field=field,
+        )
+    return x, y
 
 
 def localise(data: dict[str, Any], *, source: str) -> tuple[dict[str, Any], dict[str, float]]:
@@ -80,7 +131,7 @@ def localise(data: dict[str, Any], *, source: str) -> tuple[dict[str, Any], dict
                 path=source,
                 field=name,
             )
-    found = _home(data)
+    found = _home(data, source)
     if found is None:
         raise ScenarioError(
             "geographic positions need frame.home (latitude_deg, longitude_deg, altitude_m)",
@@ -97,8 +148,9 @@ def localise(data: dict[str, Any], *, source: str) -> tuple[dict[str, Any], dict
         unknown = set(point) - POSITION_KEYS
         if unknown:
             raise ScenarioError(
-                f"unknown field {sorted(unknown)[0]!r} (expected latitude_deg, longitude_deg "
-                "and one of altitude_m (above mean sea level) or agl_m (above the terrain))",
+                f"unknown field {sorted(unknown, key=str)[0]!r} (expected latitude_deg, "
+                "longitude_deg and one of altitude_m (above mean sea level) or agl_m (above "
+                "the terrain))",
                 path=source,
                 field=label,
             )
@@ -110,13 +162,7 @@ def localise(data: dict[str, Any], *, source: str) -> tuple[dict[str, Any], dict
                 path=source,
                 field=label,
             )
-        lat = _number(point["latitude_deg"], f"{label}.latitude_deg", source)
-        lon = _number(point["longitude_deg"], f"{label}.longitude_deg", source)
-        if not (-90 <= lat <= 90 and -180 <= lon <= 180):
-            raise ScenarioError(
-                f"({lat:g}, {lon:g}) is not a latitude and longitude", path=source, field=label
-            )
-        x, y, _ = frame.to_local([lat, lon, 0.0])
+        x, y = _local(frame, point["latitude_deg"], point["longitude_deg"], label, source)
         if "agl_m" in point:
             agl[label] = _number(point["agl_m"], f"{label}.agl_m", source)
             z = 0.0  # set over the terrain once it is loaded (resolve_agl)
@@ -127,11 +173,18 @@ def localise(data: dict[str, Any], *, source: str) -> tuple[dict[str, Any], dict
         converted = []
         for k, threat in enumerate(threats):
             field = f"threats[{k}]"
+            if not isinstance(threat, dict):
+                raise ScenarioError(
+                    "expected a geographic threat {latitude_deg, longitude_deg, radius_m, "
+                    f"level}}, found {type(threat).__name__}",
+                    path=source,
+                    field=field,
+                )
             unknown = set(threat) - THREAT_KEYS
             missing = THREAT_KEYS - set(threat)
             if unknown or missing:
                 problem = (
-                    f"unknown field {sorted(unknown)[0]!r}"
+                    f"unknown field {sorted(unknown, key=str)[0]!r}"
                     if unknown
                     else f"missing {', '.join(sorted(missing))}"
                 )
@@ -141,10 +194,8 @@ def localise(data: dict[str, Any], *, source: str) -> tuple[dict[str, Any], dict
                     path=source,
                     field=field,
                 )
-            lat = _number(threat["latitude_deg"], f"{field}.latitude_deg", source)
-            lon = _number(threat["longitude_deg"], f"{field}.longitude_deg", source)
+            x, y = _local(frame, threat["latitude_deg"], threat["longitude_deg"], field, source)
             radius = _number(threat["radius_m"], f"{field}.radius_m", source)
-            x, y, _ = frame.to_local([lat, lon, 0.0])
             converted.append(
                 {
                     "center": [float(x) / scale, float(y) / scale],
@@ -157,26 +208,45 @@ def localise(data: dict[str, Any], *, source: str) -> tuple[dict[str, Any], dict
 
 
 def attach_files(scenario: Any, *, base_dir: Path, agl: dict[str, float]) -> Any:
-    """The scenario with its DEM paths absolute, its zones file read, its `agl_m`
+    """The scenario with its DEM paths absolute, its zones file read, its zones checked
+    about home (those a plan.json stores too, named by their place in it), its `agl_m`
     heights set over its terrain, and its start and goal checked against the zones."""
-    from mission_planner.planning.zones import ZonesSpec, read_zones
+    from mission_planner.planning.zones import ZonesSpec, check_zones, read_zones
 
     source = scenario.source or "<scenario>"
     terrain = scenario.terrain
     if terrain.dem is not None:
-        files = tuple(str((base_dir / f).resolve()) for f in terrain.dem)
+        files = tuple(str(_absolute(base_dir, f)) for f in terrain.dem)
         scenario = scenario.model_copy(
             update={"terrain": terrain.model_copy(update={"dem": files})}
         )
     zones = scenario.zones
+    home = scenario.frame.geo
     if zones is not None and zones.file is not None and not zones.items:
-        path = (base_dir / zones.file).resolve()
-        items = read_zones(path, source=source)
+        path = _absolute(base_dir, zones.file)
+        items = read_zones(path, source=source, home=home)
         scenario = scenario.model_copy(update={"zones": ZonesSpec(file=str(path), items=items)})
+    elif zones is not None:
+        # Zones given inline (as a plan.json stores them): the file's checks, at this door.
+        labels = [
+            f"zones.items[{k}]" + (f" ({zone.name[:60]!r})" if zone.name else "")
+            for k, zone in enumerate(zones.items)
+        ]
+        check_zones(zones.items, home, labels=labels, path=source)
     if agl:
         scenario = _resolve_agl(scenario, agl)
     _check_ends_in_zones(scenario)
     return scenario
+
+
+def _absolute(base_dir: Path, name: str) -> Path:
+    """`name` made absolute against `base_dir`, its links resolved where they can be; a
+    link that loops, or a NUL byte, is left for the reader to refuse by name (fileio)."""
+    path = base_dir / name
+    try:
+        return path.resolve()
+    except (OSError, RuntimeError, ValueError):
+        return Path(os.path.abspath(path))
 
 
 def _resolve_agl(scenario: Any, agl: dict[str, float]) -> Any:

@@ -3,29 +3,45 @@ coordinates, each a `no_fly` zone (a hard constraint), a `threat` (the paper's c
 term, with a level) or an `inclusion` zone (the flight must stay inside), between an
 optional floor and ceiling (metres above mean sea level).
 
-This module reads and validates the file (shapely checks each polygon), turns the zones
-into local metres and measures paths against them with shapely for the checks; the
+This module reads the file, every value checked for type and range before it is used,
+and checks each zone's geometry about home (`check_zones`: near enough, a simple ring,
+an area and a width), the same check for the zones a plan.json stores; it turns the
+zones into local metres and measures paths against them with shapely for the checks; the
 planner's inner loop uses the compiled copy in `_zones_kernel` (tested against shapely).
 See docs/geography.md.
 """
 
 from __future__ import annotations
 
-import json
 import math
-import xml.etree.ElementTree as ET
+import re
+import xml.parsers.expat as expat
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
 
 from mission_planner.errors import ScenarioError
-from mission_planner.fileio import read_bytes_limited
-from mission_planner.geo import GeoFrame
+from mission_planner.fileio import loads_json, read_bytes_limited
+from mission_planner.geo import GeoFrame, latlon_problem, show_number
+from mission_planner.limits import (
+    MAX_ALTITUDE_M,
+    MAX_NESTING,
+    MAX_OFFSET_M,
+    MAX_THREAT_LEVEL,
+    MAX_ZONE_VERTICES,
+    MAX_ZONES,
+    MAX_ZONES_BYTES,
+    MAX_ZONES_VERTICES,
+    MIN_ALTITUDE_M,
+    MIN_ZONE_AREA_M2,
+    MIN_ZONE_WIDTH_M,
+    StrictModel,
+)
 
 Array = NDArray[np.float64]
 ZoneKind = Literal["no_fly", "threat", "inclusion"]
@@ -33,29 +49,33 @@ KIND_CODE: dict[str, int] = {"no_fly": 0, "threat": 1, "inclusion": 2}
 # A circle in the planner's kernel is the polygon of this many sides around it (its
 # vertices at R / cos(pi / n)): it contains the circle, so keeping out of it keeps out.
 CIRCLE_SIDES = 72
-MAX_ZONES_BYTES = 16 * 1024 * 1024
+
+Altitude = Annotated[float, Field(ge=MIN_ALTITUDE_M, le=MAX_ALTITUDE_M)]
 
 
-class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+class _Model(StrictModel):
+    """Frozen, no unknown fields, finite numbers that are numbers (mission_planner.limits)."""
 
 
 class CircleSpec(_Model):
     latitude_deg: Annotated[float, Field(ge=-90, le=90)]
     longitude_deg: Annotated[float, Field(ge=-180, le=180)]
-    radius_m: Annotated[float, Field(gt=0)]
+    radius_m: Annotated[float, Field(ge=MIN_ZONE_WIDTH_M / 2, le=MAX_OFFSET_M)]
 
 
 class ZoneSpec(_Model):
     """One zone: a polygon ([latitude_deg, longitude_deg] vertices, the ring closed
-    implicitly) or a circle, with its kind and altitude band (AMSL, metres)."""
+    implicitly, either winding) or a circle, with its kind and altitude band (AMSL, metres).
+    Its geometry about home is checked by `check_zones`."""
 
     name: str = ""
     kind: ZoneKind = "no_fly"
-    level: Annotated[float, Field(gt=0)] | None = None
-    floor_m: float | None = None
-    ceiling_m: float | None = None
-    polygon: tuple[tuple[float, float], ...] | None = None
+    level: Annotated[float, Field(gt=0, le=MAX_THREAT_LEVEL)] | None = None
+    floor_m: Altitude | None = None
+    ceiling_m: Altitude | None = None
+    polygon: (
+        Annotated[tuple[tuple[float, float], ...], Field(max_length=MAX_ZONE_VERTICES)] | None
+    ) = None
     circle: CircleSpec | None = None
 
     @model_validator(mode="after")
@@ -73,9 +93,11 @@ class ZoneSpec(_Model):
         if self.polygon is not None:
             if len(self.polygon) < 3:
                 raise ValueError("a polygon needs at least 3 vertices")
-            for lat, lon in self.polygon:
-                if not (-90 <= lat <= 90 and -180 <= lon <= 180):
-                    raise ValueError(f"vertex ({lat:g}, {lon:g}) is not a latitude, longitude")
+            ring = np.asarray(self.polygon, dtype=float)
+            bad = ~((np.abs(ring[:, 0]) <= 90) & (np.abs(ring[:, 1]) <= 180))
+            if bad.any():
+                k = int(bad.argmax())
+                raise ValueError(f"vertex {k}: {latlon_problem(*self.polygon[k])}")
         return self
 
     @property
@@ -93,215 +115,658 @@ class ZonesSpec(_Model):
     """`zones:` in a scenario: a file (read and made absolute at load) and its zones."""
 
     file: str | None = None
-    items: tuple[ZoneSpec, ...] = ()
+    items: Annotated[tuple[ZoneSpec, ...], Field(max_length=MAX_ZONES)] = ()
+
+    @model_validator(mode="after")
+    def _bounded(self) -> ZonesSpec:
+        vertices = sum(len(zone.polygon or ()) for zone in self.items)
+        if vertices > MAX_ZONES_VERTICES:
+            raise ValueError(
+                f"{vertices} polygon vertices in all: more than the {MAX_ZONES_VERTICES} "
+                "the zones may have together"
+            )
+        return self
 
 
 # --------------------------------------------------------------------------- reading
 
 
-def read_zones(path: str | Path, *, source: str = "<scenario>") -> tuple[ZoneSpec, ...]:
-    """The zones of a GeoJSON (.geojson, .json) or KML (.kml) file; a ScenarioError
-    names the file and the feature for anything wrong (a self-intersecting polygon too)."""
+def read_zones(
+    path: str | Path, *, source: str = "<scenario>", home: GeoFrame | None = None
+) -> tuple[ZoneSpec, ...]:
+    """The zones of a GeoJSON (.geojson, .json) or KML (.kml) file, each checked about
+    `home` (`check_zones`; default: about the first zone). A ScenarioError names the file
+    and the feature (its index and name) for anything wrong with it."""
     file = Path(path)
+    suffix = file.suffix.lower()
+    if suffix not in {".kml", ".geojson", ".json"}:
+        raise ScenarioError(
+            f"{file}: expected a .geojson, .json or .kml zones file", path=source, field="zones"
+        )
     try:
         raw = read_bytes_limited(file, max_bytes=MAX_ZONES_BYTES, what="zones", error=ScenarioError)
     except ScenarioError as exc:
         raise ScenarioError(f"{file}: {exc.problem}", path=source, field="zones") from None
-    if file.suffix.lower() == ".kml":
-        raw_zones = _kml_features(raw, str(file))
-    elif file.suffix.lower() in {".geojson", ".json"}:
-        raw_zones = _geojson_features(raw, str(file))
-    else:
-        raise ScenarioError(
-            f"{file}: expected a .geojson, .json or .kml zones file", path=source, field="zones"
-        )
-    zones = []
-    for where, fields in raw_zones:
-        try:
-            zone = ZoneSpec.model_validate(fields)
-        except ValidationError as exc:
-            first = exc.errors()[0]
-            loc = ".".join(str(p) for p in first["loc"])
-            message = str(first["msg"]).removeprefix("Value error, ")
-            raise ScenarioError(
-                f"{where}: {loc + ': ' if loc else ''}{message}", path=str(file)
-            ) from None
-        _check_polygon(zone, where, str(file))
-        zones.append(zone)
-    if not zones:
+    found = _kml_features(raw, str(file)) if suffix == ".kml" else _geojson_features(raw, str(file))
+    if not found:
         raise ScenarioError("no zones (polygons or circles) in the file", path=str(file))
-    return tuple(zones)
+    if len(found) > MAX_ZONES:
+        raise ScenarioError(
+            f"{len(found)} zones: more than the {MAX_ZONES} a file may hold", path=str(file)
+        )
+    vertices = sum(len(fields.get("polygon", ())) for _, fields in found)
+    if vertices > MAX_ZONES_VERTICES:
+        raise ScenarioError(
+            f"{vertices} polygon vertices in all: more than the {MAX_ZONES_VERTICES} the "
+            "zones may have together",
+            path=str(file),
+        )
+    zones = tuple(_zone(where, fields, str(file)) for where, fields in found)
+    labels = [where for where, _ in found]
+    if home is None:
+        check_zones(zones, _anchor(zones[0]), labels=labels, path=str(file), home_name="zone 0")
+    else:
+        check_zones(zones, home, labels=labels, path=str(file))
+    return zones
 
 
-def _check_polygon(zone: ZoneSpec, where: str, path: str) -> None:
-    from shapely import Polygon
+def _anchor(zone: ZoneSpec) -> GeoFrame:
+    """A frame at a zone's first vertex or centre."""
+    if zone.circle is not None:
+        return GeoFrame(
+            latitude_deg=zone.circle.latitude_deg, longitude_deg=zone.circle.longitude_deg
+        )
+    lat, lon = (zone.polygon or ((0.0, 0.0),))[0]
+    return GeoFrame(latitude_deg=lat, longitude_deg=lon)
+
+
+def _zone(where: str, fields: dict[str, Any], path: str) -> ZoneSpec:
+    try:
+        return ZoneSpec.model_validate(fields)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        loc = ".".join(str(p) for p in first["loc"])
+        loc = {"circle.radius_m": "radius_m"}.get(loc, loc)
+        message = str(first["msg"]).removeprefix("Value error, ")
+        got = first.get("input")
+        if loc and isinstance(got, str | int | float) and not isinstance(got, bool):
+            message += f" (got {got!r:.40})"
+        raise ScenarioError(f"{where}: {loc + ': ' if loc else ''}{message}", path=path) from None
+
+
+# ------------------------------------------------------------ geometry about home
+
+
+def check_zones(
+    zones: Sequence[ZoneSpec],
+    home: GeoFrame,
+    *,
+    labels: Sequence[str],
+    path: str,
+    home_name: str = "home (frame.home)",
+) -> None:
+    """Refuse, naming the zone (`labels[k]`) in `path`, a zone that cannot be used about
+    `home`: one reaching beyond MAX_OFFSET_M of it (where the local frame holds: a zone
+    far away, on the other side of the Earth or spanning a hemisphere), a ring that is
+    not simple in the local frame, or of less than MIN_ZONE_AREA_M2, or narrower than
+    MIN_ZONE_WIDTH_M everywhere. A polygon's edges are straight in the local frame, so a
+    ring across the antimeridian is read the short way, as a ground station draws it."""
+    import shapely
+
+    def refuse(k: int, problem: str) -> ScenarioError:
+        return ScenarioError(f"{labels[k]}: {problem}", path=path)
+
+    if len(labels) != len(zones):
+        raise ValueError("one label per zone")
+    points = [_points(zone) for zone in zones]
+    for k, (zone, (lat, lon, reach)) in enumerate(zip(zones, points, strict=True)):
+        bad = ~((np.abs(lat) <= 90) & (np.abs(lon) <= 180))  # a ZoneSpec checked them
+        if bad.any():
+            j = int(bad.argmax())
+            raise refuse(k, f"vertex {j}: {latlon_problem(float(lat[j]), float(lon[j]))}")
+        # The sphere first: Vincenty (to_local) is not to be trusted near the antipode.
+        rough = home.great_circle_m(lat, lon) + reach
+        if float(rough.max()) > 1.01 * MAX_OFFSET_M:
+            raise refuse(k, _too_far(zone, int(rough.argmax()), float(rough.max()), home_name))
+    try:
+        local = _to_local(home, points)  # all at once: Vincenty's set-up is per call
+    except (ValueError, ArithmeticError) as exc:
+        raise ScenarioError(
+            f"the zones cannot be placed about {home_name} ({exc})", path=path
+        ) from None
+    for k, (zone, xy, (_, _, reach)) in enumerate(zip(zones, local, points, strict=True)):
+        if not np.all(np.isfinite(xy)):
+            raise refuse(k, f"cannot be placed about {home_name} (not finite)")
+        distance = np.hypot(xy[:, 0], xy[:, 1]) + reach
+        if float(distance.max()) > MAX_OFFSET_M:
+            j = int(distance.argmax())
+            raise refuse(k, _too_far(zone, j, float(distance.max()), home_name))
+        if zone.circle is not None:
+            continue  # its radius is within limits (CircleSpec)
+        try:
+            problem = _ring_problem(xy, zone, home)
+        except shapely.errors.ShapelyError as exc:  # GEOS on a ring we did not foresee
+            problem = f"its geometry cannot be computed: {str(exc).splitlines()[0][:120]}"
+        if problem is not None:
+            raise refuse(k, problem)
+
+
+def _points(zone: ZoneSpec) -> tuple[Array, Array, float]:
+    """A zone's vertices (or centre) as latitude and longitude arrays, and how far the
+    zone reaches beyond them (a circle's radius)."""
+    if zone.circle is not None:
+        c = zone.circle
+        return np.array([c.latitude_deg]), np.array([c.longitude_deg]), c.radius_m
+    ring = np.asarray(zone.polygon, dtype=float).reshape(-1, 2)
+    return ring[:, 0], ring[:, 1], 0.0
+
+
+def _to_local(home: GeoFrame, points: Sequence[tuple[Array, Array, float]]) -> list[Array]:
+    """Each zone's points east and north of `home` (metres), projected in one call."""
+    if not points:
+        return []
+    lat = np.concatenate([p[0] for p in points])
+    lon = np.concatenate([p[1] for p in points])
+    xy = home.to_local(np.column_stack([lat, lon, np.zeros(len(lat))]))[:, :2]
+    return np.split(xy, np.cumsum([len(p[0]) for p in points])[:-1])
+
+
+def _too_far(zone: ZoneSpec, k: int, distance_m: float, home_name: str) -> str:
+    if zone.circle is not None:
+        c = zone.circle
+        what = (
+            f"circle at ({c.latitude_deg:.6f}, {c.longitude_deg:.6f}) of radius "
+            f"{show_number(c.radius_m)} m reaches"
+        )
+    else:
+        lat, lon = (zone.polygon or ())[k]
+        what = f"vertex {k} ({lat:.6f}, {lon:.6f}) is"
+    return (
+        f"{what} {distance_m / 1000:,.1f} km from {home_name}: a zone must lie within "
+        f"{MAX_OFFSET_M / 1000:,.0f} km of home, where the local frame holds"
+    )
+
+
+def _ring_problem(local: Array, zone: ZoneSpec, home: GeoFrame) -> str | None:
+    import shapely
     from shapely.validation import explain_validity
 
-    if zone.polygon is None:
-        return
-    shape = Polygon([(lon, lat) for lat, lon in zone.polygon])
+    polygon = zone.polygon or ()
+    # A ring along +-180 degrees, or up to a pole, is a line or a point about home.
+    folds = any(abs(lat) == 90 or abs(lon) == 180 for lat, lon in polygon)
+    hint = (
+        " (a ring drawn along +-180 degrees of longitude or up to a pole, as RFC 7946 draws "
+        "a polar cap, folds up about home: give a polar zone as a ring around the pole)"
+        if folds
+        else ""
+    )
+    distinct = len(np.unique(local, axis=0))
+    if distinct < 3:
+        return f"has only {distinct} distinct vertices about home: a polygon needs 3{hint}"
+    shape = shapely.Polygon(local)
     if not shape.is_valid:
-        raise ScenarioError(
-            f"{where}: not a simple polygon ({explain_validity(shape)}): a zone's boundary "
-            "must not cross itself",
-            path=path,
+        if shapely.make_valid(shape).area == 0:
+            return f"has no area: its vertices lie on one line{hint}"
+        reason = explain_validity(shape)
+        return (
+            f"not a simple polygon ({_geographic(reason, home)}): a zone's boundary must not "
+            f"cross or touch itself{hint}"
         )
+    if shape.area < MIN_ZONE_AREA_M2:
+        return (
+            f"has an area of {shape.area:.3g} m2, less than the {MIN_ZONE_AREA_M2:g} m2 a zone "
+            f"needs{hint}"
+        )
+    if shape.buffer(-MIN_ZONE_WIDTH_M / 2).is_empty:
+        return (
+            f"is narrower than {MIN_ZONE_WIDTH_M:g} m everywhere (a sliver of "
+            f"{shape.area:.3g} m2): not a zone"
+        )
+    return None
+
+
+def _geographic(reason: str, home: GeoFrame) -> str:
+    """shapely's reason, its point ("Self-intersection[x y]", local metres) given in
+    latitude and longitude."""
+    match = re.fullmatch(r"(.*?)\[(\S+) (\S+)\]", reason)
+    if match is None:
+        return reason
+    try:
+        lat, lon, _ = home.to_geodetic([float(match[2]), float(match[3]), 0.0])
+    except ValueError:
+        return reason
+    return f"{match[1]} near latitude {lat:.6f}, longitude {lon:.6f}"
+
+
+# --------------------------------------------------------------------------- GeoJSON
+
+
+def _found(value: Any) -> str:
+    """What a JSON value is, for a message."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, dict):
+        return "an object"
+    if isinstance(value, list):
+        return f"a list of {len(value)}" if value else "an empty list"
+    if isinstance(value, str):
+        return f"the string {_shown(value)!r}"
+    if isinstance(value, int | float):
+        return show_number(value)
+    return type(value).__name__
+
+
+def _named(value: Any) -> str:
+    """A GeoJSON type, for a message."""
+    return repr(_shown(value, 40)) if isinstance(value, str) else _found(value)
+
+
+def _shown(text: str, limit: int = 60) -> str:
+    """A name for a one-line message: control characters replaced, long names cut."""
+    clean = "".join(c if c.isprintable() else "?" for c in text[: limit + 1])
+    return clean if len(clean) <= limit else clean[: limit - 3] + "..."
+
+
+def _where(kind: str, index: int, name: Any) -> str:
+    return f"{kind} {index}" + (f" ({_shown(name)})" if isinstance(name, str) and name else "")
 
 
 _PROPERTIES = ("kind", "level", "floor_m", "ceiling_m")
 
 
 def _properties(props: dict[str, Any], where: str, path: str) -> dict[str, Any]:
-    out: dict[str, Any] = {"name": str(props.get("name", "") or "")}
+    name = props.get("name")
+    if name is not None and not isinstance(name, str):
+        raise ScenarioError(f"{where}: name: expected a string, found {_found(name)}", path=path)
+    out: dict[str, Any] = {"name": name or ""}
     for key in _PROPERTIES:
         if props.get(key) is not None:
             out[key] = props[key]
     unknown = set(props) - {"name", "radius_m", "description", *_PROPERTIES}
     if unknown:
+        shown = ", ".join(_shown(str(key), 30) for key in sorted(unknown)[:5])
         raise ScenarioError(
-            f"{where}: unknown propert{'ies' if len(unknown) > 1 else 'y'} "
-            f"{', '.join(sorted(unknown))} (expected name, kind, level, floor_m, ceiling_m, "
-            "radius_m)",
+            f"{where}: unknown propert{'ies' if len(unknown) > 1 else 'y'} {shown} "
+            "(expected name, kind, level, floor_m, ceiling_m, radius_m)",
             path=path,
         )
     return out
 
 
-def _ring(coords: Any, where: str, path: str) -> tuple[tuple[float, float], ...]:
-    try:
-        ring = [(float(c[1]), float(c[0])) for c in coords]  # [lon, lat(, alt)] -> (lat, lon)
-    except (TypeError, ValueError, IndexError):
+def _geojson_position(value: Any, where: str, path: str) -> tuple[float, float]:
+    """(latitude, longitude) of a GeoJSON position [longitude, latitude(, altitude)]."""
+    if not isinstance(value, list) or not 2 <= len(value) <= 3:
         raise ScenarioError(
-            f"{where}: coordinates must be [longitude, latitude]", path=path
-        ) from None
+            f"{where}: expected [longitude, latitude] or [longitude, latitude, altitude], "
+            f"found {_found(value)}",
+            path=path,
+        )
+    problem = latlon_problem(value[1], value[0])
+    if problem is None and len(value) == 3:
+        altitude = value[2]  # not used (a zone's band is floor_m and ceiling_m)
+        if isinstance(altitude, bool) or not isinstance(altitude, int | float):
+            problem = f"altitude: expected a number, found {_found(altitude)}"
+    if problem is not None:
+        raise ScenarioError(f"{where}: {problem}", path=path)
+    return float(value[1]), float(value[0])
+
+
+def _geojson_ring(value: Any, where: str, path: str) -> tuple[tuple[float, float], ...]:
+    if not isinstance(value, list):
+        raise ScenarioError(
+            f"{where}: expected a ring (a list of [longitude, latitude]), found {_found(value)}",
+            path=path,
+        )
+    if len(value) > MAX_ZONE_VERTICES + 1:  # + 1: the closing vertex
+        raise ScenarioError(
+            f"{where}: {len(value)} vertices: more than the {MAX_ZONE_VERTICES} a zone may have",
+            path=path,
+        )
+    ring = [_geojson_position(c, f"{where}: vertex {j}", path) for j, c in enumerate(value)]
+    return _open(ring, where, path)
+
+
+def _open(
+    ring: list[tuple[float, float]], where: str, path: str
+) -> tuple[tuple[float, float], ...]:
     if len(ring) > 1 and ring[0] == ring[-1]:
         ring = ring[:-1]  # GeoJSON and KML close the ring by repeating the first vertex
+    if len(ring) < 3:
+        raise ScenarioError(f"{where}: {len(ring)} vertices: a polygon needs at least 3", path=path)
     return tuple(ring)
 
 
 def _geojson_features(raw: bytes, path: str) -> list[tuple[str, dict[str, Any]]]:
     try:
-        doc = json.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ScenarioError(f"not GeoJSON: {exc}", path=path) from None
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"not UTF-8 text (byte {exc.start}: {raw[exc.start : exc.start + 1]!r}): "
+            "GeoJSON is UTF-8",
+            path=path,
+        ) from None
+    doc = loads_json(text, source=path, error=ScenarioError, what="GeoJSON")
     if not isinstance(doc, dict):
-        raise ScenarioError("not GeoJSON: expected an object", path=path)
+        raise ScenarioError(f"not GeoJSON: expected an object, found {_found(doc)}", path=path)
     if doc.get("type") == "FeatureCollection":
         features = doc.get("features")
+        if not isinstance(features, list):
+            raise ScenarioError(
+                f"features: expected a list of Features, found {_found(features)}", path=path
+            )
     elif doc.get("type") == "Feature":
         features = [doc]
     else:
         raise ScenarioError(
-            "not GeoJSON zones: expected a FeatureCollection or a Feature", path=path
+            "not GeoJSON zones: expected a FeatureCollection or a Feature, found type "
+            f"{_named(doc.get('type'))}",
+            path=path,
         )
-    if not isinstance(features, list):
-        raise ScenarioError("features: expected a list", path=path)
+    if len(features) > MAX_ZONES:
+        raise ScenarioError(
+            f"{len(features)} features: more than the {MAX_ZONES} zones a file may hold",
+            path=path,
+        )
     out: list[tuple[str, dict[str, Any]]] = []
     for i, feature in enumerate(features):
-        if not isinstance(feature, dict) or not isinstance(feature.get("geometry"), dict):
-            raise ScenarioError(f"feature {i}: expected a Feature with a geometry", path=path)
-        props = feature.get("properties") or {}
-        name = props.get("name")
-        where = f"feature {i}" + (f" ({name})" if name else "")
-        fields = _properties(props, where, path)
-        geometry = feature["geometry"]
-        gtype, coords = geometry.get("type"), geometry.get("coordinates")
-        if gtype == "Polygon":
-            polygons = [coords]
-        elif gtype == "MultiPolygon":
-            polygons = coords if isinstance(coords, list) else []
-        elif gtype == "Point":
-            if props.get("radius_m") is None:
-                raise ScenarioError(f"{where}: a Point zone needs a radius_m property", path=path)
-            try:
-                lon, lat = float(coords[0]), float(coords[1])
-            except (TypeError, ValueError, IndexError):
-                raise ScenarioError(
-                    f"{where}: coordinates must be [longitude, latitude]", path=path
-                ) from None
-            circle = {"latitude_deg": lat, "longitude_deg": lon, "radius_m": props["radius_m"]}
-            out.append((where, {**fields, "circle": circle}))
-            continue
-        else:
+        if not isinstance(feature, dict):
             raise ScenarioError(
-                f"{where}: geometry {gtype!r}: expected Polygon, MultiPolygon or Point "
-                "(with radius_m)",
+                f"feature {i}: expected a Feature object, found {_found(feature)}", path=path
+            )
+        props = feature.get("properties")
+        if props is None:
+            props = {}
+        if not isinstance(props, dict):
+            raise ScenarioError(
+                f"feature {i}: properties: expected an object (or null), found {_found(props)}",
                 path=path,
             )
-        for k, rings in enumerate(polygons):
-            part = where if len(polygons) == 1 else f"{where} polygon {k}"
-            if not isinstance(rings, list) or not rings:
-                raise ScenarioError(f"{part}: expected a list of rings", path=path)
-            if len(rings) > 1:
+        where = _where("feature", i, props.get("name"))
+        if feature.get("type", "Feature") != "Feature":
+            raise ScenarioError(
+                f"{where}: type {_named(feature.get('type'))}: expected a Feature", path=path
+            )
+        fields = _properties(props, where, path)
+        geometry = feature.get("geometry")
+        if not isinstance(geometry, dict):
+            raise ScenarioError(
+                f"{where}: geometry: expected a Polygon, MultiPolygon or Point object, "
+                f"found {_found(geometry)}",
+                path=path,
+            )
+        gtype, coords = geometry.get("type"), geometry.get("coordinates")
+        if gtype == "Point":
+            if props.get("radius_m") is None:
+                raise ScenarioError(f"{where}: a Point zone needs a radius_m property", path=path)
+            lat, lon = _geojson_position(coords, f"{where}: coordinates", path)
+            circle = {"latitude_deg": lat, "longitude_deg": lon, "radius_m": props["radius_m"]}
+            out.append((where, {**fields, "circle": circle}))
+        elif gtype in ("Polygon", "MultiPolygon"):  # (a tuple: gtype may be unhashable)
+            polygons = [coords] if gtype == "Polygon" else coords
+            if not isinstance(polygons, list):
                 raise ScenarioError(
-                    f"{part}: a polygon with holes: give the hole's surroundings as separate zones",
+                    f"{where}: coordinates: expected a list of polygons, found {_found(coords)}",
                     path=path,
                 )
-            out.append((part, {**fields, "polygon": _ring(rings[0], part, path)}))
+            if len(polygons) > MAX_ZONES:
+                raise ScenarioError(
+                    f"{where}: {len(polygons)} polygons: more than the {MAX_ZONES} zones a "
+                    "file may hold",
+                    path=path,
+                )
+            for k, rings in enumerate(polygons):
+                part = where if gtype == "Polygon" else f"{where} polygon {k}"
+                if not isinstance(rings, list) or not rings:
+                    raise ScenarioError(
+                        f"{part}: coordinates: expected a list of rings, found {_found(rings)}",
+                        path=path,
+                    )
+                if len(rings) > 1:
+                    raise ScenarioError(
+                        f"{part}: a polygon with holes: give the hole's surroundings as "
+                        "separate zones",
+                        path=path,
+                    )
+                out.append((part, {**fields, "polygon": _geojson_ring(rings[0], part, path)}))
+                if len(out) > MAX_ZONES:
+                    raise ScenarioError(
+                        f"{part}: more than the {MAX_ZONES} zones a file may hold", path=path
+                    )
+        else:
+            raise ScenarioError(
+                f"{where}: geometry type {_named(gtype)}: expected Polygon, MultiPolygon or "
+                "Point (with radius_m)",
+                path=path,
+            )
     return out
+
+
+# ------------------------------------------------------------------------------ KML
+
+# A number as KML writes one (no "nan", "inf" or "1_000", which float() would take).
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+
+
+class _KmlRefused(Exception):
+    """Raised inside the XML parser's handlers; reported with the parser's position."""
+
+
+@dataclass
+class _KmlPolygon:
+    outer: str | None = None
+    holes: int = 0
+
+
+@dataclass
+class _Placemark:
+    name: str | None = None
+    data: dict[str, str] = field(default_factory=dict)
+    polygons: list[_KmlPolygon] = field(default_factory=list)
+    points: list[str] = field(default_factory=list)
+
+
+class _KmlReader:
+    """The Placemarks of a KML document as expat streams it: each one's name, data,
+    polygons and points, and nothing else kept (so the memory is the text's)."""
+
+    def __init__(self) -> None:
+        self.depth = 0
+        self.marks: list[_Placemark] = []
+        self.mark: _Placemark | None = None
+        self.polygon: _KmlPolygon | None = None
+        self.boundary: str | None = None  # "outer" or "inner"
+        self.in_point = False
+        self.key = ""  # the name of the Data or SimpleData being read
+        self.parents: list[str] = []
+        self.text: list[str] | None = None  # character data of the element being read
+        self.text_depth = 0
+
+    def start(self, tag: str, attrs: dict[str, str]) -> None:
+        if self.depth >= MAX_NESTING:
+            raise _KmlRefused(f"elements nested deeper than {MAX_NESTING} levels")
+        name = _local_name(tag)
+        parent = self.parents[-1] if self.parents else ""
+        self.depth += 1
+        self.parents.append(name)
+        if self.text is not None:
+            return  # markup inside a name or a value: its text is kept, nothing else
+        if name == "Placemark":
+            if self.mark is not None:
+                raise _KmlRefused("a Placemark inside a Placemark")
+            if len(self.marks) >= MAX_ZONES:
+                raise _KmlRefused(f"more than {MAX_ZONES} placemarks (zones a file may hold)")
+            self.mark = _Placemark()
+            self.marks.append(self.mark)
+            return
+        if self.mark is None:
+            return
+        if name == "Polygon":
+            if self.polygon is not None:
+                raise _KmlRefused("a Polygon inside a Polygon")
+            if len(self.mark.polygons) >= MAX_ZONES:
+                raise _KmlRefused(f"more than {MAX_ZONES} polygons (zones a file may hold)")
+            self.polygon = _KmlPolygon()
+            self.mark.polygons.append(self.polygon)
+        elif name in {"outerBoundaryIs", "innerBoundaryIs"} and self.polygon is not None:
+            self.boundary = "outer" if name == "outerBoundaryIs" else "inner"
+            self.polygon.holes += self.boundary == "inner"
+        elif name == "Point":
+            self.in_point = True
+        elif name in {"Data", "SimpleData"}:
+            self.key = attrs.get("name", "")
+        if (
+            (name == "name" and parent == "Placemark")
+            or name in {"SimpleData", "coordinates"}
+            or (name == "value" and parent == "Data")
+        ):
+            self.text, self.text_depth = [], self.depth
+
+    def characters(self, data: str) -> None:
+        if self.text is not None:
+            self.text.append(data)
+
+    def end(self, tag: str) -> None:
+        name = self.parents.pop()
+        if self.text is not None and self.depth == self.text_depth:
+            self._read("".join(self.text).strip(), name)
+            self.text = None
+        self.depth -= 1
+        if self.text is not None:
+            return
+        if name == "Placemark":
+            self.mark = None
+        elif name == "Polygon":
+            self.polygon, self.boundary = None, None
+        elif name in {"outerBoundaryIs", "innerBoundaryIs"}:
+            self.boundary = None
+        elif name == "Point":
+            self.in_point = False
+
+    def _read(self, text: str, name: str) -> None:
+        mark = self.mark
+        assert mark is not None
+        if name == "name":
+            mark.name = text if mark.name is None else mark.name
+        elif name in {"SimpleData", "value"}:
+            if self.key in mark.data:
+                raise _KmlRefused(f"data {_shown(self.key, 30)!r} given twice")
+            mark.data[self.key] = text
+        elif self.polygon is not None:  # coordinates
+            if self.boundary == "outer":
+                if self.polygon.outer is not None:
+                    raise _KmlRefused("a Polygon with two outer boundaries")
+                self.polygon.outer = text
+        elif self.in_point:
+            mark.points.append(text)
 
 
 def _local_name(tag: str) -> str:
     return tag.rsplit("}", 1)[-1]
 
 
-def _kml_features(raw: bytes, path: str) -> list[tuple[str, dict[str, Any]]]:
+def _parse_kml(raw: bytes, path: str) -> list[_Placemark]:
+    """The placemarks, by expat with every declaration refused: a DOCTYPE is refused as it
+    starts, before any entity in it is declared (an entity can expand a billion times or
+    read another file), and so would be an entity declaration itself."""
+    reader = _KmlReader()
+    parser = expat.ParserCreate(namespace_separator="}")
+
+    def refuse_doctype(*_: Any) -> None:
+        raise _KmlRefused(
+            "a DOCTYPE declaration: a KML zones file needs none, and the entities it may "
+            "declare are refused (they can expand without bound or read other files)"
+        )
+
+    def refuse_entity(*_: Any) -> None:
+        raise _KmlRefused("an ENTITY declaration: refused in a KML zones file")
+
+    parser.StartDoctypeDeclHandler = refuse_doctype
+    parser.EntityDeclHandler = refuse_entity
+    parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
+    parser.StartElementHandler = reader.start
+    parser.EndElementHandler = reader.end
+    parser.CharacterDataHandler = reader.characters
+    parser.buffer_text = True
     try:
-        root = ET.fromstring(raw)
-    except ET.ParseError as exc:
-        raise ScenarioError(f"not KML: {exc}", path=path) from None
+        parser.Parse(raw, True)
+    except expat.ExpatError as exc:
+        raise ScenarioError(
+            f"line {exc.lineno}, column {exc.offset + 1}: malformed XML: "
+            f"{expat.ErrorString(exc.code)}",
+            path=path,
+        ) from None
+    except _KmlRefused as exc:
+        raise ScenarioError(
+            f"line {parser.CurrentLineNumber}, column {parser.CurrentColumnNumber + 1}: {exc}",
+            path=path,
+        ) from None
+    return reader.marks
+
+
+def _kml_position(text: str, where: str, path: str) -> tuple[float, float]:
+    """(latitude, longitude) of a KML tuple "longitude,latitude[,altitude]"."""
+    parts = text.split(",")
+    if not 2 <= len(parts) <= 3 or not all(_NUMBER.fullmatch(p) for p in parts):
+        raise ScenarioError(
+            f"{where}: expected longitude,latitude[,altitude], found {_shown(text, 40)!r}",
+            path=path,
+        )
+    lon, lat = float(parts[0]), float(parts[1])
+    problem = latlon_problem(lat, lon)
+    if problem is not None:
+        raise ScenarioError(f"{where}: {problem}", path=path)
+    return lat, lon
+
+
+def _kml_ring(text: str, where: str, path: str) -> tuple[tuple[float, float], ...]:
+    ring = []
+    for j, match in enumerate(re.finditer(r"\S+", text)):
+        if j > MAX_ZONE_VERTICES:  # the closing vertex allowed for
+            raise ScenarioError(
+                f"{where}: more than the {MAX_ZONE_VERTICES} vertices a zone may have", path=path
+            )
+        ring.append(_kml_position(match[0], f"{where}: vertex {j}", path))
+    return _open(ring, where, path)
+
+
+def _kml_features(raw: bytes, path: str) -> list[tuple[str, dict[str, Any]]]:
     out: list[tuple[str, dict[str, Any]]] = []
-    placemarks = [e for e in root.iter() if _local_name(e.tag) == "Placemark"]
-    for i, mark in enumerate(placemarks):
-        name = ""
-        props: dict[str, Any] = {}
-        for child in mark.iter():
-            tag = _local_name(child.tag)
-            if tag == "name" and not name:
-                name = (child.text or "").strip()
-            elif tag in {"Data", "SimpleData"}:
-                key = child.get("name", "")
-                value = child.text if tag == "SimpleData" else None
-                if tag == "Data":
-                    for v in child:
-                        if _local_name(v.tag) == "value":
-                            value = v.text
-                props[key] = _number_or_text((value or "").strip())
-        where = f"placemark {i}" + (f" ({name})" if name else "")
-        fields = _properties({**props, "name": name}, where, path)
-        polygons = [e for e in mark.iter() if _local_name(e.tag) == "Polygon"]
-        points = [e for e in mark.iter() if _local_name(e.tag) == "Point"]
-        for k, polygon in enumerate(polygons):
-            part = where if len(polygons) == 1 else f"{where} polygon {k}"
-            if any(_local_name(e.tag) == "innerBoundaryIs" for e in polygon):
-                raise ScenarioError(f"{part}: a polygon with holes is not supported", path=path)
-            text = next(
-                (e.text for e in polygon.iter() if _local_name(e.tag) == "coordinates"), None
-            )
-            coords = [c.split(",") for c in (text or "").split()]
-            out.append((part, {**fields, "polygon": _ring(coords, part, path)}))
-        if not polygons and points:
-            text = next(
-                (e.text for e in points[0].iter() if _local_name(e.tag) == "coordinates"), None
-            )
-            if props.get("radius_m") is None:
-                raise ScenarioError(f"{where}: a Point zone needs a radius_m value", path=path)
-            try:
-                lon, lat = (float(v) for v in (text or "").strip().split(",")[:2])
-            except ValueError:
+    for i, mark in enumerate(_parse_kml(raw, path)):
+        where = _where("placemark", i, mark.name)
+        data = {key: _number_or_text(value) for key, value in mark.data.items()}
+        fields = _properties({**data, "name": mark.name or ""}, where, path)
+        for k, polygon in enumerate(mark.polygons):
+            part = where if len(mark.polygons) == 1 else f"{where} polygon {k}"
+            if polygon.holes:
                 raise ScenarioError(
-                    f"{where}: coordinates must be longitude,latitude", path=path
-                ) from None
-            circle = {"latitude_deg": lat, "longitude_deg": lon, "radius_m": props["radius_m"]}
-            out.append((where, {**fields, "circle": circle}))
+                    f"{part}: a polygon with holes: give the hole's surroundings as separate zones",
+                    path=path,
+                )
+            if polygon.outer is None:
+                raise ScenarioError(f"{part}: a Polygon without an outer boundary", path=path)
+            out.append((part, {**fields, "polygon": _kml_ring(polygon.outer, part, path)}))
+            if len(out) > MAX_ZONES:
+                raise ScenarioError(
+                    f"{part}: more than the {MAX_ZONES} zones a file may hold", path=path
+                )
+        if mark.polygons or not mark.points:
+            continue
+        if len(mark.points) > 1:
+            raise ScenarioError(
+                f"{where}: {len(mark.points)} Points: a placemark is one circle", path=path
+            )
+        if data.get("radius_m") is None:
+            raise ScenarioError(f"{where}: a Point zone needs a radius_m value", path=path)
+        lat, lon = _kml_position(mark.points[0], f"{where}: coordinates", path)
+        circle = {"latitude_deg": lat, "longitude_deg": lon, "radius_m": data["radius_m"]}
+        out.append((where, {**fields, "circle": circle}))
     return out
 
 
 def _number_or_text(text: str) -> float | str:
-    try:
-        return float(text)
-    except ValueError:
-        return text
+    return float(text) if _NUMBER.fullmatch(text) else text
 
 
 # ------------------------------------------------------------------ local geometry
@@ -350,24 +815,18 @@ def _area(v: Array) -> float:
 
 def local_zones(zones: Sequence[ZoneSpec], frame: GeoFrame) -> tuple[LocalZone, ...]:
     out = []
-    for zone in zones:
+    for zone, xy in zip(zones, _to_local(frame, [_points(z) for z in zones]), strict=True):
         if zone.circle is not None:
-            c = zone.circle
-            centre = frame.to_local([c.latitude_deg, c.longitude_deg, 0.0])[:2]
             out.append(
                 LocalZone(
                     spec=zone,
                     vertices_m=np.zeros((0, 2)),
-                    center_m=np.asarray(centre, dtype=float),
-                    radius_m=c.radius_m,
+                    center_m=np.asarray(xy[0], dtype=float),
+                    radius_m=zone.circle.radius_m,
                 )
             )
             continue
-        assert zone.polygon is not None
-        geo = np.array([[lat, lon, 0.0] for lat, lon in zone.polygon])
-        v = frame.to_local(geo)[:, :2]
-        if _area(v) < 0:
-            v = v[::-1]
+        v = xy[::-1] if _area(xy) < 0 else xy
         out.append(LocalZone(spec=zone, vertices_m=np.ascontiguousarray(v)))
     return tuple(out)
 
