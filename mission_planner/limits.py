@@ -37,6 +37,11 @@ MIN_FEATURE_M = 1.0  # the finest terrain feature (a peak's spread, a grid's spa
 # The flight simulation's local projection holds to 5 cm within this of the home.
 MAX_FLIGHT_RANGE_M = 50_000.0
 
+# CI outputs (mission_planner.study.ci): a baseline is a batch.json (or validation.json) of
+# an earlier run, read whole; a batch of 10^4 scenarios' rows is a few MB.
+MAX_BASELINE_BYTES = 64 * 1024 * 1024
+MAX_BASELINE_SCENARIOS = 100_000
+
 
 def _admits(annotation: Any, kind: type) -> bool:
     """Whether a field annotated `annotation` may take a `kind` (a bool) as such."""

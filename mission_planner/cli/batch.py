@@ -16,18 +16,20 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from mission_planner.cli.ci_outputs import add_ci_options, ci_options, finish
 from mission_planner.cli.plan import (
     add_planner_options,
     checked_document,
     scenario_with_overrides,
     summary,
 )
-from mission_planner.cli.validate import add_simulation_options, simulation_spec_from
+from mission_planner.cli.validate import MAX_FLIGHTS, add_simulation_options, simulation_spec_from
 from mission_planner.errors import UserError
 from mission_planner.fileio import write_json_atomic, write_text_atomic
 from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.sections import SimulationSpec
+from mission_planner.study import ci
 from mission_planner.study.execution import (
     Executor,
     TasksFailed,
@@ -55,10 +57,19 @@ def register(sub: Any) -> None:
     p.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario files")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--validate", action="store_true", help="also fly each flyable plan in JSBSim")
+    p.add_argument(
+        "--monte-carlo",
+        type=int,
+        metavar="N",
+        help=f"with --validate: also fly each mission N "
+        f"(1 to {MAX_FLIGHTS}) times in conditions drawn from its simulation.monte_carlo, on "
+        "the scenario's worker",
+    )
     add_planner_options(p)
     add_simulation_options(p, seed_flag="--turbulence-seed")
     add_execution_options(p, what="scenarios")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no table")
+    add_ci_options(p)
     p.set_defaults(func=run)
 
 
@@ -73,6 +84,7 @@ class Planned:
     document: PlanDocument
     summary: str
     validation: Validation | None = None
+    monte_carlo: dict[str, Any] | None = None  # validation.json's monte_carlo block
 
 
 def _setup() -> None:
@@ -80,13 +92,18 @@ def _setup() -> None:
 
 
 def _plan_one(
-    context: None, name: str, scenario: Scenario, simulation: SimulationSpec | None
+    context: None,
+    name: str,
+    scenario: Scenario,
+    simulation: SimulationSpec | None,
+    flights: int | None = None,
 ) -> Planned:
     from mission_planner.planning.planner import plan
 
     result = plan(scenario)
     document, _, _, _ = checked_document(result)
     validation = None
+    monte_carlo = None
     if simulation is not None and document.flyable:
         from flightsim.validate import validate
         from mission_planner.mission.builder import build_mission
@@ -96,7 +113,21 @@ def _plan_one(
         text = qgc_plan.format_plan(build_mission(document))
         mission = qgc_plan.parse_plan(text, source=f"{name}/mission.plan").mission
         validation = validate(mission, document.scenario_spec, simulation, plan=document)
-    return Planned(name=name, document=document, summary=summary(result), validation=validation)
+        if flights is not None:
+            from flightsim.montecarlo import run_monte_carlo, summary_dict
+
+            # In this worker's process: the scenarios are what run in parallel.
+            varied = run_monte_carlo(
+                mission, document.scenario_spec, simulation, flights, plan=document, workers=1
+            )
+            monte_carlo = summary_dict(varied)
+    return Planned(
+        name=name,
+        document=document,
+        summary=summary(result),
+        validation=validation,
+        monte_carlo=monte_carlo,
+    )
 
 
 # -- the summary -------------------------------------------------------------------------
@@ -113,6 +144,7 @@ def row(
     *,
     validated: bool,
     error: str | None = None,
+    max_failure_rate: float | None = None,
 ) -> dict[str, Any]:
     """One scenario's line of batch.json."""
     out: dict[str, Any] = {
@@ -133,24 +165,25 @@ def row(
         checks_failed=sum(1 for c in checks if not c["passed"]),
         checks_total=len(checks),
         flyable=doc.flyable,
+        check_groups=ci.check_groups(doc.checks),
     )
     ok = doc.flyable
     if validated:
         v = planned.validation
         report = v.report if v is not None else None
-        out["validation"] = (
-            None
-            if report is None
-            else {
-                "passed": report.passed,
-                "cross_track_p95_m": report.cross_track.p95,
-                "cross_track_max_m": report.cross_track.max,
-                "min_agl_m": report.min_agl_m,
-                "seconds_inside_threats": report.seconds_inside_threats,
-                "failures": list(report.failures),
-            }
+        block = None
+        if report is not None:
+            flown = report.as_dict()
+            if planned.monte_carlo is not None:
+                flown["monte_carlo"] = planned.monte_carlo
+            block = ci.flight_block(flown)
+        out["validation"] = block
+        ok = (
+            ok
+            and block is not None
+            and block["passed"]
+            and ci.monte_carlo_passed(block.get("monte_carlo"), max_failure_rate)
         )
-        ok = ok and report is not None and report.passed
     out["ok"] = ok
     return out
 
@@ -255,7 +288,7 @@ def _simulations(
 
 def _run_all(
     executor: Executor,
-    tasks: list[tuple[str, Scenario, SimulationSpec | None]],
+    tasks: list[tuple[str, Scenario, SimulationSpec | None, int | None]],
     quiet: bool,
 ) -> tuple[list[Planned | None], dict[int, str]]:
     bar: Any = None
@@ -298,6 +331,7 @@ def _write(out: Path, planned: Planned, scenario: Scenario) -> list[Path]:
     if v is not None:
         from flightsim.report import write_validation
 
+        extra = {} if planned.monte_carlo is None else {"monte_carlo": planned.monte_carlo}
         written += write_validation(
             folder,
             v.log,
@@ -305,6 +339,7 @@ def _write(out: Path, planned: Planned, scenario: Scenario) -> list[Path]:
             mission_file=str(folder / "mission.plan"),
             scenario_file=scenario.source,
             reference=v.reference_source,
+            **extra,
         )
     return written
 
@@ -316,23 +351,42 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise UserError("exists and is not a directory", path=str(out), field="--out")
+    flights_ok = args.validate and 1 <= (args.monte_carlo or 0) <= MAX_FLIGHTS
+    if args.monte_carlo is not None and not flights_ok:
+        raise UserError(
+            f"expected a number of flights from 1 to {MAX_FLIGHTS}, with --validate; got "
+            f"{args.monte_carlo}" + ("" if args.validate else " without --validate"),
+            path="command line",
+            field="--monte-carlo",
+        )
+    options = ci_options(args)
     scenarios = _scenarios(args)
     simulations = _simulations(args, scenarios)
     names = folder_names(list(args.scenarios))
-    tasks = list(zip(names, scenarios, simulations, strict=True))
+    flights = [args.monte_carlo if s is not None else None for s in simulations]
+    tasks = list(zip(names, scenarios, simulations, flights, strict=True))
     started = time.perf_counter()
     with open_executor(execution, quiet=args.quiet) as executor:
         results, errors = _run_all(executor, tasks, args.quiet)
         where = executor.where
         workers = executor.workers
     rows = []
-    for i, (name, scenario, _) in enumerate(tasks):
+    for i, (name, scenario, _, _) in enumerate(tasks):
         planned = results[i]
         if planned is not None:
             _write(out, planned, scenario)
             if not args.quiet:
                 print(planned.summary)
-        rows.append(row(name, scenario, planned, validated=args.validate, error=errors.get(i)))
+        rows.append(
+            row(
+                name,
+                scenario,
+                planned,
+                validated=args.validate,
+                error=errors.get(i),
+                max_failure_rate=options.max_failure_rate,
+            )
+        )
     text = table(rows, validated=args.validate)
     passed = all(r["ok"] for r in rows)
     document = {
@@ -348,4 +402,5 @@ def run(args: argparse.Namespace) -> int:
         print(text, end="")
         print(f"{len(tasks)} scenarios in {document['wall_time_s']:.1f} s on {where}")
         print(f"wrote {json_path} and {md_path}")
-    return 0 if passed else 1
+    gated = finish(options, rows, document, quiet=args.quiet)
+    return 0 if passed and gated else 1

@@ -13,6 +13,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from mission_planner.cli.ci_outputs import CiOptions, add_ci_options, ci_options, finish
 from mission_planner.errors import MissionFileError, UserError
 from mission_planner.mission.formats import read_mission
 from mission_planner.mission.plan_file import PlanDocument, read_plan_json
@@ -60,6 +61,7 @@ def register(subparsers: Any) -> None:
     add_monte_carlo_options(parser)
     parser.add_argument("--out", required=True, metavar="DIR")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_ci_options(parser)
     parser.set_defaults(func=run)
 
 
@@ -139,6 +141,7 @@ def validate_and_write(
     out: Path,
     *,
     monte_carlo: MonteCarloOptions | None = None,
+    ci_outputs: CiOptions | None = None,
 ) -> int:
     """Fly, score (and fly the Monte-Carlo flights), write validation.json and flight.csv,
     print the result; the exit code."""
@@ -176,6 +179,20 @@ def validate_and_write(
     if varied is not None:
         _print_monte_carlo(varied)
     passed = result.report.passed and (varied is None or varied.failed == 0)
+    if ci_outputs is not None:
+        from mission_planner.study import ci
+
+        document = {**result.report.as_dict(), **extra}
+        name = scenario.name or mission_path.stem
+        rate = ci_outputs.max_failure_rate
+        row = ci.validation_row(
+            name, scenario.name, scenario.source, document, max_failure_rate=rate
+        )
+        if rate is not None:  # the bound decides, not each flight
+            passed = bool(row["ok"])
+        document = {**document, "mission_file": str(mission_path),
+                    "scenario_file": scenario.source}  # fmt: skip
+        passed = finish(ci_outputs, [row], document) and passed
     return 0 if passed else 1
 
 
@@ -234,6 +251,7 @@ def _print_monte_carlo(varied: MonteCarloResult) -> None:
 
 def run(args: argparse.Namespace) -> int:
     monte_carlo = monte_carlo_options(args)
+    outputs = ci_options(args)
     scenario = load_scenario(args.scenario)
     spec = simulation_spec_from(args, scenario)
     plan_path = Path(args.plan) if args.plan else Path(args.mission).with_name("plan.json")
@@ -244,5 +262,11 @@ def run(args: argparse.Namespace) -> int:
             executor = open_executor(monte_carlo.execution, quiet=monte_carlo.quiet)
             monte_carlo = replace(monte_carlo, executor=stack.enter_context(executor))
         return validate_and_write(
-            Path(args.mission), scenario, spec, plan, Path(args.out), monte_carlo=monte_carlo
+            Path(args.mission),
+            scenario,
+            spec,
+            plan,
+            Path(args.out),
+            monte_carlo=monte_carlo,
+            ci_outputs=outputs,
         )
