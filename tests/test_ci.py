@@ -352,13 +352,18 @@ def test_an_infeasible_plan_fails_with_its_checks_named_in_xml_summary_and_annot
 # -- the workflow, the action, the GitLab job ----------------------------------------------
 
 
-def schema_check(schema: str, path: Path) -> None:
-    done = subprocess.run(
+def schema_check(schema: str, path: Path) -> subprocess.CompletedProcess[str]:
+    """check-jsonschema against one of the SchemaStore schemas it ships (offline)."""
+    return subprocess.run(
         [sys.executable, "-m", "check_jsonschema", "--builtin-schema", schema, str(path)],
         capture_output=True,
         text=True,
         check=False,
     )
+
+
+def assert_valid(schema: str, path: Path) -> None:
+    done = schema_check(schema, path)
     assert done.returncode == 0, done.stdout + done.stderr
 
 
@@ -375,11 +380,17 @@ def test_the_example_workflow_action_and_gitlab_job_are_valid(tmp_path: Path) ->
     docs = (ROOT / "docs" / "ci.md").read_text()
     # The workflow in the docs is the one in the repository, to copy as it is.
     assert fenced(docs, "github-workflow") == workflow.read_text()
-    schema_check("vendor.github-workflows", workflow)
-    schema_check("vendor.github-actions", action)
+    assert_valid("vendor.github-workflows", workflow)
+    assert_valid("vendor.github-actions", action)
     gitlab = tmp_path / ".gitlab-ci.yml"
     gitlab.write_text(fenced(docs, "gitlab-ci"))
-    schema_check("vendor.gitlab-ci", gitlab)
+    assert_valid("vendor.gitlab-ci", gitlab)
+    # The check can fail: a step misspelt, an input the action does not have.
+    broken = tmp_path / "broken.yml"
+    broken.write_text(workflow.read_text().replace("    steps:", "    step:"))
+    assert schema_check("vendor.github-workflows", broken).returncode == 1
+    broken.write_text(action.read_text().replace("using: composite", "using: compose"))
+    assert schema_check("vendor.github-actions", broken).returncode == 1
     if shutil.which("actionlint"):  # not installable offline (it downloads its binary)
         done = subprocess.run(
             ["actionlint", str(workflow)], capture_output=True, text=True, check=False
@@ -454,10 +465,11 @@ def test_a_baseline_run_passes_and_a_worse_mission_fails_naming_the_figure(
     assert same.returncode == 0, same.stdout + same.stderr
     cases = read_junit(junit)["paper"]
     assert cases["baseline legs cross-track p95"] is None and annotations(same.stdout) == []
-    # The same scenario (same name), its autopilot's bank limited to 20 deg: the turns
-    # the plan sized for 30 deg are flown wide.
+    # The same scenario (same name), its autopilot's bank limited to 24 deg: the turns
+    # the plan sized for the vehicle's 30 deg are flown wide (at 20 deg the loiter's
+    # check fails and nothing is flown).
     data = paper_data()
-    data["simulation"]["max_bank_deg"] = 20
+    data["simulation"]["max_bank_deg"] = 24
     worse = tmp_path / "worse" / "paper.yaml"
     worse.parent.mkdir()
     worse.write_text(yaml.safe_dump(data))
