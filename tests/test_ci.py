@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import xmlschema
 import yaml
-from junitparser import JUnitXml
+from junitparser import Failure, JUnitXml
 
 from mission_planner.cli import main
 from mission_planner.errors import UserError
@@ -233,6 +233,9 @@ def test_a_bad_baseline_file_exits_2_before_anything_runs(
         ("batch", ["--validate", "--monte-carlo", "0"], "--monte-carlo: expected"),
         ("validate", ["--max-failure-rate", "nan", "--monte-carlo", "3"], "--max-failure-rate"),
         ("validate", ["--update-baseline"], "--update-baseline: says where"),
+        ("batch", ["--junit", "."], ".: --junit: exists and is not a regular file"),
+        ("batch", ["--junit", "r", "--summary", "r"], "r: --summary: is also --junit's file"),
+        ("validate", ["--summary", "/dev/null"], "/dev/null: --summary: exists and is not a"),
     ],
 )
 def test_bad_ci_options_exit_2_before_anything_runs(
@@ -246,6 +249,26 @@ def test_bad_ci_options_exit_2_before_anything_runs(
     assert main([*argv, *extra, "--out", str(out), "--quiet"]) == 2
     assert words in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_the_junit_xml_holds_any_scenario_name_and_message() -> None:
+    """Characters XML 1.0 cannot hold (a YAML "\\a" in a scenario's name) are replaced,
+    the rest escaped: the document stays valid and reads back."""
+    row = scenario_row(name='bell\a <&> "q" ]]>', seconds_inside_threats=1.0)
+    row["validation"]["failures"] = ["entered threat(s) 0: a\x00b \ud800 <tag>"]
+    text = ci.junit_xml(ci.suites([row]))
+    SCHEMA.validate(text)
+    (suite,) = JUnitXml.fromstring(text.encode())
+    assert suite.name == 'bell\ufffd <&> "q" ]]>'
+    case = next(c for c in suite if c.name == "flight seconds in threats")
+    (failure,) = case.result
+    assert isinstance(failure, Failure) and "a\ufffdb \ufffd <tag>" in (failure.message or "")
+    # The summary and the annotations are text files and lines: no lone surrogate either.
+    for out in (
+        ci.summary_markdown(ci.suites([row])),
+        *ci.github_annotations(ci.suites([row]), {}),
+    ):
+        out.encode("utf-8")
 
 
 # -- the Monte-Carlo gate ------------------------------------------------------------------

@@ -88,6 +88,19 @@ def ci_options(args: argparse.Namespace) -> CiOptions:
             path="command line",
             field="--update-baseline",
         )
+    outputs = [("--junit", args.junit), ("--summary", args.summary)]
+    if args.update_baseline:
+        outputs.append(("--baseline", args.baseline))
+    seen: dict[Path, str] = {}
+    for flag, name in outputs:
+        if not name:
+            continue
+        path = Path(name)
+        if path.is_dir() or (path.exists() and not path.is_file()):
+            raise UserError("exists and is not a regular file", path=name, field=flag)
+        if path.resolve() in seen:
+            raise UserError(f"is also {seen[path.resolve()]}'s file", path=name, field=flag)
+        seen[path.resolve()] = flag
     baseline = None
     if args.baseline and not args.update_baseline:
         text = read_text_limited(

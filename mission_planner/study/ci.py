@@ -10,6 +10,7 @@ builds the same row for its one mission (`validation_row`).
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -417,6 +418,15 @@ def suites(
 
 # -- JUnit XML -----------------------------------------------------------------------------
 
+# What XML 1.0 cannot hold at all, escaped or not: C0 controls but tab, newline and
+# carriage return, surrogates, U+FFFE and U+FFFF (a scenario's name may hold them: YAML's
+# "\a" escapes are one way in).
+_NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
+
+
+def _xml(text: str) -> str:
+    return _NOT_XML.sub("\ufffd", text)
+
 
 def _describe(case: Case) -> str:
     if case.value is None:
@@ -468,6 +478,11 @@ def junit_xml(all_suites: Sequence[Suite], *, name: str = "uavplan") -> str:
         if k != "skipped":  # testsuites has no skipped count in Jenkins' schema
             root.set(k, str(v))
     root.set("time", "0")
+    for element in root.iter():
+        for key, value in element.attrib.items():
+            element.set(key, _xml(value))
+        if element.text:
+            element.text = _xml(element.text)
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
@@ -517,7 +532,7 @@ def summary_markdown(all_suites: Sequence[Suite], *, title: str = "uavplan valid
         if checks:
             failed = sum(1 for c in checks if not c.passed)
             lines += ["", f"{len(checks) - failed} of {len(checks)} kinds of checks passed."]
-    return "\n".join(lines) + "\n"
+    return _xml("\n".join(lines)) + "\n"
 
 
 # -- GitHub annotations --------------------------------------------------------------------
@@ -578,8 +593,10 @@ def github_annotations(
             line = _line_of(c.anchor, where)
             title = f"{s.name}: {c.name}"
             out.append(
-                f"::error file={_escape_property(s.scenario_file)},line={line},"
-                f"title={_escape_property(title)}::{_escape_data(c.error or c.failure or '')}"
+                _xml(
+                    f"::error file={_escape_property(s.scenario_file)},line={line},"
+                    f"title={_escape_property(title)}::{_escape_data(c.error or c.failure or '')}"
+                )
             )
     return out
 
