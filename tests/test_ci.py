@@ -271,6 +271,48 @@ def test_the_junit_xml_holds_any_scenario_name_and_message() -> None:
         out.encode("utf-8")
 
 
+def test_each_flight_failure_is_one_figure_and_an_unknown_one_is_kept() -> None:
+    said = [
+        "crashed (terrain) at 12.0 s, at (5, 6) m, 500 m AMSL over terrain at 500 m",
+        "entered threat(s) 2: 3.0 s inside, 10.0 m deep (in the legs)",
+        "entered zone(s) 0 (corridor), inclusion: 8.0 s inside a no-fly zone or outside an "
+        "inclusion zone, 40.0 m deep",
+        "breached the fence 2 time(s)",
+        "60.0 m above terrain, below the minimum 100 m (the autopilot's height control ...)",
+        "did not complete: 5 of 13 waypoints reached",
+        "something new",
+    ]
+    row = scenario_row(
+        passed=False,
+        crash="terrain",
+        seconds_inside_threats=3.0,
+        threats_entered=[2],
+        seconds_inside_zones=8.0,
+        zones_entered=[0],
+        fence_breaches=2,
+        min_agl_m=60.0,
+        waypoints_reached=5,
+        completed=False,
+        failures=said,
+    )
+    (suite,) = ci.suites([row])
+    failed = {c.name: c.failure for c in suite.failures}
+    assert list(failed) == [
+        "flight seconds in threats",
+        "flight seconds in zones (no-fly, or out of an inclusion zone)",
+        "flight fence breaches",
+        "flight min AGL",
+        "flight waypoints reached",
+        "flight no crash",
+        "flight other failures",
+    ]
+    assert failed["flight no crash"] == said[0]
+    assert failed["flight seconds in threats"].endswith(said[1])
+    assert failed["flight seconds in zones (no-fly, or out of an inclusion zone)"].endswith(said[2])
+    assert failed["flight min AGL"] == "flight min AGL: 60.0 m, at least 100.0 m"
+    assert failed["flight other failures"] == "something new"
+
+
 # -- the Monte-Carlo gate ------------------------------------------------------------------
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 from xml.etree import ElementTree as ET
 
@@ -82,6 +82,7 @@ def check_groups(checks: Iterable[Mapping[str, Any]] | None) -> list[dict[str, A
     entry against its limit and every failing entry. Notes are left out: they never fail
     a plan."""
     groups: dict[tuple[str, str], dict[str, Any]] = {}
+    margins: dict[tuple[str, str], float] = {}  # the worst entry's, how far inside its limit
     for c in checks or ():
         if c.get("severity", "check") != "check":
             continue
@@ -101,16 +102,14 @@ def check_groups(checks: Iterable[Mapping[str, Any]] | None) -> list[dict[str, A
             },
         )
         g["entries"] += 1
-        if g["worst"] is None or margin < g["_margin"]:
+        if key not in margins or margin < margins[key]:
             g["worst"] = {"index": c["index"], "value": c["value"], "limit": c["limit"]}
-            g["_margin"] = margin
+            margins[key] = margin
         if not c["passed"]:
             failed = {"index": c["index"], "value": c["value"], "limit": c["limit"]}
             if c.get("threat") is not None:
                 failed["threat"] = c["threat"]
             g["failed"].append(failed)
-    for g in groups.values():
-        g.pop("_margin", None)
     return list(groups.values())
 
 
@@ -286,7 +285,7 @@ def flight_cases(block: Mapping[str, Any], *, max_failure_rate: float | None) ->
         if case.failure is None:
             return case
         words = next((f for f in said if f.startswith(prefix)), fallback)
-        return Case(**{**case.__dict__, "failure": f"{case.failure}: {words}"})
+        return replace(case, failure=f"{case.failure}: {words}")
 
     case = limited(
         "flight seconds in threats",
@@ -338,10 +337,17 @@ def flight_cases(block: Mapping[str, Any], *, max_failure_rate: float | None) ->
             )
         )
     crash = v.get("crash")
-    cases.append(Case(name="flight no crash", failure=f"crashed: {crash}" if crash else None))
+    crashed = next((f for f in said if f.startswith("crashed")), f"crashed ({crash})")
+    cases.append(Case(name="flight no crash", failure=crashed if crash else None))
     # Whatever else the score failed (and a future failure no figure above names).
-    named = ("entered threat", "entered zone", "breached the fence", "above terrain", "did not")
-    rest = [f for f in v.get("failures", ()) if not f.startswith(named) and f != crash]
+    named = (
+        "crashed",
+        "entered threat",
+        "entered zone",
+        "breached the fence",
+        "did not complete",
+    )
+    rest = [f for f in said if not f.startswith(named) and "above terrain" not in f]
     if rest:
         cases.append(Case(name="flight other failures", failure="; ".join(rest)))
     mc = v.get("monte_carlo")
@@ -563,13 +569,11 @@ def scenario_lines(text: str) -> dict[str, int]:
 
 
 def _line_of(anchor: str, lines: Mapping[str, int]) -> int:
-    while anchor:
-        if anchor in lines:
-            return lines[anchor]
-        anchor = anchor.rsplit(".", 1)[0] if "." in anchor else anchor.split("[", 1)[0]
-        if anchor in lines:
-            return lines[anchor]
-        break
+    """The anchor's line, else its top-level key's (a threat from a zones file, a key the
+    file leaves to its default), else the first."""
+    for key in (anchor, anchor.split("[", 1)[0].split(".", 1)[0]):
+        if key in lines:
+            return lines[key]
     return 1
 
 
