@@ -659,3 +659,40 @@ def test_a_flight_leaving_an_inclusion_zone_fails_naming_the_zones(
         f",line={line},title=paper%3A flight seconds in zones" in n
         for n in annotations(done.stdout)
     ), done.stdout
+
+
+@pytest.mark.slow
+def test_batch_flies_monte_carlo_and_gates_its_failure_bound(tmp_path: Path) -> None:
+    """Two Monte-Carlo flights that pass still bound the failure rate at 77.6 % (95 %,
+    Clopper-Pearson): above --max-failure-rate 0.5, the scenario fails naming the bound."""
+    junit = tmp_path / "junit.xml"
+    done = run_cli(
+        "batch",
+        str(PAPER),
+        "--validate",
+        "--monte-carlo",
+        "2",
+        "--max-failure-rate",
+        "0.5",
+        "--workers",
+        "1",
+        "--quiet",
+        "--out",
+        str(tmp_path / "out"),
+        "--junit",
+        str(junit),
+        env=github_env(),
+    )
+    assert done.returncode == 1, done.stdout + done.stderr
+    flown = json.loads((tmp_path / "out" / "paper" / "validation.json").read_text())
+    assert flown["passed"] is True and flown["monte_carlo"]["flights"] == 2
+    row = json.loads((tmp_path / "out" / "batch.json").read_text())["scenarios"][0]
+    block = row["validation"]["monte_carlo"]
+    assert block["failed"] == flown["monte_carlo"]["rates"]["failed"]["count"] == 0
+    assert block["failure_upper_bound"] == pytest.approx(1 - 0.05**0.5)
+    assert row["ok"] is False
+    message = read_junit(junit)["paper"]["flight Monte-Carlo failure rate bound"]
+    assert message is not None and "bound 77.6%, above --max-failure-rate 50.0%" in message
+    (note,) = annotations(done.stdout)
+    line = ci.scenario_lines(PAPER.read_text())["simulation"]
+    assert note.startswith(f"::error file=missions/paper.yaml,line={line},")

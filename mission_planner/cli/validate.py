@@ -183,7 +183,9 @@ def validate_and_write(
         from mission_planner.study import ci
 
         document = {**result.report.as_dict(), **extra}
-        name = scenario.name or mission_path.stem
+        # Named as batch names the scenario (its file's stem), so a batch.json baseline
+        # holds this mission's row.
+        name = Path(scenario.source).stem or scenario.name or "scenario"
         rate = ci_outputs.max_failure_rate
         row = ci.validation_row(
             name, scenario.name, scenario.source, document, max_failure_rate=rate
