@@ -56,6 +56,11 @@ MIN_ZONE_AREA_M2 = 1.0
 MIN_ZONE_WIDTH_M = 1.0
 MAX_THREAT_LEVEL = 1e6  # a threat zone's level, as a threat circle's
 
+# CI outputs (mission_planner.study.ci): a baseline is a batch.json (or validation.json) of
+# an earlier run, read whole; a batch of 10^4 scenarios' rows is a few MB.
+MAX_BASELINE_BYTES = 64 * 1024 * 1024
+MAX_BASELINE_SCENARIOS = 100_000
+
 
 def _admits(annotation: Any, kind: type) -> bool:
     """Whether a field annotated `annotation` may take a `kind` (a bool) as such."""
