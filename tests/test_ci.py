@@ -233,9 +233,13 @@ def test_a_bad_baseline_file_exits_2_before_anything_runs(
         ("batch", ["--validate", "--monte-carlo", "0"], "--monte-carlo: expected"),
         ("validate", ["--max-failure-rate", "nan", "--monte-carlo", "3"], "--max-failure-rate"),
         ("validate", ["--update-baseline"], "--update-baseline: says where"),
-        ("batch", ["--junit", "."], ".: --junit: exists and is not a regular file"),
+        ("batch", ["--junit", "."], ".: --junit: a directory, expected a file name"),
         ("batch", ["--junit", "r", "--summary", "r"], "r: --summary: is also --junit's file"),
-        ("validate", ["--summary", "/dev/null"], "/dev/null: --summary: exists and is not a"),
+        (
+            "validate",
+            ["--summary", "/dev/null"],
+            "/dev/null: --summary: a character device, expected a regular file",
+        ),
     ],
 )
 def test_bad_ci_options_exit_2_before_anything_runs(
