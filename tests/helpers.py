@@ -3,8 +3,16 @@
 from __future__ import annotations
 
 import copy
+import os
+import resource
+import shutil
+import signal
 import subprocess
 import sys
+import tempfile
+import time
+import traceback
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -62,3 +70,138 @@ def zones_field(name: str, **over: Any) -> dict[str, Any]:
     }
     data.update(over)
     return data
+
+
+# ---------------------------------------------------------------- isolated CLI runs (fuzz)
+
+
+@dataclass
+class Isolated:
+    """One `uavplan ARGV` run in a forked child: its exit (None when it was killed at
+    its deadline), its stderr, and what escaped `cli.main` if anything did."""
+
+    argv: list[str]
+    code: int | None
+    stderr: str
+    seconds: float
+    escaped: str = ""
+
+    @property
+    def hang(self) -> bool:
+        return self.code is None
+
+
+def address_space_cap(extra_bytes: int = 4 * 1024**3) -> int:
+    """RLIMIT_AS for a forked child: what this interpreter maps now plus `extra_bytes`, so
+    an allocation of more (8 GB for a corrupt size) fails in the child, not the machine."""
+    with open("/proc/self/status") as status:
+        for line in status:
+            if line.startswith("VmSize:"):
+                return int(line.split()[1]) * 1024 + extra_bytes
+    return extra_bytes
+
+
+def preload() -> None:
+    """Import every module of uavplan here, once, so that forked children inherit them
+    instead of importing them again (seconds each on a busy machine)."""
+    import importlib
+    import pkgutil
+
+    for package in ("mission_planner", "flightsim"):
+        root = importlib.import_module(package)
+        for module in pkgutil.walk_packages(root.__path__, f"{package}."):
+            if module.name.endswith(("__main__", "cli.reference")):  # scripts, run on import
+                continue
+            try:
+                importlib.import_module(module.name)
+            except Exception:  # an optional extra (dask): the child imports it if needed
+                continue
+
+
+def run_isolated_many(
+    jobs: list[tuple[list[str], Path]],
+    *,
+    timeout_s: float = 60,
+    parallel: int = 2,
+    memory_bytes: int | None = None,
+) -> list[Isolated]:
+    """`cli.main(argv)` for each (argv, cwd) in a forked child of this interpreter (the
+    imports are done once, a case costs what it computes), at most `parallel` at once;
+    each child has its address space capped (`address_space_cap`), stdin and stdout on
+    /dev/null, and is killed at `timeout_s`. The results in the order of `jobs`."""
+    preload()
+    cap = memory_bytes if memory_bytes is not None else address_space_cap()
+    results: list[Isolated | None] = [None] * len(jobs)
+    running: dict[int, tuple[int, float, Path]] = {}  # pid: (job index, start, stderr file)
+    todo = list(range(len(jobs)))
+    scratch = Path(tempfile.mkdtemp(prefix="uavplan-fuzz-"))
+    try:
+        while todo or running:
+            while todo and len(running) < parallel:
+                index = todo.pop(0)
+                argv, cwd = jobs[index]
+                err = scratch / f"{index}.err"
+                pid = _fork_cli(argv, cwd, err, cap)
+                running[pid] = (index, time.monotonic(), err)
+            time.sleep(0.02)
+            for pid, (index, started, err) in list(running.items()):
+                done, status = os.waitpid(pid, os.WNOHANG)
+                elapsed = time.monotonic() - started
+                if done == 0 and elapsed < timeout_s:
+                    continue
+                if done == 0:
+                    os.kill(pid, signal.SIGKILL)
+                    os.waitpid(pid, 0)
+                    code: int | None = None
+                elif os.WIFSIGNALED(status):
+                    code = -os.WTERMSIG(status)
+                else:
+                    code = os.WEXITSTATUS(status)
+                text = err.read_text(errors="replace") if err.exists() else ""
+                escaped = ""
+                if code == 99:  # something left main itself: _fork_cli marked it
+                    escaped = text
+                results[index] = Isolated(jobs[index][0], code, text, elapsed, escaped)
+                del running[pid]
+    finally:
+        for pid in running:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+        shutil.rmtree(scratch, ignore_errors=True)
+    return [r for r in results if r is not None]
+
+
+def _fork_cli(argv: list[str], cwd: Path, err: Path, cap: int) -> int:
+    pid = os.fork()
+    if pid:
+        return pid
+    code = 99
+    try:
+        null = os.open(os.devnull, os.O_RDWR)
+        os.dup2(null, 0)
+        os.dup2(null, 1)
+        fd = os.open(err, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        os.dup2(fd, 2)
+        sys.stdin = open(0, closefd=False)  # noqa: SIM115 - the child's whole life
+        sys.stdout = open(1, "w", closefd=False)  # noqa: SIM115
+        sys.stderr = open(2, "w", closefd=False)  # noqa: SIM115
+        signal.signal(signal.SIGALRM, signal.SIG_DFL)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
+        os.chdir(cwd)
+        from mission_planner import cli
+
+        try:
+            code = int(cli.main(argv))
+        except SystemExit as exc:  # argparse
+            code = exc.code if isinstance(exc.code, int) else 2
+    except BaseException:
+        traceback.print_exc()
+        code = 99
+    finally:
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        finally:
+            os._exit(code)
