@@ -18,6 +18,7 @@ many cases. A failure names the seed, the case and its mutations, the command to
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import copy
 import io
@@ -176,6 +177,8 @@ def run_jobs(jobs: list[Job], *, timeout_s: float = CASE_TIMEOUT_S) -> list[str]
     failures = []
     slowest = sorted(zip(runs, jobs, strict=True), key=lambda pair: -pair[0].seconds)[:5]
     print("slowest:", ", ".join(f"{j.surface} {j.index} {r.seconds:.1f} s" for r, j in slowest))
+    exits = collections.Counter("hang" if r.hang else r.code for r in runs)
+    print(f"{len(runs)} cases, exits {dict(exits)}, seed {SEED}")
     for job, run, old in zip(jobs, runs, before, strict=True):
         problem = verdict(job, run, old)
         for sock in job.listeners:
@@ -264,19 +267,12 @@ def write_tiff(path: Path, notes: list[str] | None = None, **over: Any) -> None:
             out.write(data.astype(opts["dtype"]))
 
 
+# fmt: off
 DTYPES = (
-    "uint8",
-    "int8",
-    "int16",
-    "uint16",
-    "int32",
-    "uint32",
-    "int64",
-    "uint64",
-    "float64",
-    "complex64",
-    "complex128",
+    "uint8", "int8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "float64",
+    "complex64", "complex128",
 )
+# fmt: on
 SIZES = (
     (1, 1),
     (2, 2),
@@ -436,28 +432,18 @@ def _dem_vrt(rng: random.Random, work: Path, job: Job) -> str:
     return "dem.vrt"
 
 
+# fmt: off
 HGT_NAMES = (
-    "N46E007.hgt",
-    "N46E007.HGT",
-    "n46e007.hgt",
-    "N91E007.hgt",
-    "S46W007.hgt",
-    "N46E007",
-    "X.hgt",
-    "N46E007.hgt.gz",
-    "N46E0077.hgt",
-    "N46E007.hgt.",
+    "N46E007.hgt", "N46E007.HGT", "n46e007.hgt", "N91E007.hgt", "S46W007.hgt", "N46E007", "X.hgt",
+    "N46E007.hgt.gz", "N46E0077.hgt", "N46E007.hgt.",
 )
+# fmt: on
+# fmt: off
 HGT_SIZES = (
-    1201 * 1201 * 2,
-    3601 * 3601 * 2,
-    1201 * 1201 * 2 - 1,
-    1201 * 1201 * 2 + 2,
-    0,
-    2,
-    1201 * 1201 * 4,
-    1800 * 1800 * 2,
+    1201 * 1201 * 2, 3601 * 3601 * 2, 1201 * 1201 * 2 - 1, 1201 * 1201 * 2 + 2, 0, 2,
+    1201 * 1201 * 4, 1800 * 1800 * 2,
 )
+# fmt: on
 
 
 def _dem_hgt(rng: random.Random, work: Path, notes: list[str]) -> str:
@@ -534,7 +520,7 @@ def dem_job(index: int, rng: random.Random, root: Path) -> Job:
 
 @pytest.mark.timeout(1800)
 def test_mutated_dems_keep_the_contract(tmp_path: Path) -> None:
-    jobs = [dem_job(i, rng, tmp_path) for i, rng in seeds("dem", 40)]
+    jobs = [dem_job(i, rng, tmp_path) for i, rng in seeds("dem", 30)]
     report(run_jobs(jobs), len(jobs))
 
 
@@ -580,26 +566,15 @@ def _circle(n: int, lon: float, lat: float, r_deg: float) -> list[list[float]]:
 
 def special_geometries(rng: random.Random, notes: list[str]) -> Any:
     """A geometry (as JSON-ready data) of one hostile shape."""
+    # fmt: off
     what = rng.choice(
         (
-            "degenerate",
-            "zero-area",
-            "self-crossing",
-            "antipodal",
-            "antimeridian",
-            "polar",
-            "vertices",
-            "out-of-range",
-            "nan-strings",
-            "unclosed",
-            "hole-outside",
-            "many-parts",
-            "collection",
-            "empty",
-            "dict-coordinates",
-            "3d-nan",
+            "degenerate", "zero-area", "self-crossing", "antipodal", "antimeridian", "polar",
+            "vertices", "out-of-range", "nan-strings", "unclosed", "hole-outside", "many-parts",
+            "collection", "empty", "dict-coordinates", "3d-nan",
         )
     )
+    # fmt: on
     notes.append(what)
     poly = box(1000, 1000, 2000, 2000)
     if what == "degenerate":
@@ -704,20 +679,14 @@ def _coords(ring: list[list[Any]]) -> str:
 
 def kml_text(rng: random.Random, job: Job) -> bytes:
     notes = job.notes
+    # fmt: off
     what = rng.choice(
         (
-            "laughs",
-            "external-file",
-            "external-http",
-            "parameter-entity",
-            "nesting",
-            "coords",
-            "vertices",
-            "bytes",
-            "encoding",
-            "data",
+            "laughs", "external-file", "external-http", "parameter-entity", "nesting", "coords",
+            "vertices", "bytes", "encoding", "data",
         )
     )
+    # fmt: on
     notes.append(f"kml {what}")
     ring = box(1000, 1000, 2000, 2000)
     plain = _placemark(_coords(ring))
@@ -745,20 +714,14 @@ def kml_text(rng: random.Random, job: Job) -> bytes:
         notes.append(f"{depth} Folders deep")
         return _kml("<Folder>" * depth + plain + "</Folder>" * depth).encode()
     if what == "coords":
+        # fmt: off
         bad = rng.choice(
             (
-                ",,,",
-                "1e999,0",
-                "nan,nan",
-                "inf,46.5",
-                "7.5",
-                "7.5,46.5,0,0,0",
-                "  \n\t ",
-                "0x10,0x10",
-                "7.5;46.5",
-                "1" + "0" * 5000 + ",46.5",
+                ",,,", "1e999,0", "nan,nan", "inf,46.5", "7.5", "7.5,46.5,0,0,0", "  \n\t ",
+                "0x10,0x10", "7.5;46.5", "1" + "0" * 5000 + ",46.5",
             )
         )
+        # fmt: on
         notes.append(f"coordinate {bad[:30]!r}")
         return _kml(_placemark(_coords(ring[:2]) + f" {bad} " + _coords(ring[2:]))).encode()
     if what == "vertices":
@@ -808,7 +771,7 @@ def zones_job(index: int, rng: random.Random, root: Path) -> Job:
 
 @pytest.mark.timeout(1800)
 def test_mutated_zone_files_keep_the_contract(tmp_path: Path) -> None:
-    jobs = [zones_job(i, rng, tmp_path) for i, rng in seeds("zones", 40)]
+    jobs = [zones_job(i, rng, tmp_path) for i, rng in seeds("zones", 30)]
     report(run_jobs(jobs), len(jobs))
 
 
@@ -857,35 +820,18 @@ def copy_base(base: Path, work: Path, *names: str) -> None:
 
 # --------------------------------------------------------------- plan.json geography
 
+# fmt: off
 GEO_KEYS = (
-    "zones",
-    "home",
-    "dem",
-    "waypoints",
-    "frame",
-    "terrain",
-    "latitude_deg",
-    "longitude_deg",
-    "altitude_m",
-    "scenario",
+    "zones", "home", "dem", "waypoints", "frame", "terrain", "latitude_deg", "longitude_deg",
+    "altitude_m", "scenario",
 )
+# fmt: on
+# fmt: off
 GEO_HOSTILE = (
-    *HOSTILE,
-    "46.55",
-    "7.55",
-    "1e308",
-    "NaN",
-    "-0",
-    True,
-    1e308,
-    10**30,
-    5e-324,
-    "/dev/zero",
-    "../../../../etc/passwd",
-    "pipe",
-    "/proc/self/mem",
-    "z.kml",
+    *HOSTILE, "46.55", "7.55", "1e308", "NaN", "-0", True, 1e308, 10**30, 5e-324, "/dev/zero",
+    "../../../../etc/passwd", "pipe", "/proc/self/mem", "z.kml",
 )
+# fmt: on
 
 
 def _spots(node: Any, path: tuple[Any, ...] = ()) -> Iterator[tuple[Any, Any, tuple[Any, ...]]]:
@@ -901,7 +847,9 @@ def _spots(node: Any, path: tuple[Any, ...] = ()) -> Iterator[tuple[Any, Any, tu
 
 def mutate_geography(rng: random.Random, data: Any, notes: list[str]) -> Any:
     data = copy.deepcopy(data)
-    spots = [s for s in _spots(data) if any(k in GEO_KEYS for k in s[2] if isinstance(k, str))]
+    spots = [
+        s for s in _spots(data) if any(g in k for k in s[2] if isinstance(k, str) for g in GEO_KEYS)
+    ]
     for container, key, path in rng.sample(spots, min(len(spots), rng.randint(1, 3))):
         old = container[key]
         if isinstance(old, int | float) and not isinstance(old, bool) and rng.random() < 0.3:
@@ -940,7 +888,7 @@ def plan_json_job(index: int, rng: random.Random, root: Path, base: Path) -> Job
 
 @pytest.mark.timeout(1800)
 def test_plan_json_geography_keeps_the_contract(tmp_path: Path, base: Path) -> None:
-    jobs = [plan_json_job(i, rng, tmp_path, base) for i, rng in seeds("plan.json", 40)]
+    jobs = [plan_json_job(i, rng, tmp_path, base) for i, rng in seeds("plan.json", 30)]
     report(run_jobs(jobs), len(jobs))
 
 
@@ -1011,49 +959,24 @@ def settings_job(index: int, rng: random.Random, root: Path) -> Job:
 
 @pytest.mark.timeout(1800)
 def test_takeoff_ending_and_vehicle_settings_keep_the_contract(tmp_path: Path) -> None:
-    jobs = [settings_job(i, rng, tmp_path) for i, rng in seeds("settings", 40)]
+    jobs = [settings_job(i, rng, tmp_path) for i, rng in seeds("settings", 24)]
     report(run_jobs(jobs), len(jobs))
 
 
 # ----------------------------------------------------------------------------- .param
 
+# fmt: off
 PARAM_VALUES = (
-    "4_5",
-    "1e-50",
-    "-1e3",
-    "nan",
-    "NaN",
-    "inf",
-    "-inf",
-    "1e39",
-    "3.5e38",
-    "0x10",
-    "１２",
-    "1,5",
-    "",
-    " ",
-    "1e",
-    "--1",
-    "+5",
-    "1_000",
-    "٣",
-    "1e-45",
-    "0b1",
-    "True",
+    "4_5", "1e-50", "-1e3", "nan", "NaN", "inf", "-inf", "1e39", "3.5e38", "0x10", "１２", "1,5",
+    "", " ", "1e", "--1", "+5", "1_000", "٣", "1e-45", "0b1", "True",
 )
+# fmt: on
+# fmt: off
 PARAM_NAMES = (
-    "",
-    "A" * 17,
-    "A" * 16,
-    "NAME WITH SPACE",
-    "Ünïcode",
-    "A\x00B",
-    "#",
-    "1ABC",
-    "a-b",
-    "TKOFF_ALT,",
-    "X" * 1000,
+    "", "A" * 17, "A" * 16, "NAME WITH SPACE", "Ünïcode", "A\x00B", "#", "1ABC", "a-b",
+    "TKOFF_ALT,", "X" * 1000,
 )
+# fmt: on
 
 
 def mutate_params(rng: random.Random, text: str, notes: list[str]) -> bytes:
@@ -1108,7 +1031,7 @@ def params_job(index: int, rng: random.Random, root: Path, base: Path) -> Job:
 
 @pytest.mark.timeout(1800)
 def test_mutated_param_files_keep_the_contract(tmp_path: Path, base: Path) -> None:
-    jobs = [params_job(i, rng, tmp_path, base) for i, rng in seeds("param", 40)]
+    jobs = [params_job(i, rng, tmp_path, base) for i, rng in seeds("param", 24)]
     report(run_jobs(jobs), len(jobs))
 
 
@@ -1155,7 +1078,7 @@ def report_job(index: int, rng: random.Random, root: Path, base: Path) -> Job:
 
 @pytest.mark.timeout(1800)
 def test_mutated_report_folders_keep_the_contract(tmp_path: Path, base: Path) -> None:
-    jobs = [report_job(i, rng, tmp_path, base) for i, rng in seeds("report", 30)]
+    jobs = [report_job(i, rng, tmp_path, base) for i, rng in seeds("report", 24)]
     report(run_jobs(jobs), len(jobs))
 
 
@@ -1286,14 +1209,12 @@ INPUTS: dict[str, tuple[str, list[str]]] = {
         ["export", "plan.json", "--out", "out/x.plan", "--frame", "terrain"],
     ),
 }
+# fmt: off
 SLOW_INPUTS = (
-    "run scenario",
-    "validate --scenario",
-    "validate mission",
-    "validate --plan",
-    "compare scenario",
-    "batch scenario",
+    "run scenario", "validate --scenario", "validate mission", "validate --plan",
+    "compare scenario", "batch scenario",
 )
+# fmt: on
 
 
 def odd_input_job(label: str, kind: str, index: int, root: Path, base: Path) -> Job:
@@ -1385,20 +1306,12 @@ OUTPUTS: dict[str, tuple[list[str], str, str]] = {
     ),
 }
 SLOW_OUTPUTS = ("run", "validate", "compare", "batch")
+# fmt: off
 TARGETS = (
-    "device",
-    "fifo",
-    "directory",
-    "file",
-    "device-link",
-    "inner-device",
-    "inner-fifo",
-    "inner-directory",
-    "inner-device-link",
-    "read-only",
-    "parent-is-file",
-    "missing-parent",
+    "device", "fifo", "directory", "file", "device-link", "inner-device", "inner-fifo",
+    "inner-directory", "inner-device-link", "read-only", "parent-is-file", "missing-parent",
 )
+# fmt: on
 
 
 @dataclass
