@@ -31,6 +31,7 @@ import shutil
 import socket
 import stat
 import subprocess
+import tempfile
 import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -1096,10 +1097,7 @@ def make_odd(path: Path, kind: str) -> None:
     if kind == "fifo":
         os.mkfifo(path)
     elif kind == "chardev":
-        try:
-            os.mknod(path, stat.S_IFCHR | 0o666, os.makedev(1, 3))
-        except PermissionError:
-            pytest.skip("no permission to make a device node")
+        os.mknod(path, stat.S_IFCHR | 0o666, os.makedev(1, 3))
     elif kind == "directory":
         path.mkdir()
     elif kind == "loop":
@@ -1242,10 +1240,19 @@ def odd_input_job(label: str, kind: str, index: int, root: Path, base: Path) -> 
     return job
 
 
+def can_make_devices() -> bool:
+    """Whether this process may make a device node (root, outside a user namespace)."""
+    with tempfile.TemporaryDirectory() as folder:
+        try:
+            os.mknod(Path(folder) / "null", stat.S_IFCHR | 0o666, os.makedev(1, 3))
+        except OSError:
+            return False
+    return True
+
+
 def _odd_cases(slow: bool) -> list[tuple[str, str]]:
-    return [
-        (label, kind) for label in INPUTS for kind in ODD_KINDS if (label in SLOW_INPUTS) == slow
-    ]
+    kinds = [k for k in ODD_KINDS if k != "chardev" or can_make_devices()]
+    return [(label, kind) for label in INPUTS for kind in kinds if (label in SLOW_INPUTS) == slow]
 
 
 @pytest.mark.timeout(1800)
@@ -1356,10 +1363,7 @@ def output_job(
     devices: list[Path] = []
 
     def device(at: Path) -> None:
-        try:
-            os.mknod(at, stat.S_IFCHR | 0o666, os.makedev(1, 3))
-        except PermissionError:
-            pytest.skip("no permission to make a device node")
+        os.mknod(at, stat.S_IFCHR | 0o666, os.makedev(1, 3))
         devices.append(at)
 
     folder_target = spot if shape == "dir" else None
@@ -1404,7 +1408,7 @@ def output_job(
                 for each in ("plan.json", "validation.json", "flight.csv"):
                     (spot / each).write_bytes((work / each).read_bytes())
         if not mounts.read_only(space):
-            pytest.skip("no read-only bind mount here")
+            return None  # not root, or no mount here: this target is not tried
     elif target == "parent-is-file":
         (space / "f").write_text("a file\n")
         spot = space / "f" / name
@@ -1418,7 +1422,8 @@ def output_job(
 
 
 def _output_cases(slow: bool) -> list[tuple[str, str]]:
-    return [(c, t) for c in OUTPUTS for t in TARGETS if (c in SLOW_OUTPUTS) == slow]
+    targets = [t for t in TARGETS if "device" not in t or can_make_devices()]
+    return [(c, t) for c in OUTPUTS for t in targets if (c in SLOW_OUTPUTS) == slow]
 
 
 def _run_outputs(slow: bool, tmp_path: Path, base: Path, mounts: Mounts) -> None:
