@@ -104,3 +104,17 @@ class TaggedModel(BaseModel):
     `_numbers = field_validator("radius_m", mode="before")(classmethod(numbers_are_numbers))`."""
 
     model_config = _CONFIG
+
+
+# The link commands' options (upload, download, clear, params ...): each bounded, so that
+# a typo is not a wait of 1e300 s, a timeout shorter than a scheduler's tick (which reads
+# as loss), or a million resends. QGroundControl's 1.5 s timeout sits well inside.
+MIN_LINK_TIMEOUT_S = 0.1  # per message; items we request wait a sixth of it
+MAX_LINK_TIMEOUT_S = 60.0  # a vehicle that needs longer is not answering
+MAX_LINK_WAIT_S = 3600.0  # --wait, for a vehicle still starting up
+MAX_LINK_RETRIES = 100
+MAX_LINK_ATTEMPTS = 100
+
+# Parameter values, as typed on the command line or read from a .param file: plain decimal
+# numbers of at most this many characters (the one rule: `param_file.parse_number`).
+MAX_NUMBER_CHARS = 64

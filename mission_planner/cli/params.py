@@ -8,6 +8,7 @@ such parameter, stored something else, has no parameter protocol or stopped answ
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import time
 from typing import Any
@@ -17,8 +18,10 @@ from mission_planner.errors import UserError
 from mission_planner.link.params import read_all, read_values, set_params
 from mission_planner.link.session import connected
 from mission_planner.mission.formats.param_file import (
+    DECIMAL_NUMBER,
     check_param_name,
     format_value,
+    parse_number,
     read_param_file,
     write_param_file,
 )
@@ -57,6 +60,10 @@ def register(subparsers: Any) -> None:
         "they outlast a reboot. With --file, names the vehicle lacks are refused before "
         "anything is set, and values it already holds are not sent.",
     )
+    # argparse takes an argument for a positional only when it looks like a negative number
+    # by its own pattern (-5, -.5), so `set X -1e3` was "unrecognized arguments": teach it
+    # our number rule. The parser has no option that looks like a number.
+    put._negative_number_matcher = re.compile(f"-{DECIMAL_NUMBER.pattern.removeprefix('[+-]?')}$")
     put.add_argument("name", nargs="?", metavar="NAME", type=_name)
     put.add_argument("value", nargs="?", metavar="VALUE", type=_value)
     put.add_argument("--file", metavar="FILE", help="a parameter file to set instead")
@@ -83,13 +90,12 @@ def _name(text: str) -> str:
 
 
 def _value(text: str) -> float:
+    """By the number rule of parameter files (`param_file.parse_number`); whether the
+    vehicle's type holds it is checked once its type is read, before anything is sent."""
     try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, found {text!r}") from None
-    if value != value or value in (float("inf"), float("-inf")):
-        raise argparse.ArgumentTypeError(f"expected a finite number, found {text!r}")
-    return value
+        return parse_number(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _say(text: str) -> None:
@@ -122,7 +128,12 @@ def run_set(args: argparse.Namespace) -> int:
         wanted = {args.name: args.value}
     session = _session(args, mission_file=args.file)
     with connected(session) as link:
-        applied = set_params(link, wanted, session.timing, skip_held=args.file is not None)
+        try:
+            applied = set_params(link, wanted, session.timing, skip_held=args.file is not None)
+        except UserError as exc:
+            if args.file is None or exc.exit_code != 2:
+                raise
+            raise UserError(exc.problem, path=args.file, field=exc.field) from None
     for done in applied:
         was, now = format_value(done.was), format_value(done.now)
         print(f"uavplan params: {done.name} set to {now} (was {was})")

@@ -14,6 +14,13 @@ from pathlib import Path
 from typing import Any
 
 from mission_planner.errors import UserError
+from mission_planner.limits import (
+    MAX_LINK_ATTEMPTS,
+    MAX_LINK_RETRIES,
+    MAX_LINK_TIMEOUT_S,
+    MAX_LINK_WAIT_S,
+    MIN_LINK_TIMEOUT_S,
+)
 from mission_planner.link.mavlink import (
     DEFAULT_GCS_URL,
     GCS_SYSTEM_ID,
@@ -116,7 +123,7 @@ def _link_options(parser: argparse.ArgumentParser) -> None:
         default=1.5,
         metavar="S",
         help="seconds to wait for the vehicle per message (default 1.5, as QGroundControl; "
-        f"items we request wait a sixth of it; at most {MAX_TIMEOUT_S:g})",
+        f"items we request wait a sixth of it; {MIN_TIMEOUT_S:g} to {MAX_TIMEOUT_S:g})",
     )
     parser.add_argument(
         "--retries",
@@ -128,7 +135,7 @@ def _link_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--attempts",
-        type=_bounded(1, MAX_RETRIES),
+        type=_bounded(1, MAX_ATTEMPTS),
         default=3,
         metavar="N",
         help="attempts at a list in which the vehicle answered nothing, or read back "
@@ -143,7 +150,8 @@ def _link_options(parser: argparse.ArgumentParser) -> None:
         metavar="S",
         help="seconds to wait for a vehicle whose heartbeat says it is still starting up "
         "(BOOT, CALIBRATING), and for the uploads it refuses meanwhile, before anything else "
-        "is sent (default 30: a vehicle takes tens of seconds to boot; 0: do not wait)",
+        "is sent (default 30: a vehicle takes tens of seconds to boot; 0: do not wait; at "
+        f"most {MAX_WAIT_S:g})",
     )
     parser.add_argument(
         "--target-system", type=_bounded(1, 255), metavar="N", help="vehicle system id (1-255)"
@@ -185,18 +193,29 @@ def _link_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-MAX_TIMEOUT_S = 60.0  # per message; a vehicle that needs longer is not answering
-MAX_RETRIES = 100
+MIN_TIMEOUT_S = MIN_LINK_TIMEOUT_S
+MAX_TIMEOUT_S = MAX_LINK_TIMEOUT_S
+MAX_WAIT_S = MAX_LINK_WAIT_S
+MAX_RETRIES = MAX_LINK_RETRIES
+MAX_ATTEMPTS = MAX_LINK_ATTEMPTS
+
+
+def _decimal(text: str, what: str) -> float:
+    """A number option by the one number rule (`param_file.parse_number`): `1_0`, `0x1`,
+    ` 5` and `nan` are not seconds."""
+    from mission_planner.mission.formats.param_file import parse_number
+
+    try:
+        return parse_number(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {what}, found {text!r:.40}") from None
 
 
 def _timeout(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected seconds, found {text!r}") from None
-    if not 0 < value <= MAX_TIMEOUT_S:
+    value = _decimal(text, "seconds")
+    if not MIN_TIMEOUT_S <= value <= MAX_TIMEOUT_S:
         raise argparse.ArgumentTypeError(
-            f"expected seconds above 0 and at most {MAX_TIMEOUT_S:g}, found {text!r}"
+            f"expected seconds from {MIN_TIMEOUT_S:g} to {MAX_TIMEOUT_S:g}, found {text!r:.40}"
         )
     return value
 
@@ -213,18 +232,17 @@ def _bounded(low: int, high: int) -> Any:
 
 
 def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected seconds, found {text!r}") from None
-    if not value >= 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected seconds >= 0, found {text!r}")
+    value = _decimal(text, "seconds")
+    if not 0 <= value <= MAX_WAIT_S:
+        raise argparse.ArgumentTypeError(
+            f"expected seconds from 0 to {MAX_WAIT_S:g}, found {text!r:.40}"
+        )
     return value
 
 
 def _count(text: str) -> int:
     if not (text.isascii() and text.isdigit()) or len(text) > 6:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, found {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, found {text!r:.40}")
     return int(text)
 
 

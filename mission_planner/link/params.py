@@ -4,12 +4,20 @@ the parameters a mission relies on (`check_params`, `apply` to set what fails).
 
 Timing is the mission protocol's (`Timing`): a read is answered at once, as an item we
 requested is, so it waits `item_timeout_s`; a set writes the vehicle's storage before it
-answers, so it waits `timeout_s`; either is sent again up to `retries` times.
+answers, so it waits `timeout_s`. A read by name is sent again up to `retries` times; a
+set, and a read of the list by index, up to `(retries + 1) * attempts` times in all (an
+item's requests over a transfer's attempts), since on a lossy link that is what it takes.
 
-Vehicles do not answer a read or set of a name they do not have (ArduPilot, PX4 and
-MAVSDK alike), so "no such parameter" is silence too. What tells it from a vehicle with no
-parameter protocol is a read by index 0 sent alongside: any vehicle with parameters has a
-first one. Silence to that as well raises `NoParamProtocol`.
+ArduPilot (GCS_Param.cpp: `AP_Param::find` finds nothing, so nothing is queued) and PX4
+before 1.16 answer nothing to a read or set of a name they lack; MAVSDK's ParamServer
+neither. So silence is either a missing parameter or a lost answer, and only the
+vehicle's whole list tells them apart: a name unanswered by name is looked for there
+(`_settle`), and "the vehicle has no parameter X" is said only when the complete list
+lacks it; a list that cannot be read either is `ParamUnanswered`, a link failure. (PX4
+now answers such a read with PARAM_ERROR, DOES_NOT_EXIST; the list settles it the same
+way.) What tells silence from a vehicle with no parameter protocol is a read by index 0
+sent alongside: any vehicle with parameters has a first one. Silence to that as well
+raises `NoParamProtocol`.
 """
 
 from __future__ import annotations
@@ -73,6 +81,24 @@ class NoParamProtocol(TransferTimeout):
     the link is dead)."""
 
 
+class ParamUnanswered(TransferTimeout):
+    """Names the vehicle neither answered by name nor can be shown to lack (its list could
+    not be read): the link lost the answers. A link failure, not a missing parameter."""
+
+    def __init__(
+        self, names: Sequence[str], sent: Mapping[str, int], timing: Timing, *, why: str
+    ) -> None:
+        self.names = tuple(names)
+        shown = ", ".join(names[:5]) + (", ..." if len(names) > 5 else "")
+        asked = max((sent.get(n, 0) for n in names), default=0)
+        super().__init__(
+            f"no answer for {shown} after {asked} requests by name "
+            f"({timing.item_timeout_s:g} s apart), and the vehicle's parameter list, which "
+            f"would tell whether it has them, did not arrive whole ({why}): the link is "
+            "losing too many messages"
+        )
+
+
 class ParamNotFound(ParamError):
     """The vehicle answers parameter requests but has no parameter of this name."""
 
@@ -85,13 +111,16 @@ class ParamRejected(ParamError):
     """The vehicle's echo of a PARAM_SET holds another value than the one sent: it clamped,
     truncated or refused it. `stored` is what it holds."""
 
-    def __init__(self, name: str, requested: float, stored: float) -> None:
+    def __init__(
+        self, name: str, requested: float, stored: float, *, asked: float | None = None
+    ) -> None:
         self.name = name
-        self.requested = requested
+        self.requested = requested  # as sent: the float32 of what was asked, or the integer
         self.stored = stored
+        sent = "" if asked is None or asked == requested else f" (sent as {requested!r})"
         super().__init__(
-            f"the vehicle did not store {name} = {_number(requested)}: it holds "
-            f"{_number(stored)} (clamped, truncated or refused)"
+            f"the vehicle did not store {name} = {_number(requested if asked is None else asked)}"
+            f"{sent}: it holds {_number(stored)} (clamped, truncated or refused)"
         )
 
 
@@ -118,17 +147,35 @@ def _check_name(name: str) -> str:
 
 
 def read_values(link: ParamLink, names: Iterable[str], timing: Timing) -> dict[str, ParamValue]:
-    """The vehicle's PARAM_VALUE for each of `names` it has (absent names are left out).
+    """The vehicle's PARAM_VALUE for each of `names` it has (the names it lacks left out).
 
-    Reads by name, up to `READ_WINDOW` at once, each re-sent up to `timing.retries` times
-    `item_timeout_s` apart; a name still unanswered then is one the vehicle does not have.
-    Raises `NoParamProtocol` when nothing at all answered (the index-0 probe included).
+    Read by name first (`_read_by_name`); a name still unanswered then is settled by the
+    vehicle's whole list (`_settle`): in it, its value; not in it, the vehicle lacks it.
+    Raises `NoParamProtocol` when nothing at all answered, `ParamUnanswered` when the list
+    could not be read either (a link that loses too much to tell).
     """
     wanted = list(dict.fromkeys(_check_name(n) for n in names))
+    got, sent = _read_by_name(link, wanted, timing)
+    unanswered = [n for n in wanted if n not in got]
+    if unanswered:
+        absent = _settle(link, unanswered, got, sent, timing)
+        if absent:
+            log.info("the vehicle has no parameter %s", ", ".join(absent))
+    return got
+
+
+def _read_by_name(
+    link: ParamLink, wanted: Sequence[str], timing: Timing
+) -> tuple[dict[str, ParamValue], dict[str, int]]:
+    """What the vehicle answered to PARAM_REQUEST_READ by name, and how often each name
+    was asked: up to `READ_WINDOW` at once, each re-sent up to `timing.retries` times
+    `item_timeout_s` apart. Unanswered names are not settled here: ArduPilot and older
+    PX4 answer nothing for a name they lack, so silence is either that or loss. Raises
+    `NoParamProtocol` when nothing at all answered (the index-0 probe included)."""
     got: dict[str, ParamValue] = {}
-    if not wanted:
-        return got
     sent: dict[str, int] = dict.fromkeys(wanted, 0)
+    if not wanted:
+        return got, sent
     answered = False  # a PARAM_VALUE came: the vehicle has the protocol
     probes = 0
     while True:
@@ -157,10 +204,35 @@ def read_values(link: ParamLink, names: Iterable[str], timing: Timing) -> dict[s
             log.debug("no answer yet for %s", ", ".join(missing))
     if not answered:
         raise _no_protocol(wanted, timing)
-    absent = [n for n in wanted if n not in got]
-    if absent:
-        log.info("the vehicle has no parameter %s", ", ".join(absent))
-    return got
+    return got, sent
+
+
+def _settle(
+    link: ParamLink,
+    names: Sequence[str],
+    got: dict[str, ParamValue],
+    sent: Mapping[str, int],
+    timing: Timing,
+) -> list[str]:
+    """Settle `names`, unanswered by name, from the vehicle's whole list (`_read_list`):
+    each listed one's value goes into `got`; the others are the names the vehicle lacks,
+    returned. Only a complete list says so: when it cannot be read, `ParamUnanswered`."""
+    log.info(
+        "no answer for %s by name: reading the vehicle's parameter list to tell a "
+        "parameter it lacks from a lost answer",
+        ", ".join(names),
+    )
+    try:
+        listed = {value.name: value for value in _read_list(link, timing).values()}
+    except TransferTimeout as exc:
+        raise ParamUnanswered(names, sent, timing, why=str(exc)) from exc
+    absent = []
+    for name in names:
+        if name in listed:
+            got[name] = listed[name]
+        else:
+            absent.append(name)
+    return absent
 
 
 def _no_protocol(names: Sequence[str], timing: Timing) -> NoParamProtocol:
@@ -174,20 +246,33 @@ def _no_protocol(names: Sequence[str], timing: Timing) -> NoParamProtocol:
 
 def read_param(link: ParamLink, name: str, timing: Timing) -> float | None:
     """The vehicle's value of `name`, or None when it has no such parameter. Raises
-    `NoParamProtocol` when the vehicle answers no parameter request at all."""
+    `NoParamProtocol` when the vehicle answers no parameter request at all,
+    `ParamUnanswered` when the link lost every answer."""
     found = read_values(link, [name], timing).get(name)
     return None if found is None else found.value
 
 
 def read_all(link: ParamLink, timing: Timing, progress: Progress | None = None) -> dict[str, float]:
-    """Every parameter of the vehicle, in its index order.
+    """Every parameter of the vehicle, in its index order (`_read_list`)."""
+    log.info("reading every parameter")
+    ordered = sorted(_read_list(link, timing, progress).items())
+    return {value.name: value.value for _, value in ordered}
+
+
+def _read_list(
+    link: ParamLink, timing: Timing, progress: Progress | None = None
+) -> dict[int, ParamValue]:
+    """Every PARAM_VALUE of the vehicle, by index.
 
     PARAM_REQUEST_LIST (re-sent while nothing comes back); the vehicle streams the list,
-    and once it has been silent for `timeout_s` the indices that were lost are read one by
-    one, as QGroundControl and MAVProxy do. Raises `NoParamProtocol` when nothing answers,
-    `TransferTimeout` when some values never arrive.
+    and once it has been silent for `timeout_s` the indices that were lost are read by
+    index, as QGroundControl and MAVProxy do, `READ_WINDOW` at a time. The budget is the
+    mission protocol's: each index is asked up to `(retries + 1) * attempts` times (an
+    item's requests over a transfer's attempts), the whole list ends at
+    `timing.list_budget_s(count)`, and `retries + 1` silent rounds in a row end it as a
+    dead link. Raises `NoParamProtocol` when nothing answers, `TransferTimeout` when some
+    values never arrive.
     """
-    log.info("reading every parameter")
     by_index: dict[int, ParamValue] = {}
     count: int | None = None
     requests = 0
@@ -200,33 +285,44 @@ def read_all(link: ParamLink, timing: Timing, progress: Progress | None = None) 
         requests += 1
         link.send(ParamRequestList())
         count = _stream(link, by_index, timing, progress)
+    deadline = time.monotonic() + timing.list_budget_s(count)
+    per_index = (timing.retries + 1) * timing.attempts
     sent: dict[int, int] = {}
+    silent = 0  # rounds in a row in which nothing came
     while True:
         missing = [i for i in range(count) if i not in by_index]
         if not missing:
             break
-        pending = [i for i in missing if sent.get(i, 0) <= timing.retries]
+        pending = [i for i in missing if sent.get(i, 0) < per_index]
+        why = ""
         if not pending:
+            why = f"{per_index} requests each"
+        elif silent > timing.retries:
+            why = f"silent for {silent} rounds of {timing.item_timeout_s:g} s"
+        elif time.monotonic() >= deadline:
+            why = f"the {timing.list_budget_s(count):g} s the list may take ran out"
+        if why:
             raise TransferTimeout(
                 f"{len(missing)} of the vehicle's {count} parameters never arrived (indices "
                 f"{', '.join(map(str, missing[:5]))}{', ...' if len(missing) > 5 else ''}; "
-                f"{timing.retries} retries)"
+                f"{why})"
             )
         batch = pending[:READ_WINDOW]
         log.debug("re-reading parameters %s by index", batch)
         for index in batch:
             sent[index] = sent.get(index, 0) + 1
             link.send(ParamRequestRead(name="", index=index))
-        deadline = time.monotonic() + timing.item_timeout_s
+        silent += 1
+        round_end = time.monotonic() + timing.item_timeout_s
         while any(i not in by_index for i in batch):
-            value = link.receive_param(deadline)
+            value = link.receive_param(round_end)
             if value is None:
                 break
+            silent = 0
             count = _keep(value, by_index, count)
             if progress is not None:
                 progress(len(by_index), count)
-    ordered = sorted(by_index.items())
-    return {value.name: value.value for _, value in ordered}
+    return by_index
 
 
 def _stream(
@@ -271,15 +367,27 @@ def _keep(value: ParamValue, by_index: dict[int, ParamValue], count: int | None)
     return value.count
 
 
+FLOAT32_MIN_NORMAL = 1.1754943508222875e-38  # below it a float32 loses precision, then is 0
+
+
 def _as_stored(value: float, param_type: int) -> float:
-    """`value` as a vehicle of `param_type` holds it exactly, if it can (float32 for
-    REAL32); ValueError (bad input) when the type cannot hold it."""
+    """`value` as a vehicle of `param_type` holds it: its float32 for REAL32, the integer
+    for the integer types. ValueError (bad input) when the type cannot hold it: beyond
+    float32 (3.4e38), so small that float32 keeps it as 0 or a subnormal (1e-50 would be
+    stored as 0), not whole or out of range for an integer type."""
     if not math.isfinite(value):
         raise ValueError(f"expected a finite number, found {value!r}")
     param_to_wire(value, param_type, c_cast=False)  # raises for what the type cannot hold
     if is_integer_param(param_type):
         return float(value)
-    return float(struct.unpack("<f", struct.pack("<f", value))[0])
+    stored = _float32(value)
+    if value != 0 and abs(stored) < FLOAT32_MIN_NORMAL:
+        kept = "0" if stored == 0 else f"the subnormal {stored:.9g}"
+        raise ValueError(
+            f"{value!r} is below what a float32 holds ({FLOAT32_MIN_NORMAL:.9g} at the "
+            f"least, or 0): the vehicle would store {kept}"
+        )
+    return stored
 
 
 def set_param(
@@ -307,11 +415,12 @@ def set_param(
     try:
         wanted = _as_stored(value, current.param_type)
     except ValueError as exc:
-        raise UserError(
-            f"{name} ({param_type_name(current.param_type)}): {exc}", field="VALUE"
-        ) from None
+        raise UserError(f"{name} ({param_type_name(current.param_type)}): {exc}") from None
     log.info("setting %s to %s (was %s)", name, _number(wanted), _number(current.value))
     request = ParamSet(name=name, value=wanted, param_type=current.param_type)
+    # A set is idempotent, so a lost echo is sent again within the mission protocol's
+    # budget for one item: its retries over every attempt of a transfer.
+    resends = (timing.retries + 1) * timing.attempts - 1
     silent = 0
     disagreed: float | None = None
     link.send(request)
@@ -320,10 +429,10 @@ def set_param(
         echo = link.receive_param(deadline)
         if echo is None:
             silent += 1
-            if silent > timing.retries:
+            if silent > resends:
                 raise TransferTimeout(
                     f"the vehicle did not confirm {name} = {_number(wanted)} (no PARAM_VALUE "
-                    f"after {timing.retries} retries, {timing.timeout_s:g} s apart)"
+                    f"after {silent} PARAM_SETs, {timing.timeout_s:g} s apart)"
                 )
             log.debug("no echo for %s: PARAM_SET again (retry %d)", name, silent)
         elif echo.name != name:
@@ -334,15 +443,21 @@ def set_param(
             disagreed = echo.value
             log.debug("%s echoed %s, not %s: PARAM_SET again", name, echo.value, wanted)
         else:
-            raise ParamRejected(name, wanted, echo.value)
+            raise ParamRejected(name, wanted, echo.value, asked=value)
         link.send(request)
         deadline = time.monotonic() + timing.timeout_s
 
 
 def _agrees(stored: float, wanted: float, param_type: int) -> bool:
+    """Whether the echo holds what was sent: the float32 of the request for REAL32 (an
+    echo is a float32 already), the very integer for the integer types."""
     if param_type == ParamType.REAL32:
-        return _as_stored(stored, param_type) == wanted
+        return _float32(stored) == wanted
     return stored == wanted
+
+
+def _float32(value: float) -> float:
+    return float(struct.unpack("<f", struct.pack("<f", value))[0])
 
 
 def set_params(
@@ -363,7 +478,7 @@ def set_params(
             wanted[name] = _as_stored(value, param_type)
         except ValueError as exc:
             raise UserError(
-                f"{name} ({param_type_name(param_type)}): {exc}", field="VALUE"
+                f"{name} ({param_type_name(param_type)}): {exc}; nothing was set"
             ) from None
     applied: list[Applied] = []
     for name, value in wanted.items():
@@ -454,12 +569,20 @@ def check_params(
         raise UserError("expected one of --apply-params and --ignore-params, found both")
     if not needs:
         return ParamCheck()
-    names = [name for need in needs for name in need.names]
+    names = list(dict.fromkeys(_check_name(name) for need in needs for name in need.names))
     try:
-        values = read_values(link, names, timing)
+        values, sent = _read_by_name(link, names, timing)
     except NoParamProtocol as exc:
         log.info("parameters not checked: %s", exc)
         return ParamCheck(supported=False)
+    # A need none of whose names answered is settled by the list: it may be loss. A need
+    # with one name answered is decided: its names are one parameter's names across
+    # firmware versions (renames), and a firmware has one of them.
+    undecided = [
+        name for need in needs if not any(n in values for n in need.names) for name in need.names
+    ]
+    if undecided:
+        _settle(link, list(dict.fromkeys(undecided)), values, sent, timing)
     vehicle = {name: v.value for name, v in values.items()}
     findings = check_vehicle_params(needs, vehicle)
     failing = [f for f in findings if not f.ok]
@@ -486,22 +609,40 @@ def check_params(
             _refusal(unsettable, "nothing was set or uploaded: the vehicle has none of the names"),
             findings,
         )
-    return ParamCheck(findings=findings, applied=_apply(link, failing, needs, vehicle, timing))
+    return ParamCheck(
+        findings=findings, applied=_apply(link, failing, needs, values, vehicle, timing)
+    )
 
 
 def _apply(
     link: ParamLink,
     failing: Sequence[ParamFinding],
     needs: Sequence[ParamNeed],
+    values: Mapping[str, ParamValue],
     vehicle: dict[str, float],
     timing: Timing,
 ) -> tuple[Applied, ...]:
+    # Every value is checked against its parameter's type before any is written: a need
+    # of 300 for an INT8 is refused with the vehicle untouched, not after the first sets.
+    for finding in failing:
+        assert finding.name is not None and finding.set_to is not None
+        param_type = values[finding.name].param_type
+        try:
+            _as_stored(finding.set_to, param_type)
+        except ValueError as exc:
+            raise ParamCheckFailed(
+                f"cannot set {finding.name} ({param_type_name(param_type)}) to what the "
+                f"mission needs: {exc}; nothing was set or uploaded",
+                failing,
+            ) from None
     applied: list[Applied] = []
     for finding in failing:
         assert finding.name is not None and finding.set_to is not None
         was = vehicle[finding.name]
         try:
-            now = set_param(link, finding.name, finding.set_to, timing)
+            now = set_param(
+                link, finding.name, finding.set_to, timing, current=values[finding.name]
+            )
         except UserError as exc:
             done = "; ".join(f"{a.name} {_number(a.was)} -> {_number(a.now)}" for a in applied)
             kept = f" (already written: {done})" if applied else ""
@@ -523,4 +664,5 @@ def _refusal(failing: Sequence[ParamFinding], outcome: str) -> str:
 
 
 def _number(value: float) -> str:
-    return str(int(value)) if float(value).is_integer() else f"{value:.7g}"
+    # 9 digits: every float32 reads back as itself, so asked and stored never look alike.
+    return str(int(value)) if float(value).is_integer() else f"{value:.9g}"

@@ -13,6 +13,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from mission_planner.errors import UserError
+from mission_planner.limits import (
+    MAX_LINK_ATTEMPTS,
+    MAX_LINK_RETRIES,
+    MAX_LINK_TIMEOUT_S,
+    MAX_LINK_WAIT_S,
+    MIN_LINK_TIMEOUT_S,
+)
 from mission_planner.link.mavlink import (
     DEFAULT_GCS_URL,
     GCS_SYSTEM_ID,
@@ -84,13 +91,20 @@ class Session:
 
     @property
     def timing(self) -> Timing:
-        if self.attempts < 1:
-            raise UserError(f"expected at least 1, found {self.attempts}", field="--attempts")
-        if not self.wait_s >= 0:
-            raise UserError(f"expected seconds >= 0, found {self.wait_s:g}", field="--wait")
+        """The transfer's timing; UserError (bad input, naming the option) for a setting
+        outside its range (docs/limits.md), the same ranges the command line takes."""
+        _within(self.timeout_s, MIN_LINK_TIMEOUT_S, MAX_LINK_TIMEOUT_S, "--timeout", "seconds")
+        _within(self.retries, 0, MAX_LINK_RETRIES, "--retries", "resends")
+        _within(self.attempts, 1, MAX_LINK_ATTEMPTS, "--attempts", "attempts")
+        _within(self.wait_s, 0, MAX_LINK_WAIT_S, "--wait", "seconds")
         return Timing.from_timeout(
             self.timeout_s, retries=self.retries, attempts=self.attempts, ready_wait_s=self.wait_s
         )
+
+
+def _within(value: float, low: float, high: float, option: str, what: str) -> None:
+    if isinstance(value, bool) or not low <= value <= high:  # NaN fails too
+        raise UserError(f"expected {what} from {low:g} to {high:g}, found {value!r}", field=option)
 
 
 def _session(url: str | None, session: Session | None) -> Session:

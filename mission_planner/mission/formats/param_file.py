@@ -2,7 +2,8 @@
 QGroundControl's tab-separated `SYS COMP NAME VALUE TYPE` lines, read.
 
 Names are ArduPilot/PX4 parameter ids: at most 16 characters of A-Z, 0-9 and `_` (the
-MAVLink param_id field). Values are finite numbers. `#` starts a comment.
+MAVLink param_id field). Values are plain decimal numbers (`parse_number`, the rule the
+command line shares). `#` starts a comment.
 """
 
 from __future__ import annotations
@@ -15,10 +16,16 @@ from pathlib import Path
 
 from mission_planner.errors import MissionFileError
 from mission_planner.fileio import read_text_limited, write_text_atomic
+from mission_planner.limits import MAX_NUMBER_CHARS
 
 MAX_PARAM_FILE_BYTES = 4 * 1024 * 1024  # a full ArduPilot dump is about 40 kB
 PARAM_ID_MAX = 16  # MAVLink's param_id is char[16]
 _NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
+# A plain decimal number, ASCII only: what Mission Planner, QGroundControl and MAVProxy
+# write. Python's float() takes more, none of it meant in a parameter file: `4_5` (45),
+# ` 5 `, full-width and Arabic-Indic digits, `nan`, `inf`, `infinity`; hex is not decimal.
+DECIMAL_NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+NUMBER_RULE = "a decimal number such as 12, -3.5 or 1e-3; no _, hex, nan or inf"
 
 
 def check_param_name(name: str) -> str:
@@ -29,6 +36,34 @@ def check_param_name(name: str) -> str:
             f"starting with a letter, found {name!r:.40}"
         )
     return name
+
+
+class NotFinite(ValueError):
+    """A number word or a decimal beyond float64: `nan`, `inf`, `1e999`."""
+
+
+_NON_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
+
+
+def parse_number(text: str) -> float:
+    """`text` as a parameter value, by the one rule of the command line and of parameter
+    files: a plain decimal number (`DECIMAL_NUMBER`), at most `MAX_NUMBER_CHARS` long, finite
+    once read (1e999 is refused, not read as infinity). Whether the vehicle can hold it
+    (a float32, or the parameter's integer type) is checked once the type is known
+    (`link.params`). ValueError (`NotFinite` for nan, inf, 1e999) saying what was found."""
+    if len(text) > MAX_NUMBER_CHARS:
+        raise ValueError(
+            f"not a number: {text[:20]!r}... is {len(text)} characters (at most "
+            f"{MAX_NUMBER_CHARS}; expected {NUMBER_RULE})"
+        )
+    if _NON_FINITE.fullmatch(text):
+        raise NotFinite(f"expected a finite number, found {text!r}")
+    if not DECIMAL_NUMBER.fullmatch(text):
+        raise ValueError(f"not a number: {text!r} (expected {NUMBER_RULE})")
+    value = float(text)
+    if not math.isfinite(value):
+        raise NotFinite(f"expected a finite number, found {text} (beyond 1.8e308)")
+    return value
 
 
 def parse_param_file(text: str, *, source: str = "<params>") -> dict[str, float]:
@@ -53,16 +88,14 @@ def parse_param_file(text: str, *, source: str = "<params>") -> dict[str, float]
             )
         try:
             check_param_name(name)
-            value = float(value_text)
         except ValueError as exc:
-            problem = str(exc) if "parameter name" in str(exc) else f"not a number: {value_text!r}"
-            raise MissionFileError(problem, path=source, field=f"line {number}") from None
-        if not math.isfinite(value):
-            raise MissionFileError(
-                f"{name}: expected a finite number, found {value_text}",
-                path=source,
-                field=f"line {number}",
-            )
+            raise MissionFileError(str(exc), path=source, field=f"line {number}") from None
+        try:
+            value = parse_number(value_text)
+        except NotFinite as exc:
+            raise MissionFileError(f"{name}: {exc}", path=source, field=f"line {number}") from None
+        except ValueError as exc:
+            raise MissionFileError(str(exc), path=source, field=f"line {number}") from None
         if name in values:
             raise MissionFileError(f"{name} is given twice", path=source, field=f"line {number}")
         values[name] = value
@@ -70,7 +103,7 @@ def parse_param_file(text: str, *, source: str = "<params>") -> dict[str, float]
 
 
 def read_param_file(path: str | os.PathLike[str]) -> dict[str, float]:
-    text = read_text_limited(path, max_bytes=MAX_PARAM_FILE_BYTES, what="parameter")
+    text = read_text_limited(path, max_bytes=MAX_PARAM_FILE_BYTES, what="parameters")
     return parse_param_file(text, source=str(path))
 
 
