@@ -4,7 +4,8 @@ vehicle, a seeded lossy relay). Two uploads at once, lossy links, strangers on t
 signing mismatches, refusals naming the item, bad link options, unsendable numbers.
 
 The full lossy-link measurement (50 uploads at 20 %, 10 at 35 %) runs with
-UAVPLAN_LOSSY_FULL=1; the default suite runs a smaller count of the same test."""
+UAVPLAN_LOSSY_FULL=1; the default suite runs a smaller count of the same test. So does
+the one of uploads with their parameter check against the SITL vehicle."""
 
 from __future__ import annotations
 
@@ -33,6 +34,14 @@ from mission_planner.link.mavlink import (
     over_the_wire,
     process_component_id,
 )
+from mission_planner.link.params import (
+    ParamCheckFailed,
+    ParamError,
+    check_params,
+    needs_for,
+    set_params,
+)
+from mission_planner.link.session import Session, connected, upload
 from mission_planner.link.transfer import (
     MissionRefused,
     Timing,
@@ -40,9 +49,13 @@ from mission_planner.link.transfer import (
     upload_mission,
     verify_rules,
 )
+from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import read_mission, write_mission
 from mission_planner.mission.model import Firmware, MavAutopilot, MavType, Mission
+from mission_planner.mission.params import write_mission_params
+from mission_planner.planning.scenario import load_scenario
 
+from handmade import paper_zigzag_m
 from helpers import MISSIONS, ROOT, run_cli
 from peers import (
     LOCALHOST,
@@ -53,6 +66,7 @@ from peers import (
     RecordingLink,
     SitlProcess,
     free_udp_port,
+    sitl_process,
 )
 
 PAPER = MISSIONS / "paper.yaml"
@@ -231,6 +245,87 @@ def test_uploads_and_downloads_outlast_a_lossy_link(
         assert len(got.fence_circles) == len(mission.fence_circles)
     print(f"{drop:.0%} loss: {done} of {uploads} uploads verified; relay {relay.up.stats}")
     assert done >= at_least
+
+
+def _check_rounds(
+    url: str, params: Path, firmware: Firmware, rounds: int, before: dict[str, float]
+) -> list[str]:
+    """`rounds` times: the vehicle's values put back to `before` (PARAM_SETs through the
+    loss), then the upload's parameter check with --apply-params, in a session of its own
+    as an upload opens. Each outcome: "ok", or the exception's class and message."""
+    needs = needs_for(params, firmware)
+    session = Session(url=url, timeout_s=LOSSY_TIMEOUT_S)
+    outcomes = []
+    for _ in range(rounds):
+        try:
+            with connected(session) as link:
+                set_params(link, before, session.timing)
+                checked = check_params(link, needs, session.timing, apply=True)
+        except (ParamCheckFailed, ParamError) as exc:
+            raise AssertionError(f"a refusal that is not true: {exc}") from exc
+        except UserError as exc:
+            assert exc.exit_code == 1, exc  # a link failure, as upload exits with it
+            outcomes.append(f"{type(exc).__name__}: {exc}")
+            continue
+        assert checked.supported and not [f for f in checked.findings if f.name is None]
+        assert {a.name for a in checked.applied} == set(before)
+        outcomes.append("ok")
+    return outcomes
+
+
+# For a 127.0.0.1 round trip through the relay and the SITL vehicle's loop (20 ms at most):
+# a read waits a sixth of it, 50 ms. A late answer on a busy machine reads as one more
+# loss, which the check outlasts as it does the relay's; longer waits only slow the test.
+LOSSY_TIMEOUT_S = 0.3
+
+
+@pytest.mark.slow
+def test_the_parameter_check_outlasts_a_lossy_link_to_the_sitl_vehicle(tmp_path: Path) -> None:
+    """The planner's paper mission and its mission.param against `uavplan sitl` through a
+    lossy link (duplicates and reordering too): the upload's parameter check, with
+    --apply-params, 50 times at 20 % loss each way and 10 times at 35 %, each after the
+    vehicle's values were put back so that it sets them again; then whole uploads.
+
+    The vehicle has every parameter the mission names, so a refusal naming a parameter
+    is a lie: a lost PARAM_VALUE once read as "the vehicle has none of ALT_SLOPE_MIN,
+    GLIDE_SLOPE_MIN ..." (4 of 16 uploads at 35 %). At 20 % every check passes; at 35 % a
+    check may fail, but only as a link failure (exit 1, saying what went unanswered)."""
+    paper = load_scenario(PAPER)
+    mission = build_mission_from(paper, paper_zigzag_m(paper))
+    plan = write_mission(mission, tmp_path / "mission.plan")
+    params = write_mission_params(mission, paper, tmp_path / "mission.param")
+    needs = needs_for(params, Firmware.ARDUPILOT)
+    assert len({name for need in needs for name in need.names}) >= 10  # renames included
+    port = free_udp_port()
+    with sitl_process(PAPER, f"udpin:{LOCALHOST}:{port}", "--boot-s", "0", speedup=50.0):
+        direct = Session(url=f"udpout:{LOCALHOST}:{port}", timeout_s=LOSSY_TIMEOUT_S)
+        with connected(direct) as link:  # what the vehicle holds before: some fail
+            first = check_params(link, needs, direct.timing, ignore=True)
+        before = {f.name: f.vehicle_value for f in first.ignored}
+        assert before and None not in before
+        results: dict[float, list[str]] = {}
+        for drop, rounds in ((0.2, 50), (0.35, 10)):
+            with LossyRelay(port, seed=30 + int(drop * 100), drop=drop) as relay:
+                results[drop] = _check_rounds(relay.url, params, Firmware.ARDUPILOT, rounds, before)  # type: ignore[arg-type]
+                # And whole uploads, the check included, through the same loss.
+                for _ in range(2 if FULL else 1):
+                    session = Session(url=relay.url, timeout_s=LOSSY_TIMEOUT_S)
+                    try:
+                        done = upload(read_mission(plan), session=session, params=params)
+                    except (ParamCheckFailed, ParamError) as exc:
+                        raise AssertionError(f"a refusal that is not true: {exc}") from exc
+                    except UserError as exc:
+                        assert exc.exit_code == 1 and drop > 0.3, exc
+                        results[drop].append(f"upload: {type(exc).__name__}: {exc}")
+                        continue
+                    assert done.report.verified and done.params is not None
+                    results[drop].append("ok")
+            print(f"{drop:.0%} loss: {results[drop].count('ok')} of {len(results[drop])} "
+                  f"passed; relay {relay.up.stats}")  # fmt: skip
+    assert results[0.2] == ["ok"] * len(results[0.2]), results[0.2]
+    failed = [o for o in results[0.35] if o != "ok"]
+    assert len(failed) <= 2, failed  # the link's fault, and rare: each name is asked 6 times
+    assert all("Timeout" in o or "Unanswered" in o for o in failed), failed
 
 
 # ---------------------------------------------------------------------------------------

@@ -11,6 +11,7 @@ import re
 import struct
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,9 +20,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 from pymavlink import mavutil
 
-from flightsim.sitl.param_server import BROADCAST, ParamServer
+from flightsim.sitl.param_server import BROADCAST, ParamServer, Reply, Sender
 from flightsim.sitl.params import INT8, INT16, INT32, REAL32, ParamSpec, VehicleParams
 from mission_planner import cli
+from mission_planner.errors import MissionFileError, UserError
 from mission_planner.link.mavlink import (
     MavlinkLink,
     ParamRequest,
@@ -48,6 +50,7 @@ from mission_planner.link.transfer import TransferError
 from mission_planner.mission.formats import write_mission
 from mission_planner.mission.formats.param_file import (
     format_value,
+    parse_number,
     parse_param_file,
     read_param_file,
     write_param_file,
@@ -640,3 +643,209 @@ def test_upload_to_the_sitl_vehicle_refuses_then_applies_and_uploads(
         downloaded = tmp_path / "back.plan"
         assert uavplan("download", "--out", str(downloaded), *link) == 0
         assert "wrote 5 mission items" in capsys.readouterr().out
+
+
+# ---------------------------------------------------------------------------------------
+# Issue 30: silence is not absence; numbers by one rule; values a type cannot hold.
+
+
+class _Deaf(ParamServer):
+    """The vehicle side with some answers always lost: reads by name of `deaf` names (as
+    a lossy link can lose every one), and with `no_list` every PARAM_REQUEST_LIST."""
+
+    def __init__(self, store: VehicleParams, *, deaf: set[str], no_list: bool = False) -> None:
+        super().__init__(store)
+        self.deaf = deaf
+        self.no_list = no_list
+
+    def handle(self, message: ParamRequest, sender: Sender, now: float) -> list[Reply]:
+        by_name = isinstance(message, ParamRequestRead) and message.index < 0
+        if by_name and message.name in self.deaf:  # type: ignore[union-attr]
+            return []
+        if isinstance(message, ParamRequestList) and self.no_list:
+            return []
+        return super().handle(message, sender, now)
+
+
+@contextmanager
+def _deaf_vehicle(deaf: set[str], *, no_list: bool = False) -> Iterator[PymavlinkVehicle]:
+    store = VehicleParams(specs=TABLE)
+    with PymavlinkVehicle(params=store) as vehicle:
+        # The serving thread looks the server up on each message: this one answers from now.
+        vehicle.param_server = _Deaf(store, deaf=deaf, no_list=no_list)
+        yield vehicle
+
+
+@pytest.mark.slow
+def test_a_name_whose_answers_are_all_lost_is_read_from_the_list_not_called_missing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Every PARAM_VALUE for WP_RADIUS by name lost: it was reported as a parameter the
+    vehicle lacks ("the vehicle has none of ..." in the upload's check). The vehicle's
+    list has it, and the check reads it there."""
+    plan = mission_files(tmp_path, {"AIRSPEED_MAX": 20, "WP_RADIUS": 60})
+    with _deaf_vehicle({"WP_RADIUS", "NOPE"}) as vehicle:
+        link = ("--connect", vehicle.url, *FAST)
+        assert uavplan("params", "get", "WP_RADIUS", "NOPE", *link) == 1
+        captured = capsys.readouterr()
+        assert captured.out == "WP_RADIUS,90\n"  # from the list
+        assert "the vehicle has no parameter NOPE" in captured.err  # not in the list
+        assert uavplan("upload", str(plan), "--apply-params", *link) == 0
+        captured = capsys.readouterr()
+        assert "set WP_RADIUS to 60 on the vehicle (was 90" in captured.err, captured.err
+        assert "has none of" not in captured.err
+        assert vehicle.params is not None and vehicle.params.get("WP_RADIUS") == 60
+
+
+@pytest.mark.slow
+def test_a_name_neither_answered_nor_listed_is_a_link_failure_naming_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """No answer by name and no list either: nothing says the vehicle lacks it, so the
+    refusal says what is known, exit 1, and nothing is uploaded."""
+    plan = mission_files(tmp_path, {"AIRSPEED_MAX": 20, "WP_RADIUS": 60})
+    with _deaf_vehicle({"WP_RADIUS"}, no_list=True) as vehicle:
+        link = ("--connect", vehicle.url, *FAST)
+        assert uavplan("params", "get", "WP_RADIUS", *link) == 1
+        err = capsys.readouterr().err
+        assert "no answer for WP_RADIUS after 6 requests by name" in err, err
+        assert "no answer to PARAM_REQUEST_LIST after 6 requests" in err
+        assert "the vehicle has no parameter" not in err
+        assert uavplan("upload", str(plan), "--apply-params", *link) == 1
+        err = capsys.readouterr().err
+        assert "no answer for WP_RADIUS after 6 requests" in err and "has none of" not in err
+        assert vehicle.server.uploads_completed == 0
+        assert vehicle.param_server is not None and vehicle.param_server.sets == 0
+
+
+def test_numbers_follow_one_rule_on_the_command_line_and_in_files(tmp_path: Path) -> None:
+    good = {"12": 12.0, "-3.5": -3.5, "+7": 7.0, ".5": 0.5, "5.": 5.0, "1e-3": 0.001,
+            "-1E3": -1000.0, "4294967295": 4294967295.0}  # fmt: skip
+    for text, value in good.items():
+        assert parse_number(text) == value
+        assert parse_param_file(f"A,{text}\n") == {"A": value}
+    bad = ["4_5", "0x10", "nan", "-inf", "Infinity", "1e999", " 5", "5 ", "١٢", "５", "1e",
+           "e5", "", "1,5", "--5", "1" * 65]  # fmt: skip
+    for text in bad:
+        with pytest.raises(ValueError):
+            parse_number(text)
+    with pytest.raises(MissionFileError, match=r"line 2: not a number: '4_5'"):
+        parse_param_file("A,1\nB,4_5\n", source="x.param")
+    with pytest.raises(MissionFileError, match=r"line 1: A: expected a finite number"):
+        parse_param_file("A,1e999\n", source="x.param")
+
+
+@pytest.mark.parametrize(
+    ("value", "problem"),
+    [
+        ("4_5", "not a number: '4_5'"),
+        ("0x2d", "not a number: '0x2d'"),
+        ("nan", "expected a finite number"),
+        ("1e999", "expected a finite number"),
+        ("١٢", "not a number"),
+    ],
+)
+def test_a_value_outside_the_number_rule_is_exit_2(
+    value: str, problem: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    nobody = f"udpout:{LOCALHOST}:{free_udp_port()}"  # no vehicle: reaching it would be exit 1
+    with pytest.raises(SystemExit) as exited:
+        uavplan("params", "set", "AIRSPEED_MAX", value, "--connect", nobody)
+    assert exited.value.code == 2
+    assert problem in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("flags", "named"),
+    [
+        (("--timeout", "1e-300"), "--timeout"),
+        (("--timeout", "0.05"), "--timeout"),
+        (("--timeout", "61"), "--timeout"),
+        (("--timeout", "1_0"), "--timeout"),
+        (("--wait", "1e300"), "--wait"),
+        (("--wait", "3601"), "--wait"),
+        (("--wait", "nan"), "--wait"),
+        (("--retries", "101"), "--retries"),
+        (("--attempts", "0"), "--attempts"),
+        (("--attempts", "101"), "--attempts"),
+    ],
+)
+@pytest.mark.parametrize("command", [("params", "get", "AIRSPEED_MAX"), ("clear",)])
+def test_link_options_out_of_range_are_exit_2_naming_the_option(
+    command: tuple[str, ...],
+    flags: tuple[str, str],
+    named: str,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    nobody = f"udpout:{LOCALHOST}:{free_udp_port()}"
+    with pytest.raises(SystemExit) as exited:
+        uavplan(*command, *flags, "--connect", nobody)
+    assert exited.value.code == 2
+    assert f"argument {named}" in capsys.readouterr().err
+
+
+def test_the_api_holds_the_same_ranges() -> None:
+    for bad in (
+        Session(timeout_s=1e-300),
+        Session(timeout_s=float("nan")),
+        Session(wait_s=1e300),
+        Session(retries=101),
+        Session(attempts=0),
+    ):
+        with pytest.raises(UserError, match="expected") as caught:
+            bad.timing  # noqa: B018
+        assert caught.value.exit_code == 2 and caught.value.field is not None
+    assert Session(timeout_s=0.1, wait_s=3600, retries=100, attempts=100).timing.retries == 100
+
+
+@pytest.mark.slow
+def test_a_negative_or_unrepresentable_value_and_what_the_vehicle_stores(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    store = LimitedParams(specs=TABLE, limits={"EXTRA_01": (-1e6, 1e6)})
+    with PymavlinkVehicle(params=store) as vehicle:
+        link = ("--connect", vehicle.url, *FAST)
+        # A negative number in exponent form is a value, not an option.
+        assert uavplan("params", "set", "ROLL_LIMIT_DEG", "-1e3", *link) == 0
+        assert store.get("ROLL_LIMIT_DEG") == -1000.0
+        capsys.readouterr()
+        assert vehicle.param_server is not None
+        sets = vehicle.param_server.sets
+        # Below float32's smallest normal: the vehicle would store 0 (or a subnormal).
+        for tiny in ("1e-50", "1e-40", "-1e-39"):
+            assert uavplan("params", "set", "ROLL_LIMIT_DEG", tiny, *link) == 2
+            err = capsys.readouterr().err
+            assert "ROLL_LIMIT_DEG (REAL32)" in err and "below what a float32 holds" in err
+        assert uavplan("params", "set", "ROLL_LIMIT_DEG", "1e39", *link) == 2
+        assert "expected a float32" in capsys.readouterr().err
+        assert vehicle.param_server.sets == sets and store.get("ROLL_LIMIT_DEG") == -1000.0
+        assert uavplan("params", "set", "ROLL_LIMIT_DEG", "0", *link) == 0  # 0 itself is fine
+        # Stored otherwise than asked: asked and stored both named, exit 1.
+        assert uavplan("params", "set", "EXTRA_01", "2e6", *link) == 1
+        assert "did not store EXTRA_01 = 2000000: it holds 1000000" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_values_an_integer_parameter_cannot_hold_are_refused_before_any_is_written(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    store = VehicleParams(specs=TABLE)
+    with PymavlinkVehicle(params=store) as vehicle:
+        link = ("--connect", vehicle.url, *FAST)
+        assert vehicle.param_server is not None
+        for value in ("300", "2.5", "-129"):  # THR_MAX is an INT8
+            path = tmp_path / f"thr{value}.param"
+            path.write_text(f"AIRSPEED_MAX,30\nTHR_MAX,{value}\n")
+            assert uavplan("params", "set", "--file", str(path), *link) == 2
+            err = capsys.readouterr().err
+            assert f"{path}: THR_MAX (INT8): expected a whole number in -128..127" in err, err
+            assert "nothing was set" in err
+        # The upload's --apply-params: AIRSPEED_MAX would be settable, FENCE_ENABLE (INT8)
+        # cannot be 300; neither is written, and nothing is uploaded.
+        plan = mission_files(tmp_path, {"AIRSPEED_MAX": 30, "FENCE_ENABLE": 300})
+        assert uavplan("upload", str(plan), "--apply-params", *link) == 1
+        err = capsys.readouterr().err
+        assert "cannot set FENCE_ENABLE (INT8)" in err and "-128..127, found 300" in err, err
+        assert "nothing was set or uploaded" in err
+        assert vehicle.param_server.sets == 0 and vehicle.server.uploads_completed == 0
+        assert store.get("AIRSPEED_MAX") == 22 and store.get("THR_MAX") == 100

@@ -224,6 +224,10 @@ def _settle(
     )
     try:
         listed = {value.name: value for value in _read_list(link, timing).values()}
+    except NoParamProtocol as exc:
+        # It answered by name: it has the protocol, and lost (or ignored) the list.
+        why = f"no answer to PARAM_REQUEST_LIST after {timing.retries + 1} requests"
+        raise ParamUnanswered(names, sent, timing, why=why) from exc
     except TransferTimeout as exc:
         raise ParamUnanswered(names, sent, timing, why=str(exc)) from exc
     absent = []
