@@ -8,16 +8,16 @@ answers, so it waits `timeout_s`. A read by name is sent again up to `retries` t
 set, and a read of the list by index, up to `(retries + 1) * attempts` times in all (an
 item's requests over a transfer's attempts), since on a lossy link that is what it takes.
 
-ArduPilot (GCS_Param.cpp: `AP_Param::find` finds nothing, so nothing is queued) and PX4
-before 1.16 answer nothing to a read or set of a name they lack; MAVSDK's ParamServer
+ArduPilot (GCS_Param.cpp: `AP_Param::find` finds nothing, so nothing is queued) and older
+PX4 releases answer nothing to a read or set of a name they lack; MAVSDK's ParamServer
 neither. So silence is either a missing parameter or a lost answer, and only the
 vehicle's whole list tells them apart: a name unanswered by name is looked for there
 (`_settle`), and "the vehicle has no parameter X" is said only when the complete list
-lacks it; a list that cannot be read either is `ParamUnanswered`, a link failure. (PX4
-now answers such a read with PARAM_ERROR, DOES_NOT_EXIST; the list settles it the same
-way.) What tells silence from a vehicle with no parameter protocol is a read by index 0
-sent alongside: any vehicle with parameters has a first one. Silence to that as well
-raises `NoParamProtocol`.
+lacks it; a list that cannot be read either is `ParamUnanswered`, a link failure. (PX4's
+current mavlink_parameters.cpp answers with PARAM_ERROR, DOES_NOT_EXIST, which is not read
+here yet; the list settles it the same way.) What tells silence from a vehicle with no
+parameter protocol is a read by index 0 sent alongside: any vehicle with parameters has a
+first one. Silence to that as well raises `NoParamProtocol`.
 """
 
 from __future__ import annotations
@@ -556,12 +556,14 @@ def check_params(
 ) -> ParamCheck:
     """Read every name of every need from the vehicle and check each need.
 
-    Names are read by name, all of them at once (`read_values`): a mission states about
+    Names are read by name, all of them at once (`_read_by_name`): a mission states about
     ten, and the alternatives a firmware has for one need cost nothing more when the
     vehicle has the first. The full list is never faster: ArduPlane has over a thousand
     parameters and streams them at most five per loop at 30 % of the link, about half a
-    minute on a 57600-baud radio, against a round trip or two here. Only the names the
-    vehicle lacks cost a wait, `(retries + 1) * item_timeout_s` once for all of them.
+    minute on a 57600-baud radio, against a round trip or two here. So the list is read
+    only for a need none of whose names answered (`_settle`: lacking or lost?), after
+    `(retries + 1) * item_timeout_s`; a list that cannot be read raises `ParamUnanswered`
+    (a link failure) rather than calling the need's parameter missing.
 
     A need that is not met raises `ParamCheckFailed` naming each parameter, the vehicle's
     value and the need, unless `apply` (set each to the finding's `set_to` under the
