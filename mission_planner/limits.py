@@ -60,28 +60,86 @@ def _admits(annotation: Any, kind: type) -> bool:
     return True  # a type we do not know: leave it to pydantic
 
 
-def _stray(value: Any, *, bools: bool, where: str = "") -> str | None:
-    """The first bool (when refused) or too large an integer in `value` (lists looked
-    into, mappings left to their models), as `where: problem`."""
+def _stray(value: Any, *, bools: bool, strings: bool = True, where: str = "") -> str | None:
+    """The first bool (when refused), string (when refused: "12" is text, not a number)
+    or too large an integer in `value` (lists looked into, mappings left to their models),
+    as `where: problem`."""
     if isinstance(value, bool):
         return None if bools else f"{where}expected a number, found {str(value).lower()}"
     if isinstance(value, int) and abs(value) > MAX_INTEGER:
         return f"{where}integer out of range (at most {MAX_INTEGER:.3g} in size)"
+    if isinstance(value, str) and not strings:
+        return f"{where}expected a number, found the string {value!r:.40}{_text_hint(value)}"
     if isinstance(value, list | tuple):
         for index, entry in enumerate(value):
-            found = _stray(entry, bools=bools, where=f"[{index}]: ")
+            found = _stray(entry, bools=bools, strings=strings, where=f"[{index}]: ")
             if found is not None:
                 return f"{where.removesuffix(': ')}{found}" if where else found
     return None
 
 
+def _text_hint(text: str) -> str:
+    try:
+        float(text)
+    except ValueError:
+        return ""
+    if "e" in text.lower():  # YAML 1.1 reads 1e3 (no dot, no sign) as text
+        return " (a number in quotes is text; in YAML write 1e3 as 1.0e+3)"
+    return " (a number in quotes is text)"
+
+
+def _takes_numbers(annotation: Any) -> bool:
+    """Whether a field annotated `annotation` takes an int or a float (a bool is not one)."""
+    if annotation is bool:
+        return False
+    if isinstance(annotation, type):
+        return issubclass(annotation, int | float) and not issubclass(annotation, bool | Enum)
+    origin = typing.get_origin(annotation)
+    if origin is Literal:
+        return any(type(value) in (int, float) for value in typing.get_args(annotation))
+    if origin is typing.Annotated:
+        return _takes_numbers(typing.get_args(annotation)[0])
+    if origin in (typing.Union, types.UnionType, tuple, list):
+        return any(_takes_numbers(arg) for arg in typing.get_args(annotation) if arg is not ...)
+    return False
+
+
+def _text_allowed(annotation: Any) -> bool:
+    """A string is refused only where a number is expected and text is not."""
+    return _admits(annotation, str) or not _takes_numbers(annotation)
+
+
+def _dict_values(annotation: Any) -> Any:
+    """The value type of a `dict[K, V]` annotation (or of one in a union), else None."""
+    if typing.get_origin(annotation) is dict:
+        return typing.get_args(annotation)[1] if typing.get_args(annotation) else None
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        for arg in typing.get_args(annotation):
+            found = _dict_values(arg)
+            if found is not None:
+                return found
+    return None
+
+
 def numbers_are_numbers(cls: type[BaseModel], value: Any, info: ValidationInfo) -> Any:
-    """A before-validator: refuse a bool where the field takes none, and an integer
-    beyond MAX_INTEGER."""
+    """A before-validator: refuse a bool where the field takes none, a string where it
+    takes no text (pydantic's lax mode reads "12" as 12.0), and an integer beyond
+    MAX_INTEGER; in a mapping of numbers (`dict[str, float]`), each value so too."""
     if info.field_name is None:
         return value
     annotation = cls.model_fields[info.field_name].annotation
-    problem = _stray(value, bools=_admits(annotation, bool))
+    problem = _stray(value, bools=_admits(annotation, bool), strings=_admits(annotation, str))
+    values = _dict_values(annotation)
+    if problem is None and values is not None and isinstance(value, dict):
+        for key, entry in value.items():
+            problem = _stray(
+                entry,
+                bools=_admits(values, bool),
+                strings=_text_allowed(values),
+                where=f"[{key!r:.40}]: ",
+            )
+            if problem is not None:
+                break
     if problem is not None:
         raise ValueError(problem)
     return value
@@ -104,3 +162,32 @@ class TaggedModel(BaseModel):
     `_numbers = field_validator("radius_m", mode="before")(classmethod(numbers_are_numbers))`."""
 
     model_config = _CONFIG
+
+
+# Work bounds (#30). Each stage samples lengths, areas and counts that come from the input:
+# these keep every accepted input's work, and so its time and memory, bounded
+# (docs/limits.md, "Work bounds"); where each number comes from is said beside it.
+MAX_LOITER_RADIUS_M = 32_767.0  # ArduPlane's WP_LOITER_RAD range (an int16, m)
+# R_min = V^2 / (g tan bank): the default loiter (1.2 R_min) within MAX_LOITER_RADIUS_M.
+MAX_TURN_RADIUS_M = 25_000.0
+MAX_TAKEOFF_HEIGHT_M = 10_000.0  # above home; a climb from a runway, not to orbit
+# The climb's horizontal length (height / tan(climb)): within the flight's range, where
+# `validate` can fly it; at 4 deg it reaches 3,500 m.
+MAX_CLIMB_OUT_M = MAX_FLIGHT_RANGE_M
+MAX_APPROACH_DISTANCE_M = 20_000.0  # a 3 deg glide from 1,000 m is 19 km
+MAX_APPROACH_HEIGHT_M = MAX_TAKEOFF_HEIGHT_M
+# ArduPlane keeps a NAV_WAYPOINT's acceptance radius in one byte (AP_Mission clips it to
+# 255 m); PX4's NAV_ACC_RAD goes to 200 m.
+MAX_ACCEPTANCE_RADIUS_M = 255.0
+MAX_PEAKS = 100  # every terrain height sums them: Zheng's terrain has a handful
+MAX_THREATS = MAX_FENCE_ITEMS  # each is exported as a fence circle
+# The optimiser's evaluations (NP x (generations + 1), or max_evaluations): the paper's
+# run takes 12,060 (a second here); this is 800 times that, some 20 minutes.
+MAX_PLAN_EVALUATIONS = 10_000_000
+MIN_POPULATION = 5  # DE's mutation draws four others than the target
+MAX_POPULATION = 10_000
+MAX_GENERATIONS = 100_000
+MAX_EARLY_TURNS = 200  # the take-off check's early turns along one climb, at most
+MAX_SEEDS = 1_000  # `uavplan compare --seeds`
+MAX_WIND_SPEED_M_S = 40.0  # 78 kt: a storm; JSBSim's c172p cruises at 55 m/s
+MAX_TURBULENCE_SEED = 2**31 - 1  # JSBSim's turbulence generator takes an int

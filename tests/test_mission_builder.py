@@ -304,7 +304,7 @@ def test_bad_mission_section_names_file_and_field(
         ({"waypoints_enu_m": [[0, 0, 0]]}, "waypoints_enu_m: Tuple should have at least 2 items"),
         (
             {"waypoints_enu_m": [[0, 0, 0], [1, "x", 2]]},
-            "waypoints_enu_m[1][1]: Input should be a valid number",
+            "waypoints_enu_m: [1][1]: expected a number, found the string 'x'",
         ),
         ({"scenario_spec": None}, "scenario_spec: required key is missing"),
     ],

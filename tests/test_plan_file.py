@@ -38,7 +38,7 @@ def test_a_written_plan_reads_back_equal(tmp_path: Path, document: dict[str, Any
     ("change", "problem"),
     [
         ({"format_version": 2}, "format_version: format_version 2 is not one this uavplan reads"),
-        ({"cost": "cheap"}, "cost: Input should be a valid number"),
+        ({"cost": "cheap"}, "cost: expected a number, found the string 'cheap'"),
         ({"waypoints_enu_m": [[0, 0, 0], [1e9, 0, 0]]}, "point 1 (1e+09, 0, 0) m is outside"),
         ({"waypoints_enu_m": [[0, 0, 0], [0, 0, 2e5]]}, "outside the local frame"),
         ({"colour": "red"}, "colour: unknown key"),

@@ -71,7 +71,7 @@ BAD_FIELDS = [
     ("planner.algorithm", "pso", "planner.algorithm", "'lshade' or 'lcde'"),
     ("planner.CR", 1.5, "planner.CR", "less than or equal to 1"),
     ("vehicle.max_bank_deg", -10, "vehicle.max_bank_deg", "greater than or equal to 0.01"),
-    ("vehicle.cruise_speed_m_s", "fast", "vehicle.cruise_speed_m_s", "valid number"),
+    ("vehicle.cruise_speed_m_s", "fast", "vehicle.cruise_speed_m_s", "expected a number"),
     ("threats.1.radius", 0, "threats[1].radius", "greater than 0"),
     ("threats.0.centre", [1, 2], "threats[0].centre", "unknown field"),
     ("start", [0, 0], "start[2]", "missing"),

@@ -8,8 +8,10 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
+from mission_planner.cli.plan import whole_number
 from mission_planner.errors import UserError
 from mission_planner.fileio import write_json_atomic, write_text_atomic
+from mission_planner.limits import MAX_GENERATIONS, MAX_INTEGER, MAX_PLAN_EVALUATIONS, MAX_SEEDS
 from mission_planner.planning.scenario import load_scenario
 from mission_planner.study.execution import add_execution_options, execution_from, open_executor
 from mission_planner.study.experiments import (
@@ -35,12 +37,26 @@ def register(sub: Any) -> None:
         help=f"comma-separated, from {', '.join(ALGORITHMS)} (default: {','.join(COMPARED)}); "
         "default is the default planner",
     )
-    p.add_argument("--seeds", type=int, default=30, help="number of seeds (default: 30)")
-    p.add_argument("--first-seed", type=int, default=1, help="seeds run from this one (default 1)")
-    p.add_argument("--generations", type=int, help="generations per run (default: the scenario's)")
+    p.add_argument(
+        "--seeds",
+        type=whole_number(1, MAX_SEEDS),
+        default=30,
+        help="number of seeds (default: 30)",
+    )
+    p.add_argument(
+        "--first-seed",
+        type=whole_number(0, MAX_INTEGER - MAX_SEEDS),
+        default=1,
+        help="seeds run from this one (default 1)",
+    )
+    p.add_argument(
+        "--generations",
+        type=whole_number(1, MAX_GENERATIONS),
+        help="generations per run (default: the scenario's)",
+    )
     p.add_argument(
         "--budget-evaluations",
-        type=int,
+        type=whole_number(1, MAX_PLAN_EVALUATIONS),
         help="stop each run at this many evaluations instead (the fair comparison)",
     )
     add_execution_options(p, what="runs")
@@ -82,6 +98,13 @@ def run(args: argparse.Namespace) -> int:
         generations=args.generations or scenario.planner.generations,
         evaluations=args.budget_evaluations,
     )
+    if budget.evaluations is None and population * (budget.generations + 1) > MAX_PLAN_EVALUATIONS:
+        raise UserError(
+            f"population {population} x (generations {budget.generations} + 1) is more than "
+            f"the {MAX_PLAN_EVALUATIONS:,} evaluations a run may take",
+            path="command line",
+            field="--generations",
+        )
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     total = len(algorithms) * len(seeds)
     # Connected (or started) before the bar, which the Dask dashboard line would break.

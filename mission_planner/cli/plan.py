@@ -10,6 +10,13 @@ from typing import Any
 from pydantic import ValidationError
 
 from mission_planner.errors import ScenarioError
+from mission_planner.limits import (
+    MAX_GENERATIONS,
+    MAX_INTEGER,
+    MAX_PLAN_EVALUATIONS,
+    MAX_POPULATION,
+    MIN_POPULATION,
+)
 from mission_planner.mission.builder import write_plan_outputs
 from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.path.ending import Ending, failsafe_summary
@@ -37,12 +44,61 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
+def whole_number(low: int, high: int) -> Any:
+    """An argparse type: an integer from `low` to `high` (docs/limits.md); anything else
+    is argparse's own one-line error naming the option, exit 2."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected a whole number, found {text!r:.40}"
+            ) from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"expected {low:,} to {high:,}, found {text!r:.40}")
+        return value
+
+    parse.__name__ = f"a whole number {low}..{high}"
+    return parse
+
+
+def number(low: float, high: float) -> Any:
+    """An argparse type: a finite number from `low` to `high`."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, found {text!r:.40}") from None
+        if not low <= value <= high:  # NaN fails too
+            raise argparse.ArgumentTypeError(f"expected {low:g} to {high:g}, found {text!r:.40}")
+        return value
+
+    parse.__name__ = f"a number {low:g}..{high:g}"
+    return parse
+
+
 def add_planner_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--algorithm", choices=ALGORITHMS, help="de or cde (chaotic DE)")
-    p.add_argument("--seed", type=int, help="random seed (same seed, same result)")
-    p.add_argument("--generations", type=int, help="number of generations (Tmax)")
-    p.add_argument("--population", type=int, help="population size (NP)")
-    p.add_argument("--max-evaluations", type=int, help="stop at this evaluation budget")
+    p.add_argument(
+        "--seed", type=whole_number(0, MAX_INTEGER), help="random seed (same seed, same result)"
+    )
+    p.add_argument(
+        "--generations",
+        type=whole_number(1, MAX_GENERATIONS),
+        help="number of generations (Tmax)",
+    )
+    p.add_argument(
+        "--population",
+        type=whole_number(MIN_POPULATION, MAX_POPULATION),
+        help="population size (NP)",
+    )
+    p.add_argument(
+        "--max-evaluations",
+        type=whole_number(1, MAX_PLAN_EVALUATIONS),
+        help="stop at this evaluation budget",
+    )
 
 
 def overrides_from(args: argparse.Namespace) -> dict[str, Any]:

@@ -7,13 +7,16 @@ threat, went below the minimum height above terrain or did not complete, 2 for b
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from contextlib import ExitStack
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from mission_planner.cli.plan import number, whole_number
 from mission_planner.errors import MissionFileError, UserError
+from mission_planner.limits import MAX_TURBULENCE_SEED, MAX_WIND_SPEED_M_S
 from mission_planner.mission.formats import read_mission
 from mission_planner.mission.plan_file import PlanDocument, read_plan_json
 from mission_planner.planning.scenario import Scenario, load_scenario
@@ -66,7 +69,7 @@ def register(subparsers: Any) -> None:
 def add_monte_carlo_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--monte-carlo",
-        type=int,
+        type=whole_number(1, MAX_FLIGHTS),
         metavar="N",
         help=f"also fly N (1 to {MAX_FLIGHTS}) flights with wind, turbulence and initial "
         "conditions drawn from the scenario's simulation.monte_carlo ranges",
@@ -105,16 +108,33 @@ def monte_carlo_options(args: argparse.Namespace) -> MonteCarloOptions | None:
 
 
 def add_simulation_options(parser: argparse.ArgumentParser, *, seed_flag: str = "--seed") -> None:
-    parser.add_argument("--wind-speed", type=float, metavar="M_S", help="steady wind, m/s")
     parser.add_argument(
-        "--wind-kt", type=float, metavar="KNOTS", help="steady wind in knots (instead of m/s)"
+        "--wind-speed",
+        type=number(0, MAX_WIND_SPEED_M_S),
+        metavar="M_S",
+        help="steady wind, m/s",
     )
     parser.add_argument(
-        "--wind-from", type=float, metavar="DEG", help="direction the wind blows from, degrees"
+        "--wind-kt",
+        type=number(0, math.floor(MAX_WIND_SPEED_M_S / KNOT * 10) / 10),
+        metavar="KNOTS",
+        help="steady wind in knots (instead of m/s)",
+    )
+    parser.add_argument(
+        "--wind-from",
+        type=number(0, 359.999),
+        metavar="DEG",
+        help="direction the wind blows from, degrees",
     )
     parser.add_argument("--turbulence", choices=["none", "light", "moderate", "severe"])
     parser.add_argument("--turbulence-model", choices=["milspec", "tustin"])
-    parser.add_argument(seed_flag, dest="sim_seed", type=int, metavar="N", help="turbulence seed")
+    parser.add_argument(
+        seed_flag,
+        dest="sim_seed",
+        type=whole_number(0, MAX_TURBULENCE_SEED),
+        metavar="N",
+        help="turbulence seed",
+    )
 
 
 def simulation_spec_from(args: argparse.Namespace, scenario: Scenario) -> SimulationSpec:

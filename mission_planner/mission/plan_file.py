@@ -160,7 +160,7 @@ class PlanDocument(_Doc):
     waypoints_enu_m: Annotated[tuple[Point3, ...], Field(min_length=2)]
     waypoints_geo: tuple[Point3, ...] = ()
     threats_enu_m: tuple[ThreatRecord, ...] = ()
-    vehicle: dict[str, Any] = Field(default_factory=dict)
+    vehicle: dict[str, float] = Field(default_factory=dict)  # the scenario's, and R_min
     frame: FrameRecord | None = None
     wall_time_s: NonNegative = 0.0
     scenario_spec: Scenario

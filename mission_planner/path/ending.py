@@ -14,6 +14,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mission_planner.errors import ScenarioError
+from mission_planner.limits import MAX_TERRAIN_SAMPLES
 from mission_planner.path.fillet import as_polyline
 from mission_planner.path.flyable import (
     CheckEntry,
@@ -175,13 +177,43 @@ def loiter_radius_m(scenario: Scenario, turn_radius_m: float | None = None) -> f
     return float(round(chosen or LOITER_RADIUS_FACTOR * radius))
 
 
+def _ring_sides(radius_m: float, step_m: float) -> int:
+    return max(36, math.ceil(2 * math.pi * radius_m / step_m))
+
+
 def _ring(center: tuple[float, float], radius_m: float, step_m: float) -> FloatArray:
     """A closed polygon (K + 1, 2) around the circle (its vertices at R / cos(pi / K)), so
     that keeping it clear keeps the circle clear; sides at most `step_m`."""
-    count = max(36, math.ceil(2 * math.pi * radius_m / step_m))
+    count = _ring_sides(radius_m, step_m)
     angle = np.linspace(0.0, 2 * math.pi, count + 1)
     r = radius_m / math.cos(math.pi / count)
     return np.column_stack((center[0] + r * np.cos(angle), center[1] + r * np.sin(angle)))
+
+
+def _annulus_radii(radius_m: float, outer_m: float, step_m: float) -> FloatArray:
+    """The annulus from the exported circle out to the flown one, as rings at most a
+    terrain step apart."""
+    return np.linspace(radius_m, outer_m, max(2, math.ceil((outer_m - radius_m) / step_m) + 1))
+
+
+def annulus_samples(radius_m: float, outer_m: float, step_m: float) -> int:
+    """The terrain heights `circle_at` samples over one annulus (an upper bound)."""
+    rings = len(_annulus_radii(radius_m, outer_m, step_m))
+    return rings * (_ring_sides(max(radius_m, outer_m), step_m) + 1)
+
+
+def _refuse_annulus(
+    scenario: Scenario, radius_m: float, outer_m: float, step_m: float, circles: int
+) -> ScenarioError:
+    samples = circles * annulus_samples(radius_m, outer_m, step_m)
+    return ScenarioError(
+        f"the final loiter of {radius_m:.0f} m, flown at {outer_m:.0f} m, checked over "
+        f"terrain sampled every {step_m:.3g} m ({circles} placement(s)) would take "
+        f"{samples:.3g} heights, more than the {MAX_TERRAIN_SAMPLES:.3g} allowed: a smaller "
+        "radius, or coarser terrain",
+        path=scenario.source or "<scenario>",
+        field="mission.end.radius_m",
+    )
 
 
 def circle_at(
@@ -196,7 +228,9 @@ def circle_at(
     """The circle with its clearances from every threat, every zone in whose band its
     altitude is and from the ground (`terrain`: the scenario's, when the caller already
     built it), over the annulus from `radius_m` to the radius it is flown at
-    (`loiter_radii`, at `airspeed_eas_m_s`)."""
+    (`loiter_radii`, at `airspeed_eas_m_s`). The rings are measured one at a time, so
+    memory holds one ring; a ScenarioError when they would take more than
+    MAX_TERRAIN_SAMPLES heights."""
     flown = loiter_radii(scenario, radius_m, altitude_m, airspeed_eas_m_s=airspeed_eas_m_s)
     outer = max(radius_m, flown.flown_m)
     centers, radii = threats_m(scenario)
@@ -204,17 +238,17 @@ def circle_at(
     clearance = np.hypot(centers[:, 0] - cx, centers[:, 1] - cy) - outer - radii
     terrain = terrain or Terrain.of(scenario)
     step = terrain_sample_spacing_m(terrain)
-    # The annulus as rings at most a terrain step apart, from the exported circle out.
-    rings = [
-        _ring((cx, cy), float(r), step)
-        for r in np.linspace(radius_m, outer, max(2, math.ceil((outer - radius_m) / step) + 1))
-    ]
-    ground = max(float(np.max(terrain(ring[:, 0], ring[:, 1]))) for ring in rings)
-    zones = [
-        min(polyline_zone_clearance_m(np.column_stack((ring, np.full(len(ring), altitude_m))), zone)
-            for ring in rings)
-        for zone in scenario_zones(scenario)
-    ]  # fmt: skip
+    if annulus_samples(radius_m, outer, step) > MAX_TERRAIN_SAMPLES:
+        raise _refuse_annulus(scenario, radius_m, outer, step, 1)
+    local_zones = scenario_zones(scenario)
+    ground = -math.inf
+    zones = [math.inf] * len(local_zones)
+    for r in _annulus_radii(radius_m, outer, step):
+        ring = _ring((cx, cy), float(r), step)
+        ground = max(ground, float(np.max(terrain(ring[:, 0], ring[:, 1]))))
+        flat = np.column_stack((ring, np.full(len(ring), altitude_m)))
+        for k, zone in enumerate(local_zones):
+            zones[k] = min(zones[k], polyline_zone_clearance_m(flat, zone))
     return Circle(
         center_m=(float(cx), float(cy)),
         radius_m=radius_m,
@@ -258,6 +292,12 @@ def place_loiter(
     dx, dy = gx - float(p[-2, 0]), gy - float(p[-2, 1])
     heading = math.atan2(dy, dx) if math.hypot(dx, dy) > 0 else 0.0
     ideal = heading - math.pi / 2 if clockwise else heading + math.pi / 2
+    # Up to every placement and the goal's own circle: the work is known before any is made.
+    outer = max(radius, loiter_radii(scenario, radius, gz, airspeed_eas_m_s=eas).flown_m)
+    step = terrain_sample_spacing_m(terrain)
+    circles = PLACEMENT_DIRECTIONS + 1
+    if circles * annulus_samples(radius, outer, step) > MAX_TERRAIN_SAMPLES:
+        raise _refuse_annulus(scenario, radius, outer, step, circles)
     candidates: list[tuple[float, Circle]] = []
     for k in range(PLACEMENT_DIRECTIONS):
         angle = ideal + 2 * math.pi * k / PLACEMENT_DIRECTIONS

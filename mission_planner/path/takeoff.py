@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mission_planner.errors import ScenarioError
+from mission_planner.limits import MAX_EARLY_TURNS, MAX_TERRAIN_SAMPLES
 from mission_planner.path.fillet import as_polyline
 from mission_planner.path.flyable import (
     CheckEntry,
@@ -300,10 +301,53 @@ def _agl_min(st: _Setting, points: FloatArray) -> float:
     return float(np.min(points[:, 2] - st.terrain(points[:, 0], points[:, 1])))
 
 
+def _samples_per_track(st: _Setting) -> int:
+    """An upper bound on the samples of one track `_measure` flies: the climb (its length
+    L), a turn of R_min (a full circle at most, after flying on up to 2 R_min) and the
+    straight to the first waypoint (at most L + D, D from home to it)."""
+    length = st.height_m / math.tan(math.radians(st.climb_deg))
+    far = float(np.hypot(*(st.first[:2] - st.home[:2])))
+    return math.ceil((2 * length + far + (2 * math.pi + 2) * st.radius_m) / st.spacing_m) + 8
+
+
+def _stations(st: _Setting, co: ClimbOut) -> FloatArray:
+    """Where the early turns start along the climb: every EARLY_TURN_STEP x R_min, and
+    no more than MAX_EARLY_TURNS of them (a climb of 50 km by a vehicle that turns on 1 m
+    would be 100,000 turns): then evenly, MAX_EARLY_TURNS along the climb."""
+    step = max(EARLY_TURN_STEP * st.radius_m, co.takeoff_length_m / MAX_EARLY_TURNS)
+    return np.arange(0.0, co.takeoff_length_m, step)
+
+
+def _measure_cost(st: _Setting, *, early_turns: bool) -> int:
+    """An upper bound on the terrain heights one `_measure` samples."""
+    tracks = 1
+    if early_turns:  # three climbs, and up to two turns from each station and the end
+        length = st.height_m / math.tan(math.radians(st.climb_deg))
+        step = max(EARLY_TURN_STEP * st.radius_m, length / MAX_EARLY_TURNS)
+        tracks = 3 + 2 * (math.ceil(length / step) + 1)
+    return tracks * _samples_per_track(st)
+
+
+def _refuse_work(st: _Setting, samples: float, what: str) -> ScenarioError:
+    return ScenarioError(
+        f"{what} would sample the terrain at {samples:.3g} points (every "
+        f"{st.spacing_m:.3g} m along the climb, the turns and the way to the start, "
+        f"{st.height_m / math.tan(math.radians(st.climb_deg)) / 1000:.3g} km of climb), "
+        f"more than the {MAX_TERRAIN_SAMPLES:.3g} allowed: a shorter climb-out, a start "
+        "nearer home, or coarser terrain",
+        path=st.scenario.source or "<scenario>",
+        field="mission.takeoff",
+    )
+
+
 def _measure(st: _Setting, co: ClimbOut, *, early_turns: bool) -> _Worst:
     """The climb-out's worst values: the reference, plus (with `early_turns`) every earlier
     turn, both turns when the first waypoint is nearly behind, and the climb held
-    COURSE_ERROR_DEG off the runway on either side."""
+    COURSE_ERROR_DEG off the runway on either side. Each track is measured as it is made
+    and let go, so memory holds one track at a time."""
+    cost = _measure_cost(st, early_turns=early_turns)
+    if cost > MAX_TERRAIN_SAMPLES:
+        raise _refuse_work(st, cost, "checking the take-off")
     climb_outs = [co]
     if early_turns:
         climb_outs += [
@@ -315,8 +359,7 @@ def _measure(st: _Setting, co: ClimbOut, *, early_turns: bool) -> _Worst:
     grade = math.degrees(math.atan2(dz, co.transit_length_m))
 
     u = _unit(co.heading_deg)
-    step = EARLY_TURN_STEP * st.radius_m
-    stations = np.arange(0.0, co.takeoff_length_m, step) if early_turns else np.zeros(0)
+    stations = _stations(st, co) if early_turns else np.zeros(0)
     # The aircraft at the take-off altitude from the turn on; never above the first
     # waypoint when that is lower (it may descend as soon as it turns).
     z = min(co.takeoff_altitude_m, float(st.first[2]))
@@ -330,28 +373,33 @@ def _measure(st: _Setting, co: ClimbOut, *, early_turns: bool) -> _Worst:
         and len(_sides(np.asarray(co.takeoff_end_m[:2]), co.heading_deg, st.first[:2])) == 2
     ):
         tracks.append((co.takeoff_length_m, not co.turn_left))
-    turns = []
+
+    threat = np.full(len(st.radii), np.inf)
+    zone = [math.inf] * len(st.zones)
+    agl = math.inf
+
+    def take(path: FloatArray) -> None:
+        nonlocal threat
+        if len(st.radii):
+            threat = np.minimum(threat, _threat_clearance(st, path))
+        for k, local in enumerate(st.zones):
+            zone[k] = min(zone[k], polyline_zone_clearance_m(path, local))
+
+    for c in climb_outs:
+        take(c.points_m)
+        agl = min(agl, _agl_min(st, c.points_m[c.climb_samples - 1 :]))
     for station, left in tracks:
         track = _turn_to(station * u, co.heading_deg, st.first[:2], st.radius_m, left, st.spacing_m)
-        turns.append(np.column_stack((track, np.full(len(track), z))))
-    paths = [c.points_m for c in climb_outs] + turns
-    threat = (
-        np.min([_threat_clearance(st, path) for path in paths], axis=0)
-        if len(st.radii)
-        else np.zeros(0)
-    )
+        turn = np.column_stack((track, np.full(len(track), z)))
+        take(turn)
+        agl = min(agl, _agl_min(st, turn))
     return _Worst(
         threat_clearance_m=tuple(float(c) for c in threat),
-        zone_clearance_m=tuple(
-            min(polyline_zone_clearance_m(path, zone) for path in paths) for zone in st.zones
-        ),
+        zone_clearance_m=tuple(zone),
         climb_clearance_m=min(
             _climb_clearance(st, c.points_m[: c.climb_samples]) for c in climb_outs
         ),
-        agl_min_m=min(
-            [_agl_min(st, c.points_m[c.climb_samples - 1 :]) for c in climb_outs]
-            + [_agl_min(st, t) for t in turns]
-        ),
+        agl_min_m=agl,
         grade_deg=grade,
     )
 
@@ -373,16 +421,29 @@ def plan_climb_out(scenario: Scenario, waypoints_enu_m: ArrayLike) -> ClimbOut |
     st = _planning_setting(scenario, waypoints_enu_m)
     if spec.heading_deg is not None:
         return _climb_out(st, spec.heading_deg, chosen=False)
+    headings = np.arange(0.0, 360.0, HEADING_STEP_DEG)
+    scan = len(headings) * _measure_cost(st, early_turns=False)
+    if scan > MAX_TERRAIN_SAMPLES:
+        raise _refuse_work(st, scan, "choosing the runway heading")
     candidates = []
-    for heading in np.arange(0.0, 360.0, HEADING_STEP_DEG):
+    for heading in headings:
         co = _climb_out(st, float(heading), chosen=True)
         slack = _measure(st, co, early_turns=False).slack(scenario)
         score = co.length_m + st.radius_m * math.radians(co.arrival_turn_deg)
         candidates.append((slack, score, co))
     clear = sorted((c for c in candidates if c[0] >= -SLACK_TOL_M), key=lambda c: c[1])
-    for _, _, co in clear:
+    # Each heading verified with its early turns costs a full check: as many as the
+    # sampling budget holds, the best first; past that the best clear one goes to the check.
+    verifiable = max(1, MAX_TERRAIN_SAMPLES // _measure_cost(st, early_turns=True))
+    for _, _, co in clear[:verifiable]:
         if _measure(st, co, early_turns=True).slack(scenario) >= -SLACK_TOL_M:
             return _noted(co, "chosen: the climb-out clears every threat, zone and the terrain")
+    if len(clear) > verifiable:
+        return _noted(
+            clear[verifiable][2],
+            f"chosen: the shortest clear climb-out after the {verifiable} that the sampling "
+            "budget could verify with their early turns (none cleared); the check decides",
+        )
     best = max(candidates, key=lambda c: c[0])[2]
     return _noted(
         best, "chosen: no heading clears every threat, zone and the terrain; the least bad"

@@ -26,13 +26,22 @@ from mission_planner.fileio import read_text_limited
 from mission_planner.geo import GeoFrame
 from mission_planner.limits import (
     MAX_ALTITUDE_M,
+    MAX_CLIMB_OUT_M,
+    MAX_GENERATIONS,
     MAX_NESTING,
     MAX_OFFSET_M,
+    MAX_PEAKS,
+    MAX_PLAN_EVALUATIONS,
+    MAX_POPULATION,
     MAX_SCENARIO_BYTES,
+    MAX_TAKEOFF_HEIGHT_M,
     MAX_TERRAIN_SAMPLES,
+    MAX_THREATS,
+    MAX_TURN_RADIUS_M,
     MAX_YAML_NODES,
     MIN_ALTITUDE_M,
     MIN_FEATURE_M,
+    MIN_POPULATION,
     StrictModel,
 )
 from mission_planner.planning.sections import END_BEHAVIOURS, MissionSpec, SimulationSpec
@@ -129,7 +138,7 @@ class TerrainSpec(_Model):
     """
 
     base: BaseTerrainSpec | None = None
-    peaks: tuple[PeakSpec, ...] = ()
+    peaks: Annotated[tuple[PeakSpec, ...], Field(max_length=MAX_PEAKS)] = ()
     grid: GridSpec | None = None
     dem: tuple[str, ...] | None = None
     dem_voids: Literal["refuse", "fill"] = "refuse"
@@ -166,6 +175,18 @@ class VehicleSpec(_Model):
     # The autopilot's height control trails climbs (TECS: 5 to 10 m in the flights of
     # docs/flightsim.md), so a path planned at min_agl_m over rising ground is flown below it.
     agl_margin_m: Annotated[float, Field(ge=0, le=1000)] = 0.0
+
+    @model_validator(mode="after")
+    def _turns_within_a_loiter(self) -> VehicleSpec:
+        # Every turn, fillet and loiter is sampled along its arc: a 0.01 deg bank at
+        # 150 m/s would turn on a 13,000 km circle.
+        if self.turn_radius_min_m > MAX_TURN_RADIUS_M:
+            raise ValueError(
+                f"cruise_speed_m_s {self.cruise_speed_m_s:g} at max_bank_deg "
+                f"{self.max_bank_deg:g} turns on a radius of {self.turn_radius_min_m:.6g} m, "
+                f"more than {MAX_TURN_RADIUS_M:g} m: a steeper bank or a slower cruise"
+            )
+        return self
 
     @property
     def planned_agl_m(self) -> float:
@@ -208,9 +229,9 @@ class ChaoticSpec(_Model):
 class PlannerSpec(_Model):
     algorithm: Literal["default", "de", "cde", "lshade", "lcde"] = "default"
     waypoints: Annotated[int, Field(ge=1, le=100)] = 10
-    population: Annotated[int, Field(ge=5, le=10000)] = 60
-    generations: Annotated[int, Field(ge=1, le=100000)] = 200
-    max_evaluations: Annotated[int, Field(ge=1, le=10**12)] | None = None
+    population: Annotated[int, Field(ge=MIN_POPULATION, le=MAX_POPULATION)] = 60
+    generations: Annotated[int, Field(ge=1, le=MAX_GENERATIONS)] = 200
+    max_evaluations: Annotated[int, Field(ge=1, le=MAX_PLAN_EVALUATIONS)] | None = None
     F: Annotated[float, Field(gt=0, le=2)] = 0.5
     CR: Annotated[float, Field(ge=0, le=1)] = 0.9
     seed: Annotated[int, Field(ge=0)] = 1
@@ -234,7 +255,18 @@ class PlannerSpec(_Model):
                 f"max_evaluations {self.max_evaluations} is less than the population "
                 f"({self.population}): the first generation alone evaluates that many"
             )
+        if self.max_evaluations is None and self.evaluations > MAX_PLAN_EVALUATIONS:
+            raise ValueError(
+                f"population {self.population} x (generations {self.generations} + 1) is "
+                f"{self.evaluations:,} evaluations, more than the {MAX_PLAN_EVALUATIONS:,} "
+                "allowed (fewer generations, or max_evaluations)"
+            )
         return self
+
+    @property
+    def evaluations(self) -> int:
+        """The evaluations a run may take: max_evaluations, else NP x (generations + 1)."""
+        return self.max_evaluations or self.population * (self.generations + 1)
 
 
 class Scenario(_Model):
@@ -246,7 +278,7 @@ class Scenario(_Model):
     start: Point3
     goal: Point3
     terrain: TerrainSpec = TerrainSpec()
-    threats: tuple[ThreatSpec, ...] = ()
+    threats: Annotated[tuple[ThreatSpec, ...], Field(max_length=MAX_THREATS)] = ()
     # Polygon and circle zones (a GeoJSON or KML file; read when the scenario is loaded).
     zones: ZonesSpec | None = None
     vehicle: VehicleSpec
@@ -444,6 +476,39 @@ def _check_bounds(scenario: Scenario) -> None:
     for field, metres in features:
         if not metres >= MIN_FEATURE_M:
             raise refuse(field, metres, f"finer than {MIN_FEATURE_M:g} m")
+    _check_climb_out(scenario)
+
+
+def _check_climb_out(scenario: Scenario) -> None:
+    """The take-off's height (given, or the start's above home) within
+    MAX_TAKEOFF_HEIGHT_M and its climb's horizontal length within MAX_CLIMB_OUT_M: the
+    check samples the climb and the turns back from it along that length."""
+    spec = scenario.mission.takeoff
+    if not spec.enabled:
+        return
+    source = scenario.source or "<scenario>"
+    height = spec.altitude_m
+    if height is None:
+        height = scenario.start[2] * scenario.scale - scenario.frame.home.altitude_m
+        if height > MAX_TAKEOFF_HEIGHT_M:
+            raise ScenarioError(
+                f"the take-off climbs to the start, {height:.6g} m above home: more than "
+                f"{MAX_TAKEOFF_HEIGHT_M:g} m (give a lower mission.takeoff.altitude_m, or "
+                "disable the take-off for an airborne start)",
+                path=source,
+                field="mission.takeoff.altitude_m",
+            )
+    climb = spec.climb_deg if spec.climb_deg is not None else scenario.vehicle.max_climb_deg
+    length = height / math.tan(math.radians(climb))
+    if length > MAX_CLIMB_OUT_M:
+        field = "vehicle.max_climb_deg" if spec.climb_deg is None else "mission.takeoff.climb_deg"
+        raise ScenarioError(
+            f"a climb of {climb:g} deg to {height:.6g} m above home runs {length / 1000:.6g} km: "
+            f"more than the {MAX_CLIMB_OUT_M / 1000:g} km a climb-out may take (a steeper "
+            "climb or a lower take-off)",
+            path=source,
+            field=field,
+        )
 
 
 def _check_sampling(scenario: Scenario, feature_m: float) -> None:

@@ -11,15 +11,23 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field, field_validator
 
-from mission_planner.limits import MAX_ALTITUDE_M, StrictModel, TaggedModel, numbers_are_numbers
+from mission_planner.limits import (
+    MAX_ACCEPTANCE_RADIUS_M,
+    MAX_APPROACH_DISTANCE_M,
+    MAX_APPROACH_HEIGHT_M,
+    MAX_LOITER_RADIUS_M,
+    MAX_TAKEOFF_HEIGHT_M,
+    MAX_TURBULENCE_SEED,
+    MAX_WIND_SPEED_M_S,
+    StrictModel,
+    TaggedModel,
+    numbers_are_numbers,
+)
 from mission_planner.mission.model import Firmware
 
 AltitudeFrame = Literal["relative", "amsl", "terrain"]
 Turbulence = Literal["none", "light", "moderate", "severe"]
 LOITER_RADIUS_FACTOR = 1.2  # default loiter radius / R_min: leaves bank for wind
-
-Height = Annotated[float, Field(gt=0, le=MAX_ALTITUDE_M)]
-Distance = Annotated[float, Field(gt=0, le=100_000)]  # m: beyond, a typo, not a mission
 
 
 class _Model(StrictModel):
@@ -28,7 +36,7 @@ class _Model(StrictModel):
 
 class TakeoffSpec(_Model):
     enabled: bool = True
-    altitude_m: Height | None = Field(
+    altitude_m: Annotated[float, Field(gt=0, le=MAX_TAKEOFF_HEIGHT_M)] | None = Field(
         default=None, description="height above home; default: the start's height above home"
     )
     pitch_deg: Annotated[float, Field(ge=0, le=45)] = 15.0
@@ -49,7 +57,7 @@ def _numbers(*fields: str) -> classmethod[BaseModel, ..., object]:
 
 class LoiterEnd(TaggedModel):
     behaviour: Literal["loiter"] = "loiter"
-    radius_m: Distance | None = Field(
+    radius_m: Annotated[float, Field(gt=0, le=MAX_LOITER_RADIUS_M)] | None = Field(
         default=None, description=f"default {LOITER_RADIUS_FACTOR} x R_min"
     )
     turns: Annotated[float, Field(gt=0, le=10_000)] | None = Field(
@@ -68,8 +76,8 @@ class LandEnd(TaggedModel):
     """Landing at home: DO_LAND_START, an approach waypoint, NAV_LAND."""
 
     behaviour: Literal["land"]
-    approach_distance_m: Distance = 1500.0
-    approach_altitude_m: Height = 80.0
+    approach_distance_m: Annotated[float, Field(gt=0, le=MAX_APPROACH_DISTANCE_M)] = 1500.0
+    approach_altitude_m: Annotated[float, Field(gt=0, le=MAX_APPROACH_HEIGHT_M)] = 80.0
     heading_deg: Annotated[float, Field(ge=0, lt=360)] | None = Field(
         default=None, description="course flown on final; default: from the goal towards home"
     )
@@ -87,7 +95,7 @@ class MissionSpec(_Model):
     end: Annotated[LoiterEnd | RtlEnd | LandEnd, Field(discriminator="behaviour")] = LoiterEnd()
     altitude_frame: AltitudeFrame = "relative"
     fence: bool = True
-    acceptance_radius_m: Annotated[float, Field(gt=0, le=10_000)] | None = Field(
+    acceptance_radius_m: Annotated[float, Field(gt=0, le=MAX_ACCEPTANCE_RADIUS_M)] | None = Field(
         default=None, description="one acceptance radius for every waypoint instead of the fillet's"
     )
     firmware: Firmware = Firmware.ARDUPILOT
@@ -99,7 +107,8 @@ class MonteCarloSpec(_Model):
     Each range is `[low, high]` within the bounds of the `simulation:` field it varies."""
 
     wind_speed_m_s: tuple[
-        Annotated[float, Field(ge=0, le=40)], Annotated[float, Field(ge=0, le=40)]
+        Annotated[float, Field(ge=0, le=MAX_WIND_SPEED_M_S)],
+        Annotated[float, Field(ge=0, le=MAX_WIND_SPEED_M_S)],
     ] = (0.0, 8.0)
     # Up to 360 so that [0, 360] is every direction; a drawn 360 is flown as 0.
     wind_from_deg: tuple[
@@ -128,11 +137,11 @@ class SimulationSpec(_Model):
     (docs/flightsim.md). Wind is steady, given as where it blows from."""
 
     aircraft: Literal["auto", "c172p", "J3Cub"] = "auto"  # flightsim/airframes.py
-    wind_speed_m_s: Annotated[float, Field(ge=0, le=40)] = 0.0
+    wind_speed_m_s: Annotated[float, Field(ge=0, le=MAX_WIND_SPEED_M_S)] = 0.0
     wind_from_deg: Annotated[float, Field(ge=0, lt=360)] = 0.0
     turbulence: Turbulence = "none"
     turbulence_model: Literal["milspec", "tustin"] = "milspec"
-    seed: Annotated[int, Field(ge=0, lt=2**31)] = 1
+    seed: Annotated[int, Field(ge=0, le=MAX_TURBULENCE_SEED)] = 1
     time_limit_s: Annotated[float, Field(gt=0, le=36000)] | None = Field(
         None, description="default: three times the route length at cruise speed, plus 60 s"
     )
