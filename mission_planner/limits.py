@@ -128,7 +128,7 @@ def numbers_are_numbers(cls: type[BaseModel], value: Any, info: ValidationInfo) 
     if info.field_name is None:
         return value
     annotation = cls.model_fields[info.field_name].annotation
-    problem = _stray(value, bools=_admits(annotation, bool), strings=_admits(annotation, str))
+    problem = _stray(value, bools=_admits(annotation, bool), strings=_text_allowed(annotation))
     values = _dict_values(annotation)
     if problem is None and values is not None and isinstance(value, dict):
         for key, entry in value.items():

@@ -227,10 +227,11 @@ def _limits_scenario(end: dict[str, Any]) -> dict[str, Any]:
     "end",
     [
         {"behaviour": "loiter", "radius_m": MAX_LOITER_RADIUS_M},
+        # The longest approach, as high as the paper's 6 deg of dive lets it start.
         {
             "behaviour": "land",
             "approach_distance_m": MAX_APPROACH_DISTANCE_M,
-            "approach_altitude_m": MAX_APPROACH_HEIGHT_M,
+            "approach_altitude_m": math.floor(MAX_APPROACH_DISTANCE_M * math.tan(math.radians(6))),
         },
     ],
 )
