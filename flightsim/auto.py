@@ -35,6 +35,7 @@ from flightsim.fly import (
 from flightsim.px4 import Px4Mode, Px4Params
 from flightsim.route import NavPlan, nav_plan, route_from_mission
 from flightsim.settings import SimulationSpec
+from mission_planner.limits import MAX_FLIGHT_S
 from mission_planner.mission.model import Firmware, MavCmd, Mission
 from mission_planner.mission.params import tas_from_eas
 from mission_planner.planning.scenario import Scenario
@@ -245,9 +246,9 @@ class AutoFlight:
         length += float(np.hypot(pts[-1, 0] - hx, pts[-1, 1] - hy))  # an RTL, at worst
         climb = max(float(pts[0, 2]) - home_z, 0.0)
         climb_s = climb / 2.0 if self.takes_off else 0.0  # a slow climb, 2 m/s
-        self.time_limit_s = spec.time_limit_s or (
-            3.0 * length / vehicle.cruise_speed_m_s + 2.0 * climb_s + 600.0
-        )
+        self.time_limit_s = spec.time_limit_s or min(
+            3.0 * length / vehicle.cruise_speed_m_s + 2.0 * climb_s + 600.0, MAX_FLIGHT_S
+        )  # a longer route is flown that long and reported as not completed
         self.events: list[WaypointEvent] = []
         self._reached_index: set[int] = set()
         self._seq_index = {seq: i for i, seqs in enumerate(route.seqs) for seq in seqs}

@@ -25,6 +25,7 @@ from flightsim.path import FilletPath
 from flightsim.route import Route, route_from_mission
 from flightsim.settings import SimulationSpec
 from mission_planner.geo import GeoFrame
+from mission_planner.limits import MAX_FLIGHT_S
 from mission_planner.mission.model import Mission
 from mission_planner.path.flyable import smooth_path
 from mission_planner.planning.scenario import Scenario
@@ -295,7 +296,9 @@ class Flight:
             rudder_trim=self.trim.rudder,
         )
         cruise = vehicle.cruise_speed_m_s
-        self.time_limit_s = spec.time_limit_s or 3.0 * self.path.length_m / cruise + 60.0
+        self.time_limit_s = spec.time_limit_s or min(
+            3.0 * self.path.length_m / cruise + 60.0, MAX_FLIGHT_S
+        )  # a longer route is flown that long and reported as not completed
         self.next_waypoint = 1  # route index of the waypoint being flown to
         self.events: list[WaypointEvent] = []
         self.completed = False

@@ -189,5 +189,8 @@ MAX_POPULATION = 10_000
 MAX_GENERATIONS = 100_000
 MAX_EARLY_TURNS = 200  # the take-off check's early turns along one climb, at most
 MAX_SEEDS = 1_000  # `uavplan compare --seeds`
+# A flight's simulated time: `simulation.time_limit_s` at most, and the default (three
+# times the route at cruise speed) capped at it, so a route of 65,535 items is not days.
+MAX_FLIGHT_S = 36_000.0
 MAX_WIND_SPEED_M_S = 40.0  # 78 kt: a storm; JSBSim's c172p cruises at 55 m/s
 MAX_TURBULENCE_SEED = 2**31 - 1  # JSBSim's turbulence generator takes an int

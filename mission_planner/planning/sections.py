@@ -15,6 +15,7 @@ from mission_planner.limits import (
     MAX_ACCEPTANCE_RADIUS_M,
     MAX_APPROACH_DISTANCE_M,
     MAX_APPROACH_HEIGHT_M,
+    MAX_FLIGHT_S,
     MAX_LOITER_RADIUS_M,
     MAX_TAKEOFF_HEIGHT_M,
     MAX_TURBULENCE_SEED,
@@ -142,8 +143,10 @@ class SimulationSpec(_Model):
     turbulence: Turbulence = "none"
     turbulence_model: Literal["milspec", "tustin"] = "milspec"
     seed: Annotated[int, Field(ge=0, le=MAX_TURBULENCE_SEED)] = 1
-    time_limit_s: Annotated[float, Field(gt=0, le=36000)] | None = Field(
-        None, description="default: three times the route length at cruise speed, plus 60 s"
+    time_limit_s: Annotated[float, Field(gt=0, le=MAX_FLIGHT_S)] | None = Field(
+        None,
+        description="default: three times the route length at cruise speed, plus 60 s, "
+        f"and at most {MAX_FLIGHT_S:g} s",
     )
     fdm_rate_hz: Annotated[float, Field(ge=50, le=1000)] = 120.0
     control_rate_hz: Annotated[float, Field(ge=5, le=100)] = 10.0  # ArduPlane navigates at 10 Hz
