@@ -24,6 +24,20 @@ MAX_FENCE_ITEMS = 1_000
 MAX_PATH_POINTS = 1_000_000
 MAX_TERRAIN_SAMPLES = 20_000_000  # terrain heights one command may sample
 
+# DEM rasters (mission_planner.planning.dem). A file's header is believed only this far:
+# what it declares is bounded before anything is allocated, and only the window of pixels
+# under the grid (the planning area plus its margin) is read, never the whole file.
+MAX_DEM_FILES = 64  # files in terrain.dem: a mosaic of 8 x 8 SRTM tiles
+# Width x height x bands x sample size one file may declare, and the most one read may
+# decode: a 4 x 4 mosaic of SRTM1 tiles (14401 x 14401 int16) is 0.4 GB.
+MAX_DEM_RASTER_BYTES = 1024**3
+MAX_DEM_BLOCK_BYTES = 64 * 1024**2  # one strip or tile, decoded whole for any pixel of it
+MAX_DEM_WINDOW_PIXELS = 16_000_000  # pixels read from one file (a whole SRTM1 tile: 13 M)
+MAX_DEM_NODES = 16_000_000  # nodes of the resampled grid (a whole SRTM1 tile: 13.1 M)
+# dem_voids: fill, void nodes x how far each is searched for data (GDAL's fillnodata costs
+# about that): a void some 20 km across on a 30 m grid fills in about 5 s.
+MAX_DEM_FILL_WORK = 200_000_000
+
 # Numbers.
 MAX_INTEGER = 2**63 - 1  # what numpy and MAVLink's widest fields hold
 FLOAT32_MAX = 3.4028234663852886e38  # MAVLink's params and altitudes are float32

@@ -235,7 +235,7 @@ def _plan(scenario: Path, out: Path) -> subprocess.CompletedProcess[str]:
     ("setup", "expected"),
     [
         ("missing", "no such file"),
-        ("unreadable", "not a raster rasterio can open"),
+        ("unreadable", "a text file, not a GeoTIFF or an SRTM .hgt tile"),
         ("elsewhere", "does not cover the planning area"),
     ],
 )
