@@ -457,17 +457,18 @@ def _check_header(raster: _Tiff) -> None:
             f"({_megabytes(block_bytes)} each, decoded whole to read any pixel), more than "
             f"{_megabytes(MAX_DEM_BLOCK_BYTES)}: rewrite it tiled (gdal_translate -co TILED=YES)"
         )
-    if raster.crs is None:
-        raise _fail(f"DEM {path} has no coordinate reference system")
     t = raster.transform
     det = t.a * t.e - t.b * t.d
     if t.is_identity or not all(math.isfinite(v) for v in t[:6]) or not math.isfinite(det):
+        how = "control points (GCPs)" if d.gcps[0] else "RPCs" if d.rpcs else None
         raise _fail(
-            f"{path}: no usable geotransform (where its pixels are: {tuple(t[:6])}); a DEM "
-            "georeferenced by control points must be warped first (gdalwarp)"
+            f"{path}: no usable geotransform (where its pixels are: {tuple(t[:6])})"
+            + (f"; it is georeferenced by {how}: warp it first (gdalwarp)" if how else "")
         )
     if det == 0.0:
         raise _fail(f"{path}: its geotransform {tuple(t[:6])} is degenerate (pixels of no area)")
+    if raster.crs is None:
+        raise _fail(f"DEM {path} has no coordinate reference system")
 
 
 def _to_frame(
