@@ -27,7 +27,7 @@ MAX_TERRAIN_SAMPLES = 20_000_000  # terrain heights one command may sample
 # DEM rasters (mission_planner.planning.dem). A file's header is believed only this far:
 # what it declares is bounded before anything is allocated, and only the window of pixels
 # under the grid (the planning area plus its margin) is read, never the whole file.
-MAX_DEM_FILES = 64  # files in terrain.dem: a mosaic of 8 x 8 SRTM tiles
+MAX_DEM_FILES = 16  # files in terrain.dem: a mosaic of 4 x 4 SRTM tiles (each read is timed)
 # Width x height x bands x sample size one file may declare, and the most one read may
 # decode: a 4 x 4 mosaic of SRTM1 tiles (14401 x 14401 int16) is 0.4 GB.
 MAX_DEM_RASTER_BYTES = 1024**3

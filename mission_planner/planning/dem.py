@@ -115,10 +115,11 @@ def _fail(message: str, *, field: str = "terrain.dem") -> ScenarioError:
 
 # GDAL as the DEM reader uses it: no sidecar file looked for or read (.aux.xml, .ovr,
 # .msk, world files: a directory is taken as empty, PAM is off), georeferencing from the
-# TIFF's own tags only, no network (no /vsicurl/ file has an allowed extension, no retry,
-# PROJ offline), and a block cache of a few blocks. GDAL never sees a name we were given:
-# it opens the descriptor we opened and checked (/proc/self/fd/N), with the GTiff driver
-# only.
+# TIFF's own tags only, no network (no /vsicurl/ name has an allowed extension, no retry,
+# short timeouts; PROJ's grid downloads off, as they are by default), and a block cache
+# of a few blocks. Above all GDAL never sees a name we were given: it opens the descriptor
+# we opened and checked (/proc/self/fd/N), with the GTiff driver only, and a GeoTIFF
+# names no other file.
 GDAL_OPTIONS: dict[str, str | int] = {
     "GDAL_DISABLE_READDIR_ON_OPEN": "EMPTY_DIR",
     "GDAL_PAM_ENABLED": "NO",
