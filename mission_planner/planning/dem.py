@@ -342,10 +342,9 @@ def _checked_regular(path: Path) -> None:
 
 
 def _open(path: Path) -> _Raster:
-    """The file at `path`, refused unless it is a GeoTIFF (its magic bytes) or an SRTM
-    tile (its name and size), and unless its header is one a DEM can have."""
-    _refuse_gdal_names(path)
-    _checked_regular(path)
+    """The file at `path` (a regular file when `_absolute` checked it; opened so that a
+    FIFO put there since never blocks), refused unless it is a GeoTIFF (its magic bytes)
+    or an SRTM tile (its name and size), and unless its header is one a DEM can have."""
     if path.suffix.lower() == ".hgt":
         return _open_hgt(path)
     return _open_tiff(path)
