@@ -225,10 +225,6 @@ def test_an_input_that_is_not_a_regular_file_is_refused_by_name(
     argv, named = CASES[case](c)
     if kind == "directory" and case == "report DIR":
         pytest.skip("a directory is what report takes")
-    if kind == "loop" and case in ("plan zones", "plan terrain.dem"):
-        # planning/geo_input.py (another change's file) resolves the path with
-        # Path.resolve(), which raises RuntimeError on a loop: exit 3.
-        pytest.xfail("geo_input.attach_files: Path.resolve() raises on a link loop")
     before = sorted(p.name for p in tmp_path.iterdir())
     code, _, err = run_cli_forked(*argv, timeout_s=120)
     assert code is not None, f"{case}: hung on a {kind}"

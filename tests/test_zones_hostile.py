@@ -442,7 +442,10 @@ KML: list[tuple[str, str]] = [
     (kml(placemark(ring="1e999,46.56 7.57,46.56 7.57,46.57")), "longitude inf is outside"),
     (kml(placemark(ring="7.56,95 7.57,46.56 7.57,46.57")), "latitude 95 is outside"),
     (kml(placemark(ring=" ".join(f"{lon},{lat}" for lon, lat in BOWTIE))), "not a simple"),
-    (kml(placemark(data=kml_data(kind="threat", level="nan"))), "level: Input should be a finite"),
+    (
+        kml(placemark(data=kml_data(kind="threat", level="nan"))),
+        "level: expected a number, found the string 'nan'",
+    ),
     (kml(placemark(data=kml_data(kind="threat") + kml_data(kind="x"))), "data 'kind' given twice"),
     (kml(placemark(inner=f"<innerBoundaryIs>{RING}</innerBoundaryIs>")), "a polygon with holes"),
     (kml(f"<Placemark>{placemark()}</Placemark>"), "a Placemark inside a Placemark"),
