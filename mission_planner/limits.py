@@ -121,8 +121,6 @@ def _text_hint(text: str) -> str:
         float(text)
     except ValueError:
         return ""
-    if "e" in text.lower():  # YAML 1.1 reads 1e3 (no dot, no sign) as text
-        return " (a number in quotes is text; in YAML write 1e3 as 1.0e+3)"
     return " (a number in quotes is text)"
 
 

@@ -276,3 +276,17 @@ def test_a_start_or_goal_above_the_ceiling_names_its_field(point: str) -> None:
     with pytest.raises(ScenarioError, match=r"above vehicle\.max_altitude_m") as caught:
         parse_scenario(data, source="s.yaml")
     assert str(caught.value).startswith(f"s.yaml: {point}: ")
+
+
+def test_an_exponent_without_a_point_is_a_number_as_yaml_1_2_reads_it(tmp_path: Path) -> None:
+    # PyYAML (YAML 1.1) reads `2.5e1` as a number and `25e0` as text; strict numbers would
+    # then refuse a value every other YAML reader takes as 25.
+    data = yaml.safe_load((MISSIONS / "paper.yaml").read_text())
+    data["vehicle"]["cruise_speed_m_s"] = "@SPEED@"
+    text = yaml.safe_dump(data).replace("'@SPEED@'", "25e0")
+    path = tmp_path / "s.yaml"
+    path.write_text(text)
+    assert load_scenario(path).vehicle.cruise_speed_m_s == 25.0
+    path.write_text(text.replace("25e0", "'25e0'"))
+    with pytest.raises(ScenarioError, match="cruise_speed_m_s: expected a number, found the str"):
+        load_scenario(path)
