@@ -487,3 +487,29 @@ def test_a_temporary_a_kill_9_left_is_removed_by_the_next_write(
     mine.write_text("being written")
     builder.write_plan_outputs(_document(planned), out)
     assert not left.exists() and mine.exists()
+
+
+@pytest.mark.parametrize(
+    ("signal_exception", "words", "code"),
+    [(KeyboardInterrupt(), "interrupted", 130), (cli.Terminated(15), "terminated", 143)],
+)
+def test_a_signal_inside_compiled_code_is_its_exit_code_not_a_bug(
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    signal_exception: BaseException,
+    words: str,
+    code: int,
+) -> None:
+    # numba's compiled code, interrupted by the handler's exception, raises SystemError
+    # ("... returned a result with an exception set") with the signal's as its context.
+    def interrupted_in_a_kernel(args: object) -> int:
+        try:
+            raise signal_exception
+        except BaseException as inner:
+            raise SystemError("CPUDispatcher returned a result with an exception set") from inner
+
+    from mission_planner.cli import inspect
+
+    monkeypatch.setattr(inspect, "run", interrupted_in_a_kernel)  # registered by main
+    assert cli.main(["inspect", "x.plan"]) == code
+    assert capsys.readouterr().err.strip().endswith(words)

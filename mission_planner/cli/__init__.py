@@ -146,6 +146,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         _silence_stdout()
         return 1
     except Exception as exc:  # the last resort: our own bug, never bad input
+        stop = _interruption(exc)
+        if stop is not None:  # a signal inside compiled code comes out wrapped
+            print(f"{name}: {stop[0]}", file=sys.stderr)
+            return stop[1]
         if verbose:
             traceback.print_exc()
         hint = "" if verbose else " (uavplan -v shows the traceback)"
@@ -156,6 +160,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return 3
     return code
+
+
+def _interruption(exc: BaseException) -> tuple[str, int] | None:
+    """("interrupted", 130) or ("terminated", 143) when `exc` was caused by SIGINT or
+    SIGTERM: numba's compiled code, interrupted, raises a SystemError whose context is the
+    KeyboardInterrupt or Terminated the handler raised."""
+    seen: set[int] = set()
+    cause: BaseException | None = exc
+    while cause is not None and id(cause) not in seen:
+        seen.add(id(cause))
+        if isinstance(cause, KeyboardInterrupt):
+            return "interrupted", 130
+        if isinstance(cause, Terminated):
+            return "terminated", 143
+        cause = cause.__cause__ or cause.__context__
+    return None
 
 
 def _first_line(exc: BaseException) -> str:
