@@ -43,6 +43,7 @@ import pytest
 import rasterio
 import yaml
 from affine import Affine
+from test_dem import scenario_dict
 from test_fuzz import HOSTILE, SCALE, SEED, mutate_bytes, mutate_tree
 
 from helpers import Isolated, paper_data, run_isolated_many, zones_field
@@ -50,7 +51,6 @@ from helpers import Isolated, paper_data, run_isolated_many, zones_field
 CASE_TIMEOUT_S = 60
 PARALLEL = 2
 TB = 1 << 40
-GEO_HOME = {"latitude_deg": 46.55, "longitude_deg": 7.55, "altitude_m": 900.0}
 WEST, NORTH, RES, SIDE = 7.45, 46.65, 1 / 600, 120  # the base DEM: 0.2 degrees, 6" pixels
 SMALL_PLAN = ["--quiet", "--generations", "1", "--population", "5"]
 NO_VEHICLE = ["--timeout", "0.2", "--wait", "0", "--retries", "0", "--attempts", "1"]
@@ -461,28 +461,7 @@ def _dem_hgt(rng: random.Random, work: Path, notes: list[str]) -> str:
 
 def geo_scenario(**over: Any) -> dict[str, Any]:
     """A scenario over the base DEM (the take-off off: the DEM and zone cases aim at files)."""
-    data: dict[str, Any] = {
-        "name": "geo",
-        "frame": {"home": dict(GEO_HOME)},
-        "start": [0.0, 0.0, 1500.0],
-        "goal": [3000.0, 3000.0, 1500.0],
-        "terrain": {"dem": "dem.tif"},
-        "vehicle": {
-            "cruise_speed_m_s": 45,
-            "max_bank_deg": 30,
-            "max_turn_deg": 60,
-            "max_climb_deg": 4,
-            "max_dive_deg": 6,
-            "min_agl_m": 100,
-            "max_altitude_m": 3000,
-            "threat_margin_m": 100,
-        },
-        "weights": {"length": 0.5, "height": 0.3, "threat": 0.2},
-        "planner": {"waypoints": 6, "population": 30, "generations": 60, "lateral_range": 1500},
-        "mission": {"takeoff": {"enabled": False}},
-    }
-    data.update(over)
-    return data
+    return scenario_dict("dem.tif", **over)
 
 
 def write_yaml(path: Path, data: Any) -> Path:
