@@ -102,6 +102,10 @@ def test_an_infeasible_scenario_exits_1_and_gets_no_mission_files(tmp_path):
 def test_bad_input_exits_2_before_anything_runs(tmp_path, capsys, extra, words):
     out = tmp_path / "out"
     argv = ["batch", str(MISSIONS / "paper.yaml"), *extra, "--out", str(out), "--quiet"]
-    assert main(argv) == 2
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's own refusal of an option out of its range
+        code = exc.code
+    assert code == 2
     assert words in capsys.readouterr().err
     assert not out.exists()

@@ -276,12 +276,18 @@ def test_compare_budget_mode_writes_the_budget(tmp_path):
     assert all(r["evaluations"] <= 240 for a in doc["algorithms"].values() for r in a["runs"])
 
 
+def test_compare_refuses_a_count_out_of_range_as_it_parses(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exited:
+        _parse([str(MISSIONS / "paper.yaml"), "--seeds", "0", "--out", str(tmp_path)])
+    assert exited.value.code == 2
+    assert "argument --seeds: expected 1 to 1,000, found '0'" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     ("argv", "field"),
     [
         (["--algorithms", "de,ga"], "--algorithms"),
         (["--algorithms", ""], "--algorithms"),
-        (["--seeds", "0"], "--seeds"),
         (["--workers", "0"], "--workers"),
         (["--budget-evaluations", "10"], "--budget-evaluations"),
     ],

@@ -146,12 +146,12 @@ def test_validate_command_writes_the_report_and_csv(mission_file, tmp_path):
     assert len(lines) > 1000
 
 
-def test_validate_refuses_a_bad_setting(mission_file, tmp_path):
-    from mission_planner.errors import ScenarioError
-
-    with pytest.raises(ScenarioError, match=r"simulation\.wind_speed_m_s"):
+def test_validate_refuses_a_bad_setting(mission_file, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exited:  # out of its range as it is parsed
         _cli("validate", str(mission_file), "--scenario", "missions/paper.yaml",
              "--wind-speed", "99", "--out", str(tmp_path))  # fmt: skip
+    assert exited.value.code == 2
+    assert "argument --wind-speed: expected 0 to 40, found '99'" in capsys.readouterr().err
     assert not (tmp_path / "validation.json").exists()
 
 
