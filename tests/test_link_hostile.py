@@ -9,6 +9,7 @@ the one of uploads with their parameter check against the SITL vehicle."""
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import subprocess
@@ -29,6 +30,8 @@ from mission_planner.link.mavlink import (
     MissionAck,
     MissionItemMessage,
     MissionMessage,
+    MissionRequest,
+    MissionRequestList,
     MissionResult,
     MissionType,
     over_the_wire,
@@ -339,6 +342,136 @@ def test_the_parameter_check_outlasts_a_lossy_link_to_the_sitl_vehicle(tmp_path:
     assert all("Timeout" in o or "Unanswered" in o for o in failed), failed
     # A whole upload at 35 % may also fail in the mission protocol (exit 1; seen: the
     # SITL vehicle cancelling the geofence read-back), never as a parameter refusal.
+
+
+def _lost_not_refused(proc: subprocess.CompletedProcess[str]) -> str:
+    """The outcome of an upload: "ok" for exit 0, "lost" for exit 1 saying the link lost
+    messages; anything else (a refusal, another exit, a traceback) fails the test."""
+    if proc.returncode == 0:
+        assert "verified" in proc.stdout, proc.stdout + proc.stderr
+        return "ok"
+    assert proc.returncode == 1, proc.stderr
+    assert "refused" not in proc.stderr, proc.stderr  # loss is not a refusal
+    assert "the link lost messages: " in proc.stderr, proc.stderr
+    assert "messages sent, " in proc.stderr and " received)" in proc.stderr, proc.stderr
+    return "lost"
+
+
+@pytest.mark.slow
+def test_whole_uploads_at_35_percent_loss_succeed_or_say_the_link_lost_messages(
+    tmp_path: Path,
+) -> None:
+    """10 times `uavplan upload mission.plan --apply-params` (the planner's paper mission,
+    its six threats as a geofence, its mission.param) to `uavplan sitl` through 35 % loss
+    each way (duplicates, reordering): each exits 0, or 1 saying the link lost messages
+    with the counts; never "vehicle refused". Before, the SITL vehicle's
+    MAV_MISSION_OPERATION_CANCELLED during the geofence read-back (it gave up an upload
+    whose last item was lost) read as "vehicle refused the geofence download"."""
+    paper = load_scenario(PAPER)
+    mission = build_mission_from(paper, paper_zigzag_m(paper))
+    assert mission.fence_circles  # the threats, uploaded as the geofence
+    plan = write_mission(mission, tmp_path / "mission.plan")
+    write_mission_params(mission, paper, tmp_path / "mission.param")
+    port = free_udp_port()
+    vehicle = _PatientSitl(PAPER, f"udpin:{LOCALHOST}:{port}", "--boot-s", "0")
+    outcomes: list[str] = []
+    try:
+        with LossyRelay(port, seed=35, drop=0.35) as relay:
+            for _ in range(10):
+                proc = run(
+                    "upload", str(plan), "--apply-params", "--connect", relay.url,
+                    "--timeout", str(LOSSY_TIMEOUT_S), timeout_s=180,
+                )  # fmt: skip
+                outcomes.append(_lost_not_refused(proc))
+                if outcomes[-1] == "lost":
+                    print(proc.stderr.strip().splitlines()[-1])
+            stats = relay.up.stats
+    finally:
+        vehicle.stop()
+    print(f"35 % loss: {outcomes.count('ok')} of 10 uploads verified, "
+          f"{outcomes.count('lost')} failed as lost messages; relay {stats}")  # fmt: skip
+    assert len(outcomes) == 10
+
+
+class _CancelsADownload(MissionServer):
+    """Gives up a read of `mission_type` with MAV_MISSION_OPERATION_CANCELLED when item
+    `seq` is asked for, `times` times (then serves it): a vehicle whose cancel of an
+    upload it stopped hearing from lands in the read-back, and on demand."""
+
+    def __init__(self, mission_type: int, seq: int, times: float = 1) -> None:
+        super().__init__(timing=Timing(item_timeout_s=0.1))
+        self.cancel_type, self.cancel_seq, self.times = mission_type, seq, times
+        self.cancelled = 0
+        self.reads = 0  # MISSION_REQUEST_LISTs of that list
+
+    def _handle(self, message: MissionMessage, now: float) -> list[MissionMessage]:
+        match message:
+            case MissionRequestList(mission_type=mt) if mt == self.cancel_type:
+                self.reads += 1
+            case MissionRequest(seq=seq, mission_type=mt) if (
+                mt == self.cancel_type and seq == self.cancel_seq and self.cancelled < self.times
+            ):
+                self.cancelled += 1
+                return [MissionAck(result=MissionResult.OPERATION_CANCELLED, mission_type=mt)]
+        return super()._handle(message, now)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("mission_type", "seq"),
+    [(MissionType.MISSION, 0), (MissionType.MISSION, 7), (MissionType.FENCE, 2)],
+    ids=["mission-first-item", "mission-mid-list", "geofence"],
+)
+def test_a_read_back_the_vehicle_cancels_once_is_read_again(
+    mission_type: int, seq: int, tmp_path: Path
+) -> None:
+    """Verify's read-back cancelled once (MAV_MISSION_OPERATION_CANCELLED) is read again
+    and the upload succeeds; before, it was "vehicle refused the ... download"."""
+    source = write_mission(paper_mission(), tmp_path / "paper.plan")
+    server = _CancelsADownload(mission_type, seq)
+    with PymavlinkVehicle(server=server) as vehicle:
+        up = run("upload", str(source), "--connect", vehicle.url, *FAST_FLAGS, "--attempts", "1")
+    assert up.returncode == 0, up.stderr
+    assert "verified" in up.stdout and "geofence verified" in up.stdout, up.stdout
+    assert server.cancelled == 1 and server.reads == 2  # cancelled, then read again
+
+
+@pytest.mark.slow
+def test_a_download_the_vehicle_cancels_once_is_started_again(tmp_path: Path) -> None:
+    """`uavplan download` through a cancel mid-list: it starts the download again."""
+    server = _CancelsADownload(MissionType.MISSION, 5)
+    server.lists[MissionType.MISSION] = paper_mission().items
+    out = tmp_path / "got.plan"
+    with PymavlinkVehicle(server=server) as vehicle:
+        down = run("download", "--out", str(out), "--connect", vehicle.url, *FAST_FLAGS)
+    assert down.returncode == 0, down.stderr
+    assert server.cancelled == 1 and server.reads == 2
+    assert len(read_mission(out).items) == len(paper_mission().items)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", ["upload", "download"])
+def test_a_vehicle_that_cancels_every_read_fails_as_loss_not_refusal(
+    command: str, tmp_path: Path
+) -> None:
+    """Every read cancelled: exit 1 once the list's deadline runs out, saying the link lost
+    messages with the counts, never that the vehicle refused."""
+    short = replace(paper_mission(), items=paper_mission().items[:5])  # a short deadline
+    source = write_mission(short, tmp_path / "short.plan")
+    server = _CancelsADownload(MissionType.MISSION, 3, times=math.inf)
+    server.lists[MissionType.MISSION] = short.items
+    fast = ("--timeout", "0.1", "--retries", "2", "--attempts", "1")
+    with PymavlinkVehicle(server=server) as vehicle:
+        if command == "upload":
+            proc = run("upload", str(source), "--connect", vehicle.url, *fast)
+        else:
+            proc = run("download", "--out", str(tmp_path / "g.plan"), "--connect", vehicle.url,
+                       *fast)  # fmt: skip
+    assert proc.returncode == 1, proc.stderr
+    assert "refused" not in proc.stderr, proc.stderr
+    assert "MAV_MISSION_OPERATION_CANCELLED" in proc.stderr, proc.stderr
+    assert "the link lost messages: " in proc.stderr and "messages sent, " in proc.stderr
+    assert server.cancelled > 1  # it was read again, more than once
 
 
 # ---------------------------------------------------------------------------------------

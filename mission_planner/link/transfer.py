@@ -135,9 +135,43 @@ class UploadUnconfirmed(TransferTimeout):
     vehicle holds the list."""
 
 
-class UploadCancelled(TransferTimeout):
-    """The vehicle gave the upload up (MAV_MISSION_OPERATION_CANCELLED): it waited too long
-    for an item, which on a lossy link is loss, not a refusal. The upload starts over."""
+class TransferCancelled(TransferTimeout):
+    """The vehicle gave a transfer up (MAV_MISSION_OPERATION_CANCELLED). ArduPilot sends it
+    only when an upload's items stopped coming (MissionItemProtocol::update, after 8 s),
+    and it keeps no state for a download, so whenever it arrives (during our upload, or
+    during the read-back that follows one whose last item or ACK was lost) it means
+    messages were lost: retried like a timeout, never reported as a refusal."""
+
+
+class UploadCancelled(TransferCancelled):
+    """The vehicle cancelled the upload in progress: an item it asked for did not come."""
+
+
+def ack_failure(
+    result: int,
+    mission_type: int,
+    *,
+    during: str,
+    count: int = 0,
+    item: MissionItem | None = None,
+    received: int | None = None,
+) -> TransferError:
+    """What an error MISSION_ACK means, for every transfer in one place: the vehicle giving
+    a transfer up (`TransferCancelled`, loss) or refusing it (`MissionRefused`).
+    `received`: during an upload, how many items the vehicle had asked for."""
+    if result != MissionResult.OPERATION_CANCELLED:
+        return MissionRefused(result, mission_type, during=during, count=count, item=item)
+    what = _list_name(mission_type)
+    if during == "upload":
+        return UploadCancelled(
+            f"the vehicle cancelled the {what} upload after {received or 0} of {count} items "
+            "(MAV_MISSION_OPERATION_CANCELLED: an item it asked for did not come in time)"
+        )
+    return TransferCancelled(
+        f"the vehicle cancelled a {what} transfer during the {during} "
+        "(MAV_MISSION_OPERATION_CANCELLED: it gave up an upload whose items or final "
+        "messages were lost on the link)"
+    )
 
 
 class ProtocolViolation(TransferError):
@@ -342,16 +376,11 @@ def upload_items(
                     # ArduPilot's answer to a duplicated item; the upload goes on.
                     log.debug("MAV_MISSION_INVALID_SEQUENCE during the %s upload: ignored", what)
                     continue
-                if result == MissionResult.OPERATION_CANCELLED:
-                    raise UploadCancelled(
-                        f"the vehicle cancelled the {what} upload after {len(requested)} of "
-                        f"{count} items (MAV_MISSION_OPERATION_CANCELLED: an item it asked "
-                        "for did not come in time)"
-                    )
                 if result != MissionResult.ACCEPTED:
-                    raise MissionRefused(
-                        result, mission_type, during="upload", count=count, item=last_sent
-                    )
+                    raise ack_failure(
+                        result, mission_type, during="upload", count=count, item=last_sent,
+                        received=len(requested),
+                    )  # fmt: skip
                 if len(requested) < count:
                     log.debug(
                         "ACCEPTED after %d of %d %s items: waiting to see whether it is late",
@@ -456,7 +485,7 @@ def download_items(
                         deadline = now + timing.item_timeout_s
                 case MissionAck(result=result, mission_type=mt) if mt == mission_type:
                     if result not in (MissionResult.ACCEPTED, MissionResult.INVALID_SEQUENCE):
-                        raise MissionRefused(result, mission_type, during="download")
+                        raise ack_failure(result, mission_type, during="download")
                 case _:
                     continue
     link.send(MissionAck(result=MissionResult.ACCEPTED, mission_type=mission_type))
@@ -476,7 +505,7 @@ def _request_count(link: Link, *, mission_type: int, timing: Timing) -> int:
                 case MissionAck(result=result, mission_type=mt) if (
                     mt == mission_type and result != MissionResult.ACCEPTED
                 ):
-                    raise MissionRefused(result, mission_type, during="download")
+                    raise ack_failure(result, mission_type, during="download")
     raise TransferTimeout(
         f"the vehicle did not answer MISSION_REQUEST_LIST for the {_list_name(mission_type)} "
         f"({timing.retries} retries, {timing.timeout_s:g} s apart)"
@@ -494,9 +523,15 @@ def clear(link: Link, *, mission_type: int = MissionType.ALL, timing: Timing = T
         while (message := link.receive(deadline)) is not None:
             match message:
                 case MissionAck(result=result, mission_type=mt) if mt == mission_type:
-                    if result != MissionResult.ACCEPTED:
-                        raise MissionRefused(result, mission_type, during="clear")
-                    return
+                    if result == MissionResult.ACCEPTED:
+                        return
+                    failure = ack_failure(result, mission_type, during="clear")
+                    if isinstance(failure, TransferCancelled):
+                        # Not an answer to CLEAR_ALL (ArduPilot answers it ACCEPTED or
+                        # ERROR) but the late end of an upload: ours is still coming.
+                        log.debug("%s: ignored while clearing", failure)
+                        continue
+                    raise failure
     raise TransferTimeout(
         f"the vehicle did not acknowledge MISSION_CLEAR_ALL ({timing.retries} retries, "
         f"{timing.timeout_s:g} s apart)"
@@ -1416,14 +1451,17 @@ class UploadReport:
 
 
 class _Heard:
-    """A `Link` that counts what the vehicle sent, so that a failed attempt in which the
-    vehicle answered (a lossy link) is told from one in which it did not (a dead link)."""
+    """A `Link` that counts what went out and what the vehicle sent, so that a failed
+    attempt in which the vehicle answered (a lossy link) is told from one in which it did
+    not (a dead link), and a give-up can say how much was lost."""
 
     def __init__(self, inner: Link) -> None:
         self.inner = inner
+        self.sent = 0
         self.heard = 0
 
     def send(self, message: MissionMessage) -> None:
+        self.sent += 1
         self.inner.send(message)
 
     def receive(self, deadline: float) -> MissionMessage | None:
@@ -1431,6 +1469,67 @@ class _Heard:
         if message is not None:
             self.heard += 1
         return message
+
+
+class _Attempts:
+    """The one retry rule of every transfer of a list (upload, download, verify's
+    read-back), whichever way the items go.
+
+    An attempt that failed because messages were lost (`TransferTimeout`: the vehicle
+    fell silent, an item did not come, the vehicle cancelled with
+    MAV_MISSION_OPERATION_CANCELLED) is started again while the vehicle answers, up to
+    the list's total deadline (`Timing.list_budget_s`, which grows with the list);
+    `timing.attempts` attempts in which it answered nothing (a dead link), or that the
+    caller charges (a read-back of another list), end it. A refusal is not retried here:
+    it is never caught. `link` is the counting link every attempt must use."""
+
+    def __init__(self, link: Link, *, mission_type: int, timing: Timing, count: int) -> None:
+        self.link = _Heard(link)
+        self.what = _list_name(mission_type)
+        self.timing = timing
+        self.count = count  # the list's length as far as known (a download learns it)
+        self.started = time.monotonic()
+        self.extra_s = 0.0  # waited on top of the budget (a vehicle starting up)
+        self.attempt = 0
+        self.charged = 0
+        self.last: TransferError | None = None
+        self._before = 0
+
+    @property
+    def deadline(self) -> float:
+        return self.started + self.extra_s + self.timing.list_budget_s(self.count)
+
+    def start(self) -> int:
+        """Begin the next attempt; returns its number (1 for the first)."""
+        self.attempt += 1
+        self._before = self.link.heard
+        return self.attempt
+
+    def failed(self, exc: TransferError, *, charge: bool = False) -> bool:
+        """Note a failed attempt; whether another may be made. An attempt costs one of
+        `timing.attempts` when `charge` is set or when the vehicle said nothing at all."""
+        self.last = exc
+        if charge or self.link.heard == self._before:
+            self.charged += 1
+        return self.charged < self.timing.attempts and time.monotonic() < self.deadline
+
+    def gave_up(self) -> TransferTimeout:
+        """The error once every attempt failed: the link lost messages (or carried none
+        back), the last attempt's failure, and the counts."""
+        last = self.last
+        assert last is not None
+        sent, heard = self.link.sent, self.link.heard
+        if self.charged >= self.timing.attempts:
+            why = f"{self.charged} without an answer"
+        else:
+            why = (
+                f"the {self.timing.list_budget_s(self.count):g} s the {self.what} may take ran out"
+            )
+        cause = "the link lost messages" if heard else "the vehicle never answered"
+        return TransferTimeout(
+            f"{cause}: {last} (gave up after {self.attempt} attempts: {why}; "
+            f"{sent} messages sent, {heard} received)"
+        )
 
 
 def _send_list(
@@ -1448,28 +1547,24 @@ def _send_list(
     """Upload (and read back) one list; returns how many attempts it took.
 
     A timeout in the upload (or the vehicle cancelling it) restarts it from MISSION_COUNT;
-    a timeout in the read-back repeats only the read-back;
-    an upload whose final ACK was lost is settled by the read-back. Restarts go on while
-    the vehicle answers, up to the list's total deadline (`Timing.list_budget_s`, which
-    grows with the list); `timing.attempts` attempts in which it answered nothing (a dead
-    link, at most `worst_case_s` of silence), or that read back a different list, end it.
-    Refusals while the vehicle starts up cost no attempt: they wait for it."""
+    a timeout in the read-back repeats only the read-back, unless the vehicle cancelled
+    the upload it was still receiving (ours, its end lost), which restarts the upload;
+    an upload whose final ACK was lost is settled by the read-back. How often, and when
+    it gives up, is `_Attempts`'s rule. A read-back of a different list is charged as an
+    attempt. Refusals while the vehicle starts up cost no attempt: they wait for it."""
     what = _list_name(mission_type)
-    heard = _Heard(link)
-    deadline = time.monotonic() + timing.list_budget_s(len(items))
+    attempts = _Attempts(link, mission_type=mission_type, timing=timing, count=len(items))
+    heard = attempts.link
     state = "upload"  # then "read-back" (acknowledged) or "unconfirmed" (the ACK was lost)
     partial = Partial()
-    last: TransferError | None = None
     unconfirmed: UploadUnconfirmed | None = None
-    charged = 0
-    attempt = 0
     while True:
-        attempt += 1
-        before = heard.heard
+        attempt = attempts.start()
+        charge = False
         try:
             if state == "upload":
                 try:
-                    deadline += _upload_when_ready(
+                    attempts.extra_s += _upload_when_ready(
                         heard,
                         items,
                         mission_type=mission_type,
@@ -1490,8 +1585,12 @@ def _send_list(
                 try:
                     got = download_items(
                         heard, mission_type=mission_type, timing=timing, partial=partial,
-                        until=deadline,
+                        until=attempts.deadline,
                     )  # fmt: skip
+                except TransferCancelled:
+                    if state == "unconfirmed":
+                        state = "upload"  # it gave our upload up: it does not hold the list
+                    raise
                 except MissionRefused as exc:
                     if exc.result != MissionResult.DENIED:
                         raise
@@ -1514,12 +1613,16 @@ def _send_list(
                 if differences:
                     confirmed = state == "read-back"
                     state = "upload"
-                    if confirmed:
-                        charged += 1  # not the link's fault: counted like a dead attempt
-                    elif unconfirmed is not None and "acknowledged" in str(unconfirmed):
+                    # A confirmed list read back different is not the link's fault.
+                    charge = confirmed
+                    if (
+                        not confirmed
+                        and unconfirmed is not None
+                        and ("acknowledged" in str(unconfirmed))
+                    ):
                         # An early ACCEPTED, and the vehicle holds something else: it
                         # acknowledged a partial list.
-                        charged += 1
+                        charge = True
                         raise ProtocolViolation(str(unconfirmed))
                     raise VerifyMismatch(differences, mission_type)
                 log.info("verified the %s: %d items match", what, len(got))
@@ -1528,23 +1631,15 @@ def _send_list(
             # A protocol violation is retried too: on a lossy link a stale ack or request
             # from an earlier attempt looks like one, and a new MISSION_COUNT starts over.
             # A vehicle that really does it every time still fails, saying so.
-            last = exc
             notes.append(f"attempt {attempt}: {exc}")
-            if not isinstance(exc, VerifyMismatch) and heard.heard == before:
-                charged += 1  # the vehicle said nothing at all this attempt
-            if charged >= timing.attempts or time.monotonic() >= deadline:
+            if not attempts.failed(exc, charge=charge):
                 break
             again = "the upload" if state == "upload" else "the read-back"
             log.info("attempt %d failed (%s); repeating %s", attempt, exc, again)
-    assert last is not None
+    last = attempts.last
     if isinstance(last, VerifyMismatch | ProtocolViolation):
         raise last
-    why = (
-        f"{charged} without an answer"
-        if charged >= timing.attempts
-        else f"the {timing.list_budget_s(len(items)):g} s the {what} may take ran out"
-    )
-    raise TransferTimeout(f"{last} (gave up after {attempt} attempts: {why})") from last
+    raise attempts.gave_up() from last
 
 
 def _upload_when_ready(
@@ -1588,30 +1683,23 @@ def _upload_when_ready(
 def _download_with_restarts(
     link: Link, *, mission_type: int, timing: Timing, progress: Progress | None = None
 ) -> tuple[MissionItem, ...]:
-    """`download_items` again after each timeout while the vehicle answers, within the
-    list's deadline; `timing.attempts` attempts without any answer end it."""
-    heard = _Heard(link)
+    """`download_items` again after each attempt lost to the link (`_Attempts`'s rule);
+    the deadline grows with the count once the vehicle gave it."""
+    attempts = _Attempts(link, mission_type=mission_type, timing=timing, count=1)
     partial = Partial()
-    started = time.monotonic()
-    last: TransferTimeout | None = None
-    charged = attempt = 0
     while True:
-        attempt += 1
-        before = heard.heard
-        deadline = started + timing.list_budget_s(partial.count or 1)
+        attempt = attempts.start()
         try:
             return download_items(
-                heard, mission_type=mission_type, timing=timing, progress=progress,
-                partial=partial, until=deadline,
+                attempts.link, mission_type=mission_type, timing=timing, progress=progress,
+                partial=partial, until=attempts.deadline,
             )  # fmt: skip
         except TransferTimeout as exc:
-            last = exc
-            if heard.heard == before:
-                charged += 1
-            if charged >= timing.attempts or time.monotonic() >= deadline:
+            attempts.count = partial.count or 1
+            if not attempts.failed(exc):
                 break
             log.info("download attempt %d failed (%s); starting again", attempt, exc)
-    raise TransferTimeout(f"{last} (gave up after {attempt} attempts)") from last
+    raise attempts.gave_up() from attempts.last
 
 
 def upload_mission(
