@@ -59,7 +59,7 @@ from mission_planner.mission.params import write_mission_params
 from mission_planner.planning.scenario import load_scenario
 
 from handmade import paper_zigzag_m
-from helpers import MISSIONS, ROOT, run_cli
+from helpers import MISSIONS, ROOT, run_cli, run_cli_forked
 from peers import (
     LOCALHOST,
     LossyRelay,
@@ -344,16 +344,16 @@ def test_the_parameter_check_outlasts_a_lossy_link_to_the_sitl_vehicle(tmp_path:
     # SITL vehicle cancelling the geofence read-back), never as a parameter refusal.
 
 
-def _lost_not_refused(proc: subprocess.CompletedProcess[str]) -> str:
+def _lost_not_refused(code: int | None, out: str, err: str) -> str:
     """The outcome of an upload: "ok" for exit 0, "lost" for exit 1 saying the link lost
-    messages; anything else (a refusal, another exit, a traceback) fails the test."""
-    if proc.returncode == 0:
-        assert "verified" in proc.stdout, proc.stdout + proc.stderr
+    messages; anything else (a refusal, another exit, a hang, a traceback) fails the test."""
+    if code == 0:
+        assert "verified" in out, out + err
         return "ok"
-    assert proc.returncode == 1, proc.stderr
-    assert "refused" not in proc.stderr, proc.stderr  # loss is not a refusal
-    assert "the link lost messages: " in proc.stderr, proc.stderr
-    assert "messages sent, " in proc.stderr and " received)" in proc.stderr, proc.stderr
+    assert code == 1, err
+    assert "refused" not in err, err  # loss is not a refusal
+    assert "the link lost messages: " in err, err
+    assert "messages sent, " in err and " received)" in err, err
     return "lost"
 
 
@@ -378,13 +378,15 @@ def test_whole_uploads_at_35_percent_loss_succeed_or_say_the_link_lost_messages(
     try:
         with LossyRelay(port, seed=35, drop=0.35) as relay:
             for _ in range(10):
-                proc = run(
+                # Forked from this process: the whole CLI, without a fresh interpreter's
+                # seconds of imports each time (the relay's thread takes no lock).
+                code, out, err = run_cli_forked(
                     "upload", str(plan), "--apply-params", "--connect", relay.url,
                     "--timeout", str(LOSSY_TIMEOUT_S), timeout_s=180,
                 )  # fmt: skip
-                outcomes.append(_lost_not_refused(proc))
+                outcomes.append(_lost_not_refused(code, out, err))
                 if outcomes[-1] == "lost":
-                    print(proc.stderr.strip().splitlines()[-1])
+                    print(err.strip().splitlines()[-1])
             stats = relay.up.stats
     finally:
         vehicle.stop()
