@@ -340,8 +340,8 @@ def test_the_parameter_check_outlasts_a_lossy_link_to_the_sitl_vehicle(tmp_path:
     failed = [o for o in checks if o != "ok"]
     assert len(failed) <= 2, failed  # the link's fault, and rare: each name is asked 6 times
     assert all("Timeout" in o or "Unanswered" in o for o in failed), failed
-    # A whole upload at 35 % may also fail in the mission protocol (exit 1; seen: the
-    # SITL vehicle cancelling the geofence read-back), never as a parameter refusal.
+    # A whole upload at 35 % may also fail in the mission protocol, as lost messages
+    # (exit 1), never as a parameter refusal: test_whole_uploads_at_35_percent_loss_...
 
 
 def _lost_not_refused(code: int | None, out: str, err: str) -> str:
