@@ -344,11 +344,21 @@ def test_the_parameter_check_outlasts_a_lossy_link_to_the_sitl_vehicle(tmp_path:
     # (exit 1), never as a parameter refusal: test_whole_uploads_at_35_percent_loss_...
 
 
+def _with_rally(mission: Mission) -> Mission:
+    """`mission` with two rally points near its home, 80 and 95 m above it."""
+    home = mission.planned_home
+    points = tuple(
+        replace(home, latitude_deg=home.latitude_deg + d, altitude_m=alt)
+        for d, alt in ((0.002, 80.0), (-0.002, 95.0))
+    )
+    return replace(mission, rally_points=points)
+
+
 def _lost_not_refused(code: int | None, out: str, err: str) -> str:
     """The outcome of an upload: "ok" for exit 0, "lost" for exit 1 saying the link lost
     messages; anything else (a refusal, another exit, a hang, a traceback) fails the test."""
     if code == 0:
-        assert "verified" in out, out + err
+        assert "geofence verified" in out and "rally points verified" in out, out + err
         return "ok"
     assert code == 1, err
     assert "refused" not in err, err  # loss is not a refusal
@@ -368,7 +378,7 @@ def test_whole_uploads_at_35_percent_loss_succeed_or_say_the_link_lost_messages(
     MAV_MISSION_OPERATION_CANCELLED during the geofence read-back (it gave up an upload
     whose last item was lost) read as "vehicle refused the geofence download"."""
     paper = load_scenario(PAPER)
-    mission = build_mission_from(paper, paper_zigzag_m(paper))
+    mission = _with_rally(build_mission_from(paper, paper_zigzag_m(paper)))
     assert mission.fence_circles  # the threats, uploaded as the geofence
     plan = write_mission(mission, tmp_path / "mission.plan")
     write_mission_params(mission, paper, tmp_path / "mission.param")
@@ -421,20 +431,25 @@ class _CancelsADownload(MissionServer):
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("mission_type", "seq"),
-    [(MissionType.MISSION, 0), (MissionType.MISSION, 7), (MissionType.FENCE, 2)],
-    ids=["mission-first-item", "mission-mid-list", "geofence"],
+    [
+        (MissionType.MISSION, 0),
+        (MissionType.MISSION, 7),
+        (MissionType.FENCE, 2),
+        (MissionType.RALLY, 1),
+    ],
+    ids=["mission-first-item", "mission-mid-list", "geofence", "rally"],
 )
 def test_a_read_back_the_vehicle_cancels_once_is_read_again(
     mission_type: int, seq: int, tmp_path: Path
 ) -> None:
     """Verify's read-back cancelled once (MAV_MISSION_OPERATION_CANCELLED) is read again
     and the upload succeeds; before, it was "vehicle refused the ... download"."""
-    source = write_mission(paper_mission(), tmp_path / "paper.plan")
+    source = write_mission(_with_rally(paper_mission()), tmp_path / "paper.plan")
     server = _CancelsADownload(mission_type, seq)
     with PymavlinkVehicle(server=server) as vehicle:
         up = run("upload", str(source), "--connect", vehicle.url, *FAST_FLAGS, "--attempts", "1")
     assert up.returncode == 0, up.stderr
-    assert "verified" in up.stdout and "geofence verified" in up.stdout, up.stdout
+    assert "geofence verified" in up.stdout and "rally points verified: 2" in up.stdout, up.stdout
     assert server.cancelled == 1 and server.reads == 2  # cancelled, then read again
 
 

@@ -1307,6 +1307,23 @@ def mission_fence_items(mission: Mission) -> tuple[MissionItem, ...]:
     return fence_items(mission.fence_circles, mission.fence_polygons)
 
 
+def mission_rally_items(mission: Mission) -> tuple[MissionItem, ...]:
+    """`mission`'s rally points as NAV_RALLY_POINT items, altitudes above home, as
+    QGroundControl's RallyPointController sends them."""
+    return tuple(
+        MissionItem(
+            seq=seq,
+            frame=MavFrame.GLOBAL_RELATIVE_ALT,
+            command=MavCmd.NAV_RALLY_POINT,
+            autocontinue=False,
+            latitude_deg=point.latitude_deg,
+            longitude_deg=point.longitude_deg,
+            altitude_m=point.altitude_m,
+        )
+        for seq, point in enumerate(mission.rally_points)
+    )
+
+
 def check_fence(mission: Mission) -> None:
     """Refuse, before any connection, a geofence no firmware takes: a polygon of fewer than
     3 vertices (ArduPilot's validate_fence, PX4's geofence check, QGC), a circle whose
@@ -1436,6 +1453,8 @@ class UploadReport:
     fence_circles: int = 0
     fence_polygons: int = 0
     fence_vertices: int = 0  # of the polygons
+    rally: str = "none"  # as `fence`, for the rally points
+    rally_points: int = 0
 
     def summary(self) -> str:
         checked = ", verified" if self.verified else " (not verified)"
@@ -1443,7 +1462,10 @@ class UploadReport:
         fence = "" if self.fence == "none" else f"; geofence {self.fence}"
         if self.fence in ("uploaded", "verified"):
             fence += f": {self.fence_shapes()}"
-        return f"uploaded {self.items} mission items{checked}{tries}{fence}"
+        rally = "" if self.rally == "none" else f"; rally points {self.rally}"
+        if self.rally in ("uploaded", "verified"):
+            rally += f": {self.rally_points}"
+        return f"uploaded {self.items} mission items{checked}{tries}{fence}{rally}"
 
     def fence_shapes(self) -> str:
         """`N geofence circles and M polygons (K vertices)`."""
@@ -1728,6 +1750,8 @@ def upload_mission(
     fence = tuple(rules.to_send(item, MissionType.FENCE) for item in mission_fence_items(mission))
     check_sendable(fence, what="geofence")
     rules.check_fence_items(fence)
+    rally = tuple(rules.to_send(item, MissionType.RALLY) for item in mission_rally_items(mission))
+    check_sendable(rally, what="rally points")
     notes: list[str] = []
     attempts = _send_list(
         link,
@@ -1762,6 +1786,28 @@ def upload_mission(
             log.info("geofence %s", fence_state)
         except TransferError as exc:
             raise _fence_failed(exc, verify) from exc
+    rally_state = "none"
+    if rally:
+        try:
+            _send_list(
+                link,
+                rally,
+                mission_type=MissionType.RALLY,
+                timing=timing,
+                verify=verify,
+                rules=rules,
+                readiness=readiness,
+                progress=None,
+                notes=notes,
+            )
+            rally_state = "verified" if verify else "uploaded"
+        except MissionRefused as exc:
+            if exc.result != MissionResult.UNSUPPORTED:
+                raise _rally_failed(exc, verify, fence_state) from exc
+            rally_state = "skipped: the vehicle does not take them (MAV_MISSION_UNSUPPORTED)"
+            log.info("rally points %s", rally_state)
+        except TransferError as exc:
+            raise _rally_failed(exc, verify, fence_state) from exc
     return UploadReport(
         items=len(mission.items),
         attempts=attempts,
@@ -1771,6 +1817,8 @@ def upload_mission(
         fence_circles=len(mission.fence_circles),
         fence_polygons=len(mission.fence_polygons),
         fence_vertices=sum(len(polygon.vertices) for polygon in mission.fence_polygons),
+        rally=rally_state,
+        rally_points=len(rally),
     )
 
 
@@ -1778,6 +1826,12 @@ def _fence_failed(exc: TransferError, verify: bool) -> TransferError:
     # The mission itself is on the vehicle; say so, so nobody uploads it again blindly.
     done = "uploaded and verified" if verify else "uploaded"
     return TransferError(f"the mission was {done}, but the geofence was not: {exc}")
+
+
+def _rally_failed(exc: TransferError, verify: bool, fence: str) -> TransferError:
+    done = "uploaded and verified" if verify else "uploaded"
+    also = f" (geofence {fence})" if fence != "none" else ""
+    return TransferError(f"the mission was {done}{also}, but the rally points were not: {exc}")
 
 
 def download_mission(
