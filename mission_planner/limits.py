@@ -56,6 +56,17 @@ MIN_ZONE_AREA_M2 = 1.0
 MIN_ZONE_WIDTH_M = 1.0
 MAX_THREAT_LEVEL = 1e6  # a threat zone's level, as a threat circle's
 
+# The planner's kernel reads each zone as a polygon of at most this many vertices (one
+# that contains a keep-out zone, or lies within an inclusion zone; docs/geography.md):
+# its work per candidate leg grows with the vertices, so an accepted file's 10,000-vertex
+# polygon must not reach it. 128 holds every bundled zone and a circle's 72-gon as they
+# are, and a 1 km wide zone of any outline to about a metre.
+MAX_KERNEL_ZONE_VERTICES = 128
+# ... and all the zones together at most this many (a file of 1,000 zones gets 8 a zone),
+# so a leg's cost is bounded whatever the file holds; never fewer than this a zone.
+MAX_KERNEL_VERTICES = 8_192
+MIN_KERNEL_ZONE_VERTICES = 8
+
 # CI outputs (mission_planner.study.ci): a baseline is a batch.json (or validation.json) of
 # an earlier run, read whole; a batch of 10^4 scenarios' rows is a few MB.
 MAX_BASELINE_BYTES = 64 * 1024 * 1024

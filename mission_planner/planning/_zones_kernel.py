@@ -141,6 +141,15 @@ def _threat_charge(ax, ay, bx, by, verts, first, last, req, inv_s):  # type: ign
     return acc
 
 
+@njit(cache=True, inline="always")
+def _box_gap(ax, ay, bx, by, boxes, z):  # type: ignore[no-untyped-def]
+    """The distance between segment a-b's bounding box and zone z's: at most the
+    segment's distance to the zone."""
+    gx = max(boxes[z, 0] - max(ax, bx), min(ax, bx) - boxes[z, 2], 0.0)
+    gy = max(boxes[z, 1] - max(ay, by), min(ay, by) - boxes[z, 3], 0.0)
+    return math.sqrt(gx * gx + gy * gy)
+
+
 @njit(cache=True)
 def zones_population(  # type: ignore[no-untyped-def]
     points,  # (NP, N, 3) metres
@@ -167,6 +176,18 @@ def zones_population(  # type: ignore[no-untyped-def]
         biggest = max(biggest, starts[z + 1] - starts[z])
     scratch = np.empty(biggest + 2)
     inv_s = 1.0 / scale
+    # Each zone's bounding box: a segment farther from it than the margin (than 0, for a
+    # threat) is clear of the zone by more than that, so the zone adds nothing and is
+    # passed over, exactly (the clearance is at least the boxes' distance).
+    boxes = np.empty((n_zones, 4))
+    for z in range(n_zones):
+        boxes[z, 0], boxes[z, 1] = 1e300, 1e300
+        boxes[z, 2], boxes[z, 3] = -1e300, -1e300
+        for k in range(starts[z], starts[z + 1]):
+            boxes[z, 0] = min(boxes[z, 0], verts[k, 0])
+            boxes[z, 1] = min(boxes[z, 1], verts[k, 1])
+            boxes[z, 2] = max(boxes[z, 2], verts[k, 0])
+            boxes[z, 3] = max(boxes[z, 3], verts[k, 1])
     for i in range(n_pop):
         p = points[i]
         v = 0.0
@@ -177,6 +198,10 @@ def zones_population(  # type: ignore[no-untyped-def]
             lo, hi = min(az, bz), max(az, bz)
             for z in range(n_zones):
                 if hi < floors[z] or lo > ceilings[z]:
+                    continue
+                if kinds[z] != KIND_INCLUSION and _box_gap(ax, ay, bx, by, boxes, z) > (
+                    0.0 if kinds[z] == KIND_THREAT else margin
+                ):
                     continue
                 f0, f1 = starts[z], starts[z + 1]
                 clear = segment_clearance(ax, ay, bx, by, verts, f0, f1, kinds[z], scratch)
@@ -204,6 +229,8 @@ def zones_population(  # type: ignore[no-untyped-def]
             lo, hi = min(az, bz), max(az, bz)
             for z in range(n_zones):
                 if kinds[z] == KIND_THREAT or hi < floors[z] or lo > ceilings[z]:
+                    continue
+                if kinds[z] == KIND_NO_FLY and _box_gap(ax, ay, bx, by, boxes, z) > margin:
                     continue
                 clear = segment_clearance(
                     ax, ay, bx, by, verts, starts[z], starts[z + 1], kinds[z], scratch

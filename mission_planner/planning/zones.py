@@ -30,6 +30,8 @@ from mission_planner.fileio import loads_json, read_bytes_limited
 from mission_planner.geo import GeoFrame, latlon_problem, show_number
 from mission_planner.limits import (
     MAX_ALTITUDE_M,
+    MAX_KERNEL_VERTICES,
+    MAX_KERNEL_ZONE_VERTICES,
     MAX_NESTING,
     MAX_OFFSET_M,
     MAX_THREAT_LEVEL,
@@ -38,6 +40,7 @@ from mission_planner.limits import (
     MAX_ZONES_BYTES,
     MAX_ZONES_VERTICES,
     MIN_ALTITUDE_M,
+    MIN_KERNEL_ZONE_VERTICES,
     MIN_ZONE_AREA_M2,
     MIN_ZONE_WIDTH_M,
     StrictModel,
@@ -791,21 +794,142 @@ class LocalZone:
             return Point(*self.center_m).buffer(self.radius_m, quad_segs=64)
         return Polygon(self.vertices_m)
 
-    def kernel_vertices_m(self) -> Array:
-        """The boundary the planner's kernel reads: a circle as the polygon around it."""
-        if self.center_m is None or self.radius_m is None:
-            return self.vertices_m
-        angles = 2 * np.pi * (np.arange(CIRCLE_SIDES) + 0.5) / CIRCLE_SIDES
-        r = self.radius_m / math.cos(math.pi / CIRCLE_SIDES)
-        return np.column_stack(
-            [self.center_m[0] + r * np.cos(angles), self.center_m[1] + r * np.sin(angles)]
-        )
+    def kernel_vertices_m(self, cap: int = MAX_KERNEL_ZONE_VERTICES) -> Array:
+        """The boundary the planner's kernel reads (`kernel_ring`): a circle as the polygon
+        around it, a polygon of more than `cap` vertices as one of at most `cap` around it
+        (within it, for an inclusion zone), a smaller one as it is."""
+        return kernel_ring(self, cap).vertices_m
 
     def equivalent_radius_m(self) -> float:
         """sqrt(area / pi): a circle's own radius (eq. (4)'s distances generalised)."""
         if self.radius_m is not None:
             return self.radius_m
         return float(math.sqrt(abs(_area(self.vertices_m)) / math.pi))
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class KernelRing:
+    """The polygon the planner's kernel reads for a zone, counter-clockwise, not closed:
+    it contains a keep-out zone (no_fly, threat) and lies within an inclusion zone, so a
+    path the kernel keeps out of it (or in it) is out of (in) the zone. Its boundary lies
+    at most `tolerance_m` from the zone's (0: the zone's own vertices). `part` is True
+    for an inclusion zone the kernel reads only a part of: one with necks narrower than
+    the tolerance (its largest piece), or an outline too fine for the cap (a polygon in
+    its largest inscribed circle); the planner keeps inside that part, the checks read
+    the exact zone."""
+
+    vertices_m: Array
+    tolerance_m: float = 0.0
+    part: bool = False
+
+
+def kernel_ring(zone: LocalZone, cap: int = MAX_KERNEL_ZONE_VERTICES) -> KernelRing:
+    """The zone's polygon for the kernel, of at most `cap` (>= 3) vertices.
+
+    A circle: the min(CIRCLE_SIDES, cap)-gon whose sides touch it (vertices at R / cos(pi
+    / n)). A polygon of more than `cap` vertices: Douglas-Peucker simplified by d / 2,
+    buffered by d (outwards; inwards for an inclusion zone), simplified again by d / 2,
+    and checked to cover the zone (to lie within it); every point of it then lies within
+    2 d of the zone's boundary. d is the least of a ladder (the zone's diagonal times
+    2^-k, k = 0 .. 20: the first that fits from the coarse end, then bisected) that
+    brings it to `cap` vertices. Round joins, not mitre: a mitre spike at a sharp corner
+    reaches beyond d. Bounded work: a few GEOS calls on one ring of at most
+    MAX_ZONE_VERTICES per rung, at most 21 + 5 rungs (the coarse ones on few vertices).
+    A keep-out zone no rung brings under the cap (none known) is read as its oriented
+    bounding rectangle; an inclusion zone none does, as the regular cap-gon in its
+    largest inscribed circle (a `part`)."""
+    if zone.center_m is not None and zone.radius_m is not None:
+        sides = max(min(CIRCLE_SIDES, cap), 3)
+        angles = 2 * np.pi * (np.arange(sides) + 0.5) / sides
+        r = zone.radius_m / math.cos(math.pi / sides)
+        ring = np.column_stack(
+            [zone.center_m[0] + r * np.cos(angles), zone.center_m[1] + r * np.sin(angles)]
+        )
+        return KernelRing(vertices_m=ring, tolerance_m=r - zone.radius_m)
+    if len(zone.vertices_m) <= cap:
+        return KernelRing(vertices_m=zone.vertices_m)
+    import shapely
+
+    shape = shapely.Polygon(zone.vertices_m)
+    inner = zone.spec.kind == "inclusion"
+    x0, y0, x1, y1 = shape.bounds
+    diagonal = math.hypot(x1 - x0, y1 - y0)
+
+    def rung(k: int) -> tuple[Any, bool]:
+        piece, part = _approximation(shape, diagonal * 2.0**-k, inner=inner)
+        if piece is None or len(piece.exterior.coords) - 1 > cap:
+            return None, part
+        return piece, part
+
+    # The finest rung that fits: the first that does from the coarse end (a keep-out
+    # zone's rung 0, d = the diagonal, nearly always does; an inclusion zone's collapses
+    # there), then bisected towards the fine end, which does not fit (too many vertices).
+    coarse, fine = 0, _LADDER
+    best = rung(coarse)
+    while best[0] is None and coarse < _LADDER - 1:
+        coarse += 1
+        best = rung(coarse)
+    if best[0] is not None:
+        while fine - coarse > 1:
+            k = (coarse + fine) // 2
+            got = rung(k)
+            if got[0] is not None:
+                coarse, best = k, got
+            else:
+                fine = k
+        piece, part = best
+        ring = np.asarray(piece.exterior.coords)[:-1]
+        ring = ring[::-1] if _area(ring) < 0 else ring
+        return KernelRing(
+            vertices_m=np.ascontiguousarray(ring),
+            tolerance_m=2.0 * diagonal * 2.0**-coarse,
+            part=part,
+        )
+    if inner:
+        # No rung: an outline too intricate for the cap inside it (spikes narrower than
+        # the rungs that fit). The regular cap-gon inscribed in its largest inscribed
+        # circle lies within it, and never collapses (a zone is 1 m wide somewhere).
+        radius_line = shapely.maximum_inscribed_circle(shape, diagonal * 1e-4)
+        centre = np.asarray(radius_line.coords[0])
+        rho = float(radius_line.length) * 0.999
+        angles = 2 * np.pi * np.arange(cap) / cap
+        ring = centre + rho * np.column_stack([np.cos(angles), np.sin(angles)])
+        excess = float(shapely.hausdorff_distance(shapely.Polygon(ring), shape, densify=0.01))
+        return KernelRing(vertices_m=np.ascontiguousarray(ring), tolerance_m=excess, part=True)
+    box = shapely.oriented_envelope(shape)  # contains it; reached by no ring we know of
+    ring = np.asarray(box.exterior.coords)[:-1]
+    ring = ring[::-1] if _area(ring) < 0 else ring
+    excess = float(shapely.hausdorff_distance(box, shape, densify=0.01))
+    return KernelRing(vertices_m=np.ascontiguousarray(ring), tolerance_m=excess)
+
+
+# The rungs of `kernel_ring`'s ladder: d = the zone's diagonal times 2^-k, k < _LADDER.
+_LADDER = 21
+
+
+def _approximation(shape: Any, d: float, *, inner: bool) -> tuple[Any, bool]:
+    """The simplified, buffered and simplified polygon of `kernel_ring` at d, or None when
+    it does not cover (lie within) `shape` or collapses; and whether it is the largest
+    part of several (an inclusion zone's necks narrower than 2 d)."""
+    import shapely
+
+    rough = shapely.simplify(shape, d / 2, preserve_topology=True)
+    grown = rough.buffer(-d if inner else d, quad_segs=2)
+    if grown.is_empty:
+        return None, False
+    simple = shapely.simplify(grown, d / 2, preserve_topology=True)
+    pieces = [
+        g
+        for g in getattr(simple, "geoms", [simple])
+        if isinstance(g, shapely.Polygon) and not g.is_empty
+    ]
+    if not pieces:
+        return None, False
+    piece = shapely.Polygon(max(pieces, key=lambda g: g.area).exterior)  # holes filled
+    if not piece.is_valid:
+        return None, False
+    fits = shape.covers(piece) if inner else piece.covers(shape)
+    return (piece if fits else None), len(pieces) > 1
 
 
 def _area(v: Array) -> float:
@@ -913,7 +1037,7 @@ class ZoneArrays:
 
     @classmethod
     def of(cls, zones: Sequence[LocalZone]) -> ZoneArrays:
-        rings = [z.kernel_vertices_m() for z in zones]
+        rings = [z.kernel_vertices_m(kernel_cap(len(zones))) for z in zones]
         counts = [len(r) for r in rings]
         big = 1e12  # the kernel's stand-in for an open band
         return cls(
@@ -927,6 +1051,14 @@ class ZoneArrays:
             ceilings_m=np.array([min(z.spec.band_m[1], big) for z in zones], dtype=float),
             equivalent_radii_m=np.array([z.equivalent_radius_m() for z in zones], dtype=float),
         )
+
+
+def kernel_cap(n_zones: int) -> int:
+    """The vertices each of `n_zones` zones may have in the kernel: MAX_KERNEL_ZONE_VERTICES,
+    fewer when the zones would pass MAX_KERNEL_VERTICES together (never below
+    MIN_KERNEL_ZONE_VERTICES: 1,000 zones, the most a file holds, get 8)."""
+    share = MAX_KERNEL_VERTICES // max(n_zones, 1)
+    return max(MIN_KERNEL_ZONE_VERTICES, min(MAX_KERNEL_ZONE_VERTICES, share))
 
 
 def zone_threat_term(
