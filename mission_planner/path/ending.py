@@ -24,7 +24,11 @@ from mission_planner.path.flyable import (
     threats_m,
 )
 from mission_planner.path.geometry import point_segment_distance
-from mission_planner.path.takeoff import CLIMB_CLEARANCE_FRACTION, polyline_zone_clearance_m
+from mission_planner.path.takeoff import (
+    CLIMB_CLEARANCE_FRACTION,
+    polyline_zone_clearance_m,
+    polyline_zones_clearance_m,
+)
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.sections import LOITER_RADIUS_FACTOR, LandEnd, LoiterEnd, MissionSpec
 from mission_planner.planning.terrain import Terrain
@@ -210,11 +214,12 @@ def circle_at(
         for r in np.linspace(radius_m, outer, max(2, math.ceil((outer - radius_m) / step) + 1))
     ]
     ground = max(float(np.max(terrain(ring[:, 0], ring[:, 1]))) for ring in rings)
-    zones = [
-        min(polyline_zone_clearance_m(np.column_stack((ring, np.full(len(ring), altitude_m))), zone)
-            for ring in rings)
-        for zone in scenario_zones(scenario)
-    ]  # fmt: skip
+    local = scenario_zones(scenario)
+    per_ring = [
+        polyline_zones_clearance_m(np.column_stack((ring, np.full(len(ring), altitude_m))), local)
+        for ring in rings
+    ]
+    zones = [min(c) for c in zip(*per_ring, strict=True)] if per_ring else []
     return Circle(
         center_m=(float(cx), float(cy)),
         radius_m=radius_m,

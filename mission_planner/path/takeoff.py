@@ -7,6 +7,7 @@ path."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -173,9 +174,55 @@ def polyline_zone_clearance_m(points_m: ArrayLike, zone: LocalZone) -> float:
     active = in_band(zone.spec, p[:-1, 2], p[1:, 2])
     if not active.any():
         return math.inf
-    clearance = segment_clearance_m(zone, p[:-1][active], p[1:][active])
+    a, b = p[:-1][active], p[1:][active]
+    if zone.spec.kind != "inclusion":
+        # Exactly the same answer from fewer segments (1,000 zones are measured against
+        # every candidate loiter): the one inside the zone, and the nearest, are among
+        # those whose box is no farther from the zone's box than some segment's end is
+        # from a point of the zone's boundary (a vertex, or a circle's edge).
+        box = zone.box_m
+        lo, hi = np.minimum(a[:, :2], b[:, :2]), np.maximum(a[:, :2], b[:, :2])
+        gap = np.hypot(*np.maximum(np.maximum(box[:2] - hi, lo - box[2:]), 0.0).T)
+        if zone.center_m is not None and zone.radius_m is not None:
+            reach = np.abs(np.hypot(*(a[:, :2] - zone.center_m).T) - zone.radius_m)
+        else:
+            reach = np.hypot(*(a[:, :2] - zone.vertices_m[0]).T)
+        near = gap <= float(reach.min())
+        a, b = a[near], b[near]
+    clearance = segment_clearance_m(zone, a, b)
     inside = clearance[clearance < 0]
     return float(inside.sum()) if inside.size else float(clearance.min())
+
+
+def polyline_zones_clearance_m(points_m: ArrayLike, zones: Sequence[LocalZone]) -> list[float]:
+    """`polyline_zone_clearance_m` for each of the zones: the keep-out zones a level
+    polyline (in their band) stays clear of by their distance, measured against all the
+    zones in one GEOS call (a file's 1,000 zones against each candidate loiter), the
+    others one by one."""
+    import shapely
+
+    p = np.asarray(points_m, dtype=float).reshape(-1, 3)
+    if not zones or len(p) < 2 or not np.all(p[:, 2] == p[0, 2]):
+        return [polyline_zone_clearance_m(p, zone) for zone in zones]
+    line = shapely.linestrings(p[:, :2])
+    polygons = [k for k, z in enumerate(zones) if z.center_m is None]
+    circles = [k for k, z in enumerate(zones) if z.center_m is not None]
+    clear = np.full(len(zones), -math.inf)  # -inf: measure it one by one
+    if polygons:
+        shapes = np.array([zones[k].shape for k in polygons])
+        apart = ~shapely.intersects(line, shapes)
+        clear[np.array(polygons)[apart]] = shapely.distance(line, shapes[apart])
+    if circles:
+        centres = shapely.points(np.array([zones[k].center_m for k in circles]))
+        radii = np.array([zones[k].radius_m for k in circles], dtype=float)
+        reach = shapely.distance(line, centres) - radii
+        clear[np.array(circles)[reach > 0]] = reach[reach > 0]
+    return [
+        float(clear[k])
+        if clear[k] > 0 and zone.spec.kind != "inclusion" and in_band(zone.spec, p[0, 2], p[0, 2])
+        else polyline_zone_clearance_m(p, zone)
+        for k, zone in enumerate(zones)
+    ]
 
 
 def _with_altitude(track: FloatArray, z0: float, z1: float) -> FloatArray:

@@ -18,6 +18,7 @@ import re
 import xml.parsers.expat as expat
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -785,14 +786,34 @@ class LocalZone:
     center_m: Array | None = None
     radius_m: float | None = None
 
-    @property
+    @cached_property
     def shape(self) -> Any:
-        """The exact shapely geometry (a circle is a shapely buffer only for drawing)."""
-        from shapely import Point, Polygon
+        """The exact shapely geometry (a circle is a shapely buffer only for drawing),
+        made once and prepared: the checks measure many segments against it."""
+        import shapely
 
         if self.center_m is not None and self.radius_m is not None:
-            return Point(*self.center_m).buffer(self.radius_m, quad_segs=64)
-        return Polygon(self.vertices_m)
+            made = shapely.Point(*self.center_m).buffer(self.radius_m, quad_segs=64)
+        else:
+            made = shapely.Polygon(self.vertices_m)
+        shapely.prepare(made)
+        return made
+
+    @cached_property
+    def box_m(self) -> Array:
+        """(x_min, y_min, x_max, y_max) of the zone, metres."""
+        if self.center_m is not None and self.radius_m is not None:
+            return np.concatenate([self.center_m - self.radius_m, self.center_m + self.radius_m])
+        return np.concatenate([self.vertices_m.min(axis=0), self.vertices_m.max(axis=0)])
+
+    @cached_property
+    def boundary(self) -> Any:
+        """The exact geometry's boundary, made once and prepared."""
+        import shapely
+
+        made = self.shape.boundary
+        shapely.prepare(made)
+        return made
 
     def kernel_vertices_m(self, cap: int = MAX_KERNEL_ZONE_VERTICES) -> Array:
         """The boundary the planner's kernel reads (`kernel_ring`): a circle as the polygon
@@ -973,16 +994,22 @@ def segment_clearance_m(zone: LocalZone, a: ArrayLike, b: ArrayLike) -> Array:
     if zone.center_m is not None and zone.radius_m is not None:
         return _circle_clearance(zone, a, b)
     shape = zone.shape
-    boundary = shape.boundary
-    distance = shapely.distance(lines, boundary)
-    inside = shapely.intersection(lines, shape)
-    inside_len = shapely.length(inside)
-    touches_in = shapely.intersects(lines, shape) & ~shapely.is_empty(inside)
+    distance = shapely.distance(lines, zone.boundary)
     length = np.hypot(*(b[:, :2] - a[:, :2]).T)
+    # The overlay (GEOS intersection, the costly part) only for the segments that meet
+    # the zone (keep-out) or leave it (inclusion): the others' answer is the distance.
     if zone.spec.kind == "inclusion":
-        outside_len = np.maximum(length - inside_len, 0.0)
         out_any = ~shapely.within(lines, shape)
+        inside_len = np.zeros(len(lines))
+        inside_len[out_any] = shapely.length(shapely.intersection(lines[out_any], shape))
+        outside_len = np.maximum(length - inside_len, 0.0)
         return np.where(out_any & (outside_len > 0), -outside_len, np.where(out_any, 0.0, distance))
+    meets = shapely.intersects(lines, shape)
+    touches_in = np.zeros(len(lines), dtype=bool)
+    inside_len = np.zeros(len(lines))
+    inside = shapely.intersection(lines[meets], shape)
+    inside_len[meets] = shapely.length(inside)
+    touches_in[meets] = ~shapely.is_empty(inside)
     return np.where(touches_in, -inside_len, distance)
 
 
@@ -1104,7 +1131,17 @@ def scenario_zones(scenario: Any) -> tuple[LocalZone, ...]:
     """The scenario's zones in its local frame (none without a `zones:` section)."""
     if scenario.zones is None or not scenario.zones.items:
         return ()
-    return local_zones(scenario.zones.items, scenario.frame.geo)
+    if _LAST_ZONES and _LAST_ZONES[0][0] is scenario:
+        return _LAST_ZONES[0][1]
+    zones = local_zones(scenario.zones.items, scenario.frame.geo)
+    _LAST_ZONES[:] = [(scenario, zones)]
+    return zones
+
+
+# The last scenario's zones (a Scenario is frozen): the stages after the planner ask for
+# them per candidate loiter, climb-out and line home, and 1,000 zones take a third of a
+# second to place, their shapely shapes made and prepared once in each LocalZone.
+_LAST_ZONES: list[tuple[Any, tuple[LocalZone, ...]]] = []
 
 
 def kernel_args(scenario: Any) -> tuple[Any, ...] | None:
