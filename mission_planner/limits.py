@@ -47,8 +47,9 @@ MAX_FLIGHT_RANGE_M = 50_000.0
 MAX_ZONES_BYTES = 16 * 1024 * 1024
 MAX_ZONES = MAX_FENCE_ITEMS
 MAX_ZONE_VERTICES = 10_000  # one polygon's
-# All polygons together: the planner's kernel measures every candidate leg against every
-# vertex, and a fence upload counts its vertices in MAVLink's uint16 item count.
+# All polygons together: the checks measure the path against every vertex (the planner's
+# kernel reads a bounded polygon for each, below), and a fence upload counts its vertices
+# in MAVLink's uint16 item count.
 MAX_ZONES_VERTICES = 60_000
 # The smallest zone: a ring of (nearly) no area, or one narrower than this everywhere (a
 # 1 cm sliver), is a slip of the pen, not airspace; a circle is at least this across.

@@ -228,3 +228,37 @@ def test_1000_zones_at_the_vertex_limit_plan(tmp_path: Path) -> None:
     assert code in (0, 1), stderr
     assert "Traceback" not in stderr
     print(f"1,000 zones, 60,000 vertices: exit {code} in {seconds:.1f} s")
+
+
+def test_all_zones_at_once_is_each_zone_alone() -> None:
+    """The loiter's one GEOS call against every zone gives each zone's own clearance
+    (`polyline_zone_clearance_m`): polygons and circles, all kinds, in band and not."""
+    from mission_planner.path.takeoff import polyline_zone_clearance_m, polyline_zones_clearance_m
+
+    rng = np.random.default_rng(11)
+    zones = []
+    for k in range(60):
+        kind = ("no_fly", "threat", "inclusion")[k % 3]
+        band = {"floor_m": 1000.0} if k % 7 == 0 else {}
+        if k % 4 == 0:
+            spec = ZoneSpec(
+                kind=kind,  # type: ignore[arg-type]
+                level=2.0,
+                circle={"latitude_deg": 0, "longitude_deg": 0, "radius_m": 150},  # type: ignore[arg-type]
+                **band,  # type: ignore[arg-type]
+            )
+            centre = rng.uniform(-1500, 1500, 2)
+            zones.append(
+                LocalZone(spec=spec, vertices_m=np.zeros((0, 2)), center_m=centre, radius_m=150.0)
+            )
+            continue
+        spec = ZoneSpec(kind=kind, level=2.0, polygon=((0.0, 0.0), (0.0, 1.0), (1.0, 0.0)), **band)  # type: ignore[arg-type]
+        verts = star(rng, 20, 200.0) + rng.uniform(-1500, 1500, 2)
+        zones.append(LocalZone(spec=spec, vertices_m=np.ascontiguousarray(verts)))
+    t = np.linspace(0, 2 * np.pi, 90)
+    for radius in (300.0, 900.0, 1400.0):
+        ring = np.column_stack([radius * np.cos(t), radius * np.sin(t), np.full(len(t), 900.0)])
+        alone = [polyline_zone_clearance_m(ring, zone) for zone in zones]
+        at_once = polyline_zones_clearance_m(ring, zones)
+        np.testing.assert_allclose(at_once, alone, rtol=1e-12, atol=1e-9)
+        assert any(c < 0 for c in alone) and any(0 < c < math.inf for c in alone)
