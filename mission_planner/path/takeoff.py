@@ -210,8 +210,8 @@ def polyline_zones_clearance_m(points_m: ArrayLike, zones: Sequence[LocalZone]) 
     clear = np.full(len(zones), -math.inf)  # -inf: measure it one by one
     if polygons:
         shapes = np.array([zones[k].shape for k in polygons])
-        apart = ~shapely.intersects(line, shapes)
-        clear[np.array(polygons)[apart]] = shapely.distance(line, shapes[apart])
+        apart = ~shapely.intersects(shapes, line)  # the prepared shapes first
+        clear[np.array(polygons)[apart]] = shapely.distance(shapes[apart], line)
     if circles:
         centres = shapely.points(np.array([zones[k].center_m for k in circles]))
         radii = np.array([zones[k].radius_m for k in circles], dtype=float)

@@ -807,6 +807,16 @@ class LocalZone:
         return np.concatenate([self.vertices_m.min(axis=0), self.vertices_m.max(axis=0)])
 
     @cached_property
+    def edges(self) -> Any:
+        """A polygon's boundary edges in an STRtree, made once: a segment's distance to
+        the boundary is its distance to the nearest edge, found by the tree, not by
+        measuring all of a 10,000-vertex ring."""
+        import shapely
+
+        v = self.vertices_m
+        return shapely.STRtree(shapely.linestrings(np.stack([v, np.roll(v, -1, axis=0)], axis=1)))
+
+    @cached_property
     def boundary(self) -> Any:
         """The exact geometry's boundary, made once and prepared."""
         import shapely
@@ -994,17 +1004,19 @@ def segment_clearance_m(zone: LocalZone, a: ArrayLike, b: ArrayLike) -> Array:
     if zone.center_m is not None and zone.radius_m is not None:
         return _circle_clearance(zone, a, b)
     shape = zone.shape
-    distance = shapely.distance(lines, zone.boundary)
+    which, nearest = zone.edges.query_nearest(lines, return_distance=True, all_matches=False)
+    distance = np.empty(len(lines))
+    distance[which[0]] = nearest
     length = np.hypot(*(b[:, :2] - a[:, :2]).T)
     # The overlay (GEOS intersection, the costly part) only for the segments that meet
     # the zone (keep-out) or leave it (inclusion): the others' answer is the distance.
     if zone.spec.kind == "inclusion":
-        out_any = ~shapely.within(lines, shape)
+        out_any = ~shapely.contains(shape, lines)  # within, the prepared side first
         inside_len = np.zeros(len(lines))
         inside_len[out_any] = shapely.length(shapely.intersection(lines[out_any], shape))
         outside_len = np.maximum(length - inside_len, 0.0)
         return np.where(out_any & (outside_len > 0), -outside_len, np.where(out_any, 0.0, distance))
-    meets = shapely.intersects(lines, shape)
+    meets = shapely.intersects(shape, lines)
     touches_in = np.zeros(len(lines), dtype=bool)
     inside_len = np.zeros(len(lines))
     inside = shapely.intersection(lines[meets], shape)
