@@ -390,7 +390,8 @@ def _measure(st: _Setting, co: ClimbOut, *, early_turns: bool) -> _Worst:
     return _Worst(
         threat_clearance_m=tuple(float(c) for c in threat),
         zone_clearance_m=tuple(
-            min(polyline_zone_clearance_m(path, zone) for path in paths) for zone in st.zones
+            min(c)
+            for c in zip(*(polyline_zones_clearance_m(p, st.zones) for p in paths), strict=True)
         ),
         climb_clearance_m=min(
             _climb_clearance(st, c.points_m[: c.climb_samples]) for c in climb_outs
