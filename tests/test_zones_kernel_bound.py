@@ -261,4 +261,10 @@ def test_all_zones_at_once_is_each_zone_alone() -> None:
         alone = [polyline_zone_clearance_m(ring, zone) for zone in zones]
         at_once = polyline_zones_clearance_m(ring, zones)
         np.testing.assert_allclose(at_once, alone, rtol=1e-12, atol=1e-9)
+        climb = ring.copy()
+        climb[:, 2] = np.linspace(800.0, 1200.0, len(t))  # across the bands' floor
+        alone = [polyline_zone_clearance_m(climb, zone) for zone in zones]
+        np.testing.assert_allclose(
+            polyline_zones_clearance_m(climb, zones), alone, rtol=1e-12, atol=1e-9
+        )
         assert any(c < 0 for c in alone) and any(0 < c < math.inf for c in alone)

@@ -195,16 +195,17 @@ def polyline_zone_clearance_m(points_m: ArrayLike, zone: LocalZone) -> float:
 
 
 def polyline_zones_clearance_m(points_m: ArrayLike, zones: Sequence[LocalZone]) -> list[float]:
-    """`polyline_zone_clearance_m` for each of the zones: the keep-out zones a level
-    polyline (in their band) stays clear of by their distance, measured against all the
-    zones in one GEOS call (a file's 1,000 zones against each candidate loiter), the
-    others one by one."""
+    """`polyline_zone_clearance_m` for each of the zones: the keep-out zones whose band
+    holds the whole polyline (every segment measured) and which it stays clear of, by
+    their distance, measured against all the zones in one GEOS call (a file's 1,000
+    zones against each candidate loiter and climb-out); the others one by one."""
     import shapely
 
     p = np.asarray(points_m, dtype=float).reshape(-1, 3)
-    if not zones or len(p) < 2 or not np.all(p[:, 2] == p[0, 2]):
+    if not zones or len(p) < 2:
         return [polyline_zone_clearance_m(p, zone) for zone in zones]
     line = shapely.linestrings(p[:, :2])
+    z_lo, z_hi = float(p[:, 2].min()), float(p[:, 2].max())
     polygons = [k for k, z in enumerate(zones) if z.center_m is None]
     circles = [k for k, z in enumerate(zones) if z.center_m is not None]
     clear = np.full(len(zones), -math.inf)  # -inf: measure it one by one
@@ -219,7 +220,10 @@ def polyline_zones_clearance_m(points_m: ArrayLike, zones: Sequence[LocalZone]) 
         clear[np.array(circles)[reach > 0]] = reach[reach > 0]
     return [
         float(clear[k])
-        if clear[k] > 0 and zone.spec.kind != "inclusion" and in_band(zone.spec, p[0, 2], p[0, 2])
+        if clear[k] > 0
+        and zone.spec.kind != "inclusion"
+        and zone.spec.band_m[0] <= z_lo
+        and z_hi <= zone.spec.band_m[1]
         else polyline_zone_clearance_m(p, zone)
         for k, zone in enumerate(zones)
     ]
