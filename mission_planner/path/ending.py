@@ -26,7 +26,11 @@ from mission_planner.path.flyable import (
     threats_m,
 )
 from mission_planner.path.geometry import point_segment_distance
-from mission_planner.path.takeoff import CLIMB_CLEARANCE_FRACTION, polyline_zone_clearance_m
+from mission_planner.path.takeoff import (
+    CLIMB_CLEARANCE_FRACTION,
+    polyline_zone_clearance_m,
+    polyline_zones_clearance_m,
+)
 from mission_planner.planning.scenario import Scenario
 from mission_planner.planning.sections import LOITER_RADIUS_FACTOR, LandEnd, LoiterEnd, MissionSpec
 from mission_planner.planning.terrain import Terrain
@@ -247,8 +251,8 @@ def circle_at(
         ring = _ring((cx, cy), float(r), step)
         ground = max(ground, float(np.max(terrain(ring[:, 0], ring[:, 1]))))
         flat = np.column_stack((ring, np.full(len(ring), altitude_m)))
-        for k, zone in enumerate(local_zones):
-            zones[k] = min(zones[k], polyline_zone_clearance_m(flat, zone))
+        for k, c in enumerate(polyline_zones_clearance_m(flat, local_zones)):
+            zones[k] = min(zones[k], c)
     return Circle(
         center_m=(float(cx), float(cy)),
         radius_m=radius_m,
