@@ -1281,4 +1281,4 @@ def test_wait_takes_seconds(
     with pytest.raises(SystemExit) as caught:
         parser.parse_args(["upload", "m.plan", "--wait", "-1"])
     assert caught.value.code == 2
-    assert "--wait: expected seconds >= 0, found '-1'" in capsys.readouterr().err
+    assert "--wait: expected seconds from 0 to 3600, found '-1'" in capsys.readouterr().err
