@@ -610,3 +610,14 @@ def test_a_sound_file_with_any_one_node_replaced_gives_zones_or_a_scenario_error
     path: list[int], value: Any
 ) -> None:
     _read(_replace(SOUND, path, value))
+
+
+@pytest.mark.parametrize("codec", ["utf-16", "utf-32", "utf-32-be"])
+def test_a_kml_in_another_encoding_is_refused_as_not_utf8(tmp_path: Path, codec: str) -> None:
+    # pyexpat would look for the declared multi-byte codec: ValueError, exit 3. Without a
+    # byte order mark, UTF-32's NUL bytes are UTF-8, and XML cannot hold them.
+    text = kml(placemark()).replace('encoding="UTF-8"', f'encoding="{codec.upper()}"')
+    path = tmp_path / "z.kml"
+    path.write_bytes(text.encode(codec))
+    with pytest.raises(ScenarioError, match="not UTF-8 text|malformed XML"):
+        read_zones(path, home=FRAME)

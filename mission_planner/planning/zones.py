@@ -674,8 +674,16 @@ def _parse_kml(raw: bytes, path: str) -> list[_Placemark]:
     """The placemarks, by expat with every declaration refused: a DOCTYPE is refused as it
     starts, before any entity in it is declared (an entity can expand a billion times or
     read another file), and so would be an entity declaration itself."""
+    try:
+        raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"not UTF-8 text (byte {exc.start}): a KML zones file is read as UTF-8", path=path
+        ) from None
     reader = _KmlReader()
-    parser = expat.ParserCreate(namespace_separator="}")
+    # UTF-8 whatever the file declares: a declared UTF-16 or UTF-32 would have pyexpat
+    # look for a codec it cannot use (ValueError: multi-byte encodings are not supported).
+    parser = expat.ParserCreate(encoding="UTF-8", namespace_separator="}")
 
     def refuse_doctype(*_: Any) -> None:
         raise _KmlRefused(
