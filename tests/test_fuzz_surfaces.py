@@ -1395,9 +1395,9 @@ def output_job(
         spot = space / "missing" / "deeper" / name
     job.argv = [a.replace("{OUT}", str(spot.relative_to(work))) for a in argv]
     job.watch, job.expect, job.nothing_written = [space], frozenset({1, 2}), True
-    if target == "missing-parent":
+    if target == "missing-parent" and label != "report":
         # Like `mkdir -p`: the folders on the way are made (docs/limits.md), so the run
-        # goes on as for a new name; it must not fail the contract on the way.
+        # goes on as for a new name. (`report`'s folder is its input: missing is exit 2.)
         job.expect, job.nothing_written = frozenset({0, 1}), False
     job.names = {spot.name, spot.parent.name, inner, "space"} - {""}
     job.notes.append(f"devices {[str(d.relative_to(work)) for d in devices]}")
