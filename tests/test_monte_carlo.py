@@ -245,13 +245,19 @@ def test_bad_ranges_are_refused_naming_the_field(tmp_path, capsys, monte_carlo, 
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("count", ["0", "10001"])
+def test_a_count_out_of_range_is_refused_as_it_is_parsed(tmp_path, capsys, count):
+    with pytest.raises(SystemExit) as exited:
+        _validate(tmp_path / "never-read.plan", MISSIONS / "paper.yaml", tmp_path / "out",
+                  "--monte-carlo", count)  # fmt: skip
+    assert exited.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument --monte-carlo: expected 1 to 10,000, found '{count}'" in err
+    assert not (tmp_path / "out").exists()
+
+
 @pytest.mark.parametrize(
-    ("argv", "field"),
-    [
-        (["--monte-carlo", "0"], "--monte-carlo"),
-        (["--monte-carlo", "10001"], "--monte-carlo"),
-        (["--monte-carlo", "2", "--workers", "0"], "--workers"),
-    ],
+    ("argv", "field"), [(["--monte-carlo", "2", "--workers", "0"], "--workers")]
 )
 def test_bad_counts_are_refused_before_flying(tmp_path, capsys, argv, field):
     code = _validate(tmp_path / "never-read.plan", MISSIONS / "paper.yaml", tmp_path / "out",
