@@ -619,5 +619,5 @@ def test_a_kml_in_another_encoding_is_refused_as_not_utf8(tmp_path: Path, codec:
     text = kml(placemark()).replace('encoding="UTF-8"', f'encoding="{codec.upper()}"')
     path = tmp_path / "z.kml"
     path.write_bytes(text.encode(codec))
-    with pytest.raises(ScenarioError, match="not UTF-8 text|malformed XML"):
+    with pytest.raises(ScenarioError, match=r"not UTF-8 text|malformed XML"):
         read_zones(path, home=FRAME)
