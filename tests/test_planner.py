@@ -151,9 +151,10 @@ def test_cli_overrides_and_quiet(tmp_path: Path) -> None:
 
 
 def test_cli_bad_override_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    code = main(["plan", str(MISSIONS / "paper.yaml"), "--population", "2", "--out", str(tmp_path)])
-    assert code == 2
-    assert "--population" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exited:  # out of its range as argparse parses it
+        main(["plan", str(MISSIONS / "paper.yaml"), "--population", "2", "--out", str(tmp_path)])
+    assert exited.value.code == 2
+    assert "argument --population: expected 5 to 10,000, found '2'" in capsys.readouterr().err
     assert not (tmp_path / "plan.json").exists()
 
 
