@@ -1766,48 +1766,34 @@ def upload_mission(
     )
     fence_state = "none"
     if fence:
-        try:
-            _send_list(
-                link,
-                fence,
-                mission_type=MissionType.FENCE,
-                timing=timing,
-                verify=verify,
-                rules=rules,
-                readiness=readiness,
-                progress=None,
-                notes=notes,
-            )
-            fence_state = "verified" if verify else "uploaded"
-        except MissionRefused as exc:
-            if exc.result != MissionResult.UNSUPPORTED:
-                raise _fence_failed(exc, verify) from exc
-            fence_state = "skipped: the vehicle does not take one (MAV_MISSION_UNSUPPORTED)"
-            log.info("geofence %s", fence_state)
-        except TransferError as exc:
-            raise _fence_failed(exc, verify) from exc
+        fence_state = _send_optional_list(
+            link,
+            fence,
+            MissionType.FENCE,
+            what="geofence",
+            skipped="skipped: the vehicle does not take one (MAV_MISSION_UNSUPPORTED)",
+            failed=lambda exc: _fence_failed(exc, verify),
+            timing=timing,
+            verify=verify,
+            rules=rules,
+            readiness=readiness,
+            notes=notes,
+        )
     rally_state = "none"
     if rally:
-        try:
-            _send_list(
-                link,
-                rally,
-                mission_type=MissionType.RALLY,
-                timing=timing,
-                verify=verify,
-                rules=rules,
-                readiness=readiness,
-                progress=None,
-                notes=notes,
-            )
-            rally_state = "verified" if verify else "uploaded"
-        except MissionRefused as exc:
-            if exc.result != MissionResult.UNSUPPORTED:
-                raise _rally_failed(exc, verify, fence_state) from exc
-            rally_state = "skipped: the vehicle does not take them (MAV_MISSION_UNSUPPORTED)"
-            log.info("rally points %s", rally_state)
-        except TransferError as exc:
-            raise _rally_failed(exc, verify, fence_state) from exc
+        rally_state = _send_optional_list(
+            link,
+            rally,
+            MissionType.RALLY,
+            what="rally points",
+            skipped="skipped: the vehicle does not take them (MAV_MISSION_UNSUPPORTED)",
+            failed=lambda exc: _rally_failed(exc, verify, fence_state),
+            timing=timing,
+            verify=verify,
+            rules=rules,
+            readiness=readiness,
+            notes=notes,
+        )
     return UploadReport(
         items=len(mission.items),
         attempts=attempts,
@@ -1820,6 +1806,45 @@ def upload_mission(
         rally=rally_state,
         rally_points=len(rally),
     )
+
+
+def _send_optional_list(
+    link: Link,
+    items: Sequence[MissionItem],
+    mission_type: int,
+    *,
+    what: str,
+    skipped: str,
+    failed: Callable[[TransferError], TransferError],
+    timing: Timing,
+    verify: bool,
+    rules: VerifyRules,
+    readiness: Readiness | None,
+    notes: list[str],
+) -> str:
+    """Send the geofence or the rally list after the mission: its state for the report, a
+    vehicle that takes no such list (MAV_MISSION_UNSUPPORTED) skipped, any other failure
+    raised as `failed` says (the mission is on the vehicle by then)."""
+    try:
+        _send_list(
+            link,
+            items,
+            mission_type=mission_type,
+            timing=timing,
+            verify=verify,
+            rules=rules,
+            readiness=readiness,
+            progress=None,
+            notes=notes,
+        )
+    except MissionRefused as exc:
+        if exc.result != MissionResult.UNSUPPORTED:
+            raise failed(exc) from exc
+        log.info("%s %s", what, skipped)
+        return skipped
+    except TransferError as exc:
+        raise failed(exc) from exc
+    return "verified" if verify else "uploaded"
 
 
 def _fence_failed(exc: TransferError, verify: bool) -> TransferError:
