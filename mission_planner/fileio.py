@@ -291,6 +291,16 @@ def _existing_ancestor(path: Path, field: str | None) -> Path:
     raise _refused("no directory to write into", path, field)  # pragma: no cover
 
 
+def _unstattable(exc: OSError | ValueError, path: Path, field: str | None) -> OutputError:
+    """An output path whose stat failed (other than absent), as the user's error."""
+    if isinstance(exc, ValueError):  # a NUL byte in the name
+        return _refused("not a file name", path, field)
+    problem = _open_problem(exc)
+    if exc.errno == errno.ENOTDIR:
+        problem = "a part of the path is not a directory"
+    return _refused(problem, path, field)
+
+
 def output_directory(path: str | os.PathLike[str], *, field: str | None = None) -> Path:
     """`path` when it is a directory we may write into (a symbolic link to one is fine),
     or is absent under one (it is created when written to); otherwise OutputError (exit 2)
@@ -306,13 +316,8 @@ def output_directory(path: str | os.PathLike[str], *, field: str | None = None) 
             ) from None
         _existing_ancestor(target, field)
         return target
-    except OSError as exc:
-        problem = _open_problem(exc)
-        if exc.errno == errno.ENOTDIR:
-            problem = "a part of the path is not a directory"
-        raise _refused(problem, target, field) from None
-    except ValueError:
-        raise _refused("not a file name", target, field) from None
+    except (OSError, ValueError) as exc:
+        raise _unstattable(exc, target, field) from None
     if not stat.S_ISDIR(mode):
         raise _refused(f"{_kind(mode)}, expected a directory", target, field)
     _writable(target, field)
@@ -333,13 +338,8 @@ def output_file(path: str | os.PathLike[str], *, field: str | None = None) -> Pa
     except FileNotFoundError:
         _existing_ancestor(named, field)
         return named
-    except OSError as exc:
-        problem = _open_problem(exc)
-        if exc.errno == errno.ENOTDIR:
-            problem = "a part of the path is not a directory"
-        raise _refused(problem, named, field) from None
-    except ValueError:
-        raise _refused("not a file name", named, field) from None
+    except (OSError, ValueError) as exc:
+        raise _unstattable(exc, named, field) from None
     real = named
     if stat.S_ISLNK(info.st_mode):
         try:
