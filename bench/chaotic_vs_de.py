@@ -13,13 +13,13 @@ import numpy as np
 
 from mission_planner.planning.cost import FEASIBLE_TOL, Problem
 from mission_planner.planning.planner import make_solver
-from mission_planner.planning.scenario import ChaoticSpec, load_scenario
 from mission_planner.study.experiments import (
     feasible_cost_bound,
     penalised,
     rank_sum_p,
     vargha_delaney_a12,
 )
+from mission_planner.world.scenario import ChaoticSpec, load_scenario
 
 PATH, FIRST = sys.argv[1], int(sys.argv[2])
 ROWS = {"DE": None, **json.loads(Path(sys.argv[3]).read_text())}

@@ -25,7 +25,7 @@ from scipy.optimize import differential_evolution
 
 from mission_planner.planning.cost import FEASIBLE_TOL, Problem
 from mission_planner.planning.planner import plan
-from mission_planner.planning.scenario import load_scenario
+from mission_planner.world.scenario import load_scenario
 
 PAPER = Path(__file__).resolve().parents[1] / "missions" / "paper.yaml"
 
@@ -118,9 +118,9 @@ def synthetic_srtm1_tile(folder: Path) -> Path:
 def dem_figures(repeat: int, *, paper_rate: float) -> None:
     """Load time of a 3601 x 3601 SRTM1 tile (planning area plus the default 2 km margin,
     and the whole tile) and path evaluations per second over it (NP 60, D 20)."""
-    from mission_planner.planning import dem as dem_module
-    from mission_planner.planning.scenario import parse_scenario
-    from mission_planner.planning.terrain import Terrain
+    from mission_planner.world import dem as dem_module
+    from mission_planner.world.scenario import parse_scenario
+    from mission_planner.world.terrain import Terrain
 
     with tempfile.TemporaryDirectory() as tmp:
         tile = synthetic_srtm1_tile(Path(tmp))

@@ -18,8 +18,8 @@ from flightsim.envelope import check_envelope
 from flightsim.guidance import L1Gains
 from mission_planner.errors import ScenarioError
 from mission_planner.path.ending import TURN_EFFICIENCY
-from mission_planner.planning.scenario import Scenario
-from mission_planner.planning.sections import SimulationSpec
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.sections import SimulationSpec
 
 AUTO = "auto"
 

@@ -38,8 +38,8 @@ from flightsim.settings import SimulationSpec
 from mission_planner.limits import MAX_FLIGHT_S
 from mission_planner.mission.model import Firmware, MavCmd, Mission
 from mission_planner.mission.params import tas_from_eas
-from mission_planner.planning.scenario import Scenario
-from mission_planner.planning.terrain import Terrain
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.terrain import Terrain
 
 # JSBSim's gear contact points sit about a metre below the reference point.
 GROUND_CONTACT_M = 1.0

@@ -35,7 +35,7 @@ from typing import Generic, Literal, Protocol, TypeVar
 from mission_planner.mission.model import Mission
 from mission_planner.mission.params import mission_needs, needs_as_values
 from mission_planner.path.ending import commanded_loiter_radius_m
-from mission_planner.planning.scenario import Scenario
+from mission_planner.world.scenario import Scenario
 
 G = 9.80665
 PHASES = ("takeoff", "transit", "legs", "ending")

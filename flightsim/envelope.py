@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 from flightsim.aircraft import JSBSimAircraft
 from mission_planner.errors import ScenarioError
-from mission_planner.planning.scenario import Scenario
+from mission_planner.world.scenario import Scenario
 
 SEARCH_M_S = (5.0, 150.0)  # the speeds searched, true airspeed
 TOLERANCE_M_S = 0.5

@@ -28,8 +28,8 @@ from mission_planner.geo import GeoFrame
 from mission_planner.limits import MAX_FLIGHT_S
 from mission_planner.mission.model import Mission
 from mission_planner.path.flyable import smooth_path
-from mission_planner.planning.scenario import Scenario
-from mission_planner.planning.terrain import Terrain
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.terrain import Terrain
 
 Array = NDArray[np.float64]
 # Within this of the end of the path (or past its finish line) the goal counts as reached.

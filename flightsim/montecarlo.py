@@ -21,9 +21,9 @@ from flightsim.settings import SimulationSpec
 from flightsim.validate import validate
 from mission_planner.mission.model import Mission
 from mission_planner.mission.plan_file import PlanDocument
-from mission_planner.planning.scenario import Scenario
-from mission_planner.planning.sections import MonteCarloSpec
 from mission_planner.study.execution import Executor, LocalProcesses
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.sections import MonteCarloSpec
 
 MAX_FLIGHTS = 10_000
 TURBULENCE_SEEDS = 2**31  # SimulationSpec.seed < 2**31

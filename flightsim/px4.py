@@ -39,7 +39,7 @@ from flightsim.autopilot import (
 from mission_planner.mission.model import Mission
 from mission_planner.mission.params import PX4_DEFAULTS as PX4_NEED_DEFAULTS
 from mission_planner.mission.params import mission_needs, needs_as_values
-from mission_planner.planning.scenario import Scenario
+from mission_planner.world.scenario import Scenario
 
 # PX4 v1.15 defaults of what the model reads (src/modules/fw_pos_control/
 # fw_path_navigation_params.c, src/modules/navigator/navigator_params.c, mission_params.c,

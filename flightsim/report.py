@@ -18,7 +18,7 @@ from flightsim.score import ValidationReport
 from mission_planner.errors import MissionFileError
 from mission_planner.fileio import file_set, json_text
 from mission_planner.path.flyable import smooth_path
-from mission_planner.planning.scenario import Scenario
+from mission_planner.world.scenario import Scenario
 
 FLIGHT_CSV_COLUMNS = (
     "time_s",

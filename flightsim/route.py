@@ -18,8 +18,8 @@ from mission_planner.errors import MissionFileError
 from mission_planner.limits import MAX_ALTITUDE_M, MAX_FLIGHT_RANGE_M, MIN_ALTITUDE_M
 from mission_planner.mission.model import Firmware, MavCmd, Mission, MissionItem
 from mission_planner.mission.params import tas_from_eas
-from mission_planner.planning.scenario import Scenario
-from mission_planner.planning.terrain import Terrain
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.terrain import Terrain
 
 NAV_WAYPOINT = MavCmd.NAV_WAYPOINT
 NAV_LOITER_UNLIM = MavCmd.NAV_LOITER_UNLIM

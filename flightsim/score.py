@@ -6,7 +6,7 @@ metres: the samples `smooth_path` checked, which the guidance also follows); cro
 error is the horizontal distance of each flown sample to that polyline, split into
 straight legs and turns by the reference's own curvature. Threat cost is the planner's
 equation (4) in map units, `mission_planner.planning.cost.threat_term` itself. A zone
-(`mission_planner.planning.zones`) is breached by a sample in its altitude band inside a
+(`mission_planner.world.zones`) is breached by a sample in its altitude band inside a
 no-fly zone or outside an inclusion zone; a threat zone is reported, as the checks note it.
 """
 
@@ -27,9 +27,9 @@ from flightsim.fly import Crash, EndingFlown, FlightLog
 from mission_planner.path.flyable import threats_m
 from mission_planner.path.geometry import point_segment_distance
 from mission_planner.planning.cost import threat_term
-from mission_planner.planning.scenario import Scenario
-from mission_planner.planning.terrain import Terrain
-from mission_planner.planning.zones import LocalZone, in_band, scenario_zones
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.terrain import Terrain
+from mission_planner.world.zones import LocalZone, in_band, scenario_zones
 
 Array = NDArray[np.float64]
 # The reference is resampled this finely before the nearest-point search.

@@ -1,6 +1,6 @@
 """The scenario's `simulation:` section with command-line overrides, validated.
 
-The section itself is validated with the scenario (`mission_planner.planning.sections`);
+The section itself is validated with the scenario (`mission_planner.world.sections`);
 CLI options override single fields here, validated the same way, so a bad value from the
 command line and one from the file read alike: `file: simulation.field: problem`.
 """
@@ -11,8 +11,8 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from mission_planner.planning.scenario import Scenario, section_error
-from mission_planner.planning.sections import SimulationSpec, Turbulence
+from mission_planner.world.scenario import Scenario, section_error
+from mission_planner.world.sections import SimulationSpec, Turbulence
 
 __all__ = ["SimulationSpec", "Turbulence", "simulation_spec"]
 

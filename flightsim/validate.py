@@ -17,7 +17,7 @@ from flightsim.settings import SimulationSpec
 from mission_planner.mission.model import Mission
 from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.path.takeoff import held_course_error_deg, plan_climb_out
-from mission_planner.planning.scenario import Scenario
+from mission_planner.world.scenario import Scenario
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

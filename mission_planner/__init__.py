@@ -30,9 +30,9 @@ except PackageNotFoundError:  # run from a source tree that was never installed
 
 # name -> the module that defines it
 _API: dict[str, str] = {
-    "load_scenario": "mission_planner.planning.scenario",
-    "parse_scenario": "mission_planner.planning.scenario",
-    "Scenario": "mission_planner.planning.scenario",
+    "load_scenario": "mission_planner.world.scenario",
+    "parse_scenario": "mission_planner.world.scenario",
+    "Scenario": "mission_planner.world.scenario",
     "plan": "mission_planner.planning.planner",
     "PlanResult": "mission_planner.planning.planner",
     "smooth": "mission_planner.path.stage",
@@ -72,12 +72,12 @@ if TYPE_CHECKING:
     from mission_planner.path.flyable import CheckReport, SmoothPath
     from mission_planner.path.stage import check, smooth
     from mission_planner.planning.planner import PlanResult, plan
-    from mission_planner.planning.scenario import (
+    from mission_planner.world.scenario import (
         Scenario,
         load_scenario,
         parse_scenario,
     )
-    from mission_planner.planning.sections import SimulationSpec
+    from mission_planner.world.sections import SimulationSpec
 
 
 def validate(

@@ -29,7 +29,7 @@ MAX_TERRAIN_SAMPLES = 20_000_000  # terrain heights one command may sample
 MAX_FLIGHT_CSV_BYTES = 64 * 1024 * 1024  # 10 Hz rows of about 105 bytes: 17 hours of flight
 MAX_VALIDATION_BYTES = 64 * 1024 * 1024  # 10,000 Monte-Carlo flights' lines are about 5 MB
 
-# DEM rasters (mission_planner.planning.dem). A file's header is believed only this far:
+# DEM rasters (mission_planner.world.dem). A file's header is believed only this far:
 # what it declares is bounded before anything is allocated, and only the window of pixels
 # under the grid (the planning area plus its margin) is read, never the whole file.
 MAX_DEM_FILES = 16  # files in terrain.dem: a mosaic of 4 x 4 SRTM tiles (each read is timed)

@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mission_planner.mission.model import Firmware, HomePosition, Mission, MissionItem, home_item
-from mission_planner.planning.scenario import Scenario
+from mission_planner.world.scenario import Scenario
 
 # Map units of the paper scenario (x 50 m): start, five waypoints, goal.
 PAPER_ZIGZAG_UNITS = (

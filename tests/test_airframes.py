@@ -19,7 +19,7 @@ from flightsim.score import score
 from flightsim.settings import SimulationSpec
 from mission_planner.errors import ScenarioError
 from mission_planner.mission.builder import build_mission_from
-from mission_planner.planning.scenario import load_scenario, parse_scenario
+from mission_planner.world.scenario import load_scenario, parse_scenario
 
 from helpers import paper_data
 
@@ -35,7 +35,7 @@ def slow_paper(*, aircraft: str = "auto", **vehicle: float) -> typing.Any:
 
 
 def test_the_table_is_what_the_scenario_schema_accepts():
-    from mission_planner.planning.sections import SimulationSpec as Schema
+    from mission_planner.world.sections import SimulationSpec as Schema
 
     names = typing.get_args(Schema.model_fields["aircraft"].annotation)
     assert names == ("auto", *(a.model for a in AIRFRAMES))

@@ -20,7 +20,7 @@ from peers import free_udp_port, sitl_process
 PACKAGE = ROOT / "mission_planner"
 # limits.py: the input bounds every stage that reads a file or a link checks against.
 SHARED_TOP_LEVEL = {"__init__.py", "__main__.py", "errors.py", "fileio.py", "geo.py", "limits.py"}
-STAGES = {"planning", "path", "mission", "link", "study", "cli"}
+STAGES = {"world", "planning", "path", "mission", "link", "study", "cli"}
 
 
 def test_version_comes_from_the_package_metadata() -> None:
@@ -84,7 +84,7 @@ def test_mission_planner_never_imports_flightsim_at_module_level() -> None:
 
 def test_importing_the_package_and_its_stages_loads_neither_jsbsim_nor_numba() -> None:
     code = (
-        "import sys, mission_planner, mission_planner.planning.scenario, "
+        "import sys, mission_planner, mission_planner.world.scenario, "
         "mission_planner.mission.formats, mission_planner.link, mission_planner.cli; "
         "print(sorted(m for m in ('flightsim', 'jsbsim', 'numba') if m in sys.modules))"
     )

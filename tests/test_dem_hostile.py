@@ -26,8 +26,8 @@ from test_dem import HOME, plane_lonlat, scenario_dict, write_geotiff_4326, writ
 from mission_planner.errors import ScenarioError
 from mission_planner.geo import GeoFrame
 from mission_planner.limits import MAX_DEM_FILES, MAX_DEM_NODES, MAX_DEM_WINDOW_PIXELS
-from mission_planner.planning import dem
-from mission_planner.planning.dem import load_dem
+from mission_planner.world import dem
+from mission_planner.world.dem import load_dem
 
 from helpers import ROOT
 

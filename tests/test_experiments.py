@@ -18,8 +18,8 @@ from mission_planner.cli import compare as compare_cli
 from mission_planner.errors import UserError
 from mission_planner.planning.cost import FEASIBLE_TOL, Problem
 from mission_planner.planning.optimize.de import deb_better
-from mission_planner.planning.scenario import load_scenario
 from mission_planner.study import experiments as ex
+from mission_planner.world.scenario import load_scenario
 
 from helpers import MISSIONS
 

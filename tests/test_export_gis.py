@@ -18,7 +18,7 @@ from mission_planner.errors import ScenarioError
 from mission_planner.mission.builder import build_mission
 from mission_planner.mission.model import MavFrame
 from mission_planner.mission.plan_file import read_plan_json
-from mission_planner.planning.terrain import Terrain
+from mission_planner.world.terrain import Terrain
 
 ROOT = Path(__file__).resolve().parents[1]
 MISSION = ROOT / "missions" / "white-mountains.yaml"
@@ -113,7 +113,7 @@ def test_terrain_frame_is_above_the_dem_and_says_which(planned: Path, tmp_path: 
 
 
 def test_terrain_frame_without_a_dem_is_refused() -> None:
-    from mission_planner.planning.scenario import load_scenario
+    from mission_planner.world.scenario import load_scenario
 
     paper = load_scenario(ROOT / "missions" / "paper.yaml")
     with pytest.raises(ScenarioError, match="needs a DEM") as caught:

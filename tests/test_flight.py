@@ -20,8 +20,8 @@ from flightsim.settings import SimulationSpec
 from mission_planner.cli import validate
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import read_mission, write_mission
-from mission_planner.planning.scenario import load_scenario, parse_scenario
-from mission_planner.planning.terrain import Terrain
+from mission_planner.world.scenario import load_scenario, parse_scenario
+from mission_planner.world.terrain import Terrain
 
 from handmade import paper_zigzag_m
 from helpers import paper_data

@@ -27,8 +27,8 @@ from mission_planner.path.flyable import (
     smooth_path,
     terrain_sample_spacing_m,
 )
-from mission_planner.planning.scenario import Scenario, load_scenario, parse_scenario
-from mission_planner.planning.terrain import Terrain
+from mission_planner.world.scenario import Scenario, load_scenario, parse_scenario
+from mission_planner.world.terrain import Terrain
 
 G = 9.80665
 PEAK = {"center": [1500, 600], "height": 450, "spread": [150, 150]}

@@ -12,8 +12,8 @@ from test_flyable import run_check
 from mission_planner.mission import plan_file
 from mission_planner.path.flyable import check_path, check_smoothed, smooth_path
 from mission_planner.planning import planner
-from mission_planner.planning.scenario import Scenario, load_scenario
-from mission_planner.planning.terrain import Terrain
+from mission_planner.world.scenario import Scenario, load_scenario
+from mission_planner.world.terrain import Terrain
 
 MISSIONS = sorted((Path(__file__).parent.parent / "missions").glob("*.yaml"))
 MISSIONS_BY_NAME = {p.stem: p for p in MISSIONS}

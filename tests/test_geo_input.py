@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from mission_planner.errors import ScenarioError
-from mission_planner.planning.scenario import parse_scenario
-from mission_planner.planning.terrain import Terrain
+from mission_planner.world.scenario import parse_scenario
+from mission_planner.world.terrain import Terrain
 
 HOME = {"latitude_deg": 47.3977, "longitude_deg": 8.5456, "altitude_m": 500.0}
 

@@ -25,7 +25,7 @@ from mission_planner.planning._kernels import (
     tile_maxima,
 )
 from mission_planner.planning.cost import threat_term
-from mission_planner.planning.terrain import bilinear
+from mission_planner.world.terrain import bilinear
 
 FLAT = np.zeros((2, 2))
 

@@ -33,8 +33,8 @@ from mission_planner.mission.plan_file import (
 )
 from mission_planner.path.fillet import fillet_path
 from mission_planner.planning.planner import plan
-from mission_planner.planning.scenario import parse_scenario
-from mission_planner.planning.terrain import Terrain
+from mission_planner.world.scenario import parse_scenario
+from mission_planner.world.terrain import Terrain
 
 PAPER = Path(__file__).parents[1] / "missions" / "paper.yaml"
 HOME_ALT_M = 497.5

@@ -15,8 +15,8 @@ from mission_planner.cli import main
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import write_mission
 from mission_planner.mission.model import Mission
-from mission_planner.planning.scenario import load_scenario, parse_scenario
-from mission_planner.planning.sections import MonteCarloSpec, SimulationSpec
+from mission_planner.world.scenario import load_scenario, parse_scenario
+from mission_planner.world.sections import MonteCarloSpec, SimulationSpec
 
 from handmade import paper_zigzag_m
 from helpers import MISSIONS, paper_data

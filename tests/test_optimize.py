@@ -16,7 +16,7 @@ from mission_planner.planning.optimize import (
     LogisticMap,
     deb_better,
 )
-from mission_planner.planning.scenario import ChaoticSpec
+from mission_planner.world.scenario import ChaoticSpec
 
 
 def sphere(x: np.ndarray) -> np.ndarray:

@@ -21,8 +21,6 @@ from mission_planner.cli import main
 from mission_planner.mission.plan_file import PlanDocument, read_plan_json
 from mission_planner.path.flyable import QUANTITIES
 from mission_planner.planning.planner import plan as plan_path
-from mission_planner.planning.scenario import load_scenario
-from mission_planner.planning.terrain import Terrain
 from mission_planner.study.report import (
     MAX_TRACE_POINTS,
     FlightTrack,
@@ -30,6 +28,8 @@ from mission_planner.study.report import (
     render_report,
     write_report,
 )
+from mission_planner.world.scenario import load_scenario
+from mission_planner.world.terrain import Terrain
 
 from helpers import MISSIONS
 

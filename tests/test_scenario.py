@@ -11,8 +11,8 @@ import pytest
 import yaml
 
 from mission_planner.errors import ScenarioError
-from mission_planner.planning.scenario import load_scenario, parse_scenario
-from mission_planner.planning.terrain import Terrain
+from mission_planner.world.scenario import load_scenario, parse_scenario
+from mission_planner.world.terrain import Terrain
 
 from helpers import BUNDLED, MISSIONS, paper_data
 

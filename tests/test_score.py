@@ -16,8 +16,8 @@ from flightsim.settings import simulation_spec
 from mission_planner.errors import MissionFileError, ScenarioError
 from mission_planner.mission.model import Mission, MissionItem
 from mission_planner.planning.cost import Problem
-from mission_planner.planning.scenario import load_scenario, parse_scenario
-from mission_planner.planning.terrain import Terrain
+from mission_planner.world.scenario import load_scenario, parse_scenario
+from mission_planner.world.terrain import Terrain
 
 from handmade import ardupilot_mission, paper_zigzag_m
 from helpers import paper_data

@@ -21,12 +21,12 @@ from hypothesis import strategies as st
 from mission_planner.errors import ScenarioError
 from mission_planner.geo import GeoFrame
 from mission_planner.path.fillet import corners
-from mission_planner.planning._zones_kernel import (
+from mission_planner.world._zones_kernel import (
     point_in_polygon,
     segment_clearance,
     zones_population,
 )
-from mission_planner.planning.zones import (
+from mission_planner.world.zones import (
     KIND_CODE,
     LocalZone,
     ZoneArrays,
@@ -298,7 +298,7 @@ def test_a_plan_avoids_a_no_fly_polygon_and_fences_it(tmp_path: Path) -> None:
 def test_ceiling_lets_a_path_fly_over_a_zone(tmp_path: Path) -> None:
     """A zone below 700 m is out of every segment's band at 900 m: no constraint there."""
     from mission_planner.planning.cost import Problem
-    from mission_planner.planning.scenario import load_scenario
+    from mission_planner.world.scenario import load_scenario
 
     box = lonlat_box(1300, 1000, 2700, 3000)
     features = [polygon_feature(box, name="low", ceiling_m=700)]

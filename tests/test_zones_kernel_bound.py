@@ -28,9 +28,9 @@ from mission_planner.limits import (
     MAX_ZONES,
     MAX_ZONES_VERTICES,
 )
-from mission_planner.planning._zones_kernel import segment_clearance
-from mission_planner.planning.scenario import load_scenario
-from mission_planner.planning.zones import (
+from mission_planner.world._zones_kernel import segment_clearance
+from mission_planner.world.scenario import load_scenario
+from mission_planner.world.zones import (
     KIND_CODE,
     LocalZone,
     ZoneArrays,

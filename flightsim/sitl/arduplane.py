@@ -16,8 +16,8 @@ from flightsim.route import Route
 from mission_planner.mission.model import MavCmd, MissionItem
 from mission_planner.mission.params import density_ratio, eas_from_tas, tas_from_eas
 from mission_planner.path.ending import commanded_loiter_radius_m
-from mission_planner.planning.scenario import Scenario
-from mission_planner.planning.sections import SimulationSpec
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.sections import SimulationSpec
 
 SPEED_TYPE_AIRSPEED = 0  # DO_CHANGE_SPEED param1 (SPEED_TYPE_AIRSPEED)
 SPEED_DEFAULT = -2.0  # DO_CHANGE_SPEED param2 -2: back to AIRSPEED_CRUISE

@@ -92,7 +92,7 @@ from mission_planner.mission.model import (
     MissionItem,
     home_item,
 )
-from mission_planner.planning.scenario import Scenario
+from mission_planner.world.scenario import Scenario
 
 log = logging.getLogger(__name__)
 

@@ -27,8 +27,6 @@ from mission_planner.cli.validate import MAX_FLIGHTS, add_simulation_options, si
 from mission_planner.errors import UserError
 from mission_planner.fileio import check_outputs, file_set, json_text
 from mission_planner.mission.plan_file import PlanDocument
-from mission_planner.planning.scenario import Scenario
-from mission_planner.planning.sections import SimulationSpec
 from mission_planner.study import ci
 from mission_planner.study.execution import (
     Executor,
@@ -37,6 +35,8 @@ from mission_planner.study.execution import (
     execution_from,
     open_executor,
 )
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.sections import SimulationSpec
 
 if TYPE_CHECKING:
     from flightsim.validate import Validation

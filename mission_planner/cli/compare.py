@@ -12,7 +12,6 @@ from mission_planner.cli.plan import whole_number
 from mission_planner.errors import UserError
 from mission_planner.fileio import check_outputs, file_set, json_text
 from mission_planner.limits import MAX_GENERATIONS, MAX_INTEGER, MAX_PLAN_EVALUATIONS, MAX_SEEDS
-from mission_planner.planning.scenario import load_scenario
 from mission_planner.study.execution import add_execution_options, execution_from, open_executor
 from mission_planner.study.experiments import (
     ALGORITHMS,
@@ -24,6 +23,7 @@ from mission_planner.study.experiments import (
     comparison_to_json,
     default_workers,
 )
+from mission_planner.world.scenario import load_scenario
 
 
 def register(sub: Any) -> None:

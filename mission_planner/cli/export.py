@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _say_terrain_frame(mission: Any, plan: Any) -> None:
     from mission_planner.mission.model import MavFrame
-    from mission_planner.planning.terrain import dem_of
+    from mission_planner.world.terrain import dem_of
 
     if any(item.frame == MavFrame.GLOBAL_TERRAIN_ALT for item in mission.items):
         dem = dem_of(plan.scenario_spec)

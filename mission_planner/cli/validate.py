@@ -22,8 +22,6 @@ from mission_planner.fileio import check_outputs
 from mission_planner.limits import MAX_TURBULENCE_SEED, MAX_WIND_SPEED_M_S
 from mission_planner.mission.formats import read_mission
 from mission_planner.mission.plan_file import PlanDocument, read_plan_json
-from mission_planner.planning.scenario import Scenario, load_scenario
-from mission_planner.planning.sections import SimulationSpec
 from mission_planner.study.execution import (
     ExecutionSpec,
     Executor,
@@ -31,6 +29,8 @@ from mission_planner.study.execution import (
     execution_from,
     open_executor,
 )
+from mission_planner.world.scenario import Scenario, load_scenario
+from mission_planner.world.sections import SimulationSpec
 
 if TYPE_CHECKING:
     from flightsim.montecarlo import MonteCarloResult

@@ -41,8 +41,8 @@ from mission_planner.path.fillet import SmoothPath, corners
 from mission_planner.path.flyable import smooth_path
 from mission_planner.path.takeoff import plan_climb_out, takeoff_height_m
 from mission_planner.planning.planner import PlanResult
-from mission_planner.planning.scenario import Scenario
-from mission_planner.planning.sections import (
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.sections import (
     AltitudeFrame,
     LandEnd,
     LoiterEnd,
@@ -50,7 +50,7 @@ from mission_planner.planning.sections import (
     RtlEnd,
     TakeoffSpec,
 )
-from mission_planner.planning.terrain import Terrain
+from mission_planner.world.terrain import Terrain
 
 MAV_FRAME_OF: dict[str, MavFrame] = {
     "relative": MavFrame.GLOBAL_RELATIVE_ALT,
@@ -299,7 +299,7 @@ def zone_fences(
     zones are a cost the path may pay, never a fence). A fence has no altitude band, so a
     no-fly zone with a floor or ceiling is fenced only where the path passes clear of it
     horizontally; one it flies over or under is left to the plan (docs/geography.md)."""
-    from mission_planner.planning.zones import scenario_zones, segment_clearance_m
+    from mission_planner.world.zones import scenario_zones, segment_clearance_m
 
     circles: list[FenceCircle] = []
     polygons: list[FencePolygon] = []

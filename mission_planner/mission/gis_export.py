@@ -91,8 +91,8 @@ _TRACK_COLUMNS = ("latitude_deg", "longitude_deg", "altitude_m")
 
 def layers(plan: PlanDocument, *, flown_geo: Array | None = None) -> list[Layer]:
     """Every layer of a plan, in drawing order."""
-    from mission_planner.planning.terrain import dem_of
-    from mission_planner.planning.zones import scenario_zones
+    from mission_planner.world.terrain import dem_of
+    from mission_planner.world.zones import scenario_zones
 
     scenario = plan.scenario_spec
     s = scenario.scale

@@ -32,7 +32,7 @@ from mission_planner.path.ending import Ending
 from mission_planner.path.flyable import AltitudeProfile, CheckReport, SmoothPath
 from mission_planner.path.takeoff import ClimbOut
 from mission_planner.planning.planner import PlanResult
-from mission_planner.planning.scenario import PlannerSpec, Scenario, parse_scenario
+from mission_planner.world.scenario import PlannerSpec, Scenario, parse_scenario
 
 # Version 1 is the document as it was first written (files without the key read as 1).
 FORMAT_VERSION: Literal[1] = 1
@@ -312,7 +312,7 @@ def _check_sampling(document: PlanDocument, source: str) -> None:
     `terrain_sample_spacing_m` apart: refuse paths that would take more than
     MAX_TERRAIN_SAMPLES samples (points far apart over fine terrain), before any is taken."""
     from mission_planner.path.flyable import terrain_sample_spacing_m
-    from mission_planner.planning.terrain import Terrain
+    from mission_planner.world.terrain import Terrain
 
     spacing = terrain_sample_spacing_m(Terrain.of(document.scenario_spec))
     for key, points in (

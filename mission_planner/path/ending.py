@@ -31,10 +31,10 @@ from mission_planner.path.takeoff import (
     polyline_zone_clearance_m,
     polyline_zones_clearance_m,
 )
-from mission_planner.planning.scenario import Scenario
-from mission_planner.planning.sections import LOITER_RADIUS_FACTOR, LandEnd, LoiterEnd, MissionSpec
-from mission_planner.planning.terrain import Terrain
-from mission_planner.planning.zones import LocalZone, in_band, scenario_zones, segment_clearance_m
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.sections import LOITER_RADIUS_FACTOR, LandEnd, LoiterEnd, MissionSpec
+from mission_planner.world.terrain import Terrain
+from mission_planner.world.zones import LocalZone, in_band, scenario_zones, segment_clearance_m
 
 FloatArray = NDArray[np.float64]
 PLACEMENT_DIRECTIONS = 36  # candidate centres every 10 degrees around the goal

@@ -27,8 +27,8 @@ from mission_planner.path.fillet import (
     tangent_lengths_m,
 )
 from mission_planner.path.geometry import point_segment_distance
-from mission_planner.planning.scenario import Scenario
-from mission_planner.planning.terrain import Terrain
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.terrain import Terrain
 
 FloatArray = NDArray[np.float64]
 
@@ -332,7 +332,7 @@ def _zone_entries(p: FloatArray, scenario: Scenario, kind: Kind) -> list[CheckEn
     index goes in `threat`. No-fly and inclusion zones must be cleared by the threat
     margin (zones.segment_clearance_m: negative inside a no-fly zone or outside an
     inclusion zone); entering a threat zone is a note (it is a cost, not a limit)."""
-    from mission_planner.planning.zones import in_band, scenario_zones, segment_clearance_m
+    from mission_planner.world.zones import in_band, scenario_zones, segment_clearance_m
 
     out: list[CheckEntry] = []
     for z, zone in enumerate(scenario_zones(scenario)):

@@ -20,7 +20,7 @@ from mission_planner.path.flyable import CheckReport, SmoothPath, check_path, ch
 from mission_planner.path.flyable import smooth_path as _smooth_path
 from mission_planner.path.takeoff import ClimbOut, check_climb_out, plan_climb_out
 from mission_planner.planning.planner import PlanResult
-from mission_planner.planning.scenario import Scenario
+from mission_planner.world.scenario import Scenario
 
 if TYPE_CHECKING:
     from mission_planner.mission.plan_file import PlanDocument

@@ -24,9 +24,9 @@ from mission_planner.path.flyable import (
     threats_m,
 )
 from mission_planner.path.geometry import point_segment_distance
-from mission_planner.planning.scenario import Scenario
-from mission_planner.planning.terrain import Terrain
-from mission_planner.planning.zones import LocalZone, in_band, scenario_zones, segment_clearance_m
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.terrain import Terrain
+from mission_planner.world.zones import LocalZone, in_band, scenario_zones, segment_clearance_m
 
 FloatArray = NDArray[np.float64]
 

@@ -1,5 +1,6 @@
-"""Planning: Scenario -> Problem (the paper's cost and constraints) -> DE or chaotic DE ->
-PlanResult. Names are imported on first use (the cost kernel loads numba)."""
+"""Planning: a Scenario (`mission_planner.world`) -> Problem (the paper's cost and
+constraints) -> DE or chaotic DE -> PlanResult. Names are imported on first use (the cost
+kernel loads numba)."""
 
 from __future__ import annotations
 
@@ -8,12 +9,6 @@ from typing import TYPE_CHECKING
 from mission_planner import lazy_exports
 
 _NAMES: dict[str, str] = {
-    "Scenario": "mission_planner.planning.scenario",
-    "load_scenario": "mission_planner.planning.scenario",
-    "parse_scenario": "mission_planner.planning.scenario",
-    "MissionSpec": "mission_planner.planning.sections",
-    "SimulationSpec": "mission_planner.planning.sections",
-    "Terrain": "mission_planner.planning.terrain",
     "Problem": "mission_planner.planning.cost",
     "Evaluation": "mission_planner.planning.cost",
     "AxisEncoding": "mission_planner.planning.encoding",
@@ -46,13 +41,3 @@ if TYPE_CHECKING:
         PlanResult,
         plan,
     )
-    from mission_planner.planning.scenario import (
-        Scenario,
-        load_scenario,
-        parse_scenario,
-    )
-    from mission_planner.planning.sections import (
-        MissionSpec,
-        SimulationSpec,
-    )
-    from mission_planner.planning.terrain import Terrain

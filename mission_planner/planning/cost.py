@@ -43,11 +43,11 @@ from mission_planner.planning._kernels import (
     evaluate_population,
     tile_maxima,
 )
-from mission_planner.planning._zones_kernel import zones_population
 from mission_planner.planning.encoding import AxisEncoding, PlaneEncoding
-from mission_planner.planning.scenario import Scenario
-from mission_planner.planning.terrain import Terrain, bilinear
-from mission_planner.planning.zones import kernel_args as zone_kernel_args
+from mission_planner.world._zones_kernel import zones_population
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.terrain import Terrain, bilinear
+from mission_planner.world.zones import kernel_args as zone_kernel_args
 
 CONSTRAINTS = ("threat", "terrain", "altitude", "turn", "climb", "turn_room")
 # Terrain is read from a raster at a twelfth of its shortest feature, and sampled along

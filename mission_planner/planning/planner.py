@@ -21,7 +21,7 @@ from mission_planner.planning.optimize import (
     SeededChaoticLSHADE,
 )
 from mission_planner.planning.routes import grid_routes, route_waypoints, search_box
-from mission_planner.planning.scenario import PlannerSpec, Scenario
+from mission_planner.world.scenario import PlannerSpec, Scenario
 
 # "default" names whichever planner is the default: today the seeded chaotic L-SHADE.
 DEFAULT_ALGORITHM = "lcde"

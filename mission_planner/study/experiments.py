@@ -40,8 +40,8 @@ from mission_planner.planning.cost import FEASIBLE_TOL, Problem
 from mission_planner.planning.encoding import AxisEncoding
 from mission_planner.planning.optimize.de import deb_better_one
 from mission_planner.planning.planner import make_solver
-from mission_planner.planning.scenario import Scenario
 from mission_planner.study.execution import Executor, LocalProcesses
+from mission_planner.world.scenario import Scenario
 
 ALGORITHMS = ("de", "cde", "scipy-de", "cmaes", "lshade", "default", "lcde")
 COMPARED = ("de", "cde", "scipy-de", "cmaes", "lshade", "default")  # compare's default

@@ -19,9 +19,9 @@ from numpy.typing import NDArray
 
 from mission_planner.fileio import FileSet, file_set
 from mission_planner.planning.cost import Problem
-from mission_planner.planning.scenario import Scenario
-from mission_planner.planning.terrain import Terrain
 from mission_planner.study.experiments import LABELS, Comparison, best_run, convergence_curves
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.terrain import Terrain
 
 Array = NDArray[np.float64]
 

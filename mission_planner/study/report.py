@@ -30,8 +30,8 @@ from mission_planner.fileio import (
 from mission_planner.limits import MAX_FLIGHT_CSV_BYTES, MAX_PLAN_BYTES, MAX_VALIDATION_BYTES
 from mission_planner.mission.plan_file import PlanDocument, read_plan_json
 from mission_planner.path.flyable import QUANTITIES
-from mission_planner.planning.scenario import Scenario
-from mission_planner.planning.terrain import Terrain
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.terrain import Terrain
 
 Array = NDArray[np.float64]
 
@@ -304,7 +304,7 @@ def _draw_zones(fig: Any, scenario: Scenario, land: Terrain) -> None:
     green), its altitude band in the hover text."""
     import plotly.graph_objects as go
 
-    from mission_planner.planning.zones import scenario_zones
+    from mission_planner.world.zones import scenario_zones
 
     colours = {"no_fly": "crimson", "threat": "darkorange", "inclusion": "green"}
     for k, zone in enumerate(scenario_zones(scenario)):
@@ -446,7 +446,7 @@ def _draw_zones_from_above(fig: Any, scenario: Scenario) -> None:
     orange, inclusion green as in 3-D), its name, kind and altitude band in the hover."""
     import plotly.graph_objects as go
 
-    from mission_planner.planning.zones import scenario_zones
+    from mission_planner.world.zones import scenario_zones
 
     colours = {"no_fly": "220,20,60", "threat": "255,140,0", "inclusion": "0,128,0"}
     for k, zone in enumerate(scenario_zones(scenario)):

@@ -35,7 +35,7 @@ from mission_planner.planning.optimize.de import (
     Objective,
     deb_better_one,
 )
-from mission_planner.planning.scenario import ChaoticSpec
+from mission_planner.world.scenario import ChaoticSpec
 
 # The logistic map x -> 4x(1 - x) has fixed points 0 and 3/4 and reaches them from 1/4,
 # 1/2 and 1; in floating point an orbit can also collapse onto them. All five traps are

@@ -20,7 +20,7 @@ import numpy as np
 from mission_planner.planning.optimize.chaotic import ChaoticDE
 from mission_planner.planning.optimize.de import Array, Objective
 from mission_planner.planning.optimize.lshade import LSHADE
-from mission_planner.planning.scenario import ChaoticSpec
+from mission_planner.world.scenario import ChaoticSpec
 
 # The default planner's chaotic settings: all three mechanisms off. Tuned at an equal
 # budget on eight generated scenarios (threat fields, valleys, a ring; never the bundled

@@ -45,8 +45,8 @@ from mission_planner.limits import (
     MIN_POPULATION,
     StrictModel,
 )
-from mission_planner.planning.sections import END_BEHAVIOURS, MissionSpec, SimulationSpec
-from mission_planner.planning.zones import ZonesSpec
+from mission_planner.world.sections import END_BEHAVIOURS, MissionSpec, SimulationSpec
+from mission_planner.world.zones import ZonesSpec
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
@@ -135,7 +135,7 @@ class TerrainSpec(_Model):
     """Terrain height is the maximum of the components present (Zheng's composition).
 
     `dem` names elevation files (GeoTIFF, SRTM .hgt; relative to the scenario file, made
-    absolute when it is loaded), read by `mission_planner.planning.dem` (docs/geography.md).
+    absolute when it is loaded), read by `mission_planner.world.dem` (docs/geography.md).
     """
 
     base: BaseTerrainSpec | None = None
@@ -393,7 +393,7 @@ def parse_scenario(
     """Validate already-parsed YAML; a ScenarioError names the bad fields. DEM and zones
     files are found relative to `base_dir` (default: the source's folder, or the current
     one); geographic positions are turned into map units (`geo_input`)."""
-    from mission_planner.planning import geo_input
+    from mission_planner.world import geo_input
 
     if not isinstance(data, dict):
         raise ScenarioError("expected a mapping of scenario fields at the top level", path=source)
@@ -536,7 +536,7 @@ def _check_ends(scenario: Scenario) -> None:
     """Start and goal where a flight can begin and end: outside every threat and its
     margin, and at least the minimum height above the terrain. A plan from anywhere else
     can never be feasible, and the planner would spend its whole budget to say so."""
-    from mission_planner.planning.terrain import Terrain  # the terrain needs a Scenario
+    from mission_planner.world.terrain import Terrain  # the terrain needs a Scenario
 
     s = scenario.scale
     v = scenario.vehicle

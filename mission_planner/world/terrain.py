@@ -2,7 +2,7 @@
 
 The height is the maximum of the scenario's components (Zheng et al. base function,
 Gaussian peaks, height grid, each written in map units and scaled to metres here; and a
-DEM, resampled in metres onto a local grid by `mission_planner.planning.dem`).
+DEM, resampled in metres onto a local grid by `mission_planner.world.dem`).
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mission_planner.planning.dem import DemGrid, load_dem
-from mission_planner.planning.scenario import Scenario, TerrainSpec
+from mission_planner.world.dem import DemGrid, load_dem
+from mission_planner.world.scenario import Scenario, TerrainSpec
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,7 +1,7 @@
 """Compiled polygon zones for the planner's inner loop: point in polygon, segment-polygon
 clearance, and the zones' share of a population's cost and constraint violation.
 
-The meaning of every number is `mission_planner.planning.zones` (`segment_clearance_m`,
+The meaning of every number is `mission_planner.world.zones` (`segment_clearance_m`,
 `zone_threat_term`), computed there with shapely; tests/test_zones.py checks that this
 copy agrees with it on random polygons and segments. The corner chords are those of the
 main kernel (`_kernels.evaluate_population`): between the fillet's tangent points.

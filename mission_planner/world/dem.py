@@ -87,7 +87,7 @@ class DemGrid:
         )
 
     def __call__(self, x_m: ArrayLike, y_m: ArrayLike) -> Array:
-        from mission_planner.planning.terrain import bilinear
+        from mission_planner.world.terrain import bilinear
 
         return bilinear(self.heights_m, self.x0_m, self.y0_m, self.step_m, x_m, y_m)
 

@@ -211,7 +211,7 @@ def attach_files(scenario: Any, *, base_dir: Path, agl: dict[str, float]) -> Any
     """The scenario with its DEM paths absolute, its zones file read, its zones checked
     about home (those a plan.json stores too, named by their place in it), its `agl_m`
     heights set over its terrain, and its start and goal checked against the zones."""
-    from mission_planner.planning.zones import ZonesSpec, check_zones, read_zones
+    from mission_planner.world.zones import ZonesSpec, check_zones, read_zones
 
     source = scenario.source or "<scenario>"
     terrain = scenario.terrain
@@ -250,8 +250,8 @@ def _absolute(base_dir: Path, name: str) -> Path:
 
 
 def _resolve_agl(scenario: Any, agl: dict[str, float]) -> Any:
-    from mission_planner.planning.scenario import Scenario
-    from mission_planner.planning.terrain import Terrain
+    from mission_planner.world.scenario import Scenario
+    from mission_planner.world.terrain import Terrain
 
     if scenario.terrain.grid is not None and scenario.terrain.grid.heights is None:
         raise ScenarioError(
@@ -285,7 +285,7 @@ def _check_ends_in_zones(scenario: Any) -> None:
     """A start or goal inside a no-fly zone, or outside an inclusion zone, in its band."""
     import numpy as np
 
-    from mission_planner.planning.zones import local_zones, segment_clearance_m
+    from mission_planner.world.zones import local_zones, segment_clearance_m
 
     if scenario.zones is None or not scenario.zones.items:
         return
