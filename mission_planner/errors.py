@@ -39,3 +39,30 @@ class WriteFailed(UserError):
     an I/O error): exit 1, and the files it was to replace are as they were."""
 
     exit_code = 1
+
+
+# The four kinds every error of the tool is one of (#26). Each module's errors derive from
+# one of these; the CLI maps a kind to its exit code in one table (cli/__init__.py).
+
+
+class InputError(UserError):
+    """Bad input: a file, a field, an option or a value the tool cannot take (exit 2)."""
+
+
+class LinkError(UserError):
+    """The MAVLink link or the vehicle at its other end failed or refused (exit 1). The
+    link package's errors derive from it and carry a closed result (link/errors.py)."""
+
+    exit_code = 1
+
+
+class FlightError(UserError):
+    """The simulated flight could not be flown (no trim, the model diverged): exit 1."""
+
+    exit_code = 1
+
+
+class ExecutionError(UserError):
+    """Work that was accepted failed while running (a task, a worker, a write): exit 1."""
+
+    exit_code = 1
