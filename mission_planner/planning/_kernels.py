@@ -113,6 +113,105 @@ def _terrain_shortfall(a, b, spacing, min_agl, r_x0, r_y0, r_step, raster, flat,
     return worst
 
 
+@njit(cache=True, inline="always", fastmath=True)
+def _leg_threat(p, s, seg, inv_s, centers, k):  # type: ignore[no-untyped-def]
+    """Eq. (4)'s sum of 1 / d^4 over leg s's sample points for threat k (before its
+    level and the leg's length weight)."""
+    acc = 0.0
+    for f in THREAT_FRACTIONS:
+        dx = (p[s, 0] + f * seg[s, 0] - centers[k, 0]) * inv_s
+        dy = (p[s, 1] + f * seg[s, 1] - centers[k, 1]) * inv_s
+        d2 = max(dx * dx + dy * dy, 1e-12)
+        acc += 1.0 / (d2 * d2)
+    return acc
+
+
+@njit(cache=True, inline="always", fastmath=True)
+def _legs(p, seg, horiz, inv_s, centers, radii, levels, keep_out, max_climb, max_dive):  # type: ignore[no-untyped-def]
+    """One pass over the legs: (length, height and threat terms, keep-out shortfall,
+    climb and dive excess). Fills `seg` (each leg's vector) and `horiz` (its horizontal
+    length) for the corners' pass."""
+    f_len = 0.0
+    f_height = 0.0
+    f_threat = 0.0
+    v_climb = 0.0
+    v_threat = 0.0
+    for s in range(p.shape[0] - 1):
+        for c in range(3):
+            seg[s, c] = p[s + 1, c] - p[s, c]
+        horiz[s] = math.sqrt(seg[s, 0] ** 2 + seg[s, 1] ** 2)
+        length_u = math.sqrt(seg[s, 0] ** 2 + seg[s, 1] ** 2 + seg[s, 2] ** 2) * inv_s
+        f_len += length_u * length_u
+        f_height += 0.5 * (p[s, 2] + p[s + 1, 2]) * inv_s
+        # Eq. (4): charged when the segment comes within the threat radius; the same
+        # distance tells how far the segment cuts into the keep-out circle.
+        seg_threat = 0.0
+        for k in range(centers.shape[0]):
+            reach = _segment_distance(
+                centers[k, 0], centers[k, 1], p[s, 0], p[s, 1], p[s + 1, 0], p[s + 1, 1]
+            )
+            if reach < keep_out[k]:
+                v_threat += keep_out[k] - reach
+            if reach <= radii[k]:
+                seg_threat += levels[k] * _leg_threat(p, s, seg, inv_s, centers, k)
+        f_threat += length_u / 5.0 * seg_threat
+        gamma = math.atan2(seg[s, 2], max(horiz[s], 1e-9))
+        v_climb += max(gamma - max_climb, 0.0) + max(-gamma - max_dive, 0.0)
+    return f_len, f_height, f_threat, v_threat, v_climb
+
+
+@njit(cache=True, inline="always", fastmath=True)
+def _corners(  # type: ignore[no-untyped-def]
+    p, seg, horiz, tangent, before, after, v_threat, v_climb, centers, keep_out, turn_radius,
+    max_turn, max_climb, max_dive, spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks,
+):  # fmt: skip
+    """One pass over the inner vertices: (turn excess, and v_threat, v_climb with the
+    fillet chords' keep-out shortfall and arcs' climb excess added, chords' terrain
+    shortfall). Fills `tangent` (each vertex's fillet tangent length) for the legs' room."""
+    v_turn = 0.0
+    v_terrain = 0.0
+    for w in range(1, p.shape[0] - 1):
+        h_in = math.atan2(seg[w - 1, 1], seg[w - 1, 0])
+        h_out = math.atan2(seg[w, 1], seg[w, 0])
+        change = abs(h_out - h_in)
+        if change > math.pi:
+            change = 2 * math.pi - change
+        v_turn += max(change - max_turn, 0.0)
+        tangent[w] = turn_radius * math.tan(min(change, math.radians(179.0)) / 2.0)
+        # Chord between the fillet's tangent points: with the two half-legs it bounds
+        # the arc, so keeping it clear keeps the smoothed path clear.
+        lb = min(tangent[w], horiz[w - 1])
+        la = min(tangent[w], horiz[w])
+        for c in range(3):
+            before[c] = p[w, c] - lb * seg[w - 1, c] / max(horiz[w - 1], 1e-9)
+            after[c] = p[w, c] + la * seg[w, c] / max(horiz[w], 1e-9)
+        v_threat += _keep_out_shortfall(before[0], before[1], after[0], after[1], centers, keep_out)
+        # The fillet's arc (R dpsi long) climbs what the two cut half-legs climbed,
+        # so it is steeper than they are: keep its slope within the limits too.
+        if change > 1e-9:
+            arc_gamma = math.atan2(after[2] - before[2], turn_radius * change)
+            v_climb += max(arc_gamma - max_climb, 0.0) + max(-arc_gamma - max_dive, 0.0)
+        v_terrain += _terrain_shortfall(
+            before, after, spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks
+        )
+    return v_turn, v_threat, v_climb, v_terrain
+
+
+@njit(cache=True, inline="always", fastmath=True)
+def _leg_room_and_ground(  # type: ignore[no-untyped-def]
+    p, horiz, tangent, v_terrain, spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks
+):
+    """(how far the fillets at both ends of each leg overrun it, and v_terrain with the
+    legs' terrain shortfall added)."""
+    v_room = 0.0
+    for s in range(p.shape[0] - 1):
+        v_room += max(tangent[s] + tangent[s + 1] - horiz[s], 0.0)
+        v_terrain += _terrain_shortfall(
+            p[s], p[s + 1], spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks
+        )
+    return v_room, v_terrain
+
+
 @njit(cache=True, fastmath=True)
 def evaluate_population(  # type: ignore[no-untyped-def]
     points,  # (NP, N, 3) metres
@@ -137,7 +236,6 @@ def evaluate_population(  # type: ignore[no-untyped-def]
 ):
     n_pop, n_pts = points.shape[0], points.shape[1]
     n_seg = n_pts - 1
-    n_thr = centers.shape[0]
     terms = np.zeros((n_pop, N_TERMS))
     viol = np.zeros((n_pop, N_VIOLATIONS))
     keep_out = radii + margin
@@ -149,77 +247,22 @@ def evaluate_population(  # type: ignore[no-untyped-def]
     inv_s = 1.0 / scale
     for i in range(n_pop):
         p = points[i]
-        f_len = 0.0
-        f_height = 0.0
-        f_threat = 0.0
-        v_climb = 0.0
-        v_threat = 0.0
-        for s in range(n_seg):
-            for c in range(3):
-                seg[s, c] = p[s + 1, c] - p[s, c]
-            horiz[s] = math.sqrt(seg[s, 0] ** 2 + seg[s, 1] ** 2)
-            length_u = math.sqrt(seg[s, 0] ** 2 + seg[s, 1] ** 2 + seg[s, 2] ** 2) * inv_s
-            f_len += length_u * length_u
-            f_height += 0.5 * (p[s, 2] + p[s + 1, 2]) * inv_s
-            # Eq. (4): charged when the segment comes within the threat radius; the same
-            # distance tells how far the segment cuts into the keep-out circle.
-            seg_threat = 0.0
-            for k in range(n_thr):
-                reach = _segment_distance(
-                    centers[k, 0], centers[k, 1], p[s, 0], p[s, 1], p[s + 1, 0], p[s + 1, 1]
-                )
-                if reach < keep_out[k]:
-                    v_threat += keep_out[k] - reach
-                if reach <= radii[k]:
-                    acc = 0.0
-                    for f in THREAT_FRACTIONS:
-                        dx = (p[s, 0] + f * seg[s, 0] - centers[k, 0]) * inv_s
-                        dy = (p[s, 1] + f * seg[s, 1] - centers[k, 1]) * inv_s
-                        d2 = max(dx * dx + dy * dy, 1e-12)
-                        acc += 1.0 / (d2 * d2)
-                    seg_threat += levels[k] * acc
-            f_threat += length_u / 5.0 * seg_threat
-            gamma = math.atan2(seg[s, 2], max(horiz[s], 1e-9))
-            v_climb += max(gamma - max_climb, 0.0) + max(-gamma - max_dive, 0.0)
+        f_len, f_height, f_threat, v_threat, v_climb = _legs(
+            p, seg, horiz, inv_s, centers, radii, levels, keep_out, max_climb, max_dive
+        )
         terms[i, TERM_LENGTH] = f_len
         terms[i, TERM_HEIGHT] = f_height
         terms[i, TERM_THREAT] = f_threat
-
-        v_turn = 0.0
-        v_terrain = 0.0
-        for w in range(1, n_pts - 1):
-            h_in = math.atan2(seg[w - 1, 1], seg[w - 1, 0])
-            h_out = math.atan2(seg[w, 1], seg[w, 0])
-            change = abs(h_out - h_in)
-            if change > math.pi:
-                change = 2 * math.pi - change
-            v_turn += max(change - max_turn, 0.0)
-            tangent[w] = turn_radius * math.tan(min(change, math.radians(179.0)) / 2.0)
-            # Chord between the fillet's tangent points: with the two half-legs it bounds
-            # the arc, so keeping it clear keeps the smoothed path clear.
-            lb = min(tangent[w], horiz[w - 1])
-            la = min(tangent[w], horiz[w])
-            for c in range(3):
-                before[c] = p[w, c] - lb * seg[w - 1, c] / max(horiz[w - 1], 1e-9)
-                after[c] = p[w, c] + la * seg[w, c] / max(horiz[w], 1e-9)
-            v_threat += _keep_out_shortfall(
-                before[0], before[1], after[0], after[1], centers, keep_out
-            )
-            # The fillet's arc (R dpsi long) climbs what the two cut half-legs climbed,
-            # so it is steeper than they are: keep its slope within the limits too.
-            if change > 1e-9:
-                arc_gamma = math.atan2(after[2] - before[2], turn_radius * change)
-                v_climb += max(arc_gamma - max_climb, 0.0) + max(-arc_gamma - max_dive, 0.0)
-            v_terrain += _terrain_shortfall(
-                before, after, spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks
-            )
-        v_room = 0.0
+        v_turn, v_threat, v_climb, v_terrain = _corners(
+            p, seg, horiz, tangent, before, after, v_threat, v_climb, centers, keep_out,
+            turn_radius, max_turn, max_climb, max_dive, spacing, min_agl, r_x0, r_y0, r_step,
+            raster, flat, blocks,
+        )  # fmt: skip
+        v_room, v_terrain = _leg_room_and_ground(
+            p, horiz, tangent, v_terrain, spacing, min_agl, r_x0, r_y0, r_step, raster, flat,
+            blocks,
+        )  # fmt: skip
         v_alt = 0.0
-        for s in range(n_seg):
-            v_room += max(tangent[s] + tangent[s + 1] - horiz[s], 0.0)
-            v_terrain += _terrain_shortfall(
-                p[s], p[s + 1], spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks
-            )
         for w in range(n_pts):
             v_alt += max(p[w, 2] - max_altitude, 0.0)
         viol[i, V_THREAT] = v_threat * inv_s

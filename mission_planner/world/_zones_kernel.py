@@ -151,6 +151,103 @@ def _box_gap(ax, ay, bx, by, boxes, z):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
+def _zone_boxes(verts, starts, n_zones):  # type: ignore[no-untyped-def]
+    """Each zone's bounding box (x min, y min, x max, y max): a segment farther from it
+    than the margin (than 0, for a threat) is clear of the zone by more than that, so the
+    zone adds nothing and is passed over, exactly (the clearance is at least the boxes'
+    distance)."""
+    boxes = np.empty((n_zones, 4))
+    for z in range(n_zones):
+        boxes[z, 0], boxes[z, 1] = 1e300, 1e300
+        boxes[z, 2], boxes[z, 3] = -1e300, -1e300
+        for k in range(starts[z], starts[z + 1]):
+            boxes[z, 0] = min(boxes[z, 0], verts[k, 0])
+            boxes[z, 1] = min(boxes[z, 1], verts[k, 1])
+            boxes[z, 2] = max(boxes[z, 2], verts[k, 0])
+            boxes[z, 3] = max(boxes[z, 3], verts[k, 1])
+    return boxes
+
+
+@njit(cache=True)
+def _crossing_scratch(starts, n_zones):  # type: ignore[no-untyped-def]
+    """Room for the crossing parameters of the zone with the most vertices
+    (segment_clearance's `scratch`)."""
+    biggest = 0
+    for z in range(n_zones):
+        biggest = max(biggest, starts[z + 1] - starts[z])
+    return np.empty(biggest + 2)
+
+
+@njit(cache=True, inline="always")
+def _add_leg(  # type: ignore[no-untyped-def]
+    c, v, a, b, margin, verts, starts, kinds, levels, floors, ceilings, req, boxes, scratch, inv_s
+):
+    """(c, v) with leg a-b's share added: eq. (4)'s charge of every threat zone it enters,
+    and its shortfall from the margin of every no-fly and inclusion zone, among the zones
+    whose altitude band it meets."""
+    ax, ay, az = a[0], a[1], a[2]
+    bx, by, bz = b[0], b[1], b[2]
+    lo, hi = min(az, bz), max(az, bz)
+    for z in range(kinds.shape[0]):
+        if hi < floors[z] or lo > ceilings[z]:
+            continue
+        if kinds[z] != KIND_INCLUSION and _box_gap(ax, ay, bx, by, boxes, z) > (
+            0.0 if kinds[z] == KIND_THREAT else margin
+        ):
+            continue
+        f0, f1 = starts[z], starts[z + 1]
+        clear = segment_clearance(ax, ay, bx, by, verts, f0, f1, kinds[z], scratch)
+        if kinds[z] == KIND_THREAT:
+            if clear <= 0.0:
+                length_u = math.sqrt((bx - ax) ** 2 + (by - ay) ** 2 + (bz - az) ** 2)
+                charge = _threat_charge(ax, ay, bx, by, verts, f0, f1, req[z], inv_s)
+                c += length_u * inv_s / 5.0 * levels[z] * charge
+        elif clear < margin:
+            v += margin - clear
+    return c, v
+
+
+@njit(cache=True, inline="always")
+def _corner_chord(p, w, turn_radius):  # type: ignore[no-untyped-def]
+    """The chord across corner w between the fillet's tangent points (_kernels' copy):
+    its ends (ax, ay, az, bx, by, bz)."""
+    inx, iny, inz = p[w, 0] - p[w - 1, 0], p[w, 1] - p[w - 1, 1], p[w, 2] - p[w - 1, 2]
+    ox, oy, oz = p[w + 1, 0] - p[w, 0], p[w + 1, 1] - p[w, 1], p[w + 1, 2] - p[w, 2]
+    h_in = math.sqrt(inx * inx + iny * iny)
+    h_out = math.sqrt(ox * ox + oy * oy)
+    change = abs(math.atan2(oy, ox) - math.atan2(iny, inx))
+    if change > math.pi:
+        change = 2 * math.pi - change
+    tangent = turn_radius * math.tan(min(change, math.radians(179.0)) / 2.0)
+    lb = min(tangent, h_in) / max(h_in, 1e-9)
+    la = min(tangent, h_out) / max(h_out, 1e-9)
+    ax, ay, az = p[w, 0] - lb * inx, p[w, 1] - lb * iny, p[w, 2] - lb * inz
+    bx, by, bz = p[w, 0] + la * ox, p[w, 1] + la * oy, p[w, 2] + la * oz
+    return ax, ay, az, bx, by, bz
+
+
+@njit(cache=True, inline="always")
+def _add_chord(  # type: ignore[no-untyped-def]
+    v, p, w, turn_radius, margin, verts, starts, kinds, floors, ceilings, boxes, scratch
+):
+    """v with corner w's chord's shortfall from the margin of every no-fly and inclusion
+    zone whose altitude band it meets added (threats charge the legs only)."""
+    ax, ay, az, bx, by, bz = _corner_chord(p, w, turn_radius)
+    lo, hi = min(az, bz), max(az, bz)
+    for z in range(kinds.shape[0]):
+        if kinds[z] == KIND_THREAT or hi < floors[z] or lo > ceilings[z]:
+            continue
+        if kinds[z] == KIND_NO_FLY and _box_gap(ax, ay, bx, by, boxes, z) > margin:
+            continue
+        clear = segment_clearance(
+            ax, ay, bx, by, verts, starts[z], starts[z + 1], kinds[z], scratch
+        )
+        if clear < margin:
+            v += margin - clear
+    return v
+
+
+@njit(cache=True)
 def zones_population(  # type: ignore[no-untyped-def]
     points,  # (NP, N, 3) metres
     scale,  # metres per map unit
@@ -171,72 +268,23 @@ def zones_population(  # type: ignore[no-untyped-def]
     n_zones = kinds.shape[0]
     cost = np.zeros(n_pop)
     viol = np.zeros(n_pop)
-    biggest = 0
-    for z in range(n_zones):
-        biggest = max(biggest, starts[z + 1] - starts[z])
-    scratch = np.empty(biggest + 2)
+    scratch = _crossing_scratch(starts, n_zones)
     inv_s = 1.0 / scale
-    # Each zone's bounding box: a segment farther from it than the margin (than 0, for a
-    # threat) is clear of the zone by more than that, so the zone adds nothing and is
-    # passed over, exactly (the clearance is at least the boxes' distance).
-    boxes = np.empty((n_zones, 4))
-    for z in range(n_zones):
-        boxes[z, 0], boxes[z, 1] = 1e300, 1e300
-        boxes[z, 2], boxes[z, 3] = -1e300, -1e300
-        for k in range(starts[z], starts[z + 1]):
-            boxes[z, 0] = min(boxes[z, 0], verts[k, 0])
-            boxes[z, 1] = min(boxes[z, 1], verts[k, 1])
-            boxes[z, 2] = max(boxes[z, 2], verts[k, 0])
-            boxes[z, 3] = max(boxes[z, 3], verts[k, 1])
+    boxes = _zone_boxes(verts, starts, n_zones)
     for i in range(n_pop):
         p = points[i]
         v = 0.0
         c = 0.0
         for s in range(n_pts - 1):
-            ax, ay, az = p[s, 0], p[s, 1], p[s, 2]
-            bx, by, bz = p[s + 1, 0], p[s + 1, 1], p[s + 1, 2]
-            lo, hi = min(az, bz), max(az, bz)
-            for z in range(n_zones):
-                if hi < floors[z] or lo > ceilings[z]:
-                    continue
-                if kinds[z] != KIND_INCLUSION and _box_gap(ax, ay, bx, by, boxes, z) > (
-                    0.0 if kinds[z] == KIND_THREAT else margin
-                ):
-                    continue
-                f0, f1 = starts[z], starts[z + 1]
-                clear = segment_clearance(ax, ay, bx, by, verts, f0, f1, kinds[z], scratch)
-                if kinds[z] == KIND_THREAT:
-                    if clear <= 0.0:
-                        length_u = math.sqrt((bx - ax) ** 2 + (by - ay) ** 2 + (bz - az) ** 2)
-                        charge = _threat_charge(ax, ay, bx, by, verts, f0, f1, req[z], inv_s)
-                        c += length_u * inv_s / 5.0 * levels[z] * charge
-                elif clear < margin:
-                    v += margin - clear
+            c, v = _add_leg(
+                c, v, p[s], p[s + 1], margin, verts, starts, kinds, levels, floors, ceilings,
+                req, boxes, scratch, inv_s,
+            )  # fmt: skip
         for w in range(1, n_pts - 1):
-            # The corner chord between the fillet's tangent points (_kernels' copy).
-            inx, iny, inz = p[w, 0] - p[w - 1, 0], p[w, 1] - p[w - 1, 1], p[w, 2] - p[w - 1, 2]
-            ox, oy, oz = p[w + 1, 0] - p[w, 0], p[w + 1, 1] - p[w, 1], p[w + 1, 2] - p[w, 2]
-            h_in = math.sqrt(inx * inx + iny * iny)
-            h_out = math.sqrt(ox * ox + oy * oy)
-            change = abs(math.atan2(oy, ox) - math.atan2(iny, inx))
-            if change > math.pi:
-                change = 2 * math.pi - change
-            tangent = turn_radius * math.tan(min(change, math.radians(179.0)) / 2.0)
-            lb = min(tangent, h_in) / max(h_in, 1e-9)
-            la = min(tangent, h_out) / max(h_out, 1e-9)
-            ax, ay, az = p[w, 0] - lb * inx, p[w, 1] - lb * iny, p[w, 2] - lb * inz
-            bx, by, bz = p[w, 0] + la * ox, p[w, 1] + la * oy, p[w, 2] + la * oz
-            lo, hi = min(az, bz), max(az, bz)
-            for z in range(n_zones):
-                if kinds[z] == KIND_THREAT or hi < floors[z] or lo > ceilings[z]:
-                    continue
-                if kinds[z] == KIND_NO_FLY and _box_gap(ax, ay, bx, by, boxes, z) > margin:
-                    continue
-                clear = segment_clearance(
-                    ax, ay, bx, by, verts, starts[z], starts[z + 1], kinds[z], scratch
-                )
-                if clear < margin:
-                    v += margin - clear
+            v = _add_chord(
+                v, p, w, turn_radius, margin, verts, starts, kinds, floors, ceilings, boxes,
+                scratch,
+            )  # fmt: skip
         cost[i] = c
         viol[i] = v * inv_s
     return cost, viol
