@@ -92,10 +92,8 @@ _TRACK_COLUMNS = ("latitude_deg", "longitude_deg", "altitude_m")
 def layers(plan: PlanDocument, *, flown_geo: Array | None = None) -> list[Layer]:
     """Every layer of a plan, in drawing order."""
     from mission_planner.world.terrain import dem_of
-    from mission_planner.world.zones import scenario_zones
 
     scenario = plan.scenario_spec
-    s = scenario.scale
     home = scenario.frame.home
     out = [
         Layer(
@@ -103,20 +101,50 @@ def layers(plan: PlanDocument, *, flown_geo: Array | None = None) -> list[Layer]
             geometry="Point",
             coordinates=[[home.longitude_deg, home.latitude_deg, home.altitude_m]],
             properties={"role": "home"},
-        )
+        ),
+        *_threat_layers(plan),
+        *_zone_layers(plan),
+        *_route_layers(plan),
     ]
-    for threat_index, t in enumerate(scenario.threats):
-        ring = _circle(plan, t.center[0] * s, t.center[1] * s, t.radius * s)
+    if flown_geo is not None and len(flown_geo):
         out.append(
             Layer(
-                name=f"threat {threat_index}",
-                geometry="Polygon",
-                coordinates=ring,
-                properties={"role": "threat", "level": t.level, "radius_m": t.radius * s},
-                colour="800000ff",
+                name="flown track",
+                geometry="LineString",
+                coordinates=[
+                    [float(lo), float(la), round(float(al), 2)] for la, lo, al in flown_geo
+                ],
+                properties={"role": "flown"},
+                colour="ff008cff",
             )
         )
-    for zone_index, zone in enumerate(scenario_zones(scenario)):
+    dem = dem_of(scenario)
+    if dem is not None:
+        out[0].properties["terrain"] = f"DEM {dem.describe()}"
+    return out
+
+
+def _threat_layers(plan: PlanDocument) -> list[Layer]:
+    """The scenario's circular threats, each a polygon."""
+    s = plan.scenario_spec.scale
+    return [
+        Layer(
+            name=f"threat {threat_index}",
+            geometry="Polygon",
+            coordinates=_circle(plan, t.center[0] * s, t.center[1] * s, t.radius * s),
+            properties={"role": "threat", "level": t.level, "radius_m": t.radius * s},
+            colour="800000ff",
+        )
+        for threat_index, t in enumerate(plan.scenario_spec.threats)
+    ]
+
+
+def _zone_layers(plan: PlanDocument) -> list[Layer]:
+    """The scenario's zones (no-fly, threat, inclusion), each a polygon coloured by kind."""
+    from mission_planner.world.zones import scenario_zones
+
+    out = []
+    for zone_index, zone in enumerate(scenario_zones(plan.scenario_spec)):
         spec = zone.spec
         if zone.center_m is not None and zone.radius_m is not None:
             ring = _circle(plan, float(zone.center_m[0]), float(zone.center_m[1]), zone.radius_m)
@@ -138,8 +166,13 @@ def layers(plan: PlanDocument, *, flown_geo: Array | None = None) -> list[Layer]
                 colour=colour,
             )
         )
+    return out
+
+
+def _route_layers(plan: PlanDocument) -> list[Layer]:
+    """The planned polyline, its waypoints as points, and the smoothed path if any."""
     waypoints = plan.waypoints
-    out.append(
+    out = [
         Layer(
             name="planned polyline",
             geometry="LineString",
@@ -147,7 +180,7 @@ def layers(plan: PlanDocument, *, flown_geo: Array | None = None) -> list[Layer]
             properties={"role": "planned"},
             colour="ff000000",
         )
-    )
+    ]
     for k, point in enumerate(_geo(plan, waypoints)):
         label = "start" if k == 0 else "goal" if k == len(waypoints) - 1 else f"waypoint {k}"
         out.append(
@@ -168,21 +201,6 @@ def layers(plan: PlanDocument, *, flown_geo: Array | None = None) -> list[Layer]
                 colour="ffe16941",
             )
         )
-    if flown_geo is not None and len(flown_geo):
-        out.append(
-            Layer(
-                name="flown track",
-                geometry="LineString",
-                coordinates=[
-                    [float(lo), float(la), round(float(al), 2)] for la, lo, al in flown_geo
-                ],
-                properties={"role": "flown"},
-                colour="ff008cff",
-            )
-        )
-    dem = dem_of(scenario)
-    if dem is not None:
-        out[0].properties["terrain"] = f"DEM {dem.describe()}"
     return out
 
 

@@ -12,7 +12,7 @@ radians counter-clockwise from east, turns signed (+ left). See docs/flyable.md.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -263,13 +263,10 @@ def fillet_path(
     if not spacing_m > 0:
         raise ValueError(f"spacing_m must be positive, got {spacing_m}")
     c = corners(p, turn_radius_m)
-    lg = c.legs
-    short = np.flatnonzero(lg.length_h_m <= MIN_LEG_M)
+    short = np.flatnonzero(c.legs.length_h_m <= MIN_LEG_M)
     if short.size:
         k = int(short[0])
         raise ValueError(f"segment {k} (waypoint {k} to {k + 1}) has no horizontal length")
-    n = len(p)
-    theta = np.abs(c.turn_rad)
     if (max_climb_deg is None) != (max_dive_deg is None):
         raise ValueError("give both the climb and the dive limit, or neither")
     limited = max_climb_deg is not None and max_dive_deg is not None
@@ -278,25 +275,94 @@ def fillet_path(
     # Samples stay <= spacing_m apart in 3-D even where the altitude fit steepens a
     # section up to the climb or dive limit.
     stretch = math.hypot(1.0, max(climb, dive)) if limited else 1.0
+    laid = _SectionSamples(spacing_m=spacing_m, stretch=stretch)
+    waypoint_distance = _lay_sections(laid, c, turn_radius_m)
+    xyz, distance, bounds = laid.joined()
+    # The polyline's ends are kept exactly (the sections reproduce them to rounding).
+    xyz[0], xyz[-1] = p[0], p[-1]
+    waypoint_distance[-1] = distance[-1]
+    profile: AltitudeProfile = "polyline"
+    if limited:
+        xyz[:, 2], profile = altitude_profile(xyz[:, 2], distance, climb=climb, dive=dive)
+    curvature = np.zeros(len(xyz))
+    on_turn = np.zeros(len(xyz), dtype=bool)
+    placed = []
+    for section, (first, last) in zip(laid.sections, bounds, strict=True):
+        if section.kind == "arc":
+            curvature[first : last + 1] = 1.0 / section.radius_m
+            on_turn[first : last + 1] = True
+        placed.append(replace(section, first=first, last=last))
+    return SmoothPath(
+        points_enu_m=xyz,
+        distance_m=distance,
+        curvature_1_m=curvature,
+        on_turn=on_turn,
+        turn_radius_min_m=float(turn_radius_m),
+        sections=tuple(placed),
+        waypoint_distance_m=waypoint_distance,
+        altitude_profile=profile,
+    )
 
-    def intervals(length_h: float, rise: float) -> int:
-        return max(1, math.ceil(max(math.hypot(length_h, rise), length_h * stretch) / spacing_m))
 
-    pieces: list[FloatArray] = []  # sampled points of each section, both ends included
-    dist: list[FloatArray] = []
-    sections: list[Section] = []
-    waypoint_distance = np.zeros(n)
-    offset = 0.0  # horizontal distance flown to the start of the next section
+@dataclass(kw_only=True)
+class _SectionSamples:
+    """The sections of a filleted path as they are laid end to end, each sampled (both
+    ends included) no farther apart than `spacing_m` in 3-D, even where the altitude fit
+    steepens it by up to `stretch`."""
 
-    def add(section: Section, z0: float, z1: float, m: int) -> None:
-        nonlocal offset
-        along = np.linspace(0.0, section.length_h_m, m + 1)
+    spacing_m: float
+    stretch: float
+    pieces: list[FloatArray] = field(default_factory=list)  # each section's points
+    dist: list[FloatArray] = field(default_factory=list)  # and horizontal distances
+    sections: list[Section] = field(default_factory=list)
+    offset_m: float = 0.0  # horizontal distance flown to the start of the next section
+
+    def add(self, section: Section, z0: float, z1: float) -> None:
+        """The section, its altitude going linearly from z0 to z1."""
+        length_h = section.length_h_m
+        m = max(
+            1,
+            math.ceil(max(math.hypot(length_h, z1 - z0), length_h * self.stretch) / self.spacing_m),
+        )
+        along = np.linspace(0.0, length_h, m + 1)
         z = z0 + np.linspace(0.0, 1.0, m + 1) * (z1 - z0)
-        pieces.append(np.column_stack([section.xy_at(along), z]))
-        dist.append(along)
-        sections.append(section)
-        offset += section.length_h_m
+        self.pieces.append(np.column_stack([section.xy_at(along), z]))
+        self.dist.append(along)
+        self.sections.append(section)
+        self.offset_m += length_h
 
+    def add_point(self, section: Section, at: FloatArray) -> None:
+        """A section squeezed to the one sample `at`."""
+        self.pieces.append(at[None, :].copy())
+        self.dist.append(np.zeros(1))
+        self.sections.append(section)
+
+    def joined(self) -> tuple[FloatArray, FloatArray, list[tuple[int, int]]]:
+        """(points, horizontal distance, each section's first and last sample): the
+        sections joined, each sharing its first sample with the previous one's last."""
+        pieces, dist = self.pieces, self.dist
+        if sum(len(piece) for piece in pieces) - len(pieces) + 1 < 2:
+            raise ValueError("the path folds back onto itself: nothing is left to fly")
+        points = [pieces[0]]
+        along = [dist[0]]
+        bounds = [(0, len(pieces[0]) - 1)]
+        offset_h = float(dist[0][-1])
+        for piece, h in zip(pieces[1:], dist[1:], strict=True):
+            first = bounds[-1][1]
+            points.append(piece[1:])
+            along.append(h[1:] + offset_h)
+            offset_h += float(h[-1])
+            bounds.append((first, first + len(piece) - 1))
+        return np.concatenate(points), np.concatenate(along), bounds
+
+
+def _lay_sections(laid: _SectionSamples, c: Corners, turn_radius_m: float) -> FloatArray:
+    """Lay each leg's straight and each corner's arc into `laid`, in flying order; the
+    horizontal distance along the path at each waypoint (the last one left 0)."""
+    lg = c.legs
+    n = len(c.turn_rad)
+    theta = np.abs(c.turn_rad)
+    waypoint_distance = np.zeros(n)
     for k in range(n - 1):
         # The straight along leg k, between the fillets at waypoints k and k + 1.
         a, b = c.arc_end_m[k], c.arc_start_m[k + 1]
@@ -313,7 +379,7 @@ def fillet_path(
                 start_enu_m=(float(a[0]), float(a[1])),
                 heading_rad=float(lg.heading_rad[k]),
             )
-            add(straight, float(a[2]), float(b[2]), intervals(length_h, b[2] - a[2]))
+            laid.add(straight, float(a[2]), float(b[2]))
         i = k + 1
         if i == n - 1:
             continue
@@ -322,12 +388,11 @@ def fillet_path(
         squeezed = arc_h <= MIN_LEG_M
         if squeezed and not r < turn_radius_m:
             # A negligible kink is left as it is.
-            waypoint_distance[i] = offset
+            waypoint_distance[i] = laid.offset_m
             continue
         # The arc at waypoint i: from tangent point b on leg k to the one on leg i. A
         # real turn squeezed to a point (a reversal on a short leg) stays on record as
         # one sample of curvature 1/r, for the check to report.
-        z_end = float(c.arc_end_m[i, 2])
         arc = Section(
             kind="arc",
             first=0,
@@ -340,53 +405,12 @@ def fillet_path(
             heading_rad=float(lg.heading_rad[k]),
             centre_enu_m=(float(c.centre_m[i, 0]), float(c.centre_m[i, 1])),
         )
-        waypoint_distance[i] = offset + arc.length_h_m / 2
+        waypoint_distance[i] = laid.offset_m + arc.length_h_m / 2
         if squeezed:
-            pieces.append(b[None, :].copy())
-            dist.append(np.zeros(1))
-            sections.append(arc)
-            continue
-        add(arc, float(b[2]), z_end, intervals(arc_h, z_end - b[2]))
-
-    if sum(len(piece) for piece in pieces) - len(pieces) + 1 < 2:
-        raise ValueError("the path folds back onto itself: nothing is left to fly")
-    # Join the sections, each sharing its first sample with the previous one's last.
-    points = [pieces[0]]
-    along = [dist[0]]
-    bounds = [(0, len(pieces[0]) - 1)]
-    offset_h = float(dist[0][-1])
-    for piece, h in zip(pieces[1:], dist[1:], strict=True):
-        first = bounds[-1][1]
-        points.append(piece[1:])
-        along.append(h[1:] + offset_h)
-        offset_h += float(h[-1])
-        bounds.append((first, first + len(piece) - 1))
-    xyz = np.concatenate(points)
-    # The polyline's ends are kept exactly (the sections reproduce them to rounding).
-    xyz[0], xyz[-1] = p[0], p[-1]
-    distance = np.concatenate(along)
-    waypoint_distance[-1] = distance[-1]
-    profile: AltitudeProfile = "polyline"
-    if limited:
-        xyz[:, 2], profile = altitude_profile(xyz[:, 2], distance, climb=climb, dive=dive)
-    curvature = np.zeros(len(xyz))
-    on_turn = np.zeros(len(xyz), dtype=bool)
-    placed = []
-    for section, (first, last) in zip(sections, bounds, strict=True):
-        if section.kind == "arc":
-            curvature[first : last + 1] = 1.0 / section.radius_m
-            on_turn[first : last + 1] = True
-        placed.append(replace(section, first=first, last=last))
-    return SmoothPath(
-        points_enu_m=xyz,
-        distance_m=distance,
-        curvature_1_m=curvature,
-        on_turn=on_turn,
-        turn_radius_min_m=float(turn_radius_m),
-        sections=tuple(placed),
-        waypoint_distance_m=waypoint_distance,
-        altitude_profile=profile,
-    )
+            laid.add_point(arc, b)
+        else:
+            laid.add(arc, float(b[2]), float(c.arc_end_m[i, 2]))
+    return waypoint_distance
 
 
 # ------------------------------------------------------------------ altitude profile

@@ -25,7 +25,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, NoReturn
 
 import numpy as np
 from affine import Affine
@@ -615,8 +615,54 @@ def _mosaic(
 ) -> DemGrid:
     dst_crs = aeqd_crs(latitude_deg, longitude_deg)
     names = ", ".join(Path(r.path).name for r in rasters)
-    footprints = [_footprint(r, dst_crs) for r in rasters]
     step = spacing_m or min(_native_step_m(r, dst_crs) for r in rasters)
+    xs, ys = _grid_axes(rasters, dst_crs, names, core_m, margin_m, step)
+    cx0, cy0, cx1, cy1 = core_m
+    in_core_x = (xs >= cx0 - step) & (xs <= cx1 + step)
+    in_core_y = (ys >= cy0 - step) & (ys <= cy1 + step)
+    in_core = in_core_y[:, None] & in_core_x[None, :]
+    heights = _sampled_heights(rasters, dst_crs, xs, ys, in_core)
+    if np.isnan(heights).all():
+        raise _fail(f"DEM {names} has no data at all over the planning area")
+    core_holes = np.isnan(heights) & in_core
+    filled = int(core_holes.sum())
+    if filled and voids == "refuse":
+        _refuse_voids(core_holes, filled, xs, ys, latitude_deg, longitude_deg, names)
+    if filled:
+        from rasterio.fill import fillnodata
+
+        valid = ~np.isnan(heights)
+        reach = _fill_reach(valid, core_holes, filled, step, names)
+        heights = fillnodata(
+            np.where(valid, heights, 0.0), mask=valid.astype(np.uint8), max_search_distance=reach
+        )
+        heights[~valid & ~core_holes] = np.nan  # the margin is filled by the nearest below
+    grid = np.asarray(heights, dtype=np.float64)
+    if np.isnan(grid).any():
+        grid = _nearest_fill(grid)
+    return DemGrid(
+        x0_m=float(xs[0]),
+        y0_m=float(ys[0]),
+        step_m=float(step),
+        heights_m=grid,
+        sources=tuple(r.path for r in rasters),
+        filled=filled,
+        voids=voids,
+    )
+
+
+def _grid_axes(
+    rasters: Sequence[_Raster],
+    dst_crs: Any,
+    names: str,
+    core_m: tuple[float, float, float, float],
+    margin_m: float,
+    step: float,
+) -> tuple[Array, Array]:
+    """The grid's node coordinates (x, y, metres from home): the planning area plus the
+    margin, within the files' footprints. Refused when the files do not cover the planning
+    area, or when the grid would have more than MAX_DEM_NODES nodes."""
+    footprints = [_footprint(r, dst_crs) for r in rasters]
     fx0 = min(f[0] for f in footprints)
     fy0 = min(f[1] for f in footprints)
     fx1 = max(f[2] for f in footprints)
@@ -648,13 +694,19 @@ def _mosaic(
         )
     xs: Array = x0 + step * np.arange(cols, dtype=np.float64)
     ys: Array = y0 + step * np.arange(rows, dtype=np.float64)
-    in_core_x = (xs >= cx0 - step) & (xs <= cx1 + step)
-    in_core_y = (ys >= cy0 - step) & (ys <= cy1 + step)
-    in_core = in_core_y[:, None] & in_core_x[None, :]
+    return xs, ys
+
+
+def _sampled_heights(
+    rasters: Sequence[_Raster], dst_crs: Any, xs: Array, ys: Array, in_core: NDArray[np.bool_]
+) -> Array:
+    """The files' heights at the grid's nodes, NaN where none has data: the first file
+    that has data at a node wins."""
+    rows, cols = len(ys), len(xs)
     heights = np.full((rows, cols), np.nan)
     edge = np.full((rows, cols), np.nan)  # beyond every file: the nearest file's edge
     edge_pixels = np.full((rows, cols), np.inf)
-    for raster in rasters:  # the first file that has data at a node wins
+    for raster in rasters:
         if not np.isnan(heights).any():
             break
         part, beyond = _resample(raster, dst_crs, xs, ys)
@@ -668,44 +720,30 @@ def _mosaic(
     # in the core (inside the files' bounds but off a tilted footprint) it is a void.
     outside = np.isnan(heights) & np.isfinite(edge_pixels) & ~in_core
     heights[outside] = edge[outside]
-    del edge, edge_pixels, outside
-    if np.isnan(heights).all():
-        raise _fail(f"DEM {names} has no data at all over the planning area")
-    core_holes = np.isnan(heights) & in_core
-    filled = int(core_holes.sum())
-    if filled and voids == "refuse":
-        j, i = np.argwhere(core_holes)[0]
-        from mission_planner.geo import GeoFrame
+    return heights
 
-        lat, lon, _ = GeoFrame(latitude_deg=latitude_deg, longitude_deg=longitude_deg).to_geodetic(
-            [xs[i], ys[j], 0.0]
-        )
-        raise _fail(
-            f"DEM {names} has no data at {filled} of the "
-            f"planning area's nodes (voids), e.g. at latitude {lat:.5f}, longitude {lon:.5f}: "
-            "refused, since a void may hide a summit; set terrain.dem_voids: fill to fill "
-            "them by interpolation from the surrounding data"
-        )
-    if filled:
-        from rasterio.fill import fillnodata
 
-        valid = ~np.isnan(heights)
-        reach = _fill_reach(valid, core_holes, filled, step, names)
-        heights = fillnodata(
-            np.where(valid, heights, 0.0), mask=valid.astype(np.uint8), max_search_distance=reach
-        )
-        heights[~valid & ~core_holes] = np.nan  # the margin is filled by the nearest below
-    grid = np.asarray(heights, dtype=np.float64)
-    if np.isnan(grid).any():
-        grid = _nearest_fill(grid)
-    return DemGrid(
-        x0_m=float(x0),
-        y0_m=float(y0),
-        step_m=float(step),
-        heights_m=grid,
-        sources=tuple(r.path for r in rasters),
-        filled=filled,
-        voids=voids,
+def _refuse_voids(
+    core_holes: NDArray[np.bool_],
+    filled: int,
+    xs: Array,
+    ys: Array,
+    latitude_deg: float,
+    longitude_deg: float,
+    names: str,
+) -> NoReturn:
+    """The planning area has voids and terrain.dem_voids says refuse: name the first."""
+    j, i = np.argwhere(core_holes)[0]
+    from mission_planner.geo import GeoFrame
+
+    lat, lon, _ = GeoFrame(latitude_deg=latitude_deg, longitude_deg=longitude_deg).to_geodetic(
+        [xs[i], ys[j], 0.0]
+    )
+    raise _fail(
+        f"DEM {names} has no data at {filled} of the "
+        f"planning area's nodes (voids), e.g. at latitude {lat:.5f}, longitude {lon:.5f}: "
+        "refused, since a void may hide a summit; set terrain.dem_voids: fill to fill "
+        "them by interpolation from the surrounding data"
     )
 
 

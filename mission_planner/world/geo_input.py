@@ -107,30 +107,8 @@ def localise(data: dict[str, Any], *, source: str) -> tuple[dict[str, Any], dict
     """The scenario's raw fields with geographic positions turned into map units
     ([x, y, z] east, north, up of home), and the `agl_m` heights still to resolve
     ({"start": h, ...}). Map-unit scenarios come back unchanged."""
-    fields: list[tuple[str, bool]] = []
-    for label in ("start", "goal"):
-        if label in data:
-            fields.append((label, _is_geo(data[label])))
-    threats = data.get("threats")
-    if isinstance(threats, list):
-        for k, threat in enumerate(threats):
-            if isinstance(threat, dict):
-                geo = _is_geo(threat) or "radius_m" in threat
-                fields.append((f"threats[{k}]", geo))
-    if not any(geo for _, geo in fields):
+    if not _geographic(data, source):
         return data, {}
-    first, first_geo = fields[0]
-    for name, geo in fields[1:]:
-        if geo != first_geo:
-            kind = "geographic ({latitude_deg, longitude_deg, ...})"
-            other = "in map units ([x, y, z] or center/radius)"
-            mine, theirs = (kind, other) if geo else (other, kind)
-            raise ScenarioError(
-                f"given {mine} while {first} is {theirs}: one scenario uses one kind of "
-                "position throughout",
-                path=source,
-                field=name,
-            )
     found = _home(data, source)
     if found is None:
         raise ScenarioError(
@@ -144,67 +122,113 @@ def localise(data: dict[str, Any], *, source: str) -> tuple[dict[str, Any], dict
     for label in ("start", "goal"):
         if label not in data:
             continue
-        point = data[label]
-        unknown = set(point) - POSITION_KEYS
-        if unknown:
-            raise ScenarioError(
-                f"unknown field {sorted(unknown, key=str)[0]!r} (expected latitude_deg, "
-                "longitude_deg and one of altitude_m (above mean sea level) or agl_m (above "
-                "the terrain))",
-                path=source,
-                field=label,
-            )
-        heights = {"altitude_m", "agl_m"} & set(point)
-        if len(heights) != 1 or not set(point) >= GEO_KEYS:
-            raise ScenarioError(
-                "a geographic position needs latitude_deg, longitude_deg and exactly one of "
-                "altitude_m (above mean sea level) or agl_m (above the terrain)",
-                path=source,
-                field=label,
-            )
-        x, y = _local(frame, point["latitude_deg"], point["longitude_deg"], label, source)
-        if "agl_m" in point:
-            agl[label] = _number(point["agl_m"], f"{label}.agl_m", source)
-            z = 0.0  # set over the terrain once it is loaded (resolve_agl)
-        else:
-            z = _number(point["altitude_m"], f"{label}.altitude_m", source)
-        out[label] = [float(x) / scale, float(y) / scale, z / scale]
+        out[label], height = _local_position(frame, scale, data[label], label, source)
+        if height is not None:
+            agl[label] = height
+    threats = data.get("threats")
     if isinstance(threats, list):
-        converted = []
-        for k, threat in enumerate(threats):
-            field = f"threats[{k}]"
-            if not isinstance(threat, dict):
-                raise ScenarioError(
-                    "expected a geographic threat {latitude_deg, longitude_deg, radius_m, "
-                    f"level}}, found {type(threat).__name__}",
-                    path=source,
-                    field=field,
-                )
-            unknown = set(threat) - THREAT_KEYS
-            missing = THREAT_KEYS - set(threat)
-            if unknown or missing:
-                problem = (
-                    f"unknown field {sorted(unknown, key=str)[0]!r}"
-                    if unknown
-                    else f"missing {', '.join(sorted(missing))}"
-                )
-                raise ScenarioError(
-                    f"{problem} (a geographic threat is {{latitude_deg, longitude_deg, "
-                    "radius_m, level}})",
-                    path=source,
-                    field=field,
-                )
-            x, y = _local(frame, threat["latitude_deg"], threat["longitude_deg"], field, source)
-            radius = _number(threat["radius_m"], f"{field}.radius_m", source)
-            converted.append(
-                {
-                    "center": [float(x) / scale, float(y) / scale],
-                    "radius": radius / scale,
-                    "level": threat["level"],
-                }
-            )
-        out["threats"] = converted
+        out["threats"] = [
+            _local_threat(frame, scale, threat, f"threats[{k}]", source)
+            for k, threat in enumerate(threats)
+        ]
     return out, agl
+
+
+def _geographic(data: dict[str, Any], source: str) -> bool:
+    """Whether the scenario's positions (start, goal, threats) are geographic; refused when
+    some are and some are in map units."""
+    fields: list[tuple[str, bool]] = []
+    for label in ("start", "goal"):
+        if label in data:
+            fields.append((label, _is_geo(data[label])))
+    threats = data.get("threats")
+    if isinstance(threats, list):
+        for k, threat in enumerate(threats):
+            if isinstance(threat, dict):
+                geo = _is_geo(threat) or "radius_m" in threat
+                fields.append((f"threats[{k}]", geo))
+    if not any(geo for _, geo in fields):
+        return False
+    first, first_geo = fields[0]
+    for name, geo in fields[1:]:
+        if geo != first_geo:
+            kind = "geographic ({latitude_deg, longitude_deg, ...})"
+            other = "in map units ([x, y, z] or center/radius)"
+            mine, theirs = (kind, other) if geo else (other, kind)
+            raise ScenarioError(
+                f"given {mine} while {first} is {theirs}: one scenario uses one kind of "
+                "position throughout",
+                path=source,
+                field=name,
+            )
+    return True
+
+
+def _local_position(
+    frame: GeoFrame, scale: float, point: Any, label: str, source: str
+) -> tuple[list[float], float | None]:
+    """The geographic start or goal `point` in map units, and its `agl_m` height when it
+    gives one (its z is then 0, set over the terrain once it is loaded: resolve_agl)."""
+    unknown = set(point) - POSITION_KEYS
+    if unknown:
+        raise ScenarioError(
+            f"unknown field {sorted(unknown, key=str)[0]!r} (expected latitude_deg, "
+            "longitude_deg and one of altitude_m (above mean sea level) or agl_m (above "
+            "the terrain))",
+            path=source,
+            field=label,
+        )
+    heights = {"altitude_m", "agl_m"} & set(point)
+    if len(heights) != 1 or not set(point) >= GEO_KEYS:
+        raise ScenarioError(
+            "a geographic position needs latitude_deg, longitude_deg and exactly one of "
+            "altitude_m (above mean sea level) or agl_m (above the terrain)",
+            path=source,
+            field=label,
+        )
+    x, y = _local(frame, point["latitude_deg"], point["longitude_deg"], label, source)
+    agl = None
+    if "agl_m" in point:
+        agl = _number(point["agl_m"], f"{label}.agl_m", source)
+        z = 0.0
+    else:
+        z = _number(point["altitude_m"], f"{label}.altitude_m", source)
+    return [float(x) / scale, float(y) / scale, z / scale], agl
+
+
+def _local_threat(
+    frame: GeoFrame, scale: float, threat: Any, field: str, source: str
+) -> dict[str, Any]:
+    """The geographic threat {latitude_deg, longitude_deg, radius_m, level} as the
+    map-unit threat {center, radius, level}."""
+    if not isinstance(threat, dict):
+        raise ScenarioError(
+            "expected a geographic threat {latitude_deg, longitude_deg, radius_m, "
+            f"level}}, found {type(threat).__name__}",
+            path=source,
+            field=field,
+        )
+    unknown = set(threat) - THREAT_KEYS
+    missing = THREAT_KEYS - set(threat)
+    if unknown or missing:
+        problem = (
+            f"unknown field {sorted(unknown, key=str)[0]!r}"
+            if unknown
+            else f"missing {', '.join(sorted(missing))}"
+        )
+        raise ScenarioError(
+            f"{problem} (a geographic threat is {{latitude_deg, longitude_deg, "
+            "radius_m, level}})",
+            path=source,
+            field=field,
+        )
+    x, y = _local(frame, threat["latitude_deg"], threat["longitude_deg"], field, source)
+    radius = _number(threat["radius_m"], f"{field}.radius_m", source)
+    return {
+        "center": [float(x) / scale, float(y) / scale],
+        "radius": radius / scale,
+        "level": threat["level"],
+    }
 
 
 def attach_files(scenario: Any, *, base_dir: Path, agl: dict[str, float]) -> Any:

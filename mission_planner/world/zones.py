@@ -443,6 +443,16 @@ def _open(
 
 
 def _geojson_features(raw: bytes, path: str) -> list[tuple[str, dict[str, Any]]]:
+    """The zones of a GeoJSON file, each (where it is in the file, its raw fields)."""
+    out: list[tuple[str, dict[str, Any]]] = []
+    for i, feature in enumerate(_geojson_feature_list(raw, path)):
+        _add_feature_zones(out, feature, i, path)
+    return out
+
+
+def _geojson_feature_list(raw: bytes, path: str) -> list[Any]:
+    """The features of a GeoJSON FeatureCollection (or the one Feature), at most
+    MAX_ZONES of them, not yet checked."""
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -473,78 +483,94 @@ def _geojson_features(raw: bytes, path: str) -> list[tuple[str, dict[str, Any]]]
             f"{len(features)} features: more than the {MAX_ZONES} zones a file may hold",
             path=path,
         )
-    out: list[tuple[str, dict[str, Any]]] = []
-    for i, feature in enumerate(features):
-        if not isinstance(feature, dict):
+    return features
+
+
+def _add_feature_zones(
+    out: list[tuple[str, dict[str, Any]]], feature: Any, i: int, path: str
+) -> None:
+    """Feature i's zones added to `out`: a circle for a Point, one zone per polygon."""
+    if not isinstance(feature, dict):
+        raise ScenarioError(
+            f"feature {i}: expected a Feature object, found {_found(feature)}", path=path
+        )
+    props = feature.get("properties")
+    if props is None:
+        props = {}
+    if not isinstance(props, dict):
+        raise ScenarioError(
+            f"feature {i}: properties: expected an object (or null), found {_found(props)}",
+            path=path,
+        )
+    where = _where("feature", i, props.get("name"))
+    if feature.get("type", "Feature") != "Feature":
+        raise ScenarioError(
+            f"{where}: type {_named(feature.get('type'))}: expected a Feature", path=path
+        )
+    fields = _properties(props, where, path)
+    geometry = feature.get("geometry")
+    if not isinstance(geometry, dict):
+        raise ScenarioError(
+            f"{where}: geometry: expected a Polygon, MultiPolygon or Point object, "
+            f"found {_found(geometry)}",
+            path=path,
+        )
+    gtype, coords = geometry.get("type"), geometry.get("coordinates")
+    if gtype == "Point":
+        if props.get("radius_m") is None:
+            raise ScenarioError(f"{where}: a Point zone needs a radius_m property", path=path)
+        lat, lon = _geojson_position(coords, f"{where}: coordinates", path)
+        circle = {"latitude_deg": lat, "longitude_deg": lon, "radius_m": props["radius_m"]}
+        out.append((where, {**fields, "circle": circle}))
+    elif gtype in ("Polygon", "MultiPolygon"):  # (a tuple: gtype may be unhashable)
+        _add_polygon_zones(out, where, fields, gtype == "Polygon", coords, path)
+    else:
+        raise ScenarioError(
+            f"{where}: geometry type {_named(gtype)}: expected Polygon, MultiPolygon or "
+            "Point (with radius_m)",
+            path=path,
+        )
+
+
+def _add_polygon_zones(
+    out: list[tuple[str, dict[str, Any]]],
+    where: str,
+    fields: dict[str, Any],
+    single: bool,
+    coords: Any,
+    path: str,
+) -> None:
+    """A Polygon's (`single`) or MultiPolygon's `coords` added to `out` as zones with the
+    feature's `fields`; a polygon with holes is refused, and so is a file past
+    MAX_ZONES zones."""
+    polygons = [coords] if single else coords
+    if not isinstance(polygons, list):
+        raise ScenarioError(
+            f"{where}: coordinates: expected a list of polygons, found {_found(coords)}",
+            path=path,
+        )
+    if len(polygons) > MAX_ZONES:
+        raise ScenarioError(
+            f"{where}: {len(polygons)} polygons: more than the {MAX_ZONES} zones a file may hold",
+            path=path,
+        )
+    for k, rings in enumerate(polygons):
+        part = where if single else f"{where} polygon {k}"
+        if not isinstance(rings, list) or not rings:
             raise ScenarioError(
-                f"feature {i}: expected a Feature object, found {_found(feature)}", path=path
-            )
-        props = feature.get("properties")
-        if props is None:
-            props = {}
-        if not isinstance(props, dict):
-            raise ScenarioError(
-                f"feature {i}: properties: expected an object (or null), found {_found(props)}",
+                f"{part}: coordinates: expected a list of rings, found {_found(rings)}",
                 path=path,
             )
-        where = _where("feature", i, props.get("name"))
-        if feature.get("type", "Feature") != "Feature":
+        if len(rings) > 1:
             raise ScenarioError(
-                f"{where}: type {_named(feature.get('type'))}: expected a Feature", path=path
-            )
-        fields = _properties(props, where, path)
-        geometry = feature.get("geometry")
-        if not isinstance(geometry, dict):
-            raise ScenarioError(
-                f"{where}: geometry: expected a Polygon, MultiPolygon or Point object, "
-                f"found {_found(geometry)}",
+                f"{part}: a polygon with holes: give the hole's surroundings as separate zones",
                 path=path,
             )
-        gtype, coords = geometry.get("type"), geometry.get("coordinates")
-        if gtype == "Point":
-            if props.get("radius_m") is None:
-                raise ScenarioError(f"{where}: a Point zone needs a radius_m property", path=path)
-            lat, lon = _geojson_position(coords, f"{where}: coordinates", path)
-            circle = {"latitude_deg": lat, "longitude_deg": lon, "radius_m": props["radius_m"]}
-            out.append((where, {**fields, "circle": circle}))
-        elif gtype in ("Polygon", "MultiPolygon"):  # (a tuple: gtype may be unhashable)
-            polygons = [coords] if gtype == "Polygon" else coords
-            if not isinstance(polygons, list):
-                raise ScenarioError(
-                    f"{where}: coordinates: expected a list of polygons, found {_found(coords)}",
-                    path=path,
-                )
-            if len(polygons) > MAX_ZONES:
-                raise ScenarioError(
-                    f"{where}: {len(polygons)} polygons: more than the {MAX_ZONES} zones a "
-                    "file may hold",
-                    path=path,
-                )
-            for k, rings in enumerate(polygons):
-                part = where if gtype == "Polygon" else f"{where} polygon {k}"
-                if not isinstance(rings, list) or not rings:
-                    raise ScenarioError(
-                        f"{part}: coordinates: expected a list of rings, found {_found(rings)}",
-                        path=path,
-                    )
-                if len(rings) > 1:
-                    raise ScenarioError(
-                        f"{part}: a polygon with holes: give the hole's surroundings as "
-                        "separate zones",
-                        path=path,
-                    )
-                out.append((part, {**fields, "polygon": _geojson_ring(rings[0], part, path)}))
-                if len(out) > MAX_ZONES:
-                    raise ScenarioError(
-                        f"{part}: more than the {MAX_ZONES} zones a file may hold", path=path
-                    )
-        else:
+        out.append((part, {**fields, "polygon": _geojson_ring(rings[0], part, path)}))
+        if len(out) > MAX_ZONES:
             raise ScenarioError(
-                f"{where}: geometry type {_named(gtype)}: expected Polygon, MultiPolygon or "
-                "Point (with radius_m)",
-                path=path,
+                f"{part}: more than the {MAX_ZONES} zones a file may hold", path=path
             )
-    return out
 
 
 # ------------------------------------------------------------------------------ KML
