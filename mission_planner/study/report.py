@@ -370,6 +370,19 @@ def scene_figure(
     if land.dem is not None:  # real ground: say which DEM the surface is
         fig.update_layout(title={"text": f"terrain: DEM {land.dem.describe()}"})
     _draw_zones(fig, scenario, land)
+    _draw_threat_cylinders(fig, threats, margin, z_low, z_top)
+    _draw_scene_lines(fig, waypoints, smoothed, flown)
+    _scene_layout(fig, scenario.name, hi - lo, z_low, z_top)
+    return fig
+
+
+def _draw_threat_cylinders(
+    fig: Any, threats: list[tuple[Array, float, float]], margin: float, z_low: float, z_top: float
+) -> None:
+    """Each threat (centre, radius, level) as a cylinder from the lowest ground to the
+    top of the scene, and fainter at its radius plus the clearance margin."""
+    import plotly.graph_objects as go
+
     for k, (c, r, level) in enumerate(threats):
         for radius, opacity, label in ((r, 0.3, ""), (r + margin, 0.08, " + margin")):
             if label and margin <= 0:
@@ -383,6 +396,14 @@ def scene_figure(
                     f"radius {radius:.0f} m<extra></extra>",
                 )
             )  # fmt: skip
+
+
+def _draw_scene_lines(
+    fig: Any, waypoints: Array, smoothed: Array | None, flown: Array | None
+) -> None:
+    """The planned waypoints, the smoothed path and the flown trajectory in 3-D."""
+    import plotly.graph_objects as go
+
     lines = [
         ("planned waypoints", waypoints, "lines+markers", "black", 4),
         ("smoothed path", smoothed, "lines", "royalblue", 5),
@@ -397,14 +418,17 @@ def scene_figure(
                 line={"color": colour, "width": width}, marker={"size": 3, "color": colour},
             )
         )  # fmt: skip
-    span = hi - lo
+
+
+def _scene_layout(fig: Any, name: str, span: Array, z_low: float, z_top: float) -> None:
+    """The 3-D scene's axes over `span` (east, north) and z_low to z_top, heights
+    exaggerated so relief and climbs read at a glance."""
     top = float(span.max())
     fig.update_layout(
         scene={
             "xaxis": {"title": {"text": "x east (m)"}},
             "yaxis": {"title": {"text": "y north (m)"}},
             "zaxis": {"title": {"text": "altitude AMSL (m)"}, "range": [z_low, z_top]},
-            # Heights exaggerated so relief and climbs read at a glance.
             "aspectmode": "manual",
             "aspectratio": {
                 "x": float(span[0] / top),
@@ -415,9 +439,8 @@ def scene_figure(
         legend={"x": 0.0, "y": 1.0},
         margin={"l": 0, "r": 0, "t": 30, "b": 0},
         height=720,
-        title={"text": f"{scenario.name}: plan in 3-D"},
+        title={"text": f"{name}: plan in 3-D"},
     )
-    return fig
 
 
 # -- the figures seen from above, along the track and over time ------------------------
@@ -485,11 +508,44 @@ def plan_view_figure(
     loiter circle."""
     import plotly.graph_objects as go
 
+    fig = go.Figure()
+    _draw_zones_from_above(fig, scenario)
+    _draw_threats_from_above(fig, scenario)
+    fig.add_trace(go.Scatter(
+        x=waypoints[:, 0], y=waypoints[:, 1], mode="lines+markers", name="planned waypoints",
+        line={"color": "black", "width": 1}, marker={"size": 7, "color": "black"},
+        customdata=np.arange(len(waypoints)),
+        hovertemplate="waypoint %{customdata}<br>x %{x:.0f} m, y %{y:.0f} m<extra></extra>",
+    ))  # fmt: skip
+    if smoothed is not None and len(smoothed):
+        fig.add_trace(go.Scatter(
+            x=smoothed[:, 0], y=smoothed[:, 1], mode="lines", name="smoothed path",
+            line={"color": "royalblue", "width": 2},
+        ))  # fmt: skip
+    if flight is not None and len(flight.position_m):
+        _draw_flown_from_above(fig, flight, spans)
+    if ending is not None and ending.center_m is not None:
+        _draw_loiter_from_above(fig, ending.center_m, ending)
+    _draw_takeoff_from_above(fig, waypoints, takeoff)
+    fig.update_layout(
+        xaxis={"title": {"text": "x east (m)"}, "constrain": "domain"},
+        yaxis={"title": {"text": "y north (m)"}, "scaleanchor": "x", "scaleratio": 1},
+        height=720,
+        margin={"l": 60, "r": 20, "t": 40, "b": 50},
+        legend={"x": 1.01, "y": 1.0},
+        title={"text": f"{scenario.name}: plan view"},
+    )
+    return fig
+
+
+def _draw_threats_from_above(fig: Any, scenario: Scenario) -> None:
+    """Each threat circle, filled as the geofence's exclusion when the mission fences
+    them, dashed again at the clearance margin, and labelled T1, T2, ..."""
+    import plotly.graph_objects as go
+
     s = scenario.scale
     margin = scenario.vehicle.threat_margin_m
     threats = [(np.asarray(t.center) * s, t.radius * s, t.level) for t in scenario.threats]
-    fig = go.Figure()
-    _draw_zones_from_above(fig, scenario)
     fence = scenario.mission.fence and bool(threats)
     for k, (c, r, level) in enumerate(threats):
         cx, cy = float(c[0]), float(c[1])
@@ -520,60 +576,61 @@ def plan_view_figure(
             textfont={"color": "crimson"}, showlegend=False, hoverinfo="skip", name="threats",
         ))  # fmt: skip
 
+
+def _draw_flown_from_above(fig: Any, flight: FlightTrack, spans: Sequence[PhaseSpan]) -> None:
+    """The flown track, one trace per phase when the samples carry their phase (the runs
+    of a phase broken between them), decimated keeping the phases' ends."""
+    import plotly.graph_objects as go
+
+    pos = flight.position_m
+    labels = _sample_labels(flight, spans)
+    keep = [b for span in spans for b in (span.first, span.last)]
+    idx = _decimate(len(pos), keep)
+    if labels is None:
+        fig.add_trace(go.Scatter(
+            x=pos[idx, 0], y=pos[idx, 1], mode="lines", name="flown track",
+            line={"color": "darkorange", "width": 2},
+        ))  # fmt: skip
+        return
+    runs = _runs(labels, idx)
+    names = list(runs)
+    for name, pieces in runs.items():
+        gap = np.full((1, 2), np.nan)  # between the runs of one phase: a break
+        parts = [part for a, b in pieces for part in (pos[idx[a : b + 1], :2], gap)]
+        xy = np.concatenate(parts)[:-1]
+        fig.add_trace(go.Scatter(
+            x=xy[:, 0], y=xy[:, 1], mode="lines",
+            name=f"flown: {name}",
+            line={"color": _phase_colour(name, names), "width": 2.5},
+        ))  # fmt: skip
+
+
+def _draw_loiter_from_above(fig: Any, center_m: tuple[float, float], ending: Ending) -> None:
+    """The ending's loiter circle as flown (solid) and as checked (dashed), and its centre."""
+    import plotly.graph_objects as go
+
+    cx, cy = center_m
+    for radius, label, dash in (
+        (ending.radius_flown_m, "as flown", "solid"),
+        (ending.radius_checked_m, "as checked", "dash"),
+    ):
+        if radius is None or radius <= 0:
+            continue
+        x, y = _circle(cx, cy, radius)
+        fig.add_trace(go.Scatter(
+            x=x, y=y, mode="lines", name=f"loiter {label} (r {radius:.0f} m)",
+            line={"color": "teal" if label == "as flown" else "gray", "width": 1.5,
+                  "dash": dash},
+        ))  # fmt: skip
     fig.add_trace(go.Scatter(
-        x=waypoints[:, 0], y=waypoints[:, 1], mode="lines+markers", name="planned waypoints",
-        line={"color": "black", "width": 1}, marker={"size": 7, "color": "black"},
-        customdata=np.arange(len(waypoints)),
-        hovertemplate="waypoint %{customdata}<br>x %{x:.0f} m, y %{y:.0f} m<extra></extra>",
+        x=[cx], y=[cy], mode="markers", name="loiter centre", showlegend=False,
+        marker={"symbol": "x", "size": 8, "color": "teal"},
     ))  # fmt: skip
-    if smoothed is not None and len(smoothed):
-        fig.add_trace(go.Scatter(
-            x=smoothed[:, 0], y=smoothed[:, 1], mode="lines", name="smoothed path",
-            line={"color": "royalblue", "width": 2},
-        ))  # fmt: skip
 
-    if flight is not None and len(flight.position_m):
-        pos = flight.position_m
-        labels = _sample_labels(flight, spans)
-        keep = [b for span in spans for b in (span.first, span.last)]
-        idx = _decimate(len(pos), keep)
-        if labels is None:
-            fig.add_trace(go.Scatter(
-                x=pos[idx, 0], y=pos[idx, 1], mode="lines", name="flown track",
-                line={"color": "darkorange", "width": 2},
-            ))  # fmt: skip
-        else:
-            runs = _runs(labels, idx)
-            names = list(runs)
-            for name, pieces in runs.items():
-                gap = np.full((1, 2), np.nan)  # between the runs of one phase: a break
-                xy = np.concatenate(
-                    [part for a, b in pieces for part in (pos[idx[a : b + 1], :2], gap)]
-                )[:-1]
-                fig.add_trace(go.Scatter(
-                    x=xy[:, 0], y=xy[:, 1], mode="lines",
-                    name=f"flown: {name}",
-                    line={"color": _phase_colour(name, names), "width": 2.5},
-                ))  # fmt: skip
 
-    if ending is not None and ending.center_m is not None:
-        cx, cy = ending.center_m
-        for radius, label, dash in (
-            (ending.radius_flown_m, "as flown", "solid"),
-            (ending.radius_checked_m, "as checked", "dash"),
-        ):
-            if radius is None or radius <= 0:
-                continue
-            x, y = _circle(cx, cy, radius)
-            fig.add_trace(go.Scatter(
-                x=x, y=y, mode="lines", name=f"loiter {label} (r {radius:.0f} m)",
-                line={"color": "teal" if label == "as flown" else "gray", "width": 1.5,
-                      "dash": dash},
-            ))  # fmt: skip
-        fig.add_trace(go.Scatter(
-            x=[cx], y=[cy], mode="markers", name="loiter centre", showlegend=False,
-            marker={"symbol": "x", "size": 8, "color": "teal"},
-        ))  # fmt: skip
+def _draw_takeoff_from_above(fig: Any, waypoints: Array, takeoff: Takeoff | None) -> None:
+    """Home (the take-off point), the climb-out and an arrow along the take-off heading."""
+    import plotly.graph_objects as go
 
     fig.add_trace(go.Scatter(
         x=[0.0], y=[0.0], mode="markers", name="take-off point (home)",
@@ -612,15 +669,6 @@ def plan_view_figure(
             arrowcolor="black",
             text="",
         )
-    fig.update_layout(
-        xaxis={"title": {"text": "x east (m)"}, "constrain": "domain"},
-        yaxis={"title": {"text": "y north (m)"}, "scaleanchor": "x", "scaleratio": 1},
-        height=720,
-        margin={"l": 60, "r": 20, "t": 40, "b": 50},
-        legend={"x": 1.01, "y": 1.0},
-        title={"text": f"{scenario.name}: plan view"},
-    )
-    return fig
 
 
 def _distance(points: Array) -> Array:
@@ -692,26 +740,18 @@ def altitude_profile_figure(
     min_agl = scenario.vehicle.min_agl_m
     fig = go.Figure()
     if flight is not None and len(flight.position_m) >= 2:
-        pos = flight.position_m
-        along = _distance(pos)
-        labels = _sample_labels(flight, spans)
-        ground_all = terrain(pos[:, 0], pos[:, 1])
-        keep = [b for span in spans for b in (span.first, span.last)]
-        keep.append(int(np.argmin(pos[:, 2] - ground_all)))
-        idx = _decimate(len(pos), keep)
-        x, under, z = along[idx], ground_all[idx], pos[idx, 2]
-        x_title = "horizontal distance flown (m)"
-        planned = None
-        if smoothed is not None:
-            sub_labels = None if labels is None else [labels[i] for i in idx]
-            planned = _planned_at_stations(smoothed, pos[idx], sub_labels, skip)
+        profile = _flown_profile(terrain, flight, spans, smoothed, skip)
     elif smoothed is not None and len(smoothed) >= 2:
         idx = _decimate(len(smoothed))
-        x = _distance(smoothed)[idx]
-        under = terrain(smoothed[idx, 0], smoothed[idx, 1])
-        z, planned, x_title = None, None, "horizontal distance along the planned path (m)"
+        profile = _Profile(
+            x=_distance(smoothed)[idx],
+            under=terrain(smoothed[idx, 0], smoothed[idx, 1]),
+            idx=idx,
+            x_title="horizontal distance along the planned path (m)",
+        )
     else:
         return None
+    x, under, z, planned = profile.x, profile.under, profile.z, profile.planned
     heights = [under + min_agl] + [a for a in (z, planned) if a is not None]
     low = float(under.min())
     high = float(np.nanmax(np.concatenate(heights)))
@@ -728,39 +768,100 @@ def altitude_profile_figure(
         x=x, y=under + min_agl, mode="lines", line={"color": "red", "width": 1, "dash": "dash"},
         name=f"minimum height (terrain + {min_agl:g} m)",
     ))  # fmt: skip
-    if z is None and smoothed is not None:
-        fig.add_trace(go.Scatter(
-            x=x, y=smoothed[idx, 2], mode="lines", line={"color": "royalblue", "width": 2},
-            name="planned (climb-out and smoothed path)" if climb_out is not None
-            else "planned (smoothed path)",
-        ))  # fmt: skip
-    elif smoothed is not None and planned is not None:
-        fig.add_trace(go.Scatter(
-            x=x, y=planned, mode="lines",
-            line={"color": "royalblue", "width": 2, "dash": "dash"},
-            name="planned (at the nearest planned station)",
-        ))  # fmt: skip
-    elif smoothed is not None and len(smoothed) >= 2:
-        sub = _decimate(len(smoothed))
-        fig.add_trace(go.Scatter(
-            x=_distance(smoothed)[sub], y=smoothed[sub, 2], mode="lines",
-            line={"color": "royalblue", "width": 2},
-            name="planned (on its own distance axis, not matched to the flight)",
-        ))  # fmt: skip
-    if z is not None:
+    if smoothed is not None:
+        _draw_planned_profile(fig, profile, smoothed, with_climb_out=climb_out is not None)
+    if z is not None and profile.along is not None:
         fig.add_trace(go.Scatter(
             x=x, y=z, mode="lines", line={"color": "darkorange", "width": 2},
             name="flown altitude",
         ))  # fmt: skip
+        along = profile.along
         _phase_bands(fig, spans, lambda span: (along[span.first], along[span.last]))
     fig.update_layout(
-        xaxis={"title": {"text": x_title}},
+        xaxis={"title": {"text": profile.x_title}},
         yaxis={"title": {"text": "altitude AMSL (m)"}, "range": [low - pad, high + pad]},
         height=420,
         margin={"l": 60, "r": 20, "t": 40, "b": 50},
         title={"text": "altitude profile"},
     )
     return fig
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Profile:
+    """The altitude profile's samples: horizontal distance `x`, the terrain `under` it,
+    the flown altitude `z` and the planned altitude beside it (None along the planned
+    path), at the samples `idx` of the flight (or of the planned path), whose whole
+    distance flown is `along`."""
+
+    x: Array
+    under: Array
+    idx: NDArray[np.intp]
+    x_title: str
+    z: Array | None = None
+    planned: Array | None = None
+    along: Array | None = None
+
+
+def _flown_profile(
+    terrain: Terrain,
+    flight: FlightTrack,
+    spans: Sequence[PhaseSpan],
+    smoothed: Array | None,
+    skip: Sequence[str],
+) -> _Profile:
+    """The profile along the flight, decimated keeping the phases' ends and the sample
+    lowest above the terrain."""
+    pos = flight.position_m
+    along = _distance(pos)
+    labels = _sample_labels(flight, spans)
+    ground_all = terrain(pos[:, 0], pos[:, 1])
+    keep = [b for span in spans for b in (span.first, span.last)]
+    keep.append(int(np.argmin(pos[:, 2] - ground_all)))
+    idx = _decimate(len(pos), keep)
+    planned = None
+    if smoothed is not None:
+        sub_labels = None if labels is None else [labels[i] for i in idx]
+        planned = _planned_at_stations(smoothed, pos[idx], sub_labels, skip)
+    return _Profile(
+        x=along[idx],
+        under=ground_all[idx],
+        idx=idx,
+        x_title="horizontal distance flown (m)",
+        z=pos[idx, 2],
+        planned=planned,
+        along=along,
+    )
+
+
+def _draw_planned_profile(
+    fig: Any, profile: _Profile, smoothed: Array, *, with_climb_out: bool
+) -> None:
+    """The planned altitude: along the planned path itself without a flight, at the
+    nearest planned station of each flown sample where they match, else on its own
+    distance axis."""
+    import plotly.graph_objects as go
+
+    if profile.z is None:
+        fig.add_trace(go.Scatter(
+            x=profile.x, y=smoothed[profile.idx, 2], mode="lines",
+            line={"color": "royalblue", "width": 2},
+            name="planned (climb-out and smoothed path)" if with_climb_out
+            else "planned (smoothed path)",
+        ))  # fmt: skip
+    elif profile.planned is not None:
+        fig.add_trace(go.Scatter(
+            x=profile.x, y=profile.planned, mode="lines",
+            line={"color": "royalblue", "width": 2, "dash": "dash"},
+            name="planned (at the nearest planned station)",
+        ))  # fmt: skip
+    elif len(smoothed) >= 2:
+        sub = _decimate(len(smoothed))
+        fig.add_trace(go.Scatter(
+            x=_distance(smoothed)[sub], y=smoothed[sub, 2], mode="lines",
+            line={"color": "royalblue", "width": 2},
+            name="planned (on its own distance axis, not matched to the flight)",
+        ))  # fmt: skip
 
 
 def cross_track_figure(flight: FlightTrack, *, spans: Sequence[PhaseSpan] = ()) -> Any | None:
@@ -1062,25 +1163,9 @@ def render_report(
     take_off = takeoff_of(takeoff)
     if takeoff is not None and take_off is None:
         notes.append("plan.json: the 'takeoff' record has no heading_deg or climb_out_enu_m")
-    flown = None if flight is None else flight.position_m
-
-    figures: list[tuple[str, Any]] = [("scene", scene_figure(scenario, waypoints, smoothed, flown))]
-    figures.append((
-        "plan-view",
-        plan_view_figure(
-            scenario, waypoints, smoothed, flight, spans=spans, takeoff=take_off, ending=ending
-        ),
-    ))  # fmt: skip
-    profile = altitude_profile_figure(
-        scenario, smoothed, flight, spans=spans,
-        climb_out=None if take_off is None else take_off.climb_out_enu_m,
-    )  # fmt: skip
-    if profile is not None:
-        figures.append(("altitude-profile", profile))
-    if flight is not None:
-        xte = cross_track_figure(flight, spans=spans)
-        if xte is not None:
-            figures.append(("cross-track", xte))
+    figures = _report_figures(
+        scenario, waypoints, smoothed, flight, spans=spans, takeoff=take_off, ending=ending
+    )
     history = convergence_figure(plan)
     config = {"displaylogo": False, "responsive": True}
 
@@ -1116,6 +1201,39 @@ def render_report(
         f"{html.escape(plan.algorithm or '')} seed {plan.seed}"
         f"</p>\n{note_html}\n" + "\n".join(sections) + "\n</body>\n</html>\n"
     )
+
+
+def _report_figures(
+    scenario: Scenario,
+    waypoints: Array,
+    smoothed: Array | None,
+    flight: FlightTrack | None,
+    *,
+    spans: Sequence[PhaseSpan],
+    takeoff: Takeoff | None,
+    ending: Ending | None,
+) -> list[tuple[str, Any]]:
+    """The page's figures in order, each with its name: the 3-D scene, the plan view, and
+    the altitude profile and the cross-track chart where there is what they draw."""
+    flown = None if flight is None else flight.position_m
+    figures: list[tuple[str, Any]] = [("scene", scene_figure(scenario, waypoints, smoothed, flown))]
+    figures.append((
+        "plan-view",
+        plan_view_figure(
+            scenario, waypoints, smoothed, flight, spans=spans, takeoff=takeoff, ending=ending
+        ),
+    ))  # fmt: skip
+    profile = altitude_profile_figure(
+        scenario, smoothed, flight, spans=spans,
+        climb_out=None if takeoff is None else takeoff.climb_out_enu_m,
+    )  # fmt: skip
+    if profile is not None:
+        figures.append(("altitude-profile", profile))
+    if flight is not None:
+        xte = cross_track_figure(flight, spans=spans)
+        if xte is not None:
+            figures.append(("cross-track", xte))
+    return figures
 
 
 def write_report(out_dir: str | os.PathLike[str]) -> Path:
