@@ -18,7 +18,7 @@ import os
 import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import jsbsim
 
@@ -32,22 +32,45 @@ KT = 0.514444
 TURBULENCE_LEVELS = {"light": (25.0, 3), "moderate": (50.0, 4), "severe": (75.0, 6)}
 TURBULENCE_TYPES = {"none": 0, "milspec": 3, "tustin": 4}  # FGWinds::tType
 
-STATE_PROPERTIES = (
-    "position/lat-geod-deg",
-    "position/long-gc-deg",
-    "position/h-sl-ft",
-    "velocities/v-north-fps",
-    "velocities/v-east-fps",
-    "velocities/v-down-fps",
-    "attitude/phi-rad",
-    "attitude/theta-rad",
-    "attitude/psi-rad",
-    "velocities/p-rad_sec",
-    "velocities/q-rad_sec",
-    "velocities/r-rad_sec",
-    "velocities/vt-fps",
-    "aero/alpha-rad",
-)
+
+class AircraftState(NamedTuple):
+    """One read of the aircraft's state, in JSBSim's units (`JSBSimAircraft.state`)."""
+
+    latitude_deg: float  # geodetic
+    longitude_deg: float
+    altitude_ft: float  # above mean sea level
+    v_north_fps: float  # over the ground
+    v_east_fps: float
+    v_down_fps: float
+    roll_rad: float
+    pitch_rad: float
+    yaw_rad: float  # true heading, clockwise from north
+    p_rad_s: float  # body roll rate
+    q_rad_s: float  # body pitch rate
+    r_rad_s: float  # body yaw rate
+    airspeed_fps: float  # true airspeed
+    alpha_rad: float
+
+
+# The JSBSim property read into each field of AircraftState.
+STATE_PROPERTIES = {
+    "latitude_deg": "position/lat-geod-deg",
+    "longitude_deg": "position/long-gc-deg",
+    "altitude_ft": "position/h-sl-ft",
+    "v_north_fps": "velocities/v-north-fps",
+    "v_east_fps": "velocities/v-east-fps",
+    "v_down_fps": "velocities/v-down-fps",
+    "roll_rad": "attitude/phi-rad",
+    "pitch_rad": "attitude/theta-rad",
+    "yaw_rad": "attitude/psi-rad",
+    "p_rad_s": "velocities/p-rad_sec",
+    "q_rad_s": "velocities/q-rad_sec",
+    "r_rad_s": "velocities/r-rad_sec",
+    "airspeed_fps": "velocities/vt-fps",
+    "alpha_rad": "aero/alpha-rad",
+}
+assert tuple(STATE_PROPERTIES) == AircraftState._fields  # read in the fields' order
+
 COMMAND_PROPERTIES = (
     "fcs/aileron-cmd-norm",
     "fcs/elevator-cmd-norm",
@@ -124,7 +147,7 @@ class JSBSimAircraft:
                 raise UserError(f"JSBSim model {model!r} has no property {name!r}")
             return found
 
-        self._getters = [node(p).get_double_value for p in STATE_PROPERTIES]
+        self._getters = [node(p).get_double_value for p in STATE_PROPERTIES.values()]
         self._setters = [node(p).set_double_value for p in COMMAND_PROPERTIES]
         self._throttle_pos = node("fcs/throttle-pos-norm").get_double_value
         self._h_agl_ft = node("position/h-agl-ft").get_double_value
@@ -178,7 +201,18 @@ class JSBSimAircraft:
                     f"{altitude_m:.0f} m AMSL (check vehicle.cruise_speed_m_s and the start "
                     "altitude)"
                 ) from None
-        trim = Trim(
+        trim = self._trimmed()
+        if wind_speed_m_s > 0.0:
+            self._restart_in_wind(heading, wind_speed_m_s, to, wind_n, wind_e)
+        self._set_turbulence(turbulence, turbulence_model)
+        # One step so derived values (airspeed, alpha) reflect the wind just set.
+        fdm.run()
+        return trim
+
+    def _trimmed(self) -> Trim:
+        """The controls and attitude JSBSim's trim just found."""
+        fdm = self.fdm
+        return Trim(
             throttle=fdm["fcs/throttle-cmd-norm"],
             elevator=fdm["fcs/elevator-cmd-norm"],
             aileron=fdm["fcs/aileron-cmd-norm"],
@@ -186,36 +220,37 @@ class JSBSimAircraft:
             alpha_rad=fdm["aero/alpha-rad"],
             pitch_rad=fdm["attitude/theta-rad"],
         )
-        if wind_speed_m_s > 0.0:
-            # Trimmed in still air at the crab heading; restart with the wind added to the
-            # ground velocity so the air sees exactly the trimmed state. (JSBSim's own IC
-            # wind leaves a sideslip for the trim to fight.)
-            state = {
-                p: fdm[p]
-                for p in (
-                    "attitude/phi-deg",
-                    "attitude/theta-deg",
-                    "velocities/v-north-fps",
-                    "velocities/v-east-fps",
-                    "velocities/v-down-fps",
-                )
-            }
-            controls = {p: fdm[p] for p in (*COMMAND_PROPERTIES, "fcs/pitch-trim-cmd-norm")}
-            fdm["ic/phi-deg"] = state["attitude/phi-deg"]
-            fdm["ic/theta-deg"] = state["attitude/theta-deg"]
-            fdm["ic/psi-true-deg"] = math.degrees(heading) % 360.0
-            fdm["ic/vn-fps"] = state["velocities/v-north-fps"] + wind_n / FT
-            fdm["ic/ve-fps"] = state["velocities/v-east-fps"] + wind_e / FT
-            fdm["ic/vd-fps"] = state["velocities/v-down-fps"]
-            with _quiet():
-                fdm.run_ic()
-            self._set_wind(wind_speed_m_s, to)
-            for name, value in controls.items():
-                fdm[name] = value
-        self._set_turbulence(turbulence, turbulence_model)
-        # One step so derived values (airspeed, alpha) reflect the wind just set.
-        fdm.run()
-        return trim
+
+    def _restart_in_wind(
+        self, heading_rad: float, speed_m_s: float, towards_rad: float, wind_n: float, wind_e: float
+    ) -> None:
+        """Trimmed in still air at the crab heading; restart with the wind (north and east
+        components `wind_n`, `wind_e`, m/s) added to the ground velocity so the air sees
+        exactly the trimmed state, the wind blowing and the trimmed controls kept.
+        (JSBSim's own IC wind leaves a sideslip for the trim to fight.)"""
+        fdm = self.fdm
+        state = {
+            p: fdm[p]
+            for p in (
+                "attitude/phi-deg",
+                "attitude/theta-deg",
+                "velocities/v-north-fps",
+                "velocities/v-east-fps",
+                "velocities/v-down-fps",
+            )
+        }
+        controls = {p: fdm[p] for p in (*COMMAND_PROPERTIES, "fcs/pitch-trim-cmd-norm")}
+        fdm["ic/phi-deg"] = state["attitude/phi-deg"]
+        fdm["ic/theta-deg"] = state["attitude/theta-deg"]
+        fdm["ic/psi-true-deg"] = math.degrees(heading_rad) % 360.0
+        fdm["ic/vn-fps"] = state["velocities/v-north-fps"] + wind_n / FT
+        fdm["ic/ve-fps"] = state["velocities/v-east-fps"] + wind_e / FT
+        fdm["ic/vd-fps"] = state["velocities/v-down-fps"]
+        with _quiet():
+            fdm.run_ic()
+        self._set_wind(speed_m_s, towards_rad)
+        for name, value in controls.items():
+            fdm[name] = value
 
     def _start_engine(self) -> None:
         """Engines running, mixture leaned for the air at the initial condition (run_ic
@@ -254,14 +289,7 @@ class JSBSimAircraft:
                 fdm.do_trim(5 if bank_deg else 1)  # tTurn, tFull
             except jsbsim.TrimFailureError:
                 return None
-        return Trim(
-            throttle=fdm["fcs/throttle-cmd-norm"],
-            elevator=fdm["fcs/elevator-cmd-norm"],
-            aileron=fdm["fcs/aileron-cmd-norm"],
-            rudder=fdm["fcs/rudder-cmd-norm"],
-            alpha_rad=fdm["aero/alpha-rad"],
-            pitch_rad=fdm["attitude/theta-rad"],
-        )
+        return self._trimmed()
 
     def start_on_ground(
         self,
@@ -327,9 +355,9 @@ class JSBSimAircraft:
         """Nose-wheel steering, -1..1 (positive turns right)."""
         self._steer(command)
 
-    def state(self) -> list[float]:
-        """STATE_PROPERTIES in order, JSBSim units."""
-        return [get() for get in self._getters]
+    def state(self) -> AircraftState:
+        """The aircraft's state now (STATE_PROPERTIES), JSBSim units."""
+        return AircraftState._make([get() for get in self._getters])
 
     def command(self, aileron: float, elevator: float, rudder: float, throttle: float) -> None:
         s = self._setters

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from flightsim.aircraft import FT, JSBSimAircraft
+from flightsim.aircraft import FT, AircraftState, JSBSimAircraft
 from flightsim.airframes import Airframe
 from flightsim.autopilot import PHASES, AutoMode, AutopilotParams, ModeParams
 from flightsim.control import AttitudeController, Tecs
@@ -258,7 +258,7 @@ class AutoFlight:
         self._rows: list[tuple[float, ...]] = []
         self._steps = 0
         s = self.aircraft.state()
-        self._velocity = (s[3] * FT, s[4] * FT, s[5] * FT)
+        self._velocity = (s.v_north_fps * FT, s.v_east_fps * FT, s.v_down_fps * FT)
         if not self.takes_off and route.seqs[0]:
             self._event(0, (float(pts[0, 0]), float(pts[0, 1]), float(pts[0, 2])))
 
@@ -287,7 +287,7 @@ class AutoFlight:
             )
         )
 
-    def _crashed(self, s: list[float], x: float, y: float, h: float, terrain: float) -> bool:
+    def _crashed(self, s: AircraftState, x: float, y: float, h: float, terrain: float) -> bool:
         if not self.airborne:
             return False
         # JSBSim's ground is the scenario's terrain here: the gear touching it is meeting
@@ -299,8 +299,8 @@ class AutoFlight:
         self.crash = Crash(
             time_s=self.time_s,
             position_m=(x, y, h),
-            latitude_deg=s[0],
-            longitude_deg=s[1],
+            latitude_deg=s.latitude_deg,
+            longitude_deg=s.longitude_deg,
             terrain_m=terrain,
             what=what,
         )
@@ -313,12 +313,12 @@ class AutoFlight:
             return
         aircraft = self.aircraft
         s = aircraft.state()
-        x, y = self._project(s[0], s[1])
-        h = s[2] * FT
+        x, y = self._project(s.latitude_deg, s.longitude_deg)
+        h = s.altitude_ft * FT
         terrain = float(self.terrain(x, y))
         aircraft.set_ground_m(terrain)
-        v_n, v_e, v_d = s[3] * FT, s[4] * FT, s[5] * FT
-        speed = s[12] * FT
+        v_n, v_e, v_d = s.v_north_fps * FT, s.v_east_fps * FT, s.v_down_fps * FT
+        speed = s.airspeed_fps * FT
         if not self.airborne and aircraft.height_above_ground_m() > LIFTOFF_M:
             self.airborne = True
         if self._crashed(s, x, y, h, terrain):
@@ -331,8 +331,8 @@ class AutoFlight:
             z=h,
             v_east=v_e,
             v_north=v_n,
-            yaw=s[8],
-            pitch=s[7],
+            yaw=s.yaw_rad,
+            pitch=s.pitch_rad,
             airborne=self.airborne,
             eas2tas=eas2tas,
             dt=self.dt_s,
@@ -367,7 +367,7 @@ class AutoFlight:
                 if demand.speed_eas_m_s is None
                 else max(tas_from_eas(demand.speed_eas_m_s, h), self.min_climb_speed)
             ),
-            bank_rad=s[6],
+            bank_rad=s.roll_rad,
         )
         # An airframe that slips turns with only a share of the acceleration its bank
         # should give: flown as the bank that gives that share, coordinated.
@@ -391,11 +391,11 @@ class AutoFlight:
             dt=self.dt_s,
             bank_demand_rad=bank,
             pitch_demand_rad=pitch_dem,
-            roll_rad=s[6],
-            pitch_rad=s[7],
-            p=s[9],
-            q=s[10],
-            r=s[11],
+            roll_rad=s.roll_rad,
+            pitch_rad=s.pitch_rad,
+            p=s.p_rad_s,
+            q=s.q_rad_s,
+            r=s.r_rad_s,
             speed_m_s=max(speed, 20.0),
         )
         aircraft.command(aileron, elevator, rudder, throttle)
@@ -404,7 +404,7 @@ class AutoFlight:
         if self.time_s >= self.time_limit_s:
             self.timed_out = True
 
-    def _log(self, s: list[float], x: float, y: float) -> None:
+    def _log(self, s: AircraftState, x: float, y: float) -> None:
         phase = float(PHASES.index(self.auto.phase))
         self._rows.append((*sample_row(self.aircraft, s, x, y), phase))
 

@@ -18,7 +18,7 @@ from typing import Any, TypedDict
 import numpy as np
 from numpy.typing import NDArray
 
-from flightsim.aircraft import FT, JSBSimAircraft, Trim
+from flightsim.aircraft import FT, AircraftState, JSBSimAircraft, Trim
 from flightsim.control import AttitudeController, AttitudeGains, Tecs, TecsGains
 from flightsim.guidance import L1Gains, L1Guidance
 from flightsim.path import FilletPath
@@ -72,12 +72,12 @@ class LocalProjection:
         return x, y
 
 
-def sample_row(aircraft: JSBSimAircraft, s: list[float], x: float, y: float) -> tuple[float, ...]:
+def sample_row(aircraft: JSBSimAircraft, s: AircraftState, x: float, y: float) -> tuple[float, ...]:
     """One logged sample: time, lat, lon, altitude, x, y, roll, pitch, yaw (rad), TAS,
     throttle: the first `LOG_COLUMNS` of a flight's rows."""
     return (
-        aircraft.sim_time_s, s[0], s[1], s[2] * FT, x, y, s[6], s[7], s[8], s[12] * FT,
-        aircraft.throttle_position,
+        aircraft.sim_time_s, s.latitude_deg, s.longitude_deg, s.altitude_ft * FT, x, y,
+        s.roll_rad, s.pitch_rad, s.yaw_rad, s.airspeed_fps * FT, aircraft.throttle_position,
     )  # fmt: skip
 
 
@@ -116,15 +116,15 @@ def log_arrays(rows: NDArray[np.float64]) -> LogArrays:
 def acceleration_along(
     previous: tuple[float, float, float],
     velocity: tuple[float, float, float],
-    s: list[float],
+    s: AircraftState,
     dt: float,
 ) -> float:
     """Inertial acceleration along the heading and flight path (north-east-down velocities
     a control period apart): with the yaw damper holding sideslip near zero, that is how
     fast the airspeed changes, gusts aside."""
     a_n, a_e, a_d = ((a - b) / dt for a, b in zip(velocity, previous, strict=True))
-    cos_pitch = math.cos(s[7])
-    return cos_pitch * (a_n * math.cos(s[8]) + a_e * math.sin(s[8])) - a_d * math.sin(s[7])
+    pitch, yaw = s.pitch_rad, s.yaw_rad
+    return math.cos(pitch) * (a_n * math.cos(yaw) + a_e * math.sin(yaw)) - a_d * math.sin(pitch)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -308,7 +308,7 @@ class Flight:
         self._steps = 0
         self._rows: list[tuple[float, ...]] = []
         state = self.aircraft.state()
-        self._velocity = (state[3] * FT, state[4] * FT, state[5] * FT)
+        self._velocity = (state.v_north_fps * FT, state.v_east_fps * FT, state.v_down_fps * FT)
         if route.seqs[0]:  # the mission's first waypoint is the start
             x0, y0, z0 = (float(v) for v in start)
             self.events.append(
@@ -323,7 +323,7 @@ class Flight:
     def time_s(self) -> float:
         return self.aircraft.sim_time_s
 
-    def _log(self, s: list[float], x: float, y: float) -> None:
+    def _log(self, s: AircraftState, x: float, y: float) -> None:
         self._rows.append(sample_row(self.aircraft, s, x, y))
 
     def actuate(
@@ -335,11 +335,11 @@ class Flight:
             dt=self.dt_s,
             bank_demand_rad=bank_rad,
             pitch_demand_rad=pitch_rad,
-            roll_rad=s[6],
-            pitch_rad=s[7],
-            p=s[9],
-            q=s[10],
-            r=s[11],
+            roll_rad=s.roll_rad,
+            pitch_rad=s.pitch_rad,
+            p=s.p_rad_s,
+            q=s.q_rad_s,
+            r=s.r_rad_s,
             speed_m_s=speed_m_s,
         )
         self.aircraft.command(aileron, elevator, rudder, throttle)
@@ -350,10 +350,10 @@ class Flight:
         if self.done:
             return []
         s = self.aircraft.state()
-        x, y = self._project(s[0], s[1])
-        h = s[2] * FT
-        v_n, v_e, v_d = s[3] * FT, s[4] * FT, s[5] * FT
-        speed = s[12] * FT
+        x, y = self._project(s.latitude_deg, s.longitude_deg)
+        h = s.altitude_ft * FT
+        v_n, v_e, v_d = s.v_north_fps * FT, s.v_east_fps * FT, s.v_down_fps * FT
+        speed = s.airspeed_fps * FT
         if self._crashed(s, x, y, h):
             self._log(s, x, y)
             return []
@@ -380,7 +380,7 @@ class Flight:
             height_demand_m=height_dem,
             climb_feedforward_m_s=slope * ground_speed,
             speed_demand_m_s=self.route.speeds_m_s[leg],
-            bank_rad=s[6],
+            bank_rad=s.roll_rad,
         )
         self.actuate(lateral.bank_rad, pitch_dem, throttle, s, speed)
         self._steps += 1
@@ -389,7 +389,7 @@ class Flight:
         self.events.extend(events)
         return events
 
-    def _crashed(self, s: list[float], x: float, y: float, h: float) -> bool:
+    def _crashed(self, s: AircraftState, x: float, y: float, h: float) -> bool:
         """Below the scenario's terrain, or on JSBSim's ground: the flight ends as a crash
         (a flight that ran along the sea-level ground under the terrain used to 'complete')."""
         terrain = float(self.terrain(x, y))
@@ -402,8 +402,8 @@ class Flight:
         self.crash = Crash(
             time_s=self.time_s,
             position_m=(x, y, h),
-            latitude_deg=s[0],
-            longitude_deg=s[1],
+            latitude_deg=s.latitude_deg,
+            longitude_deg=s.longitude_deg,
             terrain_m=terrain,
             what=what,
         )

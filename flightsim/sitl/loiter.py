@@ -42,14 +42,14 @@ class OrbitFlight:
         self.orbit = orbit
         self._project = projection
         s = flight.aircraft.state()
-        self._velocity = (s[3] * FT, s[4] * FT, s[5] * FT)
+        self._velocity = (s.v_north_fps * FT, s.v_east_fps * FT, s.v_down_fps * FT)
 
     def step(self) -> None:
         flight, orbit = self.flight, self.orbit
         s = flight.aircraft.state()
-        x, y = self._project(s[0], s[1])
-        v_n, v_e, v_d = s[3] * FT, s[4] * FT, s[5] * FT
-        speed = s[12] * FT
+        x, y = self._project(s.latitude_deg, s.longitude_deg)
+        v_n, v_e, v_d = s.v_north_fps * FT, s.v_east_fps * FT, s.v_down_fps * FT
+        speed = s.airspeed_fps * FT
         direction = 1.0 if orbit.clockwise else -1.0
         dx, dy = x - orbit.x_m, y - orbit.y_m
         distance = math.hypot(dx, dy)
@@ -66,18 +66,18 @@ class OrbitFlight:
         dt = flight.dt_s
         a_n, a_e, a_d = ((a - b) / dt for a, b in zip((v_n, v_e, v_d), self._velocity, strict=True))
         self._velocity = (v_n, v_e, v_d)
-        accel_along = math.cos(s[7]) * (
-            a_n * math.cos(s[8]) + a_e * math.sin(s[8])
-        ) - a_d * math.sin(s[7])
+        accel_along = math.cos(s.pitch_rad) * (
+            a_n * math.cos(s.yaw_rad) + a_e * math.sin(s.yaw_rad)
+        ) - a_d * math.sin(s.pitch_rad)
         throttle, pitch_dem = flight.tecs.update(
             dt=dt,
-            height_m=s[2] * FT,
+            height_m=s.altitude_ft * FT,
             climb_m_s=-v_d,
             speed_m_s=speed,
             accel_along_m_s2=accel_along,
             height_demand_m=orbit.altitude_m,
             climb_feedforward_m_s=0.0,
             speed_demand_m_s=orbit.speed_m_s,
-            bank_rad=s[6],
+            bank_rad=s.roll_rad,
         )
         flight.actuate(bank, pitch_dem, throttle, s, speed)

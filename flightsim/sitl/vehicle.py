@@ -679,8 +679,8 @@ class SitlVehicle:
     def _position_local(self) -> tuple[float, float, float]:
         assert self.flight is not None and self._projection is not None
         s = self.flight.aircraft.state()
-        x, y = self._projection(s[0], s[1])
-        return x, y, s[2] * FT
+        x, y = self._projection(s.latitude_deg, s.longitude_deg)
+        return x, y, s.altitude_ft * FT
 
     def advance(self, now: float) -> list[Outgoing]:
         """Move the vehicle's clock to the wall clock (`speedup` x the wall time), stepping
@@ -750,8 +750,8 @@ class SitlVehicle:
         item, turn = entry
         s = flight.aircraft.state()
         x, y = self._position_local()[:2]
-        altitude = s[2] * FT
-        ground = math.hypot(s[3] * FT, s[4] * FT)
+        altitude = s.altitude_ft * FT
+        ground = math.hypot(s.v_north_fps * FT, s.v_east_fps * FT)
         gains = flight.guidance.gains
         l1 = max(gains.damping * gains.period_s / math.pi * ground, gains.min_l1_m)
         radius = waypoint_acceptance_m(
@@ -914,10 +914,15 @@ class SitlVehicle:
         t_ms = round(self.sim_s * 1000) & 0xFFFFFFFF  # time_boot_ms: simulated time
         if self.flight is not None:
             s = self.flight.aircraft.state()
-            lat, lon, alt = s[0], s[1], s[2] * FT
-            v_n, v_e, v_d = (0.0, 0.0, 0.0) if self._lost else (s[3] * FT, s[4] * FT, s[5] * FT)
-            roll, pitch, yaw, p, q, r = s[6:12]
-            airspeed = 0.0 if self._lost else s[12] * FT
+            lat, lon, alt = s.latitude_deg, s.longitude_deg, s.altitude_ft * FT
+            v_n, v_e, v_d = (
+                (0.0, 0.0, 0.0)
+                if self._lost
+                else (s.v_north_fps * FT, s.v_east_fps * FT, s.v_down_fps * FT)
+            )
+            roll, pitch, yaw = s.roll_rad, s.pitch_rad, s.yaw_rad
+            p, q, r = s.p_rad_s, s.q_rad_s, s.r_rad_s
+            airspeed = 0.0 if self._lost else s.airspeed_fps * FT
             throttle = 0.0 if self._lost else self.flight.aircraft.throttle_position
         else:
             lat, lon, alt = self._parked
