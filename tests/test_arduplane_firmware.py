@@ -30,6 +30,7 @@ import numpy as np
 import pytest
 
 from mission_planner.errors import UserError
+from mission_planner.mission.model import Mission
 from mission_planner.mission.params import tas_from_eas
 from mission_planner.world.scenario import load_scenario
 
@@ -205,26 +206,12 @@ def _boot_sitl(run_dir: Path) -> tuple[subprocess.Popen[bytes], Recorder, int]:
     return sitl, rec, instance
 
 
-def test_polygon_fences_upload_and_read_back_equal_on_arduplane(tmp_path: Path) -> None:
-    """Issue #14 against the firmware: an inclusion and an exclusion polygon and circles go
-    up verified by ArduPilot's rules, a download writes the same polygons (to 1e-7 deg) and
-    circles (float32 radii) back; the fence storage limit is where our rules put it."""
-    reason = _skip_reason()
-    if reason:
-        pytest.skip(reason)
+def _fenced_paper_mission() -> Mission:
+    """The paper mission with an inclusion and an exclusion polygon (vertices finer than
+    1e-7 deg) and an inclusion circle (a radius finer than float32) added to its fence."""
     from dataclasses import replace
 
-    from mission_planner.link.mavlink import MavlinkLink, MissionResult, MissionType
-    from mission_planner.link.transfer import (
-        ArduPilotRules,
-        MissionRefused,
-        Timing,
-        fence_items,
-        upload_items,
-    )
     from mission_planner.mission.builder import build_mission_from
-    from mission_planner.mission.formats import write_mission
-    from mission_planner.mission.formats.qgc_plan import read_plan
     from mission_planner.mission.model import FenceCircle, FencePolygon
 
     from handmade import paper_zigzag_m
@@ -241,11 +228,76 @@ def test_polygon_fences_upload_and_read_back_equal_on_arduplane(tmp_path: Path) 
         inclusion=False,
     )
     circle = FenceCircle(latitude_deg=47.41, longitude_deg=8.56, radius_m=5000.25, inclusion=True)
-    mission = replace(
+    return replace(
         paper,
         fence_polygons=(keep_in, keep_out),
         fence_circles=(*paper.fence_circles, circle),
     )
+
+
+def _assert_same_fence(mission: Mission, got: Mission) -> None:
+    """`got`'s fence is `mission`'s as ArduPilot stores it: polygons to 1e-7 deg, circle
+    radii in float32."""
+    assert [p.inclusion for p in got.fence_polygons] == [True, False]
+    for mine, held in zip(mission.fence_polygons, got.fence_polygons, strict=True):
+        assert len(held.vertices) == len(mine.vertices)
+        for (a, b), (c, d) in zip(mine.vertices, held.vertices, strict=True):
+            assert abs(a - c) <= 0.5e-7 + 1e-12 and abs(b - d) <= 0.5e-7 + 1e-12
+    assert [c.inclusion for c in got.fence_circles] == [c.inclusion for c in mission.fence_circles]
+    for mine_c, held_c in zip(mission.fence_circles, got.fence_circles, strict=True):
+        assert held_c.radius_m == float(np.float32(mine_c.radius_m))  # 4.7: float32
+
+
+def _assert_fence_storage_limit(instance: int) -> None:
+    """The storage limit our rules refuse beyond (672 bytes) is the firmware's: 83
+    vertices fit, 84 are refused after the last item ("Fence exceeds storage size")."""
+    from mission_planner.link.mavlink import MavlinkLink, MissionResult, MissionType
+    from mission_planner.link.transfer import (
+        ArduPilotRules,
+        MissionRefused,
+        Timing,
+        fence_items,
+        upload_items,
+    )
+    from mission_planner.mission.model import FencePolygon
+
+    with MavlinkLink(f"tcp:127.0.0.1:{5760 + 10 * instance}") as link:
+        link.wait_heartbeat(10.0)
+        timing = Timing(timeout_s=3.0, item_timeout_s=0.5)
+        for count, fits in ((83, True), (84, False)):
+            ring = FencePolygon(
+                vertices=tuple(
+                    (47.4 + 0.01 * math.sin(2 * math.pi * k / count),
+                     8.55 + 0.01 * math.cos(2 * math.pi * k / count))
+                    for k in range(count)
+                )
+            )  # fmt: skip
+            items = fence_items((), (ring,))
+            refused = None
+            try:
+                upload_items(link, items, mission_type=MissionType.FENCE, timing=timing)
+            except MissionRefused as exc:
+                refused = exc.result
+            assert refused == (None if fits else MissionResult.ERROR), count
+            try:
+                ArduPilotRules().check_fence_items(items)
+                ours = True
+            except UserError:
+                ours = False
+            assert ours == fits, count
+
+
+def test_polygon_fences_upload_and_read_back_equal_on_arduplane(tmp_path: Path) -> None:
+    """Issue #14 against the firmware: an inclusion and an exclusion polygon and circles go
+    up verified by ArduPilot's rules, a download writes the same polygons (to 1e-7 deg) and
+    circles (float32 radii) back; the fence storage limit is where our rules put it."""
+    reason = _skip_reason()
+    if reason:
+        pytest.skip(reason)
+    from mission_planner.mission.formats import write_mission
+    from mission_planner.mission.formats.qgc_plan import read_plan
+
+    mission = _fenced_paper_mission()
     plan = write_mission(mission, tmp_path / "fenced.plan")
     sitl, rec, instance = _boot_sitl(tmp_path)
     url = f"tcp:127.0.0.1:{5762 + 10 * instance}"
@@ -256,43 +308,8 @@ def test_polygon_fences_upload_and_read_back_equal_on_arduplane(tmp_path: Path) 
         back = tmp_path / "back.plan"
         code, out = run_pumping(rec, "download", "--connect", url, "--out", str(back))
         assert code == 0, out
-        got = read_plan(back)
-        assert [p.inclusion for p in got.fence_polygons] == [True, False]
-        for mine, held in zip(mission.fence_polygons, got.fence_polygons, strict=True):
-            assert len(held.vertices) == len(mine.vertices)
-            for (a, b), (c, d) in zip(mine.vertices, held.vertices, strict=True):
-                assert abs(a - c) <= 0.5e-7 + 1e-12 and abs(b - d) <= 0.5e-7 + 1e-12
-        assert [c.inclusion for c in got.fence_circles] == [
-            c.inclusion for c in mission.fence_circles
-        ]
-        for mine_c, held_c in zip(mission.fence_circles, got.fence_circles, strict=True):
-            assert held_c.radius_m == float(np.float32(mine_c.radius_m))  # 4.7: float32
-        # The storage limit our rules refuse beyond (672 bytes) is the firmware's: 83
-        # vertices fit, 84 are refused after the last item ("Fence exceeds storage size").
+        _assert_same_fence(mission, read_plan(back))
         rec.link.close()
-        with MavlinkLink(f"tcp:127.0.0.1:{5760 + 10 * instance}") as link:
-            link.wait_heartbeat(10.0)
-            timing = Timing(timeout_s=3.0, item_timeout_s=0.5)
-            for count, fits in ((83, True), (84, False)):
-                ring = FencePolygon(
-                    vertices=tuple(
-                        (47.4 + 0.01 * math.sin(2 * math.pi * k / count),
-                         8.55 + 0.01 * math.cos(2 * math.pi * k / count))
-                        for k in range(count)
-                    )
-                )  # fmt: skip
-                items = fence_items((), (ring,))
-                refused = None
-                try:
-                    upload_items(link, items, mission_type=MissionType.FENCE, timing=timing)
-                except MissionRefused as exc:
-                    refused = exc.result
-                assert refused == (None if fits else MissionResult.ERROR), count
-                try:
-                    ArduPilotRules().check_fence_items(items)
-                    ours = True
-                except UserError:
-                    ours = False
-                assert ours == fits, count
+        _assert_fence_storage_limit(instance)
     finally:
         stop(sitl)

@@ -19,6 +19,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -44,7 +45,7 @@ from mission_planner.link.mavlink import (
 from mission_planner.link.transfer import Timing
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import read_mission, write_mission
-from mission_planner.mission.model import MissionItem, home_item
+from mission_planner.mission.model import Mission, MissionItem, home_item
 from mission_planner.mission.params import density_ratio
 from mission_planner.world.scenario import load_scenario
 
@@ -313,20 +314,12 @@ def test_no_interleaving_of_two_stations_commits_a_mixed_mission(steps) -> None:
 # Real clients against the vehicle process.
 
 
-@pytest.mark.slow
-def test_mavsdk_flies_the_paper_mission_to_completion(
-    start_sitl, paper_files: tuple[Path, Path], tmp_path: Path
-) -> None:  # type: ignore[no-untyped-def]
-    import mavsdk
-    from mavsdk.plugins.action import Action
+def _mavsdk_items(mission: Mission) -> list[Any]:
+    """The mission's items as MAVSDK's raw mission items (positions in degE7 except in
+    the frame 2, MAV_FRAME_MISSION, that carries plain numbers)."""
     from mavsdk.plugins.mission_raw import MissionItem as RawItem
-    from mavsdk.plugins.mission_raw import MissionRaw
-    from mavsdk.plugins.telemetry import Telemetry
 
-    out = tmp_path / "flown"
-    vehicle = start_sitl(out)
-    mission = read_mission(paper_files[0])
-    items = [
+    return [
         RawItem(
             seq=it.seq,
             frame=it.frame,
@@ -344,6 +337,54 @@ def test_mavsdk_flies_the_paper_mission_to_completion(
         )
         for it in mission.items
     ]
+
+
+def _mavsdk_fly(system: Any, items: list[Any]) -> tuple[Any, list[tuple[int, int]], list[Any]]:
+    """Upload `items` with MAVSDK, read them back, arm and fly the mission to its last
+    item: (the position before take-off, the mission progress reports, the track)."""
+    from mavsdk.plugins.action import Action
+    from mavsdk.plugins.mission_raw import MissionRaw
+    from mavsdk.plugins.telemetry import Telemetry
+
+    raw, telemetry, action = MissionRaw(system), Telemetry(system), Action(system)
+    raw.upload_mission(items)
+    downloaded = raw.download_mission()
+    assert [(d.seq, d.command, d.x, d.y) for d in downloaded[1:]] == [
+        (i.seq, i.command, i.x, i.y) for i in items[1:]
+    ]
+    progress: list[tuple[int, int]] = []
+    raw.subscribe_mission_progress(lambda p, _ud=None: progress.append((p.current, p.total)))
+    start = telemetry.position()
+    located = time.monotonic() + 10
+    while math.isnan(start.latitude_deg) and time.monotonic() < located:
+        time.sleep(0.1)
+        start = telemetry.position()
+    action.arm()
+    raw.start_mission()
+    track = []
+    deadline = time.monotonic() + 60
+    done = (len(items), len(items))
+    while time.monotonic() < deadline and not (progress and progress[-1] == done):
+        time.sleep(0.2)
+        track.append(telemetry.position())
+    assert progress and progress[-1] == (len(items), len(items)), progress[-5:]
+    finished = time.monotonic() + 5
+    while not raw.is_mission_finished() and time.monotonic() < finished:
+        time.sleep(0.1)
+    assert raw.is_mission_finished()
+    return start, progress, track
+
+
+@pytest.mark.slow
+def test_mavsdk_flies_the_paper_mission_to_completion(
+    start_sitl, paper_files: tuple[Path, Path], tmp_path: Path
+) -> None:  # type: ignore[no-untyped-def]
+    import mavsdk
+
+    out = tmp_path / "flown"
+    vehicle = start_sitl(out)
+    mission = read_mission(paper_files[0])
+    items = _mavsdk_items(mission)
     config = mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION)
     ground = mavsdk.Mavsdk(config)
     try:
@@ -351,31 +392,7 @@ def test_mavsdk_flies_the_paper_mission_to_completion(
         assert int(ground.add_any_connection(f"udpin://{LOCALHOST}:{vehicle.port}")) == 0
         system = ground.first_autopilot(10.0)
         assert system is not None
-        raw, telemetry, action = MissionRaw(system), Telemetry(system), Action(system)
-        raw.upload_mission(items)
-        downloaded = raw.download_mission()
-        assert [(d.seq, d.command, d.x, d.y) for d in downloaded[1:]] == [
-            (i.seq, i.command, i.x, i.y) for i in items[1:]
-        ]
-        progress: list[tuple[int, int]] = []
-        raw.subscribe_mission_progress(lambda p, _ud=None: progress.append((p.current, p.total)))
-        start = telemetry.position()
-        while math.isnan(start.latitude_deg) and time.monotonic() < time.monotonic() + 10:
-            time.sleep(0.1)
-            start = telemetry.position()
-        action.arm()
-        raw.start_mission()
-        track = []
-        deadline = time.monotonic() + 60
-        done = (len(items), len(items))
-        while time.monotonic() < deadline and not (progress and progress[-1] == done):
-            time.sleep(0.2)
-            track.append(telemetry.position())
-        assert progress and progress[-1] == (len(items), len(items)), progress[-5:]
-        finished = time.monotonic() + 5
-        while not raw.is_mission_finished() and time.monotonic() < finished:
-            time.sleep(0.1)
-        assert raw.is_mission_finished()
+        start, progress, track = _mavsdk_fly(system, items)
         # Progress went up item by item, and the aircraft really went to the goal.
         currents = [c for c, _ in progress]
         assert currents == sorted(currents)
