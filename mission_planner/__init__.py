@@ -17,11 +17,10 @@ JSBSim; `validate` imports `flightsim` only when called.
 
 from __future__ import annotations
 
-import importlib
-import sys
-from collections.abc import Callable
 from importlib.metadata import PackageNotFoundError, version
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from mission_planner.lazy import lazy_exports
 
 try:
     __version__ = version("uavplan")
@@ -93,28 +92,6 @@ def validate(
     from flightsim.validate import validate as fly_and_score
 
     return fly_and_score(mission, scenario, simulation or scenario.simulation, plan=plan)
-
-
-def lazy_exports(
-    package: str, names: dict[str, str]
-) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
-    """`__getattr__` and `__dir__` for a package that re-exports `names` (name -> module
-    defining it) on first use, as scientific Python's lazy loaders do: importing one stage
-    does not load every other (numba, JSBSim, plotting) through its package."""
-    namespace = sys.modules[package].__dict__
-
-    def __getattr__(name: str) -> Any:
-        module = names.get(name)
-        if module is None:
-            raise AttributeError(f"module {package!r} has no attribute {name!r}")
-        value = getattr(importlib.import_module(module), name)
-        namespace[name] = value
-        return value
-
-    def __dir__() -> list[str]:
-        return sorted({*namespace, *names})
-
-    return __getattr__, __dir__
 
 
 __getattr__, __dir__ = lazy_exports(__name__, _API)

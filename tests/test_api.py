@@ -19,7 +19,15 @@ from peers import free_udp_port, sitl_process
 
 PACKAGE = ROOT / "mission_planner"
 # limits.py: the input bounds every stage that reads a file or a link checks against.
-SHARED_TOP_LEVEL = {"__init__.py", "__main__.py", "errors.py", "fileio.py", "geo.py", "limits.py"}
+SHARED_TOP_LEVEL = {
+    "__init__.py",
+    "__main__.py",
+    "errors.py",
+    "fileio.py",
+    "geo.py",
+    "limits.py",
+    "lazy.py",
+}
 STAGES = {"world", "planning", "path", "mission", "link", "study", "cli"}
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from mission_planner import lazy_exports
+from mission_planner.lazy import lazy_exports
 
 _NAMES: dict[str, str] = {
     "Problem": "mission_planner.planning.cost",
