@@ -24,8 +24,8 @@ from scipy.spatial import cKDTree
 
 from flightsim.autopilot import PHASES
 from flightsim.fly import Crash, EndingFlown, FlightLog
+from mission_planner.geometry import point_segment_distance
 from mission_planner.path.flyable import threats_m
-from mission_planner.path.geometry import point_segment_distance
 from mission_planner.planning.cost import threat_term
 from mission_planner.world.scenario import Scenario
 from mission_planner.world.terrain import Terrain

@@ -27,6 +27,7 @@ SHARED_TOP_LEVEL = {
     "geo.py",
     "limits.py",
     "lazy.py",
+    "geometry.py",
 }
 STAGES = {"world", "planning", "path", "mission", "link", "study", "cli"}
 

@@ -12,8 +12,8 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from mission_planner.geometry import point_segment_distance
 from mission_planner.path.fillet import corners, tangent_lengths_m, turn_angles_rad
-from mission_planner.path.geometry import point_segment_distance
 from mission_planner.planning._kernels import (
     TERM_THREAT,
     V_CLIMB,

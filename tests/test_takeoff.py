@@ -14,8 +14,8 @@ import pytest
 
 from mission_planner.cli import main
 from mission_planner.errors import MissionFileError, ScenarioError
+from mission_planner.geometry import point_segment_distance
 from mission_planner.mission.plan_file import PlanDocument, read_plan_json, write_plan_json
-from mission_planner.path.geometry import point_segment_distance
 from mission_planner.path.stage import check, ending, smooth, takeoff
 from mission_planner.path.takeoff import (
     CLIMB_CLEARANCE_FRACTION,

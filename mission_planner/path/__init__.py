@@ -29,7 +29,6 @@ _NAMES: dict[str, str] = {
     "corners": "mission_planner.path.fillet",
     "tangent_lengths_m": "mission_planner.path.fillet",
     "fillet_path": "mission_planner.path.fillet",
-    "point_segment_distance": "mission_planner.path.geometry",
 }
 __all__ = sorted(_NAMES)
 __getattr__, __dir__ = lazy_exports(__name__, _NAMES)
@@ -55,6 +54,5 @@ if TYPE_CHECKING:
         check_smoothed,
         smooth_path,
     )
-    from mission_planner.path.geometry import point_segment_distance
     from mission_planner.path.stage import check, ending, smooth, takeoff
     from mission_planner.path.takeoff import ClimbOut, check_climb_out, plan_climb_out

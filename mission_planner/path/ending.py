@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mission_planner.errors import ScenarioError
+from mission_planner.geometry import point_segment_distance
 from mission_planner.limits import MAX_TERRAIN_SAMPLES
 from mission_planner.path.fillet import as_polyline
 from mission_planner.path.flyable import (
@@ -25,7 +26,6 @@ from mission_planner.path.flyable import (
     terrain_sample_spacing_m,
     threats_m,
 )
-from mission_planner.path.geometry import point_segment_distance
 from mission_planner.path.takeoff import (
     CLIMB_CLEARANCE_FRACTION,
     polyline_zone_clearance_m,

@@ -15,6 +15,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mission_planner.geometry import point_segment_distance
 from mission_planner.path.fillet import (
     LIMIT_REL_TOL,
     SAMPLE_SPACING_M,
@@ -26,7 +27,6 @@ from mission_planner.path.fillet import (
     legs,
     tangent_lengths_m,
 )
-from mission_planner.path.geometry import point_segment_distance
 from mission_planner.world.scenario import Scenario
 from mission_planner.world.terrain import Terrain
 

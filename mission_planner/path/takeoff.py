@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mission_planner.errors import ScenarioError
+from mission_planner.geometry import point_segment_distance
 from mission_planner.limits import MAX_EARLY_TURNS, MAX_TERRAIN_SAMPLES
 from mission_planner.path.fillet import as_polyline
 from mission_planner.path.flyable import (
@@ -23,7 +24,6 @@ from mission_planner.path.flyable import (
     terrain_sample_spacing_m,
     threats_m,
 )
-from mission_planner.path.geometry import point_segment_distance
 from mission_planner.world.scenario import Scenario
 from mission_planner.world.terrain import Terrain
 from mission_planner.world.zones import LocalZone, in_band, scenario_zones, segment_clearance_m

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import maximum_filter
 
-from mission_planner.path.geometry import point_segment_distance
+from mission_planner.geometry import point_segment_distance
 from mission_planner.planning._kernels import (
     N_TERMS,
     N_VIOLATIONS,

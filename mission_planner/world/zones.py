@@ -29,6 +29,7 @@ from pydantic import Field, ValidationError, model_validator
 from mission_planner.errors import ScenarioError
 from mission_planner.fileio import loads_json, read_bytes_limited
 from mission_planner.geo import GeoFrame, latlon_problem, show_number
+from mission_planner.geometry import point_segment_distance
 from mission_planner.limits import (
     MAX_ALTITUDE_M,
     MAX_KERNEL_VERTICES,
@@ -1034,8 +1035,6 @@ def segment_clearance_m(zone: LocalZone, a: ArrayLike, b: ArrayLike) -> Array:
 
 
 def _circle_clearance(zone: LocalZone, a: Array, b: Array) -> Array:
-    from mission_planner.path.geometry import point_segment_distance
-
     assert zone.center_m is not None and zone.radius_m is not None
     c, r = zone.center_m, zone.radius_m
     reach = point_segment_distance(c[None, :], a[:, :2], b[:, :2])[0]
