@@ -19,7 +19,8 @@ from mission_planner.study.experiments import (
     rank_sum_p,
     vargha_delaney_a12,
 )
-from mission_planner.world.scenario import ChaoticSpec, load_scenario
+from mission_planner.world.scenario import ChaoticSpec
+from mission_planner.world.scenario_file import load_scenario
 
 PATH, FIRST = sys.argv[1], int(sys.argv[2])
 ROWS = {"DE": None, **json.loads(Path(sys.argv[3]).read_text())}

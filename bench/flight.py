@@ -18,7 +18,7 @@ from mission_planner.mission.builder import build_mission
 from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.path.flyable import smooth_path
 from mission_planner.planning.planner import plan
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 
 def main() -> None:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from mission_planner.study.execution import ExecutionSpec, open_executor
 from mission_planner.study.experiments import Budget, compare, comparison_table
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 ALGORITHMS = ("de", "cde", "scipy-de", "cmaes")

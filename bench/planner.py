@@ -25,7 +25,7 @@ from scipy.optimize import differential_evolution
 
 from mission_planner.planning.cost import FEASIBLE_TOL, Problem
 from mission_planner.planning.planner import plan
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 PAPER = Path(__file__).resolve().parents[1] / "missions" / "paper.yaml"
 
@@ -119,7 +119,7 @@ def dem_figures(repeat: int, *, paper_rate: float) -> None:
     """Load time of a 3601 x 3601 SRTM1 tile (planning area plus the default 2 km margin,
     and the whole tile) and path evaluations per second over it (NP 60, D 20)."""
     from mission_planner.world import dem as dem_module
-    from mission_planner.world.scenario import parse_scenario
+    from mission_planner.world.scenario_file import parse_scenario
     from mission_planner.world.terrain import Terrain
 
     with tempfile.TemporaryDirectory() as tmp:

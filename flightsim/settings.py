@@ -11,7 +11,8 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from mission_planner.world.scenario import Scenario, section_error
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.scenario_file import section_error
 from mission_planner.world.sections import SimulationSpec, Turbulence
 
 __all__ = ["SimulationSpec", "Turbulence", "simulation_spec"]

@@ -29,8 +29,8 @@ except PackageNotFoundError:  # run from a source tree that was never installed
 
 # name -> the module that defines it
 _API: dict[str, str] = {
-    "load_scenario": "mission_planner.world.scenario",
-    "parse_scenario": "mission_planner.world.scenario",
+    "load_scenario": "mission_planner.world.scenario_file",
+    "parse_scenario": "mission_planner.world.scenario_file",
     "Scenario": "mission_planner.world.scenario",
     "plan": "mission_planner.planning.planner",
     "PlanResult": "mission_planner.planning.planner",
@@ -71,11 +71,8 @@ if TYPE_CHECKING:
     from mission_planner.path.flyable import CheckReport, SmoothPath
     from mission_planner.path.stage import check, smooth
     from mission_planner.planning.planner import PlanResult, plan
-    from mission_planner.world.scenario import (
-        Scenario,
-        load_scenario,
-        parse_scenario,
-    )
+    from mission_planner.world.scenario import Scenario
+    from mission_planner.world.scenario_file import load_scenario, parse_scenario
     from mission_planner.world.sections import SimulationSpec
 
 

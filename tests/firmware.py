@@ -18,7 +18,7 @@ import numpy as np
 import yaml
 
 from flightsim.score import REFERENCE_STEP_M, resample, track_errors
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 from helpers import ROOT, run_cli
 

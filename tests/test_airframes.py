@@ -19,7 +19,7 @@ from flightsim.score import score
 from flightsim.settings import SimulationSpec
 from mission_planner.errors import ScenarioError
 from mission_planner.mission.builder import build_mission_from
-from mission_planner.world.scenario import load_scenario, parse_scenario
+from mission_planner.world.scenario_file import load_scenario, parse_scenario
 
 from helpers import paper_data
 

@@ -31,7 +31,7 @@ import pytest
 
 from mission_planner.errors import UserError
 from mission_planner.mission.params import tas_from_eas
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 from firmware import (
     Recorder,

@@ -22,7 +22,7 @@ from junitparser import Failure, JUnitXml
 from mission_planner.cli import main
 from mission_planner.errors import UserError
 from mission_planner.study import ci
-from mission_planner.world.scenario import parse_scenario
+from mission_planner.world.scenario_file import parse_scenario
 
 from helpers import DATA, MISSIONS, ROOT, paper_data, run_cli
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mission_planner.planning.cost import CONSTRAINTS, Problem
-from mission_planner.world.scenario import parse_scenario
+from mission_planner.world.scenario_file import parse_scenario
 
 from helpers import paper_data
 
@@ -121,7 +121,7 @@ def test_clean_path_is_feasible() -> None:
 
 
 def test_population_evaluation_matches_one_by_one() -> None:
-    from mission_planner.world.scenario import load_scenario
+    from mission_planner.world.scenario_file import load_scenario
 
     from helpers import MISSIONS
 
@@ -134,7 +134,7 @@ def test_population_evaluation_matches_one_by_one() -> None:
 
 
 def test_raster_never_reads_the_ground_low() -> None:
-    from mission_planner.world.scenario import load_scenario
+    from mission_planner.world.scenario_file import load_scenario
 
     from helpers import MISSIONS
 

@@ -20,7 +20,7 @@ from rasterio.warp import transform as warp_transform
 from mission_planner.errors import ScenarioError
 from mission_planner.geo import GeoFrame
 from mission_planner.world.dem import aeqd_crs, load_dem
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 from mission_planner.world.terrain import Terrain
 
 HOME = {"latitude_deg": 46.55, "longitude_deg": 7.55, "altitude_m": 900.0}

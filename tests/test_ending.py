@@ -28,7 +28,8 @@ from mission_planner.path.ending import (
     place_loiter,
 )
 from mission_planner.planning.planner import plan
-from mission_planner.world.scenario import PeakSpec, load_scenario, parse_scenario
+from mission_planner.world.scenario import PeakSpec
+from mission_planner.world.scenario_file import load_scenario, parse_scenario
 
 from helpers import MISSIONS, paper_data
 

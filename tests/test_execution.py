@@ -19,7 +19,7 @@ from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import write_mission
 from mission_planner.study import execution as exe
 from mission_planner.study import experiments as ex
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 from handmade import paper_zigzag_m
 from helpers import MISSIONS, paper_data

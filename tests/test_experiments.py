@@ -19,7 +19,7 @@ from mission_planner.errors import UserError
 from mission_planner.planning.cost import FEASIBLE_TOL, Problem
 from mission_planner.planning.optimize.de import deb_better
 from mission_planner.study import experiments as ex
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 from helpers import MISSIONS
 

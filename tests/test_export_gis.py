@@ -113,7 +113,7 @@ def test_terrain_frame_is_above_the_dem_and_says_which(planned: Path, tmp_path: 
 
 
 def test_terrain_frame_without_a_dem_is_refused() -> None:
-    from mission_planner.world.scenario import load_scenario
+    from mission_planner.world.scenario_file import load_scenario
 
     paper = load_scenario(ROOT / "missions" / "paper.yaml")
     with pytest.raises(ScenarioError, match="needs a DEM") as caught:

@@ -58,7 +58,7 @@ from mission_planner.mission.model import (
     Mission,
     MissionItem,
 )
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 from handmade import paper_zigzag_m
 from peers import LOCALHOST, MavsdkAutopilot, PymavlinkVehicle, SitlProcess, free_udp_port

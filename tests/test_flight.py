@@ -20,7 +20,7 @@ from flightsim.settings import SimulationSpec
 from mission_planner.cli import validate
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import read_mission, write_mission
-from mission_planner.world.scenario import load_scenario, parse_scenario
+from mission_planner.world.scenario_file import load_scenario, parse_scenario
 from mission_planner.world.terrain import Terrain
 
 from handmade import paper_zigzag_m

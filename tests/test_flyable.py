@@ -27,7 +27,8 @@ from mission_planner.path.flyable import (
     smooth_path,
     terrain_sample_spacing_m,
 )
-from mission_planner.world.scenario import Scenario, load_scenario, parse_scenario
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.scenario_file import load_scenario, parse_scenario
 from mission_planner.world.terrain import Terrain
 
 G = 9.80665

@@ -12,7 +12,8 @@ from test_flyable import run_check
 from mission_planner.mission import plan_file
 from mission_planner.path.flyable import check_path, check_smoothed, smooth_path
 from mission_planner.planning import planner
-from mission_planner.world.scenario import Scenario, load_scenario
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.scenario_file import load_scenario
 from mission_planner.world.terrain import Terrain
 
 MISSIONS = sorted((Path(__file__).parent.parent / "missions").glob("*.yaml"))

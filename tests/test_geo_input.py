@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from mission_planner.errors import ScenarioError
-from mission_planner.world.scenario import parse_scenario
+from mission_planner.world.scenario_file import parse_scenario
 from mission_planner.world.terrain import Terrain
 
 HOME = {"latitude_deg": 47.3977, "longitude_deg": 8.5456, "altitude_m": 500.0}

@@ -1,6 +1,6 @@
 """The planner's compiled kernel against the one Python implementation of each concept it
 copies, on random inputs: corner turns and fillet tangent lengths (path.fillet), the
-arc's climb, point-segment distance (path.geometry), bilinear terrain (terrain.bilinear)
+arc's climb, point-segment distance (mission_planner.geometry), bilinear terrain (dem.bilinear)
 and equation (4) (cost.threat_term)."""
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from mission_planner.planning._kernels import (
     tile_maxima,
 )
 from mission_planner.planning.cost import threat_term
-from mission_planner.world.terrain import bilinear
+from mission_planner.world.dem import bilinear
 
 FLAT = np.zeros((2, 2))
 

@@ -56,7 +56,7 @@ from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import read_mission, write_mission
 from mission_planner.mission.model import Firmware, MavAutopilot, MavType, Mission
 from mission_planner.mission.params import write_mission_params
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 from handmade import paper_zigzag_m
 from helpers import MISSIONS, ROOT, run_cli, run_cli_forked

@@ -33,7 +33,7 @@ from mission_planner.mission.plan_file import (
 )
 from mission_planner.path.fillet import fillet_path
 from mission_planner.planning.planner import plan
-from mission_planner.world.scenario import parse_scenario
+from mission_planner.world.scenario_file import parse_scenario
 from mission_planner.world.terrain import Terrain
 
 PAPER = Path(__file__).parents[1] / "missions" / "paper.yaml"

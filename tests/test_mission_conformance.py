@@ -20,7 +20,7 @@ import yaml
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import read_mission, write_mission
 from mission_planner.mission.model import Firmware, Mission, MissionItem
-from mission_planner.world.scenario import parse_scenario
+from mission_planner.world.scenario_file import parse_scenario
 
 PAPER = Path(__file__).parents[1] / "missions" / "paper.yaml"
 WAYPOINTS_M = [

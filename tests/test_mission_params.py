@@ -36,7 +36,7 @@ from mission_planner.mission.params import (
     tas_from_eas,
     write_mission_params,
 )
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 from handmade import paper_zigzag_m
 from helpers import MISSIONS

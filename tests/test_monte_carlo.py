@@ -15,7 +15,7 @@ from mission_planner.cli import main
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import write_mission
 from mission_planner.mission.model import Mission
-from mission_planner.world.scenario import load_scenario, parse_scenario
+from mission_planner.world.scenario_file import load_scenario, parse_scenario
 from mission_planner.world.sections import MonteCarloSpec, SimulationSpec
 
 from handmade import paper_zigzag_m

@@ -21,7 +21,8 @@ from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import read_mission, write_mission
 from mission_planner.path.flyable import check_path, check_smoothed, smooth_path
 from mission_planner.planning import planner
-from mission_planner.world.scenario import Scenario, load_scenario
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.scenario_file import load_scenario
 
 from handmade import paper_zigzag_m
 

@@ -12,7 +12,7 @@ import pytest
 from mission_planner.errors import MissionFileError
 from mission_planner.mission.plan_file import PlanDocument, read_plan_json, write_plan_json
 from mission_planner.planning.planner import plan
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 from helpers import MISSIONS
 

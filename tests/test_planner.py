@@ -13,7 +13,7 @@ import pytest
 from mission_planner.cli import main
 from mission_planner.planning.cost import Problem
 from mission_planner.planning.planner import make_solver, plan
-from mission_planner.world.scenario import load_scenario, parse_scenario
+from mission_planner.world.scenario_file import load_scenario, parse_scenario
 
 from helpers import BUNDLED, MISSIONS, paper_data
 

@@ -32,7 +32,7 @@ from mission_planner.mission.builder import (
     fillet_arc_waypoints_m,
 )
 from mission_planner.mission.model import Firmware, MavCmd
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 from handmade import paper_zigzag_m
 

@@ -21,7 +21,7 @@ from mission_planner.errors import MissionFileError
 from mission_planner.mission.plan_file import PlanDocument, write_plan_json
 from mission_planner.planning.planner import plan
 from mission_planner.study.report import read_flight_csv, write_report
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 from helpers import MISSIONS
 

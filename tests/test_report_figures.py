@@ -28,7 +28,7 @@ from mission_planner.study.report import (
     render_report,
     write_report,
 )
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 from mission_planner.world.terrain import Terrain
 
 from helpers import MISSIONS

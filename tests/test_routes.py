@@ -14,7 +14,7 @@ from mission_planner.planning.routes import (
     route_grid,
     route_waypoints,
 )
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 from helpers import MISSIONS
 

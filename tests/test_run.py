@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from mission_planner.cli import main
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 from helpers import BUNDLED, MISSIONS
 

@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from mission_planner.errors import ScenarioError
-from mission_planner.world.scenario import load_scenario, parse_scenario
+from mission_planner.world.scenario_file import load_scenario, parse_scenario
 from mission_planner.world.terrain import Terrain
 
 from helpers import BUNDLED, MISSIONS, paper_data

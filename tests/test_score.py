@@ -16,7 +16,7 @@ from flightsim.settings import simulation_spec
 from mission_planner.errors import MissionFileError, ScenarioError
 from mission_planner.mission.model import Mission, MissionItem
 from mission_planner.planning.cost import Problem
-from mission_planner.world.scenario import load_scenario, parse_scenario
+from mission_planner.world.scenario_file import load_scenario, parse_scenario
 from mission_planner.world.terrain import Terrain
 
 from handmade import ardupilot_mission, paper_zigzag_m

@@ -46,7 +46,7 @@ from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import read_mission, write_mission
 from mission_planner.mission.model import MissionItem, home_item
 from mission_planner.mission.params import density_ratio
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 from handmade import paper_zigzag_m
 from peers import LOCALHOST, SitlProcess, free_udp_port

@@ -25,7 +25,8 @@ from mission_planner.path.takeoff import (
     plan_climb_out,
 )
 from mission_planner.planning.planner import plan
-from mission_planner.world.scenario import Scenario, ThreatSpec, load_scenario, parse_scenario
+from mission_planner.world.scenario import Scenario, ThreatSpec
+from mission_planner.world.scenario_file import load_scenario, parse_scenario
 from mission_planner.world.terrain import Terrain
 
 from helpers import MISSIONS

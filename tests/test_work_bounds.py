@@ -31,7 +31,7 @@ from mission_planner.limits import (
 )
 from mission_planner.mission.plan_file import parse_plan_json
 from mission_planner.path import takeoff
-from mission_planner.world.scenario import parse_scenario
+from mission_planner.world.scenario_file import parse_scenario
 
 from helpers import MISSIONS, ROOT, paper_data, run_cli
 

@@ -298,7 +298,7 @@ def test_a_plan_avoids_a_no_fly_polygon_and_fences_it(tmp_path: Path) -> None:
 def test_ceiling_lets_a_path_fly_over_a_zone(tmp_path: Path) -> None:
     """A zone below 700 m is out of every segment's band at 900 m: no constraint there."""
     from mission_planner.planning.cost import Problem
-    from mission_planner.world.scenario import load_scenario
+    from mission_planner.world.scenario_file import load_scenario
 
     box = lonlat_box(1300, 1000, 2700, 3000)
     features = [polygon_feature(box, name="low", ceiling_m=700)]

@@ -30,7 +30,8 @@ from mission_planner.path.ending import (
 )
 from mission_planner.path.flyable import smooth_path
 from mission_planner.path.takeoff import check_climb_out, plan_climb_out
-from mission_planner.world.scenario import Scenario, parse_scenario
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.scenario_file import parse_scenario
 from mission_planner.world.zones import ZoneSpec, ZonesSpec, scenario_zones
 
 from helpers import ZONES_HOME, zones_field

@@ -24,7 +24,7 @@ from mission_planner import cli
 from mission_planner.errors import ScenarioError
 from mission_planner.geo import GeoFrame
 from mission_planner.limits import MAX_ZONE_VERTICES, MAX_ZONES, MAX_ZONES_VERTICES
-from mission_planner.world.scenario import parse_scenario
+from mission_planner.world.scenario_file import parse_scenario
 from mission_planner.world.zones import local_zones, read_zones
 
 from helpers import ZONES_HOME, run_cli, zones_field

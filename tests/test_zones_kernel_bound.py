@@ -29,7 +29,7 @@ from mission_planner.limits import (
     MAX_ZONES_VERTICES,
 )
 from mission_planner.world._zones_kernel import segment_clearance
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 from mission_planner.world.zones import (
     KIND_CODE,
     LocalZone,

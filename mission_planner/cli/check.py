@@ -18,7 +18,7 @@ from mission_planner.path.ending import (
 )
 from mission_planner.path.flyable import CheckReport, check_path, check_smoothed, smooth_path
 from mission_planner.path.takeoff import check_climb_out, plan_climb_out
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 
 def register(subparsers: Any) -> None:

@@ -23,7 +23,7 @@ from mission_planner.study.experiments import (
     comparison_to_json,
     default_workers,
 )
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 
 def register(sub: Any) -> None:

@@ -26,7 +26,8 @@ from mission_planner.path.stage import check, ending, smooth, takeoff
 from mission_planner.path.takeoff import ClimbOut
 from mission_planner.planning.optimize import GenerationInfo
 from mission_planner.planning.planner import ALGORITHMS, PlanResult, plan
-from mission_planner.world.scenario import Scenario, load_scenario
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.scenario_file import load_scenario
 
 
 def register(sub: Any) -> None:

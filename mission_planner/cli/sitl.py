@@ -12,7 +12,7 @@ from mission_planner.cli.validate import add_simulation_options, simulation_spec
 from mission_planner.fileio import check_outputs
 from mission_planner.link.mavlink import parse_url
 from mission_planner.mission.formats.param_file import read_param_file
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 
 DEFAULT_URL = "udpout:127.0.0.1:14550"  # ArduPilot SITL's direction: to the ground station
 

@@ -29,7 +29,8 @@ from mission_planner.study.execution import (
     execution_from,
     open_executor,
 )
-from mission_planner.world.scenario import Scenario, load_scenario
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.scenario_file import load_scenario
 from mission_planner.world.sections import SimulationSpec
 
 if TYPE_CHECKING:

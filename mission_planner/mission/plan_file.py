@@ -32,7 +32,8 @@ from mission_planner.path.ending import Ending
 from mission_planner.path.flyable import AltitudeProfile, CheckReport, SmoothPath
 from mission_planner.path.takeoff import ClimbOut
 from mission_planner.planning.planner import PlanResult
-from mission_planner.world.scenario import PlannerSpec, Scenario, parse_scenario
+from mission_planner.world.scenario import PlannerSpec, Scenario
+from mission_planner.world.scenario_file import parse_scenario
 
 # Version 1 is the document as it was first written (files without the key read as 1).
 FORMAT_VERSION: Literal[1] = 1

@@ -4,8 +4,8 @@ numba keeps the paper's per-segment arithmetic readable as loops while evaluatin
 population of 60 paths in a fraction of a millisecond (see bench/planner.py). `cost.py`
 owns the meaning of every number; this module only computes them, with compiled copies
 of the project's one implementations: the corner turn and fillet tangent length
-(`mission_planner.path.fillet`), the point-segment distance (`mission_planner.path.
-geometry`), bilinear reading of the raster (`terrain.bilinear`) and equation (4)
+(`mission_planner.path.fillet`), the point-segment distance (`mission_planner.
+geometry`), bilinear reading of the raster (`dem.bilinear`) and equation (4)
 (`cost.threat_term`). tests/test_kernel_agreement.py checks each copy against its original.
 """
 
@@ -16,13 +16,13 @@ import math
 import numpy as np
 from numba import njit
 
+from mission_planner.world.zones import THREAT_FRACTIONS
+
 # Output columns of `evaluate_population`.
 TERM_LENGTH, TERM_HEIGHT, TERM_THREAT = 0, 1, 2
 V_THREAT, V_TERRAIN, V_ALTITUDE, V_TURN, V_CLIMB, V_TURN_ROOM = 0, 1, 2, 3, 4, 5
 N_TERMS, N_VIOLATIONS = 3, 6
 
-# Eq. (4) samples each segment at these fractions of its length (cost.threat_term).
-THREAT_FRACTIONS = (0.1, 0.3, 0.5, 0.7, 0.9)
 # Raster cells per side of the tiles whose maxima let a segment skip the terrain sampling.
 BLOCK = 8
 
@@ -56,7 +56,7 @@ def _segment_distance(px, py, ax, ay, bx, by):  # type: ignore[no-untyped-def]
 @njit(cache=True, inline="always", fastmath=True)
 def _ground(x, y, r_x0, r_y0, r_step, raster):  # type: ignore[no-untyped-def]
     """Bilinear interpolation of the terrain raster (edge value held outside), as
-    terrain.bilinear; `r_step` is the inverse of the raster spacing."""
+    dem.bilinear; `r_step` is the inverse of the raster spacing."""
     rows, cols = raster.shape
     gx = min(max((x - r_x0) * r_step, 0.0), cols - 1.0)
     gy = min(max((y - r_y0) * r_step, 0.0), rows - 1.0)

@@ -38,15 +38,16 @@ from mission_planner.planning._kernels import (
     TERM_HEIGHT,
     TERM_LENGTH,
     TERM_THREAT,
-    THREAT_FRACTIONS,
     V_THREAT,
     evaluate_population,
     tile_maxima,
 )
 from mission_planner.planning.encoding import AxisEncoding, PlaneEncoding
 from mission_planner.world._zones_kernel import zones_population
+from mission_planner.world.dem import bilinear
 from mission_planner.world.scenario import Scenario
-from mission_planner.world.terrain import Terrain, bilinear
+from mission_planner.world.terrain import Terrain
+from mission_planner.world.zones import THREAT_FRACTIONS
 from mission_planner.world.zones import kernel_args as zone_kernel_args
 
 CONSTRAINTS = ("threat", "terrain", "altitude", "turn", "climb", "turn_room")
@@ -111,7 +112,7 @@ class TerrainRaster:
         )
 
     def interpolate(self, x_m: Array, y_m: Array) -> Array:
-        """The raster read as the kernel reads it (`terrain.bilinear`, mirrored there)."""
+        """The raster read as the kernel reads it (`dem.bilinear`, mirrored there)."""
         return bilinear(self.heights_m, self.x0_m, self.y0_m, self.step_m, x_m, y_m)
 
 

@@ -11,8 +11,8 @@ from mission_planner.lazy import lazy_exports
 
 _NAMES: dict[str, str] = {
     "Scenario": "mission_planner.world.scenario",
-    "load_scenario": "mission_planner.world.scenario",
-    "parse_scenario": "mission_planner.world.scenario",
+    "load_scenario": "mission_planner.world.scenario_file",
+    "parse_scenario": "mission_planner.world.scenario_file",
     "MissionSpec": "mission_planner.world.sections",
     "SimulationSpec": "mission_planner.world.sections",
     "Terrain": "mission_planner.world.terrain",
@@ -21,11 +21,8 @@ __all__ = sorted(_NAMES)
 __getattr__, __dir__ = lazy_exports(__name__, _NAMES)
 
 if TYPE_CHECKING:
-    from mission_planner.world.scenario import (
-        Scenario,
-        load_scenario,
-        parse_scenario,
-    )
+    from mission_planner.world.scenario import Scenario
+    from mission_planner.world.scenario_file import load_scenario, parse_scenario
     from mission_planner.world.sections import (
         MissionSpec,
         SimulationSpec,

@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from mission_planner.planning._kernels import THREAT_FRACTIONS
+from mission_planner.world.zones import THREAT_FRACTIONS
 
 KIND_NO_FLY, KIND_THREAT, KIND_INCLUSION = 0, 1, 2
 

@@ -4,7 +4,7 @@ read with rasterio, mosaicked and resampled once onto a regular local-metre grid
 The grid is in the project's local frame (`mission_planner.geo`: x east, y north, the
 geodesic offset from home, i.e. an azimuthal-equidistant projection about home on WGS-84),
 so everything downstream (the planner's raster, the checks, the flight's ground) reads the
-same nodes with the one `terrain.bilinear`. Loading is the only file access; the result is
+same nodes with the one `bilinear` (below). Loading is the only file access; the result is
 cached per process, since every stage asks `Terrain.of(scenario)` for it.
 
 A DEM file is hostile until read: only a GeoTIFF (known by its magic bytes, opened by
@@ -87,14 +87,37 @@ class DemGrid:
         )
 
     def __call__(self, x_m: ArrayLike, y_m: ArrayLike) -> Array:
-        from mission_planner.world.terrain import bilinear
-
         return bilinear(self.heights_m, self.x0_m, self.y0_m, self.step_m, x_m, y_m)
 
     def describe(self) -> str:
         """Which DEM the heights come from, for mission files and messages."""
         names = ", ".join(Path(s).name for s in self.sources)
         return f"{names} (resampled to {self.step_m:.1f} m around home)"
+
+
+def bilinear(
+    heights: NDArray[np.float64],
+    x0: float,
+    y0: float,
+    step: float,
+    x: ArrayLike,
+    y: ArrayLike,
+) -> NDArray[np.float64]:
+    """Bilinear interpolation of a grid of `heights` (rows go north, columns east) whose
+    node [0, 0] is at (x0, y0) and whose nodes are `step` apart, in the same unit as x, y;
+    outside the grid the edge value holds. The one interpolation of a height grid: the
+    terrain's own grid and the planner's raster use it (the kernel mirrors it)."""
+    rows, cols = heights.shape
+    gx = np.clip((np.asarray(x, dtype=float) - x0) / step, 0.0, cols - 1.0)
+    gy = np.clip((np.asarray(y, dtype=float) - y0) / step, 0.0, rows - 1.0)
+    i0 = np.minimum(gx.astype(np.intp), cols - 2)
+    j0 = np.minimum(gy.astype(np.intp), rows - 2)
+    fx, fy = gx - i0, gy - j0
+    h00 = heights[j0, i0]
+    h10 = heights[j0, i0 + 1]
+    h01 = heights[j0 + 1, i0]
+    h11 = heights[j0 + 1, i0 + 1]
+    return np.asarray((h00 * (1 - fx) + h10 * fx) * (1 - fy) + (h01 * (1 - fx) + h11 * fx) * fy)
 
 
 def aeqd_crs(latitude_deg: float, longitude_deg: float) -> Any:

@@ -14,9 +14,21 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+from pydantic import ValidationError
+
 from mission_planner.errors import ScenarioError
 from mission_planner.geo import GeoFrame, latlon_problem
 from mission_planner.limits import MAX_OFFSET_M
+from mission_planner.world.scenario import Scenario
+from mission_planner.world.terrain import Terrain
+from mission_planner.world.zones import (
+    ZonesSpec,
+    check_zones,
+    local_zones,
+    read_zones,
+    segment_clearance_m,
+)
 
 GEO_KEYS = {"latitude_deg", "longitude_deg"}
 POSITION_KEYS = {"latitude_deg", "longitude_deg", "altitude_m", "agl_m"}
@@ -207,12 +219,10 @@ def localise(data: dict[str, Any], *, source: str) -> tuple[dict[str, Any], dict
     return out, agl
 
 
-def attach_files(scenario: Any, *, base_dir: Path, agl: dict[str, float]) -> Any:
+def attach_files(scenario: Scenario, *, base_dir: Path, agl: dict[str, float]) -> Scenario:
     """The scenario with its DEM paths absolute, its zones file read, its zones checked
     about home (those a plan.json stores too, named by their place in it), its `agl_m`
     heights set over its terrain, and its start and goal checked against the zones."""
-    from mission_planner.world.zones import ZonesSpec, check_zones, read_zones
-
     source = scenario.source or "<scenario>"
     terrain = scenario.terrain
     if terrain.dem is not None:
@@ -249,10 +259,7 @@ def _absolute(base_dir: Path, name: str) -> Path:
         return Path(os.path.abspath(path))
 
 
-def _resolve_agl(scenario: Any, agl: dict[str, float]) -> Any:
-    from mission_planner.world.scenario import Scenario
-    from mission_planner.world.terrain import Terrain
-
+def _resolve_agl(scenario: Scenario, agl: dict[str, float]) -> Scenario:
     if scenario.terrain.grid is not None and scenario.terrain.grid.heights is None:
         raise ScenarioError(
             "agl_m with a terrain.grid file is not supported: give altitude_m",
@@ -269,24 +276,16 @@ def _resolve_agl(scenario: Any, agl: dict[str, float]) -> Any:
     data = {**scenario.model_dump(), **update}
     try:
         resolved = Scenario.model_validate(data)
-    except Exception as exc:  # the altitude now above the ceiling, say
-        from pydantic import ValidationError
-
-        if isinstance(exc, ValidationError):
-            message = str(exc.errors()[0]["msg"]).removeprefix("Value error, ")
-            raise ScenarioError(
-                message, path=scenario.source or "<scenario>", field=next(iter(agl))
-            ) from None
-        raise
+    except ValidationError as exc:  # the altitude now above the ceiling, say
+        message = str(exc.errors()[0]["msg"]).removeprefix("Value error, ")
+        raise ScenarioError(
+            message, path=scenario.source or "<scenario>", field=next(iter(agl))
+        ) from None
     return resolved.model_copy(update={"source": scenario.source})
 
 
-def _check_ends_in_zones(scenario: Any) -> None:
+def _check_ends_in_zones(scenario: Scenario) -> None:
     """A start or goal inside a no-fly zone, or outside an inclusion zone, in its band."""
-    import numpy as np
-
-    from mission_planner.world.zones import local_zones, segment_clearance_m
-
     if scenario.zones is None or not scenario.zones.items:
         return
     s = scenario.scale

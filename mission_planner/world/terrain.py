@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mission_planner.world.dem import DemGrid, load_dem
+from mission_planner.world.dem import DemGrid, bilinear, load_dem
 from mission_planner.world.scenario import Scenario, TerrainSpec
 
 
@@ -169,28 +169,3 @@ def dem_of(scenario: Scenario) -> DemGrid | None:
         voids=spec.dem_voids,
         source=scenario.source or "<scenario>",
     )
-
-
-def bilinear(
-    heights: NDArray[np.float64],
-    x0: float,
-    y0: float,
-    step: float,
-    x: ArrayLike,
-    y: ArrayLike,
-) -> NDArray[np.float64]:
-    """Bilinear interpolation of a grid of `heights` (rows go north, columns east) whose
-    node [0, 0] is at (x0, y0) and whose nodes are `step` apart, in the same unit as x, y;
-    outside the grid the edge value holds. The one interpolation of a height grid: the
-    terrain's own grid and the planner's raster use it (the kernel mirrors it)."""
-    rows, cols = heights.shape
-    gx = np.clip((np.asarray(x, dtype=float) - x0) / step, 0.0, cols - 1.0)
-    gy = np.clip((np.asarray(y, dtype=float) - y0) / step, 0.0, rows - 1.0)
-    i0 = np.minimum(gx.astype(np.intp), cols - 2)
-    j0 = np.minimum(gy.astype(np.intp), rows - 2)
-    fx, fy = gx - i0, gy - j0
-    h00 = heights[j0, i0]
-    h10 = heights[j0, i0 + 1]
-    h01 = heights[j0 + 1, i0]
-    h11 = heights[j0 + 1, i0 + 1]
-    return np.asarray((h00 * (1 - fx) + h10 * fx) * (1 - fy) + (h01 * (1 - fx) + h11 * fx) * fy)

@@ -54,6 +54,10 @@ KIND_CODE: dict[str, int] = {"no_fly": 0, "threat": 1, "inclusion": 2}
 # A circle in the planner's kernel is the polygon of this many sides around it (its
 # vertices at R / cos(pi / n)): it contains the circle, so keeping out of it keeps out.
 CIRCLE_SIDES = 72
+# Eq. (4) charges a threat at these fractions of a segment's length: the scenario's circular
+# threats (`planning.cost.threat_term`) and the threat zones (`zone_threat_term`), and the
+# compiled copies of both.
+THREAT_FRACTIONS = (0.1, 0.3, 0.5, 0.7, 0.9)
 
 Altitude = Annotated[float, Field(ge=MIN_ALTITUDE_M, le=MAX_ALTITUDE_M)]
 
@@ -1117,8 +1121,6 @@ def zone_threat_term(
     point's signed distance to the boundary (negative inside), R_eq = sqrt(area / pi).
     For a circle d is the distance to the centre: eq. (4) exactly."""
     import shapely
-
-    from mission_planner.planning._kernels import THREAT_FRACTIONS
 
     if zone.spec.kind != "threat" or zone.spec.level is None:
         return 0.0
