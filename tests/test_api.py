@@ -28,6 +28,7 @@ SHARED_TOP_LEVEL = {
     "limits.py",
     "lazy.py",
     "geometry.py",
+    "atmosphere.py",
 }
 STAGES = {"world", "planning", "path", "mission", "link", "study", "cli"}
 

@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 import pytest
 
+from mission_planner.atmosphere import tas_from_eas
 from mission_planner.errors import UserError
-from mission_planner.mission.params import tas_from_eas
 from mission_planner.world.scenario_file import load_scenario
 
 from firmware import (

@@ -13,6 +13,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from mission_planner.atmosphere import density_ratio, eas_from_tas, tas_from_eas
 from mission_planner.errors import MissionFileError
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats.param_file import (
@@ -26,14 +27,11 @@ from mission_planner.mission.params import (
     ALT_SLOPE_MIN_DEFAULT_M,
     alt_slope_min_m,
     check_vehicle_params,
-    density_ratio,
-    eas_from_tas,
     mission_needs,
     needs_as_values,
     needs_from_param_file,
     needs_from_values,
     px4_takeoff_land_requirement,
-    tas_from_eas,
     write_mission_params,
 )
 from mission_planner.world.scenario_file import load_scenario

@@ -30,6 +30,7 @@ from flightsim.sitl.missions import VehicleMissions
 from flightsim.sitl.params import VehicleParams
 from flightsim.sitl.storage import stored_mission_item
 from mission_planner import cli
+from mission_planner.atmosphere import density_ratio
 from mission_planner.errors import UserError
 from mission_planner.link.mavlink import (
     MissionAck,
@@ -45,7 +46,6 @@ from mission_planner.link.transfer import Timing
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import read_mission, write_mission
 from mission_planner.mission.model import MissionItem, home_item
-from mission_planner.mission.params import density_ratio
 from mission_planner.world.scenario_file import load_scenario
 
 from handmade import paper_zigzag_m

@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mission_planner.atmosphere import tas_from_eas
 from mission_planner.mission.formats import read_mission
 from mission_planner.mission.formats.param_file import read_param_file
-from mission_planner.mission.params import tas_from_eas
 
 from helpers import MISSIONS, run_cli
 from peers import SitlProcess, free_udp_port

@@ -17,10 +17,10 @@ from flightsim.auto import AutoFlight, fly_auto
 from flightsim.autopilot import PHASES
 from flightsim.settings import SimulationSpec
 from flightsim.validate import validate
+from mission_planner.atmosphere import tas_from_eas
 from mission_planner.cli import main
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.model import MavCmd
-from mission_planner.mission.params import tas_from_eas
 from mission_planner.path.takeoff import COURSE_ERROR_DEG, held_course_error_deg
 from mission_planner.world.scenario_file import load_scenario, parse_scenario
 from mission_planner.world.terrain import Terrain

@@ -13,8 +13,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import replace
 
 from flightsim.route import Route
+from mission_planner.atmosphere import density_ratio, eas_from_tas, tas_from_eas
 from mission_planner.mission.model import MavCmd, MissionItem
-from mission_planner.mission.params import density_ratio, eas_from_tas, tas_from_eas
 from mission_planner.path.ending import commanded_loiter_radius_m
 from mission_planner.world.scenario import Scenario
 from mission_planner.world.sections import SimulationSpec

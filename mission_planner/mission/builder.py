@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mission_planner.atmosphere import eas_from_tas
 from mission_planner.errors import MissionFileError, OutputError, ScenarioError
 from mission_planner.fileio import file_set, json_text
 from mission_planner.mission.formats import MissionFormat, format_mission, qgc_plan, wpl
@@ -34,7 +35,7 @@ from mission_planner.mission.model import (
     MissionItem,
     home_item,
 )
-from mission_planner.mission.params import eas_from_tas, mission_params_text
+from mission_planner.mission.params import mission_params_text
 from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.path.ending import Ending, choose_ending, land_approach
 from mission_planner.path.fillet import SmoothPath, corners

@@ -30,30 +30,7 @@ from mission_planner.world.scenario import Scenario
 
 Rule = Literal["at_least", "at_most", "at_most_positive", "equal", "has_bits"]
 
-# ISA troposphere: density ratio sigma = (1 - L h / T0)^(g M / (R L) - 1).
-_ISA_LAPSE_PER_M = 2.25577e-5
-_ISA_DENSITY_EXPONENT = 4.25588
 SPEED_TYPE_AIRSPEED = 0  # DO_CHANGE_SPEED param1: 0 airspeed, 1 ground speed
-
-
-_EARTH_RADIUS_M = 6_356_766.0  # the ISA's, for geopotential altitude
-
-
-def density_ratio(altitude_amsl_m: float) -> float:
-    """ISA density over sea-level density at a geometric altitude, in the troposphere
-    (clamped to -500 m .. 11 km); the standard is written in geopotential altitude."""
-    z = min(max(altitude_amsl_m, -500.0), 11_000.0)
-    h = _EARTH_RADIUS_M * z / (_EARTH_RADIUS_M + z)
-    return float((1.0 - _ISA_LAPSE_PER_M * h) ** _ISA_DENSITY_EXPONENT)
-
-
-def eas_from_tas(tas_m_s: float, altitude_amsl_m: float) -> float:
-    """Equivalent airspeed for a true airspeed at an altitude (ISA): TAS sqrt(sigma)."""
-    return tas_m_s * math.sqrt(density_ratio(altitude_amsl_m))
-
-
-def tas_from_eas(eas_m_s: float, altitude_amsl_m: float) -> float:
-    return eas_m_s / math.sqrt(density_ratio(altitude_amsl_m))
 
 
 @dataclass(frozen=True, kw_only=True)

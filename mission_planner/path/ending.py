@@ -14,6 +14,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mission_planner.atmosphere import eas_from_tas, tas_from_eas
 from mission_planner.errors import ScenarioError
 from mission_planner.geometry import point_segment_distance
 from mission_planner.limits import MAX_TERRAIN_SAMPLES
@@ -114,8 +115,6 @@ def loiter_radii(
     ROLL_LIMIT_DEG as mission.param sets them (vehicle.max_bank_deg and
     simulation.max_bank_deg; PX4 sets no loiter bank: ArduPlane's default 0), NAVL1_PERIOD
     its default, in calm air, turning at TURN_EFFICIENCY."""
-    from mission_planner.mission.params import eas_from_tas, tas_from_eas
-
     v = scenario.vehicle
     eas = airspeed_eas_m_s or eas_from_tas(v.cruise_speed_m_s, altitude_m)
     eas2tas = tas_from_eas(1.0, altitude_m)
@@ -132,8 +131,6 @@ def loiter_radii(
 def _mission_eas_m_s(scenario: Scenario, points: FloatArray) -> float:
     """The cruise speed as the mission sends it: the EAS at the waypoints' mean altitude
     (mission_planner.mission.builder's DO_CHANGE_SPEED)."""
-    from mission_planner.mission.params import eas_from_tas
-
     return eas_from_tas(scenario.vehicle.cruise_speed_m_s, float(points[:, 2].mean()))
 
 
