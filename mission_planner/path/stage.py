@@ -1,11 +1,11 @@
 """The path stage's doors: smooth a planned path, plan its take-off and its ending, and
-check it all, from a planner result, a plan.json read back, or bare waypoints with their
-scenario."""
+check it all, from a planner result or bare waypoints with their scenario (a plan.json read
+back passes its own: `check(document.waypoints, document.scenario_spec)`; the path stage
+sits beneath the mission stage that owns that document)."""
 
 from __future__ import annotations
 
 from types import EllipsisType
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -22,43 +22,32 @@ from mission_planner.path.takeoff import ClimbOut, check_climb_out, plan_climb_o
 from mission_planner.planning.planner import PlanResult
 from mission_planner.world.scenario import Scenario
 
-if TYPE_CHECKING:
-    from mission_planner.mission.plan_file import PlanDocument
-
 
 def _waypoints_and_scenario(
-    plan: PlanResult | PlanDocument | ArrayLike, scenario: Scenario | None
+    plan: PlanResult | ArrayLike, scenario: Scenario | None
 ) -> tuple[NDArray[np.float64], Scenario]:
-    from mission_planner.mission.plan_file import PlanDocument  # the later stage's type
-
     if isinstance(plan, PlanResult):
         return plan.waypoints_enu_m, scenario or plan.scenario
-    if isinstance(plan, PlanDocument):
-        return plan.waypoints, scenario or plan.scenario_spec
     if scenario is None:
         raise TypeError("bare waypoints need their scenario")
     return np.asarray(plan, dtype=float), scenario
 
 
-def smooth(
-    plan: PlanResult | PlanDocument | ArrayLike, scenario: Scenario | None = None
-) -> SmoothPath:
+def smooth(plan: PlanResult | ArrayLike, scenario: Scenario | None = None) -> SmoothPath:
     """The path the aircraft flies: the waypoints' corners rounded at the turn radius.
     A leg with no horizontal extent raises ValueError (nothing to smooth)."""
     waypoints, scenario = _waypoints_and_scenario(plan, scenario)
     return _smooth_path(waypoints, scenario)
 
 
-def takeoff(
-    plan: PlanResult | PlanDocument | ArrayLike, scenario: Scenario | None = None
-) -> ClimbOut | None:
+def takeoff(plan: PlanResult | ArrayLike, scenario: Scenario | None = None) -> ClimbOut | None:
     """The planned take-off: the runway heading (the scenario's, or chosen clear of the
     threats and the terrain) and the climb-out to the first waypoint; None without one."""
     waypoints, scenario = _waypoints_and_scenario(plan, scenario)
     return plan_climb_out(scenario, waypoints)
 
 
-def ending(plan: PlanResult | PlanDocument | ArrayLike, scenario: Scenario | None = None) -> Ending:
+def ending(plan: PlanResult | ArrayLike, scenario: Scenario | None = None) -> Ending:
     """The ending the mission flies: the one asked for, or a loiter where an RTL's line
     home is not clear, and why."""
     waypoints, scenario = _waypoints_and_scenario(plan, scenario)
@@ -66,7 +55,7 @@ def ending(plan: PlanResult | PlanDocument | ArrayLike, scenario: Scenario | Non
 
 
 def check(
-    plan: PlanResult | PlanDocument | ArrayLike,
+    plan: PlanResult | ArrayLike,
     scenario: Scenario | None = None,
     *,
     smoothed: SmoothPath | None = None,
