@@ -8,6 +8,7 @@ import os
 import re
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -18,19 +19,7 @@ from helpers import ROOT
 from peers import free_udp_port, sitl_process
 
 PACKAGE = ROOT / "mission_planner"
-# limits.py: the input bounds every stage that reads a file or a link checks against.
-SHARED_TOP_LEVEL = {
-    "__init__.py",
-    "__main__.py",
-    "errors.py",
-    "fileio.py",
-    "geo.py",
-    "limits.py",
-    "lazy.py",
-    "geometry.py",
-    "atmosphere.py",
-}
-STAGES = {"world", "planning", "path", "mission", "link", "study", "cli"}
+STAGES = sorted(p.name for p in PACKAGE.iterdir() if (p / "__init__.py").exists())
 
 
 def test_version_comes_from_the_package_metadata() -> None:
@@ -54,7 +43,7 @@ def test_every_documented_name_resolves_and_unknown_ones_do_not() -> None:
         mp.plann  # noqa: B018
 
 
-@pytest.mark.parametrize("stage", sorted(STAGES - {"cli"}))
+@pytest.mark.parametrize("stage", [s for s in STAGES if s != "cli"])
 def test_each_stage_package_exports_its_doors(stage: str) -> None:
     package = importlib.import_module(f"mission_planner.{stage}")
     assert package.__all__, stage
@@ -62,11 +51,22 @@ def test_each_stage_package_exports_its_doors(stage: str) -> None:
         assert getattr(package, name) is not None, f"{stage}.{name}"
 
 
-def test_only_shared_modules_sit_beside_the_stage_packages() -> None:
-    modules = {p.name for p in PACKAGE.glob("*.py")}
-    assert modules <= SHARED_TOP_LEVEL, modules - SHARED_TOP_LEVEL
-    packages = {p.name for p in PACKAGE.iterdir() if (p / "__init__.py").exists()}
-    assert packages == STAGES
+def _layered_modules() -> set[str]:
+    """The modules of mission_planner the import contract gives a layer (pyproject.toml's
+    `layers` contract, run by lint-imports; docs/architecture.md)."""
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    (contract,) = [c for c in config["tool"]["importlinter"]["contracts"] if c["id"] == "layers"]
+    names = {n.strip().strip("()") for layer in contract["layers"] for n in re.split("[|:]", layer)}
+    return {n.removeprefix("mission_planner.") for n in names if n.startswith("mission_planner.")}
+
+
+def test_every_module_beside_the_stage_packages_has_its_layer() -> None:
+    """A new module or stage is placed in the layers before it lands, so the contract
+    checks what it imports (a module no layer names is checked by nothing)."""
+    present = {p.stem for p in PACKAGE.glob("*.py")} - {"__init__"} | set(STAGES)
+    layered = _layered_modules()
+    assert present <= layered, present - layered
+    assert {"world", "planning", "path", "mission", "link", "study", "cli"} <= present
 
 
 def _module_level_imports(path: Path) -> set[str]:
