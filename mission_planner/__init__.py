@@ -17,11 +17,10 @@ JSBSim; `validate` imports `flightsim` only when called.
 
 from __future__ import annotations
 
-import importlib
-import sys
-from collections.abc import Callable
 from importlib.metadata import PackageNotFoundError, version
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from mission_planner.lazy import lazy_exports
 
 try:
     __version__ = version("uavplan")
@@ -30,8 +29,8 @@ except PackageNotFoundError:  # run from a source tree that was never installed
 
 # name -> the module that defines it
 _API: dict[str, str] = {
-    "load_scenario": "mission_planner.world.scenario",
-    "parse_scenario": "mission_planner.world.scenario",
+    "load_scenario": "mission_planner.world.scenario_file",
+    "parse_scenario": "mission_planner.world.scenario_file",
     "Scenario": "mission_planner.world.scenario",
     "plan": "mission_planner.planning.planner",
     "PlanResult": "mission_planner.planning.planner",
@@ -72,11 +71,8 @@ if TYPE_CHECKING:
     from mission_planner.path.flyable import CheckReport, SmoothPath
     from mission_planner.path.stage import check, smooth
     from mission_planner.planning.planner import PlanResult, plan
-    from mission_planner.world.scenario import (
-        Scenario,
-        load_scenario,
-        parse_scenario,
-    )
+    from mission_planner.world.scenario import Scenario
+    from mission_planner.world.scenario_file import load_scenario, parse_scenario
     from mission_planner.world.sections import SimulationSpec
 
 
@@ -93,28 +89,6 @@ def validate(
     from flightsim.validate import validate as fly_and_score
 
     return fly_and_score(mission, scenario, simulation or scenario.simulation, plan=plan)
-
-
-def lazy_exports(
-    package: str, names: dict[str, str]
-) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
-    """`__getattr__` and `__dir__` for a package that re-exports `names` (name -> module
-    defining it) on first use, as scientific Python's lazy loaders do: importing one stage
-    does not load every other (numba, JSBSim, plotting) through its package."""
-    namespace = sys.modules[package].__dict__
-
-    def __getattr__(name: str) -> Any:
-        module = names.get(name)
-        if module is None:
-            raise AttributeError(f"module {package!r} has no attribute {name!r}")
-        value = getattr(importlib.import_module(module), name)
-        namespace[name] = value
-        return value
-
-    def __dir__() -> list[str]:
-        return sorted({*namespace, *names})
-
-    return __getattr__, __dir__
 
 
 __getattr__, __dir__ = lazy_exports(__name__, _API)

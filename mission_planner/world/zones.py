@@ -29,6 +29,7 @@ from pydantic import Field, ValidationError, model_validator
 from mission_planner.errors import ScenarioError
 from mission_planner.fileio import loads_json, read_bytes_limited
 from mission_planner.geo import GeoFrame, latlon_problem, show_number
+from mission_planner.geometry import point_segment_distance
 from mission_planner.limits import (
     MAX_ALTITUDE_M,
     MAX_KERNEL_VERTICES,
@@ -53,6 +54,10 @@ KIND_CODE: dict[str, int] = {"no_fly": 0, "threat": 1, "inclusion": 2}
 # A circle in the planner's kernel is the polygon of this many sides around it (its
 # vertices at R / cos(pi / n)): it contains the circle, so keeping out of it keeps out.
 CIRCLE_SIDES = 72
+# Eq. (4) charges a threat at these fractions of a segment's length: the scenario's circular
+# threats (`planning.cost.threat_term`) and the threat zones (`zone_threat_term`), and the
+# compiled copies of both.
+THREAT_FRACTIONS = (0.1, 0.3, 0.5, 0.7, 0.9)
 
 Altitude = Annotated[float, Field(ge=MIN_ALTITUDE_M, le=MAX_ALTITUDE_M)]
 
@@ -1060,8 +1065,6 @@ def segment_clearance_m(zone: LocalZone, a: ArrayLike, b: ArrayLike) -> Array:
 
 
 def _circle_clearance(zone: LocalZone, a: Array, b: Array) -> Array:
-    from mission_planner.path.geometry import point_segment_distance
-
     assert zone.center_m is not None and zone.radius_m is not None
     c, r = zone.center_m, zone.radius_m
     reach = point_segment_distance(c[None, :], a[:, :2], b[:, :2])[0]
@@ -1144,8 +1147,6 @@ def zone_threat_term(
     point's signed distance to the boundary (negative inside), R_eq = sqrt(area / pi).
     For a circle d is the distance to the centre: eq. (4) exactly."""
     import shapely
-
-    from mission_planner.planning._kernels import THREAT_FRACTIONS
 
     if zone.spec.kind != "threat" or zone.spec.level is None:
         return 0.0
