@@ -22,7 +22,7 @@ from typing import Any
 
 import jsbsim
 
-from mission_planner.errors import UserError
+from mission_planner.errors import FlightError
 
 FT = 0.3048
 KT = 0.514444
@@ -56,7 +56,7 @@ COMMAND_PROPERTIES = (
 )
 
 
-class TrimError(UserError):
+class TrimError(FlightError):
     """JSBSim could not trim the aircraft for the requested start."""
 
 
@@ -111,7 +111,7 @@ class JSBSimAircraft:
             fdm = jsbsim.FGFDMExec(None)
             fdm.set_debug_level(0)
             if not fdm.load_model(model):
-                raise UserError(f"JSBSim cannot load aircraft model {model!r}")
+                raise FlightError(f"JSBSim cannot load aircraft model {model!r}")
         fdm.set_dt(1.0 / fdm_rate_hz)
         self.fdm = fdm
         self.model = model
@@ -121,7 +121,7 @@ class JSBSimAircraft:
         def node(name: str) -> Any:
             found = manager.get_node(name)
             if found is None:
-                raise UserError(f"JSBSim model {model!r} has no property {name!r}")
+                raise FlightError(f"JSBSim model {model!r} has no property {name!r}")
             return found
 
         self._getters = [node(p).get_double_value for p in STATE_PROPERTIES]

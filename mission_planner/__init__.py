@@ -49,14 +49,24 @@ _API: dict[str, str] = {
     "write_mission": "mission_planner.mission.formats",
     "upload": "mission_planner.link.session",
     "download": "mission_planner.link.session",
-    "UserError": "mission_planner.errors",
+    "UavplanError": "mission_planner.errors",
+    "InputError": "mission_planner.errors",
+    "LinkError": "mission_planner.errors",
+    "FlightError": "mission_planner.errors",
+    "ExecutionError": "mission_planner.errors",
 }
 
 __all__ = ["__version__", "validate", *_API]
 
 if TYPE_CHECKING:
     from flightsim.validate import Validation
-    from mission_planner.errors import UserError
+    from mission_planner.errors import (
+        ExecutionError,
+        FlightError,
+        InputError,
+        LinkError,
+        UavplanError,
+    )
     from mission_planner.link.session import download, upload
     from mission_planner.mission.builder import build_mission
     from mission_planner.mission.formats import (

@@ -1,16 +1,18 @@
-"""Errors a user can act on: each names the file, the field and the problem.
+"""The errors of the tool: one base, and four kinds every error is one of.
 
-The CLI prints these without a traceback and exits with `exit_code`; anything else
-that escapes is our own bug and keeps its traceback.
+Each names what it can (the file, the field) and the problem. The CLI prints them
+without a traceback and maps the kind to an exit code (`EXIT_CODES` in cli/__init__.py);
+anything else that escapes is our own bug and keeps its traceback.
 """
 
 from __future__ import annotations
 
 
-class UserError(Exception):
-    """Bad input or a refused operation; printed as one message, never a traceback."""
+class UavplanError(Exception):
+    """An error of uavplan a user can act on, printed as one message, never a traceback.
 
-    exit_code = 2
+    Never raised itself: every error is one of the kinds below (tests/test_errors.py), so
+    that the CLI can say what it means (docs/limits.md)."""
 
     def __init__(self, message: str, *, path: str | None = None, field: str | None = None):
         self.path = path
@@ -20,49 +22,41 @@ class UserError(Exception):
         super().__init__(f"{where}: {message}" if where else message)
 
 
-class ScenarioError(UserError):
+# The four kinds (#26). Each module's errors derive from exactly one of them.
+
+
+class InputError(UavplanError):
+    """Bad input: a file, a field, an option or a value the tool cannot take. Nothing was
+    written and nothing was sent."""
+
+
+class LinkError(UavplanError):
+    """The MAVLink link or the vehicle at its other end failed or refused. The link
+    package's errors derive from it."""
+
+
+class FlightError(UavplanError):
+    """The simulated flight could not be flown (no trim, no aircraft model)."""
+
+
+class ExecutionError(UavplanError):
+    """Work that was accepted failed while running (a task, a worker, a write)."""
+
+
+class ScenarioError(InputError):
     """A scenario file is missing, malformed, or has a wrong or out-of-range field."""
 
 
-class MissionFileError(UserError):
+class MissionFileError(InputError):
     """A `.plan`, `.waypoints` or `plan.json` file cannot be read or represented."""
 
 
-class OutputError(UserError):
+class OutputError(InputError):
     """An output path that cannot take the file: a directory, FIFO, device or socket where
     a file goes (or the reverse), a link that dangles or loops, a directory we may not
-    write. Bad input (exit 2): nothing was written."""
+    write. Nothing was written."""
 
 
-class WriteFailed(UserError):
+class WriteFailed(ExecutionError):
     """The file system failed a write it had accepted (full, over quota, a file too large,
-    an I/O error): exit 1, and the files it was to replace are as they were."""
-
-    exit_code = 1
-
-
-# The four kinds every error of the tool is one of (#26). Each module's errors derive from
-# one of these; the CLI maps a kind to its exit code in one table (cli/__init__.py).
-
-
-class InputError(UserError):
-    """Bad input: a file, a field, an option or a value the tool cannot take (exit 2)."""
-
-
-class LinkError(UserError):
-    """The MAVLink link or the vehicle at its other end failed or refused (exit 1). The
-    link package's errors derive from it and carry a closed result (link/errors.py)."""
-
-    exit_code = 1
-
-
-class FlightError(UserError):
-    """The simulated flight could not be flown (no trim, the model diverged): exit 1."""
-
-    exit_code = 1
-
-
-class ExecutionError(UserError):
-    """Work that was accepted failed while running (a task, a worker, a write): exit 1."""
-
-    exit_code = 1
+    an I/O error); the files it was to replace are as they were."""

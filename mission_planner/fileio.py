@@ -22,7 +22,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from mission_planner.errors import MissionFileError, OutputError, UserError, WriteFailed
+from mission_planner.errors import InputError, MissionFileError, OutputError, WriteFailed
 from mission_planner.limits import MAX_NESTING
 
 # ---------------------------------------------------------------------------- reading
@@ -56,7 +56,7 @@ def regular_input(
     path: str | os.PathLike[str],
     *,
     what: str,
-    error: type[UserError] = MissionFileError,
+    error: type[InputError] = MissionFileError,
     field: str | None = None,
 ) -> Path:
     """`path` when it names a regular file (symbolic links followed); otherwise `error`
@@ -81,7 +81,7 @@ def input_directory(
     path: str | os.PathLike[str],
     *,
     what: str,
-    error: type[UserError] = MissionFileError,
+    error: type[InputError] = MissionFileError,
     field: str | None = None,
 ) -> Path:
     """`path` when it names a directory (symbolic links followed); otherwise `error`
@@ -104,7 +104,7 @@ def read_bytes_limited(
     *,
     max_bytes: int,
     what: str,
-    error: type[UserError] = MissionFileError,
+    error: type[InputError] = MissionFileError,
     field: str | None = None,
     head: bool = False,
 ) -> bytes:
@@ -150,7 +150,7 @@ def read_text_limited(
     *,
     max_bytes: int,
     what: str,
-    error: type[UserError] = MissionFileError,
+    error: type[InputError] = MissionFileError,
     bom: bool = False,
     field: str | None = None,
 ) -> str:
@@ -190,7 +190,7 @@ def nesting_depth(data: Any, *, limit: int = MAX_NESTING) -> int:
 
 
 def loads_json(
-    text: str, *, source: str, error: type[UserError] = MissionFileError, what: str = "JSON"
+    text: str, *, source: str, error: type[InputError] = MissionFileError, what: str = "JSON"
 ) -> Any:
     """Strict JSON: no NaN or Infinity (not JSON), nesting at most MAX_NESTING deep."""
 
@@ -243,7 +243,9 @@ def _refused(problem: str, path: str | os.PathLike[str], field: str | None) -> O
     return OutputError(problem, path=str(path), field=field)
 
 
-def _write_error(exc: OSError, path: str | os.PathLike[str], field: str | None) -> UserError:
+def _write_error(
+    exc: OSError, path: str | os.PathLike[str], field: str | None
+) -> OutputError | WriteFailed:
     """An OSError of a write as the user's error: the path unusable (exit 2), or the file
     system failing it (exit 1); either way nothing was replaced."""
     reason = exc.strerror or str(exc)

@@ -17,6 +17,7 @@ from flightsim.report import reference_path
 from flightsim.route import route_from_mission
 from flightsim.score import score
 from flightsim.settings import SimulationSpec
+from mission_planner.cli import exit_code
 from mission_planner.errors import ScenarioError
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.world.scenario import load_scenario, parse_scenario
@@ -84,7 +85,7 @@ def test_a_climb_the_airframe_cannot_hold_is_refused_naming_the_field_and_its_li
     assert not trims("J3Cub", 1500.0, 25.0, gamma_deg=measured + 0.5)
     with pytest.raises(ScenarioError) as refused:
         airframe_for(slow_paper(max_climb_deg=8.0), "J3Cub")
-    assert refused.value.exit_code == 2
+    assert exit_code(refused.value) == 2
     assert refused.value.field == "vehicle.max_climb_deg"
     assert str(refused.value).startswith(
         "slow.yaml: vehicle.max_climb_deg: 8 deg is more than the J3Cub can climb at 25 m/s "

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from mission_planner.errors import UserError
+from mission_planner.errors import UavplanError
 from mission_planner.mission.params import tas_from_eas
 from mission_planner.world.scenario import load_scenario
 
@@ -291,7 +291,7 @@ def test_polygon_fences_upload_and_read_back_equal_on_arduplane(tmp_path: Path) 
                 try:
                     ArduPilotRules().check_fence_items(items)
                     ours = True
-                except UserError:
+                except UavplanError:
                     ours = False
                 assert ours == fits, count
     finally:

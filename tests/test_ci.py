@@ -20,7 +20,7 @@ import yaml
 from junitparser import Failure, JUnitXml
 
 from mission_planner.cli import main
-from mission_planner.errors import UserError
+from mission_planner.errors import UavplanError
 from mission_planner.study import ci
 from mission_planner.world.scenario import parse_scenario
 
@@ -183,7 +183,7 @@ def test_a_validation_json_is_a_baseline_for_every_row() -> None:
     ],
 )
 def test_a_bad_baseline_is_refused_naming_the_field(document: Any, field: str | None) -> None:
-    with pytest.raises(UserError) as raised:
+    with pytest.raises(UavplanError) as raised:
         ci.parse_baseline(document, source="b.json")
     assert raised.value.path == "b.json" and raised.value.field == field
 

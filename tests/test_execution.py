@@ -14,7 +14,7 @@ import cloudpickle
 import pytest
 import yaml
 
-from mission_planner.cli import main
+from mission_planner.cli import exit_code, main
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import write_mission
 from mission_planner.study import execution as exe
@@ -174,7 +174,7 @@ def test_a_task_that_raises_is_reported_by_name_and_the_others_finish(where, req
     assert "test_execution.py" in failed.failures[0].error  # where it raised
     assert failed.results == [100, 101, 102, None, 104, 105]
     assert sorted(seen) == [100, 101, 102, 104, 105]
-    assert failed.exit_code == 1 and "1 of 6 tasks failed: task x=3" in str(failed)
+    assert exit_code(failed) == 1 and "1 of 6 tasks failed: task x=3" in str(failed)
 
 
 def test_results_come_back_in_task_order_on_every_backend(dask_executor):

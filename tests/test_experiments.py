@@ -15,7 +15,8 @@ from hypothesis import strategies as st
 from scipy.stats import mannwhitneyu
 
 from mission_planner.cli import compare as compare_cli
-from mission_planner.errors import UserError
+from mission_planner.cli import exit_code
+from mission_planner.errors import UavplanError
 from mission_planner.planning.cost import FEASIBLE_TOL, Problem
 from mission_planner.planning.optimize.de import deb_better
 from mission_planner.study import experiments as ex
@@ -294,7 +295,7 @@ def test_compare_refuses_a_count_out_of_range_as_it_parses(tmp_path, capsys):
 )
 def test_compare_rejects_bad_options(tmp_path, argv, field):
     args = _parse([str(MISSIONS / "paper.yaml"), *argv, "--out", str(tmp_path)])
-    with pytest.raises(UserError) as info:
+    with pytest.raises(UavplanError) as info:
         args.func(args)
-    assert info.value.field == field and info.value.exit_code == 2
+    assert info.value.field == field and exit_code(info.value) == 2
     assert not (tmp_path / "compare.json").exists()

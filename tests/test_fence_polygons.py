@@ -19,7 +19,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from flightsim.sitl import storage
 from flightsim.sitl.missions import VehicleMissions
 from mission_planner import cli, link
-from mission_planner.errors import UserError
+from mission_planner.cli import exit_code
+from mission_planner.errors import UavplanError
 from mission_planner.link.mavlink import (
     MavlinkLink,
     MissionAck,
@@ -227,7 +228,7 @@ def test_a_read_back_that_is_not_whole_polygons_is_refused_by_name(
     with pytest.raises(MalformedFence) as caught:
         fence_polygons(items)
     assert says in str(caught.value)
-    assert caught.value.exit_code == 1  # the vehicle's list, not the user's input
+    assert exit_code(caught.value) == 1  # the vehicle's list, not the user's input
 
 
 def test_verify_compares_each_vertex_by_what_arduplane_keeps() -> None:
@@ -271,10 +272,10 @@ def test_verify_compares_each_vertex_by_what_arduplane_keeps() -> None:
 def test_a_fence_no_firmware_takes_is_refused_naming_it(
     paper: Mission, mission_fence: dict[str, object], field: str, says: str
 ) -> None:
-    with pytest.raises(UserError) as caught:
+    with pytest.raises(UavplanError) as caught:
         check_fence(replace(paper, **mission_fence))  # type: ignore[arg-type]
     assert caught.value.field == field and says in str(caught.value)
-    assert caught.value.exit_code == 2
+    assert exit_code(caught.value) == 2
 
 
 # ArduPlane 4.7.0-dev SITL (git 90700977c5) measured: (fence, its answer). NO_SPACE for a
@@ -444,7 +445,7 @@ def test_a_fence_the_sitl_cannot_store_is_refused_by_it_and_the_old_one_kept(
                 "refused the geofence upload"
             )
             assert f"): {says} (" in str(caught.value) or f"upload: {says} (" in str(caught.value)
-            assert caught.value.exit_code == 1
+            assert exit_code(caught.value) == 1
             assert download_items(link, mission_type=MissionType.FENCE) == held
 
 

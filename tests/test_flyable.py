@@ -17,7 +17,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mission_planner.cli import check as check_cli
-from mission_planner.errors import UserError
+from mission_planner.cli import exit_code
+from mission_planner.errors import UavplanError
 from mission_planner.path.fillet import LIMIT_REL_TOL
 from mission_planner.path.fillet import altitude_profile as _altitude_profile
 from mission_planner.path.flyable import (
@@ -485,9 +486,9 @@ def run_check(*argv: str) -> int:
     args = parser.parse_args(["check", *argv])
     try:
         return int(args.func(args))
-    except UserError as exc:  # as mission_planner.cli.main does
+    except UavplanError as exc:  # as mission_planner.cli.main does
         print(f"uavplan check: error: {exc}", file=sys.stderr)
-        return exc.exit_code
+        return exit_code(exc)
 
 
 def write_plan(tmp_path: Path, waypoints: list[list[float]], **fields: Any) -> Path:

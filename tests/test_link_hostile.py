@@ -24,7 +24,8 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as dialect
 from test_transfer import FAST_FLAGS, MAVSDK_TIMEOUT_S, paper_mission
 
-from mission_planner.errors import UserError
+from mission_planner.cli import exit_code
+from mission_planner.errors import UavplanError
 from mission_planner.link.mavlink import (
     MavlinkLink,
     MissionAck,
@@ -234,7 +235,7 @@ def test_uploads_and_downloads_outlast_a_lossy_link(
                 report = upload_mission(link, mission, timing=lossy)
             except MissionRefused:
                 raise  # a refusal is not loss
-            except UserError:
+            except UavplanError:
                 continue
             assert report.verified and report.fence == "verified"
             done += 1
@@ -265,8 +266,8 @@ def _check_rounds(
                 checked = check_params(link, needs, session.timing, apply=True)
         except (ParamCheckFailed, ParamError) as exc:
             raise AssertionError(f"a refusal that is not true: {exc}") from exc
-        except UserError as exc:
-            assert exc.exit_code == 1, exc  # a link failure, as upload exits with it
+        except UavplanError as exc:
+            assert exit_code(exc) == 1, exc  # a link failure, as upload exits with it
             outcomes.append(f"{type(exc).__name__}: {exc}")
             continue
         assert checked.supported and not [f for f in checked.findings if f.name is None]
@@ -325,8 +326,8 @@ def test_the_parameter_check_outlasts_a_lossy_link_to_the_sitl_vehicle(tmp_path:
                         done = upload(read_mission(plan), session=session, params=params)
                     except (ParamCheckFailed, ParamError) as exc:
                         raise AssertionError(f"a refusal that is not true: {exc}") from exc
-                    except UserError as exc:
-                        assert exc.exit_code == 1 and drop > 0.3, exc
+                    except UavplanError as exc:
+                        assert exit_code(exc) == 1 and drop > 0.3, exc
                         results[drop].append(f"upload: {type(exc).__name__}: {exc}")
                         continue
                     assert done.report.verified and done.params is not None
@@ -630,9 +631,9 @@ def test_a_number_mission_item_int_cannot_carry_is_refused_before_sending(
             return None
 
     link = RecordingLink(inner=_Nothing())  # type: ignore[arg-type]
-    with pytest.raises(UserError, match=r"mission item 4") as caught:
+    with pytest.raises(UavplanError, match=r"mission item 4") as caught:
         upload_mission(link, bad)
-    assert caught.value.exit_code == 2 and link.sent == []
+    assert exit_code(caught.value) == 2 and link.sent == []
 
 
 @pytest.mark.slow

@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 import yaml
 
+from mission_planner.cli import exit_code
 from mission_planner.cli import export as export_cli
-from mission_planner.errors import MissionFileError, ScenarioError, UserError
+from mission_planner.errors import MissionFileError, ScenarioError, UavplanError
 from mission_planner.mission.builder import (
     ROLL_IN_S,
     build_mission,
@@ -361,9 +362,9 @@ def _export(*argv: str) -> int:
     args = parser.parse_args(["export", *argv])
     try:
         return int(args.func(args))
-    except UserError as exc:
+    except UavplanError as exc:
         print(f"uavplan export: error: {exc}")
-        return exc.exit_code
+        return exit_code(exc)
 
 
 def test_export_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

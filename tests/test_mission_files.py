@@ -17,8 +17,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from mission_planner.cli import exit_code
 from mission_planner.cli import inspect as inspect_cli
-from mission_planner.errors import MissionFileError, UserError
+from mission_planner.errors import MissionFileError, UavplanError
 from mission_planner.mission.formats import (
     MissionFormat,
     inspect_mission_file,
@@ -453,15 +454,15 @@ def test_write_is_atomic_and_leaves_no_temporary(tmp_path: Path) -> None:
 
 
 def _inspect(*argv: str) -> int:
-    # What mission_planner.cli.main does with a UserError, for a command not yet registered.
+    # What mission_planner.cli.main does with a UavplanError, for a command not yet registered.
     parser = argparse.ArgumentParser(prog="uavplan")
     inspect_cli.register(parser.add_subparsers(dest="command"))
     args = parser.parse_args(["inspect", *argv])
     try:
         return int(args.func(args))
-    except UserError as exc:
+    except UavplanError as exc:
         print(f"uavplan inspect: error: {exc}")
-        return exc.exit_code
+        return exit_code(exc)
 
 
 def test_inspect_prints_the_items_of_each_fixture(capsys: pytest.CaptureFixture[str]) -> None:

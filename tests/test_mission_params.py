@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mission_planner.errors import MissionFileError
+from mission_planner.errors import InputError, MissionFileError
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats.param_file import (
     format_param_file,
@@ -224,7 +224,7 @@ def test_both_ground_stations_formats_are_read(tmp_path: Path) -> None:
     path = write_param_file({"A": 1.0, "B_2": 0.125}, tmp_path / "p.param", comments=["hi"])
     assert path.read_text() == "# hi\nA,1\nB_2,0.125\n"
     assert read_param_file(path) == {"A": 1.0, "B_2": 0.125}
-    with pytest.raises(ValueError, match="finite"):
+    with pytest.raises(InputError, match="A: inf is not a finite number"):
         format_param_file({"A": math.inf})
     (tmp_path / "bin.param").write_bytes(b"\xff\xfe")
     with pytest.raises(MissionFileError, match="not UTF-8"):

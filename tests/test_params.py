@@ -23,7 +23,8 @@ from pymavlink import mavutil
 from flightsim.sitl.param_server import BROADCAST, ParamServer, Reply, Sender
 from flightsim.sitl.params import INT8, INT16, INT32, REAL32, ParamSpec, VehicleParams
 from mission_planner import cli
-from mission_planner.errors import MissionFileError, UserError
+from mission_planner.cli import exit_code
+from mission_planner.errors import InputError, MissionFileError, UavplanError
 from mission_planner.link.mavlink import (
     MavlinkLink,
     ParamRequest,
@@ -538,7 +539,7 @@ def test_no_answer_at_all_is_no_parameter_protocol() -> None:
     assert (
         reads[:6] == [ParamRequestRead(name="AIRSPEED_MAX"), ParamRequestRead(name="", index=0)] * 3
     )
-    assert issubclass(NoParamProtocol, TransferError) and NoParamProtocol("x").exit_code == 1
+    assert issubclass(NoParamProtocol, TransferError) and exit_code(NoParamProtocol("x")) == 1
     assert issubclass(ParamRejected, TransferError) and issubclass(ParamCheckFailed, TransferError)
 
 
@@ -727,7 +728,7 @@ def test_numbers_follow_one_rule_on_the_command_line_and_in_files(tmp_path: Path
     bad = ["4_5", "0x10", "nan", "-inf", "Infinity", "1e999", " 5", "5 ", "١٢", "５", "1e",
            "e5", "", "1,5", "--5", "1" * 65]  # fmt: skip
     for text in bad:
-        with pytest.raises(ValueError):
+        with pytest.raises(InputError):
             parse_number(text)
     with pytest.raises(MissionFileError, match=r"line 2: not a number: '4_5'"):
         parse_param_file("A,1\nB,4_5\n", source="x.param")
@@ -792,9 +793,9 @@ def test_the_api_holds_the_same_ranges() -> None:
         Session(retries=101),
         Session(attempts=0),
     ):
-        with pytest.raises(UserError, match="expected") as caught:
+        with pytest.raises(UavplanError, match="expected") as caught:
             bad.timing  # noqa: B018
-        assert caught.value.exit_code == 2 and caught.value.field is not None
+        assert exit_code(caught.value) == 2 and caught.value.field is not None
     assert Session(timeout_s=0.1, wait_s=3600, retries=100, attempts=100).timing.retries == 100
 
 

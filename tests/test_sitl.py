@@ -30,7 +30,7 @@ from flightsim.sitl.missions import VehicleMissions
 from flightsim.sitl.params import VehicleParams
 from flightsim.sitl.storage import stored_mission_item
 from mission_planner import cli
-from mission_planner.errors import UserError
+from mission_planner.errors import UavplanError
 from mission_planner.link.mavlink import (
     MissionAck,
     MissionClearAll,
@@ -786,7 +786,7 @@ def test_the_names_arduplane_retired_are_unknown() -> None:
     for old in ("ARSPD_FBW_MIN", "ARSPD_FBW_MAX", "TRIM_ARSPD_CM", "LIM_ROLL_CD",
                 "ALT_HOLD_RTL", "SYSID_THISMAV", "SYSID_MYGCS"):  # fmt: skip
         assert params.get(old) is None and params.set(old, 1.0) is None and old not in params
-    with pytest.raises(UserError, match="no parameter ARSPD_FBW_MAX"):
+    with pytest.raises(UavplanError, match="no parameter ARSPD_FBW_MAX"):
         VehicleParams({"ARSPD_FBW_MAX": 30.0})
 
 

@@ -21,8 +21,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mission_planner import cli
-from mission_planner.errors import UserError
+from mission_planner import cli, errors
+from mission_planner.cli import EXIT_CODES, exit_code
 from mission_planner.link.mavlink import (
     DEFAULT_GCS_URL,
     Endpoint,
@@ -263,7 +263,7 @@ BAD_URLS = [
 def test_bad_connection_urls_are_bad_input(url: str, expected: str) -> None:
     with pytest.raises(LinkError) as caught:
         parse_url(url)
-    assert caught.value.exit_code == 2
+    assert exit_code(caught.value) == 2
     assert str(caught.value).startswith("--connect: expected ")
     assert expected in str(caught.value)
 
@@ -713,7 +713,7 @@ def test_total_loss_mid_session_gives_up_after_the_documented_budget(
             upload_mission(link, paper_mission(), timing=timing)
     message = str(caught.value)
     assert "did not answer MISSION_COUNT" in message and "gave up after 2 attempts" in message
-    assert caught.value.exit_code == 1
+    assert exit_code(caught.value) == 1
     # The budget is structural: (retries + 1) counts per attempt, attempts restarts.
     counts = [m for m in link.sent if isinstance(m, MissionCount)]
     assert len(counts) == timing.attempts * (timing.retries + 1)
@@ -959,7 +959,7 @@ def test_a_refused_geofence_fails_but_says_the_mission_is_on_board() -> None:
         "the mission was uploaded and verified, but the geofence was not: vehicle refused "
         "the geofence upload: MAV_MISSION_NO_SPACE ("
     )
-    assert caught.value.exit_code == 1
+    assert exit_code(caught.value) == 1
     assert len(vehicle.server.lists[MissionType.MISSION]) == 20
 
 
@@ -1025,9 +1025,9 @@ def test_a_vehicle_that_acknowledges_a_partial_upload_is_caught() -> None:
     assert vehicle.server.uploads_completed == 0
 
 
-def test_errors_are_user_errors_with_exit_1() -> None:
+def test_errors_are_link_errors_with_exit_1() -> None:
     for kind in (TransferError, TransferTimeout, MissionRefused, VerifyMismatch, NoHeartbeat):
-        assert issubclass(kind, UserError) and kind.exit_code == 1
+        assert issubclass(kind, errors.LinkError) and EXIT_CODES[errors.LinkError] == 1
 
 
 # ---------------------------------------------------------------------------------------
@@ -1125,7 +1125,7 @@ def test_a_real_difference_still_fails_verify_naming_item_and_field(
             upload_mission(
                 link, mission, timing=replace(FAST, attempts=1), rules=ARDUPLANE_NUMBERED
             )
-    assert caught.value.exit_code == 1
+    assert exit_code(caught.value) == 1
     assert len(caught.value.differences) == 1, caught.value.differences
     assert named in caught.value.differences[0], caught.value.differences
 
@@ -1264,7 +1264,7 @@ def test_a_vehicle_that_never_gets_up_fails_with_exit_1_naming_why(
         readiness.bind(link)
         with pytest.raises(VehicleNotReady) as caught:
             upload_mission(link, awkward_mission(), timing=FAST, readiness=readiness)
-    assert caught.value.exit_code == 1
+    assert exit_code(caught.value) == 1
     assert re.search(  # tried again every 2 s while it said BOOT
         r"refused the upload with MAV_MISSION_NO_SPACE \d times while its heartbeat said "
         r"BOOT, and was still starting up after 4.5 s; give it longer with --wait",

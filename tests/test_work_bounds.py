@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 import yaml
 
-from mission_planner.errors import UserError
+from mission_planner.cli import exit_code
+from mission_planner.errors import UavplanError
 from mission_planner.limits import (
     MAX_ACCEPTANCE_RADIUS_M,
     MAX_APPROACH_DISTANCE_M,
@@ -99,9 +100,9 @@ def test_the_fuzz_runs_huge_take_off_in_a_plan_json_is_refused_by_check(
 
 
 def _problem(data: dict[str, Any]) -> str:
-    with pytest.raises(UserError) as caught:
+    with pytest.raises(UavplanError) as caught:
         parse_scenario(data, source="s.yaml")
-    assert caught.value.exit_code == 2
+    assert exit_code(caught.value) == 2
     return str(caught.value)
 
 
@@ -298,10 +299,10 @@ def test_every_number_in_plan_json_is_refused_as_text_a_bool_or_too_large(
         for value in (str(_get(paper_plan, path)), True, 10**30 * (MAX_INTEGER + 1)):
             data = copy.deepcopy(paper_plan)
             _set(data, path, value)
-            with pytest.raises(UserError) as caught:
+            with pytest.raises(UavplanError) as caught:
                 parse_plan_json(data, source="plan.json")
             problem = str(caught.value)
-            assert caught.value.exit_code == 2, (path, value)
+            assert exit_code(caught.value) == 2, (path, value)
             assert _named(path) in problem, (path, value, problem)
 
 

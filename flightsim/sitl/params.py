@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from mission_planner.errors import UserError
+from mission_planner.errors import InputError
 
 INT8 = mavlink.MAV_PARAM_TYPE_INT8
 INT16 = mavlink.MAV_PARAM_TYPE_INT16
@@ -135,7 +135,7 @@ class VehicleParams:
         self._lock = threading.Lock()
         for name, value in (overrides or {}).items():
             if self.set(name, value) is None:
-                raise UserError(
+                raise InputError(
                     f"{value!r} is not a value for {name}"
                     if name in self._index
                     else f"ArduPlane has no parameter {name}",
@@ -196,13 +196,13 @@ class VehicleParams:
 
 
 def parse_param_assignment(text: str) -> tuple[str, float]:
-    """`NAME=VALUE` (the --param option) as a pair; UserError naming what is wrong."""
+    """`NAME=VALUE` (the --param option) as a pair; InputError naming what is wrong."""
     name, sep, raw = text.partition("=")
     name = name.strip().upper()
     if not sep or not name:
-        raise UserError(f"expected NAME=VALUE, found {text!r}", field="--param")
+        raise InputError(f"expected NAME=VALUE, found {text!r}", field="--param")
     try:
         return name, float(raw)
     except ValueError:
         problem = f"expected a number after {name}=, found {raw!r}"
-        raise UserError(problem, field="--param") from None
+        raise InputError(problem, field="--param") from None

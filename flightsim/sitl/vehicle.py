@@ -57,7 +57,7 @@ from flightsim.sitl.missions import Sender, VehicleMissions
 from flightsim.sitl.param_server import ParamServer
 from flightsim.sitl.params import VehicleParams
 from flightsim.sitl.storage import fence_total
-from mission_planner.errors import UserError
+from mission_planner.errors import InputError, UavplanError
 from mission_planner.link.mavlink import (
     Attitude,
     AutopilotVersion,
@@ -213,11 +213,11 @@ class SitlVehicle:
         say: Callable[[str], None] = log.info,
     ) -> None:
         if options is not None and not options.speedup > 0:
-            raise UserError(
+            raise InputError(
                 f"expected a positive factor, found {options.speedup}", field="--speedup"
             )
         if options is not None and not options.boot_s >= 0:
-            raise UserError(
+            raise InputError(
                 f"expected simulated seconds >= 0, found {options.boot_s}", field="--boot-s"
             )
         options = options or SitlOptions()
@@ -531,7 +531,7 @@ class SitlVehicle:
         try:
             route = cruise_route(route_from_mission(mission, self.scenario), items, params)
             flight = Flight(route, self.scenario, self._flight_spec())
-        except UserError as exc:
+        except UavplanError as exc:
             self.say(f"cannot fly the mission: {exc}")
             self.mode = PlaneMode.LOITER if self.flying else PlaneMode.MANUAL
             return

@@ -1,8 +1,9 @@
 """The `uavplan` command line: wires the stages together and holds no logic of its own.
 
-Each command lives in its own module with `register(subparsers)`; bad input surfaces as a
-`UserError` and becomes one message on stderr and its exit code, never a traceback;
-anything else is our bug: one line and exit 3 (the traceback with -v).
+Each command lives in its own module with `register(subparsers)`; an error of one of the
+four kinds (mission_planner.errors) becomes one message on stderr and its kind's exit code
+(`EXIT_CODES`), never a traceback; anything else is our bug: one line and exit 3 (the
+traceback with -v).
 """
 
 from __future__ import annotations
@@ -19,7 +20,13 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 
 from mission_planner import __version__
-from mission_planner.errors import UserError
+from mission_planner.errors import (
+    ExecutionError,
+    FlightError,
+    InputError,
+    LinkError,
+    UavplanError,
+)
 
 # Modules under mission_planner.cli, one per command (or family of commands).
 COMMAND_MODULES: tuple[str, ...] = (
@@ -36,6 +43,21 @@ COMMAND_MODULES: tuple[str, ...] = (
     "batch",
     "report",
 )
+
+# What each kind of error means to a script (docs/limits.md), in the one table that says
+# so: the errors carry a kind, never a number. An error of no kind is a bug like any other.
+EXIT_CODES: dict[type[UavplanError], int] = {
+    InputError: 2,
+    LinkError: 1,
+    FlightError: 1,
+    ExecutionError: 1,
+}
+BUG_EXIT_CODE = 3
+
+
+def exit_code(exc: BaseException) -> int:
+    """The exit code `exc` ends the command with: its kind's, else BUG_EXIT_CODE."""
+    return next((code for kind, code in EXIT_CODES.items() if isinstance(exc, kind)), BUG_EXIT_CODE)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -131,9 +153,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             configure_logging(verbose)
             code = int(args.func(args) or 0)
             sys.stdout.flush()  # a closed pipe shows here, not at exit
-    except UserError as exc:
+    except tuple(EXIT_CODES) as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
-        return exc.exit_code
+        return exit_code(exc)
     except KeyboardInterrupt:
         print(f"{name}: interrupted", file=sys.stderr)
         return 130
@@ -158,7 +180,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"in uavplan, please report it{hint}",
             file=sys.stderr,
         )
-        return 3
+        return BUG_EXIT_CODE
     return code
 
 

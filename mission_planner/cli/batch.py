@@ -24,7 +24,7 @@ from mission_planner.cli.plan import (
     summary,
 )
 from mission_planner.cli.validate import MAX_FLIGHTS, add_simulation_options, simulation_spec_from
-from mission_planner.errors import UserError
+from mission_planner.errors import InputError
 from mission_planner.fileio import check_outputs, file_set, json_text
 from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.study import ci
@@ -369,7 +369,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     flights_ok = args.validate and 1 <= (args.monte_carlo or 0) <= MAX_FLIGHTS
     if args.monte_carlo is not None and not flights_ok:
-        raise UserError(
+        raise InputError(
             f"expected a number of flights from 1 to {MAX_FLIGHTS}, with --validate; got "
             f"{args.monte_carlo}" + ("" if args.validate else " without --validate"),
             path="command line",

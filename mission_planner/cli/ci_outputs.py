@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from mission_planner.errors import UserError
+from mission_planner.errors import InputError
 from mission_planner.fileio import (
     loads_json,
     output_file,
@@ -72,19 +72,19 @@ def ci_options(args: argparse.Namespace) -> CiOptions:
     rate = args.max_failure_rate
     if rate is not None:
         if not (math.isfinite(rate) and 0.0 <= rate < 1.0):
-            raise UserError(
+            raise InputError(
                 f"expected a rate from 0 to below 1, got {rate:g}",
                 path="command line",
                 field="--max-failure-rate",
             )
         if args.monte_carlo is None:
-            raise UserError(
+            raise InputError(
                 "a failure-rate bound needs Monte-Carlo flights (--monte-carlo N)",
                 path="command line",
                 field="--max-failure-rate",
             )
     if args.update_baseline and not args.baseline:
-        raise UserError(
+        raise InputError(
             "says where to write the baseline: give --baseline FILE",
             path="command line",
             field="--update-baseline",
@@ -98,7 +98,7 @@ def ci_options(args: argparse.Namespace) -> CiOptions:
             continue
         real = output_file(name, field=flag).absolute()  # the output door: exit 2 by name
         if real in seen:
-            raise UserError(f"is also {seen[real]}'s file", path=name, field=flag)
+            raise InputError(f"is also {seen[real]}'s file", path=name, field=flag)
         seen[real] = flag
     baseline = None
     if args.baseline and not args.update_baseline:
@@ -106,10 +106,10 @@ def ci_options(args: argparse.Namespace) -> CiOptions:
             args.baseline,
             max_bytes=MAX_BASELINE_BYTES,
             what="baseline",
-            error=UserError,
+            error=InputError,
             field="--baseline",
         )
-        data = loads_json(text, source=args.baseline, error=UserError, what="baseline")
+        data = loads_json(text, source=args.baseline, error=InputError, what="baseline")
         baseline = ci.parse_baseline(data, source=args.baseline)
     return CiOptions(
         junit=Path(args.junit) if args.junit else None,
@@ -126,7 +126,7 @@ def _lines(files: Sequence[str]) -> dict[str, dict[str, int]]:
     for name in set(files):
         try:
             text = read_text_limited(name, max_bytes=MAX_SCENARIO_BYTES, what="scenario")
-        except UserError:  # moved since it was read: the annotation goes on line 1
+        except InputError:  # moved since it was read: the annotation goes on line 1
             text = ""
         out[name] = ci.scenario_lines(text)
     return out

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from mission_planner.cli.plan import whole_number
-from mission_planner.errors import UserError
+from mission_planner.errors import InputError
 from mission_planner.fileio import check_outputs, file_set, json_text
 from mission_planner.limits import MAX_GENERATIONS, MAX_INTEGER, MAX_PLAN_EVALUATIONS, MAX_SEEDS
 from mission_planner.study.execution import add_execution_options, execution_from, open_executor
@@ -79,7 +79,7 @@ def _algorithms(text: str) -> list[str]:
     names = [a.strip() for a in text.split(",") if a.strip()]
     unknown = [a for a in names if a not in ALGORITHMS]
     if not names or unknown:
-        raise UserError(
+        raise InputError(
             f"expected a comma-separated list from {', '.join(ALGORITHMS)}, got {text!r}",
             path="command line",
             field="--algorithms",
@@ -89,7 +89,7 @@ def _algorithms(text: str) -> list[str]:
 
 def _positive(value: int | None, flag: str, minimum: int = 1) -> None:
     if value is not None and value < minimum:
-        raise UserError(
+        raise InputError(
             f"expected an integer >= {minimum}, got {value}", path="command line", field=flag
         )
 
@@ -108,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
         evaluations=args.budget_evaluations,
     )
     if budget.evaluations is None and population * (budget.generations + 1) > MAX_PLAN_EVALUATIONS:
-        raise UserError(
+        raise InputError(
             f"population {population} x (generations {budget.generations} + 1) is more than "
             f"the {MAX_PLAN_EVALUATIONS:,} evaluations a run may take",
             path="command line",

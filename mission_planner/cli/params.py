@@ -14,7 +14,7 @@ import time
 from typing import Any
 
 from mission_planner.cli.transfer import _link_options, _progress_bar, _session
-from mission_planner.errors import UserError
+from mission_planner.errors import InputError
 from mission_planner.fileio import output_file
 from mission_planner.link.params import read_all, read_values, set_params
 from mission_planner.link.session import connected
@@ -86,8 +86,8 @@ def register(subparsers: Any) -> None:
 def _name(text: str) -> str:
     try:
         return check_param_name(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(exc.problem) from None
 
 
 def _value(text: str) -> float:
@@ -95,8 +95,8 @@ def _value(text: str) -> float:
     vehicle's type holds it is checked once its type is read, before anything is sent."""
     try:
         return parse_number(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(exc.problem) from None
 
 
 def _say(text: str) -> None:
@@ -119,22 +119,22 @@ def run_get(args: argparse.Namespace) -> int:
 def run_set(args: argparse.Namespace) -> int:
     if args.file is not None:
         if args.name is not None:
-            raise UserError("expected NAME VALUE or --file FILE, found both", field="--file")
+            raise InputError("expected NAME VALUE or --file FILE, found both", field="--file")
         wanted = read_param_file(args.file)  # bad lines are refused before connecting
         if not wanted:
-            raise UserError("no parameters in the file", path=args.file)
+            raise InputError("no parameters in the file", path=args.file)
     elif args.name is None or args.value is None:
-        raise UserError("expected NAME VALUE, or --file FILE", field="set")
+        raise InputError("expected NAME VALUE, or --file FILE", field="set")
     else:
         wanted = {args.name: args.value}
     session = _session(args, mission_file=args.file)
     with connected(session) as link:
         try:
             applied = set_params(link, wanted, session.timing, skip_held=args.file is not None)
-        except UserError as exc:
-            if args.file is None or exc.exit_code != 2:
+        except InputError as exc:  # a value the parameter cannot hold: the file's line
+            if args.file is None:
                 raise
-            raise UserError(exc.problem, path=args.file, field=exc.field) from None
+            raise InputError(exc.problem, path=args.file, field=exc.field) from None
     for done in applied:
         was, now = format_value(done.was), format_value(done.now)
         print(f"uavplan params: {done.name} set to {now} (was {was})")

@@ -14,7 +14,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from mission_planner.errors import UserError
+from mission_planner.errors import InputError
 from mission_planner.fileio import output_file
 from mission_planner.limits import (
     MAX_LINK_ATTEMPTS,
@@ -209,7 +209,7 @@ def _decimal(text: str, what: str) -> float:
 
     try:
         return parse_number(text)
-    except ValueError:
+    except InputError:
         raise argparse.ArgumentTypeError(f"expected {what}, found {text!r:.40}") from None
 
 
@@ -250,7 +250,7 @@ def _count(text: str) -> int:
 
 def _session(args: argparse.Namespace, *, mission_file: str | None = None) -> Session:
     if args.tlog is not None and mission_file is not None and _same_file(args.tlog, mission_file):
-        raise UserError(
+        raise InputError(
             f"expected a file other than the mission's, found {args.tlog}", field="--tlog"
         )
     resolve_host(parse_url(args.connect))  # a bad URL or host is bad input, said now
@@ -324,8 +324,8 @@ def run_upload(args: argparse.Namespace) -> int:
     try:  # items no vehicle can fly are the file's fault: named before any connection
         check_sendable(mission.items)
         check_fence(mission)  # a polygon of 2 vertices, a circle of radius 0
-    except UserError as exc:
-        raise UserError(exc.problem, path=args.file, field=exc.field) from None
+    except InputError as exc:
+        raise InputError(exc.problem, path=args.file, field=exc.field) from None
     session = _session(args, mission_file=args.file)
     params = _param_file(args, mission.firmware)
     with _progress_bar("upload") as progress:

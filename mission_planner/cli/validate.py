@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from mission_planner.cli.ci_outputs import CiOptions, add_ci_options, ci_options, finish
 from mission_planner.cli.plan import number, whole_number
-from mission_planner.errors import MissionFileError, UserError
+from mission_planner.errors import InputError, MissionFileError
 from mission_planner.fileio import check_outputs
 from mission_planner.limits import MAX_TURBULENCE_SEED, MAX_WIND_SPEED_M_S
 from mission_planner.mission.formats import read_mission
@@ -98,7 +98,7 @@ def monte_carlo_options(args: argparse.Namespace) -> MonteCarloOptions | None:
     None when no Monte-Carlo flights were asked for."""
     flights = args.monte_carlo
     if flights is not None and not 1 <= flights <= MAX_FLIGHTS:
-        raise UserError(
+        raise InputError(
             f"expected a number of flights from 1 to {MAX_FLIGHTS}, got {flights}",
             path="command line",
             field="--monte-carlo",

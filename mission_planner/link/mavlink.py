@@ -32,7 +32,7 @@ os.environ["MAVLINK20"] = "1"
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from mission_planner.errors import UserError
+from mission_planner import errors
 from mission_planner.fileio import open_output_stream
 from mission_planner.mission.model import (
     MavAutopilot,
@@ -109,14 +109,12 @@ class CommandResult(IntEnum):
     IN_PROGRESS = mavlink.MAV_RESULT_IN_PROGRESS
 
 
-class LinkError(UserError):
+class LinkError(errors.InputError):
     """The connection cannot be opened or used (bad URL, missing device, refused port)."""
 
 
-class NoHeartbeat(UserError):
+class NoHeartbeat(errors.LinkError):
     """No vehicle answered on the link: a failed operation, not bad input."""
-
-    exit_code = 1
 
 
 # ---------------------------------------------------------------------------------------

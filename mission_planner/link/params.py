@@ -31,7 +31,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
-from mission_planner.errors import UserError
+from mission_planner.errors import InputError, UavplanError
 from mission_planner.link.mavlink import (
     PARAM_ID_LEN,
     ParamRequest,
@@ -138,7 +138,7 @@ class ParamCheckFailed(ParamError):
 
 def _check_name(name: str) -> str:
     if not name or len(name) > PARAM_ID_LEN or not name.isascii():
-        raise UserError(
+        raise InputError(
             f"expected a parameter name of 1 to {PARAM_ID_LEN} ASCII characters, "
             f"found {name!r:.40}",
             field="NAME",
@@ -409,7 +409,7 @@ def set_param(
     is confirmed by sending the set once more (a late answer to the read would look the
     same), then raises `ParamRejected`; no echo within the retries raises
     `TransferTimeout`, no such parameter `ParamNotFound`, a vehicle without the protocol
-    `NoParamProtocol`, and a value the type cannot hold `UserError` (bad input) before
+    `NoParamProtocol`, and a value the type cannot hold `InputError` (bad input) before
     anything is written.
     """
     if current is None or current.name != name:
@@ -419,7 +419,7 @@ def set_param(
     try:
         wanted = _as_stored(value, current.param_type)
     except ValueError as exc:
-        raise UserError(f"{name} ({param_type_name(current.param_type)}): {exc}") from None
+        raise InputError(f"{name} ({param_type_name(current.param_type)}): {exc}") from None
     log.info("setting %s to %s (was %s)", name, _number(wanted), _number(current.value))
     request = ParamSet(name=name, value=wanted, param_type=current.param_type)
     # A set is idempotent, so a lost echo is sent again within the mission protocol's
@@ -469,7 +469,7 @@ def set_params(
 ) -> tuple[Applied, ...]:
     """Set each of `values` (a parameter file's, say), each echo verified; what was
     written, in order. All are read first: a name the vehicle lacks (`ParamNotFound`) or a
-    value its type cannot hold (`UserError`) stops everything before anything is written.
+    value its type cannot hold (`InputError`) stops everything before anything is written.
     With `skip_held`, values the vehicle already holds (as it stores them) are not sent."""
     current = read_values(link, values, timing)
     absent = [name for name in values if name not in current]
@@ -481,7 +481,7 @@ def set_params(
         try:
             wanted[name] = _as_stored(value, param_type)
         except ValueError as exc:
-            raise UserError(
+            raise InputError(
                 f"{name} ({param_type_name(param_type)}): {exc}; nothing was set"
             ) from None
     applied: list[Applied] = []
@@ -572,7 +572,7 @@ def check_params(
     `supported` False.
     """
     if apply and ignore:
-        raise UserError("expected one of --apply-params and --ignore-params, found both")
+        raise InputError("expected one of --apply-params and --ignore-params, found both")
     if not needs:
         return ParamCheck()
     names = list(dict.fromkeys(_check_name(name) for need in needs for name in need.names))
@@ -649,7 +649,7 @@ def _apply(
             now = set_param(
                 link, finding.name, finding.set_to, timing, current=values[finding.name]
             )
-        except UserError as exc:
+        except UavplanError as exc:
             done = "; ".join(f"{a.name} {_number(a.was)} -> {_number(a.now)}" for a in applied)
             kept = f" (already written: {done})" if applied else ""
             raise ParamCheckFailed(f"{exc}; nothing was uploaded{kept}", failing) from exc

@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from mission_planner.errors import UserError
+from mission_planner.errors import InputError
 from mission_planner.limits import (
     MAX_LINK_ATTEMPTS,
     MAX_LINK_RETRIES,
@@ -91,7 +91,7 @@ class Session:
 
     @property
     def timing(self) -> Timing:
-        """The transfer's timing; UserError (bad input, naming the option) for a setting
+        """The transfer's timing; InputError (bad input, naming the option) for a setting
         outside its range (docs/limits.md), the same ranges the command line takes."""
         _within(self.timeout_s, MIN_LINK_TIMEOUT_S, MAX_LINK_TIMEOUT_S, "--timeout", "seconds")
         _within(self.retries, 0, MAX_LINK_RETRIES, "--retries", "resends")
@@ -104,7 +104,7 @@ class Session:
 
 def _within(value: float, low: float, high: float, option: str, what: str) -> None:
     if isinstance(value, bool) or not low <= value <= high:  # NaN fails too
-        raise UserError(f"expected {what} from {low:g} to {high:g}, found {value!r}", field=option)
+        raise InputError(f"expected {what} from {low:g} to {high:g}, found {value!r}", field=option)
 
 
 def _session(url: str | None, session: Session | None) -> Session:
@@ -339,7 +339,7 @@ def upload(
     with connected(session, readiness) as link:
         hint = link.peer.firmware_hint if link.peer is not None else None
         if wanted is not None and hint is not None and wanted.value != hint:
-            raise UserError(
+            raise InputError(
                 f"expected the vehicle's firmware, found {wanted.value} but the vehicle "
                 f"reports {hint}",
                 field="--firmware",

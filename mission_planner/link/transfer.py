@@ -21,7 +21,7 @@ from typing import Any, ClassVar, Protocol
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as _dialect  # enum values only
 
-from mission_planner.errors import UserError
+from mission_planner.errors import InputError, LinkError
 from mission_planner.link.mavlink import (
     Link,
     MissionAck,
@@ -62,10 +62,8 @@ FENCE_POLYGONS = (
 Progress = Callable[[int, int], None]  # (items done, items in total)
 
 
-class TransferError(UserError):
+class TransferError(LinkError):
     """An upload, download or clear that the vehicle refused or that did not complete."""
-
-    exit_code = 1
 
 
 class TransferTimeout(TransferError):
@@ -192,7 +190,7 @@ class VerifyMismatch(TransferError):
         )
 
 
-class FenceRefused(UserError):
+class FenceRefused(InputError):
     """A geofence the vehicle's firmware would refuse (a polygon of fewer than 3 vertices,
     more vertices than ArduPilot counts in a byte, more than its fence storage holds):
     refused before anything is sent, so the mission is not uploaded without its fence."""
@@ -1417,18 +1415,18 @@ def check_sendable(items: Sequence[MissionItem], *, what: str = "mission") -> No
     for index, item in enumerate(items):
         where = f"{what} item {index}"
         if item.seq != index:
-            raise UserError(f"expected seq {index}, found {item.seq}", field=where)
+            raise InputError(f"expected seq {index}, found {item.seq}", field=where)
         if item.command in POSITION_COMMANDS and item.frame != MavFrame.MISSION:
             position = (item.latitude_deg, item.longitude_deg, item.altitude_m)
             if not all(math.isfinite(v) for v in position):
-                raise UserError(
+                raise InputError(
                     f"command {item.command} needs a position, found latitude "
                     f"{item.latitude_deg}, longitude {item.longitude_deg}, altitude "
                     f"{item.altitude_m}: not a place to fly to",
                     field=where,
                 )
             if abs(item.latitude_deg) > 90 or abs(item.longitude_deg) > 180:
-                raise UserError(
+                raise InputError(
                     f"latitude {item.latitude_deg} / longitude {item.longitude_deg} is "
                     "outside -90..90 / -180..180 degrees",
                     field=where,
@@ -1436,7 +1434,7 @@ def check_sendable(items: Sequence[MissionItem], *, what: str = "mission") -> No
         try:
             item_fields(item)
         except ValueError as exc:
-            raise UserError(str(exc), field=where) from exc
+            raise InputError(str(exc), field=where) from exc
 
 
 # ---------------------------------------------------------------------------------------

@@ -19,7 +19,7 @@ from xml.etree import ElementTree as ET
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from mission_planner.errors import UserError
+from mission_planner.errors import InputError
 from mission_planner.limits import MAX_BASELINE_SCENARIOS, numbers_are_numbers
 from mission_planner.path.flyable import QUANTITIES
 
@@ -643,25 +643,25 @@ class _Baseline(_Read):
 
 def parse_baseline(data: Any, *, source: str) -> dict[str, dict[str, Any]]:
     """A baseline (a batch.json, or a validation.json of `uavplan validate`) as rows by
-    scenario name; bad input is a UserError naming the file and the field."""
+    scenario name; bad input is an InputError naming the file and the field."""
     if isinstance(data, dict) and "scenarios" not in data and "cross_track_error_m" in data:
         try:
             block = flight_block(data)
         except (KeyError, TypeError, AttributeError) as exc:
-            raise UserError(f"not a validation.json: no {exc}", path=source) from None
+            raise InputError(f"not a validation.json: no {exc}", path=source) from None
         data = {"scenarios": [{"name": "*", "ok": bool(data.get("passed")), "validation": block}]}
     try:
         doc = _Baseline.model_validate(data)
     except ValidationError as exc:
         first = exc.errors()[0]
         where = ".".join(str(p) for p in first["loc"]) or "document"
-        raise UserError(
+        raise InputError(
             f"not a batch.json baseline: {first['msg']}", path=source, field=where
         ) from None
     names = [r.name for r in doc.scenarios]
     if len(set(names)) != len(names):
         twice = next(n for n in names if names.count(n) > 1)
-        raise UserError(f"scenario {twice!r} appears twice", path=source, field="scenarios")
+        raise InputError(f"scenario {twice!r} appears twice", path=source, field="scenarios")
     return {r.name: r.model_dump() for r in doc.scenarios}
 
 

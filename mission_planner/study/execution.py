@@ -22,7 +22,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Protocol, TypeVar
 
-from mission_planner.errors import UserError
+from mission_planner.errors import ExecutionError, InputError
 
 log = logging.getLogger(__name__)
 
@@ -46,14 +46,12 @@ class TaskFailure:
         return f"{self.task}: {self.error}"
 
 
-class TasksFailed(UserError):
+class TasksFailed(ExecutionError):
     """Some tasks raised; every other one finished and is in `results` (None where failed).
 
-    A UserError so the command reports it as one message per failed task, not a
-    traceback; exit 1, as for any other failed run.
+    An ExecutionError so the command reports it as one message per failed task, not a
+    traceback, and fails as any other failed run does.
     """
-
-    exit_code = 1
 
     def __init__(self, failures: Sequence[TaskFailure], results: Sequence[Any], total: int):
         self.failures = tuple(failures)
@@ -309,7 +307,7 @@ def _import_distributed(flag: str) -> Any:
     try:
         import distributed
     except ImportError:
-        raise UserError(
+        raise InputError(
             f"needs Dask, which is not installed: {DASK_EXTRA}", path="command line", field=flag
         ) from None
     return distributed
@@ -330,7 +328,7 @@ def _dask(spec: ExecutionSpec, announce: Callable[[str], None]) -> Iterator[Dask
                 spec.scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False
             )
         except (OSError, TimeoutError, ValueError) as exc:
-            raise UserError(
+            raise InputError(
                 f"cannot reach the Dask scheduler {spec.scheduler}: {exc}",
                 path="command line",
                 field=flag,
@@ -348,7 +346,7 @@ def _dask(spec: ExecutionSpec, announce: Callable[[str], None]) -> Iterator[Dask
         try:
             client.wait_for_workers(1, timeout=WORKERS_TIMEOUT_S)
         except TimeoutError:
-            raise UserError(
+            raise InputError(
                 f"the Dask scheduler {spec.scheduler} has no worker after "
                 f"{WORKERS_TIMEOUT_S} s (start some with dask-worker {spec.scheduler})",
                 path="command line",
@@ -446,18 +444,18 @@ def execution_from(args: Any, *, default_workers: int) -> ExecutionSpec:
         if value is not None
     ]
     if len(given) > 1:
-        raise UserError(
+        raise InputError(
             f"give one of --workers, --scheduler and --dask-local, not {' and '.join(given)}",
             path="command line",
             field=given[1],
         )
     for flag, value in (("--workers", workers), ("--dask-local", dask_local)):
         if value is not None and value < 1:
-            raise UserError(
+            raise InputError(
                 f"expected an integer >= 1, got {value}", path="command line", field=flag
             )
     if scheduler is not None and not scheduler.strip():
-        raise UserError(
+        raise InputError(
             "expected a scheduler address such as tcp://host:8786",
             path="command line",
             field="--scheduler",

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mission_planner.errors import UserError
+from mission_planner.errors import InputError
 from mission_planner.planning.cost import FEASIBLE_TOL, Problem
 from mission_planner.planning.encoding import AxisEncoding
 from mission_planner.planning.optimize.de import deb_better_one
@@ -537,7 +537,7 @@ def compare(
     summarise it."""
     unknown = [a for a in algorithms if a not in ALGORITHMS]
     if unknown:
-        raise UserError(
+        raise InputError(
             f"unknown algorithm(s) {', '.join(unknown)}; expected some of {', '.join(ALGORITHMS)}",
             field="--algorithms",
         )

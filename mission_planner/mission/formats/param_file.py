@@ -14,7 +14,7 @@ import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from mission_planner.errors import MissionFileError
+from mission_planner.errors import InputError, MissionFileError
 from mission_planner.fileio import read_text_limited, write_text_atomic
 from mission_planner.limits import MAX_NUMBER_CHARS
 
@@ -29,16 +29,17 @@ NUMBER_RULE = "a decimal number such as 12, -3.5 or 1e-3; no _, hex, nan or inf"
 
 
 def check_param_name(name: str) -> str:
-    """`name` if it can be a MAVLink parameter id; else ValueError saying why."""
+    """`name` if it can be a MAVLink parameter id; else InputError saying why (the caller
+    names where it was found)."""
     if not _NAME.fullmatch(name) or len(name) > PARAM_ID_MAX:
-        raise ValueError(
+        raise InputError(
             f"expected a parameter name of at most {PARAM_ID_MAX} letters, digits and _, "
             f"starting with a letter, found {name!r:.40}"
         )
     return name
 
 
-class NotFinite(ValueError):
+class NotFinite(InputError):
     """A number word or a decimal beyond float64: `nan`, `inf`, `1e999`."""
 
 
@@ -50,16 +51,17 @@ def parse_number(text: str) -> float:
     files: a plain decimal number (`DECIMAL_NUMBER`), at most `MAX_NUMBER_CHARS` long, finite
     once read (1e999 is refused, not read as infinity). Whether the vehicle can hold it
     (a float32, or the parameter's integer type) is checked once the type is known
-    (`link.params`). ValueError (`NotFinite` for nan, inf, 1e999) saying what was found."""
+    (`link.params`). InputError (`NotFinite` for nan, inf, 1e999) saying what was found; the
+    caller names where it was found."""
     if len(text) > MAX_NUMBER_CHARS:
-        raise ValueError(
+        raise InputError(
             f"not a number: {text[:20]!r}... is {len(text)} characters (at most "
             f"{MAX_NUMBER_CHARS}; expected {NUMBER_RULE})"
         )
     if _NON_FINITE.fullmatch(text):
         raise NotFinite(f"expected a finite number, found {text!r}")
     if not DECIMAL_NUMBER.fullmatch(text):
-        raise ValueError(f"not a number: {text!r} (expected {NUMBER_RULE})")
+        raise InputError(f"not a number: {text!r} (expected {NUMBER_RULE})")
     value = float(text)
     if not math.isfinite(value):
         raise NotFinite(f"expected a finite number, found {text} (beyond 1.8e308)")
@@ -88,14 +90,15 @@ def parse_param_file(text: str, *, source: str = "<params>") -> dict[str, float]
             )
         try:
             check_param_name(name)
-        except ValueError as exc:
-            raise MissionFileError(str(exc), path=source, field=f"line {number}") from None
+        except InputError as exc:
+            raise MissionFileError(exc.problem, path=source, field=f"line {number}") from None
         try:
             value = parse_number(value_text)
         except NotFinite as exc:
-            raise MissionFileError(f"{name}: {exc}", path=source, field=f"line {number}") from None
-        except ValueError as exc:
-            raise MissionFileError(str(exc), path=source, field=f"line {number}") from None
+            problem = f"{name}: {exc.problem}"
+            raise MissionFileError(problem, path=source, field=f"line {number}") from None
+        except InputError as exc:
+            raise MissionFileError(exc.problem, path=source, field=f"line {number}") from None
         if name in values:
             raise MissionFileError(f"{name} is given twice", path=source, field=f"line {number}")
         values[name] = value
@@ -119,7 +122,7 @@ def format_param_file(values: Mapping[str, float], *, comments: Sequence[str] = 
     for name, value in values.items():
         check_param_name(name)
         if not math.isfinite(value):
-            raise ValueError(f"{name}: {value} is not a finite number")
+            raise InputError(f"{value} is not a finite number", field=name)
         lines.append(f"{name},{format_value(value)}")
     return "\n".join(lines) + "\n"
 
