@@ -24,6 +24,7 @@ from flightsim.guidance import L1Gains, L1Guidance
 from flightsim.path import FilletPath
 from flightsim.route import Route, route_from_mission
 from flightsim.settings import SimulationSpec
+from mission_planner.errors import FlightError
 from mission_planner.geo import GeoFrame
 from mission_planner.limits import MAX_FLIGHT_S
 from mission_planner.mission.model import Mission
@@ -53,7 +54,10 @@ class LocalProjection:
         coef, *_ = np.linalg.lstsq(basis, local[:, :2], rcond=None)
         residual = float(np.max(np.abs(basis @ coef - local[:, :2])))
         if residual > 0.05:
-            raise ValueError(f"local projection fit is off by {residual:.3f} m")
+            raise FlightError(
+                f"the flight's area is too large for its local projection: the fit is off by "
+                f"{residual:.3f} m (at most 0.05 m)"
+            )
         self._cx = [float(c) for c in coef[:, 0]]
         self._cy = [float(c) for c in coef[:, 1]]
 

@@ -19,6 +19,7 @@ import numpy as np
 from flightsim.score import ValidationReport
 from flightsim.settings import SimulationSpec
 from flightsim.validate import validate
+from mission_planner.errors import InputError
 from mission_planner.mission.model import Mission
 from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.study.execution import Executor, LocalProcesses
@@ -227,7 +228,7 @@ def run_monte_carlo(
     """Fly `mission` `flights` times with conditions drawn from `nominal.monte_carlo`,
     on `executor` (default: `workers` local processes); the outcomes in flight order."""
     if not 1 <= flights <= MAX_FLIGHTS:
-        raise ValueError(f"flights must be 1 to {MAX_FLIGHTS}, got {flights}")
+        raise InputError(f"expected 1 to {MAX_FLIGHTS}, got {flights}", field="flights")
     started = time.perf_counter()
     draws = draw_flights(nominal.monte_carlo, flights)
     where = executor or LocalProcesses(max(1, min(workers, flights)))

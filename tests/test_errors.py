@@ -15,6 +15,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from types import ModuleType
 
+import numpy as np
 import pytest
 import yaml
 
@@ -33,7 +34,7 @@ from mission_planner.world.scenario import load_scenario
 from mission_planner.world.zones import read_zones
 
 from handmade import paper_zigzag_m
-from helpers import ROOT, paper_data
+from helpers import MISSIONS, ROOT, paper_data
 from peers import free_udp_port
 
 KINDS = (InputError, LinkError, FlightError, ExecutionError)
@@ -84,13 +85,20 @@ def test_every_exception_class_is_of_exactly_one_kind() -> None:
     assert stray == []
 
 
-def _handles(tree: ast.Module, name: str) -> bool:
-    """Whether `tree` has an `except` naming `name` whose body raises something else."""
+def _raises_a_kind(tree: ast.Module, name: str, module: ModuleType) -> bool:
+    """Whether `tree` has an `except` naming `name` whose body raises an error of a kind."""
     for node in ast.walk(tree):
         if isinstance(node, ast.ExceptHandler) and node.type is not None:
             caught = node.type.elts if isinstance(node.type, ast.Tuple) else [node.type]
             if any(isinstance(c, ast.Name) and c.id == name for c in caught):
-                return any(isinstance(n, ast.Raise) and n.exc is not None for n in node.body)
+                raised = [
+                    getattr(module, n.exc.func.id, None)
+                    for n in node.body
+                    if isinstance(n, ast.Raise)
+                    and isinstance(n.exc, ast.Call)
+                    and isinstance(n.exc.func, ast.Name)
+                ]
+                return any(isinstance(r, type) and issubclass(r, KINDS) for r in raised)
     return False
 
 
@@ -107,7 +115,10 @@ def test_a_private_exception_never_leaves_its_module() -> None:
     for cls in private:
         home = ROOT / Path(*cls.__module__.split(".")).with_suffix(".py")
         assert [p for p, text in sources.items() if cls.__name__ in text] == [home]
-        assert _handles(ast.parse(sources[home]), cls.__name__), cls
+        module = sys.modules[cls.__module__]
+        assert _raises_a_kind(ast.parse(sources[home]), cls.__name__, module), cls
+    # Nor is the base raised itself: every error says which kind it is.
+    assert not [p for p, text in sources.items() if "raise UavplanError(" in text]
 
 
 def test_a_private_exception_reaches_the_user_as_its_kind(tmp_path: Path) -> None:
@@ -125,6 +136,48 @@ def test_the_cli_table_maps_each_kind_to_its_code() -> None:
     # The base is no kind: raising it would be our bug, as any other exception is.
     assert exit_code(UavplanError("x")) == exit_code(ValueError("x")) == 3
     assert not any(hasattr(cls, "exit_code") for cls in _exception_classes())
+
+
+def test_the_doors_refuse_a_bad_value_as_its_kind_naming_it() -> None:
+    from flightsim.fly import LocalProjection
+    from flightsim.montecarlo import run_monte_carlo
+    from mission_planner.geo import GeoFrame
+    from mission_planner.mission.formats.param_file import NotFinite, format_param_file
+    from mission_planner.path.fillet import fillet_path
+    from mission_planner.planning.cost import Problem
+    from mission_planner.planning.optimize.de import DifferentialEvolution
+    from mission_planner.study.experiments import Budget, run_one
+
+    scenario = load_scenario(MISSIONS / "paper.yaml")
+    problem = Problem.from_scenario(scenario)
+    mission = build_mission_from(scenario, paper_zigzag_m(scenario))
+    legs = [[0, 0, 100], [500, 0, 100], [500, 500, 100]]
+    home = GeoFrame(latitude_deg=46.5, longitude_deg=7.5)
+    rng = np.random.default_rng(1)
+    doors = [  # (the call, its kind, the field it names)
+        (lambda: fillet_path(legs, turn_radius_m=50, spacing_m=0), InputError, "spacing_m"),
+        (lambda: fillet_path(legs, turn_radius_m=-1), InputError, "turn_radius_m"),
+        (lambda: fillet_path([[0, 0, 0]], turn_radius_m=50), InputError, "waypoints_enu_m"),
+        (lambda: run_monte_carlo(mission, scenario, scenario.simulation, 0), InputError, "flights"),
+        (
+            lambda: DifferentialEvolution(problem, rng=rng, population=3),
+            InputError,
+            "population",
+        ),
+        (lambda: run_one(problem, "simplex", 1, Budget(generations=1)), InputError, "algorithm"),
+        (lambda: format_param_file({"A": float("nan")}), InputError, "A"),
+        # 1,000 km about home: the flight's cubic projection is metres off, not centimetres.
+        (lambda: LocalProjection(home, _xy(-1e6), _xy(1e6)), FlightError, None),
+    ]
+    for call, kind, field in doors:
+        with pytest.raises(kind) as refused:
+            call()
+        assert refused.value.field == field and refused.value.problem, refused.value
+    assert issubclass(NotFinite, InputError)
+
+
+def _xy(value: float) -> np.ndarray:
+    return np.array([value, value])
 
 
 def _one_error_line(err: str) -> str:

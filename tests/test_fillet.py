@@ -12,6 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mission_planner.errors import InputError
 from mission_planner.path.fillet import (
     corners,
     fillet_path,
@@ -59,7 +60,7 @@ def test_short_leg_shrinks_both_fillets_in_proportion() -> None:
     # A repeated waypoint leaves no room at either of its ends, and no heading to turn by.
     repeated = np.array([[0, 0, 0], [0, 100, 0], [0, 100, 0], [100, 200, 0]], dtype=float)
     assert corners(repeated, 50.0).tangent_m == pytest.approx([0, 0, 0, 0])
-    with pytest.raises(ValueError, match="segment 1"):
+    with pytest.raises(InputError, match="segment 1"):
         fillet_path(repeated, turn_radius_m=50.0)
 
 
@@ -121,7 +122,7 @@ def test_sections_pass_through_every_sample(case: tuple[float, np.ndarray], spac
     radius, p = case
     try:
         path = fillet_path(p, turn_radius_m=radius, spacing_m=spacing)
-    except ValueError as exc:
+    except InputError as exc:
         assert "folds back" in str(exc)
         return
     xyz, s = path.points_enu_m, path.distance_m
@@ -147,7 +148,7 @@ def test_reference_altitude_is_the_polyline_on_straights_and_linear_on_arcs(
     radius, p = case
     try:
         path = fillet_path(p, turn_radius_m=radius)  # no limits: the reference profile
-    except ValueError:
+    except InputError:
         return
     c = corners(p, radius)
     xyz, s = path.points_enu_m, path.distance_m

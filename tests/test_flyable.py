@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from mission_planner.cli import check as check_cli
 from mission_planner.cli import exit_code
-from mission_planner.errors import UavplanError
+from mission_planner.errors import InputError, UavplanError
 from mission_planner.path.fillet import LIMIT_REL_TOL
 from mission_planner.path.fillet import altitude_profile as _altitude_profile
 from mission_planner.path.flyable import (
@@ -224,7 +224,7 @@ def test_vertical_leg_fails_the_check_and_cannot_be_smoothed() -> None:
     polyline = np.array(with_points(w2=[1000, 0, 600]), dtype=float)
     report = check_path(polyline, SCENARIO)
     assert entry(report, "segment", 1, "climb_angle").value == pytest.approx(90)
-    with pytest.raises(ValueError, match="segment 1"):
+    with pytest.raises(InputError, match="segment 1"):
         smooth_path(polyline, SCENARIO)
 
 
@@ -467,7 +467,7 @@ def test_any_polyline_smooths_and_short_legs_are_reported(points: list[tuple]) -
     )
     try:
         smooth = smooth_path(polyline, SCENARIO)
-    except ValueError as exc:  # only a path that folds back onto itself, fillets squeezed
+    except InputError as exc:  # only a path that folds back onto itself, fillets squeezed
         assert "folds back" in str(exc) and not legs_ok
         return
     assert np.array_equal(smooth.points_enu_m[0], polyline[0])

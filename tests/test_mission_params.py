@@ -195,7 +195,7 @@ def test_mission_param_round_trips_and_refuses_other_names(tmp_path: Path, paper
     assert "AIRSPEED_MAX,42\n" in text
     again = needs_from_param_file(path, Firmware.ARDUPILOT)
     assert again == mission_needs(mission, paper)
-    with pytest.raises(ValueError, match="SERIAL0_BAUD is not a parameter"):
+    with pytest.raises(InputError, match="SERIAL0_BAUD is not a parameter"):
         needs_from_values({"SERIAL0_BAUD": 57.0}, Firmware.ARDUPILOT)
 
 

@@ -9,6 +9,7 @@ import argparse
 import json
 from typing import Any
 
+from mission_planner.errors import InputError
 from mission_planner.mission.plan_file import read_plan_json
 from mission_planner.path.ending import (
     check_ending,
@@ -62,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     ending = check_ending(waypoints, scenario)
     try:
         smooth = smooth_path(waypoints, scenario)
-    except ValueError as exc:  # a vertical leg: nothing to smooth, and nothing flyable
+    except InputError as exc:  # a vertical leg: nothing to smooth, and nothing flyable
         smoothed = None
         why = str(exc)
         failsafe = CheckReport(entries=())

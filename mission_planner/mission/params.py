@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+from mission_planner.errors import InputError, MissionFileError
 from mission_planner.fileio import write_text_atomic
 from mission_planner.mission.formats.param_file import format_param_file, read_param_file
 from mission_planner.mission.model import Firmware, MavCmd, MavFrame, Mission, MissionItem
@@ -419,7 +420,7 @@ def needs_from_values(values: Mapping[str, float], firmware: Firmware) -> tuple[
         kind = by_name.get(name)
         if kind is None:
             known = ", ".join(sorted(by_name))
-            raise ValueError(
+            raise InputError(
                 f"{name} is not a parameter a {firmware.value} mission states (expected "
                 f"some of {known})"
             )
@@ -431,13 +432,12 @@ def needs_from_param_file(
     path: str | os.PathLike[str], firmware: Firmware
 ) -> tuple[ParamNeed, ...]:
     """mission.param read back (a MissionFileError names a bad line or name)."""
-    from mission_planner.errors import MissionFileError
 
     values = read_param_file(path)
     try:
         return needs_from_values(values, firmware)
-    except ValueError as exc:
-        raise MissionFileError(str(exc), path=str(path)) from None
+    except InputError as exc:
+        raise MissionFileError(exc.problem, path=str(path)) from None
 
 
 def mission_params_text(mission: Mission, scenario: Scenario) -> str:

@@ -18,6 +18,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mission_planner.errors import InputError
+
 FloatArray = NDArray[np.float64]
 
 SAMPLE_SPACING_M = 10.0
@@ -36,12 +38,15 @@ AltitudeProfile = Literal["polyline", "raised", "lowered", "unresolved"]
 
 
 def as_polyline(waypoints_enu_m: ArrayLike) -> FloatArray:
-    """The waypoints as a finite (N, 3) float array, N >= 2; ValueError otherwise."""
+    """The waypoints as a finite (N, 3) float array, N >= 2; InputError otherwise."""
     p = np.asarray(waypoints_enu_m, dtype=float)
     if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 2:
-        raise ValueError(f"expected an (N, 3) waypoint array with N >= 2, got shape {p.shape}")
+        raise InputError(
+            f"expected an (N, 3) waypoint array with N >= 2, got shape {p.shape}",
+            field="waypoints_enu_m",
+        )
     if not np.isfinite(p).all():
-        raise ValueError("waypoints must be finite numbers")
+        raise InputError("waypoints must be finite numbers", field="waypoints_enu_m")
     return p
 
 
@@ -121,7 +126,7 @@ def corners(waypoints_enu_m: ArrayLike, turn_radius_m: float) -> Corners:
     """
     p = as_polyline(waypoints_enu_m)
     if not turn_radius_m > 0:
-        raise ValueError(f"the turn radius must be positive, got {turn_radius_m}")
+        raise InputError(f"expected a positive radius, got {turn_radius_m}", field="turn_radius_m")
     lg = legs(p)
     n = len(p)
     turn = np.clip(lg.turn_rad, -np.pi + _REVERSAL_MARGIN_RAD, np.pi - _REVERSAL_MARGIN_RAD)
@@ -257,21 +262,23 @@ def fillet_path(
     the altitude is fitted (`altitude_profile`); without them (give both or neither) it is
     the reference. A
     leg too short for its fillets shrinks them (`corners`); a leg without horizontal
-    extent raises ValueError.
+    extent raises InputError.
     """
     p = as_polyline(waypoints_enu_m)
     if not spacing_m > 0:
-        raise ValueError(f"spacing_m must be positive, got {spacing_m}")
+        raise InputError(f"expected a positive spacing, got {spacing_m}", field="spacing_m")
     c = corners(p, turn_radius_m)
     lg = c.legs
     short = np.flatnonzero(lg.length_h_m <= MIN_LEG_M)
     if short.size:
         k = int(short[0])
-        raise ValueError(f"segment {k} (waypoint {k} to {k + 1}) has no horizontal length")
+        raise InputError(f"segment {k} (waypoint {k} to {k + 1}) has no horizontal length")
     n = len(p)
     theta = np.abs(c.turn_rad)
     if (max_climb_deg is None) != (max_dive_deg is None):
-        raise ValueError("give both the climb and the dive limit, or neither")
+        raise InputError(
+            "give both the climb and the dive limit, or neither", field="max_climb_deg"
+        )
     limited = max_climb_deg is not None and max_dive_deg is not None
     climb = math.tan(math.radians(max_climb_deg)) if max_climb_deg is not None else math.inf
     dive = math.tan(math.radians(max_dive_deg)) if max_dive_deg is not None else math.inf
@@ -349,7 +356,7 @@ def fillet_path(
         add(arc, float(b[2]), z_end, intervals(arc_h, z_end - b[2]))
 
     if sum(len(piece) for piece in pieces) - len(pieces) + 1 < 2:
-        raise ValueError("the path folds back onto itself: nothing is left to fly")
+        raise InputError("the path folds back onto itself: nothing is left to fly")
     # Join the sections, each sharing its first sample with the previous one's last.
     points = [pieces[0]]
     along = [dist[0]]

@@ -224,7 +224,9 @@ def run_one(
 ) -> RunResult:
     """Run `algorithm` once on `problem` with `seed`, within `budget`."""
     if algorithm not in ALGORITHMS:
-        raise ValueError(f"unknown algorithm {algorithm!r}")
+        raise InputError(
+            f"expected one of {', '.join(ALGORITHMS)}, got {algorithm!r}", field="algorithm"
+        )
     started = time.perf_counter()
     rng = np.random.default_rng(seed)
     if algorithm in PLANNER_ALGORITHMS:

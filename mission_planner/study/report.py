@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from mission_planner.errors import MissionFileError
+from mission_planner.errors import InputError, MissionFileError
 from mission_planner.fileio import (
     input_directory,
     loads_json,
@@ -286,7 +286,7 @@ def _smoothed_path(plan: PlanDocument, scenario: Scenario, waypoints: Array) -> 
 
     try:
         return smooth_path(waypoints, scenario).points_enu_m
-    except (ValueError, ArithmeticError):
+    except (InputError, ArithmeticError):
         return None  # e.g. a leg too short for its fillets: the polyline is still shown
 
 

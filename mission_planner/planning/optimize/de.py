@@ -20,6 +20,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from mission_planner.errors import InputError
 from mission_planner.planning.cost import FEASIBLE_TOL, Evaluation
 
 Array = NDArray[np.float64]
@@ -152,7 +153,9 @@ class DifferentialEvolution(Iterator[GenerationInfo]):
         callback: Callable[[GenerationInfo], bool | None] | None = None,
     ) -> None:
         if population < 4:
-            raise ValueError("DE/rand/1 needs a population of at least 4")
+            raise InputError(
+                f"DE/rand/1 needs a population of at least 4, got {population}", field="population"
+            )
         self.problem = problem
         self.rng = rng
         self.size = population
