@@ -30,7 +30,7 @@ import numpy as np
 import pytest
 
 from mission_planner.atmosphere import tas_from_eas
-from mission_planner.errors import UserError
+from mission_planner.errors import UavplanError
 from mission_planner.mission.model import Mission
 from mission_planner.world.scenario_file import load_scenario
 
@@ -282,7 +282,7 @@ def _assert_fence_storage_limit(instance: int) -> None:
             try:
                 ArduPilotRules().check_fence_items(items)
                 ours = True
-            except UserError:
+            except UavplanError:
                 ours = False
             assert ours == fits, count
 

@@ -14,7 +14,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mission_planner.atmosphere import density_ratio, eas_from_tas, tas_from_eas
-from mission_planner.errors import MissionFileError
+from mission_planner.errors import InputError, MissionFileError
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats.param_file import (
     format_param_file,
@@ -193,7 +193,7 @@ def test_mission_param_round_trips_and_refuses_other_names(tmp_path: Path, paper
     assert "AIRSPEED_MAX,42\n" in text
     again = needs_from_param_file(path, Firmware.ARDUPILOT)
     assert again == mission_needs(mission, paper)
-    with pytest.raises(ValueError, match="SERIAL0_BAUD is not a parameter"):
+    with pytest.raises(InputError, match="SERIAL0_BAUD is not a parameter"):
         needs_from_values({"SERIAL0_BAUD": 57.0}, Firmware.ARDUPILOT)
 
 
@@ -222,7 +222,7 @@ def test_both_ground_stations_formats_are_read(tmp_path: Path) -> None:
     path = write_param_file({"A": 1.0, "B_2": 0.125}, tmp_path / "p.param", comments=["hi"])
     assert path.read_text() == "# hi\nA,1\nB_2,0.125\n"
     assert read_param_file(path) == {"A": 1.0, "B_2": 0.125}
-    with pytest.raises(ValueError, match="finite"):
+    with pytest.raises(InputError, match="A: inf is not a finite number"):
         format_param_file({"A": math.inf})
     (tmp_path / "bin.param").write_bytes(b"\xff\xfe")
     with pytest.raises(MissionFileError, match="not UTF-8"):

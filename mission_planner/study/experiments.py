@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mission_planner.errors import UserError
+from mission_planner.errors import InputError
 from mission_planner.planning.cost import FEASIBLE_TOL, Problem
 from mission_planner.planning.encoding import AxisEncoding
 from mission_planner.planning.optimize.de import deb_better_one
@@ -224,7 +224,9 @@ def run_one(
 ) -> RunResult:
     """Run `algorithm` once on `problem` with `seed`, within `budget`."""
     if algorithm not in ALGORITHMS:
-        raise ValueError(f"unknown algorithm {algorithm!r}")
+        raise InputError(
+            f"expected one of {', '.join(ALGORITHMS)}, got {algorithm!r}", field="algorithm"
+        )
     started = time.perf_counter()
     rng = np.random.default_rng(seed)
     if algorithm in PLANNER_ALGORITHMS:
@@ -537,7 +539,7 @@ def compare(
     summarise it."""
     unknown = [a for a in algorithms if a not in ALGORITHMS]
     if unknown:
-        raise UserError(
+        raise InputError(
             f"unknown algorithm(s) {', '.join(unknown)}; expected some of {', '.join(ALGORITHMS)}",
             field="--algorithms",
         )
