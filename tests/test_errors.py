@@ -30,7 +30,7 @@ from mission_planner.errors import (
 )
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import write_mission
-from mission_planner.world.scenario import load_scenario
+from mission_planner.world.scenario_file import load_scenario
 from mission_planner.world.zones import read_zones
 
 from handmade import paper_zigzag_m
