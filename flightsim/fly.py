@@ -167,17 +167,6 @@ class EndingFlown:
     widest_m: float | None  # the farthest from the centre since the ending began
     circle_completed: bool
 
-    def as_dict(self) -> dict[str, object]:
-        return {
-            "kind": self.kind,
-            "center_m": list(self.center_m) if self.center_m is not None else None,
-            "radius_checked_m": self.radius_checked_m,
-            "radius_commanded_m": self.radius_commanded_m,
-            "radius_flown_m": self.radius_flown_m,
-            "widest_m": self.widest_m,
-            "circle_completed": self.circle_completed,
-        }
-
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class FlightLog:

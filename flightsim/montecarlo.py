@@ -12,13 +12,22 @@ import time
 import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
-from typing import Any
 
 import numpy as np
 
 from flightsim.score import ValidationReport
 from flightsim.settings import SimulationSpec
 from flightsim.validate import validate
+from mission_planner.mission.documents import (
+    Distribution,
+    FlightAltitudeError,
+    FlightCrossTrack,
+    FlightRecord,
+    MonteCarloRecord,
+    Percentiles,
+    Rate,
+    Rates,
+)
 from mission_planner.mission.model import Mission
 from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.study.execution import Executor, LocalProcesses
@@ -139,32 +148,30 @@ class FlightOutcome:
             wall_time_s=report.wall_time_s,
         )
 
-    def as_dict(self) -> dict[str, Any]:
-        return {
+    def record(self) -> FlightRecord:
+        """validation.json's record of this flight (`monte_carlo.per_flight`)."""
+        return FlightRecord(
             **asdict(self.draw),
-            "passed": self.passed,
-            "failures": list(self.failures),
-            "error": self.error,
-            "cross_track_error_m": {
-                "mean": self.cross_track_mean_m,
-                "p95": self.cross_track_p95_m,
-                "max": self.cross_track_max_m,
-            },
-            "altitude_error_m": {
-                "mean": self.altitude_error_mean_m,
-                "max": self.altitude_error_max_m,
-            },
-            "seconds_inside_threats": self.seconds_inside_threats,
-            "max_penetration_m": self.max_penetration_m,
-            "min_agl_m": self.min_agl_m,
-            "crashed": self.crashed,
-            "entered_threat": self.entered_threat,
-            "entered_zone": self.entered_zone,
-            "breached_fence": self.breached_fence,
-            "completed": self.completed,
-            "sim_time_s": self.sim_time_s,
-            "wall_time_s": self.wall_time_s,
-        }
+            passed=self.passed,
+            failures=self.failures,
+            error=self.error,
+            cross_track_error_m=FlightCrossTrack(
+                mean=self.cross_track_mean_m, p95=self.cross_track_p95_m, max=self.cross_track_max_m
+            ),
+            altitude_error_m=FlightAltitudeError(
+                mean=self.altitude_error_mean_m, max=self.altitude_error_max_m
+            ),
+            seconds_inside_threats=self.seconds_inside_threats,
+            max_penetration_m=self.max_penetration_m,
+            min_agl_m=self.min_agl_m,
+            crashed=self.crashed,
+            entered_threat=self.entered_threat,
+            entered_zone=self.entered_zone,
+            breached_fence=self.breached_fence,
+            completed=self.completed,
+            sim_time_s=self.sim_time_s,
+            wall_time_s=self.wall_time_s,
+        )
 
 
 # -- flying ------------------------------------------------------------------------------
@@ -260,76 +267,70 @@ def clopper_pearson_upper(k: int, n: int, confidence: float) -> float:
     return 1.0 if k == n else float(beta.ppf(confidence, k + 1, n - k))
 
 
-def rate(k: int, n: int, confidence: float) -> dict[str, float | int]:
-    return {
-        "count": k,
-        "fraction": k / n,
-        "upper_bound": clopper_pearson_upper(k, n, confidence),
-    }
+def rate(k: int, n: int, confidence: float) -> Rate:
+    return Rate(count=k, fraction=k / n, upper_bound=clopper_pearson_upper(k, n, confidence))
 
 
-def percentiles(values: Sequence[float | None]) -> dict[str, float | None]:
+def percentiles(values: Sequence[float | None]) -> Percentiles:
     """p50, p95 and max of the values present (None for a flight that raised)."""
     v = np.array([x for x in values if x is not None], dtype=float)
     if v.size == 0:
-        return {"p50": None, "p95": None, "max": None}
-    return {
-        "p50": float(np.percentile(v, 50)),
-        "p95": float(np.percentile(v, 95)),
-        "max": float(v.max()),
-    }
+        return Percentiles(p50=None, p95=None, max=None)
+    return Percentiles(
+        p50=float(np.percentile(v, 50)), p95=float(np.percentile(v, 95)), max=float(v.max())
+    )
 
 
-def summary_dict(result: MonteCarloResult) -> dict[str, Any]:
+def monte_carlo_record(result: MonteCarloResult) -> MonteCarloRecord:
     """validation.json's `monte_carlo` block."""
     spec, out = result.spec, result.outcomes
     n, c = len(out), spec.confidence
-    return {
-        "flights": n,
-        "seed": spec.seed,
-        "confidence": c,
-        "ranges": spec.model_dump(exclude={"seed", "confidence"}),
-        "method": METHOD,
-        "passed": result.failed == 0,
-        "distribution": {
-            "cross_track_p95_m": percentiles([o.cross_track_p95_m for o in out]),
-            "cross_track_max_m": percentiles([o.cross_track_max_m for o in out]),
-            "altitude_error_mean_m": percentiles([o.altitude_error_mean_m for o in out]),
-            "altitude_error_max_m": percentiles([o.altitude_error_max_m for o in out]),
-        },
-        "rates": {
-            "entered_threat": rate(sum(o.entered_threat for o in out), n, c),
-            "entered_zone": rate(sum(o.entered_zone for o in out), n, c),
+    return MonteCarloRecord(
+        flights=n,
+        seed=spec.seed,
+        confidence=c,
+        ranges=spec,
+        method=METHOD,
+        passed=result.failed == 0,
+        distribution=Distribution(
+            cross_track_p95_m=percentiles([o.cross_track_p95_m for o in out]),
+            cross_track_max_m=percentiles([o.cross_track_max_m for o in out]),
+            altitude_error_mean_m=percentiles([o.altitude_error_mean_m for o in out]),
+            altitude_error_max_m=percentiles([o.altitude_error_max_m for o in out]),
+        ),
+        rates=Rates(
+            entered_threat=rate(sum(o.entered_threat for o in out), n, c),
+            entered_zone=rate(sum(o.entered_zone for o in out), n, c),
             # None: the mission has no geofence to breach (a .waypoints file).
-            "breached_fence": rate(sum(o.breached_fence for o in out), n, c)
+            breached_fence=rate(sum(o.breached_fence for o in out), n, c)
             if result.fenced
             else None,
-            "crashed": rate(sum(o.crashed for o in out), n, c),
-            "raised": rate(sum(o.error is not None for o in out), n, c),
-            "failed": rate(result.failed, n, c),
-        },
-        "per_flight": [o.as_dict() for o in out],
-        "workers": result.workers,
-        "wall_time_s": result.wall_time_s,
-    }
+            crashed=rate(sum(o.crashed for o in out), n, c),
+            raised=rate(sum(o.error is not None for o in out), n, c),
+            failed=rate(result.failed, n, c),
+        ),
+        per_flight=tuple(o.record() for o in out),
+        workers=result.workers,
+        wall_time_s=result.wall_time_s,
+    )
 
 
 def summary(result: MonteCarloResult) -> str:
     """One line for people: the failure rate and its bound, the spread of the errors."""
-    block = summary_dict(result)
-    failed = block["rates"]["failed"]
-    xte = block["distribution"]["cross_track_max_m"]
-    threat = block["rates"]["entered_threat"]
+    block = monte_carlo_record(result)
+    failed = block.rates.failed
+    xte = block.distribution.cross_track_max_m
+    threat = block.rates.entered_threat
     spread = (
-        f"cross-track max over flights p50 {xte['p50']:.1f} m, p95 {xte['p95']:.1f} m, "
-        f"max {xte['max']:.1f} m; "
-        if xte["max"] is not None
+        f"cross-track max over flights p50 {xte.p50:.1f} m, p95 {xte.p95:.1f} m, "
+        f"max {xte.max:.1f} m; "
+        if xte.max is not None
         else ""
     )
     return (
-        f"Monte-Carlo: {failed['count']} of {block['flights']} flights failed "
-        f"(upper {block['confidence']:.0%} bound {_pct(failed['upper_bound'])}); "
-        f"{threat['count']} entered a threat (bound {_pct(threat['upper_bound'])}); "
+        f"Monte-Carlo: {failed.count} of {block.flights} flights failed "
+        f"(upper {block.confidence:.0%} bound {_pct(failed.upper_bound)}); "
+        f"{threat.count} entered a threat (bound {_pct(threat.upper_bound)}); "
         f"{spread}{result.wall_time_s:.1f} s on {result.workers} worker(s)"
     )
 

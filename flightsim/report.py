@@ -16,7 +16,7 @@ from flightsim.autopilot import PHASES
 from flightsim.fly import FlightLog
 from flightsim.score import ValidationReport
 from mission_planner.errors import MissionFileError
-from mission_planner.fileio import file_set, json_text
+from mission_planner.fileio import file_set
 from mission_planner.path.flyable import smooth_path
 from mission_planner.world.scenario import Scenario
 
@@ -93,11 +93,13 @@ def write_validation(
     report: ValidationReport,
     *,
     field: str | None = None,
-    **extra: Any,
+    **added: Any,
 ) -> tuple[Path, Path]:
-    """DIR/validation.json (the report, plus `extra` keys) and DIR/flight.csv, as one set
-    (fileio.file_set: both new, or both as they were). `field`: the option naming DIR."""
+    """DIR/validation.json (the report's document, `ValidationReport.document`, with the
+    keys `added`) and DIR/flight.csv, as one set (fileio.file_set: both new, or both as
+    they were). `field`: the option naming DIR."""
+    document = report.document(**added)  # built before anything is staged: a bug is no file
     with file_set(out_dir, VALIDATION_FILES, field=field) as files:
         csv_path = files.stage("flight.csv", flight_csv(log, report))
-        json_path = files.stage("validation.json", json_text({**report.as_dict(), **extra}))
+        json_path = files.stage("validation.json", document.to_text())
     return json_path, csv_path

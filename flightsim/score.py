@@ -15,7 +15,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -24,10 +24,25 @@ from scipy.spatial import cKDTree
 
 from flightsim.autopilot import PHASES
 from flightsim.fly import Crash, EndingFlown, FlightLog
+from mission_planner.mission.documents import (
+    VALIDATION_FORMAT_VERSION,
+    AltitudeErrorRecord,
+    CrashRecord,
+    CrossTrackRecord,
+    ErrorStatsRecord,
+    FlownEndingRecord,
+    PhaseRecord,
+    ThreatExposureRecord,
+    ValidationDocument,
+    WaypointRecord,
+    ZoneExposureRecord,
+    ZoneRecord,
+)
 from mission_planner.path.flyable import threats_m
 from mission_planner.path.geometry import point_segment_distance
 from mission_planner.planning.cost import threat_term
 from mission_planner.world.scenario import Scenario
+from mission_planner.world.sections import SimulationSpec
 from mission_planner.world.terrain import Terrain
 from mission_planner.world.zones import LocalZone, in_band, scenario_zones
 
@@ -57,8 +72,8 @@ class ErrorStats:
             samples=int(values.size),
         )
 
-    def as_dict(self) -> dict[str, float | int]:
-        return {"mean": self.mean, "p95": self.p95, "max": self.max, "samples": self.samples}
+    def record(self) -> ErrorStatsRecord:
+        return ErrorStatsRecord(mean=self.mean, p95=self.p95, max=self.max, samples=self.samples)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -89,25 +104,27 @@ class PhaseReport:
     max_zone_penetration_m: float = 0.0
     zones_entered: tuple[int, ...] = ()  # indices into the scenario's zones (no-fly, inclusion)
 
-    def as_dict(self) -> dict[str, Any]:
-        return {
-            "name": self.name,
-            "start_s": self.start_s,
-            "end_s": self.end_s,
-            "cross_track_error_m": None if self.cross_track is None else self.cross_track.as_dict(),
-            "altitude_error_m": None
-            if self.altitude_error_mean_m is None
-            else {"mean": self.altitude_error_mean_m, "max": self.altitude_error_max_m},
-            "min_agl_m": self.min_agl_m,
-            "seconds_inside_threats": self.seconds_inside_threats,
-            "max_penetration_m": self.max_penetration_m,
-            "fence_breaches": self.fence_breaches,
-            "threats_entered": list(self.threats_entered),
-            "seconds_inside_zones": self.seconds_inside_zones,
-            "max_zone_penetration_m": self.max_zone_penetration_m,
-            "zones_entered": list(self.zones_entered),
-            "reference": self.reference,
-        }
+    def record(self) -> PhaseRecord:
+        return PhaseRecord(
+            name=self.name,
+            start_s=self.start_s,
+            end_s=self.end_s,
+            cross_track_error_m=None if self.cross_track is None else self.cross_track.record(),
+            altitude_error_m=None
+            if self.altitude_error_mean_m is None or self.altitude_error_max_m is None
+            else AltitudeErrorRecord(
+                mean=self.altitude_error_mean_m, max=self.altitude_error_max_m
+            ),
+            min_agl_m=self.min_agl_m,
+            seconds_inside_threats=self.seconds_inside_threats,
+            max_penetration_m=self.max_penetration_m,
+            fence_breaches=self.fence_breaches,
+            threats_entered=self.threats_entered,
+            seconds_inside_zones=self.seconds_inside_zones,
+            max_zone_penetration_m=self.max_zone_penetration_m,
+            zones_entered=self.zones_entered,
+            reference=self.reference,
+        )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -125,14 +142,8 @@ class ZoneExposure:
     def label(self) -> str:
         return f"{self.index} ({self.name})" if self.name else str(self.index)
 
-    def as_dict(self) -> dict[str, Any]:
-        return {
-            "index": self.index,
-            "name": self.name,
-            "kind": self.kind,
-            "seconds": self.seconds,
-            "max_penetration_m": self.max_penetration_m,
-        }
+    def record(self) -> ZoneRecord:
+        return ZoneRecord(**asdict(self))
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -224,61 +235,55 @@ class ValidationReport:
     def passed(self) -> bool:
         return not self.failures
 
-    def as_dict(self) -> dict[str, Any]:
-        return {
-            "passed": self.passed,
-            "failures": self.failures,
-            "cross_track_error_m": {
-                **self.cross_track.as_dict(),
-                "straight": self.cross_track_straight.as_dict(),
-                "turns": self.cross_track_turns.as_dict(),
-            },
-            "altitude_error_m": {
-                "mean": self.altitude_error_mean_m,
-                "max": self.altitude_error_max_m,
-            },
-            "threat_exposure": {
-                "planned_cost": self.planned_threat_cost,
-                "flown_cost": self.flown_threat_cost,
-                "seconds_inside": self.seconds_inside_threats,
-                "max_penetration_m": self.max_penetration_m,
-                "min_clearance_m": self.min_threat_clearance_m,
-            },
-            "zone_exposure": {
-                "seconds_inside": self.seconds_inside_zones,
-                "max_penetration_m": self.max_zone_penetration_m,
-                "zones_entered": list(self.zones_entered),
-                "zones": [z.as_dict() for z in self.zone_exposure],
-            },
-            "min_agl_m": self.min_agl_m,
-            "required_min_agl_m": self.required_min_agl_m,
-            "fence_breaches": self.fence_breaches,
-            "guidance": self.guidance,
-            "takeoff_heading_deg": self.takeoff_heading_deg,
-            "phases": [phase.as_dict() for phase in self.phases],
-            "ending": None if self.ending is None else self.ending.as_dict(),
-            "waypoints_reached": self.waypoints_reached,
-            "waypoints_total": len(self.waypoints),
-            "waypoints": [
-                {"index": w.index, "seq": w.seq, "reached": w.reached, "time_s": w.time_s}
+    def document(self, **added: Any) -> ValidationDocument:
+        """validation.json's document of this report; `added`: what the command that flew
+        it adds (mission_file, scenario_file, reference, monte_carlo, ...)."""
+        return ValidationDocument(
+            format_version=VALIDATION_FORMAT_VERSION,
+            passed=self.passed,
+            failures=tuple(self.failures),
+            cross_track_error_m=CrossTrackRecord(
+                **self.cross_track.record().model_dump(),
+                straight=self.cross_track_straight.record(),
+                turns=self.cross_track_turns.record(),
+            ),
+            altitude_error_m=AltitudeErrorRecord(
+                mean=self.altitude_error_mean_m, max=self.altitude_error_max_m
+            ),
+            threat_exposure=ThreatExposureRecord(
+                planned_cost=self.planned_threat_cost,
+                flown_cost=self.flown_threat_cost,
+                seconds_inside=self.seconds_inside_threats,
+                max_penetration_m=self.max_penetration_m,
+                min_clearance_m=self.min_threat_clearance_m,
+            ),
+            zone_exposure=ZoneExposureRecord(
+                seconds_inside=self.seconds_inside_zones,
+                max_penetration_m=self.max_zone_penetration_m,
+                zones_entered=self.zones_entered,
+                zones=tuple(z.record() for z in self.zone_exposure),
+            ),
+            min_agl_m=self.min_agl_m,
+            required_min_agl_m=self.required_min_agl_m,
+            fence_breaches=self.fence_breaches,
+            guidance=self.guidance,
+            takeoff_heading_deg=self.takeoff_heading_deg,
+            phases=tuple(phase.record() for phase in self.phases),
+            ending=None if self.ending is None else FlownEndingRecord(**asdict(self.ending)),
+            waypoints_reached=self.waypoints_reached,
+            waypoints_total=len(self.waypoints),
+            waypoints=tuple(
+                WaypointRecord(index=w.index, seq=w.seq, reached=w.reached, time_s=w.time_s)
                 for w in self.waypoints
-            ],
-            "completed": self.completed,
-            "crash": None
-            if self.crash is None
-            else {
-                "time_s": self.crash.time_s,
-                "position_m": list(self.crash.position_m),
-                "latitude_deg": self.crash.latitude_deg,
-                "longitude_deg": self.crash.longitude_deg,
-                "terrain_m": self.crash.terrain_m,
-                "what": self.crash.what,
-            },
-            "sim_time_s": self.sim_time_s,
-            "wall_time_s": self.wall_time_s,
-            "realtime_factor": self.sim_time_s / max(self.wall_time_s, 1e-9),
-            "simulation": self.settings,
-        }
+            ),
+            completed=self.completed,
+            crash=None if self.crash is None else CrashRecord(**asdict(self.crash)),
+            sim_time_s=self.sim_time_s,
+            wall_time_s=self.wall_time_s,
+            realtime_factor=self.sim_time_s / max(self.wall_time_s, 1e-9),
+            simulation=SimulationSpec.model_validate(self.settings),
+            **added,
+        )
 
 
 def resample(points_m: Array, step_m: float) -> Array:
@@ -456,8 +461,7 @@ def score(
     `planned_waypoints_m` (default: the mission's route) gives the planned threat cost;
     `climb_out_m` (the planned take-off and transit, from home) is the reference of those
     phases; `fences` the geofences the vehicle enforces (polygons and circles, exclusion
-    and inclusion). The scenario's zones are
-    measured on every sample (`zone_depths`).
+    and inclusion). The scenario's zones are measured on every sample (`zone_depths`).
     The headline tracking errors are the legs' (the whole flight for a log with no phases).
     """
     ref = resample(np.asarray(reference_path_m, dtype=float), REFERENCE_STEP_M)
@@ -478,33 +482,17 @@ def score(
     zone_depth = zone_depths(pos, zones)
     hard = np.array([z.spec.kind != "threat" for z in zones], dtype=bool)
     in_zone = zone_depth > 0
-    terrain = Terrain.of(scenario)
-    agl = pos[:, 2] - terrain(pos[:, 0], pos[:, 1])
+    agl = pos[:, 2] - Terrain.of(scenario)(pos[:, 0], pos[:, 1])
 
-    # The flown legs: the track cut where each waypoint was reached.
-    cuts = [0, *(int(np.searchsorted(log.time_s, e.time_s)) for e in log.events if e.index > 0)]
-    flown = [pos[a : b + 1] for a, b in itertools.pairwise(cuts) if b > a]
-    if cuts[-1] < len(pos) - 1:
-        flown.append(pos[cuts[-1] :])
     planned = log.route.points_m if planned_waypoints_m is None else planned_waypoints_m
     planned_segments = [planned[i : i + 2] for i in range(len(planned) - 1)]
-
-    reached = {e.index: e.time_s for e in log.events}
-    waypoints = tuple(
-        WaypointResult(index=i, seq=seq, reached=i in reached, time_s=reached.get(i))
-        for i, seqs in enumerate(log.route.seqs)
-        for seq in seqs
-    )
     inside = depth > 0
     hard_index = np.flatnonzero(hard)
     phases, per_sample_xte = _phase_reports(
         log, phase, pos, xte, alt_err, agl, dt, inside, deepest, entries, climb_out_m,
         zone_depth[:, hard], hard_index,
     )  # fmt: skip
-    # Low on the runway and in the climb from it is the take-off, not a height failure.
-    airborne = phase != PHASES.index("takeoff")
-    if log.ending is not None and log.ending.kind == "land":
-        airborne &= phase != PHASES.index("ending")
+    airborne = _airborne(log, phase)
     head = legs if legs.any() else np.ones(len(pos), dtype=bool)
     head_alt = alt_err[head]
     return ValidationReport(
@@ -514,13 +502,13 @@ def score(
         altitude_error_mean_m=float(head_alt.mean()) if head_alt.size else 0.0,
         altitude_error_max_m=float(head_alt.max()) if head_alt.size else 0.0,
         planned_threat_cost=threat_cost(planned_segments, scenario),
-        flown_threat_cost=threat_cost(flown, scenario),
+        flown_threat_cost=threat_cost(_flown_legs(log), scenario),
         seconds_inside_threats=float(dt[inside_any].sum()),
         max_penetration_m=max(float(deepest.max()) if len(pos) else 0.0, 0.0),
         min_threat_clearance_m=-float(deepest.max()) if depth.size else None,
         min_agl_m=float(agl[airborne].min()) if airborne.any() else float(agl.min()),
         required_min_agl_m=scenario.vehicle.min_agl_m,
-        waypoints=waypoints,
+        waypoints=_waypoint_results(log),
         completed=log.completed and log.crash is None,
         crash=log.crash,
         sim_time_s=log.sim_time_s,
@@ -536,16 +524,53 @@ def score(
         seconds_inside_zones=float(dt[in_zone[:, hard].any(axis=1)].sum()),
         max_zone_penetration_m=_deepest(zone_depth[:, hard]),
         zones_entered=tuple(int(hard_index[k]) for k in _entered(in_zone[:, hard])),
-        zone_exposure=tuple(
-            ZoneExposure(
-                index=k,
-                name=zones[k].spec.name,
-                kind=zones[k].spec.kind,
-                seconds=float(dt[in_zone[:, k]].sum()),
-                max_penetration_m=float(zone_depth[:, k].max()),
-            )
-            for k in _entered(in_zone)
-        ),
+        zone_exposure=_zone_exposure(zones, zone_depth, dt),
+    )
+
+
+def _flown_legs(log: FlightLog) -> list[Array]:
+    """The flown track cut where each waypoint was reached."""
+    pos = log.position_m
+    cuts = [0, *(int(np.searchsorted(log.time_s, e.time_s)) for e in log.events if e.index > 0)]
+    flown = [pos[a : b + 1] for a, b in itertools.pairwise(cuts) if b > a]
+    if cuts[-1] < len(pos) - 1:
+        flown.append(pos[cuts[-1] :])
+    return flown
+
+
+def _waypoint_results(log: FlightLog) -> tuple[WaypointResult, ...]:
+    """Each mission item of the route's waypoints, and when it was reached."""
+    reached = {e.index: e.time_s for e in log.events}
+    return tuple(
+        WaypointResult(index=i, seq=seq, reached=i in reached, time_s=reached.get(i))
+        for i, seqs in enumerate(log.route.seqs)
+        for seq in seqs
+    )
+
+
+def _airborne(log: FlightLog, phase: NDArray[np.int8]) -> NDArray[np.bool_]:
+    """The samples whose height above terrain counts: low on the runway and in the climb
+    from it is the take-off (and the landing the landing), not a height failure."""
+    airborne: NDArray[np.bool_] = phase != PHASES.index("takeoff")
+    if log.ending is not None and log.ending.kind == "land":
+        airborne &= phase != PHASES.index("ending")
+    return airborne
+
+
+def _zone_exposure(
+    zones: Sequence[LocalZone], zone_depth: Array, dt: Array
+) -> tuple[ZoneExposure, ...]:
+    """Every zone the flight breached (threat zones too), how long and how deep."""
+    in_zone = zone_depth > 0
+    return tuple(
+        ZoneExposure(
+            index=k,
+            name=zones[k].spec.name,
+            kind=zones[k].spec.kind,
+            seconds=float(dt[in_zone[:, k]].sum()),
+            max_penetration_m=float(zone_depth[:, k].max()),
+        )
+        for k in _entered(in_zone)
     )
 
 

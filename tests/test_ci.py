@@ -25,6 +25,7 @@ from mission_planner.study import ci
 from mission_planner.world.scenario import parse_scenario
 
 from helpers import DATA, MISSIONS, ROOT, paper_data, run_cli
+from sample_documents import STATS, validation_json
 
 SCHEMA = xmlschema.XMLSchema(DATA / "junit.xsd")
 PAPER = MISSIONS / "paper.yaml"
@@ -148,13 +149,9 @@ def test_a_scenario_the_baseline_passed_that_fails_now_and_one_it_lacks() -> Non
 
 
 def test_a_validation_json_is_a_baseline_for_every_row() -> None:
-    doc = {
-        "passed": True,
-        "failures": [],
-        "cross_track_error_m": {"p95": 4.0, "max": 15.0},
-        "min_agl_m": 500.0,
-        "threat_exposure": {"seconds_inside": 0.0},
-    }
+    doc = validation_json(
+        cross_track_error_m={**STATS, "p95": 4.0, "max": 15.0, "straight": STATS, "turns": STATS}
+    )
     baseline = ci.parse_baseline(doc, source="validation.json")
     regressions = ci.compare_with_baseline([scenario_row(cross_track_p95_m=9.0)], baseline)
     assert [c.name for c in regressions["paper"] if c.failure] == ["baseline legs cross-track p95"]
@@ -179,7 +176,9 @@ def test_a_validation_json_is_a_baseline_for_every_row() -> None:
         ({"scenarios": "all"}, "scenarios"),
         ([1, 2], "document"),
         ({"scenarios": [{"name": "a", "ok": True}, {"name": "a", "ok": False}]}, "scenarios"),
-        ({"cross_track_error_m": {"p95": 1.0}}, None),  # a validation.json without its keys
+        # A validation.json without its version, or without its keys.
+        ({"cross_track_error_m": {"p95": 1.0}}, "format_version"),
+        ({"format_version": 1, "cross_track_error_m": {"p95": 1.0}}, "passed"),
     ],
 )
 def test_a_bad_baseline_is_refused_naming_the_field(document: Any, field: str | None) -> None:

@@ -23,7 +23,8 @@ from mission_planner.planning.planner import plan
 from mission_planner.study.report import read_flight_csv, write_report
 from mission_planner.world.scenario import load_scenario
 
-from helpers import MISSIONS
+from helpers import MISSIONS, run_cli
+from sample_documents import STATS, validation_json
 
 FLIGHT_HEADER = (
     "time_s,latitude_deg,longitude_deg,altitude_m,x_m,y_m,z_m,roll_deg,pitch_deg,yaw_deg,"
@@ -52,18 +53,13 @@ def _flight(out: Path, waypoints: list[list[float]]) -> None:
     for i, (x, y, z) in enumerate(dense):
         rows.append(f"{i:.3f},47.4,8.5,{z:.2f},{x:.2f},{y:.2f},{z:.2f},0,0,0,45,0.6,1.5")
     (out / "flight.csv").write_text("\n".join(rows) + "\n")
-    validation = {
-        "passed": False,
-        "failures": ["did not complete: 9 of 11 waypoints reached"],
-        "cross_track_error_m": {"mean": 3.1, "p95": 8.2, "max": 14.9, "samples": 120},
-        "altitude_error_m": {"mean": 4.0, "max": 11.0},
-        "min_agl_m": 180.5,
-        "waypoints_reached": 9,
-        "waypoints_total": 11,
-        "completed": False,
-        "waypoints": [{"index": 0, "seq": 1, "reached": True, "time_s": 3.0}],
-        "simulation": {"aircraft": "c172p"},
-    }
+    validation = validation_json(
+        passed=False,
+        failures=["did not complete: 9 of 11 waypoints reached"],
+        waypoints_reached=9,
+        waypoints_total=11,
+        completed=False,
+    )
     (out / "validation.json").write_text(json.dumps(validation))
 
 
@@ -118,7 +114,7 @@ def test_bad_inputs_name_the_file(tmp_path, plan_doc):
     with pytest.raises(MissionFileError, match=r"plan\.json"):
         write_report(tmp_path)
     out = _run_dir(tmp_path, plan_doc)
-    (out / "validation.json").write_text("{}")
+    (out / "validation.json").write_text(json.dumps(validation_json()))
     (out / "flight.csv").write_text("time_s,x_m\n0,1\n")
     with pytest.raises(MissionFileError, match=r"flight.csv.*lacks column\(s\) y_m, z_m"):
         write_report(out)
@@ -135,6 +131,36 @@ def test_report_command(tmp_path, plan_doc, capsys):
     args = parser.parse_args(["report", str(out)])
     assert args.func(args) == 0
     assert f"wrote {out / 'report.html'}" in capsys.readouterr().out
+
+
+# -- validation.json through its model ---------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("change", "field", "words"),
+    [
+        ({"format_version": 2}, "format_version", "format_version 2 is not one this uavplan reads"),
+        ({"format_version": ...}, "format_version", "required key is missing"),
+        ({"min_agl_m": "high"}, "min_agl_m", "expected a number"),
+        ({"phases": [{"name": "legs"}]}, "phases[0].start_s", "required key is missing"),
+        ({"waypoints_total": True}, "waypoints_total", "true"),
+        ({"cross_track_error_m": {**STATS}}, "cross_track_error_m.straight", "missing"),
+        ({"passed_": True}, "passed_", "unknown key"),
+    ],
+)
+def test_report_refuses_a_validation_json_of_another_version_or_a_wrong_field(
+    tmp_path, plan_doc, change, field, words
+):
+    out = _run_dir(tmp_path, plan_doc)
+    _flight(out, plan_doc.waypoints.tolist())
+    document = {k: v for k, v in {**validation_json(), **change}.items() if v is not ...}
+    (out / "validation.json").write_text(json.dumps(document))
+    proc = run_cli("report", str(out))
+    assert proc.returncode == 2, proc.stderr
+    line = proc.stderr.strip()
+    assert f"error: {out / 'validation.json'}: {field}: " in line, line
+    assert words in line and "\n" not in line
+    assert not (out / "report.html").exists()
 
 
 # -- rendering in a real browser -------------------------------------------------------

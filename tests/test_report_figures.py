@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from mission_planner.cli import main
+from mission_planner.errors import MissionFileError
 from mission_planner.mission.plan_file import PlanDocument, read_plan_json
 from mission_planner.path.flyable import QUANTITIES
 from mission_planner.planning.planner import plan as plan_path
@@ -349,7 +350,7 @@ def test_cross_track_over_time_with_the_phases_of_validation_json(paper_run, tmp
 def test_cross_track_phases_from_the_csv_column_alone(paper_run, tmp_path):
     run = with_phases(paper_run, tmp_path / "run")
     v = json.loads((run / "validation.json").read_text())
-    del v["phases"]
+    v["phases"] = []  # a flight that records none (the fillet follower's)
     (run / "validation.json").write_text(json.dumps(v))
     page = write_report(run).read_text()
     _, layout = figure(page, "cross-track")
@@ -457,11 +458,10 @@ def test_phase_table_from_validation_json(paper_run, tmp_path):
 
 
 @pytest.mark.slow
-def test_a_run_from_before_the_phases_renders_without_them(paper_run, tmp_path):
+def test_a_run_without_phases_renders_without_them(paper_run, tmp_path):
     run = _copy(paper_run, tmp_path / "run")
     v = json.loads((run / "validation.json").read_text())
-    v.pop("phases", None)
-    v.pop("ending", None)
+    v["phases"], v["ending"] = [], None  # the fillet follower records neither
     (run / "validation.json").write_text(json.dumps(v))
     header, rows = _read_csv(run / "flight.csv")
     if "phase" in header:
@@ -485,10 +485,11 @@ def test_a_run_from_before_the_phases_renders_without_them(paper_run, tmp_path):
     page = write_report(run).read_text()
     assert "cross-track" not in figure_names(page) and "altitude-profile" in figure_names(page)
 
-    # phases not in the expected form: said so, not a traceback.
+    # phases not in the expected form: refused naming the field, not a traceback.
     v["phases"] = [{"name": "legs", "start_s": "soon"}]
     (run / "validation.json").write_text(json.dumps(v))
-    assert "&#x27;phases&#x27; is not a list of" in write_report(run).read_text()
+    with pytest.raises(MissionFileError, match=r"validation\.json: phases\[0\]\.start_s: "):
+        write_report(run)
 
 
 @pytest.mark.slow

@@ -28,6 +28,7 @@ def test_run_calm_air_meets_the_bounds(path: Path, tmp_path: Path) -> None:
     plan = json.loads((tmp_path / "plan.json").read_text())
     assert plan["feasible"] and plan["checks_passed"]
     v = json.loads((tmp_path / "validation.json").read_text())
+    assert v["format_version"] == 1  # validation.json through its model
     assert v["completed"] and v["waypoints_reached"] == v["waypoints_total"]
     xte = v["cross_track_error_m"]
     # The legs as ArduPlane flies them (turn efficiency 0.75: dense.yaml's many turns give

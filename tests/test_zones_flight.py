@@ -5,6 +5,7 @@ ArduPlane flies."""
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Any
 
@@ -311,7 +312,7 @@ def test_a_flight_through_a_no_fly_polygon_fails_with_its_seconds_inside(field) 
     assert not report.passed
     failure = next(f for f in report.failures if f.startswith("entered zone"))
     assert "0 (range), no-fly" in failure and "in the legs" in failure
-    record = report.as_dict()
+    record = json.loads(report.document().to_text())
     assert record["zone_exposure"]["zones_entered"] == [0]
     assert record["zone_exposure"]["zones"][0]["name"] == "range"
     phases = {p["name"]: p for p in record["phases"]}

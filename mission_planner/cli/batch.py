@@ -40,6 +40,7 @@ from mission_planner.world.sections import SimulationSpec
 
 if TYPE_CHECKING:
     from flightsim.validate import Validation
+    from mission_planner.mission.documents import MonteCarloRecord
 
 
 def register(sub: Any) -> None:
@@ -84,7 +85,7 @@ class Planned:
     document: PlanDocument
     summary: str
     validation: Validation | None = None
-    monte_carlo: dict[str, Any] | None = None  # validation.json's monte_carlo block
+    monte_carlo: MonteCarloRecord | None = None  # validation.json's monte_carlo block
 
 
 def _setup() -> None:
@@ -114,13 +115,13 @@ def _plan_one(
         mission = qgc_plan.parse_plan(text, source=f"{name}/mission.plan").mission
         validation = validate(mission, document.scenario_spec, simulation, plan=document)
         if flights is not None:
-            from flightsim.montecarlo import run_monte_carlo, summary_dict
+            from flightsim.montecarlo import monte_carlo_record, run_monte_carlo
 
             # In this worker's process: the scenarios are what run in parallel.
             varied = run_monte_carlo(
                 mission, document.scenario_spec, simulation, flights, plan=document, workers=1
             )
-            monte_carlo = summary_dict(varied)
+            monte_carlo = monte_carlo_record(varied)
     return Planned(
         name=name,
         document=document,
@@ -173,10 +174,7 @@ def row(
         report = v.report if v is not None else None
         block = None
         if report is not None:
-            flown = report.as_dict()
-            if planned.monte_carlo is not None:
-                flown["monte_carlo"] = planned.monte_carlo
-            block = ci.flight_block(flown)
+            block = ci.flight_block(report.document(monte_carlo=planned.monte_carlo))
         out["validation"] = block
         ok = (
             ok
@@ -348,7 +346,6 @@ def _write(out: Path, planned: Planned, scenario: Scenario) -> list[Path]:
     if v is not None:
         from flightsim.report import write_validation
 
-        extra = {} if planned.monte_carlo is None else {"monte_carlo": planned.monte_carlo}
         written += write_validation(
             folder,
             v.log,
@@ -357,7 +354,7 @@ def _write(out: Path, planned: Planned, scenario: Scenario) -> list[Path]:
             mission_file=str(folder / "mission.plan"),
             scenario_file=scenario.source,
             reference=v.reference_source,
-            **extra,
+            monte_carlo=planned.monte_carlo,
         )
     return written
 
@@ -420,5 +417,5 @@ def run(args: argparse.Namespace) -> int:
         print(text, end="")
         print(f"{len(tasks)} scenarios in {document['wall_time_s']:.1f} s on {where}")
         print(f"wrote {json_path} and {md_path}")
-    gated = finish(options, rows, document, quiet=args.quiet)
+    gated = finish(options, rows, json_text(document), quiet=args.quiet)
     return 0 if passed and gated else 1

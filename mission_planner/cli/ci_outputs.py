@@ -17,7 +17,6 @@ from mission_planner.fileio import (
     loads_json,
     output_file,
     read_text_limited,
-    write_json_atomic,
     write_text_atomic,
 )
 from mission_planner.limits import MAX_BASELINE_BYTES, MAX_SCENARIO_BYTES
@@ -144,12 +143,13 @@ def _relative(path: str) -> str:
 def finish(
     options: CiOptions,
     rows: Sequence[Mapping[str, Any]],
-    document: Mapping[str, Any],
+    baseline_text: str,
     *,
     quiet: bool = False,
 ) -> bool:
     """Compare with the baseline, write the JUnit XML and the summary, print the GitHub
-    annotations (under GitHub Actions), update the baseline; whether every case passed."""
+    annotations (under GitHub Actions), update the baseline (`baseline_text`: this run's
+    batch.json or validation.json); whether every case passed."""
     regressions = (
         ci.compare_with_baseline(rows, options.baseline) if options.baseline is not None else None
     )
@@ -160,7 +160,7 @@ def finish(
     if options.summary is not None:
         written.append(write_text_atomic(options.summary, ci.summary_markdown(suites)))
     if options.update_baseline and options.baseline_path is not None:
-        written.append(write_json_atomic(options.baseline_path, dict(document)))
+        written.append(write_text_atomic(options.baseline_path, baseline_text))
     if os.environ.get("GITHUB_ACTIONS") == "true":
         files = [s.scenario_file for s in suites]
         lines = {_relative(k): v for k, v in _lines(files).items()}

@@ -178,22 +178,24 @@ def validate_and_write(
         if exc.path:
             raise
         raise MissionFileError(exc.problem, path=str(mission_path), field=exc.field) from None
-    extra: dict[str, Any] = {}
-    varied = None
+    varied = monte_carlo_block = None
     if monte_carlo is not None:
-        from flightsim.montecarlo import summary_dict
+        from flightsim.montecarlo import monte_carlo_record
 
         varied = _fly_monte_carlo(mission, scenario, spec, plan, monte_carlo)
-        extra["monte_carlo"] = summary_dict(varied)
+        monte_carlo_block = monte_carlo_record(varied)
+    added = {
+        "mission_file": str(mission_path),
+        "scenario_file": scenario.source,
+        "monte_carlo": monte_carlo_block,
+    }
     json_path, csv_path = write_validation(
         out,
         result.log,
         result.report,
         field="--out",
-        mission_file=str(mission_path),
-        scenario_file=scenario.source,
         reference=result.reference_source,
-        **extra,
+        **added,
     )
     print(summary(result))
     print(f"wrote {json_path} and {csv_path}")
@@ -205,7 +207,8 @@ def validate_and_write(
     if ci_outputs is not None:
         from mission_planner.study import ci
 
-        document = {**result.report.as_dict(), **extra}
+        # The baseline --update-baseline writes: validation.json without its `reference`.
+        document = result.report.document(**added)
         # Named as batch names the scenario (its file's stem), so a batch.json baseline
         # holds this mission's row.
         name = Path(scenario.source).stem or scenario.name or "scenario"
@@ -215,9 +218,7 @@ def validate_and_write(
         )
         if rate is not None:  # the bound decides, not each flight
             passed = bool(row["ok"])
-        document = {**document, "mission_file": str(mission_path),
-                    "scenario_file": scenario.source}  # fmt: skip
-        passed = finish(ci_outputs, [row], document) and passed
+        passed = finish(ci_outputs, [row], document.to_text()) and passed
     return 0 if passed else 1
 
 

@@ -28,6 +28,7 @@ from mission_planner.limits import (
     MIN_ALTITUDE_M,
     StrictModel,
 )
+from mission_planner.mission.documents import check_version, document_error
 from mission_planner.path.ending import Ending
 from mission_planner.path.flyable import AltitudeProfile, CheckReport, SmoothPath
 from mission_planner.path.takeoff import ClimbOut
@@ -279,28 +280,17 @@ def write_plan_json(plan: PlanDocument, out_dir: str | os.PathLike[str]) -> Path
 
 def parse_plan_json(data: Any, *, source: str = "<plan>") -> PlanDocument:
     """Validate parsed plan.json data; a MissionFileError names the first bad key."""
-    if not isinstance(data, dict):
-        raise MissionFileError("expected a JSON object written by 'uavplan plan'", path=source)
-    version = data.get("format_version", FORMAT_VERSION)
-    if version != FORMAT_VERSION:
-        raise MissionFileError(
-            f"format_version {version!r} is not one this uavplan reads "
-            f"(it reads {FORMAT_VERSION}): re-plan, or use the uavplan that wrote it",
-            path=source,
-            field="format_version",
-        )
+    data = check_version(
+        data, expected=FORMAT_VERSION, source=source, what="plan.json", writer="uavplan plan",
+        default=FORMAT_VERSION,  # the key is as old as the file: one without it is 1
+    )  # fmt: skip
     if isinstance(data.get("scenario_spec"), dict):
         # The scenario's own errors first, named as a scenario file's would be.
         parse_scenario(data["scenario_spec"], source=f"{source}: scenario_spec")
     try:
         document = PlanDocument.model_validate(data)
     except ValidationError as exc:
-        errors = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
-        first = errors[0]
-        more = f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""
-        raise MissionFileError(
-            _describe(dict(first)) + more, path=source, field=_key_path(first["loc"])
-        ) from None
+        raise document_error(exc, source=source) from None
     scenario = document.scenario_spec.model_copy(update={"source": f"{source}: scenario_spec"})
     document = document.model_copy(update={"scenario_spec": scenario})
     _check_sampling(document, source)
@@ -338,22 +328,3 @@ def read_plan_json(path: str | os.PathLike[str]) -> PlanDocument:
     text = read_text_limited(path, max_bytes=MAX_PLAN_BYTES, what="plan.json")
     data = loads_json(text, source=source, what="plan.json")
     return parse_plan_json(data, source=source)
-
-
-def _key_path(loc: tuple[int | str, ...]) -> str:
-    out = ""
-    for part in loc:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
-    return out or "(top level)"
-
-
-def _describe(error: dict[str, Any]) -> str:
-    if error["type"] == "extra_forbidden":
-        return "unknown key"
-    if error["type"] == "missing":
-        return "required key is missing"
-    message = str(error["msg"]).removeprefix("Value error, ")
-    got = error.get("input")
-    if not isinstance(got, dict | list | tuple):
-        message += f" (got {got!r:.60})"
-    return message

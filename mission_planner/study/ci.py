@@ -21,6 +21,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from mission_planner.errors import UserError
 from mission_planner.limits import MAX_BASELINE_SCENARIOS, numbers_are_numbers
+from mission_planner.mission.documents import ValidationDocument, parse_validation
 from mission_planner.path.flyable import QUANTITIES
 
 # -- the baseline tolerances (docs/ci.md) --------------------------------------------------
@@ -113,43 +114,37 @@ def check_groups(checks: Iterable[Mapping[str, Any]] | None) -> list[dict[str, A
     return list(groups.values())
 
 
-def flight_block(validation: Mapping[str, Any]) -> dict[str, Any]:
+def flight_block(validation: ValidationDocument) -> dict[str, Any]:
     """batch.json's `validation` block of one scenario from its validation.json document
-    (`ValidationReport.as_dict()`, with its `monte_carlo` block when there is one)."""
-    xte = validation["cross_track_error_m"]
-    zones = validation.get("zone_exposure") or {}
-    threats = validation.get("threat_exposure") or {}
+    (with its `monte_carlo` block when there is one)."""
+    v = validation
     out: dict[str, Any] = {
-        "passed": validation["passed"],
-        "cross_track_p95_m": xte["p95"],
-        "cross_track_max_m": xte["max"],
-        "min_agl_m": validation["min_agl_m"],
-        "required_min_agl_m": validation.get("required_min_agl_m"),
-        "seconds_inside_threats": threats.get("seconds_inside", 0.0),
-        "threats_entered": sorted(
-            {k for p in validation.get("phases", ()) for k in p.get("threats_entered", ())}
-        ),
-        "seconds_inside_zones": zones.get("seconds_inside", 0.0),
-        "zones_entered": list(zones.get("zones_entered", ())),
-        "fence_breaches": validation.get("fence_breaches", 0),
-        "waypoints_reached": validation.get("waypoints_reached"),
-        "waypoints_total": validation.get("waypoints_total"),
-        "completed": validation.get("completed", True),
-        "crash": (validation.get("crash") or {}).get("what"),
-        "failures": list(validation["failures"]),
+        "passed": v.passed,
+        "cross_track_p95_m": v.cross_track_error_m.p95,
+        "cross_track_max_m": v.cross_track_error_m.max,
+        "min_agl_m": v.min_agl_m,
+        "required_min_agl_m": v.required_min_agl_m,
+        "seconds_inside_threats": v.threat_exposure.seconds_inside,
+        "threats_entered": sorted({k for p in v.phases for k in p.threats_entered}),
+        "seconds_inside_zones": v.zone_exposure.seconds_inside,
+        "zones_entered": list(v.zone_exposure.zones_entered),
+        "fence_breaches": v.fence_breaches,
+        "waypoints_reached": v.waypoints_reached,
+        "waypoints_total": v.waypoints_total,
+        "completed": v.completed,
+        "crash": None if v.crash is None else v.crash.what,
+        "failures": list(v.failures),
     }
-    mc = validation.get("monte_carlo")
+    mc = v.monte_carlo
     if mc is not None:
-        failed = mc["rates"]["failed"]
+        failed = mc.rates.failed
         out["monte_carlo"] = {
-            "flights": mc["flights"],
-            "failed": failed["count"],
-            "confidence": mc["confidence"],
-            "failure_upper_bound": failed["upper_bound"],
+            "flights": mc.flights,
+            "failed": failed.count,
+            "confidence": mc.confidence,
+            "failure_upper_bound": failed.upper_bound,
             "failures": [
-                f"flight {f['index']}: {'; '.join(f['failures'])}"
-                for f in mc.get("per_flight", ())
-                if not f.get("passed", True)
+                f"flight {f.index}: {'; '.join(f.failures)}" for f in mc.per_flight if not f.passed
             ][:FAILED_FLIGHTS_SHOWN],
         }
     return out
@@ -169,7 +164,7 @@ def validation_row(
     name: str,
     scenario_name: str,
     scenario_file: str,
-    validation: Mapping[str, Any],
+    validation: ValidationDocument,
     *,
     max_failure_rate: float | None = None,
 ) -> dict[str, Any]:
@@ -249,45 +244,33 @@ def check_cases(groups: Sequence[Mapping[str, Any]]) -> list[Case]:
     return out
 
 
-def flight_cases(block: Mapping[str, Any], *, max_failure_rate: float | None) -> list[Case]:
-    """The flight's figures against their limits (cross-track has none of its own: it is
-    gated by the baseline)."""
-    v = block
-    threats = v.get("threats_entered") or []
-    cases = [
-        Case(name="flight legs cross-track p95", value=v["cross_track_p95_m"], unit="m"),
-        Case(name="flight legs cross-track max", value=v["cross_track_max_m"], unit="m"),
-    ]
+def _limited(
+    name: str, value: float, limit: float, unit: str, sense: Literal["max", "min"], anchor: str
+) -> Case:
+    """A figure against its limit, failed (saying both) beyond it."""
+    failure = None
+    if value > limit if sense == "max" else value < limit:
+        word = "at most" if sense == "max" else "at least"
+        failure = f"{name}: {_fmt(value, unit)}, {word} {_fmt(limit, unit)}"
+    return Case(
+        name=name, value=value, limit=limit, unit=unit, sense=sense, failure=failure, anchor=anchor
+    )
 
-    def limited(
-        name: str, value: float, limit: float, unit: str, sense: Literal["max", "min"], anchor: str
-    ) -> Case:
-        bad = value > limit if sense == "max" else value < limit
-        failure = None
-        if bad:
-            word = "at most" if sense == "max" else "at least"
-            failure = f"{name}: {_fmt(value, unit)}, {word} {_fmt(limit, unit)}"
-        return Case(
-            name=name,
-            value=value,
-            limit=limit,
-            unit=unit,
-            sense=sense,
-            failure=failure,
-            anchor=anchor,
-        )
 
+def _told(case: Case, said: Sequence[str], prefix: str, fallback: str) -> Case:
+    """The score's own words on what was entered (which threat or zone, how long, how
+    deep, in which phase) added to a failed case."""
+    if case.failure is None:
+        return case
+    words = next((f for f in said if f.startswith(prefix)), fallback)
+    return replace(case, failure=f"{case.failure}: {words}")
+
+
+def _exposure_cases(v: Mapping[str, Any]) -> list[Case]:
+    """Seconds in threats and in zones, fence breaches: each at most 0."""
     said = list(v.get("failures", ()))
-
-    def told(case: Case, prefix: str, fallback: str) -> Case:
-        """The score's own words on what was entered (which threat or zone, how long, how
-        deep, in which phase) added to a failed case."""
-        if case.failure is None:
-            return case
-        words = next((f for f in said if f.startswith(prefix)), fallback)
-        return replace(case, failure=f"{case.failure}: {words}")
-
-    case = limited(
+    threats = v.get("threats_entered") or []
+    case = _limited(
         "flight seconds in threats",
         float(v.get("seconds_inside_threats") or 0.0),
         0.0,
@@ -296,8 +279,8 @@ def flight_cases(block: Mapping[str, Any], *, max_failure_rate: float | None) ->
         f"threats[{threats[0]}]" if threats else "threats",
     )
     which = ", ".join(str(k) for k in threats) or "?"
-    cases.append(told(case, "entered threat", f"threat(s) {which}"))
-    case = limited(
+    cases = [_told(case, said, "entered threat", f"threat(s) {which}")]
+    case = _limited(
         "flight seconds in zones (no-fly, or out of an inclusion zone)",
         float(v.get("seconds_inside_zones") or 0.0),
         0.0,
@@ -306,48 +289,42 @@ def flight_cases(block: Mapping[str, Any], *, max_failure_rate: float | None) ->
         "zones",
     )
     zones = ", ".join(str(k) for k in v.get("zones_entered") or ()) or "?"
-    cases.append(told(case, "entered zone", f"zone(s) {zones}"))
-    cases.append(
-        limited(
-            "flight fence breaches", float(v.get("fence_breaches") or 0), 0.0, "", "max", "zones"
-        )
-    )
+    cases.append(_told(case, said, "entered zone", f"zone(s) {zones}"))
+    breaches = float(v.get("fence_breaches") or 0)
+    cases.append(_limited("flight fence breaches", breaches, 0.0, "", "max", "zones"))
+    return cases
+
+
+# The score's failures the cases above (and the crash's) say; any other gets a case of its own.
+_NAMED_FAILURES = ("crashed", "entered threat", "entered zone", "breached the fence",
+                   "did not complete")  # fmt: skip
+
+
+def flight_cases(block: Mapping[str, Any], *, max_failure_rate: float | None) -> list[Case]:
+    """The flight's figures against their limits (cross-track has none of its own: it is
+    gated by the baseline)."""
+    v = block
+    cases = [
+        Case(name="flight legs cross-track p95", value=v["cross_track_p95_m"], unit="m"),
+        Case(name="flight legs cross-track max", value=v["cross_track_max_m"], unit="m"),
+        *_exposure_cases(v),
+    ]
     required = v.get("required_min_agl_m")
     if required is not None:
         cases.append(
-            limited(
-                "flight min AGL",
-                float(v["min_agl_m"]),
-                float(required),
-                "m",
-                "min",
-                "vehicle.min_agl_m",
-            )
-        )
+            _limited("flight min AGL", float(v["min_agl_m"]), float(required), "m", "min",
+                     "vehicle.min_agl_m")
+        )  # fmt: skip
     total = v.get("waypoints_total")
     if total is not None:
-        cases.append(
-            limited(
-                "flight waypoints reached",
-                float(v["waypoints_reached"]),
-                float(total),
-                "",
-                "min",
-                "",
-            )
-        )
+        reached = float(v["waypoints_reached"])
+        cases.append(_limited("flight waypoints reached", reached, float(total), "", "min", ""))
+    said = list(v.get("failures", ()))
     crash = v.get("crash")
     crashed = next((f for f in said if f.startswith("crashed")), f"crashed ({crash})")
     cases.append(Case(name="flight no crash", failure=crashed if crash else None))
     # Whatever else the score failed (and a future failure no figure above names).
-    named = (
-        "crashed",
-        "entered threat",
-        "entered zone",
-        "breached the fence",
-        "did not complete",
-    )
-    rest = [f for f in said if not f.startswith(named) and "above terrain" not in f]
+    rest = [f for f in said if not f.startswith(_NAMED_FAILURES) and "above terrain" not in f]
     if rest:
         cases.append(Case(name="flight other failures", failure="; ".join(rest)))
     mc = v.get("monte_carlo")
@@ -645,11 +622,9 @@ def parse_baseline(data: Any, *, source: str) -> dict[str, dict[str, Any]]:
     """A baseline (a batch.json, or a validation.json of `uavplan validate`) as rows by
     scenario name; bad input is a UserError naming the file and the field."""
     if isinstance(data, dict) and "scenarios" not in data and "cross_track_error_m" in data:
-        try:
-            block = flight_block(data)
-        except (KeyError, TypeError, AttributeError) as exc:
-            raise UserError(f"not a validation.json: no {exc}", path=source) from None
-        data = {"scenarios": [{"name": "*", "ok": bool(data.get("passed")), "validation": block}]}
+        document = parse_validation(data, source=source, error=UserError)
+        block = flight_block(document)
+        data = {"scenarios": [{"name": "*", "ok": document.passed, "validation": block}]}
     try:
         doc = _Baseline.model_validate(data)
     except ValidationError as exc:

@@ -22,12 +22,12 @@ from scipy.spatial import cKDTree
 from mission_planner.errors import MissionFileError
 from mission_planner.fileio import (
     input_directory,
-    loads_json,
     output_file,
     read_text_limited,
     write_text_atomic,
 )
-from mission_planner.limits import MAX_FLIGHT_CSV_BYTES, MAX_PLAN_BYTES, MAX_VALIDATION_BYTES
+from mission_planner.limits import MAX_FLIGHT_CSV_BYTES
+from mission_planner.mission.documents import read_validation_json
 from mission_planner.mission.plan_file import PlanDocument, read_plan_json
 from mission_planner.path.flyable import QUANTITIES
 from mission_planner.world.scenario import Scenario
@@ -54,16 +54,6 @@ _OTHER_COLOURS = ("sienna", "slategray", "olive", "deeppink")
 
 
 # -- reading the run directory -------------------------------------------------------
-
-
-def _read_json(path: Path, *, max_bytes: int, what: str) -> dict[str, Any]:
-    """A JSON object from the run directory, through the input door (a regular file of at
-    most `max_bytes`, UTF-8, strict JSON): anything else is refused by name (exit 2)."""
-    text = read_text_limited(path, max_bytes=max_bytes, what=what)
-    data = loads_json(text, source=str(path), what=what)
-    if not isinstance(data, dict):
-        raise MissionFileError("expected a JSON object", path=str(path))
-    return data
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -1011,7 +1001,7 @@ def _validation_table(validation: dict[str, Any]) -> str:
             rows.append([prefix, value])
 
     for key, value in validation.items():
-        if key in ("passed", "failures", "waypoints", "simulation"):
+        if key in ("format_version", "passed", "failures", "waypoints", "simulation"):
             continue
         flatten(key, value)
     classes = ["fail" if r[0] == "failure" or r == ["passed", False] else "" for r in rows]
@@ -1123,10 +1113,8 @@ def write_report(out_dir: str | os.PathLike[str]) -> Path:
     and write DIR/report.html atomically. Returns its path."""
     out = input_directory(out_dir, what="the run directory (the --out of 'uavplan plan')")
     output_file(out / REPORT_NAME)  # refused before anything is read or drawn
-    plan_path = out / "plan.json"
-    plan = read_plan_json(plan_path)
-    # Read raw: the record is newer than some plan.json files and than PlanDocument.
-    takeoff = _read_json(plan_path, max_bytes=MAX_PLAN_BYTES, what="plan.json").get("takeoff")
+    plan = read_plan_json(out / "plan.json")
+    takeoff = None if plan.takeoff is None else plan.takeoff.model_dump(mode="json")
     scenario = plan.scenario_spec
     validation = flight = None
     notes = []
@@ -1134,7 +1122,8 @@ def write_report(out_dir: str | os.PathLike[str]) -> Path:
     # Anything by those names counts as there (a dangling link, a FIFO): the reader names it.
     v_there, f_there = os.path.lexists(v_path), os.path.lexists(f_path)
     if v_there and f_there:
-        validation = _read_json(v_path, max_bytes=MAX_VALIDATION_BYTES, what="validation.json")
+        # Read through its model (a wrong version or field is exit 2), drawn from its data.
+        validation = read_validation_json(v_path).model_dump(mode="json")
         flight = read_flight_track(f_path)
     elif v_there or f_there:
         present = v_path if v_there else f_path
