@@ -49,8 +49,8 @@ PATH = np.array([[[0, 0, 30], [40, 0, 30], [40, 30, 70]]], dtype=float)
 
 def test_length_and_height_terms_by_hand() -> None:
     terms = tiny().cost_terms(PATH)
-    assert terms["length"][0] == pytest.approx(4**2 + 5**2)  # l = 4 and 5 units
-    assert terms["height"][0] == pytest.approx((3 + 3) / 2 + (3 + 7) / 2)
+    assert terms.length[0] == pytest.approx(4**2 + 5**2)  # l = 4 and 5 units
+    assert terms.height[0] == pytest.approx((3 + 3) / 2 + (3 + 7) / 2)
 
 
 def test_threat_term_by_hand() -> None:
@@ -60,19 +60,19 @@ def test_threat_term_by_hand() -> None:
     d2 = [(x - 2) ** 2 + 1 for x in (0.4, 1.2, 2.0, 2.8, 3.6)]
     expected = 4 / 5 * 2 * sum(1 / d**2 for d in d2)
     assert expected == pytest.approx(3.0422614, rel=1e-6)
-    assert tiny().cost_terms(PATH)["threat"][0] == pytest.approx(expected)
+    assert tiny().cost_terms(PATH).threat[0] == pytest.approx(expected)
 
 
 def test_threat_term_is_zero_outside_the_radius() -> None:
     far = tiny(threats=[{"center": [2, 1], "radius": 0.99, "level": 2}])
-    assert far.cost_terms(PATH)["threat"][0] == 0.0
+    assert far.cost_terms(PATH).threat[0] == 0.0
 
 
 def test_weighted_cost_is_eq_1() -> None:
     problem = tiny()
     ev = problem.evaluate_points(PATH)
     terms = problem.cost_terms(PATH)
-    expected = 0.5 * terms["length"] + 0.3 * terms["height"] + 0.2 * terms["threat"]
+    expected = 0.5 * terms.length + 0.3 * terms.height + 0.2 * terms.threat
     assert ev.cost[0] == pytest.approx(expected[0])
 
 

@@ -49,7 +49,7 @@ def test_bound_exceeds_every_cost_the_box_allows_without_threat_charge(name):
     points = problem.encoding.decode(genes)
     terms = problem.cost_terms(points)
     w = problem.scenario.weights
-    assert np.all(w.length * terms["length"] + w.height * terms["height"] < bound)
+    assert np.all(w.length * terms.length + w.height * terms.height < bound)
     ev = problem.evaluate(genes)
     assert np.all(ev.cost[ev.feasible] < bound)
 

@@ -80,7 +80,7 @@ def test_threat_cost_matches_the_planner_on_straight_segments(paper):
     s = paper.scale
     # Through threat 1 (centre (15, 24), radius 9) and past the others.
     pts = np.array([[0, 0, 30], [14, 20, 30], [20, 40, 29], [65, 100, 30]], float) * s
-    planner = float(Problem.from_scenario(paper).cost_terms(pts[None])["threat"][0])
+    planner = float(Problem.from_scenario(paper).cost_terms(pts[None]).threat[0])
     ours = threat_cost([pts[i : i + 2] for i in range(len(pts) - 1)], paper)
     assert planner > 0
     assert ours == pytest.approx(planner, rel=1e-9)

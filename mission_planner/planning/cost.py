@@ -71,6 +71,19 @@ class Evaluation:
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
+class CostTerms:
+    """The unweighted terms of the paper's cost, map units, one per path (...,)."""
+
+    length: Array  # f(l), eq. (2): the segments' squared 3-D lengths, summed
+    height: Array  # f(h), eq. (3): the segments' mean altitudes above sea level, summed
+    threat: Array  # f(c), eq. (4): over the threats
+
+    def as_floats(self) -> dict[str, float]:
+        """One path's terms by name, as plan.json's `cost_terms` holds them."""
+        return {name: float(getattr(self, name)) for name in ("length", "height", "threat")}
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
 class TerrainRaster:
     """The terrain sampled on a fine grid over the searched corridor, for the planner's
     inner loop, which reads it bilinearly at samples `step_m` apart along each segment.
@@ -237,17 +250,17 @@ class Problem:
     def _zone_args(self) -> tuple[Any, ...] | None:
         return zone_kernel_args(self.scenario)
 
-    def cost_terms(self, points: Array) -> dict[str, Array]:
+    def cost_terms(self, points: Array) -> CostTerms:
         """Unweighted f(l), f(h), f(c) (map units) of paths (..., N, 3) in metres."""
         return self._terms(self._run(points)[0])
 
     @staticmethod
-    def _terms(terms: Array) -> dict[str, Array]:
-        return {
-            "length": terms[..., TERM_LENGTH],
-            "height": terms[..., TERM_HEIGHT],
-            "threat": terms[..., TERM_THREAT],
-        }
+    def _terms(terms: Array) -> CostTerms:
+        return CostTerms(
+            length=terms[..., TERM_LENGTH],
+            height=terms[..., TERM_HEIGHT],
+            threat=terms[..., TERM_THREAT],
+        )
 
     def constraint_violations(self, points: Array) -> dict[str, Array]:
         """Each constraint's shortfall for paths (..., N, 3), keyed by name (CONSTRAINTS).
@@ -291,9 +304,9 @@ class Problem:
         viol = viol / self.violation_scales
         return {name: viol[..., col] for col, name in enumerate(CONSTRAINTS)}
 
-    def weighted(self, terms: dict[str, Array]) -> Array:
+    def weighted(self, terms: CostTerms) -> Array:
         w = self.scenario.weights
-        return w.length * terms["length"] + w.height * terms["height"] + w.threat * terms["threat"]
+        return w.length * terms.length + w.height * terms.height + w.threat * terms.threat
 
     def evaluate_points(self, points: Array) -> Evaluation:
         terms, viol = self._run(points)

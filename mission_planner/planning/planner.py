@@ -153,7 +153,7 @@ def _plan_result(
     scenario: Scenario, problem: Problem, result: OptimizeResult, wall_time_s: float
 ) -> PlanResult:
     points = result.x  # the problem's own space: waypoints (n + 2, 3), ENU metres
-    terms = {k: float(v) for k, v in problem.cost_terms(points).items()}
+    terms = problem.cost_terms(points).as_floats()
     violations = {k: float(v) for k, v in problem.constraint_violations(points).items()}
     feasible = result.violation <= FEASIBLE_TOL
     # The normalised sum, whichever sum the algorithm selected on (RAW_SUM_ALGORITHMS).
