@@ -34,6 +34,7 @@ def test_two_scenarios_planned_exported_and_flown(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "2 of 2 scenarios ok." in printed
     doc = json.loads((out / "batch.json").read_text())
+    assert doc["format_version"] == 1  # batch.json through its model
     assert doc["passed"] is True and doc["validated"] is True
     assert [r["name"] for r in doc["scenarios"]] == ["paper", "paper-2"]
     costs = set()

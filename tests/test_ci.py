@@ -21,6 +21,7 @@ from junitparser import Failure, JUnitXml
 
 from mission_planner.cli import main
 from mission_planner.errors import UserError
+from mission_planner.mission.documents import BatchDocument, BatchRow, MonteCarloGate
 from mission_planner.study import ci
 from mission_planner.world.scenario import parse_scenario
 
@@ -76,17 +77,28 @@ def flight(**over: Any) -> dict[str, Any]:
     return {**block, **over}
 
 
-def scenario_row(name: str = "paper", ok: bool = True, **validation: Any) -> dict[str, Any]:
-    return {
-        "name": name,
-        "scenario_file": "missions/paper.yaml",
-        "error": None,
-        "feasible": True,
-        "flyable": True,
-        "check_groups": [],
-        "validation": flight(**validation),
-        "ok": ok,
-    }
+def scenario_row(name: str = "paper", ok: bool = True, **validation: Any) -> BatchRow:
+    return BatchRow.model_validate(
+        {
+            "name": name,
+            "scenario_file": "missions/paper.yaml",
+            "error": None,
+            "feasible": True,
+            "flyable": True,
+            "check_groups": [],
+            "validation": flight(**validation),
+            "ok": ok,
+        }
+    )
+
+
+# batch.json's keys around its rows.
+BATCH = {"format_version": 1, "validated": True, "passed": True, "workers": 1, "wall_time_s": 1.0}
+
+
+def batch_json(*rows: BatchRow) -> dict[str, Any]:
+    """A batch.json of these rows, as `uavplan batch` writes it."""
+    return json.loads(BatchDocument.model_validate({**BATCH, "scenarios": rows}).to_text())
 
 
 def mc(flights: int, failed: int, bound: float) -> dict[str, Any]:
@@ -129,7 +141,7 @@ def mc(flights: int, failed: int, bound: float) -> dict[str, Any]:
 def test_a_figure_worse_than_the_baseline_beyond_its_tolerance_fails_naming_it(
     then: dict[str, Any], now: dict[str, Any], failed: list[str]
 ) -> None:
-    baseline = ci.parse_baseline({"scenarios": [scenario_row(**then)]}, source="b.json")
+    baseline = ci.parse_baseline(batch_json(scenario_row(**then)), source="b.json")
     rows = [scenario_row(**now)]
     regressions = ci.compare_with_baseline(rows, baseline)
     suites = ci.suites(rows, max_failure_rate=0.5, regressions=regressions)
@@ -141,7 +153,7 @@ def test_a_figure_worse_than_the_baseline_beyond_its_tolerance_fails_naming_it(
 
 
 def test_a_scenario_the_baseline_passed_that_fails_now_and_one_it_lacks() -> None:
-    baseline = ci.parse_baseline({"scenarios": [scenario_row("a")]}, source="b.json")
+    baseline = ci.parse_baseline(batch_json(scenario_row("a")), source="b.json")
     rows = [scenario_row("a", ok=False), scenario_row("new")]
     regressions = ci.compare_with_baseline(rows, baseline)
     assert [c.name for c in regressions["a"] if c.failure] == ["baseline verdict"]
@@ -161,21 +173,54 @@ def test_a_validation_json_is_a_baseline_for_every_row() -> None:
     ("document", "field"),
     [
         (
-            {"scenarios": [{"name": "a", "ok": True, "validation": {"cross_track_p95_m": True}}]},
-            "scenarios.0.validation.cross_track_p95_m",
+            {
+                **BATCH,
+                "scenarios": [
+                    {
+                        "name": "a",
+                        "ok": True,
+                        "validation": {"passed": True, "cross_track_p95_m": True},
+                    }
+                ],
+            },
+            "scenarios[0].validation.cross_track_p95_m",
         ),
         (
-            {"scenarios": [{"name": "a", "ok": True, "validation": {"cross_track_p95_m": -1}}]},
-            "scenarios.0.validation.cross_track_p95_m",
+            {
+                **BATCH,
+                "scenarios": [
+                    {
+                        "name": "a",
+                        "ok": True,
+                        "validation": {"passed": True, "cross_track_p95_m": -1},
+                    }
+                ],
+            },
+            "scenarios[0].validation.cross_track_p95_m",
         ),
         (
-            {"scenarios": [{"name": "a", "ok": True, "validation": {"fence_breaches": 10**30}}]},
-            "scenarios.0.validation.fence_breaches",
+            {
+                **BATCH,
+                "scenarios": [
+                    {
+                        "name": "a",
+                        "ok": True,
+                        "validation": {"passed": True, "fence_breaches": 10**30},
+                    }
+                ],
+            },
+            "scenarios[0].validation.fence_breaches",
         ),
-        ({"scenarios": [{"ok": True}]}, "scenarios.0.name"),
-        ({"scenarios": "all"}, "scenarios"),
-        ([1, 2], "document"),
-        ({"scenarios": [{"name": "a", "ok": True}, {"name": "a", "ok": False}]}, "scenarios"),
+        ({**BATCH, "scenarios": [{"ok": True}]}, "scenarios[0].name"),
+        ({**BATCH, "scenarios": "all"}, "scenarios"),
+        ([1, 2], None),
+        (
+            {**BATCH, "scenarios": [{"name": "a", "ok": True}, {"name": "a", "ok": False}]},
+            "scenarios",
+        ),
+        # A batch.json of another version, or from before the key.
+        ({**BATCH, "format_version": 2, "scenarios": []}, "format_version"),
+        ({"scenarios": []}, "format_version"),
         # A validation.json without its version, or without its keys.
         ({"cross_track_error_m": {"p95": 1.0}}, "format_version"),
         ({"format_version": 1, "cross_track_error_m": {"p95": 1.0}}, "passed"),
@@ -196,8 +241,19 @@ def test_a_bad_baseline_is_refused_naming_the_field(document: Any, field: str | 
         ),
         ("{not json", "invalid JSON"),
         (
-            '{"scenarios": [{"name": "a", "ok": true, "validation": {"cross_track_p95_m": "x"}}]}',
-            "scenarios.0.validation.cross_track_p95_m",
+            json.dumps(
+                {
+                    **BATCH,
+                    "scenarios": [
+                        {
+                            "name": "a",
+                            "ok": True,
+                            "validation": {"passed": True, "cross_track_p95_m": "x"},
+                        }
+                    ],
+                }
+            ),
+            "scenarios[0].validation.cross_track_p95_m",
         ),
         (None, "directory, expected a regular file"),
     ],
@@ -257,8 +313,11 @@ def test_bad_ci_options_exit_2_before_anything_runs(
 def test_the_junit_xml_holds_any_scenario_name_and_message() -> None:
     """Characters XML 1.0 cannot hold (a YAML "\\a" in a scenario's name) are replaced,
     the rest escaped: the document stays valid and reads back."""
-    row = scenario_row(name='bell\a <&> "q" ]]>', seconds_inside_threats=1.0)
-    row["validation"]["failures"] = ["entered threat(s) 0: a\x00b \ud800 <tag>"]
+    row = scenario_row(
+        name='bell\a <&> "q" ]]>',
+        seconds_inside_threats=1.0,
+        failures=["entered threat(s) 0: a\x00b \ud800 <tag>"],
+    )
     text = ci.junit_xml(ci.suites([row]))
     SCHEMA.validate(text)
     (suite,) = JUnitXml.fromstring(text.encode())
@@ -330,7 +389,7 @@ def test_the_monte_carlo_bound_is_gated_by_max_failure_rate() -> None:
     # Without a rate, one failed flight fails, whatever the bound.
     (suite,) = ci.suites([scenario_row(monte_carlo=mc(1000, 1, 0.0047))])
     assert [c.name for c in suite.failures] == ["flight Monte-Carlo failure rate bound"]
-    assert ci.monte_carlo_passed(mc(1000, 1, 0.0047), 0.01)
+    assert ci.monte_carlo_passed(MonteCarloGate(**mc(1000, 1, 0.0047)), 0.01)
 
 
 # -- annotations ---------------------------------------------------------------------------
@@ -347,7 +406,7 @@ def test_annotations_point_at_the_scenario_line_and_escape_what_github_parses() 
         threats_entered=[1],
         failures=["entered threat(s) 1: 4.5 s inside, 30.0 m deep"],
     )
-    row["scenario_file"] = "dir,a:b/paper%.yaml"
+    row = row.model_copy(update={"scenario_file": "dir,a:b/paper%.yaml"})
     (suite,) = ci.suites([row])
     (line,) = ci.github_annotations([suite], {"dir,a:b/paper%.yaml": lines})
     assert line.startswith(

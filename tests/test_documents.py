@@ -1,6 +1,7 @@
-"""validation.json through its model (mission_planner.mission.documents): what the score
-writes carries `format_version` and reads back equal, Monte-Carlo block included; a file
-of another version, without one, or with a wrong field is refused naming the field."""
+"""validation.json and batch.json through their models (mission_planner.mission.documents):
+what the score and the batch write carries `format_version` and reads back equal,
+Monte-Carlo block included; a file of another version, without one, or with a wrong field
+is refused naming the field."""
 
 from __future__ import annotations
 
@@ -15,11 +16,17 @@ from flightsim.montecarlo import FlightDraw, FlightOutcome, MonteCarloResult, mo
 from flightsim.score import ErrorStats, PhaseReport, ValidationReport, WaypointResult, ZoneExposure
 from mission_planner.errors import MissionFileError
 from mission_planner.mission.documents import (
+    BATCH_FORMAT_VERSION,
     VALIDATION_FORMAT_VERSION,
+    BatchDocument,
+    BatchRow,
     ValidationDocument,
+    parse_batch,
     parse_validation,
     read_validation_json,
 )
+from mission_planner.mission.plan_file import CheckRecord
+from mission_planner.study import ci
 from mission_planner.world.sections import MonteCarloSpec, SimulationSpec
 
 from sample_documents import validation_json
@@ -213,3 +220,51 @@ def test_a_wrong_document_names_the_file_and_the_field(data: Any, field: str, wo
 def test_not_an_object_is_refused() -> None:
     with pytest.raises(MissionFileError, match="expected a JSON object"):
         parse_validation([1], source="v.json")
+
+
+# -- batch.json and plan.json's checks -----------------------------------------------------
+
+
+def test_batch_json_carries_its_format_version_and_reads_back_equal() -> None:
+    flown = ci.flight_block(report().document(monte_carlo=monte_carlo_record(monte_carlo())))
+    checks = (
+        CheckRecord(kind="waypoint", index=3, quantity="turn_angle", value=71.5, limit=60.0,
+                    unit="deg", passed=False),
+        CheckRecord(kind="segment", index=2, quantity="threat_clearance", value=250.0,
+                    limit=100.0, unit="m", passed=True, threat=4),
+    )  # fmt: skip
+    rows = (
+        BatchRow(name="a", scenario="paper", scenario_file="a.yaml", error=None, feasible=True,
+                 cost=1.5, violation=0.0, checks_passed=False, checks_failed=1, checks_total=2,
+                 flyable=False, check_groups=ci.check_groups(checks), validation=None, ok=False),
+        BatchRow(name="b", scenario="paper", scenario_file="b.yaml", error="ValueError: x",
+                 feasible=None, flyable=False, ok=False),
+        ci.validation_row("c", "paper", "c.yaml", report().document()),
+    )  # fmt: skip
+    written = BatchDocument(
+        format_version=BATCH_FORMAT_VERSION, scenarios=rows, validated=True, passed=False,
+        workers=2, wall_time_s=1.0,
+    )  # fmt: skip
+    data = json.loads(written.to_text())
+    assert data["format_version"] == 1
+    read = parse_batch(data, source="batch.json")
+    assert read == written and read.to_text() == written.to_text()
+    a, b, c = data["scenarios"]
+    # Each row with the keys it was given: asked to fly but not flown, never planned.
+    assert "validation" in a and a["validation"] is None and "cost" not in b
+    assert [r.validated for r in read.scenarios] == [True, False, True]
+    assert a["check_groups"][0]["failed"] == [{"index": 3, "value": 71.5, "limit": 60.0}]
+    assert c["validation"]["min_agl_m"] == 80.0 and "monte_carlo" not in c["validation"]
+    # The Monte-Carlo verdict a row carries: both flights failed (one crashed, one raised).
+    gate = flown.monte_carlo
+    assert gate is not None and (gate.flights, gate.failed) == (2, 2)
+    assert gate.failures[0].startswith("flight 0: crashed (terrain)")
+    assert gate.failures[1] == "flight 1: flight 1 raised ValueError: x"
+
+
+def test_a_check_is_written_as_the_checks_write_it() -> None:
+    note = CheckRecord(kind="path", index=0, quantity="turn_angle", value=1.0, limit=2.0,
+                       unit="deg", passed=True, severity="note")  # fmt: skip
+    assert note.model_dump()["severity"] == "note" and "threat" not in note.model_dump()
+    check = note.model_copy(update={"severity": "check"})
+    assert "severity" not in check.model_dump() and check.blocking and not note.blocking

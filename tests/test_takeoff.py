@@ -268,8 +268,8 @@ def test_the_paper_plan_takes_off_on_a_clear_climb_out(
         f"paper: heading {record.heading_deg:g} deg, climb {record.takeoff_length_m:.0f} m, "
         f"transit {record.transit_length_m:.0f} m"
     )
-    takeoff_entries = [c for c in document.checks or () if c["kind"] == "takeoff"]
-    assert takeoff_entries and all(c["passed"] for c in takeoff_entries)
+    takeoff_entries = [c for c in document.checks or () if c.kind == "takeoff"]
+    assert takeoff_entries and all(c.passed for c in takeoff_entries)
     assert main(["check", str(out / "plan.json")]) == 0
     checked = capsys.readouterr().out
     assert f"take off on heading {record.heading_deg:03.0f}°" in checked

@@ -25,7 +25,8 @@ from mission_planner.cli.plan import (
 )
 from mission_planner.cli.validate import MAX_FLIGHTS, add_simulation_options, simulation_spec_from
 from mission_planner.errors import UserError
-from mission_planner.fileio import check_outputs, file_set, json_text
+from mission_planner.fileio import check_outputs, file_set
+from mission_planner.mission.documents import BATCH_FORMAT_VERSION, BatchDocument, BatchRow
 from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.study import ci
 from mission_planner.study.execution import (
@@ -146,8 +147,8 @@ def row(
     validated: bool,
     error: str | None = None,
     max_failure_rate: float | None = None,
-) -> dict[str, Any]:
-    """One scenario's line of batch.json."""
+) -> BatchRow:
+    """One scenario's line of batch.json: the keys as far as it got (planned, flown)."""
     out: dict[str, Any] = {
         "name": name,
         "scenario": scenario.name,
@@ -155,15 +156,15 @@ def row(
         "error": error,
     }
     if planned is None:
-        return {**out, "feasible": None, "flyable": False, "ok": False}
+        return BatchRow(**out, feasible=None, flyable=False, ok=False)
     doc = planned.document
-    checks = [c for c in doc.checks or () if c.get("severity", "check") == "check"]
+    checks = [c for c in doc.checks or () if c.blocking]
     out.update(
         feasible=doc.feasible,
         cost=_finite(doc.cost),
         violation=doc.violation,
         checks_passed=doc.checks_passed,
-        checks_failed=sum(1 for c in checks if not c["passed"]),
+        checks_failed=sum(1 for c in checks if not c.passed),
         checks_total=len(checks),
         flyable=doc.flyable,
         check_groups=ci.check_groups(doc.checks),
@@ -171,19 +172,17 @@ def row(
     ok = doc.flyable
     if validated:
         v = planned.validation
-        report = v.report if v is not None else None
         block = None
-        if report is not None:
-            block = ci.flight_block(report.document(monte_carlo=planned.monte_carlo))
+        if v is not None:
+            block = ci.flight_block(v.report.document(monte_carlo=planned.monte_carlo))
         out["validation"] = block
         ok = (
             ok
             and block is not None
-            and block["passed"]
-            and ci.monte_carlo_passed(block.get("monte_carlo"), max_failure_rate)
+            and block.passed
+            and ci.monte_carlo_passed(block.monte_carlo, max_failure_rate)
         )
-    out["ok"] = ok
-    return out
+    return BatchRow(**out, ok=ok)
 
 
 def _num(value: Any, digits: int = 1) -> str:
@@ -196,7 +195,7 @@ def _yes(value: Any) -> str:
     return "-" if value is None else "yes" if value else "no"
 
 
-def table(rows: list[dict[str, Any]], *, validated: bool) -> str:
+def table(rows: list[BatchRow], *, validated: bool) -> str:
     """batch.md: one line per scenario."""
     head = "| scenario | feasible | cost | checks passed | flyable |"
     rule = "|---|---|---|---|---|"
@@ -207,32 +206,25 @@ def table(rows: list[dict[str, Any]], *, validated: bool) -> str:
         rule += "---|---|---|---|"
     lines = [head + " ok |", rule + "---|"]
     for r in rows:
-        checks = (
-            "-"
-            if "checks_total" not in r
-            else f"{r['checks_total'] - r['checks_failed']}/{r['checks_total']}"
-        )
-        line = (
-            f"| {r['name']} | {_yes(r['feasible'])} | {_num(r.get('cost'))} | {checks} "
-            f"| {_yes(r['flyable'])} |"
-        )
+        checks = f"{r.checks_total - r.checks_failed}/{r.checks_total}" if r.checked else "-"
+        line = f"| {r.name} | {_yes(r.feasible)} | {_num(r.cost)} | {checks} | {_yes(r.flyable)} |"
         if validated:
-            v = r.get("validation")
+            v = r.validation
             if v is None:
                 line += " - | - | - | - |"
             else:
                 line += (
-                    f" {_yes(v['passed'])} | {_num(v['cross_track_p95_m'])} / "
-                    f"{_num(v['cross_track_max_m'])} | {_num(v['min_agl_m'], 0)} "
-                    f"| {_num(v['seconds_inside_threats'])} |"
+                    f" {_yes(v.passed)} | {_num(v.cross_track_p95_m)} / "
+                    f"{_num(v.cross_track_max_m)} | {_num(v.min_agl_m, 0)} "
+                    f"| {_num(v.seconds_inside_threats)} |"
                 )
-        lines.append(line + f" {_yes(r['ok'])} |")
-    notes = [f"- {r['name']}: raised {r['error']}" for r in rows if r["error"]]
+        lines.append(line + f" {_yes(r.ok)} |")
+    notes = [f"- {r.name}: raised {r.error}" for r in rows if r.error]
     for r in rows:
-        v = r.get("validation")
-        if v is not None and v["failures"]:
-            notes.append(f"- {r['name']}: flight failed: {'; '.join(v['failures'])}")
-    ok = sum(1 for r in rows if r["ok"])
+        v = r.validation
+        if v is not None and v.failures:
+            notes.append(f"- {r.name}: flight failed: {'; '.join(v.failures)}")
+    ok = sum(1 for r in rows if r.ok)
     text = "\n".join(lines) + f"\n\n{ok} of {len(rows)} scenarios ok.\n"
     if notes:
         text += "\n" + "\n".join(notes) + "\n"
@@ -402,20 +394,20 @@ def run(args: argparse.Namespace) -> int:
             )
         )
     text = table(rows, validated=args.validate)
-    passed = all(r["ok"] for r in rows)
-    document = {
-        "scenarios": rows,
-        "validated": bool(args.validate),
-        "passed": passed,
-        "workers": workers,
-        "wall_time_s": time.perf_counter() - started,
-    }
+    document = BatchDocument(
+        format_version=BATCH_FORMAT_VERSION,
+        scenarios=tuple(rows),
+        validated=bool(args.validate),
+        passed=all(r.ok for r in rows),
+        workers=workers,
+        wall_time_s=time.perf_counter() - started,
+    )
     with file_set(out, SUMMARY_FILES, field="--out") as files:
-        json_path = files.stage("batch.json", json_text(document))
+        json_path = files.stage("batch.json", document.to_text())
         md_path = files.stage("batch.md", text)
     if not args.quiet:
         print(text, end="")
-        print(f"{len(tasks)} scenarios in {document['wall_time_s']:.1f} s on {where}")
+        print(f"{len(tasks)} scenarios in {document.wall_time_s:.1f} s on {where}")
         print(f"wrote {json_path} and {md_path}")
-    gated = finish(options, rows, json_text(document), quiet=args.quiet)
-    return 0 if passed and gated else 1
+    gated = finish(options, rows, document.to_text(), quiet=args.quiet)
+    return 0 if document.passed and gated else 1

@@ -7,10 +7,9 @@ from __future__ import annotations
 import argparse
 import math
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from mission_planner.errors import UserError
 from mission_planner.fileio import (
@@ -20,6 +19,7 @@ from mission_planner.fileio import (
     write_text_atomic,
 )
 from mission_planner.limits import MAX_BASELINE_BYTES, MAX_SCENARIO_BYTES
+from mission_planner.mission.documents import BatchRow
 from mission_planner.study import ci
 
 
@@ -62,7 +62,7 @@ class CiOptions:
     summary: Path | None
     baseline_path: Path | None
     update_baseline: bool
-    baseline: dict[str, dict[str, Any]] | None  # read, by scenario name
+    baseline: dict[str, BatchRow] | None  # read, by scenario name
     max_failure_rate: float | None
 
 
@@ -142,7 +142,7 @@ def _relative(path: str) -> str:
 
 def finish(
     options: CiOptions,
-    rows: Sequence[Mapping[str, Any]],
+    rows: Sequence[BatchRow],
     baseline_text: str,
     *,
     quiet: bool = False,

@@ -217,7 +217,7 @@ def validate_and_write(
             name, scenario.name, scenario.source, document, max_failure_rate=rate
         )
         if rate is not None:  # the bound decides, not each flight
-            passed = bool(row["ok"])
+            passed = row.ok
         passed = finish(ci_outputs, [row], document.to_text()) and passed
     return 0 if passed else 1
 

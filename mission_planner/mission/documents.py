@@ -1,23 +1,24 @@
 """The run's own JSON files as typed documents: validation.json (a flight's score, with its
-Monte-Carlo block) and its reading, through one pydantic model used both to write and to
-read it, each file with a `format_version`.
+Monte-Carlo block) and batch.json (a row per scenario), each through one pydantic model used
+both to write and to read it, each file with a `format_version`.
 
 The models live here, in the mission stage beside plan.json's (`plan_file`), because this is
 the lowest stage every writer and reader may import: flightsim writes validation.json,
-study (report, CI outputs) and the CLI (batch, validate) read it, and the model needs the
-scenario's `simulation:` section (`world.sections`) for the flight's settings.
+study (report, CI outputs) and the CLI (batch, validate) read it and write batch.json, and
+the model needs the scenario's `simulation:` section (`world.sections`) for the flight's
+settings.
 """
 
 from __future__ import annotations
 
 import os
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, TypeVar
 
 from pydantic import Field, ValidationError, field_serializer, model_validator
 
 from mission_planner.errors import MissionFileError, UserError
 from mission_planner.fileio import json_text, loads_json, read_text_limited
-from mission_planner.limits import MAX_VALIDATION_BYTES, StrictModel
+from mission_planner.limits import MAX_BASELINE_SCENARIOS, MAX_VALIDATION_BYTES, StrictModel
 from mission_planner.world.sections import MonteCarloSpec, SimulationSpec
 
 # validation.json's version: 1 is the first that carries the key. A file without it, or with
@@ -31,6 +32,9 @@ Fraction = Annotated[float, Field(ge=0, le=1)]
 
 class _Doc(StrictModel):
     """Frozen, no unknown keys, finite numbers that are numbers (mission_planner.limits)."""
+
+
+_Versioned = TypeVar("_Versioned", "ValidationDocument", "BatchDocument")
 
 
 # -- reading any of them: the first problem named by file and field ------------------------
@@ -353,14 +357,10 @@ def parse_validation(
 ) -> ValidationDocument:
     """Parsed validation.json data as its document; bad input is `error` naming the file
     and the first bad key."""
-    data = check_version(
-        data, expected=VALIDATION_FORMAT_VERSION, source=source, what="validation.json",
-        writer="uavplan validate", error=error,
+    return _parse(
+        ValidationDocument, data, source=source, what="validation.json",
+        version=VALIDATION_FORMAT_VERSION, writer="uavplan validate", error=error,
     )  # fmt: skip
-    try:
-        return ValidationDocument.model_validate(data)
-    except ValidationError as exc:
-        raise document_error(exc, source=source, error=error) from None
 
 
 def read_validation_json(path: str | os.PathLike[str]) -> ValidationDocument:
@@ -369,3 +369,139 @@ def read_validation_json(path: str | os.PathLike[str]) -> ValidationDocument:
     source = str(path)
     text = read_text_limited(path, max_bytes=MAX_VALIDATION_BYTES, what="validation.json")
     return parse_validation(loads_json(text, source=source, what="validation.json"), source=source)
+
+
+# -- batch.json -----------------------------------------------------------------------------
+
+# batch.json's version: 1 is the first that carries the key (a --baseline without it, or
+# with another, is refused: run the batch again with --update-baseline).
+BATCH_FORMAT_VERSION: Literal[1] = 1
+
+
+class CheckEntry(_Doc):
+    """One entry of a check group: the worst, or a failing one."""
+
+    index: int
+    value: float
+    limit: float
+    threat: Count | None = None  # the threat a clearance was measured to
+
+
+class CheckGroup(_Doc):
+    """plan.json's checks of one kind and quantity: the worst against its limit and every
+    failing entry (one test case)."""
+
+    kind: str
+    quantity: str
+    unit: str
+    sense: Literal["max", "min"]
+    entries: Count
+    worst: CheckEntry | None
+    failed: tuple[CheckEntry, ...]
+
+
+class MonteCarloGate(_Doc):
+    """A row's Monte-Carlo verdict: the failures counted and the rate's upper bound."""
+
+    flights: Annotated[int, Field(ge=1)]
+    failed: Count
+    confidence: Annotated[float, Field(gt=0, lt=1)]
+    failure_upper_bound: Fraction
+    failures: tuple[str, ...] = ()  # the first few, in words
+
+
+class FlightBlock(_Doc):
+    """A row's flight: validation.json's figures a CI gate reads (`ci.flight_block`)."""
+
+    passed: bool
+    cross_track_p95_m: NonNegative | None = None
+    cross_track_max_m: NonNegative | None = None
+    min_agl_m: float | None = None
+    required_min_agl_m: float | None = None
+    seconds_inside_threats: NonNegative = 0.0
+    threats_entered: tuple[Count, ...] = ()
+    seconds_inside_zones: NonNegative = 0.0
+    zones_entered: tuple[Count, ...] = ()
+    fence_breaches: Count = 0
+    waypoints_reached: Count | None = None
+    waypoints_total: Count | None = None
+    completed: bool = True
+    crash: str | None = None  # what it crashed into
+    failures: tuple[str, ...] = ()
+    monte_carlo: MonteCarloGate | None = None
+
+
+class BatchRow(_Doc):
+    """One scenario's line of batch.json (`uavplan validate` builds one for its mission).
+    The keys a row has depend on how far it got (planned, checked, flown): the file holds
+    those set, and `validation` is there (None: not flown) only when flights were asked."""
+
+    name: Annotated[str, Field(min_length=1, max_length=1000)]
+    scenario: str | None = None
+    scenario_file: str = ""
+    error: str | None = None  # what it raised, when it could not be planned or flown
+    feasible: bool | None = None
+    cost: float | None = None
+    violation: NonNegative | None = None
+    checks_passed: bool | None = None
+    checks_failed: Count = 0
+    checks_total: Count = 0
+    flyable: bool = False
+    check_groups: tuple[CheckGroup, ...] = ()
+    validation: FlightBlock | None = None
+    ok: bool
+
+    @property
+    def validated(self) -> bool:
+        """A flight was asked for (it may not have flown: `validation` None)."""
+        return "validation" in self.model_fields_set
+
+    @property
+    def checked(self) -> bool:
+        return "checks_total" in self.model_fields_set
+
+
+class BatchDocument(_Doc):
+    """batch.json: every scenario's row, and the batch's verdict."""
+
+    format_version: Literal[1]
+    scenarios: Annotated[tuple[BatchRow, ...], Field(max_length=MAX_BASELINE_SCENARIOS)]
+    validated: bool
+    passed: bool
+    workers: Annotated[int, Field(ge=1)]
+    wall_time_s: NonNegative
+
+    def to_text(self) -> str:
+        """The file's text: each row with the keys it was given."""
+        return json_text(self.model_dump(exclude_unset=True))
+
+
+def parse_batch(
+    data: Any, *, source: str, error: type[UserError] = MissionFileError
+) -> BatchDocument:
+    """Parsed batch.json data as its document; bad input is `error` naming the file and the
+    first bad key."""
+    return _parse(
+        BatchDocument, data, source=source, what="batch.json", version=BATCH_FORMAT_VERSION,
+        writer="uavplan batch", error=error,
+    )  # fmt: skip
+
+
+def _parse(
+    model: type[_Versioned],
+    data: Any,
+    *,
+    source: str,
+    what: str,
+    version: int,
+    writer: str,
+    error: type[UserError],
+) -> _Versioned:
+    """`data` as `model`, its format_version checked first."""
+    data = check_version(
+        data, expected=version, source=source, what=what, writer=writer, error=error
+    )
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        raise document_error(exc, source=source, error=error) from None

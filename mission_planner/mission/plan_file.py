@@ -15,7 +15,13 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import Field, ValidationError, field_validator
+from pydantic import (
+    Field,
+    SerializerFunctionWrapHandler,
+    ValidationError,
+    field_validator,
+    model_serializer,
+)
 
 from mission_planner.errors import MissionFileError
 from mission_planner.fileio import loads_json, read_text_limited, write_json_atomic
@@ -30,7 +36,7 @@ from mission_planner.limits import (
 )
 from mission_planner.mission.documents import check_version, document_error
 from mission_planner.path.ending import Ending
-from mission_planner.path.flyable import AltitudeProfile, CheckReport, SmoothPath
+from mission_planner.path.flyable import AltitudeProfile, CheckReport, Kind, Severity, SmoothPath
 from mission_planner.path.takeoff import ClimbOut
 from mission_planner.planning.planner import PlanResult
 from mission_planner.world.scenario import PlannerSpec, Scenario, parse_scenario
@@ -135,6 +141,37 @@ class EndingRecord(_Doc):
         )
 
 
+class CheckRecord(_Doc):
+    """One entry of plan.json's `checks` (mission_planner.path.flyable.CheckEntry): a
+    quantity of a waypoint, segment or the path against its limit."""
+
+    kind: Kind
+    index: int
+    quantity: str
+    value: float
+    limit: float
+    unit: str
+    passed: bool
+    threat: Annotated[int, Field(ge=0)] | None = None  # the threat a clearance is measured to
+    severity: Severity = "check"  # a note never makes a plan unflyable
+
+    @property
+    def blocking(self) -> bool:
+        """A failure of this entry makes the plan not flyable (every entry but a note)."""
+        return self.severity == "check"
+
+    @model_serializer(mode="wrap")
+    def _as_written(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        """As the checks write an entry: a threat only when one is named, a severity only
+        when it is not a check's."""
+        out: dict[str, Any] = handler(self)
+        if self.threat is None:
+            out.pop("threat", None)
+        if self.severity == "check":
+            out.pop("severity", None)
+        return out
+
+
 class PlanDocument(_Doc):
     """plan.json. Metres, degrees and SI units throughout; ENU positions east, north and
     up (altitude above mean sea level) of the scenario's home."""
@@ -171,7 +208,7 @@ class PlanDocument(_Doc):
     path_curvature_1_m: tuple[NonNegative, ...] | None = None
     path_altitude_profile: AltitudeProfile | None = None
     checks_passed: bool | None = None
-    checks: tuple[dict[str, Any], ...] | None = None
+    checks: tuple[CheckRecord, ...] | None = None
     # The planned take-off and ending (absent from files written before they were planned).
     takeoff: TakeoffRecord | None = None
     ending: EndingRecord | None = None

@@ -17,11 +17,19 @@ from typing import Any, Literal
 from xml.etree import ElementTree as ET
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from mission_planner.errors import UserError
-from mission_planner.limits import MAX_BASELINE_SCENARIOS, numbers_are_numbers
-from mission_planner.mission.documents import ValidationDocument, parse_validation
+from mission_planner.mission.documents import (
+    BatchRow,
+    CheckEntry,
+    CheckGroup,
+    FlightBlock,
+    MonteCarloGate,
+    ValidationDocument,
+    parse_batch,
+    parse_validation,
+)
+from mission_planner.mission.plan_file import CheckRecord
 from mission_planner.path.flyable import QUANTITIES
 
 # -- the baseline tolerances (docs/ci.md) --------------------------------------------------
@@ -78,86 +86,87 @@ class Suite:
 # -- batch.json's row: the checks and the flight ------------------------------------------
 
 
-def check_groups(checks: Iterable[Mapping[str, Any]] | None) -> list[dict[str, Any]]:
+def check_groups(checks: Iterable[CheckRecord] | None) -> tuple[CheckGroup, ...]:
     """plan.json's checks grouped by kind and quantity (one test case each): the worst
     entry against its limit and every failing entry. Notes are left out: they never fail
     a plan."""
-    groups: dict[tuple[str, str], dict[str, Any]] = {}
-    margins: dict[tuple[str, str], float] = {}  # the worst entry's, how far inside its limit
+    groups: dict[tuple[str, str], list[CheckRecord]] = {}
     for c in checks or ():
-        if c.get("severity", "check") != "check":
-            continue
-        key = (str(c["kind"]), str(c["quantity"]))
-        sense = QUANTITIES.get(key[1], ("", "max"))[1]
-        margin = (c["limit"] - c["value"]) if sense == "max" else (c["value"] - c["limit"])
-        g = groups.setdefault(
-            key,
-            {
-                "kind": key[0],
-                "quantity": key[1],
-                "unit": c.get("unit", ""),
-                "sense": sense,
-                "entries": 0,
-                "worst": None,
-                "failed": [],
-            },
+        if c.blocking:
+            groups.setdefault((c.kind, c.quantity), []).append(c)
+    out = []
+    for (kind, quantity), entries in groups.items():
+        sense = QUANTITIES.get(quantity, ("", "max"))[1]
+
+        def margin(c: CheckRecord, sense: str = sense) -> float:
+            """How far inside its limit (negative: beyond it)."""
+            return (c.limit - c.value) if sense == "max" else (c.value - c.limit)
+
+        worst = min(entries, key=margin)  # the first of the tightest
+        out.append(
+            CheckGroup(
+                kind=kind,
+                quantity=quantity,
+                unit=entries[0].unit,
+                sense="min" if sense == "min" else "max",
+                entries=len(entries),
+                worst=CheckEntry(index=worst.index, value=worst.value, limit=worst.limit),
+                failed=tuple(_failed(c) for c in entries if not c.passed),
+            )
         )
-        g["entries"] += 1
-        if key not in margins or margin < margins[key]:
-            g["worst"] = {"index": c["index"], "value": c["value"], "limit": c["limit"]}
-            margins[key] = margin
-        if not c["passed"]:
-            failed = {"index": c["index"], "value": c["value"], "limit": c["limit"]}
-            if c.get("threat") is not None:
-                failed["threat"] = c["threat"]
-            g["failed"].append(failed)
-    return list(groups.values())
+    return tuple(out)
 
 
-def flight_block(validation: ValidationDocument) -> dict[str, Any]:
+def _failed(check: CheckRecord) -> CheckEntry:
+    """A failing entry of a group: its threat said only when it names one."""
+    threat = {} if check.threat is None else {"threat": check.threat}
+    return CheckEntry(index=check.index, value=check.value, limit=check.limit, **threat)
+
+
+def flight_block(validation: ValidationDocument) -> FlightBlock:
     """batch.json's `validation` block of one scenario from its validation.json document
     (with its `monte_carlo` block when there is one)."""
     v = validation
-    out: dict[str, Any] = {
-        "passed": v.passed,
-        "cross_track_p95_m": v.cross_track_error_m.p95,
-        "cross_track_max_m": v.cross_track_error_m.max,
-        "min_agl_m": v.min_agl_m,
-        "required_min_agl_m": v.required_min_agl_m,
-        "seconds_inside_threats": v.threat_exposure.seconds_inside,
-        "threats_entered": sorted({k for p in v.phases for k in p.threats_entered}),
-        "seconds_inside_zones": v.zone_exposure.seconds_inside,
-        "zones_entered": list(v.zone_exposure.zones_entered),
-        "fence_breaches": v.fence_breaches,
-        "waypoints_reached": v.waypoints_reached,
-        "waypoints_total": v.waypoints_total,
-        "completed": v.completed,
-        "crash": None if v.crash is None else v.crash.what,
-        "failures": list(v.failures),
-    }
     mc = v.monte_carlo
+    gate = None
     if mc is not None:
-        failed = mc.rates.failed
-        out["monte_carlo"] = {
-            "flights": mc.flights,
-            "failed": failed.count,
-            "confidence": mc.confidence,
-            "failure_upper_bound": failed.upper_bound,
-            "failures": [
+        gate = MonteCarloGate(
+            flights=mc.flights,
+            failed=mc.rates.failed.count,
+            confidence=mc.confidence,
+            failure_upper_bound=mc.rates.failed.upper_bound,
+            failures=tuple(
                 f"flight {f.index}: {'; '.join(f.failures)}" for f in mc.per_flight if not f.passed
-            ][:FAILED_FLIGHTS_SHOWN],
-        }
-    return out
+            )[:FAILED_FLIGHTS_SHOWN],
+        )
+    return FlightBlock(
+        passed=v.passed,
+        cross_track_p95_m=v.cross_track_error_m.p95,
+        cross_track_max_m=v.cross_track_error_m.max,
+        min_agl_m=v.min_agl_m,
+        required_min_agl_m=v.required_min_agl_m,
+        seconds_inside_threats=v.threat_exposure.seconds_inside,
+        threats_entered=tuple(sorted({k for p in v.phases for k in p.threats_entered})),
+        seconds_inside_zones=v.zone_exposure.seconds_inside,
+        zones_entered=v.zone_exposure.zones_entered,
+        fence_breaches=v.fence_breaches,
+        waypoints_reached=v.waypoints_reached,
+        waypoints_total=v.waypoints_total,
+        completed=v.completed,
+        crash=None if v.crash is None else v.crash.what,
+        failures=v.failures,
+        **({} if gate is None else {"monte_carlo": gate}),  # written only when flown
+    )
 
 
-def monte_carlo_passed(block: Mapping[str, Any] | None, max_failure_rate: float | None) -> bool:
+def monte_carlo_passed(gate: MonteCarloGate | None, max_failure_rate: float | None) -> bool:
     """Without a rate, every Monte-Carlo flight must pass; with one, the failure rate's upper
     confidence bound must not be above it."""
-    if block is None:
+    if gate is None:
         return True
     if max_failure_rate is None:
-        return int(block["failed"]) == 0
-    return float(block["failure_upper_bound"]) <= max_failure_rate
+        return gate.failed == 0
+    return gate.failure_upper_bound <= max_failure_rate
 
 
 def validation_row(
@@ -167,20 +176,19 @@ def validation_row(
     validation: ValidationDocument,
     *,
     max_failure_rate: float | None = None,
-) -> dict[str, Any]:
+) -> BatchRow:
     """`uavplan validate`'s one mission as a batch.json row (no plan, so no checks)."""
     block = flight_block(validation)
-    ok = bool(block["passed"]) and monte_carlo_passed(block.get("monte_carlo"), max_failure_rate)
-    return {
-        "name": name,
-        "scenario": scenario_name,
-        "scenario_file": scenario_file,
-        "error": None,
-        "feasible": None,
-        "flyable": True,
-        "validation": block,
-        "ok": ok,
-    }
+    return BatchRow(
+        name=name,
+        scenario=scenario_name,
+        scenario_file=scenario_file,
+        error=None,
+        feasible=None,
+        flyable=True,
+        validation=block,
+        ok=block.passed and monte_carlo_passed(block.monte_carlo, max_failure_rate),
+    )
 
 
 # -- the test cases ------------------------------------------------------------------------
@@ -210,35 +218,32 @@ def _check_anchor(quantity: str, threat: int | None) -> str:
     return "vehicle"
 
 
-def check_cases(groups: Sequence[Mapping[str, Any]]) -> list[Case]:
+def check_cases(groups: Sequence[CheckGroup]) -> list[Case]:
     out = []
     for g in groups:
-        unit, sense = g["unit"], g["sense"]
-        worst = g["worst"] or {}
-        word = "at most" if sense == "max" else "at least"
+        word = "at most" if g.sense == "max" else "at least"
         failure = None
-        if g["failed"]:
+        if g.failed:
             parts = [
-                f"{g['kind']} {f['index']}"
-                + (f" (threat {f['threat']})" if f.get("threat") is not None else "")
-                + f": {_fmt(f['value'], unit, 2)}, {word} {_fmt(f['limit'], unit, 2)}"
-                for f in g["failed"][:5]
+                f"{g.kind} {f.index}"
+                + (f" (threat {f.threat})" if f.threat is not None else "")
+                + f": {_fmt(f.value, g.unit, 2)}, {word} {_fmt(f.limit, g.unit, 2)}"
+                for f in g.failed[:5]
             ]
-            more = len(g["failed"]) - len(parts)
+            more = len(g.failed) - len(parts)
             failure = (
-                f"check {g['quantity']} failed at {len(g['failed'])} of {g['entries']} "
-                f"{g['kind']} entries: " + "; ".join(parts) + (f"; and {more} more" if more else "")
+                f"check {g.quantity} failed at {len(g.failed)} of {g.entries} "
+                f"{g.kind} entries: " + "; ".join(parts) + (f"; and {more} more" if more else "")
             )
-        first = g["failed"][0] if g["failed"] else {}
         out.append(
             Case(
-                name=f"check {g['kind']} {g['quantity']}",
-                value=worst.get("value"),
-                limit=worst.get("limit"),
-                unit=unit,
-                sense=sense,
+                name=f"check {g.kind} {g.quantity}",
+                value=None if g.worst is None else g.worst.value,
+                limit=None if g.worst is None else g.worst.limit,
+                unit=g.unit,
+                sense=g.sense,
                 failure=failure,
-                anchor=_check_anchor(g["quantity"], first.get("threat")),
+                anchor=_check_anchor(g.quantity, g.failed[0].threat if g.failed else None),
             )
         )
     return out
@@ -266,31 +271,30 @@ def _told(case: Case, said: Sequence[str], prefix: str, fallback: str) -> Case:
     return replace(case, failure=f"{case.failure}: {words}")
 
 
-def _exposure_cases(v: Mapping[str, Any]) -> list[Case]:
+def _exposure_cases(v: FlightBlock) -> list[Case]:
     """Seconds in threats and in zones, fence breaches: each at most 0."""
-    said = list(v.get("failures", ()))
-    threats = v.get("threats_entered") or []
+    threats = v.threats_entered
     case = _limited(
         "flight seconds in threats",
-        float(v.get("seconds_inside_threats") or 0.0),
+        v.seconds_inside_threats,
         0.0,
         "s",
         "max",
         f"threats[{threats[0]}]" if threats else "threats",
     )
     which = ", ".join(str(k) for k in threats) or "?"
-    cases = [_told(case, said, "entered threat", f"threat(s) {which}")]
+    cases = [_told(case, v.failures, "entered threat", f"threat(s) {which}")]
     case = _limited(
         "flight seconds in zones (no-fly, or out of an inclusion zone)",
-        float(v.get("seconds_inside_zones") or 0.0),
+        v.seconds_inside_zones,
         0.0,
         "s",
         "max",
         "zones",
     )
-    zones = ", ".join(str(k) for k in v.get("zones_entered") or ()) or "?"
-    cases.append(_told(case, said, "entered zone", f"zone(s) {zones}"))
-    breaches = float(v.get("fence_breaches") or 0)
+    zones = ", ".join(str(k) for k in v.zones_entered) or "?"
+    cases.append(_told(case, v.failures, "entered zone", f"zone(s) {zones}"))
+    breaches = float(v.fence_breaches)
     cases.append(_limited("flight fence breaches", breaches, 0.0, "", "max", "zones"))
     return cases
 
@@ -300,44 +304,40 @@ _NAMED_FAILURES = ("crashed", "entered threat", "entered zone", "breached the fe
                    "did not complete")  # fmt: skip
 
 
-def flight_cases(block: Mapping[str, Any], *, max_failure_rate: float | None) -> list[Case]:
+def flight_cases(block: FlightBlock, *, max_failure_rate: float | None) -> list[Case]:
     """The flight's figures against their limits (cross-track has none of its own: it is
     gated by the baseline)."""
     v = block
     cases = [
-        Case(name="flight legs cross-track p95", value=v["cross_track_p95_m"], unit="m"),
-        Case(name="flight legs cross-track max", value=v["cross_track_max_m"], unit="m"),
+        Case(name="flight legs cross-track p95", value=v.cross_track_p95_m, unit="m"),
+        Case(name="flight legs cross-track max", value=v.cross_track_max_m, unit="m"),
         *_exposure_cases(v),
     ]
-    required = v.get("required_min_agl_m")
-    if required is not None:
+    if v.required_min_agl_m is not None and v.min_agl_m is not None:
         cases.append(
-            _limited("flight min AGL", float(v["min_agl_m"]), float(required), "m", "min",
+            _limited("flight min AGL", v.min_agl_m, v.required_min_agl_m, "m", "min",
                      "vehicle.min_agl_m")
         )  # fmt: skip
-    total = v.get("waypoints_total")
-    if total is not None:
-        reached = float(v["waypoints_reached"])
-        cases.append(_limited("flight waypoints reached", reached, float(total), "", "min", ""))
-    said = list(v.get("failures", ()))
-    crash = v.get("crash")
-    crashed = next((f for f in said if f.startswith("crashed")), f"crashed ({crash})")
-    cases.append(Case(name="flight no crash", failure=crashed if crash else None))
+    if v.waypoints_total is not None and v.waypoints_reached is not None:
+        reached, total = float(v.waypoints_reached), float(v.waypoints_total)
+        cases.append(_limited("flight waypoints reached", reached, total, "", "min", ""))
+    said = v.failures
+    crashed = next((f for f in said if f.startswith("crashed")), f"crashed ({v.crash})")
+    cases.append(Case(name="flight no crash", failure=crashed if v.crash else None))
     # Whatever else the score failed (and a future failure no figure above names).
     rest = [f for f in said if not f.startswith(_NAMED_FAILURES) and "above terrain" not in f]
     if rest:
         cases.append(Case(name="flight other failures", failure="; ".join(rest)))
-    mc = v.get("monte_carlo")
-    if mc is not None:
-        cases.append(_monte_carlo_case(mc, max_failure_rate))
+    if v.monte_carlo is not None:
+        cases.append(_monte_carlo_case(v.monte_carlo, max_failure_rate))
     return cases
 
 
-def _monte_carlo_case(mc: Mapping[str, Any], max_failure_rate: float | None) -> Case:
-    bound = float(mc["failure_upper_bound"])
+def _monte_carlo_case(mc: MonteCarloGate, max_failure_rate: float | None) -> Case:
+    bound = mc.failure_upper_bound
     head = (
-        f"Monte-Carlo: {mc['failed']} of {mc['flights']} flights failed, failure rate upper "
-        f"{float(mc['confidence']):.0%} bound {bound:.1%}"
+        f"Monte-Carlo: {mc.failed} of {mc.flights} flights failed, failure rate upper "
+        f"{mc.confidence:.0%} bound {bound:.1%}"
     )
     failure = None
     if not monte_carlo_passed(mc, max_failure_rate):
@@ -346,7 +346,7 @@ def _monte_carlo_case(mc: Mapping[str, Any], max_failure_rate: float | None) -> 
             if max_failure_rate is None
             else (f"above --max-failure-rate {max_failure_rate:.1%}")
         )
-        shown = "; ".join(mc.get("failures", ()))
+        shown = "; ".join(mc.failures)
         failure = f"{head}, {limit}" + (f" ({shown})" if shown else "")
     return Case(
         name="flight Monte-Carlo failure rate bound",
@@ -360,7 +360,7 @@ def _monte_carlo_case(mc: Mapping[str, Any], max_failure_rate: float | None) -> 
 
 
 def suites(
-    rows: Sequence[Mapping[str, Any]],
+    rows: Sequence[BatchRow],
     *,
     max_failure_rate: float | None = None,
     regressions: Mapping[str, Sequence[Case]] | None = None,
@@ -370,32 +370,25 @@ def suites(
     out = []
     for r in rows:
         cases: list[Case] = []
-        if r.get("error"):
-            cases.append(Case(name="planned and flown", error=f"raised {r['error']}"))
-        if r.get("feasible") is False:
+        if r.error:
+            cases.append(Case(name="planned and flown", error=f"raised {r.error}"))
+        if r.feasible is False:
             cases.append(
                 Case(
                     name="plan feasible",
                     failure="the planner found no feasible path "
-                    f"(constraint violation {_fmt(r.get('violation'), digits=3)})",
+                    f"(constraint violation {_fmt(r.violation, digits=3)})",
                 )
             )
-        cases.extend(check_cases(r.get("check_groups") or ()))
-        v = r.get("validation")
-        if v is not None:
-            cases.extend(flight_cases(v, max_failure_rate=max_failure_rate))
-        elif "validation" in r and r.get("flyable"):
+        cases.extend(check_cases(r.check_groups))
+        if r.validation is not None:
+            cases.extend(flight_cases(r.validation, max_failure_rate=max_failure_rate))
+        elif r.validated and r.flyable:
             cases.append(Case(name="flight", error="validation asked for, no flight report"))
-        elif "validation" in r:
+        elif r.validated:
             cases.append(Case(name="flight", skipped="not flyable: not flown"))
-        cases.extend((regressions or {}).get(str(r["name"]), ()))
-        out.append(
-            Suite(
-                name=str(r["name"]),
-                scenario_file=str(r.get("scenario_file") or ""),
-                cases=tuple(cases),
-            )
-        )
+        cases.extend((regressions or {}).get(r.name, ()))
+        out.append(Suite(name=r.name, scenario_file=r.scenario_file, cases=tuple(cases)))
     return out
 
 
@@ -585,59 +578,21 @@ def github_annotations(
 # -- the baseline --------------------------------------------------------------------------
 
 
-class _Read(BaseModel):
-    """A baseline's fields that are compared: other keys are left alone, so a batch.json
-    of a later version (more keys) is still a baseline; numbers are numbers, finite."""
-
-    model_config = ConfigDict(extra="ignore", frozen=True, allow_inf_nan=False)
-    _numbers = field_validator("*", mode="before")(classmethod(numbers_are_numbers))  # type: ignore[arg-type]
-
-
-class _MonteCarlo(_Read):
-    flights: int = Field(ge=1)
-    failed: int = Field(ge=0)
-    failure_upper_bound: float = Field(ge=0, le=1)
-
-
-class _Flight(_Read):
-    cross_track_p95_m: float | None = Field(None, ge=0)
-    cross_track_max_m: float | None = Field(None, ge=0)
-    seconds_inside_threats: float = Field(0.0, ge=0)
-    seconds_inside_zones: float = Field(0.0, ge=0)
-    fence_breaches: int = Field(0, ge=0)
-    monte_carlo: _MonteCarlo | None = None
-
-
-class _Row(_Read):
-    name: str = Field(min_length=1, max_length=1000)
-    ok: bool
-    validation: _Flight | None = None
-
-
-class _Baseline(_Read):
-    scenarios: list[_Row] = Field(max_length=MAX_BASELINE_SCENARIOS)
-
-
-def parse_baseline(data: Any, *, source: str) -> dict[str, dict[str, Any]]:
+def parse_baseline(data: Any, *, source: str) -> dict[str, BatchRow]:
     """A baseline (a batch.json, or a validation.json of `uavplan validate`) as rows by
-    scenario name; bad input is a UserError naming the file and the field."""
+    scenario name, each read through its file's model; bad input is a UserError naming the
+    file and the field."""
     if isinstance(data, dict) and "scenarios" not in data and "cross_track_error_m" in data:
         document = parse_validation(data, source=source, error=UserError)
         block = flight_block(document)
-        data = {"scenarios": [{"name": "*", "ok": document.passed, "validation": block}]}
-    try:
-        doc = _Baseline.model_validate(data)
-    except ValidationError as exc:
-        first = exc.errors()[0]
-        where = ".".join(str(p) for p in first["loc"]) or "document"
-        raise UserError(
-            f"not a batch.json baseline: {first['msg']}", path=source, field=where
-        ) from None
-    names = [r.name for r in doc.scenarios]
+        rows: tuple[BatchRow, ...] = (BatchRow(name="*", ok=document.passed, validation=block),)
+    else:
+        rows = parse_batch(data, source=source, error=UserError).scenarios
+    names = [r.name for r in rows]
     if len(set(names)) != len(names):
         twice = next(n for n in names if names.count(n) > 1)
         raise UserError(f"scenario {twice!r} appears twice", path=source, field="scenarios")
-    return {r.name: r.model_dump() for r in doc.scenarios}
+    return {r.name: r for r in rows}
 
 
 def _worse(
@@ -659,8 +614,7 @@ def _worse(
 
 
 def compare_with_baseline(
-    rows: Sequence[Mapping[str, Any]],
-    baseline: Mapping[str, Mapping[str, Any]],
+    rows: Sequence[BatchRow], baseline: Mapping[str, BatchRow]
 ) -> dict[str, list[Case]]:
     """Per scenario (by name), the baseline's test cases: each flight figure against the
     baseline's plus its tolerance; a scenario the baseline passed that fails now; a
@@ -668,49 +622,44 @@ def compare_with_baseline(
     validation.json (one mission, name "*") is every row's."""
     out: dict[str, list[Case]] = {}
     for r in rows:
-        name = str(r["name"])
-        then = baseline.get(name) or baseline.get("*")
+        then = baseline.get(r.name) or baseline.get("*")
         if then is None:
-            out[name] = [Case(name="baseline", skipped=f"{name} is not in the baseline")]
+            out[r.name] = [Case(name="baseline", skipped=f"{r.name} is not in the baseline")]
             continue
         cases: list[Case] = []
-        if then["ok"] and not r.get("ok"):
+        if then.ok and not r.ok:
             cases.append(Case(name="baseline verdict", failure="passed in the baseline, fails now"))
-        now_v, then_v = r.get("validation"), then.get("validation")
-        if now_v is not None and then_v is not None:
-            for key, label in (
-                ("cross_track_p95_m", "legs cross-track p95"),
-                ("cross_track_max_m", "legs cross-track max"),
-            ):
-                base = then_v.get(key)
-                allowed = (
-                    max(CROSS_TRACK_TOLERANCE * base, CROSS_TRACK_SLACK_M)
-                    if base is not None
-                    else 0.0
-                )
-                case = _worse(label, now_v.get(key), base, unit="m", allowed=allowed)
-                if case is not None:
-                    cases.append(case)
-            for key, label, unit in (
-                ("seconds_inside_threats", "seconds in threats", "s"),
-                ("seconds_inside_zones", "seconds in zones", "s"),
-                ("fence_breaches", "fence breaches", ""),
-            ):
-                case = _worse(label, now_v.get(key), then_v.get(key), unit=unit, allowed=0.0)
-                if case is not None:
-                    cases.append(case)
-            mc_now, mc_then = now_v.get("monte_carlo"), then_v.get("monte_carlo")
-            if mc_now is not None and mc_then is not None:
-                case = _worse(
-                    "Monte-Carlo failure rate bound",
-                    float(mc_now["failure_upper_bound"]),
-                    float(mc_then["failure_upper_bound"]),
-                    unit="1",
-                    allowed=1e-9,
-                )
-                if case is not None:
-                    cases.append(case)
-        elif then_v is not None and now_v is None and "validation" in r:
+        if r.validation is not None and then.validation is not None:
+            cases += _flight_regressions(r.validation, then.validation)
+        elif then.validation is not None and r.validation is None and r.validated:
             cases.append(Case(name="baseline flight", failure="flown in the baseline, not now"))
-        out[name] = cases
+        out[r.name] = cases
     return out
+
+
+def _flight_regressions(now: FlightBlock, then: FlightBlock) -> list[Case]:
+    """Each flight figure worse than the baseline's by more than its tolerance."""
+    cases: list[Case | None] = []
+    for label, a, b in (
+        ("legs cross-track p95", now.cross_track_p95_m, then.cross_track_p95_m),
+        ("legs cross-track max", now.cross_track_max_m, then.cross_track_max_m),
+    ):
+        allowed = max(CROSS_TRACK_TOLERANCE * b, CROSS_TRACK_SLACK_M) if b is not None else 0.0
+        cases.append(_worse(label, a, b, unit="m", allowed=allowed))
+    for label, a, b, unit in (
+        ("seconds in threats", now.seconds_inside_threats, then.seconds_inside_threats, "s"),
+        ("seconds in zones", now.seconds_inside_zones, then.seconds_inside_zones, "s"),
+        ("fence breaches", float(now.fence_breaches), float(then.fence_breaches), ""),
+    ):
+        cases.append(_worse(label, a, b, unit=unit, allowed=0.0))
+    if now.monte_carlo is not None and then.monte_carlo is not None:
+        cases.append(
+            _worse(
+                "Monte-Carlo failure rate bound",
+                now.monte_carlo.failure_upper_bound,
+                then.monte_carlo.failure_upper_bound,
+                unit="1",
+                allowed=1e-9,
+            )
+        )
+    return [c for c in cases if c is not None]

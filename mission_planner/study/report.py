@@ -1089,7 +1089,7 @@ def render_report(
         verdict += ", flight " + ("passed" if validation.get("passed") else "FAILED")
     sections = list(parts)
     if plan.checks:
-        sections.append(_checks_table(plan.checks))
+        sections.append(_checks_table([c.model_dump() for c in plan.checks]))
     if records is not None:
         sections.append(_phase_table(records, _number(validation and validation.get(
             "required_min_agl_m"))))  # fmt: skip
