@@ -1,5 +1,6 @@
 """The mission: MAVLink mission items built from a plan, their files (.plan, .waypoints)
-and plan.json, the typed hand-over from planning."""
+and plan.json, the typed hand-over from planning; the models of the run's other JSON files
+(validation.json, batch.json)."""
 
 from __future__ import annotations
 
@@ -22,6 +23,9 @@ _NAMES: dict[str, str] = {
     "read_plan_json": "mission_planner.mission.plan_file",
     "parse_plan_json": "mission_planner.mission.plan_file",
     "write_plan_json": "mission_planner.mission.plan_file",
+    "ValidationDocument": "mission_planner.mission.documents",
+    "read_validation_json": "mission_planner.mission.documents",
+    "BatchDocument": "mission_planner.mission.documents",
     "read_mission": "mission_planner.mission.formats",
     "write_mission": "mission_planner.mission.formats",
     "MissionFormat": "mission_planner.mission.formats",
@@ -34,6 +38,11 @@ if TYPE_CHECKING:
         build_mission,
         build_mission_from,
         write_plan_outputs,
+    )
+    from mission_planner.mission.documents import (
+        BatchDocument,
+        ValidationDocument,
+        read_validation_json,
     )
     from mission_planner.mission.formats import (
         MissionFormat,
