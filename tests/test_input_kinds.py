@@ -8,6 +8,7 @@ a hang is killed and reported, and no case pays the seconds of a fresh start-up.
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import stat
@@ -22,6 +23,7 @@ import yaml
 from mission_planner import cli
 
 from helpers import MISSIONS, paper_data, run_cli_forked
+from sample_documents import validation_json
 
 PAPER = MISSIONS / "paper.yaml"
 KINDS = ("fifo", "directory", "loop", "dangling", "device")
@@ -209,10 +211,17 @@ CASES: dict[str, Callable[[Case], Argv]] = {
 }
 
 
+# A run folder's files as uavplan writes them, for the one made hostile to stand beside.
+_PARTNERS = {
+    "validation.json": json.dumps(validation_json()),
+    "flight.csv": "time_s,x_m,y_m,z_m\n0,0,0,500\n",
+}
+
+
 def _beside(c: Case, bad: str, partner: str) -> Path:
     """`bad` hostile in a run folder whose plan.json and `partner` are regular files."""
     c.copy("plan.json")
-    (c.tmp / partner).write_text("{}\n")
+    (c.tmp / partner).write_text(_PARTNERS[partner])
     return c.bad(bad)
 
 
@@ -244,8 +253,8 @@ BINARY = b"\x00\xff\xfe binary \x80\x81\n"
 
 def _report_dir(c: Case, **files: bytes) -> list[str]:
     c.copy("plan.json")
-    (c.tmp / "validation.json").write_text("{}\n")
-    (c.tmp / "flight.csv").write_text("time_s,x_m,y_m,z_m\n0,0,0,500\n")
+    for name, text in _PARTNERS.items():
+        (c.tmp / name).write_text(text)
     for name, data in files.items():
         (c.tmp / name.replace("_", ".")).write_bytes(data)
     return ["report", str(c.tmp)]
