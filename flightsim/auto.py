@@ -12,12 +12,22 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from flightsim.aircraft import FT, JSBSimAircraft
-from flightsim.airframes import Airframe
-from flightsim.autopilot import PHASES, AutoMode, AutopilotParams, ModeParams
+from flightsim.airframes import Airframe, airframe_for
+from flightsim.autopilot import (
+    PHASES,
+    AutoDemand,
+    AutoMode,
+    AutopilotParams,
+    HeightDemand,
+    ModeParams,
+)
 from flightsim.control import AttitudeController, Tecs
 from flightsim.fly import (
     LOG_COLUMNS,
@@ -38,6 +48,8 @@ from flightsim.settings import SimulationSpec
 from mission_planner.limits import MAX_FLIGHT_S
 from mission_planner.mission.model import Firmware, MavCmd, Mission
 from mission_planner.mission.params import tas_from_eas
+from mission_planner.mission.plan_file import PlanDocument
+from mission_planner.path.takeoff import held_course_error_deg, plan_climb_out
 from mission_planner.world.scenario import Scenario
 from mission_planner.world.terrain import Terrain
 
@@ -89,9 +101,56 @@ def default_runway_heading_deg(plan: NavPlan) -> float:
     return math.degrees(math.atan2(dx, dy)) % 360.0
 
 
+@dataclass(frozen=True, kw_only=True, eq=False)
+class FlightSetup:
+    """How validation sets up a mission's flight: the airframe chosen for the vehicle, the
+    runway heading and climb-out reference (plan.json's, or what the planner would choose
+    for these waypoints), and the course error the climb is flown with. `uavplan sitl`
+    flies a mission from the same setup, so that it flies validate's prediction."""
+
+    airframe: Airframe
+    runway_heading_deg: float | None
+    climb_out_m: NDArray[np.float64] | None
+    course_error_deg: float
+
+
+def flight_setup(
+    mission: Mission, scenario: Scenario, spec: SimulationSpec, plan: PlanDocument | None = None
+) -> FlightSetup:
+    """The setup validation flies `mission` with (`FlightSetup`)."""
+    route = route_from_mission(mission, scenario)
+    heights = route.points_m[:, 2]
+    airframe = airframe_for(
+        scenario, spec.aircraft, altitudes_m=(float(heights.min()), float(heights.max()))
+    )
+    planned = plan.waypoints if plan is not None else route.points_m
+    heading: float | None = None
+    climb: NDArray[np.float64] | None = None
+    takeoff = plan.takeoff if plan is not None else None
+    if takeoff is not None:
+        heading = takeoff.heading_deg
+        climb = np.asarray(takeoff.climb_out_enu_m, dtype=float).reshape(-1, 3)
+    else:
+        planned_climb = plan_climb_out(scenario, route.points_m)
+        if planned_climb is not None:
+            heading, climb = planned_climb.heading_deg, planned_climb.points_m
+    # The climb held off the runway by the course error the firmware was measured to hold,
+    # on the side the check finds tighter (takeoff.held_course_error_deg).
+    error = held_course_error_deg(scenario, planned, heading) if heading is not None else 0.0
+    return FlightSetup(
+        airframe=airframe, runway_heading_deg=heading, climb_out_m=climb, course_error_deg=error
+    )
+
+
 class AutoFlight:
     """A mission flown by a firmware's mission model (ArduPlane's AUTO or PX4's mission,
-    `flight_guidance`). `step()` advances one control period."""
+    `flight_guidance`). `step()` advances one control period.
+
+    Validation stops when the mission's ending has been flown (`done`); with `run_on` the
+    aircraft flies on as the vehicle does (the SITL): circling its ending, or whatever
+    the model's modes (`AutoMode.loiter_here`, `return_to_launch`, `resume`) ask. Where
+    the mission sets no airspeed, `cruise_eas_m_s` is the vehicle's own (AIRSPEED_CRUISE;
+    None: the scenario's cruise speed)."""
 
     def __init__(
         self,
@@ -103,50 +162,32 @@ class AutoFlight:
         course_error_deg: float = 0.0,
         params: AutopilotParams | Px4Params | None = None,
         airframe: Airframe | None = None,
+        cruise_eas_m_s: float | None = None,
+        run_on: bool = False,
     ) -> None:
         self.spec = spec
+        self.run_on = run_on
         self.guidance = flight_guidance(mission, spec)
         self.scenario = scenario
         self.plan = plan = nav_plan(mission, scenario)
         self.route = route = route_from_mission(mission, scenario)
         self.path = guidance_path(route, scenario)
-        p: ModeParams
-        if params is not None:
-            p = params
-        elif self.guidance == "px4":
-            p = Px4Params.for_mission(mission, scenario)
-        else:
-            p = AutopilotParams.for_mission(mission, scenario)
-        self.params = p
+        self.params = p = params if params is not None else self._mission_params(mission)
         self.terrain = Terrain.of(scenario)
-        vehicle = scenario.vehicle
-        self.cruise_eas = plan.cruise_eas_m_s
-        if airframe is None:
-            # A bare flight: the model `simulation.aircraft` names, the default gains,
-            # turns coordinated, the nose up at a fraction of the cruise speed.
-            rotate = p.rotate_speed_m_s or ROTATE_FRACTION * vehicle.cruise_speed_m_s
-            airframe = Airframe(
-                model=resolved_model(scenario, spec),
-                description="",
-                rotate_speed_m_s=rotate,
-                min_climb_speed_m_s=1.1 * rotate,
-                turn_efficiency=1.0,
-            )
-        self.airframe = airframe
-        self.model = airframe.model
+        self.cruise_eas = plan.cruise_eas_m_s or cruise_eas_m_s
+        self.airframe = airframe or self._bare_airframe()
+        self.model = self.airframe.model
         self.aircraft = JSBSimAircraft(model=self.model, fdm_rate_hz=spec.fdm_rate_hz)
         self.steps_per_control = max(round(spec.fdm_rate_hz / spec.control_rate_hz), 1)
         self.dt_s = self.steps_per_control * self.aircraft.dt_s
         self._log_every = max(round(spec.control_rate_hz / spec.log_rate_hz), 1)
-        pts = route.points_m
-        hx, hy, home_z = plan.home_m
-        extent = np.vstack([pts[:, :2], [[hx, hy]]])
+        hx, hy, _ = plan.home_m
+        extent = np.vstack([route.points_m[:, :2], [[hx, hy]]])
         margin = 20000.0  # room for a long climb-out and the way back
         self._project = LocalProjection(
             scenario.frame.geo, extent.min(axis=0) - margin, extent.max(axis=0) + margin
         )
-        commands = plan.commands
-        self.takes_off = commands[0].kind == "takeoff"
+        self.takes_off = plan.commands[0].kind == "takeoff"
         heading = (
             runway_heading_deg
             if runway_heading_deg is not None
@@ -154,101 +195,20 @@ class AutoFlight:
         )
         self.runway_heading_deg = heading % 360.0
         aircraft_heading = (heading + spec.heading_offset_deg) % 360.0
-        first_speed = self._tas(float(pts[1, 2]))
-        if self.takes_off:
-            ground = float(self.terrain(hx, hy))
-            geo = scenario.frame.geo.to_geodetic([hx, hy, ground])
-            self.trim = self.aircraft.start_on_ground(
-                latitude_deg=float(geo[0]),
-                longitude_deg=float(geo[1]),
-                ground_m=ground,
-                heading_deg=aircraft_heading,
-                wind_speed_m_s=spec.wind_speed_m_s,
-                wind_from_deg=spec.wind_from_deg,
-                turbulence=spec.turbulence,
-                turbulence_model=spec.turbulence_model,
-                seed=spec.seed,
-            )
-            self.airborne = False
-        else:
-            start = pts[0]
-            geo = scenario.frame.geo.to_geodetic(start)
-            leg = pts[1, :2] - start[:2]
-            course = math.degrees(math.atan2(leg[0], leg[1])) + spec.heading_offset_deg
-            self.trim = self.aircraft.start(
-                latitude_deg=float(geo[0]),
-                longitude_deg=float(geo[1]),
-                altitude_m=float(start[2]),
-                course_deg=course,
-                airspeed_m_s=first_speed + spec.speed_offset_m_s,
-                wind_speed_m_s=spec.wind_speed_m_s,
-                wind_from_deg=spec.wind_from_deg,
-                turbulence=spec.turbulence,
-                turbulence_model=spec.turbulence_model,
-                seed=spec.seed,
-            )
-            self.airborne = True
-        self.auto: AutoMode | Px4Mode
-        home = (hx, hy, home_z)
-        runway = math.radians(aircraft_heading)
-        cruise = self.cruise_eas or vehicle.cruise_speed_m_s
-        if isinstance(p, Px4Params):
-            self.auto = Px4Mode(
-                commands=commands,
-                params=p,
-                home_m=home,
-                runway_heading_rad=runway,
-                cruise_eas_m_s=cruise,
-                course_error_rad=math.radians(course_error_deg),
-                returns=ends_with_return(mission),
-            )
-        else:
-            assert isinstance(p, AutopilotParams)
-            self.auto = AutoMode(
-                commands=commands,
-                params=p,
-                home_m=home,
-                runway_heading_rad=runway,
-                cruise_eas_m_s=cruise,
-                course_error_rad=math.radians(course_error_deg),
-            )
+        first_speed = self._tas(float(route.points_m[1, 2]))
+        self._start_aircraft(aircraft_heading, first_speed)
+        self.auto = self._mode(mission, math.radians(aircraft_heading), course_error_deg)
         # The steady wind (north, east), which the firmware's own estimate would give.
         towards = math.radians(spec.wind_from_deg + 180.0)
         self._wind_ne = (
             spec.wind_speed_m_s * math.cos(towards),
             spec.wind_speed_m_s * math.sin(towards),
         )
-        if not self.takes_off:
-            self.auto.prev = (float(pts[0, 0]), float(pts[0, 1]), float(pts[0, 2]))
-        gains = dataclasses.replace(
-            airframe.tecs_gains, height_rate_per_s=1.0 / p.tecs_time_const_s
-        )
-        v = max(first_speed, 1.0)
-        self.tecs = Tecs(
-            gains=gains,
-            throttle_trim=self.trim.throttle if self.airborne else 0.6,
-            alpha_trim_rad=self.trim.alpha_rad if self.airborne else math.radians(2.0),
-            max_climb_rad=math.asin(min(p.tecs_climb_max_m_s / v, 0.9)),
-            max_dive_rad=math.asin(min(p.tecs_sink_max_m_s / v, 0.9)),
-            speed_m_s=first_speed if self.airborne else 0.0,
-        )
-        self.attitude = AttitudeController(
-            gains=airframe.attitude_gains,
-            aileron_trim=self.trim.aileron,
-            elevator_trim=self.trim.elevator,
-            rudder_trim=self.trim.rudder,
-        )
-        self.rotate_speed = p.rotate_speed_m_s or airframe.rotate_speed_m_s
+        self._controllers(first_speed)
+        self.rotate_speed = p.rotate_speed_m_s or self.airframe.rotate_speed_m_s
         # Below this the climb gives up its minimum pitch for speed (TECS's underspeed).
-        self.min_climb_speed = airframe.min_climb_speed_m_s
-        length = float(np.sum(np.hypot(*np.diff(pts[:, :2], axis=0).T)))
-        length += float(np.hypot(pts[0, 0] - hx, pts[0, 1] - hy))
-        length += float(np.hypot(pts[-1, 0] - hx, pts[-1, 1] - hy))  # an RTL, at worst
-        climb = max(float(pts[0, 2]) - home_z, 0.0)
-        climb_s = climb / 2.0 if self.takes_off else 0.0  # a slow climb, 2 m/s
-        self.time_limit_s = spec.time_limit_s or min(
-            3.0 * length / vehicle.cruise_speed_m_s + 2.0 * climb_s + 600.0, MAX_FLIGHT_S
-        )  # a longer route is flown that long and reported as not completed
+        self.min_climb_speed = self.airframe.min_climb_speed_m_s
+        self.time_limit_s = spec.time_limit_s or self._time_limit()
         self.events: list[WaypointEvent] = []
         self._reached_index: set[int] = set()
         self._seq_index = {seq: i for i, seqs in enumerate(route.seqs) for seq in seqs}
@@ -259,8 +219,126 @@ class AutoFlight:
         self._steps = 0
         s = self.aircraft.state()
         self._velocity = (s[3] * FT, s[4] * FT, s[5] * FT)
+        start = route.points_m[0]
         if not self.takes_off and route.seqs[0]:
-            self._event(0, (float(pts[0, 0]), float(pts[0, 1]), float(pts[0, 2])))
+            self._event(0, (float(start[0]), float(start[1]), float(start[2])))
+
+    # -- set-up ----------------------------------------------------------------------
+
+    def _mission_params(self, mission: Mission) -> ModeParams:
+        """The firmware's parameters as mission.param asks them to be set."""
+        if self.guidance == "px4":
+            return Px4Params.for_mission(mission, self.scenario)
+        return AutopilotParams.for_mission(mission, self.scenario)
+
+    def _bare_airframe(self) -> Airframe:
+        """A bare flight's airframe: the model `simulation.aircraft` names, the default
+        gains, turns coordinated, the nose up at a fraction of the cruise speed."""
+        vehicle = self.scenario.vehicle
+        rotate = self.params.rotate_speed_m_s or ROTATE_FRACTION * vehicle.cruise_speed_m_s
+        return Airframe(
+            model=resolved_model(self.scenario, self.spec),
+            description="",
+            rotate_speed_m_s=rotate,
+            min_climb_speed_m_s=1.1 * rotate,
+            turn_efficiency=1.0,
+        )
+
+    def _start_aircraft(self, heading_deg: float, first_speed_m_s: float) -> None:
+        """JSBSim at rest on the runway at home (a mission that takes off), else trimmed
+        in the air at the first waypoint, on the first leg's course."""
+        spec, geo = self.spec, self.scenario.frame.geo
+        weather: dict[str, Any] = {
+            "wind_speed_m_s": spec.wind_speed_m_s,
+            "wind_from_deg": spec.wind_from_deg,
+            "turbulence": spec.turbulence,
+            "turbulence_model": spec.turbulence_model,
+            "seed": spec.seed,
+        }
+        pts = self.route.points_m
+        if self.takes_off:
+            hx, hy, _ = self.plan.home_m
+            ground = float(self.terrain(hx, hy))
+            lat, lon, _ = geo.to_geodetic([hx, hy, ground])
+            self.trim = self.aircraft.start_on_ground(
+                latitude_deg=float(lat),
+                longitude_deg=float(lon),
+                ground_m=ground,
+                heading_deg=heading_deg,
+                **weather,
+            )
+            self.airborne = False
+            return
+        start = pts[0]
+        lat, lon, _ = geo.to_geodetic(start)
+        leg = pts[1, :2] - start[:2]
+        self.trim = self.aircraft.start(
+            latitude_deg=float(lat),
+            longitude_deg=float(lon),
+            altitude_m=float(start[2]),
+            course_deg=math.degrees(math.atan2(leg[0], leg[1])) + spec.heading_offset_deg,
+            airspeed_m_s=first_speed_m_s + spec.speed_offset_m_s,
+            **weather,
+        )
+        self.airborne = True
+
+    def _mode(
+        self, mission: Mission, runway_rad: float, course_error_deg: float
+    ) -> AutoMode | Px4Mode:
+        """The firmware's mission model over the mission's navigation commands."""
+        p, plan = self.params, self.plan
+        common: dict[str, Any] = {
+            "commands": plan.commands,
+            "home_m": plan.home_m,
+            "runway_heading_rad": runway_rad,
+            "cruise_eas_m_s": self.cruise_eas or self.scenario.vehicle.cruise_speed_m_s,
+            "course_error_rad": math.radians(course_error_deg),
+        }
+        mode: AutoMode | Px4Mode
+        if isinstance(p, Px4Params):
+            mode = Px4Mode(params=p, returns=ends_with_return(mission), **common)
+        else:
+            assert isinstance(p, AutopilotParams)
+            mode = AutoMode(params=p, **common)
+        if not self.takes_off:
+            start = self.route.points_m[0]
+            mode.prev = (float(start[0]), float(start[1]), float(start[2]))
+        return mode
+
+    def _controllers(self, first_speed_m_s: float) -> None:
+        """TECS (trimmed in the air, or for the ground roll) and the attitude loops."""
+        p, airframe = self.params, self.airframe
+        gains = dataclasses.replace(
+            airframe.tecs_gains, height_rate_per_s=1.0 / p.tecs_time_const_s
+        )
+        v = max(first_speed_m_s, 1.0)
+        self.tecs = Tecs(
+            gains=gains,
+            throttle_trim=self.trim.throttle if self.airborne else 0.6,
+            alpha_trim_rad=self.trim.alpha_rad if self.airborne else math.radians(2.0),
+            max_climb_rad=math.asin(min(p.tecs_climb_max_m_s / v, 0.9)),
+            max_dive_rad=math.asin(min(p.tecs_sink_max_m_s / v, 0.9)),
+            speed_m_s=first_speed_m_s if self.airborne else 0.0,
+        )
+        self.attitude = AttitudeController(
+            gains=airframe.attitude_gains,
+            aileron_trim=self.trim.aileron,
+            elevator_trim=self.trim.elevator,
+            rudder_trim=self.trim.rudder,
+        )
+
+    def _time_limit(self) -> float:
+        """Three times the route's length at cruise, the climb twice, ten minutes more (a
+        longer route is flown that long and reported as not completed)."""
+        pts = self.route.points_m
+        hx, hy, home_z = self.plan.home_m
+        length = float(np.sum(np.hypot(*np.diff(pts[:, :2], axis=0).T)))
+        length += float(np.hypot(pts[0, 0] - hx, pts[0, 1] - hy))
+        length += float(np.hypot(pts[-1, 0] - hx, pts[-1, 1] - hy))  # an RTL, at worst
+        climb = max(float(pts[0, 2]) - home_z, 0.0)
+        climb_s = climb / 2.0 if self.takes_off else 0.0  # a slow climb, 2 m/s
+        cruise = self.scenario.vehicle.cruise_speed_m_s
+        return min(3.0 * length / cruise + 2.0 * climb_s + 600.0, MAX_FLIGHT_S)
 
     # -- helpers ---------------------------------------------------------------------
 
@@ -276,6 +354,21 @@ class AutoFlight:
     @property
     def time_s(self) -> float:
         return self.aircraft.sim_time_s
+
+    def position_m(self) -> tuple[float, float, float]:
+        """Where the aircraft is: x east, y north (local metres), z AMSL."""
+        s = self.aircraft.state()
+        x, y = self._project(s[0], s[1])
+        return x, y, s[2] * FT
+
+    def set_params(self, params: AutopilotParams) -> None:
+        """Parameters changed in flight act at once, as in ArduPlane: the navigation's
+        (bank limit, radii, L1, the height demand's limits) from the next period."""
+        auto = self.auto
+        assert isinstance(auto, AutoMode)
+        self.params = auto.params = auto.l1.params = params
+        assert isinstance(auto.height, HeightDemand)
+        auto.height.params = params
 
     def _event(self, index: int, position: tuple[float, float, float]) -> None:
         if index in self._reached_index:
@@ -308,33 +401,31 @@ class AutoFlight:
 
     # -- one control period ------------------------------------------------------------
 
-    def step(self) -> None:
-        if self.done:
-            return
+    def step(self) -> tuple[int, ...]:
+        """Fly one control period; the mission seqs the model reached in it."""
+        if self.crash is not None or (self.done and not self.run_on):
+            return ()
         aircraft = self.aircraft
         s = aircraft.state()
         x, y = self._project(s[0], s[1])
         h = s[2] * FT
         terrain = float(self.terrain(x, y))
         aircraft.set_ground_m(terrain)
-        v_n, v_e, v_d = s[3] * FT, s[4] * FT, s[5] * FT
-        speed = s[12] * FT
         if not self.airborne and aircraft.height_above_ground_m() > LIFTOFF_M:
             self.airborne = True
         if self._crashed(s, x, y, h, terrain):
             self._log(s, x, y)
-            return
-        eas2tas = tas_from_eas(1.0, h)
+            return ()
         demand = self.auto.update(
             x=x,
             y=y,
             z=h,
-            v_east=v_e,
-            v_north=v_n,
+            v_east=s[4] * FT,
+            v_north=s[3] * FT,
             yaw=s[8],
             pitch=s[7],
             airborne=self.airborne,
-            eas2tas=eas2tas,
+            eas2tas=tas_from_eas(1.0, h),
             dt=self.dt_s,
             wind_ne=self._wind_ne,
         )
@@ -342,15 +433,30 @@ class AutoFlight:
             index = self._seq_index.get(seq)
             if index is not None:
                 self._event(index, (x, y, h))
-        if self.auto.done:
+        finishing = self.auto.done and not self.done
+        if finishing:
             self.completed = len(self._reached_index) == len(self.route.seqs)
             self.timed_out = not self.completed
-        if self._steps % self._log_every == 0 or self.done:
+        if self._steps % self._log_every == 0 or finishing:
             self._log(s, x, y)
-        if self.done:
-            return
-        accel_along = acceleration_along(self._velocity, (v_n, v_e, v_d), s, self.dt_s)
-        self._velocity = (v_n, v_e, v_d)
+        if finishing and not self.run_on:
+            return demand.reached
+        self._fly(s, demand)
+        self._steps += 1
+        if self.time_s >= self.time_limit_s and not self.done:
+            self.timed_out = True
+        return demand.reached
+
+    def _fly(self, s: list[float], demand: AutoDemand) -> None:
+        """The inner loops: TECS's throttle and pitch, the attitude loops' surfaces (or
+        the nose wheel on the runway), then one control period of JSBSim."""
+        aircraft = self.aircraft
+        h = s[2] * FT
+        v_d = s[5] * FT
+        speed = s[12] * FT
+        velocity = (s[3] * FT, s[4] * FT, v_d)
+        accel_along = acceleration_along(self._velocity, velocity, s, self.dt_s)
+        self._velocity = velocity
         # TECS's underspeed: below the least climbing speed the height demand is let go
         # and pitch flies for speed alone, at full throttle.
         underspeed = self.airborne and speed < self.min_climb_speed
@@ -376,12 +482,7 @@ class AutoFlight:
             throttle = 1.0
         if demand.takeoff:
             throttle = 1.0
-            if not self.airborne and speed < self.rotate_speed:
-                pitch_dem = 0.0  # the ground roll: nose wheel down until rotation speed
-            else:
-                pitch_max = math.radians(self.params.pitch_max_deg)
-                floor = demand.min_pitch_rad if speed >= self.min_climb_speed else -pitch_max
-                pitch_dem = min(max(pitch_dem, floor), pitch_max)
+            pitch_dem = self._takeoff_pitch(pitch_dem, speed, demand.min_pitch_rad)
         if demand.on_ground_steer is not None:
             aircraft.steer(max(-1.0, min(1.0, STEER_GAIN * demand.on_ground_steer)))
             bank = 0.0
@@ -400,9 +501,15 @@ class AutoFlight:
         )
         aircraft.command(aileron, elevator, rudder, throttle)
         aircraft.run(self.steps_per_control)
-        self._steps += 1
-        if self.time_s >= self.time_limit_s:
-            self.timed_out = True
+
+    def _takeoff_pitch(self, pitch_dem: float, speed: float, min_pitch_rad: float) -> float:
+        """The take-off's pitch: nose wheel down on the ground roll until rotation speed,
+        then at least the item's pitch once fast enough to climb, within TECS_PITCH_MAX."""
+        if not self.airborne and speed < self.rotate_speed:
+            return 0.0
+        pitch_max = math.radians(self.params.pitch_max_deg)
+        floor = min_pitch_rad if speed >= self.min_climb_speed else -pitch_max
+        return min(max(pitch_dem, floor), pitch_max)
 
     def _log(self, s: list[float], x: float, y: float) -> None:
         phase = float(PHASES.index(self.auto.phase))

@@ -323,6 +323,18 @@ class HeightDemand:
         return self.filtered, self.rate_m_s
 
 
+@dataclass(frozen=True, kw_only=True, slots=True)
+class Period:
+    """What one control period's navigation reads of the aircraft: where it is (x east,
+    y north, z AMSL), its ground velocity (north, east), yaw, TAS/EAS, the period."""
+
+    here: tuple[float, float, float]
+    vel_ne: tuple[float, float]
+    yaw: float
+    eas2tas: float
+    dt: float
+
+
 @dataclass(frozen=True, kw_only=True)
 class AutoDemand:
     """What AUTO asks of the inner loops this control period."""
@@ -396,6 +408,7 @@ class NavMode(Generic[P]):
     loiter_centre_m: tuple[float, float] | None = None
     ending_kind: str | None = None
     rtl_target: NavCommand | None = None
+    mode_target: NavCommand | None = None  # a mode's circle (LOITER, RTL), not the mission
     first_waypoint: int | None = None
     last_waypoint: int | None = None
     wind_ne: tuple[float, float] = (0.0, 0.0)  # this period's wind, north-east m/s
@@ -482,6 +495,9 @@ class NavMode(Generic[P]):
 
     @property
     def current(self) -> NavCommand | None:
+        """The command flown now: a mode's circle, the ending, or the mission's."""
+        if self.mode_target is not None:
+            return self.mode_target
         if self.rtl_target is not None:
             return self.rtl_target
         return self.commands[self.index] if self.index < len(self.commands) else None
@@ -525,6 +541,23 @@ class NavMode(Generic[P]):
         self.flown_radius_samples = []
         self.widest_m = 0.0
 
+    # -- the modes a ground station selects (LOITER, RTL, back to AUTO) ----------------
+
+    def hold(self, target: NavCommand, position: tuple[float, float, float]) -> None:
+        """Leave the mission to circle `target` (a loiter, or an RTL's circle home) until
+        `resume`: unlimited, and not the mission's ending. The mission keeps its place."""
+        self.mode_target = target
+        self.prev = position
+
+    def resume(self, position: tuple[float, float, float], index: int | None = None) -> None:
+        """Back to the mission (AUTO): its current command, or command `index` (a jump),
+        flown from where the aircraft is, as ArduPlane restarts a command it resumes."""
+        self.mode_target = None
+        if index is not None and not self.done and self.rtl_target is None:
+            self.index = index
+        self.prev = position
+        self.crosstrack = True
+
     # -- one control period ------------------------------------------------------------
 
     def update(
@@ -543,61 +576,29 @@ class NavMode(Generic[P]):
         wind_ne: tuple[float, float] = (0.0, 0.0),
     ) -> AutoDemand:
         self.wind_ne = wind_ne
-        reached: list[int] = []
-        pos_ne, vel_ne = (y, x), (v_north, v_east)
-        ground_speed = math.hypot(v_east, v_north)
+        here = (x, y, z)
+        vel_ne = (v_north, v_east)
         target = self.current
+        reached: list[int] = []
         steer: float | None = None
-        takeoff = False
+        takeoff = target is not None and target.kind == "takeoff"
         min_pitch = 0.0
-        lat_acc = 0.0
-        height_dem = z
+        now = Period(here=here, vel_ne=vel_ne, yaw=yaw, eas2tas=eas2tas, dt=dt)
         if target is None:
             self.done = True
-        elif target.kind == "takeoff":
-            takeoff = True
+            lat_acc, height_dem = 0.0, z
+        elif target is self.mode_target:
+            lat_acc, height_dem = self._fly_circle(target, now)
+        elif takeoff:
             min_pitch = self._takeoff_min_pitch_rad(target)
-            self._lock_course(ground_speed, dt)
-            lat_acc = self._steer_takeoff(pos_ne, vel_ne, yaw, ground_speed)
-            if not airborne:
-                steer = _wrap_pi(self.held_course_rad - yaw)
+            lat_acc, steer = self._fly_takeoff(target, now, airborne, reached)
             height_dem = target.z_m
-            if z >= target.z_m:
-                reached.append(target.seq)
-                self._advance((x, y, z))
-                self.height.reset(z)
         elif target.kind == "waypoint":
             lat_acc, height_dem = self._fly_waypoint(
-                target, (x, y, z), vel_ne, yaw, eas2tas, dt, reached
+                target, here, vel_ne, yaw, eas2tas, dt, reached
             )
         else:  # loiter, rtl, land
-            self.phase = "ending"
-            self.ending_kind = self.ending_kind or target.kind
-            if target.kind == "land":
-                # Fly the approach to the land point; the flare and touchdown are not flown.
-                a = (self.prev[1], self.prev[0])
-                lat_acc = self._steer_waypoint(a, (target.y_m, target.x_m), pos_ne, vel_ne, yaw, dt)
-                height_dem = self._height_along(target, x, y)
-                if math.hypot(target.x_m - x, target.y_m - y) < 2.0 * ground_speed:
-                    reached.append(target.seq)
-                    self.done = True
-            else:
-                radius = self._loiter_radius(target, eas2tas)
-                self.loiter_radius_m = radius
-                self.loiter_centre_m = (target.x_m, target.y_m)
-                lat_acc = self._steer_loiter(
-                    (target.y_m, target.x_m), radius, target.clockwise, pos_ne, vel_ne, yaw
-                )
-                height_dem = (
-                    self._height_along(target, x, y) if target.kind == "rtl" else target.z_m
-                )
-                self._sweep(x, y, target)
-                turns = target.turns if target.turns is not None else 1.0
-                # Half a turn to settle on the circle, then the turns, measured.
-                if self.loiter_swept_rad >= 2.0 * math.pi * (turns + SETTLE_TURNS):
-                    if target.seq >= 0:
-                        reached.append(target.seq)
-                    self.done = True
+            lat_acc, height_dem = self._fly_ending(target, now, reached)
         height, rate = self.height.update(height_dem, dt)
         limit = self.params.roll_limit_deg
         if takeoff and z - self.home_m[2] < TAKEOFF_LEVEL_HEIGHT_M:
@@ -615,6 +616,61 @@ class NavMode(Generic[P]):
             reached=tuple(reached),
             speed_eas_m_s=self._speed_eas(takeoff),
         )
+
+    def _fly_takeoff(
+        self, target: NavCommand, now: Period, airborne: bool, reached: list[int]
+    ) -> tuple[float, float | None]:
+        """(lateral acceleration, nose-wheel heading error on the runway or None) on the
+        climb-out; the take-off is done at its height."""
+        x, y, z = now.here
+        ground_speed = math.hypot(*now.vel_ne)
+        self._lock_course(ground_speed, now.dt)
+        lat_acc = self._steer_takeoff((y, x), now.vel_ne, now.yaw, ground_speed)
+        steer = None if airborne else _wrap_pi(self.held_course_rad - now.yaw)
+        if z >= target.z_m:
+            reached.append(target.seq)
+            self._advance(now.here)
+            self.height.reset(z)
+        return lat_acc, steer
+
+    def _fly_ending(
+        self, target: NavCommand, now: Period, reached: list[int]
+    ) -> tuple[float, float]:
+        """(lateral acceleration, height demand) on the mission's ending: the approach to a
+        landing (the flare and touchdown are not flown), or the loiter (or RTL) circle
+        with its turns measured, half a turn to settle first."""
+        x, y, z = now.here
+        if self.done:  # flown on past the ending (the vehicle does): not measured again
+            return self._fly_circle(target, now) if target.kind != "land" else (0.0, z)
+        self.phase = "ending"
+        self.ending_kind = self.ending_kind or target.kind
+        if target.kind == "land":
+            a, b = (self.prev[1], self.prev[0]), (target.y_m, target.x_m)
+            lat_acc = self._steer_waypoint(a, b, (y, x), now.vel_ne, now.yaw, now.dt)
+            if math.hypot(target.x_m - x, target.y_m - y) < 2.0 * math.hypot(*now.vel_ne):
+                reached.append(target.seq)
+                self.done = True
+            return lat_acc, self._height_along(target, x, y)
+        lat_acc, height_dem = self._fly_circle(target, now)
+        self._sweep(x, y, target)
+        turns = target.turns if target.turns is not None else 1.0
+        if self.loiter_swept_rad >= 2.0 * math.pi * (turns + SETTLE_TURNS):
+            if target.seq >= 0:
+                reached.append(target.seq)
+            self.done = True
+        return lat_acc, height_dem
+
+    def _fly_circle(self, target: NavCommand, now: Period) -> tuple[float, float]:
+        """(lateral acceleration, height demand) round a loiter's (or RTL's) circle at the
+        radius the firmware flies: the one law for the mission's ending and the modes."""
+        x, y, _ = now.here
+        radius = self._loiter_radius(target, now.eas2tas)
+        self.loiter_radius_m = radius
+        self.loiter_centre_m = (target.x_m, target.y_m)
+        centre = (target.y_m, target.x_m)
+        lat_acc = self._steer_loiter(centre, radius, target.clockwise, (y, x), now.vel_ne, now.yaw)
+        height_dem = self._height_along(target, x, y) if target.kind == "rtl" else target.z_m
+        return lat_acc, height_dem
 
     def _speed_eas(self, takeoff: bool) -> float | None:
         """An airspeed to fly other than the cruise speed (None: the cruise speed)."""
@@ -741,11 +797,16 @@ class AutoMode(NavMode[AutopilotParams]):
         self._start_rtl(position)  # ArduPlane: mission complete, changing mode to RTL
 
     def _start_rtl(self, position: tuple[float, float, float]) -> None:
+        self._begin_ending(self._rtl_command(position), "rtl", position)
+
+    def _rtl_command(self, position: tuple[float, float, float]) -> NavCommand:
+        """ArduPlane's RTL: home at RTL_ALTITUDE above it (-1: the altitude held), circled
+        on RTL_RADIUS (0: WP_LOITER_RAD; the sign is the direction)."""
         p = self.params
         altitude = position[2] if p.rtl_altitude_m < 0 else self.home_m[2] + p.rtl_altitude_m
         radius = abs(p.rtl_radius_m) if p.rtl_radius_m != 0 else abs(p.loiter_radius_m)
         clockwise = (p.rtl_radius_m if p.rtl_radius_m != 0 else p.loiter_radius_m) >= 0
-        target = NavCommand(
+        return NavCommand(
             kind="rtl",
             seq=-1,
             x_m=self.home_m[0],
@@ -754,7 +815,18 @@ class AutoMode(NavMode[AutopilotParams]):
             radius_m=radius,
             clockwise=clockwise,
         )
-        self._begin_ending(target, "rtl", position)
+
+    def return_to_launch(self, position: tuple[float, float, float]) -> None:
+        """RTL mode: home's circle, as the mission's own RTL flies it, until `resume`."""
+        self.hold(self._rtl_command(position), position)
+
+    def loiter_here(self, position: tuple[float, float, float]) -> None:
+        """LOITER mode: round where the aircraft is, at the altitude it holds, on
+        WP_LOITER_RAD (its sign the direction), until `resume`."""
+        x, y, z = position
+        clockwise = self.params.loiter_radius_m >= 0
+        target = NavCommand(kind="loiter", seq=-1, x_m=x, y_m=y, z_m=z, clockwise=clockwise)
+        self.hold(target, position)
 
     def _height_along(self, target: NavCommand, x: float, y: float) -> float:
         """The firmware's glide slope: the altitude moved from the previous waypoint's

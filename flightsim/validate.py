@@ -7,8 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from flightsim.airframes import airframe_for
-from flightsim.auto import fly_auto
+from flightsim.auto import flight_setup, fly_auto
 from flightsim.fly import FlightLog, fly
 from flightsim.report import reference_path
 from flightsim.route import route_from_mission
@@ -16,7 +15,6 @@ from flightsim.score import Fence, ValidationReport, score
 from flightsim.settings import SimulationSpec
 from mission_planner.mission.model import Mission
 from mission_planner.mission.plan_file import PlanDocument
-from mission_planner.path.takeoff import held_course_error_deg, plan_climb_out
 from mission_planner.world.scenario import Scenario
 
 
@@ -43,44 +41,25 @@ def validate(
     mission takes off, on the plan's runway heading, to the end of its ending), on the
     airframe chosen for the vehicle; `simulation.guidance: fillet` flies the legs only,
     along the smoothed path, as the project's first flight model did."""
-    route = route_from_mission(mission, scenario)
-    heights = route.points_m[:, 2]
-    airframe = airframe_for(
-        scenario, spec.aircraft, altitudes_m=(float(heights.min()), float(heights.max()))
-    )
-    planned = plan.waypoints if plan is not None else route.points_m
+    setup = flight_setup(mission, scenario, spec, plan)
+    planned = plan.waypoints if plan is not None else route_from_mission(mission, scenario).points_m
     checked = plan.path if plan is not None else None
     if checked is not None:
         reference, source = checked, "plan.json path_enu_m"
     else:
         reference = reference_path(scenario, planned)
         source = "planned waypoints smoothed to R_min"
-    # The runway heading and the climb-out reference: plan.json's; without one, what the
-    # planner would choose for these waypoints (`uavplan check` tells the operator), or
-    # the scenario's own runway.
-    heading: float | None = None
-    climb_points: NDArray[np.float64] | None = None
-    takeoff = plan.takeoff if plan is not None else None
-    if takeoff is not None:
-        heading = takeoff.heading_deg
-        climb_points = np.asarray(takeoff.climb_out_enu_m, dtype=float).reshape(-1, 3)
-    else:
-        planned_climb = plan_climb_out(scenario, route.points_m)
-        if planned_climb is not None:
-            heading, climb_points = planned_climb.heading_deg, planned_climb.points_m
+    climb_points = setup.climb_out_m
     if spec.guidance == "fillet":
-        log = fly(mission, scenario, spec.model_copy(update={"aircraft": airframe.model}))
+        log = fly(mission, scenario, spec.model_copy(update={"aircraft": setup.airframe.model}))
     else:
-        # The climb held off the runway by the course error the firmware was measured to
-        # hold, on the side the check finds tighter (takeoff.held_course_error_deg).
-        error = held_course_error_deg(scenario, planned, heading) if heading is not None else 0.0
         log = fly_auto(
             mission,
             scenario,
             spec,
-            runway_heading_deg=heading,
-            course_error_deg=error,
-            airframe=airframe,
+            runway_heading_deg=setup.runway_heading_deg,
+            course_error_deg=setup.course_error_deg,
+            airframe=setup.airframe,
         )
     report = score(
         log,
