@@ -44,8 +44,8 @@ from mission_planner.link.mavlink import (
 from mission_planner.link.transfer import Timing
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import read_mission, write_mission
-from mission_planner.mission.model import MissionItem, home_item
-from mission_planner.mission.params import density_ratio
+from mission_planner.mission.model import Mission, MissionItem, home_item
+from mission_planner.mission.params import tas_from_eas
 from mission_planner.world.scenario import load_scenario
 
 from handmade import paper_zigzag_m
@@ -313,20 +313,11 @@ def test_no_interleaving_of_two_stations_commits_a_mixed_mission(steps) -> None:
 # Real clients against the vehicle process.
 
 
-@pytest.mark.slow
-def test_mavsdk_flies_the_paper_mission_to_completion(
-    start_sitl, paper_files: tuple[Path, Path], tmp_path: Path
-) -> None:  # type: ignore[no-untyped-def]
-    import mavsdk
-    from mavsdk.plugins.action import Action
+def _mavsdk_items(mission: Mission) -> list:  # type: ignore[type-arg]
+    """The mission's items as MAVSDK's MissionRaw takes them."""
     from mavsdk.plugins.mission_raw import MissionItem as RawItem
-    from mavsdk.plugins.mission_raw import MissionRaw
-    from mavsdk.plugins.telemetry import Telemetry
 
-    out = tmp_path / "flown"
-    vehicle = start_sitl(out)
-    mission = read_mission(paper_files[0])
-    items = [
+    return [
         RawItem(
             seq=it.seq,
             frame=it.frame,
@@ -344,6 +335,21 @@ def test_mavsdk_flies_the_paper_mission_to_completion(
         )
         for it in mission.items
     ]
+
+
+@pytest.mark.slow
+def test_mavsdk_flies_the_paper_mission_to_completion(
+    start_sitl, paper_files: tuple[Path, Path], tmp_path: Path
+) -> None:  # type: ignore[no-untyped-def]
+    import mavsdk
+    from mavsdk.plugins.action import Action
+    from mavsdk.plugins.mission_raw import MissionRaw
+    from mavsdk.plugins.telemetry import Telemetry
+
+    out = tmp_path / "flown"
+    vehicle = start_sitl(out)
+    mission = read_mission(paper_files[0])
+    items = _mavsdk_items(mission)
     config = mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION)
     ground = mavsdk.Mavsdk(config)
     try:
@@ -366,7 +372,7 @@ def test_mavsdk_flies_the_paper_mission_to_completion(
         action.arm()
         raw.start_mission()
         track = []
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 300  # 760 s of flight: 15 s at 50x, more when loaded
         done = (len(items), len(items))
         while time.monotonic() < deadline and not (progress and progress[-1] == done):
             time.sleep(0.2)
@@ -384,7 +390,10 @@ def test_mavsdk_flies_the_paper_mission_to_completion(
         assert abs(end.latitude_deg - goal.latitude_deg) < 0.01  # ~1 km: circling the goal
         assert abs(end.longitude_deg - goal.longitude_deg) < 0.015
         assert abs(start.latitude_deg - goal.latitude_deg) > 0.03
-        assert min(p.absolute_altitude_m for p in track) > 1300
+        # From the runway at home (497.5 m) up to the mission's 1500 m, as validate flies it.
+        home = mission.planned_home
+        assert abs(start.absolute_altitude_m - home.altitude_m) < 5.0
+        assert max(p.absolute_altitude_m for p in track) > 1400
     finally:
         ground.destroy()
     vehicle.wait_for("wrote")
@@ -650,8 +659,9 @@ def test_modes_commands_and_telemetry_and_a_clean_stop_mid_flight(
     start_sitl, paper_files: tuple[Path, Path], tmp_path: Path, monkeypatch
 ) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "partial"
-    # The flight takes 13 s at 10x: time to look. Two stations (pymavlink and uavplan).
-    vehicle = start_sitl(out, "--speedup", "10", listen=True)
+    # The flight (from the runway) takes 30 s at 25x: time to look. Two stations (pymavlink
+    # and uavplan).
+    vehicle = start_sitl(out, "--speedup", "25", listen=True)
     conn = gcs(vehicle.port)
     beat = recv(conn, "HEARTBEAT", type=1)
     assert (beat.autopilot, beat.custom_mode, beat.base_mode & 128) == (3, 0, 0)  # MANUAL
@@ -669,7 +679,7 @@ def test_modes_commands_and_telemetry_and_a_clean_stop_mid_flight(
     # Armed on the ground is STANDBY: ArduPlane says ACTIVE only once is_flying().
     assert (armed.base_mode & 128, armed.system_status) == (128, 3)
     assert command(conn, 300) == 0  # MISSION_START
-    reached = recv(conn, "MISSION_ITEM_REACHED", timeout_s=20, seq=4)
+    reached = recv(conn, "MISSION_ITEM_REACHED", timeout_s=180, seq=4)
     assert reached is not None
     assert recv(conn, "HEARTBEAT", type=1).custom_mode == 10
     assert command(conn, 400, 0) == 4  # no disarming in the air
@@ -691,15 +701,19 @@ def test_modes_commands_and_telemetry_and_a_clean_stop_mid_flight(
 @pytest.mark.slow
 def test_loiter_and_rtl_circle_and_auto_then_finishes_the_mission(tmp_path: Path) -> None:
     """In process, on a simulated clock: LOITER circles where it was, RTL circles home,
-    both at the altitude held; AUTO resumes and the mission completes."""
+    both at the altitude held and by the flight model's own loiter law; AUTO resumes and
+    the mission completes."""
     from flightsim.settings import SimulationSpec
     from flightsim.sitl import PlaneMode, SitlOptions, SitlVehicle
     from mission_planner.link.mavlink import Command, Received
 
     scenario = load_scenario(SCENARIO)
     mission = build_mission_from(scenario, paper_zigzag_m(scenario))
-    # Booted at once, and RTL at the altitude held (ArduPlane's RTL_ALTITUDE -1).
-    options = SitlOptions(speedup=20.0, out_dir=tmp_path, boot_s=0.0, params={"RTL_ALTITUDE": -1})
+    # Booted at once, RTL at the altitude held (ArduPlane's RTL_ALTITUDE -1), and circles
+    # of 400 m (WP_LOITER_RAD; RTL_RADIUS 0 takes it too): ArduPlane's 60 m would need 70
+    # degrees of bank at 45 m/s, and the L1 loiter would fly it wider than asked.
+    params = {"RTL_ALTITUDE": -1.0, "WP_LOITER_RAD": 400.0, "NAVL1_LIM_BANK": 30.0}
+    options = SitlOptions(speedup=20.0, out_dir=tmp_path, boot_s=0.0, params=params)
     vehicle = SitlVehicle(scenario, SimulationSpec(), options, say=lambda _text: None)
     clock = [time.monotonic()]
 
@@ -725,25 +739,35 @@ def test_loiter_and_rtl_circle_and_auto_then_finishes_the_mission(tmp_path: Path
         send(MissionItemMessage(item=item))
     assert send(Command(command=400, params=(1.0, 0, 0, 0, 0, 0, 0)))[-1][0].result == 0
     assert mode(PlaneMode.AUTO) == 0
-    fly(300, until=lambda: vehicle.reached_seq >= 5)
+    while vehicle.flight is None:  # its set-up (the runway heading) is worked out first
+        time.sleep(0.01)
+        clock[0] += 0.05
+        vehicle.advance(clock[0])
+    fly(700, until=lambda: vehicle.reached_seq >= 5)  # the take-off, the climb, two legs
     assert vehicle.reached_seq == 5
+    flight = vehicle.flight
+    assert flight is not None
     for custom, centre in ((PlaneMode.LOITER, None), (PlaneMode.RTL, (0.0, 0.0))):
+        here = vehicle._position_local()
         assert mode(custom) == 0
-        orbit = vehicle._orbit.orbit if vehicle._orbit is not None else None
-        assert orbit is not None
-        if centre is not None:
-            assert (orbit.x_m, orbit.y_m) == centre
+        circle = flight.auto.mode_target
+        assert circle is not None
+        assert (circle.x_m, circle.y_m) == pytest.approx(centre or here[:2])
+        assert circle.z_m == pytest.approx(here[2])  # the altitude held
         assert vehicle._mission_current().mission_state == 2  # stopped: NOT_STARTED
         last = fly(400)[-60:]
-        radii = [math.hypot(x - orbit.x_m, y - orbit.y_m) for x, y, _ in last]
-        assert all(abs(r - orbit.radius_m) < 15.0 for r in radii)
-        assert all(abs(z - orbit.altitude_m) < 5.0 for _, _, z in last)
+        radius = flight.auto.loiter_radius_m
+        assert radius == pytest.approx(400.0)  # NAVL1_LIM_BANK 30: flyable, not scaled
+        radii = [math.hypot(x - circle.x_m, y - circle.y_m) for x, y, _ in last]
+        assert all(abs(r - radius) < 15.0 for r in radii)
+        assert all(abs(z - circle.z_m) < 5.0 for _, _, z in last)
     assert mode(PlaneMode.AUTO) == 0
+    assert flight.auto.mode_target is None
     fly(900, until=lambda: vehicle._mission_done)
-    assert vehicle.flight is not None and vehicle.flight.completed
+    assert flight.completed
     assert vehicle.reached_seq == len(mission.items) - 1
     report = json.loads((tmp_path / "validation.json").read_text())
-    assert report["completed"] and report["waypoints_reached"] == 8
+    assert report["completed"] and report["waypoints_reached"] == report["waypoints_total"]
 
 
 # ---------------------------------------------------------------------------------------
@@ -938,10 +962,7 @@ def test_do_change_speed_is_honoured_within_the_airspeed_limits_inclusive(
     assert arduplane.speed_change_honoured(ground_speed, limits) is False
 
 
-def test_isa_density_and_the_speeds_arduplane_flies() -> None:
-    assert arduplane.eas2tas(0.0) == pytest.approx(1.0)
-    # ISA at 1500 m: 1.0581 kg/m^3 against 1.225 at sea level.
-    assert arduplane.eas2tas(1500.0) == pytest.approx(1.0 / math.sqrt(1.0581 / 1.225), rel=1e-3)
+def test_the_speeds_arduplane_flies() -> None:
     params = {"AIRSPEED_MIN": 9.0, "AIRSPEED_MAX": 40.0, "AIRSPEED_CRUISE": 30.0}
     assert arduplane.target_airspeed_eas(36.789, params) == 36.78  # whole cm/s
     assert arduplane.target_airspeed_eas(45.0, params) == 40.0  # limited to AIRSPEED_MAX
@@ -951,29 +972,6 @@ def test_isa_density_and_the_speeds_arduplane_flies() -> None:
     assert [i.seq for i in flown] == [0, 1, 2]
     assert flown[1].param1 == arduplane.NOT_AN_AIRSPEED  # above AIRSPEED_MAX: not flown
     assert (flown[2].param1, flown[2].param2) == (0.0, 30.0)  # -2: AIRSPEED_CRUISE again
-
-
-def test_waypoint_and_loiter_radii_follow_arduplanes_rules() -> None:
-    params = {"WP_RADIUS": 90.0, "WP_LOITER_RAD": 60.0, "NAVL1_LIM_BANK": 0.0}
-    distance = arduplane.turn_distance_m
-    assert distance(90.0, 45.0, eas2tas_ratio=1.0, l1_m=200.0) == 45.0  # under 90 deg: less
-    assert distance(90.0, -120.0, eas2tas_ratio=1.0, l1_m=200.0) == 90.0
-    assert distance(90.0, 120.0, eas2tas_ratio=1.0, l1_m=50.0) == 50.0  # no more than L1
-    assert distance(90.0, 120.0, eas2tas_ratio=1.1, l1_m=500.0) == pytest.approx(108.9)
-    own = waypoint(1, param2=25.0)
-    assert arduplane.waypoint_acceptance_m(own, params, 10.0, eas2tas_ratio=1, l1_m=99) == 25.0
-    assert arduplane.waypoint_acceptance_m(wp(), params, 90.0, eas2tas_ratio=1, l1_m=99) == 90.0
-    assert arduplane.loiter_radius_m(0.0, params) == (60.0, True)  # WP_LOITER_RAD
-    assert arduplane.loiter_radius_m(-80.0, params) == (80.0, False)
-    assert arduplane.loiter_radius_m(1.0, {**params, "WP_LOITER_RAD": -1.0}) == (60.0, False)
-    loiter = arduplane.l1_loiter_radius_m
-    assert loiter(200.0, params, target_eas_m_s=40.0, eas2tas_ratio=1.1) == pytest.approx(242.0)
-    banked = {**params, "NAVL1_LIM_BANK": 30.0}  # sea-level radius 40^2 / (g tan 30) = 282.6
-    sea = 40.0**2 / (9.80665 * math.tan(math.radians(30.0)))
-    assert loiter(400.0, banked, target_eas_m_s=40.0, eas2tas_ratio=1.1) == pytest.approx(
-        max(sea * 1.21, 400.0)
-    )
-    assert loiter(200.0, banked, target_eas_m_s=40.0, eas2tas_ratio=1.1) == pytest.approx(242.0)
 
 
 def raw_items(items: list[MissionItem], mission_type: int = 0) -> list:  # type: ignore[type-arg]
@@ -1105,7 +1103,7 @@ def _measure_speed(conn, first: int, last: int) -> tuple[float, float, list[str]
     speeds: list[float] = []
     altitudes: list[float] = []
     inside = False
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 300  # 600 s of flight: 12 s at 50x, more when loaded
     while time.monotonic() < deadline:
         msg = conn.recv_match(blocking=True, timeout=0.5)
         if msg is None:
@@ -1130,6 +1128,7 @@ def test_do_change_speed_above_airspeed_max_is_ignored_and_within_is_flown_as_ea
     start_sitl,
 ) -> None:  # type: ignore[no-untyped-def]
     from flightsim.settings import SimulationSpec
+    from flightsim.validate import validate
 
     scenario = load_scenario(SCENARIO)
     cruise_eas = arduplane.scenario_params(scenario, SimulationSpec())["AIRSPEED_CRUISE"]
@@ -1146,13 +1145,20 @@ def test_do_change_speed_above_airspeed_max_is_ignored_and_within_is_flown_as_ea
 
     tas, altitude, texts = fly(45.0)  # above AIRSPEED_MAX: ignored, silently
     assert not any(t.startswith("Set airspeed") for t in texts), texts
-    expected = min(cruise_eas, 40.0) * arduplane.eas2tas(altitude)  # AIRSPEED_CRUISE, limited
+    expected = tas_from_eas(min(cruise_eas, 40.0), altitude)  # AIRSPEED_CRUISE, limited
     assert tas == pytest.approx(expected, rel=0.05)
-    assert abs(tas - 45.0 * arduplane.eas2tas(altitude)) > 0.1 * tas
-    tas, altitude, texts = fly(33.0)  # within AIRSPEED_MIN..MAX: EAS, flown as TAS
+    assert abs(tas - tas_from_eas(45.0, altitude)) > 0.1 * tas
+    tas, altitude, texts = fly(33.0)  # within AIRSPEED_MIN..MAX: taken, as EAS
     assert "Set airspeed 33 m/s" in texts
-    assert tas == pytest.approx(33.0 / math.sqrt(density_ratio(altitude)), rel=0.05)
-    assert abs(tas - 33.0) > 0.03 * tas  # and not as if 33 m/s were a true airspeed
+    # Flown as validation's model flies a DO_CHANGE_SPEED of 33 m/s (its log's airspeed
+    # between the same items, on the vehicle's own parameters).
+    items = tuple(replace(i, param2=33.0) if i.command == 178 else i for i in base)
+    mission = build_mission_from(scenario, paper_zigzag_m(scenario))
+    log = validate(replace(mission, items=items), scenario, SimulationSpec()).log
+    at = {seq: e.time_s for e in log.events for seq in e.seqs}
+    legs = (log.time_s >= at[5]) & (log.time_s <= at[7])
+    assert tas == pytest.approx(float(np.median(log.airspeed_m_s[legs])), rel=0.02)
+    assert altitude == pytest.approx(float(np.median(log.altitude_m[legs])), abs=20.0)
     conn.close()
     assert vehicle.stop() == 0
 

@@ -107,7 +107,7 @@ def test_a_vehicle_whose_airspeed_maximum_is_30_is_refused_then_set_and_flies_45
     assert f"set AIRSPEED_MAX to {needed:g} on the vehicle (was 30" in applied.stderr
     assert "verified" in applied.stdout
     _fly(url)
-    vehicle[0].wait_for("wrote", timeout_s=120)  # flight.csv and validation.json
+    vehicle[0].wait_for("wrote", timeout_s=400)  # flight.csv and validation.json
     flown = np.genfromtxt(out / "flight.csv", delimiter=",", names=True)
     speed = read_mission(planned / "mission.plan").items[2].param2  # the EAS sent
     cruise = flown["airspeed_m_s"][len(flown) // 4 : 3 * len(flown) // 4]  # on the legs

@@ -4,14 +4,15 @@ real time) that `time_boot_ms` and every message rate follow.
 
 Modes are ArduPlane's custom modes (so MAVProxy and QGC show their names): it boots in
 INITIALISING (no home, no mission uploads) for `boot_s` simulated seconds, then MANUAL,
-disarmed, holding at the scenario's start; it keeps missions as ArduPlane stores them
-(`storage`) and flies them by its parameters (`params`, `arduplane`). AUTO (or
-MAV_CMD_MISSION_START) while armed flies the uploaded mission with `flightsim.fly.Flight`,
-starting airborne at the start point as validation does; LOITER circles where the
-aircraft is, RTL circles home; AUTO again resumes the mission towards its current
-waypoint. When the mission's goal is reached, DIR/flight.csv and DIR/validation.json are
-written, and the aircraft circles the goal's loiter (or returns home, as ArduPlane does at
-the end of a mission).
+disarmed, on the runway at home; it keeps missions as ArduPlane stores them (`storage`)
+and flies them by its parameters (`params`, `arduplane`). AUTO (or MAV_CMD_MISSION_START)
+while armed flies the uploaded mission with `flightsim.auto.AutoFlight`, the model and
+set-up `uavplan validate` flies (from the runway when the mission takes off, else from
+its first waypoint in the air); LOITER circles where the aircraft is, RTL circles home,
+both by that model's laws; AUTO again resumes the mission towards its current command.
+When the mission's ending has been flown, DIR/flight.csv and DIR/validation.json are
+written, and the aircraft goes on circling it (the final loiter, or home after the RTL
+ArduPlane flies at the end of a mission).
 """
 
 from __future__ import annotations
@@ -22,37 +23,27 @@ import signal
 import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from enum import IntEnum
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from flightsim.aircraft import FT
-from flightsim.fly import Flight, LocalProjection, WaypointEvent
-from flightsim.guidance import L1Guidance
-from flightsim.path import FilletPath
+from flightsim.auto import AutoFlight, FlightSetup, flight_setup
+from flightsim.autopilot import AutoMode, AutopilotParams
 from flightsim.report import reference_path, write_validation
-from flightsim.route import Route, route_from_mission
 from flightsim.score import score
 from flightsim.settings import SimulationSpec
 from flightsim.sitl.arduplane import (
-    cruise_route,
-    eas2tas,
-    l1_loiter_radius_m,
-    loiter_radius_m,
     mission_for_flight,
-    rtl_radius_m,
     scenario_params,
     speed_change_honoured,
     target_airspeed_eas,
-    turn_angle_deg,
-    waypoint_acceptance_m,
 )
-from flightsim.sitl.loiter import Orbit, OrbitFlight
 from flightsim.sitl.missions import Sender, VehicleMissions
 from flightsim.sitl.param_server import ParamServer
 from flightsim.sitl.params import VehicleParams
@@ -89,7 +80,6 @@ from mission_planner.mission.model import (
     MavCmd,
     MavType,
     Mission,
-    MissionItem,
     home_item,
 )
 from mission_planner.world.scenario import Scenario
@@ -172,12 +162,6 @@ DEFAULT_PERIODS_S = {
     MSG_MISSION_CURRENT: 1.0,
     MSG_HOME_POSITION: 2.0,
 }
-LOITER_COMMANDS: dict[int, int | None] = {
-    MavCmd.NAV_LOITER_UNLIM: 3,  # the param holding the radius, as stored
-    MavCmd.NAV_LOITER_TURNS: 3,
-    MavCmd.NAV_LOITER_TIME: None,  # no radius kept: WP_LOITER_RAD (verify_loiter_time)
-    MavCmd.NAV_LOITER_TO_ALT: 2,
-}
 BOOT_S = 3.0  # simulated seconds in INITIALISING (gyro calibration) before home is set
 MAX_BEHIND_S = 1.0  # wall seconds the simulation may lag before pacing restarts from now
 STEP_BUDGET_S = 0.02  # wall time spent stepping before the link is served again
@@ -231,9 +215,9 @@ class SitlVehicle:
             longitude_deg=frame.longitude_deg,
             altitude_m=frame.altitude_m,
         )
-        start = np.asarray(scenario.start, dtype=float) * scenario.scale
-        lat, lon, alt = (float(v) for v in frame.to_geodetic(start))
-        self._parked = (lat, lon, alt)  # where the aircraft waits before a flight
+        # Where the aircraft waits before a flight: on the runway at home, where a mission
+        # that takes off starts (one that does not starts in the air at its first waypoint).
+        self._parked = (frame.latitude_deg, frame.longitude_deg, frame.altitude_m)
         # Booting: no home yet, and the mission takes no items (ArduPlane's startup_ground).
         self.missions = VehicleMissions(home=None, timing=options.timing, ready=False)
         # ArduPlane's names, types and defaults, the scenario's airframe, then the options.
@@ -244,15 +228,15 @@ class SitlVehicle:
         self.current_seq = 0  # AP_Mission's current nav command (0: none yet)
         self.reached_seq = -1  # the last MISSION_ITEM_REACHED sent
         self._start_seq = 0  # where the next new flight heads first (0: the first item)
-        self.flight: Flight | None = None
+        self.flight: AutoFlight | None = None
+        self._setup: FlightSetup | None = None  # validation's set-up of the flight
+        # The set-up of the stored mission (by mission version), worked out meanwhile.
+        self._workers = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flight-setup")
+        self._setup_future: tuple[int, Future[FlightSetup]] | None = None
+        self._start_wanted = False  # AUTO asked for a new flight: it starts once set up
         self._flight_version = -1  # the mission list version being flown
-        self._mission_route: Route | None = None  # the whole mission's route
-        self._route_offset = 0  # flight.route index i is mission route index i + offset
-        self._events: list[WaypointEvent] = []
-        self._orbit: OrbitFlight | None = None
         self._resume_index: int | None = None  # where AUTO resumes after a jump in LOITER
         self._paused_at_s = 0.0  # flight time when the aircraft left the mission to circle
-        self._projection: LocalProjection | None = None
         self._mission_done = False
         self._written = False
         self._stepped = False  # the flight logged at least one row
@@ -263,7 +247,6 @@ class SitlVehicle:
         self.sim_s = 0.0
         self._anchor: tuple[float, float] = (time.monotonic(), 0.0)
         self._flight_offset_s = 0.0  # vehicle time = flight.time_s + this
-        self._acceptance: dict[int, tuple[MissionItem, float]] = {}  # route index: item, turn
         self.lag_restarts = 0
         self._periods = dict(DEFAULT_PERIODS_S)
         self._due: dict[int, float] = {}
@@ -291,7 +274,7 @@ class SitlVehicle:
         base |= MODE_FLAG_CUSTOM_MODE_ENABLED
         if self.armed:
             base |= MODE_FLAG_SAFETY_ARMED
-        state = mavlink.MAV_STATE_ACTIVE if self.flying else mavlink.MAV_STATE_STANDBY
+        state = mavlink.MAV_STATE_ACTIVE if self._airborne else mavlink.MAV_STATE_STANDBY
         return base, int(self.mode), state
 
     @property
@@ -358,6 +341,8 @@ class SitlVehicle:
         if self.missions.version != before:
             items = len(self.missions.mission)
             self.say(f"mission: {items} items (from system {sender[0]})")
+            if items > 1:
+                self._prepare()
             self._start_seq = 0
             if not self.flying:
                 self.current_seq = 0  # AP_Mission has no current command until started
@@ -419,11 +404,17 @@ class SitlVehicle:
                 self.say("force-disarmed in flight: the aircraft is lost, simulation stopped")
                 self._lost = True
                 self.write_outputs()
+            elif self.flight is not None:  # on the runway: the flight stops where it is
+                self.write_outputs()
+                s = self.flight.aircraft.state()
+                self._parked = (s[0], s[1], s[2] * FT)
+                self.flight = None
         return CommandResult.ACCEPTED
 
     @property
     def _airborne(self) -> bool:
-        return self.flight is not None
+        """ArduPlane's is_flying: off the runway (a mission flown from the air is)."""
+        return self.flight is not None and not self._lost and self.flight.airborne
 
     def _set_mode(self, custom: int) -> int:
         try:
@@ -446,16 +437,19 @@ class SitlVehicle:
         mission = self.missions.mission
         if not 1 <= seq < len(mission):
             return CommandResult.FAILED
-        if self.flying and not self._mission_done and self._flight_version == self.missions.version:
-            assert self._mission_route is not None
-            index = self._route_index_of(seq)
+        flight = self.flight
+        if (
+            flight is not None
+            and not self._mission_done
+            and self._flight_version == self.missions.version
+        ):
+            index = self._command_index_of(flight, seq)
             if index is None:
-                return CommandResult.FAILED  # past the last waypoint the flight knows
+                return CommandResult.FAILED  # past the last command the flight knows
             self.current_seq = seq
             self.reached_seq = seq - 1
             if self.mode == PlaneMode.AUTO:
-                self._orbit = None
-                self._reroute(index)
+                self._resume(index)
             else:
                 self._resume_index = index
             return CommandResult.ACCEPTED
@@ -477,295 +471,143 @@ class SitlVehicle:
         return CommandResult.ACCEPTED
 
     # -- flying -------------------------------------------------------------------------
+    # The flight is `flightsim.auto.AutoFlight`, the model validation flies, set up as
+    # validation sets it up; the modes are its navigation's (AutoMode: loiter_here,
+    # return_to_launch, resume): one loiter law, one RTL law.
 
     def _enter_mode(self) -> None:
+        flight = self.flight
         if self.mode == PlaneMode.AUTO:
             self._maybe_start()
-        elif self.mode == PlaneMode.LOITER and self.flying:
-            x, y, z = self._position_local()
-            radius, clockwise = loiter_radius_m(0.0, self.params.snapshot())
-            self._circle(x, y, z, radius, clockwise=clockwise)
-        elif self.mode == PlaneMode.RTL and self.flying:
-            self._rtl()
-
-    def _rtl(self) -> None:
-        """ModeRTL: circle home at RTL_ALTITUDE above it (-1: the altitude held), on
-        RTL_RADIUS (0: WP_LOITER_RAD)."""
-        params = self.params.snapshot()
-        height = params["RTL_ALTITUDE"]
-        z = self.home.altitude_m + height if height >= 0 else self._position_local()[2]
-        radius, clockwise = rtl_radius_m(params)
-        self._circle(0.0, 0.0, z, radius, clockwise=clockwise)
+        elif self.mode in (PlaneMode.LOITER, PlaneMode.RTL) and flight is not None and self.flying:
+            auto = flight.auto
+            assert isinstance(auto, AutoMode)
+            if auto.mode_target is None:
+                self._paused_at_s = flight.time_s
+            if self.mode == PlaneMode.LOITER:
+                auto.loiter_here(flight.position_m())
+            else:
+                auto.return_to_launch(flight.position_m())
 
     def _maybe_start(self) -> None:
-        """Fly the mission when armed in AUTO: resume it, or start the uploaded one."""
+        """Fly the mission when armed in AUTO: resume it, or start the uploaded one once
+        its set-up is ready (`_start_when_ready`)."""
         if not (self.armed and self.mode == PlaneMode.AUTO) or self._lost:
             return
         if self.flight is not None and self._flight_version == self.missions.version:
-            if self._mission_done:
-                self._circle_final()
-            else:
-                if self._orbit is not None:
-                    # Time spent circling is not the mission's: its time limit moves on.
-                    self.flight.time_limit_s += self.flight.time_s - self._paused_at_s
-                self._orbit = None
-                self._reroute(self._resume_target())
+            index, self._resume_index = self._resume_index, None
+            self._resume(index)
+            return
+        self._start_wanted = True
+        if self._setup_future is None or self._setup_future[0] != self.missions.version:
+            self._prepare()
+
+    def _mission_for_flight(self) -> tuple[Mission, SimulationSpec]:
+        """The stored mission as ArduPlane will hold it (DO_CHANGE_SPEED within
+        AIRSPEED_MIN..MAX as EAS, the others kept as no airspeed), and the spec flown."""
+        items = mission_for_flight(self.missions.mission, self.params.snapshot())
+        mission = Mission(items=items, planned_home=self.home, firmware=Firmware.ARDUPILOT)
+        return mission, self.spec.model_copy(update={"guidance": "arduplane"})
+
+    def _prepare(self) -> None:
+        """Validation's set-up of the mission just stored (`flight_setup`: choosing its
+        runway heading takes seconds), in a worker thread so that the link is served
+        meanwhile."""
+        mission, spec = self._mission_for_flight()
+        future = self._workers.submit(flight_setup, mission, self.scenario, spec)
+        self._setup_future = (self.missions.version, future)
+
+    def _start_when_ready(self) -> None:
+        """Start the flight AUTO asked for once its set-up is ready (the aircraft flies
+        on as it was meanwhile)."""
+        if self._setup_future is None or self._setup_future[0] != self.missions.version:
+            self._prepare()
+        assert self._setup_future is not None
+        future = self._setup_future[1]
+        if not future.done():
+            return
+        self._start_wanted = False
+        if not (self.armed and self.mode == PlaneMode.AUTO) or self._lost:
+            return  # the operator changed their mind meanwhile
+        try:
+            setup = future.result()
+        except UserError as exc:
+            self._cannot_fly(exc)
             return
         if self.flight is not None:
             self.write_outputs()  # the last mission's flight, before the new one replaces it
-        self._start_flight()
+        self._start_flight(setup)
 
-    def _flight_spec(self) -> SimulationSpec:
-        """The simulation spec with the autopilot's bank limit, ROLL_LIMIT_DEG (not
-        validated again: ArduPlane takes 0..90 where the scenario's section takes 0..60)."""
-        roll_limit = self.params.value("ROLL_LIMIT_DEG")
-        return self.spec.model_copy(update={"max_bank_deg": roll_limit})
+    def _cannot_fly(self, exc: UserError) -> None:
+        self.say(f"cannot fly the mission: {exc}")
+        self.mode = PlaneMode.LOITER if self.flying else PlaneMode.MANUAL
+        if self.flight is not None and self.flying:
+            auto = self.flight.auto
+            assert isinstance(auto, AutoMode)
+            auto.loiter_here(self.flight.position_m())
 
-    def _start_flight(self) -> None:
-        # The mission as ArduPlane will hold it: DO_CHANGE_SPEED within AIRSPEED_MIN..MAX
-        # as EAS, the others dropped, AIRSPEED_CRUISE before the first.
+    def _resume(self, index: int | None) -> None:
+        """Back to the mission (its current command, or command `index`) from here."""
+        flight = self.flight
+        assert flight is not None
+        auto = flight.auto
+        if auto.mode_target is not None:
+            # Time spent circling is not the mission's: its time limit moves on.
+            flight.time_limit_s += flight.time_s - self._paused_at_s
+        auto.resume(flight.position_m(), index)
+
+    def _start_flight(self, setup: FlightSetup) -> None:
+        """A new flight of the stored mission, by validation's model and set-up, with the
+        vehicle's parameters (AIRSPEED_CRUISE where the mission sets no airspeed)."""
         params = self.params.snapshot()
-        items = mission_for_flight(self.missions.mission, params)
-        mission = Mission(items=items, planned_home=self.home, firmware=Firmware.ARDUPILOT)
+        mission, spec = self._mission_for_flight()
         target, self._start_seq = self._start_seq, 0  # DO_SET_MISSION_CURRENT's, if any
         try:
-            route = cruise_route(route_from_mission(mission, self.scenario), items, params)
-            flight = Flight(route, self.scenario, self._flight_spec())
+            flight = AutoFlight(
+                mission,
+                self.scenario,
+                spec,
+                runway_heading_deg=setup.runway_heading_deg,
+                course_error_deg=setup.course_error_deg,
+                params=AutopilotParams.of(params),
+                airframe=setup.airframe,
+                cruise_eas_m_s=target_airspeed_eas(params["AIRSPEED_CRUISE"], params),
+                run_on=True,
+            )
         except UserError as exc:
-            self.say(f"cannot fly the mission: {exc}")
-            self.mode = PlaneMode.LOITER if self.flying else PlaneMode.MANUAL
+            self._cannot_fly(exc)
             return
+        self._setup = setup
         self.flight = flight
         self._flight_version = self.missions.version
-        self._mission_route = route
-        self._route_offset = 0
-        self._events = []
-        self._orbit = None
         self._mission_done = False
         self._written = False
         self._stepped = False
         self._resume_index = None
-        pts = route.points_m
-        self._projection = LocalProjection(
-            self.scenario.frame.geo,
-            pts[:, :2].min(axis=0) - 5000.0,
-            pts[:, :2].max(axis=0) + 5000.0,
-        )
         self._wall_started = time.monotonic()
         self._flight_offset_s = self.sim_s - flight.time_s
-        self._acceptance = self._acceptance_table(route)
         self.reached_seq = target - 1 if target > 1 else -1
-        self.say(f"flying the mission: {len(route.points_m) - 1} waypoints")
-        first = self._route_index_of(target) if target > 1 else None
-        if first is not None and first > 1:
+        commands = flight.plan.commands
+        # The flight's time 0 on the vehicle's clock (time_boot_ms), to the microsecond.
+        self.say(
+            f"flying the mission from {self._flight_offset_s:.6f} s (simulated): "
+            f"{len(commands)} navigation commands"
+        )
+        first = self._command_index_of(flight, target) if target > 1 else None
+        if first is not None and first > 0:
             self.current_seq = target
-            self._reroute(first)
+            flight.auto.resume(flight.position_m(), first)
             return
-        # Airborne at the start: the take-off is done, and the DO_ items after it with it.
-        first_nav = min(next(seqs for seqs in route.seqs if seqs))
-        self._pending += self._reached_up_to(first_nav)
-        self.current_seq = first_nav
-        self._pending += self._report_events(flight.events)
+        self._pending += self._reached_up_to(commands[0].seq)
+        self.current_seq = commands[0].seq
 
-    def _acceptance_table(self, route: Route) -> dict[int, tuple[MissionItem, float]]:
-        """For each route point a NAV_WAYPOINT (not the goal): the item as stored and the
-        turn there (ArduPlane's next_turn_angle), for Plane::verify_nav_wp's radius."""
-        items = {item.seq: item for item in self.missions.mission}
-        pts = route.points_m
-        table: dict[int, tuple[MissionItem, float]] = {}
-        for i in range(1, len(pts) - 1):
-            item = items.get(min(route.seqs[i])) if route.seqs[i] else None
-            if item is None or item.command != MavCmd.NAV_WAYPOINT:
-                continue
-            before = (float(pts[i, 0] - pts[i - 1, 0]), float(pts[i, 1] - pts[i - 1, 1]))
-            after = (float(pts[i + 1, 0] - pts[i, 0]), float(pts[i + 1, 1] - pts[i, 1]))
-            table[i] = (item, turn_angle_deg(before, after))
-        return table
-
-    def _route_index_of(self, seq: int) -> int | None:
-        """The mission route's index of the first point at or after item `seq`."""
-        assert self._mission_route is not None
-        for index, seqs in enumerate(self._mission_route.seqs):
-            if index > 0 and seqs and max(seqs) >= seq:
+    @staticmethod
+    def _command_index_of(flight: AutoFlight, seq: int) -> int | None:
+        """The index of the flight's first navigation command at or after item `seq`."""
+        for index, command in enumerate(flight.plan.commands):
+            if command.seq >= seq:
                 return index
         return None
-
-    def _resume_target(self) -> int:
-        if self._resume_index is not None:
-            index, self._resume_index = self._resume_index, None
-            return index
-        assert self.flight is not None
-        return self.flight.next_waypoint + self._route_offset
-
-    def _reroute(self, index: int) -> None:
-        """Fly from where the aircraft is to mission route point `index`, then on.
-
-        The Flight keeps its aircraft, controllers and log; only its route, path and
-        guidance are replaced (ArduPlane likewise flies straight to the current waypoint
-        when a mission resumes or jumps).
-        """
-        flight, whole = self.flight, self._mission_route
-        assert flight is not None and whole is not None
-        here = np.array(self._position_local())
-        points = np.vstack([here, whole.points_m[index:]])
-        route = Route(
-            points_m=points,
-            seqs=((), *whole.seqs[index:]),
-            speeds_m_s=(whole.speeds_m_s[index], *whole.speeds_m_s[index:]),
-        )
-        path = FilletPath.build(points, self.scenario.vehicle.turn_radius_min_m)
-        flight.route = route
-        flight.path = path
-        flight.guidance = L1Guidance(
-            path, gains=flight.guidance.gains, max_bank_rad=flight.guidance.max_bank_rad
-        )
-        flight.next_waypoint = 1
-        self._route_offset = index - 1
-
-    def _circle(
-        self,
-        x: float,
-        y: float,
-        z: float,
-        radius_m: float,
-        *,
-        clockwise: bool,
-        target_eas_m_s: float | None = None,
-    ) -> None:
-        """Circle (x, y) at altitude z: `radius_m` as AP_L1_Control::loiter_radius flies it
-        (scaled with altitude, NAVL1_LIM_BANK), at the target EAS (AIRSPEED_CRUISE unless
-        given) flown as TAS. No tighter than R_min, where ArduPlane's L1 loiter would fly
-        the tightest circle its bank limit allows instead of the one asked for."""
-        assert self.flight is not None and self._projection is not None
-        if self._orbit is None:
-            self._paused_at_s = self.flight.time_s
-        params = self.params.snapshot()
-        if target_eas_m_s is None:
-            target_eas_m_s = target_airspeed_eas(params["AIRSPEED_CRUISE"], params)
-        ratio = eas2tas(z)
-        flown = l1_loiter_radius_m(
-            abs(radius_m), params, target_eas_m_s=target_eas_m_s, eas2tas_ratio=ratio
-        )
-        orbit = Orbit(
-            x_m=x,
-            y_m=y,
-            radius_m=max(flown, self.scenario.vehicle.turn_radius_min_m),
-            altitude_m=z,
-            speed_m_s=target_eas_m_s * ratio,
-            clockwise=clockwise,
-        )
-        self._orbit = OrbitFlight(self.flight, self._projection, orbit)
-
-    def _circle_final(self) -> None:
-        """ArduPlane at the end of a mission: circle the final loiter, else return home."""
-        whole = self._mission_route
-        assert whole is not None
-        mission = self.missions.mission
-        last = max(whole.seqs[-1]) if whole.seqs[-1] else 0
-        item = mission[last] if last < len(mission) else None
-        if item is not None and item.command in LOITER_COMMANDS:
-            param = LOITER_COMMANDS[item.command]
-            asked = item.params[param - 1] if param is not None else 0.0
-            radius, clockwise = loiter_radius_m(asked, self.params.snapshot())
-            x, y, z = (float(v) for v in whole.points_m[-1])
-            eas = whole.speeds_m_s[-1] / eas2tas(z)  # the last leg's airspeed goes on
-            self._circle(x, y, z, radius, clockwise=clockwise, target_eas_m_s=eas)
-            return
-        if self.mode != PlaneMode.RTL:
-            self.mode = PlaneMode.RTL  # exit_mission_callback: RTL at the end of a mission
-            self.say("mode RTL (end of mission)")
-        self._rtl()
-
-    def _position_local(self) -> tuple[float, float, float]:
-        assert self.flight is not None and self._projection is not None
-        s = self.flight.aircraft.state()
-        x, y = self._projection(s[0], s[1])
-        return x, y, s[2] * FT
-
-    def advance(self, now: float) -> list[Outgoing]:
-        """Move the vehicle's clock to the wall clock (`speedup` x the wall time), stepping
-        the flight there (until the step budget runs out, so the link is served in time);
-        what that produced: items reached, status texts."""
-        out, self._pending = self._pending, []
-        speedup = self.options.speedup
-        wall0, sim0 = self._anchor
-        target = sim0 + (now - wall0) * speedup
-        if target - self.sim_s > MAX_BEHIND_S * speedup:
-            # The machine cannot keep this pace: run as fast as it can from here on.
-            self._anchor = (now, self.sim_s)
-            self.lag_restarts += 1
-            target = self.sim_s
-        flight = self.flight
-        if flight is None or self._lost or not self._steppable:
-            if flight is not None:
-                self._flight_offset_s = target - flight.time_s  # the flight is frozen
-            self.sim_s = max(self.sim_s, target)
-        else:
-            self._live_params(flight)
-            budget = time.monotonic() + STEP_BUDGET_S
-            while flight.time_s + self._flight_offset_s < target and time.monotonic() < budget:
-                if not self._steppable:
-                    self._flight_offset_s = target - flight.time_s
-                    break  # the mission ended, or a mode without guidance: nothing to step
-                if self._orbit is not None:
-                    self._orbit.step()
-                    continue
-                events = flight.step()
-                events += self._accepted(flight)
-                out += self._report_events(events)
-                self._stepped = True
-                if flight.done:
-                    out += self._finish_mission()
-            self.sim_s = max(self.sim_s, min(target, flight.time_s + self._flight_offset_s))
-        if self.booting and self.sim_s >= self.options.boot_s:
-            self._boot_complete()
-            out, self._pending = out + self._pending, []
-        return out
-
-    @property
-    def _steppable(self) -> bool:
-        flight = self.flight
-        if flight is None or self._lost:
-            return False
-        if self._orbit is not None:
-            return True
-        return self.mode == PlaneMode.AUTO and not flight.done
-
-    def _live_params(self, flight: Flight) -> None:
-        """Parameters a ground station changes in flight act at once, as in ArduPlane:
-        the bank limit of the guidance and of the circles."""
-        roll_limit = self.params.value("ROLL_LIMIT_DEG")
-        if roll_limit != flight.spec.max_bank_deg:
-            flight.spec = self._flight_spec()
-            flight.guidance.max_bank_rad = math.radians(roll_limit)
-
-    def _accepted(self, flight: Flight) -> list[WaypointEvent]:
-        """Plane::verify_nav_wp's other way to reach a waypoint: within its acceptance
-        radius (the item's, else WP_RADIUS's turn distance), before the finish line that
-        the flight checks itself."""
-        i = flight.next_waypoint
-        entry = self._acceptance.get(i + self._route_offset)
-        if entry is None or i >= len(flight.route.points_m) - 1:
-            return []
-        item, turn = entry
-        s = flight.aircraft.state()
-        x, y = self._position_local()[:2]
-        altitude = s[2] * FT
-        ground = math.hypot(s[3] * FT, s[4] * FT)
-        gains = flight.guidance.gains
-        l1 = max(gains.damping * gains.period_s / math.pi * ground, gains.min_l1_m)
-        radius = waypoint_acceptance_m(
-            item, self.params.snapshot(), turn, eas2tas_ratio=eas2tas(altitude), l1_m=l1
-        )
-        wx, wy = flight.route.points_m[i, :2]
-        if math.hypot(x - wx, y - wy) > radius:
-            return []
-        event = WaypointEvent(
-            index=i, seqs=flight.route.seqs[i], time_s=flight.time_s, position_m=(x, y, altitude)
-        )
-        flight.events.append(event)
-        flight.next_waypoint += 1
-        return [event]
 
     def _reached(self, seq: int) -> list[Outgoing]:
         """MISSION_ITEM_REACHED for `seq` (verify_command_callback), after the status text
@@ -789,34 +631,33 @@ class SitlVehicle:
         self.reached_seq = max(self.reached_seq, stop - 1)
         return out
 
-    def _report_events(self, events: list[WaypointEvent]) -> list[Outgoing]:
-        """MISSION_ITEM_REACHED as AP_Mission runs the mission: a waypoint when it is
-        passed, then the DO_ items after it, which start with the next waypoint and are
-        done at once; the current command (MISSION_CURRENT's seq) is that next waypoint."""
+    def _report_reached(self, flight: AutoFlight, seqs: tuple[int, ...]) -> list[Outgoing]:
+        """MISSION_ITEM_REACHED as AP_Mission runs the mission: a navigation command when
+        the model reaches it, then the DO_ items after it, which start with the next
+        navigation command and are done at once; the current command (MISSION_CURRENT's
+        seq) is that next one."""
         out: list[Outgoing] = []
-        whole = self._mission_route
-        for event in events:
-            index = event.index + self._route_offset
-            if event.index == 0 and self._route_offset:
-                continue  # the re-route's own start is not a mission point
-            self._events.append(replace(event, index=index))
-            if not event.seqs:
-                continue
-            top = max(event.seqs)
-            out += self._reached_up_to(top + 1)
-            following = whole.seqs[index + 1] if whole and index + 1 < len(whole.seqs) else ()
-            if following:
-                out += self._reached_up_to(min(following))
-                self.current_seq = min(following)
+        for seq in seqs:
+            out += self._reached_up_to(seq + 1)
+            following = next((c.seq for c in flight.plan.commands if c.seq > seq), None)
+            if following is not None:
+                out += self._reached_up_to(following)
+                self.current_seq = following
             else:
-                self.current_seq = top
+                self.current_seq = seq
         return out
 
-    def _finish_mission(self) -> list[Outgoing]:
-        flight = self.flight
-        assert flight is not None
+    def _end_of_mission_rtl(self, flight: AutoFlight) -> None:
+        """ArduPlane's exit_mission_callback: RTL once the last command is done (the
+        model flies it); the vehicle's mode says so."""
+        auto = flight.auto
+        if self.mode != PlaneMode.AUTO or auto.ending_kind != "rtl" or auto.mode_target:
+            return
+        self.mode = PlaneMode.RTL
+        self.say("mode RTL (end of mission)")
+
+    def _finish_mission(self, flight: AutoFlight) -> list[Outgoing]:
         self._mission_done = True
-        out: list[Outgoing] = []
         if flight.crash is not None:
             self.say(flight.crash.describe())
             text = "Crashed"
@@ -826,23 +667,28 @@ class SitlVehicle:
         else:
             self.say(f"mission timed out after {flight.time_s:.0f} s of flight")
             text = "Mission timed out"
-        out.append((StatusText(severity=mavlink.MAV_SEVERITY_INFO, text=text), BROADCAST))
         self.write_outputs()
-        self._circle_final()
-        return out
+        return [(StatusText(severity=mavlink.MAV_SEVERITY_INFO, text=text), BROADCAST)]
 
     def write_outputs(self) -> tuple[Path, Path] | None:
         """DIR/flight.csv and DIR/validation.json of the mission flown so far (once per
-        flight); None without a DIR or before anything was flown."""
-        flight, whole = self.flight, self._mission_route
-        if self.options.out_dir is None or flight is None or whole is None or self._written:
+        flight; scored as validation scores it); None without a DIR or before anything
+        was flown."""
+        flight = self.flight
+        if self.options.out_dir is None or flight is None or self._written:
             return None
         if not self._stepped:
             return None  # nothing logged yet: nothing to score
         log = flight.log(wall_time_s=time.monotonic() - self._wall_started)
-        log = replace(log, events=tuple(self._events), route=whole, path=self._whole_path())
-        reference = reference_path(self.scenario, whole.points_m)
-        report = score(log, reference, self.scenario, planned_waypoints_m=whole.points_m)
+        planned = flight.route.points_m
+        climb = self._setup.climb_out_m if self._setup is not None else None
+        report = score(
+            log,
+            reference_path(self.scenario, planned),
+            self.scenario,
+            planned_waypoints_m=planned,
+            climb_out_m=climb if climb is not None and len(climb) >= 2 else None,
+        )
         self.outputs = write_validation(
             self.options.out_dir,
             log,
@@ -858,11 +704,75 @@ class SitlVehicle:
         self.say(f"wrote {self.outputs[0]} and {self.outputs[1]}")
         return self.outputs
 
-    def _whole_path(self) -> FilletPath:
-        assert self._mission_route is not None
-        return FilletPath.build(
-            self._mission_route.points_m, self.scenario.vehicle.turn_radius_min_m
-        )
+    def _position_local(self) -> tuple[float, float, float]:
+        assert self.flight is not None
+        return self.flight.position_m()
+
+    def advance(self, now: float) -> list[Outgoing]:
+        """Move the vehicle's clock to the wall clock (`speedup` x the wall time), stepping
+        the flight there (until the step budget runs out, so the link is served in time);
+        what that produced: items reached, status texts. While flying the clock is the
+        flight's: telemetry carries the time of the state it reports."""
+        if self._start_wanted:
+            self._start_when_ready()
+        out, self._pending = self._pending, []
+        speedup = self.options.speedup
+        wall0, sim0 = self._anchor
+        target = sim0 + (now - wall0) * speedup
+        if target - self.sim_s > MAX_BEHIND_S * speedup:
+            # The machine cannot keep this pace: run as fast as it can from here on.
+            self._anchor = (now, self.sim_s)
+            self.lag_restarts += 1
+            target = self.sim_s
+        flight = self.flight
+        if flight is None or not self._steppable:
+            if flight is not None:
+                self._flight_offset_s = target - flight.time_s  # the flight is frozen
+            self.sim_s = max(self.sim_s, target)
+        else:
+            out += self._fly_until(flight, target)
+        if self.booting and self.sim_s >= self.options.boot_s:
+            self._boot_complete()
+            out, self._pending = out + self._pending, []
+        return out
+
+    def _fly_until(self, flight: AutoFlight, target: float) -> list[Outgoing]:
+        """Step the flight towards the vehicle time `target`: at least one step, and no
+        further than the next telemetry due (lockstep: each message is sent at its own
+        simulated time, however slowly the machine steps) or the step budget (wall time,
+        so the link is served in time); what the steps produced."""
+        out: list[Outgoing] = []
+        self._live_params(flight)
+        budget = time.monotonic() + STEP_BUDGET_S
+        due = min(self._due.values(), default=math.inf)
+        while flight.time_s + self._flight_offset_s < target and time.monotonic() < budget:
+            if not self._steppable:
+                self._flight_offset_s = target - flight.time_s
+                break  # crashed: nothing to step
+            was_done = flight.done
+            reached = flight.step()
+            if self._flight_version == self.missions.version:
+                # Items reached of a mission since replaced are no longer the vehicle's.
+                out += self._report_reached(flight, reached)
+            self._end_of_mission_rtl(flight)
+            self._stepped = True
+            if flight.done and not was_done:
+                out += self._finish_mission(flight)
+            if flight.time_s + self._flight_offset_s >= due:
+                break
+        self.sim_s = max(self.sim_s, flight.time_s + self._flight_offset_s)
+        return out
+
+    @property
+    def _steppable(self) -> bool:
+        flight = self.flight
+        return flight is not None and not self._lost and flight.crash is None
+
+    def _live_params(self, flight: AutoFlight) -> None:
+        """Parameters a ground station changes in flight act at once, as in ArduPlane."""
+        params = AutopilotParams.of(self.params.snapshot())
+        if params != flight.params:
+            flight.set_params(params)
 
     # -- messages out -------------------------------------------------------------------
 
@@ -991,6 +901,7 @@ class SitlVehicle:
                         link.send_to(message, target)
                     link.heartbeat_state = self.heartbeat_state
         finally:
+            self._workers.shutdown(wait=False, cancel_futures=True)
             self.write_outputs()
 
 

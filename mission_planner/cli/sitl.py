@@ -24,10 +24,10 @@ def register(subparsers: Any) -> None:
         description="A MAVLink 2 autopilot (system 1, component 1, fixed wing, ArduPlane "
         "modes) on URL, by default sending to a ground station listening on UDP 14550 as "
         "ArduPilot SITL does: upload a mission with any ground station, arm, switch to AUTO "
-        "(or send MISSION_START) and it flies the mission in JSBSim with the validation "
-        "flight's guidance, --speedup times faster than real time. When the mission's goal "
-        "is reached it writes DIR/flight.csv and DIR/validation.json. Stop it with Ctrl-C "
-        "or SIGTERM.",
+        "(or send MISSION_START) and it flies the mission in JSBSim as `uavplan validate` "
+        "predicts it (the same flight model: from the runway, the legs, the ending), "
+        "--speedup times faster than real time. When the mission's ending has been flown "
+        "it writes DIR/flight.csv and DIR/validation.json. Stop it with Ctrl-C or SIGTERM.",
     )
     parser.add_argument("--scenario", required=True, metavar="SCENARIO_YAML")
     parser.add_argument(
