@@ -35,8 +35,9 @@ from flightsim.fly import (
 from flightsim.px4 import Px4Mode, Px4Params
 from flightsim.route import NavPlan, nav_plan, route_from_mission
 from flightsim.settings import SimulationSpec
+from mission_planner.firmware import Firmware
 from mission_planner.limits import MAX_FLIGHT_S
-from mission_planner.mission.model import Firmware, MavCmd, Mission
+from mission_planner.mission.model import MavCmd, Mission
 from mission_planner.mission.params import tas_from_eas
 from mission_planner.world.scenario import Scenario
 from mission_planner.world.terrain import Terrain

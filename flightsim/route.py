@@ -15,8 +15,9 @@ from numpy.typing import NDArray
 
 from flightsim.autopilot import NavCommand, NavKind
 from mission_planner.errors import MissionFileError
+from mission_planner.firmware import Firmware
 from mission_planner.limits import MAX_ALTITUDE_M, MAX_FLIGHT_RANGE_M, MIN_ALTITUDE_M
-from mission_planner.mission.model import Firmware, MavCmd, Mission, MissionItem
+from mission_planner.mission.model import MavCmd, Mission, MissionItem
 from mission_planner.mission.params import tas_from_eas
 from mission_planner.world.scenario import Scenario
 from mission_planner.world.terrain import Terrain

@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from mission_planner.mission.model import Firmware, HomePosition, Mission, MissionItem, home_item
+from mission_planner.firmware import Firmware
+from mission_planner.mission.model import HomePosition, Mission, MissionItem, home_item
 from mission_planner.world.scenario import Scenario
 
 # Map units of the paper scenario (x 50 m): start, five waypoints, goal.

@@ -25,9 +25,6 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import numpy
-from pymavlink.dialects.v20 import ardupilotmega as mavlink_dialect
-
 from flightsim.sitl.param_server import ParamServer, ParamStore
 from flightsim.sitl.params import ARDUPLANE_PARAMS, ParamSpec, VehicleParams
 from mission_planner.link.mavlink import (
@@ -47,8 +44,8 @@ from mission_planner.link.mavlink import (
     ParamRequestRead,
     ParamSet,
 )
-from mission_planner.link.transfer import Timing
-from mission_planner.mission.model import MavAutopilot, MavCmd, MavFrame, MavType, MissionItem
+from mission_planner.link.transfer import ArduPilotRules, Timing
+from mission_planner.mission.model import MavAutopilot, MavFrame, MavType, MissionItem
 
 LOCALHOST = "127.0.0.1"
 ROOT = Path(__file__).resolve().parents[1]
@@ -350,71 +347,16 @@ class LimitedParams(VehicleParams):
         return super().set(name, value)
 
 
-# What ArduPlane keeps of a mission, written here from its sources (AP_Mission.cpp's
-# mavlink_int_to_mission_cmd and mission_cmd_to_mavlink_int, MissionItemProtocol_Fence.cpp,
-# AC_PolyFence_loader.cpp) and independently of mission_planner.link.transfer, so that
-# verify's rules are tested against a second reading, not against themselves. Only the
-# commands of the tests' missions are converted (waypoint, take-off, speed, return, land,
-# unlimited loiter); others keep their params as sent.
-_AP_LOCATION = frozenset(
-    getattr(mavlink_dialect, f"MAV_CMD_{name}")
-    for name in (
-        "NAV_WAYPOINT", "NAV_LOITER_UNLIM", "NAV_LOITER_TURNS", "NAV_LOITER_TIME", "NAV_LAND",
-        "NAV_TAKEOFF", "NAV_CONTINUE_AND_CHANGE_ALT", "NAV_LOITER_TO_ALT",
-        "NAV_SPLINE_WAYPOINT", "NAV_GUIDED_ENABLE", "DO_SET_HOME", "DO_LAND_START",
-        "DO_GO_AROUND", "DO_SET_ROI", "NAV_VTOL_TAKEOFF", "NAV_VTOL_LAND", "NAV_PAYLOAD_PLACE",
-    )
-)  # fmt: skip
-
-
-def _c_uint(value: float, limit: int) -> float:
-    """A float assigned to a C unsigned integer: truncated (in range, as sent here)."""
-    return float(min(int(value), limit))
-
-
-def arduplane_keeps(item: MissionItem) -> MissionItem:
-    """`item` (a mission item after seq 0, as it arrived) as ArduPlane reads it back."""
-    f32 = numpy.float32
-    p1, p2, p3, p4 = (float(f32(p)) for p in item.params)
-    cmd = item.command
-    if cmd == MavCmd.NAV_WAYPOINT:  # ArduPlane: acceptance and pass-by radius, a byte each
-        p1, p2, p3, p4 = 0.0, _c_uint(p2, 255), _c_uint(p3, 255), 0.0
-    elif cmd in (MavCmd.NAV_TAKEOFF, MavCmd.DO_LAND_START, MavCmd.NAV_RETURN_TO_LAUNCH):
-        p1, p2, p3, p4 = (_c_uint(p1, 65535) if cmd == MavCmd.NAV_TAKEOFF else 0.0), 0.0, 0.0, 0.0
-    elif cmd == MavCmd.DO_CHANGE_SPEED:  # speed_type uint8, speed and throttle floats
-        p1, p4 = _c_uint(p1, 255), 0.0
-    elif cmd == MavCmd.NAV_LOITER_UNLIM:  # |radius| in uint16 p1, the sign in loiter_ccw
-        p1, p2, p3, p4 = 0.0, 0.0, math.copysign(_c_uint(abs(p3), 65535), p3), 0.0
-    elif cmd == MavCmd.NAV_LAND:
-        p1, p2, p3, p4 = _c_uint(p1, 65535), 0.0, 0.0, (-1.0 if p4 < 0 else 1.0)
-    if cmd not in _AP_LOCATION:  # no Location: frame 0 and x, y, z 0 on the way back
-        return replace(item, frame=MavFrame.GLOBAL, param1=p1, param2=p2, param3=p3,
-                       param4=p4, latitude_deg=0.0, longitude_deg=0.0, altitude_m=0.0,
-                       autocontinue=True)  # fmt: skip
-    frame = {MavFrame.GLOBAL_RELATIVE_ALT: MavFrame.GLOBAL_RELATIVE_ALT,
-             MavFrame.GLOBAL_RELATIVE_ALT_INT: MavFrame.GLOBAL_RELATIVE_ALT,
-             MavFrame.GLOBAL_TERRAIN_ALT: MavFrame.GLOBAL_TERRAIN_ALT,
-             MavFrame.GLOBAL_TERRAIN_ALT_INT: MavFrame.GLOBAL_TERRAIN_ALT}.get(
-                 item.frame, MavFrame.GLOBAL)  # fmt: skip
-    centimetres = int(f32(item.altitude_m) * f32(100.0))  # int32 alt = z * 100.0f
-    altitude = float(f32(centimetres) * f32(0.01))  # z = alt * 0.01f
-    return replace(item, frame=frame, param1=p1, param2=p2, param3=p3, param4=p4,
-                   altitude_m=altitude, autocontinue=True)  # fmt: skip
-
-
-def arduplane_keeps_fence(item: MissionItem) -> MissionItem:
-    """A geofence item as ArduPilot 4.7 reads it back: the radius as the float32 sent
-    (4.7 SITL read 500.0004 back as 500.00039672; older releases stored a radius within
-    0.001 above a whole number as that number)."""
-    radius = float(numpy.float32(item.param1))
-    return replace(item, frame=MavFrame.GLOBAL, autocontinue=False, param1=radius,
-                   param2=0.0, param3=0.0, param4=0.0, altitude_m=0.0)  # fmt: skip
+# What ArduPlane keeps of a list: ArduPilot's profile's packer, the one verify expects and
+# our SITL stores by (tests/test_firmware_storage.py holds it to hand-computed values).
+ARDUPLANE = ArduPilotRules(fixed_wing=True)
 
 
 class ArduPlaneServer(MissionServer):
-    """`MissionServer` keeping lists as ArduPlane does: whole truncated centimetres, params
-    packed per command, frame 0 for commands without a position, autocontinue 1; fence
-    items with autocontinue 0, frame 0 and z 0; seq 0 read back as its own `home`. Until
+    """`MissionServer` keeping lists as ArduPlane does (`ARDUPLANE.stored`): whole
+    truncated centimetres, params packed per command, frame 0 for commands without a
+    position, autocontinue 1; fence items with autocontinue 0, frame 0 and z 0; seq 0 read
+    back as its own `home`. Until
     `ready_at` (time.monotonic(); `PymavlinkVehicle(boot_s=...)` sets it) it answers every
     MISSION_COUNT with MAV_MISSION_NO_SPACE, as a booting ArduPilot does."""
 
@@ -434,10 +376,10 @@ class ArduPlaneServer(MissionServer):
             mt = message.mission_type  # type: ignore[union-attr]
             held = self.lists[mt]
             if mt == MissionType.MISSION:
-                kept = [arduplane_keeps(item) for item in held[1:]]
+                kept = [ARDUPLANE.stored(item, mt) for item in held[1:]]
                 self.lists[mt] = (replace(self.home, seq=0), *kept) if held else ()
             elif mt == MissionType.FENCE:
-                self.lists[mt] = tuple(arduplane_keeps_fence(item) for item in held)
+                self.lists[mt] = tuple(ARDUPLANE.stored(item, mt) for item in held)
         return replies
 
 

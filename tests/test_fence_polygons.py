@@ -20,6 +20,8 @@ from flightsim.sitl import storage
 from flightsim.sitl.missions import VehicleMissions
 from mission_planner import cli, link
 from mission_planner.errors import UserError
+from mission_planner.firmware import Firmware
+from mission_planner.firmware.storage import f32
 from mission_planner.link.mavlink import (
     MavlinkLink,
     MissionAck,
@@ -53,7 +55,6 @@ from mission_planner.mission.formats.qgc_plan import read_plan
 from mission_planner.mission.model import (
     FenceCircle,
     FencePolygon,
-    Firmware,
     MavAutopilot,
     Mission,
     MissionItem,
@@ -341,7 +342,7 @@ def test_the_sitl_stores_polygons_as_arduplane_does() -> None:
     items = fence_items((replace(KEEP_IN_CIRCLE, radius_m=500.0004),), (bow_tie,))
     server = VehicleMissions(home=None)
     assert _upload(server, items) == MissionResult.ACCEPTED
-    assert [item.param1 for item in server.fence] == [4.0] * 4 + [storage.f32(500.0004)]
+    assert [item.param1 for item in server.fence] == [4.0] * 4 + [f32(500.0004)]
     assert storage.fence_total(server.fence) == 7
     assert storage.fence_total(fence_items(tuple(circle(k) for k in range(51)))) == 53
     truncated = [replace(item, param1=3.7) for item in fence_items((), (polygon(3),))]
@@ -378,7 +379,7 @@ def test_polygons_upload_verify_and_download_to_a_plan_with_the_same_polygons(
     assert same_polygons(got.fence_polygons, fenced.fence_polygons)
     assert [c.inclusion for c in got.fence_circles] == [c.inclusion for c in fenced.fence_circles]
     for mine, held in zip(fenced.fence_circles, got.fence_circles, strict=True):
-        assert held.radius_m == storage.f32(mine.radius_m)  # ArduPlane 4.7: a float32
+        assert held.radius_m == f32(mine.radius_m)  # ArduPlane 4.7: a float32
         assert abs(held.latitude_deg - mine.latitude_deg) <= 0.5 * E7 + 1e-12
     # The download uploads again, and verifies: what the vehicle holds is sendable as is.
     assert uavplan("upload", str(back), "--connect", url) == 0
@@ -482,7 +483,7 @@ def test_mavsdk_holds_the_polygons_and_a_download_reads_them_back(
     got = read_mission(back)
     assert same_polygons(got.fence_polygons, fenced.fence_polygons)
     assert [c.radius_m for c in got.fence_circles] == [
-        storage.f32(c.radius_m) for c in fenced.fence_circles
+        f32(c.radius_m) for c in fenced.fence_circles
     ]
 
 

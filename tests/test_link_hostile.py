@@ -25,6 +25,7 @@ from pymavlink.dialects.v20 import ardupilotmega as dialect
 from test_transfer import FAST_FLAGS, MAVSDK_TIMEOUT_S, paper_mission
 
 from mission_planner.errors import UserError
+from mission_planner.firmware import Firmware
 from mission_planner.link.mavlink import (
     MavlinkLink,
     MissionAck,
@@ -54,7 +55,7 @@ from mission_planner.link.transfer import (
 )
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import read_mission, write_mission
-from mission_planner.mission.model import Firmware, MavAutopilot, MavType, Mission
+from mission_planner.mission.model import MavAutopilot, MavType, Mission
 from mission_planner.mission.params import write_mission_params
 from mission_planner.world.scenario import load_scenario
 

@@ -15,6 +15,7 @@ import yaml
 
 from mission_planner.cli import export as export_cli
 from mission_planner.errors import MissionFileError, ScenarioError, UserError
+from mission_planner.firmware import Firmware
 from mission_planner.mission.builder import (
     ROLL_IN_S,
     build_mission,
@@ -24,7 +25,7 @@ from mission_planner.mission.builder import (
 )
 from mission_planner.mission.formats import read_mission
 from mission_planner.mission.formats.param_file import read_param_file
-from mission_planner.mission.model import Firmware, MavCmd, MavFrame
+from mission_planner.mission.model import MavCmd, MavFrame
 from mission_planner.mission.plan_file import (
     PlanDocument,
     parse_plan_json,

@@ -17,9 +17,10 @@ import numpy as np
 import pytest
 import yaml
 
+from mission_planner.firmware import Firmware
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats import read_mission, write_mission
-from mission_planner.mission.model import Firmware, Mission, MissionItem
+from mission_planner.mission.model import Mission, MissionItem
 from mission_planner.world.scenario import parse_scenario
 
 PAPER = Path(__file__).parents[1] / "missions" / "paper.yaml"

@@ -19,6 +19,7 @@ from hypothesis import strategies as st
 
 from mission_planner.cli import inspect as inspect_cli
 from mission_planner.errors import MissionFileError, UserError
+from mission_planner.firmware import Firmware
 from mission_planner.mission.formats import (
     MissionFormat,
     inspect_mission_file,
@@ -29,7 +30,6 @@ from mission_planner.mission.formats.qgc_plan import format_plan, parse_plan
 from mission_planner.mission.formats.wpl import format_waypoints, parse_waypoints
 from mission_planner.mission.model import (
     FenceCircle,
-    Firmware,
     HomePosition,
     MavCmd,
     MavFrame,

@@ -14,6 +14,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mission_planner.errors import MissionFileError
+from mission_planner.firmware import Firmware
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.formats.param_file import (
     format_param_file,
@@ -21,7 +22,7 @@ from mission_planner.mission.formats.param_file import (
     read_param_file,
     write_param_file,
 )
-from mission_planner.mission.model import Firmware, MavCmd
+from mission_planner.mission.model import MavCmd
 from mission_planner.mission.params import (
     ALT_SLOPE_MIN_DEFAULT_M,
     alt_slope_min_m,

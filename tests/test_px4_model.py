@@ -26,12 +26,13 @@ from flightsim.px4 import (
 )
 from flightsim.settings import SimulationSpec
 from flightsim.validate import validate
+from mission_planner.firmware import Firmware
 from mission_planner.mission.builder import (
     PX4_ARC_STEP_DEG,
     build_mission_from,
     fillet_arc_waypoints_m,
 )
-from mission_planner.mission.model import Firmware, MavCmd
+from mission_planner.mission.model import MavCmd
 from mission_planner.world.scenario import load_scenario
 
 from handmade import paper_zigzag_m

@@ -31,6 +31,7 @@ from flightsim.sitl.params import VehicleParams
 from flightsim.sitl.storage import stored_mission_item
 from mission_planner import cli
 from mission_planner.errors import UserError
+from mission_planner.firmware.storage import f32
 from mission_planner.link.mavlink import (
     MissionAck,
     MissionClearAll,
@@ -831,23 +832,24 @@ def wp(**changes: float) -> MissionItem:
     return waypoint(1, **changes)
 
 
-F32 = storage.f32
-
-
 @pytest.mark.parametrize(
     ("sent", "read_back"),
     [
         (  # no location: frame 0 (MAV_FRAME_GLOBAL), no x/y/z; speed type a byte
             replace(wp(command=178, frame=2, param1=0.7, param2=41.7, param3=-1.0), altitude_m=5.0),
-            MissionItem(seq=1, frame=0, command=178, param2=F32(41.7), param3=-1.0),
+            MissionItem(seq=1, frame=0, command=178, param2=f32(41.7), param3=-1.0),
         ),
         (  # one byte each for acceptance radius and pass-by; no hold time; INT frame not kept
             wp(frame=6, param1=5.0, param2=300.0, param3=2.7, altitude_m=123.456),
-            wp(frame=3, param2=255.0, param3=2.0, altitude_m=F32(123.45)),
+            wp(frame=3, param2=255.0, param3=2.0, altitude_m=f32(123.45)),
         ),
-        (wp(altitude_m=-1.999), wp(altitude_m=F32(-1.99))),  # whole cm, truncated
+        (wp(altitude_m=-1.999), wp(altitude_m=f32(-1.99))),  # whole cm, truncated
         (wp(altitude_m=882.5), wp(altitude_m=882.5)),
-        (wp(frame=2), wp(frame=0)),  # MAV_FRAME_MISSION: an absolute altitude
+        (  # MAV_FRAME_MISSION: an absolute altitude; x and y the plain integers it carries,
+            # kept as a location's 1e-7 degrees
+            wp(frame=2, latitude_deg=47.0, longitude_deg=8.0),
+            wp(frame=0, latitude_deg=47 / 1e7, longitude_deg=8 / 1e7),
+        ),
         (wp(frame=11), wp(frame=10)),
         (wp(param4=math.nan), wp()),  # the yaw is not kept
         (wp(command=17, param3=-429.7), wp(command=17, param3=-429.0)),  # uint16, sign apart
@@ -877,10 +879,10 @@ def test_fence_items_read_back_with_autocontinue_frame_and_z_zero() -> None:
                          latitude_deg=47.41, longitude_deg=8.58, altitude_m=123.0)  # fmt: skip
     vertex = replace(circle, seq=1, command=5001, param1=3.0)
     assert storage.stored_fence_item(circle) == MissionItem(  # ArduPlane 4.7: float32 radius
-        seq=0, frame=0, command=5004, param1=F32(500.0004), latitude_deg=47.41,
+        seq=0, frame=0, command=5004, param1=f32(500.0004), latitude_deg=47.41,
         longitude_deg=8.58, autocontinue=False,
     )  # fmt: skip
-    assert storage.stored_fence_item(replace(circle, param1=150.7)).param1 == F32(150.7)
+    assert storage.stored_fence_item(replace(circle, param1=150.7)).param1 == f32(150.7)
     stored_vertex = storage.stored_fence_item(vertex)
     assert (stored_vertex.param1, stored_vertex.frame, stored_vertex.autocontinue) == (3, 0, False)
     assert storage.check_fence_item(replace(circle, frame=2)) == MissionResult.UNSUPPORTED_FRAME

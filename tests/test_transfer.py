@@ -23,6 +23,7 @@ from hypothesis import strategies as st
 
 from mission_planner import cli
 from mission_planner.errors import UserError
+from mission_planner.firmware import Firmware
 from mission_planner.link.mavlink import (
     DEFAULT_GCS_URL,
     Endpoint,
@@ -65,7 +66,6 @@ from mission_planner.link.transfer import (
 )
 from mission_planner.mission.model import (
     FenceCircle,
-    Firmware,
     HomePosition,
     MavAutopilot,
     MavFrame,
@@ -81,7 +81,6 @@ from peers import (
     MissionServer,
     PymavlinkVehicle,
     RecordingLink,
-    arduplane_keeps,
     free_udp_port,
 )
 
@@ -519,7 +518,7 @@ def test_reuploading_what_arduplane_returns_loses_centimetres_unless_sent_for_it
     naive = WAYPOINT
     kept = []
     for _ in range(4):
-        naive = arduplane_keeps(over_the_wire(naive))
+        naive = ARDUPLANE.stored(over_the_wire(naive), MISSION)
         kept.append(round(naive.altitude_m * 100))
     assert kept == [108957, 108956, 108955, 108954]  # a centimetre lost every cycle
     # Sent for ArduPilot (its nearest centimetre, landing there): the first cycle keeps the
@@ -528,17 +527,17 @@ def test_reuploading_what_arduplane_returns_loses_centimetres_unless_sent_for_it
     kept = []
     for _ in range(4):
         ours = ARDUPLANE.as_downloaded(
-            arduplane_keeps(over_the_wire(ARDUPLANE.to_send(ours, MISSION))), MISSION
+            ARDUPLANE.stored(over_the_wire(ARDUPLANE.to_send(ours, MISSION)), MISSION), MISSION
         )
         kept.append(ours.altitude_m)
     assert kept == [1089.58] * 4
 
 
 def test_a_download_writes_what_arduplane_holds() -> None:
-    held = arduplane_keeps(over_the_wire(ARDUPLANE.to_send(WAYPOINT, MISSION)))
+    held = ARDUPLANE.stored(over_the_wire(ARDUPLANE.to_send(WAYPOINT, MISSION)), MISSION)
     assert held.altitude_m != 1089.58  # the float32 that carried it
     assert ARDUPLANE.as_downloaded(held, MISSION).altitude_m == 1089.58
-    speed = arduplane_keeps(over_the_wire(SPEED))
+    speed = ARDUPLANE.stored(over_the_wire(SPEED), MISSION)
     assert speed.frame == MavFrame.GLOBAL  # ArduPilot's frame 0 for "no position"...
     assert ARDUPLANE.as_downloaded(speed, MISSION).frame == MavFrame.MISSION  # ...as planned
 

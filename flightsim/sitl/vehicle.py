@@ -58,6 +58,7 @@ from flightsim.sitl.param_server import ParamServer
 from flightsim.sitl.params import VehicleParams
 from flightsim.sitl.storage import fence_total
 from mission_planner.errors import UserError
+from mission_planner.firmware import Firmware
 from mission_planner.link.mavlink import (
     Attitude,
     AutopilotVersion,
@@ -83,7 +84,6 @@ from mission_planner.link.mavlink import (
 )
 from mission_planner.link.transfer import Timing
 from mission_planner.mission.model import (
-    Firmware,
     HomePosition,
     MavAutopilot,
     MavCmd,

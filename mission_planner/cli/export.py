@@ -8,10 +8,10 @@ from pathlib import Path
 from typing import Any
 
 from mission_planner.fileio import check_outputs, output_file
+from mission_planner.firmware import Firmware
 from mission_planner.mission.builder import build_mission, mission_file_names, write_mission_files
 from mission_planner.mission.formats import MissionFormat, format_of
 from mission_planner.mission.gis_export import write_gis
-from mission_planner.mission.model import Firmware
 from mission_planner.mission.plan_file import read_plan_json
 
 

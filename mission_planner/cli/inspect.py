@@ -8,9 +8,9 @@ import math
 import sys
 from typing import Any
 
+from mission_planner.firmware import Firmware
 from mission_planner.mission.formats import inspect_mission_file
 from mission_planner.mission.model import (
-    Firmware,
     Mission,
     MissionItem,
     command_name,

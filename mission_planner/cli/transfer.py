@@ -16,6 +16,7 @@ from typing import Any
 
 from mission_planner.errors import UserError
 from mission_planner.fileio import output_file
+from mission_planner.firmware import Firmware
 from mission_planner.limits import (
     MAX_LINK_ATTEMPTS,
     MAX_LINK_RETRIES,
@@ -32,7 +33,7 @@ from mission_planner.link.mavlink import (
 )
 from mission_planner.link.session import Session, clear, download, upload
 from mission_planner.link.transfer import Progress, check_fence, check_sendable, fence_shapes
-from mission_planner.mission.model import Firmware, Mission
+from mission_planner.mission.model import Mission
 
 
 def register(subparsers: Any) -> None:

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from mission_planner.errors import UserError
+from mission_planner.firmware import Firmware
 from mission_planner.link.mavlink import (
     PARAM_ID_LEN,
     ParamRequest,
@@ -45,7 +46,6 @@ from mission_planner.link.mavlink import (
     param_type_name,
 )
 from mission_planner.link.transfer import Timing, TransferError, TransferTimeout
-from mission_planner.mission.model import Firmware
 from mission_planner.mission.params import (
     ParamFinding,
     ParamNeed,

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from mission_planner.errors import UserError
+from mission_planner.firmware import Firmware
 from mission_planner.limits import (
     MAX_LINK_ATTEMPTS,
     MAX_LINK_RETRIES,
@@ -51,7 +52,7 @@ from mission_planner.link.transfer import (
     upload_mission,
     verify_rules,
 )
-from mission_planner.mission.model import Firmware, MavAutopilot, Mission
+from mission_planner.mission.model import MavAutopilot, Mission
 
 if TYPE_CHECKING:
     import os

@@ -16,12 +16,15 @@ import math
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
+from types import SimpleNamespace
 from typing import Any, ClassVar, Protocol
 
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as _dialect  # enum values only
 
 from mission_planner.errors import UserError
+from mission_planner.firmware import Firmware, ardupilot, profile_of, px4
+from mission_planner.firmware.storage import AS_SENT, Keep, Kept, f32, frame_class, store
 from mission_planner.link.mavlink import (
     Link,
     MissionAck,
@@ -34,13 +37,13 @@ from mission_planner.link.mavlink import (
     MissionResult,
     MissionType,
     item_fields,
+    item_from_fields,
     mission_result_description,
     mission_result_name,
 )
 from mission_planner.mission.model import (
     FenceCircle,
     FencePolygon,
-    Firmware,
     HomePosition,
     MavAutopilot,
     MavCmd,
@@ -561,182 +564,20 @@ def clear_all(link: Link, *, timing: Timing = Timing()) -> tuple[str, ...]:
 # A vehicle does not keep MISSION_ITEM_INT as it arrived: each firmware converts it into
 # records of its own and builds a new message from them when asked. So verify compares a
 # read-back field by field with two things: what was sent (at MAVLink's precision) and
-# what the vehicle's firmware keeps of it. Either is a match; anything else is a
-# difference, named by item and field. Every rule below says the source file it was read
-# from; docs/upload.md ("Verify") gives the reasons.
-
-_F32_ULPS = 2  # a vehicle's own float arithmetic (x * 0.01f) may move a float32 by an ulp
-_ANGLE_TOL_DEG = 1e-3  # PX4 keeps yaw in radians: degrees -> radians -> degrees in float32
-_FLT_EPSILON = 2.0**-23
-# The deprecated *_INT frames mean the same as their plain names in MISSION_ITEM_INT, and
-# both firmwares answer with the other spelling (ArduPilot the plain, PX4 the _INT one).
-_FRAME_ALIAS: dict[int, int] = {
-    MavFrame.GLOBAL_INT: MavFrame.GLOBAL,
-    MavFrame.GLOBAL_RELATIVE_ALT_INT: MavFrame.GLOBAL_RELATIVE_ALT,
-    MavFrame.GLOBAL_TERRAIN_ALT_INT: MavFrame.GLOBAL_TERRAIN_ALT,
-}
-
-
-def _cmd(name: str) -> int:
-    return int(getattr(_dialect, f"MAV_CMD_{name}"))
-
-
-def _f32(value: float | np.floating[Any]) -> float:
-    return float(np.float32(value))
-
-
-def _frame_class(frame: int) -> int:
-    return int(_FRAME_ALIAS.get(frame, frame))
-
-
-@dataclass(frozen=True)
-class _Keep:
-    """How a firmware keeps one number: `values(sent)` are what it may read back (none: it
-    cannot store that value), `how` says it in a message, `angle` compares modulo 360."""
-
-    values: Callable[[float], tuple[float, ...]]
-    how: str = ""
-    angle: bool = False
-
-
-def _whole(low: int, high: int) -> Callable[[float], tuple[float, ...]]:
-    # C++'s float-to-integer conversion truncates toward zero, and is undefined outside the
-    # type's range: a value there is one the firmware cannot store.
-    def keep(value: float) -> tuple[float, ...]:
-        if not math.isfinite(value) or not low <= math.trunc(value) <= high:
-            return ()
-        return (float(math.trunc(value)),)
-
-    return keep
-
-
-_AS_SENT = _Keep(lambda v: (v,))
-_NOT_KEPT = _Keep(lambda v: (0.0,), "not stored: it reads back 0")
-_U8 = _Keep(_whole(0, 255), "a whole number 0..255")
-_I8 = _Keep(_whole(-128, 127), "a whole number -128..127")
-_U16 = _Keep(_whole(0, 65535), "a whole number 0..65535")
-_I16 = _Keep(_whole(-32768, 32767), "a whole number -32768..32767")
-_ABOVE_0 = _Keep(lambda v: (1.0 if v > 0 else 0.0,), "only whether it is above 0 (1 or 0)")
-_BYTE = _Keep(lambda v: (float(int(v) % 256),), "one byte")  # int32 -> uint8: modulo 256
-
-
-def _ap_up_to_255(value: float) -> tuple[float, ...]:
-    # uint16_t acp = packet.param2; acp = MIN(0xFF, acp): a whole number, at most 255.
-    kept = _whole(0, 65535)(value)
-    return (min(255.0, kept[0]),) if kept else ()
-
-
-def _ap_signed_radius(value: float) -> tuple[float, ...]:
-    # cmd.p1 = fabsf(radius) (uint16), the sign in loiter_ccw; read back as -p1 or p1.
-    kept = _whole(0, 65535)(abs(value)) if math.isfinite(value) else ()
-    return (math.copysign(kept[0], -1.0 if value < 0 else 1.0),) if kept else ()
-
-
-def _ap_turns(value: float) -> tuple[float, ...]:
-    # cmd.p1 = MIN(255, packet.param1): the low byte of p1.
-    return _whole(0, 65535)(min(255.0, value)) if math.isfinite(value) else ()
-
-
-def _ap_turns_radius(value: float) -> tuple[float, ...]:
-    # The high byte of p1: metres up to 255, else tens of metres (abs * 0.1, in double)
-    # with a flag bit, multiplied by 10 on the way back.
-    if not math.isfinite(value):
-        return ()
-    size = abs(value)
-    metres = float(math.trunc(size)) if size <= 255 else 10.0 * math.trunc(min(255.0, size * 0.1))
-    return (-metres if value < 0 else metres,)
-
-
-def _ap_direction(value: float) -> tuple[float, ...]:
-    # Only loiter_ccw is kept (param3 < 0); it reads back as -1 or 1.
-    return (-1.0 if value < 0 else 1.0,)
-
-
-def _ap_land_direction(value: float) -> tuple[float, ...]:
-    # loiter_ccw = is_negative(param4) unless NaN; reads back loiter_ccw ? -1 : 1.
-    return (-1.0 if not math.isnan(value) and value <= -_FLT_EPSILON else 1.0,)
-
-
-def _ap_centimetres_u16(value: float) -> tuple[float, ...]:
-    # cmd.p1 = packet.param1 * 100 (uint16); packet.param1 = cmd.p1 / 100.0f.
-    kept = _whole(0, 65535)(_f32(np.float32(value) * np.float32(100.0)))
-    return (float(np.float32(kept[0]) / np.float32(100.0)),) if kept else ()
-
-
-def _ap_fence_radius(value: float) -> tuple[float, ...]:
-    # write_fence before ArduPilot 4.7: a radius within 0.001 above a whole number is stored
-    # as uint32 (4.7 stores every radius as the float32 sent, which matches as sent).
-    if not math.isfinite(value):
-        return ()
-    if value - math.trunc(value) < 0.001:
-        return _whole(0, 2**32 - 1)(value)
-    return (value,)
-
-
-def _ap_rally_altitude(value: float) -> tuple[float, ...]:
-    return _whole(-32768, 32767)(value)  # RallyLocation.alt: int16_t metres
-
-
-def _ap_altitude(value: float) -> tuple[float, ...]:
-    # cmd.content.location.alt = packet.z * 100.0f: whole centimetres, truncated toward
-    # zero from a float32 product; packet.z = alt * 0.01f on the way back. Also the
-    # truncation of the exact product, for a vehicle that multiplies in double.
-    if not math.isfinite(value):
-        return ()
-    centimetres = {int(np.float32(value) * np.float32(100.0)), math.trunc(value * 100.0)}
-    return tuple(_ap_metres(cm) for cm in sorted(centimetres))
-
-
-def _ap_metres(centimetres: int) -> float:
-    return float(np.float32(centimetres) * np.float32(0.01))
-
-
-def _px4_yaw(value: float) -> tuple[float, ...]:
-    # yaw = wrap_2pi(radians(param4)); param4 = degrees(yaw).
-    return (value if math.isnan(value) else value % 360.0,)
-
-
-def _px4_vertices(value: float) -> tuple[float, ...]:
-    return _whole(0, 65535)(_f32(np.float32(value) + np.float32(0.5)))  # (uint16_t)(p1 + 0.5f)
-
-
-_AP_CM = _Keep(_ap_altitude, "whole centimetres, truncated")
-_AP_UP_TO_255 = _Keep(_ap_up_to_255, "a whole number of metres, at most 255")
-_AP_SIGNED_RADIUS = _Keep(_ap_signed_radius, "whole metres, its sign the direction")
-_AP_TURNS = _Keep(_ap_turns, "whole turns, at most 255")
-_AP_TURNS_RADIUS = _Keep(_ap_turns_radius, "whole metres up to 255, then tens of metres")
-_AP_DIRECTION = _Keep(_ap_direction, "only its sign: -1 or 1")
-_AP_LAND_DIRECTION = _Keep(_ap_land_direction, "only its sign: -1 or 1")
-_AP_CENTIMETRES = _Keep(_ap_centimetres_u16, "whole centimetres")
-_AP_FENCE_RADIUS = _Keep(_ap_fence_radius, "a whole number when within 0.001 above one")
-_PX4_VERTICES = _Keep(_px4_vertices, "rounded to a whole number")
-_PX4_YAW = _Keep(_px4_yaw, "an angle, wrapped to 0..360", angle=True)
-_NONE4 = (_NOT_KEPT, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT)
-Params = tuple[_Keep, _Keep, _Keep, _Keep]
-
-
-@dataclass(frozen=True)
-class _Kept:
-    """What a firmware keeps of one item: per field, as `_Keep`s of the value sent; for the
-    frame and autocontinue, the value it reads back (None: as sent)."""
-
-    params: Params = (_AS_SENT, _AS_SENT, _AS_SENT, _AS_SENT)
-    x: _Keep = _AS_SENT
-    y: _Keep = _AS_SENT
-    z: _Keep = _AS_SENT
-    frame: int | None = None
-    autocontinue: bool | None = None
+# what the vehicle's firmware keeps of it (its profile's packer, mission_planner.firmware,
+# whose rules also say how close a match must be). Either is a match; anything else is a
+# difference, named by item and field. docs/upload.md ("Verify") gives the reasons.
 
 
 @dataclass(frozen=True)
 class _Field:
-    """One field of one item: the value sent and the values the firmware may read back."""
+    """One field of one item: the value sent and the values the firmware may read back,
+    compared within the tolerance of the firmware's rule for it (`keep`)."""
 
     name: str
     sent: float
     kept: tuple[float, ...]
-    how: str = ""
-    angle: bool = False
+    keep: Keep = AS_SENT
     exact: bool = False
     show: Callable[[float], str] = lambda v: _number(v)
 
@@ -748,12 +589,12 @@ class _Field:
             return math.isnan(want) and math.isnan(got)
         if self.exact or want == got:
             return want == got
-        if self.angle:
-            return abs((want - got + 180.0) % 360.0 - 180.0) <= _ANGLE_TOL_DEG
+        if self.keep.angle:
+            return abs((want - got + 180.0) % 360.0 - 180.0) <= self.keep.angle_tol_deg
         if math.isinf(want) or math.isinf(got):
             return False
         ulp = float(np.spacing(np.float32(max(abs(want), abs(got)))))
-        return abs(want - got) <= _F32_ULPS * ulp
+        return abs(want - got) <= self.keep.ulps * ulp
 
     def difference(self, got: float, firmware: str) -> str:
         """`name sent != got`, and what the firmware keeps where that is not what was sent."""
@@ -762,10 +603,10 @@ class _Field:
         same = [kept for kept in self.kept if self._same(self.sent, kept)]
         text = f"{self.name} {self.show(same[0] if same else self.sent)} != {self.show(got)}"
         if not self.kept:
-            return f"{text} ({firmware} cannot store {self.show(self.sent)}: {self.how})"
+            return f"{text} ({firmware} cannot store {self.show(self.sent)}: {self.keep.how})"
         if not any(self._same(self.sent, kept) for kept in self.kept):
             kept = " or ".join(self.show(k) for k in self.kept)
-            return f"{text} ({firmware} keeps {kept}: {self.how})"
+            return f"{text} ({firmware} keeps {kept}: {self.keep.how})"
         return text
 
 
@@ -780,7 +621,7 @@ def _wire(item: MissionItem) -> dict[str, Any]:
     """`item` as MISSION_ITEM_INT carries it: x and y integers, params and z float32."""
     fields = item_fields(item)
     for name in ("param1", "param2", "param3", "param4", "z"):
-        fields[name] = _f32(fields[name])
+        fields[name] = f32(fields[name])
     return fields
 
 
@@ -800,9 +641,17 @@ class VerifyRules:
         frame of any other command is not compared."""
         return has_position(command)
 
-    def kept(self, item: MissionItem, mission_type: int) -> _Kept:
-        """What the vehicle keeps of `item`, sent in `mission_type`'s list."""
-        return _Kept()
+    def kept(self, item: MissionItem, mission_type: int) -> Kept:
+        """What the vehicle keeps of `item`, sent in `mission_type`'s list: its firmware
+        profile's packer (`mission_planner.firmware`), or MISSION_ITEM_INT as sent."""
+        return Kept()
+
+    def stored(self, item: MissionItem, mission_type: int) -> MissionItem:
+        """`item` as the vehicle reads it back: the packer (`firmware.storage.store`) over
+        `item` as MISSION_ITEM_INT carries it. Our SITL and the tests' peers keep items
+        through this, so they store what verify expects."""
+        fields = store(self.kept(item, mission_type), _wire(item))
+        return item_from_fields(SimpleNamespace(**fields))
 
     def to_send(self, item: MissionItem, mission_type: int) -> MissionItem:
         """`item` as it should go out to this firmware (ArduPilot: see its class)."""
@@ -841,7 +690,7 @@ class VerifyRules:
         if got.command != sent.command:
             return [f"command {command_name(sent.command)} != {command_name(got.command)}"]
         theirs = _wire(got)
-        theirs["frame"] = _frame_class(got.frame)
+        theirs["frame"] = frame_class(got.frame)
         return [
             field.difference(theirs[key], self.firmware)
             for key, field in self._fields(sent, mission_type)
@@ -854,18 +703,18 @@ class VerifyRules:
         mine = _wire(sent)
         position = self.carries_position(sent.command)
         if position:
-            frame = float(_frame_class(sent.frame))
-            back = frame if kept.frame is None else float(_frame_class(kept.frame))
-            how = "the frame its altitude reads back in"
+            frame = float(frame_class(sent.frame))
+            back = frame if kept.frame is None else float(frame_class(kept.frame))
+            how = Keep(how="the frame its altitude reads back in")
             yield "frame", _Field("frame", frame, (back,), how, exact=True, show=_frame_text)
         sent_ac = float(sent.autocontinue)
         back = sent_ac if kept.autocontinue is None else float(kept.autocontinue)
-        how = "it reads back that way whatever is sent"
+        how = Keep(how="it reads back that way whatever is sent")
         yield "autocontinue", _Field("autocontinue", sent_ac, (back,), how, exact=True)
         for i, keep in enumerate(kept.params, start=1):
             key = f"param{i}"
             value = mine[key]
-            yield key, _Field(key, value, keep.values(value), keep.how, angle=keep.angle)
+            yield key, _Field(key, value, keep.values(value), keep)
         # A fence vertex or centre is a place whatever the firmware keeps of its frame.
         fence = mission_type == MissionType.FENCE
         place = position or (fence and sent.command in POSITION_COMMANDS)
@@ -874,9 +723,9 @@ class VerifyRules:
         for key, name, keep in (("x", "latitude_deg", kept.x), ("y", "longitude_deg", kept.y)):
             value = mine[key]
             label = name if degrees else key
-            yield key, _Field(label, value, keep.values(value), keep.how, exact=True, show=show)
+            yield key, _Field(label, value, keep.values(value), keep, exact=True, show=show)
         label = "altitude_m" if position else "z"
-        yield "z", _Field(label, mine["z"], kept.z.values(mine["z"]), kept.z.how)
+        yield "z", _Field(label, mine["z"], kept.z.values(mine["z"]), kept.z)
 
 
 def _frame_text(frame: float) -> str:
@@ -892,105 +741,9 @@ def _degrees_text(raw: float) -> str:
 
 
 # -- ArduPilot --------------------------------------------------------------------------
-# libraries/AP_Mission/AP_Mission.cpp: mavlink_int_to_mission_cmd (what is kept),
-# mission_cmd_to_mavlink_int (what is read back), stored_in_location (which commands have
-# a position); AP_Mission.h for the field types. GCS_MAVLink/MissionItemProtocol_Fence.cpp
-# and AC_Fence/AC_PolyFence_loader.cpp for the geofence, MissionItemProtocol_Rally.cpp and
-# AP_Rally.h for rally points.
+# What ArduPilot keeps of an item is its profile's (mission_planner.firmware.ardupilot);
+# here are the fence storage rules the ground side checks before an upload.
 
-# stored_in_location(): these keep a Location (lat, lng, alt in cm, frame flags); every
-# other command reads back with frame 0 and x, y, z 0 unless it keeps them as params.
-ARDUPILOT_LOCATION_COMMANDS = frozenset(
-    _cmd(name)
-    for name in (
-        "NAV_WAYPOINT", "NAV_LOITER_UNLIM", "NAV_LOITER_TURNS", "NAV_LOITER_TIME", "NAV_LAND",
-        "NAV_TAKEOFF", "NAV_CONTINUE_AND_CHANGE_ALT", "NAV_LOITER_TO_ALT",
-        "NAV_SPLINE_WAYPOINT", "NAV_GUIDED_ENABLE", "DO_SET_HOME", "DO_LAND_START",
-        "DO_GO_AROUND", "DO_SET_ROI", "NAV_VTOL_TAKEOFF", "NAV_VTOL_LAND", "NAV_PAYLOAD_PLACE",
-    )
-)  # fmt: skip
-
-_AP_U16_P1 = (_U16, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT)  # cmd.p1 = packet.param1, nothing else
-# Params 1 to 4 of each command ArduPilot converts (mission_cmd_to_mavlink_int sets the
-# rest to 0). NAV_WAYPOINT is set per vehicle in ArduPilotRules.kept.
-_AP_PARAMS: dict[int, Params] = {
-    _cmd(name): params
-    for name, params in {
-        "NAV_LOITER_UNLIM": (_NOT_KEPT, _NOT_KEPT, _AP_SIGNED_RADIUS, _NOT_KEPT),
-        "NAV_LOITER_TURNS": (
-            _AP_TURNS,
-            _NOT_KEPT,
-            _AP_TURNS_RADIUS,
-            _ABOVE_0,
-        ),
-        "NAV_LOITER_TIME": (_U16, _NOT_KEPT, _AP_DIRECTION, _ABOVE_0),
-        "NAV_RETURN_TO_LAUNCH": _NONE4,
-        "NAV_LAND": (_U16, _NOT_KEPT, _NOT_KEPT, _AP_LAND_DIRECTION),
-        "NAV_TAKEOFF": _AP_U16_P1,
-        "NAV_CONTINUE_AND_CHANGE_ALT": _AP_U16_P1,
-        "NAV_LOITER_TO_ALT": (_NOT_KEPT, _AP_SIGNED_RADIUS, _NOT_KEPT, _ABOVE_0),
-        "NAV_SPLINE_WAYPOINT": _AP_U16_P1,
-        "NAV_GUIDED_ENABLE": _AP_U16_P1,
-        "NAV_DELAY": (_AS_SENT, _I8, _I8, _I8),
-        "NAV_ALTITUDE_WAIT": (_AS_SENT, _AS_SENT, _U8, _NOT_KEPT),
-        "NAV_VTOL_TAKEOFF": _NONE4,
-        "NAV_VTOL_LAND": _AP_U16_P1,
-        "NAV_PAYLOAD_PLACE": (_AP_CENTIMETRES, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT),
-        "NAV_SET_YAW_SPEED": (_AS_SENT, _AS_SENT, _U8, _NOT_KEPT),
-        "CONDITION_DELAY": (_AS_SENT, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT),
-        "CONDITION_DISTANCE": (_AS_SENT, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT),
-        "CONDITION_YAW": (_AS_SENT, _AS_SENT, _I8, _U8),
-        "DO_JUMP": (_U16, _I16, _NOT_KEPT, _NOT_KEPT),
-        "DO_CHANGE_SPEED": (_U8, _AS_SENT, _AS_SENT, _NOT_KEPT),
-        "DO_SET_HOME": _AP_U16_P1,
-        "DO_SET_RELAY": (_U8, _U8, _NOT_KEPT, _NOT_KEPT),
-        "DO_REPEAT_RELAY": (_U8, _I16, _AS_SENT, _NOT_KEPT),
-        "DO_SET_SERVO": (_U8, _U16, _NOT_KEPT, _NOT_KEPT),
-        "DO_REPEAT_SERVO": (_U8, _U16, _I16, _AS_SENT),
-        "DO_LAND_START": _NONE4,
-        "DO_GO_AROUND": _NONE4,
-        "DO_SET_ROI": _AP_U16_P1,
-        "DO_DIGICAM_CONFIGURE": (_U8, _U16, _U8, _U16),
-        "DO_DIGICAM_CONTROL": (_U8, _U8, _I8, _U8),
-        "DO_MOUNT_CONTROL": (_AS_SENT, _AS_SENT, _AS_SENT, _NOT_KEPT),
-        "DO_SET_CAM_TRIGG_DIST": (_AS_SENT, _NOT_KEPT, _U8, _NOT_KEPT),
-        "DO_FENCE_ENABLE": _AP_U16_P1,
-        "DO_PARACHUTE": _AP_U16_P1,
-        "DO_INVERTED_FLIGHT": _AP_U16_P1,
-        "DO_GRIPPER": (_U8, _U8, _NOT_KEPT, _NOT_KEPT),
-        "DO_AUTOTUNE_ENABLE": _AP_U16_P1,
-        "DO_AUX_FUNCTION": (_U16, _U8, _NOT_KEPT, _NOT_KEPT),
-        "DO_GUIDED_LIMITS": (_U16, _AS_SENT, _AS_SENT, _AS_SENT),
-        "DO_VTOL_TRANSITION": (_U8, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT),
-        "DO_SET_REVERSE": _AP_U16_P1,
-        "DO_SET_RESUME_REPEAT_DIST": _AP_U16_P1,
-        "DO_SPRAYER": _AP_U16_P1,
-        "DO_SEND_SCRIPT_MESSAGE": (_U16, _AS_SENT, _AS_SENT, _AS_SENT),
-        "DO_WINCH": (_U8, _U8, _AS_SENT, _AS_SENT),
-        "DO_PAUSE_CONTINUE": _AP_U16_P1,
-    }.items()
-}  # fmt: skip
-# ArduPlane: acceptance radius (param2) and pass-by distance (param3) share cmd.p1, a byte
-# each; hold time and yaw are dropped. Other vehicles keep the hold time (param1) only.
-_AP_PLANE_WAYPOINT: Params = (
-    _NOT_KEPT,
-    _AP_UP_TO_255,
-    _AP_UP_TO_255,
-    _NOT_KEPT,
-)
-_AP_OTHER_WAYPOINT: Params = _AP_U16_P1
-# The x, y and z of commands without a position that keep them (as bytes and a float).
-_AP_XYZ: dict[int, tuple[_Keep, _Keep, _Keep]] = {
-    _cmd("DO_DIGICAM_CONFIGURE"): (_BYTE, _BYTE, _AS_SENT),
-    _cmd("DO_DIGICAM_CONTROL"): (_BYTE, _BYTE, _NOT_KEPT),
-}
-_AP_FENCE: dict[int, _Keep] = {  # param1 of each fence item (AC_PolyFenceItem)
-    _cmd("NAV_FENCE_POLYGON_VERTEX_INCLUSION"): _U8,
-    _cmd("NAV_FENCE_POLYGON_VERTEX_EXCLUSION"): _U8,
-    _cmd("NAV_FENCE_RETURN_POINT"): _NOT_KEPT,
-    _cmd("NAV_FENCE_CIRCLE_INCLUSION"): _AP_FENCE_RADIUS,
-    _cmd("NAV_FENCE_CIRCLE_EXCLUSION"): _AP_FENCE_RADIUS,
-}  # fmt: skip
 # AC_PolyFence_loader.cpp (fence_storage_space_required, write_fence): the fence in
 # StorageManager's fence area, a 4-byte header, then per polygon a type and a count byte
 # and each vertex as two int32 (1e-7 degrees), per circle a type byte, its centre and a
@@ -1038,13 +791,6 @@ def _polygon_runs(items: Sequence[MissionItem]) -> list[tuple[MissionItem, ...]]
     return runs
 
 
-# Location::relative_alt and terrain_alt: the frame a position reads back in.
-_AP_FRAME_BACK: dict[int, int] = {
-    MavFrame.MISSION: MavFrame.GLOBAL,
-    MavFrame.GLOBAL: MavFrame.GLOBAL,
-    MavFrame.GLOBAL_RELATIVE_ALT: MavFrame.GLOBAL_RELATIVE_ALT,
-    MavFrame.GLOBAL_TERRAIN_ALT: MavFrame.GLOBAL_TERRAIN_ALT,
-}
 _FIXED_WING_TYPES = frozenset(
     int(getattr(_dialect, name))
     for name in dir(_dialect)
@@ -1061,10 +807,10 @@ class ArduPilotRules(VerifyRules):
 
     fixed_wing: bool = True
     fence_storage_bytes: int = AP_FENCE_STORAGE_BYTES
-    firmware: ClassVar[str] = "ArduPilot"
+    firmware: ClassVar[str] = ardupilot.PROFILE.name
 
     def carries_position(self, command: int) -> bool:
-        return command in ARDUPILOT_LOCATION_COMMANDS
+        return command in ardupilot.LOCATION_COMMANDS
 
     def check_fence_items(self, items: Sequence[MissionItem]) -> None:
         """What MissionItemProtocol_Fence and AC_PolyFence_loader refuse of a fence that
@@ -1095,41 +841,20 @@ class ArduPilotRules(VerifyRules):
                 field="geofence",
             )
 
-    def kept(self, item: MissionItem, mission_type: int) -> _Kept:
-        if mission_type == MissionType.FENCE:
-            # get_item_as_mission_item: a zeroed packet with command, param1, x and y.
-            return _Kept(
-                params=(_AP_FENCE.get(item.command, _AS_SENT), _NOT_KEPT, _NOT_KEPT, _NOT_KEPT),
-                z=_NOT_KEPT,
-                frame=MavFrame.GLOBAL,
-                autocontinue=False,
-            )
-        if mission_type == MissionType.RALLY:
-            return _Kept(
-                params=_NONE4,
-                z=_Keep(_ap_rally_altitude, "whole metres, truncated"),
-                frame=_AP_FRAME_BACK.get(_frame_class(item.frame), item.frame),
-                autocontinue=False,
-            )
-        if item.command == MavCmd.NAV_WAYPOINT:
-            params = _AP_PLANE_WAYPOINT if self.fixed_wing else _AP_OTHER_WAYPOINT
-        else:
-            params = _AP_PARAMS.get(item.command, (_AS_SENT, _AS_SENT, _AS_SENT, _AS_SENT))
-        if item.command in ARDUPILOT_LOCATION_COMMANDS:
-            frame = _AP_FRAME_BACK.get(_frame_class(item.frame), item.frame)
-            return _Kept(params=params, z=_AP_CM, frame=frame, autocontinue=True)
-        x, y, z = _AP_XYZ.get(item.command, (_NOT_KEPT, _NOT_KEPT, _NOT_KEPT))
-        return _Kept(params=params, x=x, y=y, z=z, frame=MavFrame.GLOBAL, autocontinue=True)
+    def kept(self, item: MissionItem, mission_type: int) -> Kept:
+        return ardupilot.PROFILE.kept(
+            item.command, item.frame, mission_type, fixed_wing=self.fixed_wing
+        )
 
     def to_send(self, item: MissionItem, mission_type: int) -> MissionItem:
         """The altitude of a position sent as the float32 that ArduPilot's truncation
         (int32(z * 100.0f)) turns into the centimetre nearest to it. Sent as it is, a
         float32 just below a whole centimetre (most are: 1089.58 is 1089.5799560546875)
         loses that centimetre, and a downloaded mission uploaded again loses another."""
-        if mission_type != MissionType.MISSION or item.command not in ARDUPILOT_LOCATION_COMMANDS:
+        if mission_type != MissionType.MISSION or item.command not in ardupilot.LOCATION_COMMANDS:
             return item
         z = item.altitude_m
-        if not math.isfinite(z) or abs(z) >= 83_000:  # LOCATION_ALT_MAX_M: refused anyway
+        if not math.isfinite(z) or abs(z) >= ardupilot.LOCATION_ALT_MAX_M:  # refused anyway
             return item
         return replace(item, altitude_m=ardupilot_altitude(z))
 
@@ -1139,7 +864,7 @@ class ArduPilotRules(VerifyRules):
         where ArduPilot's frame 0 only stands for "none" (and PX4 would refuse frame 0)."""
         if mission_type != MissionType.MISSION:
             return item
-        if item.command not in ARDUPILOT_LOCATION_COMMANDS:
+        if item.command not in ardupilot.LOCATION_COMMANDS:
             if item.frame != MavFrame.GLOBAL:
                 return item
             raw = item_fields(item)  # x and y as sent, kept as the plain integers they are
@@ -1168,31 +893,7 @@ def ardupilot_altitude(altitude_m: float) -> float:
 
 
 # -- PX4 --------------------------------------------------------------------------------
-# src/modules/mavlink/mavlink_mission.cpp: parse_mavlink_mission_item (what is kept in
-# the dataman's mission_item_s, src/modules/navigator/navigation.h) and
-# format_mavlink_mission_item (what is read back); send_mission_item for the geofence
-# (mission_fence_point_s) and rally points.
-
-# Params of the commands with a position: format_mavlink_mission_item sets the others to 0.
-_PX4_POSITION_PARAMS: dict[int, Params] = {
-    _cmd(name): params
-    for name, params in {
-        "NAV_WAYPOINT": (_AS_SENT, _AS_SENT, _NOT_KEPT, _PX4_YAW),
-        "NAV_LOITER_UNLIM": (_NOT_KEPT, _NOT_KEPT, _AS_SENT, _PX4_YAW),
-        "NAV_LOITER_TIME": (_AS_SENT, _ABOVE_0, _AS_SENT, _ABOVE_0),
-        "NAV_LAND": (_NOT_KEPT, _U16, _NOT_KEPT, _PX4_YAW),
-        "NAV_TAKEOFF": (_NOT_KEPT, _NOT_KEPT, _NOT_KEPT, _PX4_YAW),
-        "NAV_LOITER_TO_ALT": (_ABOVE_0, _AS_SENT, _NOT_KEPT, _ABOVE_0),
-        "NAV_VTOL_TAKEOFF": (_NOT_KEPT, _NOT_KEPT, _NOT_KEPT, _PX4_YAW),
-        "NAV_VTOL_LAND": (_NOT_KEPT, _NOT_KEPT, _NOT_KEPT, _PX4_YAW),
-        "NAV_FENCE_RETURN_POINT": _NONE4,
-        "NAV_FENCE_POLYGON_VERTEX_INCLUSION": (_PX4_VERTICES, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT),
-        "NAV_FENCE_POLYGON_VERTEX_EXCLUSION": (_PX4_VERTICES, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT),
-        "NAV_FENCE_CIRCLE_INCLUSION": (_AS_SENT, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT),
-        "NAV_FENCE_CIRCLE_EXCLUSION": (_AS_SENT, _NOT_KEPT, _NOT_KEPT, _NOT_KEPT),
-        "NAV_RALLY_POINT": _NONE4,
-    }.items()
-}  # fmt: skip
+# What PX4 keeps of an item is its profile's (mission_planner.firmware.px4).
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -1202,19 +903,10 @@ class Px4Rules(VerifyRules):
     a MAV_FRAME_MISSION item; geofence items come back in MAV_FRAME_GLOBAL_INT with
     autocontinue 0."""
 
-    firmware: ClassVar[str] = "PX4"
+    firmware: ClassVar[str] = px4.PROFILE.name
 
-    def kept(self, item: MissionItem, mission_type: int) -> _Kept:
-        if item.frame == MavFrame.MISSION:
-            if item.command == MavCmd.DO_JUMP:  # do_jump_mission_index, do_jump_repeat_count
-                return _Kept(params=(_I16, _U16, _AS_SENT, _AS_SENT))
-            return _Kept()
-        params = _PX4_POSITION_PARAMS.get(item.command, (_AS_SENT, _AS_SENT, _AS_SENT, _AS_SENT))
-        if mission_type == MissionType.FENCE:
-            # send_mission_item copies command, frame, position and radius into a zeroed
-            # mission_item_s: relative altitude and autocontinue are lost.
-            return _Kept(params=params, frame=MavFrame.GLOBAL_INT, autocontinue=False)
-        return _Kept(params=params)
+    def kept(self, item: MissionItem, mission_type: int) -> Kept:
+        return px4.PROFILE.kept(item.command, item.frame, mission_type, fixed_wing=True)
 
 
 def verify_rules(
@@ -1222,7 +914,7 @@ def verify_rules(
 ) -> VerifyRules:
     """The rules for a vehicle whose heartbeat says `autopilot` (a MAV_AUTOPILOT) and
     `mav_type`, uploaded in `numbering`: ArduPilot's, PX4's, else MAVLink's own."""
-    home_at_0 = numbering is Firmware.ARDUPILOT
+    home_at_0 = profile_of(numbering).home_at_0
     if autopilot == MavAutopilot.ARDUPILOTMEGA:
         fixed_wing = mav_type is None or mav_type in _FIXED_WING_TYPES
         return ArduPilotRules(home_at_0=home_at_0, fixed_wing=fixed_wing)
@@ -1399,7 +1091,7 @@ def fence_polygons(items: Sequence[MissionItem]) -> tuple[FencePolygon, ...]:
 
 # Commands whose latitude, longitude and altitude are a place to fly to or keep out of:
 # the ones ArduPilot stores as a location, and the fence and rally items.
-POSITION_COMMANDS = ARDUPILOT_LOCATION_COMMANDS | {
+POSITION_COMMANDS = ardupilot.LOCATION_COMMANDS | {
     MavCmd.NAV_FENCE_RETURN_POINT,
     MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION,
     MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION,

@@ -10,7 +10,6 @@ from mission_planner import lazy_exports
 _NAMES: dict[str, str] = {
     "Mission": "mission_planner.mission.model",
     "MissionItem": "mission_planner.mission.model",
-    "Firmware": "mission_planner.mission.model",
     "HomePosition": "mission_planner.mission.model",
     "FenceCircle": "mission_planner.mission.model",
     "MavCmd": "mission_planner.mission.model",
@@ -42,7 +41,6 @@ if TYPE_CHECKING:
     )
     from mission_planner.mission.model import (
         FenceCircle,
-        Firmware,
         HomePosition,
         MavCmd,
         MavFrame,

@@ -22,11 +22,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from mission_planner.errors import MissionFileError, OutputError, ScenarioError
 from mission_planner.fileio import file_set, json_text
+from mission_planner.firmware import Firmware
 from mission_planner.mission.formats import MissionFormat, format_mission, qgc_plan, wpl
 from mission_planner.mission.model import (
     FenceCircle,
     FencePolygon,
-    Firmware,
     HomePosition,
     MavCmd,
     MavFrame,

@@ -10,16 +10,11 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field, replace
-from enum import IntEnum, StrEnum
+from enum import IntEnum
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-
-class Firmware(StrEnum):
-    """ArduPilot keeps home at seq 0 of the mission; PX4 starts the mission at seq 0."""
-
-    ARDUPILOT = "ardupilot"
-    PX4 = "px4"
+from mission_planner.firmware import Firmware, profile_of
 
 
 class MavFrame(IntEnum):
@@ -309,20 +304,22 @@ class Mission:
         for index, item in enumerate(self.items):
             if item.seq != index:
                 raise ValueError(f"item {index} has seq {item.seq}: items must be numbered 0..n-1")
-        if self.firmware is Firmware.ARDUPILOT and not self.items:
-            raise ValueError("an ArduPilot mission holds home at seq 0, so it cannot be empty")
+        if profile_of(self.firmware).home_at_0 and not self.items:
+            name = profile_of(self.firmware).name
+            raise ValueError(f"an {name} mission holds home at seq 0, so it cannot be empty")
 
     @property
     def mission_items(self) -> tuple[MissionItem, ...]:
         """The items after home (ArduPilot) or all items (PX4), numbered as uploaded."""
-        return self.items[1:] if self.firmware is Firmware.ARDUPILOT else self.items
+        return self.items[1:] if profile_of(self.firmware).home_at_0 else self.items
 
     def with_firmware(self, firmware: Firmware) -> Mission:
         """The same mission for another flavour: home item added or removed, renumbered."""
         if firmware is self.firmware:
             return self
         body = self.mission_items
-        items = (home_item(self.planned_home), *body) if firmware is Firmware.ARDUPILOT else body
+        home = (home_item(self.planned_home),) if profile_of(firmware).home_at_0 else ()
+        items = (*home, *body)
         # Seq 0 is the current item after an upload either way (MAVSDK and QGC mark it so).
         renumbered = tuple(
             replace(item, seq=index, current=index == 0) for index, item in enumerate(items)

@@ -24,8 +24,9 @@ from pathlib import Path
 from typing import Literal
 
 from mission_planner.fileio import write_text_atomic
+from mission_planner.firmware import Firmware
 from mission_planner.mission.formats.param_file import format_param_file, read_param_file
-from mission_planner.mission.model import Firmware, MavCmd, MavFrame, Mission, MissionItem
+from mission_planner.mission.model import MavCmd, MavFrame, Mission, MissionItem
 from mission_planner.world.scenario import Scenario
 
 Rule = Literal["at_least", "at_most", "at_most_positive", "equal", "has_bits"]

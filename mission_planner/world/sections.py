@@ -11,6 +11,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field, field_validator
 
+from mission_planner.firmware import Firmware
 from mission_planner.limits import (
     MAX_ACCEPTANCE_RADIUS_M,
     MAX_APPROACH_DISTANCE_M,
@@ -24,7 +25,6 @@ from mission_planner.limits import (
     TaggedModel,
     numbers_are_numbers,
 )
-from mission_planner.mission.model import Firmware
 
 AltitudeFrame = Literal["relative", "amsl", "terrain"]
 Turbulence = Literal["none", "light", "moderate", "severe"]

@@ -16,10 +16,10 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from mission_planner.errors import MissionFileError
 from mission_planner.fileio import read_bytes_limited, write_text_atomic
+from mission_planner.firmware import Firmware
 from mission_planner.mission.formats import qgc_plan, wpl
 from mission_planner.mission.model import (
     GLOBAL_FRAMES,
-    Firmware,
     Mission,
     command_name,
     frame_name,

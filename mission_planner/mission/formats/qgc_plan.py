@@ -15,6 +15,7 @@ from typing import Any
 
 from mission_planner.errors import MissionFileError
 from mission_planner.fileio import loads_json, read_text_limited, write_text_atomic
+from mission_planner.firmware import Firmware
 from mission_planner.limits import (
     FLOAT32_MAX,
     MAX_FENCE_ITEMS,
@@ -24,7 +25,6 @@ from mission_planner.limits import (
 from mission_planner.mission.model import (
     FenceCircle,
     FencePolygon,
-    Firmware,
     HomePosition,
     MavAutopilot,
     MavCmd,

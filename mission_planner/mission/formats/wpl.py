@@ -14,8 +14,9 @@ from pathlib import Path
 
 from mission_planner.errors import MissionFileError
 from mission_planner.fileio import read_text_limited, write_text_atomic
+from mission_planner.firmware import Firmware
 from mission_planner.limits import FLOAT32_MAX, MAX_MISSION_FILE_BYTES, MAX_MISSION_ITEMS
-from mission_planner.mission.model import Firmware, HomePosition, MavCmd, Mission, MissionItem
+from mission_planner.mission.model import HomePosition, MavCmd, Mission, MissionItem
 
 HEADER = "QGC WPL 110"
 FIELDS = (

@@ -1,0 +1,363 @@
+"""ArduPilot's profile: what it keeps of an uploaded item (AP_Mission), its numbering (home
+at seq 0) and its autopilot id.
+
+The storage rules are read from libraries/AP_Mission/AP_Mission.cpp:
+mavlink_int_to_mission_cmd (what is kept), mission_cmd_to_mavlink_int (what is read back:
+it starts from a zeroed message, so whatever was not stored comes back as 0),
+stored_in_location (which commands keep a position); AP_Mission.h for the field types.
+GCS_MAVLink/MissionItemProtocol_Fence.cpp and AC_Fence/AC_PolyFence_loader.cpp for the
+geofence, MissionItemProtocol_Rally.cpp and AP_Rally.h for rally points. docs/upload.md
+("Verify") gives the reasons.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as _dialect  # enum values only
+
+from mission_planner.firmware.params import SPEED_WHY, ParamKind, kinds
+from mission_planner.firmware.profile import Firmware
+from mission_planner.firmware.storage import (
+    ABOVE_0,
+    ALL_AS_SENT,
+    AS_SENT,
+    BYTE,
+    FENCE,
+    FRAME_GLOBAL,
+    FRAME_MISSION,
+    FRAME_RELATIVE_ALT,
+    FRAME_TERRAIN_ALT,
+    I8,
+    I16,
+    NONE_KEPT,
+    NOT_KEPT,
+    RALLY,
+    U8,
+    U16,
+    Keep,
+    Kept,
+    Params,
+    c_int,
+    cmd,
+    f32,
+    frame_class,
+    integer,
+)
+
+_FLT_EPSILON = 2.0**-23
+LOCATION_ALT_MAX_M = 83000.0  # AP_Common/Location.h: what the 24-bit altitude holds
+
+# stored_in_location(): these keep a Location (lat, lng, alt in cm, frame flags); every
+# other command reads back with frame 0 and x, y, z 0 unless it keeps them as params.
+LOCATION_COMMANDS = frozenset(
+    cmd(name)
+    for name in (
+        "NAV_WAYPOINT", "NAV_LOITER_UNLIM", "NAV_LOITER_TURNS", "NAV_LOITER_TIME", "NAV_LAND",
+        "NAV_TAKEOFF", "NAV_CONTINUE_AND_CHANGE_ALT", "NAV_LOITER_TO_ALT",
+        "NAV_SPLINE_WAYPOINT", "NAV_GUIDED_ENABLE", "DO_SET_HOME", "DO_LAND_START",
+        "DO_GO_AROUND", "DO_SET_ROI", "NAV_VTOL_TAKEOFF", "NAV_VTOL_LAND", "NAV_PAYLOAD_PLACE",
+    )
+)  # fmt: skip
+
+
+# ArduPlane keeps a waypoint's acceptance radius in one byte (packed with the pass-by
+# distance into p1), so anything above 255 m is cut on upload.
+MAX_ACCEPTANCE_M = 255.0
+
+
+def _up_to_255(value: float) -> float:
+    # uint16_t acp = packet.param2; acp = MIN(0xFF, acp): a whole number, at most 255.
+    return min(MAX_ACCEPTANCE_M, U16.stored(value))
+
+
+def _signed_radius(value: float) -> float:
+    # cmd.p1 = fabsf(radius) (uint16), the sign in loiter_ccw; read back as -p1 or p1.
+    radius = U16.stored(abs(value))
+    return -radius if value < 0 else radius
+
+
+def _signed_radius_fits(value: float) -> bool:
+    return math.isfinite(value) and U16.fits(abs(value))
+
+
+def _turns(value: float) -> float:
+    # cmd.p1 = MIN(255, packet.param1): the low byte of p1.
+    return float(int(U16.stored(min(255.0, value))) & 0xFF)
+
+
+def _turns_fits(value: float) -> bool:
+    return math.isfinite(value) and U16.fits(min(255.0, value))
+
+
+def _turns_radius(value: float) -> float:
+    # The high byte of p1: metres up to 255, else tens of metres (fabsf * 0.1, in double)
+    # with a flag bit, multiplied by 10 on the way back.
+    size = abs(value)
+    metres = float(math.trunc(size)) if size <= 255 else 10.0 * math.trunc(min(255.0, size * 0.1))
+    return -metres if value < 0 else metres
+
+
+def _direction(value: float) -> float:
+    # Only loiter_ccw is kept (param3 < 0); it reads back as -1 or 1.
+    return -1.0 if value < 0 else 1.0
+
+
+def _land_direction(value: float) -> float:
+    # loiter_ccw = is_negative(param4) unless NaN; reads back loiter_ccw ? -1 : 1.
+    return -1.0 if not math.isnan(value) and value <= -_FLT_EPSILON else 1.0
+
+
+def _centimetres_product(value: float) -> float:
+    return f32(np.float32(value) * np.float32(100.0))
+
+
+def _centimetres_u16(value: float) -> float:
+    # cmd.p1 = packet.param1 * 100 (uint16); packet.param1 = cmd.p1 / 100.0f.
+    return float(np.float32(U16.stored(_centimetres_product(value))) / np.float32(100.0))
+
+
+def _fence_radius_whole(value: float) -> tuple[float, ...]:
+    # write_fence before ArduPilot 4.7: a radius within 0.001 above a whole number is stored
+    # as uint32 (4.7 stores every radius as the float32 sent).
+    return (float(math.trunc(value)),) if value - math.trunc(value) < 0.001 else ()
+
+
+def _fence_radius_fits(value: float) -> bool:
+    whole = value - math.trunc(value) < 0.001 if math.isfinite(value) else False
+    return math.isfinite(value) and (not whole or 0 <= math.trunc(value) <= 2**32 - 1)
+
+
+def _metres(centimetres: int) -> float:
+    return float(np.float32(centimetres) * np.float32(0.01))  # packet.z = alt * 0.01f
+
+
+def _altitude(value: float) -> float:
+    # cmd.content.location.alt = packet.z * 100.0f: whole centimetres, truncated toward
+    # zero from a float32 product.
+    return _metres(c_int(f32(np.float32(value) * np.float32(100.0))))
+
+
+def _altitude_in_double(value: float) -> tuple[float, ...]:
+    # The truncation of the exact product, for a vehicle that multiplies in double.
+    return (_metres(math.trunc(value * 100.0)),)
+
+
+CENTIMETRES_Z = Keep(_altitude, math.isfinite, _altitude_in_double, "whole centimetres, truncated")
+_UP_TO_255 = Keep(_up_to_255, U16.fits, how="a whole number of metres, at most 255")
+_SIGNED_RADIUS = Keep(
+    _signed_radius, _signed_radius_fits, how="whole metres, its sign the direction"
+)
+_TURNS = Keep(_turns, _turns_fits, how="whole turns, at most 255")
+_TURNS_RADIUS = Keep(
+    _turns_radius, math.isfinite, how="whole metres up to 255, then tens of metres"
+)
+_DIRECTION = Keep(_direction, how="only its sign: -1 or 1")
+_LAND_DIRECTION = Keep(_land_direction, how="only its sign: -1 or 1")
+_CENTIMETRES = Keep(
+    _centimetres_u16, lambda v: U16.fits(_centimetres_product(v)), how="whole centimetres"
+)
+_FENCE_RADIUS = Keep(
+    f32, _fence_radius_fits, _fence_radius_whole, "a whole number when within 0.001 above one"
+)
+_RALLY_ALTITUDE = integer(16, signed=True)  # RallyLocation.alt: int16_t metres
+_RALLY_Z = Keep(_RALLY_ALTITUDE.stored, _RALLY_ALTITUDE.fits, how="whole metres, truncated")
+
+_U16_P1 = (U16, NOT_KEPT, NOT_KEPT, NOT_KEPT)  # cmd.p1 = packet.param1, nothing else
+# Params 1 to 4 of each command ArduPilot converts (mission_cmd_to_mavlink_int sets the
+# rest to 0). NAV_WAYPOINT is set per vehicle in `kept`.
+PARAMS: dict[int, Params] = {
+    cmd(name): params
+    for name, params in {
+        "NAV_LOITER_UNLIM": (NOT_KEPT, NOT_KEPT, _SIGNED_RADIUS, NOT_KEPT),
+        "NAV_LOITER_TURNS": (_TURNS, NOT_KEPT, _TURNS_RADIUS, ABOVE_0),
+        "NAV_LOITER_TIME": (U16, NOT_KEPT, _DIRECTION, ABOVE_0),
+        "NAV_RETURN_TO_LAUNCH": NONE_KEPT,
+        "NAV_LAND": (U16, NOT_KEPT, NOT_KEPT, _LAND_DIRECTION),
+        "NAV_TAKEOFF": _U16_P1,
+        "NAV_CONTINUE_AND_CHANGE_ALT": _U16_P1,
+        "NAV_LOITER_TO_ALT": (NOT_KEPT, _SIGNED_RADIUS, NOT_KEPT, ABOVE_0),
+        "NAV_SPLINE_WAYPOINT": _U16_P1,
+        "NAV_GUIDED_ENABLE": _U16_P1,
+        "NAV_DELAY": (AS_SENT, I8, I8, I8),
+        "NAV_ALTITUDE_WAIT": (AS_SENT, AS_SENT, U8, NOT_KEPT),
+        "NAV_VTOL_TAKEOFF": NONE_KEPT,
+        "NAV_VTOL_LAND": _U16_P1,
+        "NAV_PAYLOAD_PLACE": (_CENTIMETRES, NOT_KEPT, NOT_KEPT, NOT_KEPT),
+        "NAV_SET_YAW_SPEED": (AS_SENT, AS_SENT, U8, NOT_KEPT),
+        "CONDITION_DELAY": (AS_SENT, NOT_KEPT, NOT_KEPT, NOT_KEPT),
+        "CONDITION_DISTANCE": (AS_SENT, NOT_KEPT, NOT_KEPT, NOT_KEPT),
+        "CONDITION_YAW": (AS_SENT, AS_SENT, I8, U8),
+        "DO_JUMP": (U16, I16, NOT_KEPT, NOT_KEPT),
+        "DO_CHANGE_SPEED": (U8, AS_SENT, AS_SENT, NOT_KEPT),
+        "DO_SET_HOME": _U16_P1,
+        "DO_SET_RELAY": (U8, U8, NOT_KEPT, NOT_KEPT),
+        "DO_REPEAT_RELAY": (U8, I16, AS_SENT, NOT_KEPT),
+        "DO_SET_SERVO": (U8, U16, NOT_KEPT, NOT_KEPT),
+        "DO_REPEAT_SERVO": (U8, U16, I16, AS_SENT),
+        "DO_LAND_START": NONE_KEPT,
+        "DO_GO_AROUND": NONE_KEPT,
+        "DO_SET_ROI": _U16_P1,
+        "DO_DIGICAM_CONFIGURE": (U8, U16, U8, U16),
+        "DO_DIGICAM_CONTROL": (U8, U8, I8, U8),
+        "DO_MOUNT_CONTROL": (AS_SENT, AS_SENT, AS_SENT, NOT_KEPT),
+        "DO_SET_CAM_TRIGG_DIST": (AS_SENT, NOT_KEPT, U8, NOT_KEPT),
+        "DO_FENCE_ENABLE": _U16_P1,
+        "DO_PARACHUTE": _U16_P1,
+        "DO_INVERTED_FLIGHT": _U16_P1,
+        "DO_GRIPPER": (U8, U8, NOT_KEPT, NOT_KEPT),
+        "DO_AUTOTUNE_ENABLE": _U16_P1,
+        "DO_AUX_FUNCTION": (U16, U8, NOT_KEPT, NOT_KEPT),
+        "DO_GUIDED_LIMITS": (U16, AS_SENT, AS_SENT, AS_SENT),
+        "DO_VTOL_TRANSITION": (U8, NOT_KEPT, NOT_KEPT, NOT_KEPT),
+        "DO_SET_REVERSE": _U16_P1,
+        "DO_SET_RESUME_REPEAT_DIST": _U16_P1,
+        "DO_SPRAYER": _U16_P1,
+        "DO_SEND_SCRIPT_MESSAGE": (U16, AS_SENT, AS_SENT, AS_SENT),
+        "DO_WINCH": (U8, U8, AS_SENT, AS_SENT),
+        "DO_PAUSE_CONTINUE": _U16_P1,
+    }.items()
+}  # fmt: skip
+_WAYPOINT = cmd("NAV_WAYPOINT")
+# ArduPlane: acceptance radius (param2) and pass-by distance (param3) share cmd.p1, a byte
+# each; hold time and yaw are dropped. Other vehicles keep the hold time (param1) only.
+_PLANE_WAYPOINT: Params = (NOT_KEPT, _UP_TO_255, _UP_TO_255, NOT_KEPT)
+_OTHER_WAYPOINT: Params = _U16_P1
+# The x, y and z of commands without a position that keep them (as bytes and a float).
+_XYZ: dict[int, tuple[Keep, Keep, Keep]] = {
+    cmd("DO_DIGICAM_CONFIGURE"): (BYTE, BYTE, AS_SENT),
+    cmd("DO_DIGICAM_CONTROL"): (BYTE, BYTE, NOT_KEPT),
+}
+_FENCE_PARAM1: dict[int, Keep] = {  # param1 of each fence item (AC_PolyFenceItem)
+    cmd("NAV_FENCE_POLYGON_VERTEX_INCLUSION"): U8,
+    cmd("NAV_FENCE_POLYGON_VERTEX_EXCLUSION"): U8,
+    cmd("NAV_FENCE_RETURN_POINT"): NOT_KEPT,
+    cmd("NAV_FENCE_CIRCLE_INCLUSION"): _FENCE_RADIUS,
+    cmd("NAV_FENCE_CIRCLE_EXCLUSION"): _FENCE_RADIUS,
+}
+# Location::relative_alt and terrain_alt: the frame a position reads back in.
+FRAME_BACK: dict[int, int] = {
+    FRAME_MISSION: FRAME_GLOBAL,
+    FRAME_GLOBAL: FRAME_GLOBAL,
+    FRAME_RELATIVE_ALT: FRAME_RELATIVE_ALT,
+    FRAME_TERRAIN_ALT: FRAME_TERRAIN_ALT,
+}
+
+
+# The parameters a mission relies on (mission.param), under ArduPlane's names newest first
+# (it renamed ARSPD_FBW_MAX to AIRSPEED_MAX and LIM_ROLL_CD, in centidegrees, to
+# ROLL_LIMIT_DEG).
+PARAM_KINDS: dict[str, ParamKind] = kinds(
+    ParamKind(
+        key="airspeed_max",
+        names=("AIRSPEED_MAX", "ARSPD_FBW_MAX"),
+        scales=(1.0, 1.0),
+        rule="at_least",
+        why=SPEED_WHY,
+    ),
+    ParamKind(
+        key="airspeed_min",
+        names=("AIRSPEED_MIN", "ARSPD_FBW_MIN"),
+        scales=(1.0, 1.0),
+        rule="at_most",
+        why=SPEED_WHY,
+    ),
+    ParamKind(
+        key="roll_limit",
+        names=("ROLL_LIMIT_DEG", "LIM_ROLL_CD"),
+        scales=(1.0, 100.0),
+        rule="at_least",
+        why="the bank limit the mission's flight was validated with",
+    ),
+    ParamKind(
+        key="loiter_bank",
+        names=("NAVL1_LIM_BANK",),
+        scales=(1.0,),
+        rule="at_least",
+        why="at 0 ArduPlane scales every loiter radius by (TAS/EAS)^2: the circle flown "
+        "is then larger than the one checked",
+    ),
+    ParamKind(
+        key="wp_radius",
+        names=("WP_RADIUS",),
+        scales=(1.0,),
+        rule="at_most",
+        why="start and goal carry no acceptance radius of their own: larger than the "
+        "turn radius, the vehicle leaves them early",
+    ),
+    ParamKind(
+        key="alt_slope_min",
+        names=("ALT_SLOPE_MIN", "GLIDE_SLOPE_MIN"),
+        scales=(1.0, 1.0),
+        rule="at_most_positive",
+        why="ArduPlane climbs or descends at once, not along the leg as planned, to a "
+        "waypoint less than this above or below the last (0: never along the leg)",
+    ),
+    ParamKind(
+        key="rtl_altitude",
+        names=("RTL_ALTITUDE", "ALT_HOLD_RTL"),
+        scales=(1.0, 100.0),
+        rule="at_least",
+        why="RTL flies home at this height above home (-1: the current height)",
+    ),
+    ParamKind(
+        key="fence_enable",
+        names=("FENCE_ENABLE",),
+        scales=(1.0,),
+        rule="equal",
+        why="the mission's threat circles are uploaded as exclusion fences",
+    ),
+    ParamKind(
+        key="fence_type",
+        names=("FENCE_TYPE",),
+        scales=(1.0,),
+        rule="has_bits",
+        why="exclusion circles are enforced only with the polygon fence (bit 4) on",
+    ),
+)
+
+
+@dataclass(frozen=True)
+class ArduPilotProfile:
+    """ArduPilot (AP_Mission): positions in whole centimetres, params packed into small
+    integers per command, frame 0 for commands without a position, autocontinue always
+    1; fence items keep only command, param1 and position, rally points whole metres."""
+
+    firmware: Firmware = Firmware.ARDUPILOT
+    name: str = "ArduPilot"
+    autopilot: int = int(_dialect.MAV_AUTOPILOT_ARDUPILOTMEGA)
+    flight_model: str = "arduplane"
+    home_at_0: bool = True
+    param_kinds: Mapping[str, ParamKind] = field(default_factory=lambda: PARAM_KINDS)
+    param_defaults: Mapping[str, float] = field(default_factory=dict)
+    max_acceptance_radius_m: float = MAX_ACCEPTANCE_M
+    own_switch_distance: bool = False
+    # NAV_TAKEOFF holds the heading the aircraft had when it started rolling, and reads
+    # only the item's altitude.
+    takeoff_toward_item: bool = False
+
+    def kept(self, command: int, frame: int, mission_type: int, *, fixed_wing: bool) -> Kept:
+        """`fixed_wing`: ArduPlane, whose NAV_WAYPOINT keeps other params than Copter's."""
+        if mission_type == FENCE:
+            # get_item_as_mission_item: a zeroed packet with command, param1, x and y.
+            param1 = _FENCE_PARAM1.get(command, AS_SENT)
+            params = (param1, NOT_KEPT, NOT_KEPT, NOT_KEPT)
+            return Kept(params=params, z=NOT_KEPT, frame=FRAME_GLOBAL, autocontinue=False)
+        if mission_type == RALLY:
+            back = FRAME_BACK.get(frame_class(frame), frame)
+            return Kept(params=NONE_KEPT, z=_RALLY_Z, frame=back, autocontinue=False)
+        if command == _WAYPOINT:
+            params = _PLANE_WAYPOINT if fixed_wing else _OTHER_WAYPOINT
+        else:
+            params = PARAMS.get(command, ALL_AS_SENT)
+        if command in LOCATION_COMMANDS:
+            back = FRAME_BACK.get(frame_class(frame), frame)
+            return Kept(params=params, z=CENTIMETRES_Z, frame=back, autocontinue=True)
+        x, y, z = _XYZ.get(command, (NOT_KEPT, NOT_KEPT, NOT_KEPT))
+        return Kept(params=params, x=x, y=y, z=z, frame=FRAME_GLOBAL, autocontinue=True)
+
+
+PROFILE = ArduPilotProfile()

@@ -1,0 +1,86 @@
+"""What a firmware profile answers: the one place the rest of the project asks how ArduPilot
+or PX4 behaves, instead of branching on which one it is.
+
+A profile is plain data and pure functions over MAVLink numbers (MAV_CMD, MAV_FRAME,
+MAV_MISSION_TYPE as ints), so it sits beneath every stage that uses it.
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from typing import TYPE_CHECKING, Protocol
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
+
+    from mission_planner.firmware.params import ParamKind
+    from mission_planner.firmware.storage import Kept
+
+
+class Firmware(StrEnum):
+    """ArduPilot keeps home at seq 0 of the mission; PX4 starts the mission at seq 0."""
+
+    ARDUPILOT = "ardupilot"
+    PX4 = "px4"
+
+
+class FirmwareProfile(Protocol):
+    """One firmware's rules. Adding a firmware is one module with an object of this shape,
+    registered in `mission_planner.firmware`."""
+
+    @property
+    def firmware(self) -> Firmware:
+        """Which firmware this is (the value files and the command line name it by)."""
+        ...
+
+    @property
+    def name(self) -> str:
+        """How messages name it ("ArduPilot")."""
+        ...
+
+    @property
+    def autopilot(self) -> int:
+        """Its MAV_AUTOPILOT (HEARTBEAT.autopilot, a .plan's firmwareType)."""
+        ...
+
+    @property
+    def flight_model(self) -> str:
+        """The name of the flight model that flies its missions (`simulation.guidance`)."""
+        ...
+
+    @property
+    def home_at_0(self) -> bool:
+        """Whether seq 0 of its mission list is home (then the mission starts at seq 1)."""
+        ...
+
+    @property
+    def max_acceptance_radius_m(self) -> float:
+        """The largest waypoint acceptance radius it stores."""
+        ...
+
+    @property
+    def own_switch_distance(self) -> bool:
+        """Whether it switches waypoints by a distance of its own, whatever the item's
+        acceptance radius (PX4's fixed-wing NPFG), so a fillet is flown as points on it."""
+        ...
+
+    @property
+    def takeoff_toward_item(self) -> bool:
+        """Whether its NAV_TAKEOFF climbs along the line towards the item's position
+        (PX4), rather than on the heading the aircraft rolled on (ArduPlane)."""
+        ...
+
+    @property
+    def param_kinds(self) -> Mapping[str, ParamKind]:
+        """The parameters a mission relies on (mission.param), by key."""
+        ...
+
+    @property
+    def param_defaults(self) -> Mapping[str, float]:
+        """Its defaults of the parameters the flight model and the needs read, by name."""
+        ...
+
+    def kept(self, command: int, frame: int, mission_type: int, *, fixed_wing: bool) -> Kept:
+        """What it keeps of an item of `command` in `frame` sent in `mission_type`'s list:
+        the packer that the verifier, our SITL and the tests' peers all read."""
+        ...
