@@ -35,7 +35,7 @@ from flightsim.fly import (
 from flightsim.px4 import Px4Mode, Px4Params
 from flightsim.route import NavPlan, nav_plan, route_from_mission
 from flightsim.settings import SimulationSpec
-from mission_planner.firmware import Firmware
+from mission_planner.firmware import profile_of
 from mission_planner.limits import MAX_FLIGHT_S
 from mission_planner.mission.model import MavCmd, Mission
 from mission_planner.mission.params import tas_from_eas
@@ -65,7 +65,7 @@ def flight_guidance(mission: Mission, spec: SimulationSpec) -> str:
     """The firmware model a mission is flown with: `simulation.guidance`, where `auto` is
     the mission's own firmware (a PX4 export flown as PX4, an ArduPilot one as ArduPlane)."""
     if spec.guidance == "auto":
-        return "px4" if mission.firmware is Firmware.PX4 else "arduplane"
+        return profile_of(mission.firmware).flight_model
     if spec.guidance not in ("arduplane", "px4"):
         raise ValueError(f"the whole flight has no {spec.guidance!r} model")
     return spec.guidance

@@ -15,7 +15,6 @@ from numpy.typing import NDArray
 
 from flightsim.autopilot import NavCommand, NavKind
 from mission_planner.errors import MissionFileError
-from mission_planner.firmware import Firmware
 from mission_planner.limits import MAX_ALTITUDE_M, MAX_FLIGHT_RANGE_M, MIN_ALTITUDE_M
 from mission_planner.mission.model import MavCmd, Mission, MissionItem
 from mission_planner.mission.params import tas_from_eas
@@ -151,9 +150,7 @@ def nav_plan(mission: Mission, scenario: Scenario) -> NavPlan:
     home = mission.planned_home
     home_alt = home.altitude_m
     home_local = scenario.frame.geo.to_local([home.latitude_deg, home.longitude_deg, 0.0])
-    items = list(mission.items)
-    if mission.firmware is Firmware.ARDUPILOT and items and items[0].seq == 0:
-        items = items[1:]
+    items = list(mission.mission_items)
     speed: float | None = None
     picked: list[tuple[MissionItem, NavKind]] = []
     for item in items:
@@ -215,9 +212,7 @@ def route_from_mission(mission: Mission, scenario: Scenario) -> Route:
     """The scenario's start followed by the mission's navigation waypoints."""
     terrain = Terrain.of(scenario)
     home_alt = mission.planned_home.altitude_m
-    items = list(mission.items)
-    if mission.firmware is Firmware.ARDUPILOT and items and items[0].seq == 0:
-        items = items[1:]  # ArduPilot keeps home at seq 0
+    items = list(mission.mission_items)  # without home, where the firmware keeps it at seq 0
     # (speed, is_equivalent_airspeed): the scenario's cruise is a true airspeed; a
     # DO_CHANGE_SPEED of type airspeed is an equivalent one (ArduPlane and PX4 alike hold
     # EAS), flown as the true airspeed it means at each leg's altitude.

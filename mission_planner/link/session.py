@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from mission_planner.errors import UserError
-from mission_planner.firmware import Firmware
+from mission_planner.firmware import Firmware, profile_for_autopilot, profile_of
 from mission_planner.limits import (
     MAX_LINK_ATTEMPTS,
     MAX_LINK_RETRIES,
@@ -52,7 +52,7 @@ from mission_planner.link.transfer import (
     upload_mission,
     verify_rules,
 )
-from mission_planner.mission.model import MavAutopilot, Mission
+from mission_planner.mission.model import Mission
 
 if TYPE_CHECKING:
     import os
@@ -257,8 +257,8 @@ def _rules(link: MavlinkLink, numbering: Firmware, wanted: Firmware | None) -> V
     peer = link.peer
     autopilot = peer.autopilot if peer is not None else None
     mav_type = peer.mav_type if peer is not None else None
-    if autopilot not in (MavAutopilot.ARDUPILOTMEGA, MavAutopilot.PX4) and wanted is not None:
-        autopilot = MavAutopilot.ARDUPILOTMEGA if wanted is Firmware.ARDUPILOT else MavAutopilot.PX4
+    if profile_for_autopilot(autopilot) is None and wanted is not None:
+        autopilot = profile_of(wanted).autopilot
         mav_type = None  # the heartbeat's type is not that firmware's
     rules = verify_rules(autopilot=autopilot, mav_type=mav_type, numbering=numbering)
     log.info("comparing read-backs by what %s keeps", rules.firmware)

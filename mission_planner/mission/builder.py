@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from mission_planner.errors import MissionFileError, OutputError, ScenarioError
 from mission_planner.fileio import file_set, json_text
-from mission_planner.firmware import Firmware
+from mission_planner.firmware import Firmware, FirmwareProfile, profile_of
 from mission_planner.mission.formats import MissionFormat, format_mission, qgc_plan, wpl
 from mission_planner.mission.model import (
     FenceCircle,
@@ -57,9 +57,6 @@ MAV_FRAME_OF: dict[str, MavFrame] = {
     "amsl": MavFrame.GLOBAL,
     "terrain": MavFrame.GLOBAL_TERRAIN_ALT,
 }
-# ArduPilot stores a waypoint's acceptance radius in one byte (AP_Mission packs it with the
-# pass-by distance into p1), so anything above 255 m would be cut on upload.
-ARDUPILOT_MAX_ACCEPTANCE_M = 255.0
 # The acceptance radius leads the fillet by this much flight time: the roll into the turn
 # and ArduPlane's L1 capture of the next leg (measured in the ArduPlane flight model on
 # the paper plan: cross-track max 13.7 m with no lead, 9.4 m at 20 m, 6.0 m from 45 m on).
@@ -82,18 +79,17 @@ def fillet_acceptance_radii_m(
     earlier, no further than half the shorter leg at the corner, so the flown turn is
     centred on the fillet (docs/flightsim.md). Start and goal have no fillet: 0 leaves the
     autopilot's default. Interior radii are at least 1 m (0 would mean "default") and at
-    most 255 m for ArduPilot.
+    most what the firmware stores (255 m for ArduPilot).
     """
     points = np.asarray(waypoints_enu_m, dtype=float)
     tangent = corners(points, turn_radius_m).tangent_m
     legs = np.hypot(*np.diff(points[:, :2], axis=0).T)
+    largest = profile_of(firmware).max_acceptance_radius_m
     radii = [0.0] * len(tangent)
     for i in range(1, len(tangent) - 1):
         room = max(float(tangent[i]), 0.5 * float(min(legs[i - 1], legs[i])))
         radius = max(1.0, round(min(float(tangent[i]) + lead_m, room)))
-        if firmware is Firmware.ARDUPILOT:
-            radius = min(radius, ARDUPILOT_MAX_ACCEPTANCE_M)
-        radii[i] = float(radius)
+        radii[i] = float(min(radius, largest))
     return radii
 
 
@@ -153,6 +149,9 @@ class _Altitudes:
         return z_amsl_m - float(self.terrain(x_m, y_m))
 
 
+Fields = dict[str, Any]  # a MissionItem's fields but seq and current
+
+
 def build_mission_from(
     scenario: Scenario,
     waypoints_enu_m: ArrayLike,
@@ -175,8 +174,50 @@ def build_mission_from(
         raise MissionFileError(
             f"unknown altitude frame {frame!r}: expected relative, amsl or terrain"
         )
-    flavour = Firmware(firmware) if firmware is not None else spec.firmware
+    profile = profile_of(Firmware(firmware) if firmware is not None else spec.firmware)
+    points = _waypoints(waypoints_enu_m)
+    radius_m = turn_radius_min_m or scenario.vehicle.turn_radius_min_m
+    geo = scenario.frame.geo
+    home = HomePosition(
+        latitude_deg=geo.latitude_deg, longitude_deg=geo.longitude_deg, altitude_m=geo.altitude_m
+    )
+    altitude = _Altitudes(scenario, frame)
+    mav_frame = MAV_FRAME_OF[frame]
+
+    def at(x: float, y: float, z: float) -> dict[str, float]:
+        lat, lon, _ = geo.to_geodetic([x, y, z])
+        return {"latitude_deg": lat, "longitude_deg": lon, "altitude_m": altitude(x, y, z)}
+
+    body: list[Fields] = []
+    if spec.takeoff.enabled:
+        x, y, z = _takeoff_point(scenario, points, profile, takeoff_end_m)
+        command = {"frame": mav_frame, "command": MavCmd.NAV_TAKEOFF}
+        body.append({**command, "param1": spec.takeoff.pitch_deg, **at(x, y, z)})
+    body.append(_speed_item(scenario, points))
+    # The ending the checks passed (mission_planner.path.ending): the loiter placed clear
+    # of the threats and the ground; an RTL only where the line home is clear.
+    ending = choose_ending(points, scenario, turn_radius_m=radius_m)
+    for (x, y, z), accept in zip(*_flown(scenario, points, radius_m, profile, ending), strict=True):
+        # param2 the acceptance radius; param3 0 = fly through, no pass-by
+        body.append({"frame": mav_frame, "command": MavCmd.NAV_WAYPOINT, "param2": accept,
+                     **at(x, y, z)})  # fmt: skip
+    body.extend(_end_items(scenario, spec, points, ending, mav_frame, at))
+
+    items = [home_item(home)] if profile.home_at_0 else []
+    for fields in body:
+        items.append(MissionItem(seq=len(items), current=not items, **fields))
     with_fence = spec.fence if fence is None else fence
+    circles, polygons = _fences(scenario, points) if with_fence else ((), ())
+    return Mission(
+        items=tuple(items),
+        planned_home=home,
+        firmware=profile.firmware,
+        fence_circles=circles,
+        fence_polygons=polygons,
+    )
+
+
+def _waypoints(waypoints_enu_m: ArrayLike) -> NDArray[np.float64]:
     points = np.asarray(waypoints_enu_m, dtype=float)
     if (
         points.ndim != 2
@@ -185,111 +226,83 @@ def build_mission_from(
         or not np.all(np.isfinite(points))
     ):
         raise MissionFileError("waypoints must be at least two finite [x, y, z] points")
-    radius_m = turn_radius_min_m or scenario.vehicle.turn_radius_min_m
-    geo = scenario.frame.geo
-    home = HomePosition(
-        latitude_deg=geo.latitude_deg, longitude_deg=geo.longitude_deg, altitude_m=geo.altitude_m
-    )
-    altitude = _Altitudes(scenario, frame)
-    mav_frame = MAV_FRAME_OF[frame]
-    body: list[dict[str, Any]] = []
+    return points
 
-    def at(x: float, y: float, z: float) -> dict[str, float]:
-        lat, lon, _ = geo.to_geodetic([x, y, z])
-        return {"latitude_deg": lat, "longitude_deg": lon, "altitude_m": altitude(x, y, z)}
 
-    if spec.takeoff.enabled:
-        # ArduPlane's NAV_TAKEOFF holds the heading the aircraft had when it started
-        # rolling: the runway's (plan.json's takeoff.heading_deg), which the operator lines
-        # up on; it reads only the item's altitude, so the item stands over home. PX4 climbs
-        # along the line from where it starts rolling towards the item's position unless
-        # the item is exactly on the launch point (FixedWingModeManager,
-        # control_auto_takeoff): over home, the rounding of positions picks the line (PX4
-        # SITL flew the paper climb on 172 deg, not the runway's 245). So a PX4 mission's
-        # item stands where the planned climb reaches the take-off altitude.
-        height = takeoff_height_m(scenario, points)
-        z = home.altitude_m + height
-        x, y = 0.0, 0.0
-        if flavour == Firmware.PX4:
-            if takeoff_end_m is None:
-                climb_out = plan_climb_out(scenario, points)
-                assert climb_out is not None  # the take-off is enabled
-                takeoff_end_m = climb_out.takeoff_end_m
-            x, y = float(takeoff_end_m[0]), float(takeoff_end_m[1])
-        body.append(
-            {
-                "frame": mav_frame,
-                "command": MavCmd.NAV_TAKEOFF,
-                "param1": spec.takeoff.pitch_deg,
-                **at(x, y, z),
-            }
-        )
-    body.append(
-        {
-            "frame": MavFrame.MISSION,
-            "command": MavCmd.DO_CHANGE_SPEED,
-            "param1": SPEED_TYPE_AIRSPEED,
-            # The autopilot holds equivalent airspeed; the plan's speed is a true one, so
-            # it is sent as the EAS that means it at the mission's mean altitude (ISA).
-            "param2": round(
-                eas_from_tas(scenario.vehicle.cruise_speed_m_s, float(points[:, 2].mean())), 2
-            ),
-            "param3": THROTTLE_NO_CHANGE,
-        }
-    )
-    # The ending the checks passed (mission_planner.path.ending): the loiter placed clear
-    # of the threats and the ground; an RTL only where the line home is clear.
-    ending = choose_ending(points, scenario, turn_radius_m=radius_m)
-    if flavour is Firmware.PX4 and spec.acceptance_radius_m is None:
-        # PX4 switches by its own distance: the fillets are flown as points on their arcs
-        # (param2 0: PX4's default, which is all a fixed-wing PX4 reads of it).
+def _takeoff_point(
+    scenario: Scenario,
+    points: NDArray[np.float64],
+    profile: FirmwareProfile,
+    takeoff_end_m: Sequence[float] | None,
+) -> tuple[float, float, float]:
+    """Where the NAV_TAKEOFF item stands (local x, y and AMSL z).
+
+    ArduPlane's NAV_TAKEOFF holds the heading the aircraft had when it started rolling:
+    the runway's (plan.json's takeoff.heading_deg), which the operator lines up on; it
+    reads only the item's altitude, so the item stands over home. PX4 climbs along the
+    line towards the item's position unless the item is exactly on the launch point: over
+    home, the rounding of positions picks the line (PX4 SITL flew the paper climb on
+    172 deg, not the runway's 245). So there the item stands where the planned climb
+    reaches the take-off altitude."""
+    z = scenario.frame.geo.altitude_m + takeoff_height_m(scenario, points)
+    if not profile.takeoff_toward_item:
+        return 0.0, 0.0, z
+    if takeoff_end_m is None:
+        climb_out = plan_climb_out(scenario, points)
+        assert climb_out is not None  # the take-off is enabled
+        takeoff_end_m = climb_out.takeoff_end_m
+    return float(takeoff_end_m[0]), float(takeoff_end_m[1]), z
+
+
+def _speed_item(scenario: Scenario, points: NDArray[np.float64]) -> Fields:
+    # The autopilot holds equivalent airspeed; the plan's speed is a true one, so it is
+    # sent as the EAS that means it at the mission's mean altitude (ISA).
+    eas = eas_from_tas(scenario.vehicle.cruise_speed_m_s, float(points[:, 2].mean()))
+    return {
+        "frame": MavFrame.MISSION,
+        "command": MavCmd.DO_CHANGE_SPEED,
+        "param1": SPEED_TYPE_AIRSPEED,
+        "param2": round(eas, 2),
+        "param3": THROTTLE_NO_CHANGE,
+    }
+
+
+def _flown(
+    scenario: Scenario,
+    points: NDArray[np.float64],
+    radius_m: float,
+    profile: FirmwareProfile,
+    ending: Ending,
+) -> tuple[NDArray[np.float64], list[float]]:
+    """The waypoints the mission flies and their acceptance radii."""
+    spec = scenario.mission
+    if profile.own_switch_distance and spec.acceptance_radius_m is None:
+        # The firmware switches by its own distance: the fillets are flown as points on
+        # their arcs (param2 0: its default, which is all a fixed-wing PX4 reads of it).
         flown = fillet_arc_waypoints_m(smooth_path(points, scenario, turn_radius_m=radius_m))
-        radii = [0.0] * len(flown)
-    elif spec.acceptance_radius_m is not None:
-        flown = points
-        radii = [spec.acceptance_radius_m] * len(points)
-    else:
-        flown = points
-        radii = fillet_acceptance_radii_m(
-            points,
-            radius_m,
-            firmware=flavour,
-            lead_m=ROLL_IN_S * scenario.vehicle.cruise_speed_m_s,
-        )
-        if ending.circle is not None and ending.circle.moved:
-            # The goal lies on the loiter circle: fly to it (its finish line) before
-            # turning onto the circle, not from the default turn distance before it.
-            radii[-1] = 1.0
-    for (x, y, z), accept in zip(flown, radii, strict=True):
-        body.append(
-            {
-                "frame": mav_frame,
-                "command": MavCmd.NAV_WAYPOINT,
-                "param2": accept,  # acceptance radius; param3 0 = fly through, no pass-by
-                **at(x, y, z),
-            }
-        )
-    body.extend(_end_items(scenario, spec, points, ending, mav_frame, at))
-
-    items = [home_item(home)] if flavour is Firmware.ARDUPILOT else []
-    for fields in body:
-        items.append(MissionItem(seq=len(items), current=not items, **fields))
-    fences: tuple[FenceCircle, ...] = ()
-    if with_fence:
-        fences = tuple(
-            _fence(scenario, threat_index) for threat_index in range(len(scenario.threats))
-        )
-    polygons: tuple[FencePolygon, ...] = ()
-    if with_fence:
-        zone_circles, polygons = zone_fences(scenario, points)
-        fences += zone_circles
-    return Mission(
-        items=tuple(items),
-        planned_home=home,
-        firmware=flavour,
-        fence_circles=fences,
-        fence_polygons=polygons,
+        return flown, [0.0] * len(flown)
+    if spec.acceptance_radius_m is not None:
+        return points, [spec.acceptance_radius_m] * len(points)
+    radii = fillet_acceptance_radii_m(
+        points,
+        radius_m,
+        firmware=profile.firmware,
+        lead_m=ROLL_IN_S * scenario.vehicle.cruise_speed_m_s,
     )
+    if ending.circle is not None and ending.circle.moved:
+        # The goal lies on the loiter circle: fly to it (its finish line) before turning
+        # onto the circle, not from the default turn distance before it.
+        radii[-1] = 1.0
+    return points, radii
+
+
+def _fences(
+    scenario: Scenario, points: NDArray[np.float64]
+) -> tuple[tuple[FenceCircle, ...], tuple[FencePolygon, ...]]:
+    """The threats and the zones as geofences."""
+    threats = tuple(_fence(scenario, index) for index in range(len(scenario.threats)))
+    zone_circles, polygons = zone_fences(scenario, points)
+    return threats + zone_circles, polygons
 
 
 def zone_fences(

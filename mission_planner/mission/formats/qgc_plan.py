@@ -15,7 +15,7 @@ from typing import Any
 
 from mission_planner.errors import MissionFileError
 from mission_planner.fileio import loads_json, read_text_limited, write_text_atomic
-from mission_planner.firmware import Firmware
+from mission_planner.firmware import Firmware, profile_for_autopilot, profile_of
 from mission_planner.limits import (
     FLOAT32_MAX,
     MAX_FENCE_ITEMS,
@@ -26,16 +26,12 @@ from mission_planner.mission.model import (
     FenceCircle,
     FencePolygon,
     HomePosition,
-    MavAutopilot,
     MavCmd,
     MavFrame,
     Mission,
     MissionItem,
     home_item,
 )
-
-# The MAV_AUTOPILOT numbers QGroundControl writes as `firmwareType`.
-_FIRMWARE_TYPE = {Firmware.ARDUPILOT: MavAutopilot.ARDUPILOTMEGA, Firmware.PX4: MavAutopilot.PX4}
 
 # QGroundControl's AltMode: how the `Altitude` key relates to the item's frame.
 ALT_MODE_MIXED = 0
@@ -112,7 +108,7 @@ def plan_document(mission: Mission) -> dict[str, Any]:
         "groundStation": "uavplan",
         "mission": {
             "version": 2,
-            "firmwareType": _FIRMWARE_TYPE[mission.firmware],
+            "firmwareType": profile_of(mission.firmware).autopilot,
             "vehicleType": mission.vehicle_type,
             "cruiseSpeed": _cruise_speed_m_s(mission),
             "hoverSpeed": 5,
@@ -299,9 +295,9 @@ def parse_plan(text: str, *, source: str = "<plan>", firmware: Firmware | None =
     firmware_type = r.integer(
         r.key(mission, "firmwareType", "mission"), "mission.firmwareType", 0, 255
     )
-    file_firmware = (
-        Firmware.ARDUPILOT if firmware_type == MavAutopilot.ARDUPILOTMEGA else Firmware.PX4
-    )
+    # Any firmware but those we know (QGC's generic one) numbers its mission as PX4 does.
+    profile = profile_for_autopilot(firmware_type) or profile_of(Firmware.PX4)
+    file_firmware = profile.firmware
     vehicle_type = r.integer(mission.get("vehicleType", 1), "mission.vehicleType", 0, 255)
     home_raw = r.array(
         r.key(mission, "plannedHomePosition", "mission"), "mission.plannedHomePosition", length=3
@@ -313,7 +309,7 @@ def parse_plan(text: str, *, source: str = "<plan>", firmware: Firmware | None =
 
     unsupported: list[str] = []
     notes: list[str] = []
-    items: list[MissionItem] = [home_item(home)] if file_firmware is Firmware.ARDUPILOT else []
+    items: list[MissionItem] = [home_item(home)] if profile.home_at_0 else []
     entries = r.array(r.key(mission, "items", "mission"), "mission.items")
     if len(entries) >= MAX_MISSION_ITEMS:  # with home, at most MISSION_COUNT's 65535
         raise r.fail("mission.items", f"{len(entries)} items: more than a mission can hold")
@@ -333,7 +329,7 @@ def parse_plan(text: str, *, source: str = "<plan>", firmware: Firmware | None =
             raise r.fail(
                 f"{where}.type", f"expected 'SimpleItem' or 'ComplexItem', found {_kind(kind)}"
             )
-    if file_firmware is Firmware.ARDUPILOT:
+    if profile.home_at_0:
         items[0] = replace(items[0], current=True)
     fence_polygons: list[FencePolygon] = []
     fences, rally = _fences_and_rally(r, root, unsupported, fence_polygons)
