@@ -36,38 +36,11 @@ from flightsim.autopilot import (
     _cross,
     _wrap_pi,
 )
+from mission_planner.firmware.px4 import DEFAULTS as PX4_DEFAULTS
 from mission_planner.mission.model import Mission
-from mission_planner.mission.params import PX4_DEFAULTS as PX4_NEED_DEFAULTS
 from mission_planner.mission.params import mission_needs, needs_as_values
 from mission_planner.world.scenario import Scenario
 
-# PX4 v1.15 defaults of what the model reads (src/modules/fw_pos_control/
-# fw_path_navigation_params.c, src/modules/navigator/navigator_params.c, mission_params.c,
-# rtl_params), with those mission.param may raise kept beside its needs; mission.param's
-# PX4 names (FW_AIRSPD_*, FW_R_LIM, RTL_RETURN_ALT, NAV_LOITER_RAD, FW_T_*) over them.
-PX4_DEFAULTS: Mapping[str, float] = {
-    **PX4_NEED_DEFAULTS,
-    "NAV_FW_ALT_RAD": 10.0,
-    "MIS_YAW_ERR": 12.0,
-    "NPFG_PERIOD": 10.0,
-    "NPFG_DAMPING": 0.7,
-    "NPFG_LB_PERIOD": 1.0,
-    "NPFG_UB_PERIOD": 1.0,
-    "NPFG_ROLL_TC": 0.5,
-    "NPFG_SW_DST_MLT": 0.32,
-    "NPFG_PERIOD_SF": 1.5,
-    "FW_R_LIM": 50.0,
-    "FW_P_LIM_MAX": 30.0,
-    "FW_T_ALT_TC": 5.0,
-    "FW_T_VERT_ACC": 7.0,
-    "FW_T_HRATE_FF": 0.3,
-    "FW_TKO_PITCH_MIN": 10.0,
-    "FW_TKO_AIRSPD": -1.0,
-    "FW_AIRSPD_MIN": 10.0,
-    "FW_AIRSPD_MAX": 20.0,
-    "RTL_RETURN_ALT": 60.0,
-    "RTL_DESCEND_ALT": 30.0,
-}
 # NPFG's bound on the published switch distance (FixedwingPositionControl passes 500 m).
 SWITCH_DISTANCE_CAP_M = 500.0
 # Wings held within this bank below TAKEOFF_LEVEL_HEIGHT_M on the climb-out (as in the
@@ -84,7 +57,8 @@ ON_CIRCLE_COS = math.cos(math.radians(45.0))
 
 @dataclass(frozen=True, kw_only=True)
 class Px4Params:
-    """The PX4 parameters the flight is flown with: PX4_DEFAULTS with mission.param's
+    """The PX4 parameters the flight is flown with: PX4's defaults (its profile's,
+    mission_planner.firmware.px4.DEFAULTS) with mission.param's
     values over them."""
 
     acceptance_radius_m: float  # NAV_ACC_RAD

@@ -21,15 +21,13 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 from mission_planner.fileio import write_text_atomic
-from mission_planner.firmware import Firmware
+from mission_planner.firmware import Firmware, profile_of
+from mission_planner.firmware.params import Rule
 from mission_planner.mission.formats.param_file import format_param_file, read_param_file
 from mission_planner.mission.model import MavCmd, MavFrame, Mission, MissionItem
 from mission_planner.world.scenario import Scenario
-
-Rule = Literal["at_least", "at_most", "at_most_positive", "equal", "has_bits"]
 
 # ISA troposphere: density ratio sigma = (1 - L h / T0)^(g M / (R L) - 1).
 _ISA_LAPSE_PER_M = 2.25577e-5
@@ -55,17 +53,6 @@ def eas_from_tas(tas_m_s: float, altitude_amsl_m: float) -> float:
 
 def tas_from_eas(eas_m_s: float, altitude_amsl_m: float) -> float:
     return eas_m_s / math.sqrt(density_ratio(altitude_amsl_m))
-
-
-@dataclass(frozen=True, kw_only=True)
-class ParamKind:
-    """One parameter a mission relies on, as a firmware names it."""
-
-    key: str
-    names: tuple[str, ...]  # newest first
-    scales: tuple[float, ...]  # the value under names[i] is value * scales[i]
-    rule: Rule
-    why: str
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -105,175 +92,8 @@ class ParamNeed:
         }[self.rule]
 
 
-def _kinds(*kinds: ParamKind) -> dict[str, ParamKind]:
-    return {k.key: k for k in kinds}
-
-
-_SPEED_WHY = "the mission's DO_CHANGE_SPEED (equivalent airspeed) is ignored outside the limits"
-KINDS: dict[Firmware, dict[str, ParamKind]] = {
-    Firmware.ARDUPILOT: _kinds(
-        ParamKind(
-            key="airspeed_max",
-            names=("AIRSPEED_MAX", "ARSPD_FBW_MAX"),
-            scales=(1.0, 1.0),
-            rule="at_least",
-            why=_SPEED_WHY,
-        ),
-        ParamKind(
-            key="airspeed_min",
-            names=("AIRSPEED_MIN", "ARSPD_FBW_MIN"),
-            scales=(1.0, 1.0),
-            rule="at_most",
-            why=_SPEED_WHY,
-        ),
-        ParamKind(
-            key="roll_limit",
-            names=("ROLL_LIMIT_DEG", "LIM_ROLL_CD"),
-            scales=(1.0, 100.0),
-            rule="at_least",
-            why="the bank limit the mission's flight was validated with",
-        ),
-        ParamKind(
-            key="loiter_bank",
-            names=("NAVL1_LIM_BANK",),
-            scales=(1.0,),
-            rule="at_least",
-            why="at 0 ArduPlane scales every loiter radius by (TAS/EAS)^2: the circle flown "
-            "is then larger than the one checked",
-        ),
-        ParamKind(
-            key="wp_radius",
-            names=("WP_RADIUS",),
-            scales=(1.0,),
-            rule="at_most",
-            why="start and goal carry no acceptance radius of their own: larger than the "
-            "turn radius, the vehicle leaves them early",
-        ),
-        ParamKind(
-            key="alt_slope_min",
-            names=("ALT_SLOPE_MIN", "GLIDE_SLOPE_MIN"),
-            scales=(1.0, 1.0),
-            rule="at_most_positive",
-            why="ArduPlane climbs or descends at once, not along the leg as planned, to a "
-            "waypoint less than this above or below the last (0: never along the leg)",
-        ),
-        ParamKind(
-            key="rtl_altitude",
-            names=("RTL_ALTITUDE", "ALT_HOLD_RTL"),
-            scales=(1.0, 100.0),
-            rule="at_least",
-            why="RTL flies home at this height above home (-1: the current height)",
-        ),
-        ParamKind(
-            key="fence_enable",
-            names=("FENCE_ENABLE",),
-            scales=(1.0,),
-            rule="equal",
-            why="the mission's threat circles are uploaded as exclusion fences",
-        ),
-        ParamKind(
-            key="fence_type",
-            names=("FENCE_TYPE",),
-            scales=(1.0,),
-            rule="has_bits",
-            why="exclusion circles are enforced only with the polygon fence (bit 4) on",
-        ),
-    ),
-    Firmware.PX4: _kinds(
-        ParamKind(
-            key="airspeed_max",
-            names=("FW_AIRSPD_MAX",),
-            scales=(1.0,),
-            rule="at_least",
-            why=_SPEED_WHY,
-        ),
-        ParamKind(
-            key="airspeed_min",
-            names=("FW_AIRSPD_MIN",),
-            scales=(1.0,),
-            rule="at_most",
-            why=_SPEED_WHY,
-        ),
-        ParamKind(
-            key="roll_limit",
-            names=("FW_R_LIM",),
-            scales=(1.0,),
-            rule="at_least",
-            why="the bank limit the mission's flight was validated with",
-        ),
-        ParamKind(
-            key="rtl_altitude",
-            names=("RTL_RETURN_ALT",),
-            scales=(1.0,),
-            rule="at_least",
-            why="RTL flies home at this height above home",
-        ),
-        ParamKind(
-            key="takeoff_land_req",
-            names=("MIS_TKO_LAND_REQ",),
-            scales=(1.0,),
-            rule="at_most",
-            why="PX4's mission check rejects a mission without the take-off or landing this "
-            "requires (a fixed-wing's default 2: a landing): the upload is taken, but the "
-            "mission cannot be started",
-        ),
-        ParamKind(
-            key="loiter_radius",
-            names=("NAV_LOITER_RAD",),
-            scales=(1.0,),
-            rule="at_least",
-            why="PX4 circles a waypoint it reached more than NAV_FW_ALT_RAD off its altitude, "
-            "and ends a mission without an ending item, at this radius: it cannot fly one "
-            "tighter than its turn radius",
-        ),
-        ParamKind(
-            key="climb_rate",
-            names=("FW_T_CLMB_R_SP",),
-            scales=(1.0,),
-            rule="at_least",
-            why="PX4 climbs no faster than this between waypoints, and reaches each one's "
-            "altitude NAV_LOITER_RAD before it: slower, it arrives low and circles for height",
-        ),
-        ParamKind(
-            key="climb_max",
-            names=("FW_T_CLMB_MAX",),
-            scales=(1.0,),
-            rule="at_least",
-            why="TECS never demands a faster climb than this (nor than FW_T_CLMB_R_SP)",
-        ),
-        ParamKind(
-            key="sink_rate",
-            names=("FW_T_SINK_R_SP",),
-            scales=(1.0,),
-            rule="at_least",
-            why="PX4 descends no faster than this between waypoints: slower, it arrives "
-            "high and circles to lose height",
-        ),
-        ParamKind(
-            key="sink_max",
-            names=("FW_T_SINK_MAX",),
-            scales=(1.0,),
-            rule="at_least",
-            why="TECS never demands a faster descent than this",
-        ),
-    ),
-}
-
-# PX4's defaults (v1.15 parameter definitions) for what the needs above may raise: a need
-# is never below the default, so mission.param only ever asks for more than the firmware
-# has out of the box. flightsim.px4 reads the same numbers.
-PX4_DEFAULTS: dict[str, float] = {
-    "NAV_ACC_RAD": 10.0,
-    "NAV_LOITER_RAD": 80.0,
-    "FW_T_CLMB_R_SP": 3.0,
-    "FW_T_CLMB_MAX": 5.0,
-    "FW_T_SINK_R_SP": 2.0,
-    "FW_T_SINK_MAX": 5.0,
-}
-
-
 def _need(firmware: Firmware, key: str, value: float) -> ParamNeed:
-    kind = KINDS[firmware][key]
+    kind = profile_of(firmware).param_kinds[key]
     return ParamNeed(
         key=key,
         names=kind.names,
@@ -299,7 +119,7 @@ def mission_needs(mission: Mission, scenario: Scenario) -> tuple[ParamNeed, ...]
     """What the vehicle's parameters must be for it to fly `mission` as it was planned,
     checked and validated over `scenario`."""
     firmware = mission.firmware
-    kinds = KINDS[firmware]
+    kinds = profile_of(firmware).param_kinds
     needs: list[ParamNeed] = []
     speeds = commanded_airspeeds_m_s(mission)
     if speeds:
@@ -326,10 +146,11 @@ def mission_needs(mission: Mission, scenario: Scenario) -> tuple[ParamNeed, ...]
     if (mission.fence_circles or mission.fence_polygons) and "fence_enable" in kinds:
         needs.append(_need(firmware, "fence_enable", 1))
         needs.append(_need(firmware, "fence_type", 4))
-    if firmware == Firmware.PX4:
+    if "takeoff_land_req" in kinds:
         requirement = px4_takeoff_land_requirement(mission)
         if requirement is not None:
             needs.append(_need(firmware, "takeoff_land_req", requirement))
+    if "loiter_radius" in kinds:
         needs.extend(_px4_height_needs(mission, scenario, waypoints, heights))
     return tuple(needs)
 
@@ -378,12 +199,13 @@ def _px4_height_needs(
     `heights` theirs above home."""
     from mission_planner.geo import GeoFrame
 
+    defaults = profile_of(mission.firmware).param_defaults
     home = mission.planned_home
     frame = GeoFrame(latitude_deg=home.latitude_deg, longitude_deg=home.longitude_deg)
-    loiter = max(PX4_DEFAULTS["NAV_LOITER_RAD"], math.ceil(scenario.vehicle.turn_radius_min_m))
-    needs = [_need(Firmware.PX4, "loiter_radius", loiter)]
+    loiter = max(defaults["NAV_LOITER_RAD"], math.ceil(scenario.vehicle.turn_radius_min_m))
+    needs = [_need(mission.firmware, "loiter_radius", loiter)]
     speed = scenario.vehicle.cruise_speed_m_s
-    lead = max(PX4_DEFAULTS["NAV_ACC_RAD"], loiter)
+    lead = max(defaults["NAV_ACC_RAD"], loiter)
     climb = sink = 0.0
     if len(waypoints) >= 2:
         local = frame.to_local([[w.latitude_deg, w.longitude_deg, 0.0] for w in waypoints])
@@ -396,13 +218,13 @@ def _px4_height_needs(
             climb, sink = (max(climb, rate), sink) if dh > 0 else (climb, max(sink, rate))
 
     def at_least(key: str, rate: float) -> float:
-        return max(PX4_DEFAULTS[key], math.ceil(rate * 10.0 - 1e-9) / 10.0)
+        return max(defaults[key], math.ceil(rate * 10.0 - 1e-9) / 10.0)
 
     climb_sp, sink_sp = at_least("FW_T_CLMB_R_SP", climb), at_least("FW_T_SINK_R_SP", sink)
-    needs.append(_need(Firmware.PX4, "climb_rate", climb_sp))
-    needs.append(_need(Firmware.PX4, "climb_max", max(at_least("FW_T_CLMB_MAX", 0), climb_sp)))
-    needs.append(_need(Firmware.PX4, "sink_rate", sink_sp))
-    needs.append(_need(Firmware.PX4, "sink_max", max(at_least("FW_T_SINK_MAX", 0), sink_sp)))
+    needs.append(_need(mission.firmware, "climb_rate", climb_sp))
+    needs.append(_need(mission.firmware, "climb_max", max(at_least("FW_T_CLMB_MAX", 0), climb_sp)))
+    needs.append(_need(mission.firmware, "sink_rate", sink_sp))
+    needs.append(_need(mission.firmware, "sink_max", max(at_least("FW_T_SINK_MAX", 0), sink_sp)))
     return needs
 
 
@@ -414,7 +236,7 @@ def needs_as_values(needs: Sequence[ParamNeed]) -> dict[str, float]:
 def needs_from_values(values: Mapping[str, float], firmware: Firmware) -> tuple[ParamNeed, ...]:
     """The needs a mission.param states. Names it does not know are refused: a parameter
     file that is not a mission's (a full vehicle dump, say) is not a statement of needs."""
-    by_name = {kind.names[0]: kind for kind in KINDS[firmware].values()}
+    by_name = {kind.names[0]: kind for kind in profile_of(firmware).param_kinds.values()}
     needs: list[ParamNeed] = []
     for name, value in values.items():
         kind = by_name.get(name)
