@@ -32,9 +32,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Generic, Literal, Protocol, TypeVar
 
+from mission_planner.firmware import ardupilot
 from mission_planner.mission.model import Mission
 from mission_planner.mission.params import mission_needs, needs_as_values
-from mission_planner.path.ending import commanded_loiter_radius_m
 from mission_planner.world.scenario import Scenario
 
 G = 9.80665
@@ -144,19 +144,21 @@ def l1_distance(params: AutopilotParams, ground_speed_m_s: float) -> float:
 def turn_distance(
     params: AutopilotParams, eas2tas: float, ground_speed_m_s: float, turn_angle_deg: float
 ) -> float:
-    """ArduPlane's default acceptance distance: WP_RADIUS x (TAS/EAS)^2, no more than the
-    L1 distance, in proportion for turns under 90 degrees."""
-    full = min(params.wp_radius_m * eas2tas**2, l1_distance(params, ground_speed_m_s))
-    angle = abs(turn_angle_deg)
-    return full if angle >= 90.0 else full * angle / 90.0
+    """ArduPlane's default acceptance distance (`ardupilot.turn_distance_m`) for `params`."""
+    return ardupilot.turn_distance_m(
+        params.wp_radius_m,
+        eas2tas=eas2tas,
+        l1_distance_m=l1_distance(params, ground_speed_m_s),
+        turn_angle_deg=turn_angle_deg,
+    )
 
 
 def loiter_radius(
     params: AutopilotParams, radius_m: float, eas2tas: float, airspeed_eas_m_s: float
 ) -> float:
     """The radius ArduPlane flies for a loiter of `radius_m` at this altitude and speed
-    (`mission_planner.path.ending.commanded_loiter_radius_m`, which the checks use)."""
-    return commanded_loiter_radius_m(
+    (`mission_planner.firmware.ardupilot.commanded_loiter_radius_m`, which the checks use)."""
+    return ardupilot.commanded_loiter_radius_m(
         radius_m,
         eas2tas=eas2tas,
         airspeed_eas_m_s=airspeed_eas_m_s,

@@ -36,6 +36,7 @@ from flightsim.autopilot import (
     _cross,
     _wrap_pi,
 )
+from mission_planner.firmware import px4
 from mission_planner.firmware.px4 import DEFAULTS as PX4_DEFAULTS
 from mission_planner.mission.model import Mission
 from mission_planner.mission.params import mission_needs, needs_as_values
@@ -179,9 +180,8 @@ def switch_distance(
 
 
 def acceptance_radius(params: Px4Params, switch_distance_m: float) -> float:
-    """Navigator's horizontal acceptance for a fixed-wing waypoint: the larger of
-    NAV_ACC_RAD and the position controller's switch distance (param2 is not used)."""
-    return max(params.acceptance_radius_m, switch_distance_m)
+    """Navigator's acceptance (`firmware.px4.acceptance_m`) under `params`."""
+    return px4.acceptance_m(params.acceptance_radius_m, switch_distance_m)
 
 
 def first_order_hold_altitude(

@@ -13,6 +13,7 @@ import pytest
 import shapely
 
 from flightsim.score import Fence, fence_entries, zone_depths
+from mission_planner.firmware.ardupilot import commanded_loiter_radius_m
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.model import MavCmd
 from mission_planner.path.ending import (
@@ -22,7 +23,6 @@ from mission_planner.path.ending import (
     check_fence_failsafe,
     choose_ending,
     circle_at,
-    commanded_loiter_radius_m,
     failsafe_summary,
     flown_loiter_radius_m,
     loiter_radii,

@@ -320,6 +320,38 @@ PARAM_KINDS: dict[str, ParamKind] = kinds(
 )
 
 
+# -- navigation laws (AP_L1_Control), which the checks and the flight model share -------
+
+GRAVITY_MSS = 9.80665  # AP_Math's
+
+
+def turn_distance_m(
+    wp_radius_m: float, *, eas2tas: float, l1_distance_m: float, turn_angle_deg: float
+) -> float:
+    """AP_L1_Control::turn_distance, ArduPlane's default acceptance distance: WP_RADIUS x
+    (TAS/EAS)^2, no more than the L1 distance, in proportion for turns under 90 degrees."""
+    full = min(wp_radius_m * eas2tas**2, l1_distance_m)
+    angle = abs(turn_angle_deg)
+    return full if angle >= 90.0 else full * angle / 90.0
+
+
+def commanded_loiter_radius_m(
+    radius_m: float, *, eas2tas: float, airspeed_eas_m_s: float, loiter_bank_deg: float
+) -> float:
+    """The radius ArduPlane's L1 loiter is asked to fly for an item of `radius_m` (its
+    documented behaviour, AP_L1_Control's loiter_radius): with NAVL1_LIM_BANK 0 the radius
+    scaled by (TAS/EAS)^2; with a bank limit, no tighter than that bank allows at the
+    target airspeed, V_EAS^2 / (g tan bank) (TAS/EAS)^2, and never below the item's."""
+    bank = min(max(loiter_bank_deg, 0.0), 89.0)
+    scale = eas2tas**2
+    if bank <= 0.0 or airspeed_eas_m_s <= 0.0:
+        return radius_m * scale
+    sea_level = airspeed_eas_m_s**2 / (GRAVITY_MSS * math.tan(math.radians(bank)))
+    if sea_level > radius_m:
+        return radius_m * scale
+    return max(sea_level * scale, radius_m)
+
+
 @dataclass(frozen=True)
 class ArduPilotProfile:
     """ArduPilot (AP_Mission): positions in whole centimetres, params packed into small

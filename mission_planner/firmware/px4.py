@@ -189,6 +189,12 @@ DEFAULTS: dict[str, float] = {
 }
 
 
+def acceptance_m(nav_acc_rad_m: float, switch_distance_m: float) -> float:
+    """Navigator's horizontal acceptance for a fixed-wing waypoint: the larger of
+    NAV_ACC_RAD and the position controller's switch distance (param2 is not used)."""
+    return max(nav_acc_rad_m, switch_distance_m)
+
+
 @dataclass(frozen=True)
 class Px4Profile:
     """PX4 (dataman mission_item_s): positions as double degrees and float32 altitude,

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mission_planner.errors import ScenarioError
+from mission_planner.firmware.ardupilot import commanded_loiter_radius_m
 from mission_planner.limits import MAX_TERRAIN_SAMPLES
 from mission_planner.path.fillet import as_polyline
 from mission_planner.path.flyable import (
@@ -53,23 +54,6 @@ L1_PERIOD_S = 17.0
 
 
 # ------------------------------------------------------------------ the radius flown
-
-
-def commanded_loiter_radius_m(
-    radius_m: float, *, eas2tas: float, airspeed_eas_m_s: float, loiter_bank_deg: float
-) -> float:
-    """The radius ArduPlane's L1 loiter is asked to fly for an item of `radius_m` (its
-    documented behaviour, AP_L1_Control's loiter_radius): with NAVL1_LIM_BANK 0 the radius
-    scaled by (TAS/EAS)^2; with a bank limit, no tighter than that bank allows at the
-    target airspeed, V_EAS^2 / (g tan bank) (TAS/EAS)^2, and never below the item's."""
-    bank = min(max(loiter_bank_deg, 0.0), 89.0)
-    scale = eas2tas**2
-    if bank <= 0.0 or airspeed_eas_m_s <= 0.0:
-        return radius_m * scale
-    sea_level = airspeed_eas_m_s**2 / (G * math.tan(math.radians(bank)))
-    if sea_level > radius_m:
-        return radius_m * scale
-    return max(sea_level * scale, radius_m)
 
 
 def flown_loiter_radius_m(
