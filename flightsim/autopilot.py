@@ -85,10 +85,7 @@ class AutopilotParams:
 
     @classmethod
     def of(cls, values: Mapping[str, float]) -> AutopilotParams:
-        # Imported here: the SITL package imports the flight, which imports this module.
-        from flightsim.sitl.params import ARDUPLANE_PARAMS
-
-        v = {spec.name: float(spec.default) for spec in ARDUPLANE_PARAMS}
+        v = dict(ardupilot.DEFAULTS)
         v.update(values)
         return cls(
             l1_period_s=v["NAVL1_PERIOD"],

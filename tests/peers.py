@@ -26,7 +26,9 @@ from pathlib import Path
 from typing import Any
 
 from flightsim.sitl.param_server import ParamServer, ParamStore
-from flightsim.sitl.params import ARDUPLANE_PARAMS, ParamSpec, VehicleParams
+from flightsim.sitl.params import VehicleParams
+from mission_planner.firmware.ardupilot import PARAMETERS
+from mission_planner.firmware.params import ParamSpec
 from mission_planner.link.mavlink import (
     Link,
     MavlinkLink,
@@ -332,7 +334,7 @@ class LimitedParams(VehicleParams):
         *,
         limits: Mapping[str, tuple[float, float]] | None = None,
         read_only: Sequence[str] = (),
-        specs: Sequence[ParamSpec] = ARDUPLANE_PARAMS,
+        specs: Sequence[ParamSpec] = PARAMETERS,
     ) -> None:
         self.limits = dict(limits or {})
         self.read_only = frozenset(read_only)

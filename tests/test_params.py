@@ -21,9 +21,10 @@ from hypothesis import strategies as st
 from pymavlink import mavutil
 
 from flightsim.sitl.param_server import BROADCAST, ParamServer, Reply, Sender
-from flightsim.sitl.params import INT8, INT16, INT32, REAL32, ParamSpec, VehicleParams
+from flightsim.sitl.params import VehicleParams
 from mission_planner import cli
 from mission_planner.errors import MissionFileError, UserError
+from mission_planner.firmware.params import INT8, INT16, INT32, REAL32, ParamSpec
 from mission_planner.link.mavlink import (
     MavlinkLink,
     ParamRequest,

@@ -17,7 +17,6 @@ from mission_planner.firmware.ardupilot import commanded_loiter_radius_m
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.model import MavCmd
 from mission_planner.path.ending import (
-    L1_PERIOD_S,
     TURN_EFFICIENCY,
     check_ending,
     check_fence_failsafe,
@@ -223,14 +222,10 @@ def test_the_flown_loiter_radius_is_where_the_circle_law_settles() -> None:
 
 def test_the_commanded_loiter_radius_is_the_flights(field) -> None:
     """One implementation: the flight's autopilot (its NAVL1_LIM_BANK passed through)
-    commands the radius the checks predict, as hand-computed, and the L1 period is the
-    SITL default."""
+    commands the radius the checks predict, as hand-computed."""
     from flightsim.airframes import C172P, J3CUB
     from flightsim.autopilot import AutopilotParams, loiter_radius
-    from flightsim.sitl.params import ARDUPLANE_PARAMS
 
-    defaults = {p.name: float(p.default) for p in ARDUPLANE_PARAMS}
-    assert defaults["NAVL1_PERIOD"] == L1_PERIOD_S
     assert C172P.turn_efficiency == J3CUB.turn_efficiency == TURN_EFFICIENCY
     for bank in (0.0, 30.0, 60.0):
         params = AutopilotParams.of({"NAVL1_LIM_BANK": bank})

@@ -19,7 +19,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as _dialect  # enum values only
 
-from mission_planner.firmware.params import SPEED_WHY, ParamKind, kinds
+from mission_planner.firmware.params import (
+    INT8,
+    INT16,
+    REAL32,
+    SPEED_WHY,
+    ParamKind,
+    ParamSpec,
+    kinds,
+)
 from mission_planner.firmware.profile import Firmware
 from mission_planner.firmware.storage import (
     ABOVE_0,
@@ -247,6 +255,66 @@ FRAME_BACK: dict[int, int] = {
 }
 
 
+_FENCE = "libraries/AC_Fence/AC_Fence.cpp"
+_MISSION = "libraries/AP_Mission/AP_Mission.cpp"
+_L1 = "libraries/AP_L1_Control/AP_L1_Control.cpp"
+_TECS = "libraries/AP_TECS/AP_TECS.cpp"
+_GCS = "libraries/GCS_MAVLink (4.7 moved SYSID_THISMAV/SYSID_MYGCS to MAV_SYSID/MAV_GCS_SYSID)"
+# ArduPlane's parameters (4.7-dev), each naming the source it was read from (by default
+# ArduPlane/Parameters.cpp): what our SITL vehicle serves and the ArduPlane flight model's
+# defaults. Index order is the order of this table (ArduPilot's follows its var_info
+# tables; a ground station must not rely on either beyond PARAM_VALUE.param_index being
+# stable in a run).
+PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec(name="MAV_SYSID", type=INT16, default=1, source=_GCS),
+    ParamSpec(name="MAV_GCS_SYSID", type=INT16, default=255, source=_GCS),
+    ParamSpec(name="STALL_PREVENTION", type=INT8, default=1),
+    ParamSpec(name="ALT_OFFSET", type=INT16, default=0, units="m"),
+    ParamSpec(name="WP_RADIUS", type=INT16, default=90, units="m"),  # WP_RADIUS_DEFAULT
+    ParamSpec(name="WP_MAX_RADIUS", type=INT16, default=0, units="m"),
+    ParamSpec(name="WP_LOITER_RAD", type=INT16, default=60, units="m"),  # LOITER_RADIUS_DEFAULT
+    ParamSpec(name="RTL_RADIUS", type=INT16, default=0, units="m"),
+    ParamSpec(name="AIRSPEED_CRUISE", type=REAL32, default=12, units="m/s"),  # AIRSPEED_CRUISE
+    ParamSpec(name="AIRSPEED_MIN", type=INT16, default=9, units="m/s"),  # AIRSPEED_FBW_MIN
+    ParamSpec(name="AIRSPEED_MAX", type=INT16, default=22, units="m/s"),  # AIRSPEED_FBW_MAX
+    ParamSpec(name="AIRSPEED_STALL", type=REAL32, default=0, units="m/s"),
+    ParamSpec(name="THR_MIN", type=INT8, default=0, units="%"),
+    ParamSpec(name="THR_MAX", type=INT8, default=100, units="%"),
+    ParamSpec(name="TRIM_THROTTLE", type=INT8, default=45, units="%"),
+    ParamSpec(name="INITIAL_MODE", type=INT8, default=0),  # MANUAL
+    ParamSpec(name="ROLL_LIMIT_DEG", type=REAL32, default=45, units="deg"),
+    ParamSpec(name="PTCH_LIM_MAX_DEG", type=REAL32, default=20, units="deg"),
+    ParamSpec(name="PTCH_LIM_MIN_DEG", type=REAL32, default=-25, units="deg"),
+    ParamSpec(name="SCALING_SPEED", type=REAL32, default=15, units="m/s"),
+    ParamSpec(name="MIN_GROUNDSPEED", type=REAL32, default=0, units="m/s"),
+    ParamSpec(name="RTL_ALTITUDE", type=REAL32, default=100, units="m"),  # ALT_HOLD_HOME
+    ParamSpec(name="RTL_AUTOLAND", type=INT8, default=0),
+    ParamSpec(name="NAVL1_LIM_BANK", type=REAL32, default=0, units="deg", source=_L1),
+    ParamSpec(name="NAVL1_PERIOD", type=REAL32, default=17, units="s", source=_L1),
+    ParamSpec(name="NAVL1_DAMPING", type=REAL32, default=0.75, source=_L1),
+    ParamSpec(name="NAVL1_XTRACK_I", type=REAL32, default=0.02, source=_L1),
+    ParamSpec(name="TECS_CLMB_MAX", type=REAL32, default=5, units="m/s", source=_TECS),
+    ParamSpec(name="TECS_SINK_MAX", type=REAL32, default=5, units="m/s", source=_TECS),
+    ParamSpec(name="TECS_TIME_CONST", type=REAL32, default=5, units="s", source=_TECS),
+    ParamSpec(name="TECS_HDEM_TCONST", type=REAL32, default=3, units="s", source=_TECS),
+    ParamSpec(name="TECS_PITCH_MAX", type=INT8, default=15, units="deg", source=_TECS),
+    ParamSpec(name="LEVEL_ROLL_LIMIT", type=INT8, default=5, units="deg"),
+    ParamSpec(name="TKOFF_ROTATE_SPD", type=REAL32, default=0, units="m/s"),
+    ParamSpec(name="ALT_SLOPE_MIN", type=INT16, default=15, units="m"),  # GLIDE_SLOPE_MIN
+    ParamSpec(name="FENCE_ENABLE", type=INT8, default=0, source=_FENCE),
+    ParamSpec(name="FENCE_TYPE", type=INT8, default=4, source=_FENCE),  # polygon, Plane's
+    ParamSpec(name="FENCE_ACTION", type=INT8, default=1, source=_FENCE),  # RTL
+    ParamSpec(name="FENCE_ALT_MAX", type=REAL32, default=100, units="m", source=_FENCE),
+    ParamSpec(name="FENCE_RADIUS", type=REAL32, default=300, units="m", source=_FENCE),
+    ParamSpec(name="FENCE_MARGIN", type=REAL32, default=2, units="m", source=_FENCE),
+    ParamSpec(name="FENCE_TOTAL", type=INT8, default=0, source=_FENCE),
+    ParamSpec(name="FENCE_ALT_MIN", type=REAL32, default=-10, units="m", source=_FENCE),
+    ParamSpec(name="FENCE_AUTOENABLE", type=INT8, default=0, source=_FENCE),
+    ParamSpec(name="MIS_TOTAL", type=INT16, default=0, source=_MISSION),
+    ParamSpec(name="MIS_RESTART", type=INT8, default=0, source=_MISSION),
+    ParamSpec(name="MIS_OPTIONS", type=INT16, default=0, source=_MISSION),
+)
+DEFAULTS: dict[str, float] = {spec.name: float(spec.default) for spec in PARAMETERS}
 # The parameters a mission relies on (mission.param), under ArduPlane's names newest first
 # (it renamed ARSPD_FBW_MAX to AIRSPEED_MAX and LIM_ROLL_CD, in centidegrees, to
 # ROLL_LIMIT_DEG).
@@ -364,7 +432,7 @@ class ArduPilotProfile:
     flight_model: str = "arduplane"
     home_at_0: bool = True
     param_kinds: Mapping[str, ParamKind] = field(default_factory=lambda: PARAM_KINDS)
-    param_defaults: Mapping[str, float] = field(default_factory=dict)
+    param_defaults: Mapping[str, float] = field(default_factory=lambda: DEFAULTS)
     max_acceptance_radius_m: float = MAX_ACCEPTANCE_M
     own_switch_distance: bool = False
     # NAV_TAKEOFF holds the heading the aircraft had when it started rolling, and reads

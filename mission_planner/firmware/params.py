@@ -1,10 +1,13 @@
-"""How a profile's parameter table is written: one parameter a mission relies on, under
-the names a firmware has given it (newest first) and the scale of each."""
+"""How a profile's parameter tables are written: a parameter the firmware has (`ParamSpec`:
+name, MAV_PARAM_TYPE, default, unit, source), and one a mission relies on (`ParamKind`:
+the names a firmware has given it, newest first, and the scale of each)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Literal
+
+from pymavlink.dialects.v20 import ardupilotmega as _dialect  # enum values only
 
 Rule = Literal["at_least", "at_most", "at_most_positive", "equal", "has_bits"]
 
@@ -23,6 +26,23 @@ class ParamKind:
 def kinds(*of: ParamKind) -> dict[str, ParamKind]:
     """A parameter table, by key."""
     return {kind.key: kind for kind in of}
+
+
+INT8 = int(_dialect.MAV_PARAM_TYPE_INT8)
+INT16 = int(_dialect.MAV_PARAM_TYPE_INT16)
+INT32 = int(_dialect.MAV_PARAM_TYPE_INT32)
+REAL32 = int(_dialect.MAV_PARAM_TYPE_REAL32)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ParamSpec:
+    """One parameter: its name, MAV_PARAM_TYPE, default, unit and where ArduPilot has it."""
+
+    name: str
+    type: int
+    default: float
+    units: str = ""
+    source: str = "ArduPlane/Parameters.cpp"
 
 
 # Why both firmwares need the airspeed limits.

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mission_planner.errors import ScenarioError
+from mission_planner.firmware import ardupilot
 from mission_planner.firmware.ardupilot import commanded_loiter_radius_m
 from mission_planner.limits import MAX_TERRAIN_SAMPLES
 from mission_planner.path.fillet import as_polyline
@@ -49,7 +50,7 @@ held 30.1 deg of roll on a 110.7 m circle at 22 m/s, where a coordinated turn ne
 deg (0.77), and the paper variant's corners need 0.75 (docs/flightsim.md, "Calibration
 against the firmware"). The worst measured, so that the prediction is not optimistic."""
 
-L1_PERIOD_S = 17.0
+L1_PERIOD_S = ardupilot.DEFAULTS["NAVL1_PERIOD"]
 """ArduPlane's default NAVL1_PERIOD (mission.param leaves it as it is)."""
 
 
