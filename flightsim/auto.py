@@ -46,8 +46,9 @@ from flightsim.px4 import Px4Mode, Px4Params
 from flightsim.route import NavPlan, nav_plan, route_from_mission
 from flightsim.settings import SimulationSpec
 from mission_planner.atmosphere import tas_from_eas
+from mission_planner.firmware import profile_of
 from mission_planner.limits import MAX_FLIGHT_S
-from mission_planner.mission.model import Firmware, MavCmd, Mission
+from mission_planner.mission.model import MavCmd, Mission
 from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.path.takeoff import held_course_error_deg, plan_climb_out
 from mission_planner.world.scenario import Scenario
@@ -76,7 +77,7 @@ def flight_guidance(mission: Mission, spec: SimulationSpec) -> str:
     """The firmware model a mission is flown with: `simulation.guidance`, where `auto` is
     the mission's own firmware (a PX4 export flown as PX4, an ArduPilot one as ArduPlane)."""
     if spec.guidance == "auto":
-        return "px4" if mission.firmware is Firmware.PX4 else "arduplane"
+        return profile_of(mission.firmware).flight_model
     if spec.guidance not in ("arduplane", "px4"):
         raise ValueError(f"the whole flight has no {spec.guidance!r} model")
     return spec.guidance

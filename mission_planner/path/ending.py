@@ -16,6 +16,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from mission_planner.atmosphere import eas_from_tas, tas_from_eas
 from mission_planner.errors import ScenarioError
+from mission_planner.firmware import ardupilot
+from mission_planner.firmware.ardupilot import commanded_loiter_radius_m
 from mission_planner.geometry import point_segment_distance
 from mission_planner.limits import MAX_TERRAIN_SAMPLES
 from mission_planner.path.fillet import as_polyline
@@ -49,28 +51,11 @@ held 30.1 deg of roll on a 110.7 m circle at 22 m/s, where a coordinated turn ne
 deg (0.77), and the paper variant's corners need 0.75 (docs/flightsim.md, "Calibration
 against the firmware"). The worst measured, so that the prediction is not optimistic."""
 
-L1_PERIOD_S = 17.0
+L1_PERIOD_S = ardupilot.DEFAULTS["NAVL1_PERIOD"]
 """ArduPlane's default NAVL1_PERIOD (mission.param leaves it as it is)."""
 
 
 # ------------------------------------------------------------------ the radius flown
-
-
-def commanded_loiter_radius_m(
-    radius_m: float, *, eas2tas: float, airspeed_eas_m_s: float, loiter_bank_deg: float
-) -> float:
-    """The radius ArduPlane's L1 loiter is asked to fly for an item of `radius_m` (its
-    documented behaviour, AP_L1_Control's loiter_radius): with NAVL1_LIM_BANK 0 the radius
-    scaled by (TAS/EAS)^2; with a bank limit, no tighter than that bank allows at the
-    target airspeed, V_EAS^2 / (g tan bank) (TAS/EAS)^2, and never below the item's."""
-    bank = min(max(loiter_bank_deg, 0.0), 89.0)
-    scale = eas2tas**2
-    if bank <= 0.0 or airspeed_eas_m_s <= 0.0:
-        return radius_m * scale
-    sea_level = airspeed_eas_m_s**2 / (G * math.tan(math.radians(bank)))
-    if sea_level > radius_m:
-        return radius_m * scale
-    return max(sea_level * scale, radius_m)
 
 
 def flown_loiter_radius_m(
