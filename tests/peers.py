@@ -30,6 +30,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink_dialect
 
 from flightsim.sitl.param_server import ParamServer, ParamStore
 from flightsim.sitl.params import ARDUPLANE_PARAMS, ParamSpec, VehicleParams
+from mission_planner.link.clock import Clock
 from mission_planner.link.mavlink import (
     Link,
     MavlinkLink,
@@ -184,6 +185,10 @@ class RecordingLink:
     inner: Link
     sent: list[MissionMessage] = field(default_factory=list)
     received: list[MissionMessage] = field(default_factory=list)
+
+    @property
+    def clock(self) -> Clock:
+        return self.inner.clock
 
     def send(self, message: MissionMessage) -> None:
         self.sent.append(message)

@@ -214,10 +214,10 @@ def test_polygon_fences_upload_and_read_back_equal_on_arduplane(tmp_path: Path) 
         pytest.skip(reason)
     from dataclasses import replace
 
+    from mission_planner.link.errors import MissionRefused
     from mission_planner.link.mavlink import MavlinkLink, MissionResult, MissionType
     from mission_planner.link.transfer import (
         ArduPilotRules,
-        MissionRefused,
         Timing,
         fence_items,
         upload_items,
@@ -286,7 +286,7 @@ def test_polygon_fences_upload_and_read_back_equal_on_arduplane(tmp_path: Path) 
                 try:
                     upload_items(link, items, mission_type=MissionType.FENCE, timing=timing)
                 except MissionRefused as exc:
-                    refused = exc.result
+                    refused = exc.mission_result
                 assert refused == (None if fits else MissionResult.ERROR), count
                 try:
                     ArduPilotRules().check_fence_items(items)

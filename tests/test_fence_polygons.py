@@ -20,6 +20,7 @@ from flightsim.sitl import storage
 from flightsim.sitl.missions import VehicleMissions
 from mission_planner import cli, link
 from mission_planner.errors import UserError
+from mission_planner.link.errors import FenceRefused, MalformedFence, TransferError
 from mission_planner.link.mavlink import (
     MavlinkLink,
     MissionAck,
@@ -32,10 +33,7 @@ from mission_planner.link.mavlink import (
 from mission_planner.link.transfer import (
     AP_FENCE_STORAGE_BYTES,
     ArduPilotRules,
-    FenceRefused,
-    MalformedFence,
     Timing,
-    TransferError,
     VerifyRules,
     ardupilot_fence_bytes,
     check_fence,

@@ -25,6 +25,7 @@ from pymavlink.dialects.v20 import ardupilotmega as dialect
 from test_transfer import FAST_FLAGS, MAVSDK_TIMEOUT_S, paper_mission
 
 from mission_planner.errors import UserError
+from mission_planner.link.errors import MissionRefused, ParamCheckFailed, ParamError
 from mission_planner.link.mavlink import (
     MavlinkLink,
     MissionAck,
@@ -38,15 +39,12 @@ from mission_planner.link.mavlink import (
     process_component_id,
 )
 from mission_planner.link.params import (
-    ParamCheckFailed,
-    ParamError,
     check_params,
     needs_for,
     set_params,
 )
 from mission_planner.link.session import Session, connected, upload
 from mission_planner.link.transfer import (
-    MissionRefused,
     Timing,
     download_mission,
     upload_mission,

@@ -24,6 +24,13 @@ from flightsim.sitl.param_server import BROADCAST, ParamServer, Reply, Sender
 from flightsim.sitl.params import INT8, INT16, INT32, REAL32, ParamSpec, VehicleParams
 from mission_planner import cli
 from mission_planner.errors import MissionFileError, UserError
+from mission_planner.link.clock import Clock
+from mission_planner.link.errors import (
+    NoParamProtocol,
+    ParamCheckFailed,
+    ParamRejected,
+    TransferError,
+)
 from mission_planner.link.mavlink import (
     MavlinkLink,
     ParamRequest,
@@ -36,9 +43,6 @@ from mission_planner.link.mavlink import (
     param_to_wire,
 )
 from mission_planner.link.params import (
-    NoParamProtocol,
-    ParamCheckFailed,
-    ParamRejected,
     check_params,
     read_all,
     read_param,
@@ -46,7 +50,6 @@ from mission_planner.link.params import (
     set_param,
 )
 from mission_planner.link.session import Session, connected
-from mission_planner.link.transfer import TransferError
 from mission_planner.mission.formats import write_mission
 from mission_planner.mission.formats.param_file import (
     format_value,
@@ -475,6 +478,10 @@ class CountingLink:
 
     inner: MavlinkLink
     sent: list[ParamRequest] = field(default_factory=list)
+
+    @property
+    def clock(self) -> Clock:
+        return self.inner.clock
 
     def send(self, message: ParamRequest) -> None:
         self.sent.append(message)

@@ -23,10 +23,20 @@ from hypothesis import strategies as st
 
 from mission_planner import cli
 from mission_planner.errors import UserError
+from mission_planner.link.errors import (
+    BadConnection,
+    MissionRefused,
+    NoHeartbeat,
+    ProtocolViolation,
+    TransferError,
+    TransferTimeout,
+    VehicleNotReady,
+    VerifyMismatch,
+    mission_result_name,
+)
 from mission_planner.link.mavlink import (
     DEFAULT_GCS_URL,
     Endpoint,
-    LinkError,
     MavlinkLink,
     MavState,
     MissionAck,
@@ -34,10 +44,8 @@ from mission_planner.link.mavlink import (
     MissionItemMessage,
     MissionResult,
     MissionType,
-    NoHeartbeat,
     Tlog,
     item_fields,
-    mission_result_name,
     over_the_wire,
     parse_url,
     signing_key,
@@ -45,14 +53,8 @@ from mission_planner.link.mavlink import (
 from mission_planner.link.session import VehicleReadiness
 from mission_planner.link.transfer import (
     ArduPilotRules,
-    MissionRefused,
-    ProtocolViolation,
     Px4Rules,
     Timing,
-    TransferError,
-    TransferTimeout,
-    VehicleNotReady,
-    VerifyMismatch,
     VerifyRules,
     ardupilot_altitude,
     compare_items,
@@ -261,7 +263,7 @@ BAD_URLS = [
 
 @pytest.mark.parametrize(("url", "expected"), BAD_URLS)
 def test_bad_connection_urls_are_bad_input(url: str, expected: str) -> None:
-    with pytest.raises(LinkError) as caught:
+    with pytest.raises(BadConnection) as caught:
         parse_url(url)
     assert caught.value.exit_code == 2
     assert str(caught.value).startswith("--connect: expected ")
@@ -906,6 +908,7 @@ def test_the_phases_are_logged_at_info_and_the_messages_at_debug(
     assert any(line.startswith("received MISSION_ACK {") for line in debug)
     assert {r.name for r in caplog.records} == {
         "mission_planner.link.mavlink",
+        "mission_planner.link.protocol",
         "mission_planner.link.transfer",
     }
 

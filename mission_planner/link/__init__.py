@@ -22,30 +22,43 @@ _NAMES: dict[str, str] = {
     "UploadReport": "mission_planner.link.transfer",
     "upload_mission": "mission_planner.link.transfer",
     "download_mission": "mission_planner.link.transfer",
-    "TransferError": "mission_planner.link.transfer",
-    "TransferTimeout": "mission_planner.link.transfer",
-    "MissionRefused": "mission_planner.link.transfer",
-    "VerifyMismatch": "mission_planner.link.transfer",
-    "FenceRefused": "mission_planner.link.transfer",
-    "MalformedFence": "mission_planner.link.transfer",
+    "TransferError": "mission_planner.link.errors",
+    "TransferTimeout": "mission_planner.link.errors",
+    "MissionRefused": "mission_planner.link.errors",
+    "VerifyMismatch": "mission_planner.link.errors",
+    "FenceRefused": "mission_planner.link.errors",
+    "MalformedFence": "mission_planner.link.errors",
+    "Result": "mission_planner.link.errors",
+    "Clock": "mission_planner.link.clock",
+    "SimulatedClock": "mission_planner.link.clock",
     "read_param": "mission_planner.link.params",
     "read_all": "mission_planner.link.params",
     "set_param": "mission_planner.link.params",
     "set_params": "mission_planner.link.params",
     "check_params": "mission_planner.link.params",
     "ParamCheck": "mission_planner.link.params",
-    "NoParamProtocol": "mission_planner.link.params",
-    "ParamCheckFailed": "mission_planner.link.params",
+    "NoParamProtocol": "mission_planner.link.errors",
+    "ParamCheckFailed": "mission_planner.link.errors",
 }
 __all__ = sorted(_NAMES)
 __getattr__, __dir__ = lazy_exports(__name__, _NAMES)
 
 if TYPE_CHECKING:
+    from mission_planner.link.clock import Clock, SimulatedClock
+    from mission_planner.link.errors import (
+        FenceRefused,
+        MalformedFence,
+        MissionRefused,
+        NoParamProtocol,
+        ParamCheckFailed,
+        Result,
+        TransferError,
+        TransferTimeout,
+        VerifyMismatch,
+    )
     from mission_planner.link.mavlink import DEFAULT_GCS_URL, Link, MavlinkLink, parse_url
     from mission_planner.link.params import (
-        NoParamProtocol,
         ParamCheck,
-        ParamCheckFailed,
         check_params,
         read_all,
         read_param,
@@ -54,14 +67,8 @@ if TYPE_CHECKING:
     )
     from mission_planner.link.session import Session, Upload, clear, connected, download, upload
     from mission_planner.link.transfer import (
-        FenceRefused,
-        MalformedFence,
-        MissionRefused,
         Timing,
-        TransferError,
-        TransferTimeout,
         UploadReport,
-        VerifyMismatch,
         download_mission,
         upload_mission,
     )

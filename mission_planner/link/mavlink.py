@@ -32,8 +32,9 @@ os.environ["MAVLINK20"] = "1"
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from mission_planner.errors import UserError
 from mission_planner.fileio import open_output_stream
+from mission_planner.link.clock import MONOTONIC, Clock
+from mission_planner.link.errors import BadConnection, NoHeartbeat
 from mission_planner.mission.model import (
     MavAutopilot,
     MavFrame,
@@ -107,16 +108,6 @@ class CommandResult(IntEnum):
     UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
     FAILED = mavlink.MAV_RESULT_FAILED
     IN_PROGRESS = mavlink.MAV_RESULT_IN_PROGRESS
-
-
-class LinkError(UserError):
-    """The connection cannot be opened or used (bad URL, missing device, refused port)."""
-
-
-class NoHeartbeat(UserError):
-    """No vehicle answered on the link: a failed operation, not bad input."""
-
-    exit_code = 1
 
 
 # ---------------------------------------------------------------------------------------
@@ -450,11 +441,16 @@ class Received:
 class Link(Protocol):
     """What the mission protocol needs from a link; tests wrap it (lossy, logging, ...)."""
 
+    @property
+    def clock(self) -> Clock:
+        """The clock its deadlines are in: monotonic time, or a test's simulated time."""
+        ...
+
     def send(self, message: MissionMessage) -> None: ...
 
     def receive(self, deadline: float) -> MissionMessage | None:
-        """The next mission message from the peer, or None once `time.monotonic()`
-        reaches `deadline`."""
+        """The next mission message from the peer, or None once `clock.now()` reaches
+        `deadline`."""
         ...
 
 
@@ -490,7 +486,7 @@ def mav_state_name(state: int) -> str:
 @dataclass(frozen=True, kw_only=True)
 class Peer:
     """Who answered the heartbeat wait, and what its latest heartbeat says of its state:
-    `system_status` (a MAV_STATE) since `status_since` (time.monotonic()), and the state
+    `system_status` (a MAV_STATE) since `status_since` (the link's clock), and the state
     before that one (None until it changes)."""
 
     system_id: int
@@ -665,17 +661,6 @@ def over_the_wire(item: MissionItem) -> MissionItem:
     return item_from_fields(_Fields(**f))
 
 
-def mission_result_name(code: int) -> str:
-    """MAV_MISSION_RESULT by name, e.g. 4 -> 'MAV_MISSION_NO_SPACE'."""
-    entry = mavlink.enums["MAV_MISSION_RESULT"].get(code)
-    return entry.name if entry is not None and entry.name else f"MAV_MISSION_RESULT({code})"
-
-
-def mission_result_description(code: int) -> str:
-    entry = mavlink.enums["MAV_MISSION_RESULT"].get(code)
-    return (entry.description or "").strip().rstrip(".") if entry is not None else ""
-
-
 # ---------------------------------------------------------------------------------------
 # Connection URLs: parsed here so that pymavlink's factory never guesses (it opens an
 # existing file path as a log to replay, and anything with a colon as UDP). Both MAVSDK's
@@ -731,8 +716,8 @@ class Endpoint:
         return f"{self.scheme}:{self.address}"
 
 
-def _bad_url(url: str, expected: str) -> LinkError:
-    return LinkError(f"expected {expected}, found {url!r}", field="--connect")
+def _bad_url(url: str, expected: str) -> BadConnection:
+    return BadConnection(f"expected {expected}, found {url!r}", field="--connect")
 
 
 def _host_port(url: str, scheme: str, rest: str, form: str) -> Endpoint:
@@ -767,7 +752,7 @@ def parse_url(url: str) -> Endpoint:
     `udpout://HOST:PORT`, `tcp://HOST:PORT`, `tcpin://HOST:PORT`,
     `serial:///dev/ttyUSB0:57600`) or pymavlink's (`udpin:HOST:PORT`, `udpout:HOST:PORT`,
     `udp:` = udpin, `tcp:HOST:PORT`, `tcpin:HOST:PORT`, `/dev/ttyUSB0,57600`). A listening
-    URL without a host listens on every interface. Raises `LinkError` (bad input, exit 2)
+    URL without a host listens on every interface. Raises `BadConnection` (bad input, exit 2)
     naming what was expected."""
     scheme, sep, rest = url.partition("://")
     if sep:
@@ -802,7 +787,7 @@ def resolve_host(endpoint: Endpoint) -> None:
         socket.getaddrinfo(host, None, socket.AF_INET)
     except (OSError, UnicodeError) as exc:
         reason = getattr(exc, "strerror", None) or str(exc)
-        raise LinkError(
+        raise BadConnection(
             f"expected a host that resolves to an IPv4 address, found {host!r} ({reason})",
             field="--connect",
         ) from None
@@ -814,7 +799,7 @@ def signing_key(text: str) -> bytes:
     if re.fullmatch(r"[0-9a-fA-F]{64}", text):
         return bytes.fromhex(text)
     if not text:
-        raise LinkError("the signing key is empty", field="--signing-key")
+        raise BadConnection("the signing key is empty", field="--signing-key")
     return hashlib.sha256(text.encode("utf-8")).digest()
 
 
@@ -906,8 +891,10 @@ class MavlinkLink:
         signing_key: bytes | None = None,
         learn_peer: bool = False,
         tlog: str | Path | None = None,
+        clock: Clock = MONOTONIC,
     ) -> None:
         self.endpoint = parse_url(url)
+        self.clock = clock  # every deadline given to this link is a time in it
         self.system_id = system_id
         self.component_id = component_id
         self._mav_type = mav_type
@@ -921,7 +908,7 @@ class MavlinkLink:
         self._next_heartbeat = 0.0
         # base_mode, custom_mode, system_status of our heartbeat; a vehicle updates them.
         self.heartbeat_state = (0, 0, mavlink.MAV_STATE_ACTIVE)
-        self._boot = time.monotonic()
+        self._boot = self.clock.now()
         self._dialect = _mavlink2()
         # Opened first, so a bad path is refused before anything goes out.
         self.tlog = Tlog(tlog) if tlog is not None else None
@@ -933,7 +920,7 @@ class MavlinkLink:
             raise
         if signing_key is not None:
             if len(signing_key) != 32:
-                raise LinkError("a signing key is 32 bytes", field="--signing-key")
+                raise BadConnection("a signing key is 32 bytes", field="--signing-key")
             # No allow_unsigned_callback: with a key, unsigned or wrongly signed messages
             # are rejected, which is the point of asking for signing.
             self._conn.setup_signing(signing_key, sign_outgoing=True)
@@ -946,7 +933,7 @@ class MavlinkLink:
         try:
             if ep.scheme == "serial":
                 if not Path(ep.address).exists() and not ep.address.startswith("COM"):
-                    raise LinkError(f"no serial device {ep.address}", field="--connect")
+                    raise BadConnection(f"no serial device {ep.address}", field="--connect")
                 conn = mavutil.mavserial(ep.address, baud=ep.baud, **kwargs)
                 if ep.flow_control:
                     conn.port.rtscts = True  # pyserial's; mavserial has no argument for it
@@ -956,10 +943,10 @@ class MavlinkLink:
             if ep.scheme == "tcp":
                 return mavutil.mavtcp(ep.address, retries=1, **kwargs)
             return mavutil.mavtcpin(ep.address, **kwargs)
-        except LinkError:
+        except BadConnection:
             raise
         except Exception as exc:  # pymavlink raises bare Exceptions and OSErrors alike
-            raise LinkError(f"cannot open {ep}: {exc}", field="--connect") from exc
+            raise BadConnection(f"cannot open {ep}: {exc}", field="--connect") from exc
 
     def close(self) -> None:
         self._conn.close()
@@ -987,7 +974,9 @@ class MavlinkLink:
         try:
             self._conn.mav.send(msg)
         except OSError as exc:
-            raise LinkError(f"cannot send on {self.endpoint}: {exc}", field="--connect") from exc
+            raise BadConnection(
+                f"cannot send on {self.endpoint}: {exc}", field="--connect"
+            ) from exc
         self.stats.sent += 1
         if self.tlog is not None:
             self.tlog.write(bytes(msg.get_msgbuf()))  # as packed by send(), signature and all
@@ -1001,10 +990,10 @@ class MavlinkLink:
                 self._mav_type, self._autopilot, base_mode, custom_mode, status
             )
         )
-        self._next_heartbeat = time.monotonic() + HEARTBEAT_PERIOD_S
+        self._next_heartbeat = self.clock.now() + HEARTBEAT_PERIOD_S
 
     def _keep_alive(self) -> None:
-        if time.monotonic() >= self._next_heartbeat:
+        if self.clock.now() >= self._next_heartbeat:
             self.heartbeat()
 
     def send(self, message: MissionMessage | ParamRequest) -> None:
@@ -1167,7 +1156,7 @@ class MavlinkLink:
                 self.stats.bad_data += 1
                 continue
             if msg is None:
-                now = time.monotonic()
+                now = self.clock.now()
                 if now >= deadline:
                     return None
                 wait = min(deadline, self._next_heartbeat) - now
@@ -1207,7 +1196,7 @@ class MavlinkLink:
         peer = self.peer
         if peer is None or sender != (peer.system_id, peer.component_id):
             return
-        updated = peer.with_status(int(msg.system_status), time.monotonic())
+        updated = peer.with_status(int(msg.system_status), self.clock.now())
         if updated is not peer:
             log.info(
                 "the vehicle's heartbeat says %s (was %s)",
@@ -1222,12 +1211,12 @@ class MavlinkLink:
             port = getattr(self._conn, "port", None)
             fd = port.fileno() if port is not None and hasattr(port, "fileno") else None
         if fd is None:
-            time.sleep(min(timeout_s, 0.01))
+            self.clock.sleep(min(timeout_s, 0.01))
             return
         try:
             select.select([fd], [], [], timeout_s)
         except (OSError, ValueError):
-            time.sleep(min(timeout_s, 0.01))
+            self.clock.sleep(min(timeout_s, 0.01))
 
     def signing_hint(self) -> str | None:
         """The likely cause of a vehicle that sent its heartbeat and then ignored us, when
@@ -1254,7 +1243,7 @@ class MavlinkLink:
     ) -> Peer:
         """Wait for a vehicle's heartbeat (from `system_id`/`component_id` when given) and
         address everything after it to that vehicle."""
-        deadline = time.monotonic() + timeout_s
+        deadline = self.clock.now() + timeout_s
         who = "a vehicle" if system_id is None else f"system {system_id}"
         log.info("waiting up to %g s for a heartbeat from %s on %s", timeout_s, who, self.endpoint)
         self.heartbeat()
@@ -1290,7 +1279,7 @@ class MavlinkLink:
                 mav_type=msg.type,
                 autopilot=msg.autopilot,
                 system_status=int(msg.system_status),
-                status_since=time.monotonic(),
+                status_since=self.clock.now(),
             )
             self._peer = _PeerFilter(
                 system_id=self.peer.system_id, component_id=self.peer.component_id
@@ -1332,7 +1321,7 @@ class MavlinkLink:
 
     def receive_from(self, deadline: float) -> Received | None:
         """The next mission message or vehicle request addressed to us (or broadcast),
-        with its sender; None once `time.monotonic()` reaches `deadline`. For the vehicle
+        with its sender; None once `self.clock.now()` reaches `deadline`. For the vehicle
         side, which answers every ground station and tells them apart."""
         while True:
             msg = self._raw(deadline)
@@ -1353,7 +1342,7 @@ class MavlinkLink:
 
     def receive_param(self, deadline: float) -> ParamValue | None:
         """The next PARAM_VALUE from the peer (the vehicle whose heartbeat we waited for),
-        or None once `time.monotonic()` reaches `deadline`. Mission messages arriving
+        or None once `self.clock.now()` reaches `deadline`. Mission messages arriving
         meanwhile are dropped, as `receive` drops parameters: one protocol at a time."""
         while True:
             msg = self._raw(deadline)

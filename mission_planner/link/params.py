@@ -26,12 +26,21 @@ import logging
 import math
 import os
 import struct
-import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
 from mission_planner.errors import UserError
+from mission_planner.link.clock import Clock
+from mission_planner.link.errors import (
+    NoParamProtocol,
+    ParamCheckFailed,
+    ParamNotFound,
+    ParamRejected,
+    ParamUnanswered,
+    TransferTimeout,
+    param_number,
+)
 from mission_planner.link.mavlink import (
     PARAM_ID_LEN,
     ParamRequest,
@@ -44,7 +53,7 @@ from mission_planner.link.mavlink import (
     param_to_wire,
     param_type_name,
 )
-from mission_planner.link.transfer import Timing, TransferError, TransferTimeout
+from mission_planner.link.transfer import Timing
 from mission_planner.mission.model import Firmware
 from mission_planner.mission.params import (
     ParamFinding,
@@ -62,74 +71,19 @@ READ_WINDOW = 10
 
 
 class ParamLink(Protocol):
-    """What the parameter protocol needs from a link (`MavlinkLink` has both)."""
+    """What the parameter protocol needs from a link (`MavlinkLink` has it all)."""
+
+    @property
+    def clock(self) -> Clock:
+        """The clock its deadlines are in."""
+        ...
 
     def send(self, message: ParamRequest) -> None: ...
 
     def receive_param(self, deadline: float) -> ParamValue | None:
-        """The next PARAM_VALUE from the vehicle, or None once `time.monotonic()` reaches
+        """The next PARAM_VALUE from the vehicle, or None once `clock.now()` reaches
         `deadline`."""
         ...
-
-
-class ParamError(TransferError):
-    """A parameter read or set that failed, or a vehicle the mission cannot fly as it is."""
-
-
-class NoParamProtocol(TransferTimeout):
-    """Nothing answered any parameter request: the vehicle has no parameter protocol (or
-    the link is dead)."""
-
-
-class ParamUnanswered(TransferTimeout):
-    """Names the vehicle neither answered by name nor can be shown to lack (its list could
-    not be read): the link lost the answers. A link failure, not a missing parameter."""
-
-    def __init__(
-        self, names: Sequence[str], sent: Mapping[str, int], timing: Timing, *, why: str
-    ) -> None:
-        self.names = tuple(names)
-        shown = ", ".join(names[:5]) + (", ..." if len(names) > 5 else "")
-        asked = max((sent.get(n, 0) for n in names), default=0)
-        super().__init__(
-            f"no answer for {shown} after {asked} requests by name "
-            f"({timing.item_timeout_s:g} s apart), and the vehicle's parameter list, which "
-            f"would tell whether it has them, did not arrive whole ({why}): the link is "
-            "losing too many messages"
-        )
-
-
-class ParamNotFound(ParamError):
-    """The vehicle answers parameter requests but has no parameter of this name."""
-
-    def __init__(self, name: str, *, detail: str = "") -> None:
-        self.name = name
-        super().__init__(f"the vehicle has no parameter {name}{detail}")
-
-
-class ParamRejected(ParamError):
-    """The vehicle's echo of a PARAM_SET holds another value than the one sent: it clamped,
-    truncated or refused it. `stored` is what it holds."""
-
-    def __init__(
-        self, name: str, requested: float, stored: float, *, asked: float | None = None
-    ) -> None:
-        self.name = name
-        self.requested = requested  # as sent: the float32 of what was asked, or the integer
-        self.stored = stored
-        sent = "" if asked is None or asked == requested else f" (sent as {requested!r})"
-        super().__init__(
-            f"the vehicle did not store {name} = {_number(requested if asked is None else asked)}"
-            f"{sent}: it holds {_number(stored)} (clamped, truncated or refused)"
-        )
-
-
-class ParamCheckFailed(ParamError):
-    """The vehicle's parameters do not meet what the mission needs; nothing was uploaded."""
-
-    def __init__(self, message: str, findings: Sequence[ParamFinding] = ()) -> None:
-        self.findings = tuple(findings)
-        super().__init__(message)
 
 
 # ---------------------------------------------------------------------------------------
@@ -191,7 +145,7 @@ def _read_by_name(
                 raise _no_protocol(wanted, timing)
             probes += 1
             link.send(ParamRequestRead(name="", index=0))
-        deadline = time.monotonic() + timing.item_timeout_s
+        deadline = link.clock.now() + timing.item_timeout_s
         while any(n not in got for n in batch):
             value = link.receive_param(deadline)
             if value is None:
@@ -289,7 +243,7 @@ def _read_list(
         requests += 1
         link.send(ParamRequestList())
         count = _stream(link, by_index, timing, progress)
-    deadline = time.monotonic() + timing.list_budget_s(count)
+    deadline = link.clock.now() + timing.list_budget_s(count)
     per_index = (timing.retries + 1) * timing.attempts
     sent: dict[int, int] = {}
     silent = 0  # rounds in a row in which nothing came
@@ -303,7 +257,7 @@ def _read_list(
             why = f"{per_index} requests each"
         elif silent > timing.retries:
             why = f"silent for {silent} rounds of {timing.item_timeout_s:g} s"
-        elif time.monotonic() >= deadline:
+        elif link.clock.now() >= deadline:
             why = f"the {timing.list_budget_s(count):g} s the list may take ran out"
         if why:
             raise TransferTimeout(
@@ -317,7 +271,7 @@ def _read_list(
             sent[index] = sent.get(index, 0) + 1
             link.send(ParamRequestRead(name="", index=index))
         silent += 1
-        round_end = time.monotonic() + timing.item_timeout_s
+        round_end = link.clock.now() + timing.item_timeout_s
         while any(i not in by_index for i in batch):
             value = link.receive_param(round_end)
             if value is None:
@@ -338,7 +292,7 @@ def _stream(
     """Receive a streamed list until `timeout_s` of silence; the vehicle's count (None if
     nothing came)."""
     count: int | None = None
-    deadline = time.monotonic() + timing.timeout_s
+    deadline = link.clock.now() + timing.timeout_s
     while True:
         value = link.receive_param(deadline)
         if value is None:
@@ -348,7 +302,7 @@ def _stream(
             progress(len(by_index), count)
         if len(by_index) >= count:
             return count
-        deadline = time.monotonic() + timing.timeout_s
+        deadline = link.clock.now() + timing.timeout_s
 
 
 def _keep(value: ParamValue, by_index: dict[int, ParamValue], count: int | None) -> int:
@@ -420,7 +374,7 @@ def set_param(
         wanted = _as_stored(value, current.param_type)
     except ValueError as exc:
         raise UserError(f"{name} ({param_type_name(current.param_type)}): {exc}") from None
-    log.info("setting %s to %s (was %s)", name, _number(wanted), _number(current.value))
+    log.info("setting %s to %s (was %s)", name, param_number(wanted), param_number(current.value))
     request = ParamSet(name=name, value=wanted, param_type=current.param_type)
     # A set is idempotent, so a lost echo is sent again within the mission protocol's
     # budget for one item: its retries over every attempt of a transfer.
@@ -428,14 +382,14 @@ def set_param(
     silent = 0
     disagreed: float | None = None
     link.send(request)
-    deadline = time.monotonic() + timing.timeout_s
+    deadline = link.clock.now() + timing.timeout_s
     while True:
         echo = link.receive_param(deadline)
         if echo is None:
             silent += 1
             if silent > resends:
                 raise TransferTimeout(
-                    f"the vehicle did not confirm {name} = {_number(wanted)} (no PARAM_VALUE "
+                    f"the vehicle did not confirm {name} = {param_number(wanted)} (no PARAM_VALUE "
                     f"after {silent} PARAM_SETs, {timing.timeout_s:g} s apart)"
                 )
             log.debug("no echo for %s: PARAM_SET again (retry %d)", name, silent)
@@ -449,7 +403,7 @@ def set_param(
         else:
             raise ParamRejected(name, wanted, echo.value, asked=value)
         link.send(request)
-        deadline = time.monotonic() + timing.timeout_s
+        deadline = link.clock.now() + timing.timeout_s
 
 
 def _agrees(stored: float, wanted: float, param_type: int) -> bool:
@@ -650,7 +604,9 @@ def _apply(
                 link, finding.name, finding.set_to, timing, current=values[finding.name]
             )
         except UserError as exc:
-            done = "; ".join(f"{a.name} {_number(a.was)} -> {_number(a.now)}" for a in applied)
+            done = "; ".join(
+                f"{a.name} {param_number(a.was)} -> {param_number(a.now)}" for a in applied
+            )
             kept = f" (already written: {done})" if applied else ""
             raise ParamCheckFailed(f"{exc}; nothing was uploaded{kept}", failing) from exc
         vehicle[finding.name] = now
@@ -667,8 +623,3 @@ def _refusal(failing: Sequence[ParamFinding], outcome: str) -> str:
     lines = "".join(f"\n  {f.message()}" for f in failing)
     what = "parameter does" if len(failing) == 1 else "parameters do"
     return f"{len(failing)} vehicle {what} not meet the mission's needs:{lines}\n{outcome}"
-
-
-def _number(value: float) -> str:
-    # 9 digits: every float32 reads back as itself, so asked and stored never look alike.
-    return str(int(value)) if float(value).is_integer() else f"{value:.9g}"

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import logging
 import math
-import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
@@ -19,6 +18,13 @@ from mission_planner.limits import (
     MAX_LINK_TIMEOUT_S,
     MAX_LINK_WAIT_S,
     MIN_LINK_TIMEOUT_S,
+)
+from mission_planner.link.errors import (
+    MissionRefused,
+    NoParamProtocol,
+    TransferError,
+    TransferTimeout,
+    VehicleNotReady,
 )
 from mission_planner.link.mavlink import (
     DEFAULT_GCS_URL,
@@ -34,13 +40,9 @@ from mission_planner.link.mavlink import (
 from mission_planner.link.transfer import (
     AP_FENCE_SD_MAX_BYTES,
     ArduPilotRules,
-    MissionRefused,
     Progress,
     Timing,
-    TransferError,
-    TransferTimeout,
     UploadReport,
-    VehicleNotReady,
     VerifyRules,
     ardupilot_fence_bytes,
     check_fence,
@@ -147,7 +149,8 @@ class VehicleReadiness:
             return None
         if peer.starting:
             return peer.status_name
-        recent = time.monotonic() - peer.status_since < STARTUP_GRACE_S
+        assert self._link is not None
+        recent = self._link.clock.now() - peer.status_since < STARTUP_GRACE_S
         if peer.previous_status in STARTING_STATES and recent:
             return mav_state_name(peer.previous_status)
         return None
@@ -159,7 +162,7 @@ class VehicleReadiness:
         the budget runs out."""
         link = self._link
         assert link is not None, "bind() the link first"
-        now = time.monotonic()
+        now = link.clock.now()
         state = self.starting()
         if refused is None and state is None:
             return
@@ -180,7 +183,7 @@ class VehicleReadiness:
             if now >= deadline:
                 raise self._not_ready()
             link.receive(min(deadline, now + 0.1))  # heartbeats update link.peer meanwhile
-            now = time.monotonic()
+            now = link.clock.now()
         if link.peer is not None and not link.peer.starting:
             log.info(
                 "the vehicle is up (its heartbeat says %s) after %.1f s",
@@ -274,7 +277,7 @@ def _fence_room(
         return rules
     if ardupilot_fence_bytes(mission_fence_items(mission)) <= rules.fence_storage_bytes:
         return rules
-    from mission_planner.link.params import NoParamProtocol, read_param
+    from mission_planner.link.params import read_param
 
     try:
         sd_kb = read_param(link, "BRD_SD_FENCE", timing)

@@ -13,30 +13,37 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
-import time
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any, ClassVar, Protocol
 
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as _dialect  # enum values only
 
 from mission_planner.errors import UserError
+from mission_planner.link import protocol
+from mission_planner.link.clock import Clock
+from mission_planner.link.errors import (
+    FenceRefused,
+    MalformedFence,
+    MissionRefused,
+    ProtocolViolation,
+    Result,
+    TransferCancelled,
+    TransferError,
+    TransferTimeout,
+    UploadUnconfirmed,
+    VerifyMismatch,
+    list_name,
+)
 from mission_planner.link.mavlink import (
     Link,
-    MissionAck,
-    MissionClearAll,
-    MissionCount,
-    MissionItemMessage,
     MissionMessage,
-    MissionRequest,
-    MissionRequestList,
     MissionResult,
     MissionType,
     item_fields,
-    mission_result_description,
-    mission_result_name,
 )
+from mission_planner.link.protocol import Partial, Progress
 from mission_planner.mission.model import (
     FenceCircle,
     FencePolygon,
@@ -59,57 +66,6 @@ FENCE_POLYGONS = (
     MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
 )
 
-Progress = Callable[[int, int], None]  # (items done, items in total)
-
-
-class TransferError(UserError):
-    """An upload, download or clear that the vehicle refused or that did not complete."""
-
-    exit_code = 1
-
-
-class TransferTimeout(TransferError):
-    """The vehicle stopped answering within the retry budget."""
-
-
-class MissionRefused(TransferError):
-    """The vehicle answered with an error MISSION_ACK; `result` is its MAV_MISSION_RESULT."""
-
-    def __init__(
-        self,
-        result: int,
-        mission_type: int,
-        *,
-        during: str,
-        count: int = 0,
-        item: MissionItem | None = None,
-    ) -> None:
-        self.result = result
-        self.result_name = mission_result_name(result)
-        self.mission_type = mission_type
-        self.item = item  # the item the refusal answered (the last one sent), if any
-        description = mission_result_description(result)
-        detail = f" ({description})" if description else ""
-        if result == MissionResult.NO_SPACE and count:
-            detail += f": it has no room for {count} {_list_name(mission_type)} items"
-        if result == MissionResult.DENIED and during == "upload" and item is None:
-            detail += ": another ground station is uploading to it, or it takes no uploads now"
-        if result == MissionResult.DENIED and during == "download":
-            detail += ": another ground station is uploading to it"
-        at = ""
-        if item is not None:
-            name = command_name(item.command)
-            at = f" at item {item.seq} ({name}; the MISSION_ACK came after seq {item.seq})"
-        super().__init__(
-            f"vehicle refused the {_list_name(mission_type)} {during}{at}: "
-            f"{self.result_name}{detail}"
-        )
-
-
-class VehicleNotReady(TransferError):
-    """The vehicle stayed in a starting-up state (its heartbeat's system_status) for the
-    whole ready wait (`Timing.ready_wait_s`, `--wait`)."""
-
 
 class Readiness(Protocol):
     """Whether the vehicle is up, from its heartbeats; `session.py` has the one in use."""
@@ -127,89 +83,6 @@ class Readiness(Protocol):
 # What a vehicle that is still starting up answers to MISSION_COUNT (ArduPilot: NO_SPACE
 # before its storage is there, DENIED while it cannot take an upload).
 _NOT_YET = (MissionResult.NO_SPACE, MissionResult.DENIED)
-
-
-class UploadUnconfirmed(TransferTimeout):
-    """Every item went out but no MISSION_ACK ACCEPTED came after the last one (it was lost,
-    or came early, before every item was requested): only a read-back can tell whether the
-    vehicle holds the list."""
-
-
-class TransferCancelled(TransferTimeout):
-    """The vehicle gave a transfer up (MAV_MISSION_OPERATION_CANCELLED). ArduPilot sends it
-    only when an upload's items stopped coming (MissionItemProtocol::update, after 8 s),
-    and it keeps no state for a download, so whenever it arrives (during our upload, or
-    during the read-back that follows one whose last item or ACK was lost) it means
-    messages were lost: retried like a timeout, never reported as a refusal."""
-
-
-class UploadCancelled(TransferCancelled):
-    """The vehicle cancelled the upload in progress: an item it asked for did not come."""
-
-
-def ack_failure(
-    result: int,
-    mission_type: int,
-    *,
-    during: str,
-    count: int = 0,
-    item: MissionItem | None = None,
-    received: int | None = None,
-) -> TransferError:
-    """What an error MISSION_ACK means, for every transfer in one place: the vehicle giving
-    a transfer up (`TransferCancelled`, loss) or refusing it (`MissionRefused`).
-    `received`: during an upload, how many items the vehicle had asked for."""
-    if result != MissionResult.OPERATION_CANCELLED:
-        return MissionRefused(result, mission_type, during=during, count=count, item=item)
-    what = _list_name(mission_type)
-    if during == "upload":
-        return UploadCancelled(
-            f"the vehicle cancelled the {what} upload after {received or 0} of {count} items "
-            "(MAV_MISSION_OPERATION_CANCELLED: an item it asked for did not come in time)"
-        )
-    return TransferCancelled(
-        f"the vehicle cancelled a {what} transfer during the {during} "
-        "(MAV_MISSION_OPERATION_CANCELLED: it gave up an upload whose items or final "
-        "messages were lost on the link)"
-    )
-
-
-class ProtocolViolation(TransferError):
-    """The vehicle broke the protocol (asked for an item that does not exist, acknowledged
-    a mission it had not fully received)."""
-
-
-class VerifyMismatch(TransferError):
-    """The read-back differs from what was uploaded; `differences` lists how."""
-
-    def __init__(self, differences: Sequence[str], mission_type: int) -> None:
-        self.differences = tuple(differences)
-        shown = "; ".join(self.differences[:3])
-        more = f" (and {len(self.differences) - 3} more)" if len(self.differences) > 3 else ""
-        super().__init__(
-            f"verify failed: the {_list_name(mission_type)} read back from the vehicle "
-            f"differs from the one uploaded: {shown}{more}"
-        )
-
-
-class FenceRefused(UserError):
-    """A geofence the vehicle's firmware would refuse (a polygon of fewer than 3 vertices,
-    more vertices than ArduPilot counts in a byte, more than its fence storage holds):
-    refused before anything is sent, so the mission is not uploaded without its fence."""
-
-
-class MalformedFence(TransferError):
-    """The geofence read back is not a list of whole polygons and circles (a vertex count
-    that changes inside a polygon, a polygon cut short)."""
-
-
-def _list_name(mission_type: int) -> str:
-    names: dict[int, str] = {
-        MissionType.FENCE: "geofence",
-        MissionType.RALLY: "rally points",
-        MissionType.ALL: "mission lists",
-    }
-    return names.get(mission_type, "mission")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -282,127 +155,12 @@ def upload_items(
     progress: Progress | None = None,
     read_back: bool = False,
 ) -> None:
-    """Upload `items` once: MISSION_COUNT, answer each request, end on MISSION_ACK.
-
-    Returns only when the vehicle acknowledged with MAV_MISSION_ACCEPTED after asking for
-    every item. With `read_back` (a read-back will follow), an ACK lost after the last
-    item, or an ACCEPTED that came before every item was requested, raises
-    `UploadUnconfirmed`: the read-back, not a new upload, tells whether the vehicle has it.
-    """
-    count = len(items)
-    what = _list_name(mission_type)
-    log.info("uploading %d %s items", count, what)
-    link.send(MissionCount(count=count, mission_type=mission_type))
-    requested: set[int] = set()
-    last_sent: MissionItem | None = None  # what a refusal answers
-    # An ACCEPTED ack before every item was requested: a partial mission, or, on a link that
-    # reorders or duplicates, the late ack of an earlier attempt. Which one shows if the
-    # vehicle goes on requesting items; if it falls silent instead, it is the former.
-    early_ack: int | None = None
-    silent_periods = 0
-    deadline = time.monotonic() + timing.timeout_s
-    while True:
-        message = link.receive(deadline)
-        if message is None:
-            silent_periods += 1
-            # As QGC: once every item went out, one silent period means the ACK was lost
-            # (vehicles do not resend it); before that the vehicle may still re-request.
-            all_sent = count > 0 and len(requested) == count
-            if early_ack is not None and (silent_periods > 1 or all_sent):
-                text = (
-                    f"the vehicle acknowledged the {what} after requesting only "
-                    f"{early_ack} of {count} items; it may hold a partial {what}"
-                )
-                if read_back:
-                    raise UploadUnconfirmed(text)
-                raise ProtocolViolation(text)
-            if silent_periods > timing.retries or all_sent:
-                if not requested:
-                    raise TransferTimeout(
-                        f"the vehicle did not answer MISSION_COUNT for the {what} "
-                        f"({timing.retries} retries, {timing.timeout_s:g} s apart)"
-                    )
-                if len(requested) < count:
-                    raise TransferTimeout(
-                        f"the vehicle stopped requesting {what} items after {len(requested)} "
-                        f"of {count} (silent for {timing.step_budget_s:g} s)"
-                    )
-                text = (
-                    f"no MISSION_ACK from the vehicle after the last {what} item "
-                    f"(silent for {timing.timeout_s:g} s)"
-                )
-                if read_back:
-                    raise UploadUnconfirmed(text)
-                raise TransferTimeout(text)
-            if not requested:
-                # The count or the first request was lost; the vehicle drives the rest.
-                log.debug(
-                    "no request for %s items after %g s: MISSION_COUNT again (retry %d of %d)",
-                    what,
-                    timing.timeout_s,
-                    silent_periods,
-                    timing.retries,
-                )
-                link.send(MissionCount(count=count, mission_type=mission_type))
-            else:
-                log.debug(
-                    "the vehicle is silent after %d of %d %s items (period %d of %d)",
-                    len(requested),
-                    count,
-                    what,
-                    silent_periods,
-                    timing.retries,
-                )
-            deadline = time.monotonic() + timing.timeout_s
-            continue
-        match message:
-            case MissionRequest(seq=seq, mission_type=mt) if mt == mission_type:
-                if seq >= count:
-                    raise ProtocolViolation(
-                        f"the vehicle requested {what} item {seq} of a {count}-item upload"
-                    )
-                if seq in requested:
-                    log.debug("the vehicle asked for %s item %d again", what, seq)
-                last_sent = items[seq]
-                link.send(MissionItemMessage(item=last_sent, mission_type=mission_type))
-                if seq not in requested:
-                    requested.add(seq)
-                    if progress is not None:
-                        progress(len(requested), count)
-                silent_periods = 0
-                deadline = time.monotonic() + timing.timeout_s
-            case MissionAck(result=result, mission_type=mt) if mt == mission_type:
-                if result == MissionResult.INVALID_SEQUENCE:
-                    # ArduPilot's answer to a duplicated item; the upload goes on.
-                    log.debug("MAV_MISSION_INVALID_SEQUENCE during the %s upload: ignored", what)
-                    continue
-                if result != MissionResult.ACCEPTED:
-                    raise ack_failure(
-                        result, mission_type, during="upload", count=count, item=last_sent,
-                        received=len(requested),
-                    )  # fmt: skip
-                if len(requested) < count:
-                    log.debug(
-                        "ACCEPTED after %d of %d %s items: waiting to see whether it is late",
-                        len(requested),
-                        count,
-                        what,
-                    )
-                    early_ack = len(requested)
-                    continue
-                log.info("the vehicle accepted the %s (%d items)", what, count)
-                return
-            case _:
-                continue
-
-
-@dataclass(kw_only=True)
-class Partial:
-    """What a download attempt got: the count the vehicle gave and the items received
-    (kept for a caller to inspect after a timeout)."""
-
-    count: int | None = None
-    items: dict[int, MissionItem] = field(default_factory=dict)
+    """Upload `items` once: MISSION_COUNT, answer each request, end on MISSION_ACK
+    (`protocol.Upload`, which says when it fails)."""
+    machine = protocol.Upload(
+        items, mission_type=mission_type, timing=timing, progress=progress, read_back=read_back
+    )
+    protocol.run(link, machine)
 
 
 def download_items(
@@ -415,127 +173,17 @@ def download_items(
     until: float | None = None,
 ) -> tuple[MissionItem, ...]:
     """Download the vehicle's list once: MISSION_REQUEST_LIST, MISSION_COUNT, a request per
-    item (any order of arrival accepted), then our MISSION_ACK.
-
-    A missing item is requested again every `item_timeout_s`, `retries` times; the attempt
-    fails then, after `step_budget_s` of silence, or at `until` (time.monotonic()), and
-    the caller starts a new one while the vehicle answers. `partial` keeps what arrived."""
-    what = _list_name(mission_type)
-    log.info("downloading the %s", what)
-    count = _request_count(link, mission_type=mission_type, timing=timing)
-    log.info("the vehicle holds %d %s items", count, what)
-    # Each MISSION_REQUEST_LIST starts a new download: MAVSDK's server then answers only
-    # requests in order from seq 0 ("sequence incorrect" otherwise), so what an earlier
-    # attempt got cannot be resumed from; within an attempt, every item received is kept
-    # and only the missing ones are asked for again.
-    partial = partial if partial is not None else Partial()
-    partial.count, partial.items = count, {}
-    received = partial.items
-    missing = 0  # lowest seq not yet received
-    while missing in received:
-        missing += 1
-    if missing < count:
-        link.send(MissionRequest(seq=missing, mission_type=mission_type))
-        requests = tries = 1  # in all, and for the item awaited
-        heard = time.monotonic()  # when the vehicle last sent us anything
-        deadline = heard + timing.item_timeout_s
-        while missing < count:
-            message = link.receive(deadline)
-            now = time.monotonic()
-            if message is None:
-                if tries > timing.retries:
-                    # A peer that drops a download after a few unanswered requests (MAVSDK)
-                    # answers no more requests until a new MISSION_REQUEST_LIST: start over.
-                    raise TransferTimeout(
-                        f"{what} item {missing} of {count} did not arrive ({tries} requests, "
-                        f"{timing.item_timeout_s:g} s apart; {len(received)} items in)"
-                    )
-                if now - heard >= timing.step_budget_s:
-                    raise TransferTimeout(
-                        f"{what} item {missing} of {count} did not arrive: the vehicle was "
-                        f"silent for {timing.step_budget_s:g} s ({len(received)} items in)"
-                    )
-                if until is not None and now >= until:
-                    raise TransferTimeout(
-                        f"{what} item {missing} of {count} did not arrive within the "
-                        f"transfer's deadline ({requests} requests, {len(received)} items in)"
-                    )
-                log.debug("%s item %d did not arrive: requesting it again", what, missing)
-                link.send(MissionRequest(seq=missing, mission_type=mission_type))
-                requests += 1
-                tries += 1
-                deadline = now + timing.item_timeout_s
-                continue
-            heard = now
-            match message:
-                case MissionItemMessage(item=item, mission_type=mt) if mt == mission_type:
-                    if not 0 <= item.seq < count or item.seq in received:
-                        continue
-                    received[item.seq] = item
-                    if progress is not None:
-                        progress(len(received), count)
-                    if item.seq != missing:
-                        continue
-                    while missing in received:
-                        missing += 1
-                    tries = 1
-                    if missing < count:
-                        link.send(MissionRequest(seq=missing, mission_type=mission_type))
-                        requests += 1
-                        deadline = now + timing.item_timeout_s
-                case MissionAck(result=result, mission_type=mt) if mt == mission_type:
-                    if result not in (MissionResult.ACCEPTED, MissionResult.INVALID_SEQUENCE):
-                        raise ack_failure(result, mission_type, during="download")
-                case _:
-                    continue
-    link.send(MissionAck(result=MissionResult.ACCEPTED, mission_type=mission_type))
-    return tuple(received[seq] for seq in range(count))
-
-
-def _request_count(link: Link, *, mission_type: int, timing: Timing) -> int:
-    for attempt in range(timing.retries + 1):
-        if attempt:
-            log.debug("no MISSION_COUNT: MISSION_REQUEST_LIST again (retry %d)", attempt)
-        link.send(MissionRequestList(mission_type=mission_type))
-        deadline = time.monotonic() + timing.timeout_s
-        while (message := link.receive(deadline)) is not None:
-            match message:
-                case MissionCount(count=count, mission_type=mt) if mt == mission_type:
-                    return count
-                case MissionAck(result=result, mission_type=mt) if (
-                    mt == mission_type and result != MissionResult.ACCEPTED
-                ):
-                    raise ack_failure(result, mission_type, during="download")
-    raise TransferTimeout(
-        f"the vehicle did not answer MISSION_REQUEST_LIST for the {_list_name(mission_type)} "
-        f"({timing.retries} retries, {timing.timeout_s:g} s apart)"
+    item, then our MISSION_ACK (`protocol.Download`). `until` (in `link.clock`) ends the
+    attempt; `partial` keeps what arrived."""
+    machine = protocol.Download(
+        mission_type=mission_type, timing=timing, progress=progress, partial=partial, until=until
     )
+    return protocol.run(link, machine)
 
 
 def clear(link: Link, *, mission_type: int = MissionType.ALL, timing: Timing = Timing()) -> None:
-    """MISSION_CLEAR_ALL, resent until the vehicle acknowledges it."""
-    log.info("clearing the %s", _list_name(mission_type))
-    for attempt in range(timing.retries + 1):
-        if attempt:
-            log.debug("no MISSION_ACK: MISSION_CLEAR_ALL again (retry %d)", attempt)
-        link.send(MissionClearAll(mission_type=mission_type))
-        deadline = time.monotonic() + timing.timeout_s
-        while (message := link.receive(deadline)) is not None:
-            match message:
-                case MissionAck(result=result, mission_type=mt) if mt == mission_type:
-                    if result == MissionResult.ACCEPTED:
-                        return
-                    failure = ack_failure(result, mission_type, during="clear")
-                    if isinstance(failure, TransferCancelled):
-                        # Not an answer to CLEAR_ALL (ArduPilot answers it ACCEPTED or
-                        # ERROR) but the late end of an upload: ours is still coming.
-                        log.debug("%s: ignored while clearing", failure)
-                        continue
-                    raise failure
-    raise TransferTimeout(
-        f"the vehicle did not acknowledge MISSION_CLEAR_ALL ({timing.retries} retries, "
-        f"{timing.timeout_s:g} s apart)"
-    )
+    """MISSION_CLEAR_ALL, resent until the vehicle acknowledges it (`protocol.Clear`)."""
+    protocol.run(link, protocol.Clear(mission_type=mission_type, timing=timing))
 
 
 def clear_all(link: Link, *, timing: Timing = Timing()) -> tuple[str, ...]:
@@ -549,9 +197,9 @@ def clear_all(link: Link, *, timing: Timing = Timing()) -> tuple[str, ...]:
         try:
             clear(link, mission_type=mission_type, timing=optional)
         except (MissionRefused, TransferTimeout) as exc:
-            log.info("the %s was not cleared: %s", _list_name(mission_type), exc)
+            log.info("the %s was not cleared: %s", list_name(mission_type), exc)
             continue
-        cleared.append(_list_name(mission_type))
+        cleared.append(list_name(mission_type))
     return tuple(cleared)
 
 
@@ -821,7 +469,7 @@ class VerifyRules:
     ) -> list[str]:
         """How the read-back `got` differs from `sent`: one line per item that differs,
         naming the item and its fields; empty when the vehicle holds what was sent."""
-        what = _list_name(mission_type)
+        what = list_name(mission_type)
         found: list[str] = []
         if len(sent) != len(got):
             found.append(f"the vehicle holds {len(got)} {what} items, {len(sent)} were uploaded")
@@ -1482,6 +1130,10 @@ class _Heard:
         self.sent = 0
         self.heard = 0
 
+    @property
+    def clock(self) -> Clock:
+        return self.inner.clock
+
     def send(self, message: MissionMessage) -> None:
         self.sent += 1
         self.inner.send(message)
@@ -1507,10 +1159,11 @@ class _Attempts:
 
     def __init__(self, link: Link, *, mission_type: int, timing: Timing, count: int) -> None:
         self.link = _Heard(link)
-        self.what = _list_name(mission_type)
+        self.what = list_name(mission_type)
         self.timing = timing
         self.count = count  # the list's length as far as known (a download learns it)
-        self.started = time.monotonic()
+        self.clock = link.clock
+        self.started = self.clock.now()
         self.extra_s = 0.0  # waited on top of the budget (a vehicle starting up)
         self.attempt = 0
         self.charged = 0
@@ -1533,7 +1186,7 @@ class _Attempts:
         self.last = exc
         if charge or self.link.heard == self._before:
             self.charged += 1
-        return self.charged < self.timing.attempts and time.monotonic() < self.deadline
+        return self.charged < self.timing.attempts and self.clock.now() < self.deadline
 
     def gave_up(self) -> TransferTimeout:
         """The error once every attempt failed: the link lost messages (or carried none
@@ -1554,19 +1207,9 @@ class _Attempts:
         )
 
 
-def _send_list(
-    link: Link,
-    items: Sequence[MissionItem],
-    *,
-    mission_type: int,
-    timing: Timing,
-    verify: bool,
-    rules: VerifyRules,
-    readiness: Readiness | None,
-    progress: Progress | None,
-    notes: list[str],
-) -> int:
-    """Upload (and read back) one list; returns how many attempts it took.
+class _ListSend:
+    """One list's upload and read-back, with restarts; `send` returns how many attempts it
+    took.
 
     A timeout in the upload (or the vehicle cancelling it) restarts it from MISSION_COUNT;
     a timeout in the read-back repeats only the read-back, unless the vehicle cancelled
@@ -1574,94 +1217,129 @@ def _send_list(
     an upload whose final ACK was lost is settled by the read-back. How often, and when
     it gives up, is `_Attempts`'s rule. A read-back of a different list is charged as an
     attempt. Refusals while the vehicle starts up cost no attempt: they wait for it."""
-    what = _list_name(mission_type)
-    attempts = _Attempts(link, mission_type=mission_type, timing=timing, count=len(items))
-    heard = attempts.link
-    state = "upload"  # then "read-back" (acknowledged) or "unconfirmed" (the ACK was lost)
-    partial = Partial()
-    unconfirmed: UploadUnconfirmed | None = None
-    while True:
-        attempt = attempts.start()
-        charge = False
+
+    def __init__(
+        self,
+        link: Link,
+        items: Sequence[MissionItem],
+        *,
+        mission_type: int,
+        timing: Timing,
+        verify: bool,
+        rules: VerifyRules,
+        readiness: Readiness | None,
+        progress: Progress | None,
+        notes: list[str],
+    ) -> None:
+        self.items = items
+        self.mission_type = mission_type
+        self.what = list_name(mission_type)
+        self.timing = timing
+        self.verify = verify
+        self.rules = rules
+        self.readiness = readiness
+        self.progress = progress
+        self.notes = notes
+        self.attempts = _Attempts(link, mission_type=mission_type, timing=timing, count=len(items))
+        # "upload", then "read-back" (acknowledged) or "unconfirmed" (the ACK was lost)
+        self.state = "upload"
+        self.partial = Partial()
+        self.unconfirmed: UploadUnconfirmed | None = None
+        self.charge = False  # whether the failed attempt costs one of `timing.attempts`
+
+    def send(self) -> int:
+        attempts = self.attempts
+        while True:
+            attempt = attempts.start()
+            self.charge = False
+            try:
+                if self.state == "upload":
+                    self._upload(attempt)
+                if self.verify:
+                    self._verify()
+                return attempt
+            except (TransferTimeout, VerifyMismatch, ProtocolViolation) as exc:
+                # A protocol violation is retried too: on a lossy link a stale ack or
+                # request from an earlier attempt looks like one, and a new MISSION_COUNT
+                # starts over. A vehicle that really does it every time still fails.
+                self.notes.append(f"attempt {attempt}: {exc}")
+                if not attempts.failed(exc, charge=self.charge):
+                    break
+                again = "the upload" if self.state == "upload" else "the read-back"
+                log.info("attempt %d failed (%s); repeating %s", attempt, exc, again)
+        last = attempts.last
+        if isinstance(last, VerifyMismatch | ProtocolViolation):
+            raise last
+        raise attempts.gave_up() from last
+
+    def _upload(self, attempt: int) -> None:
         try:
-            if state == "upload":
-                try:
-                    attempts.extra_s += _upload_when_ready(
-                        heard,
-                        items,
-                        mission_type=mission_type,
-                        timing=timing,
-                        progress=progress,
-                        readiness=readiness,
-                        read_back=verify,
-                    )
-                    state = "read-back"
-                except UploadUnconfirmed as exc:
-                    log.info("%s: reading the %s back to see whether the vehicle has it", exc, what)
-                    notes.append(f"attempt {attempt}: {exc}")
-                    state = "unconfirmed"
-                    unconfirmed = exc
-                partial = Partial()
-            if verify:
-                log.info("verifying the %s: reading it back", what)
-                try:
-                    got = download_items(
-                        heard, mission_type=mission_type, timing=timing, partial=partial,
-                        until=attempts.deadline,
-                    )  # fmt: skip
-                except TransferCancelled:
-                    if state == "unconfirmed":
-                        state = "upload"  # it gave our upload up: it does not hold the list
-                    raise
-                except MissionRefused as exc:
-                    if exc.result != MissionResult.DENIED:
-                        raise
-                    if state == "unconfirmed":
-                        # ArduPilot refuses reads while it still receives an upload: ours,
-                        # whose last item it is still waiting for. Start it again.
-                        state = "upload"
-                        raise TransferTimeout(
-                            f"the vehicle refused the read-back (MAV_MISSION_DENIED): it is "
-                            f"still receiving an upload of the {what}"
-                        ) from exc
-                    raise TransferError(
-                        f"the vehicle acknowledged the {what}, then refused its read-back "
-                        "with MAV_MISSION_DENIED: another ground station is uploading to it, "
-                        f"so the {what} uploaded here is being replaced"
-                    ) from exc
-                if type(rules) is not VerifyRules:
-                    log.info("comparing the %s by what %s keeps of each item", what, rules.firmware)
-                differences = compare_items(items, got, rules, mission_type=mission_type)
-                if differences:
-                    confirmed = state == "read-back"
-                    state = "upload"
-                    # A confirmed list read back different is not the link's fault.
-                    charge = confirmed
-                    if (
-                        not confirmed
-                        and unconfirmed is not None
-                        and ("acknowledged" in str(unconfirmed))
-                    ):
-                        # An early ACCEPTED, and the vehicle holds something else: it
-                        # acknowledged a partial list.
-                        charge = True
-                        raise ProtocolViolation(str(unconfirmed))
-                    raise VerifyMismatch(differences, mission_type)
-                log.info("verified the %s: %d items match", what, len(got))
-            return attempt
-        except (TransferTimeout, VerifyMismatch, ProtocolViolation) as exc:
-            # A protocol violation is retried too: on a lossy link a stale ack or request
-            # from an earlier attempt looks like one, and a new MISSION_COUNT starts over.
-            # A vehicle that really does it every time still fails, saying so.
-            notes.append(f"attempt {attempt}: {exc}")
-            if not attempts.failed(exc, charge=charge):
-                break
-            again = "the upload" if state == "upload" else "the read-back"
-            log.info("attempt %d failed (%s); repeating %s", attempt, exc, again)
-    last = attempts.last
-    if isinstance(last, VerifyMismatch | ProtocolViolation):
-        raise last
-    raise attempts.gave_up() from last
+            self.attempts.extra_s += _upload_when_ready(
+                self.attempts.link,
+                self.items,
+                mission_type=self.mission_type,
+                timing=self.timing,
+                progress=self.progress,
+                readiness=self.readiness,
+                read_back=self.verify,
+            )
+            self.state = "read-back"
+        except UploadUnconfirmed as exc:
+            log.info("%s: reading the %s back to see whether the vehicle has it", exc, self.what)
+            self.notes.append(f"attempt {attempt}: {exc}")
+            self.state = "unconfirmed"
+            self.unconfirmed = exc
+        self.partial = Partial()
+
+    def _read_back(self) -> tuple[MissionItem, ...]:
+        what = self.what
+        log.info("verifying the %s: reading it back", what)
+        try:
+            return download_items(
+                self.attempts.link, mission_type=self.mission_type, timing=self.timing,
+                partial=self.partial, until=self.attempts.deadline,
+            )  # fmt: skip
+        except TransferCancelled:
+            if self.state == "unconfirmed":
+                self.state = "upload"  # it gave our upload up: it does not hold the list
+            raise
+        except MissionRefused as exc:
+            if exc.mission_result != MissionResult.DENIED:
+                raise
+            if self.state == "unconfirmed":
+                # ArduPilot refuses reads while it still receives an upload: ours, whose
+                # last item it is still waiting for. Start it again.
+                self.state = "upload"
+                raise TransferTimeout(
+                    f"the vehicle refused the read-back (MAV_MISSION_DENIED): it is "
+                    f"still receiving an upload of the {what}"
+                ) from exc
+            raise TransferError(
+                f"the vehicle acknowledged the {what}, then refused its read-back "
+                "with MAV_MISSION_DENIED: another ground station is uploading to it, "
+                f"so the {what} uploaded here is being replaced",
+                result=exc.result,
+            ) from exc
+
+    def _verify(self) -> None:
+        got = self._read_back()
+        what, rules = self.what, self.rules
+        if type(rules) is not VerifyRules:
+            log.info("comparing the %s by what %s keeps of each item", what, rules.firmware)
+        differences = compare_items(self.items, got, rules, mission_type=self.mission_type)
+        if differences:
+            confirmed = self.state == "read-back"
+            self.state = "upload"
+            # A confirmed list read back different is not the link's fault.
+            self.charge = confirmed
+            unconfirmed = self.unconfirmed
+            if not confirmed and unconfirmed is not None and "acknowledged" in str(unconfirmed):
+                # An early ACCEPTED, and the vehicle holds something else: it
+                # acknowledged a partial list.
+                self.charge = True
+                raise ProtocolViolation(str(unconfirmed))
+            raise VerifyMismatch(differences, self.mission_type)
+        log.info("verified the %s: %d items match", what, len(got))
 
 
 def _upload_when_ready(
@@ -1687,19 +1365,19 @@ def _upload_when_ready(
             )  # fmt: skip
             return waited
         except MissionRefused as exc:
-            state = readiness.starting() if readiness and exc.result in _NOT_YET else None
+            state = readiness.starting() if readiness and exc.mission_result in _NOT_YET else None
             if readiness is None or state is None:
                 raise
             log.info(
                 "the vehicle refused the %s with %s while its heartbeat says %s: it is not "
                 "ready yet",
-                _list_name(mission_type),
+                list_name(mission_type),
                 exc.result_name,
                 state,
             )
-            started = time.monotonic()
+            started = link.clock.now()
             readiness.wait_until_ready(exc)
-            waited += time.monotonic() - started
+            waited += link.clock.now() - started
 
 
 def _download_with_restarts(
@@ -1744,16 +1422,9 @@ def upload_mission(
     `readiness`: the vehicle's state, so that a refusal while it starts up is waited out."""
     if rules is None:
         rules = verify_rules(autopilot=None, mav_type=None, numbering=mission.firmware)
-    items = tuple(rules.to_send(item, MissionType.MISSION) for item in mission.items)
-    check_sendable(items)
-    check_fence(mission)
-    fence = tuple(rules.to_send(item, MissionType.FENCE) for item in mission_fence_items(mission))
-    check_sendable(fence, what="geofence")
-    rules.check_fence_items(fence)
-    rally = tuple(rules.to_send(item, MissionType.RALLY) for item in mission_rally_items(mission))
-    check_sendable(rally, what="rally points")
+    items, fence, rally = _lists_to_send(mission, rules)
     notes: list[str] = []
-    attempts = _send_list(
+    attempts = _ListSend(
         link,
         items,
         mission_type=MissionType.MISSION,
@@ -1763,7 +1434,7 @@ def upload_mission(
         readiness=readiness,
         progress=progress,
         notes=notes,
-    )
+    ).send()
     fence_state = "none"
     if fence:
         fence_state = _send_optional_list(
@@ -1808,6 +1479,22 @@ def upload_mission(
     )
 
 
+def _lists_to_send(
+    mission: Mission, rules: VerifyRules
+) -> tuple[tuple[MissionItem, ...], tuple[MissionItem, ...], tuple[MissionItem, ...]]:
+    """The mission, geofence and rally items as `rules` sends them, each checked (bad
+    input, or a fence the firmware would refuse) before anything goes out."""
+    items = tuple(rules.to_send(item, MissionType.MISSION) for item in mission.items)
+    check_sendable(items)
+    check_fence(mission)
+    fence = tuple(rules.to_send(item, MissionType.FENCE) for item in mission_fence_items(mission))
+    check_sendable(fence, what="geofence")
+    rules.check_fence_items(fence)
+    rally = tuple(rules.to_send(item, MissionType.RALLY) for item in mission_rally_items(mission))
+    check_sendable(rally, what="rally points")
+    return items, fence, rally
+
+
 def _send_optional_list(
     link: Link,
     items: Sequence[MissionItem],
@@ -1826,7 +1513,7 @@ def _send_optional_list(
     vehicle that takes no such list (MAV_MISSION_UNSUPPORTED) skipped, any other failure
     raised as `failed` says (the mission is on the vehicle by then)."""
     try:
-        _send_list(
+        _ListSend(
             link,
             items,
             mission_type=mission_type,
@@ -1836,9 +1523,9 @@ def _send_optional_list(
             readiness=readiness,
             progress=None,
             notes=notes,
-        )
+        ).send()
     except MissionRefused as exc:
-        if exc.result != MissionResult.UNSUPPORTED:
+        if exc.mission_result != MissionResult.UNSUPPORTED:
             raise failed(exc) from exc
         log.info("%s %s", what, skipped)
         return skipped
@@ -1850,13 +1537,17 @@ def _send_optional_list(
 def _fence_failed(exc: TransferError, verify: bool) -> TransferError:
     # The mission itself is on the vehicle; say so, so nobody uploads it again blindly.
     done = "uploaded and verified" if verify else "uploaded"
-    return TransferError(f"the mission was {done}, but the geofence was not: {exc}")
+    return TransferError(
+        f"the mission was {done}, but the geofence was not: {exc}", result=exc.result
+    )
 
 
 def _rally_failed(exc: TransferError, verify: bool, fence: str) -> TransferError:
     done = "uploaded and verified" if verify else "uploaded"
     also = f" (geofence {fence})" if fence != "none" else ""
-    return TransferError(f"the mission was {done}{also}, but the rally points were not: {exc}")
+    return TransferError(
+        f"the mission was {done}{also}, but the rally points were not: {exc}", result=exc.result
+    )
 
 
 def download_mission(
@@ -1887,7 +1578,9 @@ def download_mission(
     with contextlib.suppress(MissionRefused, TransferTimeout):
         fence = _download_with_restarts(link, mission_type=MissionType.FENCE, timing=timing)
     if not items and firmware == Firmware.ARDUPILOT:
-        raise TransferError("the vehicle holds no mission (MISSION_COUNT 0)")
+        raise TransferError(
+            "the vehicle holds no mission (MISSION_COUNT 0)", result=Result.NO_MISSION
+        )
     home = _home_of(items, firmware)
     return Mission(
         items=items,
