@@ -29,6 +29,7 @@ from flightsim.sitl import arduplane, storage
 from flightsim.sitl.missions import VehicleMissions
 from flightsim.sitl.params import VehicleParams
 from flightsim.sitl.storage import stored_mission_item
+from flightsim.sitl.telemetry import StatusText
 from mission_planner import cli
 from mission_planner.errors import UserError
 from mission_planner.link.mavlink import (
@@ -39,7 +40,6 @@ from mission_planner.link.mavlink import (
     MissionRequest,
     MissionRequestList,
     MissionResult,
-    StatusText,
 )
 from mission_planner.link.transfer import Timing
 from mission_planner.mission.builder import build_mission_from

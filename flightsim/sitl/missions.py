@@ -27,6 +27,7 @@ from flightsim.sitl.storage import (
     stored_home,
     stored_mission_item,
 )
+from flightsim.sitl.telemetry import StatusText
 from mission_planner.link.mavlink import (
     MissionAck,
     MissionClearAll,
@@ -37,7 +38,6 @@ from mission_planner.link.mavlink import (
     MissionRequestList,
     MissionResult,
     MissionType,
-    StatusText,
 )
 from mission_planner.link.transfer import Timing
 from mission_planner.mission.model import GLOBAL_FRAMES, MavCmd, MavFrame, MissionItem

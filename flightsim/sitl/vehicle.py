@@ -57,18 +57,24 @@ from flightsim.sitl.missions import Sender, VehicleMissions
 from flightsim.sitl.param_server import ParamServer
 from flightsim.sitl.params import VehicleParams
 from flightsim.sitl.storage import fence_total
-from mission_planner.errors import UserError
-from mission_planner.link.mavlink import (
+from flightsim.sitl.telemetry import (
     Attitude,
     AutopilotVersion,
-    Command,
     CommandAck,
-    CommandResult,
     GlobalPosition,
     HomePositionReport,
-    MavlinkLink,
     MissionCurrent,
     MissionItemReached,
+    StatusText,
+    SysStatus,
+    VehicleReport,
+    VfrHud,
+)
+from mission_planner.errors import UserError
+from mission_planner.link.mavlink import (
+    Command,
+    CommandResult,
+    MavlinkLink,
     MissionMessage,
     MissionSetCurrent,
     ParamRequestList,
@@ -76,10 +82,6 @@ from mission_planner.link.mavlink import (
     ParamSet,
     Received,
     SetMode,
-    StatusText,
-    SysStatus,
-    VehicleReport,
-    VfrHud,
 )
 from mission_planner.link.transfer import Timing
 from mission_planner.mission.model import (

@@ -319,86 +319,6 @@ VehicleRequest = Command | SetMode | MissionSetCurrent | ParamRequest
 
 
 @dataclass(frozen=True, kw_only=True)
-class CommandAck:
-    command: int
-    result: int  # MAV_RESULT
-
-
-@dataclass(frozen=True, kw_only=True)
-class GlobalPosition:
-    time_boot_ms: int
-    latitude_deg: float
-    longitude_deg: float
-    altitude_m: float  # above mean sea level
-    relative_altitude_m: float  # above home
-    velocity_north_m_s: float
-    velocity_east_m_s: float
-    velocity_down_m_s: float
-    heading_deg: float
-
-
-@dataclass(frozen=True, kw_only=True)
-class Attitude:
-    time_boot_ms: int
-    roll_rad: float
-    pitch_rad: float
-    yaw_rad: float
-    roll_rate_rad_s: float
-    pitch_rate_rad_s: float
-    yaw_rate_rad_s: float
-
-
-@dataclass(frozen=True, kw_only=True)
-class VfrHud:
-    airspeed_m_s: float
-    groundspeed_m_s: float
-    heading_deg: float
-    throttle_percent: float
-    altitude_m: float
-    climb_m_s: float
-
-
-@dataclass(frozen=True, kw_only=True)
-class SysStatus:
-    sensors: int  # MAV_SYS_STATUS_SENSOR bits, present, enabled and healthy alike
-    load_percent: float
-    battery_voltage_v: float
-    battery_remaining_percent: int
-    drop_rate_percent: float = 0.0
-
-
-@dataclass(frozen=True, kw_only=True)
-class HomePositionReport:
-    latitude_deg: float
-    longitude_deg: float
-    altitude_m: float
-
-
-@dataclass(frozen=True, kw_only=True)
-class MissionCurrent:
-    seq: int
-    total: int  # items in the mission
-    mission_state: int  # MISSION_STATE
-
-
-@dataclass(frozen=True, kw_only=True)
-class MissionItemReached:
-    seq: int
-
-
-@dataclass(frozen=True, kw_only=True)
-class AutopilotVersion:
-    capabilities: int  # MAV_PROTOCOL_CAPABILITY bits
-    flight_sw_version: int = 0
-
-
-@dataclass(frozen=True, kw_only=True)
-class StatusText:
-    severity: int  # MAV_SEVERITY
-    text: str
-
-
-@dataclass(frozen=True, kw_only=True)
 class ParamValue:
     """PARAM_VALUE: a parameter's value as the vehicle holds it. `index` is -1 for a value
     that is not part of a list (ArduPilot's answers to a set or to a read by name)."""
@@ -410,19 +330,14 @@ class ParamValue:
     index: int
 
 
-VehicleReport = (
-    CommandAck
-    | GlobalPosition
-    | Attitude
-    | VfrHud
-    | SysStatus
-    | HomePositionReport
-    | MissionCurrent
-    | MissionItemReached
-    | AutopilotVersion
-    | StatusText
-    | ParamValue
-)
+class Report(Protocol):
+    """A message only the vehicle sends and we never decode (its telemetry, command acks,
+    status texts: flightsim/sitl/telemetry.py), packed by itself with this link's pymavlink
+    encoder, so that the vehicle side sends it without this module knowing it."""
+
+    def encode(self, mav: Any, target: tuple[int, int]) -> Any:
+        """The pymavlink message for `mav` (a `MAVLink` encoder), addressed to `target`."""
+        ...
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -555,10 +470,6 @@ def _scaled(value_deg: float, frame: int, what: str) -> int:
 
 def _unscaled(raw: int, frame: int) -> float:
     return float(raw) if frame == MavFrame.MISSION else raw / 1e7
-
-
-def _clip16(value: float) -> int:
-    return max(-32768, min(32767, round(value)))
 
 
 def _item_from_float(msg: Any) -> MissionItem:
@@ -1029,96 +940,29 @@ class MavlinkLink:
         raise TypeError(f"not a parameter request: {message!r}")
 
     def send_to(
-        self, message: MissionMessage | VehicleReport, target: tuple[int, int] = (0, 0)
+        self, message: MissionMessage | ParamValue | Report, target: tuple[int, int] = (0, 0)
     ) -> None:
         """Send `message` addressed to `target` (system, component); (0, 0) broadcasts."""
         self._keep_alive()
         self._to = target
         try:
-            encoded = (
-                self._encode(message)
-                if isinstance(message, MissionMessage)
-                else self._encode_report(message)
-            )
+            if isinstance(message, MissionMessage):
+                encoded = self._encode(message)
+            elif isinstance(message, ParamValue):
+                encoded = self._encode_param_value(message)
+            else:
+                encoded = message.encode(self._conn.mav, target)
         finally:
             self._to = None
         self._write(encoded)
 
-    def _encode_report(self, message: VehicleReport) -> Any:
-        mav = self._conn.mav
-        ts, tc = self._targets()
-        match message:
-            case CommandAck(command=command, result=result):
-                return mav.command_ack_encode(
-                    command, result, target_system=ts, target_component=tc
-                )
-            case GlobalPosition() as p:
-                return mav.global_position_int_encode(
-                    p.time_boot_ms,
-                    round(p.latitude_deg * 1e7),
-                    round(p.longitude_deg * 1e7),
-                    round(p.altitude_m * 1000),
-                    round(p.relative_altitude_m * 1000),
-                    _clip16(p.velocity_north_m_s * 100),
-                    _clip16(p.velocity_east_m_s * 100),
-                    _clip16(p.velocity_down_m_s * 100),
-                    round(p.heading_deg % 360.0 * 100) % 36000,
-                )
-            case Attitude() as a:
-                return mav.attitude_encode(
-                    a.time_boot_ms,
-                    a.roll_rad,
-                    a.pitch_rad,
-                    a.yaw_rad,
-                    a.roll_rate_rad_s,
-                    a.pitch_rate_rad_s,
-                    a.yaw_rate_rad_s,
-                )
-            case VfrHud() as h:
-                return mav.vfr_hud_encode(
-                    h.airspeed_m_s,
-                    h.groundspeed_m_s,
-                    round(h.heading_deg) % 360,
-                    max(0, min(100, round(h.throttle_percent))),
-                    h.altitude_m,
-                    h.climb_m_s,
-                )
-            case SysStatus() as st:
-                bits = st.sensors
-                return mav.sys_status_encode(
-                    bits, bits, bits,
-                    max(0, min(1000, round(st.load_percent * 10))),
-                    round(st.battery_voltage_v * 1000),
-                    -1,
-                    st.battery_remaining_percent,
-                    max(0, min(10000, round(st.drop_rate_percent * 100))),
-                    0, 0, 0, 0, 0,
-                )  # fmt: skip
-            case HomePositionReport() as home:
-                return mav.home_position_encode(
-                    round(home.latitude_deg * 1e7),
-                    round(home.longitude_deg * 1e7),
-                    round(home.altitude_m * 1000),
-                    0.0, 0.0, 0.0, (1.0, 0.0, 0.0, 0.0), 0.0, 0.0, 0.0,
-                )  # fmt: skip
-            case MissionCurrent(seq=seq, total=total, mission_state=state):
-                return mav.mission_current_encode(seq, total=total, mission_state=state)
-            case MissionItemReached(seq=seq):
-                return mav.mission_item_reached_encode(seq)
-            case AutopilotVersion(capabilities=caps, flight_sw_version=version):
-                return mav.autopilot_version_encode(
-                    caps, version, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0
-                )
-            case StatusText(severity=severity, text=text):
-                return mav.statustext_encode(severity, text.encode("utf-8")[:50])
-            case ParamValue() as pv:
-                raw = param_to_wire(pv.value, pv.param_type, c_cast=self.param_c_cast)
-                index = pv.index if pv.index >= 0 else 0xFFFF  # -1 as ArduPilot sends it
-                msg = mav.param_value_encode(
-                    _param_id(pv.name), 0.0, pv.param_type, pv.count, index
-                )
-                return _pack_float_as(msg, raw)
-        raise TypeError(f"not a vehicle report: {message!r}")
+    def _encode_param_value(self, pv: ParamValue) -> Any:
+        raw = param_to_wire(pv.value, pv.param_type, c_cast=self.param_c_cast)
+        index = pv.index if pv.index >= 0 else 0xFFFF  # -1 as ArduPilot sends it
+        msg = self._conn.mav.param_value_encode(
+            _param_id(pv.name), 0.0, pv.param_type, pv.count, index
+        )
+        return _pack_float_as(msg, raw)
 
     def _encode(self, message: MissionMessage) -> Any:
         mav = self._conn.mav
