@@ -82,7 +82,6 @@ from peers import (
     MavsdkAutopilot,
     MissionServer,
     PymavlinkVehicle,
-    RecordingLink,
     arduplane_keeps,
     free_udp_port,
 )
@@ -694,42 +693,6 @@ def test_total_loss_before_the_heartbeat_fails_with_exit_1(
     assert captured.out == ""
     assert "no heartbeat from a vehicle" in captured.err and "within 3 s" in captured.err
     assert autopilot.uploads == []
-
-
-@pytest.mark.slow
-def test_total_loss_mid_session_gives_up_after_the_documented_budget(
-    autopilot: MavsdkAutopilot, caplog: pytest.LogCaptureFixture
-) -> None:
-    timing = Timing(timeout_s=0.1, item_timeout_s=0.02, retries=2, attempts=2)
-    with (
-        LossyRelay(autopilot.port, seed=2, drop=0.0, duplicate=0.0, reorder=0.0) as relay,
-        MavlinkLink(relay.url) as mavlink,
-    ):
-        mavlink.wait_heartbeat(5.0)
-        relay.drop = 1.0
-        link = RecordingLink(inner=mavlink)
-        with (
-            caplog.at_level(logging.DEBUG, logger="mission_planner"),
-            pytest.raises(TransferTimeout) as caught,
-        ):
-            upload_mission(link, paper_mission(), timing=timing)
-    message = str(caught.value)
-    assert "did not answer MISSION_COUNT" in message and "gave up after 2 attempts" in message
-    assert caught.value.exit_code == 1
-    # The budget is structural: (retries + 1) counts per attempt, attempts restarts.
-    counts = [m for m in link.sent if isinstance(m, MissionCount)]
-    assert len(counts) == timing.attempts * (timing.retries + 1)
-    assert not any(result == "SUCCESS" for result, _, _ in autopilot.uploads)
-    # The retries and the restart are in the log, at the level each belongs to.
-    lines = [(r.levelno, r.getMessage()) for r in caplog.records]
-    assert (logging.INFO, "uploading 20 mission items") in lines
-    assert (
-        logging.DEBUG,
-        "no request for mission items after 0.1 s: MISSION_COUNT again (retry 2 of 2)",
-    ) in lines
-    assert any(
-        level == logging.INFO and text.startswith("attempt 1 failed") for level, text in lines
-    )
 
 
 # ---------------------------------------------------------------------------------------

@@ -227,6 +227,12 @@ class VehicleMissions:
                 return _ack(MissionResult.ACCEPTED, mt, sender)
         return []
 
+    @property
+    def next_poll(self) -> float:
+        """When `poll` next has something to do (a re-request or a cancel): a simulator
+        stepping in lockstep advances its clock to it; math.inf with no upload running."""
+        return self._upload.deadline if self._upload is not None else math.inf
+
     def poll(self, now: float) -> list[Reply]:
         """Re-request on silence; give the upload up (OPERATION_CANCELLED) once the
         retries are spent, keeping the lists as they were."""
