@@ -119,6 +119,25 @@ def _link_options(parser: argparse.ArgumentParser) -> None:
         "tcpin://[HOST]:PORT, serial:///dev/ttyUSB0:57600, or pymavlink's udpin:HOST:PORT, "
         "udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT, /dev/ttyUSB0,57600",
     )
+    _timing_options(parser)
+    _identity_options(parser)
+    parser.add_argument(
+        "--tlog",
+        metavar="FILE",
+        help="write every MAVLink message sent and received to FILE, as QGroundControl and "
+        "MAVProxy write .tlog files (kept, up to the last whole message, when the "
+        "transfer fails)",
+    )
+    parser.add_argument(
+        "--signing-key",
+        metavar="KEY",
+        help="sign with MAVLink 2 and reject unsigned messages: 64 hex digits, or a "
+        "passphrase hashed with SHA-256 as MAVProxy does",
+    )
+
+
+def _timing_options(parser: argparse.ArgumentParser) -> None:
+    """How long to wait for the vehicle, and how often to try again (`Session.timing`)."""
     parser.add_argument(
         "--timeout",
         type=_timeout,
@@ -155,6 +174,10 @@ def _link_options(parser: argparse.ArgumentParser) -> None:
         "is sent (default 30: a vehicle takes tens of seconds to boot; 0: do not wait; at "
         f"most {MAX_WAIT_S:g})",
     )
+
+
+def _identity_options(parser: argparse.ArgumentParser) -> None:
+    """Which vehicle to talk to, and who we are on the link."""
     parser.add_argument(
         "--target-system", type=_bounded(1, 255), metavar="N", help="vehicle system id (1-255)"
     )
@@ -179,19 +202,6 @@ def _link_options(parser: argparse.ArgumentParser) -> None:
         help=f"our own component id (default: one of {SOURCE_COMPONENTS.start}-"
         f"{SOURCE_COMPONENTS.stop - 1}, MAVLink's user range, picked per process, so that two "
         "uavplan processes on one vehicle are two ground stations whose uploads cannot mix)",
-    )
-    parser.add_argument(
-        "--tlog",
-        metavar="FILE",
-        help="write every MAVLink message sent and received to FILE, as QGroundControl and "
-        "MAVProxy write .tlog files (kept, up to the last whole message, when the "
-        "transfer fails)",
-    )
-    parser.add_argument(
-        "--signing-key",
-        metavar="KEY",
-        help="sign with MAVLink 2 and reject unsigned messages: 64 hex digits, or a "
-        "passphrase hashed with SHA-256 as MAVProxy does",
     )
 
 
