@@ -29,6 +29,7 @@ from flightsim.sitl.param_server import ParamServer, ParamStore
 from flightsim.sitl.params import VehicleParams
 from mission_planner.firmware.ardupilot import PARAMETERS
 from mission_planner.firmware.params import ParamSpec
+from mission_planner.link.clock import Clock
 from mission_planner.link.mavlink import (
     Link,
     MavlinkLink,
@@ -183,6 +184,10 @@ class RecordingLink:
     inner: Link
     sent: list[MissionMessage] = field(default_factory=list)
     received: list[MissionMessage] = field(default_factory=list)
+
+    @property
+    def clock(self) -> Clock:
+        return self.inner.clock
 
     def send(self, message: MissionMessage) -> None:
         self.sent.append(message)

@@ -251,10 +251,10 @@ def _assert_same_fence(mission: Mission, got: Mission) -> None:
 def _assert_fence_storage_limit(instance: int) -> None:
     """The storage limit our rules refuse beyond (672 bytes) is the firmware's: 83
     vertices fit, 84 are refused after the last item ("Fence exceeds storage size")."""
+    from mission_planner.link.errors import MissionRefused
     from mission_planner.link.mavlink import MavlinkLink, MissionResult, MissionType
     from mission_planner.link.transfer import (
         ArduPilotRules,
-        MissionRefused,
         Timing,
         fence_items,
         upload_items,
@@ -277,7 +277,7 @@ def _assert_fence_storage_limit(instance: int) -> None:
             try:
                 upload_items(link, items, mission_type=MissionType.FENCE, timing=timing)
             except MissionRefused as exc:
-                refused = exc.result
+                refused = exc.mission_result
             assert refused == (None if fits else MissionResult.ERROR), count
             try:
                 ArduPilotRules().check_fence_items(items)

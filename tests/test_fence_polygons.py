@@ -23,6 +23,7 @@ from mission_planner.cli import exit_code
 from mission_planner.errors import UavplanError
 from mission_planner.firmware import Firmware
 from mission_planner.firmware.storage import f32
+from mission_planner.link.errors import FenceRefused, MalformedFence, TransferError
 from mission_planner.link.mavlink import (
     MavlinkLink,
     MissionAck,
@@ -35,10 +36,7 @@ from mission_planner.link.mavlink import (
 from mission_planner.link.transfer import (
     AP_FENCE_STORAGE_BYTES,
     ArduPilotRules,
-    FenceRefused,
-    MalformedFence,
     Timing,
-    TransferError,
     VerifyRules,
     ardupilot_fence_bytes,
     check_fence,

@@ -27,6 +27,7 @@ from test_transfer import FAST_FLAGS, MAVSDK_TIMEOUT_S, paper_mission
 from mission_planner.cli import exit_code
 from mission_planner.errors import UavplanError
 from mission_planner.firmware import Firmware
+from mission_planner.link.errors import MissionRefused, ParamCheckFailed, ParamError
 from mission_planner.link.mavlink import (
     MavlinkLink,
     MissionAck,
@@ -40,15 +41,12 @@ from mission_planner.link.mavlink import (
     process_component_id,
 )
 from mission_planner.link.params import (
-    ParamCheckFailed,
-    ParamError,
     check_params,
     needs_for,
     set_params,
 )
 from mission_planner.link.session import Session, connected, upload
 from mission_planner.link.transfer import (
-    MissionRefused,
     Timing,
     download_mission,
     upload_mission,

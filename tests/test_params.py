@@ -26,6 +26,13 @@ from mission_planner import cli
 from mission_planner.cli import exit_code
 from mission_planner.errors import InputError, MissionFileError, UavplanError
 from mission_planner.firmware.params import INT8, INT16, INT32, REAL32, ParamSpec
+from mission_planner.link.clock import Clock
+from mission_planner.link.errors import (
+    NoParamProtocol,
+    ParamCheckFailed,
+    ParamRejected,
+    TransferError,
+)
 from mission_planner.link.mavlink import (
     MavlinkLink,
     ParamRequest,
@@ -38,9 +45,6 @@ from mission_planner.link.mavlink import (
     param_to_wire,
 )
 from mission_planner.link.params import (
-    NoParamProtocol,
-    ParamCheckFailed,
-    ParamRejected,
     check_params,
     read_all,
     read_param,
@@ -48,7 +52,6 @@ from mission_planner.link.params import (
     set_param,
 )
 from mission_planner.link.session import Session, connected
-from mission_planner.link.transfer import TransferError
 from mission_planner.mission.formats import write_mission
 from mission_planner.mission.formats.param_file import (
     format_value,
@@ -477,6 +480,10 @@ class CountingLink:
 
     inner: MavlinkLink
     sent: list[ParamRequest] = field(default_factory=list)
+
+    @property
+    def clock(self) -> Clock:
+        return self.inner.clock
 
     def send(self, message: ParamRequest) -> None:
         self.sent.append(message)

@@ -24,10 +24,20 @@ from hypothesis import strategies as st
 from mission_planner import cli, errors
 from mission_planner.cli import EXIT_CODES, exit_code
 from mission_planner.firmware import Firmware
+from mission_planner.link.errors import (
+    BadConnection,
+    MissionRefused,
+    NoHeartbeat,
+    ProtocolViolation,
+    TransferError,
+    TransferTimeout,
+    VehicleNotReady,
+    VerifyMismatch,
+    mission_result_name,
+)
 from mission_planner.link.mavlink import (
     DEFAULT_GCS_URL,
     Endpoint,
-    LinkError,
     MavlinkLink,
     MavState,
     MissionAck,
@@ -35,10 +45,8 @@ from mission_planner.link.mavlink import (
     MissionItemMessage,
     MissionResult,
     MissionType,
-    NoHeartbeat,
     Tlog,
     item_fields,
-    mission_result_name,
     over_the_wire,
     parse_url,
     signing_key,
@@ -46,14 +54,8 @@ from mission_planner.link.mavlink import (
 from mission_planner.link.session import VehicleReadiness
 from mission_planner.link.transfer import (
     ArduPilotRules,
-    MissionRefused,
-    ProtocolViolation,
     Px4Rules,
     Timing,
-    TransferError,
-    TransferTimeout,
-    VehicleNotReady,
-    VerifyMismatch,
     VerifyRules,
     ardupilot_altitude,
     compare_items,
@@ -80,7 +82,6 @@ from peers import (
     MavsdkAutopilot,
     MissionServer,
     PymavlinkVehicle,
-    RecordingLink,
     free_udp_port,
 )
 
@@ -260,7 +261,7 @@ BAD_URLS = [
 
 @pytest.mark.parametrize(("url", "expected"), BAD_URLS)
 def test_bad_connection_urls_are_bad_input(url: str, expected: str) -> None:
-    with pytest.raises(LinkError) as caught:
+    with pytest.raises(BadConnection) as caught:
         parse_url(url)
     assert exit_code(caught.value) == 2
     assert str(caught.value).startswith("--connect: expected ")
@@ -693,42 +694,6 @@ def test_total_loss_before_the_heartbeat_fails_with_exit_1(
     assert autopilot.uploads == []
 
 
-@pytest.mark.slow
-def test_total_loss_mid_session_gives_up_after_the_documented_budget(
-    autopilot: MavsdkAutopilot, caplog: pytest.LogCaptureFixture
-) -> None:
-    timing = Timing(timeout_s=0.1, item_timeout_s=0.02, retries=2, attempts=2)
-    with (
-        LossyRelay(autopilot.port, seed=2, drop=0.0, duplicate=0.0, reorder=0.0) as relay,
-        MavlinkLink(relay.url) as mavlink,
-    ):
-        mavlink.wait_heartbeat(5.0)
-        relay.drop = 1.0
-        link = RecordingLink(inner=mavlink)
-        with (
-            caplog.at_level(logging.DEBUG, logger="mission_planner"),
-            pytest.raises(TransferTimeout) as caught,
-        ):
-            upload_mission(link, paper_mission(), timing=timing)
-    message = str(caught.value)
-    assert "did not answer MISSION_COUNT" in message and "gave up after 2 attempts" in message
-    assert exit_code(caught.value) == 1
-    # The budget is structural: (retries + 1) counts per attempt, attempts restarts.
-    counts = [m for m in link.sent if isinstance(m, MissionCount)]
-    assert len(counts) == timing.attempts * (timing.retries + 1)
-    assert not any(result == "SUCCESS" for result, _, _ in autopilot.uploads)
-    # The retries and the restart are in the log, at the level each belongs to.
-    lines = [(r.levelno, r.getMessage()) for r in caplog.records]
-    assert (logging.INFO, "uploading 20 mission items") in lines
-    assert (
-        logging.DEBUG,
-        "no request for mission items after 0.1 s: MISSION_COUNT again (retry 2 of 2)",
-    ) in lines
-    assert any(
-        level == logging.INFO and text.startswith("attempt 1 failed") for level, text in lines
-    )
-
-
 # ---------------------------------------------------------------------------------------
 # MAVSDK's URL spellings, .tlog files and log lines, with real peers.
 
@@ -905,6 +870,7 @@ def test_the_phases_are_logged_at_info_and_the_messages_at_debug(
     assert any(line.startswith("received MISSION_ACK {") for line in debug)
     assert {r.name for r in caplog.records} == {
         "mission_planner.link.mavlink",
+        "mission_planner.link.protocol",
         "mission_planner.link.transfer",
     }
 

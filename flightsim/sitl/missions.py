@@ -27,6 +27,7 @@ from flightsim.sitl.storage import (
     stored_home,
     stored_mission_item,
 )
+from flightsim.sitl.telemetry import StatusText
 from mission_planner.link.mavlink import (
     MissionAck,
     MissionClearAll,
@@ -37,7 +38,6 @@ from mission_planner.link.mavlink import (
     MissionRequestList,
     MissionResult,
     MissionType,
-    StatusText,
 )
 from mission_planner.link.transfer import Timing
 from mission_planner.mission.model import GLOBAL_FRAMES, MavCmd, MavFrame, MissionItem
@@ -226,6 +226,12 @@ class VehicleMissions:
                         self._commit(t, ())
                 return _ack(MissionResult.ACCEPTED, mt, sender)
         return []
+
+    @property
+    def next_poll(self) -> float:
+        """When `poll` next has something to do (a re-request or a cancel): a simulator
+        stepping in lockstep advances its clock to it; math.inf with no upload running."""
+        return self._upload.deadline if self._upload is not None else math.inf
 
     def poll(self, now: float) -> list[Reply]:
         """Re-request on silence; give the upload up (OPERATION_CANCELLED) once the

@@ -48,19 +48,25 @@ from flightsim.sitl.missions import Sender, VehicleMissions
 from flightsim.sitl.param_server import ParamServer
 from flightsim.sitl.params import VehicleParams
 from flightsim.sitl.storage import fence_total
+from flightsim.sitl.telemetry import (
+    Attitude,
+    AutopilotVersion,
+    CommandAck,
+    GlobalPosition,
+    HomePositionReport,
+    MissionCurrent,
+    MissionItemReached,
+    StatusText,
+    SysStatus,
+    VehicleReport,
+    VfrHud,
+)
 from mission_planner.errors import InputError, UavplanError
 from mission_planner.firmware import Firmware
 from mission_planner.link.mavlink import (
-    Attitude,
-    AutopilotVersion,
     Command,
-    CommandAck,
     CommandResult,
-    GlobalPosition,
-    HomePositionReport,
     MavlinkLink,
-    MissionCurrent,
-    MissionItemReached,
     MissionMessage,
     MissionSetCurrent,
     ParamRequestList,
@@ -68,10 +74,6 @@ from mission_planner.link.mavlink import (
     ParamSet,
     Received,
     SetMode,
-    StatusText,
-    SysStatus,
-    VehicleReport,
-    VfrHud,
 )
 from mission_planner.link.transfer import Timing
 from mission_planner.mission.model import (

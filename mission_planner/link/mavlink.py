@@ -32,8 +32,9 @@ os.environ["MAVLINK20"] = "1"
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from mission_planner import errors
 from mission_planner.fileio import open_output_stream
+from mission_planner.link.clock import MONOTONIC, Clock
+from mission_planner.link.errors import BadConnection, NoHeartbeat
 from mission_planner.mission.model import (
     MavAutopilot,
     MavFrame,
@@ -107,14 +108,6 @@ class CommandResult(IntEnum):
     UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
     FAILED = mavlink.MAV_RESULT_FAILED
     IN_PROGRESS = mavlink.MAV_RESULT_IN_PROGRESS
-
-
-class LinkError(errors.InputError):
-    """The connection cannot be opened or used (bad URL, missing device, refused port)."""
-
-
-class NoHeartbeat(errors.LinkError):
-    """No vehicle answered on the link: a failed operation, not bad input."""
 
 
 # ---------------------------------------------------------------------------------------
@@ -326,86 +319,6 @@ VehicleRequest = Command | SetMode | MissionSetCurrent | ParamRequest
 
 
 @dataclass(frozen=True, kw_only=True)
-class CommandAck:
-    command: int
-    result: int  # MAV_RESULT
-
-
-@dataclass(frozen=True, kw_only=True)
-class GlobalPosition:
-    time_boot_ms: int
-    latitude_deg: float
-    longitude_deg: float
-    altitude_m: float  # above mean sea level
-    relative_altitude_m: float  # above home
-    velocity_north_m_s: float
-    velocity_east_m_s: float
-    velocity_down_m_s: float
-    heading_deg: float
-
-
-@dataclass(frozen=True, kw_only=True)
-class Attitude:
-    time_boot_ms: int
-    roll_rad: float
-    pitch_rad: float
-    yaw_rad: float
-    roll_rate_rad_s: float
-    pitch_rate_rad_s: float
-    yaw_rate_rad_s: float
-
-
-@dataclass(frozen=True, kw_only=True)
-class VfrHud:
-    airspeed_m_s: float
-    groundspeed_m_s: float
-    heading_deg: float
-    throttle_percent: float
-    altitude_m: float
-    climb_m_s: float
-
-
-@dataclass(frozen=True, kw_only=True)
-class SysStatus:
-    sensors: int  # MAV_SYS_STATUS_SENSOR bits, present, enabled and healthy alike
-    load_percent: float
-    battery_voltage_v: float
-    battery_remaining_percent: int
-    drop_rate_percent: float = 0.0
-
-
-@dataclass(frozen=True, kw_only=True)
-class HomePositionReport:
-    latitude_deg: float
-    longitude_deg: float
-    altitude_m: float
-
-
-@dataclass(frozen=True, kw_only=True)
-class MissionCurrent:
-    seq: int
-    total: int  # items in the mission
-    mission_state: int  # MISSION_STATE
-
-
-@dataclass(frozen=True, kw_only=True)
-class MissionItemReached:
-    seq: int
-
-
-@dataclass(frozen=True, kw_only=True)
-class AutopilotVersion:
-    capabilities: int  # MAV_PROTOCOL_CAPABILITY bits
-    flight_sw_version: int = 0
-
-
-@dataclass(frozen=True, kw_only=True)
-class StatusText:
-    severity: int  # MAV_SEVERITY
-    text: str
-
-
-@dataclass(frozen=True, kw_only=True)
 class ParamValue:
     """PARAM_VALUE: a parameter's value as the vehicle holds it. `index` is -1 for a value
     that is not part of a list (ArduPilot's answers to a set or to a read by name)."""
@@ -417,19 +330,14 @@ class ParamValue:
     index: int
 
 
-VehicleReport = (
-    CommandAck
-    | GlobalPosition
-    | Attitude
-    | VfrHud
-    | SysStatus
-    | HomePositionReport
-    | MissionCurrent
-    | MissionItemReached
-    | AutopilotVersion
-    | StatusText
-    | ParamValue
-)
+class Report(Protocol):
+    """A message only the vehicle sends and we never decode (its telemetry, command acks,
+    status texts: flightsim/sitl/telemetry.py), packed by itself with this link's pymavlink
+    encoder, so that the vehicle side sends it without this module knowing it."""
+
+    def encode(self, mav: Any, target: tuple[int, int]) -> Any:
+        """The pymavlink message for `mav` (a `MAVLink` encoder), addressed to `target`."""
+        ...
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -448,11 +356,16 @@ class Received:
 class Link(Protocol):
     """What the mission protocol needs from a link; tests wrap it (lossy, logging, ...)."""
 
+    @property
+    def clock(self) -> Clock:
+        """The clock its deadlines are in: monotonic time, or a test's simulated time."""
+        ...
+
     def send(self, message: MissionMessage) -> None: ...
 
     def receive(self, deadline: float) -> MissionMessage | None:
-        """The next mission message from the peer, or None once `time.monotonic()`
-        reaches `deadline`."""
+        """The next mission message from the peer, or None once `clock.now()` reaches
+        `deadline`."""
         ...
 
 
@@ -488,7 +401,7 @@ def mav_state_name(state: int) -> str:
 @dataclass(frozen=True, kw_only=True)
 class Peer:
     """Who answered the heartbeat wait, and what its latest heartbeat says of its state:
-    `system_status` (a MAV_STATE) since `status_since` (time.monotonic()), and the state
+    `system_status` (a MAV_STATE) since `status_since` (the link's clock), and the state
     before that one (None until it changes)."""
 
     system_id: int
@@ -557,10 +470,6 @@ def _scaled(value_deg: float, frame: int, what: str) -> int:
 
 def _unscaled(raw: int, frame: int) -> float:
     return float(raw) if frame == MavFrame.MISSION else raw / 1e7
-
-
-def _clip16(value: float) -> int:
-    return max(-32768, min(32767, round(value)))
 
 
 def _item_from_float(msg: Any) -> MissionItem:
@@ -663,17 +572,6 @@ def over_the_wire(item: MissionItem) -> MissionItem:
     return item_from_fields(_Fields(**f))
 
 
-def mission_result_name(code: int) -> str:
-    """MAV_MISSION_RESULT by name, e.g. 4 -> 'MAV_MISSION_NO_SPACE'."""
-    entry = mavlink.enums["MAV_MISSION_RESULT"].get(code)
-    return entry.name if entry is not None and entry.name else f"MAV_MISSION_RESULT({code})"
-
-
-def mission_result_description(code: int) -> str:
-    entry = mavlink.enums["MAV_MISSION_RESULT"].get(code)
-    return (entry.description or "").strip().rstrip(".") if entry is not None else ""
-
-
 # ---------------------------------------------------------------------------------------
 # Connection URLs: parsed here so that pymavlink's factory never guesses (it opens an
 # existing file path as a log to replay, and anything with a colon as UDP). Both MAVSDK's
@@ -729,8 +627,8 @@ class Endpoint:
         return f"{self.scheme}:{self.address}"
 
 
-def _bad_url(url: str, expected: str) -> LinkError:
-    return LinkError(f"expected {expected}, found {url!r}", field="--connect")
+def _bad_url(url: str, expected: str) -> BadConnection:
+    return BadConnection(f"expected {expected}, found {url!r}", field="--connect")
 
 
 def _host_port(url: str, scheme: str, rest: str, form: str) -> Endpoint:
@@ -765,7 +663,7 @@ def parse_url(url: str) -> Endpoint:
     `udpout://HOST:PORT`, `tcp://HOST:PORT`, `tcpin://HOST:PORT`,
     `serial:///dev/ttyUSB0:57600`) or pymavlink's (`udpin:HOST:PORT`, `udpout:HOST:PORT`,
     `udp:` = udpin, `tcp:HOST:PORT`, `tcpin:HOST:PORT`, `/dev/ttyUSB0,57600`). A listening
-    URL without a host listens on every interface. Raises `LinkError` (bad input, exit 2)
+    URL without a host listens on every interface. Raises `BadConnection` (bad input, exit 2)
     naming what was expected."""
     scheme, sep, rest = url.partition("://")
     if sep:
@@ -800,7 +698,7 @@ def resolve_host(endpoint: Endpoint) -> None:
         socket.getaddrinfo(host, None, socket.AF_INET)
     except (OSError, UnicodeError) as exc:
         reason = getattr(exc, "strerror", None) or str(exc)
-        raise LinkError(
+        raise BadConnection(
             f"expected a host that resolves to an IPv4 address, found {host!r} ({reason})",
             field="--connect",
         ) from None
@@ -812,7 +710,7 @@ def signing_key(text: str) -> bytes:
     if re.fullmatch(r"[0-9a-fA-F]{64}", text):
         return bytes.fromhex(text)
     if not text:
-        raise LinkError("the signing key is empty", field="--signing-key")
+        raise BadConnection("the signing key is empty", field="--signing-key")
     return hashlib.sha256(text.encode("utf-8")).digest()
 
 
@@ -904,8 +802,10 @@ class MavlinkLink:
         signing_key: bytes | None = None,
         learn_peer: bool = False,
         tlog: str | Path | None = None,
+        clock: Clock = MONOTONIC,
     ) -> None:
         self.endpoint = parse_url(url)
+        self.clock = clock  # every deadline given to this link is a time in it
         self.system_id = system_id
         self.component_id = component_id
         self._mav_type = mav_type
@@ -919,7 +819,7 @@ class MavlinkLink:
         self._next_heartbeat = 0.0
         # base_mode, custom_mode, system_status of our heartbeat; a vehicle updates them.
         self.heartbeat_state = (0, 0, mavlink.MAV_STATE_ACTIVE)
-        self._boot = time.monotonic()
+        self._boot = self.clock.now()
         self._dialect = _mavlink2()
         # Opened first, so a bad path is refused before anything goes out.
         self.tlog = Tlog(tlog) if tlog is not None else None
@@ -931,7 +831,7 @@ class MavlinkLink:
             raise
         if signing_key is not None:
             if len(signing_key) != 32:
-                raise LinkError("a signing key is 32 bytes", field="--signing-key")
+                raise BadConnection("a signing key is 32 bytes", field="--signing-key")
             # No allow_unsigned_callback: with a key, unsigned or wrongly signed messages
             # are rejected, which is the point of asking for signing.
             self._conn.setup_signing(signing_key, sign_outgoing=True)
@@ -944,7 +844,7 @@ class MavlinkLink:
         try:
             if ep.scheme == "serial":
                 if not Path(ep.address).exists() and not ep.address.startswith("COM"):
-                    raise LinkError(f"no serial device {ep.address}", field="--connect")
+                    raise BadConnection(f"no serial device {ep.address}", field="--connect")
                 conn = mavutil.mavserial(ep.address, baud=ep.baud, **kwargs)
                 if ep.flow_control:
                     conn.port.rtscts = True  # pyserial's; mavserial has no argument for it
@@ -954,10 +854,10 @@ class MavlinkLink:
             if ep.scheme == "tcp":
                 return mavutil.mavtcp(ep.address, retries=1, **kwargs)
             return mavutil.mavtcpin(ep.address, **kwargs)
-        except LinkError:
+        except BadConnection:
             raise
         except Exception as exc:  # pymavlink raises bare Exceptions and OSErrors alike
-            raise LinkError(f"cannot open {ep}: {exc}", field="--connect") from exc
+            raise BadConnection(f"cannot open {ep}: {exc}", field="--connect") from exc
 
     def close(self) -> None:
         self._conn.close()
@@ -985,7 +885,9 @@ class MavlinkLink:
         try:
             self._conn.mav.send(msg)
         except OSError as exc:
-            raise LinkError(f"cannot send on {self.endpoint}: {exc}", field="--connect") from exc
+            raise BadConnection(
+                f"cannot send on {self.endpoint}: {exc}", field="--connect"
+            ) from exc
         self.stats.sent += 1
         if self.tlog is not None:
             self.tlog.write(bytes(msg.get_msgbuf()))  # as packed by send(), signature and all
@@ -999,10 +901,10 @@ class MavlinkLink:
                 self._mav_type, self._autopilot, base_mode, custom_mode, status
             )
         )
-        self._next_heartbeat = time.monotonic() + HEARTBEAT_PERIOD_S
+        self._next_heartbeat = self.clock.now() + HEARTBEAT_PERIOD_S
 
     def _keep_alive(self) -> None:
-        if time.monotonic() >= self._next_heartbeat:
+        if self.clock.now() >= self._next_heartbeat:
             self.heartbeat()
 
     def send(self, message: MissionMessage | ParamRequest) -> None:
@@ -1038,96 +940,29 @@ class MavlinkLink:
         raise TypeError(f"not a parameter request: {message!r}")
 
     def send_to(
-        self, message: MissionMessage | VehicleReport, target: tuple[int, int] = (0, 0)
+        self, message: MissionMessage | ParamValue | Report, target: tuple[int, int] = (0, 0)
     ) -> None:
         """Send `message` addressed to `target` (system, component); (0, 0) broadcasts."""
         self._keep_alive()
         self._to = target
         try:
-            encoded = (
-                self._encode(message)
-                if isinstance(message, MissionMessage)
-                else self._encode_report(message)
-            )
+            if isinstance(message, MissionMessage):
+                encoded = self._encode(message)
+            elif isinstance(message, ParamValue):
+                encoded = self._encode_param_value(message)
+            else:
+                encoded = message.encode(self._conn.mav, target)
         finally:
             self._to = None
         self._write(encoded)
 
-    def _encode_report(self, message: VehicleReport) -> Any:
-        mav = self._conn.mav
-        ts, tc = self._targets()
-        match message:
-            case CommandAck(command=command, result=result):
-                return mav.command_ack_encode(
-                    command, result, target_system=ts, target_component=tc
-                )
-            case GlobalPosition() as p:
-                return mav.global_position_int_encode(
-                    p.time_boot_ms,
-                    round(p.latitude_deg * 1e7),
-                    round(p.longitude_deg * 1e7),
-                    round(p.altitude_m * 1000),
-                    round(p.relative_altitude_m * 1000),
-                    _clip16(p.velocity_north_m_s * 100),
-                    _clip16(p.velocity_east_m_s * 100),
-                    _clip16(p.velocity_down_m_s * 100),
-                    round(p.heading_deg % 360.0 * 100) % 36000,
-                )
-            case Attitude() as a:
-                return mav.attitude_encode(
-                    a.time_boot_ms,
-                    a.roll_rad,
-                    a.pitch_rad,
-                    a.yaw_rad,
-                    a.roll_rate_rad_s,
-                    a.pitch_rate_rad_s,
-                    a.yaw_rate_rad_s,
-                )
-            case VfrHud() as h:
-                return mav.vfr_hud_encode(
-                    h.airspeed_m_s,
-                    h.groundspeed_m_s,
-                    round(h.heading_deg) % 360,
-                    max(0, min(100, round(h.throttle_percent))),
-                    h.altitude_m,
-                    h.climb_m_s,
-                )
-            case SysStatus() as st:
-                bits = st.sensors
-                return mav.sys_status_encode(
-                    bits, bits, bits,
-                    max(0, min(1000, round(st.load_percent * 10))),
-                    round(st.battery_voltage_v * 1000),
-                    -1,
-                    st.battery_remaining_percent,
-                    max(0, min(10000, round(st.drop_rate_percent * 100))),
-                    0, 0, 0, 0, 0,
-                )  # fmt: skip
-            case HomePositionReport() as home:
-                return mav.home_position_encode(
-                    round(home.latitude_deg * 1e7),
-                    round(home.longitude_deg * 1e7),
-                    round(home.altitude_m * 1000),
-                    0.0, 0.0, 0.0, (1.0, 0.0, 0.0, 0.0), 0.0, 0.0, 0.0,
-                )  # fmt: skip
-            case MissionCurrent(seq=seq, total=total, mission_state=state):
-                return mav.mission_current_encode(seq, total=total, mission_state=state)
-            case MissionItemReached(seq=seq):
-                return mav.mission_item_reached_encode(seq)
-            case AutopilotVersion(capabilities=caps, flight_sw_version=version):
-                return mav.autopilot_version_encode(
-                    caps, version, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0
-                )
-            case StatusText(severity=severity, text=text):
-                return mav.statustext_encode(severity, text.encode("utf-8")[:50])
-            case ParamValue() as pv:
-                raw = param_to_wire(pv.value, pv.param_type, c_cast=self.param_c_cast)
-                index = pv.index if pv.index >= 0 else 0xFFFF  # -1 as ArduPilot sends it
-                msg = mav.param_value_encode(
-                    _param_id(pv.name), 0.0, pv.param_type, pv.count, index
-                )
-                return _pack_float_as(msg, raw)
-        raise TypeError(f"not a vehicle report: {message!r}")
+    def _encode_param_value(self, pv: ParamValue) -> Any:
+        raw = param_to_wire(pv.value, pv.param_type, c_cast=self.param_c_cast)
+        index = pv.index if pv.index >= 0 else 0xFFFF  # -1 as ArduPilot sends it
+        msg = self._conn.mav.param_value_encode(
+            _param_id(pv.name), 0.0, pv.param_type, pv.count, index
+        )
+        return _pack_float_as(msg, raw)
 
     def _encode(self, message: MissionMessage) -> Any:
         mav = self._conn.mav
@@ -1165,7 +1000,7 @@ class MavlinkLink:
                 self.stats.bad_data += 1
                 continue
             if msg is None:
-                now = time.monotonic()
+                now = self.clock.now()
                 if now >= deadline:
                     return None
                 wait = min(deadline, self._next_heartbeat) - now
@@ -1205,7 +1040,7 @@ class MavlinkLink:
         peer = self.peer
         if peer is None or sender != (peer.system_id, peer.component_id):
             return
-        updated = peer.with_status(int(msg.system_status), time.monotonic())
+        updated = peer.with_status(int(msg.system_status), self.clock.now())
         if updated is not peer:
             log.info(
                 "the vehicle's heartbeat says %s (was %s)",
@@ -1220,12 +1055,12 @@ class MavlinkLink:
             port = getattr(self._conn, "port", None)
             fd = port.fileno() if port is not None and hasattr(port, "fileno") else None
         if fd is None:
-            time.sleep(min(timeout_s, 0.01))
+            self.clock.sleep(min(timeout_s, 0.01))
             return
         try:
             select.select([fd], [], [], timeout_s)
         except (OSError, ValueError):
-            time.sleep(min(timeout_s, 0.01))
+            self.clock.sleep(min(timeout_s, 0.01))
 
     def signing_hint(self) -> str | None:
         """The likely cause of a vehicle that sent its heartbeat and then ignored us, when
@@ -1252,7 +1087,7 @@ class MavlinkLink:
     ) -> Peer:
         """Wait for a vehicle's heartbeat (from `system_id`/`component_id` when given) and
         address everything after it to that vehicle."""
-        deadline = time.monotonic() + timeout_s
+        deadline = self.clock.now() + timeout_s
         who = "a vehicle" if system_id is None else f"system {system_id}"
         log.info("waiting up to %g s for a heartbeat from %s on %s", timeout_s, who, self.endpoint)
         self.heartbeat()
@@ -1288,7 +1123,7 @@ class MavlinkLink:
                 mav_type=msg.type,
                 autopilot=msg.autopilot,
                 system_status=int(msg.system_status),
-                status_since=time.monotonic(),
+                status_since=self.clock.now(),
             )
             self._peer = _PeerFilter(
                 system_id=self.peer.system_id, component_id=self.peer.component_id
@@ -1330,7 +1165,7 @@ class MavlinkLink:
 
     def receive_from(self, deadline: float) -> Received | None:
         """The next mission message or vehicle request addressed to us (or broadcast),
-        with its sender; None once `time.monotonic()` reaches `deadline`. For the vehicle
+        with its sender; None once `self.clock.now()` reaches `deadline`. For the vehicle
         side, which answers every ground station and tells them apart."""
         while True:
             msg = self._raw(deadline)
@@ -1351,7 +1186,7 @@ class MavlinkLink:
 
     def receive_param(self, deadline: float) -> ParamValue | None:
         """The next PARAM_VALUE from the peer (the vehicle whose heartbeat we waited for),
-        or None once `time.monotonic()` reaches `deadline`. Mission messages arriving
+        or None once `self.clock.now()` reaches `deadline`. Mission messages arriving
         meanwhile are dropped, as `receive` drops parameters: one protocol at a time."""
         while True:
             msg = self._raw(deadline)
