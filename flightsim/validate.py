@@ -13,6 +13,7 @@ from flightsim.report import reference_path
 from flightsim.route import route_from_mission
 from flightsim.score import Fence, ValidationReport, score
 from flightsim.settings import SimulationSpec
+from mission_planner.link.transfer import held_mission
 from mission_planner.mission.model import Mission
 from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.world.scenario import Scenario
@@ -33,14 +34,20 @@ def validate(
     *,
     plan: PlanDocument | None = None,
 ) -> Validation:
-    """Fly `mission` (the items as they will be uploaded) and score the flown trajectory
+    """Fly `mission` (as its firmware will hold it once uploaded) and score the flown trajectory
     against the plan's smoothed path (`plan.path_enu_m`), or, without one, against the
     mission's own waypoints smoothed to the turn radius.
 
     By default the flight is ArduPlane's (`flightsim.auto`: from the runway when the
     mission takes off, on the plan's runway heading, to the end of its ending), on the
     airframe chosen for the vehicle; `simulation.guidance: fillet` flies the legs only,
-    along the smoothed path, as the project's first flight model did."""
+    along the smoothed path, as the project's first flight model did.
+
+    The items flown are the ones the firmware will hold (`held_mission`: 1e-7 degrees,
+    ArduPilot's whole centimetres, the params it keeps), not the file's doubles: a flight's
+    discrete moments turn a centimetre of waypoint into metres of track, and the vehicle
+    flies what it stores."""
+    mission = held_mission(mission)
     setup = flight_setup(mission, scenario, spec, plan)
     planned = plan.waypoints if plan is not None else route_from_mission(mission, scenario).points_m
     checked = plan.path if plan is not None else None

@@ -2,12 +2,12 @@
 127.0.0.1 and flown there in AUTO, is `validate`'s prediction of it, within 1 m at every
 second of the flight, on the vehicle's own (simulated) clock.
 
-The prediction compared is validate's of the mission the vehicle holds (downloaded back
-from it by `uavplan download`): ArduPlane keeps latitude and longitude in 1e-7 degrees and
-altitudes in whole centimetres, and a flight's discrete moments (a waypoint reached one
-control period sooner, the take-off roll) turn centimetres of waypoint into metres of track
-(docs/sitl.md, "Same flight as validate"). What the telemetry itself loses is bounded
-below: GLOBAL_POSITION_INT carries 1e-7 degrees and millimetres, time_boot_ms whole
+The prediction compared is validate's of the file uploaded (mission.plan), which validate
+flies as the vehicle holds it (`held_mission`: ArduPlane keeps latitude and longitude in
+1e-7 degrees and altitudes in whole centimetres, and a flight's discrete moments, a waypoint
+reached one control period sooner, the take-off roll, turn centimetres of waypoint into
+metres of track; docs/sitl.md, "Same flight as validate"). What the telemetry itself loses
+is bounded below: GLOBAL_POSITION_INT carries 1e-7 degrees and millimetres, time_boot_ms whole
 milliseconds.
 """
 
@@ -94,9 +94,6 @@ def test_the_paper_mission_flown_in_the_sitl_is_validates_prediction(tmp_path: P
     try:
         up = run_cli("upload", str(out / "mission.plan"), "--connect", url)
         assert up.returncode == 0, up.stdout + up.stderr
-        held = tmp_path / "held.plan"
-        down = run_cli("download", "--connect", url, "--out", str(held))
-        assert down.returncode == 0, down.stderr
         track = _flown_track(url, vehicle)
     finally:
         vehicle.stop()
@@ -106,7 +103,7 @@ def test_the_paper_mission_flown_in_the_sitl_is_validates_prediction(tmp_path: P
 
     scenario = load_scenario(PAPER)
     predicted = validate(
-        read_mission(held),
+        read_mission(out / "mission.plan"),
         scenario,
         simulation_spec(scenario),  # calm air: the scenario's own simulation section
         plan=read_plan_json(out / "plan.json"),

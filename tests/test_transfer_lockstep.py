@@ -15,6 +15,7 @@ from test_transfer import HOME, paper_mission
 
 from flightsim.sitl.missions import VehicleMissions
 from mission_planner import errors
+from mission_planner.firmware import Firmware
 from mission_planner.link import errors as link_errors
 from mission_planner.link import protocol
 from mission_planner.link.errors import (
@@ -38,6 +39,8 @@ from mission_planner.link.transfer import (
     ArduPilotRules,
     Timing,
     clear,
+    download_mission,
+    held_mission,
     upload_items,
     upload_mission,
 )
@@ -234,3 +237,23 @@ def test_every_link_error_carries_a_result_and_is_one_of_the_two_kinds() -> None
         assert isinstance(kind.result, Result), kind  # type: ignore[attr-defined]
         assert issubclass(kind, errors.LinkError) != issubclass(kind, errors.InputError), kind
         assert kind.exit_code == (1 if issubclass(kind, errors.LinkError) else 2), kind
+
+
+@pytest.mark.parametrize("firmware", list(Firmware))
+def test_held_mission_is_what_the_vehicle_reads_back_and_holding_it_again_changes_nothing(
+    firmware: Firmware,
+) -> None:
+    # What validate flies (held_mission) against what our ArduPlane SITL keeps of the same
+    # upload and hands back to a download: item for item, bit for bit, home aside (the
+    # vehicle's own). The packer's rules are the firmware profile's, so a PX4 mission is held
+    # as PX4 keeps it; holding it twice is holding it once.
+    mission = paper_mission(firmware=firmware)
+    held = held_mission(mission)
+    assert held_mission(held) == held
+    assert held.items != mission.items  # the file's doubles are not what a vehicle holds
+    if firmware is not Firmware.ARDUPILOT:
+        return
+    link = LockstepLink(vehicle=vehicle(), latency_s=LATENCY_S)
+    upload_mission(link, mission, timing=QGC, rules=ARDUPLANE)
+    down = download_mission(link, firmware=firmware, timing=QGC, rules=ARDUPLANE)
+    assert down.items[1:] == held.items[1:]

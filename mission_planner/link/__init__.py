@@ -22,6 +22,7 @@ _NAMES: dict[str, str] = {
     "UploadReport": "mission_planner.link.transfer",
     "upload_mission": "mission_planner.link.transfer",
     "download_mission": "mission_planner.link.transfer",
+    "held_mission": "mission_planner.link.transfer",
     "TransferError": "mission_planner.link.errors",
     "TransferTimeout": "mission_planner.link.errors",
     "MissionRefused": "mission_planner.link.errors",
@@ -70,5 +71,6 @@ if TYPE_CHECKING:
         Timing,
         UploadReport,
         download_mission,
+        held_mission,
         upload_mission,
     )

@@ -1114,6 +1114,27 @@ def upload_mission(
     )
 
 
+def held_mission(mission: Mission) -> Mission:
+    """The mission as its firmware will hold it once uploaded: each item as `upload_mission`
+    sends it (`VerifyRules.to_send`), stored by the firmware's packer (`VerifyRules.stored`:
+    1e-7 degrees, ArduPilot's whole centimetres, the params it keeps) and read back as
+    `download_mission` writes it. Home stays the planned one (a vehicle puts its own there).
+    What `validate` flies, so that its prediction is of what the vehicle flies."""
+    profile = profile_of(mission.firmware)
+    rules = verify_rules(
+        autopilot=profile.autopilot, mav_type=mission.vehicle_type, numbering=mission.firmware
+    )
+    kept = []
+    for item in mission.items:
+        if profile.home_at_0 and item.seq == 0:
+            kept.append(item)
+            continue
+        sent = rules.to_send(item, MissionType.MISSION)
+        stored = replace(rules.stored(sent, MissionType.MISSION), current=item.current)
+        kept.append(rules.as_downloaded(stored, MissionType.MISSION))
+    return replace(mission, items=tuple(kept))
+
+
 def _lists_to_send(
     mission: Mission, rules: VerifyRules
 ) -> tuple[tuple[MissionItem, ...], tuple[MissionItem, ...], tuple[MissionItem, ...]]:
@@ -1212,7 +1233,7 @@ def download_mission(
     # Many vehicles keep no geofence list; the mission is what was asked for.
     with contextlib.suppress(MissionRefused, TransferTimeout):
         fence = _download_with_restarts(link, mission_type=MissionType.FENCE, timing=timing)
-    if not items and firmware == Firmware.ARDUPILOT:
+    if not items and profile_of(firmware).home_at_0:  # home is always there
         raise TransferError(
             "the vehicle holds no mission (MISSION_COUNT 0)", result=Result.NO_MISSION
         )
@@ -1227,7 +1248,7 @@ def download_mission(
 
 
 def _home_of(items: Sequence[MissionItem], firmware: Firmware) -> HomePosition:
-    candidates = items[:1] if firmware == Firmware.ARDUPILOT else items
+    candidates = items[:1] if profile_of(firmware).home_at_0 else items
     for item in candidates:
         if item.latitude_deg or item.longitude_deg:
             return HomePosition(
