@@ -22,6 +22,7 @@ from mission_planner import cli, link
 from mission_planner.cli import exit_code
 from mission_planner.errors import UavplanError
 from mission_planner.firmware import Firmware
+from mission_planner.firmware.ardupilot import AP_FENCE_STORAGE_BYTES
 from mission_planner.firmware.storage import f32
 from mission_planner.link.errors import FenceRefused, MalformedFence, TransferError
 from mission_planner.link.mavlink import (
@@ -34,7 +35,6 @@ from mission_planner.link.mavlink import (
     over_the_wire,
 )
 from mission_planner.link.transfer import (
-    AP_FENCE_STORAGE_BYTES,
     ArduPilotRules,
     Timing,
     VerifyRules,

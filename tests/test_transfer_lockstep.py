@@ -15,6 +15,7 @@ from test_transfer import HOME, paper_mission
 
 from flightsim.sitl.missions import VehicleMissions
 from mission_planner import errors
+from mission_planner.cli import EXIT_CODES, exit_code
 from mission_planner.firmware import Firmware
 from mission_planner.link import errors as link_errors
 from mission_planner.link import protocol
@@ -149,7 +150,7 @@ def test_a_vehicle_that_stops_answering_fails_after_the_documented_budget(
         upload_mission(link, paper_mission(), timing=QGC, rules=ARDUPLANE)
     message = str(caught.value)
     assert "did not answer MISSION_COUNT" in message and "gave up after 3 attempts" in message
-    assert caught.value.exit_code == 1 and caught.value.result is Result.TIMEOUT
+    assert exit_code(caught.value) == 1 and caught.value.result is Result.TIMEOUT
     # The budget is structural: (retries + 1) counts per attempt, `attempts` attempts,
     # each count `timeout_s` after the last: 27 s of silence, to the microsecond.
     counts = link.sent(MissionCount)
@@ -210,7 +211,7 @@ def test_another_stations_upload_is_refused_as_denied() -> None:
         upload_mission(link, paper_mission(), timing=QGC, rules=ARDUPLANE)
     refused = caught.value
     assert refused.result is Result.DENIED and refused.mission_result == MissionResult.DENIED
-    assert refused.exit_code == 1
+    assert exit_code(refused) == 1
     assert "another ground station is uploading to it" in str(refused)
     assert link.clock.now() == pytest.approx(2 * LATENCY_S)  # refused at once, not waited
 
@@ -236,7 +237,8 @@ def test_every_link_error_carries_a_result_and_is_one_of_the_two_kinds() -> None
             continue
         assert isinstance(kind.result, Result), kind  # type: ignore[attr-defined]
         assert issubclass(kind, errors.LinkError) != issubclass(kind, errors.InputError), kind
-        assert kind.exit_code == (1 if issubclass(kind, errors.LinkError) else 2), kind
+        code = next(code for base, code in EXIT_CODES.items() if issubclass(kind, base))
+        assert code == (1 if issubclass(kind, errors.LinkError) else 2), kind
 
 
 @pytest.mark.parametrize("firmware", list(Firmware))

@@ -16,17 +16,17 @@ import math
 from dataclasses import replace
 
 from mission_planner.firmware import ardupilot
-from mission_planner.firmware.storage import U8, f32
-from mission_planner.link.mavlink import MissionResult, MissionType
-from mission_planner.link.transfer import (
+from mission_planner.firmware.ardupilot import (
     AP_FENCE_MAX_VERTICES,
     AP_FENCE_STORAGE_BYTES,
     AP_FENCE_VERTEX_BYTES,
-    ArduPilotRules,
-    ardupilot_fence_bytes,
 )
-from mission_planner.link.transfer import FENCE_CIRCLES as _CIRCLE_COMMANDS
-from mission_planner.link.transfer import FENCE_POLYGONS as _POLYGON_COMMANDS
+from mission_planner.firmware.ardupilot import fence_bytes as ardupilot_fence_bytes
+from mission_planner.firmware.storage import FENCE_CIRCLES as _CIRCLE_COMMANDS
+from mission_planner.firmware.storage import FENCE_POLYGONS as _POLYGON_COMMANDS
+from mission_planner.firmware.storage import U8, f32
+from mission_planner.link.mavlink import MissionResult, MissionType
+from mission_planner.link.transfer import ArduPilotRules
 from mission_planner.mission.model import MavCmd, MavFrame, MissionItem
 
 _ARDUPLANE = ArduPilotRules(fixed_wing=True)

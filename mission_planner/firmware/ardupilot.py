@@ -13,8 +13,9 @@ geofence, MissionItemProtocol_Rally.cpp and AP_Rally.h for rally points. docs/up
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Protocol, TypeVar
 
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as _dialect  # enum values only
@@ -35,6 +36,8 @@ from mission_planner.firmware.storage import (
     AS_SENT,
     BYTE,
     FENCE,
+    FENCE_CIRCLES,
+    FENCE_POLYGONS,
     FRAME_GLOBAL,
     FRAME_MISSION,
     FRAME_RELATIVE_ALT,
@@ -461,3 +464,65 @@ class ArduPilotProfile:
 
 
 PROFILE = ArduPilotProfile()
+
+
+# -- The geofence's storage ----------------------------------------------------------------
+# AC_PolyFence_loader.cpp (fence_storage_space_required, write_fence): the fence in
+# StorageManager's fence area, a 4-byte header, then per polygon a type and a count byte
+# and each vertex as two int32 (1e-7 degrees), per circle a type byte, its centre and a
+# float32 radius, per return point a type byte and its position. MissionItemProtocol_
+# Fence::max_items is the area's size / 8. The area: 672 bytes on boards with 16 kB of
+# storage or more (SITL, Pixhawk, Cube; StorageManager.cpp, the fixed-wing layout),
+# unless BRD_SD_FENCE moves the fence to a file on the SD card of that many kB.
+AP_FENCE_STORAGE_BYTES = 672
+AP_FENCE_HEADER_BYTES = 4
+AP_FENCE_POLYGON_BYTES = 2  # type and vertex count, then AP_FENCE_VERTEX_BYTES each
+AP_FENCE_VERTEX_BYTES = 8
+AP_FENCE_CIRCLE_BYTES = 13
+AP_FENCE_RETURN_POINT_BYTES = 9
+AP_FENCE_MAX_VERTICES = 255  # AC_PolyFenceItem::vertex_count is a uint8_t
+AP_FENCE_SD_MAX_BYTES = 0xFFFF  # StorageAccess::attach_file: MIN(0xFFFF, kB * 1024)
+_FENCE_RETURN_POINT = cmd("NAV_FENCE_RETURN_POINT")
+
+
+class FenceItem(Protocol):
+    """What the fence's storage reads of an item: its command and param1 (a vertex count)."""
+
+    @property
+    def command(self) -> int: ...
+
+    @property
+    def param1(self) -> float: ...
+
+
+def fence_bytes(items: Sequence[FenceItem]) -> int:
+    """The bytes of fence storage ArduPilot needs for fence `items` (whole polygons)."""
+    need = AP_FENCE_HEADER_BYTES
+    for run in polygon_runs(items):
+        need += AP_FENCE_POLYGON_BYTES + AP_FENCE_VERTEX_BYTES * len(run)
+    for item in items:
+        if item.command in FENCE_CIRCLES:
+            need += AP_FENCE_CIRCLE_BYTES
+        elif item.command == _FENCE_RETURN_POINT:
+            need += AP_FENCE_RETURN_POINT_BYTES
+    return need
+
+
+_Item = TypeVar("_Item", bound=FenceItem)
+
+
+def polygon_runs(items: Sequence[_Item]) -> list[tuple[_Item, ...]]:
+    """The polygons among fence `items`: runs of vertices of one command, each as long
+    as its first vertex's count says (or what is left of the list)."""
+    runs: list[tuple[_Item, ...]] = []
+    index = 0
+    while index < len(items):
+        item = items[index]
+        if item.command not in FENCE_POLYGONS:
+            index += 1
+            continue
+        count = max(1, int(item.param1)) if math.isfinite(item.param1) else 1
+        run = tuple(items[index : index + count])
+        runs.append(run)
+        index += len(run)
+    return runs

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 from mission_planner.errors import InputError
 from mission_planner.firmware import Firmware, profile_for_autopilot, profile_of
+from mission_planner.firmware.ardupilot import AP_FENCE_SD_MAX_BYTES
 from mission_planner.limits import (
     MAX_LINK_ATTEMPTS,
     MAX_LINK_RETRIES,
@@ -39,7 +40,6 @@ from mission_planner.link.mavlink import (
     signing_key,
 )
 from mission_planner.link.transfer import (
-    AP_FENCE_SD_MAX_BYTES,
     ArduPilotRules,
     Progress,
     Timing,

@@ -23,7 +23,22 @@ from pymavlink.dialects.v20 import ardupilotmega as _dialect  # enum values only
 
 from mission_planner.errors import InputError
 from mission_planner.firmware import Firmware, ardupilot, profile_of, px4
-from mission_planner.firmware.storage import AS_SENT, Keep, Kept, f32, frame_class, store
+from mission_planner.firmware.ardupilot import (
+    AP_FENCE_MAX_VERTICES,
+    AP_FENCE_STORAGE_BYTES,
+    polygon_runs,
+)
+from mission_planner.firmware.ardupilot import fence_bytes as ardupilot_fence_bytes
+from mission_planner.firmware.storage import (
+    AS_SENT,
+    FENCE_CIRCLES,
+    FENCE_POLYGONS,
+    Keep,
+    Kept,
+    f32,
+    frame_class,
+    store,
+)
 from mission_planner.link import protocol
 from mission_planner.link.clock import Clock, Timing
 from mission_planner.link.errors import (
@@ -63,11 +78,8 @@ from mission_planner.mission.model import (
 )
 
 log = logging.getLogger(__name__)
-FENCE_CIRCLES = (MavCmd.NAV_FENCE_CIRCLE_INCLUSION, MavCmd.NAV_FENCE_CIRCLE_EXCLUSION)
-FENCE_POLYGONS = (
-    MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION,
-    MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
-)
+# What ArduPilot keeps of an item and of a fence is its profile's
+# (mission_planner.firmware.ardupilot); the ground side checks a fence by it before an upload.
 
 
 class Readiness(Protocol):
@@ -332,56 +344,6 @@ def _degrees_text(raw: float) -> str:
 
 
 # -- ArduPilot --------------------------------------------------------------------------
-# What ArduPilot keeps of an item is its profile's (mission_planner.firmware.ardupilot);
-# here are the fence storage rules the ground side checks before an upload.
-
-# AC_PolyFence_loader.cpp (fence_storage_space_required, write_fence): the fence in
-# StorageManager's fence area, a 4-byte header, then per polygon a type and a count byte
-# and each vertex as two int32 (1e-7 degrees), per circle a type byte, its centre and a
-# float32 radius, per return point a type byte and its position. MissionItemProtocol_
-# Fence::max_items is the area's size / 8. The area: 672 bytes on boards with 16 kB of
-# storage or more (SITL, Pixhawk, Cube; StorageManager.cpp, the fixed-wing layout),
-# unless BRD_SD_FENCE moves the fence to a file on the SD card of that many kB.
-AP_FENCE_STORAGE_BYTES = 672
-AP_FENCE_HEADER_BYTES = 4
-AP_FENCE_POLYGON_BYTES = 2  # type and vertex count, then AP_FENCE_VERTEX_BYTES each
-AP_FENCE_VERTEX_BYTES = 8
-AP_FENCE_CIRCLE_BYTES = 13
-AP_FENCE_RETURN_POINT_BYTES = 9
-AP_FENCE_MAX_VERTICES = 255  # AC_PolyFenceItem::vertex_count is a uint8_t
-AP_FENCE_SD_MAX_BYTES = 0xFFFF  # StorageAccess::attach_file: MIN(0xFFFF, kB * 1024)
-
-
-def ardupilot_fence_bytes(items: Sequence[MissionItem]) -> int:
-    """The bytes of fence storage ArduPilot needs for fence `items` (whole polygons)."""
-    need = AP_FENCE_HEADER_BYTES
-    for run in _polygon_runs(items):
-        need += AP_FENCE_POLYGON_BYTES + AP_FENCE_VERTEX_BYTES * len(run)
-    for item in items:
-        if item.command in FENCE_CIRCLES:
-            need += AP_FENCE_CIRCLE_BYTES
-        elif item.command == MavCmd.NAV_FENCE_RETURN_POINT:
-            need += AP_FENCE_RETURN_POINT_BYTES
-    return need
-
-
-def _polygon_runs(items: Sequence[MissionItem]) -> list[tuple[MissionItem, ...]]:
-    """The polygons among fence `items`: runs of vertices of one command, each as long
-    as its first vertex's count says (or what is left of the list)."""
-    runs: list[tuple[MissionItem, ...]] = []
-    index = 0
-    while index < len(items):
-        item = items[index]
-        if item.command not in FENCE_POLYGONS:
-            index += 1
-            continue
-        count = max(1, int(item.param1)) if math.isfinite(item.param1) else 1
-        run = tuple(items[index : index + count])
-        runs.append(run)
-        index += len(run)
-    return runs
-
-
 _FIXED_WING_TYPES = frozenset(
     int(getattr(_dialect, name))
     for name in dir(_dialect)
@@ -409,7 +371,7 @@ class ArduPilotRules(VerifyRules):
         a fence larger than the fence storage (MAV_MISSION_NO_SPACE beyond
         `fence_storage_bytes` / 8 items, else MAV_MISSION_ERROR, "Fence exceeds storage
         size", after the last item)."""
-        for index, polygon in enumerate(_polygon_runs(items)):
+        for index, polygon in enumerate(polygon_runs(items)):
             if len(polygon) > AP_FENCE_MAX_VERTICES:
                 raise FenceRefused(
                     f"{len(polygon)} vertices: ArduPilot keeps a polygon's vertex count in a "
@@ -420,7 +382,7 @@ class ArduPilotRules(VerifyRules):
         need = ardupilot_fence_bytes(items)
         if need > self.fence_storage_bytes:
             circles = sum(item.command in FENCE_CIRCLES for item in items)
-            polygons = _polygon_runs(items)
+            polygons = polygon_runs(items)
             vertices = sum(len(run) for run in polygons)
             raise FenceRefused(
                 f"{fence_shapes(circles, len(polygons), vertices)} need "
