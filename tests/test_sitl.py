@@ -117,8 +117,6 @@ def start_sitl() -> Iterator[type[Sitl]]:
 
 
 def uavplan(monkeypatch: pytest.MonkeyPatch, *argv: str) -> int:
-    if "transfer" not in cli.COMMAND_MODULES:
-        monkeypatch.setattr(cli, "COMMAND_MODULES", (*cli.COMMAND_MODULES, "transfer"))
     return cli.main(list(argv))
 
 

@@ -137,11 +137,7 @@ def paper_mission(*, firmware: Firmware = Firmware.ARDUPILOT) -> Mission:
 
 
 def uavplan(monkeypatch: pytest.MonkeyPatch, *argv: str) -> int:
-    """The real `uavplan` entry point, with `transfer` (and `inspect`) registered until the
-    lead adds them to COMMAND_MODULES."""
-    wanted = tuple(name for name in ("transfer", "inspect") if name not in cli.COMMAND_MODULES)
-    if wanted:
-        monkeypatch.setattr(cli, "COMMAND_MODULES", (*cli.COMMAND_MODULES, *wanted))
+    """The real `uavplan` entry point, in process."""
     return cli.main(list(argv))
 
 

@@ -16,10 +16,11 @@ import signal
 import sys
 import threading
 import traceback
-from collections.abc import Iterator, Sequence
+from collections.abc import Collection, Iterator, Sequence
 from contextlib import contextmanager
 
 from mission_planner import __version__
+from mission_planner.cli.commands import COMMANDS
 from mission_planner.errors import (
     ExecutionError,
     FlightError,
@@ -28,21 +29,9 @@ from mission_planner.errors import (
     UavplanError,
 )
 
-# Modules under mission_planner.cli, one per command (or family of commands).
-COMMAND_MODULES: tuple[str, ...] = (
-    "run",
-    "plan",
-    "check",
-    "export",
-    "inspect",
-    "validate",
-    "transfer",
-    "params",
-    "sitl",
-    "compare",
-    "batch",
-    "report",
-)
+# Modules under mission_planner.cli, one per command (or family of commands), in the
+# order `uavplan --help` lists their commands (mission_planner.cli.commands).
+COMMAND_MODULES: tuple[str, ...] = tuple(dict.fromkeys(c.module for c in COMMANDS.values()))
 
 # What each kind of error means to a script (docs/limits.md), in the one table that says
 # so: the errors carry a kind, never a number. An error of no kind is a bug like any other.
@@ -60,7 +49,10 @@ def exit_code(exc: BaseException) -> int:
     return next((code for kind, code in EXIT_CODES.items() if isinstance(exc, kind)), BUG_EXIT_CODE)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: Collection[str] | None = None) -> argparse.ArgumentParser:
+    """The parser of every command in full; with `only`, of those commands in full and
+    the others by name and summary alone, so that only their modules are imported
+    (`uavplan --help` and `--version` import no stage at all: `main`, `command_for`)."""
     parser = argparse.ArgumentParser(
         prog="uavplan",
         description="Plan, check, export, upload and validate fixed-wing UAV trajectories.",
@@ -74,9 +66,26 @@ def build_parser() -> argparse.ArgumentParser:
         help="log what happens on stderr (-v: steps, -vv: every MAVLink message)",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in COMMAND_MODULES:
-        importlib.import_module(f"{__name__}.{name}").register(sub)
+    wanted = set(COMMAND_MODULES if only is None else (COMMANDS[name].module for name in only))
+    done: set[str] = set()
+    for name, entry in COMMANDS.items():
+        if entry.module not in wanted:
+            sub.add_parser(name, help=entry.summary, add_help=False)
+        elif entry.module not in done:  # a module registers all of its commands at once
+            importlib.import_module(f"{__name__}.{entry.module}").register(sub)
+            done.add(entry.module)
     return parser
+
+
+def command_for(arguments: Sequence[str]) -> str | None:
+    """The command `arguments` name: the first that is not one of uavplan's own options
+    (None when there is none, or it is no command: argparse then says so)."""
+    for argument in arguments:
+        if argument == "--":
+            continue
+        if not argument.startswith("-"):
+            return argument if argument in COMMANDS else None
+    return None
 
 
 def command_reference() -> str:
@@ -146,9 +155,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     name, verbose = "uavplan", 0
     try:
         with _signals_as_exceptions():
-            # Inside: building the parser imports every command (seconds of numba and
-            # scipy), and a signal then is an interruption like any other.
-            args = build_parser().parse_args(argv)
+            # Inside: building the parser imports the command's stages (seconds of numba
+            # and scipy), and a signal then is an interruption like any other.
+            arguments = sys.argv[1:] if argv is None else list(argv)
+            command = command_for(arguments)
+            args = build_parser(() if command is None else (command,)).parse_args(arguments)
             name, verbose = f"uavplan {args.command}", args.verbose
             configure_logging(verbose)
             code = int(args.func(args) or 0)

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from mission_planner.cli.ci_outputs import add_ci_options, ci_options, finish
+from mission_planner.cli.commands import help_of
 from mission_planner.cli.plan import (
     add_planner_options,
     checked_document,
@@ -47,7 +48,7 @@ if TYPE_CHECKING:
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "batch",
-        help="plan, check, export (and validate) many scenarios in parallel",
+        help=help_of("batch"),
         description="Plan every SCENARIO, check and smooth its path and write its plan.json "
         "and, when flyable, its mission files in DIR/NAME (NAME: the file's stem, made "
         "unique); with --validate also fly mission.plan in JSBSim and score it "

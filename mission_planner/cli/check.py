@@ -9,6 +9,7 @@ import argparse
 import json
 from typing import Any
 
+from mission_planner.cli.commands import help_of
 from mission_planner.errors import InputError
 from mission_planner.mission.plan_file import read_plan_json
 from mission_planner.path.ending import (
@@ -25,7 +26,7 @@ from mission_planner.world.scenario_file import load_scenario
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "check",
-        help="check a plan's path against the vehicle's limits",
+        help=help_of("check"),
         description=(
             "Check plan.json's waypoints against the scenario's vehicle limits (turn, "
             "climb/dive, height above terrain, altitude, threat clearance, leg length for "

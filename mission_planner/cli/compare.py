@@ -8,6 +8,7 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
+from mission_planner.cli.commands import help_of
 from mission_planner.cli.plan import whole_number
 from mission_planner.errors import InputError
 from mission_planner.fileio import check_outputs, file_set, json_text
@@ -27,9 +28,7 @@ from mission_planner.world.scenario_file import load_scenario
 
 
 def register(sub: Any) -> None:
-    p = sub.add_parser(
-        "compare", help="compare DE, chaotic DE and baselines over many seeds of a scenario"
-    )
+    p = sub.add_parser("compare", help=help_of("compare"))
     p.add_argument("scenario", help="scenario file (missions/*.yaml)")
     p.add_argument(
         "--algorithms",

@@ -7,6 +7,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from mission_planner.cli.commands import help_of
 from mission_planner.fileio import check_outputs, output_file
 from mission_planner.firmware import Firmware
 from mission_planner.mission.builder import build_mission, mission_file_names, write_mission_files
@@ -18,7 +19,7 @@ from mission_planner.mission.plan_file import read_plan_json
 def register(subparsers: Any) -> None:
     parser: argparse.ArgumentParser = subparsers.add_parser(
         "export",
-        help="write a .plan or .waypoints mission, or KML / GeoJSON layers, from a plan.json",
+        help=help_of("export"),
         description="Build the MAVLink mission for a plan and write it as a QGroundControl "
         ".plan or a QGC WPL 110 .waypoints file; or write the plan's layers as KML or "
         "GeoJSON. Unset options take the scenario's mission: section (relative altitudes, "

@@ -8,6 +8,7 @@ import math
 import sys
 from typing import Any
 
+from mission_planner.cli.commands import help_of
 from mission_planner.firmware import Firmware
 from mission_planner.mission.formats import inspect_mission_file
 from mission_planner.mission.model import (
@@ -24,7 +25,7 @@ from mission_planner.mission.model import (
 def register(subparsers: Any) -> None:
     parser: argparse.ArgumentParser = subparsers.add_parser(
         "inspect",
-        help="print the items of a .plan or .waypoints file",
+        help=help_of("inspect"),
         description="Read a QGroundControl .plan or a QGC WPL 110 .waypoints file (ours or "
         "any ground station's) and print its items. Exit 1 when the file holds items "
         "uavplan cannot represent (they are named), 2 when it is malformed.",

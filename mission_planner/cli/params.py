@@ -13,6 +13,7 @@ import sys
 import time
 from typing import Any
 
+from mission_planner.cli.commands import help_of
 from mission_planner.cli.transfer import _link_options, _progress_bar, _session
 from mission_planner.errors import InputError
 from mission_planner.fileio import output_file
@@ -31,7 +32,7 @@ from mission_planner.mission.formats.param_file import (
 def register(subparsers: Any) -> None:
     params: argparse.ArgumentParser = subparsers.add_parser(
         "params",
-        help="read, set or save a vehicle's parameters",
+        help=help_of("params"),
         description="A vehicle's parameters over the MAVLink parameter protocol: `params get "
         "NAME...` prints NAME,VALUE lines, `params set NAME VALUE` or `params set --file "
         "FILE` writes them (persistently: the vehicle keeps them in its EEPROM), `params "

@@ -9,6 +9,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from mission_planner.cli.commands import help_of
 from mission_planner.errors import ScenarioError
 from mission_planner.fileio import check_outputs
 from mission_planner.limits import (
@@ -33,7 +34,7 @@ from mission_planner.world.scenario_file import load_scenario
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "plan",
-        help="plan a trajectory for a scenario file",
+        help=help_of("plan"),
         description="Plan a trajectory for SCENARIO with DE or chaotic DE, check and smooth "
         "it, and write DIR/plan.json; when the plan is flyable (feasible, every check "
         "passed) also DIR/mission.plan and DIR/mission.waypoints. Exit 0 for a flyable "

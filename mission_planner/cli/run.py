@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from mission_planner.cli.commands import help_of
 from mission_planner.cli.plan import add_planner_options, plan_and_write, scenario_with_overrides
 from mission_planner.cli.validate import (
     add_simulation_options,
@@ -20,7 +21,7 @@ from mission_planner.study.report import REPORT_NAME, write_report
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "run",
-        help="plan, check, export and validate a scenario in one go",
+        help=help_of("run"),
         description="Plan SCENARIO, check and smooth the path, write plan.json, "
         "mission.plan and mission.waypoints, fly mission.plan in JSBSim and score it "
         "(validation.json, flight.csv), and write report.html, all in DIR. A plan that is "

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from mission_planner.cli.commands import help_of
 from mission_planner.cli.validate import add_simulation_options, simulation_spec_from
 from mission_planner.fileio import check_outputs
 from mission_planner.link.mavlink import parse_url
@@ -20,7 +21,7 @@ DEFAULT_URL = "udpout:127.0.0.1:14550"  # ArduPilot SITL's direction: to the gro
 def register(subparsers: Any) -> None:
     parser: argparse.ArgumentParser = subparsers.add_parser(
         "sitl",
-        help="run a simulated MAVLink vehicle that flies uploaded missions in JSBSim",
+        help=help_of("sitl"),
         description="A MAVLink 2 autopilot (system 1, component 1, fixed wing, ArduPlane "
         "modes) on URL, by default sending to a ground station listening on UDP 14550 as "
         "ArduPilot SITL does: upload a mission with any ground station, arm, switch to AUTO "

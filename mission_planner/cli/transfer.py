@@ -14,6 +14,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from mission_planner.cli.commands import help_of
 from mission_planner.errors import InputError
 from mission_planner.fileio import output_file
 from mission_planner.firmware import Firmware
@@ -39,7 +40,7 @@ from mission_planner.mission.model import Mission
 def register(subparsers: Any) -> None:
     upload = subparsers.add_parser(
         "upload",
-        help="upload a .plan or .waypoints mission (and its geofence) to a vehicle",
+        help=help_of("upload"),
         description="Upload FILE's mission over MAVLink, then its geofence (polygons and "
         "circles) where the vehicle takes one, and read both back to compare (--verify, "
         "the default). Exit 0 only when the vehicle acknowledged and the read-back "
@@ -86,7 +87,7 @@ def register(subparsers: Any) -> None:
 
     download = subparsers.add_parser(
         "download",
-        help="download the vehicle's mission into a .plan or .waypoints file",
+        help=help_of("download"),
         description="Download the vehicle's mission (and geofence polygons and circles, "
         "where it keeps them) and write it atomically to FILE.",
     )
@@ -101,7 +102,7 @@ def register(subparsers: Any) -> None:
 
     wipe = subparsers.add_parser(
         "clear",
-        help="remove the vehicle's mission, geofence and rally points",
+        help=help_of("clear"),
         description="Send MISSION_CLEAR_ALL for the mission (which must be acknowledged), "
         "then for the geofence and rally points (where the vehicle keeps them).",
     )

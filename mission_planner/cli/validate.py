@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from mission_planner.cli.ci_outputs import CiOptions, add_ci_options, ci_options, finish
+from mission_planner.cli.commands import help_of
 from mission_planner.cli.plan import number, whole_number
 from mission_planner.errors import InputError, MissionFileError
 from mission_planner.fileio import check_outputs
@@ -45,7 +46,7 @@ FAILED_FLIGHTS_SHOWN = 5
 def register(subparsers: Any) -> None:
     parser: argparse.ArgumentParser = subparsers.add_parser(
         "validate",
-        help="fly a mission file in JSBSim and score the flown trajectory",
+        help=help_of("validate"),
         description="Fly MISSION (.plan or .waypoints, as it will be uploaded) in JSBSim with "
         "L1 guidance and TECS, then score it against the smoothed planned path: cross-track "
         "and altitude error, threat exposure, height above terrain, waypoints reached. "
