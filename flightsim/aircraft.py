@@ -22,6 +22,7 @@ from typing import Any, NamedTuple
 
 import jsbsim
 
+from flightsim.models import AIRCRAFT_DIR
 from mission_planner.errors import FlightError
 
 FT = 0.3048
@@ -84,6 +85,8 @@ class TrimError(FlightError):
 
 
 SEA_LEVEL_DENSITY_SLUG_FT3 = 0.0023769  # ISA
+SPIN_UP_THROTTLE = 0.3  # about the UAV airframes' cruise throttle
+SPIN_UP_S = 0.5
 
 
 def leaned_mixture(density_ratio: float) -> float:
@@ -127,13 +130,25 @@ class Trim:
     pitch_rad: float
 
 
+def _load(fdm: Any, model: str) -> bool:
+    """Load `model`: one of this repository's (flightsim/models/aircraft/<model>, its
+    motor and propeller in Engines/ beside it), else one of JSBSim's bundled aircraft."""
+    if (AIRCRAFT_DIR / model / f"{model}.xml").is_file():
+        return bool(
+            fdm.load_model_with_paths(
+                model, str(AIRCRAFT_DIR), str(AIRCRAFT_DIR / model / "Engines"), "systems"
+            )
+        )
+    return bool(fdm.load_model(model))
+
+
 class JSBSimAircraft:
     def __init__(self, *, model: str = "c172p", fdm_rate_hz: float = 120.0) -> None:
         jsbsim.FGJSBBase().debug_lvl = 0
         with _quiet():
             fdm = jsbsim.FGFDMExec(None)
             fdm.set_debug_level(0)
-            if not fdm.load_model(model):
+            if not _load(fdm, model):
                 raise FlightError(f"JSBSim cannot load aircraft model {model!r}")
         fdm.set_dt(1.0 / fdm_rate_hz)
         self.fdm = fdm
@@ -259,6 +274,26 @@ class JSBSimAircraft:
         fdm["propulsion/set-running"] = -1
         sigma = fdm["atmosphere/rho-slugs_ft3"] / SEA_LEVEL_DENSITY_SLUG_FT3
         fdm["fcs/mixture-cmd-norm"] = leaned_mixture(sigma)
+        if fdm["propulsion/engine/propeller-rpm"] < 1.0:
+            self._spin_up()
+
+    def _spin_up(self) -> None:
+        """Spin a propeller at rest (an electric motor's: JSBSim starts it at 0 rpm) up at
+        part throttle, then put the aircraft back at its initial condition. JSBSim's trim
+        marches the propeller in 0.5 s steps, and from rest the first step's torque (the
+        power over an angular speed of at most 1 rad/s) throws it to 10^5 rpm: the trim
+        fails. The engine at 0 rpm is also what a piston engine never is once started."""
+        fdm = self.fdm
+        throttle, sense = fdm["fcs/throttle-cmd-norm"], fdm["propulsion/engine/propeller-sense"]
+        # The reaction torque is the power over max(0.01 rad/s, the angular speed): from
+        # rest it would roll the airframe at 10^4 rad/s^2. Spun up without it.
+        fdm["propulsion/engine/propeller-sense"] = 0.0
+        fdm["fcs/throttle-cmd-norm"] = SPIN_UP_THROTTLE
+        for _ in range(round(SPIN_UP_S / fdm.get_delta_t())):
+            fdm.run()
+        fdm["fcs/throttle-cmd-norm"] = throttle
+        fdm["propulsion/engine/propeller-sense"] = sense
+        fdm.run_ic()
 
     def trims(
         self,

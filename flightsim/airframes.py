@@ -3,8 +3,9 @@
 Each airframe is a JSBSim model with the gains its autopilot flies it with. `airframe_for`
 resolves `simulation.aircraft`: a model name is checked against the vehicle (its envelope,
 measured in JSBSim, flightsim.envelope); "auto" takes the first airframe of `AIRFRAMES`
-whose envelope holds the vehicle, so the 45 m/s scenarios keep the c172p and a 25 m/s UAV
-gets the J3Cub. None fitting is bad input (exit 2), naming each candidate's measured limit.
+whose envelope holds the vehicle: the UAV airframes of this repository first, slow to fast
+(trainer, aerosonde, sprinter), then the c172p and the J3Cub. None fitting is bad input
+(exit 2), naming each candidate's measured limit.
 """
 
 from __future__ import annotations
@@ -73,8 +74,30 @@ J3CUB = Airframe(
     ),
 )
 
-# In the order "auto" tries them.
-AIRFRAMES: tuple[Airframe, ...] = (C172P, J3CUB)
+# The UAV airframes of this repository (flightsim/models, design.py: figures and sources).
+# Rotation at about 1.1 times the lowest trim speed at sea level, the climb's least speed
+# 1.2 times it (docs/flightsim.md, "The UAV airframes").
+TRAINER = Airframe(
+    model="trainer",
+    description="2 m electric trainer, 3.5 kg: trims 12 to 35 m/s at sea level; 16 to 28 m/s",
+    rotate_speed_m_s=13.0,
+    min_climb_speed_m_s=15.0,
+)
+AEROSONDE = Airframe(
+    model="aerosonde",
+    description="Aerosonde-class, 11 kg (Beard & McLain): trims 21 to 37 m/s; 24 to 32 m/s",
+    rotate_speed_m_s=22.0,
+    min_climb_speed_m_s=24.0,
+)
+SPRINTER = Airframe(
+    model="sprinter",
+    description="fast electric UAV, 16 kg, 4.5 kW: trims 23 to 56 m/s; 30 to 45 m/s",
+    rotate_speed_m_s=25.0,
+    min_climb_speed_m_s=27.0,
+)
+
+# In the order "auto" tries them: the UAV airframes slow to fast, then the light aircraft.
+AIRFRAMES: tuple[Airframe, ...] = (TRAINER, AEROSONDE, SPRINTER, C172P, J3CUB)
 AIRCRAFT = typing.get_args(SimulationSpec.model_fields["aircraft"].annotation)
 
 

@@ -58,3 +58,5 @@ mission:
   # ridges whichever way it turns (`uavplan check` with this line removed shows it). The
   # vehicle is launched and put into AUTO airborne, so the mission begins at the start.
   takeoff: {enabled: false}
+simulation:
+  aircraft: c172p              # the figures of docs and README were flown on it (auto would pick the sprinter)

@@ -46,3 +46,5 @@ planner:
   lateral_range: 60            # 3 km either side of the start-goal line
 mission:
   takeoff: {heading_deg: 100}  # KHIE runway 10 (true heading about 100 deg)
+simulation:
+  aircraft: c172p              # the figures of docs and README were flown on it (auto would pick the sprinter)

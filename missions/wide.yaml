@@ -57,3 +57,5 @@ planner:
   CR: 0.9
   seed: 1
   lateral_range: 60
+simulation:
+  aircraft: c172p              # the figures of docs and README were flown on it (auto would pick the sprinter)

@@ -137,7 +137,8 @@ class SimulationSpec(_Model):
     """The scenario's `simulation:` section: how a mission is flown in JSBSim
     (docs/flightsim.md). Wind is steady, given as where it blows from."""
 
-    aircraft: Literal["auto", "c172p", "J3Cub"] = "auto"  # flightsim/airframes.py
+    # flightsim/airframes.py's AIRFRAMES, in its order (tests/test_airframes.py says so)
+    aircraft: Literal["auto", "trainer", "aerosonde", "sprinter", "c172p", "J3Cub"] = "auto"
     wind_speed_m_s: Annotated[float, Field(ge=0, le=MAX_WIND_SPEED_M_S)] = 0.0
     wind_from_deg: Annotated[float, Field(ge=0, lt=360)] = 0.0
     turbulence: Turbulence = "none"
