@@ -102,7 +102,9 @@ class Design:
     mass_kg: float
     power_w: float  # the motor's shaft power at full throttle (JSBSim's electric engine)
     prop_d_m: float
-    cl_max: float  # where the lift curve blends to the flat plate
+    cl_max: (
+        float  # where the linear lift curve is blended to the flat plate (the blend peaks lower)
+    )
     cd_p: float  # parasitic drag
     gear: Gear
     oswald_e: float | None = None  # None: Raymer's straight-wing estimate
@@ -115,6 +117,7 @@ class Design:
     rig_speed_m_s: float = 20.0  # the cruise the derived moments are rigged for
     dihedral_deg: float = 3.0
     aileron_span: tuple[float, float] = (0.55, 0.95)  # fractions of the semispan
+    elevator_rad: float = 0.35  # travel each way
     sources: dict[str, str] = field(default_factory=dict)
 
     @property
@@ -235,6 +238,7 @@ AEROSONDE = Design(
     cd_p=0.043,
     oswald_e=0.9,
     rig_speed_m_s=25.0,
+    elevator_rad=0.52,
     inertia_kg_m2=(0.8244, 1.135, 1.759, 0.1204),
     coefficients={
         "C_L_0": 0.23,
@@ -280,6 +284,8 @@ AEROSONDE = Design(
         "motor power": f"{BM_PROP}: the motor's full-throttle balance at 25 m/s",
         "propeller": BM_PROP,
         "gear": f"{DESIGN}: a tricycle gear for a runway take-off; its drag {RAYMER_GEAR}",
+        "elevator travel 30 deg": "Beard and McLain's Cm_alpha -2.74 (a static margin of half "
+        "the chord) asks -0.35 rad of elevator in a 45 deg turn at 25 m/s at 2000 m",
     },
 )
 
@@ -386,7 +392,11 @@ DESIGNS: tuple[Design, ...] = (TRAINER, AEROSONDE, SPRINTER)
 
 ALPHA_TABLE_RAD = tuple(round(-0.40 + 0.01 * i, 2) for i in range(101))  # -0.40 .. 0.60
 J_TABLE = tuple(round(0.05 * i, 2) for i in range(25))  # 0 .. 1.2
-SURFACE_RAD = 0.35  # the elevator's, ailerons' and rudder's travel each way (20 deg)
+# The surfaces' travel each way: elevator and ailerons 20 deg, the rudder 30 deg (a small
+# airframe's usual throws; with 20 deg of rudder JSBSim's turn trim ran out of rudder at
+# 45 deg of bank below 20 m/s on the trainer).
+SURFACE_RAD = 0.35
+RUDDER_RAD = 0.52
 
 
 def lift(d: Design, alpha: float) -> float:
@@ -400,6 +410,12 @@ def lift(d: Design, alpha: float) -> float:
     sigma = (1 + minus + plus) / ((1 + minus) * (1 + plus))
     plate = 2 * math.copysign(1.0, alpha) * math.sin(alpha) ** 2 * math.cos(alpha)
     return (1 - sigma) * (a["C_L_0"] + a["C_L_alpha"] * alpha) + sigma * plate
+
+
+def stall_alpha_rad(d: Design) -> float:
+    """The angle of attack of the blended lift curve's peak (the stall), to 0.001 rad."""
+    alphas = [i / 1000 for i in range(0, 600)]
+    return max(alphas, key=lambda x: lift(d, x))
 
 
 def drag(d: Design, alpha: float) -> float:
@@ -489,12 +505,14 @@ def _aero_xml(d: Design) -> str:
         ],
     }
     listing = "\n".join(f"    {k}: {v:.5g}" for k, v in a.items())
-    alpha0 = (d.cl_max - a["C_L_0"]) / a["C_L_alpha"]
+    peak = stall_alpha_rad(d)
     out = [
         "  <aerodynamics>",
+        "    <!-- The angles of attack JSBSim's trim searches: up to the blended lift's peak,",
+        "         so a bracket's top end lifts more than the wing stalled beyond it. -->",
         '    <alphalimits unit="RAD">',
-        f"      <min>{-alpha0:.4f}</min>",
-        f"      <max>{alpha0:.4f}</max>",
+        f"      <min>{-0.2:.4f}</min>",
+        f"      <max>{peak:.4f}</max>",
         "    </alphalimits>",
         "    <!-- Coefficients (body moments about the CG, Beard & McLain's signs: +elevator",
         "         trailing edge down, +aileron rolls right, +rudder yaws left):",
@@ -560,7 +578,7 @@ def _gear_xml(d: Design, cg_x: float) -> str:
     )  # fmt: skip
 
 
-def _channel(name: str, cmd: str, trim: str, out: str) -> str:
+def _channel(name: str, cmd: str, trim: str, out: str, travel: float = SURFACE_RAD) -> str:
     return f"""    <channel name="{name}">
       <summer name="fcs/{name.lower()}-sum">
         <input>{cmd}</input>
@@ -569,20 +587,20 @@ def _channel(name: str, cmd: str, trim: str, out: str) -> str:
       </summer>
       <aerosurface_scale name="fcs/{name.lower()}-scale">
         <input>fcs/{name.lower()}-sum</input>
-        <range><min>-{SURFACE_RAD}</min><max>{SURFACE_RAD}</max></range>
+        <range><min>-{travel}</min><max>{travel}</max></range>
         <output>{out}</output>
       </aerosurface_scale>
     </channel>"""
 
 
-def _fcs_xml() -> str:
+def _fcs_xml(elevator: float) -> str:
     return "\n".join(
         [
             '  <flight_control name="FCS">',
-            "    <!-- Each surface moves its command (plus trim) times 0.35 rad. -->",
-            _channel("Pitch", "fcs/elevator-cmd-norm", "fcs/pitch-trim-cmd-norm", DE),
+            "    <!-- Each surface moves its command (plus trim) times its travel. -->",
+            _channel("Pitch", "fcs/elevator-cmd-norm", "fcs/pitch-trim-cmd-norm", DE, elevator),
             _channel("Roll", "fcs/aileron-cmd-norm", "fcs/roll-trim-cmd-norm", DA),
-            _channel("Yaw", "fcs/rudder-cmd-norm", "fcs/yaw-trim-cmd-norm", DR),
+            _channel("Yaw", "fcs/rudder-cmd-norm", "fcs/yaw-trim-cmd-norm", DR, RUDDER_RAD),
             "  </flight_control>",
         ]
     )
@@ -607,7 +625,9 @@ def model_xml(d: Design) -> str:
     Sources of the figures:
 {sources}
     Wing: span {d.span_m:g} m, chord {d.chord_m:g} m, area {d.area_m2:.4g} m^2, aspect
-    ratio {d.aspect:.3g}, Oswald e {e:.3g}; mass {d.mass_kg:g} kg; CL max {d.cl_max:g};
+    ratio {d.aspect:.3g}, Oswald e {e:.3g}; mass {d.mass_kg:g} kg; the linear lift
+    curve blended at CL {d.cl_max:g}, the blend peaking at CL {lift(d, stall_alpha_rad(d)):.3f}
+    (alpha {stall_alpha_rad(d):.3f} rad);
     CDp {d.cd_p:g}, the gear's D/q {d.gear.drag_area_m2():.4f} m^2; motor {d.power_w:g} W
     at full throttle; propeller {d.prop_d_m:.3f} m.
     </note>
@@ -649,7 +669,7 @@ def model_xml(d: Design) -> str:
     </engine>
   </propulsion>
 
-{_fcs_xml()}
+{_fcs_xml(d.elevator_rad)}
 
 {_aero_xml(d)}
 </fdm_config>

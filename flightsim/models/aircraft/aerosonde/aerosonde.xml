@@ -13,8 +13,11 @@
     motor power: Beard &amp; McLain's propulsion supplement (McLain): CT(J), CQ(J) fits, 20 in propeller: the motor's full-throttle balance at 25 m/s.
     propeller: Beard &amp; McLain's propulsion supplement (McLain): CT(J), CQ(J) fits, 20 in propeller.
     gear: design choice for this class (not a published aircraft): a tricycle gear for a runway take-off; its drag Raymer, landing-gear component drag: D/q per frontal area, wheel 0.25, round strut 0.30.
+    elevator travel 30 deg: Beard and McLain's Cm_alpha -2.74 (a static margin of half the chord) asks -0.35 rad of elevator in a 45 deg turn at 25 m/s at 2000 m.
     Wing: span 2.8956 m, chord 0.18994 m, area 0.55 m^2, aspect
-    ratio 15.2, Oswald e 0.9; mass 11 kg; CL max 1.4;
+    ratio 15.2, Oswald e 0.9; mass 11 kg; the linear lift
+    curve blended at CL 1.4, the blend peaking at CL 1.043
+    (alpha 0.165 rad);
     CDp 0.043, the gear's D/q 0.0041 m^2; motor 1150 W
     at full throttle; propeller 0.508 m.
     </note>
@@ -127,7 +130,7 @@
   </propulsion>
 
   <flight_control name="FCS">
-    <!-- Each surface moves its command (plus trim) times 0.35 rad. -->
+    <!-- Each surface moves its command (plus trim) times its travel. -->
     <channel name="Pitch">
       <summer name="fcs/pitch-sum">
         <input>fcs/elevator-cmd-norm</input>
@@ -136,7 +139,7 @@
       </summer>
       <aerosurface_scale name="fcs/pitch-scale">
         <input>fcs/pitch-sum</input>
-        <range><min>-0.35</min><max>0.35</max></range>
+        <range><min>-0.52</min><max>0.52</max></range>
         <output>fcs/elevator-pos-rad</output>
       </aerosurface_scale>
     </channel>
@@ -160,16 +163,18 @@
       </summer>
       <aerosurface_scale name="fcs/yaw-scale">
         <input>fcs/yaw-sum</input>
-        <range><min>-0.35</min><max>0.35</max></range>
+        <range><min>-0.52</min><max>0.52</max></range>
         <output>fcs/rudder-pos-rad</output>
       </aerosurface_scale>
     </channel>
   </flight_control>
 
   <aerodynamics>
+    <!-- The angles of attack JSBSim's trim searches: up to the blended lift's peak,
+         so a bracket's top end lifts more than the wing stalled beyond it. -->
     <alphalimits unit="RAD">
-      <min>-0.2086</min>
-      <max>0.2086</max>
+      <min>-0.2000</min>
+      <max>0.1650</max>
     </alphalimits>
     <!-- Coefficients (body moments about the CG, Beard & McLain's signs: +elevator
          trailing edge down, +aileron rolls right, +rudder yaws left):

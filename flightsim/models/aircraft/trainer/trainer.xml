@@ -17,7 +17,9 @@
     propeller: Beard &amp; McLain's propulsion supplement (McLain): CT(J), CQ(J) fits, 20 in propeller, the same non-dimensional curves at 14 in.
     gear drag: Raymer, landing-gear component drag: D/q per frontal area, wheel 0.25, round strut 0.30.
     Wing: span 2 m, chord 0.3 m, area 0.6 m^2, aspect
-    ratio 6.67, Oswald e 0.849; mass 3.5 kg; CL max 1.3;
+    ratio 6.67, Oswald e 0.849; mass 3.5 kg; the linear lift
+    curve blended at CL 1.3, the blend peaking at CL 0.972
+    (alpha 0.140 rad);
     CDp 0.043, the gear's D/q 0.0019 m^2; motor 900 W
     at full throttle; propeller 0.356 m.
     </note>
@@ -130,7 +132,7 @@
   </propulsion>
 
   <flight_control name="FCS">
-    <!-- Each surface moves its command (plus trim) times 0.35 rad. -->
+    <!-- Each surface moves its command (plus trim) times its travel. -->
     <channel name="Pitch">
       <summer name="fcs/pitch-sum">
         <input>fcs/elevator-cmd-norm</input>
@@ -163,16 +165,18 @@
       </summer>
       <aerosurface_scale name="fcs/yaw-scale">
         <input>fcs/yaw-sum</input>
-        <range><min>-0.35</min><max>0.35</max></range>
+        <range><min>-0.52</min><max>0.52</max></range>
         <output>fcs/rudder-pos-rad</output>
       </aerosurface_scale>
     </channel>
   </flight_control>
 
   <aerodynamics>
+    <!-- The angles of attack JSBSim's trim searches: up to the blended lift's peak,
+         so a bracket's top end lifts more than the wing stalled beyond it. -->
     <alphalimits unit="RAD">
-      <min>-0.1841</min>
-      <max>0.1841</max>
+      <min>-0.2000</min>
+      <max>0.1400</max>
     </alphalimits>
     <!-- Coefficients (body moments about the CG, Beard & McLain's signs: +elevator
          trailing edge down, +aileron rolls right, +rudder yaws left):

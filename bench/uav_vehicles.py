@@ -1,0 +1,88 @@
+"""Random UAV vehicles, planned and flown: does `aircraft: auto` find each an airframe, and
+does the flight pass? Seeded; prints one row per vehicle and the count that flew.
+
+Vehicles: cruise 16-45 m/s, climb 6-9 deg, dive 7-8 deg, bank 30-40 deg, drawn by seed,
+on the paper's terrain (its start and goal at 1500 m AMSL) and a wind drawn 0-5 m/s.
+Run: PYTHONPATH=$PWD python bench/uav_vehicles.py [--count N] [--seed S] [--wind]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+PAPER = Path(__file__).resolve().parents[1] / "missions" / "paper.yaml"
+
+
+def vehicle_scenario(rng: np.random.Generator, index: int, wind: bool) -> dict:
+    data = yaml.safe_load(PAPER.read_text())
+    data["name"] = f"uav{index}"
+    data["vehicle"].update(
+        cruise_speed_m_s=round(float(rng.uniform(16, 45)), 1),
+        max_climb_deg=round(float(rng.uniform(6, 9)), 1),
+        max_dive_deg=round(float(rng.uniform(7, 8)), 1),
+        max_bank_deg=round(float(rng.uniform(30, 40)), 1),
+    )
+    data["planner"]["generations"] = 100
+    data["simulation"] = {"aircraft": "auto"}
+    if wind:
+        data["simulation"].update(
+            wind_speed_m_s=round(float(rng.uniform(0, 5)), 1),
+            wind_from_deg=round(float(rng.uniform(0, 360)), 0),
+        )
+    return data
+
+
+def fly(path: Path, out: Path) -> tuple[int, dict, str]:
+    proc = subprocess.run(
+        [sys.executable, "-m", "mission_planner", "run", str(path), "--out", str(out),
+         "--quiet"],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    report = out / "validation.json"
+    found = json.loads(report.read_text()) if report.exists() else {}
+    return proc.returncode, found, proc.stderr.strip().splitlines()[-1:] and proc.stderr.strip().splitlines()[-1] or ""
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--count", type=int, default=8)
+    parser.add_argument("--seed", type=int, default=23)
+    parser.add_argument("--wind", action="store_true")
+    args = parser.parse_args()
+    rng = np.random.default_rng(args.seed)
+    flew = 0
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(args.count):
+            data = vehicle_scenario(rng, i, args.wind)
+            path = Path(tmp) / f"uav{i}.yaml"
+            path.write_text(yaml.safe_dump(data))
+            rc, report, err = fly(path, Path(tmp) / f"out{i}")
+            v, s = data["vehicle"], data["simulation"]
+            what = (
+                f"{report['simulation']['aircraft']:9s} xte mean "
+                f"{report['cross_track_error_m']['mean']:5.1f} p95 "
+                f"{report['cross_track_error_m']['p95']:5.1f} alt mean "
+                f"{report['altitude_error_m']['mean']:5.1f}"
+                if report
+                else err[:150]
+            )
+            flew += rc == 0
+            print(
+                f"{i:2d} {v['cruise_speed_m_s']:5.1f} m/s climb {v['max_climb_deg']:.1f} dive "
+                f"{v['max_dive_deg']:.1f} bank {v['max_bank_deg']:.1f} wind "
+                f"{s.get('wind_speed_m_s', 0):.1f}: exit {rc} {what}",
+                flush=True,
+            )
+    print(f"{flew} of {args.count} flew (exit 0)")
+
+
+if __name__ == "__main__":
+    main()
