@@ -48,7 +48,11 @@ def fly(path: Path, out: Path) -> tuple[int, dict, str]:
     )  # fmt: skip
     report = out / "validation.json"
     found = json.loads(report.read_text()) if report.exists() else {}
-    return proc.returncode, found, proc.stderr.strip().splitlines()[-1:] and proc.stderr.strip().splitlines()[-1] or ""
+    return (
+        proc.returncode,
+        found,
+        (proc.stderr.strip().splitlines()[-1:] and proc.stderr.strip().splitlines()[-1]) or "",
+    )
 
 
 def main() -> None:

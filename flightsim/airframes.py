@@ -82,18 +82,46 @@ TRAINER = Airframe(
     description="2 m electric trainer, 3.5 kg: trims 12 to 35 m/s at sea level; 16 to 28 m/s",
     rotate_speed_m_s=13.0,
     min_climb_speed_m_s=15.0,
+    # Its surfaces move it about ten times faster per unit of command than the c172p's
+    # (roll: 258 against 9 rad/s^2 at full aileron; pitch 100 against 9 at full
+    # elevator): the c172p's attitude gains made the pitch loop ring at 0.5 Hz, +-30 deg
+    # (cross-track mean 31 m); these are the c172p's over about 3 to 7.
+    attitude_gains=AttitudeGains(
+        roll_p=0.5,
+        roll_i=0.1,
+        roll_rate_d=0.08,
+        pitch_p=0.6,
+        pitch_i=0.3,
+        pitch_rate_d=0.15,
+        yaw_rate_d=0.2,
+    ),
 )
 AEROSONDE = Airframe(
     model="aerosonde",
     description="Aerosonde-class, 11 kg (Beard & McLain): trims 21 to 37 m/s; 24 to 32 m/s",
     rotate_speed_m_s=22.0,
     min_climb_speed_m_s=24.0,
+    # The c172p's gains fly it as they are (44 rad/s^2 of roll, 12 of pitch at full travel
+    # at 25 m/s; Beard & McLain's strong pitch stiffness and damping): cross-track mean
+    # 1.2 m at 28 m/s over the paper terrain, 0.7 m in 8 m/s of wind.
 )
 SPRINTER = Airframe(
     model="sprinter",
     description="fast electric UAV, 16 kg, 4.5 kW: trims 23 to 56 m/s; 30 to 45 m/s",
     rotate_speed_m_s=25.0,
     min_climb_speed_m_s=27.0,
+    # Its surfaces: 138 rad/s^2 of roll, 40 of pitch at full travel (40 m/s), against the
+    # c172p's 9 and 9: the c172p's gains over about 3 in pitch and roll (cross-track mean
+    # 6.3 m with the c172p's, 2.6 with these).
+    attitude_gains=AttitudeGains(
+        roll_p=0.6,
+        roll_i=0.1,
+        roll_rate_d=0.1,
+        pitch_p=1.2,
+        pitch_i=0.6,
+        pitch_rate_d=0.3,
+        yaw_rate_d=0.35,
+    ),
 )
 
 # In the order "auto" tries them: the UAV airframes slow to fast, then the light aircraft.
