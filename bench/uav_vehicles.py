@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import subprocess
 import sys
 import tempfile
@@ -41,6 +42,7 @@ def vehicle_scenario(rng: np.random.Generator, index: int, wind: bool) -> dict:
 
 
 def fly(path: Path, out: Path) -> tuple[int, dict, str]:
+    """Exit code, validation.json (empty if none), and the airframe flown or the error."""
     proc = subprocess.run(
         [sys.executable, "-m", "mission_planner", "run", str(path), "--out", str(out),
          "--quiet"],
@@ -48,11 +50,9 @@ def fly(path: Path, out: Path) -> tuple[int, dict, str]:
     )  # fmt: skip
     report = out / "validation.json"
     found = json.loads(report.read_text()) if report.exists() else {}
-    return (
-        proc.returncode,
-        found,
-        (proc.stderr.strip().splitlines()[-1:] and proc.stderr.strip().splitlines()[-1]) or "",
-    )
+    flown = re.search(r"real time, (\w+),", proc.stdout)
+    lines = proc.stderr.strip().splitlines()
+    return proc.returncode, found, flown.group(1) if flown else (lines[-1] if lines else "")
 
 
 def main() -> None:
@@ -71,7 +71,7 @@ def main() -> None:
             rc, report, err = fly(path, Path(tmp) / f"out{i}")
             v, s = data["vehicle"], data["simulation"]
             what = (
-                f"{report['simulation']['aircraft']:9s} xte mean "
+                f"{err:9s} xte mean "
                 f"{report['cross_track_error_m']['mean']:5.1f} p95 "
                 f"{report['cross_track_error_m']['p95']:5.1f} alt mean "
                 f"{report['altitude_error_m']['mean']:5.1f}"

@@ -15,7 +15,7 @@ import typing
 from dataclasses import dataclass, field
 
 from flightsim.control import AttitudeGains, TecsGains
-from flightsim.envelope import check_envelope
+from flightsim.envelope import check_envelope, envelope, trim_range
 from flightsim.guidance import L1Gains
 from mission_planner.errors import ScenarioError
 from mission_planner.path.ending import TURN_EFFICIENCY
@@ -45,6 +45,9 @@ class Airframe:
     # to be met (docs/flightsim.md, "Calibration against the firmware"). The prediction must
     # not be optimistic, so the flight assumes the worst measured.
     turn_efficiency: float = TURN_EFFICIENCY  # 0.75, shared with the loiter check
+    # The cruise speeds of the class it is for: the speeds `uavplan airframes` measures
+    # its envelope at (docs/flightsim.md's table).
+    class_speeds_m_s: tuple[float, ...] = (30.0, 35.0, 45.0)
 
 
 C172P = Airframe(
@@ -63,6 +66,7 @@ C172P = Airframe(
 J3CUB = Airframe(
     model="J3Cub",
     description="Piper J-3 Cub: trims 19 to 46 m/s at 1500 m AMSL; slow UAVs, 20 to 35 m/s",
+    class_speeds_m_s=(25.0, 30.0, 35.0),
     rotate_speed_m_s=20.0,  # about 1.05 x its lowest trim speed at 1500 m
     min_climb_speed_m_s=22.0,
     tecs_gains=TecsGains(
@@ -80,6 +84,7 @@ J3CUB = Airframe(
 TRAINER = Airframe(
     model="trainer",
     description="2 m electric trainer, 3.5 kg: trims 12 to 35 m/s at sea level; 16 to 28 m/s",
+    class_speeds_m_s=(16.0, 20.0, 25.0, 28.0),
     rotate_speed_m_s=13.0,
     min_climb_speed_m_s=15.0,
     # Its surfaces move it about ten times faster per unit of command than the c172p's
@@ -99,6 +104,7 @@ TRAINER = Airframe(
 AEROSONDE = Airframe(
     model="aerosonde",
     description="Aerosonde-class, 11 kg (Beard & McLain): trims 21 to 37 m/s; 24 to 32 m/s",
+    class_speeds_m_s=(25.0, 30.0, 35.0),
     rotate_speed_m_s=22.0,
     min_climb_speed_m_s=24.0,
     # The c172p's gains fly it as they are (44 rad/s^2 of roll, 12 of pitch at full travel
@@ -108,6 +114,7 @@ AEROSONDE = Airframe(
 SPRINTER = Airframe(
     model="sprinter",
     description="fast electric UAV, 16 kg, 4.5 kW: trims 23 to 56 m/s; 30 to 45 m/s",
+    class_speeds_m_s=(30.0, 35.0, 40.0, 45.0),
     rotate_speed_m_s=25.0,
     min_climb_speed_m_s=27.0,
     # Its surfaces: 138 rad/s^2 of roll, 40 of pitch at full travel (40 m/s), against the
@@ -177,3 +184,30 @@ def airframe_for(
         path=scenario.source or "<scenario>",
         field=nearest,
     )
+
+
+def envelope_table(altitudes_m: tuple[float, ...] = (100.0, 2000.0)) -> str:
+    """Each airframe's measured envelope (JSBSim trim, flightsim.envelope) at `altitudes_m`
+    AMSL and its class's cruise speeds, as the Markdown table docs/flightsim.md holds:
+    the trim speed range, the steepest climb at full throttle, the steepest dive at idle
+    without gaining speed, the steepest level turn."""
+    rows = [
+        "| airframe | altitude m AMSL | trim range m/s | TAS m/s | climb deg | dive deg "
+        "| bank deg |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for airframe in AIRFRAMES:
+        for altitude in altitudes_m:
+            found = trim_range(airframe.model, altitude)
+            span = f"{found.low_m_s:.1f}-{found.high_m_s:.1f}" if found else "none"
+            for speed in airframe.class_speeds_m_s:
+                e = envelope(airframe.model, altitude, speed)
+                limits = (
+                    f"{e.climb_deg:.1f} | {e.dive_deg:.1f} | {e.bank_deg:.1f}"
+                    if e
+                    else "no trim | |"
+                )
+                rows.append(
+                    f"| {airframe.model} | {altitude:.0f} | {span} | {speed:g} | {limits} |"
+                )
+    return "\n".join(rows)

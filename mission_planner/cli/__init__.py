@@ -42,6 +42,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "compare",
     "batch",
     "report",
+    "airframes",
 )
 
 # What each kind of error means to a script (docs/limits.md), in the one table that says

@@ -1,0 +1,37 @@
+"""`uavplan airframes`: each airframe's envelope, measured in JSBSim (docs/flightsim.md)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from mission_planner.cli.plan import number
+
+
+def register(subparsers: Any) -> None:
+    parser: argparse.ArgumentParser = subparsers.add_parser(
+        "airframes",
+        help="print each airframe's measured envelope",
+        description="Measure each airframe `simulation.aircraft: auto` chooses among, in "
+        "the order it tries them, with JSBSim's trim: its straight-and-level speed range, "
+        "and at the cruise speeds of its class the steepest climb at full throttle, the "
+        "steepest dive at idle without gaining speed and the steepest level turn. Prints a "
+        "Markdown table (docs/flightsim.md holds it). Takes about a minute.",
+    )
+    parser.add_argument(
+        "--altitude",
+        type=number(100.0, 5000.0),
+        action="append",
+        metavar="M",
+        help="altitude AMSL to measure at, repeatable (default: 100 and 2000; 100 m is the "
+        "lowest the envelope asks of JSBSim, its ground being sea level; at most 5000)",
+    )
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from flightsim.airframes import envelope_table
+
+    altitudes = tuple(args.altitude) if args.altitude else (100.0, 2000.0)
+    print(envelope_table(altitudes))
+    return 0
