@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from flightsim.airframes import AIRFRAMES, C172P, J3CUB, airframe_for
+from flightsim.airframes import AIRFRAMES, C172P, J3CUB, SPRINTER, airframe_for
 from flightsim.envelope import max_climb_deg, max_dive_deg, trim_range, trims
 from flightsim.fly import Flight
 from flightsim.report import reference_path
@@ -43,17 +43,20 @@ def test_the_table_is_what_the_scenario_schema_accepts():
     assert Schema().aircraft == "auto"
 
 
-def test_auto_keeps_the_c172p_for_the_paper_scenario():
+def test_the_paper_vehicle_gets_the_sprinter_under_auto_and_its_mission_names_the_c172p():
+    """UAV airframes first: the paper's 45 m/s vehicle is the sprinter's class; the bundled
+    45 m/s missions name the c172p their documented figures were flown on."""
     paper = load_scenario("missions/paper.yaml")
-    assert airframe_for(paper, "auto") is C172P
+    assert paper.simulation.aircraft == "c172p"
+    assert airframe_for(paper, "auto") is SPRINTER
     assert airframe_for(paper, "c172p") is C172P
 
 
-def test_auto_gives_a_25_m_s_uav_the_j3cub_and_it_flies_the_paper_terrain():
+def test_the_j3cub_named_flies_a_25_m_s_uav_over_the_paper_terrain():
     """Four waypoints of the paper's zig-zag over its terrain (1.5 km legs, a 2.4 deg descent
-    and a 2 deg climb), flown on the airframe and gains "auto" chose."""
-    scenario = slow_paper()
-    airframe = airframe_for(scenario, "auto")
+    and a 2 deg climb), flown on the J3Cub named ("auto" gives the trainer, first)."""
+    scenario = slow_paper(aircraft="J3Cub")
+    airframe = airframe_for(scenario, "J3Cub")
     assert airframe is J3CUB
     points = np.array([(0, 0, 30), (3, 26, 29), (2, 50, 28), (14, 74, 29)], float) * 50.0
     route = route_from_mission(build_mission_from(scenario, points), scenario)
@@ -97,13 +100,11 @@ def test_a_dive_steeper_than_idle_holds_is_refused():
     measured = max_dive_deg("J3Cub", 1500.0, 25.0)
     assert 2.0 < measured < 6.0  # 3.5 deg: the Cub's idle still pulls
     with pytest.raises(ScenarioError) as refused:
-        airframe_for(slow_paper(max_dive_deg=6.0), "auto")  # the paper's 6 deg
+        airframe_for(slow_paper(max_dive_deg=6.0), "J3Cub")  # the paper's 6 deg
     assert refused.value.field == "vehicle.max_dive_deg"
     assert f"can dive at 25 m/s at 1500 m AMSL without gaining speed: {measured:.1f}" in str(
         refused.value
     )
-    # and the c172p's reason is given too: it does not trim that slowly
-    assert "25 m/s is outside what the c172p can fly straight and level" in str(refused.value)
 
 
 def test_a_bank_beyond_a_level_turn_is_refused():
@@ -115,7 +116,7 @@ def test_a_bank_beyond_a_level_turn_is_refused():
 
 def test_a_speed_no_airframe_flies_is_refused_by_run_before_planning(tmp_path):
     data = paper_data()
-    data["vehicle"]["cruise_speed_m_s"] = 12.0
+    data["vehicle"]["cruise_speed_m_s"] = 8.0
     data["simulation"]["aircraft"] = "auto"
     crawl = tmp_path / "crawl.yaml"
     crawl.write_text(yaml.safe_dump(data))
@@ -127,11 +128,11 @@ def test_a_speed_no_airframe_flies_is_refused_by_run_before_planning(tmp_path):
     )  # fmt: skip
     assert proc.returncode == 2, proc.stderr
     assert f"{crawl}: vehicle.cruise_speed_m_s: no airframe flies this vehicle" in proc.stderr
-    for model in ("c172p", "J3Cub"):
+    for model in (a.model for a in AIRFRAMES):
         measured = trim_range(model, 1500.0)
-        assert measured is not None and not measured.holds(12.0)
+        assert measured is not None and not measured.holds(8.0)
         assert (
-            f"12 m/s is outside what the {model} can fly straight and level at 1500 m AMSL: "
+            f"8 m/s is outside what the {model} can fly straight and level at 1500 m AMSL: "
             f"{measured.low_m_s:.1f} to {measured.high_m_s:.1f} m/s"
         ) in proc.stderr
     assert "Traceback" not in proc.stderr

@@ -657,7 +657,6 @@ def model_xml(d: Design) -> str:
     <!-- JSBSim's electric engine: shaft power = throttle x its power; at idle the
          propeller windmills. {"A pusher, as the Aerosonde's." if pusher else "A tractor."} -->
     <engine file="{d.name}_motor">
-{_loc(None, prop_x, 0, 0, "      ")}
       <thruster file="{d.name}_prop">
 {_loc(None, prop_x, 0, 0, "        ")}
         <orient unit="DEG"><roll>0</roll><pitch>0</pitch><yaw>0</yaw></orient>

@@ -117,7 +117,6 @@
     <!-- JSBSim's electric engine: shaft power = throttle x its power; at idle the
          propeller windmills. A pusher, as the Aerosonde's. -->
     <engine file="aerosonde_motor">
-      <location unit="M"><x>1.7000</x><y>0.0000</y><z>0.0000</z></location>
       <thruster file="aerosonde_prop">
         <location unit="M"><x>1.7000</x><y>0.0000</y><z>0.0000</z></location>
         <orient unit="DEG"><roll>0</roll><pitch>0</pitch><yaw>0</yaw></orient>

@@ -119,7 +119,6 @@
     <!-- JSBSim's electric engine: shaft power = throttle x its power; at idle the
          propeller windmills. A tractor. -->
     <engine file="sprinter_motor">
-      <location unit="M"><x>0.0000</x><y>0.0000</y><z>0.0000</z></location>
       <thruster file="sprinter_prop">
         <location unit="M"><x>0.0000</x><y>0.0000</y><z>0.0000</z></location>
         <orient unit="DEG"><roll>0</roll><pitch>0</pitch><yaw>0</yaw></orient>
