@@ -76,13 +76,13 @@ def _skip_reason() -> str | None:
 
 
 def paper22() -> dict[str, Any]:
-    """The paper scenario at 22 m/s (the `plane` model's speed), on the airframe `auto`
-    picks for it (the J3Cub); 3 deg of dive (its glide) and 38 deg of bank (its level-turn
-    limit at 22 m/s)."""
+    """The paper scenario at 22 m/s (the `plane` model's speed), on the J3Cub the
+    calibration was measured with (named: `auto` now gives the trainer, first); 3 deg of
+    dive (its glide) and 38 deg of bank (its level-turn limit at 22 m/s)."""
     data = paper_data()
     data["name"] = "paper22"
     data["vehicle"].update(cruise_speed_m_s=22, max_dive_deg=3)
-    data["simulation"].update(aircraft="auto", max_bank_deg=38)
+    data["simulation"].update(aircraft="J3Cub", max_bank_deg=38)
     return data
 
 

@@ -88,7 +88,7 @@ def paper22_sih() -> dict[str, Any]:
     data["terrain"]["peaks"] = []
     data["terrain"]["base"]["amplitude"] = 0.3
     data["vehicle"].update(cruise_speed_m_s=22, max_dive_deg=3)
-    data["simulation"].update(aircraft="auto", max_bank_deg=38)
+    data["simulation"].update(aircraft="J3Cub", max_bank_deg=38)
     data["mission"] = {"firmware": "px4", "takeoff": {"heading_deg": 0}}
     return data
 

@@ -241,11 +241,12 @@ def test_a_landing_is_flown_down_the_approach_to_the_land_point():
 
 def test_a_25_m_s_vehicle_over_the_paper_terrain_is_refused_naming_the_limit(tmp_path, capsys):
     # The must-show of issue 12: never `completed: true` below the terrain. The paper
-    # scenario pins the c172p, which cannot trim at 25 m/s; with `aircraft: auto` the J3Cub
-    # trims but cannot hold the paper's 6 degree dive at idle. Both refused before planning.
+    # scenario pins the c172p, which cannot trim at 25 m/s; the J3Cub trims but cannot hold
+    # the paper's 6 degree dive at idle. Both refused before planning. (With `auto` the
+    # trainer flies it: tests/test_airframes_uav.py.)
     for aircraft, field in (
         ("c172p", "vehicle.cruise_speed_m_s"),
-        ("auto", "vehicle.max_dive_deg"),
+        ("J3Cub", "vehicle.max_dive_deg"),
     ):
         data = paper_data()
         data["vehicle"]["cruise_speed_m_s"] = 25
