@@ -136,6 +136,11 @@ AIRFRAMES: tuple[Airframe, ...] = (TRAINER, AEROSONDE, SPRINTER, C172P, J3CUB)
 AIRCRAFT = typing.get_args(SimulationSpec.model_fields["aircraft"].annotation)
 
 
+def named_airframe(model: str) -> Airframe | None:
+    """The table's airframe for a JSBSim model name (None: a model outside the table)."""
+    return next((a for a in AIRFRAMES if a.model == model), None)
+
+
 def _by_model(aircraft: str) -> Airframe:
     for airframe in AIRFRAMES:
         if airframe.model == aircraft:

@@ -227,6 +227,23 @@ def resolved_model(scenario: Scenario, spec: SimulationSpec) -> str:
     return airframe_for(scenario, spec.aircraft).model
 
 
+def airframe_gains(
+    model: str, l1: L1Gains | None, tecs: TecsGains | None, attitude: AttitudeGains | None
+) -> tuple[L1Gains | None, TecsGains, AttitudeGains]:
+    """The gains a flight on `model` is flown with: those given, else the airframe's
+    (flightsim.airframes), else the defaults."""
+    from flightsim.airframes import named_airframe  # it loads the envelope's probes
+
+    airframe = named_airframe(model)
+    if airframe is None:
+        return l1, tecs or TecsGains(), attitude or AttitudeGains()
+    return (
+        l1 or airframe.l1_gains,
+        tecs or airframe.tecs_gains,
+        attitude or airframe.attitude_gains,
+    )
+
+
 class Flight:
     """A mission being flown. `step()` advances one control period."""
 
@@ -252,6 +269,9 @@ class Flight:
         )
         self.model = resolved_model(scenario, spec)
         self.aircraft = JSBSimAircraft(model=self.model, fdm_rate_hz=spec.fdm_rate_hz)
+        l1_gains, tecs_gains, attitude_gains = airframe_gains(
+            self.model, l1_gains, tecs_gains, attitude_gains
+        )
         self.steps_per_control = max(round(spec.fdm_rate_hz / spec.control_rate_hz), 1)
         self.dt_s = self.steps_per_control * self.aircraft.dt_s
         self._log_every = max(round(spec.control_rate_hz / spec.log_rate_hz), 1)
