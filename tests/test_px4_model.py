@@ -226,8 +226,8 @@ def test_a_px4_export_flies_each_fillet_as_waypoints_on_its_arc(paper, exports):
 
 @pytest.mark.slow
 def test_the_arc_waypoints_keep_px4_on_the_checked_path(paper, exports):
-    arcs = validate(exports["px4"], paper, SimulationSpec())
-    corners_only = validate(exports["px4_corners"], paper, SimulationSpec())
+    arcs = validate(exports["px4"], paper, SimulationSpec(aircraft="c172p"))
+    corners_only = validate(exports["px4_corners"], paper, SimulationSpec(aircraft="c172p"))
     assert arcs.report.guidance == corners_only.report.guidance == "px4"
     assert arcs.report.cross_track.p95 < 0.7 * corners_only.report.cross_track.p95
     assert arcs.report.cross_track.max < corners_only.report.cross_track.max
@@ -235,8 +235,8 @@ def test_the_arc_waypoints_keep_px4_on_the_checked_path(paper, exports):
 
 @pytest.mark.slow
 def test_a_px4_export_is_flown_as_px4_switching_at_the_npfg_distance(paper, exports):
-    px4 = validate(exports["px4_corners"], paper, SimulationSpec())
-    ardu = validate(exports["ardupilot"], paper, SimulationSpec())
+    px4 = validate(exports["px4_corners"], paper, SimulationSpec(aircraft="c172p"))
+    ardu = validate(exports["ardupilot"], paper, SimulationSpec(aircraft="c172p"))
     assert px4.log.guidance == px4.report.guidance == "px4"
     assert ardu.report.guidance == "arduplane"
     assert [p.name for p in px4.report.phases] == list(PHASES)
@@ -267,7 +267,7 @@ def test_a_px4_mission_ending_at_its_last_waypoint_loiters_there(paper, exports)
     # turn radius (358 m at its 30 degrees of bank).
     mission = exports["px4_corners"]
     items = tuple(i for i in mission.items if i.command != MavCmd.NAV_LOITER_UNLIM)
-    result = validate(replace(mission, items=items), paper, SimulationSpec())
+    result = validate(replace(mission, items=items), paper, SimulationSpec(aircraft="c172p"))
     ending = result.report.ending
     assert ending is not None and ending.kind == "loiter"
     assert ending.radius_commanded_m == math.ceil(paper.vehicle.turn_radius_min_m) == 358.0
@@ -305,7 +305,9 @@ def test_px4_climbs_towards_its_takeoff_item_which_the_export_puts_at_the_climbs
     assert takeoffs["px4"].altitude_m == takeoffs["ardupilot"].altitude_m
     # Lined up 30 degrees off the line to the item, PX4 still climbs along that line.
     skew = (climb_out.heading_deg + 30.0) % 360.0
-    flight = AutoFlight(exports["px4"], paper, SimulationSpec(), runway_heading_deg=skew)
+    flight = AutoFlight(
+        exports["px4"], paper, SimulationSpec(aircraft="c172p"), runway_heading_deg=skew
+    )
     while not flight.done and flight.auto.phase == "takeoff":
         flight.step()
     xy = flight.log().position_m[:, :2]

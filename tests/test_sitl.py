@@ -715,7 +715,9 @@ def test_loiter_and_rtl_circle_and_auto_then_finishes_the_mission(tmp_path: Path
     # degrees of bank at 45 m/s, and the L1 loiter would fly it wider than asked.
     params = {"RTL_ALTITUDE": -1.0, "WP_LOITER_RAD": 400.0, "NAVL1_LIM_BANK": 30.0}
     options = SitlOptions(speedup=20.0, out_dir=tmp_path, boot_s=0.0, params=params)
-    vehicle = SitlVehicle(scenario, SimulationSpec(), options, say=lambda _text: None)
+    vehicle = SitlVehicle(
+        scenario, SimulationSpec(aircraft="c172p"), options, say=lambda _text: None
+    )
     clock = [time.monotonic()]
 
     def send(message) -> list:  # type: ignore[no-untyped-def]
@@ -1133,7 +1135,9 @@ def test_do_change_speed_above_airspeed_max_is_ignored_and_within_is_flown_as_ea
     from flightsim.validate import validate
 
     scenario = load_scenario(SCENARIO)
-    cruise_eas = arduplane.scenario_params(scenario, SimulationSpec())["AIRSPEED_CRUISE"]
+    cruise_eas = arduplane.scenario_params(scenario, SimulationSpec(aircraft="c172p"))[
+        "AIRSPEED_CRUISE"
+    ]
     base = build_mission_from(scenario, paper_zigzag_m(scenario)).items
     vehicle = start_sitl(None, "--param", "AIRSPEED_MAX=40", listen=True)
     conn = gcs(vehicle.port)
@@ -1156,7 +1160,7 @@ def test_do_change_speed_above_airspeed_max_is_ignored_and_within_is_flown_as_ea
     # between the same items, on the vehicle's own parameters).
     items = tuple(replace(i, param2=33.0) if i.command == 178 else i for i in base)
     mission = build_mission_from(scenario, paper_zigzag_m(scenario))
-    log = validate(replace(mission, items=items), scenario, SimulationSpec()).log
+    log = validate(replace(mission, items=items), scenario, SimulationSpec(aircraft="c172p")).log
     at = {seq: e.time_s for e in log.events for seq in e.seqs}
     legs = (log.time_s >= at[5]) & (log.time_s <= at[7])
     assert tas == pytest.approx(float(np.median(log.airspeed_m_s[legs])), rel=0.02)

@@ -103,7 +103,9 @@ def test_the_paper_loiter_is_flown_at_the_radius_the_checks_used(paper_run):
 def test_the_take_off_rolls_on_the_runway_heading_and_climbs_to_the_takeoff_altitude(
     paper, zigzag_mission
 ):
-    flight = AutoFlight(zigzag_mission, paper, SimulationSpec(), runway_heading_deg=200.0)
+    flight = AutoFlight(
+        zigzag_mission, paper, SimulationSpec(aircraft="c172p"), runway_heading_deg=200.0
+    )
     while not flight.done and flight.auto.phase == "takeoff":
         flight.step()
     log = flight.log()
@@ -140,7 +142,7 @@ def test_the_climb_is_flown_off_the_runway_by_the_course_error_it_is_given(paper
             AutoFlight(
                 zigzag_mission,
                 paper,
-                SimulationSpec(),
+                SimulationSpec(aircraft="c172p"),
                 runway_heading_deg=200.0,
                 course_error_deg=error,
             )
@@ -177,7 +179,7 @@ def test_a_mission_ending_at_its_last_waypoint_is_flown_home_and_fails_on_the_th
     # straight line home at RTL_ALTITUDE, which crosses the paper threats.
     items = tuple(i for i in zigzag_mission.items if i.command != MavCmd.NAV_LOITER_UNLIM)
     mission = replace(zigzag_mission, items=items)
-    result = validate(mission, paper, SimulationSpec())
+    result = validate(mission, paper, SimulationSpec(aircraft="c172p"))
     report = result.report
     assert report.ending is not None and report.ending.kind == "rtl"
     ending = next(p for p in report.phases if p.name == "ending")
@@ -188,7 +190,9 @@ def test_a_mission_ending_at_its_last_waypoint_is_flown_home_and_fails_on_the_th
 
 
 def test_the_legs_switch_at_each_waypoints_acceptance_radius(paper, zigzag_mission):
-    log = fly_auto(zigzag_mission, paper, SimulationSpec(), runway_heading_deg=200.0)
+    log = fly_auto(
+        zigzag_mission, paper, SimulationSpec(aircraft="c172p"), runway_heading_deg=200.0
+    )
     assert log.completed
     points = log.route.points_m
     accept = {
@@ -205,7 +209,9 @@ def test_the_legs_switch_at_each_waypoints_acceptance_radius(paper, zigzag_missi
 
 
 def test_the_cruise_speed_is_held_as_the_equivalent_airspeed_it_was_sent_as(paper, zigzag_mission):
-    log = fly_auto(zigzag_mission, paper, SimulationSpec(), runway_heading_deg=200.0)
+    log = fly_auto(
+        zigzag_mission, paper, SimulationSpec(aircraft="c172p"), runway_heading_deg=200.0
+    )
     legs = log.phase_index == PHASES.index("legs")
     sent = next(i.param2 for i in zigzag_mission.items if i.command == MavCmd.DO_CHANGE_SPEED)
     expected = np.array([tas_from_eas(sent, z) for z in log.position_m[legs, 2]])
@@ -213,7 +219,7 @@ def test_the_cruise_speed_is_held_as_the_equivalent_airspeed_it_was_sent_as(pape
 
 
 def test_the_fillet_follower_is_still_there_for_the_legs_alone(paper, zigzag_mission):
-    result = validate(zigzag_mission, paper, SimulationSpec(guidance="fillet"))
+    result = validate(zigzag_mission, paper, SimulationSpec(aircraft="c172p", guidance="fillet"))
     assert result.report.guidance == "fillet" and result.report.phases == ()
     assert result.report.passed
 
@@ -230,7 +236,7 @@ def test_a_landing_is_flown_down_the_approach_to_the_land_point():
         MavCmd.NAV_WAYPOINT,
         MavCmd.NAV_LAND,
     ]
-    log = fly_auto(mission, scenario, SimulationSpec())
+    log = fly_auto(mission, scenario, SimulationSpec(aircraft="c172p"))
     assert log.completed and log.crash is None
     assert log.ending is not None and log.ending.kind == "land"
     end = log.position_m[-1]

@@ -297,7 +297,7 @@ def test_a_flight_through_a_no_fly_polygon_fails_with_its_seconds_inside(field) 
     assert len(mission.fence_polygons) == 1
     assert sum(f.vertices_m is not None for f in fences) == 1
     assert sum(f.circle_m is not None for f in fences) == len(mission.fence_circles)
-    result = validate(mission, zoned, SimulationSpec())
+    result = validate(mission, zoned, SimulationSpec(aircraft="c172p"))
     report = result.report
     assert report.zones_entered == (0,)
     assert 4.0 < report.seconds_inside_zones < 10.0  # 300 m at 45 m/s: 6.7 s
