@@ -40,6 +40,7 @@ COMMANDS: dict[str, Command] = {
     "report": Command(
         "report", "write DIR/report.html: the plan (and its flight) in 3-D, with tables"
     ),
+    "airframes": Command("airframes", "print each airframe's measured envelope"),
 }
 
 
