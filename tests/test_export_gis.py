@@ -121,3 +121,16 @@ def test_terrain_frame_without_a_dem_is_refused() -> None:
 
         build_mission_from(paper, [[0, 0, 1500.0], [3000, 4000, 1500.0]], frame="terrain")
     assert caught.value.field == "mission.altitude_frame"
+
+
+@pytest.mark.parametrize("name", ["P", "mission.txt", "layers.kmz"])
+def test_an_out_whose_extension_names_no_format_is_refused_naming_every_format(
+    planned: Path, tmp_path: Path, name: str
+) -> None:
+    done = export(planned, tmp_path / name, "--firmware", "px4")
+    assert done.returncode == 2, done.stdout + done.stderr
+    line = done.stderr.strip().splitlines()[-1]
+    assert "--out" in line and ".plan, .waypoints, .kml or .geojson, or give --format" in line
+    assert list(tmp_path.iterdir()) == []
+    # Named with --format, the same file name is written.
+    assert export(planned, tmp_path / name, "--format", "plan").returncode == 0

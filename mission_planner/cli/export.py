@@ -8,10 +8,11 @@ from pathlib import Path
 from typing import Any
 
 from mission_planner.cli.commands import help_of
+from mission_planner.errors import MissionFileError
 from mission_planner.fileio import check_outputs, output_file
 from mission_planner.firmware import Firmware
 from mission_planner.mission.builder import build_mission, mission_file_names, write_mission_files
-from mission_planner.mission.formats import MissionFormat, format_of
+from mission_planner.mission.formats import MISSION_SUFFIXES, MissionFormat, format_of
 from mission_planner.mission.gis_export import write_gis
 from mission_planner.mission.plan_file import read_plan_json
 
@@ -65,6 +66,14 @@ def run(args: argparse.Namespace) -> int:
         gis = _GIS_SUFFIX.get(Path(args.out).suffix.lower())
     if gis is not None:
         return _run_gis(args, gis)
+    if args.format is None and Path(args.out).suffix.lower() not in MISSION_SUFFIXES:
+        suffix = Path(args.out).suffix
+        raise MissionFileError(
+            f"cannot tell the format from the extension {suffix or '(none)'!r}: "
+            "expected .plan, .waypoints, .kml or .geojson, or give --format",
+            path=args.out,
+            field="--out",
+        )
     kind = MissionFormat(args.format) if args.format else format_of(args.out)
     # Both files checked before anything is read or built: a refusal writes nothing.
     names = mission_file_names(args.out, field="--out")

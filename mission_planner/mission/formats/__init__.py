@@ -33,6 +33,7 @@ class MissionFormat(StrEnum):
 
 
 _BY_SUFFIX = {".plan": MissionFormat.PLAN, ".waypoints": MissionFormat.WAYPOINTS}
+MISSION_SUFFIXES = tuple(_BY_SUFFIX)
 
 
 def format_of(path: str | os.PathLike[str], *, reading: bool = False) -> MissionFormat:
