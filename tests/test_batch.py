@@ -33,6 +33,7 @@ def test_two_scenarios_planned_exported_and_flown(tmp_path, capsys):
     assert main([*argv, "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "2 of 2 scenarios ok." in printed
+    assert printed.strip().splitlines()[-1] == "PASS"
     doc = json.loads((out / "batch.json").read_text())
     assert doc["format_version"] == 1  # batch.json through its model
     assert doc["passed"] is True and doc["validated"] is True
@@ -78,11 +79,13 @@ def test_batch_plans_what_uavplan_plan_plans(tmp_path):
     assert "validation" not in row and row["ok"] is True
 
 
-def test_an_infeasible_scenario_exits_1_and_gets_no_mission_files(tmp_path):
+def test_an_infeasible_scenario_exits_1_and_gets_no_mission_files(tmp_path, capsys):
     out = tmp_path / "out"
     argv = ["batch", str(MISSIONS / "paper.yaml"), str(MISSIONS / "valley.yaml"),
             "--generations", "3", "--population", "20", "--quiet", "--workers", "2"]  # fmt: skip
     assert main([*argv, "--out", str(out)]) == 1
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert last.startswith("FAIL: paper: ") and "valley: " in last, last
     doc = json.loads((out / "batch.json").read_text())
     assert doc["passed"] is False
     for r in doc["scenarios"]:

@@ -155,7 +155,7 @@ def test_validate_refuses_a_bad_setting(mission_file, tmp_path, capsys):
     assert not (tmp_path / "validation.json").exists()
 
 
-def test_a_mission_into_the_terrain_ends_as_a_crash_not_a_completion(tmp_path):
+def test_a_mission_into_the_terrain_ends_as_a_crash_not_a_completion(tmp_path, capsys):
     """Waypoints below the ground, from a start 150 m above it: the flight stops where it
     meets the terrain, and the report says so (it used to fly on and say 'completed')."""
     data = paper_data()
@@ -174,6 +174,8 @@ def test_a_mission_into_the_terrain_ends_as_a_crash_not_a_completion(tmp_path):
     out = tmp_path / "out"
     code = _cli("validate", str(mission), "--scenario", str(low), "--out", str(out))
     assert code == 1
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert last.startswith("FAIL: crashed (terrain) at "), last
     report = json.loads((out / "validation.json").read_text())
     assert report["completed"] is False and report["passed"] is False
     crash = report["crash"]

@@ -21,8 +21,11 @@ pytestmark = pytest.mark.slow
 
 
 @pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
-def test_run_calm_air_meets_the_bounds(path: Path, tmp_path: Path) -> None:
+def test_run_calm_air_meets_the_bounds(
+    path: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     assert main(["run", str(path), "--out", str(tmp_path), "--quiet"]) == 0
+    assert capsys.readouterr().out.strip().splitlines()[-1] == "PASS"
     for name in ("plan.json", "mission.plan", "mission.waypoints", "validation.json", "flight.csv"):
         assert (tmp_path / name).exists(), name
     plan = json.loads((tmp_path / "plan.json").read_text())

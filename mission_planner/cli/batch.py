@@ -25,6 +25,7 @@ from mission_planner.cli.plan import (
     summary,
 )
 from mission_planner.cli.validate import MAX_FLIGHTS, add_simulation_options, simulation_spec_from
+from mission_planner.cli.verdict import verdict
 from mission_planner.errors import InputError
 from mission_planner.fileio import check_outputs, file_set
 from mission_planner.mission.documents import BATCH_FORMAT_VERSION, BatchDocument, BatchRow
@@ -410,5 +411,25 @@ def run(args: argparse.Namespace) -> int:
         print(text, end="")
         print(f"{len(tasks)} scenarios in {document.wall_time_s:.1f} s on {where}")
         print(f"wrote {json_path} and {md_path}")
-    gated = finish(options, rows, document.to_text(), quiet=args.quiet)
-    return 0 if document.passed and gated else 1
+    # One reason per scenario that failed: the first of its cases (the rest are above, in
+    # batch.md and in the JUnit report).
+    first: dict[str, str] = {}
+    for name, what in finish(options, rows, document.to_text(), quiet=args.quiet):
+        first.setdefault(name, what)
+    for r in rows:
+        if not r.ok:
+            first.setdefault(r.name, _why(r))
+    outcome = verdict([f"{name}: {what}" for name, what in first.items()])
+    print(outcome.line)
+    return outcome.code
+
+
+def _why(row: BatchRow) -> str:
+    """What failed of a scenario's row, in a few words."""
+    if row.error is not None:
+        return row.error.splitlines()[0][:200]
+    if row.feasible is not True:
+        return "no feasible path found"
+    if not row.flyable:
+        return f"{row.checks_failed} of {row.checks_total} checks failed"
+    return "the flight failed"

@@ -146,10 +146,10 @@ def finish(
     baseline_text: str,
     *,
     quiet: bool = False,
-) -> bool:
+) -> tuple[tuple[str, str], ...]:
     """Compare with the baseline, write the JUnit XML and the summary, print the GitHub
     annotations (under GitHub Actions), update the baseline (`baseline_text`: this run's
-    batch.json or validation.json); whether every case passed."""
+    batch.json or validation.json); each failed case as (scenario, what) (none: passed)."""
     regressions = (
         ci.compare_with_baseline(rows, options.baseline) if options.baseline is not None else None
     )
@@ -177,4 +177,6 @@ def finish(
             for case in cases:
                 if case.failure is not None:
                     print(f"BASELINE: {name}: {case.failure}")
-    return all(s.passed for s in suites)
+    return tuple(
+        (s.name, c.failure or c.error or "") for s in suites for c in s.cases if not c.passed
+    )

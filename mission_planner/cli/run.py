@@ -13,6 +13,7 @@ from mission_planner.cli.validate import (
     simulation_spec_from,
     validate_and_write,
 )
+from mission_planner.cli.verdict import not_flyable, verdict
 from mission_planner.fileio import check_outputs
 from mission_planner.mission.builder import PLAN_FILES
 from mission_planner.study.report import REPORT_NAME, write_report
@@ -53,7 +54,9 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if not document.flyable:
         print(f"not flown: the plan is not flyable; wrote {write_report(out)}")
-        return 1
-    flown = validate_and_write(out / "mission.plan", result.scenario, spec, document, out)
-    print(f"wrote {write_report(out)}")
-    return flown
+        outcome = verdict([not_flyable(document)])
+    else:
+        outcome = validate_and_write(out / "mission.plan", result.scenario, spec, document, out)
+        print(f"wrote {write_report(out)}")
+    print(outcome.line)
+    return outcome.code

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 from mission_planner.cli.ci_outputs import CiOptions, add_ci_options, ci_options, finish
 from mission_planner.cli.commands import help_of
 from mission_planner.cli.plan import number, whole_number
+from mission_planner.cli.verdict import Verdict, verdict
 from mission_planner.errors import InputError, MissionFileError
 from mission_planner.fileio import check_outputs
 from mission_planner.limits import MAX_TURBULENCE_SEED, MAX_WIND_SPEED_M_S
@@ -166,9 +167,9 @@ def validate_and_write(
     *,
     monte_carlo: MonteCarloOptions | None = None,
     ci_outputs: CiOptions | None = None,
-) -> int:
+) -> Verdict:
     """Fly, score (and fly the Monte-Carlo flights), write validation.json and flight.csv,
-    print the result; the exit code."""
+    print the result; the verdict (its line is the caller's to print, last)."""
     # flightsim is imported here so the rest of the CLI does not load JSBSim.
     from flightsim.report import write_validation
     from flightsim.validate import summary, validate
@@ -205,7 +206,9 @@ def validate_and_write(
         print(f"FAILED: {failure}")
     if varied is not None:
         _print_monte_carlo(varied)
-    passed = result.report.passed and (varied is None or varied.failed == 0)
+    reasons = list(result.report.failures)
+    if varied is not None and varied.failed:
+        reasons.append(f"{varied.failed} of {len(varied.outcomes)} Monte-Carlo flights failed")
     if ci_outputs is not None:
         from mission_planner.study import ci
 
@@ -218,10 +221,9 @@ def validate_and_write(
         row = ci.validation_row(
             name, scenario.name, scenario.source, document, max_failure_rate=rate
         )
-        if rate is not None:  # the bound decides, not each flight
-            passed = row.ok
-        passed = finish(ci_outputs, [row], document.to_text()) and passed
-    return 0 if passed else 1
+        # The cases decide (the flight's, the failure-rate bound's, the baseline's).
+        reasons = [what for _, what in finish(ci_outputs, [row], document.to_text())]
+    return verdict(reasons)
 
 
 def _fly_monte_carlo(
@@ -293,7 +295,7 @@ def run(args: argparse.Namespace) -> int:
             # Connected (or started) before the first flight: a bad address is exit 2.
             executor = open_executor(monte_carlo.execution, quiet=monte_carlo.quiet)
             monte_carlo = replace(monte_carlo, executor=stack.enter_context(executor))
-        return validate_and_write(
+        outcome = validate_and_write(
             Path(args.mission),
             scenario,
             spec,
@@ -302,3 +304,5 @@ def run(args: argparse.Namespace) -> int:
             monte_carlo=monte_carlo,
             ci_outputs=outputs,
         )
+    print(outcome.line)
+    return outcome.code

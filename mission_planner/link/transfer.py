@@ -1081,20 +1081,41 @@ def held_mission(mission: Mission) -> Mission:
     sends it (`VerifyRules.to_send`), stored by the firmware's packer (`VerifyRules.stored`:
     1e-7 degrees, ArduPilot's whole centimetres, the params it keeps) and read back as
     `download_mission` writes it. Home stays the planned one (a vehicle puts its own there).
-    What `validate` flies, so that its prediction is of what the vehicle flies."""
+    What `validate` flies, so that its prediction is of what the vehicle flies.
+
+    An item the firmware could not store (a NaN altitude, a position that is no place, a
+    number its field cannot hold) is left as it is: the vehicle would refuse the upload,
+    and the flight refuses the item naming what is wrong with it, not its stored remains."""
     profile = profile_of(mission.firmware)
     rules = verify_rules(
         autopilot=profile.autopilot, mav_type=mission.vehicle_type, numbering=mission.firmware
     )
     kept = []
     for item in mission.items:
-        if profile.home_at_0 and item.seq == 0:
+        if (profile.home_at_0 and item.seq == 0) or not _storable(rules, item):
             kept.append(item)
             continue
         sent = rules.to_send(item, MissionType.MISSION)
         stored = replace(rules.stored(sent, MissionType.MISSION), current=item.current)
         kept.append(rules.as_downloaded(stored, MissionType.MISSION))
     return replace(mission, items=tuple(kept))
+
+
+def _storable(rules: VerifyRules, item: MissionItem) -> bool:
+    """Whether the firmware keeps `item` (every number within what its field holds, a
+    position a place), so that what it reads back means what was sent."""
+    if has_position(item.command) and not all(
+        math.isfinite(v) for v in (item.latitude_deg, item.longitude_deg, item.altitude_m)
+    ):
+        return False
+    try:
+        fields = _wire(rules.to_send(item, MissionType.MISSION))
+    except ValueError:  # more than a float32 holds: no MISSION_ITEM_INT carries it
+        return False
+    kept = rules.kept(item, MissionType.MISSION)
+    keeps = {f"param{i}": k for i, k in enumerate(kept.params, 1)}
+    keeps.update(x=kept.x, y=kept.y, z=kept.z)
+    return all(keep.fits(fields[name]) for name, keep in keeps.items())
 
 
 def _lists_to_send(
