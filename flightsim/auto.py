@@ -50,7 +50,8 @@ from mission_planner.firmware import profile_of
 from mission_planner.limits import MAX_FLIGHT_S
 from mission_planner.mission.model import MavCmd, Mission
 from mission_planner.mission.plan_file import PlanDocument
-from mission_planner.path.takeoff import held_course_error_deg, plan_climb_out
+from mission_planner.path.climb import plan_takeoff
+from mission_planner.path.takeoff import held_course_error_deg
 from mission_planner.world.scenario import Scenario
 from mission_planner.world.terrain import Terrain
 
@@ -132,7 +133,7 @@ def flight_setup(
         heading = takeoff.heading_deg
         climb = np.asarray(takeoff.climb_out_enu_m, dtype=float).reshape(-1, 3)
     else:
-        planned_climb = plan_climb_out(scenario, route.points_m)
+        planned_climb = plan_takeoff(scenario, route.points_m)
         if planned_climb is not None:
             heading, climb = planned_climb.heading_deg, planned_climb.points_m
     # The climb held off the runway by the course error the firmware was measured to hold,

@@ -19,6 +19,14 @@ shaping. Written from the firmware's documented and observable behaviour (ArduPl
   less than ALT_SLOPE_MIN), then rate-limited to
   TECS_CLMB_MAX / TECS_SINK_MAX and lagged by TECS_HDEM_TCONST before the energy loops
   correct it with TECS_TIME_CONST: that is why the firmware trails every climb.
+- NAV_LOITER_TO_ALT followed by waypoints (a climb in a loiter): L1 loiter round the item at
+  the radius it flies (loiter_radius, as below); the item's altitude demanded once on the
+  circle (before, sloped from where the command began), so TECS climbs at TECS_CLMB_MAX;
+  the altitude counts as reached within 5 m, on the circle; then the item ends once the
+  ground course is within 10 deg of the bearing to the next waypoint (20 deg when that is
+  within 1.05 radii, at once within 0.99 radii; 10 deg more per circle flown since the
+  altitude was reached), and the next leg runs from there (param4, xtrack)
+  (firmware.ardupilot.loiter_exit_margin_deg).
 - Final loiter (or RTL, or the end of the mission, which ArduPlane turns into an RTL):
   L1 loiter capture and circle at the radius the firmware flies (loiter_radius: with
   NAVL1_LIM_BANK the larger of the item's radius and V_EAS^2/(g tan bank) (TAS/EAS)^2,
@@ -39,7 +47,7 @@ from mission_planner.world.scenario import Scenario
 
 G = 9.80665
 PHASES = ("takeoff", "transit", "legs", "ending")
-NavKind = Literal["takeoff", "waypoint", "loiter", "rtl", "land"]
+NavKind = Literal["takeoff", "waypoint", "loiter", "loiter_to_alt", "rtl", "land"]
 # ArduPlane aims at waypoint B once it is 3 s of ground speed past it.
 PAST_B_S = 3.0
 # Below this height above home on take-off the bank is held to LEVEL_ROLL_LIMIT.
@@ -414,6 +422,11 @@ class NavMode(Generic[P]):
     course_error_rad: float = 0.0  # the take-off course's error, once locked
     held_course_rad: float = field(init=False)  # the take-off course held now
     _course_lock_s: float = 0.0  # time above COURSE_LOCK_SPEED_M_S on the take-off
+    climb_alt_reached: bool = False  # a NAV_LOITER_TO_ALT's altitude reached
+    climb_swept_rad: float = 0.0  # flown round its circle since then
+    _climb_last_angle: float | None = None
+    _climb_locked: bool = False  # its altitude demanded
+    climb_exits: list[tuple[float, float, float]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.held_course_rad = self.runway_heading_rad
@@ -490,6 +503,24 @@ class NavMode(Generic[P]):
         """What the firmware does when the last command is done."""
         raise NotImplementedError
 
+    def _climb_height(self, target: NavCommand, now: Period) -> float:
+        """The height demanded in a NAV_LOITER_TO_ALT (before the TECS shaping)."""
+        raise NotImplementedError
+
+    def _climb_alt_tolerance_m(self) -> float:
+        """How near its altitude a NAV_LOITER_TO_ALT counts it reached."""
+        raise NotImplementedError
+
+    def _climb_exit_margin_deg(self, gap_m: float, radius_m: float) -> float:
+        """How far off the bearing to the next waypoint the course may be to leave."""
+        raise NotImplementedError
+
+    def _climb_exit_start(
+        self, done: NavCommand, position: tuple[float, float, float]
+    ) -> tuple[float, float, float]:
+        """Where the leg after a NAV_LOITER_TO_ALT starts."""
+        raise NotImplementedError
+
     # -- helpers -----------------------------------------------------------------------
 
     @property
@@ -516,6 +547,10 @@ class NavMode(Generic[P]):
         if done.kind == "takeoff":
             self.prev = position
             self.crosstrack = False
+        elif done.kind == "loiter_to_alt":
+            self.prev = self._climb_exit_start(done, position)
+            self.crosstrack = True
+            self.climb_exits.append(position)
         else:
             self.prev = (done.x_m, done.y_m, done.z_m)
             self.crosstrack = True
@@ -596,6 +631,8 @@ class NavMode(Generic[P]):
             lat_acc, height_dem = self._fly_waypoint(
                 target, here, vel_ne, yaw, eas2tas, dt, reached
             )
+        elif target.kind == "loiter_to_alt":
+            lat_acc, height_dem = self._fly_loiter_to_alt(target, now, reached)
         else:  # loiter, rtl, land
             lat_acc, height_dem = self._fly_ending(target, now, reached)
         height, rate = self.height.update(height_dem, dt)
@@ -631,6 +668,39 @@ class NavMode(Generic[P]):
             self._advance(now.here)
             self.height.reset(z)
         return lat_acc, steer
+
+    def _fly_loiter_to_alt(
+        self, target: NavCommand, now: Period, reached: list[int]
+    ) -> tuple[float, float]:
+        """(lateral acceleration, height demand) round a NAV_LOITER_TO_ALT that the mission
+        goes on from: circled until its altitude is reached on the circle, then until the
+        course points at the next waypoint within the firmware's margin."""
+        x, y, z = now.here
+        radius = self._loiter_radius(target, now.eas2tas)
+        centre = (target.y_m, target.x_m)
+        lat_acc = self._steer_loiter(centre, radius, target.clockwise, (y, x), now.vel_ne, now.yaw)
+        height = self._climb_height(target, now)
+        if not self.climb_alt_reached:
+            if self._on_circle() and abs(z - target.z_m) < self._climb_alt_tolerance_m():
+                self.climb_alt_reached = True
+                self.climb_swept_rad, self._climb_last_angle = 0.0, None
+            return lat_acc, height
+        angle = math.atan2(y - target.y_m, x - target.x_m)
+        if self._climb_last_angle is not None:
+            self.climb_swept_rad += abs(_wrap_pi(angle - self._climb_last_angle))
+        self._climb_last_angle = angle
+        following = next((c for c in self.commands[self.index + 1 :] if c.kind != "rtl"), None)
+        if following is None:
+            return lat_acc, height
+        gap = math.hypot(following.x_m - target.x_m, following.y_m - target.y_m)
+        margin = self._climb_exit_margin_deg(gap, target.radius_m or radius)
+        bearing = math.atan2(following.x_m - x, following.y_m - y)
+        course = math.atan2(now.vel_ne[1], now.vel_ne[0])
+        if math.degrees(abs(_wrap_pi(bearing - course))) <= margin:
+            reached.append(target.seq)
+            self.climb_alt_reached, self._climb_locked = False, False
+            self._advance(now.here)
+        return lat_acc, height
 
     def _fly_ending(
         self, target: NavCommand, now: Period, reached: list[int]
@@ -794,6 +864,24 @@ class AutoMode(NavMode[AutopilotParams]):
 
     def _mission_complete(self, position: tuple[float, float, float]) -> None:
         self._start_rtl(position)  # ArduPlane: mission complete, changing mode to RTL
+
+    def _climb_height(self, target: NavCommand, now: Period) -> float:
+        # Once on the circle (reached_loiter_target) the item's altitude, held from then.
+        self._climb_locked = self._climb_locked or self.l1.on_circle
+        if self._climb_locked:
+            return target.z_m
+        return self._height_along(target, now.here[0], now.here[1])
+
+    def _climb_alt_tolerance_m(self) -> float:
+        return ardupilot.LOITER_ALT_REACHED_M
+
+    def _climb_exit_margin_deg(self, gap_m: float, radius_m: float) -> float:
+        return ardupilot.loiter_exit_margin_deg(gap_m, radius_m, self.climb_swept_rad)
+
+    def _climb_exit_start(
+        self, done: NavCommand, position: tuple[float, float, float]
+    ) -> tuple[float, float, float]:
+        return position  # xtrack: next_WP_loc = current_loc
 
     def _start_rtl(self, position: tuple[float, float, float]) -> None:
         self._begin_ending(self._rtl_command(position), "rtl", position)

@@ -17,6 +17,12 @@ lib/npfg, lib/tecs, fw_path_navigation_params.c, navigator_params.c), not from i
   NAV_LOITER_RAD) before it; TECS's reference model limits its rate to FW_T_CLMB_R_SP /
   FW_T_SINK_R_SP and its acceleration to FW_T_VERT_ACC; the height error is corrected at
   1/FW_T_ALT_TC with FW_T_HRATE_FF of the reference rate fed forward.
+- NAV_LOITER_TO_ALT followed by waypoints (a climb in a loiter): the altitude held until
+  within NAV_ACC_RAD + the radius of the centre, then the item's (TECS's reference at
+  FW_T_CLMB_R_SP); reached within NAV_FW_ALT_RAD of it; with param1 (heading required) and
+  the next waypoint beyond 1.2 radii, left once the course is within MIS_YAW_ERR of the
+  bearing to it; with param4 (xtrack) the next leg starts at the circle's tangent point
+  towards it (firmware.px4.loiter_exit_margin_deg; mission_block.cpp).
 - The end: a loiter item at its radius (param3, else NAV_LOITER_RAD; its sign the
   direction, + clockwise), flown as commanded (no altitude scaling); a mission that ends at
   a waypoint is not followed by a return: PX4 loiters where the mission finished, at
@@ -33,6 +39,7 @@ from dataclasses import dataclass, field
 from flightsim.autopilot import (
     NavCommand,
     NavMode,
+    Period,
     _cross,
     _wrap_pi,
 )
@@ -397,6 +404,7 @@ class Px4Mode(NavMode[Px4Params]):
     closest_m: float = math.inf  # the closest the current waypoint has been (the FOH)
     altitude_loiter: bool = False  # circling the waypoint for its altitude
     returns: bool = False  # the mission ends with NAV_RETURN_TO_LAUNCH
+    _climb_hold_m: float | None = None  # a NAV_LOITER_TO_ALT's altitude before the circle
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -547,6 +555,46 @@ class Px4Mode(NavMode[Px4Params]):
 
     def _loiter_radius(self, target: NavCommand, eas2tas: float) -> float:
         return target.radius_m or abs(self.params.loiter_radius_m)
+
+    def _climb_height(self, target: NavCommand, now: Period) -> float:
+        x, y, z = now.here
+        if not self._climb_locked:
+            radius = self._loiter_radius(target, now.eas2tas)
+            near = math.hypot(target.x_m - x, target.y_m - y) <= (
+                self.params.acceptance_radius_m + radius
+            )
+            self._climb_locked = near
+            if not near:
+                if self._climb_hold_m is None:
+                    self._climb_hold_m = z
+                return self._climb_hold_m
+        self._climb_hold_m = None
+        return target.z_m
+
+    def _climb_alt_tolerance_m(self) -> float:
+        return self.params.altitude_acceptance_m
+
+    def _climb_exit_margin_deg(self, gap_m: float, radius_m: float) -> float:
+        return px4.loiter_exit_margin_deg(gap_m, radius_m, self.params.yaw_error_deg)
+
+    def _climb_exit_start(
+        self, done: NavCommand, position: tuple[float, float, float]
+    ) -> tuple[float, float, float]:
+        # The tangent point of the item's circle towards the next waypoint.
+        following = next((c for c in self.commands[self.index + 1 :] if c.kind != "rtl"), None)
+        if following is None:
+            return position
+        radius = abs(done.radius_m) or abs(self.params.loiter_radius_m)
+        dx, dy = following.x_m - done.x_m, following.y_m - done.y_m
+        distance = math.hypot(dx, dy)
+        inner = math.acos(min(radius / max(distance, 1e-6), 1.0))
+        bearing = math.atan2(dx, dy)  # compass
+        bearing += -inner if done.clockwise else inner
+        return (
+            done.x_m + radius * math.sin(bearing),
+            done.y_m + radius * math.cos(bearing),
+            done.z_m,
+        )
 
     def _mission_complete(self, position: tuple[float, float, float]) -> None:
         if self.returns:

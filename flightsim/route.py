@@ -57,6 +57,21 @@ _NAV_KINDS: dict[int, NavKind] = {
     int(NAV_RETURN_TO_LAUNCH): "rtl",
     int(NAV_LAND): "land",
 }
+
+
+def climbs_on(items: list[MissionItem]) -> set[int]:
+    """The seqs of the NAV_LOITER_TO_ALT items the mission goes on from (a waypoint after
+    them): a climb (or descent) in a loiter, not the ending."""
+    later_through = False
+    seqs: set[int] = set()
+    for item in reversed(items):
+        if item.command in _THROUGH:
+            later_through = True
+        elif item.command == NAV_LOITER_TO_ALT and later_through:
+            seqs.add(item.seq)
+    return seqs
+
+
 # Closer than this to the start, the first waypoint is the start itself.
 SAME_POINT_M = 5.0
 
@@ -153,12 +168,13 @@ def nav_plan(mission: Mission, scenario: Scenario) -> NavPlan:
     items = list(mission.mission_items)
     speed: float | None = None
     picked: list[tuple[MissionItem, NavKind]] = []
+    climbs = climbs_on(items)
     for item in items:
         if item.command == DO_CHANGE_SPEED:
             if item.param1 == 0.0 and item.param2 > 0 and speed is None:
                 speed = item.param2
             continue
-        kind = _NAV_KINDS.get(int(item.command))
+        kind = "loiter_to_alt" if item.seq in climbs else _NAV_KINDS.get(int(item.command))
         if kind is None:
             if item.command >= 80 or item.command == DO_LAND_START:
                 continue
@@ -181,7 +197,7 @@ def nav_plan(mission: Mission, scenario: Scenario) -> NavPlan:
         x, y, z = (float(v) for v in where[id(item)])
         radius = 0.0
         turns: float | None = None
-        if kind == "loiter":
+        if kind in ("loiter", "loiter_to_alt"):
             radius = abs(item.param3) if item.command != NAV_LOITER_TO_ALT else abs(item.param2)
             turns = item.param1 if item.command == NAV_LOITER_TURNS else None
         clockwise = (item.param3 if item.command != NAV_LOITER_TO_ALT else item.param2) >= 0
@@ -221,12 +237,15 @@ def route_from_mission(mission: Mission, scenario: Scenario) -> Route:
     seqs: list[int] = []
     speeds: list[tuple[float, bool]] = []
     loiter_radius_m: float | None = None  # of a final loiter
+    climbs = climbs_on(items)  # part of the take-off (or the approach), not the route
     for item in items:
         if item.command == DO_CHANGE_SPEED:
             # Only an airspeed changes what the flight holds: a ground speed (type 1) is a
             # minimum ground speed on ArduPlane, for wind, not a speed to fly.
             if item.param1 == 0.0 and item.param2 > 0:
                 speed = (item.param2, True)
+            continue
+        if item.seq in climbs:
             continue
         if item.command in _DONE_OR_END:
             if item.command != NAV_TAKEOFF:

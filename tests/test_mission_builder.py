@@ -50,10 +50,15 @@ WAYPOINTS_M = [
 ]
 
 
+# These tests are of the straight climb-out's items: the paper's 14.3 km climb is allowed
+# as one (tests/test_spiral.py has the spiral's).
+STRAIGHT = {"max_straight_climb_m": 20000.0}
+
+
 def _spec(mission: dict[str, Any] | None = None) -> dict[str, Any]:
     spec = yaml.safe_load(PAPER.read_text())
     if mission is not None:
-        spec["mission"] = mission
+        spec["mission"] = {**mission, "takeoff": {**STRAIGHT, **mission.get("takeoff", {})}}
     return spec
 
 

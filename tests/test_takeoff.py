@@ -252,21 +252,27 @@ def test_plan_json_round_trips_the_takeoff_record(tmp_path: Path, paper: Scenari
         read_plan_json(tmp_path / "plan.json")
 
 
-def test_the_paper_plan_takes_off_on_a_clear_climb_out(
+def test_the_paper_plan_takes_off_in_a_spiral_near_home(
     tmp_path: Path, paper: Scenario, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    # The straight climb to the start would run 14.3 km at 4 degrees: longer than the
+    # 2 km allowed by default, so the take-off spirals up near home.
     out = tmp_path / "out"
     assert main(["plan", str(MISSIONS / "paper.yaml"), "--seed", "1", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     document = read_plan_json(out / "plan.json")
     record = document.takeoff
-    assert record is not None and record.chosen
-    assert f"take off on heading {record.heading_deg:03.0f}° (chosen: the climb-out clears" in (
-        printed
-    )
-    assert record.takeoff_length_m == pytest.approx(1002.5 / math.tan(math.radians(4.0)))
+    assert record is not None and record.chosen and record.spiral is not None
+    assert f"take off on heading {record.heading_deg:03.0f}° (chosen: the spiral climb" in printed
+    limit = paper.mission.takeoff.max_straight_climb_m
+    assert record.takeoff_length_m is not None and record.takeoff_length_m <= limit
+    spiral = record.spiral
+    reach = math.hypot(*spiral.center_enu_m) + spiral.flown_radius_m
+    assert reach <= 3000.0
+    assert spiral.altitude_m == pytest.approx(document.waypoints[0][2])
     print(
         f"paper: heading {record.heading_deg:g} deg, climb {record.takeoff_length_m:.0f} m, "
+        f"spiral {spiral.turns:.1f} turns reaching {reach:.0f} m from home, "
         f"transit {record.transit_length_m:.0f} m"
     )
     takeoff_entries = [c for c in document.checks or () if c.kind == "takeoff"]

@@ -11,6 +11,7 @@ from typing import Any
 
 from mission_planner.errors import InputError
 from mission_planner.mission.plan_file import read_plan_json
+from mission_planner.path.climb import check_takeoff, plan_takeoff
 from mission_planner.path.ending import (
     check_ending,
     check_fence_failsafe,
@@ -18,7 +19,6 @@ from mission_planner.path.ending import (
     failsafe_summary,
 )
 from mission_planner.path.flyable import CheckReport, check_path, check_smoothed, smooth_path
-from mission_planner.path.takeoff import check_climb_out, plan_climb_out
 from mission_planner.world.scenario_file import load_scenario
 
 
@@ -57,8 +57,8 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario) if args.scenario else plan.scenario_spec
 
     report = check_path(waypoints, scenario)
-    climb_out = plan_climb_out(scenario, waypoints)
-    takeoff = check_climb_out(climb_out, scenario)
+    climb_out = plan_takeoff(scenario, waypoints)
+    takeoff = check_takeoff(climb_out, scenario)
     end = choose_ending(waypoints, scenario)
     ending = check_ending(waypoints, scenario)
     try:

@@ -420,6 +420,38 @@ def commanded_loiter_radius_m(
     return max(sea_level * scale, radius_m)
 
 
+# -- NAV_LOITER_TO_ALT (ArduPlane/commands_logic.cpp: do_loiter_to_alt, verify_loiter_to_alt,
+# verify_loiter_heading; navigation.cpp: loiter_angle_update, update_loiter; mode.cpp:
+# update_target_altitude; mode_loiter.cpp: isHeadingLinedUp), read, not copied ------------
+
+LOITER_ALT_REACHED_M = 5.0
+"""loiter_angle_update: the target altitude counts as reached within 5 m of it, once the
+aircraft is on the circle (reached_loiter_target)."""
+
+LOITER_EXIT_MARGIN_DEG = 10.0
+"""isHeadingLinedUp_cd: the ground course within 10 deg of the bearing to the next
+waypoint (20 deg when that waypoint is within 1.05 radii of the centre), the margin
+growing by 10 deg for every full circle flown since the altitude was reached."""
+
+
+def loiter_exit_margin_deg(center_to_next_m: float, radius_m: float, swept_rad: float) -> float:
+    """How far off the bearing to the next waypoint ArduPlane's ground course may be for a
+    NAV_LOITER_TO_ALT to end, `swept_rad` flown round the circle since the altitude was
+    reached; inf when the next waypoint is inside the circle (within 0.99 radii), where
+    it leaves at once. `radius_m` is the radius the controller is using (loiter.radius)."""
+    if center_to_next_m < 0.99 * radius_m:
+        return math.inf
+    base = 2.0 * LOITER_EXIT_MARGIN_DEG if center_to_next_m < 1.05 * radius_m else 10.0
+    return base + LOITER_EXIT_MARGIN_DEG * math.floor(abs(swept_rad) / (2.0 * math.pi))
+
+
+def loiter_climb_rate_m_s(values: Mapping[str, float]) -> float:
+    """The climb a NAV_LOITER_TO_ALT is flown at: once on the circle the item's altitude is
+    demanded at once (update_target_altitude: "once we reach a loiter target then lock to
+    the final altitude target"), and TECS limits the demand's rise to TECS_CLMB_MAX."""
+    return float(values.get("TECS_CLMB_MAX", DEFAULTS["TECS_CLMB_MAX"]))
+
+
 @dataclass(frozen=True)
 class ArduPilotProfile:
     """ArduPilot (AP_Mission): positions in whole centimetres, params packed into small
@@ -438,6 +470,18 @@ class ArduPilotProfile:
     # NAV_TAKEOFF holds the heading the aircraft had when it started rolling, and reads
     # only the item's altitude.
     takeoff_toward_item: bool = False
+    # NAV_LOITER_TO_ALT: the altitude reached within this; with param4 (xtrack) the next
+    # leg starts where the aircraft left the circle (next_WP_loc = current_loc).
+    loiter_alt_reached_m: float = LOITER_ALT_REACHED_M
+    loiter_exit_from_tangent: bool = False
+
+    def loiter_exit_margin_deg(
+        self, center_to_next_m: float, radius_m: float, swept_rad: float
+    ) -> float:
+        return loiter_exit_margin_deg(center_to_next_m, radius_m, swept_rad)
+
+    def loiter_climb_rate_m_s(self, values: Mapping[str, float]) -> float:
+        return loiter_climb_rate_m_s(values)
 
     def kept(self, command: int, frame: int, mission_type: int, *, fixed_wing: bool) -> Kept:
         """`fixed_wing`: ArduPlane, whose NAV_WAYPOINT keeps other params than Copter's."""

@@ -71,6 +71,30 @@ class FirmwareProfile(Protocol):
         ...
 
     @property
+    def loiter_alt_reached_m(self) -> float:
+        """How near a NAV_LOITER_TO_ALT's altitude counts as reached."""
+        ...
+
+    @property
+    def loiter_exit_from_tangent(self) -> bool:
+        """Whether, leaving a NAV_LOITER_TO_ALT with param4 (xtrack), the next leg starts at
+        the circle's tangent point towards the next waypoint (PX4) rather than where the
+        aircraft is (ArduPlane)."""
+        ...
+
+    def loiter_exit_margin_deg(
+        self, center_to_next_m: float, radius_m: float, swept_rad: float
+    ) -> float:
+        """How far off the bearing to the next waypoint the ground course may be for a
+        NAV_LOITER_TO_ALT to end (inf: at once), `swept_rad` flown round the circle since
+        its altitude was reached."""
+        ...
+
+    def loiter_climb_rate_m_s(self, values: Mapping[str, float]) -> float:
+        """The climb rate a NAV_LOITER_TO_ALT is flown at, under parameters `values`."""
+        ...
+
+    @property
     def param_kinds(self) -> Mapping[str, ParamKind]:
         """The parameters a mission relies on (mission.param), by key."""
         ...

@@ -195,6 +195,30 @@ def acceptance_m(nav_acc_rad_m: float, switch_distance_m: float) -> float:
     return max(nav_acc_rad_m, switch_distance_m)
 
 
+# -- NAV_LOITER_TO_ALT (src/modules/navigator/mission_block.cpp:
+# is_mission_item_reached_or_completed, mission_item_to_position_setpoint), read, not
+# copied: the altitude setpoint is the current altitude until the aircraft is within
+# NAV_ACC_RAD + the loiter radius of the centre, then the item's; reached within
+# NAV_FW_ALT_RAD of it; with param1 (heading required) and the next waypoint more than 1.2
+# radii from the centre, left when the course is within MIS_YAW_ERR of the bearing to it;
+# with param4 (xtrack) the next leg starts at the tangent point of the circle towards
+# it. TECS climbs at its reference rate, FW_T_CLMB_R_SP.
+
+
+def loiter_exit_margin_deg(
+    center_to_next_m: float, radius_m: float, yaw_error_deg: float = DEFAULTS["MIS_YAW_ERR"]
+) -> float:
+    """How far off the bearing to the next waypoint the course may be for PX4 to leave a
+    NAV_LOITER_TO_ALT that requires its heading; inf (at once) when the next waypoint is
+    within 1.2 radii of the centre."""
+    return math.inf if center_to_next_m <= 1.2 * radius_m else yaw_error_deg
+
+
+def loiter_climb_rate_m_s(values: Mapping[str, float]) -> float:
+    """TECS's reference climb rate in the loiter, FW_T_CLMB_R_SP."""
+    return float(values.get("FW_T_CLMB_R_SP", DEFAULTS["FW_T_CLMB_R_SP"]))
+
+
 @dataclass(frozen=True)
 class Px4Profile:
     """PX4 (dataman mission_item_s): positions as double degrees and float32 altitude,
@@ -214,6 +238,16 @@ class Px4Profile:
     # FixedWingModeManager::control_auto_takeoff climbs along the line from where it
     # started rolling towards the item, unless the item is exactly on the launch point.
     takeoff_toward_item: bool = True
+    loiter_alt_reached_m: float = DEFAULTS["NAV_FW_ALT_RAD"]
+    loiter_exit_from_tangent: bool = True
+
+    def loiter_exit_margin_deg(
+        self, center_to_next_m: float, radius_m: float, swept_rad: float
+    ) -> float:
+        return loiter_exit_margin_deg(center_to_next_m, radius_m)
+
+    def loiter_climb_rate_m_s(self, values: Mapping[str, float]) -> float:
+        return loiter_climb_rate_m_s(values)
 
     def kept(self, command: int, frame: int, mission_type: int, *, fixed_wing: bool) -> Kept:
         if frame == FRAME_MISSION:

@@ -37,10 +37,11 @@ from mission_planner.mission.model import (
 )
 from mission_planner.mission.params import mission_params_text
 from mission_planner.mission.plan_file import PlanDocument
+from mission_planner.path.climb import plan_takeoff
 from mission_planner.path.ending import Ending, choose_ending, land_approach
 from mission_planner.path.fillet import SmoothPath, corners
 from mission_planner.path.flyable import smooth_path
-from mission_planner.path.takeoff import plan_climb_out, takeoff_height_m
+from mission_planner.path.takeoff import SpiralClimb, takeoff_height_m
 from mission_planner.planning.planner import PlanResult
 from mission_planner.world.scenario import Scenario
 from mission_planner.world.sections import (
@@ -162,12 +163,16 @@ def build_mission_from(
     fence: bool | None = None,
     turn_radius_min_m: float | None = None,
     takeoff_end_m: Sequence[float] | None = None,
+    spiral: SpiralClimb | None = None,
 ) -> Mission:
     """The mission for a path given as waypoints [x, y, z_amsl] m, start through goal.
 
     `frame`, `firmware` and `fence` default to the scenario's `mission:` section.
     `takeoff_end_m` is where the planned climb-out reaches the take-off altitude (plan.json's
-    `takeoff.takeoff_end_m`; default: the climb-out `plan_climb_out` plans for the path).
+    `takeoff.takeoff_end_m`) and `spiral` its climb in a loiter near home (plan.json's
+    `takeoff.spiral`); default: the take-off `climb.plan_takeoff` plans for the path.
+    A spiral is flown as NAV_TAKEOFF to its entry height, then NAV_LOITER_TO_ALT round
+    its centre up to the first waypoint's altitude, left on the tangent towards it.
     """
     spec = scenario.mission
     frame = frame or spec.altitude_frame
@@ -191,10 +196,18 @@ def build_mission_from(
 
     body: list[Fields] = []
     if spec.takeoff.enabled:
+        if takeoff_end_m is None:
+            climb_out = plan_takeoff(scenario, points)
+            assert climb_out is not None  # the take-off is enabled
+            takeoff_end_m, spiral = climb_out.takeoff_end_m, climb_out.spiral
         x, y, z = _takeoff_point(scenario, points, profile, takeoff_end_m)
+        if spiral is not None:
+            z = spiral.entry_altitude_m - scenario.frame.home.altitude_m + geo.altitude_m
         command = {"frame": mav_frame, "command": MavCmd.NAV_TAKEOFF}
         body.append({**command, "param1": spec.takeoff.pitch_deg, **at(x, y, z)})
     body.append(_speed_item(scenario, points))
+    if spec.takeoff.enabled and spiral is not None:
+        body.append(_loiter_to_alt_item(spiral, profile, mav_frame, at))
     # The ending the checks passed (mission_planner.path.ending): the loiter placed clear
     # of the threats and the ground; an RTL only where the line home is clear.
     ending = choose_ending(points, scenario, turn_radius_m=radius_m)
@@ -230,11 +243,30 @@ def _waypoints(waypoints_enu_m: ArrayLike) -> NDArray[np.float64]:
     return points
 
 
+def _loiter_to_alt_item(
+    spiral: SpiralClimb, profile: FirmwareProfile, mav_frame: MavFrame, at: Any
+) -> Fields:
+    """NAV_LOITER_TO_ALT round the spiral's centre up to its altitude: param1 1 (heading
+    required: PX4 then leaves only on the course to the next waypoint; ArduPlane always
+    does), param2 the radius (negative: anticlockwise), param4 1 (xtrack: the next leg
+    starts at the exit, not at the centre)."""
+    signed = spiral.radius_m if spiral.clockwise else -spiral.radius_m
+    x, y = spiral.center_m
+    return {
+        "frame": mav_frame,
+        "command": MavCmd.NAV_LOITER_TO_ALT,
+        "param1": 1.0 if profile.loiter_exit_from_tangent else 0.0,
+        "param2": signed,
+        "param4": 1.0,
+        **at(x, y, spiral.altitude_m),
+    }
+
+
 def _takeoff_point(
     scenario: Scenario,
     points: NDArray[np.float64],
     profile: FirmwareProfile,
-    takeoff_end_m: Sequence[float] | None,
+    takeoff_end_m: Sequence[float],
 ) -> tuple[float, float, float]:
     """Where the NAV_TAKEOFF item stands (local x, y and AMSL z).
 
@@ -248,10 +280,6 @@ def _takeoff_point(
     z = scenario.frame.geo.altitude_m + takeoff_height_m(scenario, points)
     if not profile.takeoff_toward_item:
         return 0.0, 0.0, z
-    if takeoff_end_m is None:
-        climb_out = plan_climb_out(scenario, points)
-        assert climb_out is not None  # the take-off is enabled
-        takeoff_end_m = climb_out.takeoff_end_m
     return float(takeoff_end_m[0]), float(takeoff_end_m[1]), z
 
 
@@ -415,11 +443,14 @@ def build_mission(
     `frame`, `firmware` and `fence` default to the scenario's `mission:` section.
     """
     takeoff_end: Sequence[float] | None = None
+    spiral: SpiralClimb | None = None
     if isinstance(plan, PlanResult):
         scenario, points, turn = plan.scenario, plan.waypoints_enu_m, None
     elif isinstance(plan, PlanDocument):
         scenario, points, turn = plan.scenario_spec, plan.waypoints, plan.turn_radius_min_m
         takeoff_end = plan.takeoff.takeoff_end_m if plan.takeoff is not None else None
+        if plan.takeoff is not None and plan.takeoff.spiral is not None:
+            spiral = plan.takeoff.spiral.spiral()
     else:
         raise TypeError(f"expected a PlanResult or a PlanDocument, got {type(plan).__name__}")
     return build_mission_from(
@@ -430,6 +461,7 @@ def build_mission(
         fence=fence,
         turn_radius_min_m=turn,
         takeoff_end_m=takeoff_end,
+        spiral=spiral,
     )
 
 

@@ -37,7 +37,7 @@ from mission_planner.limits import (
 from mission_planner.mission.documents import check_version, document_error
 from mission_planner.path.ending import Ending
 from mission_planner.path.flyable import AltitudeProfile, CheckReport, Kind, Severity, SmoothPath
-from mission_planner.path.takeoff import ClimbOut
+from mission_planner.path.takeoff import ClimbOut, SpiralClimb
 from mission_planner.planning.planner import PlanResult
 from mission_planner.world.scenario import PlannerSpec, Scenario
 from mission_planner.world.scenario_file import parse_scenario
@@ -85,6 +85,48 @@ def _local_points(value: tuple[Point3, ...] | None) -> tuple[Point3, ...] | None
     return value
 
 
+class SpiralRecord(_Doc):
+    """A take-off's climb in a loiter near home (mission_planner.path.takeoff.SpiralClimb):
+    what NAV_LOITER_TO_ALT is built from."""
+
+    center_enu_m: tuple[Offset, Offset]
+    radius_m: Annotated[float, Field(gt=0, le=MAX_OFFSET_M)]
+    flown_radius_m: Annotated[float, Field(gt=0, le=MAX_OFFSET_M)]
+    clockwise: bool
+    entry_altitude_m: Altitude
+    altitude_m: Altitude
+    climb_rate_m_s: Annotated[float, Field(gt=0, le=1000)]
+    exit_enu_m: tuple[Offset, Offset]
+    turns: Annotated[float, Field(ge=0)]
+
+    @classmethod
+    def of(cls, spiral: SpiralClimb) -> SpiralRecord:
+        return cls(
+            center_enu_m=spiral.center_m,
+            radius_m=spiral.radius_m,
+            flown_radius_m=spiral.flown_radius_m,
+            clockwise=spiral.clockwise,
+            entry_altitude_m=spiral.entry_altitude_m,
+            altitude_m=spiral.altitude_m,
+            climb_rate_m_s=spiral.climb_rate_m_s,
+            exit_enu_m=spiral.exit_m,
+            turns=spiral.turns,
+        )
+
+    def spiral(self) -> SpiralClimb:
+        return SpiralClimb(
+            center_m=self.center_enu_m,
+            radius_m=self.radius_m,
+            flown_radius_m=self.flown_radius_m,
+            clockwise=self.clockwise,
+            entry_altitude_m=self.entry_altitude_m,
+            altitude_m=self.altitude_m,
+            climb_rate_m_s=self.climb_rate_m_s,
+            exit_m=self.exit_enu_m,
+            turns=self.turns,
+        )
+
+
 class TakeoffRecord(_Doc):
     """The planned take-off (mission_planner.path.takeoff): the runway heading the aircraft
     lines up on and the climb-out reference from home to the first waypoint."""
@@ -100,6 +142,9 @@ class TakeoffRecord(_Doc):
     takeoff_length_m: Length | None = None
     transit_length_m: Length | None = None
     note: str = ""
+    spiral: SpiralRecord | None = Field(
+        default=None, description="the climb in a loiter near home after the straight climb"
+    )
 
     @field_validator("climb_out_enu_m")
     @classmethod
@@ -118,6 +163,7 @@ class TakeoffRecord(_Doc):
             takeoff_length_m=climb_out.takeoff_length_m,
             transit_length_m=climb_out.transit_length_m,
             note=climb_out.note,
+            spiral=SpiralRecord.of(climb_out.spiral) if climb_out.spiral is not None else None,
         )
 
 

@@ -15,6 +15,9 @@ _NAMES: dict[str, str] = {
     "ClimbOut": "mission_planner.path.takeoff",
     "plan_climb_out": "mission_planner.path.takeoff",
     "check_climb_out": "mission_planner.path.takeoff",
+    "SpiralClimb": "mission_planner.path.takeoff",
+    "plan_takeoff": "mission_planner.path.climb",
+    "check_takeoff": "mission_planner.path.climb",
     "Ending": "mission_planner.path.ending",
     "choose_ending": "mission_planner.path.ending",
     "check_ending": "mission_planner.path.ending",
@@ -34,6 +37,7 @@ __all__ = sorted(_NAMES)
 __getattr__, __dir__ = lazy_exports(__name__, _NAMES)
 
 if TYPE_CHECKING:
+    from mission_planner.path.climb import check_takeoff, plan_takeoff
     from mission_planner.path.ending import (
         Ending,
         check_ending,
@@ -55,4 +59,9 @@ if TYPE_CHECKING:
         smooth_path,
     )
     from mission_planner.path.stage import check, ending, smooth, takeoff
-    from mission_planner.path.takeoff import ClimbOut, check_climb_out, plan_climb_out
+    from mission_planner.path.takeoff import (
+        ClimbOut,
+        SpiralClimb,
+        check_climb_out,
+        plan_climb_out,
+    )

@@ -10,6 +10,7 @@ from types import EllipsisType
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mission_planner.path.climb import check_takeoff, plan_takeoff
 from mission_planner.path.ending import (
     Ending,
     check_ending,
@@ -18,7 +19,7 @@ from mission_planner.path.ending import (
 )
 from mission_planner.path.flyable import CheckReport, SmoothPath, check_path, check_smoothed
 from mission_planner.path.flyable import smooth_path as _smooth_path
-from mission_planner.path.takeoff import ClimbOut, check_climb_out, plan_climb_out
+from mission_planner.path.takeoff import ClimbOut
 from mission_planner.planning.planner import PlanResult
 from mission_planner.world.scenario import Scenario
 
@@ -42,9 +43,10 @@ def smooth(plan: PlanResult | ArrayLike, scenario: Scenario | None = None) -> Sm
 
 def takeoff(plan: PlanResult | ArrayLike, scenario: Scenario | None = None) -> ClimbOut | None:
     """The planned take-off: the runway heading (the scenario's, or chosen clear of the
-    threats and the terrain) and the climb-out to the first waypoint; None without one."""
+    threats and the terrain) and the climb-out to the first waypoint, straight or in a
+    spiral near home (`climb.plan_takeoff`); None without one."""
     waypoints, scenario = _waypoints_and_scenario(plan, scenario)
-    return plan_climb_out(scenario, waypoints)
+    return plan_takeoff(scenario, waypoints)
 
 
 def ending(plan: PlanResult | ArrayLike, scenario: Scenario | None = None) -> Ending:
@@ -67,11 +69,11 @@ def check(
     line home of an RTL, the land sequence), and the fence failsafe's line home (a note)."""
     waypoints, scenario = _waypoints_and_scenario(plan, scenario)
     path = smoothed if smoothed is not None else _smooth_path(waypoints, scenario)
-    climb = plan_climb_out(scenario, waypoints) if climb_out is ... else climb_out
+    climb = plan_takeoff(scenario, waypoints) if climb_out is ... else climb_out
     return (
         check_path(waypoints, scenario)
         + check_smoothed(path, scenario)
-        + check_climb_out(climb, scenario)
+        + check_takeoff(climb, scenario)
         + check_ending(waypoints, scenario)
         + check_fence_failsafe(path.points_enu_m, scenario)
     )

@@ -58,6 +58,24 @@ or a small heading error decides): both turns are checked."""
 
 
 @dataclass(frozen=True, kw_only=True)
+class SpiralClimb:
+    """The climb to altitude in a loiter near home (NAV_LOITER_TO_ALT) after a short
+    straight climb: entered on the circle where NAV_TAKEOFF completes, flown up to the
+    first waypoint's altitude and left on the tangent towards it (mission_planner.path.climb
+    plans and checks it)."""
+
+    center_m: tuple[float, float]
+    radius_m: float  # as exported (the item's)
+    flown_radius_m: float  # as the firmware flies it at the top (loiter_radii)
+    clockwise: bool
+    entry_altitude_m: float  # AMSL, NAV_TAKEOFF's: where the circling starts
+    altitude_m: float  # AMSL, the item's: the first waypoint's
+    climb_rate_m_s: float  # the climb assumed (the firmware's, no faster than the vehicle's)
+    exit_m: tuple[float, float]  # the tangent point on the flown circle towards the start
+    turns: float  # climbing turns at the assumed rate
+
+
+@dataclass(frozen=True, kw_only=True)
 class ClimbOut:
     """The planned take-off: the runway heading and the reference path from home.
 
@@ -80,6 +98,7 @@ class ClimbOut:
     transit_length_m: float  # horizontal, the turn and the straight to the first waypoint
     arrival_turn_deg: float  # the turn at the first waypoint, onto the first planned leg
     note: str  # why this heading
+    spiral: SpiralClimb | None = None  # the climb in a loiter near home, after the straight
 
     @property
     def length_m(self) -> float:
@@ -87,6 +106,19 @@ class ClimbOut:
         return self.takeoff_length_m + self.transit_length_m
 
     def describe(self) -> str:
+        if self.spiral is not None:
+            sp = self.spiral
+            return (
+                f"take off on heading {self.heading_deg:03.0f}° ({self.note}); climb "
+                f"{self.takeoff_length_m / 1000:.1f} km at {self.climb_deg:g}° to "
+                f"{self.takeoff_altitude_m:.0f} m, then spiral up "
+                f"{'clockwise' if sp.clockwise else 'anticlockwise'} round a {sp.radius_m:.0f} m "
+                f"loiter (flown at {sp.flown_radius_m:.0f} m) "
+                f"{math.hypot(*sp.center_m) / 1000:.1f} km from home to {sp.altitude_m:.0f} m "
+                f"({sp.turns:.1f} turns at {sp.climb_rate_m_s:.1f} m/s), then "
+                f"{math.hypot(*np.subtract(self.points_m[-1, :2], sp.exit_m)) / 1000:.1f} km to "
+                "the first waypoint"
+            )
         return (
             f"take off on heading {self.heading_deg:03.0f}° ({self.note}); climb "
             f"{self.takeoff_length_m / 1000:.1f} km at {self.climb_deg:g}° to "

@@ -16,6 +16,7 @@ from mission_planner.limits import (
     MAX_ACCEPTANCE_RADIUS_M,
     MAX_APPROACH_DISTANCE_M,
     MAX_APPROACH_HEIGHT_M,
+    MAX_CLIMB_OUT_M,
     MAX_FLIGHT_S,
     MAX_LOITER_RADIUS_M,
     MAX_TAKEOFF_HEIGHT_M,
@@ -29,6 +30,7 @@ from mission_planner.limits import (
 AltitudeFrame = Literal["relative", "amsl", "terrain"]
 Turbulence = Literal["none", "light", "moderate", "severe"]
 LOITER_RADIUS_FACTOR = 1.2  # default loiter radius / R_min: leaves bank for wind
+MAX_STRAIGHT_CLIMB_DEFAULT_M = 2000.0  # a straight climb-out longer than this spirals up
 
 
 class _Model(StrictModel):
@@ -49,6 +51,13 @@ class TakeoffSpec(_Model):
     climb_deg: Annotated[float, Field(gt=0, lt=60)] | None = Field(
         default=None,
         description="the climb gradient the climb-out check assumes; default vehicle.max_climb_deg",
+    )
+    max_straight_climb_m: Annotated[float, Field(gt=0, le=MAX_CLIMB_OUT_M)] = Field(
+        default=MAX_STRAIGHT_CLIMB_DEFAULT_M,
+        description="the longest straight climb from the runway: a take-off that would climb "
+        "farther, or whose straight climb-out does not clear the threats, zones and terrain, "
+        "climbs to a take-off height within it and spirals up to the first waypoint's "
+        "altitude near home (NAV_LOITER_TO_ALT)",
     )
 
 
