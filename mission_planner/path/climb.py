@@ -39,7 +39,7 @@ from mission_planner.world.sections import LOITER_RADIUS_FACTOR
 
 FloatArray = NDArray[np.float64]
 
-ENTRY_HEIGHT_FRACTIONS = (1.0, 0.7, 0.5, 0.35)
+ENTRY_HEIGHT_FRACTIONS = (1.0, 0.7, 0.5, 0.35, 0.25, 0.15, 0.1, 0.05)
 """The take-off heights tried for a spiral, as fractions of the highest whose straight
 climb fits mission.takeoff.max_straight_climb_m: a lower one turns nearer home."""
 
