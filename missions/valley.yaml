@@ -53,8 +53,8 @@ planner:
   seed: 1
   lateral_range: 250
 mission:
-  # No runway here: the start is 100 m straight above home, and the 180-degree turn back
-  # to it after a runway climb-out (716 m across at R_min) does not fit between the
-  # ridges whichever way it turns (`uavplan check` with this line removed shows it). The
-  # vehicle is launched and put into AUTO airborne, so the mission begins at the start.
-  takeoff: {enabled: false}
+  # The start is 100 m straight above home: the 180-degree turn back to it after a runway
+  # climb-out (716 m across at R_min) does not fit between the ridges whichever way it
+  # turns, so the take-off climbs a short way from the runway and spirals up to the start
+  # near home (mission.takeoff.max_straight_climb_m; docs/flyable.md, "Spiral climb").
+  takeoff: {}

@@ -1,10 +1,12 @@
 """Our prediction of the flight against the real ArduPlane firmware (SITL), flown and
-measured the same way: the 22 m/s paper variant planned, uploaded with
+measured the same way: the 22 m/s paper variant planned (its take-off a straight climb and
+a spiral up to the start near home: NAV_TAKEOFF, NAV_LOITER_TO_ALT), uploaded with
 `uavplan upload --apply-params`, flown in AUTO on ArduPlane's `plane` model, and the flown
 track scored with flightsim.score's functions against the planned path and the loiter
 circle. The prediction must not be optimistic: its legs cross-track p95 and maximum and
 its altitude error mean at least the flown ones, its loiter no narrower than the flown
-one, no second in a threat for either.
+one, no second in a threat for either; the spiral flown no wider, climbing no slower and
+leaving no later than planned.
 
 Skipped unless the environment names the firmware (docs/flightsim.md, "Calibration
 against the firmware"):
@@ -31,7 +33,9 @@ import pytest
 
 from mission_planner.atmosphere import tas_from_eas
 from mission_planner.errors import UavplanError
+from mission_planner.firmware.ardupilot import LOITER_ALT_REACHED_M
 from mission_planner.mission.model import Mission
+from mission_planner.path.climb import EXIT_MARGIN_CAP_DEG
 from mission_planner.world.scenario_file import load_scenario
 
 from firmware import (
@@ -176,6 +180,7 @@ def test_the_prediction_is_not_optimistic_against_arduplane(tmp_path: Path) -> N
         pytest.skip(reason)
     run = plan_scenario(paper22(), tmp_path)
     rec = _fly(tmp_path, float(run["plan"]["takeoff"]["heading_deg"]), run)
+    _assert_spiral_not_optimistic(rec, run)
     flown = measure(rec, run)
     rows = np.array(rec.rows)  # the flown track beside the prediction, for a look
     np.savetxt(tmp_path / "flown.csv", rows, delimiter=",", header="time_s,lat,lon,alt_amsl")
@@ -189,6 +194,54 @@ def test_the_prediction_is_not_optimistic_against_arduplane(tmp_path: Path) -> N
         course_tolerance_deg=COURSE_TOLERANCE_DEG,
         tmp_path=tmp_path,
     )
+
+
+def _spiral_flown(rec: Recorder, run: dict[str, Any]) -> dict[str, float]:
+    """The spiral climb as the firmware flew it, from its track: the radius round the
+    planned centre once settled (after the first turn), the steady climb rate (50 m clear
+    of its ends), and how many degrees round the circle before the planned tangent point
+    it left (the last sample on the circle once at its altitude)."""
+    spiral = run["plan"]["takeoff"]["spiral"]
+    rows = np.array(rec.rows)
+    xyz = run["geo"].to_local(rows[:, 1:4])
+    centre = np.array(spiral["center_enu_m"])
+    flown_m = float(spiral["flown_radius_m"])
+    distance = np.hypot(*(xyz[:, :2] - centre).T)
+    near = distance < 1.5 * flown_m
+    start = int(np.argmax(near & (xyz[:, 2] > spiral["entry_altitude_m"] - 5.0)))
+    top = spiral["altitude_m"] - LOITER_ALT_REACHED_M
+    reached = start + int(np.argmax(xyz[start:, 2] >= top))
+    leaving = reached + int(np.argmax(distance[reached:] > flown_m + 30.0))
+    exit_at = max(reached, leaving - 1)
+    lap_s = (
+        2 * math.pi * flown_m / float(run["plan"]["scenario_spec"]["vehicle"]["cruise_speed_m_s"])
+    )
+    settled = slice(start + int(np.argmax(rows[start:, 0] > rows[start, 0] + lap_s)), reached)
+    climbing = (xyz[start:reached, 2] > spiral["entry_altitude_m"] + 50.0) & (
+        xyz[start:reached, 2] < spiral["altitude_m"] - 50.0
+    )
+    t, z = rows[start:reached, 0][climbing], xyz[start:reached, 2][climbing]
+    a_flown = math.atan2(*(xyz[exit_at, 1::-1] - centre[::-1]))
+    a_plan = math.atan2(spiral["exit_enu_m"][1] - centre[1], spiral["exit_enu_m"][0] - centre[0])
+    early = math.degrees((a_flown - a_plan) * (1 if spiral["clockwise"] else -1))
+    return {
+        "radius_m": float(distance[settled].max()),
+        "climb_rate_m_s": float(np.polyfit(t, z, 1)[0]),
+        "exit_early_deg": (early + 180.0) % 360.0 - 180.0,
+    }
+
+
+def _assert_spiral_not_optimistic(rec: Recorder, run: dict[str, Any]) -> None:
+    """The spiral's prediction against the firmware: flown no wider than the planned flown
+    radius, climbing no slower than planned, leaving between the tangent point and
+    EXIT_MARGIN_CAP_DEG before it (where the check covers the exit line)."""
+    spiral = run["plan"]["takeoff"].get("spiral")
+    assert spiral is not None, "the 22 m/s paper variant climbs in a spiral near home"
+    flown = _spiral_flown(rec, run)
+    print(f"spiral on ArduPlane: {flown} against {spiral}")
+    assert flown["radius_m"] <= spiral["flown_radius_m"] + RADIUS_TOLERANCE_M
+    assert flown["climb_rate_m_s"] >= spiral["climb_rate_m_s"]
+    assert 0.0 <= flown["exit_early_deg"] <= EXIT_MARGIN_CAP_DEG
 
 
 def _boot_sitl(run_dir: Path) -> tuple[subprocess.Popen[bytes], Recorder, int]:

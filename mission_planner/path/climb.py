@@ -175,9 +175,11 @@ def _geometry(
     a0 = _angle(cand.center, cand.end[:2])
     a_exit = _exit_angle(cand.center, flown_m, cand.clockwise, st.first[:2])
     climbed = climb_arc / flown_m
-    # After the altitude: on round the circle to the exit (up to one more turn).
+    # After the altitude: on round the circle to the exit, and one more turn there: an
+    # aircraft that climbs faster, or enters the circle late, reaches its altitude past
+    # the exit and circles once more before it is lined up (the flights do).
     to_exit = ((a0 - a_exit) if cand.clockwise else (a_exit - a0)) - climbed
-    sweep = climbed + to_exit % (2 * math.pi)
+    sweep = climbed + to_exit % (2 * math.pi) + 2 * math.pi
     track = _arc(cand.center, flown_m, a0, sweep, cand.clockwise, st.spacing_m)
     s = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(track, axis=0).T))))
     z = np.minimum(float(cand.end[2]) + s * rate_m_s / speed_m_s, target)
