@@ -16,7 +16,14 @@ from mission_planner.firmware import Firmware, profile_of
 from mission_planner.firmware.storage import MISSION
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.model import MavCmd
-from mission_planner.path.climb import EXIT_MARGIN_CAP_DEG, check_takeoff, plan_takeoff
+from mission_planner.path.climb import (
+    CAPTURE_FRACTION,
+    EXIT_MARGIN_CAP_DEG,
+    LEAD_IN_RADII,
+    check_takeoff,
+    plan_takeoff,
+    roll_allowance_m,
+)
 from mission_planner.path.takeoff import ClimbOut, check_climb_out, plan_climb_out
 from mission_planner.world.scenario import Scenario
 from mission_planner.world.scenario_file import load_scenario, parse_scenario
@@ -51,9 +58,20 @@ def test_a_long_straight_climb_is_replaced_by_a_spiral_near_home(paper: Scenario
     sp = _spiral(co)
     assert co is not None
     assert co.takeoff_length_m <= paper.mission.takeoff.max_straight_climb_m
-    # NAV_TAKEOFF completes on the flown circle, heading along it.
+    # NAV_TAKEOFF completes on the runway line before the circle, and even the latest
+    # completion (the roll allowance) is inside the flown circle.
     end = np.array(co.takeoff_end_m[:2])
-    assert math.hypot(*(end - sp.center_m)) == pytest.approx(sp.flown_radius_m)
+    late = (math.hypot(*end) + roll_allowance_m(paper)) * end / math.hypot(*end)
+    assert math.hypot(*(late - sp.center_m)) <= CAPTURE_FRACTION * sp.flown_radius_m + 1e-6
+    # The exit tangent runs into the first waypoint along the first leg, from at least
+    # LEAD_IN_RADII flown radii before it.
+    leg = WAYPOINTS_M[1, :2] - WAYPOINTS_M[0, :2]
+    lead = WAYPOINTS_M[0, :2] - np.array(sp.exit_m)
+    assert float(leg[0] * lead[1] - leg[1] * lead[0]) / (
+        np.hypot(*leg) * np.hypot(*lead)
+    ) == pytest.approx(0.0, abs=1e-6)
+    assert float(leg @ lead) > 0 and np.hypot(*lead) >= LEAD_IN_RADII * sp.flown_radius_m - 1e-6
+    assert co.arrival_turn_deg == 0.0
     assert sp.entry_altitude_m == co.takeoff_altitude_m
     assert sp.altitude_m == WAYPOINTS_M[0, 2]
     assert math.hypot(*sp.center_m) + sp.flown_radius_m < 3000.0
@@ -69,6 +87,7 @@ def test_a_long_straight_climb_is_replaced_by_a_spiral_near_home(paper: Scenario
     assert report.passed
     assert {e.quantity for e in report.entries} >= {
         "takeoff_spiral_clearance", "takeoff_straight_length", "takeoff_threat_clearance",
+        "takeoff_capture_distance", "takeoff_arrival_turn",
     }  # fmt: skip
 
 
@@ -231,3 +250,63 @@ def test_each_firmware_model_flies_the_spiral_no_wider_slower_or_later_than_plan
         f"{firmware}: radius {settled[:, 1].mean():.0f} m (planned {sp.flown_radius_m:.0f}), "
         f"climb {rate:.2f} m/s (planned {sp.climb_rate_m_s:.2f}), exit {early:.1f} deg early"
     )
+
+
+def _leg_from(start_m: tuple[float, float], bearing_deg: float) -> tuple[np.ndarray, np.ndarray]:
+    b = math.radians(bearing_deg)
+    leg = np.array([math.sin(b), math.cos(b)])
+    first = np.array([*start_m, 1500.0])
+    wps = np.array(
+        [first, [*(first[:2] + 1500 * leg), 1450.0], [*(first[:2] + 3000 * leg), 1400.0]]
+    )
+    return leg, wps
+
+
+@pytest.mark.parametrize(
+    ("start_m", "bearing_deg"),
+    [((0.0, 0.0), 0.0), ((0.0, 0.0), 135.0), ((0.0, 0.0), 250.0),
+     ((3000.0, -2000.0), 124.0), ((3000.0, -2000.0), 80.0)],
+)  # fmt: skip
+def test_the_exit_runs_along_the_first_leg_wherever_the_start_and_the_leg_are(
+    paper: Scenario, bearing_deg: float, start_m: tuple[float, float]
+) -> None:
+    # A start over home in any direction, or 3.6 km from it with the first leg away from
+    # home: the spiral is near home, the latest take-off completion inside it, and the
+    # exit line into the start along the first leg (or within the arrival turn the check
+    # allows, vehicle.max_turn_deg).
+    leg, wps = _leg_from(start_m, bearing_deg)
+    first = wps[0]
+    scenario = _with(paper, threats=[])
+    co = plan_takeoff(scenario, wps)
+    sp = _spiral(co)
+    assert co is not None
+    report = check_takeoff(co, scenario)
+    assert report.passed, report.table(failures_only=True)
+    limit = scenario.mission.takeoff.max_straight_climb_m
+    assert math.hypot(*sp.center_m) <= limit + 2 * sp.flown_radius_m
+    lead = first[:2] - np.array(sp.exit_m)
+    angle = math.degrees(math.atan2(float(leg[0] * lead[1] - leg[1] * lead[0]), float(leg @ lead)))
+    assert abs(angle) == pytest.approx(co.arrival_turn_deg, abs=1e-6)
+    assert co.arrival_turn_deg <= scenario.vehicle.max_turn_deg
+    capture = next(e for e in report.entries if e.quantity == "takeoff_capture_distance")
+    assert capture.value <= sp.flown_radius_m
+
+
+def test_a_far_start_whose_first_leg_comes_back_past_home_is_refused(paper: Scenario) -> None:
+    # 3.6 km out, the first leg heading north: an exit into it along the leg would need a
+    # circle 2.6 km or more from home, one near home a 124-degree turn onto the leg.
+    _, wps = _leg_from((3000.0, -2000.0), 0.0)
+    scenario = _with(paper, threats=[])
+    co = plan_takeoff(scenario, wps)
+    assert co is not None and co.spiral is None and "no spiral climb near home fits" in co.note
+    assert not check_takeoff(co, scenario).passed
+
+
+def test_a_late_take_off_outside_the_circle_fails_the_capture_check(paper: Scenario) -> None:
+    # The same spiral after a runway whose roll allowance reaches past the circle (a
+    # faster vehicle rolls farther): its capture is refused.
+    co = plan_takeoff(paper, WAYPOINTS_M)
+    assert co is not None and check_takeoff(co, paper).passed
+    fast = _with(paper, vehicle={**paper.vehicle.model_dump(mode="json"), "cruise_speed_m_s": 60.0})
+    failed = {e.quantity for e in check_takeoff(co, fast).failures}
+    assert "takeoff_capture_distance" in failed

@@ -39,10 +39,6 @@ from mission_planner.world.sections import LOITER_RADIUS_FACTOR
 
 FloatArray = NDArray[np.float64]
 
-ENTRY_HEIGHT_FRACTIONS = (1.0, 0.7, 0.5, 0.35, 0.25, 0.15, 0.1, 0.05)
-"""The take-off heights tried for a spiral, as fractions of the highest whose straight
-climb fits mission.takeoff.max_straight_climb_m: a lower one turns nearer home."""
-
 MIN_ENTRY_HEIGHT_M = 30.0
 """No spiral is entered lower above home than this (ArduPlane's TKOFF_ALT is 50 m by
 default): below it the wings are held near level, and the ground is near."""
@@ -55,6 +51,50 @@ its reference with a lag (PX4's model climbed at 2.95 to 3.0 m/s over 30 s windo
 EXIT_MARGIN_CAP_DEG = 30.0  # an early exit checked no farther round than this
 LENGTH_TOL_M = 1e-6
 
+LEAD_IN_RADII = 2.0
+"""The spiral is left on a tangent that runs into the first waypoint along the first leg
+(or within ARRIVAL_ANGLES_DEG of it), at least this many flown radii before the waypoint:
+room for the firmware, which leaves up to EXIT_MARGIN_CAP_DEG early, to settle on the
+line before the first leg begins."""
+
+LEAD_IN_STEP_RADII = 0.25  # the lead-ins tried, every this many flown radii
+ARRIVAL_ANGLES_DEG = (0.0, 5.0, -5.0, 10.0, -10.0, 15.0, -15.0, 20.0, -20.0, 30.0, -30.0,
+                      45.0, -45.0, 60.0, -60.0, 90.0, -90.0)  # fmt: skip
+"""The angles off the first leg the exit line may run into the first waypoint at, in the
+order tried: along the leg first; the turn there onto the leg is checked against
+vehicle.max_turn_deg (`takeoff_arrival_turn`), as every corner of the path is."""
+
+CAPTURE_FRACTION = 0.98
+"""NAV_TAKEOFF is planned so that its latest completion (the planned climb plus the roll
+allowance) is inside the circle, no farther from its centre than this fraction of the
+flown radius: the firmware's loiter then spirals out onto the circle instead of
+capturing it from outside and overshooting. An earlier completion is on the runway line
+before that, flying into the circle: captured from outside, no farther from the centre
+than where it completed. The check covers both (`takeoff_capture_distance`, the disc and
+the cylinder to the farthest of them)."""
+
+CAPTURE_OFFSET_FRACTION = 0.9
+"""The runway line passes the centre no nearer than this fraction of the flown radius, so
+that the aircraft completing NAV_TAKEOFF inside the circle flies along it, not across it:
+from near the centre the firmware's loiter law turns out at full bank and flies out
+radially, overshooting the circle (the ArduPlane model, from 37 m off the centre of a
+440 m circle, swung out to 585 m)."""
+
+EARLY_COMPLETION_FRACTION = 0.5
+"""An aircraft that climbs at twice the planned gradient and has no ground roll completes
+NAV_TAKEOFF at this fraction of the planned climb."""
+
+ROLL_ALLOWANCE_V2_G = 2.0
+"""How much later than planned NAV_TAKEOFF may complete, in units of V_cruise^2 / g: the
+straight climb is planned from home at its gradient, without the ground roll and the
+rotation (V_lof^2 / 2a, some 0.85 V^2/g at V_lof 0.65 V and a g/4 roll) or a climb
+shallower than planned. Measured: the c172p at 45 m/s completed 160 m (paper) to 250 m
+(valley) late; this allows 413 m."""
+
+CAPTURE_OVERSHOOT_FRACTION = 0.05
+"""How far beyond the flown radius, as a fraction of it, a capture from inside the circle
+is checked to swing (the cylinder checked reaches (1 + this) x the flown radius)."""
+
 
 @dataclass(frozen=True)
 class _Candidate:
@@ -62,7 +102,20 @@ class _Candidate:
     clockwise: bool
     height_m: float  # the take-off height above home
     center: FloatArray  # (2,)
-    end: FloatArray  # (3,) where NAV_TAKEOFF completes, on the flown circle
+    end: FloatArray  # (3,) where NAV_TAKEOFF completes as planned, inside the flown circle
+    arrival_deg: float = 0.0  # the exit line's angle off the first leg, at the first waypoint
+
+
+def roll_allowance_m(scenario: Scenario) -> float:
+    """How much later than planned along the runway NAV_TAKEOFF may complete."""
+    v = scenario.vehicle.cruise_speed_m_s
+    return ROLL_ALLOWANCE_V2_G * v * v / 9.80665
+
+
+def completion_span_m(scenario: Scenario, length_m: float) -> tuple[float, float]:
+    """Where along the runway NAV_TAKEOFF may complete, for a climb planned `length_m`
+    long: from EARLY_COMPLETION_FRACTION of it to it plus `roll_allowance_m`."""
+    return EARLY_COMPLETION_FRACTION * length_m, length_m + roll_allowance_m(scenario)
 
 
 def plan_takeoff(scenario: Scenario, waypoints_enu_m: ArrayLike) -> ClimbOut | None:
@@ -89,48 +142,75 @@ def plan_takeoff(scenario: Scenario, waypoints_enu_m: ArrayLike) -> ClimbOut | N
     return ClimbOut(**{**straight.__dict__, "note": note})
 
 
-def _entry_heights(scenario: Scenario, straight: ClimbOut, target_m: float) -> list[float]:
+def _length_range(scenario: Scenario, straight: ClimbOut, target_m: float) -> tuple[float, float]:
+    """The planned straight climbs a spiral may follow (horizontal, m): to at least
+    MIN_ENTRY_HEIGHT_M above home (or the highest allowed, when lower), to at most the
+    height whose climb fits mission.takeoff.max_straight_climb_m, NAV_TAKEOFF's and the
+    first waypoint's."""
     home_z = scenario.frame.home.altitude_m
-    limit = scenario.mission.takeoff.max_straight_climb_m
+    tan = math.tan(math.radians(straight.climb_deg))
     top = min(
         straight.takeoff_altitude_m - home_z,
-        limit * math.tan(math.radians(straight.climb_deg)),
+        scenario.mission.takeoff.max_straight_climb_m * tan,
         target_m - home_z,
     )
-    heights = sorted({top * f for f in ENTRY_HEIGHT_FRACTIONS if top * f >= MIN_ENTRY_HEIGHT_M})
-    return heights[::-1] or ([top] if top > 0 else [])
+    return min(MIN_ENTRY_HEIGHT_M, top) / tan, top / tan
 
 
-def _candidates(
-    scenario: Scenario, straight: ClimbOut, target_m: float, flown_m: float
-) -> list[_Candidate]:
-    """Every take-off heading (the runway's, else every HEADING_STEP_DEG), both turns and
-    every entry height: the circle tangent to the climb where it ends, on the flown
-    radius, so NAV_TAKEOFF completes on it with the course along it."""
+def _circles(
+    first: FloatArray, leg: FloatArray, flown_m: float, reach_m: float
+) -> list[tuple[float, bool, FloatArray]]:
+    """(arrival angle, clockwise, centre) of every circle whose tangent runs into the first
+    waypoint at one of ARRIVAL_ANGLES_DEG off the first leg, LEAD_IN_RADII flown radii
+    before it or more, with the centre within `reach_m` of home."""
+    out: list[tuple[float, bool, FloatArray]] = []
+    far = float(np.hypot(*first)) + reach_m + flown_m
+    leads = np.arange(
+        LEAD_IN_RADII * flown_m, LEAD_IN_RADII * flown_m + far, LEAD_IN_STEP_RADII * flown_m
+    )
+    heading = math.degrees(math.atan2(leg[0], leg[1]))
+    for arrival in ARRIVAL_ANGLES_DEG:
+        u = _unit(heading + arrival)
+        for clockwise in (True, False):
+            normal = np.array([u[1], -u[0]]) if clockwise else np.array([-u[1], u[0]])
+            centres = first[None, :] - leads[:, None] * u[None, :] + flown_m * normal[None, :]
+            near = np.hypot(*centres.T) <= reach_m
+            out.extend((arrival, clockwise, c) for c in centres[near])
+    return out
+
+
+def _candidates(st: _Setting, straight: ClimbOut, flown_m: float) -> list[_Candidate]:
+    """Every circle of `_circles` with every take-off heading (the runway's, else every
+    HEADING_STEP_DEG) whose runway line passes the centre on the side the circle turns
+    to between CAPTURE_OFFSET_FRACTION and CAPTURE_FRACTION of the flown radius, with
+    the planned climb whose latest completion (`completion_span_m`) is where the line
+    passes nearest the centre (or as near it as the climb's limits allow) and within
+    CAPTURE_FRACTION of the flown radius of it: an earlier one is on the runway line
+    before it, flying into the circle."""
+    scenario = st.scenario
     spec = scenario.mission.takeoff
     headings = (
         [spec.heading_deg]
         if spec.heading_deg is not None
         else list(np.arange(0.0, 360.0, HEADING_STEP_DEG))
     )
-    home_z = scenario.frame.home.altitude_m
+    lo_len, hi_len = _length_range(scenario, straight, float(st.first[2]))
+    late = roll_allowance_m(scenario)
+    usable = CAPTURE_FRACTION * flown_m
+    tan = math.tan(math.radians(straight.climb_deg))
     out = []
-    for height in _entry_heights(scenario, straight, target_m):
-        length = height / math.tan(math.radians(straight.climb_deg))
+    for arrival, clockwise, centre in _circles(st.first[:2], st.leg, flown_m, hi_len + flown_m):
         for heading in headings:
-            u = _unit(float(heading))
-            end = np.array([*(length * u), home_z + height])
-            for clockwise in (True, False):
-                normal = np.array([u[1], -u[0]]) if clockwise else np.array([-u[1], u[0]])
-                out.append(
-                    _Candidate(
-                        heading_deg=float(heading),
-                        clockwise=clockwise,
-                        height_m=height,
-                        center=end[:2] + flown_m * normal,
-                        end=end,
-                    )
-                )
+            w = _unit(float(heading))
+            side = np.array([w[1], -w[0]]) if clockwise else np.array([-w[1], w[0]])
+            along, off = float(centre @ w), float(centre @ side)
+            if not CAPTURE_OFFSET_FRACTION * flown_m <= off < usable:
+                continue
+            length = along - late
+            if not lo_len <= length <= hi_len:
+                continue
+            end = np.array([*(length * w), st.home[2] + length * tan])
+            out.append(_Candidate(float(heading), clockwise, length * tan, centre, end, arrival))
     return out
 
 
@@ -202,6 +282,9 @@ class _Measured:
     climb_clearance_m: float  # the straight climbs, less the climb's requirement
     spiral_clearance_m: float  # the rising profile above the annulus, less its requirement
     exit_agl_min_m: float
+    capture_m: float  # the farthest NAV_TAKEOFF may complete from the centre
+    flown_radius_m: float
+    arrival_turn_deg: float
 
     def slack(self, scenario: Scenario) -> float:
         v = scenario.vehicle
@@ -213,6 +296,8 @@ class _Measured:
             self.climb_clearance_m,
             self.spiral_clearance_m,
             self.exit_agl_min_m - v.planned_agl_m,
+            self.flown_radius_m - self.capture_m,
+            v.max_turn_deg - self.arrival_turn_deg,
         )
 
 
@@ -228,33 +313,87 @@ def _annulus_ground(st: _Setting, center: FloatArray, angles: FloatArray, inner_
     return ground
 
 
+def _completions(st: _Setting, cand: _Candidate) -> FloatArray:
+    """Where NAV_TAKEOFF may complete (K, 2): along the runway over `completion_span_m`,
+    on the heading and COURSE_ERROR_DEG off it either side."""
+    lo, hi = completion_span_m(st.scenario, float(np.hypot(*cand.end[:2])))
+    s = np.linspace(lo, hi, max(2, math.ceil((hi - lo) / st.spacing_m) + 1))
+    return np.concatenate([
+        s[:, None] * _unit(cand.heading_deg + off)[None, :]
+        for off in (0.0, -COURSE_ERROR_DEG, COURSE_ERROR_DEG)
+    ])  # fmt: skip
+
+
+def _capture_region(
+    st: _Setting, cand: _Candidate, completions: FloatArray, radius_m: float
+) -> tuple[FloatArray, FloatArray, float]:
+    """Where the capture may fly: the convex hull of the points NAV_TAKEOFF may complete
+    at and the circle of `radius_m`; (its boundary (K, 3) at the entry altitude, each
+    threat's clearance from the whole region (negative: they overlap, a threat inside
+    included), its least height above the ground at the entry altitude less the climb's
+    requirement there)."""
+    import shapely
+
+    a = np.linspace(0.0, 2 * math.pi, 73)
+    ring = cand.center + radius_m * np.column_stack((np.cos(a), np.sin(a)))
+    hull = shapely.convex_hull(shapely.multipoints(np.concatenate((completions, ring))))
+    boundary = np.asarray(shapely.get_coordinates(shapely.get_exterior_ring(hull)))
+    z = float(cand.end[2])
+    edge = np.column_stack((boundary, np.full(len(boundary), z)))
+    threat = (
+        shapely.distance(hull, shapely.points(st.centers)) - st.radii
+        if len(st.radii)
+        else np.zeros(0)
+    )
+    lo, hi = boundary.min(axis=0), boundary.max(axis=0)
+    n = [max(2, math.ceil((hi[k] - lo[k]) / st.spacing_m) + 1) for k in (0, 1)]
+    gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], n[0]), np.linspace(lo[1], hi[1], n[1]))
+    inside = shapely.contains_xy(hull, gx.ravel(), gy.ravel())
+    ground = st.terrain(gx.ravel()[inside], gy.ravel()[inside]) if inside.any() else np.zeros(1)
+    height = z - st.home[2]
+    need = min(st.scenario.vehicle.planned_agl_m, CLIMB_CLEARANCE_FRACTION * height)
+    return edge, np.asarray(threat, dtype=float), float(z - np.max(ground) - need)
+
+
 def _measure_spiral(
     st: _Setting, cand: _Candidate, geo: _Geometry, radius_m: float, flown_m: float
 ) -> _Measured:
-    """The candidate as flown: the straight climbs (held COURSE_ERROR_DEG off the heading
-    on either side), the cylinder between the exported and the flown radius over the
-    heights it climbs through, the terrain under the rising profile, the exit lines from
-    the tangent point and from an early exit."""
+    """The candidate as flown: the straight climbs to where NAV_TAKEOFF may complete last
+    (held COURSE_ERROR_DEG off the heading either side); the region the capture may fly
+    through (`_capture_region`: from wherever NAV_TAKEOFF completes onto the circle, to
+    CAPTURE_OVERSHOOT_FRACTION beyond the flown radius) at the entry altitude; the
+    cylinder from the nearest the take-off may complete to the centre (or the exported
+    radius) out to that, over the heights the spiral climbs through, and the terrain
+    under the rising profile across it; the exit lines from the tangent point and from
+    an early exit."""
     home = st.home
+    late = float(np.hypot(*cand.end[:2])) + roll_allowance_m(st.scenario)
     climbs = [
-        _line(home, np.array([*(np.hypot(*cand.end[:2]) * _unit(cand.heading_deg + off)),
-                              cand.end[2]]), st.spacing_m)
+        _line(home, np.array([*(late * _unit(cand.heading_deg + off)), cand.end[2]]),
+              st.spacing_m)
         for off in (0.0, -COURSE_ERROR_DEG, COURSE_ERROR_DEG)
     ]  # fmt: skip
-    inner = geo.spiral.copy()
-    inner[:, :2] = cand.center + (inner[:, :2] - cand.center) * (radius_m / flown_m)
+    completions = _completions(st, cand)
+    reach = np.hypot(*(completions - cand.center).T)
+    late_index = np.arange(len(reach)) % (len(reach) // 3) == len(reach) // 3 - 1
+    cover = (1.0 + CAPTURE_OVERSHOOT_FRACTION) * flown_m
+    inner_m = min(radius_m, float(reach.min()))
+    rings = []
+    for r in (inner_m, radius_m, cover):
+        ring = geo.spiral.copy()
+        ring[:, :2] = cand.center + (ring[:, :2] - cand.center) * (r / flown_m)
+        rings.append(ring)
     target = float(st.first[2])
     exits = [_line(np.array([*p, target]), st.first, st.spacing_m)
              for p in (geo.exit, geo.early_exit)]  # fmt: skip
-    tracks = [*climbs, geo.spiral, inner, *exits]
-    threat = np.full(len(st.radii), np.inf)
+    edge, threat, capture_clearance = _capture_region(st, cand, completions, cover)
     zone = [math.inf] * len(st.zones)
-    for track in tracks:
+    for track in [*climbs, geo.spiral, *rings, edge, *exits]:
         if len(st.radii):
             threat = np.minimum(threat, _threat_clearance(st, track))
         for k, c in enumerate(polyline_zones_clearance_m(track, st.zones)):
             zone[k] = min(zone[k], c)
-    ground = _annulus_ground(st, cand.center, geo.angles, radius_m, flown_m)
+    ground = _annulus_ground(st, cand.center, geo.angles, inner_m, cover)
     height = geo.spiral[:, 2] - home[2]
     need = np.minimum(st.scenario.vehicle.planned_agl_m, CLIMB_CLEARANCE_FRACTION * height)
     exit_agl = min(float(np.min(e[:, 2] - st.terrain(e[:, 0], e[:, 1]))) for e in exits)
@@ -262,8 +401,11 @@ def _measure_spiral(
         threat_clearance_m=tuple(float(c) for c in threat),
         zone_clearance_m=tuple(zone),
         climb_clearance_m=min(_climb_clearance(st, c) for c in climbs),
-        spiral_clearance_m=float(np.min(geo.spiral[:, 2] - ground - need)),
+        spiral_clearance_m=min(float(np.min(geo.spiral[:, 2] - ground - need)), capture_clearance),
         exit_agl_min_m=exit_agl,
+        capture_m=float(reach[late_index].max()),
+        flown_radius_m=flown_m,
+        arrival_turn_deg=abs(cand.arrival_deg),
     )
 
 
@@ -290,10 +432,9 @@ def _radii(scenario: Scenario, waypoints: FloatArray) -> tuple[float, float]:
 def plan_spiral(
     scenario: Scenario, waypoints_enu_m: ArrayLike, straight: ClimbOut
 ) -> ClimbOut | None:
-    """The spiral climb-out: of the candidates (`_candidates`) whose first waypoint lies
-    more than 1.2 flown radii from the centre (so the exit towards it is a tangent both
-    firmwares fly), the first clear of every threat and zone by the margin and of the
-    terrain, the nearest to home first; None when none is."""
+    """The spiral climb-out: of the candidates (`_candidates`), those whose exit runs
+    along the first leg first, then the nearest to home, the first clear of every threat
+    and zone by the margin and of the terrain; None when none is."""
     p = as_polyline(waypoints_enu_m)
     radius, flown = _radii(scenario, p)
     st = _setting(scenario, p[0], p[1, :2] - p[0, :2], 1.0, straight.climb_deg)
@@ -301,12 +442,8 @@ def plan_spiral(
     speed = tas_from_eas(
         eas_from_tas(scenario.vehicle.cruise_speed_m_s, float(p[:, 2].mean())), float(p[0, 2])
     )
-    candidates = [
-        c
-        for c in _candidates(scenario, straight, float(p[0, 2]), flown)
-        if np.hypot(*(st.first[:2] - c.center)) > 1.2 * flown
-    ]
-    candidates.sort(key=lambda c: (float(np.hypot(*c.center)), -c.height_m))
+    candidates = _candidates(st, straight, flown)
+    candidates.sort(key=lambda c: (abs(c.arrival_deg), float(np.hypot(*c.center)), -c.height_m))
     for cand in candidates:
         geo = _geometry(st, cand, flown, rate, speed)
         if _measure_spiral(st, cand, geo, radius, flown).slack(scenario) >= 0:
@@ -353,7 +490,7 @@ def _spiral_climb_out(
         turn_left=not cand.clockwise,
         takeoff_length_m=length,
         transit_length_m=transit,
-        arrival_turn_deg=straight.arrival_turn_deg,
+        arrival_turn_deg=abs(cand.arrival_deg),
         note=note,
         spiral=spiral,
     )
@@ -388,6 +525,7 @@ def _spiral_entries(climb_out: ClimbOut, scenario: Scenario) -> list[CheckEntry]
         height_m=sp.entry_altitude_m - st.home[2],
         center=np.asarray(sp.center_m, dtype=float),
         end=np.asarray(climb_out.takeoff_end_m, dtype=float),
+        arrival_deg=climb_out.arrival_turn_deg,
     )
     speed = sp.climb_rate_m_s  # the geometry needs only the gradient: rebuilt from the track
     spiral = climb_out.points_m[climb_out.climb_samples - 1 :]
@@ -409,4 +547,6 @@ def _spiral_entries(climb_out: ClimbOut, scenario: Scenario) -> list[CheckEntry]
     entries.append(entry("takeoff", 0, "takeoff_climb_clearance", m.climb_clearance_m, 0.0))
     entries.append(entry("takeoff", 0, "takeoff_spiral_clearance", m.spiral_clearance_m, 0.0))
     entries.append(entry("takeoff", 0, "takeoff_agl_min", m.exit_agl_min_m, v.planned_agl_m))
+    entries.append(entry("takeoff", 0, "takeoff_capture_distance", m.capture_m, m.flown_radius_m))
+    entries.append(entry("takeoff", 0, "takeoff_arrival_turn", m.arrival_turn_deg, v.max_turn_deg))
     return entries

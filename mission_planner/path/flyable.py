@@ -83,6 +83,8 @@ QUANTITIES: dict[str, tuple[str, Literal["max", "min"]]] = {
     "takeoff_agl_min": ("m", "min"),
     "takeoff_spiral_clearance": ("m", "min"),
     "takeoff_straight_length": ("m", "max"),
+    "takeoff_capture_distance": ("m", "max"),
+    "takeoff_arrival_turn": ("deg", "max"),
     "takeoff_climb_angle": ("deg", "max"),
     "takeoff_dive_angle": ("deg", "max"),
     "fence_rtl_threat_clearance": ("m", "min"),
