@@ -288,10 +288,10 @@ def test_px4_climbs_towards_its_takeoff_item_which_the_export_puts_at_the_climbs
     for the runway's 245): a PX4 export puts it where the planned climb reaches the
     take-off altitude, ArduPlane's stays over home (it reads the altitude only)."""
     from flightsim.auto import AutoFlight
-    from mission_planner.path.takeoff import plan_climb_out
+    from mission_planner.path.climb import plan_takeoff
 
     points = paper_zigzag_m(paper)
-    climb_out = plan_climb_out(paper, points)
+    climb_out = plan_takeoff(paper, points)  # the take-off the export flies
     assert climb_out is not None
     geo = paper.frame.geo
     takeoffs = {
@@ -306,8 +306,20 @@ def test_px4_climbs_towards_its_takeoff_item_which_the_export_puts_at_the_climbs
     # Lined up 30 degrees off the line to the item, PX4 still climbs along that line.
     skew = (climb_out.heading_deg + 30.0) % 360.0
     flight = AutoFlight(exports["px4"], paper, SimulationSpec(), runway_heading_deg=skew)
-    while not flight.done and flight.auto.phase == "takeoff":
+    while (
+        not flight.done
+        and flight.auto.current is not None
+        and (
+            flight.auto.current.kind == "takeoff"  # until NAV_TAKEOFF completes
+        )
+    ):
         flight.step()
+    # Where NAV_TAKEOFF completes (the spiral's short climb, 0.7 km), the aircraft is
+    # converging on the line to the item: off it by less than a quarter of what a climb
+    # held on the heading it was lined up on would be (32 m against 370 m).
     xy = flight.log().position_m[:, :2]
-    track = math.degrees(math.atan2(*(xy[-1] - xy[len(xy) // 2]))) % 360.0
-    assert track == pytest.approx(climb_out.heading_deg, abs=1.0)
+    u = np.array([math.sin(math.radians(climb_out.heading_deg)),
+                  math.cos(math.radians(climb_out.heading_deg))])  # fmt: skip
+    off = abs(float(xy[-1, 0] * u[1] - xy[-1, 1] * u[0]))
+    print(f"off the line at completion {off:.1f} m after {np.hypot(*xy[-1]):.0f} m")
+    assert off < 0.25 * math.sin(math.radians(30.0)) * float(np.hypot(*xy[-1]))

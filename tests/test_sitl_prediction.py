@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from flightsim.autopilot import PHASES
 from flightsim.settings import simulation_spec
 from flightsim.validate import validate
 from mission_planner.mission.formats import read_mission
@@ -125,7 +126,11 @@ def test_the_paper_mission_flown_in_the_sitl_is_validates_prediction(tmp_path: P
         there = [np.interp(t, predicted.time_s, expected[:, k]) for k in range(3)]
         errors.append(float(np.linalg.norm(flown[i] - there)))
     worst = int(np.argmax(errors))
-    assert len(errors) > 700  # the whole flight: take-off, legs, the loiter measured
+    # The whole flight measured: every second of the prediction, from the take-off through
+    # the legs to the loiter (the spiral climb made it shorter than the 700 s of the straight).
+    assert predicted.phase_index is not None
+    assert set(predicted.phase_index.tolist()) == set(range(len(PHASES)))
+    assert len(errors) == math.ceil(predicted.time_s[-1])
     assert errors[worst] <= MATCH_M, f"{errors[worst]:.3f} m off the prediction at {worst} s"
     # Within what the telemetry and its clock can carry: the same flight, not a close one
     # (the vehicle's messages come at its 10 Hz control steps, which the log samples).

@@ -104,7 +104,13 @@ def test_the_take_off_rolls_on_the_runway_heading_and_climbs_to_the_takeoff_alti
     paper, zigzag_mission
 ):
     flight = AutoFlight(zigzag_mission, paper, SimulationSpec(), runway_heading_deg=200.0)
-    while not flight.done and flight.auto.phase == "takeoff":
+    # Until NAV_TAKEOFF completes (a spiral climb, when the mission has one, follows it
+    # in the take-off phase).
+    while (
+        not flight.done
+        and flight.auto.current is not None
+        and (flight.auto.current.kind == "takeoff")
+    ):
         flight.step()
     log = flight.log()
     terrain = Terrain.of(paper)

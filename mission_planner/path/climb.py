@@ -57,7 +57,6 @@ LEAD_IN_RADII = 2.0
 room for the firmware, which leaves up to EXIT_MARGIN_CAP_DEG early, to settle on the
 line before the first leg begins."""
 
-LEAD_IN_STEP_RADII = 0.25  # the lead-ins tried, every this many flown radii
 ARRIVAL_ANGLES_DEG = (0.0, 5.0, -5.0, 10.0, -10.0, 15.0, -15.0, 20.0, -20.0, 30.0, -30.0,
                       45.0, -45.0, 60.0, -60.0, 90.0, -90.0)  # fmt: skip
 """The angles off the first leg the exit line may run into the first waypoint at, in the
@@ -73,8 +72,8 @@ before that, flying into the circle: captured from outside, no farther from the 
 than where it completed. The check covers both (`takeoff_capture_distance`, the disc and
 the cylinder to the farthest of them)."""
 
-CAPTURE_OFFSET_FRACTION = 0.9
-"""The runway line passes the centre no nearer than this fraction of the flown radius, so
+CAPTURE_OFFSETS = (0.94, 0.92, 0.9)
+"""The runway line passes the centre at one of these fractions of the flown radius, so
 that the aircraft completing NAV_TAKEOFF inside the circle flies along it, not across it:
 from near the centre the firmware's loiter law turns out at full bank and flies out
 radially, overshooting the circle (the ArduPlane model, from 37 m off the centre of a
@@ -91,9 +90,11 @@ rotation (V_lof^2 / 2a, some 0.85 V^2/g at V_lof 0.65 V and a g/4 roll) or a cli
 shallower than planned. Measured: the c172p at 45 m/s completed 160 m (paper) to 250 m
 (valley) late; this allows 413 m."""
 
-CAPTURE_OVERSHOOT_FRACTION = 0.05
-"""How far beyond the flown radius, as a fraction of it, a capture from inside the circle
-is checked to swing (the cylinder checked reaches (1 + this) x the flown radius)."""
+CAPTURE_OVERSHOOT_FRACTION = 0.15
+"""How far beyond the flown radius, as a fraction of it, the capture is checked to swing
+(the cylinder checked reaches (1 + this) x the flown radius): the PX4 model, completing
+NAV_TAKEOFF inside the paper's 440 m circle, swung out to 488 m (1.11); the ArduPlane
+model no farther than where it completed."""
 
 
 @dataclass(frozen=True)
@@ -157,36 +158,31 @@ def _length_range(scenario: Scenario, straight: ClimbOut, target_m: float) -> tu
     return min(MIN_ENTRY_HEIGHT_M, top) / tan, top / tan
 
 
-def _circles(
-    first: FloatArray, leg: FloatArray, flown_m: float, reach_m: float
-) -> list[tuple[float, bool, FloatArray]]:
-    """(arrival angle, clockwise, centre) of every circle whose tangent runs into the first
-    waypoint at one of ARRIVAL_ANGLES_DEG off the first leg, LEAD_IN_RADII flown radii
-    before it or more, with the centre within `reach_m` of home."""
-    out: list[tuple[float, bool, FloatArray]] = []
-    far = float(np.hypot(*first)) + reach_m + flown_m
-    leads = np.arange(
-        LEAD_IN_RADII * flown_m, LEAD_IN_RADII * flown_m + far, LEAD_IN_STEP_RADII * flown_m
-    )
+def _lines(
+    first: FloatArray, leg: FloatArray, flown_m: float
+) -> list[tuple[float, bool, FloatArray, FloatArray]]:
+    """(arrival angle, clockwise, p, u) for each of ARRIVAL_ANGLES_DEG and each turn: the
+    circles whose tangent runs into the first waypoint at that angle off the first leg,
+    with direction u, have their centres at p - d u, d the lead from the tangent point."""
+    out = []
     heading = math.degrees(math.atan2(leg[0], leg[1]))
     for arrival in ARRIVAL_ANGLES_DEG:
         u = _unit(heading + arrival)
         for clockwise in (True, False):
             normal = np.array([u[1], -u[0]]) if clockwise else np.array([-u[1], u[0]])
-            centres = first[None, :] - leads[:, None] * u[None, :] + flown_m * normal[None, :]
-            near = np.hypot(*centres.T) <= reach_m
-            out.extend((arrival, clockwise, c) for c in centres[near])
+            out.append((arrival, clockwise, first + flown_m * normal, u))
     return out
 
 
 def _candidates(st: _Setting, straight: ClimbOut, flown_m: float) -> list[_Candidate]:
-    """Every circle of `_circles` with every take-off heading (the runway's, else every
-    HEADING_STEP_DEG) whose runway line passes the centre on the side the circle turns
-    to between CAPTURE_OFFSET_FRACTION and CAPTURE_FRACTION of the flown radius, with
-    the planned climb whose latest completion (`completion_span_m`) is where the line
-    passes nearest the centre (or as near it as the climb's limits allow) and within
-    CAPTURE_FRACTION of the flown radius of it: an earlier one is on the runway line
-    before it, flying into the circle."""
+    """For each circle family of `_lines`, each take-off heading (the runway's, else every
+    HEADING_STEP_DEG) and each of CAPTURE_OFFSETS: the circle, LEAD_IN_RADII flown radii
+    or more before the first waypoint, whose centre the runway line passes at that
+    fraction of the flown radius on the side the circle turns to, with the planned climb
+    whose latest completion (`completion_span_m`) is where the line passes nearest the
+    centre, when that climb is within the limits and its latest completions (on the
+    heading and COURSE_ERROR_DEG off it) within CAPTURE_FRACTION of the flown radius of
+    the centre: an earlier one is on the runway line before it, flying into the circle."""
     scenario = st.scenario
     spec = scenario.mission.takeoff
     headings = (
@@ -196,21 +192,29 @@ def _candidates(st: _Setting, straight: ClimbOut, flown_m: float) -> list[_Candi
     )
     lo_len, hi_len = _length_range(scenario, straight, float(st.first[2]))
     late = roll_allowance_m(scenario)
-    usable = CAPTURE_FRACTION * flown_m
     tan = math.tan(math.radians(straight.climb_deg))
+    offs = (0.0, -COURSE_ERROR_DEG, COURSE_ERROR_DEG)
     out = []
-    for arrival, clockwise, centre in _circles(st.first[:2], st.leg, flown_m, hi_len + flown_m):
+    for arrival, clockwise, p, u in _lines(st.first[:2], st.leg, flown_m):
         for heading in headings:
             w = _unit(float(heading))
             side = np.array([w[1], -w[0]]) if clockwise else np.array([-w[1], w[0]])
-            along, off = float(centre @ w), float(centre @ side)
-            if not CAPTURE_OFFSET_FRACTION * flown_m <= off < usable:
-                continue
-            length = along - late
-            if not lo_len <= length <= hi_len:
-                continue
-            end = np.array([*(length * w), st.home[2] + length * tan])
-            out.append(_Candidate(float(heading), clockwise, length * tan, centre, end, arrival))
+            rate = float(u @ side)
+            if abs(rate) < 1e-6:
+                continue  # parallel: no lead gives another offset
+            for fraction in CAPTURE_OFFSETS:
+                lead = (float(p @ side) - fraction * flown_m) / rate
+                centre = p - lead * u
+                length = float(centre @ w) - late
+                if lead < LEAD_IN_RADII * flown_m or not lo_len <= length <= hi_len:
+                    continue
+                lates = [(length + late) * _unit(float(heading) + o) for o in offs]
+                if max(float(np.hypot(*(q - centre))) for q in lates) > CAPTURE_FRACTION * flown_m:
+                    continue
+                end = np.array([*(length * w), st.home[2] + length * tan])
+                out.append(
+                    _Candidate(float(heading), clockwise, length * tan, centre, end, arrival)
+                )
     return out
 
 
