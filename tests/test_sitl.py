@@ -495,7 +495,9 @@ def test_mavproxy_loads_a_waypoints_file_and_lists_it_back(
         say(f"wp load {waypoints}")
         expect("Got MISSION_ACK: TYPE_MISSION: ACCEPTED")
         say("wp list")
-        expect("Saved 11 waypoints")
+        # MAVProxy saves every item it listed: the file's rows less its header.
+        rows = len(Path(waypoints).read_text().splitlines())
+        expect(f"Saved {rows - 1} waypoints")
         say("mode LOITER")
         expect("DO_SET_MODE: ACCEPTED")
         expect("Mode LOITER")
