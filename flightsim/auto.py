@@ -50,7 +50,7 @@ from mission_planner.firmware import profile_of
 from mission_planner.limits import MAX_FLIGHT_S
 from mission_planner.mission.model import MavCmd, Mission
 from mission_planner.mission.plan_file import PlanDocument
-from mission_planner.path.climb import plan_takeoff
+from mission_planner.path.climb import CAPTURE_OFFSETS, plan_takeoff
 from mission_planner.path.takeoff import held_course_error_deg
 from mission_planner.world.scenario import Scenario
 from mission_planner.world.terrain import Terrain
@@ -92,8 +92,18 @@ def ends_with_return(mission: Mission) -> bool:
 
 def default_runway_heading_deg(plan: NavPlan) -> float:
     """The default runway heading: from home towards the first waypoint, or along the
-    first leg when the first waypoint is over home."""
+    first leg when the first waypoint is over home; with a spiral climb after the take-off
+    (NAV_LOITER_TO_ALT), the heading whose line passes its centre as the planner places
+    one (`climb.CAPTURE_OFFSETS`, on the side it turns to)."""
     hx, hy, _ = plan.home_m
+    climb = next((c for c in plan.commands[:2] if c.kind == "loiter_to_alt"), None)
+    if climb is not None:
+        dx, dy = climb.x_m - hx, climb.y_m - hy
+        offset = math.asin(
+            min(1.0, CAPTURE_OFFSETS[0] * climb.radius_m / max(math.hypot(dx, dy), 1e-6))
+        )
+        heading = math.atan2(dx, dy) + (-offset if climb.clockwise else offset)
+        return math.degrees(heading) % 360.0
     waypoints = [c for c in plan.commands if c.kind == "waypoint"]
     first = waypoints[0]
     if math.hypot(first.x_m - hx, first.y_m - hy) >= FIRST_LEG_MIN_M or len(waypoints) < 2:

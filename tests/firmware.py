@@ -274,11 +274,14 @@ def predicted(run: dict[str, Any]) -> dict[str, float]:
     flight = np.genfromtxt(
         run["dir"] / "flight.csv", delimiter=",", names=True, dtype=None, encoding="utf-8"
     )
+    # The climb measured as the flown one is: from the start until the take-off altitude
+    # (NAV_TAKEOFF's: a spiral climb's entry height; the take-off phase goes on round it).
     climb = flight[flight["phase"] == "takeoff"]
-    ends = np.array([[climb["x_m"][0], climb["y_m"][0]], [climb["x_m"][-1], climb["y_m"][-1]]])
-    along, across = _off_runway(run, ends)
+    top = int(np.argmax(climb["z_m"] >= run["takeoff_m"] - 1.0))
+    climb = climb[: top + 1]
+    along, across = _off_runway(run, np.column_stack((climb["x_m"], climb["y_m"])))
     return {
-        "takeoff_xte_max": phases["takeoff"]["cross_track_error_m"]["max"],
+        "takeoff_xte_max": float(np.abs(across).max()),
         "takeoff_course_deg": math.degrees(math.atan2(across[-1], along[-1])),
         "legs_s": legs["end_s"] - legs["start_s"],
         "xte_mean": legs["cross_track_error_m"]["mean"],

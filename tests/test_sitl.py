@@ -689,7 +689,8 @@ def test_modes_commands_and_telemetry_and_a_clean_stop_mid_flight(
     assert recv(conn, "HEARTBEAT", type=1).system_status == 4  # flying: ACTIVE
     assert command(conn, 176, 1, 12) == 0  # LOITER stops the mission (ModeAuto::_exit)
     # MISSION_STATE_NOT_STARTED, as AP_Mission's MISSION_STOPPED; total without home.
-    assert recv(conn, "MISSION_CURRENT", mission_state=2).total == 10
+    items = len(read_mission(plan).mission_items)
+    assert recv(conn, "MISSION_CURRENT", mission_state=2).total == items
     assert command(conn, 176, 1, 10) == 0  # AUTO resumes it
     recv(conn, "MISSION_CURRENT", mission_state=3)
     conn.close()

@@ -42,6 +42,15 @@ def zigzag_mission(paper):
 
 
 @pytest.fixture(scope="module")
+def straight_paper():
+    """The paper scenario with its 14.3 km straight climb-out allowed: the take-off
+    course is measured over a long climb (the spiral's 0.6 km is still settling)."""
+    data = paper_data()
+    data["mission"] = {"takeoff": {"max_straight_climb_m": 20000.0}}
+    return parse_scenario(data, source="straight.yaml")
+
+
+@pytest.fixture(scope="module")
 def paper_run(tmp_path_factory):
     """`uavplan run` on the bundled paper mission: plan, check, export, fly."""
     out = tmp_path_factory.mktemp("paper")
@@ -128,14 +137,16 @@ def test_the_take_off_rolls_on_the_runway_heading_and_climbs_to_the_takeoff_alti
 
 
 def _climb_track_deg(flight: AutoFlight) -> float:
-    while not flight.done and flight.auto.phase == "takeoff":
+    while not flight.done and flight.auto.current is not None and (
+        flight.auto.current.kind == "takeoff"  # until NAV_TAKEOFF completes
+    ):
         flight.step()
     xy = flight.log().position_m[:, :2]
     moved = xy[-1] - xy[len(xy) // 4]  # once locked and airborne
     return math.degrees(math.atan2(moved[0], moved[1])) % 360.0
 
 
-def test_the_climb_is_flown_off_the_runway_by_the_course_error_it_is_given(paper, zigzag_mission):
+def test_the_climb_is_flown_off_the_runway_by_the_course_error_it_is_given(straight_paper):
     """The course ArduPlane locks during the roll is off the runway by up to
     takeoff.COURSE_ERROR_DEG (0.55 deg on its SITL): the flight holds the runway heading
     plus the error it is given from the lock on, and over the ground where the airframe's
@@ -144,8 +155,8 @@ def test_the_climb_is_flown_off_the_runway_by_the_course_error_it_is_given(paper
     tracks = {
         error: _climb_track_deg(
             AutoFlight(
-                zigzag_mission,
-                paper,
+                build_mission_from(straight_paper, paper_zigzag_m(straight_paper)),
+                straight_paper,
                 SimulationSpec(),
                 runway_heading_deg=200.0,
                 course_error_deg=error,
