@@ -137,8 +137,12 @@ def test_the_take_off_rolls_on_the_runway_heading_and_climbs_to_the_takeoff_alti
 
 
 def _climb_track_deg(flight: AutoFlight) -> float:
-    while not flight.done and flight.auto.current is not None and (
-        flight.auto.current.kind == "takeoff"  # until NAV_TAKEOFF completes
+    while (
+        not flight.done
+        and flight.auto.current is not None
+        and (
+            flight.auto.current.kind == "takeoff"  # until NAV_TAKEOFF completes
+        )
     ):
         flight.step()
     xy = flight.log().position_m[:, :2]
