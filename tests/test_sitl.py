@@ -493,7 +493,9 @@ def test_mavproxy_loads_a_waypoints_file_and_lists_it_back(
         say(f"wp load {waypoints}")
         expect("Got MISSION_ACK: TYPE_MISSION: ACCEPTED")
         say("wp list")
-        expect("Saved 11 waypoints")
+        # MAVProxy saves every item it listed: the file's rows less its header.
+        rows = len(Path(waypoints).read_text().splitlines())
+        expect(f"Saved {rows - 1} waypoints")
         say("mode LOITER")
         expect("DO_SET_MODE: ACCEPTED")
         expect("Mode LOITER")
@@ -685,7 +687,8 @@ def test_modes_commands_and_telemetry_and_a_clean_stop_mid_flight(
     assert recv(conn, "HEARTBEAT", type=1).system_status == 4  # flying: ACTIVE
     assert command(conn, 176, 1, 12) == 0  # LOITER stops the mission (ModeAuto::_exit)
     # MISSION_STATE_NOT_STARTED, as AP_Mission's MISSION_STOPPED; total without home.
-    assert recv(conn, "MISSION_CURRENT", mission_state=2).total == 10
+    items = len(read_mission(plan).mission_items)
+    assert recv(conn, "MISSION_CURRENT", mission_state=2).total == items
     assert command(conn, 176, 1, 10) == 0  # AUTO resumes it
     recv(conn, "MISSION_CURRENT", mission_state=3)
     conn.close()
