@@ -41,7 +41,7 @@ from mission_planner.mission.documents import (
 )
 from mission_planner.path.flyable import threats_m
 from mission_planner.planning.cost import threat_term
-from mission_planner.world.scenario import Scenario
+from mission_planner.world.scenario import Scenario, threat_name
 from mission_planner.world.sections import SimulationSpec
 from mission_planner.world.terrain import Terrain
 from mission_planner.world.zones import LocalZone, in_band, scenario_zones
@@ -198,7 +198,7 @@ class ValidationReport:
         if self.crash is not None:
             out.append(self.crash.describe())
         if self.seconds_inside_threats > 0:
-            which = ", ".join(str(k) for k in self.threats_entered)
+            which = ", ".join(threat_name(k) for k in self.threats_entered)
             where = ", ".join(p.name for p in self.phases if p.seconds_inside_threats > 0)
             out.append(
                 f"entered threat(s) {which}: {self.seconds_inside_threats:.1f} s inside, "

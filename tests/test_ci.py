@@ -651,7 +651,7 @@ def test_a_waypoint_moved_into_a_threat_fails_naming_the_threat(
     )
     assert done.returncode == 1, done.stdout + done.stderr
     message = read_junit(junit)["paper"]["flight seconds in threats"]
-    assert message is not None and "entered threat(s) 1" in message
+    assert message is not None and "entered threat(s) T2" in message
     assert "**flight seconds in threats**" in summary.read_text()
     line = ci.scenario_lines(PAPER.read_text())["threats[1]"]
     assert any(

@@ -28,7 +28,7 @@ from mission_planner.path.ending import (
     place_loiter,
 )
 from mission_planner.planning.planner import plan
-from mission_planner.world.scenario import PeakSpec
+from mission_planner.world.scenario import PeakSpec, threat_name
 from mission_planner.world.scenario_file import load_scenario, parse_scenario
 
 from helpers import MISSIONS, paper_data
@@ -115,9 +115,8 @@ def test_an_rtl_through_threats_falls_back_to_the_loiter_naming_them(paper, plan
     assert crossed  # the paper's straight line home crosses its threats
     ending = choose_ending(planned, rtl)
     assert (ending.requested, ending.chosen) == ("rtl", "loiter")
-    assert f"crosses threats {', '.join(map(str, crossed[:-1]))} and {crossed[-1]}" in (
-        ending.reason
-    )
+    names = [threat_name(k) for k in crossed]
+    assert f"crosses threats {', '.join(names[:-1])} and {names[-1]}" in ending.reason
     # The loiter flown instead is the one a loiter ending would get, and it is clear.
     assert ending.circle == place_loiter(planned, paper)
     report = check_ending(planned, rtl)
@@ -231,7 +230,7 @@ def test_the_fence_failsafe_is_a_note_naming_what_the_line_home_crosses(paper) -
     crossing = next(e for e in report.entries if e.threat == 5)
     assert crossing.value < 0 and not crossing.passed
     assert report.entries[0].index == 1  # from `far`
-    assert "crosses threat(s) 5" in failsafe_summary(report)
+    assert "crosses threat(s) T6" in failsafe_summary(report)
     unfenced = _with_mission(paper, {"fence": False})
     assert check_fence_failsafe(path, unfenced).entries == ()
 

@@ -519,7 +519,7 @@ def test_cli_failing_plan_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[
         line for line in out.splitlines() if line.startswith(("waypoint ", "segment ", "path "))
     ]
     assert rows and all(line.endswith("FAIL") for line in rows)
-    assert any("threat_clearance[0]" in line for line in rows)
+    assert any("threat_clearance T1" in line for line in rows)
     assert "checks FAIL" in out
 
 
@@ -530,7 +530,10 @@ def test_cli_json_and_scenario_option(tmp_path: Path, capsys: pytest.CaptureFixt
     assert run_check(str(plan), "--json") == 1
     data = json.loads(capsys.readouterr().out)
     assert data["passed"] is False
-    assert {e["quantity"] for e in data["checks"] if not e["passed"]} == {"turn_angle"}
+    # (A 10 deg turn limit leaves no spiral climb a turn onto the first leg: the straight
+    # climb-out it falls back to is then longer than allowed.)
+    failed = {e["quantity"] for e in data["checks"] if not e["passed"]}
+    assert "turn_angle" in failed and failed <= {"turn_angle", "takeoff_straight_length"}
     # ...and passes against the scenario file given on the command line.
     scenario_file = tmp_path / "flyable.yaml"
     scenario_file.write_text(yaml.safe_dump(scenario_data()), encoding="utf-8")

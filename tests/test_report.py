@@ -93,7 +93,7 @@ def test_report_shows_checks_and_the_flight(tmp_path, plan_doc):
     page = write_report(out).read_text()
     assert "Flyability checks (1 of 2 FAIL)" in page
     assert '<tr class="fail"><td>waypoint</td><td>3</td><td>turn_angle</td>' in page
-    assert "<td>threat_clearance[4]</td>" in page
+    assert "<td>threat_clearance T5</td>" in page
     assert "flown trajectory" in page and "Flight (JSBSim) metrics" in page
     assert "<td>cross_track_error_m.p95</td><td>8.2</td>" in page
     assert "did not complete: 9 of 11 waypoints reached" in page

@@ -44,8 +44,8 @@ from mission_planner.link.mavlink import (
     MissionResult,
 )
 from mission_planner.link.transfer import Timing
-from mission_planner.mission.builder import build_mission_from
-from mission_planner.mission.formats import read_mission, write_mission
+from mission_planner.mission.builder import build_mission_from, write_mission_files
+from mission_planner.mission.formats import MissionFormat, read_mission, write_mission
 from mission_planner.mission.model import Mission, MissionItem, home_item
 from mission_planner.world.scenario_file import load_scenario
 
@@ -346,8 +346,14 @@ def test_mavsdk_flies_the_paper_mission_to_completion(
     from mavsdk.plugins.telemetry import Telemetry
 
     out = tmp_path / "flown"
-    vehicle = start_sitl(out)
+    # The parameters the mission relies on (mission.param), as `upload --apply-params`
+    # would set them: with ArduPlane's defaults the legs are not the ones planned.
+    scenario = load_scenario(SCENARIO)
     mission = read_mission(paper_files[0])
+    _, params = write_mission_files(
+        mission, scenario, tmp_path / "with-params.plan", format=MissionFormat.PLAN
+    )
+    vehicle = start_sitl(out, "--params", str(params))
     items = _mavsdk_items(mission)
     config = mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION)
     ground = mavsdk.Mavsdk(config)

@@ -57,7 +57,7 @@ def test_a_long_straight_climb_is_replaced_by_a_spiral_near_home(paper: Scenario
     co = plan_takeoff(paper, WAYPOINTS_M)
     sp = _spiral(co)
     assert co is not None
-    assert co.takeoff_length_m <= paper.mission.takeoff.max_straight_climb_m
+    assert co.takeoff_length_m <= paper.mission.takeoff.straight_climb_limit_m
     # NAV_TAKEOFF completes on the runway line before the circle, and even the latest
     # completion (the roll allowance) is inside the flown circle.
     end = np.array(co.takeoff_end_m[:2])
@@ -170,7 +170,14 @@ def test_nothing_fits_is_the_straight_climb_out_noted_and_failed(paper: Scenario
     co = plan_takeoff(boxed, far)
     assert co is not None and co.spiral is None
     assert "no spiral climb near home fits" in co.note
-    failed = {e.quantity for e in check_takeoff(co, boxed).failures}
+    # Under the default limit the long straight climb is flown, noted; a limit the
+    # scenario gives is a check it fails.
+    length = next(
+        e for e in check_takeoff(co, boxed).entries if e.quantity == "takeoff_straight_length"
+    )
+    assert not length.passed and not length.blocking
+    asked = _with(boxed, mission={"takeoff": {"max_straight_climb_m": 2000.0}})
+    failed = {e.quantity for e in check_takeoff(plan_takeoff(asked, far), asked).failures}
     assert "takeoff_straight_length" in failed
 
 
@@ -282,7 +289,7 @@ def test_the_exit_runs_along_the_first_leg_wherever_the_start_and_the_leg_are(
     assert co is not None
     report = check_takeoff(co, scenario)
     assert report.passed, report.table(failures_only=True)
-    limit = scenario.mission.takeoff.max_straight_climb_m
+    limit = scenario.mission.takeoff.straight_climb_limit_m
     assert math.hypot(*sp.center_m) <= limit + 2 * sp.flown_radius_m
     lead = first[:2] - np.array(sp.exit_m)
     angle = math.degrees(math.atan2(float(leg[0] * lead[1] - leg[1] * lead[0]), float(leg @ lead)))
@@ -296,7 +303,7 @@ def test_a_far_start_whose_first_leg_comes_back_past_home_is_refused(paper: Scen
     # 3.6 km out, the first leg heading north: an exit into it along the leg would need a
     # circle 2.6 km or more from home, one near home a 124-degree turn onto the leg.
     _, wps = _leg_from((3000.0, -2000.0), 0.0)
-    scenario = _with(paper, threats=[])
+    scenario = _with(paper, threats=[], mission={"takeoff": {"max_straight_climb_m": 2000.0}})
     co = plan_takeoff(scenario, wps)
     assert co is not None and co.spiral is None and "no spiral climb near home fits" in co.note
     assert not check_takeoff(co, scenario).passed

@@ -264,7 +264,7 @@ def test_the_paper_plan_takes_off_in_a_spiral_near_home(
     record = document.takeoff
     assert record is not None and record.chosen and record.spiral is not None
     assert f"take off on heading {record.heading_deg:03.0f}° (chosen: the spiral climb" in printed
-    limit = paper.mission.takeoff.max_straight_climb_m
+    limit = paper.mission.takeoff.straight_climb_limit_m
     assert record.takeoff_length_m is not None and record.takeoff_length_m <= limit
     spiral = record.spiral
     reach = math.hypot(*spiral.center_enu_m) + spiral.flown_radius_m
@@ -280,4 +280,4 @@ def test_the_paper_plan_takes_off_in_a_spiral_near_home(
     assert main(["check", str(out / "plan.json")]) == 0
     checked = capsys.readouterr().out
     assert f"take off on heading {record.heading_deg:03.0f}°" in checked
-    assert "takeoff_threat_clearance[0]" in checked and "fence failsafe" in checked
+    assert "takeoff_threat_clearance T1" in checked and "fence failsafe" in checked

@@ -23,6 +23,7 @@ from mission_planner.errors import MissionFileError
 from mission_planner.fileio import read_text_limited, write_bytes_atomic
 from mission_planner.limits import MAX_FLIGHT_CSV_BYTES
 from mission_planner.mission.plan_file import PlanDocument
+from mission_planner.world.scenario import threat_name
 
 Array = NDArray[np.float64]
 GisFormat = Literal["kml", "geojson"]
@@ -129,7 +130,7 @@ def _threat_layers(plan: PlanDocument) -> list[Layer]:
     s = plan.scenario_spec.scale
     return [
         Layer(
-            name=f"threat {threat_index}",
+            name=f"threat {threat_name(threat_index)}",
             geometry="Polygon",
             coordinates=_circle(plan, t.center[0] * s, t.center[1] * s, t.radius * s),
             properties={"role": "threat", "level": t.level, "radius_m": t.radius * s},

@@ -127,7 +127,7 @@ def plan_takeoff(scenario: Scenario, waypoints_enu_m: ArrayLike) -> ClimbOut | N
     straight = plan_climb_out(scenario, waypoints_enu_m)
     if straight is None:
         return None
-    limit = scenario.mission.takeoff.max_straight_climb_m
+    limit = scenario.mission.takeoff.straight_climb_limit_m
     long = straight.takeoff_length_m > limit + LENGTH_TOL_M
     if not long and check_climb_out(straight, scenario).passed:
         return straight
@@ -152,7 +152,7 @@ def _length_range(scenario: Scenario, straight: ClimbOut, target_m: float) -> tu
     tan = math.tan(math.radians(straight.climb_deg))
     top = min(
         straight.takeoff_altitude_m - home_z,
-        scenario.mission.takeoff.max_straight_climb_m * tan,
+        scenario.mission.takeoff.straight_climb_limit_m * tan,
         target_m - home_z,
     )
     return min(MIN_ENTRY_HEIGHT_M, top) / tan, top / tan
@@ -510,8 +510,14 @@ def check_takeoff(climb_out: ClimbOut | None, scenario: Scenario) -> CheckReport
     lines' height above the ground."""
     if climb_out is None:
         return CheckReport(entries=())
-    limit = scenario.mission.takeoff.max_straight_climb_m
-    length = entry("takeoff", 0, "takeoff_straight_length", climb_out.takeoff_length_m, limit)
+    spec = scenario.mission.takeoff
+    # The scenario's own limit is a check, the default one a note: a straight climb-out
+    # that clears everything, where no spiral fits, is flown rather than refused.
+    length = entry(
+        "takeoff", 0, "takeoff_straight_length", climb_out.takeoff_length_m,
+        spec.straight_climb_limit_m,
+        severity="note" if spec.max_straight_climb_m is None else "check",
+    )  # fmt: skip
     if climb_out.spiral is None:
         return check_climb_out(climb_out, scenario) + CheckReport(entries=(length,))
     return CheckReport(entries=(*_spiral_entries(climb_out, scenario), length))

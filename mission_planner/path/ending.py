@@ -34,7 +34,7 @@ from mission_planner.path.takeoff import (
     polyline_zone_clearance_m,
     polyline_zones_clearance_m,
 )
-from mission_planner.world.scenario import Scenario
+from mission_planner.world.scenario import Scenario, subject_name, threat_name
 from mission_planner.world.sections import LOITER_RADIUS_FACTOR, LandEnd, LoiterEnd, MissionSpec
 from mission_planner.world.terrain import Terrain
 from mission_planner.world.zones import LocalZone, in_band, scenario_zones, segment_clearance_m
@@ -390,8 +390,8 @@ class Ending:
         return f"end: {self.chosen} instead of the {self.requested} asked for: {self.reason}"
 
 
-def _listed(numbers: list[int]) -> str:
-    return _listed_words([str(k) for k in numbers])
+def _listed(threats: list[int]) -> str:
+    return _listed_words([threat_name(k) for k in threats])
 
 
 def choose_ending(
@@ -641,11 +641,11 @@ def failsafe_summary(report: CheckReport) -> str:
         crossed = [e.threat for e in notes if e.quantity == quantity and e.value < 0]
         near = [e.threat for e in notes if e.quantity == quantity and e.value >= 0 and not e.passed]
         if crossed:
-            parts.append(f"crosses {what} {_listed([k for k in crossed if k is not None])}")
+            names = [subject_name(quantity, k) for k in crossed if k is not None]
+            parts.append(f"crosses {what} {_listed_words(names)}")
         if near:
-            parts.append(
-                f"passes within the margin of {what} {_listed([k for k in near if k is not None])}"
-            )
+            names = [subject_name(quantity, k) for k in near if k is not None]
+            parts.append(f"passes within the margin of {what} {_listed_words(names)}")
     what = " and ".join(parts) if parts else "clears every threat and zone by the margin"
     return (
         "a fence breach flies RTL (ArduPlane's default FENCE_ACTION) straight home: from the "

@@ -27,7 +27,7 @@ from mission_planner.path.fillet import (
     legs,
     tangent_lengths_m,
 )
-from mission_planner.world.scenario import Scenario
+from mission_planner.world.scenario import Scenario, subject_name
 from mission_planner.world.terrain import Terrain
 
 FloatArray = NDArray[np.float64]
@@ -203,7 +203,11 @@ class CheckReport:
         header = ("kind", "index", "quantity", "value", "", "limit", "unit", "result")
         lines = [header]
         for e in rows:
-            quantity = e.quantity if e.threat is None else f"{e.quantity}[{e.threat}]"
+            quantity = (
+                e.quantity
+                if e.threat is None
+                else f"{e.quantity} {subject_name(e.quantity, e.threat)}"
+            )
             sense = "<=" if QUANTITIES[e.quantity][1] == "max" else ">="
             lines.append(
                 (

@@ -31,6 +31,7 @@ from mission_planner.mission.documents import (
 )
 from mission_planner.mission.plan_file import CheckRecord
 from mission_planner.path.flyable import QUANTITIES
+from mission_planner.world.scenario import subject_name, threat_name, zone_name
 
 # -- the baseline tolerances (docs/ci.md) --------------------------------------------------
 # The legs' cross-track errors depend on the plan and the simulated air: a figure worse than
@@ -226,7 +227,7 @@ def check_cases(groups: Sequence[CheckGroup]) -> list[Case]:
         if g.failed:
             parts = [
                 f"{g.kind} {f.index}"
-                + (f" (threat {f.threat})" if f.threat is not None else "")
+                + (f" ({subject_name(g.quantity, f.threat)})" if f.threat is not None else "")
                 + f": {_fmt(f.value, g.unit, 2)}, {word} {_fmt(f.limit, g.unit, 2)}"
                 for f in g.failed[:5]
             ]
@@ -282,7 +283,7 @@ def _exposure_cases(v: FlightBlock) -> list[Case]:
         "max",
         f"threats[{threats[0]}]" if threats else "threats",
     )
-    which = ", ".join(str(k) for k in threats) or "?"
+    which = ", ".join(threat_name(k) for k in threats) or "?"
     cases = [_told(case, v.failures, "entered threat", f"threat(s) {which}")]
     case = _limited(
         "flight seconds in zones (no-fly, or out of an inclusion zone)",
@@ -292,7 +293,7 @@ def _exposure_cases(v: FlightBlock) -> list[Case]:
         "max",
         "zones",
     )
-    zones = ", ".join(str(k) for k in v.zones_entered) or "?"
+    zones = ", ".join(zone_name(k) for k in v.zones_entered) or "?"
     cases.append(_told(case, v.failures, "entered zone", f"zone(s) {zones}"))
     breaches = float(v.fence_breaches)
     cases.append(_limited("flight fence breaches", breaches, 0.0, "", "max", "zones"))

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from mission_planner.fileio import FileSet, file_set
 from mission_planner.planning.cost import Problem
 from mission_planner.study.experiments import LABELS, Comparison, best_run, convergence_curves
-from mission_planner.world.scenario import Scenario
+from mission_planner.world.scenario import Scenario, threat_name
 from mission_planner.world.terrain import Terrain
 
 Array = NDArray[np.float64]
@@ -138,7 +138,9 @@ def paths_xy_figure(scenario: Scenario, paths: dict[str, Array], *, title: str =
             ax.add_patch(
                 plt.Circle((cx, cy), r + margin * km, color="crimson", fill=False, lw=0.8, ls="--")
             )
-        ax.text(cx, cy, f"T{k + 1}\nlevel {t.level:g}", ha="center", va="center", fontsize=8)
+        ax.text(
+            cx, cy, f"{threat_name(k)}\nlevel {t.level:g}", ha="center", va="center", fontsize=8
+        )
     for name, p in paths.items():
         ax.plot(
             p[:, 0] * km,

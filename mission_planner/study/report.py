@@ -30,7 +30,7 @@ from mission_planner.limits import MAX_FLIGHT_CSV_BYTES
 from mission_planner.mission.documents import read_validation_json
 from mission_planner.mission.plan_file import PlanDocument, read_plan_json
 from mission_planner.path.flyable import QUANTITIES
-from mission_planner.world.scenario import Scenario
+from mission_planner.world.scenario import Scenario, subject_name, threat_name, zone_name
 from mission_planner.world.terrain import Terrain
 
 Array = NDArray[np.float64]
@@ -312,8 +312,8 @@ def _draw_zones(fig: Any, scenario: Scenario, land: Terrain) -> None:
             go.Scatter3d(
                 x=xy[:, 0], y=xy[:, 1], z=land(xy[:, 0], xy[:, 1]) + 5.0, mode="lines",
                 line={"color": colours[zone.spec.kind], "width": 5},
-                name=f"zone {k}: {zone.spec.label}",
-                hovertemplate=f"{zone.spec.kind} zone {k}{band}<extra></extra>",
+                name=f"zone {zone_name(k)}: {zone.spec.label}",
+                hovertemplate=f"{zone.spec.kind} zone {zone_name(k)}{band}<extra></extra>",
             )
         )  # fmt: skip
 
@@ -380,9 +380,9 @@ def _draw_threat_cylinders(
             x, y, z = _cylinder(float(c[0]), float(c[1]), radius, z_low, z_top)
             fig.add_trace(
                 go.Surface(
-                    x=x, y=y, z=z, opacity=opacity, showscale=False, name=f"T{k + 1}{label}",
+                    x=x, y=y, z=z, opacity=opacity, showscale=False, name=threat_name(k) + label,
                     colorscale=[[0, "crimson"], [1, "crimson"]], showlegend=False,
-                    hovertemplate=f"threat T{k + 1}{label}: level {level:g}, "
+                    hovertemplate=f"threat {threat_name(k)}{label}: level {level:g}, "
                     f"radius {radius:.0f} m<extra></extra>",
                 )
             )  # fmt: skip
@@ -476,8 +476,8 @@ def _draw_zones_from_above(fig: Any, scenario: Scenario) -> None:
         }  # fmt: skip
         fig.add_trace(go.Scatter(
             x=x, y=y, mode="lines", line={"color": f"rgb({rgb})", "width": 2}, **fill,
-            name=f"zone {k}: {zone.spec.label}",
-            hovertemplate=f"zone {k}: {html.escape(zone.spec.label)}<br>"
+            name=f"zone {zone_name(k)}: {zone.spec.label}",
+            hovertemplate=f"zone {zone_name(k)}: {html.escape(zone.spec.label)}<br>"
             f"{zone.spec.kind.replace('_', '-')}, {band}<extra></extra>",
         ))  # fmt: skip
 
@@ -549,7 +549,8 @@ def _draw_threats_from_above(fig: Any, scenario: Scenario) -> None:
         fig.add_trace(go.Scatter(
             x=x, y=y, mode="lines", line={"color": "crimson", "width": 2},
             name="threat radius", legendgroup="threat", showlegend=k == 0,
-            hovertemplate=f"threat T{k + 1}: level {level:g}, radius {r:.0f} m<extra></extra>",
+            hovertemplate=f"threat {threat_name(k)}: level {level:g}, radius {r:.0f} m"
+            "<extra></extra>",
         ))  # fmt: skip
         if margin > 0:
             x, y = _circle(cx, cy, r + margin)
@@ -557,12 +558,12 @@ def _draw_threats_from_above(fig: Any, scenario: Scenario) -> None:
                 x=x, y=y, mode="lines", line={"color": "crimson", "width": 1, "dash": "dash"},
                 name=f"threat radius + margin ({margin:g} m)", legendgroup="margin",
                 showlegend=k == 0,
-                hovertemplate=f"T{k + 1} + margin: {r + margin:.0f} m<extra></extra>",
+                hovertemplate=f"{threat_name(k)} + margin: {r + margin:.0f} m<extra></extra>",
             ))  # fmt: skip
     if threats:
         fig.add_trace(go.Scatter(
             x=[float(c[0]) for c, _, _ in threats], y=[float(c[1]) for c, _, _ in threats],
-            mode="text", text=[f"T{k + 1}" for k in range(len(threats))],
+            mode="text", text=[threat_name(k) for k in range(len(threats))],
             textfont={"color": "crimson"}, showlegend=False, hoverinfo="skip", name="threats",
         ))  # fmt: skip
 
@@ -1006,7 +1007,7 @@ def _checks_table(checks: Sequence[dict[str, Any]]) -> str:
         slack, fraction = check_margin(c)
         quantity = str(c.get("quantity"))
         if c.get("threat") is not None:
-            quantity += f"[{c['threat']}]"
+            quantity += f" {subject_name(quantity, int(c['threat']))}"
         # A pass at or just over the limit (within the checks' tolerance) is tight too.
         tight = fraction is not None and fraction < TIGHT_FRACTION
         if _blocking(c):

@@ -20,7 +20,7 @@ from pydantic import ValidationError
 from mission_planner.errors import ScenarioError
 from mission_planner.geo import GeoFrame, latlon_problem
 from mission_planner.limits import MAX_OFFSET_M
-from mission_planner.world.scenario import Scenario
+from mission_planner.world.scenario import Scenario, zone_name
 from mission_planner.world.terrain import Terrain
 from mission_planner.world.zones import (
     ZonesSpec,
@@ -324,13 +324,15 @@ def _check_ends_in_zones(scenario: Scenario) -> None:
             inside = clear <= 0 if zone.spec.kind == "no_fly" else clear > 0
             if zone.spec.kind == "no_fly" and inside:
                 raise ScenarioError(
-                    f"the {label} is inside no-fly zone {k} ({zone.spec.label})",
+                    f"the {label} is inside no-fly zone {zone_name(k)} (zones[{k}], "
+                    f"{zone.spec.label})",
                     path=scenario.source or "<scenario>",
                     field=label,
                 )
             if zone.spec.kind == "inclusion" and clear <= 0 and not inside:
                 raise ScenarioError(
-                    f"the {label} is outside inclusion zone {k} ({zone.spec.label})",
+                    f"the {label} is outside inclusion zone {zone_name(k)} (zones[{k}], "
+                    f"{zone.spec.label})",
                     path=scenario.source or "<scenario>",
                     field=label,
                 )

@@ -141,6 +141,23 @@ class TerrainSpec(_Model):
         return value
 
 
+def threat_name(index: int) -> str:
+    """A threat as people read it in every figure, check, message and export: T1 is the
+    scenario file's first threat (`threats[0]`)."""
+    return f"T{index + 1}"
+
+
+def zone_name(index: int) -> str:
+    """A zone as people read it: Z1 is the scenario's first zone (`zones[0]`)."""
+    return f"Z{index + 1}"
+
+
+def subject_name(quantity: str, index: int) -> str:
+    """The threat or zone a check's quantity is measured to (`CheckEntry.threat`, which
+    holds a zone's index for the zone quantities)."""
+    return zone_name(index) if "zone" in quantity else threat_name(index)
+
+
 class ThreatSpec(_Model):
     center: Point2
     radius: Positive

@@ -32,7 +32,7 @@ from mission_planner.limits import (
     MIN_FEATURE_M,
 )
 from mission_planner.world import geo_input
-from mission_planner.world.scenario import GridSpec, Scenario
+from mission_planner.world.scenario import GridSpec, Scenario, threat_name
 from mission_planner.world.sections import END_BEHAVIOURS
 from mission_planner.world.terrain import Terrain
 
@@ -273,7 +273,8 @@ def _check_ends(scenario: Scenario) -> None:
             if gap < v.threat_margin_m:
                 where = "inside" if gap < 0 else f"{gap:.0f} m from the edge of"
                 raise ScenarioError(
-                    f"the {label} is {where} threat {k} (centre {list(threat.center)}, "
+                    f"the {label} is {where} threat {threat_name(k)} (threats[{k}], centre "
+                    f"{list(threat.center)}, "
                     f"radius {threat.radius:g}): it must be at least vehicle.threat_margin_m "
                     f"({v.threat_margin_m:g} m) outside every threat",
                     path=scenario.source or "<scenario>",

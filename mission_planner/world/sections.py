@@ -52,13 +52,21 @@ class TakeoffSpec(_Model):
         default=None,
         description="the climb gradient the climb-out check assumes; default vehicle.max_climb_deg",
     )
-    max_straight_climb_m: Annotated[float, Field(gt=0, le=MAX_CLIMB_OUT_M)] = Field(
-        default=MAX_STRAIGHT_CLIMB_DEFAULT_M,
-        description="the longest straight climb from the runway: a take-off that would climb "
-        "farther, or whose straight climb-out does not clear the threats, zones and terrain, "
-        "climbs to a take-off height within it and spirals up to the first waypoint's "
-        "altitude near home (NAV_LOITER_TO_ALT)",
+    max_straight_climb_m: Annotated[float, Field(gt=0, le=MAX_CLIMB_OUT_M)] | None = Field(
+        default=None,
+        description="the longest straight climb from the runway (default "
+        f"{MAX_STRAIGHT_CLIMB_DEFAULT_M:g} m): a take-off that would climb farther, or whose "
+        "straight climb-out does not clear the threats, zones and terrain, climbs to a "
+        "take-off height within it and spirals up to the first waypoint's altitude near home "
+        "(NAV_LOITER_TO_ALT); where no spiral fits, a longer straight climb-out fails the "
+        "check when this field is given, and is flown with a note under the default",
     )
+
+    @property
+    def straight_climb_limit_m(self) -> float:
+        """`max_straight_climb_m`, or its default."""
+        given = self.max_straight_climb_m
+        return MAX_STRAIGHT_CLIMB_DEFAULT_M if given is None else given
 
 
 def _numbers(*fields: str) -> classmethod[BaseModel, ..., object]:
