@@ -13,6 +13,7 @@ from mission_planner.cli.commands import help_of
 from mission_planner.errors import InputError
 from mission_planner.mission.plan_file import read_plan_json
 from mission_planner.path.climb import check_takeoff, plan_takeoff
+from mission_planner.path.descent import check_descent, plan_descent
 from mission_planner.path.ending import (
     check_ending,
     check_fence_failsafe,
@@ -61,7 +62,9 @@ def run(args: argparse.Namespace) -> int:
     climb_out = plan_takeoff(scenario, waypoints)
     takeoff = check_takeoff(climb_out, scenario)
     end = choose_ending(waypoints, scenario)
-    ending = check_ending(waypoints, scenario)
+    descent = plan_descent(waypoints, scenario)
+    ending = check_ending(waypoints, scenario, land_inbound=descent is None)
+    ending += check_descent(descent, waypoints, scenario)
     try:
         smooth = smooth_path(waypoints, scenario)
     except InputError as exc:  # a vertical leg: nothing to smooth, and nothing flyable

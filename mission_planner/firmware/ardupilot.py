@@ -455,6 +455,12 @@ def loiter_climb_rate_m_s(values: Mapping[str, float]) -> float:
     return float(values.get("TECS_CLMB_MAX", DEFAULTS["TECS_CLMB_MAX"]))
 
 
+def loiter_sink_rate_m_s(values: Mapping[str, float]) -> float:
+    """The sink a NAV_LOITER_TO_ALT below the aircraft is flown at: the item's altitude
+    demanded at once on the circle, and TECS limits the demand's fall to TECS_SINK_MAX."""
+    return float(values.get("TECS_SINK_MAX", DEFAULTS["TECS_SINK_MAX"]))
+
+
 @dataclass(frozen=True)
 class ArduPilotProfile:
     """ArduPilot (AP_Mission): positions in whole centimetres, params packed into small
@@ -485,6 +491,9 @@ class ArduPilotProfile:
 
     def loiter_climb_rate_m_s(self, values: Mapping[str, float]) -> float:
         return loiter_climb_rate_m_s(values)
+
+    def loiter_sink_rate_m_s(self, values: Mapping[str, float]) -> float:
+        return loiter_sink_rate_m_s(values)
 
     def kept(self, command: int, frame: int, mission_type: int, *, fixed_wing: bool) -> Kept:
         """`fixed_wing`: ArduPlane, whose NAV_WAYPOINT keeps other params than Copter's."""

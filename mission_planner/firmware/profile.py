@@ -94,6 +94,10 @@ class FirmwareProfile(Protocol):
         """The climb rate a NAV_LOITER_TO_ALT is flown at, under parameters `values`."""
         ...
 
+    def loiter_sink_rate_m_s(self, values: Mapping[str, float]) -> float:
+        """The sink rate a NAV_LOITER_TO_ALT below the aircraft is flown at."""
+        ...
+
     @property
     def param_kinds(self) -> Mapping[str, ParamKind]:
         """The parameters a mission relies on (mission.param), by key."""

@@ -219,6 +219,12 @@ def loiter_climb_rate_m_s(values: Mapping[str, float]) -> float:
     return float(values.get("FW_T_CLMB_R_SP", DEFAULTS["FW_T_CLMB_R_SP"]))
 
 
+def loiter_sink_rate_m_s(values: Mapping[str, float]) -> float:
+    """TECS's reference sink rate in a loiter below the aircraft, FW_T_SINK_R_SP (the
+    altitude reference's rate limit; FW_T_SINK_MAX bounds the demand, not the reference)."""
+    return float(values.get("FW_T_SINK_R_SP", DEFAULTS["FW_T_SINK_R_SP"]))
+
+
 @dataclass(frozen=True)
 class Px4Profile:
     """PX4 (dataman mission_item_s): positions as double degrees and float32 altitude,
@@ -248,6 +254,9 @@ class Px4Profile:
 
     def loiter_climb_rate_m_s(self, values: Mapping[str, float]) -> float:
         return loiter_climb_rate_m_s(values)
+
+    def loiter_sink_rate_m_s(self, values: Mapping[str, float]) -> float:
+        return loiter_sink_rate_m_s(values)
 
     def kept(self, command: int, frame: int, mission_type: int, *, fixed_wing: bool) -> Kept:
         if frame == FRAME_MISSION:

@@ -38,6 +38,7 @@ from mission_planner.mission.model import (
 from mission_planner.mission.params import mission_params_text
 from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.path.climb import plan_takeoff
+from mission_planner.path.descent import plan_descent
 from mission_planner.path.ending import Ending, choose_ending, land_approach
 from mission_planner.path.fillet import SmoothPath, corners
 from mission_planner.path.flyable import smooth_path
@@ -215,7 +216,7 @@ def build_mission_from(
         # param2 the acceptance radius; param3 0 = fly through, no pass-by
         body.append({"frame": mav_frame, "command": MavCmd.NAV_WAYPOINT, "param2": accept,
                      **at(x, y, z)})  # fmt: skip
-    body.extend(_end_items(scenario, spec, points, ending, mav_frame, at))
+    body.extend(_end_items(scenario, spec, points, ending, mav_frame, at, profile))
 
     items = [home_item(home)] if profile.home_at_0 else []
     for fields in body:
@@ -385,6 +386,7 @@ def _end_items(
     ending: Ending,
     mav_frame: MavFrame,
     at: Any,
+    profile: FirmwareProfile,
 ) -> list[dict[str, Any]]:
     end = spec.end
     gz = points[-1, 2]
@@ -424,8 +426,13 @@ def _end_items(
         )
     home_z = scenario.frame.home.altitude_m
     approach = at(*landing.approach_m)
+    # Where the straight descent to the approach will not do, a descent in a loiter near
+    # it (mission_planner.path.descent), after DO_LAND_START so an RTL landing flies it too.
+    descent = plan_descent(points, scenario)
+    spiral = [] if descent is None else [_loiter_to_alt_item(descent, profile, mav_frame, at)]
     return [
         {"frame": mav_frame, "command": MavCmd.DO_LAND_START, **approach},
+        *spiral,
         {"frame": mav_frame, "command": MavCmd.NAV_WAYPOINT, **approach},
         {"frame": mav_frame, "command": MavCmd.NAV_LAND, **at(0.0, 0.0, home_z)},
     ]

@@ -18,6 +18,8 @@ _NAMES: dict[str, str] = {
     "SpiralClimb": "mission_planner.path.takeoff",
     "plan_takeoff": "mission_planner.path.climb",
     "check_takeoff": "mission_planner.path.climb",
+    "plan_descent": "mission_planner.path.descent",
+    "check_descent": "mission_planner.path.descent",
     "Ending": "mission_planner.path.ending",
     "choose_ending": "mission_planner.path.ending",
     "check_ending": "mission_planner.path.ending",
@@ -38,6 +40,7 @@ __getattr__, __dir__ = lazy_exports(__name__, _NAMES)
 
 if TYPE_CHECKING:
     from mission_planner.path.climb import check_takeoff, plan_takeoff
+    from mission_planner.path.descent import check_descent, plan_descent
     from mission_planner.path.ending import (
         Ending,
         check_ending,

@@ -254,28 +254,40 @@ class _Geometry:
 def _geometry(
     st: _Setting, cand: _Candidate, flown_m: float, rate_m_s: float, speed_m_s: float
 ) -> _Geometry:
-    target = float(st.first[2])
-    climb_arc = (target - float(cand.end[2])) * speed_m_s / max(rate_m_s, 1e-6)
     a0 = _angle(cand.center, cand.end[:2])
-    a_exit = _exit_angle(cand.center, flown_m, cand.clockwise, st.first[:2])
-    climbed = climb_arc / flown_m
-    # After the altitude: on round the circle to the exit, and one more turn there: an
-    # aircraft that climbs faster, or enters the circle late, reaches its altitude past
-    # the exit and circles once more before it is lined up (the flights do).
-    to_exit = ((a0 - a_exit) if cand.clockwise else (a_exit - a0)) - climbed
-    sweep = climbed + to_exit % (2 * math.pi) + 2 * math.pi
-    track = _arc(cand.center, flown_m, a0, sweep, cand.clockwise, st.spacing_m)
+    return spiral_track(
+        cand.center, flown_m, cand.clockwise, a0, (float(cand.end[2]), float(st.first[2])),
+        rate_m_s / speed_m_s, st.first[:2], st.spacing_m,
+    )  # fmt: skip
+
+
+def spiral_track(
+    center: FloatArray, flown_m: float, clockwise: bool, a0: float,
+    altitudes_m: tuple[float, float], gradient: float, target: FloatArray, spacing_m: float,
+) -> _Geometry:  # fmt: skip
+    """A spiral as flown, climbing or descending (the take-off's and the land ending's):
+    from angle `a0` at the first of `altitudes_m` to the second at `gradient` (height per
+    metre flown), on round the circle to the tangent towards `target`, and one more turn
+    there: an aircraft that climbs (or sinks) faster, or enters the circle late, reaches
+    its altitude past the exit and circles once more before it is lined up (the flights
+    do)."""
+    z0, z1 = altitudes_m
+    turned = abs(z1 - z0) / max(gradient, 1e-9) / flown_m
+    a_exit = _exit_angle(center, flown_m, clockwise, target)
+    to_exit = ((a0 - a_exit) if clockwise else (a_exit - a0)) - turned
+    sweep = turned + to_exit % (2 * math.pi) + 2 * math.pi
+    track = _arc(center, flown_m, a0, sweep, clockwise, spacing_m)
     s = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(track, axis=0).T))))
-    z = np.minimum(float(cand.end[2]) + s * rate_m_s / speed_m_s, target)
-    angles = a0 - (1 if cand.clockwise else -1) * sweep * np.linspace(0.0, 1.0, len(track))
+    z = (np.minimum if z1 >= z0 else np.maximum)(z0 + math.copysign(gradient, z1 - z0) * s, z1)
+    angles = a0 - (1 if clockwise else -1) * sweep * np.linspace(0.0, 1.0, len(track))
     margin = math.radians(EXIT_MARGIN_CAP_DEG)
-    early = a_exit + (margin if cand.clockwise else -margin)
+    early = a_exit + (margin if clockwise else -margin)
     return _Geometry(
         spiral=np.column_stack((track, z)),
         angles=angles,
         exit=track[-1],
-        early_exit=cand.center + flown_m * np.array([math.cos(early), math.sin(early)]),
-        turns=climbed / (2 * math.pi),
+        early_exit=center + flown_m * np.array([math.cos(early), math.sin(early)]),
+        turns=turned / (2 * math.pi),
     )
 
 
@@ -305,7 +317,7 @@ class _Measured:
         )
 
 
-def _annulus_ground(st: _Setting, center: FloatArray, angles: FloatArray, inner_m: float,
+def annulus_ground(st: _Setting, center: FloatArray, angles: FloatArray, inner_m: float,
                     outer_m: float) -> FloatArray:  # fmt: skip
     """The highest ground across the annulus at each angle."""
     radii = np.linspace(inner_m, outer_m, max(2, math.ceil((outer_m - inner_m) / st.spacing_m) + 1))
@@ -397,7 +409,7 @@ def _measure_spiral(
             threat = np.minimum(threat, _threat_clearance(st, track))
         for k, c in enumerate(polyline_zones_clearance_m(track, st.zones)):
             zone[k] = min(zone[k], c)
-    ground = _annulus_ground(st, cand.center, geo.angles, inner_m, cover)
+    ground = annulus_ground(st, cand.center, geo.angles, inner_m, cover)
     height = geo.spiral[:, 2] - home[2]
     need = np.minimum(st.scenario.vehicle.planned_agl_m, CLIMB_CLEARANCE_FRACTION * height)
     exit_agl = min(float(np.min(e[:, 2] - st.terrain(e[:, 0], e[:, 1]))) for e in exits)
@@ -424,12 +436,13 @@ def spiral_rate_m_s(scenario: Scenario, climb_deg: float) -> float:
     return min(firmware, vehicle)
 
 
-def _radii(scenario: Scenario, waypoints: FloatArray) -> tuple[float, float]:
-    """The spiral's exported radius (LOITER_RADIUS_FACTOR x R_min, whole metres) and the
-    radius it is flown at its top, at the mission's speed (`ending.loiter_radii`)."""
+def spiral_radii(scenario: Scenario, waypoints: FloatArray, top_m: float) -> tuple[float, float]:
+    """A spiral's exported radius (LOITER_RADIUS_FACTOR x R_min, whole metres) and the
+    radius it is flown at its top `top_m` (AMSL), at the mission's speed
+    (`ending.loiter_radii`): the take-off's and the descent's."""
     radius = float(round(LOITER_RADIUS_FACTOR * scenario.vehicle.turn_radius_min_m))
     eas = eas_from_tas(scenario.vehicle.cruise_speed_m_s, float(waypoints[:, 2].mean()))
-    flown = loiter_radii(scenario, radius, float(waypoints[0, 2]), airspeed_eas_m_s=eas)
+    flown = loiter_radii(scenario, radius, top_m, airspeed_eas_m_s=eas)
     return radius, max(radius, flown.flown_m)
 
 
@@ -440,7 +453,7 @@ def plan_spiral(
     along the first leg first, then the nearest to home, the first clear of every threat
     and zone by the margin and of the terrain; None when none is."""
     p = as_polyline(waypoints_enu_m)
-    radius, flown = _radii(scenario, p)
+    radius, flown = spiral_radii(scenario, p, float(p[0, 2]))
     st = _setting(scenario, p[0], p[1, :2] - p[0, :2], 1.0, straight.climb_deg)
     rate = spiral_rate_m_s(scenario, straight.climb_deg)
     speed = tas_from_eas(

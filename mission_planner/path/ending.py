@@ -494,11 +494,15 @@ def land_approach(waypoints_enu_m: ArrayLike, scenario: Scenario) -> Landing:
     )
 
 
-def _check_land(waypoints_enu_m: ArrayLike, scenario: Scenario) -> list[CheckEntry]:
+def _check_land(
+    waypoints_enu_m: ArrayLike, scenario: Scenario, *, inbound: bool = True
+) -> list[CheckEntry]:
     """Goal -> approach waypoint -> home: each threat and each zone (both legs, a zone where
     a leg's heights meet its band), the height above the ground on the way to the approach
     (min_agl_m) and on the final (the clearance that shrinks to 0 at touchdown as the
-    climb-out's grows from it), and the descent to the approach point (max_dive_deg)."""
+    climb-out's grows from it), and the descent to the approach point (max_dive_deg).
+    `inbound` False: the final alone (the descent to the approach is a spiral's,
+    mission_planner.path.descent checks it)."""
     v = scenario.vehicle
     p = as_polyline(waypoints_enu_m)
     goal = len(p) - 1
@@ -507,13 +511,13 @@ def _check_land(waypoints_enu_m: ArrayLike, scenario: Scenario) -> list[CheckEnt
     legs = (p[-1], np.array(landing.approach_m), home)
     centers, radii = threats_m(scenario)
     entries: list[CheckEntry] = []
-    distance = np.minimum(
-        point_segment_distance(centers, legs[0][:2], legs[1][:2])[0],
-        point_segment_distance(centers, legs[1][:2], legs[2][:2])[0],
-    )
+    distance = point_segment_distance(centers, legs[1][:2], legs[2][:2])[0]
+    if inbound:
+        inbound_m = point_segment_distance(centers, legs[0][:2], legs[1][:2])[0]
+        distance = np.minimum(distance, inbound_m)
     for j, (d, r) in enumerate(zip(distance, radii, strict=True)):
         entries.append(entry("ending", goal, "land_threat_clearance", d - r, v.threat_margin_m, j))
-    approach = np.vstack(legs)
+    approach = np.vstack(legs if inbound else legs[1:])
     for z, zone in enumerate(scenario_zones(scenario)):
         clearance = polyline_zone_clearance_m(approach, zone)
         if math.isfinite(clearance):
@@ -527,13 +531,15 @@ def _check_land(waypoints_enu_m: ArrayLike, scenario: Scenario) -> list[CheckEnt
         n = max(2, math.ceil(math.hypot(*(b[:2] - a[:2])) / step) + 1)
         return a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
 
-    inbound = along(legs[0], legs[1])
-    agl = inbound[:, 2] - terrain(inbound[:, 0], inbound[:, 1])
-    entries.append(entry("ending", goal, "land_agl_min", float(np.min(agl)), v.planned_agl_m))
     final = along(legs[1], legs[2])
     need = np.minimum(v.min_agl_m, CLIMB_CLEARANCE_FRACTION * (final[:, 2] - home[2]))
     clearance = final[:, 2] - terrain(final[:, 0], final[:, 1]) - need
     entries.append(entry("ending", goal, "land_final_clearance", float(np.min(clearance)), 0.0))
+    if not inbound:
+        return entries
+    inbound_line = along(legs[0], legs[1])
+    agl = inbound_line[:, 2] - terrain(inbound_line[:, 0], inbound_line[:, 1])
+    entries.append(entry("ending", goal, "land_agl_min", float(np.min(agl)), v.planned_agl_m))
     drop = float(legs[0][2] - legs[1][2])
     run = math.hypot(*(legs[1][:2] - legs[0][:2]))
     dive = max(0.0, math.degrees(math.atan2(drop, run)))
@@ -541,12 +547,15 @@ def _check_land(waypoints_enu_m: ArrayLike, scenario: Scenario) -> list[CheckEnt
     return entries
 
 
-def check_ending(waypoints_enu_m: ArrayLike, scenario: Scenario) -> CheckReport:
+def check_ending(
+    waypoints_enu_m: ArrayLike, scenario: Scenario, *, land_inbound: bool = True
+) -> CheckReport:
     """The ending as the vehicle flies it after the goal, against the path's limits (kind
     "ending", at the goal's index; the zone entries carry the zone's index in `threat`):
     the final loiter circle where `choose_ending` puts it, the annulus out to the radius it
     is flown at (`loiter_*`), an RTL's line home (`rtl_*`; notes, not checks, when the line home was
-    refused and the loiter flown instead), or the land sequence (`land_*`)."""
+    refused and the loiter flown instead), or the land sequence (`land_*`; `land_inbound`
+    False: its final alone, where the descent to the approach is a spiral's)."""
     goal = len(as_polyline(waypoints_enu_m)) - 1
     v = scenario.vehicle
     ending = choose_ending(waypoints_enu_m, scenario)
@@ -583,7 +592,7 @@ def check_ending(waypoints_enu_m: ArrayLike, scenario: Scenario) -> CheckReport:
             if math.isfinite(c)
         )
     if ending.chosen == "land":
-        entries.extend(_check_land(waypoints_enu_m, scenario))
+        entries.extend(_check_land(waypoints_enu_m, scenario, inbound=land_inbound))
     return CheckReport(entries=tuple(entries))
 
 

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mission_planner.path.climb import check_takeoff, plan_takeoff
+from mission_planner.path.descent import check_descent, plan_descent
 from mission_planner.path.ending import (
     Ending,
     check_ending,
@@ -70,10 +71,12 @@ def check(
     waypoints, scenario = _waypoints_and_scenario(plan, scenario)
     path = smoothed if smoothed is not None else _smooth_path(waypoints, scenario)
     climb = plan_takeoff(scenario, waypoints) if climb_out is ... else climb_out
+    descent = plan_descent(waypoints, scenario)
     return (
         check_path(waypoints, scenario)
         + check_smoothed(path, scenario)
         + check_takeoff(climb, scenario)
-        + check_ending(waypoints, scenario)
+        + check_ending(waypoints, scenario, land_inbound=descent is None)
+        + check_descent(descent, waypoints, scenario)
         + check_fence_failsafe(path.points_enu_m, scenario)
     )

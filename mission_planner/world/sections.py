@@ -91,8 +91,17 @@ class LandEnd(TaggedModel):
     heading_deg: Annotated[float, Field(ge=0, lt=360)] | None = Field(
         default=None, description="course flown on final; default: from the goal towards home"
     )
+    max_straight_descent_m: Annotated[float, Field(gt=0, le=MAX_CLIMB_OUT_M)] | None = Field(
+        default=None,
+        description="the longest straight descent from the goal to the approach waypoint: "
+        "a longer one, or one steeper than vehicle.max_dive_deg or not clear of the threats, "
+        "zones and terrain, descends in a loiter near the approach (NAV_LOITER_TO_ALT); "
+        "default: no limit on its length",
+    )
 
-    _check_numbers = _numbers("approach_distance_m", "approach_altitude_m", "heading_deg")
+    _check_numbers = _numbers(
+        "approach_distance_m", "approach_altitude_m", "heading_deg", "max_straight_descent_m"
+    )
 
 
 END_BEHAVIOURS = ("loiter", "rtl", "land")
