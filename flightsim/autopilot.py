@@ -432,7 +432,12 @@ class NavMode(Generic[P]):
         self.held_course_rad = self.runway_heading_rad
         waypoints = [i for i, c in enumerate(self.commands) if c.kind == "waypoint"]
         self.first_waypoint = waypoints[0] if waypoints else None
-        self.last_waypoint = waypoints[-1] if waypoints else None
+        # A descent in a loiter after the goal (a land ending's) is the ending's: the last
+        # of the route's waypoints is the goal before it, not the approach after it.
+        descents = [i for i, c in enumerate(self.commands) if c.kind == "loiter_to_alt"
+                    and waypoints and i > waypoints[0]]  # fmt: skip
+        route = [i for i in waypoints if not descents or i < descents[0]]
+        self.last_waypoint = route[-1] if route else None
         first = self.commands[0] if self.commands else None
         self.phase = "takeoff" if first is not None and first.kind == "takeoff" else "legs"
 
