@@ -31,7 +31,7 @@ from helpers import MISSIONS
 WAYPOINTS_M = np.array([[-1500.0, 1500.0, 1000.0], [-1000.0, 3500.0, 1000.0]])
 
 
-def _scenario(firmware: str = "px4", max_dive_deg: float = 8.0, **end: Any) -> Scenario:
+def _scenario(firmware: str = "px4", max_dive_deg: float = 6.0, **end: Any) -> Scenario:
     data = load_scenario(MISSIONS / "paper.yaml").model_dump(mode="json")
     data["mission"]["end"] = {"behaviour": "land", **end}
     data["mission"]["firmware"] = firmware
@@ -62,7 +62,9 @@ def test_a_steep_straight_descent_is_replaced_by_a_spiral_into_the_final(firmwar
     approach = np.array(land_approach(WAYPOINTS_M, scenario).approach_m)
     assert sp.entry_altitude_m == WAYPOINTS_M[-1, 2] and sp.altitude_m == approach[2]
     profile = profile_of(Firmware(firmware))
-    assert -sp.climb_rate_m_s == profile.loiter_sink_rate_m_s(profile.param_defaults)
+    values = {**profile.param_defaults, **profile.loiter_sink_values(45.0, 6.0)}
+    assert -sp.climb_rate_m_s == profile.loiter_sink_rate_m_s(values)
+    assert -sp.climb_rate_m_s == (4.7 if firmware == "ardupilot" else 2.0)  # 45 sin 6 = 4.70
     # The exit line runs into the approach waypoint along the final course (towards home),
     # tangent to the flown circle, at least LEAD_IN_RADII flown radii before it.
     exit_m, centre = np.array(sp.exit_m), np.array(sp.center_m)
@@ -113,22 +115,25 @@ def test_a_threat_on_the_planned_circle_moves_it_and_fails_the_old_one() -> None
 
 
 def test_nothing_fits_the_straight_descent_is_kept_and_fails() -> None:
-    # ArduPlane sinks at TECS_SINK_MAX (5 m/s): 6.4 deg at 45 m/s, steeper than 6 deg.
-    scenario = _scenario("ardupilot", max_dive_deg=6.0)
-    assert plan_descent(WAYPOINTS_M, scenario) is None
-    failed = {e.quantity for e in check(WAYPOINTS_M, scenario).entries if not e.passed}
+    # PX4 sinks at FW_T_SINK_R_SP (2 m/s): 2.5 deg at 45 m/s, steeper than 2 deg.
+    steep = _scenario(max_dive_deg=2.0)
+    assert plan_descent(WAYPOINTS_M, steep) is None
+    failed = {e.quantity for e in check(WAYPOINTS_M, steep).entries if not e.passed}
     assert "land_dive_angle" in failed
-    # And a threat over the whole approach region for PX4.
+    # A threat on the approach waypoint: every exit line runs into it.
     approach = land_approach(WAYPOINTS_M, _scenario()).approach_m
-    walled = _with_threat(_scenario(), approach[0] - 400, approach[1] + 1200, 2500.0)
+    walled = _with_threat(_scenario(), approach[0], approach[1], 300.0)
     assert plan_descent(WAYPOINTS_M, walled) is None
+    failed = {e.quantity for e in check(WAYPOINTS_M, walled).entries if not e.passed}
+    assert "land_dive_angle" in failed
 
 
 @pytest.mark.parametrize("firmware", ["ardupilot", "px4"])
 def test_the_descent_is_exported_between_land_start_and_the_approach(firmware: str) -> None:
     scenario = _scenario(firmware)
     sp = _descent(scenario)
-    items = list(build_mission_from(scenario, WAYPOINTS_M).mission_items)
+    mission = build_mission_from(scenario, WAYPOINTS_M)
+    items = list(mission.mission_items)
     commands = [int(i.command) for i in items]
     assert commands[-4:] == [MavCmd.DO_LAND_START, MavCmd.NAV_LOITER_TO_ALT,
                              MavCmd.NAV_WAYPOINT, MavCmd.NAV_LAND]  # fmt: skip
@@ -139,6 +144,10 @@ def test_the_descent_is_exported_between_land_start_and_the_approach(firmware: s
     assert loiter.param4 == 1.0
     centre = scenario.frame.geo.to_local([loiter.latitude_deg, loiter.longitude_deg, 0.0])
     assert centre[:2] == pytest.approx(sp.center_m, abs=0.01)
+    from mission_planner.mission.params import mission_needs
+
+    needs = {n.names[0]: n.value for n in mission_needs(mission, scenario)}
+    assert needs.get("TECS_SINK_MAX") == (4.7 if firmware == "ardupilot" else None)
     kept = profile_of(Firmware(firmware)).kept(
         int(loiter.command), int(loiter.frame), MISSION, fixed_wing=True
     )

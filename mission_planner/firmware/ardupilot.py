@@ -368,6 +368,14 @@ PARAM_KINDS: dict[str, ParamKind] = kinds(
         "waypoint less than this above or below the last (0: never along the leg)",
     ),
     ParamKind(
+        key="loiter_sink",
+        names=("TECS_SINK_MAX",),
+        scales=(1.0,),
+        rule="at_most",
+        why="a descent in a loiter (NAV_LOITER_TO_ALT before a landing's approach) sinks "
+        "at TECS_SINK_MAX: faster, it dives steeper than the vehicle's max_dive_deg",
+    ),
+    ParamKind(
         key="rtl_altitude",
         names=("RTL_ALTITUDE", "ALT_HOLD_RTL"),
         scales=(1.0, 100.0),
@@ -461,6 +469,14 @@ def loiter_sink_rate_m_s(values: Mapping[str, float]) -> float:
     return float(values.get("TECS_SINK_MAX", DEFAULTS["TECS_SINK_MAX"]))
 
 
+def loiter_sink_values(speed_m_s: float, max_dive_deg: float) -> dict[str, float]:
+    """What mission.param sets for a mission that descends in a loiter: TECS_SINK_MAX no
+    faster than the vehicle dives at `speed_m_s` (rounded down to 0.1 m/s), at most the
+    default: at the default 5 m/s the c172p at 45 m/s would dive at 6.4 deg."""
+    rate = math.floor(speed_m_s * math.sin(math.radians(max_dive_deg)) * 10.0 + 1e-9) / 10.0
+    return {"TECS_SINK_MAX": min(DEFAULTS["TECS_SINK_MAX"], rate)}
+
+
 @dataclass(frozen=True)
 class ArduPilotProfile:
     """ArduPilot (AP_Mission): positions in whole centimetres, params packed into small
@@ -494,6 +510,9 @@ class ArduPilotProfile:
 
     def loiter_sink_rate_m_s(self, values: Mapping[str, float]) -> float:
         return loiter_sink_rate_m_s(values)
+
+    def loiter_sink_values(self, speed_m_s: float, max_dive_deg: float) -> dict[str, float]:
+        return loiter_sink_values(speed_m_s, max_dive_deg)
 
     def kept(self, command: int, frame: int, mission_type: int, *, fixed_wing: bool) -> Kept:
         """`fixed_wing`: ArduPlane, whose NAV_WAYPOINT keeps other params than Copter's."""

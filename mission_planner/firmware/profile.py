@@ -98,6 +98,11 @@ class FirmwareProfile(Protocol):
         """The sink rate a NAV_LOITER_TO_ALT below the aircraft is flown at."""
         ...
 
+    def loiter_sink_values(self, speed_m_s: float, max_dive_deg: float) -> Mapping[str, float]:
+        """The parameters mission.param sets for a mission that descends in a loiter, so
+        that it sinks no steeper than `max_dive_deg` at `speed_m_s` (none: left as is)."""
+        ...
+
     @property
     def param_kinds(self) -> Mapping[str, ParamKind]:
         """The parameters a mission relies on (mission.param), by key."""

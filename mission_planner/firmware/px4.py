@@ -258,6 +258,9 @@ class Px4Profile:
     def loiter_sink_rate_m_s(self, values: Mapping[str, float]) -> float:
         return loiter_sink_rate_m_s(values)
 
+    def loiter_sink_values(self, speed_m_s: float, max_dive_deg: float) -> dict[str, float]:
+        return {}  # mission.param raises FW_T_SINK_R_SP only (params._px4_height_needs)
+
     def kept(self, command: int, frame: int, mission_type: int, *, fixed_wing: bool) -> Kept:
         if frame == FRAME_MISSION:
             if command == _DO_JUMP:  # do_jump_mission_index, do_jump_repeat_count

@@ -124,6 +124,10 @@ def mission_needs(mission: Mission, scenario: Scenario) -> tuple[ParamNeed, ...]
     if (mission.fence_circles or mission.fence_polygons) and "fence_enable" in kinds:
         needs.append(_need(firmware, "fence_enable", 1))
         needs.append(_need(firmware, "fence_type", 4))
+    if "loiter_sink" in kinds and _descends_in_loiter(mission):
+        v = scenario.vehicle
+        values = profile_of(firmware).loiter_sink_values(v.cruise_speed_m_s, v.max_dive_deg)
+        needs.extend(_need(firmware, "loiter_sink", value) for value in values.values())
     if "takeoff_land_req" in kinds:
         requirement = px4_takeoff_land_requirement(mission)
         if requirement is not None:
@@ -131,6 +135,17 @@ def mission_needs(mission: Mission, scenario: Scenario) -> tuple[ParamNeed, ...]
     if "loiter_radius" in kinds:
         needs.extend(_px4_height_needs(mission, scenario, waypoints, heights))
     return tuple(needs)
+
+
+def _descends_in_loiter(mission: Mission) -> bool:
+    """A NAV_LOITER_TO_ALT after a waypoint: a land ending's descent (a take-off's climb
+    comes before the first)."""
+    seen = False
+    for item in mission.items:
+        seen = seen or item.command == MavCmd.NAV_WAYPOINT
+        if seen and item.command == MavCmd.NAV_LOITER_TO_ALT:
+            return True
+    return False
 
 
 def px4_takeoff_land_requirement(mission: Mission) -> int | None:

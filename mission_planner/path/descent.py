@@ -60,7 +60,7 @@ class _Frame:
     radius_m: float
     flown_m: float
     sink_m_s: float  # the firmware's: the fastest the aircraft sinks on the circle
-    speed_m_s: float
+    speed_m_s: float  # the mission's airspeed at the approach altitude: the steepest profile
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -93,6 +93,8 @@ def _frame(scenario: Scenario, p: FloatArray) -> _Frame:
     goal = p[-1]
     radius, flown = spiral_radii(scenario, p, float(goal[2]))
     profile = profile_of(scenario.mission.firmware)
+    v = scenario.vehicle
+    params = profile.loiter_sink_values(v.cruise_speed_m_s, v.max_dive_deg)  # mission.param's
     eas = eas_from_tas(scenario.vehicle.cruise_speed_m_s, float(p[:, 2].mean()))
     return _Frame(
         st=_setting(scenario, approach, course, 1.0, scenario.vehicle.max_dive_deg),
@@ -101,8 +103,8 @@ def _frame(scenario: Scenario, p: FloatArray) -> _Frame:
         course=course,
         radius_m=radius,
         flown_m=flown,
-        sink_m_s=profile.loiter_sink_rate_m_s(profile.param_defaults),
-        speed_m_s=tas_from_eas(eas, float(goal[2])),
+        sink_m_s=profile.loiter_sink_rate_m_s({**profile.param_defaults, **params}),
+        speed_m_s=tas_from_eas(eas, float(approach[2])),
     )
 
 
@@ -126,6 +128,13 @@ def _geometry(f: _Frame, center: FloatArray, clockwise: bool) -> tuple[FloatArra
         f.sink_m_s / f.speed_m_s, f.approach[:2], f.st.spacing_m,
     )  # fmt: skip
     return inbound, geo
+
+
+def _dive_deg(f: _Frame) -> float:
+    """The firmware's sink at the vehicle's cruise speed, as a dive angle (mission.param
+    caps ArduPlane's TECS_SINK_MAX at the vehicle's, `loiter_sink_values`)."""
+    v = f.st.scenario.vehicle
+    return math.degrees(math.asin(min(1.0, f.sink_m_s / v.cruise_speed_m_s)))
 
 
 def _need(f: _Frame, z: FloatArray) -> FloatArray:
@@ -171,7 +180,7 @@ def _measure(f: _Frame, center: FloatArray, clockwise: bool) -> _Measured:
         zone_clearance_m=tuple(zone),
         spiral_clearance_m=min(on_circle, on_line),
         exit_clearance_m=ex,
-        dive_deg=math.degrees(math.asin(min(1.0, f.sink_m_s / f.speed_m_s))),
+        dive_deg=_dive_deg(f),
         arrival_turn_deg=turn,
     )
 
