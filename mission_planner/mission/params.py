@@ -133,8 +133,23 @@ def mission_needs(mission: Mission, scenario: Scenario) -> tuple[ParamNeed, ...]
         if requirement is not None:
             needs.append(_need(firmware, "takeoff_land_req", requirement))
     if "loiter_radius" in kinds:
-        needs.extend(_px4_height_needs(mission, scenario, waypoints, heights))
+        needs.extend(
+            _px4_height_needs(mission, scenario, waypoints, heights, _after_loiter(mission))
+        )
     return tuple(needs)
+
+
+def _after_loiter(mission: Mission) -> frozenset[int]:
+    """The seqs of the waypoints that follow a NAV_LOITER_TO_ALT (its descent or climb
+    is the loiter's, flown at its own rate, not the leg's)."""
+    out, pending = set(), False
+    for item in mission.items:
+        if item.command == MavCmd.NAV_LOITER_TO_ALT:
+            pending = True
+        elif item.command == MavCmd.NAV_WAYPOINT and pending:
+            out.add(item.seq)
+            pending = False
+    return frozenset(out)
 
 
 def _descends_in_loiter(mission: Mission) -> bool:
@@ -183,13 +198,15 @@ def _px4_height_needs(
     scenario: Scenario,
     waypoints: Sequence[MissionItem],
     heights: Sequence[float],
+    after_loiter: frozenset[int] = frozenset(),
 ) -> list[ParamNeed]:
     """NAV_LOITER_RAD no tighter than the turn radius, and the climb and sink rates the
     legs take as PX4 flies them: its altitude setpoint slopes along a leg to reach the
     next waypoint's altitude max(NAV_ACC_RAD, NAV_LOITER_RAD) before it (at most half the
     leg early), so a leg's rate is V dh / (d - that lead). Each never below PX4's default,
     rounded up to 0.1 m/s. `waypoints` are the mission's positioned waypoints and
-    `heights` theirs above home."""
+    `heights` theirs above home; a leg into one of `after_loiter` (seqs) starts at a
+    NAV_LOITER_TO_ALT's exit at its altitude, not at the waypoint before it."""
     from mission_planner.geo import GeoFrame
 
     defaults = profile_of(mission.firmware).param_defaults
@@ -205,7 +222,7 @@ def _px4_height_needs(
         for k in range(1, len(waypoints)):
             d = math.hypot(local[k][0] - local[k - 1][0], local[k][1] - local[k - 1][1])
             dh = heights[k] - heights[k - 1]
-            if d <= 0.0:
+            if d <= 0.0 or waypoints[k].seq in after_loiter:
                 continue
             rate = speed * abs(dh) / max(d - lead, 0.5 * d)
             climb, sink = (max(climb, rate), sink) if dh > 0 else (climb, max(sink, rate))
