@@ -252,8 +252,11 @@ def test_a_landing_is_flown_down_the_approach_to_the_land_point():
     scenario = parse_scenario(data, source="land.yaml")
     points = np.array([[0, 0, 900.0], [600, 2400, 900.0], [1800, 3000, 850.0]])
     mission = build_mission_from(scenario, points)
-    assert [int(i.command) for i in mission.items][-3:] == [
+    # 272 m down over the 2.0 km to the approach is 7.7 deg, steeper than the 6 deg allowed:
+    # the descent is in a loiter near the approach (mission_planner.path.descent).
+    assert [int(i.command) for i in mission.items][-4:] == [
         MavCmd.DO_LAND_START,
+        MavCmd.NAV_LOITER_TO_ALT,
         MavCmd.NAV_WAYPOINT,
         MavCmd.NAV_LAND,
     ]
