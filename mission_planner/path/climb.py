@@ -371,6 +371,26 @@ def _capture_region(
     return edge, np.asarray(threat, dtype=float), float(z - np.max(ground) - need)
 
 
+def exit_lines(geo: _Geometry, target: FloatArray, spacing_m: float) -> list[FloatArray]:
+    """A spiral's exit lines into `target` (3,), at its altitude: from the tangent point and
+    from an exit EXIT_MARGIN_CAP_DEG early."""
+    return [_line(np.array([*p, target[2]]), target, spacing_m) for p in (geo.exit, geo.early_exit)]
+
+
+def tracks_clearance(
+    st: _Setting, tracks: list[FloatArray], threat: FloatArray
+) -> tuple[FloatArray, list[float]]:
+    """Each threat's least clearance over `tracks` (and `threat`, already measured), and
+    each zone's (inf: out of its band)."""
+    zone = [math.inf] * len(st.zones)
+    for track in tracks:
+        if len(st.radii):
+            threat = np.minimum(threat, _threat_clearance(st, track))
+        for k, c in enumerate(polyline_zones_clearance_m(track, st.zones)):
+            zone[k] = min(zone[k], c)
+    return threat, zone
+
+
 def _measure_spiral(
     st: _Setting, cand: _Candidate, geo: _Geometry, radius_m: float, flown_m: float
 ) -> _Measured:
@@ -399,16 +419,9 @@ def _measure_spiral(
         ring = geo.spiral.copy()
         ring[:, :2] = cand.center + (ring[:, :2] - cand.center) * (r / flown_m)
         rings.append(ring)
-    target = float(st.first[2])
-    exits = [_line(np.array([*p, target]), st.first, st.spacing_m)
-             for p in (geo.exit, geo.early_exit)]  # fmt: skip
+    exits = exit_lines(geo, st.first, st.spacing_m)
     edge, threat, capture_clearance = _capture_region(st, cand, completions, cover)
-    zone = [math.inf] * len(st.zones)
-    for track in [*climbs, geo.spiral, *rings, edge, *exits]:
-        if len(st.radii):
-            threat = np.minimum(threat, _threat_clearance(st, track))
-        for k, c in enumerate(polyline_zones_clearance_m(track, st.zones)):
-            zone[k] = min(zone[k], c)
+    threat, zone = tracks_clearance(st, [*climbs, geo.spiral, *rings, edge, *exits], threat)
     ground = annulus_ground(st, cand.center, geo.angles, inner_m, cover)
     height = geo.spiral[:, 2] - home[2]
     need = np.minimum(st.scenario.vehicle.planned_agl_m, CLIMB_CLEARANCE_FRACTION * height)

@@ -23,8 +23,10 @@ from mission_planner.path.climb import (
     _Geometry,
     _lines,
     annulus_ground,
+    exit_lines,
     spiral_radii,
     spiral_track,
+    tracks_clearance,
 )
 from mission_planner.path.ending import _check_land, land_approach
 from mission_planner.path.fillet import as_polyline
@@ -35,8 +37,6 @@ from mission_planner.path.takeoff import (
     _line,
     _Setting,
     _setting,
-    _threat_clearance,
-    polyline_zones_clearance_m,
 )
 from mission_planner.world.scenario import Scenario
 from mission_planner.world.sections import LandEnd
@@ -156,15 +156,10 @@ def _measure(f: _Frame, center: FloatArray, clockwise: bool) -> _Measured:
         ring = geo.spiral.copy()
         ring[:, :2] = center + (ring[:, :2] - center) * (r / f.flown_m)
         rings.append(ring)
-    exits = [_line(np.array([*q, f.approach[2]]), f.approach, st.spacing_m)
-             for q in (geo.exit, geo.early_exit)]  # fmt: skip
-    threat = np.full(len(st.radii), math.inf)
-    zone = [math.inf] * len(st.zones)
-    for track in [inbound, geo.spiral, *rings, *exits]:
-        if len(st.radii):
-            threat = np.minimum(threat, _threat_clearance(st, track))
-        for k, c in enumerate(polyline_zones_clearance_m(track, st.zones)):
-            zone[k] = min(zone[k], c)
+    exits = exit_lines(geo, f.approach, st.spacing_m)
+    threat, zone = tracks_clearance(
+        st, [inbound, geo.spiral, *rings, *exits], np.full(len(st.radii), math.inf)
+    )
     ground = annulus_ground(st, center, geo.angles, inner, cover)
     z = geo.spiral[:, 2]
     on_circle = float(np.min(z - ground - _need(f, z)))
