@@ -40,6 +40,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "params",
     "sitl",
     "compare",
+    "scenario",
     "batch",
     "report",
 )
