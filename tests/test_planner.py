@@ -181,8 +181,10 @@ def test_a_scenario_without_an_algorithm_gets_the_default_planner() -> None:
     assert scenario.planner.algorithm == "default"
     result = plan(scenario, seed=2)
     assert result.algorithm == "lcde" and result.feasible
-    # Adaptive planners run to NP x (generations + 1) evaluations when no budget is set.
-    assert result.evaluations == 60 * 201
+    # Adaptive planners run to NP x (generations + 1) evaluations when no budget is set
+    # (less what the last, smallest population of 4 could not spend).
+    assert 60 * 201 - 4 < result.evaluations <= 60 * 201
+    assert "budget of 12060 evaluations" in result.message
     # Its waypoints are free in the plane: not on the paper encoding's planes.
     problem = Problem.from_scenario(scenario)
     back = problem.encoding.decode(problem.encoding.encode(result.waypoints_enu_m))

@@ -5,13 +5,14 @@ from __future__ import annotations
 import numpy as np
 
 from mission_planner.planning.cost import Problem
-from mission_planner.planning.planner import seeded_problem
+from mission_planner.planning.portfolio import seeded_problem
 from mission_planner.planning.routes import (
     CLEARANCE_M,
     CLIMB_SHARE,
     grid_routes,
     lowest_profile,
     route_grid,
+    route_set,
     route_waypoints,
 )
 from mission_planner.world.scenario_file import load_scenario
@@ -60,7 +61,7 @@ def test_valley_ridges_above_the_ceiling_are_blocked() -> None:
     ceiling = problem.scenario.vehicle.max_altitude_m
     assert grid.blocked[grid.need_m > ceiling].all()
     seeded, seeds = seeded_problem(problem)
-    assert seeds.shape == (len(grid_routes(problem)), seeded.dimension)
+    assert seeds.shape == (len(route_set(problem)), seeded.dimension)
     assert np.all((seeds >= 0) & (seeds <= 1))
 
 

@@ -11,16 +11,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mission_planner.planning.cost import CONSTRAINTS, FEASIBLE_TOL, Problem
-from mission_planner.planning.encoding import AxisEncoding, PlaneEncoding
 from mission_planner.planning.optimize import (
     LSHADE,
     ChaoticDE,
     DifferentialEvolution,
     GenerationInfo,
     OptimizeResult,
-    SeededChaoticLSHADE,
 )
-from mission_planner.planning.routes import grid_routes, route_waypoints, search_box
+from mission_planner.planning.portfolio import Relay
 from mission_planner.world.scenario import PlannerSpec, Scenario
 
 # "default" names whichever planner is the default: today the seeded chaotic L-SHADE.
@@ -71,7 +69,7 @@ def make_solver(
     *,
     rng: np.random.Generator,
     callback: Callable[[GenerationInfo], bool | None] | None = None,
-) -> DifferentialEvolution:
+) -> DifferentialEvolution | Relay:
     """The optimizer named by `settings.algorithm`, configured and ready to step. The
     default planner searches its own encoding (`seeded_problem`): the solver's `problem`
     is then not `problem`, but its results are waypoints all the same."""
@@ -99,34 +97,10 @@ def make_solver(
     if algorithm == "lshade":
         return LSHADE(problem, **common)
     if algorithm == "lcde":
-        seeded, seeds = seeded_problem(problem)
-        return SeededChaoticLSHADE(seeded, seeds=seeds, **common)
+        return Relay(
+            problem, settings, rng=rng, budget=common["max_evaluations"], callback=callback
+        )
     return ChaoticDE(problem, chaotic=settings.chaotic, **common)
-
-
-def seeded_problem(problem: Problem) -> tuple[Problem, NDArray[np.float64]]:
-    """The default planner's problem: waypoints free in the plane (`PlaneEncoding`) over
-    the routes' search box, altitudes over the axis encoding's bands widened to the
-    routes' own; and the grid routes (`routes.py`) as genes of that encoding."""
-    n = problem.scenario.planner.waypoints
-    paths = [route_waypoints(problem, r, n) for r in grid_routes(problem)]
-    lo_xy, hi_xy = search_box(problem)
-    axis = problem.encoding
-    if not isinstance(axis, AxisEncoding):
-        raise TypeError("seeded_problem expects a problem on the paper's axis encoding")
-    z = np.array([p[:, 2] for p in paths]).ravel() if paths else np.zeros(0)
-    low = min(float(axis.altitude_min_m.min()), float(z.min(initial=np.inf)))
-    high = max(float(axis.altitude_max_m.max()), float(z.max(initial=-np.inf)))
-    high = min(high, problem.scenario.vehicle.max_altitude_m)
-    encoding = PlaneEncoding(
-        start_m=axis.start_m,
-        goal_m=axis.goal_m,
-        n_waypoints=n,
-        lower_m=np.array([lo_xy[0], lo_xy[1], low]),
-        upper_m=np.array([hi_xy[0], hi_xy[1], max(high, low + 1.0)]),
-    )
-    seeds = encoding.encode(np.array(paths)) if paths else np.empty((0, encoding.dimension))
-    return problem.with_encoding(encoding), seeds
 
 
 def plan(

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.ndimage import distance_transform_edt
 from scipy.optimize import linprog
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
@@ -31,6 +32,10 @@ Array = NDArray[np.float64]
 
 GRID_CELLS = 90  # cells along the box's longer side
 ROUTES = 4  # shortest-distance routes by the penalty method, plus one height-charged route
+# A threat blocks cells out to radius + margin + this many cells, so that the lines drawn
+# between cell centres stay out; finer grids (`FINE_GRIDS`) take less, to keep open the
+# gaps a coarse one closes.
+BUFFER_CELLS = 0.75
 PENALTY = 4.0  # weight factor near a route already found
 PENALTY_RADIUS_CELLS = 3
 CLEARANCE_M = 5.0  # a route's legs are kept this far above the planner's terrain
@@ -87,10 +92,14 @@ def search_box(problem: Problem) -> tuple[Array, Array]:
     return ends.min(axis=0) - pad, ends.max(axis=0) + pad
 
 
-def route_grid(problem: Problem) -> RouteGrid:
+def route_grid(
+    problem: Problem, *, cells: int = GRID_CELLS, buffer_cells: float = BUFFER_CELLS
+) -> RouteGrid:
+    """The search box cut into `cells` cells along its longer side; a threat blocks out
+    to its radius + margin + `buffer_cells` of a cell."""
     v = problem.scenario.vehicle
     lo, hi = search_box(problem)
-    cell = float(max(hi - lo)) / GRID_CELLS
+    cell = float(max(hi - lo)) / cells
     cols = int(np.ceil((hi[0] - lo[0]) / cell))
     rows = int(np.ceil((hi[1] - lo[1]) / cell))
     grid = RouteGrid(
@@ -102,7 +111,7 @@ def route_grid(problem: Problem) -> RouteGrid:
     )
     gx, gy = grid.centres()
     blocked = np.zeros((rows, cols), dtype=bool)
-    buffer = v.threat_margin_m + 0.75 * cell
+    buffer = v.threat_margin_m + buffer_cells * cell
     for (cx, cy), r in zip(problem.threat_centers_m, problem.threat_radii_m, strict=True):
         blocked |= np.hypot(gx - cx, gy - cy) < r + buffer
     if problem.terrain.flat:
@@ -177,9 +186,16 @@ def _pull_straight(grid: RouteGrid, points: Array) -> Array:
     return points[kept]
 
 
-def grid_routes(problem: Problem) -> list[Array]:
-    """Distinct routes (each (m, 2) east-north metres, start to goal) through the grid."""
-    grid = route_grid(problem)
+def grid_routes(
+    problem: Problem,
+    *,
+    cells: int = GRID_CELLS,
+    buffer_cells: float = BUFFER_CELLS,
+    count: int = ROUTES,
+) -> list[Array]:
+    """Distinct routes (each (m, 2) east-north metres, start to goal) through the grid:
+    `count` by the penalty method and one charged for height."""
+    grid = route_grid(problem, cells=cells, buffer_cells=buffer_cells)
     rows, cols = grid.blocked.shape
     start, goal = problem.encoding.start_m, problem.encoding.goal_m
     sj, si = grid.cell_of(start[:2])
@@ -198,23 +214,37 @@ def grid_routes(problem: Problem) -> list[Array]:
     l0 = float(np.hypot(*(goal[:2] - start[:2]))) / s
     kappa = w.height * (n + 1) ** 2 / (2 * max(w.length, 1e-9) * l0**2)
     height = 1.0 + kappa * grid.need_m.ravel() / s
-    weightings = [height] * ROUTES + [1.0 + 10.0 * (height - 1.0)]
+    weightings = [height] * count + [1.0 + 10.0 * (height - 1.0)]
     penalty = np.ones(rows * cols)
     routes: list[Array] = []
-    cells: list[list[int]] = []
+    seen: list[list[int]] = []
     for attempt, weight in enumerate(weightings):
-        found = _shortest(grid, weight * (penalty if attempt < ROUTES else 1.0), source, target)
+        found = _shortest(grid, weight * (penalty if attempt < count else 1.0), source, target)
         if found is None:
             break
-        if found not in cells:
-            cells.append(found)
+        if found not in seen:
+            seen.append(found)
             pts = np.column_stack([cx[found], cy[found]])
             pts[0], pts[-1] = start[:2], goal[:2]
             routes.append(_pull_straight(grid, pts))
-        near = np.zeros(rows * cols, dtype=bool)
-        for node in found:
-            near |= np.hypot(cx - cx[node], cy - cy[node]) <= PENALTY_RADIUS_CELLS * grid.cell_m
-        penalty = np.where(near, penalty * PENALTY, penalty)
+        on_route = np.ones(rows * cols, dtype=bool)
+        on_route[found] = False
+        near = distance_transform_edt(on_route.reshape(rows, cols)).ravel()
+        penalty = np.where(near <= PENALTY_RADIUS_CELLS, penalty * PENALTY, penalty)
+    return routes
+
+
+# Finer grids the default planner also searches, (cells, buffer in cells, routes by the
+# penalty method): at 90 cells a cell is about a hundredth of the box, and its buffer of
+# 3/4 cell on each side closes gaps a turn radius wide that a path can fly through.
+FINE_GRIDS = ((180, 0.25, 1),)
+
+
+def route_set(problem: Problem) -> list[Array]:
+    """The routes of the coarse grid and of each of FINE_GRIDS, one list."""
+    routes = grid_routes(problem)
+    for cells, buffer_cells, count in FINE_GRIDS:
+        routes += grid_routes(problem, cells=cells, buffer_cells=buffer_cells, count=count)
     return routes
 
 

@@ -300,23 +300,16 @@ def wide(rng: np.random.Generator, difficulty: float) -> _Draft:
     return _assemble("wide", rng, rot, local, circles, n=n, lateral_m=half, budget=24060)
 
 
-def _ring(
-    centre: Array, radius_m: float, threat_r: float, gaps: list[tuple[float, float]]
-) -> list[tuple[Array, float]]:
-    """Threat circles round `centre`, touching (closer than twice the margin), leaving
-    each gap (bearing rad, width m between the circles' edges) open."""
+def _ring(centre: Array, radius_m: float, threat_r: float, gap: tuple[float, float]) -> Any:
+    """Threat circles round `centre`, touching (closer than twice the margin), leaving one
+    gap (bearing rad, width m between the two circles' edges at its sides) open."""
+    bearing, width = gap
     step = 2 * threat_r + VEHICLE["threat_margin_m"]  # centre to centre: closed to flight
-    count = max(int(2 * np.pi * radius_m / step), 6)
-    out = []
-    for k in range(count):
-        phi = 2 * np.pi * k / count
-        near_gap = False
-        for bearing, width in gaps:
-            arc = abs((phi - bearing + np.pi) % (2 * np.pi) - np.pi) * radius_m
-            near_gap |= arc < width / 2 + threat_r
-        if not near_gap:
-            out.append((centre + radius_m * np.array([np.cos(phi), np.sin(phi)]), threat_r))
-    return out
+    half = math.asin(min((width + 2 * threat_r) / (2 * radius_m), 1.0))
+    arc = 2 * np.pi - 2 * half
+    count = math.ceil(arc * radius_m / step) + 1
+    phis = bearing + half + np.linspace(0.0, arc, count)
+    return [(centre + radius_m * np.array([np.cos(f), np.sin(f)]), threat_r) for f in phis]
 
 
 def _ringed(
@@ -342,7 +335,7 @@ def _ringed(
 
     anchors = [goal]
     for k, (b, w) in enumerate(zip(bearings, widths, strict=True)):
-        circles += _ring(goal, radii[k], threat_r, [(np.pi - b, w)])
+        circles += _ring(goal, radii[k], threat_r, (np.pi - b, w))
         inner = radii[k] - 600.0 if k == 0 else 0.5 * (radii[k] + radii[k - 1])
         anchors += [at(b, inner), at(b, radii[k] + 700.0)]
     last = bearings[-1]
