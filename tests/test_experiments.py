@@ -93,7 +93,9 @@ ADAPTIVE = ("lshade", "default", "lcde")
 def test_adaptive_algorithms_at_equal_generations_get_des_evaluations(problem, algorithm):
     # Their population shrinks, so "6 generations" is DE's spend: NP x 7 evaluations.
     r = ex.run_one(problem, algorithm, 1, ex.Budget(generations=6))
-    assert r.evaluations == NP * 7 and r.generations >= 6
+    # The default's relay may leave less than its last population of 4 unspent.
+    unspent = 0 if algorithm == "lshade" else 3
+    assert NP * 7 - unspent <= r.evaluations <= NP * 7 and r.generations >= 6
     assert len(r.history_cost) == r.generations
     points = np.asarray(r.waypoints_enu_m)
     assert points.shape == (problem.scenario.planner.waypoints + 2, 3)

@@ -140,12 +140,15 @@ def run_planner(scenario: Scenario, *, quiet: bool) -> PlanResult:
 
 def summary(result: PlanResult) -> str:
     terms = result.cost_terms
-    return (
+    routes = f", route finding {result.route_time_s:.2f} s" if result.route_time_s else ""
+    text = (
         f"{result.scenario.name}: {result.algorithm} seed {result.seed}: cost {result.cost:.3f} "
         f"(length {terms['length']:.1f}, height {terms['height']:.1f}, "
         f"threat {terms['threat']:.3g}); {result.message}; {result.evaluations} evaluations "
-        f"in {result.generations} generations, {result.wall_time_s:.2f} s"
+        f"in {result.generations} generations, {result.wall_time_s:.2f} s{routes}\n"
+        f"lower bound {result.lower_bound:.1f} (no path costs less), gap {100 * result.gap:.1f} %"
     )
+    return "\n".join([text, *(f"WARNING: {w}" for w in result.warnings)])
 
 
 def ends_summary(climb_out: ClimbOut | None, end: Ending, checks: CheckReport) -> str:

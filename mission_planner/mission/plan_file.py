@@ -191,6 +191,12 @@ class PlanDocument(_Doc):
     violation: NonNegative | None = None
     violations: dict[str, NonNegative] = Field(default_factory=dict)
     message: str = ""
+    # Never silent (absent from files written before): a cost no path goes below, the
+    # gap (cost - bound) / bound, and what is doubtful about the result, in words.
+    lower_bound: float | None = None
+    gap: float | None = None
+    warnings: tuple[str, ...] = ()
+    route_time_s: NonNegative | None = None
     evaluations: Annotated[int, Field(ge=0)] | None = None
     generations: Annotated[int, Field(ge=0)] | None = None
     history: tuple[float, ...] = ()
@@ -267,6 +273,10 @@ class PlanDocument(_Doc):
             "violation": result.violation,
             "violations": result.violations,
             "message": result.message,
+            "lower_bound": _finite(result.lower_bound),
+            "gap": _finite(result.gap),
+            "warnings": result.warnings,
+            "route_time_s": result.route_time_s,
             "evaluations": result.evaluations,
             "generations": result.generations,
             "history": result.history,
@@ -305,6 +315,10 @@ class PlanDocument(_Doc):
         if ending is not None:
             fields["ending"] = EndingRecord.of(ending)
         return cls.model_validate(fields)
+
+
+def _finite(value: float) -> float | None:
+    return value if math.isfinite(value) else None
 
 
 def _points(array: NDArray[np.float64]) -> tuple[Point3, ...]:

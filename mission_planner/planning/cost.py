@@ -319,6 +319,29 @@ class Problem:
         return self.evaluate_points(self.encoding.decode(genes))
 
 
+def lower_bound(problem: Problem, box: tuple[Array, Array]) -> float:
+    """A cost no path from start to goal with n interior waypoints goes below (map units,
+    weighted): the squared lengths of n + 1 legs sum to at least the straight 3-D
+    distance squared over n + 1 (Cauchy-Schwarz), the height term to at least the ends'
+    half altitudes plus n times the lowest altitude a waypoint may take (the ground
+    sampled on a 100 x 100 grid of `box`, the (lower, upper) corners of the area searched,
+    plus the planned height), and the threat term to 0."""
+    s = problem.scenario.scale
+    v = problem.scenario.vehicle
+    start, goal = problem.encoding.start_m, problem.encoding.goal_m
+    n = problem.scenario.planner.waypoints
+    length = float(np.sum((goal - start) ** 2)) / s**2 / (n + 1)
+    floor = v.planned_agl_m
+    if not problem.terrain.flat:
+        lo, hi = box
+        gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], 100), np.linspace(lo[1], hi[1], 100))
+        floor += float(problem.terrain(gx, gy).min())
+    floor = min(floor, float(start[2]), float(goal[2]))
+    height = (0.5 * (start[2] + goal[2]) + n * floor) / s
+    w = problem.scenario.weights
+    return w.length * length + w.height * height
+
+
 def threat_term(
     legs_m: Sequence[ArrayLike],
     *,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -10,7 +11,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mission_planner.planning.cost import CONSTRAINTS, FEASIBLE_TOL, Problem
+from mission_planner.planning.cost import CONSTRAINTS, FEASIBLE_TOL, Problem, lower_bound
 from mission_planner.planning.optimize import (
     LSHADE,
     ChaoticDE,
@@ -19,8 +20,11 @@ from mission_planner.planning.optimize import (
     OptimizeResult,
 )
 from mission_planner.planning.portfolio import Relay
+from mission_planner.planning.routes import search_box
 from mission_planner.world.scenario import PlannerSpec, Scenario
 
+# A feasible result more than this share above the lower bound is said to be far from it.
+FAR_GAP = 0.5
 # "default" names whichever planner is the default: today the seeded chaotic L-SHADE.
 DEFAULT_ALGORITHM = "lcde"
 ALGORITHMS = ("default", "de", "cde", "lshade", "lcde")
@@ -54,6 +58,12 @@ class PlanResult:
     waypoints_geo: NDArray[np.float64]  # (n + 2, 3): lat_deg, lon_deg, alt_amsl_m
     message: str
     wall_time_s: float
+    # Never silent: a cost no path goes below (`cost.lower_bound`), the gap to it
+    # ((cost - bound) / bound), and what is doubtful about the result, in words.
+    lower_bound: float = math.nan
+    gap: float = math.nan
+    warnings: tuple[str, ...] = ()
+    route_time_s: float = 0.0  # the default planner's route finding (no evaluations)
 
 
 PAPER_ALGORITHMS = ("de", "cde")
@@ -120,7 +130,25 @@ def plan(
     )
     result = solver.solve()
     wall = time.perf_counter() - started
-    return _plan_result(scenario, problem, result, wall)
+    planned = _plan_result(scenario, problem, result, wall)
+    return replace(
+        planned, route_time_s=getattr(solver, "route_time_s", 0.0), **judged(problem, planned)
+    )
+
+
+def judged(problem: Problem, result: PlanResult) -> dict[str, Any]:
+    """The lower bound, the gap and the warnings of a result (PlanResult's fields)."""
+    bound = lower_bound(problem, search_box(problem))
+    gap = (result.cost - bound) / abs(bound) if bound else math.nan
+    warnings = []
+    if not result.feasible:
+        warnings.append("no feasible path: the result breaks a constraint")
+    elif gap > FAR_GAP:
+        warnings.append(
+            f"far from the lower bound: cost {result.cost:.1f} is {100 * gap:.0f} % above "
+            f"{bound:.1f}; another seed, algorithm or budget may do much better"
+        )
+    return {"lower_bound": bound, "gap": gap, "warnings": tuple(warnings)}
 
 
 def _plan_result(

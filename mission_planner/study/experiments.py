@@ -36,10 +36,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mission_planner.errors import InputError
-from mission_planner.planning.cost import FEASIBLE_TOL, Problem
+from mission_planner.planning.cost import FEASIBLE_TOL, Problem, lower_bound
 from mission_planner.planning.encoding import AxisEncoding
 from mission_planner.planning.optimize.de import deb_better_one
-from mission_planner.planning.planner import make_solver
+from mission_planner.planning.planner import FAR_GAP, make_solver
+from mission_planner.planning.routes import search_box
 from mission_planner.study.execution import Executor, LocalProcesses
 from mission_planner.world.scenario import Scenario
 
@@ -65,6 +66,7 @@ def reference_of(algorithms: Sequence[str]) -> str:
     return next((a for a in REFERENCES if a in algorithms), algorithms[0])
 
 
+OUTLIER_RATIO = 1.5  # a feasible run costing more than this times its algorithm's median
 CMA_SIGMA0 = 0.3  # initial step size, in the unit box (about a third of each range)
 CMA_STALL_GENERATIONS = 40  # restart CMA-ES after this many generations without progress
 
@@ -546,8 +548,9 @@ def compare(
     started = time.perf_counter()
     where = executor or LocalProcesses(workers)
     runs = run_all(scenario, algorithms, seeds, budget, progress=progress, executor=where)
-    bound = feasible_cost_bound(Problem.from_scenario(scenario))
-    return summarise(
+    problem = Problem.from_scenario(scenario)
+    bound = feasible_cost_bound(problem)
+    comparison = summarise(
         scenario,
         runs,
         budget,
@@ -555,6 +558,39 @@ def compare(
         wall_time_s=time.perf_counter() - started,
         workers=where.workers,
     )
+    comparison.extra["lower_bound"] = lower_bound(problem, search_box(problem))
+    return comparison
+
+
+def outliers(summary: AlgorithmSummary) -> tuple[int, ...]:
+    """The seeds of an algorithm's feasible runs far from its others: costing more than
+    OUTLIER_RATIO times its median."""
+    if not math.isfinite(summary.median):
+        return ()
+    return tuple(
+        r.seed for r in summary.runs if r.feasible and r.cost > OUTLIER_RATIO * summary.median
+    )
+
+
+def warnings_of(comparison: Comparison) -> list[str]:
+    """What a comparison's table alone would leave unsaid: algorithms far from the lower
+    bound, runs far from the algorithm's other runs, algorithms that found nothing."""
+    bound = comparison.extra.get("lower_bound")
+    out = []
+    for s in comparison.summaries:
+        label = LABELS[s.algorithm]
+        if s.feasible_rate == 0:
+            out.append(f"{label}: no feasible run")
+            continue
+        if bound and (s.median - bound) / abs(bound) > FAR_GAP:
+            out.append(
+                f"{label}: median {s.median:.1f} is {100 * (s.median - bound) / abs(bound):.0f} % "
+                f"above the lower bound {bound:.1f}"
+            )
+        if far := outliers(s):
+            seeds = ", ".join(map(str, far))
+            out.append(f"{label}: seed(s) {seeds} cost more than {OUTLIER_RATIO:g} x its median")
+    return out
 
 
 def default_workers() -> int:
@@ -572,6 +608,7 @@ def comparison_to_json(comparison: Comparison) -> dict[str, Any]:
     s = comparison.scenario
     p = s.planner
     algorithms: dict[str, Any] = {}
+    bound = comparison.extra.get("lower_bound")
     for summ in comparison.summaries:
         algorithms[summ.algorithm] = {
             "label": LABELS[summ.algorithm],
@@ -583,6 +620,10 @@ def comparison_to_json(comparison: Comparison) -> dict[str, Any]:
             "worst": _finite(summ.worst),
             "evaluations_median": summ.evaluations_median,
             "generations_median": summ.generations_median,
+            "gap_median": None
+            if bound is None or not math.isfinite(summ.median)
+            else (summ.median - bound) / abs(bound),
+            "outlier_seeds": list(outliers(summ)),
             "vs_" + comparison.reference: None
             if summ.p_value is None
             else {"rank_sum_p": summ.p_value, "a12": summ.a12},
@@ -612,6 +653,8 @@ def comparison_to_json(comparison: Comparison) -> dict[str, Any]:
             "a reference run ends lower; above 0.5 the reference is better",
         },
         "constraint_penalty_bound": comparison.bound,
+        "lower_bound": bound,
+        "warnings": warnings_of(comparison),
         "workers": comparison.workers,
         "wall_time_s": comparison.wall_time_s,
         "algorithms": algorithms,
@@ -663,6 +706,9 @@ def comparison_table(comparison: Comparison) -> str:
         "(scipy.stats.mannwhitneyu) on every run's final Deb-equivalent score. "
         f"A12: the chance a {ref} run ends lower than one of the other.",
     ]
+    if (bound := comparison.extra.get("lower_bound")) is not None:
+        lines.append(f"Lower bound (no path costs less): {bound:.1f}.")
+    lines += [f"WARNING: {w}" for w in warnings_of(comparison)]
     return "\n".join(lines) + "\n"
 
 
