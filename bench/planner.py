@@ -5,7 +5,8 @@ run (NP 60, 200 generations) for DE, for chaotic DE and for the default planner 
 L-SHADE, its grid routes included, at the same 12,060 evaluations); and the ratio of
 chaotic DE's wall time to scipy.optimize.differential_evolution(vectorized=True, popsize and maxiter
 matched, polish=False) on the same objective. Targets: >= 100,000 evaluations/s, a paper
-run <= 0.5 s (the default planner: <= 0.3 s, #25), ratio <= 1.5. Then, over a synthetic 3601 x 3601 SRTM1 tile: its load time
+run <= 0.5 s (the default planner's <= 0.3 s, #25), ratio <= 1.5. Then, over a synthetic
+3601 x 3601 SRTM1 tile: its load time
 (target < 2 s) and the evaluations per second over it (target >= 100,000).
 Medians over --repeat runs.
 Run: .venv/bin/python bench/planner.py [--repeat N]
@@ -95,7 +96,8 @@ def main() -> None:
     print(f"paper run, chaotic DE           {cde_s:12.3f} s target <= 0.5 s")
     default_s = statistics.median(default)
     print(
-        f"paper run, default planner      {default_s:12.3f} s target <= 0.3 s (12,060 evaluations, routes included)"
+        f"paper run, default planner      {default_s:12.3f} s target <= 0.3 s "
+        "(12,060 evaluations, routes included)"
     )
     print(f"scipy differential_evolution    {sp_s:12.3f} s (same objective, vectorized)")
     print(f"chaotic DE / scipy DE           {cde_s / sp_s:12.2f}   target <= 1.5")
