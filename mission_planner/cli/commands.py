@@ -36,6 +36,7 @@ COMMANDS: dict[str, Command] = {
     "compare": Command(
         "compare", "compare DE, chaotic DE and baselines over many seeds of a scenario"
     ),
+    "scenario": Command("scenario", "generate scenarios (families of random instances)"),
     "batch": Command("batch", "plan, check, export (and validate) many scenarios in parallel"),
     "report": Command(
         "report", "write DIR/report.html: the plan (and its flight) in 3-D, with tables"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -10,19 +11,20 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mission_planner.planning.cost import CONSTRAINTS, FEASIBLE_TOL, Problem
-from mission_planner.planning.encoding import AxisEncoding, PlaneEncoding
+from mission_planner.planning.cost import CONSTRAINTS, FEASIBLE_TOL, Problem, lower_bound
 from mission_planner.planning.optimize import (
     LSHADE,
     ChaoticDE,
     DifferentialEvolution,
     GenerationInfo,
     OptimizeResult,
-    SeededChaoticLSHADE,
 )
-from mission_planner.planning.routes import grid_routes, route_waypoints, search_box
+from mission_planner.planning.portfolio import Relay
+from mission_planner.planning.routes import search_box
 from mission_planner.world.scenario import PlannerSpec, Scenario
 
+# A feasible result more than this share above the lower bound is said to be far from it.
+FAR_GAP = 0.5
 # "default" names whichever planner is the default: today the seeded chaotic L-SHADE.
 DEFAULT_ALGORITHM = "lcde"
 ALGORITHMS = ("default", "de", "cde", "lshade", "lcde")
@@ -56,6 +58,12 @@ class PlanResult:
     waypoints_geo: NDArray[np.float64]  # (n + 2, 3): lat_deg, lon_deg, alt_amsl_m
     message: str
     wall_time_s: float
+    # Never silent: a cost no path goes below (`cost.lower_bound`), the gap to it
+    # ((cost - bound) / bound), and what is doubtful about the result, in words.
+    lower_bound: float = math.nan
+    gap: float = math.nan
+    warnings: tuple[str, ...] = ()
+    route_time_s: float = 0.0  # the default planner's route finding (no evaluations)
 
 
 PAPER_ALGORITHMS = ("de", "cde")
@@ -71,7 +79,7 @@ def make_solver(
     *,
     rng: np.random.Generator,
     callback: Callable[[GenerationInfo], bool | None] | None = None,
-) -> DifferentialEvolution:
+) -> DifferentialEvolution | Relay:
     """The optimizer named by `settings.algorithm`, configured and ready to step. The
     default planner searches its own encoding (`seeded_problem`): the solver's `problem`
     is then not `problem`, but its results are waypoints all the same."""
@@ -99,34 +107,10 @@ def make_solver(
     if algorithm == "lshade":
         return LSHADE(problem, **common)
     if algorithm == "lcde":
-        seeded, seeds = seeded_problem(problem)
-        return SeededChaoticLSHADE(seeded, seeds=seeds, **common)
+        return Relay(
+            problem, settings, rng=rng, budget=common["max_evaluations"], callback=callback
+        )
     return ChaoticDE(problem, chaotic=settings.chaotic, **common)
-
-
-def seeded_problem(problem: Problem) -> tuple[Problem, NDArray[np.float64]]:
-    """The default planner's problem: waypoints free in the plane (`PlaneEncoding`) over
-    the routes' search box, altitudes over the axis encoding's bands widened to the
-    routes' own; and the grid routes (`routes.py`) as genes of that encoding."""
-    n = problem.scenario.planner.waypoints
-    paths = [route_waypoints(problem, r, n) for r in grid_routes(problem)]
-    lo_xy, hi_xy = search_box(problem)
-    axis = problem.encoding
-    if not isinstance(axis, AxisEncoding):
-        raise TypeError("seeded_problem expects a problem on the paper's axis encoding")
-    z = np.array([p[:, 2] for p in paths]).ravel() if paths else np.zeros(0)
-    low = min(float(axis.altitude_min_m.min()), float(z.min(initial=np.inf)))
-    high = max(float(axis.altitude_max_m.max()), float(z.max(initial=-np.inf)))
-    high = min(high, problem.scenario.vehicle.max_altitude_m)
-    encoding = PlaneEncoding(
-        start_m=axis.start_m,
-        goal_m=axis.goal_m,
-        n_waypoints=n,
-        lower_m=np.array([lo_xy[0], lo_xy[1], low]),
-        upper_m=np.array([hi_xy[0], hi_xy[1], max(high, low + 1.0)]),
-    )
-    seeds = encoding.encode(np.array(paths)) if paths else np.empty((0, encoding.dimension))
-    return problem.with_encoding(encoding), seeds
 
 
 def plan(
@@ -146,7 +130,25 @@ def plan(
     )
     result = solver.solve()
     wall = time.perf_counter() - started
-    return _plan_result(scenario, problem, result, wall)
+    planned = _plan_result(scenario, problem, result, wall)
+    return replace(
+        planned, route_time_s=getattr(solver, "route_time_s", 0.0), **judged(problem, planned)
+    )
+
+
+def judged(problem: Problem, result: PlanResult) -> dict[str, Any]:
+    """The lower bound, the gap and the warnings of a result (PlanResult's fields)."""
+    bound = lower_bound(problem, search_box(problem))
+    gap = (result.cost - bound) / abs(bound) if bound else math.nan
+    warnings = []
+    if not result.feasible:
+        warnings.append("no feasible path: the result breaks a constraint")
+    elif gap > FAR_GAP:
+        warnings.append(
+            f"far from the lower bound: cost {result.cost:.1f} is {100 * gap:.0f} % above "
+            f"{bound:.1f}; another seed, algorithm or budget may do much better"
+        )
+    return {"lower_bound": bound, "gap": gap, "warnings": tuple(warnings)}
 
 
 def _plan_result(
