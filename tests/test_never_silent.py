@@ -75,3 +75,17 @@ def test_compare_states_the_bound_and_the_algorithms_that_found_nothing() -> Non
         if s.feasible_rate == 0:
             assert any(w.startswith(f"{'DE' if s.algorithm == 'de' else 'L-SHADE'}: no feasible")
                        for w in warnings_of(comparison))  # fmt: skip
+
+
+def test_the_summary_names_the_default_planner_as_such_and_what_it_is_today(tmp_path: Path) -> None:
+    from mission_planner.cli.plan import summary
+    from mission_planner.planning.planner import DEFAULT_ALGORITHM
+    from mission_planner.world.scenario_file import load_scenario
+
+    from helpers import MISSIONS
+
+    scenario = load_scenario(MISSIONS / "paper.yaml").with_planner(algorithm="default")
+    line = summary(plan(scenario)).splitlines()[0]
+    assert line.startswith(f"paper: default ({DEFAULT_ALGORITHM}) seed "), line
+    de = load_scenario(MISSIONS / "paper.yaml").with_planner(algorithm="de", generations=5)
+    assert summary(plan(de)).startswith("paper: de seed ")

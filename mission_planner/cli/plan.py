@@ -26,7 +26,7 @@ from mission_planner.path.flyable import CheckReport
 from mission_planner.path.stage import check, ending, smooth, takeoff
 from mission_planner.path.takeoff import ClimbOut
 from mission_planner.planning.optimize import GenerationInfo
-from mission_planner.planning.planner import ALGORITHMS, PlanResult, plan
+from mission_planner.planning.planner import ALGORITHMS, DEFAULT_ALGORITHM, PlanResult, plan
 from mission_planner.world.scenario import Scenario
 from mission_planner.world.scenario_file import load_scenario
 
@@ -83,7 +83,13 @@ def number(low: float, high: float) -> Any:
 
 
 def add_planner_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--algorithm", choices=ALGORITHMS, help="de or cde (chaotic DE)")
+    p.add_argument(
+        "--algorithm",
+        choices=ALGORITHMS,
+        help="de (the paper's DE), cde (the paper's chaotic DE), lshade (L-SHADE), default "
+        f"(the default planner, today {DEFAULT_ALGORITHM}: a relay of L-SHADE and a seeded "
+        "chaotic L-SHADE, docs/planner.md); default: the scenario's planner.algorithm",
+    )
     p.add_argument(
         "--seed", type=whole_number(0, MAX_INTEGER), help="random seed (same seed, same result)"
     )
@@ -139,11 +145,17 @@ def run_planner(scenario: Scenario, *, quiet: bool) -> PlanResult:
         return plan(scenario, callback=progress)
 
 
+def _algorithm_name(algorithm: str) -> str:
+    """How a plan names its algorithm: the default planner as such, and what it is today."""
+    return f"default ({algorithm})" if algorithm == DEFAULT_ALGORITHM else algorithm
+
+
 def summary(result: PlanResult) -> str:
     terms = result.cost_terms
     routes = f", route finding {result.route_time_s:.2f} s" if result.route_time_s else ""
     text = (
-        f"{result.scenario.name}: {result.algorithm} seed {result.seed}: cost {result.cost:.3f} "
+        f"{result.scenario.name}: {_algorithm_name(result.algorithm)} seed {result.seed}: "
+        f"cost {result.cost:.3f} "
         f"(length {terms['length']:.1f}, height {terms['height']:.1f}, "
         f"threat {terms['threat']:.3g}); {result.message}; {result.evaluations} evaluations "
         f"in {result.generations} generations, {result.wall_time_s:.2f} s{routes}\n"

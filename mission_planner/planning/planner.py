@@ -25,7 +25,8 @@ from mission_planner.world.scenario import PlannerSpec, Scenario
 
 # A feasible result more than this share above the lower bound is said to be far from it.
 FAR_GAP = 0.5
-# "default" names whichever planner is the default: today the seeded chaotic L-SHADE.
+# "default" names whichever planner is the default: today `lcde`, the relay of L-SHADE on
+# the paper's encoding and the seeded chaotic L-SHADE on free waypoints (portfolio.Relay).
 DEFAULT_ALGORITHM = "lcde"
 ALGORITHMS = ("default", "de", "cde", "lshade", "lcde")
 # These adapt their population size, so they run to an evaluation budget: the scenario's
