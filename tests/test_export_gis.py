@@ -16,7 +16,7 @@ from fastkml import kml
 
 from mission_planner.errors import ScenarioError
 from mission_planner.mission.builder import build_mission
-from mission_planner.mission.model import MavFrame
+from mission_planner.mission.model import MavCmd, MavFrame
 from mission_planner.mission.plan_file import read_plan_json
 from mission_planner.world.terrain import Terrain
 
@@ -107,7 +107,14 @@ def test_terrain_frame_is_above_the_dem_and_says_which(planned: Path, tmp_path: 
     plan = read_plan_json(planned)
     mission = build_mission(plan, frame="terrain")
     terrain = Terrain.of(plan.scenario_spec)
-    waypoints = [i for i in mission.items if i.frame == MavFrame.GLOBAL_TERRAIN_ALT][1:]
+    # The planned waypoints (the take-off's NAV_TAKEOFF and a spiral's NAV_LOITER_TO_ALT
+    # are in the terrain frame too).
+    waypoints = [
+        i
+        for i in mission.items
+        if i.frame == MavFrame.GLOBAL_TERRAIN_ALT and i.command == MavCmd.NAV_WAYPOINT
+    ]
+    assert len(waypoints) >= len(plan.waypoints)
     for item, (x, y, z) in zip(waypoints, plan.waypoints, strict=False):
         assert item.altitude_m == pytest.approx(z - float(terrain(x, y)), abs=1e-6)
 

@@ -221,8 +221,14 @@ def validate_and_write(
         row = ci.validation_row(
             name, scenario.name, scenario.source, document, max_failure_rate=rate
         )
-        # The cases decide (the flight's, the failure-rate bound's, the baseline's).
-        reasons = [what for _, what in finish(ci_outputs, [row], document.to_text())]
+        if rate is not None:  # the bound decides, not each flight
+            mc = f"the Monte-Carlo failure rate is above {rate:g}"
+            reasons = [] if row.ok else (list(result.report.failures) or [mc])
+        # The flight's own words first; the baseline's and the JUnit cases' when only
+        # they fail.
+        failed = finish(ci_outputs, [row], document.to_text())
+        if failed and not reasons:
+            reasons = [what for _, what in failed]
     return verdict(reasons)
 
 
