@@ -437,7 +437,13 @@ def test_a_fence_the_sitl_cannot_store_is_refused_by_it_and_the_old_one_kept(
         ):
             with pytest.raises(TransferError) as caught:
                 unknown = VerifyRules(home_at_0=True)
-                alone = replace(fenced, fence_polygons=fence, fence_circles=())
+                # MAVLink's own rules compare the float32 sent, and ArduPlane keeps whole
+                # centimetres, truncated: the items in whole metres, so the mission itself
+                # verifies and the fence is what is refused.
+                items = tuple(
+                    replace(i, altitude_m=float(round(i.altitude_m))) for i in fenced.items
+                )
+                alone = replace(fenced, items=items, fence_polygons=fence, fence_circles=())
                 upload_mission(link, alone, rules=unknown)
             assert str(caught.value).startswith(
                 "the mission was uploaded and verified, but the geofence was not: vehicle "
