@@ -22,6 +22,7 @@ from mission_planner.cli import main
 from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.model import MavCmd
 from mission_planner.path.takeoff import COURSE_ERROR_DEG, held_course_error_deg
+from mission_planner.world.scenario import threat_name
 from mission_planner.world.scenario_file import load_scenario, parse_scenario
 from mission_planner.world.terrain import Terrain
 
@@ -207,7 +208,7 @@ def test_a_mission_ending_at_its_last_waypoint_is_flown_home_and_fails_on_the_th
     assert ending.seconds_inside_threats > 0 and ending.threats_entered
     assert not report.passed
     failure = next(f for f in report.failures if f.startswith("entered threat"))
-    assert "ending" in failure and str(ending.threats_entered[0]) in failure
+    assert "ending" in failure and threat_name(ending.threats_entered[0]) in failure
 
 
 def test_the_legs_switch_at_each_waypoints_acceptance_radius(paper, zigzag_mission):
