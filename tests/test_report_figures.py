@@ -401,7 +401,7 @@ def test_checks_tightest_first_with_the_passes_folded_away(paper_run, tmp_path):
         if "-" in (cells[6], cells[7]):  # no margin to compare (a limit of zero)
             continue
         value, limit, margin = float(cells[3]), float(cells[4]), float(cells[6])
-        sense = QUANTITIES[cells[2].split("[")[0]][1]
+        sense = QUANTITIES[cells[2].split(" ")[0]][1]
         assert margin == pytest.approx(limit - value if sense == "max" else value - limit,
                                        rel=1e-3, abs=1e-3 * abs(limit))  # fmt: skip
         fraction = float(cells[7].removesuffix(" %")) / 100

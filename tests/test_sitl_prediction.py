@@ -117,7 +117,9 @@ def test_the_paper_mission_flown_in_the_sitl_is_validates_prediction(tmp_path: P
     )
     errors = []
     for second in range(math.ceil(predicted.time_s[-1])):
-        i = int(np.argmin(np.abs(flight_time_s - second)))
+        # The flight's own samples: before it starts the vehicle stands at home as it
+        # did before arming (its reference point 1.3 m from the flight's first one).
+        i = int(np.argmin(np.where(flight_time_s >= 0.0, np.abs(flight_time_s - second), np.inf)))
         t = flight_time_s[i]
         assert abs(t - second) <= 0.5, f"no GLOBAL_POSITION_INT within 0.5 s of {second} s"
         there = [np.interp(t, predicted.time_s, expected[:, k]) for k in range(3)]

@@ -157,7 +157,7 @@ def test_the_fence_failsafe_names_the_zones_its_line_home_crosses(field) -> None
     report = check_fence_failsafe(smooth, zoned)
     notes = [e for e in report.entries if e.quantity == "fence_rtl_zone_clearance"]
     assert [e.threat for e in notes] == [0] and not notes[0].passed
-    assert "crosses zone(s) 0" in failsafe_summary(report)
+    assert "crosses zone(s) Z1" in failsafe_summary(report)
     assert check_fence_failsafe(smooth, field).entries == ()  # no threats, no zones: no fence
 
 
