@@ -41,7 +41,7 @@ from mission_planner.mission.documents import (
 )
 from mission_planner.path.flyable import threats_m
 from mission_planner.planning.cost import threat_term
-from mission_planner.world.scenario import Scenario, threat_name
+from mission_planner.world.scenario import Scenario, threat_name, zone_name
 from mission_planner.world.sections import SimulationSpec
 from mission_planner.world.terrain import Terrain
 from mission_planner.world.zones import LocalZone, in_band, scenario_zones
@@ -140,7 +140,8 @@ class ZoneExposure:
 
     @property
     def label(self) -> str:
-        return f"{self.index} ({self.name})" if self.name else str(self.index)
+        name = zone_name(self.index)
+        return f"{name} ({self.name})" if self.name else name
 
     def record(self) -> ZoneRecord:
         return ZoneRecord(**asdict(self))

@@ -713,7 +713,7 @@ def test_a_flight_leaving_an_inclusion_zone_fails_naming_the_zones(
     assert done.returncode == 1, done.stdout + done.stderr
     name = "flight seconds in zones (no-fly, or out of an inclusion zone)"
     message = read_junit(junit)["paper"][name]
-    assert message is not None and "at most 0.0 s: entered zone(s) 0 (corridor)" in message
+    assert message is not None and "at most 0.0 s: entered zone(s) Z1 (corridor)" in message
     assert f"**{name}**" in summary.read_text()
     line = ci.scenario_lines(zoned.read_text())["zones"]
     assert "zones: corridor.geojson" in zoned.read_text().splitlines()[line - 1]
