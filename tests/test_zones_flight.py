@@ -79,7 +79,7 @@ def test_an_rtl_across_a_no_fly_polygon_falls_back_to_the_loiter_naming_it(field
     blocked = with_zones(field, zone, end={"behaviour": "rtl"})
     ending = choose_ending(PATH, blocked)
     assert (ending.requested, ending.chosen) == ("rtl", "loiter")
-    assert "crosses no-fly zone 0 (depot)" in ending.reason
+    assert "crosses no-fly zone Z1 (depot)" in ending.reason
     assert ending.home is not None and ending.home.zone_clearance_m[0] < -1000  # 1.4 km inside
     report = check_ending(PATH, blocked)
     assert report.passed  # the loiter flown instead is clear; the line home is a note
@@ -93,7 +93,7 @@ def test_an_rtl_across_a_no_fly_polygon_falls_back_to_the_loiter_naming_it(field
     # A threat zone on the line counts as a threat does (with the margin).
     radar = ZoneSpec(name="radar", kind="threat", level=3.0, polygon=zone.polygon)
     threat = choose_ending(PATH, with_zones(field, radar, end={"behaviour": "rtl"}))
-    assert threat.chosen == "loiter" and "threat zone 0 (radar)" in threat.reason
+    assert threat.chosen == "loiter" and "threat zone Z1 (radar)" in threat.reason
 
 
 def test_a_loiter_candidate_inside_a_zone_is_avoided(field) -> None:
@@ -116,7 +116,7 @@ def test_a_loiter_candidate_inside_a_zone_is_avoided(field) -> None:
     # The tangent circle itself would fail, naming the zone.
     at_tangent = circle_at(tangent.center_m, tangent.radius_m, 900.0, zoned)
     assert at_tangent.zone_clearance_m[0] < 0
-    # Every candidate inside the zone: the check fails, naming zone 0.
+    # Every candidate inside the zone: the check fails, naming zone Z1.
     big = ZoneSpec(name="all", kind="no_fly", polygon=box(field, 2000, 2000, 6000, 6000))
     report = check_ending(PATH, with_zones(field, big))
     failed = [e for e in report.failures if e.quantity == "loiter_zone_clearance"]
@@ -307,13 +307,13 @@ def test_a_flight_through_a_no_fly_polygon_fails_with_its_seconds_inside(field) 
     assert report.fence_breaches == legs.fence_breaches == 1
     assert not report.passed
     failure = next(f for f in report.failures if f.startswith("entered zone"))
-    assert "0 (range), no-fly" in failure and "in the legs" in failure
+    assert "Z1 (range), no-fly" in failure and "in the legs" in failure
     record = json.loads(report.document().to_text())
     assert record["zone_exposure"]["zones_entered"] == [0]
     assert record["zone_exposure"]["zones"][0]["name"] == "range"
     phases = {p["name"]: p for p in record["phases"]}
     assert phases["legs"]["zones_entered"] == [0] and phases["ending"]["zones_entered"] == []
-    assert "zone 0 (range) (no-fly)" in summary(result)
+    assert "zone Z1 (range) (no-fly)" in summary(result)
     # The same flight scored over the scenario without the zone: nothing entered.
     again = score(result.log, result.reference_m, field)
     assert again.seconds_inside_zones == 0.0 and again.zones_entered == ()

@@ -34,7 +34,7 @@ from mission_planner.path.takeoff import (
     polyline_zone_clearance_m,
     polyline_zones_clearance_m,
 )
-from mission_planner.world.scenario import Scenario, subject_name, threat_name
+from mission_planner.world.scenario import Scenario, subject_name, threat_name, zone_name
 from mission_planner.world.sections import LOITER_RADIUS_FACTOR, LandEnd, LoiterEnd, MissionSpec
 from mission_planner.world.terrain import Terrain
 from mission_planner.world.zones import LocalZone, in_band, scenario_zones, segment_clearance_m
@@ -122,7 +122,10 @@ def _mission_eas_m_s(scenario: Scenario, points: FloatArray) -> float:
 def _zone_names(zones: tuple[LocalZone, ...], which: list[int]) -> str:
     kinds = {zones[k].spec.kind.replace("_", "-") for k in which}
     kind = kinds.pop() + " " if len(kinds) == 1 else ""
-    named = [f"{k} ({zones[k].spec.name})" if zones[k].spec.name else str(k) for k in which]
+    named = [
+        f"{zone_name(k)} ({zones[k].spec.name})" if zones[k].spec.name else zone_name(k)
+        for k in which
+    ]
     return f"{kind}zone{'s' if len(which) > 1 else ''} {_listed_words(named)}"
 
 
