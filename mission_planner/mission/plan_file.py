@@ -145,6 +145,14 @@ class TakeoffRecord(_Doc):
     spiral: SpiralRecord | None = Field(
         default=None, description="the climb in a loiter near home after the straight climb"
     )
+    course_deg: Annotated[float, Field(ge=0, lt=360)] | None = Field(
+        default=None,
+        description="the straight climb's track over the ground in the expected wind "
+        "(mission_planner.path.wind); None: the heading",
+    )
+    ground_climb_deg: Annotated[float, Field(gt=0, lt=90)] | None = Field(
+        default=None, description="its gradient over the ground; None: climb_deg"
+    )
 
     @field_validator("climb_out_enu_m")
     @classmethod
@@ -164,6 +172,8 @@ class TakeoffRecord(_Doc):
             transit_length_m=climb_out.transit_length_m,
             note=climb_out.note,
             spiral=SpiralRecord.of(climb_out.spiral) if climb_out.spiral is not None else None,
+            course_deg=climb_out.course_deg,
+            ground_climb_deg=climb_out.ground_climb_deg,
         )
 
 

@@ -14,13 +14,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mission_planner.atmosphere import eas_from_tas, tas_from_eas
+from mission_planner.errors import ScenarioError
 from mission_planner.firmware import profile_of
 from mission_planner.path.ending import loiter_radii
 from mission_planner.path.fillet import as_polyline
 from mission_planner.path.flyable import CheckEntry, CheckReport, entry
 from mission_planner.path.takeoff import (
     CLIMB_CLEARANCE_FRACTION,
-    COURSE_ERROR_DEG,
     HEADING_STEP_DEG,
     ClimbOut,
     SpiralClimb,
@@ -31,9 +31,11 @@ from mission_planner.path.takeoff import (
     _threat_clearance,
     _unit,
     check_climb_out,
+    climb_directions_deg,
     plan_climb_out,
     polyline_zones_clearance_m,
 )
+from mission_planner.path.wind import climb_track, crosswind_allowed, takeoff_wind
 from mission_planner.world.scenario import Scenario
 from mission_planner.world.sections import LOITER_RADIUS_FACTOR
 
@@ -100,6 +102,7 @@ model no farther than where it completed."""
 @dataclass(frozen=True)
 class _Candidate:
     heading_deg: float
+    course_deg: float  # the straight climb's track over the ground in the expected wind
     clockwise: bool
     height_m: float  # the take-off height above home
     center: FloatArray  # (2,)
@@ -122,8 +125,9 @@ def completion_span_m(scenario: Scenario, length_m: float) -> tuple[float, float
 def plan_takeoff(scenario: Scenario, waypoints_enu_m: ArrayLike) -> ClimbOut | None:
     """The take-off the mission flies, None without one: the straight climb-out
     (`takeoff.plan_climb_out`) when it is no longer than mission.takeoff.max_straight_climb_m
-    and passes its check; else a spiral climb (`plan_spiral`) if one fits; else the
-    straight one, noted, which `check_takeoff` then fails."""
+    and passes its check; else a spiral climb (`plan_spiral`) if one fits, unless it takes
+    off downwind where the straight one need not and passes its check; else the straight
+    one, noted, which `check_takeoff` fails unless it is only long."""
     straight = plan_climb_out(scenario, waypoints_enu_m)
     if straight is None:
         return None
@@ -132,24 +136,45 @@ def plan_takeoff(scenario: Scenario, waypoints_enu_m: ArrayLike) -> ClimbOut | N
     if not long and check_climb_out(straight, scenario).passed:
         return straight
     spiral = plan_spiral(scenario, waypoints_enu_m, straight)
-    if spiral is not None:
+    if spiral is not None and not _downwind_for_nothing(scenario, spiral, straight):
         return spiral
     why = (
         f"longer than mission.takeoff.max_straight_climb_m ({limit:g} m)"
         if long
         else "not clear of every threat, zone and the terrain"
     )
-    note = f"{straight.note}; the straight climb-out is {why}, and no spiral climb near home fits"
+    if spiral is None:
+        rest = "and no spiral climb near home fits"
+    else:
+        tail = -takeoff_wind(scenario).components(spiral.heading_deg)[0]
+        rest = (
+            f"and the spiral climbs near home take off downwind ({tail:.1f} m/s of tailwind "
+            f"on {spiral.heading_deg:03.0f}°), where this one need not"
+        )
+    note = f"{straight.note}; the straight climb-out is {why}, {rest}"
     return ClimbOut(**{**straight.__dict__, "note": note})
 
 
-def _length_range(scenario: Scenario, straight: ClimbOut, target_m: float) -> tuple[float, float]:
-    """The planned straight climbs a spiral may follow (horizontal, m): to at least
-    MIN_ENTRY_HEIGHT_M above home (or the highest allowed, when lower), to at most the
-    height whose climb fits mission.takeoff.max_straight_climb_m, NAV_TAKEOFF's and the
-    first waypoint's."""
+def _downwind_for_nothing(scenario: Scenario, spiral: ClimbOut, straight: ClimbOut) -> bool:
+    """Whether the spiral takes off with a tailwind where the straight climb-out, whose
+    runway has none, passes its check (under the default straight-climb limit, a long
+    straight climb is a note): operators do not take off downwind when they need not."""
+    wind = takeoff_wind(scenario)
+    if wind.calm or wind.components(spiral.heading_deg)[0] >= 0.0:
+        return False
+    if wind.components(straight.heading_deg)[0] < 0.0:
+        return False
+    return check_takeoff(straight, scenario).passed
+
+
+def _length_range(
+    scenario: Scenario, straight: ClimbOut, target_m: float, tan: float
+) -> tuple[float, float]:
+    """The planned straight climbs a spiral may follow (horizontal, m) at the gradient
+    over the ground `tan`: to at least MIN_ENTRY_HEIGHT_M above home (or the highest
+    allowed, when lower), to at most the height whose climb fits
+    mission.takeoff.max_straight_climb_m, NAV_TAKEOFF's and the first waypoint's."""
     home_z = scenario.frame.home.altitude_m
-    tan = math.tan(math.radians(straight.climb_deg))
     top = min(
         straight.takeoff_altitude_m - home_z,
         scenario.mission.takeoff.straight_climb_limit_m * tan,
@@ -180,9 +205,10 @@ def _candidates(st: _Setting, straight: ClimbOut, flown_m: float) -> list[_Candi
     or more before the first waypoint, whose centre the runway line passes at that
     fraction of the flown radius on the side the circle turns to, with the planned climb
     whose latest completion (`completion_span_m`) is where the line passes nearest the
-    centre, when that climb is within the limits and its latest completions (on the
-    heading and COURSE_ERROR_DEG off it) within CAPTURE_FRACTION of the flown radius of
-    the centre: an earlier one is on the runway line before it, flying into the circle."""
+    centre, when that climb is within the limits and its latest completions (in the
+    directions the climb may hold, `takeoff.climb_directions_deg`) within CAPTURE_FRACTION
+    of the flown radius of the centre: an earlier one is on the runway line before it,
+    flying into the circle."""
     scenario = st.scenario
     spec = scenario.mission.takeoff
     headings = (
@@ -190,14 +216,23 @@ def _candidates(st: _Setting, straight: ClimbOut, flown_m: float) -> list[_Candi
         if spec.heading_deg is not None
         else list(np.arange(0.0, 360.0, HEADING_STEP_DEG))
     )
-    lo_len, hi_len = _length_range(scenario, straight, float(st.first[2]))
     late = roll_allowance_m(scenario)
-    tan = math.tan(math.radians(straight.climb_deg))
-    offs = (0.0, -COURSE_ERROR_DEG, COURSE_ERROR_DEG)
+    tracks = {}
+    for heading in headings:
+        if not crosswind_allowed(scenario, float(heading)):
+            continue
+        try:
+            track = climb_track(scenario, float(heading), straight.climb_deg)
+        except ScenarioError:
+            continue  # a headwind it cannot climb out against
+        tan = math.tan(math.radians(track.ground_climb_deg))
+        directions = climb_directions_deg(scenario, float(heading), straight.climb_deg)
+        span = _length_range(scenario, straight, float(st.first[2]), tan)
+        tracks[float(heading)] = (track, tan, directions, span)
     out = []
     for arrival, clockwise, p, u in _lines(st.first[:2], st.leg, flown_m):
-        for heading in headings:
-            w = _unit(float(heading))
+        for heading, (track, tan, directions, (lo_len, hi_len)) in tracks.items():
+            w = _unit(track.course_deg)
             side = np.array([w[1], -w[0]]) if clockwise else np.array([-w[1], w[0]])
             rate = float(u @ side)
             if abs(rate) < 1e-6:
@@ -208,13 +243,12 @@ def _candidates(st: _Setting, straight: ClimbOut, flown_m: float) -> list[_Candi
                 length = float(centre @ w) - late
                 if lead < LEAD_IN_RADII * flown_m or not lo_len <= length <= hi_len:
                     continue
-                lates = [(length + late) * _unit(float(heading) + o) for o in offs]
+                lates = [(length + late) * _unit(d) for d in directions]
                 if max(float(np.hypot(*(q - centre))) for q in lates) > CAPTURE_FRACTION * flown_m:
                     continue
                 end = np.array([*(length * w), st.home[2] + length * tan])
-                out.append(
-                    _Candidate(float(heading), clockwise, length * tan, centre, end, arrival)
-                )
+                out.append(_Candidate(heading, track.course_deg, clockwise, length * tan, centre,
+                                      end, arrival))  # fmt: skip
     return out
 
 
@@ -331,13 +365,17 @@ def annulus_ground(st: _Setting, center: FloatArray, angles: FloatArray, inner_m
 
 def _completions(st: _Setting, cand: _Candidate) -> FloatArray:
     """Where NAV_TAKEOFF may complete (K, 2): along the runway over `completion_span_m`,
-    on the heading and COURSE_ERROR_DEG off it either side."""
+    in each of the directions the climb may hold (`takeoff.climb_directions_deg`), one
+    run of points per direction."""
     lo, hi = completion_span_m(st.scenario, float(np.hypot(*cand.end[:2])))
     s = np.linspace(lo, hi, max(2, math.ceil((hi - lo) / st.spacing_m) + 1))
     return np.concatenate([
-        s[:, None] * _unit(cand.heading_deg + off)[None, :]
-        for off in (0.0, -COURSE_ERROR_DEG, COURSE_ERROR_DEG)
+        s[:, None] * _unit(d)[None, :] for d in _directions(st, cand)
     ])  # fmt: skip
+
+
+def _directions(st: _Setting, cand: _Candidate) -> tuple[float, ...]:
+    return climb_directions_deg(st.scenario, cand.heading_deg, st.climb_deg)
 
 
 def _capture_region(
@@ -395,7 +433,7 @@ def _measure_spiral(
     st: _Setting, cand: _Candidate, geo: _Geometry, radius_m: float, flown_m: float
 ) -> _Measured:
     """The candidate as flown: the straight climbs to where NAV_TAKEOFF may complete last
-    (held COURSE_ERROR_DEG off the heading either side); the region the capture may fly
+    (in each direction it may hold, `takeoff.climb_directions_deg`); the region the capture may fly
     through (`_capture_region`: from wherever NAV_TAKEOFF completes onto the circle, to
     CAPTURE_OVERSHOOT_FRACTION beyond the flown radius) at the entry altitude; the
     cylinder from the nearest the take-off may complete to the centre (or the exported
@@ -404,14 +442,14 @@ def _measure_spiral(
     an early exit."""
     home = st.home
     late = float(np.hypot(*cand.end[:2])) + roll_allowance_m(st.scenario)
+    directions = _directions(st, cand)
     climbs = [
-        _line(home, np.array([*(late * _unit(cand.heading_deg + off)), cand.end[2]]),
-              st.spacing_m)
-        for off in (0.0, -COURSE_ERROR_DEG, COURSE_ERROR_DEG)
-    ]  # fmt: skip
+        _line(home, np.array([*(late * _unit(d)), cand.end[2]]), st.spacing_m) for d in directions
+    ]
     completions = _completions(st, cand)
     reach = np.hypot(*(completions - cand.center).T)
-    late_index = np.arange(len(reach)) % (len(reach) // 3) == len(reach) // 3 - 1
+    run = len(reach) // len(directions)  # the latest completion ends each direction's run
+    late_index = np.arange(len(reach)) % run == run - 1
     cover = (1.0 + CAPTURE_OVERSHOOT_FRACTION) * flown_m
     inner_m = min(radius_m, float(reach.min()))
     rings = []
@@ -473,7 +511,13 @@ def plan_spiral(
         eas_from_tas(scenario.vehicle.cruise_speed_m_s, float(p[:, 2].mean())), float(p[0, 2])
     )
     candidates = _candidates(st, straight, flown)
-    candidates.sort(key=lambda c: (abs(c.arrival_deg), float(np.hypot(*c.center)), -c.height_m))
+    wind = takeoff_wind(scenario)  # into the wind first, as operators take off
+
+    def order(c: _Candidate) -> tuple[float, float, float, float]:
+        into = 0.0 if wind.calm else wind.off_wind_deg(c.heading_deg)
+        return (into, abs(c.arrival_deg), float(np.hypot(*c.center)), -c.height_m)
+
+    candidates.sort(key=order)
     for cand in candidates:
         geo = _geometry(st, cand, flown, rate, speed)
         if _measure_spiral(st, cand, geo, radius, flown).slack(scenario) >= 0:
@@ -503,10 +547,14 @@ def _spiral_climb_out(
         turns=geo.turns,
     )
     chosen = straight.chosen
+    wind = takeoff_wind(st.scenario)
     note = (
         "given by the scenario: mission.takeoff.heading_deg"
         if not chosen
         else "chosen: the spiral climb nearest home clear of every threat, zone and the terrain"
+        if wind.calm
+        else f"chosen: the spiral climb nearest into the {wind.speed_m_s:.1f} m/s wind from "
+        f"{wind.from_deg:03.0f}° clear of every threat, zone and the terrain"
     )
     return ClimbOut(
         heading_deg=cand.heading_deg,
@@ -523,6 +571,8 @@ def _spiral_climb_out(
         arrival_turn_deg=abs(cand.arrival_deg),
         note=note,
         spiral=spiral,
+        course_deg=cand.course_deg,
+        ground_climb_deg=math.degrees(math.atan2(float(cand.end[2] - st.home[2]), length)),
     )
 
 
@@ -544,9 +594,20 @@ def check_takeoff(climb_out: ClimbOut | None, scenario: Scenario) -> CheckReport
         spec.straight_climb_limit_m,
         severity="note" if spec.max_straight_climb_m is None else "check",
     )  # fmt: skip
+    ends = (length, *_crosswind_entries(climb_out, scenario))
     if climb_out.spiral is None:
-        return check_climb_out(climb_out, scenario) + CheckReport(entries=(length,))
-    return CheckReport(entries=(*_spiral_entries(climb_out, scenario), length))
+        return check_climb_out(climb_out, scenario) + CheckReport(entries=ends)
+    return CheckReport(entries=(*_spiral_entries(climb_out, scenario), *ends))
+
+
+def _crosswind_entries(climb_out: ClimbOut, scenario: Scenario) -> tuple[CheckEntry, ...]:
+    """The expected wind's crosswind on the runway against mission.takeoff.max_crosswind_m_s
+    (none without the field)."""
+    limit = scenario.mission.takeoff.max_crosswind_m_s
+    if limit is None:
+        return ()
+    cross = abs(takeoff_wind(scenario).components(climb_out.heading_deg)[1])
+    return (entry("takeoff", 0, "takeoff_crosswind", cross, limit),)
 
 
 def _spiral_entries(climb_out: ClimbOut, scenario: Scenario) -> list[CheckEntry]:
@@ -557,6 +618,7 @@ def _spiral_entries(climb_out: ClimbOut, scenario: Scenario) -> list[CheckEntry]
     st = _setting(scenario, first, np.ones(2), 1.0, climb_out.climb_deg)
     cand = _Candidate(
         heading_deg=climb_out.heading_deg,
+        course_deg=climb_out.heading_deg if climb_out.course_deg is None else climb_out.course_deg,
         clockwise=sp.clockwise,
         height_m=sp.entry_altitude_m - st.home[2],
         center=np.asarray(sp.center_m, dtype=float),

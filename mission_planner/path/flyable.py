@@ -90,6 +90,7 @@ QUANTITIES: dict[str, tuple[str, Literal["max", "min"]]] = {
     "takeoff_agl_min": ("m", "min"),
     "takeoff_spiral_clearance": ("m", "min"),
     "takeoff_straight_length": ("m", "max"),
+    "takeoff_crosswind": ("m/s", "max"),
     "takeoff_capture_distance": ("m", "max"),
     "takeoff_arrival_turn": ("deg", "max"),
     "takeoff_climb_angle": ("deg", "max"),

@@ -24,6 +24,7 @@ from mission_planner.path.flyable import (
     terrain_sample_spacing_m,
     threats_m,
 )
+from mission_planner.path.wind import TakeoffWind, climb_track, crosswind_allowed, takeoff_wind
 from mission_planner.world.scenario import Scenario
 from mission_planner.world.terrain import Terrain
 from mission_planner.world.zones import LocalZone, in_band, scenario_zones, segment_clearance_m
@@ -99,19 +100,33 @@ class ClimbOut:
     arrival_turn_deg: float  # the turn at the first waypoint, onto the first planned leg
     note: str  # why this heading
     spiral: SpiralClimb | None = None  # the climb in a loiter near home, after the straight
+    course_deg: float | None = None  # the climb's track over the ground (None: the heading)
+    ground_climb_deg: float | None = None  # its gradient over the ground (None: climb_deg)
 
     @property
     def length_m(self) -> float:
         """Horizontal distance from home to the first waypoint."""
         return self.takeoff_length_m + self.transit_length_m
 
+    @property
+    def drift_note(self) -> str:
+        """How the expected wind moves the climb over the ground ("" in calm air)."""
+        course = self.heading_deg if self.course_deg is None else self.course_deg
+        drift = (course - self.heading_deg + 180.0) % 360.0 - 180.0
+        parts = []
+        if abs(drift) >= 0.05:
+            parts.append(f"drifting to {course:03.0f}° over the ground")
+        if self.ground_climb_deg is not None and self.ground_climb_deg < self.climb_deg - 1e-3:
+            parts.append(f"{self.ground_climb_deg:.2f}° over the ground")
+        return f" ({', '.join(parts)})" if parts else ""
+
     def describe(self) -> str:
         if self.spiral is not None:
             sp = self.spiral
             return (
                 f"take off on heading {self.heading_deg:03.0f}° ({self.note}); climb "
-                f"{self.takeoff_length_m / 1000:.1f} km at {self.climb_deg:g}° to "
-                f"{self.takeoff_altitude_m:.0f} m, then spiral up "
+                f"{self.takeoff_length_m / 1000:.1f} km at {self.climb_deg:g}°{self.drift_note} "
+                f"to {self.takeoff_altitude_m:.0f} m, then spiral up "
                 f"{'clockwise' if sp.clockwise else 'anticlockwise'} round a {sp.radius_m:.0f} m "
                 f"loiter (flown at {sp.flown_radius_m:.0f} m) "
                 f"{math.hypot(*sp.center_m) / 1000:.1f} km from home to {sp.altitude_m:.0f} m "
@@ -121,8 +136,8 @@ class ClimbOut:
             )
         return (
             f"take off on heading {self.heading_deg:03.0f}° ({self.note}); climb "
-            f"{self.takeoff_length_m / 1000:.1f} km at {self.climb_deg:g}° to "
-            f"{self.takeoff_altitude_m:.0f} m, then {self.transit_length_m / 1000:.1f} km "
+            f"{self.takeoff_length_m / 1000:.1f} km at {self.climb_deg:g}°{self.drift_note} "
+            f"to {self.takeoff_altitude_m:.0f} m, then {self.transit_length_m / 1000:.1f} km "
             f"to the first waypoint"
         )
 
@@ -308,22 +323,33 @@ def _setting(
 
 
 def _climb_out(
-    st: _Setting, heading_deg: float, *, chosen: bool, left: bool | None = None
+    st: _Setting,
+    heading_deg: float,
+    *,
+    chosen: bool,
+    left: bool | None = None,
+    off_deg: float = 0.0,
+    calm: bool = False,
 ) -> ClimbOut:
-    u = _unit(heading_deg)
-    length = st.height_m / math.tan(math.radians(st.climb_deg))
+    """The climb-out on the runway heading `heading_deg`: the climb along its track over
+    the ground in the expected wind (`wind.climb_track`; along the heading itself with
+    `calm`), turned `off_deg` more, then the turn and the straight to the first waypoint."""
+    track = climb_track(st.scenario, heading_deg, st.climb_deg)
+    course = (heading_deg if calm else track.course_deg) + off_deg
+    u = _unit(course)
+    length = st.height_m / math.tan(math.radians(track.ground_climb_deg))
     end = np.array([*(st.home[:2] + length * u), st.home[2] + st.height_m])
     climb = _line(st.home, end, st.spacing_m)
-    sides = _sides(end[:2], heading_deg, st.first[:2])
+    sides = _sides(end[:2], course, st.first[:2])
     if left is None:
         left = sides[0]
-    track = _turn_to(end[:2], heading_deg, st.first[:2], st.radius_m, left, st.spacing_m)
-    transit = _with_altitude(track, float(end[2]), float(st.first[2]))
-    arrive = track[-1] - track[-2]
+    track_m = _turn_to(end[:2], course, st.first[:2], st.radius_m, left, st.spacing_m)
+    transit = _with_altitude(track_m, float(end[2]), float(st.first[2]))
+    arrive = track_m[-1] - track_m[-2]
     arrival = math.degrees(
         abs(math.atan2(arrive[0] * st.leg[1] - arrive[1] * st.leg[0], float(arrive @ st.leg)))
     )
-    transit_length = float(np.sum(np.hypot(*np.diff(track, axis=0).T)))
+    transit_length = float(np.sum(np.hypot(*np.diff(track_m, axis=0).T)))
     return ClimbOut(
         heading_deg=float(heading_deg),
         chosen=chosen,
@@ -338,7 +364,32 @@ def _climb_out(
         transit_length_m=transit_length,
         arrival_turn_deg=arrival,
         note="given by the scenario: mission.takeoff.heading_deg",
+        course_deg=float(course % 360.0),
+        ground_climb_deg=float(track.ground_climb_deg),
     )
+
+
+def climb_directions_deg(
+    scenario: Scenario, heading_deg: float, climb_deg: float
+) -> tuple[float, ...]:
+    """The directions over the ground a straight climb on `heading_deg` may hold: its
+    track in the expected wind (first) and COURSE_ERROR_DEG either side of it, and where
+    the wind drifts it, COURSE_ERROR_DEG either side of the heading (calm air) too."""
+    track = climb_track(scenario, heading_deg, climb_deg)
+    out = [track.course_deg] + [track.course_deg + o for o in (-COURSE_ERROR_DEG, COURSE_ERROR_DEG)]
+    if track.drift_deg:
+        out += [heading_deg + o for o in (-COURSE_ERROR_DEG, COURSE_ERROR_DEG)]
+    return tuple(out)
+
+
+def held_offsets_deg(st: _Setting, heading_deg: float) -> tuple[tuple[float, bool], ...]:
+    """The climbs the check flies besides the reference, as (off the expected course,
+    calm): COURSE_ERROR_DEG either side of the track in the expected wind and, where the
+    wind drifts the climb, either side of the runway heading as well (the wind may drop)."""
+    offs = tuple((o, False) for o in (-COURSE_ERROR_DEG, COURSE_ERROR_DEG))
+    if climb_track(st.scenario, heading_deg, st.climb_deg).drift_deg:
+        offs += tuple((o, True) for o in (-COURSE_ERROR_DEG, COURSE_ERROR_DEG))
+    return offs
 
 
 # ------------------------------------------------------------------------------- check
@@ -388,7 +439,7 @@ def _samples_per_track(st: _Setting) -> int:
     """An upper bound on the samples of one track `_measure` flies: the climb (its length
     L), a turn of R_min (a full circle at most, after flying on up to 2 R_min) and the
     straight to the first waypoint (at most L + D, D from home to it)."""
-    length = st.height_m / math.tan(math.radians(st.climb_deg))
+    length = _longest_climb_m(st)
     far = float(np.hypot(*(st.first[:2] - st.home[:2])))
     return math.ceil((2 * length + far + (2 * math.pi + 2) * st.radius_m) / st.spacing_m) + 8
 
@@ -401,13 +452,21 @@ def _stations(st: _Setting, co: ClimbOut) -> FloatArray:
     return np.arange(0.0, co.takeoff_length_m, step)
 
 
+def _longest_climb_m(st: _Setting) -> float:
+    """The longest the straight climb may be over the ground: with the expected wind
+    straight behind it."""
+    tail = (takeoff_wind(st.scenario).from_deg + 180.0) % 360.0
+    ground = climb_track(st.scenario, tail, st.climb_deg).ground_climb_deg
+    return st.height_m / math.tan(math.radians(ground))
+
+
 def _measure_cost(st: _Setting, *, early_turns: bool) -> int:
     """An upper bound on the terrain heights one `_measure` samples."""
     tracks = 1
-    if early_turns:  # three climbs, and up to two turns from each station and the end
-        length = st.height_m / math.tan(math.radians(st.climb_deg))
+    if early_turns:  # five climbs, and up to two turns from each station and the end
+        length = _longest_climb_m(st)
         step = max(EARLY_TURN_STEP * st.radius_m, length / MAX_EARLY_TURNS)
-        tracks = 3 + 2 * (math.ceil(length / step) + 1)
+        tracks = 5 + 2 * (math.ceil(length / step) + 1)
     return tracks * _samples_per_track(st)
 
 
@@ -415,7 +474,7 @@ def _refuse_work(st: _Setting, samples: float, what: str) -> ScenarioError:
     return ScenarioError(
         f"{what} would sample the terrain at {samples:.3g} points (every "
         f"{st.spacing_m:.3g} m along the climb, the turns and the way to the start, "
-        f"{st.height_m / math.tan(math.radians(st.climb_deg)) / 1000:.3g} km of climb), "
+        f"{_longest_climb_m(st) / 1000:.3g} km of climb), "
         f"more than the {MAX_TERRAIN_SAMPLES:.3g} allowed: a shorter climb-out, a start "
         "nearer home, or coarser terrain",
         path=st.scenario.source or "<scenario>",
@@ -434,14 +493,16 @@ def _measure(st: _Setting, co: ClimbOut, *, early_turns: bool) -> _Worst:
     climb_outs = [co]
     if early_turns:
         climb_outs += [
-            _climb_out(st, co.heading_deg + off, chosen=co.chosen, left=co.turn_left)
-            for off in (-COURSE_ERROR_DEG, COURSE_ERROR_DEG)
-        ]
+            _climb_out(st, co.heading_deg, chosen=co.chosen, left=co.turn_left, off_deg=off,
+                       calm=calm)
+            for off, calm in held_offsets_deg(st, co.heading_deg)
+        ]  # fmt: skip
     transit = co.points_m[co.climb_samples - 1 :]
     dz = float(transit[-1, 2] - transit[0, 2])
     grade = math.degrees(math.atan2(dz, co.transit_length_m))
 
-    u = _unit(co.heading_deg)
+    course = co.heading_deg if co.course_deg is None else co.course_deg
+    u = _unit(course)
     stations = _stations(st, co) if early_turns else np.zeros(0)
     # The aircraft at the take-off altitude from the turn on; never above the first
     # waypoint when that is lower (it may descend as soon as it turns).
@@ -449,12 +510,9 @@ def _measure(st: _Setting, co: ClimbOut, *, early_turns: bool) -> _Worst:
     tracks = [
         (station, left)
         for station in stations
-        for left in _sides(station * u, co.heading_deg, st.first[:2])
+        for left in _sides(station * u, course, st.first[:2])
     ]
-    if (
-        early_turns
-        and len(_sides(np.asarray(co.takeoff_end_m[:2]), co.heading_deg, st.first[:2])) == 2
-    ):
+    if early_turns and len(_sides(np.asarray(co.takeoff_end_m[:2]), course, st.first[:2])) == 2:
         tracks.append((co.takeoff_length_m, not co.turn_left))
 
     threat = np.full(len(st.radii), np.inf)
@@ -472,7 +530,7 @@ def _measure(st: _Setting, co: ClimbOut, *, early_turns: bool) -> _Worst:
         take(c.points_m)
         agl = min(agl, _agl_min(st, c.points_m[c.climb_samples - 1 :]))
     for station, left in tracks:
-        track = _turn_to(station * u, co.heading_deg, st.first[:2], st.radius_m, left, st.spacing_m)
+        track = _turn_to(station * u, course, st.first[:2], st.radius_m, left, st.spacing_m)
         turn = np.column_stack((track, np.full(len(track), z)))
         take(turn)
         agl = min(agl, _agl_min(st, turn))
@@ -508,19 +566,26 @@ def plan_climb_out(scenario: Scenario, waypoints_enu_m: ArrayLike) -> ClimbOut |
     scan = len(headings) * _measure_cost(st, early_turns=False)
     if scan > MAX_TERRAIN_SAMPLES:
         raise _refuse_work(st, scan, "choosing the runway heading")
+    wind = takeoff_wind(scenario)
     candidates = []
-    for heading in headings:
-        co = _climb_out(st, float(heading), chosen=True)
+    allowed = [h for h in headings if crosswind_allowed(scenario, float(h))]
+    for heading in allowed or headings:  # none allowed: the least bad, which the check fails
+        try:
+            co = _climb_out(st, float(heading), chosen=True)
+        except ScenarioError:
+            continue  # a headwind it cannot climb out against
         slack = _measure(st, co, early_turns=False).slack(scenario)
         score = co.length_m + st.radius_m * math.radians(co.arrival_turn_deg)
-        candidates.append((slack, score, co))
+        # Into the wind first, as operators take off; in calm air the shortest way.
+        into = 0.0 if wind.calm else wind.off_wind_deg(float(heading))
+        candidates.append((slack, (into, score), co))
     clear = sorted((c for c in candidates if c[0] >= -SLACK_TOL_M), key=lambda c: c[1])
     # Each heading verified with its early turns costs a full check: as many as the
     # sampling budget holds, the best first; past that the best clear one goes to the check.
     verifiable = max(1, MAX_TERRAIN_SAMPLES // _measure_cost(st, early_turns=True))
     for _, _, co in clear[:verifiable]:
         if _measure(st, co, early_turns=True).slack(scenario) >= -SLACK_TOL_M:
-            return _noted(co, "chosen: the climb-out clears every threat, zone and the terrain")
+            return _noted(co, _chosen_note(co, wind))
     if len(clear) > verifiable:
         return _noted(
             clear[verifiable][2],
@@ -554,7 +619,7 @@ def held_course_error_deg(
     slack = {
         off: _measure(
             st,
-            _climb_out(st, heading_deg + off, chosen=False, left=reference.turn_left),
+            _climb_out(st, heading_deg, chosen=False, left=reference.turn_left, off_deg=off),
             early_turns=False,
         ).slack(scenario)
         for off in (COURSE_ERROR_DEG, -COURSE_ERROR_DEG)
@@ -562,6 +627,18 @@ def held_course_error_deg(
     if slack[-COURSE_ERROR_DEG] < slack[COURSE_ERROR_DEG]:
         return -COURSE_ERROR_DEG
     return COURSE_ERROR_DEG
+
+
+def _chosen_note(co: ClimbOut, wind: TakeoffWind) -> str:
+    if wind.calm:
+        return "chosen: the climb-out clears every threat, zone and the terrain"
+    head, cross = wind.components(co.heading_deg)
+    side = "right" if cross >= 0 else "left"
+    return (
+        f"chosen: the climb-out nearest into the {wind.speed_m_s:.1f} m/s wind from "
+        f"{wind.from_deg:03.0f}° that clears every threat, zone and the terrain "
+        f"(headwind {head:.1f} m/s, crosswind {abs(cross):.1f} m/s from the {side})"
+    )
 
 
 def _noted(co: ClimbOut, note: str) -> ClimbOut:

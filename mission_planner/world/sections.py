@@ -30,6 +30,8 @@ from mission_planner.limits import (
 AltitudeFrame = Literal["relative", "amsl", "terrain"]
 Turbulence = Literal["none", "light", "moderate", "severe"]
 LOITER_RADIUS_FACTOR = 1.2  # default loiter radius / R_min: leaves bank for wind
+RUNWAY_WIDTH_DEFAULT_M = 18.0  # ICAO Annex 14's narrowest (code 1)
+MAX_RUNWAY_WIDTH_M = 500.0
 MAX_STRAIGHT_CLIMB_DEFAULT_M = 2000.0  # a straight climb-out longer than this spirals up
 
 
@@ -51,6 +53,20 @@ class TakeoffSpec(_Model):
     climb_deg: Annotated[float, Field(gt=0, lt=60)] | None = Field(
         default=None,
         description="the climb gradient the climb-out check assumes; default vehicle.max_climb_deg",
+    )
+    runway_width_m: Annotated[float, Field(gt=0, le=MAX_RUNWAY_WIDTH_M)] = Field(
+        default=RUNWAY_WIDTH_DEFAULT_M,
+        description="the runway's width: a flight whose take-off roll leaves it (a crosswind "
+        "the airframe cannot hold) fails validation; default the narrowest ICAO runway "
+        f"(Annex 14, code 1: {RUNWAY_WIDTH_DEFAULT_M:g} m)",
+    )
+    max_crosswind_m_s: Annotated[float, Field(gt=0, le=MAX_WIND_SPEED_M_S)] | None = Field(
+        default=None,
+        description="the strongest crosswind the vehicle takes off in (`uavplan airframes` "
+        "prints the one each airframe holds the runway in): a runway the planner chooses "
+        "keeps the expected wind's crosswind within it, and a runway the scenario gives "
+        "fails the check beyond it; default: no limit on the choice (validation still "
+        "refuses a crosswind beyond the flown airframe's measured limit)",
     )
     max_straight_climb_m: Annotated[float, Field(gt=0, le=MAX_CLIMB_OUT_M)] | None = Field(
         default=None,
