@@ -62,7 +62,18 @@ LIFTOFF_M = 3.0
 # The airframe rotates at this fraction of the cruise speed when TKOFF_ROTATE_SPD is 0
 # (the c172p lifts off near 28 m/s: about 0.6 of 45 m/s).
 ROTATE_FRACTION = 0.6
-STEER_GAIN = 1.0  # nose-wheel command per radian of heading error
+# On its wheels ArduPlane asks the steering for a turn rate and turns it into a wheel
+# angle as a vehicle on wheels needs: in inverse proportion to the ground speed
+# (AP_SteerController, no slower than STEER2SRV_MINSPD, 1 m/s); and without a dedicated
+# steering channel, as most airframes and its SITL `plane` are set up, it drives the
+# rudder with the same output (servos.cpp). The command per radian of heading error is
+# STEER_GAIN at STEER_SPEED_M_S. A constant 1 per radian, on the wheel alone, let every
+# airframe weathervane off the runway in a crosswind: in 4 m/s, 19-24 m off the centre
+# line for the c172p, 13-16 m for the aerosonde and sprinter, a ground loop for the
+# J3Cub (docs/flightsim.md, "The take-off roll in a crosswind").
+STEER_GAIN = 4.0
+STEER_SPEED_M_S = 20.0
+STEER_MIN_SPEED_M_S = 1.0
 FIRST_LEG_MIN_M = 50.0  # closer than this, home and the first waypoint share a point
 _ENDINGS = {
     MavCmd.NAV_LOITER_UNLIM,
@@ -495,8 +506,12 @@ class AutoFlight:
         if demand.takeoff:
             throttle = 1.0
             pitch_dem = self._takeoff_pitch(pitch_dem, speed, demand.min_pitch_rad)
+        ground_steer: float | None = None
         if demand.on_ground_steer is not None:
-            aircraft.steer(max(-1.0, min(1.0, STEER_GAIN * demand.on_ground_steer)))
+            ground_speed = max(math.hypot(velocity[0], velocity[1]), STEER_MIN_SPEED_M_S)
+            gain = STEER_GAIN * STEER_SPEED_M_S / ground_speed
+            ground_steer = max(-1.0, min(1.0, gain * demand.on_ground_steer))
+            aircraft.steer(ground_steer)
             bank = 0.0
         elif self.airborne:
             aircraft.steer(0.0)
@@ -511,6 +526,8 @@ class AutoFlight:
             r=s.r_rad_s,
             speed_m_s=max(speed, 20.0),
         )
+        if ground_steer is not None:
+            rudder = -ground_steer  # the steering's output (+rudder yaws left)
         aircraft.command(aileron, elevator, rudder, throttle)
         aircraft.run(self.steps_per_control)
 

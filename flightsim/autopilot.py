@@ -9,7 +9,8 @@ shaping. Written from the firmware's documented and observable behaviour (ArduPl
   held is locked during the roll, 2 s after the ground speed passes 5 m/s ("Holding
   course"), from the GPS course then, which the firmware measured off the runway by up to
   takeoff.COURSE_ERROR_DEG: the flight holds the runway heading plus `course_error_rad`
-  from that moment (over the ground where the airframe's own drift would reduce it).
+  from that moment (through the air where the airframe's own sideslip would reduce it),
+  as a heading: in a crosswind the climb drifts downwind (mission_planner.path.wind).
 - NAV_WAYPOINT: L1 along the line from the previous waypoint; the waypoint is reached
   within its acceptance radius (the item's own, else turn_distance(WP_RADIUS): the radius
   scaled by (TAS/EAS)^2, capped at the L1 distance, shrunk for turns under 90 degrees) or
@@ -802,10 +803,12 @@ class AutoMode(NavMode[AutopilotParams]):
     ) -> float:
         target = self.held_course_rad
         if self.course_error_rad and speed > COURSE_LOCK_SPEED_M_S:
-            # The error is the firmware's whole course error over the ground, measured on
-            # its SITL: where this airframe's own drift (its sideslip) would take the climb
-            # back towards the runway, the error is held over the ground instead.
-            slip = _wrap_pi(math.atan2(vel[1], vel[0]) - yaw)
+            # The error is the firmware's whole course error through the air, measured on
+            # its SITL in calm air: where this airframe's own sideslip would take the climb
+            # back towards the runway, the error is held through the air instead. The
+            # wind's drift is not corrected: the firmware holds a heading, and drifts.
+            air = (vel[0] - self.wind_ne[0], vel[1] - self.wind_ne[1])
+            slip = _wrap_pi(math.atan2(air[1], air[0]) - yaw)
             if slip * self.course_error_rad < 0.0:
                 target -= slip
         return self.l1.heading_hold(target, yaw, speed)

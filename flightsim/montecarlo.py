@@ -195,7 +195,9 @@ def _setup(flights: _Flights) -> _Flights:
 def _fly_one(w: _Flights, draw: FlightDraw) -> FlightOutcome:
     started = time.perf_counter()
     try:
-        result = validate(w.mission, w.scenario, draw.spec(w.nominal), plan=w.plan)
+        result = validate(
+            w.mission, w.scenario, draw.spec(w.nominal), plan=w.plan, refuse_crosswind=False
+        )
     except Exception as exc:  # one flight's failure must not lose the others
         last = traceback.extract_tb(exc.__traceback__)[-1]
         where = f" ({last.filename.rsplit('/', 1)[-1]}:{last.lineno})"

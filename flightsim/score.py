@@ -188,6 +188,10 @@ class ValidationReport:
     max_zone_penetration_m: float = 0.0
     zones_entered: tuple[int, ...] = ()  # the no-fly and inclusion zones breached
     zone_exposure: tuple[ZoneExposure, ...] = ()  # every zone breached, threat zones too
+    # The farthest the take-off roll went from the runway's centre line on its wheels
+    # (None: no take-off), and the half-width it must stay within.
+    runway_excursion_m: float | None = None
+    runway_half_width_m: float = 0.0
 
     @property
     def waypoints_reached(self) -> int:
@@ -219,6 +223,14 @@ class ValidationReport:
             )
         if self.fence_breaches:
             out.append(f"breached the fence {self.fence_breaches} time(s)")
+        excursion = self.runway_excursion_m
+        if excursion is not None and excursion > self.runway_half_width_m:
+            out.append(
+                f"left the runway on the take-off roll: {excursion:.1f} m off its "
+                f"centre line, beyond its half-width of {self.runway_half_width_m:g} m "
+                "(mission.takeoff.runway_width_m): a crosswind this airframe's steering cannot "
+                "hold, or a runway sloping across"
+            )
         if self.min_agl_m < self.required_min_agl_m:
             out.append(
                 f"{self.min_agl_m:.1f} m above terrain, below the minimum "
@@ -269,6 +281,7 @@ class ValidationReport:
             fence_breaches=self.fence_breaches,
             guidance=self.guidance,
             takeoff_heading_deg=self.takeoff_heading_deg,
+            runway_excursion_m=self.runway_excursion_m,
             phases=tuple(phase.record() for phase in self.phases),
             ending=None if self.ending is None else FlownEndingRecord(**asdict(self.ending)),
             waypoints_reached=self.waypoints_reached,
@@ -526,7 +539,27 @@ def score(
         max_zone_penetration_m=_deepest(zone_depth[:, hard]),
         zones_entered=tuple(int(hard_index[k]) for k in _entered(in_zone[:, hard])),
         zone_exposure=_zone_exposure(zones, zone_depth, dt),
+        runway_excursion_m=runway_excursion_m(pos, agl, log.takeoff_heading_deg),
+        runway_half_width_m=scenario.mission.takeoff.runway_width_m / 2,
     )
+
+
+ON_WHEELS_M = 1.0
+"""A take-off sample no higher than this above the height above ground it started at is
+on its wheels: the roll, where the runway's width is what counts."""
+
+
+def runway_excursion_m(position_m: Array, agl_m: Array, heading_deg: float | None) -> float | None:
+    """The farthest a take-off roll went from the runway's centre line (the line from where
+    it started along `heading_deg`) before it first left the ground (rose ON_WHEELS_M above
+    the height above ground it started at); None without a take-off."""
+    if heading_deg is None or not len(agl_m):
+        return None
+    lifted = np.flatnonzero(agl_m > agl_m[0] + ON_WHEELS_M)
+    roll = slice(0, int(lifted[0]) if lifted.size else len(agl_m))
+    a = math.radians(heading_deg)
+    offset = position_m[roll, :2] - position_m[0, :2]
+    return float(np.max(np.abs(offset[:, 0] * math.cos(a) - offset[:, 1] * math.sin(a))))
 
 
 def _flown_legs(log: FlightLog) -> list[Array]:

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from flightsim import runway
 from flightsim.auto import flight_setup, fly_auto
 from flightsim.fly import FlightLog, fly
 from flightsim.report import reference_path
@@ -33,6 +34,7 @@ def validate(
     spec: SimulationSpec,
     *,
     plan: PlanDocument | None = None,
+    refuse_crosswind: bool = True,
 ) -> Validation:
     """Fly `mission` (as its firmware will hold it once uploaded) and score the flown trajectory
     against the plan's smoothed path (`plan.path_enu_m`), or, without one, against the
@@ -46,9 +48,15 @@ def validate(
     The items flown are the ones the firmware will hold (`held_mission`: 1e-7 degrees,
     ArduPilot's whole centimetres, the params it keeps), not the file's doubles: a flight's
     discrete moments turn a centimetre of waypoint into metres of track, and the vehicle
-    flies what it stores."""
+    flies what it stores.
+
+    A take-off in a steady crosswind stronger than the airframe holds the runway in is
+    refused (ScenarioError, `flightsim.runway`) unless `refuse_crosswind` is False (a
+    Monte-Carlo flight flies its drawn wind, and fails if it leaves the runway)."""
     mission = held_mission(mission)
     setup = flight_setup(mission, scenario, spec, plan)
+    if refuse_crosswind and setup.runway_heading_deg is not None and spec.guidance != "fillet":
+        runway.refuse_crosswind(scenario, spec, setup.airframe, setup.runway_heading_deg)
     planned = plan.waypoints if plan is not None else route_from_mission(mission, scenario).points_m
     checked = plan.path if plan is not None else None
     if checked is not None:

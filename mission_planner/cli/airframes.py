@@ -17,7 +17,9 @@ def register(subparsers: Any) -> None:
         "the order it tries them, with JSBSim's trim: its straight-and-level speed range, "
         "and at the cruise speeds of its class the steepest climb at full throttle, the "
         "steepest dive at idle without gaining speed and the steepest level turn. Prints a "
-        "Markdown table (docs/flightsim.md holds it). Takes about a minute.",
+        "Markdown table (docs/flightsim.md holds it); then the crosswind each holds the "
+        "runway in on its take-off roll (flightsim/runway.py), the limit validation refuses "
+        "a take-off beyond. Takes about a minute.",
     )
     parser.add_argument(
         "--altitude",
@@ -27,12 +29,23 @@ def register(subparsers: Any) -> None:
         help="altitude AMSL to measure at, repeatable (default: 100 and 2000; 100 m is the "
         "lowest the envelope asks of JSBSim, its ground being sea level; at most 5000)",
     )
+    parser.add_argument(
+        "--runway-width",
+        type=number(1.0, 500.0),
+        default=18.0,
+        metavar="M",
+        help="the runway width the crosswind limits are measured on (default 18, "
+        "mission.takeoff.runway_width_m's default)",
+    )
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from flightsim.airframes import envelope_table
+    from flightsim.runway import crosswind_table
 
     altitudes = tuple(args.altitude) if args.altitude else (100.0, 2000.0)
     print(envelope_table(altitudes))
+    print()
+    print(crosswind_table(args.runway_width))
     return 0

@@ -41,22 +41,35 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     scenario = scenario_with_overrides(args)
     spec = simulation_spec_from(args, scenario)  # bad options refused before planning
+    # The wind it is flown in is the wind the take-off is planned for (path/wind.py).
+    scenario = scenario.model_copy(update={"simulation": spec})
     from flightsim.airframes import airframe_for  # JSBSim only for this command
     from flightsim.report import VALIDATION_FILES
+    from flightsim.runway import CrosswindRefused, refuse_crosswind
 
     # Every file the run writes, checked before it plans: a refusal writes nothing.
     check_outputs(args.out, (*PLAN_FILES, *VALIDATION_FILES, REPORT_NAME), field="--out")
 
     # A vehicle no airframe can fly is refused before planning, not after.
     ends = (scenario.start[2] * scenario.scale, scenario.goal[2] * scenario.scale)
-    airframe_for(scenario, spec.aircraft, altitudes_m=ends, autopilot_bank_deg=spec.max_bank_deg)
+    airframe = airframe_for(
+        scenario, spec.aircraft, altitudes_m=ends, autopilot_bank_deg=spec.max_bank_deg
+    )
+    runway = scenario.mission.takeoff.heading_deg
+    if scenario.mission.takeoff.enabled and runway is not None:  # so is a crosswind on it
+        refuse_crosswind(scenario, spec, airframe, runway)
     result, document, _ = plan_and_write(args, scenario)
     out = Path(args.out)
     if not document.flyable:
         print(f"not flown: the plan is not flyable; wrote {write_report(out)}")
         outcome = verdict([not_flyable(document)])
     else:
-        outcome = validate_and_write(out / "mission.plan", result.scenario, spec, document, out)
-        print(f"wrote {write_report(out)}")
+        try:
+            outcome = validate_and_write(out / "mission.plan", result.scenario, spec, document, out)
+        except CrosswindRefused as exc:  # on the runway the planner chose: not flown
+            print(f"not flown: {exc.problem}; wrote {write_report(out)}")
+            outcome = verdict([f"not flown: {exc.problem}"])
+        else:
+            print(f"wrote {write_report(out)}")
     print(outcome.line)
     return outcome.code

@@ -322,6 +322,7 @@ class ValidationDocument(_Doc):
     fence_breaches: Count
     guidance: str
     takeoff_heading_deg: float | None
+    runway_excursion_m: float | None = None  # the take-off roll's, off the centre line
     phases: tuple[PhaseRecord, ...]
     ending: FlownEndingRecord | None
     waypoints_reached: Count
