@@ -539,7 +539,11 @@ def score(
         max_zone_penetration_m=_deepest(zone_depth[:, hard]),
         zones_entered=tuple(int(hard_index[k]) for k in _entered(in_zone[:, hard])),
         zone_exposure=_zone_exposure(zones, zone_depth, dt),
-        runway_excursion_m=runway_excursion_m(pos, agl, log.takeoff_heading_deg),
+        # The line the roll started along: the runway's, or the heading a Monte-Carlo
+        # flight was drawn lined up on off it (the firmware holds the heading it rolls on).
+        runway_excursion_m=runway_excursion_m(
+            pos, agl, float(log.yaw_deg[0]) if log.takeoff_heading_deg is not None else None
+        ),
         runway_half_width_m=scenario.mission.takeoff.runway_width_m / 2,
     )
 
@@ -550,9 +554,9 @@ on its wheels: the roll, where the runway's width is what counts."""
 
 
 def runway_excursion_m(position_m: Array, agl_m: Array, heading_deg: float | None) -> float | None:
-    """The farthest a take-off roll went from the runway's centre line (the line from where
-    it started along `heading_deg`) before it first left the ground (rose ON_WHEELS_M above
-    the height above ground it started at); None without a take-off."""
+    """The farthest a take-off roll went from the line it started along (from where it
+    started, on `heading_deg`: the runway's centre line) before it first left the ground
+    (rose ON_WHEELS_M above the height above ground it started at); None without one."""
     if heading_deg is None or not len(agl_m):
         return None
     lifted = np.flatnonzero(agl_m > agl_m[0] + ON_WHEELS_M)
