@@ -476,8 +476,7 @@ def score(
     `climb_out_m` (the planned take-off and transit, from home) is the reference of those
     phases; `fences` the geofences the vehicle enforces (polygons and circles, exclusion
     and inclusion). The scenario's zones are measured on every sample (`zone_depths`).
-    The headline tracking errors are the legs' (the whole flight for a log with no phases).
-    """
+    The headline tracking errors are the legs' (the whole flight for a log with no phases)."""
     ref = resample(np.asarray(reference_path_m, dtype=float), REFERENCE_STEP_M)
     pos = log.position_m
     xte, alt_err, seg = track_errors(ref, pos)
@@ -539,11 +538,7 @@ def score(
         max_zone_penetration_m=_deepest(zone_depth[:, hard]),
         zones_entered=tuple(int(hard_index[k]) for k in _entered(in_zone[:, hard])),
         zone_exposure=_zone_exposure(zones, zone_depth, dt),
-        # The line the roll started along: the runway's, or the heading a Monte-Carlo
-        # flight was drawn lined up on off it (the firmware holds the heading it rolls on).
-        runway_excursion_m=runway_excursion_m(
-            pos, agl, float(log.yaw_deg[0]) if log.takeoff_heading_deg is not None else None
-        ),
+        runway_excursion_m=_roll_excursion_m(log, agl),
         runway_half_width_m=scenario.mission.takeoff.runway_width_m / 2,
     )
 
@@ -551,6 +546,15 @@ def score(
 ON_WHEELS_M = 1.0
 """A take-off sample no higher than this above the height above ground it started at is
 on its wheels: the roll, where the runway's width is what counts."""
+
+
+def _roll_excursion_m(log: FlightLog, agl: Array) -> float | None:
+    """The flight's take-off roll's `runway_excursion_m`, from the line it started along:
+    the runway's, or the heading a Monte-Carlo flight was drawn lined up on off it (the
+    firmware holds the heading it rolls on)."""
+    if log.takeoff_heading_deg is None or not len(agl):
+        return None
+    return runway_excursion_m(log.position_m, agl, float(log.yaw_deg[0]))
 
 
 def runway_excursion_m(position_m: Array, agl_m: Array, heading_deg: float | None) -> float | None:

@@ -44,6 +44,7 @@ MATCH_M = 1.0  # the issue's bar
 DEG_M = 111_320.0  # metres per degree of latitude
 QUANTISATION_M = math.hypot(0.5e-7 * DEG_M, 0.5e-7 * DEG_M * math.cos(math.radians(47.4)), 5e-4)
 QUANTISATION_M += 0.5e-3 * 50.0
+ROUNDING_S = 0.5e-3  # time_boot_ms: the simulated time rounded to the millisecond
 
 
 def _messages(conn, seconds: float) -> Iterator[Any]:  # type: ignore[no-untyped-def]
@@ -118,8 +119,13 @@ def test_the_paper_mission_flown_in_the_sitl_is_validates_prediction(tmp_path: P
     errors = []
     for second in range(math.ceil(predicted.time_s[-1])):
         # The flight's own samples: before it starts the vehicle stands at home as it
-        # did before arming (its reference point 1.3 m from the flight's first one).
-        i = int(np.argmin(np.where(flight_time_s >= 0.0, np.abs(flight_time_s - second), np.inf)))
+        # did before arming (its reference point 1.3 m from the flight's first one). The
+        # flight's clock starts at its first state (predicted.time_s[0], 8 ms), so a
+        # message sent from the parked vehicle at the moment the flight was made carries
+        # a time up to then (and time_boot_ms rounds to the millisecond): only later
+        # samples are the flight's for certain.
+        flights = flight_time_s > predicted.time_s[0] + ROUNDING_S
+        i = int(np.argmin(np.where(flights, np.abs(flight_time_s - second), np.inf)))
         t = flight_time_s[i]
         assert abs(t - second) <= 0.5, f"no GLOBAL_POSITION_INT within 0.5 s of {second} s"
         there = [np.interp(t, predicted.time_s, expected[:, k]) for k in range(3)]

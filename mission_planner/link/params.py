@@ -383,14 +383,20 @@ def set_param(
     disagreed: float | None = None
     link.send(request)
     deadline = link.clock.now() + timing.timeout_s
+    sent, heard = 1, 0  # heard: PARAM_VALUEs of any parameter (a lossy link, not a dead one)
     while True:
         echo = link.receive_param(deadline)
+        if echo is not None:
+            heard += 1
         if echo is None:
             silent += 1
             if silent > resends:
+                # Said as a transfer's give-up says it (link.transfer): why, then the counts.
+                cause = "the link lost messages" if heard else "the vehicle never answered"
                 raise TransferTimeout(
-                    f"the vehicle did not confirm {name} = {param_number(wanted)} (no PARAM_VALUE "
-                    f"after {silent} PARAM_SETs, {timing.timeout_s:g} s apart)"
+                    f"{cause}: the vehicle did not confirm {name} = {param_number(wanted)} "
+                    f"(no PARAM_VALUE of it after {sent} PARAM_SETs, {timing.timeout_s:g} s "
+                    f"apart; {sent} messages sent, {heard} received)"
                 )
             log.debug("no echo for %s: PARAM_SET again (retry %d)", name, silent)
         elif echo.name != name:
@@ -403,6 +409,7 @@ def set_param(
         else:
             raise ParamRejected(name, wanted, echo.value, asked=value)
         link.send(request)
+        sent += 1
         deadline = link.clock.now() + timing.timeout_s
 
 
