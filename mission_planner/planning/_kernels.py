@@ -6,15 +6,24 @@ owns the meaning of every number; this module only computes them, with compiled 
 of the project's one implementations: the corner turn and fillet tangent length
 (`mission_planner.path.fillet`), the point-segment distance (`mission_planner.
 geometry`), bilinear reading of the raster (`dem.bilinear`) and equation (4)
-(`cost.threat_term`). tests/test_kernel_agreement.py checks each copy against its original.
+(`cost.threat_term`). tests/test_kernel_agreement.py checks each copy against its original,
+tests/test_kernel_reference.py the whole against the plain numpy `planning.reference`.
+
+What makes it fast only skips work whose result is known, so the numbers are the
+reference's to rounding: a segment measures only the threats in the grid cells under it
+(`threat_grid`), samples the terrain only where the raster's tile maxima say it may be
+short (and could beat the worst shortfall found), and takes a slope's arctangent only
+when its tangent says it may pass a limit.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from numba.cpython.unsafe.numbers import trailing_zeros
 
 from mission_planner.world.zones import THREAT_FRACTIONS
 
@@ -25,6 +34,20 @@ N_TERMS, N_VIOLATIONS = 3, 6
 
 # Raster cells per side of the tiles whose maxima let a segment skip the terrain sampling.
 BLOCK = 8
+# Most cells along the longer side of the grid that tells each segment which threats
+# are near (the cells are as wide as the typical threat's circle, or wider).
+GRID_CELLS = 64
+
+
+class ThreatGrid(NamedTuple):
+    """`threat_grid`'s cells: the lower left corner, 1 / cell side (1/metres) and each
+    cell's bit set of threats (rows, cols, words of 64 threats), in evaluate_population's
+    argument order."""
+
+    x0_m: float
+    y0_m: float
+    inv_cell_m: float
+    masks: np.ndarray
 
 
 def tile_maxima(raster: np.ndarray) -> np.ndarray:
@@ -68,48 +91,123 @@ def _ground(x, y, r_x0, r_y0, r_step, raster):  # type: ignore[no-untyped-def]
     ) * fy
 
 
+def threat_grid(centers: np.ndarray, reach: np.ndarray) -> ThreatGrid:
+    """The cells of a grid over the threats' discs (centre, `reach` metres), each with the
+    bit set of every threat whose disc's bounding square, widened by a little slack for
+    rounding, overlaps it. A segment meets a threat's disc only if some point of it lies in
+    a cell holding that threat, a cell its bounding box covers, so the threats outside
+    those cells are passed over exactly (they charge and cut nothing)."""
+    k = len(reach)
+    words = max(1, -(-k // 64))
+    if k == 0:
+        return ThreatGrid(0.0, 0.0, 1.0, np.zeros((1, 1, words), dtype=np.uint64))
+    lo = (centers - reach[:, None]).min(axis=0)
+    hi = (centers + reach[:, None]).max(axis=0)
+    slack = 1e-6 * float(np.max(hi - lo)) + 1e-3
+    lo, hi = lo - slack, hi + slack
+    # Cells about a threat radius wide: a segment's box covers a few, and holds few threats.
+    cell = max(float(np.median(reach)), float(np.max(hi - lo)) / GRID_CELLS, 1.0)
+    nx, ny = (int(v) for v in np.ceil((hi - lo) / cell))
+    masks = np.zeros((ny, nx, words), dtype=np.uint64)
+    for t in range(k):
+        i0, j0 = (int(v) for v in np.floor((centers[t] - reach[t] - slack - lo) / cell))
+        i1, j1 = (int(v) for v in np.floor((centers[t] + reach[t] + slack - lo) / cell))
+        rows = slice(max(j0, 0), min(j1, ny - 1) + 1)
+        cols = slice(max(i0, 0), min(i1, nx - 1) + 1)
+        masks[rows, cols, t // 64] |= np.uint64(1) << np.uint64(t % 64)
+    return ThreatGrid(float(lo[0]), float(lo[1]), 1.0 / cell, masks)
+
+
+@njit(cache=True, inline="always")
+def _cell(v, v0, inv_cell, n):  # type: ignore[no-untyped-def]
+    """The grid cell (0 .. n - 1) holding coordinate v, clamped to the grid."""
+    return int(min(max(math.floor((v - v0) * inv_cell), 0.0), n - 1.0))
+
+
+@njit(cache=True, inline="always")
+def _near_threats(ax, ay, bx, by, g_x0, g_y0, g_inv, masks, near):  # type: ignore[no-untyped-def]
+    """Fill `near` with the bit set of the threats in the grid cells that segment a-b's
+    bounding box covers (threat_grid)."""
+    rows, cols, words = masks.shape
+    i0 = _cell(min(ax, bx), g_x0, g_inv, cols)
+    i1 = _cell(max(ax, bx), g_x0, g_inv, cols)
+    j0 = _cell(min(ay, by), g_y0, g_inv, rows)
+    j1 = _cell(max(ay, by), g_y0, g_inv, rows)
+    for w in range(words):
+        near[w] = 0
+    for j in range(j0, j1 + 1):
+        for i in range(i0, i1 + 1):
+            for w in range(words):
+                near[w] |= masks[j, i, w]
+
+
 @njit(cache=True, inline="always", fastmath=True)
-def _keep_out_shortfall(ax, ay, bx, by, centers, keep_out):  # type: ignore[no-untyped-def]
+def _keep_out_shortfall(ax, ay, bx, by, centers, keep_out, near):  # type: ignore[no-untyped-def]
+    """How far segment a-b cuts into the keep-out circles of the threats in `near`."""
     total = 0.0
-    for k in range(centers.shape[0]):
-        d = _segment_distance(centers[k, 0], centers[k, 1], ax, ay, bx, by)
-        if d < keep_out[k]:
-            total += keep_out[k] - d
+    for w in range(near.shape[0]):
+        bits = near[w]
+        while bits != 0:
+            k = w * 64 + int(trailing_zeros(bits))
+            bits &= bits - np.uint64(1)
+            d = _segment_distance(centers[k, 0], centers[k, 1], ax, ay, bx, by)
+            if d < keep_out[k]:
+                total += keep_out[k] - d
     return total
 
 
-@njit(cache=True, inline="always", fastmath=True)
-def _terrain_shortfall(a, b, spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks):  # type: ignore[no-untyped-def]
-    """Worst shortfall below min AGL along a-b, sampled no farther apart than `spacing`.
-
-    `blocks` holds the highest raster node of each BLOCK x BLOCK tile: a segment that
-    stays above the highest tile under its bounding box cannot be short anywhere on it.
-    """
-    if flat:
-        return max(min_agl - min(a[2], b[2]), 0.0)
+@njit(cache=True, inline="always")
+def _tiles_top(ax, ay, bx, by, r_x0, r_y0, r_step, blocks):  # type: ignore[no-untyped-def]
+    """The highest raster node under segment a-b's bounding box (tile_maxima): the
+    raster's value anywhere on it is a mix of nodes no higher."""
     rows, cols = blocks.shape
-    i0 = int(min(max((min(a[0], b[0]) - r_x0) * r_step, 0.0), BLOCK * cols - 1.0)) // BLOCK
-    i1 = int(min(max((max(a[0], b[0]) - r_x0) * r_step + 1.0, 0.0), BLOCK * cols - 1.0)) // BLOCK
-    j0 = int(min(max((min(a[1], b[1]) - r_y0) * r_step, 0.0), BLOCK * rows - 1.0)) // BLOCK
-    j1 = int(min(max((max(a[1], b[1]) - r_y0) * r_step + 1.0, 0.0), BLOCK * rows - 1.0)) // BLOCK
+    i0 = int(min(max((min(ax, bx) - r_x0) * r_step, 0.0), BLOCK * cols - 1.0)) // BLOCK
+    i1 = int(min(max((max(ax, bx) - r_x0) * r_step + 1.0, 0.0), BLOCK * cols - 1.0)) // BLOCK
+    j0 = int(min(max((min(ay, by) - r_y0) * r_step, 0.0), BLOCK * rows - 1.0)) // BLOCK
+    j1 = int(min(max((max(ay, by) - r_y0) * r_step + 1.0, 0.0), BLOCK * rows - 1.0)) // BLOCK
     highest = -1e300
     for j in range(j0, j1 + 1):
         for i in range(i0, i1 + 1):
             highest = max(highest, blocks[j, i])
-    if min(a[2], b[2]) - min_agl >= highest:
+    return highest
+
+
+@njit(cache=True, inline="always", fastmath=True)
+def _terrain_shortfall(  # type: ignore[no-untyped-def]
+    ax, ay, az, bx, by, bz, spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks
+):
+    """Worst shortfall below min AGL along a-b, sampled no farther apart than `spacing`.
+
+    The samples are taken in runs about a raster tile long; a run is read only when the
+    highest tile under its bounding box (`_tiles_top`) could put one of its samples
+    shorter than the worst found so far (0 to begin with). The samples' positions and
+    heights grow monotonically along the segment, so a run's ends bound them all, and
+    what is passed over could not have changed the answer."""
+    if flat:
+        return max(min_agl - min(az, bz), 0.0)
+    if min(az, bz) - min_agl >= _tiles_top(ax, ay, bx, by, r_x0, r_y0, r_step, blocks):
         return 0.0
-    length = math.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2)
+    dx, dy, dz = bx - ax, by - ay, bz - az
+    length = math.sqrt(dx * dx + dy * dy)
     samples = max(math.ceil(length / spacing) + 1, 2)
+    last = samples - 1
+    run = max(int(BLOCK / r_step * last / max(length, 1e-9)), 1)  # samples a tile apart
     worst = 0.0
-    for m in range(samples):
-        t = m / (samples - 1)
-        x = a[0] + t * (b[0] - a[0])
-        y = a[1] + t * (b[1] - a[1])
-        z = a[2] + t * (b[2] - a[2])
-        ground = _ground(x, y, r_x0, r_y0, r_step, raster)
-        short = ground + min_agl - z
-        if short > worst:
-            worst = short
+    first = 0
+    while first <= last:
+        end = min(first + run, last)
+        t0, t1 = first / last, end / last
+        x0, y0, z0 = ax + t0 * dx, ay + t0 * dy, az + t0 * dz
+        x1, y1, z1 = ax + t1 * dx, ay + t1 * dy, az + t1 * dz
+        top = _tiles_top(x0, y0, x1, y1, r_x0, r_y0, r_step, blocks)
+        if top + min_agl - min(z0, z1) > worst:
+            for m in range(first, end + 1):
+                t = m / last
+                ground = _ground(ax + t * dx, ay + t * dy, r_x0, r_y0, r_step, raster)
+                short = ground + min_agl - (az + t * dz)
+                if short > worst:
+                    worst = short
+        first = end + 1
     return worst
 
 
@@ -127,10 +225,24 @@ def _leg_threat(p, s, seg, inv_s, centers, k):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, inline="always", fastmath=True)
-def _legs(p, seg, horiz, inv_s, centers, radii, levels, keep_out, max_climb, max_dive):  # type: ignore[no-untyped-def]
+def _slope_excess(rise, run, max_climb, max_dive, tan_climb, tan_dive):  # type: ignore[no-untyped-def]
+    """Radians by which the slope rise / run (run > 0) is steeper than the climb or dive
+    limit. The tangents tell, without the arctangent, when it is well within both (the
+    common case); the factor keeps that test on the safe side of rounding."""
+    if rise <= run * tan_climb * (1.0 - 1e-9) and -rise <= run * tan_dive * (1.0 - 1e-9):
+        return 0.0
+    gamma = math.atan2(rise, run)
+    return max(gamma - max_climb, 0.0) + max(-gamma - max_dive, 0.0)
+
+
+@njit(cache=True, inline="always", fastmath=True)
+def _legs(  # type: ignore[no-untyped-def]
+    p, seg, horiz, heading, inv_s, centers, radii, levels, keep_out, max_climb, max_dive,
+    tan_climb, tan_dive, g_x0, g_y0, g_inv, masks, near,
+):  # fmt: skip
     """One pass over the legs: (length, height and threat terms, keep-out shortfall,
-    climb and dive excess). Fills `seg` (each leg's vector) and `horiz` (its horizontal
-    length) for the corners' pass."""
+    climb and dive excess). Fills `seg` (each leg's vector), `horiz` (its horizontal
+    length) and `heading` for the corners' pass."""
     f_len = 0.0
     f_height = 0.0
     f_threat = 0.0
@@ -140,30 +252,40 @@ def _legs(p, seg, horiz, inv_s, centers, radii, levels, keep_out, max_climb, max
         for c in range(3):
             seg[s, c] = p[s + 1, c] - p[s, c]
         horiz[s] = math.sqrt(seg[s, 0] ** 2 + seg[s, 1] ** 2)
+        heading[s] = math.atan2(seg[s, 1], seg[s, 0])
         length_u = math.sqrt(seg[s, 0] ** 2 + seg[s, 1] ** 2 + seg[s, 2] ** 2) * inv_s
         f_len += length_u * length_u
         f_height += 0.5 * (p[s, 2] + p[s + 1, 2]) * inv_s
         # Eq. (4): charged when the segment comes within the threat radius; the same
-        # distance tells how far the segment cuts into the keep-out circle.
+        # distance tells how far the segment cuts into the keep-out circle. Only the
+        # threats near it can do either (threat_grid), taken in their order.
+        _near_threats(p[s, 0], p[s, 1], p[s + 1, 0], p[s + 1, 1], g_x0, g_y0, g_inv, masks, near)
         seg_threat = 0.0
-        for k in range(centers.shape[0]):
-            reach = _segment_distance(
-                centers[k, 0], centers[k, 1], p[s, 0], p[s, 1], p[s + 1, 0], p[s + 1, 1]
-            )
-            if reach < keep_out[k]:
-                v_threat += keep_out[k] - reach
-            if reach <= radii[k]:
-                seg_threat += levels[k] * _leg_threat(p, s, seg, inv_s, centers, k)
+        for w in range(near.shape[0]):
+            bits = near[w]
+            while bits != 0:
+                k = w * 64 + int(trailing_zeros(bits))
+                bits &= bits - np.uint64(1)
+                reach = _segment_distance(
+                    centers[k, 0], centers[k, 1], p[s, 0], p[s, 1], p[s + 1, 0], p[s + 1, 1]
+                )
+                if reach < keep_out[k]:
+                    v_threat += keep_out[k] - reach
+                if reach <= radii[k]:
+                    seg_threat += levels[k] * _leg_threat(p, s, seg, inv_s, centers, k)
         f_threat += length_u / 5.0 * seg_threat
-        gamma = math.atan2(seg[s, 2], max(horiz[s], 1e-9))
-        v_climb += max(gamma - max_climb, 0.0) + max(-gamma - max_dive, 0.0)
+        v_climb += _slope_excess(
+            seg[s, 2], max(horiz[s], 1e-9), max_climb, max_dive, tan_climb, tan_dive
+        )
     return f_len, f_height, f_threat, v_threat, v_climb
 
 
 @njit(cache=True, inline="always", fastmath=True)
 def _corners(  # type: ignore[no-untyped-def]
-    p, seg, horiz, tangent, before, after, v_threat, v_climb, centers, keep_out, turn_radius,
-    max_turn, max_climb, max_dive, spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks,
+    p, seg, horiz, heading, tangent, before, after, v_threat, v_climb, centers, keep_out,
+    turn_radius,
+    max_turn, max_climb, max_dive, tan_climb, tan_dive, spacing, min_agl, r_x0, r_y0, r_step,
+    raster, flat, blocks, g_x0, g_y0, g_inv, masks, near,
 ):  # fmt: skip
     """One pass over the inner vertices: (turn excess, and v_threat, v_climb with the
     fillet chords' keep-out shortfall and arcs' climb excess added, chords' terrain
@@ -171,9 +293,7 @@ def _corners(  # type: ignore[no-untyped-def]
     v_turn = 0.0
     v_terrain = 0.0
     for w in range(1, p.shape[0] - 1):
-        h_in = math.atan2(seg[w - 1, 1], seg[w - 1, 0])
-        h_out = math.atan2(seg[w, 1], seg[w, 0])
-        change = abs(h_out - h_in)
+        change = abs(heading[w] - heading[w - 1])
         if change > math.pi:
             change = 2 * math.pi - change
         v_turn += max(change - max_turn, 0.0)
@@ -185,14 +305,18 @@ def _corners(  # type: ignore[no-untyped-def]
         for c in range(3):
             before[c] = p[w, c] - lb * seg[w - 1, c] / max(horiz[w - 1], 1e-9)
             after[c] = p[w, c] + la * seg[w, c] / max(horiz[w], 1e-9)
-        v_threat += _keep_out_shortfall(before[0], before[1], after[0], after[1], centers, keep_out)
+        ax, ay, az = before[0], before[1], before[2]
+        bx, by, bz = after[0], after[1], after[2]
+        _near_threats(ax, ay, bx, by, g_x0, g_y0, g_inv, masks, near)
+        v_threat += _keep_out_shortfall(ax, ay, bx, by, centers, keep_out, near)
         # The fillet's arc (R dpsi long) climbs what the two cut half-legs climbed,
         # so it is steeper than they are: keep its slope within the limits too.
         if change > 1e-9:
-            arc_gamma = math.atan2(after[2] - before[2], turn_radius * change)
-            v_climb += max(arc_gamma - max_climb, 0.0) + max(-arc_gamma - max_dive, 0.0)
+            v_climb += _slope_excess(
+                bz - az, turn_radius * change, max_climb, max_dive, tan_climb, tan_dive
+            )
         v_terrain += _terrain_shortfall(
-            before, after, spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks
+            ax, ay, az, bx, by, bz, spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks
         )
     return v_turn, v_threat, v_climb, v_terrain
 
@@ -207,9 +331,16 @@ def _leg_room_and_ground(  # type: ignore[no-untyped-def]
     for s in range(p.shape[0] - 1):
         v_room += max(tangent[s] + tangent[s + 1] - horiz[s], 0.0)
         v_terrain += _terrain_shortfall(
-            p[s], p[s + 1], spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks
-        )
+            p[s, 0], p[s, 1], p[s, 2], p[s + 1, 0], p[s + 1, 1], p[s + 1, 2], spacing,
+            min_agl, r_x0, r_y0, r_step, raster, flat, blocks,
+        )  # fmt: skip
     return v_room, v_terrain
+
+
+@njit(cache=True, inline="always")
+def _tan_limit(angle):  # type: ignore[no-untyped-def]
+    """tan of a climb or dive limit; no slope reaches a limit of 90 degrees or more."""
+    return math.tan(angle) if angle < 0.5 * math.pi else math.inf
 
 
 @njit(cache=True, fastmath=True)
@@ -233,6 +364,10 @@ def evaluate_population(  # type: ignore[no-untyped-def]
     raster,  # (rows, cols) terrain heights, metres (already padded for its error)
     flat,  # True when there is no terrain
     blocks,  # highest raster node of each BLOCK x BLOCK tile (see tile_maxima)
+    g_x0,  # the threat grid (threat_grid of the threats' keep-out circles)
+    g_y0,
+    g_inv,  # 1 / its cell side, 1/metres
+    masks,  # (rows, cols, words) bit sets of the threats in each cell
 ):
     n_pop, n_pts = points.shape[0], points.shape[1]
     n_seg = n_pts - 1
@@ -241,22 +376,26 @@ def evaluate_population(  # type: ignore[no-untyped-def]
     keep_out = radii + margin
     seg = np.empty((n_seg, 3))
     horiz = np.empty(n_seg)
+    heading = np.empty(n_seg)
     tangent = np.zeros(n_pts)  # fillet tangent length at each vertex (0 at start, goal)
-    before = np.empty(3)
+    near = np.empty(masks.shape[2], dtype=np.uint64)
+    before = np.empty(3)  # the ends of a corner's chord
     after = np.empty(3)
+    tan_climb, tan_dive = _tan_limit(max_climb), _tan_limit(max_dive)
     inv_s = 1.0 / scale
     for i in range(n_pop):
         p = points[i]
         f_len, f_height, f_threat, v_threat, v_climb = _legs(
-            p, seg, horiz, inv_s, centers, radii, levels, keep_out, max_climb, max_dive
-        )
+            p, seg, horiz, heading, inv_s, centers, radii, levels, keep_out, max_climb,
+            max_dive, tan_climb, tan_dive, g_x0, g_y0, g_inv, masks, near,
+        )  # fmt: skip
         terms[i, TERM_LENGTH] = f_len
         terms[i, TERM_HEIGHT] = f_height
         terms[i, TERM_THREAT] = f_threat
         v_turn, v_threat, v_climb, v_terrain = _corners(
-            p, seg, horiz, tangent, before, after, v_threat, v_climb, centers, keep_out,
-            turn_radius, max_turn, max_climb, max_dive, spacing, min_agl, r_x0, r_y0, r_step,
-            raster, flat, blocks,
+            p, seg, horiz, heading, tangent, before, after, v_threat, v_climb, centers, keep_out,
+            turn_radius, max_turn, max_climb, max_dive, tan_climb, tan_dive, spacing, min_agl,
+            r_x0, r_y0, r_step, raster, flat, blocks, g_x0, g_y0, g_inv, masks, near,
         )  # fmt: skip
         v_room, v_terrain = _leg_room_and_ground(
             p, horiz, tangent, v_terrain, spacing, min_agl, r_x0, r_y0, r_step, raster, flat,

@@ -40,6 +40,7 @@ from mission_planner.planning._kernels import (
     TERM_THREAT,
     V_THREAT,
     evaluate_population,
+    threat_grid,
     tile_maxima,
 )
 from mission_planner.planning.encoding import AxisEncoding, PlaneEncoding
@@ -234,6 +235,7 @@ class Problem:
             r.heights_m,
             self.terrain.flat,
             tile_maxima(r.heights_m),
+            *threat_grid(self.threat_centers_m, self.threat_radii_m + v.threat_margin_m),
         )
 
     def _run(self, points: Array) -> tuple[Array, Array]:
