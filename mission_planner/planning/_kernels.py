@@ -34,6 +34,10 @@ N_TERMS, N_VIOLATIONS = 3, 6
 
 # Raster cells per side of the tiles whose maxima let a segment skip the terrain sampling.
 BLOCK = 8
+# The fillet's tangent length is held at its length for this turn beyond it.
+MAX_FILLET_TURN = math.radians(179.0)
+COS_MAX_FILLET_TURN = math.cos(MAX_FILLET_TURN)
+TAN_HALF_MAX_FILLET_TURN = math.tan(MAX_FILLET_TURN / 2.0)
 # Most cells along the longer side of the grid that tells each segment which threats
 # are near (the cells are as wide as the typical threat's circle, or wider).
 GRID_CELLS = 64
@@ -237,12 +241,12 @@ def _slope_excess(rise, run, max_climb, max_dive, tan_climb, tan_dive):  # type:
 
 @njit(cache=True, inline="always", fastmath=True)
 def _legs(  # type: ignore[no-untyped-def]
-    p, seg, horiz, heading, inv_s, centers, radii, levels, keep_out, max_climb, max_dive,
-    tan_climb, tan_dive, g_x0, g_y0, g_inv, masks, near,
+    p, seg, horiz, inv_s, centers, radii, levels, keep_out, max_climb, max_dive, tan_climb,
+    tan_dive, g_x0, g_y0, g_inv, masks, near,
 ):  # fmt: skip
     """One pass over the legs: (length, height and threat terms, keep-out shortfall,
-    climb and dive excess). Fills `seg` (each leg's vector), `horiz` (its horizontal
-    length) and `heading` for the corners' pass."""
+    climb and dive excess). Fills `seg` (each leg's vector) and `horiz` (its horizontal
+    length) for the corners' pass."""
     f_len = 0.0
     f_height = 0.0
     f_threat = 0.0
@@ -252,7 +256,6 @@ def _legs(  # type: ignore[no-untyped-def]
         for c in range(3):
             seg[s, c] = p[s + 1, c] - p[s, c]
         horiz[s] = math.sqrt(seg[s, 0] ** 2 + seg[s, 1] ** 2)
-        heading[s] = math.atan2(seg[s, 1], seg[s, 0])
         length_u = math.sqrt(seg[s, 0] ** 2 + seg[s, 1] ** 2 + seg[s, 2] ** 2) * inv_s
         f_len += length_u * length_u
         f_height += 0.5 * (p[s, 2] + p[s + 1, 2]) * inv_s
@@ -281,23 +284,45 @@ def _legs(  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, inline="always", fastmath=True)
+def _turn_angle(seg, w, dot, cross, ab):  # type: ignore[no-untyped-def]
+    """|dpsi| at corner w (fillet.turn_angles_rad): from the legs' cross and dot products
+    (ab the product of their horizontal lengths), or, where a leg is vertical (no
+    heading of its own, atan2 of 0 taken as 0), from the headings."""
+    if ab > 0.0:
+        return math.atan2(cross, dot)
+    change = abs(math.atan2(seg[w, 1], seg[w, 0]) - math.atan2(seg[w - 1, 1], seg[w - 1, 0]))
+    return 2 * math.pi - change if change > math.pi else change
+
+
+@njit(cache=True, inline="always", fastmath=True)
 def _corners(  # type: ignore[no-untyped-def]
-    p, seg, horiz, heading, tangent, before, after, v_threat, v_climb, centers, keep_out,
-    turn_radius,
-    max_turn, max_climb, max_dive, tan_climb, tan_dive, spacing, min_agl, r_x0, r_y0, r_step,
-    raster, flat, blocks, g_x0, g_y0, g_inv, masks, near,
+    p, seg, horiz, tangent, before, after, v_threat, v_climb, centers, keep_out, turn_radius,
+    max_turn, cos_turn, max_climb, max_dive, tan_climb, tan_dive, spacing, min_agl, r_x0,
+    r_y0, r_step, raster, flat, blocks, g_x0, g_y0, g_inv, masks, near,
 ):  # fmt: skip
     """One pass over the inner vertices: (turn excess, and v_threat, v_climb with the
     fillet chords' keep-out shortfall and arcs' climb excess added, chords' terrain
-    shortfall). Fills `tangent` (each vertex's fillet tangent length) for the legs' room."""
+    shortfall). Fills `tangent` (each vertex's fillet tangent length) for the legs' room.
+
+    The turn's angle is taken (one arctangent) only where the cosine says it may pass
+    the turn limit or the arc may pass a slope limit; the tangent length comes from the
+    half-angle formula tan(dpsi / 2) = |a x b| / (|a| |b| + a . b)."""
     v_turn = 0.0
     v_terrain = 0.0
     for w in range(1, p.shape[0] - 1):
-        change = abs(heading[w] - heading[w - 1])
-        if change > math.pi:
-            change = 2 * math.pi - change
-        v_turn += max(change - max_turn, 0.0)
-        tangent[w] = turn_radius * math.tan(min(change, math.radians(179.0)) / 2.0)
+        ab = horiz[w - 1] * horiz[w]
+        dot = seg[w - 1, 0] * seg[w, 0] + seg[w - 1, 1] * seg[w, 1]
+        cross = abs(seg[w - 1, 0] * seg[w, 1] - seg[w - 1, 1] * seg[w, 0])
+        change = -1.0  # not taken yet
+        if ab == 0.0 or dot <= ab * (cos_turn + 1e-9):
+            change = _turn_angle(seg, w, dot, cross, ab)
+            v_turn += max(change - max_turn, 0.0)
+        if ab == 0.0:
+            tangent[w] = turn_radius * math.tan(min(change, MAX_FILLET_TURN) / 2.0)
+        elif dot >= ab * COS_MAX_FILLET_TURN:
+            tangent[w] = turn_radius * cross / (ab + dot)
+        else:
+            tangent[w] = turn_radius * TAN_HALF_MAX_FILLET_TURN
         # Chord between the fillet's tangent points: with the two half-legs it bounds
         # the arc, so keeping it clear keeps the smoothed path clear.
         lb = min(tangent[w], horiz[w - 1])
@@ -305,19 +330,28 @@ def _corners(  # type: ignore[no-untyped-def]
         for c in range(3):
             before[c] = p[w, c] - lb * seg[w - 1, c] / max(horiz[w - 1], 1e-9)
             after[c] = p[w, c] + la * seg[w, c] / max(horiz[w], 1e-9)
-        ax, ay, az = before[0], before[1], before[2]
-        bx, by, bz = after[0], after[1], after[2]
-        _near_threats(ax, ay, bx, by, g_x0, g_y0, g_inv, masks, near)
-        v_threat += _keep_out_shortfall(ax, ay, bx, by, centers, keep_out, near)
+        _near_threats(before[0], before[1], after[0], after[1], g_x0, g_y0, g_inv, masks, near)
+        v_threat += _keep_out_shortfall(
+            before[0], before[1], after[0], after[1], centers, keep_out, near
+        )
         # The fillet's arc (R dpsi long) climbs what the two cut half-legs climbed,
-        # so it is steeper than they are: keep its slope within the limits too.
+        # so it is steeper than they are: keep its slope within the limits too. Its
+        # length is at least R sin(dpsi) (R (pi - pi / 2 sin(dpsi)) past a right angle).
+        rise = after[2] - before[2]
+        if change < 0.0:
+            sin_turn = cross / ab
+            low = sin_turn if dot >= 0.0 else math.pi - 0.5 * math.pi * sin_turn
+            run = turn_radius * low * (1.0 - 1e-9)
+            if not (low > 1e-9 and rise <= run * tan_climb and -rise <= run * tan_dive):
+                change = _turn_angle(seg, w, dot, cross, ab)
         if change > 1e-9:
             v_climb += _slope_excess(
-                bz - az, turn_radius * change, max_climb, max_dive, tan_climb, tan_dive
+                rise, turn_radius * change, max_climb, max_dive, tan_climb, tan_dive
             )
         v_terrain += _terrain_shortfall(
-            ax, ay, az, bx, by, bz, spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks
-        )
+            before[0], before[1], before[2], after[0], after[1], after[2], spacing, min_agl,
+            r_x0, r_y0, r_step, raster, flat, blocks,
+        )  # fmt: skip
     return v_turn, v_threat, v_climb, v_terrain
 
 
@@ -376,26 +410,27 @@ def evaluate_population(  # type: ignore[no-untyped-def]
     keep_out = radii + margin
     seg = np.empty((n_seg, 3))
     horiz = np.empty(n_seg)
-    heading = np.empty(n_seg)
     tangent = np.zeros(n_pts)  # fillet tangent length at each vertex (0 at start, goal)
     near = np.empty(masks.shape[2], dtype=np.uint64)
     before = np.empty(3)  # the ends of a corner's chord
     after = np.empty(3)
     tan_climb, tan_dive = _tan_limit(max_climb), _tan_limit(max_dive)
+    cos_turn = math.cos(max_turn)
     inv_s = 1.0 / scale
     for i in range(n_pop):
         p = points[i]
         f_len, f_height, f_threat, v_threat, v_climb = _legs(
-            p, seg, horiz, heading, inv_s, centers, radii, levels, keep_out, max_climb,
-            max_dive, tan_climb, tan_dive, g_x0, g_y0, g_inv, masks, near,
+            p, seg, horiz, inv_s, centers, radii, levels, keep_out, max_climb, max_dive,
+            tan_climb, tan_dive, g_x0, g_y0, g_inv, masks, near,
         )  # fmt: skip
         terms[i, TERM_LENGTH] = f_len
         terms[i, TERM_HEIGHT] = f_height
         terms[i, TERM_THREAT] = f_threat
         v_turn, v_threat, v_climb, v_terrain = _corners(
-            p, seg, horiz, heading, tangent, before, after, v_threat, v_climb, centers, keep_out,
-            turn_radius, max_turn, max_climb, max_dive, tan_climb, tan_dive, spacing, min_agl,
-            r_x0, r_y0, r_step, raster, flat, blocks, g_x0, g_y0, g_inv, masks, near,
+            p, seg, horiz, tangent, before, after, v_threat, v_climb, centers, keep_out,
+            turn_radius, max_turn, cos_turn, max_climb, max_dive, tan_climb, tan_dive,
+            spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks, g_x0, g_y0, g_inv,
+            masks, near,
         )  # fmt: skip
         v_room, v_terrain = _leg_room_and_ground(
             p, horiz, tangent, v_terrain, spacing, min_agl, r_x0, r_y0, r_step, raster, flat,
