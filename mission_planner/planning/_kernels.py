@@ -448,6 +448,26 @@ def evaluate_population(  # type: ignore[no-untyped-def]
     return terms, viol
 
 
+@njit(cache=True)
+def weigh_population(terms, viol, weights, divisors):  # type: ignore[no-untyped-def]
+    """(cost F (NP,), violation (NP,)): the terms (NP, N_TERMS) weighted and summed, and
+    the shortfalls (NP, N_VIOLATIONS) each divided by its divisor and summed, in the
+    order (and so to the bit) numpy would (no fastmath here)."""
+    n_pop = terms.shape[0]
+    cost = np.empty(n_pop)
+    violation = np.empty(n_pop)
+    for i in range(n_pop):
+        f = weights[0] * terms[i, 0]
+        for t in range(1, N_TERMS):
+            f += weights[t] * terms[i, t]
+        cost[i] = f
+        v = 0.0
+        for c in range(N_VIOLATIONS):
+            v += viol[i, c] / divisors[c]
+        violation[i] = v
+    return cost, violation
+
+
 @njit(cache=True, fastmath=True)
 def decode_population(  # type: ignore[no-untyped-def]
     genes,  # (NP, 2n) in [0, 1]

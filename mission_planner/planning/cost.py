@@ -42,6 +42,7 @@ from mission_planner.planning._kernels import (
     evaluate_population,
     threat_grid,
     tile_maxima,
+    weigh_population,
 )
 from mission_planner.planning.encoding import AxisEncoding, PlaneEncoding
 from mission_planner.world._zones_kernel import zones_population
@@ -311,10 +312,20 @@ class Problem:
         w = self.scenario.weights
         return w.length * terms.length + w.height * terms.height + w.threat * terms.threat
 
+    @cached_property
+    def _weigh_args(self) -> tuple[Array, Array]:
+        """`weigh_population`'s weights (eq. 1) and the divisors of the shortfalls."""
+        w = self.scenario.weights
+        divisors = self.violation_scales if self.normalised else np.ones(N_VIOLATIONS)
+        return np.array([w.length, w.height, w.threat]), divisors
+
     def evaluate_points(self, points: Array) -> Evaluation:
         terms, viol = self._run(points)
-        violation = (viol / self.violation_scales if self.normalised else viol).sum(axis=-1)
-        return Evaluation(cost=self.weighted(self._terms(terms)), violation=violation)
+        batch = terms.shape[:-1]
+        cost, violation = weigh_population(
+            terms.reshape(-1, N_TERMS), viol.reshape(-1, N_VIOLATIONS), *self._weigh_args
+        )
+        return Evaluation(cost=cost.reshape(batch), violation=violation.reshape(batch))
 
     def evaluate(self, genes: Array) -> Evaluation:
         """Cost and violation of a population of gene vectors (NP, D) in [0, 1]."""
