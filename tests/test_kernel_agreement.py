@@ -50,7 +50,8 @@ def kernel(
     lv = np.zeros(0) if levels is None else levels
     return evaluate_population(  # type: ignore[no-any-return]
         pts, scale, c, r, lv, 0.0, turn_radius, max_turn, max_climb, max_dive,
-        1e9, 0.0, 50.0, 0.0, 0.0, 1.0, FLAT, True, tile_maxima(FLAT), *threat_grid(c, r),
+        1e9, 0.0, 50.0, 0.0, 0.0, 1.0, FLAT, True, tile_maxima(FLAT), np.zeros((1, 1)),
+        *threat_grid(c, r),
     )  # fmt: skip
 
 

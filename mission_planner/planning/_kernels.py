@@ -38,6 +38,8 @@ BLOCK = 8
 MAX_FILLET_TURN = math.radians(179.0)
 COS_MAX_FILLET_TURN = math.cos(MAX_FILLET_TURN)
 TAN_HALF_MAX_FILLET_TURN = math.tan(MAX_FILLET_TURN / 2.0)
+# Most terrain sample runs a segment is cut into (_terrain_shortfall).
+MAX_RUNS = 4096
 # Most cells along the longer side of the grid that tells each segment which threats
 # are near (the cells are as wide as the typical threat's circle, or wider).
 GRID_CELLS = 64
@@ -54,6 +56,21 @@ class ThreatGrid(NamedTuple):
     masks: np.ndarray
 
 
+class Ground(NamedTuple):
+    """The terrain as the kernel reads it (built inside evaluate_population)."""
+
+    raster: np.ndarray  # (rows, cols) heights, metres (already padded for its error)
+    blocks: np.ndarray  # highest node of each BLOCK x BLOCK tile of cells (tile_maxima)
+    regions: np.ndarray  # highest of each BLOCK x BLOCK group of tiles (region_maxima)
+    x0_m: float
+    y0_m: float
+    inv_step_m: float  # 1 / raster spacing
+    spacing_m: float  # largest horizontal distance between samples along a segment
+    min_agl_m: float
+    flat: bool
+    runs: np.ndarray  # room for _terrain_shortfall's run bounds (_run_room)
+
+
 def tile_maxima(raster: np.ndarray) -> np.ndarray:
     """Highest node of each BLOCK x BLOCK tile of cells (tiles share their edge nodes)."""
     rows, cols = raster.shape
@@ -64,6 +81,17 @@ def tile_maxima(raster: np.ndarray) -> np.ndarray:
             out[j, i] = raster[
                 j * BLOCK : (j + 1) * BLOCK + 1, i * BLOCK : (i + 1) * BLOCK + 1
             ].max()
+    return out
+
+
+def region_maxima(blocks: np.ndarray) -> np.ndarray:
+    """Highest of each BLOCK x BLOCK group of tiles (tile_maxima's), the last groups
+    short: a segment high above a region is passed over without scanning its tiles."""
+    rows, cols = blocks.shape
+    out = np.empty((-(-rows // BLOCK), -(-cols // BLOCK)))
+    for j in range(out.shape[0]):
+        for i in range(out.shape[1]):
+            out[j, i] = blocks[j * BLOCK : (j + 1) * BLOCK, i * BLOCK : (i + 1) * BLOCK].max()
     return out
 
 
@@ -161,58 +189,87 @@ def _keep_out_shortfall(ax, ay, bx, by, centers, keep_out, near):  # type: ignor
 
 
 @njit(cache=True, inline="always")
-def _tiles_top(ax, ay, bx, by, r_x0, r_y0, r_step, blocks):  # type: ignore[no-untyped-def]
-    """The highest raster node under segment a-b's bounding box (tile_maxima): the
+def _tiles_top(ax, ay, bx, by, g, level):  # type: ignore[no-untyped-def]
+    """The highest raster node under segment a-b's bounding box, from the tiles' maxima
+    (level 1, `g.blocks`) or the regions' (level 2, `g.regions`, coarser, quicker): the
     raster's value anywhere on it is a mix of nodes no higher."""
-    rows, cols = blocks.shape
-    i0 = int(min(max((min(ax, bx) - r_x0) * r_step, 0.0), BLOCK * cols - 1.0)) // BLOCK
-    i1 = int(min(max((max(ax, bx) - r_x0) * r_step + 1.0, 0.0), BLOCK * cols - 1.0)) // BLOCK
-    j0 = int(min(max((min(ay, by) - r_y0) * r_step, 0.0), BLOCK * rows - 1.0)) // BLOCK
-    j1 = int(min(max((max(ay, by) - r_y0) * r_step + 1.0, 0.0), BLOCK * rows - 1.0)) // BLOCK
+    rows, cols = g.blocks.shape
+    r = g.inv_step_m
+    i0 = int(min(max((min(ax, bx) - g.x0_m) * r, 0.0), BLOCK * cols - 1.0)) // BLOCK
+    i1 = int(min(max((max(ax, bx) - g.x0_m) * r + 1.0, 0.0), BLOCK * cols - 1.0)) // BLOCK
+    j0 = int(min(max((min(ay, by) - g.y0_m) * r, 0.0), BLOCK * rows - 1.0)) // BLOCK
+    j1 = int(min(max((max(ay, by) - g.y0_m) * r + 1.0, 0.0), BLOCK * rows - 1.0)) // BLOCK
     highest = -1e300
+    if level == 2:
+        for j in range(j0 // BLOCK, j1 // BLOCK + 1):
+            for i in range(i0 // BLOCK, i1 // BLOCK + 1):
+                highest = max(highest, g.regions[j, i])
+        return highest
     for j in range(j0, j1 + 1):
         for i in range(i0, i1 + 1):
-            highest = max(highest, blocks[j, i])
+            highest = max(highest, g.blocks[j, i])
     return highest
 
 
 @njit(cache=True, inline="always", fastmath=True)
-def _terrain_shortfall(  # type: ignore[no-untyped-def]
-    ax, ay, az, bx, by, bz, spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks
-):
-    """Worst shortfall below min AGL along a-b, sampled no farther apart than `spacing`.
+def _terrain_shortfall(ax, ay, az, bx, by, bz, g):  # type: ignore[no-untyped-def]
+    """Worst shortfall below min AGL along a-b, sampled no farther apart than
+    `g.spacing_m` (g a Ground).
 
-    The samples are taken in runs about a raster tile long; a run is read only when the
-    highest tile under its bounding box (`_tiles_top`) could put one of its samples
-    shorter than the worst found so far (0 to begin with). The samples' positions and
-    heights grow monotonically along the segment, so a run's ends bound them all, and
-    what is passed over could not have changed the answer."""
-    if flat:
+    A segment above the highest region, then tile, under its bounding box is not short
+    anywhere. Else its samples are taken in runs about a tile long, and each run's
+    shortfall is bounded by the highest tile under its bounding box (the samples'
+    positions and heights grow monotonically along the segment, so a run's ends bound
+    them all). The runs are read highest bound first, until no run left could beat the
+    worst shortfall found (0 to begin with): what is passed over could not have changed
+    the answer."""
+    min_agl = g.min_agl_m
+    if g.flat:
         return max(min_agl - min(az, bz), 0.0)
-    if min(az, bz) - min_agl >= _tiles_top(ax, ay, bx, by, r_x0, r_y0, r_step, blocks):
+    floor = min(az, bz) - min_agl
+    if floor >= _tiles_top(ax, ay, bx, by, g, 2) or floor >= _tiles_top(ax, ay, bx, by, g, 1):
         return 0.0
     dx, dy, dz = bx - ax, by - ay, bz - az
     length = math.sqrt(dx * dx + dy * dy)
-    samples = max(math.ceil(length / spacing) + 1, 2)
+    samples = max(math.ceil(length / g.spacing_m) + 1, 2)
     last = samples - 1
-    run = max(int(BLOCK / r_step * last / max(length, 1e-9)), 1)  # samples a tile apart
+    per = max(int(BLOCK / g.inv_step_m * last / max(length, 1e-9)), 1) + 1  # samples a run
+    runs = g.runs
+    n_runs = min(last // per + 1, runs.shape[0])
+    per = max(per, -(-samples // n_runs))  # never more runs than there is room for
+    for r in range(n_runs):
+        t0, t1 = r * per / last, min(r * per + per - 1, last) / last
+        top = _tiles_top(ax + t0 * dx, ay + t0 * dy, ax + t1 * dx, ay + t1 * dy, g, 1)
+        runs[r] = top + min_agl - min(az + t0 * dz, az + t1 * dz)
     worst = 0.0
-    first = 0
-    while first <= last:
-        end = min(first + run, last)
-        t0, t1 = first / last, end / last
-        x0, y0, z0 = ax + t0 * dx, ay + t0 * dy, az + t0 * dz
-        x1, y1, z1 = ax + t1 * dx, ay + t1 * dy, az + t1 * dz
-        top = _tiles_top(x0, y0, x1, y1, r_x0, r_y0, r_step, blocks)
-        if top + min_agl - min(z0, z1) > worst:
-            for m in range(first, end + 1):
-                t = m / last
-                ground = _ground(ax + t * dx, ay + t * dy, r_x0, r_y0, r_step, raster)
-                short = ground + min_agl - (az + t * dz)
-                if short > worst:
-                    worst = short
-        first = end + 1
-    return worst
+    while True:
+        best = 0
+        for r in range(1, n_runs):
+            if runs[r] > runs[best]:
+                best = r
+        if runs[best] <= worst:
+            return worst
+        runs[best] = -math.inf
+        for m in range(best * per, min(best * per + per - 1, last) + 1):
+            t = m / last
+            ground = _ground(ax + t * dx, ay + t * dy, g.x0_m, g.y0_m, g.inv_step_m, g.raster)
+            short = ground + min_agl - (az + t * dz)
+            if short > worst:
+                worst = short
+
+
+@njit(cache=True)
+def _run_room(points, r_step):  # type: ignore[no-untyped-def]
+    """Room for `_terrain_shortfall`'s run bounds: the runs, a tile long, of the longest
+    segment the paths (NP, N, 3) could hold (their bounding box's diagonal), at most
+    MAX_RUNS (longer runs then, as many as fit)."""
+    lo_x, lo_y, hi_x, hi_y = math.inf, math.inf, -math.inf, -math.inf
+    for i in range(points.shape[0]):
+        for w in range(points.shape[1]):
+            lo_x, hi_x = min(lo_x, points[i, w, 0]), max(hi_x, points[i, w, 0])
+            lo_y, hi_y = min(lo_y, points[i, w, 1]), max(hi_y, points[i, w, 1])
+    diagonal = math.hypot(hi_x - lo_x, hi_y - lo_y) if points.size else 0.0
+    return np.empty(int(min(diagonal * r_step / BLOCK, MAX_RUNS)) + 2)
 
 
 @njit(cache=True, inline="always", fastmath=True)
@@ -297,8 +354,7 @@ def _turn_angle(seg, w, dot, cross, ab):  # type: ignore[no-untyped-def]
 @njit(cache=True, inline="always", fastmath=True)
 def _corners(  # type: ignore[no-untyped-def]
     p, seg, horiz, tangent, before, after, v_threat, v_climb, centers, keep_out, turn_radius,
-    max_turn, cos_turn, max_climb, max_dive, tan_climb, tan_dive, spacing, min_agl, r_x0,
-    r_y0, r_step, raster, flat, blocks, g_x0, g_y0, g_inv, masks, near,
+    max_turn, max_climb, max_dive, tan_climb, tan_dive, g, g_x0, g_y0, g_inv, masks, near,
 ):  # fmt: skip
     """One pass over the inner vertices: (turn excess, and v_threat, v_climb with the
     fillet chords' keep-out shortfall and arcs' climb excess added, chords' terrain
@@ -309,6 +365,7 @@ def _corners(  # type: ignore[no-untyped-def]
     half-angle formula tan(dpsi / 2) = |a x b| / (|a| |b| + a . b)."""
     v_turn = 0.0
     v_terrain = 0.0
+    cos_turn = math.cos(max_turn)
     for w in range(1, p.shape[0] - 1):
         ab = horiz[w - 1] * horiz[w]
         dot = seg[w - 1, 0] * seg[w, 0] + seg[w - 1, 1] * seg[w, 1]
@@ -349,15 +406,14 @@ def _corners(  # type: ignore[no-untyped-def]
                 rise, turn_radius * change, max_climb, max_dive, tan_climb, tan_dive
             )
         v_terrain += _terrain_shortfall(
-            before[0], before[1], before[2], after[0], after[1], after[2], spacing, min_agl,
-            r_x0, r_y0, r_step, raster, flat, blocks,
-        )  # fmt: skip
+            before[0], before[1], before[2], after[0], after[1], after[2], g
+        )
     return v_turn, v_threat, v_climb, v_terrain
 
 
 @njit(cache=True, inline="always", fastmath=True)
 def _leg_room_and_ground(  # type: ignore[no-untyped-def]
-    p, horiz, tangent, v_terrain, spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks
+    p, horiz, tangent, v_terrain, g
 ):
     """(how far the fillets at both ends of each leg overrun it, and v_terrain with the
     legs' terrain shortfall added)."""
@@ -365,9 +421,8 @@ def _leg_room_and_ground(  # type: ignore[no-untyped-def]
     for s in range(p.shape[0] - 1):
         v_room += max(tangent[s] + tangent[s + 1] - horiz[s], 0.0)
         v_terrain += _terrain_shortfall(
-            p[s, 0], p[s, 1], p[s, 2], p[s + 1, 0], p[s + 1, 1], p[s + 1, 2], spacing,
-            min_agl, r_x0, r_y0, r_step, raster, flat, blocks,
-        )  # fmt: skip
+            p[s, 0], p[s, 1], p[s, 2], p[s + 1, 0], p[s + 1, 1], p[s + 1, 2], g
+        )
     return v_room, v_terrain
 
 
@@ -398,6 +453,7 @@ def evaluate_population(  # type: ignore[no-untyped-def]
     raster,  # (rows, cols) terrain heights, metres (already padded for its error)
     flat,  # True when there is no terrain
     blocks,  # highest raster node of each BLOCK x BLOCK tile (see tile_maxima)
+    regions,  # highest of each BLOCK x BLOCK group of tiles (see region_maxima)
     g_x0,  # the threat grid (threat_grid of the threats' keep-out circles)
     g_y0,
     g_inv,  # 1 / its cell side, 1/metres
@@ -412,10 +468,13 @@ def evaluate_population(  # type: ignore[no-untyped-def]
     horiz = np.empty(n_seg)
     tangent = np.zeros(n_pts)  # fillet tangent length at each vertex (0 at start, goal)
     near = np.empty(masks.shape[2], dtype=np.uint64)
+    g = Ground(
+        raster, blocks, regions, r_x0, r_y0, r_step, spacing, min_agl, flat,
+        _run_room(points, r_step),
+    )  # fmt: skip
     before = np.empty(3)  # the ends of a corner's chord
     after = np.empty(3)
     tan_climb, tan_dive = _tan_limit(max_climb), _tan_limit(max_dive)
-    cos_turn = math.cos(max_turn)
     inv_s = 1.0 / scale
     for i in range(n_pop):
         p = points[i]
@@ -428,14 +487,10 @@ def evaluate_population(  # type: ignore[no-untyped-def]
         terms[i, TERM_THREAT] = f_threat
         v_turn, v_threat, v_climb, v_terrain = _corners(
             p, seg, horiz, tangent, before, after, v_threat, v_climb, centers, keep_out,
-            turn_radius, max_turn, cos_turn, max_climb, max_dive, tan_climb, tan_dive,
-            spacing, min_agl, r_x0, r_y0, r_step, raster, flat, blocks, g_x0, g_y0, g_inv,
-            masks, near,
+            turn_radius, max_turn, max_climb, max_dive, tan_climb, tan_dive, g, g_x0, g_y0,
+            g_inv, masks, near,
         )  # fmt: skip
-        v_room, v_terrain = _leg_room_and_ground(
-            p, horiz, tangent, v_terrain, spacing, min_agl, r_x0, r_y0, r_step, raster, flat,
-            blocks,
-        )  # fmt: skip
+        v_room, v_terrain = _leg_room_and_ground(p, horiz, tangent, v_terrain, g)
         v_alt = 0.0
         for w in range(n_pts):
             v_alt += max(p[w, 2] - max_altitude, 0.0)

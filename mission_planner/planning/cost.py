@@ -40,6 +40,7 @@ from mission_planner.planning._kernels import (
     TERM_THREAT,
     V_THREAT,
     evaluate_population,
+    region_maxima,
     threat_grid,
     tile_maxima,
     weigh_population,
@@ -217,6 +218,7 @@ class Problem:
     def _kernel_args(self) -> tuple[Any, ...]:
         v = self.scenario.vehicle
         r = self.raster
+        blocks = tile_maxima(r.heights_m)
         return (
             float(self.scenario.scale),
             self.threat_centers_m,
@@ -235,7 +237,8 @@ class Problem:
             1.0 / r.step_m,
             r.heights_m,
             self.terrain.flat,
-            tile_maxima(r.heights_m),
+            blocks,
+            region_maxima(blocks),
             *threat_grid(self.threat_centers_m, self.threat_radii_m + v.threat_margin_m),
         )
 
