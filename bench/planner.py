@@ -1,14 +1,17 @@
-"""Planner speed on the paper scenario, against scipy's DE measured in the same run.
+"""Planner speed on the paper scenario, each figure beside a baseline measured in the same run.
 
-Prints: path evaluations per second at NP = 60, D = 20; the wall time of the whole paper
-run (NP 60, 200 generations) for DE, for chaotic DE and for the default planner (seeded
-L-SHADE, its grid routes included, at the same 12,060 evaluations); and the ratio of
-chaotic DE's wall time to scipy.optimize.differential_evolution(vectorized=True, popsize and maxiter
-matched, polish=False) on the same objective. Targets: >= 100,000 evaluations/s, a paper
-run <= 0.5 s (the default planner's <= 0.3 s, #25), ratio <= 1.5. Then, over a synthetic
-3601 x 3601 SRTM1 tile: its load time
-(target < 2 s) and the evaluations per second over it (target >= 100,000).
-Medians over --repeat runs.
+Prints: path evaluations per second (genes to cost and violation, `Problem.evaluate`) at
+NP = 60 on the paper scenario (D = 20, target >= 1,000,000) and on a generated one with
+28 threats (the first `wide` family instance with 28, D = 50, target >= 400,000), each
+beside the plain numpy evaluation of the same paths (`planning.reference`, the truth the
+kernel is tested against); the wall time of the whole paper run (NP 60, 200 generations)
+for DE, for chaotic DE and for the default planner (seeded L-SHADE, its grid routes
+included, at the same 12,060 evaluations); and the ratio of chaotic DE's wall time to
+scipy.optimize.differential_evolution(vectorized=True, popsize and maxiter matched,
+polish=False) on the same objective. Targets: a paper run <= 0.5 s (the default
+planner's <= 0.3 s, #25), ratio <= 1.5. Then, over a synthetic 3601 x 3601 SRTM1 tile:
+its load time (target < 2 s) and the evaluations per second over it (target >= 100,000).
+Medians over --repeat runs, one core (the kernel is serial).
 Run: .venv/bin/python bench/planner.py [--repeat N]
 """
 
@@ -26,9 +29,49 @@ from scipy.optimize import differential_evolution
 
 from mission_planner.planning.cost import FEASIBLE_TOL, Problem
 from mission_planner.planning.planner import plan
+from mission_planner.planning.reference import reference_evaluation
+from mission_planner.study.families import generate
+from mission_planner.world.scenario import Scenario
 from mission_planner.world.scenario_file import load_scenario
 
 PAPER = Path(__file__).resolve().parents[1] / "missions" / "paper.yaml"
+THREATS = 28  # the second scenario's threat count (issue #28)
+
+
+def rates(problem: Problem, repeat: int) -> tuple[float, float]:
+    """Path evaluations per second at NP 60 of the kernel (`Problem.evaluate`) and of the
+    plain numpy reference on the same paths (decoding included in both), medians."""
+    genes = np.random.default_rng(0).random((60, problem.dimension))
+    problem.evaluate(genes)  # compile (or load the compiled kernel) outside the timings
+
+    def per_second(evaluate, seconds: float) -> float:  # type: ignore[no-untyped-def]
+        n, started = 0, time.perf_counter()
+        while (elapsed := time.perf_counter() - started) < seconds:
+            evaluate(genes)
+            n += 1
+        return n * len(genes) / elapsed
+
+    kernel, reference = [], []
+    for _ in range(repeat):
+        kernel.append(per_second(problem.evaluate, 0.2))
+        reference.append(per_second(lambda g: reference_evaluation(problem, problem.to_x(g)), 0.2))
+    return statistics.median(kernel), statistics.median(reference)
+
+
+def threat_scenario() -> Scenario:
+    """The first `wide` instance (difficulty 0.5) with THREATS threats: D = 50."""
+    for seed in range(100):
+        scenario = generate("wide", seed).scenario
+        if len(scenario.threats) == THREATS:
+            return scenario
+    raise RuntimeError(f"no wide instance with {THREATS} threats in seeds 0-99")
+
+
+def print_rates(label: str, kernel: float, reference: float, target: str) -> None:
+    print(
+        f"{label:32s}{kernel:12,.0f}   target >= {target}; plain numpy {reference:,.0f} "
+        f"in the same run ({kernel / reference:,.0f}x)"
+    )
 
 
 def penalised(problem: Problem):  # type: ignore[no-untyped-def]
@@ -48,16 +91,9 @@ def main() -> None:
     args = parser.parse_args()
     scenario = load_scenario(PAPER)
     problem = Problem.from_scenario(scenario)
-    genes = np.random.default_rng(0).random((60, problem.dimension))
-    problem.evaluate(genes)  # compile (or load the compiled kernel) outside the timings
-
-    rates = []
-    for _ in range(args.repeat):
-        n = 500
-        started = time.perf_counter()
-        for _ in range(n):
-            problem.evaluate(genes)
-        rates.append(n * len(genes) / (time.perf_counter() - started))
+    rate, reference = rates(problem, args.repeat)
+    many = threat_scenario()
+    many_rate, many_reference = rates(Problem.from_scenario(many), args.repeat)
 
     def timed(algorithm: str, seed: int) -> float:
         return plan(scenario, algorithm=algorithm, seed=seed).wall_time_s
@@ -87,11 +123,16 @@ def main() -> None:
         )
         scipy_times.append(time.perf_counter() - started)
 
-    rate = statistics.median(rates)
     de_s, cde_s, sp_s = (statistics.median(v) for v in (de, cde, scipy_times))
     d = problem.dimension
     print(f"paper scenario, NP 60, D {d}, 200 generations (median of {args.repeat})")
-    print(f"path evaluations per second     {rate:12,.0f}   target >= 100,000")
+    print_rates("path evaluations per second", rate, reference, "1,000,000")
+    print_rates(
+        f"  {THREATS} threats, D {2 * many.planner.waypoints} (wide)",
+        many_rate,
+        many_reference,
+        "400,000",
+    )
     print(f"paper run, DE                   {de_s:12.3f} s target <= 0.5 s")
     print(f"paper run, chaotic DE           {cde_s:12.3f} s target <= 0.5 s")
     default_s = statistics.median(default)
