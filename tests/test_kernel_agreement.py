@@ -22,7 +22,6 @@ from mission_planner.planning._kernels import (
     _ground,
     _segment_distance,
     evaluate_population,
-    threat_grid,
     tile_maxima,
 )
 from mission_planner.planning.cost import threat_term
@@ -51,7 +50,6 @@ def kernel(
     return evaluate_population(  # type: ignore[no-any-return]
         pts, scale, c, r, lv, 0.0, turn_radius, max_turn, max_climb, max_dive,
         1e9, 0.0, 50.0, 0.0, 0.0, 1.0, FLAT, True, tile_maxima(FLAT), np.zeros((1, 1)),
-        *threat_grid(c, r),
     )  # fmt: skip
 
 

@@ -1,6 +1,6 @@
 """The compiled kernel (culling, pruning and all) against the plain numpy evaluation
 (`planning.reference`) on random paths of every bundled scenario and of generated ones
-with many threats (more than 64: the threat grid's bit sets take two words).
+with many threats (up to 74) and high terrain.
 
 Tolerance: every cost term and every constraint's shortfall within 1e-9 of the
 reference's, relative to the value or absolute below 1 (map units, radians); a threat,
@@ -57,8 +57,3 @@ def test_kernel_is_the_reference_on_generated_scenarios(
 ) -> None:
     problem = Problem.from_scenario(generate(family, seed, difficulty=difficulty).scenario)
     assert_agree(problem, paths(problem, seed=seed))
-
-
-def test_the_generated_scenarios_cover_two_words_of_threats() -> None:
-    counts = [len(generate(f, s, difficulty=d).scenario.threats) for f, s, d in GENERATED]
-    assert max(counts) > 64

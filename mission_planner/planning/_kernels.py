@@ -10,10 +10,10 @@ geometry`), bilinear reading of the raster (`dem.bilinear`) and equation (4)
 tests/test_kernel_reference.py the whole against the plain numpy `planning.reference`.
 
 What makes it fast only skips work whose result is known, so the numbers are the
-reference's to rounding: a segment measures only the threats in the grid cells under it
-(`threat_grid`), samples the terrain only where the raster's tile maxima say it may be
-short (and could beat the worst shortfall found), and takes a slope's arctangent only
-when its tangent says it may pass a limit.
+reference's to rounding: a segment measures only the threats whose squares meet its
+bounding box (`_near_threats`, a loop that vectorises), samples the terrain only where the
+raster's region and tile maxima say it may be short (and could beat the worst shortfall
+found), and takes an arctangent only where a tangent or cosine says a limit may be passed.
 """
 
 from __future__ import annotations
@@ -23,7 +23,6 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
-from numba.cpython.unsafe.numbers import trailing_zeros
 
 from mission_planner.world.zones import THREAT_FRACTIONS
 
@@ -40,20 +39,6 @@ COS_MAX_FILLET_TURN = math.cos(MAX_FILLET_TURN)
 TAN_HALF_MAX_FILLET_TURN = math.tan(MAX_FILLET_TURN / 2.0)
 # Most terrain sample runs a segment is cut into (_terrain_shortfall).
 MAX_RUNS = 4096
-# Most cells along the longer side of the grid that tells each segment which threats
-# are near (the cells are as wide as the typical threat's circle, or wider).
-GRID_CELLS = 64
-
-
-class ThreatGrid(NamedTuple):
-    """`threat_grid`'s cells: the lower left corner, 1 / cell side (1/metres) and each
-    cell's bit set of threats (rows, cols, words of 64 threats), in evaluate_population's
-    argument order."""
-
-    x0_m: float
-    y0_m: float
-    inv_cell_m: float
-    masks: np.ndarray
 
 
 class Ground(NamedTuple):
@@ -123,65 +108,40 @@ def _ground(x, y, r_x0, r_y0, r_step, raster):  # type: ignore[no-untyped-def]
     ) * fy
 
 
-def threat_grid(centers: np.ndarray, reach: np.ndarray) -> ThreatGrid:
-    """The cells of a grid over the threats' discs (centre, `reach` metres), each with the
-    bit set of every threat whose disc's bounding square, widened by a little slack for
-    rounding, overlaps it. A segment meets a threat's disc only if some point of it lies in
-    a cell holding that threat, a cell its bounding box covers, so the threats outside
-    those cells are passed over exactly (they charge and cut nothing)."""
-    k = len(reach)
-    words = max(1, -(-k // 64))
-    if k == 0:
-        return ThreatGrid(0.0, 0.0, 1.0, np.zeros((1, 1, words), dtype=np.uint64))
-    lo = (centers - reach[:, None]).min(axis=0)
-    hi = (centers + reach[:, None]).max(axis=0)
-    slack = 1e-6 * float(np.max(hi - lo)) + 1e-3
-    lo, hi = lo - slack, hi + slack
-    # Cells about a threat radius wide: a segment's box covers a few, and holds few threats.
-    cell = max(float(np.median(reach)), float(np.max(hi - lo)) / GRID_CELLS, 1.0)
-    nx, ny = (int(v) for v in np.ceil((hi - lo) / cell))
-    masks = np.zeros((ny, nx, words), dtype=np.uint64)
-    for t in range(k):
-        i0, j0 = (int(v) for v in np.floor((centers[t] - reach[t] - slack - lo) / cell))
-        i1, j1 = (int(v) for v in np.floor((centers[t] + reach[t] + slack - lo) / cell))
-        rows = slice(max(j0, 0), min(j1, ny - 1) + 1)
-        cols = slice(max(i0, 0), min(i1, nx - 1) + 1)
-        masks[rows, cols, t // 64] |= np.uint64(1) << np.uint64(t % 64)
-    return ThreatGrid(float(lo[0]), float(lo[1]), 1.0 / cell, masks)
-
-
 @njit(cache=True, inline="always")
-def _cell(v, v0, inv_cell, n):  # type: ignore[no-untyped-def]
-    """The grid cell (0 .. n - 1) holding coordinate v, clamped to the grid."""
-    return int(min(max(math.floor((v - v0) * inv_cell), 0.0), n - 1.0))
+def _near_threats(ax, ay, bx, by, boxes, near):  # type: ignore[no-untyped-def]
+    """Mark in `near` the threats whose square about the keep-out circle (`boxes`: rows
+    x min, x max, y min, y max) meets segment a-b's bounding box; the others are farther
+    from the segment than their keep-out radius, and charge and cut nothing."""
+    x_lo, x_hi, y_lo, y_hi = min(ax, bx), max(ax, bx), min(ay, by), max(ay, by)
+    for k in range(near.shape[0]):
+        near[k] = (
+            (boxes[0, k] <= x_hi)
+            & (boxes[1, k] >= x_lo)
+            & (boxes[2, k] <= y_hi)
+            & (boxes[3, k] >= y_lo)
+        )
 
 
-@njit(cache=True, inline="always")
-def _near_threats(ax, ay, bx, by, g_x0, g_y0, g_inv, masks, near):  # type: ignore[no-untyped-def]
-    """Fill `near` with the bit set of the threats in the grid cells that segment a-b's
-    bounding box covers (threat_grid)."""
-    rows, cols, words = masks.shape
-    i0 = _cell(min(ax, bx), g_x0, g_inv, cols)
-    i1 = _cell(max(ax, bx), g_x0, g_inv, cols)
-    j0 = _cell(min(ay, by), g_y0, g_inv, rows)
-    j1 = _cell(max(ay, by), g_y0, g_inv, rows)
-    for w in range(words):
-        near[w] = 0
-    for j in range(j0, j1 + 1):
-        for i in range(i0, i1 + 1):
-            for w in range(words):
-                near[w] |= masks[j, i, w]
+@njit(cache=True)
+def _threat_boxes(centers, reach):  # type: ignore[no-untyped-def]
+    """The squares about the threats' circles of radius `reach`: (4, K), the rows x min,
+    x max, y min, y max, each a row so that _near_threats' loop vectorises."""
+    boxes = np.empty((4, reach.shape[0]))
+    for k in range(reach.shape[0]):
+        boxes[0, k] = centers[k, 0] - reach[k]
+        boxes[1, k] = centers[k, 0] + reach[k]
+        boxes[2, k] = centers[k, 1] - reach[k]
+        boxes[3, k] = centers[k, 1] + reach[k]
+    return boxes
 
 
 @njit(cache=True, inline="always", fastmath=True)
 def _keep_out_shortfall(ax, ay, bx, by, centers, keep_out, near):  # type: ignore[no-untyped-def]
     """How far segment a-b cuts into the keep-out circles of the threats in `near`."""
     total = 0.0
-    for w in range(near.shape[0]):
-        bits = near[w]
-        while bits != 0:
-            k = w * 64 + int(trailing_zeros(bits))
-            bits &= bits - np.uint64(1)
+    for k in range(near.shape[0]):
+        if near[k]:
             d = _segment_distance(centers[k, 0], centers[k, 1], ax, ay, bx, by)
             if d < keep_out[k]:
                 total += keep_out[k] - d
@@ -214,20 +174,28 @@ def _tiles_top(ax, ay, bx, by, g, level):  # type: ignore[no-untyped-def]
 @njit(cache=True, inline="always", fastmath=True)
 def _terrain_shortfall(ax, ay, az, bx, by, bz, g):  # type: ignore[no-untyped-def]
     """Worst shortfall below min AGL along a-b, sampled no farther apart than
-    `g.spacing_m` (g a Ground).
-
-    A segment above the highest region, then tile, under its bounding box is not short
-    anywhere. Else its samples are taken in runs about a tile long, and each run's
-    shortfall is bounded by the highest tile under its bounding box (the samples'
-    positions and heights grow monotonically along the segment, so a run's ends bound
-    them all). The runs are read highest bound first, until no run left could beat the
-    worst shortfall found (0 to begin with): what is passed over could not have changed
-    the answer."""
-    min_agl = g.min_agl_m
+    `g.spacing_m` (g a Ground): 0 for a segment above the highest region under its
+    bounding box (the common case, decided here), else `_sampled_shortfall`'s."""
     if g.flat:
-        return max(min_agl - min(az, bz), 0.0)
-    floor = min(az, bz) - min_agl
-    if floor >= _tiles_top(ax, ay, bx, by, g, 2) or floor >= _tiles_top(ax, ay, bx, by, g, 1):
+        return max(g.min_agl_m - min(az, bz), 0.0)
+    if min(az, bz) - g.min_agl_m >= _tiles_top(ax, ay, bx, by, g, 2):
+        return 0.0
+    return _sampled_shortfall(ax, ay, az, bx, by, bz, g)
+
+
+@njit(cache=True, fastmath=True)
+def _sampled_shortfall(ax, ay, az, bx, by, bz, g):  # type: ignore[no-untyped-def]
+    """_terrain_shortfall past its first test, out of line (inlined, this much code slows
+    every segment's common case).
+
+    A segment above the highest tile under its bounding box is not short anywhere. Else
+    its samples are taken in runs about a tile long, and each run's shortfall is bounded
+    by the highest tile under its bounding box (the samples' positions and heights grow
+    monotonically along the segment, so a run's ends bound them all). The runs are read
+    highest bound first, until no run left could beat the worst shortfall found (0 to
+    begin with): what is passed over could not have changed the answer."""
+    min_agl = g.min_agl_m
+    if min(az, bz) - min_agl >= _tiles_top(ax, ay, bx, by, g, 1):
         return 0.0
     dx, dy, dz = bx - ax, by - ay, bz - az
     length = math.sqrt(dx * dx + dy * dy)
@@ -299,7 +267,7 @@ def _slope_excess(rise, run, max_climb, max_dive, tan_climb, tan_dive):  # type:
 @njit(cache=True, inline="always", fastmath=True)
 def _legs(  # type: ignore[no-untyped-def]
     p, seg, horiz, inv_s, centers, radii, levels, keep_out, max_climb, max_dive, tan_climb,
-    tan_dive, g_x0, g_y0, g_inv, masks, near,
+    tan_dive, boxes, near,
 ):  # fmt: skip
     """One pass over the legs: (length, height and threat terms, keep-out shortfall,
     climb and dive excess). Fills `seg` (each leg's vector) and `horiz` (its horizontal
@@ -318,14 +286,11 @@ def _legs(  # type: ignore[no-untyped-def]
         f_height += 0.5 * (p[s, 2] + p[s + 1, 2]) * inv_s
         # Eq. (4): charged when the segment comes within the threat radius; the same
         # distance tells how far the segment cuts into the keep-out circle. Only the
-        # threats near it can do either (threat_grid), taken in their order.
-        _near_threats(p[s, 0], p[s, 1], p[s + 1, 0], p[s + 1, 1], g_x0, g_y0, g_inv, masks, near)
+        # threats near it can do either (_near_threats), taken in their order.
+        _near_threats(p[s, 0], p[s, 1], p[s + 1, 0], p[s + 1, 1], boxes, near)
         seg_threat = 0.0
-        for w in range(near.shape[0]):
-            bits = near[w]
-            while bits != 0:
-                k = w * 64 + int(trailing_zeros(bits))
-                bits &= bits - np.uint64(1)
+        for k in range(near.shape[0]):
+            if near[k]:
                 reach = _segment_distance(
                     centers[k, 0], centers[k, 1], p[s, 0], p[s, 1], p[s + 1, 0], p[s + 1, 1]
                 )
@@ -354,7 +319,7 @@ def _turn_angle(seg, w, dot, cross, ab):  # type: ignore[no-untyped-def]
 @njit(cache=True, inline="always", fastmath=True)
 def _corners(  # type: ignore[no-untyped-def]
     p, seg, horiz, tangent, before, after, v_threat, v_climb, centers, keep_out, turn_radius,
-    max_turn, max_climb, max_dive, tan_climb, tan_dive, g, g_x0, g_y0, g_inv, masks, near,
+    max_turn, max_climb, max_dive, tan_climb, tan_dive, g, boxes, near,
 ):  # fmt: skip
     """One pass over the inner vertices: (turn excess, and v_threat, v_climb with the
     fillet chords' keep-out shortfall and arcs' climb excess added, chords' terrain
@@ -387,7 +352,7 @@ def _corners(  # type: ignore[no-untyped-def]
         for c in range(3):
             before[c] = p[w, c] - lb * seg[w - 1, c] / max(horiz[w - 1], 1e-9)
             after[c] = p[w, c] + la * seg[w, c] / max(horiz[w], 1e-9)
-        _near_threats(before[0], before[1], after[0], after[1], g_x0, g_y0, g_inv, masks, near)
+        _near_threats(before[0], before[1], after[0], after[1], boxes, near)
         v_threat += _keep_out_shortfall(
             before[0], before[1], after[0], after[1], centers, keep_out, near
         )
@@ -454,10 +419,6 @@ def evaluate_population(  # type: ignore[no-untyped-def]
     flat,  # True when there is no terrain
     blocks,  # highest raster node of each BLOCK x BLOCK tile (see tile_maxima)
     regions,  # highest of each BLOCK x BLOCK group of tiles (see region_maxima)
-    g_x0,  # the threat grid (threat_grid of the threats' keep-out circles)
-    g_y0,
-    g_inv,  # 1 / its cell side, 1/metres
-    masks,  # (rows, cols, words) bit sets of the threats in each cell
 ):
     n_pop, n_pts = points.shape[0], points.shape[1]
     n_seg = n_pts - 1
@@ -467,7 +428,8 @@ def evaluate_population(  # type: ignore[no-untyped-def]
     seg = np.empty((n_seg, 3))
     horiz = np.empty(n_seg)
     tangent = np.zeros(n_pts)  # fillet tangent length at each vertex (0 at start, goal)
-    near = np.empty(masks.shape[2], dtype=np.uint64)
+    boxes = _threat_boxes(centers, np.maximum(keep_out, radii))
+    near = np.empty(radii.shape[0], dtype=np.bool_)  # the threats near a segment
     g = Ground(
         raster, blocks, regions, r_x0, r_y0, r_step, spacing, min_agl, flat,
         _run_room(points, r_step),
@@ -480,15 +442,14 @@ def evaluate_population(  # type: ignore[no-untyped-def]
         p = points[i]
         f_len, f_height, f_threat, v_threat, v_climb = _legs(
             p, seg, horiz, inv_s, centers, radii, levels, keep_out, max_climb, max_dive,
-            tan_climb, tan_dive, g_x0, g_y0, g_inv, masks, near,
+            tan_climb, tan_dive, boxes, near,
         )  # fmt: skip
         terms[i, TERM_LENGTH] = f_len
         terms[i, TERM_HEIGHT] = f_height
         terms[i, TERM_THREAT] = f_threat
         v_turn, v_threat, v_climb, v_terrain = _corners(
             p, seg, horiz, tangent, before, after, v_threat, v_climb, centers, keep_out,
-            turn_radius, max_turn, max_climb, max_dive, tan_climb, tan_dive, g, g_x0, g_y0,
-            g_inv, masks, near,
+            turn_radius, max_turn, max_climb, max_dive, tan_climb, tan_dive, g, boxes, near,
         )  # fmt: skip
         v_room, v_terrain = _leg_room_and_ground(p, horiz, tangent, v_terrain, g)
         v_alt = 0.0

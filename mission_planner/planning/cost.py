@@ -41,7 +41,6 @@ from mission_planner.planning._kernels import (
     V_THREAT,
     evaluate_population,
     region_maxima,
-    threat_grid,
     tile_maxima,
     weigh_population,
 )
@@ -239,7 +238,6 @@ class Problem:
             self.terrain.flat,
             blocks,
             region_maxima(blocks),
-            *threat_grid(self.threat_centers_m, self.threat_radii_m + v.threat_margin_m),
         )
 
     def _run(self, points: Array) -> tuple[Array, Array]:
