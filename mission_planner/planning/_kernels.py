@@ -47,6 +47,7 @@ class Ground(NamedTuple):
     raster: np.ndarray  # (rows, cols) heights, metres (already padded for its error)
     blocks: np.ndarray  # highest node of each BLOCK x BLOCK tile of cells (tile_maxima)
     regions: np.ndarray  # highest of each BLOCK x BLOCK group of tiles (region_maxima)
+    highest_m: float  # the highest node of all
     x0_m: float
     y0_m: float
     inv_step_m: float  # 1 / raster spacing
@@ -152,51 +153,50 @@ def _keep_out_shortfall(ax, ay, bx, by, centers, keep_out, near):  # type: ignor
 def _tiles_top(ax, ay, bx, by, g, level):  # type: ignore[no-untyped-def]
     """The highest raster node under segment a-b's bounding box, from the tiles' maxima
     (level 1, `g.blocks`) or the regions' (level 2, `g.regions`, coarser, quicker): the
-    raster's value anywhere on it is a mix of nodes no higher."""
+    raster's value anywhere on it is a mix of nodes no higher. The box is taken in cells,
+    one more on the high side (a cell's far nodes), clamped to the grid; a tile (region)
+    index is its cells' count over BLOCK (BLOCK^2), floored (all of it non-negative)."""
     rows, cols = g.blocks.shape
     r = g.inv_step_m
-    i0 = int(min(max((min(ax, bx) - g.x0_m) * r, 0.0), BLOCK * cols - 1.0)) // BLOCK
-    i1 = int(min(max((max(ax, bx) - g.x0_m) * r + 1.0, 0.0), BLOCK * cols - 1.0)) // BLOCK
-    j0 = int(min(max((min(ay, by) - g.y0_m) * r, 0.0), BLOCK * rows - 1.0)) // BLOCK
-    j1 = int(min(max((max(ay, by) - g.y0_m) * r + 1.0, 0.0), BLOCK * rows - 1.0)) // BLOCK
+    per = 1.0 / BLOCK if level == 1 else 1.0 / (BLOCK * BLOCK)
+    i0 = int(min(max((min(ax, bx) - g.x0_m) * r, 0.0), BLOCK * cols - 1.0) * per)
+    i1 = int(min(max((max(ax, bx) - g.x0_m) * r + 1.0, 0.0), BLOCK * cols - 1.0) * per)
+    j0 = int(min(max((min(ay, by) - g.y0_m) * r, 0.0), BLOCK * rows - 1.0) * per)
+    j1 = int(min(max((max(ay, by) - g.y0_m) * r + 1.0, 0.0), BLOCK * rows - 1.0) * per)
+    tops = g.blocks if level == 1 else g.regions
     highest = -1e300
-    if level == 2:
-        for j in range(j0 // BLOCK, j1 // BLOCK + 1):
-            for i in range(i0 // BLOCK, i1 // BLOCK + 1):
-                highest = max(highest, g.regions[j, i])
-        return highest
     for j in range(j0, j1 + 1):
         for i in range(i0, i1 + 1):
-            highest = max(highest, g.blocks[j, i])
+            highest = max(highest, tops[j, i])
     return highest
 
 
 @njit(cache=True, inline="always", fastmath=True)
 def _terrain_shortfall(ax, ay, az, bx, by, bz, g):  # type: ignore[no-untyped-def]
     """Worst shortfall below min AGL along a-b, sampled no farther apart than
-    `g.spacing_m` (g a Ground): 0 for a segment above the highest region under its
-    bounding box (the common case, decided here), else `_sampled_shortfall`'s."""
+    `g.spacing_m` (g a Ground): 0 for a segment above the highest node, or the highest
+    region under its bounding box (the common cases, decided here), else
+    `_sampled_shortfall`'s."""
     if g.flat:
         return max(g.min_agl_m - min(az, bz), 0.0)
-    if min(az, bz) - g.min_agl_m >= _tiles_top(ax, ay, bx, by, g, 2):
+    floor = min(az, bz) - g.min_agl_m
+    if floor >= g.highest_m or floor >= _tiles_top(ax, ay, bx, by, g, 2):
         return 0.0
     return _sampled_shortfall(ax, ay, az, bx, by, bz, g)
 
 
 @njit(cache=True, fastmath=True)
 def _sampled_shortfall(ax, ay, az, bx, by, bz, g):  # type: ignore[no-untyped-def]
-    """_terrain_shortfall past its first test, out of line (inlined, this much code slows
+    """_terrain_shortfall past its first tests, out of line (inlined, this much code slows
     every segment's common case).
 
-    A segment above the highest tile under its bounding box is not short anywhere. Else
-    its samples are taken in runs about a tile long, and each run's shortfall is bounded
-    by the highest tile under its bounding box (the samples' positions and heights grow
-    monotonically along the segment, so a run's ends bound them all). The runs are read
-    highest bound first, until no run left could beat the worst shortfall found (0 to
-    begin with): what is passed over could not have changed the answer."""
+    The samples are taken in runs about a tile long, and each run's shortfall is bounded
+    by the highest tile under the run's bounding box (the samples' positions and heights
+    grow monotonically along the segment, so a run's ends bound them all); on a long
+    diagonal segment these few tiles are far fewer than those under its whole box. The
+    runs are read highest bound first, until no run left could beat the worst shortfall
+    found (0 to begin with): what is passed over could not have changed the answer."""
     min_agl = g.min_agl_m
-    if min(az, bz) - min_agl >= _tiles_top(ax, ay, bx, by, g, 1):
-        return 0.0
     dx, dy, dz = bx - ax, by - ay, bz - az
     length = math.sqrt(dx * dx + dy * dy)
     samples = max(math.ceil(length / g.spacing_m) + 1, 2)
@@ -431,7 +431,7 @@ def evaluate_population(  # type: ignore[no-untyped-def]
     boxes = _threat_boxes(centers, np.maximum(keep_out, radii))
     near = np.empty(radii.shape[0], dtype=np.bool_)  # the threats near a segment
     g = Ground(
-        raster, blocks, regions, r_x0, r_y0, r_step, spacing, min_agl, flat,
+        raster, blocks, regions, regions.max(), r_x0, r_y0, r_step, spacing, min_agl, flat,
         _run_room(points, r_step),
     )  # fmt: skip
     before = np.empty(3)  # the ends of a corner's chord
