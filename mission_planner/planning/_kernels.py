@@ -330,6 +330,7 @@ def _corners(  # type: ignore[no-untyped-def]
     half-angle formula tan(dpsi / 2) = |a x b| / (|a| |b| + a . b)."""
     v_turn = 0.0
     v_terrain = 0.0
+    flat, min_agl, highest = g.flat, g.min_agl_m, g.highest_m  # see _leg_room_and_ground
     cos_turn = math.cos(max_turn)
     for w in range(1, p.shape[0] - 1):
         ab = horiz[w - 1] * horiz[w]
@@ -370,9 +371,12 @@ def _corners(  # type: ignore[no-untyped-def]
             v_climb += _slope_excess(
                 rise, turn_radius * change, max_climb, max_dive, tan_climb, tan_dive
             )
-        v_terrain += _terrain_shortfall(
-            before[0], before[1], before[2], after[0], after[1], after[2], g
-        )
+        if flat:
+            v_terrain += max(min_agl - min(before[2], after[2]), 0.0)
+        elif min(before[2], after[2]) - min_agl < highest:
+            v_terrain += _terrain_shortfall(
+                before[0], before[1], before[2], after[0], after[1], after[2], g
+            )
     return v_turn, v_threat, v_climb, v_terrain
 
 
@@ -383,11 +387,17 @@ def _leg_room_and_ground(  # type: ignore[no-untyped-def]
     """(how far the fillets at both ends of each leg overrun it, and v_terrain with the
     legs' terrain shortfall added)."""
     v_room = 0.0
+    # The common cases tested here, with numbers taken from g once: every call of the
+    # inlined _terrain_shortfall with g costs, even when it returns at once.
+    flat, min_agl, highest = g.flat, g.min_agl_m, g.highest_m
     for s in range(p.shape[0] - 1):
         v_room += max(tangent[s] + tangent[s + 1] - horiz[s], 0.0)
-        v_terrain += _terrain_shortfall(
-            p[s, 0], p[s, 1], p[s, 2], p[s + 1, 0], p[s + 1, 1], p[s + 1, 2], g
-        )
+        if flat:
+            v_terrain += max(min_agl - min(p[s, 2], p[s + 1, 2]), 0.0)
+        elif min(p[s, 2], p[s + 1, 2]) - min_agl < highest:
+            v_terrain += _terrain_shortfall(
+                p[s, 0], p[s, 1], p[s, 2], p[s + 1, 0], p[s + 1, 1], p[s + 1, 2], g
+            )
     return v_room, v_terrain
 
 
