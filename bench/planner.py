@@ -3,7 +3,7 @@
 Prints: path evaluations per second (genes to cost and violation, `Problem.evaluate`) at
 NP = 60 on the paper scenario (D = 20, target >= 1,000,000) and on a generated one with
 28 threats (the first `wide` family instance with 28, D = 50, target >= 400,000), each
-beside the plain numpy evaluation of the same paths (`planning.reference`, the truth the
+beside the plain numpy evaluation of the same paths (`tests/reference_cost.py`, the oracle the
 kernel is tested against); the wall time of the whole paper run (NP 60, 200 generations)
 for DE, for chaotic DE and for the default planner (seeded L-SHADE, its grid routes
 included, at the same 12,060 evaluations); and the ratio of chaotic DE's wall time to
@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -29,12 +30,15 @@ from scipy.optimize import differential_evolution
 
 from mission_planner.planning.cost import FEASIBLE_TOL, Problem
 from mission_planner.planning.planner import plan
-from mission_planner.planning.reference import reference_evaluation
 from mission_planner.study.families import generate
 from mission_planner.world.scenario import Scenario
 from mission_planner.world.scenario_file import load_scenario
 
 PAPER = Path(__file__).resolve().parents[1] / "missions" / "paper.yaml"
+# The baseline: the tests' independent numpy oracle of the cost and constraints.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from reference_cost import reference_evaluation  # noqa: E402
+
 THREATS = 28  # the second scenario's threat count (issue #28)
 
 

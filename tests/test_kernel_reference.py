@@ -1,6 +1,6 @@
 """The compiled kernel (culling, pruning and all) against the plain numpy evaluation
-(`planning.reference`) on random paths of every bundled scenario and of generated ones
-with many threats (up to 74) and high terrain.
+(`tests/reference_cost.py`, an oracle written independently) on random paths of every
+bundled scenario and of generated ones with many threats (up to 74) and high terrain.
 
 Tolerance: every cost term and every constraint's shortfall within 1e-9 of the
 reference's, relative to the value or absolute below 1 (map units, radians); a threat,
@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from reference_cost import reference_evaluation
 
 from mission_planner.planning.cost import CONSTRAINTS, Problem
-from mission_planner.planning.reference import reference_evaluation
 from mission_planner.study.families import generate
 from mission_planner.world.scenario_file import load_scenario
 

@@ -7,7 +7,7 @@ of the project's one implementations: the corner turn and fillet tangent length
 (`mission_planner.path.fillet`), the point-segment distance (`mission_planner.
 geometry`), bilinear reading of the raster (`dem.bilinear`) and equation (4)
 (`cost.threat_term`). tests/test_kernel_agreement.py checks each copy against its original,
-tests/test_kernel_reference.py the whole against the plain numpy `planning.reference`.
+tests/test_kernel_reference.py the whole against the plain numpy oracle `tests/reference_cost.py`.
 
 What makes it fast only skips work whose result is known, so the numbers are the
 reference's to rounding: a segment measures only the threats whose squares meet its

@@ -1,7 +1,10 @@
-"""The planner's cost and constraints in plain numpy, straight from their definitions
-(`cost.py`): the truth the compiled kernel (`_kernels.evaluate_population`) is tested
-against on random paths of every bundled scenario (tests/test_kernel_reference.py), and
-the baseline bench/planner.py measures the kernel against.
+"""The test oracle of the planner's cost and constraints: written again here, in plain
+numpy, straight from their definitions (`cost.py`, the paper's equations), independently
+of the compiled kernel (`_kernels.evaluate_population`) it is tested against on random
+paths of every bundled scenario (tests/test_kernel_reference.py), and the baseline
+bench/planner.py measures the kernel beside. It lives with the tests, not in the package:
+the planner has one implementation, the kernel with the single-concept Python homes it
+mirrors (tests/test_kernel_agreement.py), and this is the check on it.
 
 Nothing here culls, caches or prunes: every threat is measured against every segment and
 chord, every terrain sample is read. The polygon zones' share is taken from their own
