@@ -40,7 +40,9 @@ from mission_planner.planning._kernels import (
     TERM_THREAT,
     V_THREAT,
     evaluate_population,
+    region_maxima,
     tile_maxima,
+    weigh_population,
 )
 from mission_planner.planning.encoding import AxisEncoding, PlaneEncoding
 from mission_planner.world._zones_kernel import zones_population
@@ -215,6 +217,7 @@ class Problem:
     def _kernel_args(self) -> tuple[Any, ...]:
         v = self.scenario.vehicle
         r = self.raster
+        blocks = tile_maxima(r.heights_m)
         return (
             float(self.scenario.scale),
             self.threat_centers_m,
@@ -233,7 +236,8 @@ class Problem:
             1.0 / r.step_m,
             r.heights_m,
             self.terrain.flat,
-            tile_maxima(r.heights_m),
+            blocks,
+            region_maxima(blocks),
         )
 
     def _run(self, points: Array) -> tuple[Array, Array]:
@@ -309,10 +313,20 @@ class Problem:
         w = self.scenario.weights
         return w.length * terms.length + w.height * terms.height + w.threat * terms.threat
 
+    @cached_property
+    def _weigh_args(self) -> tuple[Array, Array]:
+        """`weigh_population`'s weights (eq. 1) and the divisors of the shortfalls."""
+        w = self.scenario.weights
+        divisors = self.violation_scales if self.normalised else np.ones(N_VIOLATIONS)
+        return np.array([w.length, w.height, w.threat]), divisors
+
     def evaluate_points(self, points: Array) -> Evaluation:
         terms, viol = self._run(points)
-        violation = (viol / self.violation_scales if self.normalised else viol).sum(axis=-1)
-        return Evaluation(cost=self.weighted(self._terms(terms)), violation=violation)
+        batch = terms.shape[:-1]
+        cost, violation = weigh_population(
+            terms.reshape(-1, N_TERMS), viol.reshape(-1, N_VIOLATIONS), *self._weigh_args
+        )
+        return Evaluation(cost=cost.reshape(batch), violation=violation.reshape(batch))
 
     def evaluate(self, genes: Array) -> Evaluation:
         """Cost and violation of a population of gene vectors (NP, D) in [0, 1]."""
