@@ -421,7 +421,7 @@ class AutoFlight:
         s = aircraft.state()
         x, y = self._project(s.latitude_deg, s.longitude_deg)
         h = s.altitude_ft * FT
-        terrain = float(self.terrain(x, y))
+        terrain = self.terrain.height_at(x, y)
         aircraft.set_ground_m(terrain)
         if not self.airborne and aircraft.height_above_ground_m() > LIFTOFF_M:
             self.airborne = True

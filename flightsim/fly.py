@@ -405,7 +405,7 @@ class Flight:
     def _crashed(self, s: AircraftState, x: float, y: float, h: float) -> bool:
         """Below the scenario's terrain, or on JSBSim's ground: the flight ends as a crash
         (a flight that ran along the sea-level ground under the terrain used to 'complete')."""
-        terrain = float(self.terrain(x, y))
+        terrain = self.terrain.height_at(x, y)
         if h <= terrain:
             what = "terrain"
         elif self.aircraft.height_above_ground_m() <= GROUND_CONTACT_M:

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import yaml
 
@@ -127,6 +128,33 @@ def test_height_grid_file_is_read_relative_to_the_scenario(tmp_path: Path) -> No
     # Bilinear between the four corners of the first cell, in metres (50 m per unit).
     assert terrain(5 * 50, 5 * 50) == pytest.approx((1 + 2 + 4 + 5) / 4 * 50)
     assert terrain(-100, -100) == pytest.approx(1 * 50)  # edge value held outside
+
+
+@pytest.mark.parametrize(
+    "terrain",
+    [
+        None,  # each bundled scenario's own
+        {},  # flat
+        {"base": {"a": 0.3, "b": -1.2, "c": 2.0, "d": 0.7, "e": 0.1, "f": 1.9, "g": 0.4}},
+        {"peaks": [{"center": [10, -4], "height": 30, "spread": [3, 12]}]},
+        {"grid": {"origin": [-3, 2], "spacing": 7, "heights": [[1, 9, 4], [2, 0, 8]]}},
+    ],
+    ids=["bundled", "flat", "base", "peak", "grid"],
+)
+def test_one_points_height_is_the_vectorised_terrains(terrain: dict[str, Any] | None) -> None:
+    """`height_at` (the flight's scalar mirror) against `__call__` on random points."""
+    scenarios = [load_scenario(path) for path in BUNDLED]
+    if terrain is not None:
+        data = paper_data()
+        data["terrain"] = terrain
+        scenarios = [parse_scenario(data)]
+    rng = np.random.default_rng(3)
+    for scenario in scenarios:
+        t = Terrain.of(scenario)
+        x, y = rng.uniform(-20_000, 20_000, (2, 500))
+        one_by_one = [t.height_at(float(a), float(b)) for a, b in zip(x, y, strict=True)]
+        assert all(isinstance(h, float) for h in one_by_one)
+        np.testing.assert_allclose(one_by_one, t(x, y), rtol=1e-12, atol=1e-9)
 
 
 @pytest.mark.parametrize(

@@ -7,13 +7,16 @@ DEM, resampled in metres onto a local grid by `mission_planner.world.dem`).
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mission_planner.world.dem import DemGrid, bilinear, load_dem
-from mission_planner.world.scenario import Scenario, TerrainSpec
+from mission_planner.world.scenario import BaseTerrainSpec, PeakSpec, Scenario, TerrainSpec
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,25 +102,12 @@ class Terrain:
             nonlocal height
             height = part if height is None else np.maximum(height, part)
 
-        base = self.spec.base
-        if base is not None:
-            u, v = x / base.wavelength, y / base.wavelength
-            r = np.sqrt(u * u + v * v)
-            z = (
-                np.sin(v + base.a)
-                + base.b * np.sin(u)
-                + base.c * np.cos(base.d * r)
-                + (base.e + base.g) * np.cos(v)
-                + base.f * np.sin(base.f * r)
-            )
-            combine(base.offset + base.amplitude * z)
+        if self.spec.base is not None:
+            combine(_zheng(self.spec.base, x, y, np))
         if self.spec.peaks:
-            peaks = np.zeros(np.broadcast_shapes(x.shape, y.shape))
-            for p in self.spec.peaks:
-                dx = (x - p.center[0]) / p.spread[0]
-                dy = (y - p.center[1]) / p.spread[1]
-                peaks = peaks + p.height * np.exp(-(dx * dx) - dy * dy)
-            combine(peaks)
+            combine(
+                _peaks(self.spec.peaks, x, y, np, np.zeros(np.broadcast_shapes(x.shape, y.shape)))
+            )
         if self.spec.grid is not None and self._grid is not None:
             grid = self.spec.grid
             combine(bilinear(self._grid, grid.origin[0], grid.origin[1], grid.spacing, x, y))
@@ -127,6 +117,48 @@ class Terrain:
         if height is None:
             return np.zeros(np.broadcast_shapes(x.shape, y.shape))
         return height * s
+
+    def height_at(self, x_m: float, y_m: float) -> float:
+        """One point's height, as `__call__` computes it, in plain floats: the flight asks
+        for it every control period, where numpy's cost per call on a scalar would be most
+        of the period's Python. The same formulas with `math`'s functions; a height grid or
+        a DEM is read through `__call__`."""
+        if self.spec.grid is not None or self.dem is not None:
+            return float(self(x_m, y_m))
+        s = self.metres_per_unit
+        x, y = x_m / s, y_m / s
+        height: float | None = None
+        if self.spec.base is not None:
+            height = _zheng(self.spec.base, x, y, math)
+        if self.spec.peaks:
+            peaks = _peaks(self.spec.peaks, x, y, math, 0.0)
+            height = peaks if height is None else max(height, peaks)
+        return 0.0 if height is None else height * s
+
+
+def _zheng(base: BaseTerrainSpec, x: Any, y: Any, m: Any) -> Any:
+    """Zheng's base function at map-unit (x, y), with the sin, cos and sqrt of `m` (numpy
+    for arrays, math for one point)."""
+    u, v = x / base.wavelength, y / base.wavelength
+    r = m.sqrt(u * u + v * v)
+    z = (
+        m.sin(v + base.a)
+        + base.b * m.sin(u)
+        + base.c * m.cos(base.d * r)
+        + (base.e + base.g) * m.cos(v)
+        + base.f * m.sin(base.f * r)
+    )
+    return base.offset + base.amplitude * z
+
+
+def _peaks(peaks: Sequence[PeakSpec], x: Any, y: Any, m: Any, zero: Any) -> Any:
+    """The Gaussian peaks summed onto `zero` at map-unit (x, y), with the exp of `m`."""
+    total = zero
+    for p in peaks:
+        dx = (x - p.center[0]) / p.spread[0]
+        dy = (y - p.center[1]) / p.spread[1]
+        total = total + p.height * m.exp(-(dx * dx) - dy * dy)
+    return total
 
 
 def planning_area_m(scenario: Scenario) -> tuple[float, float, float, float]:
