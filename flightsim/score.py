@@ -288,14 +288,22 @@ class ValidationReport:
 
 
 def resample(points_m: Array, step_m: float) -> Array:
-    """A polyline with extra vertices so that none are more than `step_m` apart."""
+    """A polyline with extra vertices so that none are more than `step_m` apart: each
+    segment cut into n = ceil(length / step_m) equal parts (at least one), its points at
+    k / n of the way for k = 1..n, the last its end exactly (as np.linspace places them),
+    all segments at once."""
     p = np.asarray(points_m, dtype=float)
-    out = [p[:1]]
-    for a, b in itertools.pairwise(p):
-        n = max(math.ceil(float(np.hypot(*(b[:2] - a[:2]))) / step_m), 1)
-        t = np.linspace(0.0, 1.0, n + 1)[1:, None]
-        out.append(a + t * (b - a))
-    return np.vstack(out)
+    if len(p) < 2:
+        return p[:1].copy()
+    a, b = p[:-1], p[1:]
+    length = np.hypot(b[:, 0] - a[:, 0], b[:, 1] - a[:, 1])
+    n = np.maximum(np.ceil(length / step_m), 1.0).astype(np.intp)
+    segment = np.repeat(np.arange(len(n)), n)
+    k = np.arange(len(segment)) - np.repeat(np.cumsum(n) - n, n) + 1
+    t = k * (1.0 / n)[segment]
+    t[k == n[segment]] = 1.0
+    inner = a[segment] + t[:, None] * (b - a)[segment]
+    return np.vstack([p[:1], inner])
 
 
 def nearest_on_polyline(

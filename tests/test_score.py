@@ -38,6 +38,32 @@ def test_nearest_on_polyline_table():
     assert z[0] == pytest.approx(150.0)  # halfway up the first leg
 
 
+def test_resample_table():
+    ref = np.array([[0, 0, 0], [5, 0, 10], [5, 0, 10], [5, 3, 40]], dtype=float)
+    dense = resample(ref, 2.0)
+    # 5 m in three parts, the repeated point as one part, 3 m in two parts.
+    expected_xy = [[0, 0], [5 / 3, 0], [10 / 3, 0], [5, 0], [5, 0], [5, 1.5], [5, 3]]
+    assert dense[:, :2] == pytest.approx(np.array(expected_xy))
+    assert dense[:, 2] == pytest.approx([0, 10 / 3, 20 / 3, 10, 10, 25, 40])
+    assert resample(ref[:1], 2.0).tolist() == [[0.0, 0.0, 0.0]]
+
+
+@given(
+    st.lists(st.tuples(*[st.floats(-1e4, 1e4)] * 3), min_size=2, max_size=12),
+    st.floats(0.5, 50.0),
+)
+def test_resample_keeps_every_vertex_and_no_gap_above_the_step(points, step):
+    ref = np.array(points, dtype=float)
+    dense = resample(ref, step)
+    lengths = np.hypot(*np.diff(ref[:, :2], axis=0).T)
+    parts = np.maximum(np.ceil(lengths / step), 1).astype(int)
+    assert len(dense) == 1 + parts.sum()
+    ends = np.concatenate([[0], np.cumsum(parts)])
+    np.testing.assert_allclose(dense[ends], ref, rtol=1e-12, atol=1e-9)  # every vertex kept
+    gaps = np.hypot(*np.diff(dense[:, :2], axis=0).T)
+    assert np.all(gaps <= step * (1 + 1e-9) + 1e-9)
+
+
 @given(st.floats(-200, 200), st.floats(-50, 350))
 def test_tracker_cross_track_is_the_distance_to_a_straight_leg(x, y):
     path = FilletPath.build(np.array([[0, 0, 0], [0, 300, 0]], float), 100.0)
