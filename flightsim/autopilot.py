@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Generic, Literal, Protocol, TypeVar
+from typing import Generic, Literal, NamedTuple, Protocol, TypeVar
 
 from mission_planner.firmware import ardupilot
 from mission_planner.mission.model import Mission
@@ -330,10 +330,11 @@ class HeightDemand:
         return self.filtered, self.rate_m_s
 
 
-@dataclass(frozen=True, kw_only=True, slots=True)
-class Period:
+class Period(NamedTuple):
     """What one control period's navigation reads of the aircraft: where it is (x east,
-    y north, z AMSL), its ground velocity (north, east), yaw, TAS/EAS, the period."""
+    y north, z AMSL), its ground velocity (north, east), yaw, TAS/EAS, the period. (A
+    named tuple, as `AutoDemand`: made every period, where a frozen dataclass's
+    construction costs three times as much.)"""
 
     here: tuple[float, float, float]
     vel_ne: tuple[float, float]
@@ -342,8 +343,7 @@ class Period:
     dt: float
 
 
-@dataclass(frozen=True, kw_only=True)
-class AutoDemand:
+class AutoDemand(NamedTuple):
     """What AUTO asks of the inner loops this control period."""
 
     phase: str
