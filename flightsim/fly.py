@@ -126,7 +126,8 @@ def acceleration_along(
     """Inertial acceleration along the heading and flight path (north-east-down velocities
     a control period apart): with the yaw damper holding sideslip near zero, that is how
     fast the airspeed changes, gusts aside."""
-    a_n, a_e, a_d = ((a - b) / dt for a, b in zip(velocity, previous, strict=True))
+    (v_n, v_e, v_d), (u_n, u_e, u_d) = velocity, previous
+    a_n, a_e, a_d = (v_n - u_n) / dt, (v_e - u_e) / dt, (v_d - u_d) / dt
     pitch, yaw = s.pitch_rad, s.yaw_rad
     return math.cos(pitch) * (a_n * math.cos(yaw) + a_e * math.sin(yaw)) - a_d * math.sin(pitch)
 
