@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 import yaml
 
-from flightsim.aircraft import JSBSimAircraft, TrimError
+from flightsim.aircraft import AircraftState, JSBSimAircraft, TrimError
 from flightsim.envelope import trim_range
-from flightsim.fly import Flight, fly
+from flightsim.fly import Flight, acceleration_along, fly
 from flightsim.report import FLIGHT_CSV_COLUMNS, reference_path
 from flightsim.route import route_from_mission
 from flightsim.score import score
@@ -211,3 +211,20 @@ def test_a_vehicle_the_airframe_cannot_fly_is_refused_before_planning(tmp_path):
     assert f"{slow}: vehicle.cruise_speed_m_s: 25 m/s is outside what the c172p" in proc.stderr
     assert f"{measured.low_m_s:.1f} to {measured.high_m_s:.1f} m/s" in proc.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("previous", "velocity", "pitch_deg", "yaw_deg", "expected"),
+    [
+        ((10.0, 0.0, 0.0), (11.0, 0.0, 0.0), 0.0, 0.0, 2.0),  # speeding up northbound
+        ((0.0, 10.0, 0.0), (3.0, 9.0, 0.0), 0.0, 90.0, -2.0),  # eastbound, slowing
+        ((0.0, 0.0, 0.0), (0.0, 0.0, -1.0), 30.0, 0.0, 1.0),  # climbing faster, nose up
+        ((0.0, 0.0, 0.0), (1.0, 1.0, 0.0), 0.0, 45.0, 2.0 * math.sqrt(2.0)),
+    ],
+)
+def test_acceleration_along_the_flight_path(previous, velocity, pitch_deg, yaw_deg, expected):
+    """North-east-down velocities half a second apart, resolved along heading and pitch."""
+    s = AircraftState(*[0.0] * len(AircraftState._fields))._replace(
+        pitch_rad=math.radians(pitch_deg), yaw_rad=math.radians(yaw_deg)
+    )
+    assert acceleration_along(previous, velocity, s, 0.5) == pytest.approx(expected)
