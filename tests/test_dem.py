@@ -15,11 +15,13 @@ import pytest
 import rasterio
 import yaml
 from affine import Affine
+from hypothesis import given
+from hypothesis import strategies as st
 from rasterio.warp import transform as warp_transform
 
 from mission_planner.errors import ScenarioError
 from mission_planner.geo import GeoFrame
-from mission_planner.world.dem import aeqd_crs, load_dem
+from mission_planner.world.dem import aeqd_crs, bilinear, bilinear_at, load_dem
 from mission_planner.world.scenario_file import load_scenario
 from mission_planner.world.terrain import Terrain
 
@@ -374,3 +376,19 @@ def test_the_resampled_grid_is_the_files_bilinear_and_its_edge_beyond(tmp_path: 
     expected = _source_bilinear(path, lon, lat)  # mode="nearest": clamped to the edge
     assert np.abs(got[inside] - expected[inside]).max() < 0.01
     assert np.abs(got[beyond] - expected[beyond]).max() < 0.01
+
+
+@given(
+    st.integers(2, 6),
+    st.integers(2, 6),
+    st.integers(0, 2**32 - 1),
+    st.floats(-50.0, 50.0),
+    st.floats(-50.0, 50.0),
+)
+def test_one_points_bilinear_is_the_arrays(rows: int, cols: int, seed: int, x: float, y: float):
+    """`bilinear_at` (the flight's, one point in floats) reads the grid as `bilinear` does,
+    inside it and beyond its edges."""
+    heights = np.random.default_rng(seed).uniform(-100.0, 3000.0, (rows, cols))
+    one = bilinear_at(heights, -7.0, 3.0, 4.5, x, y)
+    assert isinstance(one, float)
+    assert one == pytest.approx(float(bilinear(heights, -7.0, 3.0, 4.5, x, y)), rel=1e-12, abs=1e-9)

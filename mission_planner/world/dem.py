@@ -89,6 +89,10 @@ class DemGrid:
     def __call__(self, x_m: ArrayLike, y_m: ArrayLike) -> Array:
         return bilinear(self.heights_m, self.x0_m, self.y0_m, self.step_m, x_m, y_m)
 
+    def height_at(self, x_m: float, y_m: float) -> float:
+        """One point's height, as `__call__` reads it (`bilinear_at`)."""
+        return bilinear_at(self.heights_m, self.x0_m, self.y0_m, self.step_m, x_m, y_m)
+
     def describe(self) -> str:
         """Which DEM the heights come from, for mission files and messages."""
         names = ", ".join(Path(s).name for s in self.sources)
@@ -112,12 +116,29 @@ def bilinear(
     gy = np.clip((np.asarray(y, dtype=float) - y0) / step, 0.0, rows - 1.0)
     i0 = np.minimum(gx.astype(np.intp), cols - 2)
     j0 = np.minimum(gy.astype(np.intp), rows - 2)
-    fx, fy = gx - i0, gy - j0
-    h00 = heights[j0, i0]
-    h10 = heights[j0, i0 + 1]
-    h01 = heights[j0 + 1, i0]
-    h11 = heights[j0 + 1, i0 + 1]
-    return np.asarray((h00 * (1 - fx) + h10 * fx) * (1 - fy) + (h01 * (1 - fx) + h11 * fx) * fy)
+    corners = heights[j0, i0], heights[j0, i0 + 1], heights[j0 + 1, i0], heights[j0 + 1, i0 + 1]
+    return np.asarray(_blend(*corners, gx - i0, gy - j0))
+
+
+def bilinear_at(
+    heights: NDArray[np.float64], x0: float, y0: float, step: float, x: float, y: float
+) -> float:
+    """`bilinear` at one point, in plain floats: the flight reads the ground under the
+    aircraft every control period, where numpy's cost per call on a scalar is tens of
+    microseconds."""
+    rows, cols = heights.shape
+    gx = min(max((x - x0) / step, 0.0), cols - 1.0)
+    gy = min(max((y - y0) / step, 0.0), rows - 1.0)
+    i0, j0 = min(int(gx), cols - 2), min(int(gy), rows - 2)
+    at = heights.item
+    corners = at(j0, i0), at(j0, i0 + 1), at(j0 + 1, i0), at(j0 + 1, i0 + 1)
+    return float(_blend(*corners, gx - i0, gy - j0))
+
+
+def _blend(h00: Any, h10: Any, h01: Any, h11: Any, fx: Any, fy: Any) -> Any:
+    """A cell's corner heights (west-south, east-south, west-north, east-north) blended at
+    the fractions (fx, fy) across it: arrays or floats."""
+    return (h00 * (1 - fx) + h10 * fx) * (1 - fy) + (h01 * (1 - fx) + h11 * fx) * fy
 
 
 def aeqd_crs(latitude_deg: float, longitude_deg: float) -> Any:

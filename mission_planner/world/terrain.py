@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mission_planner.world.dem import DemGrid, bilinear, load_dem
+from mission_planner.world.dem import DemGrid, bilinear, bilinear_at, load_dem
 from mission_planner.world.scenario import BaseTerrainSpec, PeakSpec, Scenario, TerrainSpec
 
 
@@ -121,18 +121,24 @@ class Terrain:
     def height_at(self, x_m: float, y_m: float) -> float:
         """One point's height, as `__call__` computes it, in plain floats: the flight asks
         for it every control period, where numpy's cost per call on a scalar would be most
-        of the period's Python. The same formulas with `math`'s functions; a height grid or
-        a DEM is read through `__call__`."""
-        if self.spec.grid is not None or self.dem is not None:
-            return float(self(x_m, y_m))
+        of the period's Python. The same formulas with `math`'s functions, the same
+        bilinear reading (`dem.bilinear_at`)."""
         s = self.metres_per_unit
         x, y = x_m / s, y_m / s
-        height: float | None = None
+        parts = []
         if self.spec.base is not None:
-            height = _zheng(self.spec.base, x, y, math)
+            parts.append(_zheng(self.spec.base, x, y, math))
         if self.spec.peaks:
-            peaks = _peaks(self.spec.peaks, x, y, math, 0.0)
-            height = peaks if height is None else max(height, peaks)
+            parts.append(_peaks(self.spec.peaks, x, y, math, 0.0))
+        if self.spec.grid is not None and self._grid is not None:
+            grid = self.spec.grid
+            parts.append(
+                bilinear_at(self._grid, grid.origin[0], grid.origin[1], grid.spacing, x, y)
+            )
+        height = max(parts) if parts else None
+        if self.dem is not None:
+            ground = self.dem.height_at(x_m, y_m)  # metres: read as stored, never rescaled
+            return ground if height is None else max(height * s, ground)
         return 0.0 if height is None else height * s
 
 
