@@ -126,7 +126,8 @@ def acceleration_along(
     """Inertial acceleration along the heading and flight path (north-east-down velocities
     a control period apart): with the yaw damper holding sideslip near zero, that is how
     fast the airspeed changes, gusts aside."""
-    a_n, a_e, a_d = ((a - b) / dt for a, b in zip(velocity, previous, strict=True))
+    (v_n, v_e, v_d), (u_n, u_e, u_d) = velocity, previous
+    a_n, a_e, a_d = (v_n - u_n) / dt, (v_e - u_e) / dt, (v_d - u_d) / dt
     pitch, yaw = s.pitch_rad, s.yaw_rad
     return math.cos(pitch) * (a_n * math.cos(yaw) + a_e * math.sin(yaw)) - a_d * math.sin(pitch)
 
@@ -405,7 +406,7 @@ class Flight:
     def _crashed(self, s: AircraftState, x: float, y: float, h: float) -> bool:
         """Below the scenario's terrain, or on JSBSim's ground: the flight ends as a crash
         (a flight that ran along the sea-level ground under the terrain used to 'complete')."""
-        terrain = float(self.terrain(x, y))
+        terrain = self.terrain.height_at(x, y)
         if h <= terrain:
             what = "terrain"
         elif self.aircraft.height_above_ground_m() <= GROUND_CONTACT_M:
