@@ -126,16 +126,24 @@ def summary(v: Validation) -> str:
         )
     if report.takeoff_heading_deg is not None:
         lines.append(f"  took off on heading {report.takeoff_heading_deg:.0f} deg")
+    landing = report.ending is not None and report.ending.kind == "land"
     for phase in report.phases:
+        # Each figure with what it is measured against, and the limit it is held to.
         track = (
-            f"XTE p95 {phase.cross_track.p95:.1f} / max {phase.cross_track.max:.1f} m"
+            f"XTE p95 {phase.cross_track.p95:.1f} / max {phase.cross_track.max:.1f} m from the "
+            f"{phase.reference or 'reference'}"
             if phase.cross_track is not None
-            else "no reference"
+            else "XTE: no reference (flown direct to the next waypoint)"
+        )
+        held = phase.name != "takeoff" and not (landing and phase.name == "ending")
+        agl = f"min AGL {phase.min_agl_m:.0f} m" + (
+            f" (limit {report.required_min_agl_m:g})" if held else " (not held: from the ground)"
         )
         lines.append(
-            f"  {phase.name:8s} {phase.start_s:6.0f}-{phase.end_s:4.0f} s  {track}; min AGL "
-            f"{phase.min_agl_m:.0f} m; {phase.seconds_inside_threats:.1f} s in threats; "
-            f"{phase.seconds_inside_zones:.1f} s in zones; {phase.fence_breaches} fence breaches"
+            f"  {phase.name:8s} {phase.start_s:6.0f}-{phase.end_s:4.0f} s  {track}; {agl}; "
+            f"{phase.seconds_inside_threats:.1f} s in threats, "
+            f"{phase.seconds_inside_zones:.1f} s in zones, {phase.fence_breaches} fence "
+            "breaches (limit 0 each)"
         )
     ending = report.ending
     if ending is not None and ending.radius_flown_m is not None:

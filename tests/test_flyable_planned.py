@@ -43,6 +43,30 @@ def test_check_command_on_a_planned_paper_mission(
     assert "checks pass" in out
 
 
+def test_check_the_report_and_batch_count_the_checks_alike(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`uavplan check`, the report's heading and plan.json (which `batch` counts) agree on
+    how many checks there are and how many notes beside them (they said 151, 157, 150)."""
+    from mission_planner.cli import main
+    from mission_planner.study.report import _checks_table
+
+    out_dir = tmp_path / "paper"
+    assert main(["plan", str(MISSIONS_BY_NAME["paper"]), "--out", str(out_dir), "--quiet"]) == 0
+    document = plan_file.read_plan_json(out_dir / "plan.json")
+    checks = document.checks or ()
+    blocking = sum(1 for c in checks if c.blocking)
+    notes = len(checks) - blocking
+    over = sum(1 for c in checks if not c.blocking and not c.passed)
+    assert blocking > 100 and notes > 0
+    capsys.readouterr()
+    assert run_check(str(out_dir / "plan.json")) == 0
+    said = capsys.readouterr().out.strip().splitlines()[-1]
+    assert said == f"all {blocking} checks pass ({notes} notes, {over} over the limit)"
+    heading = _checks_table([c.model_dump() for c in checks])
+    assert f"Flyability checks (all {blocking} checks pass; {notes} notes, {over} over" in heading
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("mission", MISSIONS, ids=lambda p: p.stem)
 def test_planned_paths_stay_flyable_after_smoothing(mission: Path) -> None:

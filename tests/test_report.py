@@ -91,7 +91,7 @@ def test_report_shows_checks_and_the_flight(tmp_path, plan_doc):
     out = _run_dir(tmp_path, plan_doc, checks=checks, path_enu_m=path_enu)
     _flight(out, plan_doc.waypoints.tolist())
     page = write_report(out).read_text()
-    assert "Flyability checks (1 of 2 FAIL)" in page
+    assert "Flyability checks (1 of 2 checks FAIL)" in page
     assert '<tr class="fail"><td>waypoint</td><td>3</td><td>turn_angle</td>' in page
     assert "<td>threat_clearance T5</td>" in page
     assert "flown trajectory" in page and "Flight (JSBSim) metrics" in page

@@ -388,7 +388,8 @@ def test_checks_tightest_first_with_the_passes_folded_away(paper_run, tmp_path):
     page = write_report(run).read_text()
     section = page[page.index("<h2>Flyability checks") :]
     section = section[: section.index("<h2>", 4)]
-    assert f"Flyability checks (1 of {len(real) + 1} FAIL" in section
+    blocking = sum(1 for c in real if c.get("severity", "check") == "check")
+    assert f"Flyability checks (1 of {blocking + 1} checks FAIL" in section
     shown, folded = section.split('<details class="passes">')
     visible, hidden = _rows(shown), _rows(folded)
     assert len(visible) + len(hidden) == len(real) + 1

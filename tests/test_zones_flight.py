@@ -313,7 +313,14 @@ def test_a_flight_through_a_no_fly_polygon_fails_with_its_seconds_inside(field) 
     assert record["zone_exposure"]["zones"][0]["name"] == "range"
     phases = {p["name"]: p for p in record["phases"]}
     assert phases["legs"]["zones_entered"] == [0] and phases["ending"]["zones_entered"] == []
-    assert "zone Z1 (range) (no-fly)" in summary(result)
+    said = summary(result)
+    assert "zone Z1 (range) (no-fly)" in said
+    # Each phase's figures with what they are measured against and the limit they are held to.
+    legs_line = next(line for line in said.splitlines() if line.strip().startswith("legs "))
+    assert "from the planned path" in legs_line
+    assert f"min AGL {legs.min_agl_m:.0f} m (limit {zoned.vehicle.min_agl_m:g})" in legs_line
+    assert f"{legs.seconds_inside_zones:.1f} s in zones" in legs_line
+    assert legs_line.endswith("fence breaches (limit 0 each)")
     # The same flight scored over the scenario without the zone: nothing entered.
     again = score(result.log, result.reference_m, field)
     assert again.seconds_inside_zones == 0.0 and again.zones_entered == ()

@@ -119,11 +119,23 @@ def run(args: argparse.Namespace) -> int:
         print()
         print(f"fence failsafe (a note, not a check): {failsafe_summary(failsafe)}:")
         print(failsafe.table(failures_only=args.failures_only))
-    checks = (report + smoothed if smoothed is not None else report) + takeoff + ending
-    failed = len(checks.failures) + (smoothed is None)
+    every = (report + smoothed if smoothed is not None else report) + rest
     print()
-    if passed:
-        print(f"all {len(checks.entries)} checks pass")
-    else:
-        print(f"{failed} of {len(checks.entries) + (smoothed is None)} checks FAIL")
+    print(count_line(every, unbuilt=smoothed is None))
     return 0 if passed else 1
+
+
+def count_line(checks: CheckReport, *, unbuilt: bool = False) -> str:
+    """How many checks pass or fail, and the notes beside them, counted as plan.json, the
+    report and `batch` count them: a check is an entry that blocks the plan, a note one
+    that does not (the fence failsafe, a default limit); `unbuilt`: the smoothed path could
+    not be built, one failed check more."""
+    blocking = [e for e in checks.entries if e.blocking]
+    failed = sum(1 for e in blocking if not e.passed) + unbuilt
+    total = len(blocking) + unbuilt
+    notes = [e for e in checks.entries if not e.blocking]
+    over = sum(1 for e in notes if not e.passed)
+    noted = f" ({len(notes)} notes, {over} over the limit)" if notes else ""
+    if not failed:
+        return f"all {total} checks pass{noted}"
+    return f"{failed} of {total} checks FAIL{noted}"

@@ -772,7 +772,10 @@ def altitude_profile_figure(
         xaxis={"title": {"text": profile.x_title}},
         yaxis={"title": {"text": "altitude AMSL (m)"}, "range": [low - pad, high + pad]},
         height=420,
-        margin={"l": 60, "r": 20, "t": 40, "b": 50},
+        margin={"l": 60, "r": 20, "t": 40, "b": 110},
+        # The legend under the plot, not beside it: the plot as wide as the cross-track
+        # error's under it, whose time axis it is read against.
+        legend={"orientation": "h", "x": 0.0, "y": -0.18, "yanchor": "top"},
         title={"text": "altitude profile"},
     )
     return fig
@@ -943,7 +946,8 @@ def _plan_tables(plan: PlanDocument) -> str:
         ["planning wall time (s)", plan.wall_time_s],
         ["message", plan.message],
     ]
-    out.append("<h2>Plan</h2>" + _table(["", ""], [r for r in summary if r[1] is not None]))
+    shown = [r for r in summary if r[1] is not None]
+    out.append("<h2>Plan</h2>" + _table(["item", "value"], shown))
     terms = plan.cost_terms
     weights = plan.scenario_spec.weights.model_dump()
     if terms:
@@ -1030,11 +1034,15 @@ def _checks_table(checks: Sequence[dict[str, Any]]) -> str:
             folded.append(row)
     headers = ["kind", "index", "quantity", "value", "limit", "unit", "margin",
                "margin / limit", "result"]  # fmt: skip
+    # Counted as `uavplan check` and `batch` count them: the checks that block the plan,
+    # then the notes beside them.
     failed = sum(1 for c in checks if _blocking(c))
-    noted = sum(1 for c in checks if not c.get("passed")) - failed
-    verdict = f"all {len(checks)} pass" if not failed else f"{failed} of {len(checks)} FAIL"
-    if noted:
-        verdict += f", {noted} note{'s' if noted > 1 else ''} over the limit"
+    notes = [c for c in checks if c.get("severity") == "note"]
+    total = len(checks) - len(notes)
+    over = sum(1 for c in notes if not c.get("passed"))
+    verdict = f"all {total} checks pass" if not failed else f"{failed} of {total} checks FAIL"
+    if notes:
+        verdict += f"; {len(notes)} notes, {over} over the limit"
     out = [
         f"<h2>Flyability checks ({verdict})</h2>",
         '<p class="note">tightest first: margin is the room left to the limit (negative '
