@@ -31,6 +31,7 @@ from mission_planner.world.sections import RUNWAY_WIDTH_DEFAULT_M, SimulationSpe
 STEP_M_S = 1.0
 MAX_CROSSWIND_M_S = 15.0  # the strongest measured
 ROLL_LIMIT_S = 90.0  # a roll still on the ground after this has failed
+ROLL_LIFTED_M = 3.0  # clear of the ground by this much: the roll is over
 
 
 def _runway(airframe: Airframe, crosswind_m_s: float, width_m: float) -> Scenario:
@@ -72,11 +73,7 @@ def roll_excursion_m(airframe: Airframe, crosswind_m_s: float, width_m: float) -
         flight.step()
     log = flight.log(wall_time_s=0.0)
     # the runway is level at sea level: the height above it is the altitude
-    excursion = runway_excursion_m(log.position_m, log.position_m[:, 2], 0.0)
-    return math.inf if excursion is None else excursion
-
-
-ROLL_LIFTED_M = 3.0  # clear of the ground: the roll is over
+    return runway_excursion_m(log.position_m, log.position_m[:, 2], 0.0)
 
 
 @functools.lru_cache(maxsize=64)

@@ -565,12 +565,11 @@ def _roll_excursion_m(log: FlightLog, agl: Array) -> float | None:
     return runway_excursion_m(log.position_m, agl, float(log.yaw_deg[0]))
 
 
-def runway_excursion_m(position_m: Array, agl_m: Array, heading_deg: float | None) -> float | None:
-    """The farthest a take-off roll went from the line it started along (from where it
-    started, on `heading_deg`: the runway's centre line) before it first left the ground
-    (rose ON_WHEELS_M above the height above ground it started at); None without one."""
-    if heading_deg is None or not len(agl_m):
-        return None
+def runway_excursion_m(position_m: Array, agl_m: Array, heading_deg: float) -> float:
+    """The farthest a take-off roll (samples from brake release on) went from the line it
+    started along (from where it started, on `heading_deg`: the runway's centre line)
+    before it first left the ground (rose ON_WHEELS_M above the height above ground it
+    started at)."""
     lifted = np.flatnonzero(agl_m > agl_m[0] + ON_WHEELS_M)
     roll = slice(0, int(lifted[0]) if lifted.size else len(agl_m))
     a = math.radians(heading_deg)

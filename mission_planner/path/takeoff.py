@@ -373,21 +373,20 @@ def climb_directions_deg(
     scenario: Scenario, heading_deg: float, climb_deg: float
 ) -> tuple[float, ...]:
     """The directions over the ground a straight climb on `heading_deg` may hold: its
-    track in the expected wind (first) and COURSE_ERROR_DEG either side of it, and where
-    the wind drifts it, COURSE_ERROR_DEG either side of the heading (calm air) too."""
-    track = climb_track(scenario, heading_deg, climb_deg)
-    out = [track.course_deg] + [track.course_deg + o for o in (-COURSE_ERROR_DEG, COURSE_ERROR_DEG)]
-    if track.drift_deg:
-        out += [heading_deg + o for o in (-COURSE_ERROR_DEG, COURSE_ERROR_DEG)]
-    return tuple(out)
+    track in the expected wind (first), then the `held_offsets_deg` climbs."""
+    course = climb_track(scenario, heading_deg, climb_deg).course_deg
+    held = held_offsets_deg(scenario, heading_deg, climb_deg)
+    return (course, *((heading_deg if calm else course) + off for off, calm in held))
 
 
-def held_offsets_deg(st: _Setting, heading_deg: float) -> tuple[tuple[float, bool], ...]:
+def held_offsets_deg(
+    scenario: Scenario, heading_deg: float, climb_deg: float
+) -> tuple[tuple[float, bool], ...]:
     """The climbs the check flies besides the reference, as (off the expected course,
     calm): COURSE_ERROR_DEG either side of the track in the expected wind and, where the
     wind drifts the climb, either side of the runway heading as well (the wind may drop)."""
     offs = tuple((o, False) for o in (-COURSE_ERROR_DEG, COURSE_ERROR_DEG))
-    if climb_track(st.scenario, heading_deg, st.climb_deg).drift_deg:
+    if climb_track(scenario, heading_deg, climb_deg).drift_deg:
         offs += tuple((o, True) for o in (-COURSE_ERROR_DEG, COURSE_ERROR_DEG))
     return offs
 
@@ -495,7 +494,7 @@ def _measure(st: _Setting, co: ClimbOut, *, early_turns: bool) -> _Worst:
         climb_outs += [
             _climb_out(st, co.heading_deg, chosen=co.chosen, left=co.turn_left, off_deg=off,
                        calm=calm)
-            for off, calm in held_offsets_deg(st, co.heading_deg)
+            for off, calm in held_offsets_deg(st.scenario, co.heading_deg, st.climb_deg)
         ]  # fmt: skip
     transit = co.points_m[co.climb_samples - 1 :]
     dz = float(transit[-1, 2] - transit[0, 2])

@@ -31,7 +31,7 @@ from mission_planner.geo import GeoFrame
 from mission_planner.geometry import point_segment_distance
 from mission_planner.planning.cost import FEASIBLE_TOL, Problem
 from mission_planner.planning.routes import lowest_profile, resample
-from mission_planner.world.scenario import Scenario
+from mission_planner.world.scenario import Scenario, VehicleSpec
 from mission_planner.world.scenario_file import parse_scenario
 
 Array = NDArray[np.float64]
@@ -53,7 +53,7 @@ VEHICLE: dict[str, float] = {
     "max_altitude_m": 2500,
     "threat_margin_m": 100,
 }
-R_MIN_M = 45.0**2 / (9.80665 * math.tan(math.radians(30)))
+R_MIN_M = VehicleSpec.model_validate(VEHICLE).turn_radius_min_m
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
