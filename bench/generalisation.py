@@ -12,7 +12,9 @@ feasible runs than the best (criterion 1: none), and the share of instances wher
 median is the lowest or tied-lowest, a lower median of another being not significant
 (criterion 2: >= 80 %). Route finding spends no evaluation but takes time: its wall
 time is reported beside the evaluations.
-Run: .venv/bin/python bench/generalisation.py [--instances 10] [--seeds 10] [--out FILE]
+Run: .venv/bin/python bench/generalisation.py [--instances 10] [--seeds 10] [--workers N]
+[--out FILE] (--workers: N instances at once, in processes of their own; each run's wall
+time is then measured beside the others').
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import argparse
 import json
 import math
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -156,14 +159,20 @@ def main() -> None:
     parser.add_argument("--first-instance", type=int, default=1)
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--budget-scale", type=float, default=1.0, help="smoke tests: < 1")
+    parser.add_argument("--workers", type=int, default=1, help="instances run at once")
     parser.add_argument("--out", help="write the results as JSON here, the table beside (.md)")
     args = parser.parse_args()
     seeds = list(range(1, args.seeds + 1))
     results = []
     started = time.perf_counter()
-    for family in args.families.split(","):
-        for instance in range(args.first_instance, args.first_instance + args.instances):
-            item = run_instance(family, instance, seeds, args.budget_scale)
+    jobs = [
+        (family, instance, seeds, args.budget_scale)
+        for family in args.families.split(",")
+        for instance in range(args.first_instance, args.first_instance + args.instances)
+    ]
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        for item in pool.map(run_instance, *zip(*jobs, strict=True)):  # in order
+            family, instance = item["family"], item["instance"]
             results.append(item)
             algs = item["algorithms"]
             cells = [f"{a} {algs[a]['feasible']}/{algs[a]['runs']} {_num(algs[a]['median'])}"

@@ -64,6 +64,7 @@ def test_two_scenarios_planned_exported_and_flown(tmp_path, capsys):
     assert not [p for p in out.rglob(".*")]  # no temporary left
 
 
+@pytest.mark.slow
 def test_batch_plans_what_uavplan_plan_plans(tmp_path):
     out = tmp_path / "batch"
     assert main(["batch", str(MISSIONS / "paper.yaml"), "--workers", "1", "--quiet",
@@ -79,6 +80,7 @@ def test_batch_plans_what_uavplan_plan_plans(tmp_path):
     assert "validation" not in row and row["ok"] is True
 
 
+@pytest.mark.slow
 def test_an_infeasible_scenario_exits_1_and_gets_no_mission_files(tmp_path, capsys):
     out = tmp_path / "out"
     argv = ["batch", str(MISSIONS / "paper.yaml"), str(MISSIONS / "valley.yaml"),

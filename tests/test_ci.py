@@ -426,6 +426,7 @@ def test_annotations_point_at_the_scenario_line_and_escape_what_github_parses() 
 # -- a real batch: an infeasible plan's failing checks -------------------------------------
 
 
+@pytest.mark.slow
 def test_an_infeasible_plan_fails_with_its_checks_named_in_xml_summary_and_annotations(
     tmp_path: Path,
 ) -> None:
@@ -501,6 +502,7 @@ def fenced(markdown: str, label: str) -> str:
     return match.group(1)
 
 
+@pytest.mark.slow
 def test_the_example_workflow_action_and_gitlab_job_are_valid(tmp_path: Path) -> None:
     workflow = ROOT / ".github" / "workflows" / "example-validate.yml"
     action = ROOT / ".github" / "actions" / "uavplan-validate" / "action.yml"

@@ -241,6 +241,7 @@ def _plan(scenario: Path, out: Path) -> subprocess.CompletedProcess[str]:
         ("elsewhere", "does not cover the planning area"),
     ],
 )
+@pytest.mark.slow
 def test_a_bad_dem_exits_2_naming_the_file(tmp_path: Path, setup: str, expected: str) -> None:
     if setup == "unreadable":
         (tmp_path / "dem.tif").write_bytes(b"not a tiff at all" * 100)
@@ -294,6 +295,7 @@ def hill_tiff(path: Path) -> None:
         out.write(heights.astype(np.float32), 1)
 
 
+@pytest.mark.slow
 def test_plan_over_a_dem_keeps_min_agl_above_the_file(tmp_path: Path) -> None:
     """A hill between start and goal: the smoothed path, sampled every 10 m, is at least
     min_agl_m above the file's own heights (read with rasterio, not through our grid)."""

@@ -141,6 +141,7 @@ def vrt(target: str, *, raw: bool) -> str:
 
 
 @pytest.mark.parametrize("name", ["dem.vrt", "dem.tif"])
+@pytest.mark.slow
 def test_a_vrt_over_a_system_file_is_refused_by_name(tmp_path: Path, name: str) -> None:
     """A VRT whose raw band reads /etc/passwd was planned over (its bytes as heights);
     named .vrt or disguised as .tif, it is refused as what it is."""
@@ -191,6 +192,7 @@ def listener() -> Any:
     server.close()
 
 
+@pytest.mark.slow
 def test_a_vrt_of_a_url_makes_no_request(tmp_path: Path, listener: Listener) -> None:
     """A VRT wrapping /vsicurl/ made HTTP requests before failing with exit 3; now GDAL
     never opens it, and nothing reaches the listener."""
@@ -210,6 +212,7 @@ def test_a_vrt_of_a_url_makes_no_request(tmp_path: Path, listener: Listener) -> 
         "HDF5:/etc/passwd://z",
     ],
 )
+@pytest.mark.slow
 def test_gdal_names_are_not_files(tmp_path: Path, listener: Listener, name: str) -> None:
     """GDAL's virtual file systems and connection strings, given as terrain.dem: refused
     as such, GDAL never given the name (nothing reaches the listener)."""
@@ -293,6 +296,7 @@ HGT_TILES = [("N46E007", 1201), ("S01W072", 3601), ("N00E000", 1201), ("S90W180"
 
 
 @pytest.mark.parametrize(("name", "side"), HGT_TILES)
+@pytest.mark.slow
 def test_an_srtm_tile_reads_as_gdal_reads_it(tmp_path: Path, name: str, side: int) -> None:
     """SRTM tiles are read by us (never given to GDAL): the same georeferencing, to the
     bit, and the same heights and voids as GDAL's SRTMHGT driver gives."""
@@ -348,6 +352,7 @@ def sparse_geotiff(path: Path, side: int, dtype: str, res: float, **profile: Any
     return path
 
 
+@pytest.mark.slow
 def test_a_huge_sparse_geotiff_is_refused_by_plan_check_and_export(tmp_path: Path) -> None:
     """60000 x 60000 float32 in a few kB: `plan` allocated 16.2 GiB for it, `check` and
     `export` of a plan.json over it 20.7 GiB. Refused from its header, in a 3 GiB space."""
@@ -368,6 +373,7 @@ def test_a_huge_sparse_geotiff_is_refused_by_plan_check_and_export(tmp_path: Pat
     assert not kml.exists()
 
 
+@pytest.mark.slow
 def test_only_the_window_under_the_grid_is_read(tmp_path: Path) -> None:
     """16000 x 16000 int16 (488 MB declared, within the limit; read whole with its mask
     and float copies it took some 4.6 GB): only the pixels under the grid are read, and
@@ -378,6 +384,7 @@ def test_only_the_window_under_the_grid_is_read(tmp_path: Path) -> None:
     assert (tmp_path / "out" / "plan.json").exists()
 
 
+@pytest.mark.slow
 def test_a_window_past_the_limit_is_refused(tmp_path: Path) -> None:
     """The same file under a 100 km margin: 47 M pixels to read, refused before reading."""
     sparse_geotiff(tmp_path / "wide.tif", 16000, "int16", 1 / 3600)
@@ -391,6 +398,7 @@ def test_a_window_past_the_limit_is_refused(tmp_path: Path) -> None:
     )
 
 
+@pytest.mark.slow
 def test_a_grid_of_too_many_nodes_is_refused_naming_the_spacing(tmp_path: Path) -> None:
     """dem_spacing_m: 1 over the planning area and its 2 km margin: 83 M nodes (some
     4 GB of grids), refused before any is allocated, naming the field and the limit."""
@@ -465,6 +473,7 @@ def test_voids_too_large_to_fill_are_refused(tmp_path: Path) -> None:
 # ------------------------------------------------------------------ the file system
 
 
+@pytest.mark.slow
 def test_a_fifo_named_as_the_dem_is_refused_without_a_hang(tmp_path: Path) -> None:
     os.mkfifo(tmp_path / "dem.tif")
     refused(
@@ -484,6 +493,7 @@ def symlink_loop(folder: Path) -> Path:
     return folder / "loop.tif"
 
 
+@pytest.mark.slow
 def test_a_symlink_loop_named_by_the_scenario_is_refused(tmp_path: Path) -> None:
     """(The scenario's loader makes the name absolute first, for plan.json too: geo_input
     must leave a loop for the reader to refuse, not resolve it.)"""
@@ -497,6 +507,7 @@ def test_a_symlink_loop_named_by_the_scenario_is_refused(tmp_path: Path) -> None
     )
 
 
+@pytest.mark.slow
 def test_a_symlink_loop_a_plan_json_names_is_refused(tmp_path: Path) -> None:
     """`check` of a plan.json whose DEM has since become a link that loops."""
     write_geotiff_4326(tmp_path / "dem.tif")
@@ -617,6 +628,7 @@ def test_bad_rasters_are_refused_naming_the_file(
     assert path.name in str(error.value)
 
 
+@pytest.mark.slow
 def test_bad_rasters_exit_2_from_the_command_line(tmp_path: Path) -> None:
     """A sample of the table through `uavplan plan` (the table runs in process): exit 2,
     one line, the file named."""

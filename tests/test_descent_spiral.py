@@ -114,6 +114,7 @@ def test_a_threat_on_the_planned_circle_moves_it_and_fails_the_old_one() -> None
     assert failed == {"land_spiral_threat_clearance"}
 
 
+@pytest.mark.slow
 def test_nothing_fits_the_straight_descent_is_kept_and_fails() -> None:
     # PX4 sinks at FW_T_SINK_R_SP (2 m/s): 2.5 deg at 45 m/s, steeper than 2 deg.
     steep = _scenario(max_dive_deg=2.0)

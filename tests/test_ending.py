@@ -147,6 +147,7 @@ def test_an_rtl_whose_line_home_is_clear_stays_an_rtl(paper, planned) -> None:
     assert items[-1].command == MavCmd.NAV_RETURN_TO_LAUNCH
 
 
+@pytest.mark.slow
 def test_uavplan_plan_with_an_rtl_home_through_threats_loiters_and_says_so(
     tmp_path: Path,
 ) -> None:

@@ -151,6 +151,7 @@ def _add_or_raise(offset: int, x: int) -> int:
 
 
 @pytest.mark.parametrize("where", ["serial", "processes", "dask"])
+@pytest.mark.slow
 def test_a_task_that_raises_is_reported_by_name_and_the_others_finish(where, request):
     executor = {
         "serial": lambda: exe.LocalProcesses(1),
@@ -207,6 +208,7 @@ def test_a_lost_workers_task_is_retried_elsewhere(cluster, dask_executor, tmp_pa
     dask_executor.client.wait_for_workers(2, timeout=60)  # the nanny restarts it
 
 
+@pytest.mark.slow
 def test_the_scenario_travels_as_data_terrain_grid_included(dask_executor, tmp_path):
     """The workers never see the scenario file or its height-grid CSV: both are deleted
     before the runs, and the Dask runs are the local runs."""
@@ -269,6 +271,7 @@ def test_without_dask_the_dask_options_say_how_to_install_it(monkeypatch, tmp_pa
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_an_unreachable_scheduler_exits_2_before_anything_runs(monkeypatch, tmp_path, capsys):
     monkeypatch.setattr(exe, "CONNECT_TIMEOUT_S", 1)
     out = tmp_path / "out"
@@ -279,6 +282,7 @@ def test_an_unreachable_scheduler_exits_2_before_anything_runs(monkeypatch, tmp_
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_the_cli_does_not_import_dask_unless_asked(tmp_path):
     import subprocess
 

@@ -74,6 +74,7 @@ def test_bound_exceeds_feasible_costs_found_by_de(small, problem):
         max_size=2,
     )
 )
+@pytest.mark.slow
 def test_penalty_orders_exactly_as_debs_rules(pair):
     (ca, va), (cb, vb) = pair
     bound = 1000.0
@@ -133,6 +134,7 @@ def test_evaluation_budget_is_spent_and_never_exceeded(problem, algorithm):
     assert budget - NP < r.evaluations <= budget
 
 
+@pytest.mark.slow
 def test_runs_are_deterministic_whatever_the_worker_count(small):
     seeds = [1, 2]
     one = ex.run_all(small, ex.ALGORITHMS, seeds, ex.Budget(generations=4), workers=1)

@@ -60,6 +60,7 @@ def export(plan: Path, out: Path, *extra: str) -> subprocess.CompletedProcess[st
     )
 
 
+@pytest.mark.slow
 def test_geojson_export_is_valid_geojson(planned: Path, tmp_path: Path) -> None:
     done = export(planned, tmp_path / "p.geojson")
     assert done.returncode == 0, done.stderr
@@ -81,6 +82,7 @@ def test_geojson_export_is_valid_geojson(planned: Path, tmp_path: Path) -> None:
     assert "white-mountains-srtm3.tif" in roles["home"][0]["properties"]["terrain"]
 
 
+@pytest.mark.slow
 def test_kml_export_reads_back_with_fastkml(planned: Path, tmp_path: Path) -> None:
     done = export(planned, tmp_path / "p.kml", "--format", "kml")
     assert done.returncode == 0, done.stderr
@@ -100,6 +102,7 @@ def test_kml_export_reads_back_with_fastkml(planned: Path, tmp_path: Path) -> No
     assert len(areas) == len(spec.zones.items) + len(spec.threats) == 5
 
 
+@pytest.mark.slow
 def test_terrain_frame_is_above_the_dem_and_says_which(planned: Path, tmp_path: Path) -> None:
     done = export(planned, tmp_path / "t.plan", "--frame", "terrain")
     assert done.returncode == 0, done.stderr
@@ -131,6 +134,7 @@ def test_terrain_frame_without_a_dem_is_refused() -> None:
 
 
 @pytest.mark.parametrize("name", ["P", "mission.txt", "layers.kmz"])
+@pytest.mark.slow
 def test_an_out_whose_extension_names_no_format_is_refused_naming_every_format(
     planned: Path, tmp_path: Path, name: str
 ) -> None:

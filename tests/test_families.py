@@ -17,6 +17,7 @@ from helpers import run_cli
 
 
 @pytest.mark.parametrize("family", list(FAMILIES))
+@pytest.mark.slow
 def test_each_family_writes_a_file_that_loads_with_a_feasible_witness(
     family: str, tmp_path: Path
 ) -> None:
@@ -34,6 +35,7 @@ def test_each_family_writes_a_file_that_loads_with_a_feasible_witness(
         assert not witness_feasible(scenario, straight), (family, seed)
 
 
+@pytest.mark.slow
 def test_same_seed_same_file_other_seed_other_file(tmp_path: Path) -> None:
     texts = []
     for k in range(2):
@@ -65,6 +67,7 @@ def test_difficulty_changes_the_instance() -> None:
         (["--family", "rings", "--seed", "1", "--difficulty", "1.5"], "--difficulty: expected 0"),
     ],
 )
+@pytest.mark.slow
 def test_bad_arguments_exit_2_naming_the_option(
     argv: list[str], needle: str, tmp_path: Path
 ) -> None:
@@ -74,6 +77,7 @@ def test_bad_arguments_exit_2_naming_the_option(
     assert not (tmp_path / "x.yaml").exists()
 
 
+@pytest.mark.slow
 def test_an_output_that_is_a_directory_is_refused(tmp_path: Path) -> None:
     proc = run_cli("scenario", "generate", "--family", "rings", "--seed", "1", "--out",
                    str(tmp_path))  # fmt: skip

@@ -80,6 +80,7 @@ def polylines(draw: st.DrawFn) -> tuple[float, np.ndarray]:
 
 @settings(max_examples=300, deadline=None)
 @given(polylines())
+@pytest.mark.slow
 def test_every_arc_is_a_fillet_of_both_legs(case: tuple[float, np.ndarray]) -> None:
     radius, p = case
     c = corners(p, radius)
@@ -118,6 +119,7 @@ def test_every_arc_is_a_fillet_of_both_legs(case: tuple[float, np.ndarray]) -> N
 
 @settings(max_examples=200, deadline=None)
 @given(polylines(), st.floats(2.0, 25.0))
+@pytest.mark.slow
 def test_sections_pass_through_every_sample(case: tuple[float, np.ndarray], spacing: float) -> None:
     radius, p = case
     try:
@@ -142,6 +144,7 @@ def test_sections_pass_through_every_sample(case: tuple[float, np.ndarray], spac
 
 @settings(max_examples=200, deadline=None)
 @given(polylines())
+@pytest.mark.slow
 def test_reference_altitude_is_the_polyline_on_straights_and_linear_on_arcs(
     case: tuple[float, np.ndarray],
 ) -> None:

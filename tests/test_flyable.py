@@ -421,6 +421,7 @@ def polyline_length(p: np.ndarray, dims: int = 3) -> float:
 
 @settings(max_examples=300, deadline=None)
 @given(flyable_polylines())
+@pytest.mark.slow
 def test_smoothing_keeps_ends_curvature_and_length(case: tuple[float, np.ndarray]) -> None:
     speed, polyline = case
     scenario = SCENARIOS[speed]
@@ -504,6 +505,7 @@ def write_plan(tmp_path: Path, waypoints: list[list[float]], **fields: Any) -> P
     return path
 
 
+@pytest.mark.slow
 def test_cli_clean_plan_exits_0(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert run_check(str(write_plan(tmp_path, CLEAN))) == 0
     out = capsys.readouterr().out
@@ -511,6 +513,7 @@ def test_cli_clean_plan_exits_0(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert "checks pass" in out
 
 
+@pytest.mark.slow
 def test_cli_failing_plan_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     plan = write_plan(tmp_path, VIOLATIONS["threat"][0])
     assert run_check(str(plan), "--failures-only") == 1
@@ -523,6 +526,7 @@ def test_cli_failing_plan_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert "checks FAIL" in out
 
 
+@pytest.mark.slow
 def test_cli_json_and_scenario_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # The stored scenario allows 10 deg turns: CLEAN fails against it...
     strict = make_scenario(max_turn_deg=10).model_dump(mode="json")
@@ -546,6 +550,7 @@ def test_cli_json_and_scenario_option(tmp_path: Path, capsys: pytest.CaptureFixt
     assert data["takeoff"]["chosen"] is True and 0 <= data["takeoff"]["heading_deg"] < 360
 
 
+@pytest.mark.slow
 def test_cli_vertical_leg_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert run_check(str(write_plan(tmp_path, with_points(w2=[1000, 0, 600])))) == 1
     assert "cannot be built: segment 1" in capsys.readouterr().out
@@ -608,6 +613,7 @@ def test_paper_scenario_straight_line_crosses_its_threats() -> None:
     assert "threat_clearance" in failing(report)
 
 
+@pytest.mark.slow
 def test_the_agl_margin_is_planned_and_checked_above_min_agl() -> None:
     """vehicle.agl_margin_m: the planner and the checks keep min_agl_m + the margin above
     the terrain (the flight is then held to min_agl_m); a start inside the margin is

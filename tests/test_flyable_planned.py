@@ -43,6 +43,7 @@ def test_check_command_on_a_planned_paper_mission(
     assert "checks pass" in out
 
 
+@pytest.mark.slow
 def test_check_the_report_and_batch_count_the_checks_alike(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -286,6 +286,7 @@ COMMANDS: dict[str, tuple[str, int, Callable[[Path, Path], list[str]]]] = {
 
 @pytest.mark.timeout(900)
 @pytest.mark.parametrize("command", list(COMMANDS))
+@pytest.mark.slow
 def test_the_exit_code_contract_holds_for_mutated_inputs(
     command: str, base: dict[str, Any], tmp_path: Path
 ) -> None:
@@ -324,6 +325,7 @@ def test_validate_keeps_the_contract_for_a_few_mutated_missions(
             )
 
 
+@pytest.mark.slow
 def test_a_handful_in_subprocesses(base: dict[str, Any], tmp_path: Path) -> None:
     """The same contract where the interpreter itself runs: no traceback at exit either."""
     for kind, command in (("scenario", "plan"), ("plan_json", "export"), ("plan", "inspect")):

@@ -499,6 +499,7 @@ def dem_job(index: int, rng: random.Random, root: Path) -> Job:
 
 
 @pytest.mark.timeout(1800)
+@pytest.mark.slow
 def test_mutated_dems_keep_the_contract(tmp_path: Path) -> None:
     jobs = [dem_job(i, rng, tmp_path) for i, rng in seeds("dem", 30)]
     report(run_jobs(jobs), len(jobs))
@@ -750,6 +751,7 @@ def zones_job(index: int, rng: random.Random, root: Path) -> Job:
 
 
 @pytest.mark.timeout(1800)
+@pytest.mark.slow
 def test_mutated_zone_files_keep_the_contract(tmp_path: Path) -> None:
     jobs = [zones_job(i, rng, tmp_path) for i, rng in seeds("zones", 30)]
     report(run_jobs(jobs), len(jobs))
@@ -867,6 +869,7 @@ def plan_json_job(index: int, rng: random.Random, root: Path, base: Path) -> Job
 
 
 @pytest.mark.timeout(1800)
+@pytest.mark.slow
 def test_plan_json_geography_keeps_the_contract(tmp_path: Path, base: Path) -> None:
     jobs = [plan_json_job(i, rng, tmp_path, base) for i, rng in seeds("plan.json", 30)]
     report(run_jobs(jobs), len(jobs))
@@ -938,6 +941,7 @@ def settings_job(index: int, rng: random.Random, root: Path) -> Job:
 
 
 @pytest.mark.timeout(1800)
+@pytest.mark.slow
 def test_takeoff_ending_and_vehicle_settings_keep_the_contract(tmp_path: Path) -> None:
     jobs = [settings_job(i, rng, tmp_path) for i, rng in seeds("settings", 24)]
     report(run_jobs(jobs), len(jobs))
@@ -1010,6 +1014,7 @@ def params_job(index: int, rng: random.Random, root: Path, base: Path) -> Job:
 
 
 @pytest.mark.timeout(1800)
+@pytest.mark.slow
 def test_mutated_param_files_keep_the_contract(tmp_path: Path, base: Path) -> None:
     jobs = [params_job(i, rng, tmp_path, base) for i, rng in seeds("param", 24)]
     report(run_jobs(jobs), len(jobs))
@@ -1057,6 +1062,7 @@ def report_job(index: int, rng: random.Random, root: Path, base: Path) -> Job:
 
 
 @pytest.mark.timeout(1800)
+@pytest.mark.slow
 def test_mutated_report_folders_keep_the_contract(tmp_path: Path, base: Path) -> None:
     jobs = [report_job(i, rng, tmp_path, base) for i, rng in seeds("report", 24)]
     report(run_jobs(jobs), len(jobs))
@@ -1235,6 +1241,7 @@ def _odd_cases(slow: bool) -> list[tuple[str, str]]:
 
 
 @pytest.mark.timeout(1800)
+@pytest.mark.slow
 def test_every_input_refuses_what_is_not_a_regular_file(tmp_path: Path, base: Path) -> None:
     jobs = [
         odd_input_job(label, kind, i, tmp_path, base)
@@ -1419,6 +1426,7 @@ def _run_outputs(slow: bool, tmp_path: Path, base: Path, mounts: Mounts) -> None
 
 
 @pytest.mark.timeout(1800)
+@pytest.mark.slow
 def test_no_command_writes_through_a_hostile_output_target(
     tmp_path: Path, base: Path, mounts: Mounts
 ) -> None:

@@ -7,9 +7,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from helpers import ROOT
 
 
+@pytest.mark.slow
 def test_generalisation_bench_runs_tiny(tmp_path: Path) -> None:
     out = tmp_path / "g.json"
     proc = subprocess.run(

@@ -138,6 +138,7 @@ _DEEP_MAPPING = (
         (b"a: &a [*a]\n", "an alias refers to a node that contains it"),
     ],
 )
+@pytest.mark.slow
 def test_hostile_scenario_text_is_refused(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], text: bytes, names: str
 ) -> None:
@@ -187,6 +188,7 @@ def _plan_json(planned: Path, tmp_path: Path, change: Callable[[dict[str, Any]],
         (_set("scenario_spec.terrain.peaks.0.spread", [0.01, 0.01]), "spread[0]"),
     ],
 )
+@pytest.mark.slow
 def test_hostile_plan_json_is_refused_by_key(
     planned: Path,
     tmp_path: Path,
@@ -447,6 +449,7 @@ sys.exit(cli.main(["plan", sys.argv[1], "--out", sys.argv[3], "--quiet"]))
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.slow
 def test_a_signal_mid_write_leaves_the_previous_set_and_no_temporary(
     planned: Path, tmp_path: Path, sig: signal.Signals
 ) -> None:

@@ -227,6 +227,7 @@ def _beside(c: Case, bad: str, partner: str) -> Path:
 
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.slow
 def test_an_input_that_is_not_a_regular_file_is_refused_by_name(
     run_dir: Path, tmp_path: Path, case: str, kind: str
 ) -> None:

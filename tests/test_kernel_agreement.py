@@ -91,6 +91,7 @@ def test_kernel_fillet_room_is_the_fillet_modules(
 
 @settings(max_examples=200, deadline=None)
 @given(polylines(n_min=3, n_max=3), st.floats(5, 800))
+@pytest.mark.slow
 def test_kernel_arc_climb_is_the_fillet_modules(p: np.ndarray, radius: float) -> None:
     # With climb and dive limits of 0 the climb violation is |gamma| of both legs plus
     # the arc's: the rise between the fillet's tangent points over the arc's length.
@@ -111,6 +112,7 @@ coordinate = st.floats(-1e4, 1e4)
 
 @settings(max_examples=500, deadline=None)
 @given(st.lists(coordinate, min_size=6, max_size=6), st.booleans())
+@pytest.mark.slow
 def test_kernel_point_segment_distance_is_the_geometry_modules(
     xy: list[float], degenerate: bool
 ) -> None:

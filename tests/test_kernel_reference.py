@@ -46,6 +46,7 @@ def assert_agree(problem: Problem, points: np.ndarray) -> None:
 
 
 @pytest.mark.parametrize("path", BUNDLED, ids=lambda p: Path(p).stem)
+@pytest.mark.slow
 def test_kernel_is_the_reference_on_every_bundled_scenario(path: Path) -> None:
     problem = Problem.from_scenario(load_scenario(path))
     assert_agree(problem, paths(problem, seed=len(path.stem)))

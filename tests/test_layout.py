@@ -8,6 +8,8 @@ import textwrap
 from collections.abc import Iterator
 from pathlib import Path
 
+import pytest
+
 from helpers import ROOT
 
 MAX_FUNCTION_LINES = 80
@@ -43,6 +45,7 @@ def test_the_measure_finds_a_long_function_and_passes_a_short_one() -> None:
     ]
 
 
+@pytest.mark.slow
 def test_no_function_is_longer_than_80_lines() -> None:
     found = [
         long

@@ -290,11 +290,15 @@ LOSSY_TIMEOUT_S = 0.3
 
 
 @pytest.mark.slow
-def test_the_parameter_check_outlasts_a_lossy_link_to_the_sitl_vehicle(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("drop", "rounds"), [(0.2, 50), (0.35, 10)], ids=["20%", "35%"])
+def test_the_parameter_check_outlasts_a_lossy_link_to_the_sitl_vehicle(
+    tmp_path: Path, drop: float, rounds: int
+) -> None:
     """The planner's paper mission and its mission.param against `uavplan sitl` through a
     lossy link (duplicates and reordering too): the upload's parameter check, with
-    --apply-params, 50 times at 20 % loss each way and 10 times at 35 %, each after the
-    vehicle's values were put back so that it sets them again; then whole uploads.
+    --apply-params, 50 times at 20 % loss each way and 10 times at 35 % (a vehicle of its
+    own for each), each after the vehicle's values were put back so that it sets them
+    again; then whole uploads.
 
     The vehicle has every parameter the mission names, so a refusal naming a parameter
     is a lie: a lost PARAM_VALUE once read as "the vehicle has none of ALT_SLOPE_MIN,
@@ -314,29 +318,29 @@ def test_the_parameter_check_outlasts_a_lossy_link_to_the_sitl_vehicle(tmp_path:
             first = check_params(link, needs, direct.timing, ignore=True)
         before = {f.name: f.vehicle_value for f in first.ignored}
         assert before and None not in before
-        results: dict[float, list[str]] = {}
-        for drop, rounds in ((0.2, 50), (0.35, 10)):
-            with LossyRelay(port, seed=30 + int(drop * 100), drop=drop) as relay:
-                results[drop] = _check_rounds(relay.url, params, Firmware.ARDUPILOT, rounds, before)  # type: ignore[arg-type]
-                # And whole uploads, the check included, through the same loss.
-                for _ in range(2 if FULL else 1):
-                    session = Session(url=relay.url, timeout_s=LOSSY_TIMEOUT_S)
-                    try:
-                        done = upload(read_mission(plan), session=session, params=params)
-                    except (ParamCheckFailed, ParamError) as exc:
-                        raise AssertionError(f"a refusal that is not true: {exc}") from exc
-                    except UavplanError as exc:
-                        assert exit_code(exc) == 1 and drop > 0.3, exc
-                        results[drop].append(f"upload: {type(exc).__name__}: {exc}")
-                        continue
-                    assert done.report.verified and done.params is not None
-                    results[drop].append("ok")
-            print(f"{drop:.0%} loss: {results[drop].count('ok')} of {len(results[drop])} "
-                  f"passed; relay {relay.up.stats}")  # fmt: skip
+        with LossyRelay(port, seed=30 + int(drop * 100), drop=drop) as relay:
+            results = _check_rounds(relay.url, params, Firmware.ARDUPILOT, rounds, before)  # type: ignore[arg-type]
+            # And whole uploads, the check included, through the same loss.
+            for _ in range(2 if FULL else 1):
+                session = Session(url=relay.url, timeout_s=LOSSY_TIMEOUT_S)
+                try:
+                    done = upload(read_mission(plan), session=session, params=params)
+                except (ParamCheckFailed, ParamError) as exc:
+                    raise AssertionError(f"a refusal that is not true: {exc}") from exc
+                except UavplanError as exc:
+                    assert exit_code(exc) == 1 and drop > 0.3, exc
+                    results.append(f"upload: {type(exc).__name__}: {exc}")
+                    continue
+                assert done.report.verified and done.params is not None
+                results.append("ok")
+        print(f"{drop:.0%} loss: {results.count('ok')} of {len(results)} "
+              f"passed; relay {relay.up.stats}")  # fmt: skip
     finally:
         vehicle.stop()
-    assert results[0.2] == ["ok"] * len(results[0.2]), results[0.2]
-    checks = [o for o in results[0.35] if not o.startswith("upload: ")]
+    if drop < 0.3:
+        assert results == ["ok"] * len(results), results
+        return
+    checks = [o for o in results if not o.startswith("upload: ")]
     failed = [o for o in checks if o != "ok"]
     assert len(failed) <= 2, failed  # the link's fault, and rare: each name is asked 6 times
     assert all("Timeout" in o or "Unanswered" in o for o in failed), failed
@@ -596,6 +600,7 @@ def test_a_refusal_names_the_item_it_answers(tmp_path: Path) -> None:
         (("--connect", "tcp:no-such-host.invalid:5760"), "--connect"),
     ],
 )
+@pytest.mark.slow
 def test_bad_link_options_are_exit_2_before_any_wait(
     flags: tuple[str, str], named: str, tmp_path: Path
 ) -> None:

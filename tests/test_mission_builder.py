@@ -135,6 +135,7 @@ def test_each_altitude_frame_converts_the_same_amsl_altitude(frame: str) -> None
         assert item.altitude_m == pytest.approx(z - reference, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_scenario_default_frame_and_cli_override() -> None:
     mission = build_mission(_plan({"altitude_frame": "amsl"}))
     assert mission.items[3].frame == MavFrame.GLOBAL and mission.items[3].altitude_m == 1500.0
@@ -213,6 +214,7 @@ def test_fillet_acceptance_radius_is_where_the_smoothed_path_starts_turning(
         assert radii == [0.0, 75.0, 75.0, 0.0]
 
 
+@pytest.mark.slow
 def test_waypoints_carry_the_fillet_acceptance_radius() -> None:
     mission = build_mission(_plan({}))
     r_min = 45.0**2 / (9.80665 * math.tan(math.radians(30)))
@@ -232,6 +234,7 @@ def test_waypoints_carry_the_fillet_acceptance_radius() -> None:
     assert {w.param2 for w in override.items[3:8]} == {30.0}
 
 
+@pytest.mark.slow
 def test_end_behaviours() -> None:
     r_min = 45.0**2 / (9.80665 * math.tan(math.radians(30)))
     loiter = build_mission(_plan({})).items[-1]
@@ -333,6 +336,7 @@ def test_build_mission_from_plain_data_matches_the_plan_json_door() -> None:
     assert build_mission_from(scenario, np.array(WAYPOINTS_M)) == build_mission(_plan({}))
 
 
+@pytest.mark.slow
 def test_build_mission_takes_a_plan_result_as_it_takes_its_plan_json(tmp_path: Path) -> None:
     scenario = parse_scenario(_spec({}))
     result = plan(scenario, population=12, generations=3, seed=4)

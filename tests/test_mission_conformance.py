@@ -81,6 +81,7 @@ def _matches(ours: MissionItem, theirs: Any, *, int_coordinates: bool) -> bool:
 
 @pytest.mark.parametrize("firmware", list(Firmware))
 @pytest.mark.parametrize("kind", sorted(MISSIONS))
+@pytest.mark.slow
 def test_waypoints_load_in_pymavlink_mavwploader(
     kind: str, firmware: Firmware, tmp_path: Path
 ) -> None:

@@ -314,6 +314,7 @@ def comma_locale(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
         os.environ.pop("LOCPATH", None)
 
 
+@pytest.mark.slow
 def test_decimal_point_whatever_the_locale(comma_locale: str, tmp_path: Path) -> None:
     mission = _example()
     text = format_waypoints(mission)

@@ -125,6 +125,7 @@ def test_px4_needs_use_px4_names(paper) -> None:
     assert not any(n.startswith(("AIRSPEED", "NAVL1", "FENCE")) for n in names)
 
 
+@pytest.mark.slow
 def test_px4_is_asked_to_take_a_mission_without_a_landing(paper) -> None:
     """A PX4 fixed-wing requires a landing by default (MIS_TKO_LAND_REQ 2): its mission
     check rejects the paper mission, which takes off and loiters, and the mission cannot
@@ -154,6 +155,7 @@ def _needs(paper):
     return mission_needs(build_mission_from(paper, paper_zigzag_m(paper)), paper)
 
 
+@pytest.mark.slow
 def test_a_vehicle_below_the_commanded_airspeed_is_named(paper) -> None:
     vehicle = {**needs_as_values(_needs(paper)), "AIRSPEED_MAX": 30.0}
     findings = {f.need.key: f for f in check_vehicle_params(_needs(paper), vehicle)}
@@ -230,6 +232,7 @@ def test_both_ground_stations_formats_are_read(tmp_path: Path) -> None:
         read_param_file(tmp_path / "bin.param")
 
 
+@pytest.mark.slow
 def test_export_writes_the_param_file_beside_the_mission(tmp_path: Path) -> None:
     out = tmp_path / "run"
     plan = subprocess.run(

@@ -41,6 +41,7 @@ def test_a_result_far_from_the_bound_is_flagged() -> None:
     assert "no feasible path" in judged(problem, none)["warnings"][0]
 
 
+@pytest.mark.slow
 def test_plan_prints_and_writes_the_bound_and_gap(tmp_path: Path) -> None:
     scenario = tmp_path / "rings.yaml"
     write_generated(generate("rings", 3), scenario)

@@ -45,6 +45,7 @@ def test_sphere_optimum(cls: type[DifferentialEvolution]) -> None:
 
 @pytest.mark.parametrize("cls", [DifferentialEvolution, ChaoticDE])
 @pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.slow
 def test_rosenbrock_optimum(cls: type[DifferentialEvolution], seed: int) -> None:
     # F = 0.7: at F = 0.5, rand/1 with 40 individuals stagnates on the 4-D Rosenbrock
     # valley for about half the seeds, ours and scipy's alike.
@@ -412,6 +413,7 @@ def lshade(problem: FunctionProblem, seed: int, budget: int, **kw: Any) -> Any:
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.slow
 def test_lshade_solves_rastrigin_where_de_does_not(seed: int) -> None:
     # 10-D Rastrigin, 100,000 evaluations: L-SHADE reaches the global optimum 0 (as in
     # its paper's CEC runs); DE/rand/1/bin at F 0.5, CR 0.9 stays on a local one.

@@ -103,6 +103,7 @@ EXPORTS = {
 
 
 @pytest.mark.parametrize("export", list(EXPORTS))
+@pytest.mark.slow
 def test_export_writes_no_device_fifo_directory_or_bad_link(
     planned: Path, tmp_path: Path, export: str
 ) -> None:
@@ -326,6 +327,7 @@ UNWRITABLE = ["plan", "run", "export", "validate", "report", "batch"]
 
 
 @pytest.mark.parametrize("command", UNWRITABLE)
+@pytest.mark.slow
 def test_an_output_directory_without_write_permission_is_exit_2(
     planned: Path, tmp_path: Path, command: str
 ) -> None:
@@ -441,6 +443,7 @@ def test_a_full_disk_leaves_plans_set_whole(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
 @pytest.mark.parametrize("module", ["numba", "scipy.optimize"])
+@pytest.mark.slow
 def test_a_signal_during_start_up_is_an_exit_code(
     tmp_path: Path, sig: signal.Signals, module: str
 ) -> None:

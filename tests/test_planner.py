@@ -41,12 +41,14 @@ def test_different_seeds_differ() -> None:
 
 
 @pytest.mark.parametrize("name", ["paper", "wide", "ring"])
+@pytest.mark.slow
 def test_the_default_planner_is_feasible_for_30_of_30_seeds(name: str) -> None:
     scenario = load_scenario(MISSIONS / f"{name}.yaml")
     infeasible = [s for s in range(30) if not plan(scenario, algorithm="default", seed=s).feasible]
     assert infeasible == []
 
 
+@pytest.mark.slow
 def test_the_paper_encoding_cannot_reach_a_goal_open_only_behind() -> None:
     # ring.yaml: the gap faces away from the start; one waypoint per plane across the
     # axis never comes back, so chaotic DE and L-SHADE stay infeasible, the default not.
@@ -61,6 +63,7 @@ def test_the_paper_encoding_cannot_reach_a_goal_open_only_behind() -> None:
     assert last[0] < 0 and result.waypoints_enu_m[-2, 0] > ring.goal[0] * ring.scale
 
 
+@pytest.mark.slow
 def test_chaotic_de_is_feasible_for_30_of_30_paper_seeds_on_its_own_constraint_sum() -> None:
     # The paper's algorithms compare the raw sum (planner.PAPER_ALGORITHMS): 30 of 30, as
     # reproduced. On the normalised sum chaotic DE managed 27 of 30 (seeds 8, 13, 16 not).
@@ -116,6 +119,7 @@ def test_evaluation_budget() -> None:
 
 
 @pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
+@pytest.mark.slow
 def test_cli_plan_end_to_end(
     path: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -134,6 +138,7 @@ def test_cli_plan_end_to_end(
     assert [p.name for p in out.iterdir() if p.name.endswith(".tmp")] == []
 
 
+@pytest.mark.slow
 def test_cli_overrides_and_quiet(tmp_path: Path) -> None:
     proc = subprocess.run(
         [
@@ -158,6 +163,7 @@ def test_cli_bad_override_is_named(tmp_path: Path, capsys: pytest.CaptureFixture
     assert not (tmp_path / "plan.json").exists()
 
 
+@pytest.mark.slow
 def test_a_plan_that_is_not_flyable_gets_no_mission_files(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -198,6 +198,7 @@ def exports(paper):
     return out
 
 
+@pytest.mark.slow
 def test_a_px4_export_flies_each_fillet_as_waypoints_on_its_arc(paper, exports):
     """PX4 reads no acceptance radius for a fixed-wing waypoint: its export replaces each
     corner by points on the fillet, at most PX4_ARC_STEP_DEG of turn apart, on the arc

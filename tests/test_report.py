@@ -63,6 +63,7 @@ def _flight(out: Path, waypoints: list[list[float]]) -> None:
     (out / "validation.json").write_text(json.dumps(validation))
 
 
+@pytest.mark.slow
 def test_report_of_a_plan_is_self_contained(tmp_path, plan_doc):
     out = _run_dir(tmp_path, plan_doc)
     path = write_report(out)
@@ -148,6 +149,7 @@ def test_report_command(tmp_path, plan_doc, capsys):
         ({"passed_": True}, "passed_", "unknown key"),
     ],
 )
+@pytest.mark.slow
 def test_report_refuses_a_validation_json_of_another_version_or_a_wrong_field(
     tmp_path, plan_doc, change, field, words
 ):

@@ -249,6 +249,7 @@ def small_plan() -> PlanDocument:
     return PlanDocument.of(plan_path(scenario, population=20, generations=30, seed=2))
 
 
+@pytest.mark.slow
 def test_takeoff_heading_arrow_and_climb_out_from_the_raw_record(small_plan):
     plan = small_plan
     climb = [[0.0, 0.0, 560.0], [300.0, 10.0, 620.0], [800.0, 40.0, 760.0]]

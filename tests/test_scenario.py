@@ -188,6 +188,7 @@ def _plan_bad(tmp_path: Path, data: dict[str, Any], field: str) -> None:
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_cli_reports_bad_scenario_without_traceback(tmp_path: Path) -> None:
     data = paper_data()
     data["planner"]["generations"] = 0
@@ -204,6 +205,7 @@ def test_cli_reports_bad_scenario_without_traceback(tmp_path: Path) -> None:
         ("simulation", {"wind_speed_m_s": float("nan")}, "simulation.wind_speed_m_s"),
     ],
 )  # fmt: skip
+@pytest.mark.slow
 def test_mission_and_simulation_sections_are_refused_before_planning(
     tmp_path: Path, section: str, change: dict[str, Any], field: str
 ) -> None:

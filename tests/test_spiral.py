@@ -51,6 +51,7 @@ def _spiral(co: ClimbOut | None) -> Any:
     return co.spiral
 
 
+@pytest.mark.slow
 def test_a_long_straight_climb_is_replaced_by_a_spiral_near_home(paper: Scenario) -> None:
     straight = plan_climb_out(paper, WAYPOINTS_M)
     assert straight is not None and straight.takeoff_length_m > 14_000  # 1002.5 m at 4 deg
@@ -91,6 +92,7 @@ def test_a_long_straight_climb_is_replaced_by_a_spiral_near_home(paper: Scenario
     }  # fmt: skip
 
 
+@pytest.mark.slow
 def test_the_spiral_is_moved_off_a_threat_placed_where_it_would_be(paper: Scenario) -> None:
     first = _spiral(plan_takeoff(paper, WAYPOINTS_M))
     s = paper.scale
@@ -156,6 +158,7 @@ def test_terrain_rising_on_the_runway_heading_forces_a_spiral(paper: Scenario) -
     assert "takeoff_spiral_clearance" in {e.quantity for e in check_takeoff(co, under).failures}
 
 
+@pytest.mark.slow
 def test_nothing_fits_is_the_straight_climb_out_noted_and_failed(paper: Scenario) -> None:
     # A ring of threats round home 1.5 km out: no spiral's exit line reaches the start
     # outside it clear of them.
@@ -182,6 +185,7 @@ def test_nothing_fits_is_the_straight_climb_out_noted_and_failed(paper: Scenario
 
 
 @pytest.mark.parametrize("firmware", ["ardupilot", "px4"])
+@pytest.mark.slow
 def test_the_spiral_is_exported_as_takeoff_then_loiter_to_alt(
     paper: Scenario, firmware: str
 ) -> None:
@@ -274,6 +278,7 @@ def _leg_from(start_m: tuple[float, float], bearing_deg: float) -> tuple[np.ndar
     [((0.0, 0.0), 0.0), ((0.0, 0.0), 135.0), ((0.0, 0.0), 250.0),
      ((3000.0, -2000.0), 124.0), ((3000.0, -2000.0), 80.0)],
 )  # fmt: skip
+@pytest.mark.slow
 def test_the_exit_runs_along_the_first_leg_wherever_the_start_and_the_leg_are(
     paper: Scenario, bearing_deg: float, start_m: tuple[float, float]
 ) -> None:

@@ -226,6 +226,7 @@ def test_no_takeoff_no_climb_out_and_a_start_below_home_is_refused(paper: Scenar
         _takeoff(paper, heading_deg=360)
 
 
+@pytest.mark.slow
 def test_plan_json_round_trips_the_takeoff_record(tmp_path: Path, paper: Scenario) -> None:
     result = plan(paper, population=12, generations=3, seed=4)
     co = takeoff(result)
@@ -252,6 +253,7 @@ def test_plan_json_round_trips_the_takeoff_record(tmp_path: Path, paper: Scenari
         read_plan_json(tmp_path / "plan.json")
 
 
+@pytest.mark.slow
 def test_the_paper_plan_takes_off_in_a_spiral_near_home(
     tmp_path: Path, paper: Scenario, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -106,6 +106,7 @@ def test_a_headwind_the_vehicle_cannot_climb_out_against_is_refused(trainer: Sce
 
 
 @pytest.mark.parametrize("wind_from", [0.0, 90.0, 200.0, 270.0])
+@pytest.mark.slow
 def test_the_runway_is_the_one_nearest_into_the_wind_that_clears(
     trainer: Scenario, trainer_plan: PlanResult, wind_from: float
 ) -> None:
@@ -134,6 +135,7 @@ def test_the_runway_is_the_one_nearest_into_the_wind_that_clears(
         assert not check_takeoff(straight, scenario).passed
 
 
+@pytest.mark.slow
 def test_a_wind_below_calm_chooses_nothing(trainer: Scenario, trainer_plan: PlanResult) -> None:
     """A wind lighter than calm from straight behind the calm air's runway does not turn
     the runway round into it."""
@@ -268,6 +270,7 @@ def test_runway_width_and_crosswind_limit_are_validated(
     assert caught.value.field == f"mission.takeoff.{field}"
 
 
+@pytest.mark.slow
 def test_a_crosswind_limit_keeps_the_chosen_runway_within_it(
     trainer: Scenario, trainer_plan: PlanResult
 ) -> None:

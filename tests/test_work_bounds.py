@@ -69,6 +69,7 @@ def paper_plan(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
         ("end", {"behaviour": "loiter", "radius_m": 100_000}, "mission.end.radius_m"),
     ],
 )
+@pytest.mark.slow
 def test_the_fuzz_runs_huge_take_off_and_loiter_are_refused_at_once(
     tmp_path: Path, section: str, change: dict[str, Any], field: str
 ) -> None:
@@ -82,6 +83,7 @@ def test_the_fuzz_runs_huge_take_off_and_loiter_are_refused_at_once(
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_the_fuzz_runs_huge_take_off_in_a_plan_json_is_refused_by_check(
     tmp_path: Path, paper_plan: dict[str, Any]
 ) -> None:
@@ -190,6 +192,7 @@ def test_the_early_turns_are_capped_for_a_vehicle_that_turns_on_a_metre() -> Non
     assert len(takeoff._stations(st, co)) <= MAX_EARLY_TURNS
 
 
+@pytest.mark.slow
 def test_a_loiter_too_wide_to_check_over_the_terrain_is_bad_input(
     tmp_path: Path, paper_plan: dict[str, Any]
 ) -> None:
@@ -236,6 +239,7 @@ def _limits_scenario(end: dict[str, Any]) -> dict[str, Any]:
         },
     ],
 )
+@pytest.mark.slow
 def test_plan_check_and_export_at_the_limits_finish_within_a_memory_cap(
     tmp_path: Path, end: dict[str, Any]
 ) -> None:
@@ -290,6 +294,7 @@ def _named(path: tuple[Any, ...]) -> str:
     return str(path[0])
 
 
+@pytest.mark.slow
 def test_every_number_in_plan_json_is_refused_as_text_a_bool_or_too_large(
     paper_plan: dict[str, Any],
 ) -> None:
@@ -312,6 +317,7 @@ def _get(data: Any, path: tuple[Any, ...]) -> Any:
     return data
 
 
+@pytest.mark.slow
 def test_a_waypoint_coordinate_as_text_is_bad_input_for_check_and_export(
     tmp_path: Path, paper_plan: dict[str, Any]
 ) -> None:
@@ -357,6 +363,7 @@ def test_a_waypoint_coordinate_as_text_is_bad_input_for_check_and_export(
         (["sitl", "--scenario", "S", "--wind-kt", "1000"], "--wind-kt"),
     ],
 )  # fmt: skip
+@pytest.mark.slow
 def test_budget_options_out_of_range_are_refused_by_name(argv: list[str], option: str) -> None:
     scenario = str(MISSIONS / "paper.yaml")
     done = run_cli(*[scenario if a == "S" else a for a in argv])
@@ -365,6 +372,7 @@ def test_budget_options_out_of_range_are_refused_by_name(argv: list[str], option
     assert f"argument {option}" in last
 
 
+@pytest.mark.slow
 def test_compare_refuses_generations_whose_runs_are_beyond_the_evaluations_limit(
     tmp_path: Path,
 ) -> None:

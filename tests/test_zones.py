@@ -214,6 +214,7 @@ def test_geojson_and_kml_read_the_same_zones(tmp_path: Path) -> None:
     assert a[1].circle is not None and a[1].circle.radius_m == 400 and a[1].level == 5
 
 
+@pytest.mark.slow
 def test_a_self_intersecting_polygon_exits_2_naming_the_feature(tmp_path: Path) -> None:
     bowtie = [[7.55, 46.55], [7.57, 46.57], [7.57, 46.55], [7.55, 46.57], [7.55, 46.55]]
     (tmp_path / "z.geojson").write_text(
@@ -253,6 +254,7 @@ def scenario(**over: Any) -> dict[str, Any]:
     return zones_field("zones", **over)
 
 
+@pytest.mark.slow
 def test_a_plan_avoids_a_no_fly_polygon_and_fences_it(tmp_path: Path) -> None:
     """A no-fly polygon across the straight line: the smoothed path stays out of it by
     the margin (shapely, on the path as stored), and the .plan excludes it."""

@@ -132,6 +132,7 @@ FILES: list[tuple[str, Any, tuple[str, ...]]] = [
 
 
 @pytest.mark.parametrize(("name", "content", "words"), FILES, ids=[f[0] for f in FILES])
+@pytest.mark.slow
 def test_a_hostile_zones_file_is_exit_2_naming_the_feature(
     tmp_path: Path, name: str, content: Any, words: tuple[str, ...]
 ) -> None:
@@ -180,6 +181,7 @@ def latlon(ring: list[list[float]]) -> list[list[float]]:
         ),
     ],
 )
+@pytest.mark.slow
 def test_the_zones_a_plan_json_stores_are_checked_as_a_files(
     tmp_path: Path, command: str, ring: list[list[float]], words: tuple[str, ...]
 ) -> None:
@@ -217,6 +219,7 @@ def geographic(**over: Any) -> dict[str, Any]:
     return data
 
 
+@pytest.mark.slow
 def test_a_threat_at_latitude_95_is_exit_2_naming_the_field(tmp_path: Path) -> None:
     data = geographic()
     data["threats"][0]["latitude_deg"] = 95.0  # pymap3d raised a ValueError here (exit 3)
@@ -228,6 +231,7 @@ def test_a_threat_at_latitude_95_is_exit_2_naming_the_field(tmp_path: Path) -> N
     assert not (tmp_path / "o").exists(), line
 
 
+@pytest.mark.slow
 def test_a_home_out_of_range_is_named_not_called_missing(tmp_path: Path) -> None:
     data = geographic()
     data["frame"]["home"]["latitude_deg"] = 95.0
@@ -599,6 +603,7 @@ def _read(doc: Any) -> None:
 @seed(30)
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(doc=DOCUMENT)
+@pytest.mark.slow
 def test_random_geojson_gives_zones_or_a_scenario_error(doc: Any) -> None:
     _read(doc)
 
@@ -606,6 +611,7 @@ def test_random_geojson_gives_zones_or_a_scenario_error(doc: Any) -> None:
 @seed(31)
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(path=st.lists(st.integers(0, 50), min_size=1, max_size=8), value=JSON | NUMBER)
+@pytest.mark.slow
 def test_a_sound_file_with_any_one_node_replaced_gives_zones_or_a_scenario_error(
     path: list[int], value: Any
 ) -> None:

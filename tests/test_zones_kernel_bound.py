@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 import shapely
 import yaml
 from hypothesis import assume, given, settings
@@ -63,6 +64,7 @@ def local_zone(vertices: np.ndarray, kind: str) -> LocalZone:
     kind=st.sampled_from(["no_fly", "threat", "inclusion"]),
     cap=st.sampled_from([8, 16, 40, MAX_KERNEL_ZONE_VERTICES]),
 )
+@pytest.mark.slow
 def test_the_kernels_polygon_bounds_the_zone_within_its_tolerance(
     seed: int, kind: str, cap: int
 ) -> None:
@@ -179,6 +181,7 @@ def plan(tmp_path: Path, features: list[dict[str, Any]]) -> tuple[int, str, floa
     return done.returncode, done.stderr, time.monotonic() - started
 
 
+@pytest.mark.slow
 def test_a_10000_vertex_polygon_plans(tmp_path: Path) -> None:
     """A 'circle' of radius 0.005 degrees drawn with MAX_ZONE_VERTICES points across the
     route: the kernel reads it as at most MAX_KERNEL_ZONE_VERTICES (it read all 10,000 per
@@ -201,6 +204,7 @@ def test_a_10000_vertex_polygon_plans(tmp_path: Path) -> None:
     print(f"10,000-vertex polygon: exit {code} in {seconds:.1f} s")
 
 
+@pytest.mark.slow
 def test_1000_zones_at_the_vertex_limit_plan(tmp_path: Path) -> None:
     """MAX_ZONES polygons of MAX_ZONES_VERTICES vertices in all, scattered over the
     field (many on the route): the kernel holds at most MAX_KERNEL_VERTICES, and the

@@ -69,8 +69,13 @@ COMPARE_FILES = ("compare.json", "compare.md")
 
 
 def _figure_files() -> tuple[str, ...]:
-    from mission_planner.study.figures import FIGURE_FILES  # matplotlib, when drawing
-
+    """The figures' files; refused (exit 2, before any run) without the figures extra."""
+    try:
+        from mission_planner.study.figures import FIGURE_FILES  # matplotlib, when drawing
+    except ImportError as error:
+        raise InputError(
+            f"{error}; or pass --no-figures", path="command line", field="--no-figures"
+        ) from None
     return FIGURE_FILES
 
 

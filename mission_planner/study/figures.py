@@ -8,7 +8,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+try:
+    import matplotlib
+except ImportError as error:  # an extra: the runtime install plans, flies and reports without it
+    raise ImportError(
+        "the comparison's figures need matplotlib, which is not installed: "
+        'pip install "uavplan[figures]"'
+    ) from error
 
 matplotlib.use("Agg")  # files only, never a window: works headless and in worker processes
 
