@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import distance_transform_edt
 from scipy.optimize import linprog
-from scipy.sparse import coo_matrix
+from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from mission_planner.planning.cost import Problem
@@ -134,11 +134,25 @@ def route_grid(
     return RouteGrid(x0_m=grid.x0_m, y0_m=grid.y0_m, cell_m=cell, blocked=blocked, need_m=need)
 
 
-def _shortest(grid: RouteGrid, node_weight: Array, source: int, target: int) -> list[int] | None:
+@dataclass(frozen=True, kw_only=True, eq=False)
+class _Edges:
+    """The grid's graph without its weights: the edges between free cells (16-neighbourhood)
+    and where each lands in the CSR matrix, built once for the routes of one grid."""
+
+    src: NDArray[np.intp]
+    dst: NDArray[np.intp]
+    half_step_m: Array  # half the edge's length: its weight is that times the ends' sum
+    order: NDArray[np.intp]  # edge index of each stored CSR entry
+    indices: NDArray[np.int32]
+    indptr: NDArray[np.int32]
+    nodes: int
+
+
+def _edges(grid: RouteGrid) -> _Edges:
     rows, cols = grid.blocked.shape
     free = ~grid.blocked.ravel()
     jj, ii = np.divmod(np.arange(rows * cols), cols)
-    heads, tails, weights = [], [], []
+    heads, tails, halves = [], [], []
     for dx, dy in _STEPS:
         j2, i2 = jj + dy, ii + dx
         ok = free & (j2 >= 0) & (j2 < rows) & (i2 >= 0) & (i2 < cols)
@@ -150,14 +164,31 @@ def _shortest(grid: RouteGrid, node_weight: Array, source: int, target: int) -> 
             for mx, my in ((int(dx / 2), int(dy / 2)), (dx - int(dx / 2), dy - int(dy / 2))):
                 keep &= free[(jj[src] + my) * cols + ii[src] + mx]
         src, dst = src[keep], dst[keep]
-        step = grid.cell_m * float(np.hypot(dx, dy))
         heads.append(src)
         tails.append(dst)
-        weights.append(step * 0.5 * (node_weight[src] + node_weight[dst]))
-    graph = coo_matrix(
-        (np.concatenate(weights), (np.concatenate(heads), np.concatenate(tails))),
-        shape=(rows * cols, rows * cols),
-    ).tocsr()
+        halves.append(np.full(len(src), grid.cell_m * float(np.hypot(dx, dy)) * 0.5))
+    src, dst = np.concatenate(heads), np.concatenate(tails)
+    # Each entry numbered (exactly, as a float) to learn where the conversion puts it.
+    nodes = rows * cols
+    numbered = np.arange(1, len(src) + 1, dtype=float)
+    template = coo_matrix((numbered, (src, dst)), shape=(nodes, nodes)).tocsr()
+    return _Edges(
+        src=src,
+        dst=dst,
+        half_step_m=np.concatenate(halves),
+        order=template.data.astype(np.intp) - 1,
+        indices=template.indices,
+        indptr=template.indptr,
+        nodes=nodes,
+    )
+
+
+def _shortest(edges: _Edges, node_weight: Array, source: int, target: int) -> list[int] | None:
+    """The cheapest path of cells, each edge charged its length times its ends' mean weight."""
+    weights = edges.half_step_m * (node_weight[edges.src] + node_weight[edges.dst])
+    graph = csr_matrix(
+        (weights[edges.order], edges.indices, edges.indptr), shape=(edges.nodes, edges.nodes)
+    )
     dist, pred = dijkstra(graph, indices=source, return_predecessors=True)
     if not np.isfinite(dist[target]):
         return None
@@ -216,10 +247,11 @@ def grid_routes(
     height = 1.0 + kappa * grid.need_m.ravel() / s
     weightings = [height] * count + [1.0 + 10.0 * (height - 1.0)]
     penalty = np.ones(rows * cols)
+    edges = _edges(grid)
     routes: list[Array] = []
     seen: list[list[int]] = []
     for attempt, weight in enumerate(weightings):
-        found = _shortest(grid, weight * (penalty if attempt < count else 1.0), source, target)
+        found = _shortest(edges, weight * (penalty if attempt < count else 1.0), source, target)
         if found is None:
             break
         if found not in seen:
