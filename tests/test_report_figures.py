@@ -17,7 +17,6 @@ from typing import Any
 import numpy as np
 import pytest
 
-from mission_planner.cli import main
 from mission_planner.errors import MissionFileError
 from mission_planner.mission.plan_file import PlanDocument, read_plan_json
 from mission_planner.path.flyable import QUANTITIES
@@ -92,12 +91,10 @@ def band_names(layout: dict[str, Any]) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def paper_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """plan, check, export, fly in JSBSim and score the paper scenario: the real outputs."""
-    out = tmp_path_factory.mktemp("paper")
-
-    assert main(["run", str(MISSIONS / "paper.yaml"), "--out", str(out), "--quiet"]) == 0
-    return out
+def paper_out(paper_run: tuple[Path, str]) -> Path:
+    """The paper scenario's `uavplan run` (tests/conftest.py): plan, check, export, fly in
+    JSBSim and score, the real outputs. Copied before any change."""
+    return paper_run[0]
 
 
 def _copy(run: Path, to: Path) -> Path:
@@ -173,8 +170,8 @@ def _labels(run: Path) -> list[str]:
 
 
 @pytest.mark.slow
-def test_plan_view_draws_threats_fence_home_track_by_phase_and_loiter(paper_run, tmp_path):
-    run = with_phases(paper_run, tmp_path / "run")
+def test_plan_view_draws_threats_fence_home_track_by_phase_and_loiter(paper_out, tmp_path):
+    run = with_phases(paper_out, tmp_path / "run")
     page = write_report(run).read_text()
     data, layout = figure(page, "plan-view")
     plan = read_plan_json(run / "plan.json")
@@ -232,8 +229,8 @@ def test_plan_view_draws_threats_fence_home_track_by_phase_and_loiter(paper_run,
 
 
 @pytest.mark.slow
-def test_plan_view_without_a_fence_has_no_fence(paper_run, tmp_path):
-    run = _copy(paper_run, tmp_path / "run")
+def test_plan_view_without_a_fence_has_no_fence(paper_out, tmp_path):
+    run = _copy(paper_out, tmp_path / "run")
     plan = json.loads((run / "plan.json").read_text())
     plan["scenario_spec"]["mission"]["fence"] = False
     (run / "plan.json").write_text(json.dumps(plan))
@@ -280,8 +277,8 @@ def test_takeoff_heading_arrow_and_climb_out_from_the_raw_record(small_plan):
 
 
 @pytest.mark.slow
-def test_altitude_profile_is_the_flight_over_its_terrain(paper_run, tmp_path):
-    run = with_phases(paper_run, tmp_path / "run")
+def test_altitude_profile_is_the_flight_over_its_terrain(paper_out, tmp_path):
+    run = with_phases(paper_out, tmp_path / "run")
     data, layout = figure(write_report(run).read_text(), "altitude-profile")
     plan = read_plan_json(run / "plan.json")
     scenario = plan.scenario_spec
@@ -331,8 +328,8 @@ def test_altitude_profile_is_the_flight_over_its_terrain(paper_run, tmp_path):
 
 
 @pytest.mark.slow
-def test_cross_track_over_time_with_the_phases_of_validation_json(paper_run, tmp_path):
-    run = with_phases(paper_run, tmp_path / "run")
+def test_cross_track_over_time_with_the_phases_of_validation_json(paper_out, tmp_path):
+    run = with_phases(paper_out, tmp_path / "run")
     data, layout = figure(write_report(run).read_text(), "cross-track")
     flight = read_flight_track(run / "flight.csv")
     (line,) = data
@@ -348,8 +345,8 @@ def test_cross_track_over_time_with_the_phases_of_validation_json(paper_run, tmp
 
 
 @pytest.mark.slow
-def test_cross_track_phases_from_the_csv_column_alone(paper_run, tmp_path):
-    run = with_phases(paper_run, tmp_path / "run")
+def test_cross_track_phases_from_the_csv_column_alone(paper_out, tmp_path):
+    run = with_phases(paper_out, tmp_path / "run")
     v = json.loads((run / "validation.json").read_text())
     v["phases"] = []  # a flight that records none (the fillet follower's)
     (run / "validation.json").write_text(json.dumps(v))
@@ -377,8 +374,8 @@ def _rows(fragment: str) -> list[tuple[str, list[str]]]:
 
 
 @pytest.mark.slow
-def test_checks_tightest_first_with_the_passes_folded_away(paper_run, tmp_path):
-    run = _copy(paper_run, tmp_path / "run")
+def test_checks_tightest_first_with_the_passes_folded_away(paper_out, tmp_path):
+    run = _copy(paper_out, tmp_path / "run")
     plan = json.loads((run / "plan.json").read_text())
     real = plan["checks"]
     failing = {"kind": "waypoint", "index": 2, "quantity": "turn_angle", "value": 71.5,
@@ -428,8 +425,8 @@ def test_checks_tightest_first_with_the_passes_folded_away(paper_run, tmp_path):
 
 
 @pytest.mark.slow
-def test_phase_table_from_validation_json(paper_run, tmp_path):
-    run = with_phases(paper_run, tmp_path / "run")
+def test_phase_table_from_validation_json(paper_out, tmp_path):
+    run = with_phases(paper_out, tmp_path / "run")
     v = json.loads((run / "validation.json").read_text())
     v["phases"][2]["fence_breaches"] = 2  # a breach makes its row stand out
     (run / "validation.json").write_text(json.dumps(v))
@@ -460,8 +457,8 @@ def test_phase_table_from_validation_json(paper_run, tmp_path):
 
 
 @pytest.mark.slow
-def test_a_run_without_phases_renders_without_them(paper_run, tmp_path):
-    run = _copy(paper_run, tmp_path / "run")
+def test_a_run_without_phases_renders_without_them(paper_out, tmp_path):
+    run = _copy(paper_out, tmp_path / "run")
     v = json.loads((run / "validation.json").read_text())
     v["phases"], v["ending"] = [], None  # the fillet follower records neither
     (run / "validation.json").write_text(json.dumps(v))
@@ -495,10 +492,10 @@ def test_a_run_without_phases_renders_without_them(paper_run, tmp_path):
 
 
 @pytest.mark.slow
-def test_a_plan_without_a_flight_shows_its_planned_profile(paper_run, tmp_path):
+def test_a_plan_without_a_flight_shows_its_planned_profile(paper_out, tmp_path):
     run = tmp_path / "run"
     run.mkdir()
-    shutil.copy(paper_run / "plan.json", run / "plan.json")
+    shutil.copy(paper_out / "plan.json", run / "plan.json")
     page = write_report(run).read_text()
     assert figure_names(page) == ["scene", "plan-view", "altitude-profile", "convergence"]
     data, layout = figure(page, "altitude-profile")
@@ -521,11 +518,11 @@ def test_a_plan_without_a_flight_shows_its_planned_profile(paper_run, tmp_path):
 
 
 @pytest.mark.slow
-def test_a_long_flight_is_decimated_keeping_its_worst_sample(paper_run, tmp_path):
+def test_a_long_flight_is_decimated_keeping_its_worst_sample(paper_out, tmp_path):
     """The real flight resampled ten times as densely (17,000 samples): every trace of
     the page stays within MAX_TRACE_POINTS, plotly.js is in it once, the worst cross-track
     sample is kept."""
-    real = read_flight_track(paper_run / "flight.csv")
+    real = read_flight_track(paper_out / "flight.csv")
     assert real.time_s is not None and real.cross_track_m is not None
     t = np.linspace(real.time_s[0], real.time_s[-1], 10 * len(real.time_s))
     position = np.column_stack([np.interp(t, real.time_s, p) for p in real.position_m.T])
@@ -533,8 +530,8 @@ def test_a_long_flight_is_decimated_keeping_its_worst_sample(paper_run, tmp_path
     worst = int(np.nanargmax(xte))
     xte[worst] += 50.0  # a spike between two of the samples kept by striding alone
     long = FlightTrack(position_m=position, time_s=t, cross_track_m=xte)
-    plan = read_plan_json(paper_run / "plan.json")
-    validation = json.loads((paper_run / "validation.json").read_text())
+    plan = read_plan_json(paper_out / "plan.json")
+    validation = json.loads((paper_out / "validation.json").read_text())
     page = render_report(plan, plan.scenario_spec, validation=validation, flight=long)
     for name in figure_names(page):
         for tr in figure(page, name)[0]:

@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from dataclasses import replace
 
 import numpy as np
@@ -49,19 +47,6 @@ def straight_paper():
     data = paper_data()
     data["mission"] = {"takeoff": {"max_straight_climb_m": 20000.0}}
     return parse_scenario(data, source="straight.yaml")
-
-
-@pytest.fixture(scope="module")
-def paper_run(tmp_path_factory):
-    """`uavplan run` on the bundled paper mission: plan, check, export, fly."""
-    out = tmp_path_factory.mktemp("paper")
-    done = subprocess.run(
-        [sys.executable, "-m", "mission_planner", "run", "missions/paper.yaml", "--out",
-         str(out), "--quiet"],
-        capture_output=True, text=True, timeout=900, check=False,
-    )  # fmt: skip
-    assert done.returncode == 0, done.stdout + done.stderr
-    return out, done.stdout
 
 
 def test_the_paper_mission_flies_every_phase_clear_of_threats_and_terrain(paper, paper_run):
