@@ -72,6 +72,14 @@ def zones_field(name: str, **over: Any) -> dict[str, Any]:
     return data
 
 
+def run_cli_child(*argv: str, timeout_s: float = 120) -> subprocess.CompletedProcess[str]:
+    """`run_cli_forked` with `run_cli`'s result: for the tests of what the CLI says and
+    exits with, where a fresh interpreter's start is not what is tested."""
+    code, out, err = run_cli_forked(*argv, timeout_s=timeout_s)
+    assert code is not None, f"uavplan {' '.join(argv)} still running after {timeout_s} s"
+    return subprocess.CompletedProcess(["uavplan", *argv], code, out, err)
+
+
 def run_cli_forked(
     *argv: str, timeout_s: float = 120, before: Any = None
 ) -> tuple[int | None, str, str]:
@@ -100,7 +108,10 @@ def run_cli_forked(
             sys.stderr = open(2, "w", closefd=False)  # noqa: SIM115
             if before is not None:
                 before()
-            code = cli.main(list(argv))
+            try:
+                code = cli.main(list(argv))
+            except SystemExit as exited:  # argparse's refusals, as the interpreter exits
+                code = exited.code if isinstance(exited.code, int) else int(bool(exited.code))
             sys.stdout.flush()
             sys.stderr.flush()
         finally:

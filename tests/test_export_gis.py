@@ -20,6 +20,8 @@ from mission_planner.mission.model import MavCmd, MavFrame
 from mission_planner.mission.plan_file import read_plan_json
 from mission_planner.world.terrain import Terrain
 
+from helpers import run_cli_child
+
 ROOT = Path(__file__).resolve().parents[1]
 MISSION = ROOT / "missions" / "white-mountains.yaml"
 
@@ -52,12 +54,9 @@ def planned(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def export(plan: Path, out: Path, *extra: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "mission_planner", "export", str(plan), "--out", str(out), *extra],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    """`uavplan export` in a child forked from this process (its exit and messages, not
+    an interpreter's start, are under test)."""
+    return run_cli_child("export", str(plan), "--out", str(out), *extra)
 
 
 @pytest.mark.slow
@@ -134,7 +133,6 @@ def test_terrain_frame_without_a_dem_is_refused() -> None:
 
 
 @pytest.mark.parametrize("name", ["P", "mission.txt", "layers.kmz"])
-@pytest.mark.slow
 def test_an_out_whose_extension_names_no_format_is_refused_naming_every_format(
     planned: Path, tmp_path: Path, name: str
 ) -> None:

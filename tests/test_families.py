@@ -13,7 +13,7 @@ from mission_planner.planning.cost import Problem
 from mission_planner.study.families import FAMILIES, generate, witness_feasible, write_generated
 from mission_planner.world.scenario_file import load_scenario
 
-from helpers import run_cli
+from helpers import run_cli, run_cli_child
 
 
 @pytest.mark.parametrize("family", list(FAMILIES))
@@ -67,19 +67,17 @@ def test_difficulty_changes_the_instance() -> None:
         (["--family", "rings", "--seed", "1", "--difficulty", "1.5"], "--difficulty: expected 0"),
     ],
 )
-@pytest.mark.slow
 def test_bad_arguments_exit_2_naming_the_option(
     argv: list[str], needle: str, tmp_path: Path
 ) -> None:
-    proc = run_cli("scenario", "generate", *argv, "--out", str(tmp_path / "x.yaml"))
+    proc = run_cli_child("scenario", "generate", *argv, "--out", str(tmp_path / "x.yaml"))
     assert proc.returncode == 2
     assert needle in proc.stderr
     assert not (tmp_path / "x.yaml").exists()
 
 
-@pytest.mark.slow
 def test_an_output_that_is_a_directory_is_refused(tmp_path: Path) -> None:
-    proc = run_cli("scenario", "generate", "--family", "rings", "--seed", "1", "--out",
+    proc = run_cli_child("scenario", "generate", "--family", "rings", "--seed", "1", "--out",
                    str(tmp_path))  # fmt: skip
     assert proc.returncode == 2
     assert "--out: a directory" in proc.stderr

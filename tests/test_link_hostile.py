@@ -600,15 +600,14 @@ def test_a_refusal_names_the_item_it_answers(tmp_path: Path) -> None:
         (("--connect", "tcp:no-such-host.invalid:5760"), "--connect"),
     ],
 )
-@pytest.mark.slow
 def test_bad_link_options_are_exit_2_before_any_wait(
     flags: tuple[str, str], named: str, tmp_path: Path
 ) -> None:
     source = write_mission(paper_mission(), tmp_path / "paper.plan")
-    proc = run("upload", str(source), *flags, timeout_s=30)
-    assert proc.returncode == 2, proc.stdout + proc.stderr
-    assert named in proc.stderr and "Traceback" not in proc.stderr
-    assert "heartbeat" not in proc.stderr  # refused before waiting for one
+    code, out, err = run_cli_forked("upload", str(source), *flags, timeout_s=30)
+    assert code == 2, out + err
+    assert named in err and "Traceback" not in err
+    assert "heartbeat" not in err  # refused before waiting for one
 
 
 @pytest.mark.parametrize(

@@ -23,7 +23,7 @@ from mission_planner.planning.planner import plan
 from mission_planner.study.report import read_flight_csv, write_report
 from mission_planner.world.scenario_file import load_scenario
 
-from helpers import MISSIONS, run_cli
+from helpers import MISSIONS, run_cli_child
 from sample_documents import STATS, validation_json
 
 FLIGHT_HEADER = (
@@ -149,7 +149,6 @@ def test_report_command(tmp_path, plan_doc, capsys):
         ({"passed_": True}, "passed_", "unknown key"),
     ],
 )
-@pytest.mark.slow
 def test_report_refuses_a_validation_json_of_another_version_or_a_wrong_field(
     tmp_path, plan_doc, change, field, words
 ):
@@ -157,7 +156,7 @@ def test_report_refuses_a_validation_json_of_another_version_or_a_wrong_field(
     _flight(out, plan_doc.waypoints.tolist())
     document = {k: v for k, v in {**validation_json(), **change}.items() if v is not ...}
     (out / "validation.json").write_text(json.dumps(document))
-    proc = run_cli("report", str(out))
+    proc = run_cli_child("report", str(out))
     assert proc.returncode == 2, proc.stderr
     line = proc.stderr.strip()
     assert f"error: {out / 'validation.json'}: {field}: " in line, line

@@ -34,7 +34,7 @@ from mission_planner.mission.plan_file import parse_plan_json
 from mission_planner.path import takeoff
 from mission_planner.world.scenario_file import parse_scenario
 
-from helpers import MISSIONS, ROOT, paper_data, run_cli
+from helpers import MISSIONS, ROOT, paper_data, run_cli, run_cli_child, run_cli_forked
 
 MEMORY_CAP = 4 * 1024**3  # address space of a command run at the limits
 
@@ -83,7 +83,6 @@ def test_the_fuzz_runs_huge_take_off_and_loiter_are_refused_at_once(
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.slow
 def test_the_fuzz_runs_huge_take_off_in_a_plan_json_is_refused_by_check(
     tmp_path: Path, paper_plan: dict[str, Any]
 ) -> None:
@@ -92,7 +91,7 @@ def test_the_fuzz_runs_huge_take_off_in_a_plan_json_is_refused_by_check(
     path = tmp_path / "plan.json"
     path.write_text(json.dumps(data))
     for argv in (["check", str(path)], ["export", str(path), "--out", str(tmp_path / "m.plan")]):
-        done = run_cli(*argv)
+        done = run_cli_child(*argv)
         assert done.returncode == 2, done.stderr
         assert "scenario_spec: mission.takeoff.altitude_m" in done.stderr
     assert not (tmp_path / "m.plan").exists()
@@ -317,7 +316,6 @@ def _get(data: Any, path: tuple[Any, ...]) -> Any:
     return data
 
 
-@pytest.mark.slow
 def test_a_waypoint_coordinate_as_text_is_bad_input_for_check_and_export(
     tmp_path: Path, paper_plan: dict[str, Any]
 ) -> None:
@@ -328,7 +326,7 @@ def test_a_waypoint_coordinate_as_text_is_bad_input_for_check_and_export(
     path = tmp_path / "plan.json"
     path.write_text(json.dumps(data))
     for argv in (["check", str(path)], ["export", str(path), "--out", str(tmp_path / "m.plan")]):
-        done = run_cli(*argv)
+        done = run_cli_child(*argv)
         assert done.returncode == 2, done.stderr
         assert "waypoints_enu_m: [1][0]: expected a number, found the string '12'" in done.stderr
     assert not (tmp_path / "m.plan").exists()
@@ -363,12 +361,13 @@ def test_a_waypoint_coordinate_as_text_is_bad_input_for_check_and_export(
         (["sitl", "--scenario", "S", "--wind-kt", "1000"], "--wind-kt"),
     ],
 )  # fmt: skip
-@pytest.mark.slow
 def test_budget_options_out_of_range_are_refused_by_name(argv: list[str], option: str) -> None:
+    # The CLI in a child forked from this process: argument parsing is under test, not
+    # the interpreter's start.
     scenario = str(MISSIONS / "paper.yaml")
-    done = run_cli(*[scenario if a == "S" else a for a in argv])
-    assert done.returncode == 2, done.stderr
-    last = done.stderr.strip().splitlines()[-1]
+    code, _, err = run_cli_forked(*[scenario if a == "S" else a for a in argv])
+    assert code == 2, err
+    last = err.strip().splitlines()[-1]
     assert f"argument {option}" in last
 
 

@@ -27,7 +27,7 @@ from mission_planner.limits import MAX_ZONE_VERTICES, MAX_ZONES, MAX_ZONES_VERTI
 from mission_planner.world.scenario_file import parse_scenario
 from mission_planner.world.zones import local_zones, read_zones
 
-from helpers import ZONES_HOME, run_cli, zones_field
+from helpers import ZONES_HOME, run_cli_child, zones_field
 
 FRAME = GeoFrame(**ZONES_HOME)
 # A 0.77 km x 1.1 km box north-east of home, [longitude, latitude], closed.
@@ -132,7 +132,6 @@ FILES: list[tuple[str, Any, tuple[str, ...]]] = [
 
 
 @pytest.mark.parametrize(("name", "content", "words"), FILES, ids=[f[0] for f in FILES])
-@pytest.mark.slow
 def test_a_hostile_zones_file_is_exit_2_naming_the_feature(
     tmp_path: Path, name: str, content: Any, words: tuple[str, ...]
 ) -> None:
@@ -140,7 +139,7 @@ def test_a_hostile_zones_file_is_exit_2_naming_the_feature(
     write(tmp_path, name, content)
     scenario = write(tmp_path, "s.yaml", yaml.safe_dump(zones_field("z", zones=name)))
     out = tmp_path / "out"
-    refused(run_cli("plan", str(scenario), "--out", str(out)), str(tmp_path / name), *words)
+    refused(run_cli_child("plan", str(scenario), "--out", str(out)), str(tmp_path / name), *words)
     assert not out.exists()
 
 
@@ -181,7 +180,6 @@ def latlon(ring: list[list[float]]) -> list[list[float]]:
         ),
     ],
 )
-@pytest.mark.slow
 def test_the_zones_a_plan_json_stores_are_checked_as_a_files(
     tmp_path: Path, command: str, ring: list[list[float]], words: tuple[str, ...]
 ) -> None:
@@ -200,7 +198,7 @@ def test_the_zones_a_plan_json_stores_are_checked_as_a_files(
         out = tmp_path / "flight"
         argv = ["validate", str(mission), "--scenario", str(scenario), "--plan", str(plan)]
         argv += ["--out", str(out)]
-    refused(run_cli(*argv), f"{plan}: scenario_spec: ", *words)
+    refused(run_cli_child(*argv), f"{plan}: scenario_spec: ", *words)
     assert not out.exists()
 
 
@@ -219,25 +217,23 @@ def geographic(**over: Any) -> dict[str, Any]:
     return data
 
 
-@pytest.mark.slow
 def test_a_threat_at_latitude_95_is_exit_2_naming_the_field(tmp_path: Path) -> None:
     data = geographic()
     data["threats"][0]["latitude_deg"] = 95.0  # pymap3d raised a ValueError here (exit 3)
     scenario = write(tmp_path, "s.yaml", yaml.safe_dump(data))
     line = refused(
-        run_cli("plan", str(scenario), "--out", str(tmp_path / "o")),
+        run_cli_child("plan", str(scenario), "--out", str(tmp_path / "o")),
         f"{scenario}: threats[0].latitude_deg: latitude 95 is outside -90 to 90 degrees",
     )
     assert not (tmp_path / "o").exists(), line
 
 
-@pytest.mark.slow
 def test_a_home_out_of_range_is_named_not_called_missing(tmp_path: Path) -> None:
     data = geographic()
     data["frame"]["home"]["latitude_deg"] = 95.0
     scenario = write(tmp_path, "s.yaml", yaml.safe_dump(data))
     line = refused(
-        run_cli("plan", str(scenario), "--out", str(tmp_path / "o")),
+        run_cli_child("plan", str(scenario), "--out", str(tmp_path / "o")),
         f"{scenario}: frame.home.latitude_deg: latitude 95 is outside -90 to 90 degrees",
     )
     assert "need frame.home" not in line
