@@ -254,4 +254,5 @@ MAX_SEEDS = 1_000  # `uavplan compare --seeds`
 # times the route at cruise speed) capped at it, so a route of 65,535 items is not days.
 MAX_FLIGHT_S = 36_000.0
 MAX_WIND_SPEED_M_S = 40.0  # 78 kt: a storm; JSBSim's c172p cruises at 55 m/s
+MAX_RUNWAY_WIDTH_M = 500.0  # mission.takeoff.runway_width_m, `uavplan airframes --runway-width`
 MAX_TURBULENCE_SEED = 2**31 - 1  # JSBSim's turbulence generator takes an int

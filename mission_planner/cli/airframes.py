@@ -7,6 +7,7 @@ from typing import Any
 
 from mission_planner.cli.commands import help_of
 from mission_planner.cli.plan import number
+from mission_planner.limits import MAX_RUNWAY_WIDTH_M
 
 
 def register(subparsers: Any) -> None:
@@ -31,11 +32,10 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument(
         "--runway-width",
-        type=number(1.0, 500.0),
-        default=18.0,
+        type=number(1.0, MAX_RUNWAY_WIDTH_M),
         metavar="M",
-        help="the runway width the crosswind limits are measured on (default 18, "
-        "mission.takeoff.runway_width_m's default)",
+        help="the runway width the crosswind limits are measured on (default: "
+        "mission.takeoff.runway_width_m's, the narrowest ICAO runway)",
     )
     parser.set_defaults(func=run)
 
@@ -43,9 +43,11 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from flightsim.airframes import envelope_table
     from flightsim.runway import crosswind_table
+    from mission_planner.world.sections import RUNWAY_WIDTH_DEFAULT_M
 
     altitudes = tuple(args.altitude) if args.altitude else (100.0, 2000.0)
     print(envelope_table(altitudes))
     print()
-    print(crosswind_table(args.runway_width))
+    width = RUNWAY_WIDTH_DEFAULT_M if args.runway_width is None else args.runway_width
+    print(crosswind_table(width))
     return 0

@@ -514,7 +514,7 @@ def plan_spiral(
     wind = takeoff_wind(scenario)  # into the wind first, as operators take off
 
     def order(c: _Candidate) -> tuple[float, float, float, float]:
-        into = 0.0 if wind.calm else wind.off_wind_deg(c.heading_deg)
+        into = wind.choice_off_wind_deg(c.heading_deg)
         return (into, abs(c.arrival_deg), float(np.hypot(*c.center)), -c.height_m)
 
     candidates.sort(key=order)
@@ -618,7 +618,7 @@ def _spiral_entries(climb_out: ClimbOut, scenario: Scenario) -> list[CheckEntry]
     st = _setting(scenario, first, np.ones(2), 1.0, climb_out.climb_deg)
     cand = _Candidate(
         heading_deg=climb_out.heading_deg,
-        course_deg=climb_out.heading_deg if climb_out.course_deg is None else climb_out.course_deg,
+        course_deg=climb_out.track_deg,
         clockwise=sp.clockwise,
         height_m=sp.entry_altitude_m - st.home[2],
         center=np.asarray(sp.center_m, dtype=float),

@@ -109,9 +109,14 @@ class ClimbOut:
         return self.takeoff_length_m + self.transit_length_m
 
     @property
+    def track_deg(self) -> float:
+        """The straight climb's direction over the ground: `course_deg`, else the heading."""
+        return self.heading_deg if self.course_deg is None else self.course_deg
+
+    @property
     def drift_note(self) -> str:
         """How the expected wind moves the climb over the ground ("" in calm air)."""
-        course = self.heading_deg if self.course_deg is None else self.course_deg
+        course = self.track_deg
         drift = (course - self.heading_deg + 180.0) % 360.0 - 180.0
         parts = []
         if abs(drift) >= 0.05:
@@ -500,7 +505,7 @@ def _measure(st: _Setting, co: ClimbOut, *, early_turns: bool) -> _Worst:
     dz = float(transit[-1, 2] - transit[0, 2])
     grade = math.degrees(math.atan2(dz, co.transit_length_m))
 
-    course = co.heading_deg if co.course_deg is None else co.course_deg
+    course = co.track_deg
     u = _unit(course)
     stations = _stations(st, co) if early_turns else np.zeros(0)
     # The aircraft at the take-off altitude from the turn on; never above the first
@@ -576,8 +581,7 @@ def plan_climb_out(scenario: Scenario, waypoints_enu_m: ArrayLike) -> ClimbOut |
         slack = _measure(st, co, early_turns=False).slack(scenario)
         score = co.length_m + st.radius_m * math.radians(co.arrival_turn_deg)
         # Into the wind first, as operators take off; in calm air the shortest way.
-        into = 0.0 if wind.calm else wind.off_wind_deg(float(heading))
-        candidates.append((slack, (into, score), co))
+        candidates.append((slack, (wind.choice_off_wind_deg(float(heading)), score), co))
     clear = sorted((c for c in candidates if c[0] >= -SLACK_TOL_M), key=lambda c: c[1])
     # Each heading verified with its early turns costs a full check: as many as the
     # sampling budget holds, the best first; past that the best clear one goes to the check.

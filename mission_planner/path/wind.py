@@ -56,6 +56,11 @@ class TakeoffWind:
         """How far `heading_deg` is from straight into the wind, 0 to 180 degrees."""
         return abs((heading_deg - self.from_deg + 180.0) % 360.0 - 180.0)
 
+    def choice_off_wind_deg(self, heading_deg: float) -> float:
+        """`off_wind_deg` as the runway choice ranks headings: 0 for all in calm air,
+        where the wind chooses nothing."""
+        return 0.0 if self.calm else self.off_wind_deg(heading_deg)
+
 
 def crosswind_allowed(scenario: Scenario, heading_deg: float) -> bool:
     """Whether the expected wind's crosswind on `heading_deg` is within

@@ -19,6 +19,7 @@ from mission_planner.limits import (
     MAX_CLIMB_OUT_M,
     MAX_FLIGHT_S,
     MAX_LOITER_RADIUS_M,
+    MAX_RUNWAY_WIDTH_M,
     MAX_TAKEOFF_HEIGHT_M,
     MAX_TURBULENCE_SEED,
     MAX_WIND_SPEED_M_S,
@@ -31,7 +32,6 @@ AltitudeFrame = Literal["relative", "amsl", "terrain"]
 Turbulence = Literal["none", "light", "moderate", "severe"]
 LOITER_RADIUS_FACTOR = 1.2  # default loiter radius / R_min: leaves bank for wind
 RUNWAY_WIDTH_DEFAULT_M = 18.0  # ICAO Annex 14's narrowest (code 1)
-MAX_RUNWAY_WIDTH_M = 500.0
 MAX_STRAIGHT_CLIMB_DEFAULT_M = 2000.0  # a straight climb-out longer than this spirals up
 
 
