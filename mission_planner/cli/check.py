@@ -130,10 +130,9 @@ def count_line(checks: CheckReport, *, unbuilt: bool = False) -> str:
     report and `batch` count them: a check is an entry that blocks the plan, a note one
     that does not (the fence failsafe, a default limit); `unbuilt`: the smoothed path could
     not be built, one failed check more."""
-    blocking = [e for e in checks.entries if e.blocking]
-    failed = sum(1 for e in blocking if not e.passed) + unbuilt
-    total = len(blocking) + unbuilt
-    notes = [e for e in checks.entries if not e.blocking]
+    notes = checks.notes
+    failed = len(checks.failures) + unbuilt
+    total = len(checks.entries) - len(notes) + unbuilt
     over = sum(1 for e in notes if not e.passed)
     noted = f" ({len(notes)} notes, {over} over the limit)" if notes else ""
     if not failed:
