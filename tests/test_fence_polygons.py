@@ -478,7 +478,9 @@ def test_mavsdk_holds_the_polygons_and_a_download_reads_them_back(
     with MavsdkAutopilot(timeout_s=0.05) as autopilot:
         assert uavplan("upload", str(source), "--connect", autopilot.url, "--timeout", "0.3") == 0
         assert "geofence verified: 7 geofence circles and 2 polygons" in capsys.readouterr().out
-        fences = [items for _, kind, items in autopilot.uploads if kind == MissionType.FENCE]
+        # MAVSDK reports each list from its own thread, after its ACK: waited for.
+        uploads = autopilot.wait_uploads(2)  # the mission, then the geofence
+        fences = [items for _, kind, items in uploads if kind == MissionType.FENCE]
         assert [i.command for i in fences[-1]] == [INCLUSION] * 4 + [EXCLUSION] * 3 + [
             CIRCLE_OUT
         ] * 6 + [CIRCLE_IN]

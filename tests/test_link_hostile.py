@@ -679,4 +679,4 @@ def test_txt_files_are_read_and_written_as_qgc_wpl_110(tmp_path: Path) -> None:
     copy = back.with_suffix(".waypoints")
     copy.write_text(back.read_text())
     assert len(read_mission(copy).items) == len(mission.items)
-    assert autopilot.uploads[-1][:2] == ("SUCCESS", 0)
+    assert autopilot.wait_uploads(1)[-1][:2] == ("SUCCESS", 0)  # reported from its thread
