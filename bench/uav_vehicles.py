@@ -2,8 +2,11 @@
 does the flight pass? Seeded; prints one row per vehicle and the count that flew.
 
 Vehicles: cruise 16-45 m/s, climb 6-9 deg, dive 7-8 deg, bank 30-40 deg, drawn by seed,
-on the paper's terrain (its start and goal at 1500 m AMSL) and a wind drawn 0-5 m/s.
+on the paper's terrain (its start and goal at 1500 m AMSL) and a wind drawn 0-5 m/s,
+planned by the planner a user gets (`default`; the paper scenario names `cde`, which found
+no feasible path for one vehicle of seed 6161) or --algorithm's.
 Run: PYTHONPATH=$PWD python bench/uav_vehicles.py [--count N] [--seed S] [--wind]
+[--algorithm NAME]
 """
 
 from __future__ import annotations
@@ -22,7 +25,9 @@ import yaml
 PAPER = Path(__file__).resolve().parents[1] / "missions" / "paper.yaml"
 
 
-def vehicle_scenario(rng: np.random.Generator, index: int, wind: bool) -> dict:
+def vehicle_scenario(
+    rng: np.random.Generator, index: int, wind: bool, algorithm: str = "default"
+) -> dict:
     data = yaml.safe_load(PAPER.read_text())
     data["name"] = f"uav{index}"
     data["vehicle"].update(
@@ -32,6 +37,7 @@ def vehicle_scenario(rng: np.random.Generator, index: int, wind: bool) -> dict:
         max_bank_deg=round(float(rng.uniform(30, 40)), 1),
     )
     data["planner"]["generations"] = 100
+    data["planner"]["algorithm"] = algorithm
     data["simulation"] = {"aircraft": "auto"}
     if wind:
         data["simulation"].update(
@@ -60,12 +66,13 @@ def main() -> None:
     parser.add_argument("--count", type=int, default=8)
     parser.add_argument("--seed", type=int, default=23)
     parser.add_argument("--wind", action="store_true")
+    parser.add_argument("--algorithm", default="default")
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     flew = 0
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(args.count):
-            data = vehicle_scenario(rng, i, args.wind)
+            data = vehicle_scenario(rng, i, args.wind, args.algorithm)
             path = Path(tmp) / f"uav{i}.yaml"
             path.write_text(yaml.safe_dump(data))
             rc, report, err = fly(path, Path(tmp) / f"out{i}")
