@@ -85,8 +85,14 @@ def _matches(ours: MissionItem, theirs: Any, *, int_coordinates: bool) -> bool:
 def test_waypoints_load_in_pymavlink_mavwploader(
     kind: str, firmware: Firmware, tmp_path: Path
 ) -> None:
-    from pymavlink import mavwp
+    from pymavlink import mavutil, mavwp
 
+    # MAVWPLoader builds its items for the wire protocol MAVLINK20 names now, with the
+    # class of the dialect mavutil loaded then: a module of this worker's that set the
+    # variable after another had loaded MAVLink 1 leaves them apart (a TypeError on
+    # MISSION_ITEM's arguments). Load the dialect again for the protocol named.
+    if mavutil.mavlink20() != (getattr(mavutil.mavlink, "WIRE_PROTOCOL_VERSION", "") == "2.0"):
+        mavutil.set_dialect(mavutil.current_dialect)
     mission = _mission(kind, firmware)
     path = write_mission(mission, tmp_path / "m.waypoints")
     loader = mavwp.MAVWPLoader()
