@@ -31,6 +31,11 @@ from helpers import MISSIONS
 WAYPOINTS_M = np.array([[-1500.0, 1500.0, 1000.0], [-1000.0, 3500.0, 1000.0]])
 
 
+# The same with a first leg that descends 160 m over 2 km into them: PX4 flies it at
+# V dh / (d - NAV_LOITER_RAD), so mission.param raises FW_T_SINK_R_SP to 4.5 m/s.
+DESCENDING_M = np.vstack([[-1500.0, -500.0, 1160.0], WAYPOINTS_M])
+
+
 def _scenario(firmware: str = "px4", max_dive_deg: float = 6.0, **end: Any) -> Scenario:
     data = load_scenario(MISSIONS / "paper.yaml").model_dump(mode="json")
     data["mission"]["end"] = {"behaviour": "land", **end}
@@ -79,6 +84,47 @@ def test_a_steep_straight_descent_is_replaced_by_a_spiral_into_the_final(firmwar
     assert "land_dive_angle" not in quantities and "land_agl_min" not in quantities
     spiral = [e for e in report.entries if e.quantity.startswith("land_spiral")]
     assert spiral and all(e.passed for e in spiral)
+
+
+@pytest.mark.parametrize("firmware", ["ardupilot", "px4"])
+@pytest.mark.parametrize("drop_m", [0.0, 80.0, 160.0])
+def test_the_descent_sinks_at_what_mission_param_sets_for_the_legs(
+    firmware: str, drop_m: float
+) -> None:
+    """PX4's loiter descends at FW_T_SINK_R_SP, which mission.param raises for the legs'
+    descents (as flown: points on the fillets' arcs): the spiral is planned at that rate,
+    not at the default. ArduPlane's is TECS_SINK_MAX, whatever the legs."""
+    scenario = _scenario(firmware)
+    waypoints = np.vstack([[-1500.0, -500.0, 1000.0 + drop_m], WAYPOINTS_M])
+    sp = _descent_of(waypoints, scenario)
+    from mission_planner.mission.params import mission_needs
+
+    mission = build_mission_from(scenario, waypoints)
+    needs = {n.names[0]: n.value for n in mission_needs(mission, scenario)}
+    name = "TECS_SINK_MAX" if firmware == "ardupilot" else "FW_T_SINK_R_SP"
+    assert -sp.climb_rate_m_s == needs[name]
+    if firmware == "px4":
+        assert needs[name] == {0.0: 2.0, 80.0: 2.3, 160.0: 4.5}[drop_m]
+    else:
+        assert needs[name] == 4.7
+
+
+def test_a_px4_descent_steeper_than_the_dive_limit_is_refused() -> None:
+    """A first leg PX4 must descend at 10.7 m/s (mission.param's FW_T_SINK_R_SP) makes its
+    loiter sink at 13.7 deg at 45 m/s, steeper than the 6 deg limit: no spiral fits, and
+    the check fails the straight descent."""
+    scenario = _scenario("px4")
+    waypoints = np.vstack([[-1500.0, -500.0, 1200.0], WAYPOINTS_M])
+    assert plan_descent(waypoints, scenario) is None
+    assert plan_descent(WAYPOINTS_M, scenario) is not None
+    failed = {e.quantity for e in check(waypoints, scenario).entries if not e.passed}
+    assert "land_dive_angle" in failed
+
+
+def _descent_of(waypoints: np.ndarray, scenario: Scenario) -> SpiralClimb:
+    sp = plan_descent(waypoints, scenario)
+    assert sp is not None
+    return sp
 
 
 def test_a_straight_descent_within_the_limits_stays_straight() -> None:
@@ -156,13 +202,19 @@ def test_the_descent_is_exported_between_land_start_and_the_approach(firmware: s
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("firmware", ["ardupilot", "px4"])
-def test_each_firmware_model_flies_the_descent_as_planned(firmware: str) -> None:
+@pytest.mark.parametrize(
+    ("firmware", "waypoints"),
+    [("ardupilot", WAYPOINTS_M), ("px4", WAYPOINTS_M), ("px4", DESCENDING_M)],
+    ids=["ardupilot", "px4", "px4-legs-raise-the-sink"],
+)
+def test_each_firmware_model_flies_the_descent_as_planned(
+    firmware: str, waypoints: np.ndarray
+) -> None:
     from flightsim.auto import AutoFlight, flight_setup
 
     scenario = _scenario(firmware)
-    sp = _descent(scenario)
-    mission = build_mission_from(scenario, WAYPOINTS_M)
+    sp = _descent_of(waypoints, scenario)
+    mission = build_mission_from(scenario, waypoints)
     setup = flight_setup(mission, scenario, scenario.simulation)
     flight = AutoFlight(
         mission, scenario, scenario.simulation, runway_heading_deg=setup.runway_heading_deg,

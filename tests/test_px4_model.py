@@ -27,12 +27,9 @@ from flightsim.px4 import (
 from flightsim.settings import SimulationSpec
 from flightsim.validate import validate
 from mission_planner.firmware import Firmware
-from mission_planner.mission.builder import (
-    PX4_ARC_STEP_DEG,
-    build_mission_from,
-    fillet_arc_waypoints_m,
-)
+from mission_planner.mission.builder import build_mission_from
 from mission_planner.mission.model import MavCmd
+from mission_planner.path.flyable import PX4_ARC_STEP_DEG, fillet_arc_waypoints_m
 from mission_planner.world.scenario_file import load_scenario
 
 from handmade import paper_zigzag_m

@@ -13,7 +13,7 @@ geofence, MissionItemProtocol_Rally.cpp and AP_Rally.h for rally points. docs/up
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol, TypeVar
 
@@ -513,6 +513,11 @@ class ArduPilotProfile:
 
     def loiter_sink_values(self, speed_m_s: float, max_dive_deg: float) -> dict[str, float]:
         return loiter_sink_values(speed_m_s, max_dive_deg)
+
+    def leg_rate_values(
+        self, speed_m_s: float, legs: Iterable[tuple[float, float]], turn_radius_min_m: float
+    ) -> dict[str, float]:
+        return {}  # TECS climbs and sinks the legs within its defaults' limits
 
     def kept(self, command: int, frame: int, mission_type: int, *, fixed_wing: bool) -> Kept:
         """`fixed_wing`: ArduPlane, whose NAV_WAYPOINT keeps other params than Copter's."""

@@ -11,7 +11,7 @@ from enum import StrEnum
 from typing import TYPE_CHECKING, Protocol
 
 if TYPE_CHECKING:
-    from collections.abc import Mapping
+    from collections.abc import Iterable, Mapping
 
     from mission_planner.firmware.params import ParamKind
     from mission_planner.firmware.storage import Kept
@@ -101,6 +101,14 @@ class FirmwareProfile(Protocol):
     def loiter_sink_values(self, speed_m_s: float, max_dive_deg: float) -> Mapping[str, float]:
         """The parameters mission.param sets for a mission that descends in a loiter, so
         that it sinks no steeper than `max_dive_deg` at `speed_m_s` (none: left as is)."""
+        ...
+
+    def leg_rate_values(
+        self, speed_m_s: float, legs: Iterable[tuple[float, float]], turn_radius_min_m: float
+    ) -> Mapping[str, float]:
+        """The climb and sink rate parameters mission.param sets so that the firmware flies
+        `legs` (horizontal length, height change, metres) as planned (none: left as is);
+        a NAV_LOITER_TO_ALT is then flown at those rates too."""
         ...
 
     @property

@@ -10,7 +10,7 @@ send_mission_item for the geofence (mission_fence_point_s) and rally points.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -225,6 +225,42 @@ def loiter_sink_rate_m_s(values: Mapping[str, float]) -> float:
     return float(values.get("FW_T_SINK_R_SP", DEFAULTS["FW_T_SINK_R_SP"]))
 
 
+def loiter_radius_value(turn_radius_min_m: float) -> float:
+    """NAV_LOITER_RAD as mission.param sets it: no tighter than the turn radius (whole
+    metres up), never below the default."""
+    return max(DEFAULTS["NAV_LOITER_RAD"], float(math.ceil(turn_radius_min_m)))
+
+
+def leg_rate_values(
+    speed_m_s: float, legs: Iterable[tuple[float, float]], turn_radius_min_m: float
+) -> dict[str, float]:
+    """The climb and sink rates mission.param sets for `legs` (each its horizontal length
+    and height change, metres) as PX4 flies them: its altitude setpoint slopes along a leg
+    to reach the next waypoint's altitude max(NAV_ACC_RAD, NAV_LOITER_RAD) before it (at
+    most half the leg early), so a leg's rate is V dh / (d - that lead). Each is rounded up
+    to 0.1 m/s and never below PX4's default; FW_T_CLMB_MAX and FW_T_SINK_MAX no lower than
+    the setpoints. The sink setpoint is also the rate a NAV_LOITER_TO_ALT below the
+    aircraft descends at (`loiter_sink_rate_m_s`)."""
+    lead = max(DEFAULTS["NAV_ACC_RAD"], loiter_radius_value(turn_radius_min_m))
+    climb = sink = 0.0
+    for d, dh in legs:
+        if d <= 0.0:
+            continue
+        rate = speed_m_s * abs(dh) / max(d - lead, 0.5 * d)
+        climb, sink = (max(climb, rate), sink) if dh > 0 else (climb, max(sink, rate))
+
+    def at_least(key: str, rate: float) -> float:
+        return max(DEFAULTS[key], math.ceil(rate * 10.0 - 1e-9) / 10.0)
+
+    climb_sp, sink_sp = at_least("FW_T_CLMB_R_SP", climb), at_least("FW_T_SINK_R_SP", sink)
+    return {
+        "FW_T_CLMB_R_SP": climb_sp,
+        "FW_T_CLMB_MAX": max(at_least("FW_T_CLMB_MAX", 0.0), climb_sp),
+        "FW_T_SINK_R_SP": sink_sp,
+        "FW_T_SINK_MAX": max(at_least("FW_T_SINK_MAX", 0.0), sink_sp),
+    }
+
+
 @dataclass(frozen=True)
 class Px4Profile:
     """PX4 (dataman mission_item_s): positions as double degrees and float32 altitude,
@@ -259,7 +295,12 @@ class Px4Profile:
         return loiter_sink_rate_m_s(values)
 
     def loiter_sink_values(self, speed_m_s: float, max_dive_deg: float) -> dict[str, float]:
-        return {}  # mission.param raises FW_T_SINK_R_SP only (params._px4_height_needs)
+        return {}  # mission.param raises FW_T_SINK_R_SP for the legs only (leg_rate_values)
+
+    def leg_rate_values(
+        self, speed_m_s: float, legs: Iterable[tuple[float, float]], turn_radius_min_m: float
+    ) -> dict[str, float]:
+        return leg_rate_values(speed_m_s, legs, turn_radius_min_m)
 
     def kept(self, command: int, frame: int, mission_type: int, *, fixed_wing: bool) -> Kept:
         if frame == FRAME_MISSION:

@@ -6,12 +6,12 @@ Each interior waypoint's acceptance radius is the fillet's tangent length R·tan
 an ArduPlane-style autopilot then starts its turn where the smoothed path's arc starts.
 PX4 ignores a fixed-wing waypoint's acceptance radius (it switches at its guidance's own
 distance, about 100 m at 45 m/s), so a PX4 mission flies each fillet as waypoints on its
-arc, no more than `PX4_ARC_STEP_DEG` of turn apart.
+arc, no more than `PX4_ARC_STEP_DEG` of turn apart (`path.flyable.mission_waypoints_m`, which
+the land ending's descent reads too: PX4 sinks in a loiter at the legs' FW_T_SINK_R_SP).
 """
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -40,8 +40,8 @@ from mission_planner.mission.plan_file import PlanDocument
 from mission_planner.path.climb import plan_takeoff
 from mission_planner.path.descent import plan_descent
 from mission_planner.path.ending import Ending, choose_ending, land_approach
-from mission_planner.path.fillet import SmoothPath, corners
-from mission_planner.path.flyable import smooth_path
+from mission_planner.path.fillet import corners
+from mission_planner.path.flyable import flies_arc_points, mission_waypoints_m
 from mission_planner.path.takeoff import SpiralClimb, takeoff_height_m
 from mission_planner.planning.planner import PlanResult
 from mission_planner.world.scenario import Scenario
@@ -94,35 +94,6 @@ def fillet_acceptance_radii_m(
         radius = max(1.0, round(min(float(tangent[i]) + lead_m, room)))
         radii[i] = float(min(radius, largest))
     return radii
-
-
-# Turn between the waypoints a PX4 mission flies a fillet's arc by: small enough that
-# PX4's switch distance (NPFG: 0.32 x ground speed x period x damping) covers each corner's
-# tangent length, so the flown turn follows the arc instead of overshooting it.
-PX4_ARC_STEP_DEG = 15.0
-
-
-def fillet_arc_waypoints_m(
-    path: SmoothPath, *, step_deg: float = PX4_ARC_STEP_DEG
-) -> NDArray[np.float64]:
-    """The smoothed path as waypoints: its start, each arc's tangent points with points
-    between them at most `step_deg` of turn apart, and its end; positions and heights are
-    the path's own (the one the checks passed), the straights left to the legs between."""
-    points, distance = path.points_enu_m, path.distance_m
-    out: list[NDArray[np.float64]] = [points[0]]
-    for section in path.sections:
-        if section.kind != "arc":
-            continue
-        if section.length_h_m <= 0.0:  # a turn squeezed to a point: its one sample
-            out.append(points[section.first])
-            continue
-        n = max(1, math.ceil(abs(section.turn_deg) / step_deg - 1e-9))
-        along = np.linspace(0.0, section.length_h_m, n + 1)
-        span = slice(section.first, section.last + 1)
-        z = np.interp(distance[section.first] + along, distance[span], points[span, 2])
-        out.extend(np.column_stack([section.xy_at(along), z]))
-    out.append(points[-1])
-    return np.asarray(out, dtype=float)
 
 
 class _Altitudes:
@@ -306,10 +277,9 @@ def _flown(
 ) -> tuple[NDArray[np.float64], list[float]]:
     """The waypoints the mission flies and their acceptance radii."""
     spec = scenario.mission
-    if profile.own_switch_distance and spec.acceptance_radius_m is None:
-        # The firmware switches by its own distance: the fillets are flown as points on
-        # their arcs (param2 0: its default, which is all a fixed-wing PX4 reads of it).
-        flown = fillet_arc_waypoints_m(smooth_path(points, scenario, turn_radius_m=radius_m))
+    if flies_arc_points(scenario, profile):
+        # param2 0: its default, which is all a fixed-wing PX4 reads of it.
+        flown = mission_waypoints_m(scenario, points, radius_m, profile)
         return flown, [0.0] * len(flown)
     if spec.acceptance_radius_m is not None:
         return points, [spec.acceptance_radius_m] * len(points)

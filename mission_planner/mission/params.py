@@ -201,40 +201,31 @@ def _px4_height_needs(
     after_loiter: frozenset[int] = frozenset(),
 ) -> list[ParamNeed]:
     """NAV_LOITER_RAD no tighter than the turn radius, and the climb and sink rates the
-    legs take as PX4 flies them: its altitude setpoint slopes along a leg to reach the
-    next waypoint's altitude max(NAV_ACC_RAD, NAV_LOITER_RAD) before it (at most half the
-    leg early), so a leg's rate is V dh / (d - that lead). Each never below PX4's default,
-    rounded up to 0.1 m/s. `waypoints` are the mission's positioned waypoints and
-    `heights` theirs above home; a leg into one of `after_loiter` (seqs) starts at a
-    NAV_LOITER_TO_ALT's exit at its altitude, not at the waypoint before it."""
+    legs take as PX4 flies them (`px4.leg_rate_values`). `waypoints` are the mission's
+    positioned waypoints and `heights` theirs above home; a leg into one of `after_loiter`
+    (seqs) starts at a NAV_LOITER_TO_ALT's exit at its altitude, not at the waypoint before
+    it."""
+    from mission_planner.firmware.px4 import loiter_radius_value
     from mission_planner.geo import GeoFrame
 
-    defaults = profile_of(mission.firmware).param_defaults
     home = mission.planned_home
     frame = GeoFrame(latitude_deg=home.latitude_deg, longitude_deg=home.longitude_deg)
-    loiter = max(defaults["NAV_LOITER_RAD"], math.ceil(scenario.vehicle.turn_radius_min_m))
-    needs = [_need(mission.firmware, "loiter_radius", loiter)]
-    speed = scenario.vehicle.cruise_speed_m_s
-    lead = max(defaults["NAV_ACC_RAD"], loiter)
-    climb = sink = 0.0
+    radius_min = scenario.vehicle.turn_radius_min_m
+    needs = [_need(mission.firmware, "loiter_radius", loiter_radius_value(radius_min))]
+    legs = []
     if len(waypoints) >= 2:
         local = frame.to_local([[w.latitude_deg, w.longitude_deg, 0.0] for w in waypoints])
         for k in range(1, len(waypoints)):
-            d = math.hypot(local[k][0] - local[k - 1][0], local[k][1] - local[k - 1][1])
-            dh = heights[k] - heights[k - 1]
-            if d <= 0.0 or waypoints[k].seq in after_loiter:
+            if waypoints[k].seq in after_loiter:
                 continue
-            rate = speed * abs(dh) / max(d - lead, 0.5 * d)
-            climb, sink = (max(climb, rate), sink) if dh > 0 else (climb, max(sink, rate))
-
-    def at_least(key: str, rate: float) -> float:
-        return max(defaults[key], math.ceil(rate * 10.0 - 1e-9) / 10.0)
-
-    climb_sp, sink_sp = at_least("FW_T_CLMB_R_SP", climb), at_least("FW_T_SINK_R_SP", sink)
-    needs.append(_need(mission.firmware, "climb_rate", climb_sp))
-    needs.append(_need(mission.firmware, "climb_max", max(at_least("FW_T_CLMB_MAX", 0), climb_sp)))
-    needs.append(_need(mission.firmware, "sink_rate", sink_sp))
-    needs.append(_need(mission.firmware, "sink_max", max(at_least("FW_T_SINK_MAX", 0), sink_sp)))
+            d = math.hypot(local[k][0] - local[k - 1][0], local[k][1] - local[k - 1][1])
+            legs.append((d, heights[k] - heights[k - 1]))
+    values = profile_of(mission.firmware).leg_rate_values(
+        scenario.vehicle.cruise_speed_m_s, legs, radius_min
+    )
+    kinds = profile_of(mission.firmware).param_kinds
+    key_of = {kind.names[0]: key for key, kind in kinds.items()}
+    needs.extend(_need(mission.firmware, key_of[name], value) for name, value in values.items())
     return needs
 
 

@@ -30,7 +30,7 @@ from mission_planner.path.climb import (
 )
 from mission_planner.path.ending import _check_land, land_approach
 from mission_planner.path.fillet import as_polyline
-from mission_planner.path.flyable import CheckEntry, CheckReport, entry
+from mission_planner.path.flyable import CheckEntry, CheckReport, entry, mission_waypoints_m
 from mission_planner.path.takeoff import (
     CLIMB_CLEARANCE_FRACTION,
     SpiralClimb,
@@ -94,7 +94,16 @@ def _frame(scenario: Scenario, p: FloatArray) -> _Frame:
     radius, flown = spiral_radii(scenario, p, float(goal[2]))
     profile = profile_of(scenario.mission.firmware)
     v = scenario.vehicle
-    params = profile.loiter_sink_values(v.cruise_speed_m_s, v.max_dive_deg)  # mission.param's
+    # What mission.param sets: the loiter's own sink (ArduPlane), and the rates the legs
+    # need (PX4's FW_T_SINK_R_SP, which its loiter also descends at).
+    wp = mission_waypoints_m(scenario, p, v.turn_radius_min_m, profile)
+    legs = zip(
+        np.hypot(*np.diff(wp[:, :2], axis=0).T).tolist(), np.diff(wp[:, 2]).tolist(), strict=True
+    )
+    params = {
+        **profile.loiter_sink_values(v.cruise_speed_m_s, v.max_dive_deg),
+        **profile.leg_rate_values(v.cruise_speed_m_s, legs, v.turn_radius_min_m),
+    }
     eas = eas_from_tas(scenario.vehicle.cruise_speed_m_s, float(p[:, 2].mean()))
     return _Frame(
         st=_setting(scenario, approach, course, 1.0, scenario.vehicle.max_dive_deg),

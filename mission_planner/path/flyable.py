@@ -9,8 +9,9 @@ mission builder and the flight. Everything here is a pure function on plain data
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -29,6 +30,9 @@ from mission_planner.path.fillet import (
 )
 from mission_planner.world.scenario import Scenario, subject_name
 from mission_planner.world.terrain import Terrain
+
+if TYPE_CHECKING:
+    from mission_planner.firmware import FirmwareProfile
 
 FloatArray = NDArray[np.float64]
 
@@ -393,6 +397,55 @@ def smooth_path(
         max_dive_deg=v.max_dive_deg,
         spacing_m=spacing_m,
     )
+
+
+# Turn between the waypoints a PX4 mission flies a fillet's arc by: small enough that
+# PX4's switch distance (NPFG: 0.32 x ground speed x period x damping) covers each corner's
+# tangent length, so the flown turn follows the arc instead of overshooting it.
+PX4_ARC_STEP_DEG = 15.0
+
+
+def fillet_arc_waypoints_m(
+    path: SmoothPath, *, step_deg: float = PX4_ARC_STEP_DEG
+) -> NDArray[np.float64]:
+    """The smoothed path as waypoints: its start, each arc's tangent points with points
+    between them at most `step_deg` of turn apart, and its end; positions and heights are
+    the path's own (the one the checks passed), the straights left to the legs between."""
+    points, distance = path.points_enu_m, path.distance_m
+    out: list[NDArray[np.float64]] = [points[0]]
+    for section in path.sections:
+        if section.kind != "arc":
+            continue
+        if section.length_h_m <= 0.0:  # a turn squeezed to a point: its one sample
+            out.append(points[section.first])
+            continue
+        n = max(1, math.ceil(abs(section.turn_deg) / step_deg - 1e-9))
+        along = np.linspace(0.0, section.length_h_m, n + 1)
+        span = slice(section.first, section.last + 1)
+        z = np.interp(distance[section.first] + along, distance[span], points[span, 2])
+        out.extend(np.column_stack([section.xy_at(along), z]))
+    out.append(points[-1])
+    return np.asarray(out, dtype=float)
+
+
+def flies_arc_points(scenario: Scenario, profile: FirmwareProfile) -> bool:
+    """Whether the mission flies the fillets as points on their arcs: the firmware switches
+    waypoints by a distance of its own (PX4's NPFG) and the scenario sets no acceptance
+    radius."""
+    return profile.own_switch_distance and scenario.mission.acceptance_radius_m is None
+
+
+def mission_waypoints_m(
+    scenario: Scenario, points: ArrayLike, radius_m: float, profile: FirmwareProfile
+) -> FloatArray:
+    """Where the mission's waypoints are (ENU metres): the path's own, or, where it flies
+    the fillets as points on their arcs (`flies_arc_points`), `fillet_arc_waypoints_m` of
+    the path smoothed at `radius_m`. What the firmware flies the legs between, and so what
+    mission.param's climb and sink rates are set for."""
+    p = np.asarray(points, dtype=float)
+    if flies_arc_points(scenario, profile):
+        return fillet_arc_waypoints_m(smooth_path(p, scenario, turn_radius_m=radius_m))
+    return p
 
 
 def check_smoothed(smooth: SmoothPath, scenario: Scenario) -> CheckReport:
