@@ -35,6 +35,26 @@ def test_each_family_writes_a_file_that_loads_with_a_feasible_witness(
         assert not witness_feasible(scenario, straight), (family, seed)
 
 
+@pytest.mark.parametrize("family", list(FAMILIES))
+def test_each_familys_runway_is_on_the_ground_and_its_take_off_flyable(family: str) -> None:
+    """Home is the terrain's height there (the DEM family's its airfield's, within 1 m), so
+    the take-off rolls on the ground the checks and the flight read: the take-off planned
+    for the witness passes its checks (a home 150 m under the ground failed them all)."""
+    from mission_planner.path.climb import check_takeoff, plan_takeoff
+    from mission_planner.world.terrain import Terrain
+
+    g = generate(family, 1)
+    ground = Terrain.of(g.scenario).height_at(0.0, 0.0)
+    home = g.scenario.frame.home.altitude_m
+    if family == "dem":
+        assert abs(home - ground) <= 1.0
+    else:
+        assert 0.0 <= home - ground <= 0.1
+    climb_out = plan_takeoff(g.scenario, g.witness_enu_m)
+    report = check_takeoff(climb_out, g.scenario)
+    assert report.passed, report.table(failures_only=True)
+
+
 @pytest.mark.slow
 def test_same_seed_same_file_other_seed_other_file(tmp_path: Path) -> None:
     texts = []

@@ -33,6 +33,7 @@ from mission_planner.planning.cost import FEASIBLE_TOL, Problem
 from mission_planner.planning.routes import lowest_profile, resample
 from mission_planner.world.scenario import Scenario, VehicleSpec
 from mission_planner.world.scenario_file import parse_scenario
+from mission_planner.world.terrain import Terrain
 
 Array = NDArray[np.float64]
 
@@ -555,6 +556,7 @@ def _prove(draft: _Draft) -> tuple[Scenario, Array, float] | None:
     """The scenario and its feasible witness (n + 2, 3), or None: the draft is invalid
     (refused when loaded) or its witness breaks a constraint."""
     try:
+        _home_on_the_ground(draft.data)
         scenario = parse_scenario(draft.data, source=f"<{draft.data['name']}>")
     except ScenarioError:
         return None
@@ -568,6 +570,19 @@ def _prove(draft: _Draft) -> tuple[Scenario, Array, float] | None:
     if float(ev.violation[0]) > FEASIBLE_TOL or _straight_feasible(problem, len(xy) - 2):
         return None
     return scenario, witness, float(ev.cost[0])
+
+
+def _home_on_the_ground(data: dict[str, Any]) -> None:
+    """Home (the runway the take-off rolls on) at the analytic terrain's height there,
+    rounded up to 0.1 m (never under the ground the climb starts from); the DEM family's
+    is its airfield's published elevation, within 1 m of the tile's. Where a home is does
+    not change the planning problem."""
+    if "dem" in data.get("terrain", {}):
+        return
+    airborne = {**data, "mission": {**data.get("mission", {}), "takeoff": {"enabled": False}}}
+    terrain = Terrain.of(parse_scenario(airborne, source=f"<{data['name']}>"))
+    if not terrain.flat:
+        data["frame"]["home"]["altitude_m"] = math.ceil(terrain.height_at(0.0, 0.0) * 10) / 10
 
 
 def _straight_feasible(problem: Problem, n: int) -> bool:
