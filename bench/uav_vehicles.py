@@ -5,8 +5,11 @@ Vehicles: cruise 16-45 m/s, climb 6-9 deg, dive 7-8 deg, bank 30-40 deg, drawn b
 on the paper's terrain (its start and goal at 1500 m AMSL) and a wind drawn 0-5 m/s,
 planned by the planner a user gets (`default`; the paper scenario names `cde`, which found
 no feasible path for one vehicle of seed 6161) or --algorithm's.
+With --families, vehicle i flies instead a generated scenario (`uavplan scenario generate`)
+of family i mod 8, instance 2000-2999 drawn by seed (never a tuning or table instance),
+with its own terrain, threats and ends; --agl-margin M sets vehicle.agl_margin_m.
 Run: PYTHONPATH=$PWD python bench/uav_vehicles.py [--count N] [--seed S] [--wind]
-[--algorithm NAME]
+[--algorithm NAME] [--families] [--agl-margin M]
 """
 
 from __future__ import annotations
@@ -47,8 +50,26 @@ def vehicle_scenario(
     return data
 
 
-def fly(path: Path, out: Path) -> tuple[int, dict, str]:
-    """Exit code, validation.json (empty if none), and the airframe flown or the error."""
+def family_scenario(rng: np.random.Generator, index: int, wind: bool, algorithm: str) -> dict:
+    """Vehicle `index` (drawn as `vehicle_scenario`'s) on a generated instance of family
+    `index` mod 8."""
+    from mission_planner.study.families import FAMILIES, generate
+
+    family = list(FAMILIES)[index % len(FAMILIES)]
+    data = generate(family, int(rng.integers(2000, 3000))).data
+    drawn = vehicle_scenario(rng, index, wind, algorithm)
+    data["vehicle"] = {**data["vehicle"], **{
+        k: drawn["vehicle"][k]
+        for k in ("cruise_speed_m_s", "max_climb_deg", "max_dive_deg", "max_bank_deg")
+    }}  # fmt: skip
+    data["planner"]["algorithm"] = algorithm
+    data["simulation"] = drawn["simulation"]
+    return data
+
+
+def fly(path: Path, out: Path) -> tuple[int, dict, str, str]:
+    """Exit code, validation.json (empty if none), the airframe flown or the error, and the
+    verdict line."""
     proc = subprocess.run(
         [sys.executable, "-m", "mission_planner", "run", str(path), "--out", str(out),
          "--quiet"],
@@ -58,7 +79,13 @@ def fly(path: Path, out: Path) -> tuple[int, dict, str]:
     found = json.loads(report.read_text()) if report.exists() else {}
     flown = re.search(r"real time, (\w+),", proc.stdout)
     lines = proc.stderr.strip().splitlines()
-    return proc.returncode, found, flown.group(1) if flown else (lines[-1] if lines else "")
+    verdict = (proc.stdout.strip().splitlines() or [""])[-1]
+    return (
+        proc.returncode,
+        found,
+        flown.group(1) if flown else (lines[-1] if lines else ""),
+        verdict,
+    )
 
 
 def main() -> None:
@@ -67,15 +94,20 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=23)
     parser.add_argument("--wind", action="store_true")
     parser.add_argument("--algorithm", default="default")
+    parser.add_argument("--families", action="store_true")
+    parser.add_argument("--agl-margin", type=float)
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     flew = 0
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(args.count):
-            data = vehicle_scenario(rng, i, args.wind, args.algorithm)
+            draw = family_scenario if args.families else vehicle_scenario
+            data = draw(rng, i, args.wind, args.algorithm)
+            if args.agl_margin is not None:
+                data["vehicle"]["agl_margin_m"] = args.agl_margin
             path = Path(tmp) / f"uav{i}.yaml"
             path.write_text(yaml.safe_dump(data))
-            rc, report, err = fly(path, Path(tmp) / f"out{i}")
+            rc, report, err, verdict = fly(path, Path(tmp) / f"out{i}")
             v, s = data["vehicle"], data["simulation"]
             what = (
                 f"{err:9s} xte mean "
@@ -89,7 +121,8 @@ def main() -> None:
             print(
                 f"{i:2d} {v['cruise_speed_m_s']:5.1f} m/s climb {v['max_climb_deg']:.1f} dive "
                 f"{v['max_dive_deg']:.1f} bank {v['max_bank_deg']:.1f} wind "
-                f"{s.get('wind_speed_m_s', 0):.1f}: exit {rc} {what}",
+                f"{s.get('wind_speed_m_s', 0):.1f} {data['name']}: exit {rc} {what}"
+                + ("" if rc == 0 else f" | {verdict[:160]}"),
                 flush=True,
             )
     print(f"{flew} of {args.count} flew (exit 0)")
