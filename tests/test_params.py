@@ -718,6 +718,9 @@ def test_a_name_neither_answered_nor_listed_is_a_link_failure_naming_it(
         assert uavplan("params", "get", "WP_RADIUS", *link) == 1
         err = capsys.readouterr().err
         assert "no answer for WP_RADIUS after 6 requests by name" in err, err
+        # Said as every give-up of a lossy link is: why, then the counts.
+        assert "the link lost messages: no answer for WP_RADIUS" in err, err
+        assert "by name: 6 messages sent, 0 received)" in err, err
         assert "no answer to PARAM_REQUEST_LIST after 6 requests" in err
         assert "the vehicle has no parameter" not in err
         assert uavplan("upload", str(plan), "--apply-params", *link) == 1

@@ -278,16 +278,23 @@ class ParamUnanswered(TransferTimeout):
     not be read): the link lost the answers. A link failure, not a missing parameter."""
 
     def __init__(
-        self, names: Sequence[str], sent: Mapping[str, int], timing: Timing, *, why: str
+        self,
+        names: Sequence[str],
+        sent: Mapping[str, int],
+        timing: Timing,
+        *,
+        why: str,
+        received: int,
     ) -> None:
         self.names = tuple(names)
         shown = ", ".join(names[:5]) + (", ..." if len(names) > 5 else "")
         asked = max((sent.get(n, 0) for n in names), default=0)
+        # Said as every give-up of a lossy link is (link.transfer): why, then the counts.
         super().__init__(
-            f"no answer for {shown} after {asked} requests by name "
+            f"the link lost messages: no answer for {shown} after {asked} requests by name "
             f"({timing.item_timeout_s:g} s apart), and the vehicle's parameter list, which "
-            f"would tell whether it has them, did not arrive whole ({why}): the link is "
-            "losing too many messages"
+            f"would tell whether it has them, did not arrive whole ({why}; by name: "
+            f"{sum(sent.values())} messages sent, {received} received)"
         )
 
 

@@ -181,9 +181,9 @@ def _settle(
     except NoParamProtocol as exc:
         # It answered by name: it has the protocol, and lost (or ignored) the list.
         why = f"no answer to PARAM_REQUEST_LIST after {timing.retries + 1} requests"
-        raise ParamUnanswered(names, sent, timing, why=why) from exc
+        raise ParamUnanswered(names, sent, timing, why=why, received=len(got)) from exc
     except TransferTimeout as exc:
-        raise ParamUnanswered(names, sent, timing, why=str(exc)) from exc
+        raise ParamUnanswered(names, sent, timing, why=str(exc), received=len(got)) from exc
     absent = []
     for name in names:
         if name in listed:
