@@ -392,11 +392,13 @@ def set_param(
             silent += 1
             if silent > resends:
                 # Said as a transfer's give-up says it (link.transfer): why, then the counts.
-                cause = "the link lost messages" if heard else "the vehicle never answered"
+                # The vehicle answered for this parameter (its value is `current`), so its
+                # silence now is the link's, however few of the echoes came.
                 raise TransferTimeout(
-                    f"{cause}: the vehicle did not confirm {name} = {param_number(wanted)} "
-                    f"(no PARAM_VALUE of it after {sent} PARAM_SETs, {timing.timeout_s:g} s "
-                    f"apart; {sent} messages sent, {heard} received)"
+                    "the link lost messages: the vehicle did not confirm "
+                    f"{name} = {param_number(wanted)} (no PARAM_VALUE of it after {sent} "
+                    f"PARAM_SETs, {timing.timeout_s:g} s apart; {sent} messages sent, "
+                    f"{heard} received)"
                 )
             log.debug("no echo for %s: PARAM_SET again (retry %d)", name, silent)
         elif echo.name != name:
